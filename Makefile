@@ -1,0 +1,29 @@
+# pendgen: the two commands (demo, test) set everything up on a fresh machine.
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed-stamp
+
+.PHONY: demo test lint regenerate bench clean
+
+$(STAMP): pyproject.toml
+	@test -x $(PY) || python3 -m venv $(VENV)
+	$(PY) -m pip install -q -e ".[test]"
+	@touch $(STAMP)
+
+demo: $(STAMP)
+	$(VENV)/bin/pendgen reproduce --out report/
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check src derivations tests benchmarks
+
+test: $(STAMP) lint
+	$(PY) -m pytest -q
+
+regenerate: $(STAMP)
+	$(VENV)/bin/pendgen regenerate
+
+bench: $(STAMP)
+	$(PY) benchmarks/run.py
+
+clean:
+	rm -rf $(VENV) build dist report *.egg-info src/*.egg-info
