@@ -171,7 +171,7 @@ def regular_form(model: LagrangianModel, unactuated: str | None = None) -> Regul
     qdd = model.accelerations()
     v_s = sp.expand(qdd[iu])
     v_s_gain = sp.simplify(sp.diff(v_s, u))
-    v_s_drift = sp.expand(v_s - v_s_gain * u)
+    v_s_drift = v_s.subs(u, 0)  # exact: v_s is affine in u
     return RegularForm(
         unactuated=names[iu],
         actuated=names[ia],
