@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import pytest
 
@@ -93,11 +94,9 @@ def test_gains_defaults_and_errors(tmp_path):
     bad.write_text("[rotary.stsmc]\nk = 1\n")
     with pytest.raises(InputError, match="missing"):
         load_gains("rotary", bad)
-    bad.write_text(
-        default_gains_text().replace(
-            "[rotary.lqr]\nQ = [1.0, 1.0, 1.0, 1.0]", "[rotary.lqr]\nQ = [1.0, 1.0]"
-        )
-    )
+    text = re.sub(r"(\[rotary\.lqr\]\nQ = )\[[^]]*\]", r"\1[1.0, 1.0]", default_gains_text())
+    assert "Q = [1.0, 1.0]" in text
+    bad.write_text(text)
     with pytest.raises(InputError, match="list of 4"):
         load_gains("rotary", bad)
 
@@ -106,3 +105,11 @@ def default_gains_text():
     from pendgen.gains import default_gains_path
 
     return default_gains_path().read_text()
+
+
+def test_default_gains_file_is_the_rule_output():
+    """gains.toml is written by pendgen.gain_rule; any drift (by hand or by a change of the
+    rule or the parameters) fails here."""
+    from pendgen.gain_rule import render_gains_toml
+
+    assert default_gains_text() == render_gains_toml(), "run: python -m pendgen.gain_rule"
