@@ -150,6 +150,8 @@ class Translator:
                 raise TranslationError(
                     f"symbol {e} has no CasADi value (known symbols: {known})"
                 ) from None
+        if e in (sp.zoo, sp.oo, -sp.oo, sp.nan):
+            raise TranslationError(f"non-finite number {e} in the expression")
         if e.is_Number:
             if e.is_Integer or e.is_Rational or e.is_Float:
                 if not e.is_finite:
