@@ -46,6 +46,7 @@ from functools import cache
 
 import casadi as ca
 import numpy as np
+import sympy as sp
 
 from .codegen.translate import Translator
 from .errors import InputError
@@ -187,12 +188,54 @@ def _sliding(model_name: str):
     return sliding_design(regular_form(get_model(model_name)))
 
 
-def _printed_laws(system: str):
-    """(control law, sliding variable) from the paper's printed equations, in the same
-    plain symbols as the derived ones (see :mod:`pendgen.paper.equations`)."""
-    from .paper import equations as printed
+def _resolve_refs(entry, z_rate, equations) -> sp.Expr:
+    """The printed expression of ``entry`` with every reference replaced by its printed
+    definition (recursively); references without a printed closed form (the rate of the
+    regular-form coordinate) by ``z_rate``."""
+    expr = entry.printed
+    for sym, ref in entry.refs.items():
+        value = z_rate if ref is None else _resolve_refs(equations.get(ref), z_rate, equations)
+        expr = expr.subs(sym, value)
+    return expr
 
-    return printed.printed_controller(system)
+
+@cache
+def _printed_laws(system: str) -> list[tuple[sp.Expr, sp.Expr]]:
+    """``[(control law, sliding variable)]`` per axis from the paper's *printed* equations.
+
+    Rotary: the torque (41) with the printed H (30), Delta and varphi (27); the sliding
+    variable (33) with ``z = phi - varphi(beta)`` from the printed (27). Spherical: the force
+    (104) with the printed H (95) and varphi (92) for the X axis, and the same design for the
+    Y axis ("in the same way", Section 3.2: x -> y, alpha -> beta, Ipyy -> Ipxx).
+    """
+    from .paper import equations as E
+
+    def sym(name: str) -> sp.Symbol:
+        return sp.Symbol(name, real=True)
+
+    if system == "rotary":
+        qa, qu, law_id, varphi_id = "phi", "beta", "41", "27"
+    else:
+        qa, qu, law_id, varphi_id = "x", "alpha", "104", "92"
+    varphi = E.get(varphi_id).printed
+    z = sym(qa) - varphi
+    z_rate = sym(f"{qa}_dot") - sp.diff(varphi, sym(qu)) * sym(f"{qu}_dot")
+    law = _resolve_refs(E.get(law_id), z_rate, E)
+    s = k_sym * (z_rate + a_sym * z) + sym(f"{qu}_dot") + b_sym * sym(qu)
+    laws = [(law, s)]
+    if system == "spherical":
+        swap = {
+            sym("x"): sym("y"),
+            sym("alpha"): sym("beta"),
+            sym("x_dot"): sym("y_dot"),
+            sym("alpha_dot"): sym("beta_dot"),
+            sp.Symbol("Ipyy", positive=True): sp.Symbol("Ipxx", positive=True),
+        }
+        laws.append((law.xreplace(swap), s.xreplace(swap)))
+    for law_i, _ in laws:
+        if law_i.free_symbols & {sp.Symbol(n, real=True) for n in ("H", "Delta", "v_s")}:
+            raise InputError(f"printed law of {system} still has unresolved references")
+    return laws
 
 
 def _reaching(controller: str, s, G: dict, xc_i):
