@@ -1,0 +1,255 @@
+"""The derived counterpart of every printed entry, computed by the engine.
+
+Nothing here is typed from the paper: each counterpart is an engine result
+(:mod:`pendgen.mechanics`, :mod:`pendgen.regular_form`, :mod:`pendgen.sliding`) or an
+operation on one (a Jacobian, an inverse, a substitution of the disturbance). The recipes
+that *solve printed equations* (to tell whether a printed consequence follows from the
+printed equations it comes from) apply the same engine operations to printed sources.
+"""
+
+from __future__ import annotations
+
+import types
+from collections.abc import Callable
+from functools import cached_property
+
+import sympy as sp
+
+from ..mechanics import LagrangianModel, to_plain
+from ..models import get_model
+from ..regular_form import regular_form
+from ..sliding import sliding_design
+from .equations import SYMBOLS
+
+__all__ = ["Engine", "ENGINE", "solve_accelerations", "solve_input", "inverse"]
+
+_S = SYMBOLS
+
+
+def inverse(A: sp.Matrix) -> sp.Matrix:
+    """Inverse through the adjugate, the determinant trig-simplified (it is often constant)."""
+    det = sp.trigsimp(sp.expand(A.det(method="berkowitz")))
+    return (A.adjugate() / det).applyfunc(lambda e: sp.trigsimp(sp.expand(e)))
+
+
+def solve_accelerations(residuals: list[sp.Expr], qdds: list[sp.Symbol]) -> sp.Matrix:
+    """``q''`` from residual equations ``M q'' - F = 0``, by the engine's own operation.
+
+    The mass matrix is the Jacobian of the residuals with respect to the accelerations and
+    ``F = M q'' - residual``; then :meth:`LagrangianModel.accelerations` (adjugate over the
+    determinant) is applied to them, exactly as for a derived model.
+    """
+    R = sp.Matrix([sp.expand(r) for r in residuals])
+    Mm = R.jacobian(qdds)
+    F = (Mm * sp.Matrix(qdds) - R).applyfunc(sp.expand)
+    return LagrangianModel.accelerations(types.SimpleNamespace(mass_matrix=Mm, forcing=F))
+
+
+def mass_determinant(residuals: list[sp.Expr], qdds: list[sp.Symbol]) -> sp.Expr:
+    """``det M`` of residual equations, as :attr:`LagrangianModel.determinant` computes it."""
+    R = sp.Matrix([sp.expand(r) for r in residuals])
+    Mm = R.jacobian(qdds)
+    return LagrangianModel.determinant.func(types.SimpleNamespace(mass_matrix=Mm))
+
+
+def solve_input(expr: sp.Expr, target: sp.Expr, u: sp.Symbol) -> sp.Expr:
+    """The ``u`` that makes ``expr = target`` for ``expr`` affine in ``u``."""
+    e = sp.expand(expr - target)
+    gain = sp.diff(e, u)
+    if gain.has(u) or gain == 0:
+        raise ValueError(f"not affine in {u}")
+    return -(e - gain * u) / gain
+
+
+class Engine:
+    """Derived quantities, computed once per process and cached."""
+
+    @cached_property
+    def rotary(self) -> LagrangianModel:
+        return get_model("rotary")
+
+    @cached_property
+    def rot_rf(self):
+        return regular_form(self.rotary)
+
+    @cached_property
+    def rot_design(self):
+        return sliding_design(self.rot_rf)
+
+    @cached_property
+    def rot_acc(self) -> sp.Matrix:
+        return self.rotary.accelerations()
+
+    @cached_property
+    def cartpole(self) -> LagrangianModel:
+        return get_model("cartpole")
+
+    @cached_property
+    def cp_rf(self):
+        return regular_form(self.cartpole)
+
+    @cached_property
+    def cp_design(self):
+        return sliding_design(self.cp_rf)
+
+    @cached_property
+    def omni(self) -> LagrangianModel:
+        return get_model("omni")
+
+    @cached_property
+    def omni_acc(self) -> sp.Matrix:
+        return self.omni.accelerations()
+
+    @cached_property
+    def A_w(self) -> sp.Matrix:
+        """Jacobian of the robot's accelerations with respect to its velocities (6)."""
+        return self.omni_acc.jacobian(self.omni.qds).applyfunc(sp.trigsimp)
+
+    @cached_property
+    def B_w(self) -> sp.Matrix:
+        """Jacobian of the robot's accelerations with respect to the voltages (6)."""
+        return self.omni_acc.jacobian(self.omni.inputs).applyfunc(sp.trigsimp)
+
+    @cached_property
+    def wheel_speeds(self) -> sp.Matrix:
+        return sp.Matrix([to_plain(w, self.omni.q) for w in self.omni.extra["wheel_speeds"]])
+
+    @cached_property
+    def rim_forces(self) -> sp.Matrix:
+        """The wheels' rim forces: the voltage model's generalized forces mapped back through
+        the force model's input matrix, ``f = G^{-1} Q``."""
+        G = get_model("omni-forces").input_matrix
+        return (inverse(G) * self.omni.generalized_forces).applyfunc(
+            lambda e: sp.trigsimp(sp.expand(e))
+        )
+
+    @cached_property
+    def voltages(self) -> sp.Matrix:
+        """Inverse dynamics of the robot: the voltages whose generalized forces are
+        ``(Fx, Fy, tau)``: ``M q'' + h - B u = 0`` with ``M q'' = (Fx, Fy, tau)``."""
+        Q = sp.Matrix([_S["Fx"], _S["Fy"], _S["tau"]])
+        u = inverse(self.omni.input_matrix) * (Q + self.omni.bias)
+        return u.applyfunc(lambda e: sp.trigsimp(sp.expand(e)))
+
+    # -- the counterparts ---------------------------------------------------------------
+    def counterpart(self, eid: str):
+        """The derived counterpart of entry ``eid`` (an Expr, a Matrix, or a residual)."""
+        try:
+            recipe = _COUNTERPARTS[eid]
+        except KeyError:
+            raise KeyError(f"no derived counterpart for {eid!r}") from None
+        return recipe(self)
+
+    def free_ref(self, name: str) -> sp.Expr:
+        """Reference symbols the paper gives no closed form for."""
+        if name == "z_phi_dot":
+            return self.rot_rf.z_dot
+        if name == "z_x_dot":
+            return self.cp_rf.z_dot
+        raise KeyError(name)
+
+    def ref(self, sym: sp.Symbol, ref_id: str | None):
+        """The derived value of reference ``sym`` defined by entry ``ref_id``."""
+        if ref_id is None:
+            return self.free_ref(sym.name)
+        val = self.counterpart(ref_id)
+        if isinstance(val, sp.MatrixBase):
+            return val[int(sym.name[-1]) - 1]
+        return val
+
+
+def _tau_d(e):
+    return e.xreplace({_S["tau"]: _S["tau"] + _S["d_phi1"]})
+
+
+def _fx_d(e):
+    return e.xreplace({_S["Fx"]: _S["Fx"] + _S["d_x1"]})
+
+
+_COUNTERPARTS: dict[str, Callable[[Engine], object]] = {
+    "1": lambda E: get_model("omni-forces").accelerations(),
+    "2": lambda E: E.wheel_speeds,
+    "4": lambda E: E.rim_forces,
+    "5": lambda E: E.rim_forces,
+    "6.Aw": lambda E: E.A_w,
+    "6.Bw": lambda E: E.B_w,
+    # What the paper's coefficients name: A_w = diag(a1, a1, a2) and B_w[0, 0] = 2 b1 cos(phi),
+    # B_w[2, 0] = b2 -- read off the derived Jacobians.
+    "6.a1": lambda E: E.A_w[0, 0],
+    "6.a2": lambda E: E.A_w[2, 2],
+    "6.b1": lambda E: sp.trigsimp(E.B_w[0, 0].subs(_S["phi"], 0) / 2),
+    "6.b2": lambda E: E.B_w[2, 0],
+    "11": lambda E: E.rotary.equations[0],
+    "12": lambda E: E.rotary.equations[1],
+    "15": lambda E: get_model("spherical").equations[0],
+    "16": lambda E: get_model("spherical").equations[1],
+    "17": lambda E: get_model("spherical").equations[2],
+    "18": lambda E: get_model("spherical").equations[3],
+    "23.u1": lambda E: E.voltages[0],
+    "23.u2": lambda E: E.voltages[1],
+    "23.u3": lambda E: E.voltages[2],
+    "24": lambda E: _tau_d(E.rot_acc[0]),
+    "25": lambda E: _tau_d(E.rot_acc[1]),
+    "Delta": lambda E: E.rotary.determinant,
+    "27": lambda E: E.rot_rf.varphi,
+    "30": lambda E: E.rot_rf.H,
+    "31": lambda E: E.rot_rf.v_s,
+    "35": lambda E: E.rot_design.s_dot_drift + E.rot_design.s_dot_gain * _S["tau"],
+    "41": lambda E: E.rot_design.control,
+    "58": lambda E: E.rot_design.G0,
+    "59": lambda E: E.rot_design.G1,
+    "62": lambda E: E.rot_design.re_G1_denominator,
+    "63": lambda E: E.rot_design.re_G1_numerator.as_expr(),
+    "85": lambda E: E.cartpole.equations[0],
+    "86": lambda E: E.cartpole.equations[1],
+    "87": lambda E: get_model("cartpole-y").equations[0],
+    "88": lambda E: get_model("cartpole-y").equations[1],
+    "89": lambda E: _fx_d(E.cartpole.accelerations()[0]),
+    "90": lambda E: _fx_d(E.cartpole.accelerations()[1]),
+    "92": lambda E: E.cp_rf.varphi,
+    "95": lambda E: E.cp_rf.H,
+    "96": lambda E: E.cp_rf.v_s,
+    "100": lambda E: E.cp_design.s_dot_drift + E.cp_design.s_dot_gain * _S["Fx"],
+    "104": lambda E: E.cp_design.control,
+}
+
+
+# -- from the printed sources -------------------------------------------------------------------
+
+
+def from_printed(eid: str, printed: Callable[[str], object]):
+    """What entry ``eid`` should be if it followed from its printed sources.
+
+    ``printed(id)`` returns the printed value of an entry (its references resolved with the
+    printed entries); for an ``equation`` the residual ``lhs - rhs``. Returns ``None`` when
+    the entry is not a consequence of other printed equations.
+    """
+    q_rot = [_S["beta_ddot"], _S["phi_ddot"]]
+    q_cp = [_S["x_ddot"], _S["alpha_ddot"]]
+    if eid in ("24", "25"):
+        acc = solve_accelerations([printed("11"), printed("12")], q_rot)
+        return _tau_d(acc[0 if eid == "24" else 1])
+    if eid == "Delta":
+        return mass_determinant([printed("11"), printed("12")], q_rot)
+    if eid == "31":
+        return printed("24").xreplace({_S["d_phi1"]: 0})
+    if eid == "41":
+        return solve_input(printed("35"), _S["v"], _S["tau"])
+    if eid in ("89", "90"):
+        acc = solve_accelerations([printed("85"), printed("86")], q_cp)
+        return _fx_d(acc[0 if eid == "89" else 1])
+    if eid == "96":
+        return printed("90").xreplace({_S["d_x1"]: 0})
+    if eid == "104":
+        return solve_input(printed("100"), _S["v"], _S["Fx"])
+    if eid.startswith("23."):
+        # invert the printed (6)/(22): B_w U = (Fx/Mt, Fy/Mt, tau/ICzz) - A_w P_w'
+        acc = sp.Matrix([_S["Fx"] / _S["Mt"], _S["Fy"] / _S["Mt"], _S["tau"] / _S["ICzz"]])
+        vel = sp.Matrix([_S["x_dot"], _S["y_dot"], _S["phi_dot"]])
+        U = inverse(printed("6.Bw")) * (acc - printed("6.Aw") * vel)
+        return sp.expand(U[int(eid[-1]) - 1])
+    return None
+
+
+#: The process-wide engine cache.
+ENGINE = Engine()
