@@ -37,6 +37,9 @@ JSON output (``--format json``), one object:
 "conditions": [...], "spr": {"spr", "denominator_hurwitz", "routh_first_column",
 "re_positive", "re_numerator_in_w2", "bad_frequencies", "min_re_G1", "w_at_min"},
 "feasible": {"k", "a", "b", "rule"}}``
+``feasible_all`` : null or ``{"k", "a", "b", "rule", "K2", "g1", "models"}``: one ``(k, a, b)``
+from :func:`~pendgen.stability.feasible_sliding_parameters` for the largest ``K2``, verified
+((60), (64), SPR) on every design model of the system
 ``supertwisting`` : ``{"lambda", "W", "delta", "delta_source", "lambda_min", "W_min", "holds",
 "conditions"}``
 ``disturbance`` : null, or ``{"per_model": {model: {"d_max", "d_on_surface", "C",
@@ -99,7 +102,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def _fmt(x) -> str:
-    if isinstance(x, float) and not math.isfinite(x):
+    if isinstance(x, str) or (isinstance(x, float) and not math.isfinite(x)):
         return str(x)
     return f"{x:.6g}"
 
@@ -184,6 +187,21 @@ def check(system: str, params_source=None, gains_source=None, delta: float | Non
             notes.append(f"{ctrl}: G1 is SPR (exact) although (64) fails: (64) is the paper's "
                          "sufficient condition, stricter than SPR; the verdict follows the paper")
 
+    # one (k, a, b) for every design model of the system (the spherical axes share gains)
+    feasible_all = None
+    K2max, g1max = max(((sb.K2, g1) for sb, g1 in sectors.values()), key=lambda t: t[0])
+    try:
+        fp = feasible_sliding_parameters(K2max, g1max)
+    except ValueError:
+        fp = None
+    if fp is not None and all(
+        all(c.holds for c in sliding_conditions(fp.k, fp.a, fp.b, sb.K2, g1) if c.required)
+        and spr_check(fp.k, fp.a, fp.b, sb.K2, g1).spr
+        for sb, g1 in sectors.values()
+    ):
+        feasible_all = {**fp.as_dict(), "K2": K2max, "g1": g1max,
+                        "models": list(sectors)}
+
     # super-twisting (40)
     st = gains["stsmc"]
     d_src = "--delta" if delta is not None else "gain file [stsmc] delta"
@@ -258,6 +276,7 @@ def check(system: str, params_source=None, gains_source=None, delta: float | Non
         "failures": failures,
         "sector": sector_out,
         "sliding": sliding_out,
+        "feasible_all": feasible_all,
         "supertwisting": st_out,
         "disturbance": dist_out,
         "linear": [r.as_dict() for r in lin],
@@ -312,11 +331,17 @@ def format_table(rep: dict) -> str:
                      f"{_fmt(spr['w_at_min'])}")
             if spr["bad_frequencies"]:
                 bands = ", ".join(f"[{lo:.4g}, {hi:.4g}]" for lo, hi in spr["bad_frequencies"])
-                L.append(f"    Re G1(jw) changes sign at w in {bands}")
+                L.append(f"    Re G1(jw) = 0 at w in {bands} (isolating intervals)")
             f = e["feasible"]
             if f and not all(c["holds"] for c in e["conditions"] if c["required"]):
                 L.append(f"    feasible: k = {f['k']:.6g}, a = {f['a']:.6g}, b = {f['b']:.6g}"
                          f"  [{f['rule']}]")
+        L.append("")
+    fa = rep["feasible_all"]
+    if fa:
+        L.append(f"Feasible (k, a, b) for {', '.join(fa['models'])}: k = {fa['k']:.6g}, "
+                 f"a = {fa['a']:.6g}, b = {fa['b']:.6g}  [{fa['rule']}, K2 = {fa['K2']:.6g}, "
+                 f"g1 = {fa['g1']:.6g}; verified on each]")
         L.append("")
     s = rep["supertwisting"]
     L.append(f"Super-twisting (40): lambda = {_fmt(s['lambda'])}, W = {_fmt(s['W'])}, delta = "

@@ -551,20 +551,28 @@ def sector_bound_K2(
         vertices_hi = vertices_lo = [None]
 
     qrange = (0.0, angle_max) if even else full_range
+    if not multiaffine:
+        # Branching on the rates too: first-order enclosures cluster around an interior
+        # extremum, so the slack aimed for is coarser (the bound stays rigorous).
+        rtol = max(rtol, 1e-3)
+        max_intervals = min(max_intervals, 20_000)
 
     def env_for(vertex):
-        if vertex is None:  # rates as intervals
-            return {r: iv.mpf([-bounds[r], bounds[r]]) for r in rates}
-        return {r: iv.mpf(v) for r, v in vertex.items()}
+        box = {angle: qrange}
+        if vertex is None:  # rates as intervals, branched on too
+            box.update({r: (-bounds[r], bounds[r]) for r in rates})
+        else:
+            box.update({r: (v, v) for r, v in vertex.items()})
+        return box
 
     hi_bound, hi_sample = -math.inf, -math.inf
     for vert in vertices_hi:
-        ub, smp = _branch_and_bound(Hn, angle, qrange, env_for(vert), rtol, n_initial,
+        ub, smp = _branch_and_bound(Hn, angle, env_for(vert), rtol, n_initial,
                                     max_intervals, upper=True)
         hi_bound, hi_sample = max(hi_bound, ub), max(hi_sample, smp)
     lo_bound, lo_sample = math.inf, math.inf
     for vert in vertices_lo:
-        lb, smp = _branch_and_bound(Hn, angle, qrange, env_for(vert), rtol, n_initial,
+        lb, smp = _branch_and_bound(Hn, angle, env_for(vert), rtol, n_initial,
                                     max_intervals, upper=False)
         lo_bound, lo_sample = min(lo_bound, lb), min(lo_sample, smp)
 
@@ -577,7 +585,7 @@ def sector_bound_K2(
         )
     else:
         step1 = ("H is not affine in the squared rates: the rates enter the interval "
-                 "enclosure as intervals")
+                 "enclosure as intervals and are branched on (relative slack 1e-3)")
     argument = (
         f"{step1}. psi/q_u = H * tan(q_u)/q_u with tan(q)/q even and increasing in |q| on "
         f"(0, pi/2); H {'even' if even else 'not even'} in q_u (symbolic check); "
@@ -613,50 +621,72 @@ def _enclose_min(expr: sp.Expr, angle: sp.Symbol, qrange: tuple[float, float], e
     return lo
 
 
-def _branch_and_bound(Hn, angle, qrange, env, rtol, n_initial, max_intervals, upper):
-    """Rigorous (bound, sampled) of the sup (``upper``) or inf of ``H tan(q)/q`` over qrange."""
-    free = Hn.free_symbols - {angle}
-    fnum = sp.lambdify([angle, *sorted(free, key=str)], Hn, "mpmath")
+def _branch_and_bound(Hn, angle, box, rtol, n_initial, max_intervals, upper):
+    """Rigorous ``(bound, sampled)`` of the sup (``upper``) or inf of ``H tan(q)/q`` over a box.
 
-    args = [float(env[s].mid) for s in sorted(free, key=str)]
+    ``box`` maps ``angle`` and every other free symbol of ``Hn`` to ``(lo, hi)`` (degenerate for
+    a fixed value). Best-first branch and bound: the box with the worst enclosure end is
+    bisected along its relatively widest side until that end is within ``rtol`` of the best
+    point value found (the box centres); the bound returned is the worst enclosure end left,
+    so it is rigorous whenever the search stops (also at ``max_intervals``).
+    """
+    import heapq
 
-    def point(q: float) -> float:
+    syms = [angle, *sorted(Hn.free_symbols - {angle}, key=str)]
+    fnum = sp.lambdify(syms, Hn, "math")
+    sign = 1.0 if upper else -1.0
+    width0 = {x: (box[x][1] - box[x][0]) or 1.0 for x in syms}
+
+    def point(b: dict) -> float:
+        c = [0.5 * (b[x][0] + b[x][1]) for x in syms]
+        q = c[0]
         t = 1.0 if q == 0 else math.tan(q) / q
-        return float(fnum(q, *args)) * t
+        return float(fnum(*c)) * t
 
-    def enclose(q0: float, q1: float):
-        e = dict(env)
-        e[angle] = iv.mpf([q0, q1])
-        return _iv_eval(Hn, e) * _tan_over_q(q0, q1)
+    def enclose(b: dict) -> float:
+        env = {x: iv.mpf([b[x][0], b[x][1]]) for x in syms}
+        enc = _iv_eval(Hn, env) * _tan_over_q(*b[angle])
+        return float(enc.b) if upper else float(enc.a)
 
-    # For an interval-valued rate (non-multiaffine fallback) the point samples use the
-    # interval's midpoint -- they are only used to steer the search, not for the bound.
-    edges = np.linspace(qrange[0], qrange[1], n_initial + 1)
-    best = -math.inf if upper else math.inf
-    for q in np.linspace(qrange[0], qrange[1], 4 * n_initial + 1):
-        val = point(float(q))
-        best = max(best, val) if upper else min(best, val)
-    stack = [(float(q0), float(q1)) for q0, q1 in zip(edges[:-1], edges[1:], strict=True)]
-    result = -math.inf if upper else math.inf
+    q0, q1 = box[angle]
+    edges = np.linspace(q0, q1, n_initial + 1)
+    heap = []
+    best = -math.inf
+    counter = 0
+    for a_, b_ in zip(edges[:-1], edges[1:], strict=True):
+        bx = dict(box)
+        bx[angle] = (float(a_), float(b_))
+        # also the box's end points in the angle, where extremes often sit
+        for qq in (float(a_), float(b_)):
+            pb = dict(bx)
+            pb[angle] = (qq, qq)
+            best = max(best, sign * point(pb))
+        best = max(best, sign * point(bx))
+        heapq.heappush(heap, (-sign * enclose(bx), counter, bx))
+        counter += 1
     processed = 0
-    while stack:
-        q0, q1 = stack.pop()
+    while heap:
+        neg_end, _, bx = heap[0]
+        end = -neg_end
+        if end <= best + rtol * max(1.0, abs(best)) or processed >= max_intervals:
+            break
+        heapq.heappop(heap)
         processed += 1
-        enc = enclose(q0, q1)
-        end = float(enc.b) if upper else float(enc.a)
-        mid = 0.5 * (q0 + q1)
-        val = point(mid)
-        best = max(best, val) if upper else min(best, val)
-        tol = rtol * max(1.0, abs(best))
-        if upper:
-            split = end > best + tol
-        else:
-            split = end < best - tol
-        if split and processed < max_intervals and q1 - q0 > 1e-12:
-            stack.extend([(q0, mid), (mid, q1)])
-            continue
-        result = max(result, end) if upper else min(result, end)
-    return result, best
+        x = max(syms, key=lambda y: (bx[y][1] - bx[y][0]) / width0[y])
+        lo_, hi_ = bx[x]
+        if hi_ - lo_ <= 1e-15 * max(1.0, abs(lo_)):
+            heapq.heappush(heap, (neg_end, counter, bx))
+            counter += 1
+            break
+        mid = 0.5 * (lo_ + hi_)
+        for part in ((lo_, mid), (mid, hi_)):
+            nb = dict(bx)
+            nb[x] = part
+            best = max(best, sign * point(nb))
+            heapq.heappush(heap, (-sign * enclose(nb), counter, nb))
+            counter += 1
+    bound = -heap[0][0] if heap else best
+    return sign * bound, sign * best
 
 
 def sector_for(system: str, params: Mapping[str, float], design_gains: Mapping[str, float],
@@ -798,8 +828,8 @@ class SPRResult:
         ``P`` in ``[0, inf)`` (Sturm / real-root isolation of ``sympy.Poly`` with rational
         coefficients).
     bad_frequencies : list of (float, float)
-        Isolating intervals in ``w`` of the roots where ``Re G1(j w)`` changes sign (empty when
-        positive).
+        Isolating intervals in ``w`` of the roots of ``Re G1(j w)`` for ``w >= 0`` (refined to
+        1e-9 in ``w^2``; empty when positive).
     min_re : float
         ``min_w Re G1(j w)``, found numerically (log grid and refinement).
     w_at_min : float
@@ -881,9 +911,8 @@ def spr_check(k: float, a: float, b: float, K2: float, g1: float) -> SPRResult:
     n_nonneg = P.count_roots(0, None)
     re_pos = bool(lc_pos and P.eval(0) > 0 and n_nonneg == 0)
     bad = []
-    for (lo, hi), _mult in P.intervals():
-        if hi >= 0:
-            bad.append((math.sqrt(max(float(lo), 0.0)), math.sqrt(float(hi))))
+    for (lo, hi), _mult in P.intervals(inf=0, eps=sp.Rational(1, 10**9)):
+        bad.append((math.sqrt(max(float(lo), 0.0)), math.sqrt(float(hi))))
     # numerical margin
     Nf = np.array([float(c) for c in N])
     Df = np.array([float(c) for c in D])
