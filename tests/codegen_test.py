@@ -94,6 +94,15 @@ def test_common_subexpressions_are_shared():
     assert tr(s) is tr(s)
 
 
+def test_sympy_cse_first_gives_the_same_values():
+    s = sp.sin(a * b) * c + sp.cos(a * b) ** 2
+    m = sp.Matrix([s, s * a, sp.sqrt(a * b + c**2)])
+    syms = {x: ca.SX.sym(str(x)) for x in (a, b, c)}
+    plain = ca.Function("f", list(syms.values()), [translate_matrix(m, syms)])
+    cse = ca.Function("g", list(syms.values()), [translate_matrix(m, dict(syms), cse=True)])
+    np.testing.assert_allclose(np.array(plain(0.3, 1.1, 2.0)), np.array(cse(0.3, 1.1, 2.0)))
+
+
 def test_matrix_is_dense_and_row_major_input():
     m = sp.Matrix([[a, 0], [0, b]])
     out = translate_matrix(m, {a: ca.SX.sym("a"), b: ca.SX.sym("b")})
@@ -296,10 +305,13 @@ def test_generated_is_up_to_date(tmp_path):
         if old["functions"][n]["derivation"] != new["functions"][n]["derivation"]
     ]
     assert not stale, f"{hint} (stale: {', '.join(stale)})"
-    if old["casadi_version"] != ca.__version__:
+    made = (old["casadi_version"], old["sympy_version"])
+    if made != (ca.__version__, sp.__version__):
+        # Other tool versions print the same functions differently; the hashes above
+        # still prove that the sources did not change.
         pytest.skip(
-            f"generated/ was made with CasADi {old['casadi_version']}, this is "
-            f"{ca.__version__}: byte comparison skipped"
+            f"generated/ was made with CasADi {made[0]} / SymPy {made[1]}, this is "
+            f"{ca.__version__} / {sp.__version__}: byte comparison skipped"
         )
     diff = regenerate.compare(fresh, committed)
     assert not diff, f"{hint} ({len(diff)} files differ: {', '.join(diff[:10])})"

@@ -362,9 +362,13 @@ def _omni_world_frame():
     """``A_w``, ``B_w(phi)`` and ``B_w^{-1}(phi)`` of ``P'' = A_w P' + B_w u``."""
     m = get_model("omni")
     qdd = m.mass_matrix.inv() * m.forcing
-    A_w = qdd.jacobian(m.qds).applyfunc(sp.simplify)
-    B_w = qdd.jacobian(m.inputs).applyfunc(sp.simplify)
-    residual = (qdd - A_w * sp.Matrix(m.qds) - B_w * sp.Matrix(m.inputs)).applyfunc(sp.simplify)
+
+    def simp(e):  # targeted: sin^2 + cos^2 sums, never a blind simplify (slow)
+        return sp.factor_terms(sp.trigsimp(sp.expand(e)))
+
+    A_w = qdd.jacobian(m.qds).applyfunc(simp)
+    B_w = qdd.jacobian(m.inputs).applyfunc(simp)
+    residual = (qdd - A_w * sp.Matrix(m.qds) - B_w * sp.Matrix(m.inputs)).applyfunc(simp)
     if residual != sp.zeros(*residual.shape) or A_w.free_symbols & set(m.states):
         raise ValueError("omni: M^{-1} F is not of the form A_w P' + B_w(phi) u")
     det = sp.trigsimp(sp.factor(sp.expand(B_w.det(method="berkowitz"))))
