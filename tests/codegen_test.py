@@ -167,8 +167,7 @@ def test_register_api_and_subset_generation(tmp_path):
         assert float(f([3, 4])) == 5.0
         assert (tmp_path / "test_extra_norm.c").is_file()
     finally:
-        registry._REGISTRY.pop("test_extra_norm", None)
-        registry.build.cache_clear()
+        registry.unregister("test_extra_norm")
     with pytest.raises(ValueError, match="C identifier"):
         registry.register("bad-name", build)
 
@@ -330,8 +329,7 @@ def test_regeneration_is_atomic(tmp_path):
         with pytest.raises(RuntimeError, match="half-way"):
             regenerate.regenerate(target)
     finally:
-        registry._REGISTRY.pop("zz_broken", None)
-        registry.build.cache_clear()
+        registry.unregister("zz_broken")
     after = {p.name: p.read_bytes() for p in target.iterdir() if p.is_file()}
     assert after == before
     assert [p.name for p in tmp_path.iterdir()] == ["generated"]  # no temp folders left

@@ -39,7 +39,6 @@ import importlib
 import importlib.util
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +53,7 @@ __all__ = [
     "PROVIDERS",
     "BASE_SOURCES",
     "register",
+    "unregister",
     "functions",
     "build",
     "source_modules",
@@ -161,6 +161,7 @@ class Spec:
 
 
 _REGISTRY: dict[str, Spec] = {}
+_BUILT: dict[str, Built] = {}  # build() results, per name
 
 
 def register(
@@ -196,7 +197,13 @@ def register(
         raise ValueError(f"function {name!r} is already registered by {_REGISTRY[name].provider}")
     provider = provider or getattr(builder, "__module__", None) or "unknown"
     _REGISTRY[name] = Spec(name, builder, provider, tuple(sources), doc)
-    build.cache_clear()
+    _BUILT.pop(name, None)
+
+
+def unregister(name: str) -> None:
+    """Remove ``name`` from the table (tests, interactive use); unknown names are ignored."""
+    _REGISTRY.pop(name, None)
+    _BUILT.pop(name, None)
 
 
 def _import_providers() -> None:
@@ -215,7 +222,6 @@ def functions() -> dict[str, Spec]:
     return {k: _REGISTRY[k] for k in sorted(_REGISTRY)}
 
 
-@cache
 def build(name: str) -> Built:
     """Build (once per process) the function called ``name``.
 
@@ -224,11 +230,14 @@ def build(name: str) -> Built:
     InputError
         For an unknown name.
     """
+    if name in _BUILT:
+        return _BUILT[name]
     specs = functions()
     if name not in specs:
         raise InputError(f"unknown generated function {name!r}")
     built = specs[name].builder()
     built.check(name)
+    _BUILT[name] = built
     return built
 
 
