@@ -342,6 +342,22 @@ def test_cli_exit_1_names_the_failed_condition(tmp_path, capsys, rotary_sector):
     assert "condition(s) fail" in cap.err
 
 
+def test_cli_json_with_disturbance_estimate(tmp_path, capsys, rotary_sector):
+    _, _, sb, g1 = rotary_sector
+    path = write_gains(tmp_path / "good.toml", "rotary", good_gains("rotary", sb.K2, g1))
+    argv = ["check-gains", "--system", "rotary", "--format", "json", "--uncertainty", "0.05",
+            "--disturbance", "0.01", "--samples", "50", "--gains", path]
+    assert main(argv) in (0, 1)
+    rep = json.loads(capsys.readouterr().out)
+    lev = rep["disturbance"]["levant"]
+    C = rep["disturbance"]["C"]
+    assert C > 0 and lev["recommended"]["W"] == pytest.approx(1.1 * C)
+    assert lev["recommended"]["lambda"] == pytest.approx(1.5 * math.sqrt(C))
+    assert {c["id"] for c in lev["conditions"]} == {"Levant.1", "Levant.2"}
+    assert rep["supertwisting"]["W_min"] == pytest.approx(28.5)  # lambda 3, delta 1
+    assert any("(37)" in a for a in rep["disturbance"]["per_model"]["rotary"]["assumptions"])
+
+
 @pytest.mark.parametrize("argv,needle", [
     (["--system", "bogus"], "unknown system"),
     (["--system", "rotary", "--params", "/nonexistent/params.toml"], "cannot read"),

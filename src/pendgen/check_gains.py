@@ -58,6 +58,7 @@ import argparse
 import json
 import math
 import sys
+from collections.abc import Mapping
 
 from .errors import InputError
 from .gains import load_gains
@@ -270,8 +271,8 @@ def check(system: str, params_source=None, gains_source=None, delta: float | Non
         "system": system,
         "params_source": params.source,
         "gains_source": str(gains_source) if gains_source is not None and not isinstance(
-            gains_source, dict) else ("<defaults with overrides>" if gains_source else
-                                      "<defaults>"),
+            gains_source, Mapping) else ("<defaults with overrides>" if gains_source else
+                                         "<defaults>"),
         "verdict": "fail" if failures else "pass",
         "failures": failures,
         "sector": sector_out,
@@ -327,7 +328,7 @@ def format_table(rep: dict) -> str:
             spr = e["spr"]
             L.append(f"    SPR: denominator Hurwitz (Routh) {spr['denominator_hurwitz']}; "
                      f"Re G1(jw) > 0 for all w (exact, real-root isolation) "
-                     f"{spr['re_positive']}; min Re G1(jw) = {spr['min_re_G1']:.6g} at w = "
+                     f"{spr['re_positive']}; min Re G1(jw) = {_fmt(spr['min_re_G1'])} at w = "
                      f"{_fmt(spr['w_at_min'])}")
             if spr["bad_frequencies"]:
                 bands = ", ".join(f"[{lo:.4g}, {hi:.4g}]" for lo, hi in spr["bad_frequencies"])
@@ -399,7 +400,7 @@ def run(args: argparse.Namespace) -> int:
                 disturbance=args.disturbance, disturbance_frequency=args.disturbance_frequency,
                 uncertainty=args.uncertainty, samples=args.samples)
     if args.format == "json":
-        sys.stdout.write(json.dumps(rep, indent=2) + "\n")
+        sys.stdout.write(json.dumps(rep, indent=2, allow_nan=False) + "\n")
     else:
         sys.stdout.write(format_table(rep) + "\n")
     if rep["failures"]:

@@ -855,7 +855,7 @@ class SPRResult:
             "re_positive": self.re_positive,
             "re_numerator_in_w2": [float(x) for x in self.re_numerator],
             "bad_frequencies": [list(map(float, iv_)) for iv_ in self.bad_frequencies],
-            "min_re_G1": self.min_re,
+            "min_re_G1": _num(self.min_re),
             "w_at_min": _num(self.w_at_min),
         }
 
