@@ -210,7 +210,7 @@ def supertwisting_condition(lam: float, W: float, delta: float) -> Supertwisting
 
     Examples
     --------
-    >>> r = supertwisting_condition(3.0, 20.0, 1.0)
+    >>> r = supertwisting_condition(3.0, 30.0, 1.0)
     >>> r.holds, round(r.W_min, 3)
     (True, 28.5)
     """
