@@ -165,7 +165,8 @@ def sample(symbols, n: int = 32, seed: str = "") -> dict[sp.Symbol, np.ndarray]:
 
 
 def evaluate(expr, values: dict[sp.Symbol, np.ndarray]) -> np.ndarray:
-    """``expr`` (scalar) at the sampled points, as a float array (complex parts dropped)."""
+    """``expr`` (scalar) at the sampled points, as a complex array (a logarithm of a
+    negative number stays complex, so it cannot pass for a real value)."""
     expr = sp.sympify(expr)
     syms = sorted(expr.free_symbols, key=lambda s: s.name)
     missing = [s for s in syms if s not in values]
@@ -175,7 +176,7 @@ def evaluate(expr, values: dict[sp.Symbol, np.ndarray]) -> np.ndarray:
     n = len(next(iter(values.values()))) if values else 1
     with np.errstate(all="ignore"):
         val = np.asarray(f(*[values[s] for s in syms]), dtype=complex)
-    return np.real_if_close(np.broadcast_to(val, (n,)), tol=1e6).real.astype(float)
+    return np.broadcast_to(val, (n,))
 
 
 def max_error(p, d, seed: str = "", n: int = 32) -> tuple[float, float]:
@@ -224,13 +225,27 @@ def coefficients(expr, gens) -> dict[sp.Expr, sp.Expr]:
     return out
 
 
-def tidy(expr, budget: int = 120) -> sp.Expr:
-    """A readable form for display (never used to decide anything)."""
+def _multiple_angles(e) -> bool:
+    return any(not f.args[0].is_Symbol for f in e.atoms(sp.sin, sp.cos, sp.tan))
+
+
+def tidy(expr, budget: int = 60) -> sp.Expr:
+    """A readable form for display (never used to decide anything).
+
+    ``cancel`` then ``factor``; ``trigsimp`` only when it shortens the expression without
+    introducing multiple angles (the paper writes ``sin(beta) cos(beta)``, not
+    ``sin(2 beta)/2``).
+    """
     expr = sp.sympify(expr)
     try:
         e = sp.cancel(sp.together(expr))
         if sp.count_ops(e) <= budget:
-            e = sp.factor_terms(sp.trigsimp(sp.factor(e)))
+            e = sp.factor_terms(sp.factor(e))
+            t = sp.factor_terms(sp.trigsimp(e))
+            if sp.count_ops(t) < sp.count_ops(e) and (
+                _multiple_angles(e) or not _multiple_angles(t)
+            ):
+                e = t
         else:
             e = sp.factor_terms(e)
         return e

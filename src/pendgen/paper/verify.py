@@ -313,7 +313,7 @@ def _compare(entry: PrintedEquation, pu, p, d, rep: dict, seed: str, terms: bool
             if common is not None:
                 commons.add(common)
         else:
-            corrects.append(pue if entry.kind != "equation" else pue)
+            corrects.append(pue)
     numeric_ok = np.isfinite(err_all) and err_all <= _tol(worst_scale)
     if sym_all is True and numeric_ok:
         status, how = "match", "symbolic (confirmed numerically)"
@@ -341,24 +341,30 @@ def _compare(entry: PrintedEquation, pu, p, d, rep: dict, seed: str, terms: bool
 def _term_diff(entry, where, pu, p, d, rep, seed):
     """Monomials whose coefficients differ, and the correct form in the printed notation."""
     num_u, den_u = sp.fraction(sp.together(pu))
+    if den_u.is_Number:
+        num_u, den_u = pu, sp.Integer(1)
     if den_u != 1:
         D = den_u.xreplace(rep)
         pN, dN = num_u.xreplace(rep), d * D
         common = den_u
     else:
         pN, dN, common = p, d, None
+    # one fraction each (sin, cos as generators): numerator polynomial over a small factor
+    pN, dN = sp.cancel(sp.together(pN)), sp.cancel(sp.together(dN))
     gens = generators(pN, dN)
     cP, cD = coefficients(pN, gens), coefficients(dN, gens)
     terms, diffs = [], []
     for mono in sorted(set(cP) | set(cD), key=sp.default_sort_key):
         a, b = cP.get(mono, sp.Integer(0)), cD.get(mono, sp.Integer(0))
-        err, scale = max_error(a, b, seed=seed + str(mono))
-        if err <= _tol(scale):
+        same = is_zero(a - b)
+        if same is None:
+            err, scale = max_error(a, b, seed=seed + str(mono))
+            same = err <= _tol(scale)
+        if same:
             continue
         diff = tidy(a - b)
         diffs.append((mono, diff))
-        ta, tb = tidy(a), tidy(b)
-        terms.append(Term(where, mono, _shorten(ta), _shorten(tb), diff))
+        terms.append(Term(where, mono, _shorten(tidy(a)), _shorten(tidy(b)), diff))
     refsyms = set(entry.refs)
     parts = sp.Add.make_args(num_u)
     keep = [t for t in parts if t.free_symbols & refsyms]
@@ -367,11 +373,22 @@ def _term_diff(entry, where, pu, p, d, rep, seed):
     cplain = coefficients(plain, gens)
     plain = sp.Add(*[tidy(c) * m for m, c in cplain.items() if c != 0])
     corr_num = sp.Add(*keep) + plain
-    correct = corr_num if den_u == 1 else sp.Mul(sp.Pow(den_u, -1), corr_num, evaluate=False)
+    if den_u == 1:
+        correct = corr_num
+    elif den_u.free_symbols & refsyms:
+        correct = sp.Mul(sp.Pow(den_u, -1), corr_num, evaluate=False)
+    else:
+        correct = corr_num / den_u
+        if not refsyms:
+            correct = tidy(correct)
     # the correct form must be the derived value: check it, else fall back to the derived
-    err, scale = max_error(correct.xreplace(rep) if rep else correct, d, seed=seed + "c")
-    if not (err <= 1e-7 * (1 + scale)):
-        correct = tidy(d)
+    ok = is_zero((correct.xreplace(rep) if rep else correct) - d)
+    if ok is None:
+        err, scale = max_error(correct.xreplace(rep) if rep else correct, d, seed=seed + "c")
+        ok = err <= 1e-7 * (1 + scale)
+    plain_d = tidy(d)
+    if not ok or sp.count_ops(plain_d) < sp.count_ops(correct):
+        correct = plain_d  # shorter written out than in the printed notation
     if entry.kind == "equation":
         correct = _as_equation(correct)
     return terms, correct, common
@@ -545,7 +562,7 @@ def _short(status, text, width: int = 70) -> str:
 
 
 def compare(entry: PrintedEquation, entries: dict | None = None, engine: Engine | None = None,
-            consistency: bool = True, diagnose: bool = True) -> Result:
+            consistency: bool = True, diagnose: bool = True, details: bool = True) -> Result:
     """The verdict on ``entry``: its printed form against the engine's counterpart.
 
     Parameters
@@ -561,6 +578,9 @@ def compare(entry: PrintedEquation, entries: dict | None = None, engine: Engine 
     diagnose : bool
         For a mismatch, try simple repairs (n = 1, an inverted mass matrix, swapped
         inertias) and report those that make it match.
+    details : bool
+        Compute the differing terms and the correct form of a mismatch; ``False`` gives
+        only the verdict (and implies no consistency and no diagnosis).
 
     Returns
     -------
@@ -575,7 +595,9 @@ def compare(entry: PrintedEquation, entries: dict | None = None, engine: Engine 
     pu = _value(entry)
     p = pu.xreplace(rep) if rep else pu
     d = engine.counterpart(entry.id)
-    chk = _compare(entry, pu, p, d, rep, seed)
+    if not details:
+        consistency = diagnose = False
+    chk = _compare(entry, pu, p, d, rep, seed, terms=details)
     res = Result(entry=entry, status=chk.status, max_abs_error=chk.max_abs_error,
                  derived_expr=sp.Eq(d, 0, evaluate=False) if entry.kind == "equation" else d,
                  check=chk)
@@ -756,11 +778,11 @@ def _md_entry(r: Result) -> list[str]:
         common = r.check.common
         head = ("Differing terms" + (f" (numerators over ${_tex(common)}$)" if common is not None
                                      else "") + ":")
-        out += [head, "", "| where | term | printed coefficient | correct coefficient |",
-                "| --- | --- | --- | --- |"]
+        out += [head, "", "| where | term | printed coefficient | correct coefficient | "
+                "printed - correct |", "| --- | --- | --- | --- | --- |"]
         for t in r.check.terms:
             out.append(f"| {t.where or '-'} | ${_tex(t.monomial)}$ | ${_tex(t.printed)}$ | "
-                       f"${_tex(t.derived)}$ |")
+                       f"${_tex(t.derived)}$ | ${_tex(t.difference)}$ |")
         out.append("")
     if r.diagnostics:
         out += ["Diagnosis: " + "; ".join(r.diagnostics) + ".", ""]
@@ -792,7 +814,12 @@ def _latex(results: list[Result]) -> str:
     out += [rf"\item {_latex_text(c)}" for c in CONVENTIONS]
     out += [r"\end{itemize}", r"\subsection*{Contradictions in the text}", r"\begin{itemize}"]
     out += [rf"\item {_latex_text(c)}" for c in CONTRADICTIONS]
-    out += [r"\end{itemize}", r"\subsection*{Corrections}"]
+    out += [r"\end{itemize}", r"\subsection*{All entries}", r"\begin{tabular}{llll}",
+            r"\hline", r"equation & section & status & max.\ abs.\ error \\", r"\hline"]
+    for r in results:
+        out.append(f"({r.id}) & {r.entry.section} & {r.status} & "
+                   f"{_fmt_err(r.max_abs_error)} \\\\")
+    out += [r"\hline", r"\end{tabular}", r"\subsection*{Corrections}"]
     for r in results:
         if r.status != "mismatch" or r.claim is not None:
             continue
@@ -808,7 +835,7 @@ def _latex(results: list[Result]) -> str:
             for t in r.check.terms:
                 where = f"{t.where}: " if t.where else ""
                 out.append(rf"\item {where}${_tex(t.monomial)}$: ${_tex(t.printed)}$ $\to$ "
-                           rf"${_tex(t.derived)}$")
+                           rf"${_tex(t.derived)}$ (difference ${_tex(t.difference)}$)")
             out.append(r"\end{itemize}")
         extra = list(r.diagnostics)
         if r.consistency is not None:
