@@ -486,6 +486,15 @@ def _sta_goals() -> list[_claims.Goal]:
     return goals
 
 
+def _sta_exact_bound() -> sp.Expr:
+    """The W above which det(-Q(delta)) > 0 (it is affine in W): the exact requirement of the
+    Lyapunov function, to compare with the printed (40)."""
+    W = CLAIM_SYMBOLS["W"]
+    det = next(g.expr for g in _sta_goals() if g.label == "det(-Q(r=+delta)) > 0")
+    c1, c0 = sp.diff(det, W), det.subs(W, 0)
+    return sp.factor(-c0 / c1)
+
+
 def _claim_goals(eid: str, engine: Engine, entries: dict) -> tuple[list, list, list]:
     """(goals, standing assumptions, reverse implications) of claim ``eid``."""
     K2, g1 = CLAIM_SYMBOLS["K2"], CLAIM_SYMBOLS["g1"]
@@ -548,8 +557,8 @@ def _check_claim(entry: PrintedEquation, engine: Engine, entries: dict) -> Resul
         parts.append(f"no counterexample in {chk.samples} samples; certificate for "
                      f"{len(chk.certified)} of {len(chk.certified) + len(chk.uncertified)} goals")
     if entry.id == "40" and status == "match":
-        parts.append("(40) is sufficient but conservative for this P: negative definiteness "
-                     "needs only W > lam delta^2 / (8 (lam - 2 delta))")
+        parts.append(f"for comparison, negative definiteness at r = +delta needs only "
+                     f"W > {_sta_exact_bound()} (for lam > 2 delta)")
     note = "; ".join(parts)
     return Result(entry=entry, status=status, max_abs_error=float(chk.violation),
                   derived_expr=None, claim=chk, goals=goals, note=note,
@@ -557,7 +566,7 @@ def _check_claim(entry: PrintedEquation, engine: Engine, entries: dict) -> Resul
 
 
 # -- one entry ----------------------------------------------------------------------------------
-def _short(status, text, width: int = 70) -> str:
+def _short(status, text, width: int = 88) -> str:
     return text if len(text) <= width else text[: width - 3] + "..."
 
 
