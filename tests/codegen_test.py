@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gzip
 import json
 import shutil
 from concurrent.futures import ThreadPoolExecutor
@@ -163,7 +164,8 @@ def test_register_api_and_subset_generation(tmp_path):
         entry = manifest["functions"]["test_extra_norm"]
         assert entry["inputs"] == {"x": ["a", "b"]} and entry["outputs"] == {"r": ["r"]}
         assert f"{__name__}" in entry["derivation"]["sources"]
-        f = ca.Function.load(str(tmp_path / "test_extra_norm.casadi"))
+        blob = gzip.decompress((tmp_path / "test_extra_norm.casadi.gz").read_bytes())
+        f = ca.Function.deserialize(blob.decode())
         assert float(f([3, 4])) == 5.0
         assert (tmp_path / "test_extra_norm.c").is_file()
     finally:

@@ -153,7 +153,7 @@ def test_truncated_c_file_is_an_artifact_error(generated_copy):
 
 
 def test_missing_serialized_file_without_compiler(generated_copy, monkeypatch):
-    (generated_copy / "rotary_ode.casadi").unlink()
+    (generated_copy / "rotary_ode.casadi.gz").unlink()
     monkeypatch.setenv("PENDGEN_NO_COMPILE", "1")
     with pytest.raises(ArtifactError, match=r"rotary_ode\.casadi.*make regenerate"):
         pendgen.load("rotary_ode")

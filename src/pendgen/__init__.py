@@ -19,6 +19,8 @@ _LAZY: dict[str, str] = {
     "list_functions": "pendgen.loader",
     "signature": "pendgen.loader",
     "as_nlsys": "pendgen.interop",
+    "simulate": "pendgen.simulation",
+    "simulate_batch": "pendgen.simulation",
 }
 
 __all__ = ["__version__", *_LAZY]

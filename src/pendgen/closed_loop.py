@@ -125,73 +125,59 @@ def layout(system: str) -> LoopLayout:
     )
 
 
+def _model_function(name: str) -> ca.Function:
+    """A generated model function (``<model>_ode``, ``omni_inverse``) from the registry."""
+    from .codegen.registry import build
+
+    return build(name).function
+
+
 @cache
 def plant_function(system: str) -> ca.Function:
-    """``<system>_plant_ode(x, u, p) -> xdot``: the full plant plus the three wheel angles.
+    """``<system>_loop_plant(x, u, p) -> xdot``: the full plant plus the three wheel angles.
 
-    ``x = [q, q_dot, theta1..3]``, ``u`` the motor voltages. Accelerations come from a
-    numeric linear solve of ``M(q) q'' = F`` (never a symbolic inverse).
+    ``x = [q, q_dot, theta1..3]``, ``u`` the motor voltages. ``[q', q'']`` is the generated
+    ``<plant>_ode`` (a numeric solve of ``M(q) q'' = F``); the wheel rates are the derived
+    rolling constraint (2).
     """
     plant = get_model(PLANT_MODEL[system])
     n = len(plant.q)
-    x = ca.SX.sym("x", 2 * n + 3)
-    u = ca.SX.sym("u", len(plant.inputs))
-    p = ca.SX.sym("p", len(plant.params))
-    table = {s: x[i] for i, s in enumerate(plant.states)}
-    table.update({s: u[i] for i, s in enumerate(plant.inputs)})
-    table.update({s: p[i] for i, s in enumerate(plant.params)})
+    # The generated ODE is an MX function (it holds a linear solver): build on MX.
+    x = ca.MX.sym("x", 2 * n + 3)
+    u = ca.MX.sym("u", len(plant.inputs))
+    p = ca.MX.sym("p", len(plant.params))
+    ode = _model_function(f"{PLANT_MODEL[system].replace('-', '_')}_ode")
+    xs = ca.SX.sym("x", 2 * n)
+    ps = ca.SX.sym("p", len(plant.params))
+    table = {s: xs[i] for i, s in enumerate(plant.states)}
+    table.update({s: ps[i] for i, s in enumerate(plant.params)})
     tr = Translator(table)
-    M = ca.SX(n, n)
-    for i in range(n):
-        for j in range(n):
-            M[i, j] = tr(plant.mass_matrix[i, j])
-    F = ca.vertcat(*[tr(e) for e in plant.forcing])
-    qdd = ca.solve(M, F)
     speeds = [tr(sp.expand(to_plain(w, plant.q))) for w in plant.extra["wheel_speeds"]]
-    xdot = ca.vertcat(x[n : 2 * n], qdd, *speeds)
-    return ca.Function(f"{system}_plant_ode", [x, u, p], [xdot], ["x", "u", "p"], ["xdot"])
-
-
-@cache
-def _omni_maps():
-    """Symbolic forward map pieces of (6) from the derived omni model: ``A_w``, ``B_w``."""
-    omni = get_model("omni")
-    qdd = omni.mass_matrix.LUsolve(omni.forcing)
-    A = qdd.jacobian(omni.qds).applyfunc(sp.simplify)
-    B = qdd.jacobian(omni.inputs).applyfunc(sp.simplify)
-    return omni, A, B
+    wheel_rates = ca.Function("wheel_rates", [xs, ps], [ca.vertcat(*speeds)])
+    xdot = ca.vertcat(ode(x[: 2 * n], u, p), wheel_rates(x[: 2 * n], p))
+    return ca.Function(f"{system}_loop_plant", [x, u, p], [xdot], ["x", "u", "p"], ["xdot"])
 
 
 @cache
 def inverse_map_function(system: str) -> ca.Function:
     """``<system>_inverse_map(y, w, p) -> u``: desired ``[Fx, Fy, tau]`` -> motor voltages.
 
-    ``u = B_w(phi)^{-1} (w ./ [Mt, Mt, ICzz] - A_w P_dot)`` with ``A_w``, ``B_w`` from the
-    derived omni model (6); ``Mt``, ``ICzz`` cancel, so the wheels deliver exactly ``w``
-    with the nominal motor constants. Saturation is not applied here.
+    The generated ``omni_inverse`` (the correct (23), derived from the omni model) with the
+    robot-with-pendulum ``Mt = M + m`` and ``ICzz`` of :mod:`pendgen.params`; both cancel,
+    so the wheels deliver exactly ``w`` with the nominal motor constants. No saturation here.
     """
     plant = get_model(PLANT_MODEL[system])
-    omni, A, B = _omni_maps()
+    omni = get_model("omni")
     y = ca.SX.sym("y", len(plant.states))
     w = ca.SX.sym("w", 3)
     p = ca.SX.sym("p", len(plant.params))
     P = {str(s): p[i] for i, s in enumerate(plant.params)}
     Y = {str(s): y[i] for i, s in enumerate(plant.states)}
-    Mt = P["M"] + P["m"]
-    ICzz = P["Iczz"] + P["Ipzz"] + P["m"] * (P["Rc"] ** 2 if "Rc" in P else 0)
-    table = {s: Y[str(s)] for s in omni.states}
-    table.update({s: P[str(s)] for s in omni.params if str(s) in P})
-    table.update({sp.Symbol("Mt", positive=True): Mt, sp.Symbol("ICzz", positive=True): ICzz})
-    tr = Translator(table)
-    An = ca.SX(3, 3)
-    Bn = ca.SX(3, 3)
-    for i in range(3):
-        for j in range(3):
-            An[i, j] = tr(A[i, j])
-            Bn[i, j] = tr(B[i, j])
-    Pdot = ca.vertcat(Y["x_dot"], Y["y_dot"], Y["phi_dot"])
-    acc = w / ca.vertcat(Mt, Mt, ICzz) - An @ Pdot
-    u = ca.solve(Bn, acc)
+    P["Mt"] = P["M"] + P["m"]
+    P["ICzz"] = P["Iczz"] + P["Ipzz"] + P["m"] * (P["Rc"] ** 2 if "Rc" in P else 0)
+    x_omni = ca.vertcat(*[Y[n] for n in omni.state_names])
+    p_omni = ca.vertcat(*[P[n] for n in omni.param_names])
+    u = _model_function("omni_inverse")(x_omni, w, p_omni)
     return ca.Function(f"{system}_inverse_map", [y, w, p], [u], ["y", "w", "p"], ["u"])
 
 

@@ -4,7 +4,8 @@
 hashes, and the hash of the derivation sources when those are present), compiles the
 function's C once per user into a cache keyed by the C file's hash, and returns
 ``casadi.external(name, so)``. Without a C compiler it returns the serialized function
-(``casadi.Function.load``, run by CasADi's virtual machine) and warns once per function.
+(``casadi.Function.deserialize`` of the gzipped ``.casadi.gz``, run by CasADi's virtual
+machine) and warns once per function.
 
 Environment
 -----------
@@ -22,6 +23,7 @@ Environment
 from __future__ import annotations
 
 import difflib
+import gzip
 import hashlib
 import json
 import os
@@ -42,6 +44,7 @@ __all__ = [
     "load",
     "list_functions",
     "signature",
+    "expand_entries",
     "generated_dir",
     "cache_dir",
     "compiler",
@@ -53,7 +56,8 @@ __all__ = [
 ]
 
 # Portable optimization: no -march=native, so a cache on a shared home stays valid.
-CFLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-shared", "-std=c99")
+# -pthread: the batched loops are CasADi thread maps, generated with POSIX threads.
+CFLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-shared", "-std=c99", "-pthread")
 LIBS: tuple[str, ...] = ("-lm",)
 _REGENERATE = "run `make regenerate` (pendgen regenerate)"
 
@@ -171,9 +175,17 @@ def signature(name: str) -> dict[str, dict[str, list[str]]]:
     """
     e = _entry(name, read_manifest())
     return {
-        "inputs": {k: list(v) for k, v in e["inputs"].items()},
-        "outputs": {k: list(v) for k, v in e["outputs"].items()},
+        "inputs": {k: expand_entries(v) for k, v in e["inputs"].items()},
+        "outputs": {k: expand_entries(v) for k, v in e["outputs"].items()},
     }
+
+
+def expand_entries(v: list | dict) -> list[str]:
+    """A manifest port's entry names: a list, or ``{"rows", "cols"}`` for a large matrix
+    (expanded to ``"row,col"`` in column-major order)."""
+    if isinstance(v, dict):
+        return [f"{r},{c}" for c in v["cols"] for r in v["rows"]]
+    return list(v)
 
 
 # -- verification -------------------------------------------------------------------------
@@ -293,10 +305,10 @@ def compile_function(name: str, cc: str | None = None) -> Path:
 
 
 def _vm(name: str, directory: Path, entry: dict) -> ca.Function:
-    path, _ = _file(directory, entry, "casadi")
+    path, data = _file(directory, entry, "casadi")
     try:
-        f = ca.Function.load(str(path))
-    except RuntimeError as exc:
+        f = ca.Function.deserialize(gzip.decompress(data).decode())
+    except (OSError, EOFError, UnicodeDecodeError, RuntimeError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else "?"
         raise ArtifactError(f"{path} cannot be deserialized ({first}); {_REGENERATE}") from None
     stats["vm"] += 1

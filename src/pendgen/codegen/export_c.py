@@ -50,7 +50,10 @@ def _describe(name: str, entries: list[str], shape: list[int]) -> str:
 
 def main_c(name: str, entry: dict) -> str:
     """The source of ``main.c`` for function ``name`` with manifest entry ``entry``."""
-    ins, outs = entry["inputs"], entry["outputs"]
+    from ..loader import expand_entries
+
+    ins = {k: expand_entries(v) for k, v in entry["inputs"].items()}
+    outs = {k: expand_entries(v) for k, v in entry["outputs"].items()}
     n_in = sum(len(v) for v in ins.values())
     n_out = sum(len(v) for v in outs.values())
     usage = [f"usage: {name} [{n_in} numbers | < file]", "inputs, in this order:"]
@@ -181,6 +184,8 @@ def _readme(name: str, entry: dict, manifest: dict) -> str:
     ]
     for kind in ("inputs", "outputs"):
         for k, v in entry[kind].items():
+            if isinstance(v, dict):  # a large matrix: rows x cols
+                v = [f"rows {' '.join(v['rows'])}; columns {v['cols'][0]}..{v['cols'][-1]}"]
             shape = "x".join(map(str, entry["shapes"][k]))
             lines.append(f"- {kind[:-1]} `{k}` [{shape}]: {', '.join(v)}")
     lines += [

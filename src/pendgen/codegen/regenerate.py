@@ -4,8 +4,8 @@ For every function of :func:`pendgen.codegen.registry.functions` this writes
 
 * ``<name>.c`` and ``<name>.h``: CasADi's C code generator, one file pair per function
   (``with_header``, ``casadi_real = double``, no memory objects); self-contained C99;
-* ``<name>.casadi``: the serialized function (``Function.save``), which CasADi's virtual
-  machine runs where no C compiler exists;
+* ``<name>.casadi.gz``: the serialized function (``Function.serialize``, gzip), which
+  CasADi's virtual machine runs where no C compiler exists;
 
 and ``manifest.json``: per function its inputs and outputs with the ordered names of their
 entries, shapes, the sha256 of each file, and the hash of the sources it was derived from;
@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import filecmp
+import gzip
 import hashlib
 import json
 import os
@@ -100,19 +101,33 @@ def _emit(built: registry.Built, name: str, out: Path) -> dict[str, str]:
     cg = ca.CodeGenerator(f"{name}.c", dict(CODEGEN_OPTIONS))
     cg.add(built.function)
     cg.generate(str(out) + os.sep)
-    built.function.save(str(out / f"{name}.casadi"))
+    # The serialized form, gzip-compressed with a fixed header (mtime 0) so that it is
+    # byte-reproducible: CasADi's text serialization of a 1000-step loop is 2 MB of highly
+    # repetitive text (50 kB compressed).
+    data = built.function.serialize().encode()
+    (out / f"{name}.casadi.gz").write_bytes(gzip.compress(data, compresslevel=9, mtime=0))
     files = {}
-    for ext in ("c", "h", "casadi"):
+    for ext in ("c", "h", "casadi.gz"):
         path = out / f"{name}.{ext}"
         if not path.is_file():
             raise RuntimeError(f"CasADi did not write {path.name}")
-        files[ext] = path.name
+        files[ext.removesuffix(".gz")] = path.name
     return files
 
 
+# Above this many entries a matrix port is stored as {"rows": [...], "cols": [...]} (the
+# loader expands it): a 1000-sample trajectory would otherwise list 30,000 names.
+COMPACT_ABOVE = 2000
+
+
 def _port_json(ports: list[registry.Port]) -> tuple[dict, dict]:
+    def entries(p: registry.Port):
+        if p.rows is not None and len(p.entries) > COMPACT_ABOVE:
+            return {"rows": list(p.rows), "cols": list(p.cols)}
+        return list(p.entries)
+
     return (
-        {p.name: list(p.entries) for p in ports},
+        {p.name: entries(p) for p in ports},
         {p.name: list(p.shape) for p in ports},
     )
 

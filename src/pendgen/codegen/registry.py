@@ -96,6 +96,8 @@ class Port:
     name: str
     entries: tuple[str, ...]
     shape: tuple[int, int] | None = None
+    rows: tuple[str, ...] | None = None  # set by :meth:`matrix`: the manifest may then
+    cols: tuple[str, ...] | None = None  # store rows x cols instead of every entry
 
     def __post_init__(self):
         object.__setattr__(self, "entries", tuple(self.entries))
@@ -108,7 +110,7 @@ class Port:
     def matrix(cls, name: str, rows: Sequence[str], cols: Sequence[str]) -> Port:
         """A matrix port; entry ``(i, j)`` is named ``"row_i,col_j"``, column-major."""
         entries = [f"{r},{c}" for c in cols for r in rows]
-        return cls(name, entries, (len(rows), len(cols)))
+        return cls(name, entries, (len(rows), len(cols)), tuple(rows), tuple(cols))
 
 
 @dataclass
