@@ -31,10 +31,10 @@ const casadi_int* rotary_loop_plant_sparsity_in(casadi_int i);
 const casadi_int* rotary_loop_plant_sparsity_out(casadi_int i);
 int rotary_loop_plant_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int rotary_loop_plant_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define rotary_loop_plant_SZ_ARG 9
-#define rotary_loop_plant_SZ_RES 4
+#define rotary_loop_plant_SZ_ARG 3
+#define rotary_loop_plant_SZ_RES 1
 #define rotary_loop_plant_SZ_IW 0
-#define rotary_loop_plant_SZ_W 94
+#define rotary_loop_plant_SZ_W 0
 void rotary_loop_plant_casadi_version(int* major, int* minor, int* patch);
 int rotary_loop_plant_casadi_int_size(void);
 int rotary_loop_plant_casadi_real_size(void);

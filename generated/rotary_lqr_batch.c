@@ -37,9 +37,6 @@ extern "C" {
 #define casadi_f10 CASADI_PREFIX(f10)
 #define casadi_f11 CASADI_PREFIX(f11)
 #define casadi_f12 CASADI_PREFIX(f12)
-#define casadi_f13 CASADI_PREFIX(f13)
-#define casadi_f14 CASADI_PREFIX(f14)
-#define casadi_f15 CASADI_PREFIX(f15)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -61,9 +58,6 @@ extern "C" {
 #define casadi_qr_trs CASADI_PREFIX(qr_trs)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
-#define casadi_s10 CASADI_PREFIX(s10)
-#define casadi_s11 CASADI_PREFIX(s11)
-#define casadi_s12 CASADI_PREFIX(s12)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
@@ -71,7 +65,6 @@ extern "C" {
 #define casadi_s6 CASADI_PREFIX(s6)
 #define casadi_s7 CASADI_PREFIX(s7)
 #define casadi_s8 CASADI_PREFIX(s8)
-#define casadi_s9 CASADI_PREFIX(s9)
 #define casadi_scal CASADI_PREFIX(scal)
 #define casadi_sq CASADI_PREFIX(sq)
 #define casadi_thread_worker0 CASADI_PREFIX(thread_worker0)
@@ -519,34 +512,21 @@ CASADI_SYMBOL_EXPORT int rotary_lqr_batch_casadi_int_size(void) { return (int) s
 CASADI_SYMBOL_EXPORT int rotary_lqr_batch_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 CASADI_SYMBOL_EXPORT int rotary_lqr_batch_thread_type(void) { return CASADI_THREAD_TYPE; }
 
-static const casadi_int casadi_s0[4] = {0, 1, 2, 3};
-static const casadi_int casadi_s1[23] = 
-  {4, 4, 0, 4, 8, 12, 16, 0,
-  1, 2, 3, 0, 1, 2, 3, 0,
-  1, 2, 3, 0, 1, 2, 3};
-static const casadi_int casadi_s2[17] = 
-  {4, 4, 0, 4, 7, 9, 10, 0,
-  1, 2, 3, 1, 2, 3, 2, 3,
-  3};
-static const casadi_int casadi_s3[17] = 
-  {4, 4, 0, 1, 3, 6, 10, 0,
-  0, 1, 0, 1, 2, 0, 1, 2,
-  3};
-static const casadi_int casadi_s4[3] = {0, 1, 2};
-static const casadi_int casadi_s5[15] = 
+static const casadi_int casadi_s0[3] = {0, 1, 2};
+static const casadi_int casadi_s1[15] = 
   {3, 3, 0, 3, 6, 9, 0, 1,
   2, 0, 1, 2, 0, 1, 2};
-static const casadi_int casadi_s6[12] = 
+static const casadi_int casadi_s2[12] = 
   {3, 3, 0, 3, 5, 6, 0, 1,
   2, 1, 2, 2};
-static const casadi_int casadi_s7[12] = 
+static const casadi_int casadi_s3[12] = 
   {3, 3, 0, 1, 3, 6, 0, 0,
   1, 0, 1, 2};
-static const casadi_int casadi_s8[3] = {45, 64, 1};
-static const casadi_int casadi_s9[3] = {15, 64, 1};
-static const casadi_int casadi_s10[3] = {15, 1, 1};
-static const casadi_int casadi_s11[3] = {9, 1, 1};
-static const casadi_int casadi_s12[3] = {11, 1, 1};
+static const casadi_int casadi_s4[3] = {45, 64, 1};
+static const casadi_int casadi_s5[3] = {15, 64, 1};
+static const casadi_int casadi_s6[3] = {15, 1, 1};
+static const casadi_int casadi_s7[3] = {9, 1, 1};
+static const casadi_int casadi_s8[3] = {11, 1, 1};
 
 static const casadi_real casadi_zeros[2880] = 
   {0.};
@@ -748,387 +728,455 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-/* rotary_plant_ode_mass_forcing:(x[8],u[3],p[14])->(M[4x4],F[4]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+/* rotary_loop_plant:(x[11],u[3],p[14])->(xdot[11]) */
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
-  casadi_real a36, a37;
-  a00=arg[2]? arg[2][1] : 0;
-  a01=arg[2]? arg[2][2] : 0;
-  a00=(a00+a01);
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
+  casadi_real a60;
+  a00=arg[0]? arg[0][4] : 0;
   if (res[0]!=0) res[0][0]=a00;
-  a02=0.;
-  if (res[0]!=0) res[0][1]=a02;
-  a03=arg[2]? arg[2][4] : 0;
-  a04=arg[0]? arg[0][2] : 0;
-  a05=sin(a04);
-  a06=(a03*a05);
-  a07=arg[2]? arg[2][3] : 0;
-  a04=cos(a04);
-  a08=(a07*a04);
-  a09=arg[0]? arg[0][3] : 0;
-  a10=sin(a09);
-  a08=(a08*a10);
-  a06=(a06+a08);
-  a06=(a01*a06);
-  a06=(-a06);
-  if (res[0]!=0) res[0][2]=a06;
-  a08=(a07*a01);
-  a09=cos(a09);
-  a11=(a08*a09);
-  a12=(a11*a05);
-  a12=(-a12);
-  if (res[0]!=0) res[0][3]=a12;
-  if (res[0]!=0) res[0][4]=a02;
-  if (res[0]!=0) res[0][5]=a00;
-  a00=(a03*a04);
-  a02=(a07*a10);
-  a02=(a02*a05);
-  a00=(a00-a02);
-  a00=(a01*a00);
-  if (res[0]!=0) res[0][6]=a00;
-  a11=(a11*a04);
-  if (res[0]!=0) res[0][7]=a11;
-  if (res[0]!=0) res[0][8]=a06;
-  if (res[0]!=0) res[0][9]=a00;
-  a00=arg[2]? arg[2][8] : 0;
-  a06=arg[2]? arg[2][6] : 0;
-  a02=casadi_sq(a10);
-  a13=(a06*a02);
-  a00=(a00+a13);
-  a13=arg[2]? arg[2][7] : 0;
-  a14=casadi_sq(a09);
-  a14=(a13*a14);
-  a00=(a00+a14);
-  a14=casadi_sq(a03);
-  a14=(a01*a14);
-  a00=(a00+a14);
-  a14=casadi_sq(a07);
-  a15=(a01*a14);
-  a02=(a15*a02);
-  a00=(a00+a02);
-  if (res[0]!=0) res[0][10]=a00;
-  a00=(a03*a07);
-  a00=(a00*a01);
-  a02=(a00*a09);
-  if (res[0]!=0) res[0][11]=a02;
-  if (res[0]!=0) res[0][12]=a12;
-  if (res[0]!=0) res[0][13]=a11;
-  if (res[0]!=0) res[0][14]=a02;
-  a02=arg[2]? arg[2][5] : 0;
-  a02=(a02+a15);
-  if (res[0]!=0) res[0][15]=a02;
-  a03=(a03*a01);
+  a01=arg[0]? arg[0][5] : 0;
+  if (res[0]!=0) res[0][1]=a01;
   a02=arg[0]? arg[0][6] : 0;
-  a15=casadi_sq(a02);
-  a03=(a03*a15);
-  a11=(a03*a04);
-  a12=arg[0]? arg[0][7] : 0;
-  a16=casadi_sq(a12);
-  a17=(a08*a16);
-  a18=(a17*a10);
-  a18=(a18*a05);
-  a11=(a11-a18);
-  a08=(a08*a15);
-  a18=(a08*a10);
-  a18=(a18*a05);
-  a11=(a11-a18);
-  a18=arg[1]? arg[1][0] : 0;
-  a19=arg[2]? arg[2][11] : 0;
-  a18=(a18*a19);
-  a20=arg[2]? arg[2][13] : 0;
-  a21=(a18*a20);
-  a22=(a21*a04);
-  a23=arg[2]? arg[2][12] : 0;
-  a24=arg[2]? arg[2][10] : 0;
-  a25=(a23*a24);
-  a22=(a22/a25);
-  a11=(a11+a22);
-  a22=(2.*a12);
-  a22=(a22*a02);
-  a26=(a22*a07);
-  a26=(a26*a01);
-  a26=(a26*a09);
-  a27=(a26*a04);
-  a11=(a11+a27);
-  a27=-1.5000000000000000e+00;
-  a28=arg[0]? arg[0][4] : 0;
-  a28=(a27*a28);
-  a29=casadi_sq(a19);
-  a28=(a28*a29);
-  a30=casadi_sq(a20);
-  a28=(a28*a30);
-  a31=casadi_sq(a04);
-  a32=(a28*a31);
-  a24=casadi_sq(a24);
-  a23=(a23*a24);
-  a32=(a32/a23);
-  a11=(a11+a32);
-  a32=casadi_sq(a05);
-  a28=(a28*a32);
-  a28=(a28/a23);
-  a11=(a11+a28);
-  a28=-5.0000000000000000e-01;
-  a24=arg[1]? arg[1][1] : 0;
-  a33=(a28*a24);
-  a33=(a33*a19);
-  a33=(a33*a20);
-  a34=(a33*a04);
-  a34=(a34/a25);
-  a11=(a11+a34);
-  a34=arg[1]? arg[1][2] : 0;
-  a28=(a28*a34);
-  a28=(a28*a19);
-  a28=(a28*a20);
-  a35=(a28*a04);
-  a35=(a35/a25);
-  a11=(a11+a35);
-  a35=1.7320508075688772e+00;
-  a36=5.0000000000000000e-01;
-  a37=(a36*a34);
-  a37=(a37*a19);
-  a37=(a37*a20);
-  a37=(a35*a37);
-  a37=(a37*a05);
-  a37=(a37/a25);
-  a11=(a11+a37);
-  a37=(a35*a33);
-  a37=(a37*a05);
-  a37=(a37/a25);
-  a11=(a11+a37);
-  if (res[1]!=0) res[1][0]=a11;
-  a03=(a03*a05);
-  a17=(a17*a04);
-  a17=(a17*a10);
-  a03=(a03+a17);
-  a08=(a08*a04);
-  a08=(a08*a10);
-  a03=(a03+a08);
-  a21=(a21*a05);
-  a21=(a21/a25);
-  a03=(a03+a21);
-  a26=(a26*a05);
-  a03=(a03+a26);
-  a26=arg[0]? arg[0][5] : 0;
-  a27=(a27*a26);
-  a27=(a27*a29);
-  a27=(a27*a30);
-  a31=(a27*a31);
-  a31=(a31/a23);
-  a03=(a03+a31);
-  a27=(a27*a32);
-  a27=(a27/a23);
-  a03=(a03+a27);
-  a33=(a33*a05);
-  a33=(a33/a25);
-  a03=(a03+a33);
-  a05=(a28*a05);
-  a05=(a05/a25);
-  a03=(a03+a05);
-  a36=(a36*a24);
-  a36=(a36*a19);
-  a36=(a36*a20);
-  a36=(a35*a36);
-  a36=(a36*a04);
-  a36=(a36/a25);
-  a03=(a03+a36);
-  a35=(a35*a28);
-  a35=(a35*a04);
-  a35=(a35/a25);
-  a03=(a03+a35);
-  if (res[1]!=0) res[1][1]=a03;
-  a00=(a00*a16);
-  a00=(a00*a10);
-  a16=-2.;
-  a16=(a16*a12);
-  a16=(a16*a02);
-  a12=(a16*a06);
-  a12=(a12*a09);
-  a12=(a12*a10);
-  a00=(a00+a12);
-  a22=(a22*a13);
-  a22=(a22*a09);
-  a22=(a22*a10);
-  a00=(a00+a22);
-  a22=arg[2]? arg[2][9] : 0;
-  a18=(a18*a22);
-  a18=(a18*a20);
-  a18=(a18/a25);
-  a00=(a00+a18);
-  a24=(a24*a19);
-  a24=(a24*a22);
-  a24=(a24*a20);
-  a24=(a24/a25);
-  a00=(a00+a24);
-  a34=(a34*a19);
-  a34=(a34*a22);
-  a34=(a34*a20);
-  a34=(a34/a25);
-  a00=(a00+a34);
-  a34=-3.;
-  a34=(a34*a02);
-  a34=(a34*a29);
-  a22=casadi_sq(a22);
-  a34=(a34*a22);
-  a34=(a34*a30);
-  a34=(a34/a23);
-  a00=(a00+a34);
-  a16=(a16*a01);
-  a16=(a16*a14);
-  a16=(a16*a09);
-  a16=(a16*a10);
-  a00=(a00+a16);
-  if (res[1]!=0) res[1][2]=a00;
-  a06=(a06*a15);
-  a06=(a06*a09);
-  a06=(a06*a10);
-  a00=arg[2]? arg[2][0] : 0;
-  a00=(a00*a07);
-  a00=(a00*a01);
-  a00=(a00*a10);
-  a06=(a06+a00);
+  if (res[0]!=0) res[0][2]=a02;
+  a03=arg[0]? arg[0][7] : 0;
+  if (res[0]!=0) res[0][3]=a03;
+  a04=arg[2]? arg[2][1] : 0;
+  a05=arg[2]? arg[2][2] : 0;
+  a04=(a04+a05);
+  a06=casadi_sq(a04);
+  a07=arg[2]? arg[2][4] : 0;
+  a08=arg[0]? arg[0][2] : 0;
+  a09=sin(a08);
+  a10=(a07*a09);
+  a11=arg[2]? arg[2][3] : 0;
+  a12=cos(a08);
+  a13=(a11*a12);
+  a14=arg[0]? arg[0][3] : 0;
+  a15=sin(a14);
   a13=(a13*a15);
-  a13=(a13*a09);
-  a13=(a13*a10);
-  a06=(a06-a13);
-  a01=(a01*a15);
-  a01=(a01*a14);
-  a01=(a01*a09);
-  a01=(a01*a10);
-  a06=(a06+a01);
-  if (res[1]!=0) res[1][3]=a06;
-  return 0;
-}
-
-/* rotary_plant_ode:(x[8],u[3],p[14])->(xdot[8]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real *qr_beta, *qr_r, *qr_v, *qr_w, **res1=res+1, *rr, *w1=w+38, *w2=w+42, *w4=w+45;
-  const casadi_real **arg1=arg+3, *ss, *wr0, *wr1, *wr3;
-  /* #0: @0 = input[0][0] */
-  wr0 = arg[0] ? arg[0] : casadi_zeros;
-  /* #1: @1 = @0[4:8] */
-  wr1 = wr0+4;
-  /* #2: output[0][0] = @1 */
-  casadi_copy(wr1, 4, res[0]);
-  /* #3: @2 = input[1][0] */
-  casadi_copy(arg[1], 3, w2);
-  /* #4: @3 = input[2][0] */
-  wr3 = arg[2] ? arg[2] : casadi_zeros;
-  /* #5: {@4, @1} = rotary_plant_ode_mass_forcing(@0, @2, @3) */
-  arg1[0]=wr0;
-  arg1[1]=w2;
-  arg1[2]=wr3;
-  res1[0]=w4;
-  res1[1]=w1;
-  if (casadi_f14(arg1, res1, iw, w, 0)) return 1;
-  /* #6: @1 = (@4\@1) */
-  rr = w1;
-  ss = w4;
-  qr_v = w;
-  qr_r = w+10;
-  qr_beta = w+20;
-  qr_w = w+24;
-  casadi_qr(casadi_s1, ss, qr_w, casadi_s2, qr_v, casadi_s3, qr_r, qr_beta, casadi_s0, casadi_s0);
-  casadi_qr_solve(rr, 1, 0, casadi_s2, qr_v, casadi_s3, qr_r, qr_beta, casadi_s0, casadi_s0, qr_w);
-  /* #7: output[0][1] = @1 */
-  if (res[0]) casadi_copy(w1, 4, res[0]+4);
-  return 0;
-}
-
-/* wheel_rates:(i0[8],i1[14])->(o0[3]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  a00=arg[0]? arg[0][6] : 0;
-  a01=arg[1]? arg[1][9] : 0;
-  a00=(a00*a01);
-  a01=arg[1]? arg[1][10] : 0;
-  a00=(a00/a01);
-  a02=arg[0]? arg[0][4] : 0;
-  a03=arg[0]? arg[0][2] : 0;
-  a04=cos(a03);
-  a05=(a02*a04);
-  a05=(a05/a01);
-  a05=(a00+a05);
-  a06=arg[0]? arg[0][5] : 0;
-  a03=sin(a03);
-  a07=(a06*a03);
-  a07=(a07/a01);
-  a05=(a05+a07);
-  if (res[0]!=0) res[0][0]=a05;
-  a05=-5.0000000000000000e-01;
-  a07=(a05*a02);
-  a07=(a07*a04);
-  a07=(a07/a01);
-  a08=(a00+a07);
-  a05=(a05*a06);
-  a05=(a05*a03);
-  a05=(a05/a01);
-  a08=(a08+a05);
-  a09=8.6602540378443860e-01;
-  a10=(a09*a06);
-  a10=(a10*a04);
-  a10=(a10/a01);
-  a08=(a08+a10);
-  a10=-8.6602540378443860e-01;
-  a11=(a10*a02);
-  a11=(a11*a03);
-  a11=(a11/a01);
-  a08=(a08+a11);
-  if (res[0]!=0) res[0][1]=a08;
-  a00=(a00+a07);
-  a00=(a00+a05);
-  a09=(a09*a02);
-  a09=(a09*a03);
-  a09=(a09/a01);
-  a00=(a00+a09);
-  a10=(a10*a06);
-  a10=(a10*a04);
-  a10=(a10/a01);
-  a00=(a00+a10);
-  if (res[0]!=0) res[0][2]=a00;
-  return 0;
-}
-
-/* rotary_loop_plant:(x[11],u[3],p[14])->(xdot[11]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+1, *w2=w+83, *w4=w+86;
-  const casadi_real **arg1=arg+3, *wr0, *wr1, *wr3, *wr4;
-  /* #0: @0 = input[0][0] */
-  wr0 = arg[0] ? arg[0] : casadi_zeros;
-  /* #1: @1 = @0[:8] */
-  wr1 = wr0+0;
-  /* #2: @2 = input[1][0] */
-  casadi_copy(arg[1], 3, w2);
-  /* #3: @3 = input[2][0] */
-  wr3 = arg[2] ? arg[2] : casadi_zeros;
-  /* #4: @4 = rotary_plant_ode(@1, @2, @3) */
-  arg1[0]=wr1;
-  arg1[1]=w2;
-  arg1[2]=wr3;
-  res1[0]=w4;
-  if (casadi_f13(arg1, res1, iw, w, 0)) return 1;
-  /* #5: output[0][0] = @4 */
-  casadi_copy(w4, 8, res[0]);
-  /* #6: @4 = @0[:8] */
-  wr4 = wr0+0;
-  /* #7: @2 = wheel_rates(@4, @3) */
-  arg1[0]=wr4;
-  arg1[1]=wr3;
-  res1[0]=w2;
-  if (casadi_f15(arg1, res1, iw, w, 0)) return 1;
-  /* #8: output[0][1] = @2 */
-  if (res[0]) casadi_copy(w2, 3, res[0]+8);
+  a10=(a10+a13);
+  a10=(a05*a10);
+  a13=casadi_sq(a10);
+  a13=(a06+a13);
+  a16=(a11*a05);
+  a14=cos(a14);
+  a17=(a16*a14);
+  a18=(a17*a09);
+  a19=casadi_sq(a18);
+  a13=(a13+a19);
+  a13=sqrt(a13);
+  a19=(a04/a13);
+  a20=(a07*a05);
+  a21=casadi_sq(a02);
+  a20=(a20*a21);
+  a22=(a20*a12);
+  a23=casadi_sq(a03);
+  a24=(a16*a23);
+  a25=(a24*a15);
+  a25=(a25*a09);
+  a22=(a22-a25);
+  a16=(a16*a21);
+  a25=(a16*a15);
+  a25=(a25*a09);
+  a22=(a22-a25);
+  a25=arg[1]? arg[1][0] : 0;
+  a26=arg[2]? arg[2][11] : 0;
+  a25=(a25*a26);
+  a27=arg[2]? arg[2][13] : 0;
+  a28=(a25*a27);
+  a29=(a28*a12);
+  a30=arg[2]? arg[2][12] : 0;
+  a31=arg[2]? arg[2][10] : 0;
+  a32=(a30*a31);
+  a29=(a29/a32);
+  a22=(a22+a29);
+  a29=(2.*a03);
+  a29=(a29*a02);
+  a33=(a29*a11);
+  a33=(a33*a05);
+  a33=(a33*a14);
+  a34=(a33*a12);
+  a22=(a22+a34);
+  a34=-1.5000000000000000e+00;
+  a35=(a34*a00);
+  a36=casadi_sq(a26);
+  a35=(a35*a36);
+  a37=casadi_sq(a27);
+  a35=(a35*a37);
+  a38=casadi_sq(a12);
+  a39=(a35*a38);
+  a40=casadi_sq(a31);
+  a30=(a30*a40);
+  a39=(a39/a30);
+  a22=(a22+a39);
+  a39=casadi_sq(a09);
+  a35=(a35*a39);
+  a35=(a35/a30);
+  a22=(a22+a35);
+  a35=-5.0000000000000000e-01;
+  a40=arg[1]? arg[1][1] : 0;
+  a41=(a35*a40);
+  a41=(a41*a26);
+  a41=(a41*a27);
+  a42=(a41*a12);
+  a42=(a42/a32);
+  a22=(a22+a42);
+  a42=arg[1]? arg[1][2] : 0;
+  a43=(a35*a42);
+  a43=(a43*a26);
+  a43=(a43*a27);
+  a44=(a43*a12);
+  a44=(a44/a32);
+  a22=(a22+a44);
+  a44=1.7320508075688772e+00;
+  a45=5.0000000000000000e-01;
+  a46=(a45*a42);
+  a46=(a46*a26);
+  a46=(a46*a27);
+  a46=(a44*a46);
+  a46=(a46*a09);
+  a46=(a46/a32);
+  a22=(a22+a46);
+  a46=(a44*a41);
+  a46=(a46*a09);
+  a46=(a46/a32);
+  a22=(a22+a46);
+  a46=(a19*a22);
+  a47=(a10/a13);
+  a48=(a07*a11);
+  a48=(a48*a05);
+  a23=(a48*a23);
+  a23=(a23*a15);
+  a49=-2.;
+  a49=(a49*a03);
+  a49=(a49*a02);
+  a03=arg[2]? arg[2][6] : 0;
+  a50=(a49*a03);
+  a50=(a50*a14);
+  a50=(a50*a15);
+  a23=(a23+a50);
+  a50=arg[2]? arg[2][7] : 0;
+  a29=(a29*a50);
+  a29=(a29*a14);
+  a29=(a29*a15);
+  a23=(a23+a29);
+  a29=arg[2]? arg[2][9] : 0;
+  a25=(a25*a29);
+  a25=(a25*a27);
+  a25=(a25/a32);
+  a23=(a23+a25);
+  a25=(a40*a26);
+  a25=(a25*a29);
+  a25=(a25*a27);
+  a25=(a25/a32);
+  a23=(a23+a25);
+  a42=(a42*a26);
+  a42=(a42*a29);
+  a42=(a42*a27);
+  a42=(a42/a32);
+  a23=(a23+a42);
+  a42=-3.;
+  a42=(a42*a02);
+  a42=(a42*a36);
+  a25=casadi_sq(a29);
+  a42=(a42*a25);
+  a42=(a42*a37);
+  a42=(a42/a30);
+  a23=(a23+a42);
+  a49=(a49*a05);
+  a42=casadi_sq(a11);
+  a49=(a49*a42);
+  a49=(a49*a14);
+  a49=(a49*a15);
+  a23=(a23+a49);
+  a49=(a47*a23);
+  a46=(a46-a49);
+  a49=(a18/a13);
+  a25=(a03*a21);
+  a25=(a25*a14);
+  a25=(a25*a15);
+  a51=arg[2]? arg[2][0] : 0;
+  a51=(a51*a11);
+  a51=(a51*a05);
+  a51=(a51*a15);
+  a25=(a25+a51);
+  a51=(a50*a21);
+  a51=(a51*a14);
+  a51=(a51*a15);
+  a25=(a25-a51);
+  a21=(a05*a21);
+  a21=(a21*a42);
+  a21=(a21*a14);
+  a21=(a21*a15);
+  a25=(a25+a21);
+  a21=(a49*a25);
+  a46=(a46-a21);
+  a21=(a18*a19);
+  a48=(a48*a14);
+  a51=(a48*a47);
+  a21=(a21+a51);
+  a51=arg[2]? arg[2][5] : 0;
+  a42=(a05*a42);
+  a51=(a51+a42);
+  a52=(a51*a49);
+  a21=(a21+a52);
+  a52=(a21*a19);
+  a52=(a52-a18);
+  a18=(a07*a12);
+  a11=(a11*a15);
+  a11=(a11*a09);
+  a18=(a18-a11);
+  a18=(a05*a18);
+  a11=(a18*a47);
+  a17=(a17*a12);
+  a53=(a17*a49);
+  a11=(a11+a53);
+  a53=(a11*a19);
+  a54=casadi_sq(a53);
+  a54=(a54+a06);
+  a06=(a11*a47);
+  a06=(a18-a06);
+  a55=casadi_sq(a06);
+  a54=(a54+a55);
+  a55=(a11*a49);
+  a55=(a17-a55);
+  a56=casadi_sq(a55);
+  a54=(a54+a56);
+  a54=sqrt(a54);
+  a53=(a53/a54);
+  a56=(a52*a53);
+  a04=(a04/a54);
+  a57=(a17*a04);
+  a56=(a56+a57);
+  a57=(a21*a47);
+  a57=(a48-a57);
+  a06=(a06/a54);
+  a58=(a57*a06);
+  a56=(a56+a58);
+  a58=(a21*a49);
+  a51=(a51-a58);
+  a55=(a55/a54);
+  a58=(a51*a55);
+  a56=(a56+a58);
+  a58=(a56*a53);
+  a52=(a52-a58);
+  a58=(a10*a19);
+  a59=arg[2]? arg[2][8] : 0;
+  a60=casadi_sq(a15);
+  a03=(a03*a60);
+  a59=(a59+a03);
+  a14=casadi_sq(a14);
+  a50=(a50*a14);
+  a59=(a59+a50);
+  a07=casadi_sq(a07);
+  a05=(a05*a07);
+  a59=(a59+a05);
+  a42=(a42*a60);
+  a59=(a59+a42);
+  a42=(a59*a47);
+  a58=(a58+a42);
+  a42=(a48*a49);
+  a58=(a58+a42);
+  a19=(a58*a19);
+  a19=(a19-a10);
+  a10=(a19*a53);
+  a42=(a18*a04);
+  a10=(a10+a42);
+  a47=(a58*a47);
+  a59=(a59-a47);
+  a47=(a59*a06);
+  a10=(a10+a47);
+  a49=(a58*a49);
+  a48=(a48-a49);
+  a49=(a48*a55);
+  a10=(a10+a49);
+  a49=(a10*a53);
+  a19=(a19-a49);
+  a49=casadi_sq(a19);
+  a47=(a10*a04);
+  a18=(a18-a47);
+  a47=casadi_sq(a18);
+  a49=(a49+a47);
+  a47=(a10*a06);
+  a59=(a59-a47);
+  a47=casadi_sq(a59);
+  a49=(a49+a47);
+  a47=(a10*a55);
+  a48=(a48-a47);
+  a47=casadi_sq(a48);
+  a49=(a49+a47);
+  a49=sqrt(a49);
+  a19=(a19/a49);
+  a47=(a52*a19);
+  a42=(a56*a04);
+  a17=(a17-a42);
+  a18=(a18/a49);
+  a42=(a17*a18);
+  a47=(a47+a42);
+  a42=(a56*a06);
+  a57=(a57-a42);
+  a59=(a59/a49);
+  a42=(a57*a59);
+  a47=(a47+a42);
+  a42=(a56*a55);
+  a51=(a51-a42);
+  a48=(a48/a49);
+  a42=(a51*a48);
+  a47=(a47+a42);
+  a42=(a47*a19);
+  a52=(a52-a42);
+  a42=casadi_sq(a52);
+  a60=(a47*a18);
+  a17=(a17-a60);
+  a60=casadi_sq(a17);
+  a42=(a42+a60);
+  a60=(a47*a59);
+  a57=(a57-a60);
+  a60=casadi_sq(a57);
+  a42=(a42+a60);
+  a60=(a47*a48);
+  a51=(a51-a60);
+  a60=casadi_sq(a51);
+  a42=(a42+a60);
+  a42=sqrt(a42);
+  a52=(a52/a42);
+  a52=(a52*a22);
+  a17=(a17/a42);
+  a20=(a20*a09);
+  a24=(a24*a12);
+  a24=(a24*a15);
+  a20=(a20+a24);
+  a16=(a16*a12);
+  a16=(a16*a15);
+  a20=(a20+a16);
+  a28=(a28*a09);
+  a28=(a28/a32);
+  a20=(a20+a28);
+  a33=(a33*a09);
+  a20=(a20+a33);
+  a34=(a34*a01);
+  a34=(a34*a36);
+  a34=(a34*a37);
+  a38=(a34*a38);
+  a38=(a38/a30);
+  a20=(a20+a38);
+  a34=(a34*a39);
+  a34=(a34/a30);
+  a20=(a20+a34);
+  a41=(a41*a09);
+  a41=(a41/a32);
+  a20=(a20+a41);
+  a09=(a43*a09);
+  a09=(a09/a32);
+  a20=(a20+a09);
+  a45=(a45*a40);
+  a45=(a45*a26);
+  a45=(a45*a27);
+  a45=(a44*a45);
+  a45=(a45*a12);
+  a45=(a45/a32);
+  a20=(a20+a45);
+  a44=(a44*a43);
+  a44=(a44*a12);
+  a44=(a44/a32);
+  a20=(a20+a44);
+  a17=(a17*a20);
+  a52=(a52+a17);
+  a57=(a57/a42);
+  a57=(a57*a23);
+  a52=(a52+a57);
+  a51=(a51/a42);
+  a51=(a51*a25);
+  a52=(a52+a51);
+  a52=(a52/a42);
+  a21=(a21*a52);
+  a46=(a46+a21);
+  a19=(a19*a22);
+  a18=(a18*a20);
+  a19=(a19+a18);
+  a59=(a59*a23);
+  a19=(a19+a59);
+  a48=(a48*a25);
+  a19=(a19+a48);
+  a47=(a47*a52);
+  a19=(a19-a47);
+  a19=(a19/a49);
+  a58=(a58*a19);
+  a46=(a46+a58);
+  a53=(a53*a22);
+  a04=(a04*a20);
+  a53=(a53+a04);
+  a06=(a06*a23);
+  a53=(a53+a06);
+  a55=(a55*a25);
+  a53=(a53+a55);
+  a56=(a56*a52);
+  a53=(a53-a56);
+  a10=(a10*a19);
+  a53=(a53-a10);
+  a53=(a53/a54);
+  a11=(a11*a53);
+  a46=(a46+a11);
+  a46=(a46/a13);
+  if (res[0]!=0) res[0][4]=a46;
+  if (res[0]!=0) res[0][5]=a53;
+  if (res[0]!=0) res[0][6]=a19;
+  if (res[0]!=0) res[0][7]=a52;
+  a02=(a02*a29);
+  a02=(a02/a31);
+  a29=cos(a08);
+  a52=(a00*a29);
+  a52=(a52/a31);
+  a52=(a02+a52);
+  a08=sin(a08);
+  a19=(a01*a08);
+  a19=(a19/a31);
+  a52=(a52+a19);
+  if (res[0]!=0) res[0][8]=a52;
+  a52=(a35*a00);
+  a52=(a52*a29);
+  a52=(a52/a31);
+  a19=(a02+a52);
+  a35=(a35*a01);
+  a35=(a35*a08);
+  a35=(a35/a31);
+  a19=(a19+a35);
+  a53=8.6602540378443860e-01;
+  a46=(a53*a01);
+  a46=(a46*a29);
+  a46=(a46/a31);
+  a19=(a19+a46);
+  a46=-8.6602540378443860e-01;
+  a13=(a46*a00);
+  a13=(a13*a08);
+  a13=(a13/a31);
+  a19=(a19+a13);
+  if (res[0]!=0) res[0][9]=a19;
+  a02=(a02+a52);
+  a02=(a02+a35);
+  a53=(a53*a00);
+  a53=(a53*a08);
+  a53=(a53/a31);
+  a02=(a02+a53);
+  a46=(a46*a01);
+  a46=(a46*a29);
+  a46=(a46/a31);
+  a02=(a02+a46);
+  if (res[0]!=0) res[0][10]=a02;
   return 0;
 }
 
 /* rotary_lqr_step:(S[45],p[15],pn[15],gains[9],c[11])->(S_next[45],Y[25]) */
 static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real *qr_beta, *qr_r, *qr_v, *qr_w, **res1=res+2, *rr, w00, w02, w03, w04, w06, *w07=w+127;
+  casadi_real *qr_beta, *qr_r, *qr_v, *qr_w, **res1=res+2, *rr, w00, w02, w03, w04, w06, *w07=w+61;
   casadi_real w08, w09, w10, w12, w13, w14, w15, w16, w17, w19, w20, w21;
-  casadi_real w22, w23, *w24=w+138, *w26=w+141, *w27=w+150, w28, w29, w30, w31, w32, *w33=w+153, *w34=w+161;
-  casadi_real w35, w36, w37, *w38=w+169, *w39=w+172, *w40=w+183, *w41=w+194, *w42=w+205;
+  casadi_real w22, w23, *w24=w+72, *w26=w+75, *w27=w+84, w28, w29, w30, w31, w32, *w33=w+87, *w34=w+95;
+  casadi_real w35, w36, w37, *w38=w+103, *w39=w+106, *w40=w+117, *w41=w+128, *w42=w+139;
   const casadi_real **arg1=arg+5, *cr, *cs, *ss, *wr01, *wr05, *wr07, *wr11, *wr18, *wr25, *wr26, *wr34;
   const casadi_real *wr41;
   /* #0: @0 = 0.5 */
@@ -1263,8 +1311,8 @@ static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   qr_r = w+6;
   qr_beta = w+12;
   qr_w = w+15;
-  casadi_qr(casadi_s5, ss, qr_w, casadi_s6, qr_v, casadi_s7, qr_r, qr_beta, casadi_s4, casadi_s4);
-  casadi_qr_solve(rr, 1, 0, casadi_s6, qr_v, casadi_s7, qr_r, qr_beta, casadi_s4, casadi_s4, qr_w);
+  casadi_qr(casadi_s1, ss, qr_w, casadi_s2, qr_v, casadi_s3, qr_r, qr_beta, casadi_s0, casadi_s0);
+  casadi_qr_solve(rr, 1, 0, casadi_s2, qr_v, casadi_s3, qr_r, qr_beta, casadi_s0, casadi_s0, qr_w);
   /* #60: @21 = @27[2] */
   for (rr=(&w21), cs=w27+2; cs!=w27+3; cs+=1) *rr++ = *cs;
   /* #61: @17 = 2 */
@@ -1287,8 +1335,8 @@ static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   qr_r = w+6;
   qr_beta = w+12;
   qr_w = w+15;
-  casadi_qr(casadi_s5, ss, qr_w, casadi_s6, qr_v, casadi_s7, qr_r, qr_beta, casadi_s4, casadi_s4);
-  casadi_qr_solve(rr, 1, 0, casadi_s6, qr_v, casadi_s7, qr_r, qr_beta, casadi_s4, casadi_s4, qr_w);
+  casadi_qr(casadi_s1, ss, qr_w, casadi_s2, qr_v, casadi_s3, qr_r, qr_beta, casadi_s0, casadi_s0);
+  casadi_qr_solve(rr, 1, 0, casadi_s2, qr_v, casadi_s3, qr_r, qr_beta, casadi_s0, casadi_s0, qr_w);
   /* #67: @21 = @24[0] */
   for (rr=(&w21), cs=w24+0; cs!=w24+1; cs+=1) *rr++ = *cs;
   /* #68: @15 = (@15+@21) */
@@ -2099,7 +2147,7 @@ static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 
 /* rotary_lqr_step_state:(S[45],p[15],pn[15],gains[9],c[11])->(S_next[45]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+1, *w5=w+343;
+  casadi_real **res1=res+1, *w5=w+277;
   const casadi_real **arg1=arg+5, *wr0, *wr1, *wr2, *wr3, *wr4;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -2127,7 +2175,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 
 /* rotary_lqr_step_state_acc10:(S[45],p[15x10],pn[15x10],gains[9x10],c[11x10])->(S_next[45x10]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+1, *w0=w+483, *w5=w+528;
+  casadi_real **res1=res+1, *w0=w+417, *w5=w+462;
   const casadi_real **arg1=arg+5, *wr0, *wr1, *wr2, *wr3, *wr4;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -2316,7 +2364,7 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 
 /* rotary_lqr_step_state_acc10_acc10:(S[45],p[15x100],pn[15x100],gains[9x100],c[11x100])->(S_next[45x100]) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+1, *w0=w+623, *w5=w+668;
+  casadi_real **res1=res+1, *w0=w+557, *w5=w+602;
   const casadi_real **arg1=arg+5, *wr0, *wr1, *wr2, *wr3, *wr4;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -2523,7 +2571,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 
 /* rotary_lqr_step_state_acc10_acc10_acc10:(S[45],p[15x1000],pn[15x1000],gains[9x1000],c[11x1000])->(S_next[45x1000]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+1, *w0=w+1618, *w5=w+1663;
+  casadi_real **res1=res+1, *w0=w+1552, *w5=w+1597;
   const casadi_real **arg1=arg+5, *wr0, *wr1, *wr2, *wr3, *wr4;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -2731,7 +2779,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 /* rotary_lqr_run:(S0[45],p[15],pn[15],gains[9],c[11])->(S_end[45]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+1, *rr, *w0=w+11163, *w2=w+11208, *w3=w+26208, *w5=w+41208, *w7=w+50208, *w8=w+61208;
+  casadi_real **res1=res+1, *rr, *w0=w+11097, *w2=w+11142, *w3=w+26142, *w5=w+41142, *w7=w+50142, *w8=w+61142;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4, *wr6;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -2848,9 +2896,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
       thread_args[i].iw = iw;
       thread_args[i].w = w;
       thread_args[i].sz_arg = 46;
-      thread_args[i].sz_res = 12;
+      thread_args[i].sz_res = 11;
       thread_args[i].sz_iw = 0;
-      thread_args[i].sz_w = 106243;
+      thread_args[i].sz_w = 106177;
       thread_args[i].nnz_in_0 = 1440;
       thread_args[i].nnz_in_1 = 480;
       thread_args[i].nnz_in_2 = 480;
@@ -2872,7 +2920,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 /* rotary_lqr_batch:(S0[45x64],p[15x64],pn[15],gains[9],c[11])->(S_end[45x64]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+1, *w3=w+212486, *w5=w+213446, *w7=w+214022, *w8=w+214726;
+  casadi_real **res1=res+1, *w3=w+212354, *w5=w+213314, *w7=w+213890, *w8=w+214594;
   const casadi_real **arg1=arg+5, *wr0, *wr1, *wr2, *wr4, *wr6;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -2956,35 +3004,35 @@ CASADI_SYMBOL_EXPORT const char* rotary_lqr_batch_name_out(casadi_int i) {
 
 CASADI_SYMBOL_EXPORT const casadi_int* rotary_lqr_batch_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s8;
-    case 1: return casadi_s9;
-    case 2: return casadi_s10;
-    case 3: return casadi_s11;
-    case 4: return casadi_s12;
+    case 0: return casadi_s4;
+    case 1: return casadi_s5;
+    case 2: return casadi_s6;
+    case 3: return casadi_s7;
+    case 4: return casadi_s8;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* rotary_lqr_batch_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s8;
+    case 0: return casadi_s4;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int rotary_lqr_batch_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 102;
-  if (sz_res) *sz_res = 26;
+  if (sz_res) *sz_res = 24;
   if (sz_iw) *sz_iw = 2;
-  if (sz_w) *sz_w = 217606;
+  if (sz_w) *sz_w = 217474;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int rotary_lqr_batch_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 102*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 26*sizeof(casadi_real*);
+  if (sz_res) *sz_res = 24*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 2*sizeof(casadi_int);
-  if (sz_w) *sz_w = 217606*sizeof(casadi_real);
+  if (sz_w) *sz_w = 217474*sizeof(casadi_real);
   return 0;
 }
 

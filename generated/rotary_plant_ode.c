@@ -29,29 +29,11 @@ extern "C" {
 #endif
 
 /* Add prefix to internal symbols */
-#define casadi_clear CASADI_PREFIX(clear)
-#define casadi_copy CASADI_PREFIX(copy)
-#define casadi_dot CASADI_PREFIX(dot)
 #define casadi_f0 CASADI_PREFIX(f0)
-#define casadi_f1 CASADI_PREFIX(f1)
-#define casadi_house CASADI_PREFIX(house)
-#define casadi_if_else CASADI_PREFIX(if_else)
-#define casadi_qr CASADI_PREFIX(qr)
-#define casadi_qr_colcomb CASADI_PREFIX(qr_colcomb)
-#define casadi_qr_mv CASADI_PREFIX(qr_mv)
-#define casadi_qr_singular CASADI_PREFIX(qr_singular)
-#define casadi_qr_solve CASADI_PREFIX(qr_solve)
-#define casadi_qr_trs CASADI_PREFIX(qr_trs)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
-#define casadi_s3 CASADI_PREFIX(s3)
-#define casadi_s4 CASADI_PREFIX(s4)
-#define casadi_s5 CASADI_PREFIX(s5)
-#define casadi_s6 CASADI_PREFIX(s6)
-#define casadi_scal CASADI_PREFIX(scal)
 #define casadi_sq CASADI_PREFIX(sq)
-#define casadi_zeros CASADI_PREFIX(zeros)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -70,202 +52,6 @@ extern "C" {
 
 casadi_real casadi_sq(casadi_real x) { return x*x;}
 
-void casadi_copy(const casadi_real* x, casadi_int n, casadi_real* y) {
-  casadi_int i;
-  if (y) {
-    if (x) {
-      for (i=0; i<n; ++i) *y++ = *x++;
-    } else {
-      for (i=0; i<n; ++i) *y++ = 0.;
-    }
-  }
-}
-
-casadi_real casadi_if_else(casadi_real c, casadi_real x, casadi_real y) { return c!=0 ? x : y;}
-
-void casadi_scal(casadi_int n, casadi_real alpha, casadi_real* x) {
-  casadi_int i;
-  if (!x) return;
-  for (i=0; i<n; ++i) *x++ *= alpha;
-}
-
-casadi_real casadi_dot(casadi_int n, const casadi_real* x, const casadi_real* y) {
-  casadi_int i;
-  casadi_real r = 0;
-  for (i=0; i<n; ++i) r += *x++ * *y++;
-  return r;
-}
-
-void casadi_clear(casadi_real* x, casadi_int n) {
-  casadi_int i;
-  if (x) {
-    for (i=0; i<n; ++i) *x++ = 0;
-  }
-}
-
-casadi_real casadi_house(casadi_real* v, casadi_real* beta, casadi_int nv) {
-  casadi_int i;
-  casadi_real v0, sigma, s, sigma_is_zero, v0_nonpos;
-  v0 = v[0];
-  sigma=0;
-  for (i=1; i<nv; ++i) sigma += v[i]*v[i];
-  s = sqrt(v0*v0 + sigma);
-  sigma_is_zero = sigma==0;
-  v0_nonpos = v0<=0;
-  v[0] = casadi_if_else(sigma_is_zero, 1,
-                 casadi_if_else(v0_nonpos, v0-s, -sigma/(v0+s)));
-  *beta = casadi_if_else(sigma_is_zero, 2*v0_nonpos, -1/(s*v[0]));
-  return s;
-}
-void casadi_qr(const casadi_int* sp_a, const casadi_real* nz_a, casadi_real* x,
-               const casadi_int* sp_v, casadi_real* nz_v, const casadi_int* sp_r, casadi_real* nz_r, casadi_real* beta,
-               const casadi_int* prinv, const casadi_int* pc) {
-   casadi_int ncol, nrow, r, c, k, k1;
-   casadi_real alpha;
-   const casadi_int *a_colind, *a_row, *v_colind, *v_row, *r_colind, *r_row;
-   ncol = sp_a[1];
-   a_colind=sp_a+2; a_row=sp_a+2+ncol+1;
-   nrow = sp_v[0];
-   v_colind=sp_v+2; v_row=sp_v+2+ncol+1;
-   r_colind=sp_r+2; r_row=sp_r+2+ncol+1;
-   for (r=0; r<nrow; ++r) x[r] = 0;
-   for (c=0; c<ncol; ++c) {
-     for (k=a_colind[pc[c]]; k<a_colind[pc[c]+1]; ++k) x[prinv[a_row[k]]] = nz_a[k];
-     for (k=r_colind[c]; k<r_colind[c+1] && (r=r_row[k])<c; ++k) {
-       alpha = 0;
-       for (k1=v_colind[r]; k1<v_colind[r+1]; ++k1) alpha += nz_v[k1]*x[v_row[k1]];
-       alpha *= beta[r];
-       for (k1=v_colind[r]; k1<v_colind[r+1]; ++k1) x[v_row[k1]] -= alpha*nz_v[k1];
-       *nz_r++ = x[r];
-       x[r] = 0;
-     }
-     for (k=v_colind[c]; k<v_colind[c+1]; ++k) {
-       nz_v[k] = x[v_row[k]];
-       x[v_row[k]] = 0;
-     }
-     *nz_r++ = casadi_house(nz_v + v_colind[c], beta + c, v_colind[c+1] - v_colind[c]);
-   }
- }
-void casadi_qr_mv(const casadi_int* sp_v, const casadi_real* v, const casadi_real* beta, casadi_real* x,
-                  casadi_int tr) {
-  casadi_int ncol, c, c1, k;
-  casadi_real alpha;
-  const casadi_int *colind, *row;
-  ncol=sp_v[1];
-  colind=sp_v+2; row=sp_v+2+ncol+1;
-  for (c1=0; c1<ncol; ++c1) {
-    c = tr ? c1 : ncol-1-c1;
-    alpha=0;
-    for (k=colind[c]; k<colind[c+1]; ++k) alpha += v[k]*x[row[k]];
-    alpha *= beta[c];
-    for (k=colind[c]; k<colind[c+1]; ++k) x[row[k]] -= alpha*v[k];
-  }
-}
-void casadi_qr_trs(const casadi_int* sp_r, const casadi_real* nz_r, casadi_real* x, casadi_int tr) {
-  casadi_int ncol, r, c, k;
-  const casadi_int *colind, *row;
-  ncol=sp_r[1];
-  colind=sp_r+2; row=sp_r+2+ncol+1;
-  if (tr) {
-    for (c=0; c<ncol; ++c) {
-      for (k=colind[c]; k<colind[c+1]; ++k) {
-        r = row[k];
-        if (r==c) {
-          x[c] /= nz_r[k];
-        } else {
-          x[c] -= nz_r[k]*x[r];
-        }
-      }
-    }
-  } else {
-    for (c=ncol-1; c>=0; --c) {
-      for (k=colind[c+1]-1; k>=colind[c]; --k) {
-        r=row[k];
-        if (r==c) {
-          x[r] /= nz_r[k];
-        } else {
-          x[r] -= nz_r[k]*x[c];
-        }
-      }
-    }
-  }
-}
-void casadi_qr_solve(casadi_real* x, casadi_int nrhs, casadi_int tr,
-                     const casadi_int* sp_v, const casadi_real* v, const casadi_int* sp_r, const casadi_real* r,
-                     const casadi_real* beta, const casadi_int* prinv, const casadi_int* pc, casadi_real* w) {
-  casadi_int k, c, nrow_ext, ncol;
-  nrow_ext = sp_v[0]; ncol = sp_v[1];
-  for (k=0; k<nrhs; ++k) {
-    if (tr) {
-      for (c=0; c<ncol; ++c) w[c] = x[pc[c]];
-      casadi_qr_trs(sp_r, r, w, 1);
-      casadi_qr_mv(sp_v, v, beta, w, 0);
-      for (c=0; c<ncol; ++c) x[c] = w[prinv[c]];
-    } else {
-      for (c=0; c<nrow_ext; ++c) w[c] = 0;
-      for (c=0; c<ncol; ++c) w[prinv[c]] = x[c];
-      casadi_qr_mv(sp_v, v, beta, w, 1);
-      casadi_qr_trs(sp_r, r, w, 0);
-      for (c=0; c<ncol; ++c) x[pc[c]] = w[c];
-    }
-    x += ncol;
-  }
-}
-casadi_int casadi_qr_singular(casadi_real* rmin, casadi_int* irmin, const casadi_real* nz_r,
-                             const casadi_int* sp_r, const casadi_int* pc, casadi_real eps) {
-  casadi_real rd, rd_min;
-  casadi_int ncol, c, nullity;
-  const casadi_int* r_colind;
-  nullity = 0;
-  rd_min = 0;
-  ncol = sp_r[1];
-  r_colind = sp_r + 2;
-  for (c=0; c<ncol; ++c) {
-    rd = fabs(nz_r[r_colind[c+1]-1]);
-    if (rd<eps) nullity++;
-    if (c==0 || rd < rd_min) {
-      rd_min = rd;
-      if (rmin) *rmin = rd;
-      if (irmin) *irmin = pc[c];
-    }
-  }
-  return nullity;
-}
-void casadi_qr_colcomb(casadi_real* v, const casadi_real* nz_r, const casadi_int* sp_r,
-                       const casadi_int* pc, casadi_real eps, casadi_int ind) {
-  casadi_int ncol, r, c, k;
-  const casadi_int *r_colind, *r_row;
-  ncol = sp_r[1];
-  r_colind = sp_r + 2;
-  r_row = r_colind + ncol + 1;
-  for (c=0; c<ncol; ++c) {
-    if (fabs(nz_r[r_colind[c+1]-1])<eps && 0==ind--) {
-      ind = c;
-      break;
-    }
-  }
-  casadi_clear(v, ncol);
-  v[pc[ind]] = 1.;
-  for (k=r_colind[ind]; k<r_colind[ind+1]-1; ++k) {
-    v[pc[r_row[k]]] = -nz_r[k];
-  }
-  for (c=ind-1; c>=0; --c) {
-    for (k=r_colind[c+1]-1; k>=r_colind[c]; --k) {
-      r=r_row[k];
-      if (r==c) {
-        if (fabs(nz_r[k])<eps) {
-          v[pc[r]] = 0;
-        } else {
-          v[pc[r]] /= nz_r[k];
-        }
-      } else {
-        v[pc[r]] -= nz_r[k]*v[pc[c]];
-      }
-    }
-  }
-  casadi_scal(ncol, 1./sqrt(casadi_dot(ncol, v, v)), v);
-}
-
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void rotary_plant_ode_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
@@ -275,311 +61,407 @@ CASADI_SYMBOL_EXPORT void rotary_plant_ode_casadi_version(int* major, int* minor
 CASADI_SYMBOL_EXPORT int rotary_plant_ode_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int rotary_plant_ode_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[4] = {0, 1, 2, 3};
-static const casadi_int casadi_s1[23] = 
-  {4, 4, 0, 4, 8, 12, 16, 0,
-  1, 2, 3, 0, 1, 2, 3, 0,
-  1, 2, 3, 0, 1, 2, 3};
-static const casadi_int casadi_s2[17] = 
-  {4, 4, 0, 4, 7, 9, 10, 0,
-  1, 2, 3, 1, 2, 3, 2, 3,
-  3};
-static const casadi_int casadi_s3[17] = 
-  {4, 4, 0, 1, 3, 6, 10, 0,
-  0, 1, 0, 1, 2, 0, 1, 2,
-  3};
-static const casadi_int casadi_s4[3] = {8, 1, 1};
-static const casadi_int casadi_s5[3] = {3, 1, 1};
-static const casadi_int casadi_s6[3] = {14, 1, 1};
-
-static const casadi_real casadi_zeros[14] = 
-  {0.};
-
-/* rotary_plant_ode_mass_forcing:(x[8],u[3],p[14])->(M[4x4],F[4]) */
-static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
-  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
-  casadi_real a36, a37;
-  a00=arg[2]? arg[2][1] : 0;
-  a01=arg[2]? arg[2][2] : 0;
-  a00=(a00+a01);
-  if (res[0]!=0) res[0][0]=a00;
-  a02=0.;
-  if (res[0]!=0) res[0][1]=a02;
-  a03=arg[2]? arg[2][4] : 0;
-  a04=arg[0]? arg[0][2] : 0;
-  a05=sin(a04);
-  a06=(a03*a05);
-  a07=arg[2]? arg[2][3] : 0;
-  a04=cos(a04);
-  a08=(a07*a04);
-  a09=arg[0]? arg[0][3] : 0;
-  a10=sin(a09);
-  a08=(a08*a10);
-  a06=(a06+a08);
-  a06=(a01*a06);
-  a06=(-a06);
-  if (res[0]!=0) res[0][2]=a06;
-  a08=(a07*a01);
-  a09=cos(a09);
-  a11=(a08*a09);
-  a12=(a11*a05);
-  a12=(-a12);
-  if (res[0]!=0) res[0][3]=a12;
-  if (res[0]!=0) res[0][4]=a02;
-  if (res[0]!=0) res[0][5]=a00;
-  a00=(a03*a04);
-  a02=(a07*a10);
-  a02=(a02*a05);
-  a00=(a00-a02);
-  a00=(a01*a00);
-  if (res[0]!=0) res[0][6]=a00;
-  a11=(a11*a04);
-  if (res[0]!=0) res[0][7]=a11;
-  if (res[0]!=0) res[0][8]=a06;
-  if (res[0]!=0) res[0][9]=a00;
-  a00=arg[2]? arg[2][8] : 0;
-  a06=arg[2]? arg[2][6] : 0;
-  a02=casadi_sq(a10);
-  a13=(a06*a02);
-  a00=(a00+a13);
-  a13=arg[2]? arg[2][7] : 0;
-  a14=casadi_sq(a09);
-  a14=(a13*a14);
-  a00=(a00+a14);
-  a14=casadi_sq(a03);
-  a14=(a01*a14);
-  a00=(a00+a14);
-  a14=casadi_sq(a07);
-  a15=(a01*a14);
-  a02=(a15*a02);
-  a00=(a00+a02);
-  if (res[0]!=0) res[0][10]=a00;
-  a00=(a03*a07);
-  a00=(a00*a01);
-  a02=(a00*a09);
-  if (res[0]!=0) res[0][11]=a02;
-  if (res[0]!=0) res[0][12]=a12;
-  if (res[0]!=0) res[0][13]=a11;
-  if (res[0]!=0) res[0][14]=a02;
-  a02=arg[2]? arg[2][5] : 0;
-  a02=(a02+a15);
-  if (res[0]!=0) res[0][15]=a02;
-  a03=(a03*a01);
-  a02=arg[0]? arg[0][6] : 0;
-  a15=casadi_sq(a02);
-  a03=(a03*a15);
-  a11=(a03*a04);
-  a12=arg[0]? arg[0][7] : 0;
-  a16=casadi_sq(a12);
-  a17=(a08*a16);
-  a18=(a17*a10);
-  a18=(a18*a05);
-  a11=(a11-a18);
-  a08=(a08*a15);
-  a18=(a08*a10);
-  a18=(a18*a05);
-  a11=(a11-a18);
-  a18=arg[1]? arg[1][0] : 0;
-  a19=arg[2]? arg[2][11] : 0;
-  a18=(a18*a19);
-  a20=arg[2]? arg[2][13] : 0;
-  a21=(a18*a20);
-  a22=(a21*a04);
-  a23=arg[2]? arg[2][12] : 0;
-  a24=arg[2]? arg[2][10] : 0;
-  a25=(a23*a24);
-  a22=(a22/a25);
-  a11=(a11+a22);
-  a22=(2.*a12);
-  a22=(a22*a02);
-  a26=(a22*a07);
-  a26=(a26*a01);
-  a26=(a26*a09);
-  a27=(a26*a04);
-  a11=(a11+a27);
-  a27=-1.5000000000000000e+00;
-  a28=arg[0]? arg[0][4] : 0;
-  a28=(a27*a28);
-  a29=casadi_sq(a19);
-  a28=(a28*a29);
-  a30=casadi_sq(a20);
-  a28=(a28*a30);
-  a31=casadi_sq(a04);
-  a32=(a28*a31);
-  a24=casadi_sq(a24);
-  a23=(a23*a24);
-  a32=(a32/a23);
-  a11=(a11+a32);
-  a32=casadi_sq(a05);
-  a28=(a28*a32);
-  a28=(a28/a23);
-  a11=(a11+a28);
-  a28=-5.0000000000000000e-01;
-  a24=arg[1]? arg[1][1] : 0;
-  a33=(a28*a24);
-  a33=(a33*a19);
-  a33=(a33*a20);
-  a34=(a33*a04);
-  a34=(a34/a25);
-  a11=(a11+a34);
-  a34=arg[1]? arg[1][2] : 0;
-  a28=(a28*a34);
-  a28=(a28*a19);
-  a28=(a28*a20);
-  a35=(a28*a04);
-  a35=(a35/a25);
-  a11=(a11+a35);
-  a35=1.7320508075688772e+00;
-  a36=5.0000000000000000e-01;
-  a37=(a36*a34);
-  a37=(a37*a19);
-  a37=(a37*a20);
-  a37=(a35*a37);
-  a37=(a37*a05);
-  a37=(a37/a25);
-  a11=(a11+a37);
-  a37=(a35*a33);
-  a37=(a37*a05);
-  a37=(a37/a25);
-  a11=(a11+a37);
-  if (res[1]!=0) res[1][0]=a11;
-  a03=(a03*a05);
-  a17=(a17*a04);
-  a17=(a17*a10);
-  a03=(a03+a17);
-  a08=(a08*a04);
-  a08=(a08*a10);
-  a03=(a03+a08);
-  a21=(a21*a05);
-  a21=(a21/a25);
-  a03=(a03+a21);
-  a26=(a26*a05);
-  a03=(a03+a26);
-  a26=arg[0]? arg[0][5] : 0;
-  a27=(a27*a26);
-  a27=(a27*a29);
-  a27=(a27*a30);
-  a31=(a27*a31);
-  a31=(a31/a23);
-  a03=(a03+a31);
-  a27=(a27*a32);
-  a27=(a27/a23);
-  a03=(a03+a27);
-  a33=(a33*a05);
-  a33=(a33/a25);
-  a03=(a03+a33);
-  a05=(a28*a05);
-  a05=(a05/a25);
-  a03=(a03+a05);
-  a36=(a36*a24);
-  a36=(a36*a19);
-  a36=(a36*a20);
-  a36=(a35*a36);
-  a36=(a36*a04);
-  a36=(a36/a25);
-  a03=(a03+a36);
-  a35=(a35*a28);
-  a35=(a35*a04);
-  a35=(a35/a25);
-  a03=(a03+a35);
-  if (res[1]!=0) res[1][1]=a03;
-  a00=(a00*a16);
-  a00=(a00*a10);
-  a16=-2.;
-  a16=(a16*a12);
-  a16=(a16*a02);
-  a12=(a16*a06);
-  a12=(a12*a09);
-  a12=(a12*a10);
-  a00=(a00+a12);
-  a22=(a22*a13);
-  a22=(a22*a09);
-  a22=(a22*a10);
-  a00=(a00+a22);
-  a22=arg[2]? arg[2][9] : 0;
-  a18=(a18*a22);
-  a18=(a18*a20);
-  a18=(a18/a25);
-  a00=(a00+a18);
-  a24=(a24*a19);
-  a24=(a24*a22);
-  a24=(a24*a20);
-  a24=(a24/a25);
-  a00=(a00+a24);
-  a34=(a34*a19);
-  a34=(a34*a22);
-  a34=(a34*a20);
-  a34=(a34/a25);
-  a00=(a00+a34);
-  a34=-3.;
-  a34=(a34*a02);
-  a34=(a34*a29);
-  a22=casadi_sq(a22);
-  a34=(a34*a22);
-  a34=(a34*a30);
-  a34=(a34/a23);
-  a00=(a00+a34);
-  a16=(a16*a01);
-  a16=(a16*a14);
-  a16=(a16*a09);
-  a16=(a16*a10);
-  a00=(a00+a16);
-  if (res[1]!=0) res[1][2]=a00;
-  a06=(a06*a15);
-  a06=(a06*a09);
-  a06=(a06*a10);
-  a00=arg[2]? arg[2][0] : 0;
-  a00=(a00*a07);
-  a00=(a00*a01);
-  a00=(a00*a10);
-  a06=(a06+a00);
-  a13=(a13*a15);
-  a13=(a13*a09);
-  a13=(a13*a10);
-  a06=(a06-a13);
-  a01=(a01*a15);
-  a01=(a01*a14);
-  a01=(a01*a09);
-  a01=(a01*a10);
-  a06=(a06+a01);
-  if (res[1]!=0) res[1][3]=a06;
-  return 0;
-}
+static const casadi_int casadi_s0[3] = {8, 1, 1};
+static const casadi_int casadi_s1[3] = {3, 1, 1};
+static const casadi_int casadi_s2[3] = {14, 1, 1};
 
 /* rotary_plant_ode:(x[8],u[3],p[14])->(xdot[8]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real *qr_beta, *qr_r, *qr_v, *qr_w, **res1=res+1, *rr, *w1=w+38, *w2=w+42, *w4=w+45;
-  const casadi_real **arg1=arg+3, *ss, *wr0, *wr1, *wr3;
-  /* #0: @0 = input[0][0] */
-  wr0 = arg[0] ? arg[0] : casadi_zeros;
-  /* #1: @1 = @0[4:8] */
-  wr1 = wr0+4;
-  /* #2: output[0][0] = @1 */
-  casadi_copy(wr1, 4, res[0]);
-  /* #3: @2 = input[1][0] */
-  casadi_copy(arg[1], 3, w2);
-  /* #4: @3 = input[2][0] */
-  wr3 = arg[2] ? arg[2] : casadi_zeros;
-  /* #5: {@4, @1} = rotary_plant_ode_mass_forcing(@0, @2, @3) */
-  arg1[0]=wr0;
-  arg1[1]=w2;
-  arg1[2]=wr3;
-  res1[0]=w4;
-  res1[1]=w1;
-  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #6: @1 = (@4\@1) */
-  rr = w1;
-  ss = w4;
-  qr_v = w;
-  qr_r = w+10;
-  qr_beta = w+20;
-  qr_w = w+24;
-  casadi_qr(casadi_s1, ss, qr_w, casadi_s2, qr_v, casadi_s3, qr_r, qr_beta, casadi_s0, casadi_s0);
-  casadi_qr_solve(rr, 1, 0, casadi_s2, qr_v, casadi_s3, qr_r, qr_beta, casadi_s0, casadi_s0, qr_w);
-  /* #7: output[0][1] = @1 */
-  if (res[0]) casadi_copy(w1, 4, res[0]+4);
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54;
+  a00=arg[0]? arg[0][4] : 0;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=arg[0]? arg[0][5] : 0;
+  if (res[0]!=0) res[0][1]=a01;
+  a02=arg[0]? arg[0][6] : 0;
+  if (res[0]!=0) res[0][2]=a02;
+  a03=arg[0]? arg[0][7] : 0;
+  if (res[0]!=0) res[0][3]=a03;
+  a04=arg[2]? arg[2][1] : 0;
+  a05=arg[2]? arg[2][2] : 0;
+  a04=(a04+a05);
+  a06=casadi_sq(a04);
+  a07=arg[2]? arg[2][4] : 0;
+  a08=arg[0]? arg[0][2] : 0;
+  a09=sin(a08);
+  a10=(a07*a09);
+  a11=arg[2]? arg[2][3] : 0;
+  a08=cos(a08);
+  a12=(a11*a08);
+  a13=arg[0]? arg[0][3] : 0;
+  a14=sin(a13);
+  a12=(a12*a14);
+  a10=(a10+a12);
+  a10=(a05*a10);
+  a12=casadi_sq(a10);
+  a12=(a06+a12);
+  a15=(a11*a05);
+  a13=cos(a13);
+  a16=(a15*a13);
+  a17=(a16*a09);
+  a18=casadi_sq(a17);
+  a12=(a12+a18);
+  a12=sqrt(a12);
+  a18=(a04/a12);
+  a19=(a07*a05);
+  a20=casadi_sq(a02);
+  a19=(a19*a20);
+  a21=(a19*a08);
+  a22=casadi_sq(a03);
+  a23=(a15*a22);
+  a24=(a23*a14);
+  a24=(a24*a09);
+  a21=(a21-a24);
+  a15=(a15*a20);
+  a24=(a15*a14);
+  a24=(a24*a09);
+  a21=(a21-a24);
+  a24=arg[1]? arg[1][0] : 0;
+  a25=arg[2]? arg[2][11] : 0;
+  a24=(a24*a25);
+  a26=arg[2]? arg[2][13] : 0;
+  a27=(a24*a26);
+  a28=(a27*a08);
+  a29=arg[2]? arg[2][12] : 0;
+  a30=arg[2]? arg[2][10] : 0;
+  a31=(a29*a30);
+  a28=(a28/a31);
+  a21=(a21+a28);
+  a28=(2.*a03);
+  a28=(a28*a02);
+  a32=(a28*a11);
+  a32=(a32*a05);
+  a32=(a32*a13);
+  a33=(a32*a08);
+  a21=(a21+a33);
+  a33=-1.5000000000000000e+00;
+  a00=(a33*a00);
+  a34=casadi_sq(a25);
+  a00=(a00*a34);
+  a35=casadi_sq(a26);
+  a00=(a00*a35);
+  a36=casadi_sq(a08);
+  a37=(a00*a36);
+  a30=casadi_sq(a30);
+  a29=(a29*a30);
+  a37=(a37/a29);
+  a21=(a21+a37);
+  a37=casadi_sq(a09);
+  a00=(a00*a37);
+  a00=(a00/a29);
+  a21=(a21+a00);
+  a00=-5.0000000000000000e-01;
+  a30=arg[1]? arg[1][1] : 0;
+  a38=(a00*a30);
+  a38=(a38*a25);
+  a38=(a38*a26);
+  a39=(a38*a08);
+  a39=(a39/a31);
+  a21=(a21+a39);
+  a39=arg[1]? arg[1][2] : 0;
+  a00=(a00*a39);
+  a00=(a00*a25);
+  a00=(a00*a26);
+  a40=(a00*a08);
+  a40=(a40/a31);
+  a21=(a21+a40);
+  a40=1.7320508075688772e+00;
+  a41=5.0000000000000000e-01;
+  a42=(a41*a39);
+  a42=(a42*a25);
+  a42=(a42*a26);
+  a42=(a40*a42);
+  a42=(a42*a09);
+  a42=(a42/a31);
+  a21=(a21+a42);
+  a42=(a40*a38);
+  a42=(a42*a09);
+  a42=(a42/a31);
+  a21=(a21+a42);
+  a42=(a18*a21);
+  a43=(a10/a12);
+  a44=(a07*a11);
+  a44=(a44*a05);
+  a22=(a44*a22);
+  a22=(a22*a14);
+  a45=-2.;
+  a45=(a45*a03);
+  a45=(a45*a02);
+  a03=arg[2]? arg[2][6] : 0;
+  a46=(a45*a03);
+  a46=(a46*a13);
+  a46=(a46*a14);
+  a22=(a22+a46);
+  a46=arg[2]? arg[2][7] : 0;
+  a28=(a28*a46);
+  a28=(a28*a13);
+  a28=(a28*a14);
+  a22=(a22+a28);
+  a28=arg[2]? arg[2][9] : 0;
+  a24=(a24*a28);
+  a24=(a24*a26);
+  a24=(a24/a31);
+  a22=(a22+a24);
+  a24=(a30*a25);
+  a24=(a24*a28);
+  a24=(a24*a26);
+  a24=(a24/a31);
+  a22=(a22+a24);
+  a39=(a39*a25);
+  a39=(a39*a28);
+  a39=(a39*a26);
+  a39=(a39/a31);
+  a22=(a22+a39);
+  a39=-3.;
+  a39=(a39*a02);
+  a39=(a39*a34);
+  a28=casadi_sq(a28);
+  a39=(a39*a28);
+  a39=(a39*a35);
+  a39=(a39/a29);
+  a22=(a22+a39);
+  a45=(a45*a05);
+  a39=casadi_sq(a11);
+  a45=(a45*a39);
+  a45=(a45*a13);
+  a45=(a45*a14);
+  a22=(a22+a45);
+  a45=(a43*a22);
+  a42=(a42-a45);
+  a45=(a17/a12);
+  a28=(a03*a20);
+  a28=(a28*a13);
+  a28=(a28*a14);
+  a02=arg[2]? arg[2][0] : 0;
+  a02=(a02*a11);
+  a02=(a02*a05);
+  a02=(a02*a14);
+  a28=(a28+a02);
+  a02=(a46*a20);
+  a02=(a02*a13);
+  a02=(a02*a14);
+  a28=(a28-a02);
+  a20=(a05*a20);
+  a20=(a20*a39);
+  a20=(a20*a13);
+  a20=(a20*a14);
+  a28=(a28+a20);
+  a20=(a45*a28);
+  a42=(a42-a20);
+  a20=(a17*a18);
+  a44=(a44*a13);
+  a02=(a44*a43);
+  a20=(a20+a02);
+  a02=arg[2]? arg[2][5] : 0;
+  a39=(a05*a39);
+  a02=(a02+a39);
+  a24=(a02*a45);
+  a20=(a20+a24);
+  a24=(a20*a18);
+  a24=(a24-a17);
+  a17=(a07*a08);
+  a11=(a11*a14);
+  a11=(a11*a09);
+  a17=(a17-a11);
+  a17=(a05*a17);
+  a11=(a17*a43);
+  a16=(a16*a08);
+  a47=(a16*a45);
+  a11=(a11+a47);
+  a47=(a11*a18);
+  a48=casadi_sq(a47);
+  a48=(a48+a06);
+  a06=(a11*a43);
+  a06=(a17-a06);
+  a49=casadi_sq(a06);
+  a48=(a48+a49);
+  a49=(a11*a45);
+  a49=(a16-a49);
+  a50=casadi_sq(a49);
+  a48=(a48+a50);
+  a48=sqrt(a48);
+  a47=(a47/a48);
+  a50=(a24*a47);
+  a04=(a04/a48);
+  a51=(a16*a04);
+  a50=(a50+a51);
+  a51=(a20*a43);
+  a51=(a44-a51);
+  a06=(a06/a48);
+  a52=(a51*a06);
+  a50=(a50+a52);
+  a52=(a20*a45);
+  a02=(a02-a52);
+  a49=(a49/a48);
+  a52=(a02*a49);
+  a50=(a50+a52);
+  a52=(a50*a47);
+  a24=(a24-a52);
+  a52=(a10*a18);
+  a53=arg[2]? arg[2][8] : 0;
+  a54=casadi_sq(a14);
+  a03=(a03*a54);
+  a53=(a53+a03);
+  a13=casadi_sq(a13);
+  a46=(a46*a13);
+  a53=(a53+a46);
+  a07=casadi_sq(a07);
+  a05=(a05*a07);
+  a53=(a53+a05);
+  a39=(a39*a54);
+  a53=(a53+a39);
+  a39=(a53*a43);
+  a52=(a52+a39);
+  a39=(a44*a45);
+  a52=(a52+a39);
+  a18=(a52*a18);
+  a18=(a18-a10);
+  a10=(a18*a47);
+  a39=(a17*a04);
+  a10=(a10+a39);
+  a43=(a52*a43);
+  a53=(a53-a43);
+  a43=(a53*a06);
+  a10=(a10+a43);
+  a45=(a52*a45);
+  a44=(a44-a45);
+  a45=(a44*a49);
+  a10=(a10+a45);
+  a45=(a10*a47);
+  a18=(a18-a45);
+  a45=casadi_sq(a18);
+  a43=(a10*a04);
+  a17=(a17-a43);
+  a43=casadi_sq(a17);
+  a45=(a45+a43);
+  a43=(a10*a06);
+  a53=(a53-a43);
+  a43=casadi_sq(a53);
+  a45=(a45+a43);
+  a43=(a10*a49);
+  a44=(a44-a43);
+  a43=casadi_sq(a44);
+  a45=(a45+a43);
+  a45=sqrt(a45);
+  a18=(a18/a45);
+  a43=(a24*a18);
+  a39=(a50*a04);
+  a16=(a16-a39);
+  a17=(a17/a45);
+  a39=(a16*a17);
+  a43=(a43+a39);
+  a39=(a50*a06);
+  a51=(a51-a39);
+  a53=(a53/a45);
+  a39=(a51*a53);
+  a43=(a43+a39);
+  a39=(a50*a49);
+  a02=(a02-a39);
+  a44=(a44/a45);
+  a39=(a02*a44);
+  a43=(a43+a39);
+  a39=(a43*a18);
+  a24=(a24-a39);
+  a39=casadi_sq(a24);
+  a54=(a43*a17);
+  a16=(a16-a54);
+  a54=casadi_sq(a16);
+  a39=(a39+a54);
+  a54=(a43*a53);
+  a51=(a51-a54);
+  a54=casadi_sq(a51);
+  a39=(a39+a54);
+  a54=(a43*a44);
+  a02=(a02-a54);
+  a54=casadi_sq(a02);
+  a39=(a39+a54);
+  a39=sqrt(a39);
+  a24=(a24/a39);
+  a24=(a24*a21);
+  a16=(a16/a39);
+  a19=(a19*a09);
+  a23=(a23*a08);
+  a23=(a23*a14);
+  a19=(a19+a23);
+  a15=(a15*a08);
+  a15=(a15*a14);
+  a19=(a19+a15);
+  a27=(a27*a09);
+  a27=(a27/a31);
+  a19=(a19+a27);
+  a32=(a32*a09);
+  a19=(a19+a32);
+  a33=(a33*a01);
+  a33=(a33*a34);
+  a33=(a33*a35);
+  a36=(a33*a36);
+  a36=(a36/a29);
+  a19=(a19+a36);
+  a33=(a33*a37);
+  a33=(a33/a29);
+  a19=(a19+a33);
+  a38=(a38*a09);
+  a38=(a38/a31);
+  a19=(a19+a38);
+  a09=(a00*a09);
+  a09=(a09/a31);
+  a19=(a19+a09);
+  a41=(a41*a30);
+  a41=(a41*a25);
+  a41=(a41*a26);
+  a41=(a40*a41);
+  a41=(a41*a08);
+  a41=(a41/a31);
+  a19=(a19+a41);
+  a40=(a40*a00);
+  a40=(a40*a08);
+  a40=(a40/a31);
+  a19=(a19+a40);
+  a16=(a16*a19);
+  a24=(a24+a16);
+  a51=(a51/a39);
+  a51=(a51*a22);
+  a24=(a24+a51);
+  a02=(a02/a39);
+  a02=(a02*a28);
+  a24=(a24+a02);
+  a24=(a24/a39);
+  a20=(a20*a24);
+  a42=(a42+a20);
+  a18=(a18*a21);
+  a17=(a17*a19);
+  a18=(a18+a17);
+  a53=(a53*a22);
+  a18=(a18+a53);
+  a44=(a44*a28);
+  a18=(a18+a44);
+  a43=(a43*a24);
+  a18=(a18-a43);
+  a18=(a18/a45);
+  a52=(a52*a18);
+  a42=(a42+a52);
+  a47=(a47*a21);
+  a04=(a04*a19);
+  a47=(a47+a04);
+  a06=(a06*a22);
+  a47=(a47+a06);
+  a49=(a49*a28);
+  a47=(a47+a49);
+  a50=(a50*a24);
+  a47=(a47-a50);
+  a10=(a10*a18);
+  a47=(a47-a10);
+  a47=(a47/a48);
+  a11=(a11*a47);
+  a42=(a42+a11);
+  a42=(a42/a12);
+  if (res[0]!=0) res[0][4]=a42;
+  if (res[0]!=0) res[0][5]=a47;
+  if (res[0]!=0) res[0][6]=a18;
+  if (res[0]!=0) res[0][7]=a24;
   return 0;
 }
 
@@ -628,33 +510,33 @@ CASADI_SYMBOL_EXPORT const char* rotary_plant_ode_name_out(casadi_int i) {
 
 CASADI_SYMBOL_EXPORT const casadi_int* rotary_plant_ode_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
-    case 1: return casadi_s5;
-    case 2: return casadi_s6;
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s2;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* rotary_plant_ode_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
+    case 0: return casadi_s0;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int rotary_plant_ode_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 6;
-  if (sz_res) *sz_res = 3;
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 61;
+  if (sz_w) *sz_w = 0;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int rotary_plant_ode_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 3*sizeof(casadi_real*);
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 61*sizeof(casadi_real);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
 

@@ -31,10 +31,10 @@ const casadi_int* rotary_plant_ode_sparsity_in(casadi_int i);
 const casadi_int* rotary_plant_ode_sparsity_out(casadi_int i);
 int rotary_plant_ode_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int rotary_plant_ode_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define rotary_plant_ode_SZ_ARG 6
-#define rotary_plant_ode_SZ_RES 3
+#define rotary_plant_ode_SZ_ARG 3
+#define rotary_plant_ode_SZ_RES 1
 #define rotary_plant_ode_SZ_IW 0
-#define rotary_plant_ode_SZ_W 61
+#define rotary_plant_ode_SZ_W 0
 void rotary_plant_ode_casadi_version(int* major, int* minor, int* patch);
 int rotary_plant_ode_casadi_int_size(void);
 int rotary_plant_ode_casadi_real_size(void);

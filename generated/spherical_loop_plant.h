@@ -31,10 +31,10 @@ const casadi_int* spherical_loop_plant_sparsity_in(casadi_int i);
 const casadi_int* spherical_loop_plant_sparsity_out(casadi_int i);
 int spherical_loop_plant_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int spherical_loop_plant_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define spherical_loop_plant_SZ_ARG 9
-#define spherical_loop_plant_SZ_RES 4
+#define spherical_loop_plant_SZ_ARG 3
+#define spherical_loop_plant_SZ_RES 1
 #define spherical_loop_plant_SZ_IW 0
-#define spherical_loop_plant_SZ_W 125
+#define spherical_loop_plant_SZ_W 0
 void spherical_loop_plant_casadi_version(int* major, int* minor, int* patch);
 int spherical_loop_plant_casadi_int_size(void);
 int spherical_loop_plant_casadi_real_size(void);

@@ -29,29 +29,11 @@ extern "C" {
 #endif
 
 /* Add prefix to internal symbols */
-#define casadi_clear CASADI_PREFIX(clear)
-#define casadi_copy CASADI_PREFIX(copy)
-#define casadi_dot CASADI_PREFIX(dot)
 #define casadi_f0 CASADI_PREFIX(f0)
-#define casadi_f1 CASADI_PREFIX(f1)
-#define casadi_house CASADI_PREFIX(house)
-#define casadi_if_else CASADI_PREFIX(if_else)
-#define casadi_qr CASADI_PREFIX(qr)
-#define casadi_qr_colcomb CASADI_PREFIX(qr_colcomb)
-#define casadi_qr_mv CASADI_PREFIX(qr_mv)
-#define casadi_qr_singular CASADI_PREFIX(qr_singular)
-#define casadi_qr_solve CASADI_PREFIX(qr_solve)
-#define casadi_qr_trs CASADI_PREFIX(qr_trs)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
-#define casadi_s3 CASADI_PREFIX(s3)
-#define casadi_s4 CASADI_PREFIX(s4)
-#define casadi_s5 CASADI_PREFIX(s5)
-#define casadi_s6 CASADI_PREFIX(s6)
-#define casadi_scal CASADI_PREFIX(scal)
 #define casadi_sq CASADI_PREFIX(sq)
-#define casadi_zeros CASADI_PREFIX(zeros)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -70,202 +52,6 @@ extern "C" {
 
 casadi_real casadi_sq(casadi_real x) { return x*x;}
 
-void casadi_copy(const casadi_real* x, casadi_int n, casadi_real* y) {
-  casadi_int i;
-  if (y) {
-    if (x) {
-      for (i=0; i<n; ++i) *y++ = *x++;
-    } else {
-      for (i=0; i<n; ++i) *y++ = 0.;
-    }
-  }
-}
-
-casadi_real casadi_if_else(casadi_real c, casadi_real x, casadi_real y) { return c!=0 ? x : y;}
-
-void casadi_scal(casadi_int n, casadi_real alpha, casadi_real* x) {
-  casadi_int i;
-  if (!x) return;
-  for (i=0; i<n; ++i) *x++ *= alpha;
-}
-
-casadi_real casadi_dot(casadi_int n, const casadi_real* x, const casadi_real* y) {
-  casadi_int i;
-  casadi_real r = 0;
-  for (i=0; i<n; ++i) r += *x++ * *y++;
-  return r;
-}
-
-void casadi_clear(casadi_real* x, casadi_int n) {
-  casadi_int i;
-  if (x) {
-    for (i=0; i<n; ++i) *x++ = 0;
-  }
-}
-
-casadi_real casadi_house(casadi_real* v, casadi_real* beta, casadi_int nv) {
-  casadi_int i;
-  casadi_real v0, sigma, s, sigma_is_zero, v0_nonpos;
-  v0 = v[0];
-  sigma=0;
-  for (i=1; i<nv; ++i) sigma += v[i]*v[i];
-  s = sqrt(v0*v0 + sigma);
-  sigma_is_zero = sigma==0;
-  v0_nonpos = v0<=0;
-  v[0] = casadi_if_else(sigma_is_zero, 1,
-                 casadi_if_else(v0_nonpos, v0-s, -sigma/(v0+s)));
-  *beta = casadi_if_else(sigma_is_zero, 2*v0_nonpos, -1/(s*v[0]));
-  return s;
-}
-void casadi_qr(const casadi_int* sp_a, const casadi_real* nz_a, casadi_real* x,
-               const casadi_int* sp_v, casadi_real* nz_v, const casadi_int* sp_r, casadi_real* nz_r, casadi_real* beta,
-               const casadi_int* prinv, const casadi_int* pc) {
-   casadi_int ncol, nrow, r, c, k, k1;
-   casadi_real alpha;
-   const casadi_int *a_colind, *a_row, *v_colind, *v_row, *r_colind, *r_row;
-   ncol = sp_a[1];
-   a_colind=sp_a+2; a_row=sp_a+2+ncol+1;
-   nrow = sp_v[0];
-   v_colind=sp_v+2; v_row=sp_v+2+ncol+1;
-   r_colind=sp_r+2; r_row=sp_r+2+ncol+1;
-   for (r=0; r<nrow; ++r) x[r] = 0;
-   for (c=0; c<ncol; ++c) {
-     for (k=a_colind[pc[c]]; k<a_colind[pc[c]+1]; ++k) x[prinv[a_row[k]]] = nz_a[k];
-     for (k=r_colind[c]; k<r_colind[c+1] && (r=r_row[k])<c; ++k) {
-       alpha = 0;
-       for (k1=v_colind[r]; k1<v_colind[r+1]; ++k1) alpha += nz_v[k1]*x[v_row[k1]];
-       alpha *= beta[r];
-       for (k1=v_colind[r]; k1<v_colind[r+1]; ++k1) x[v_row[k1]] -= alpha*nz_v[k1];
-       *nz_r++ = x[r];
-       x[r] = 0;
-     }
-     for (k=v_colind[c]; k<v_colind[c+1]; ++k) {
-       nz_v[k] = x[v_row[k]];
-       x[v_row[k]] = 0;
-     }
-     *nz_r++ = casadi_house(nz_v + v_colind[c], beta + c, v_colind[c+1] - v_colind[c]);
-   }
- }
-void casadi_qr_mv(const casadi_int* sp_v, const casadi_real* v, const casadi_real* beta, casadi_real* x,
-                  casadi_int tr) {
-  casadi_int ncol, c, c1, k;
-  casadi_real alpha;
-  const casadi_int *colind, *row;
-  ncol=sp_v[1];
-  colind=sp_v+2; row=sp_v+2+ncol+1;
-  for (c1=0; c1<ncol; ++c1) {
-    c = tr ? c1 : ncol-1-c1;
-    alpha=0;
-    for (k=colind[c]; k<colind[c+1]; ++k) alpha += v[k]*x[row[k]];
-    alpha *= beta[c];
-    for (k=colind[c]; k<colind[c+1]; ++k) x[row[k]] -= alpha*v[k];
-  }
-}
-void casadi_qr_trs(const casadi_int* sp_r, const casadi_real* nz_r, casadi_real* x, casadi_int tr) {
-  casadi_int ncol, r, c, k;
-  const casadi_int *colind, *row;
-  ncol=sp_r[1];
-  colind=sp_r+2; row=sp_r+2+ncol+1;
-  if (tr) {
-    for (c=0; c<ncol; ++c) {
-      for (k=colind[c]; k<colind[c+1]; ++k) {
-        r = row[k];
-        if (r==c) {
-          x[c] /= nz_r[k];
-        } else {
-          x[c] -= nz_r[k]*x[r];
-        }
-      }
-    }
-  } else {
-    for (c=ncol-1; c>=0; --c) {
-      for (k=colind[c+1]-1; k>=colind[c]; --k) {
-        r=row[k];
-        if (r==c) {
-          x[r] /= nz_r[k];
-        } else {
-          x[r] -= nz_r[k]*x[c];
-        }
-      }
-    }
-  }
-}
-void casadi_qr_solve(casadi_real* x, casadi_int nrhs, casadi_int tr,
-                     const casadi_int* sp_v, const casadi_real* v, const casadi_int* sp_r, const casadi_real* r,
-                     const casadi_real* beta, const casadi_int* prinv, const casadi_int* pc, casadi_real* w) {
-  casadi_int k, c, nrow_ext, ncol;
-  nrow_ext = sp_v[0]; ncol = sp_v[1];
-  for (k=0; k<nrhs; ++k) {
-    if (tr) {
-      for (c=0; c<ncol; ++c) w[c] = x[pc[c]];
-      casadi_qr_trs(sp_r, r, w, 1);
-      casadi_qr_mv(sp_v, v, beta, w, 0);
-      for (c=0; c<ncol; ++c) x[c] = w[prinv[c]];
-    } else {
-      for (c=0; c<nrow_ext; ++c) w[c] = 0;
-      for (c=0; c<ncol; ++c) w[prinv[c]] = x[c];
-      casadi_qr_mv(sp_v, v, beta, w, 1);
-      casadi_qr_trs(sp_r, r, w, 0);
-      for (c=0; c<ncol; ++c) x[pc[c]] = w[c];
-    }
-    x += ncol;
-  }
-}
-casadi_int casadi_qr_singular(casadi_real* rmin, casadi_int* irmin, const casadi_real* nz_r,
-                             const casadi_int* sp_r, const casadi_int* pc, casadi_real eps) {
-  casadi_real rd, rd_min;
-  casadi_int ncol, c, nullity;
-  const casadi_int* r_colind;
-  nullity = 0;
-  rd_min = 0;
-  ncol = sp_r[1];
-  r_colind = sp_r + 2;
-  for (c=0; c<ncol; ++c) {
-    rd = fabs(nz_r[r_colind[c+1]-1]);
-    if (rd<eps) nullity++;
-    if (c==0 || rd < rd_min) {
-      rd_min = rd;
-      if (rmin) *rmin = rd;
-      if (irmin) *irmin = pc[c];
-    }
-  }
-  return nullity;
-}
-void casadi_qr_colcomb(casadi_real* v, const casadi_real* nz_r, const casadi_int* sp_r,
-                       const casadi_int* pc, casadi_real eps, casadi_int ind) {
-  casadi_int ncol, r, c, k;
-  const casadi_int *r_colind, *r_row;
-  ncol = sp_r[1];
-  r_colind = sp_r + 2;
-  r_row = r_colind + ncol + 1;
-  for (c=0; c<ncol; ++c) {
-    if (fabs(nz_r[r_colind[c+1]-1])<eps && 0==ind--) {
-      ind = c;
-      break;
-    }
-  }
-  casadi_clear(v, ncol);
-  v[pc[ind]] = 1.;
-  for (k=r_colind[ind]; k<r_colind[ind+1]-1; ++k) {
-    v[pc[r_row[k]]] = -nz_r[k];
-  }
-  for (c=ind-1; c>=0; --c) {
-    for (k=r_colind[c+1]-1; k>=r_colind[c]; --k) {
-      r=r_row[k];
-      if (r==c) {
-        if (fabs(nz_r[k])<eps) {
-          v[pc[r]] = 0;
-        } else {
-          v[pc[r]] /= nz_r[k];
-        }
-      } else {
-        v[pc[r]] -= nz_r[k]*v[pc[c]];
-      }
-    }
-  }
-  casadi_scal(ncol, 1./sqrt(casadi_dot(ncol, v, v)), v);
-}
-
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void spherical_plant_ode_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
@@ -275,652 +61,882 @@ CASADI_SYMBOL_EXPORT void spherical_plant_ode_casadi_version(int* major, int* mi
 CASADI_SYMBOL_EXPORT int spherical_plant_ode_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int spherical_plant_ode_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[5] = {0, 1, 2, 3, 4};
-static const casadi_int casadi_s1[33] = 
-  {5, 5, 0, 5, 10, 15, 20, 25,
-  0, 1, 2, 3, 4, 0, 1, 2,
-  3, 4, 0, 1, 2, 3, 4, 0,
-  1, 2, 3, 4, 0, 1, 2, 3,
-  4};
-static const casadi_int casadi_s2[23] = 
-  {5, 5, 0, 5, 9, 12, 14, 15,
-  0, 1, 2, 3, 4, 1, 2, 3,
-  4, 2, 3, 4, 3, 4, 4};
-static const casadi_int casadi_s3[23] = 
-  {5, 5, 0, 1, 3, 6, 10, 15,
-  0, 0, 1, 0, 1, 2, 0, 1,
-  2, 3, 0, 1, 2, 3, 4};
-static const casadi_int casadi_s4[3] = {10, 1, 1};
-static const casadi_int casadi_s5[3] = {3, 1, 1};
-static const casadi_int casadi_s6[3] = {13, 1, 1};
+static const casadi_int casadi_s0[3] = {10, 1, 1};
+static const casadi_int casadi_s1[3] = {3, 1, 1};
+static const casadi_int casadi_s2[3] = {13, 1, 1};
 
-static const casadi_real casadi_zeros[13] = 
-  {0.};
-
-/* spherical_plant_ode_mass_forcing:(x[10],u[3],p[13])->(M[5x5],F[5]) */
-static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+/* spherical_plant_ode:(x[10],u[3],p[13])->(xdot[10]) */
+static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
-  casadi_real a48, a49, a50, a51, a52, a53, a54, a55;
-  a00=arg[2]? arg[2][1] : 0;
-  a01=arg[2]? arg[2][2] : 0;
-  a00=(a00+a01);
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
+  casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
+  casadi_real a72, a73, a74, a75, a76, a77, a78;
+  a00=arg[0]? arg[0][5] : 0;
   if (res[0]!=0) res[0][0]=a00;
-  a02=0.;
-  if (res[0]!=0) res[0][1]=a02;
-  a03=arg[2]? arg[2][3] : 0;
-  a04=(a03*a01);
-  a05=arg[0]? arg[0][2] : 0;
-  a06=cos(a05);
-  a07=arg[0]? arg[0][4] : 0;
-  a08=sin(a07);
-  a09=(a06*a08);
-  a07=cos(a07);
-  a10=arg[0]? arg[0][3] : 0;
-  a11=sin(a10);
-  a12=(a07*a11);
-  a05=sin(a05);
-  a12=(a12*a05);
-  a09=(a09+a12);
-  a09=(a04*a09);
-  a09=(-a09);
-  if (res[0]!=0) res[0][2]=a09;
-  a10=cos(a10);
-  a12=(a04*a10);
-  a12=(a12*a07);
-  a13=(a12*a06);
-  if (res[0]!=0) res[0][3]=a13;
-  a14=(a07*a05);
-  a15=(a06*a11);
-  a15=(a15*a08);
-  a14=(a14+a15);
-  a14=(a04*a14);
-  a14=(-a14);
-  if (res[0]!=0) res[0][4]=a14;
-  if (res[0]!=0) res[0][5]=a02;
-  if (res[0]!=0) res[0][6]=a00;
-  a00=(a07*a06);
-  a15=(a00*a11);
-  a16=(a08*a05);
-  a15=(a15-a16);
-  a15=(a04*a15);
-  if (res[0]!=0) res[0][7]=a15;
-  a12=(a12*a05);
-  if (res[0]!=0) res[0][8]=a12;
-  a16=(a11*a08);
-  a16=(a16*a05);
-  a00=(a00-a16);
-  a00=(a04*a00);
-  if (res[0]!=0) res[0][9]=a00;
-  if (res[0]!=0) res[0][10]=a09;
-  if (res[0]!=0) res[0][11]=a15;
-  a15=arg[2]? arg[2][7] : 0;
-  a09=arg[2]? arg[2][4] : 0;
-  a16=casadi_sq(a11);
-  a17=(a09*a16);
-  a15=(a15+a17);
-  a17=arg[2]? arg[2][5] : 0;
-  a18=casadi_sq(a10);
-  a19=(a17*a18);
-  a20=casadi_sq(a08);
-  a19=(a19*a20);
-  a15=(a15+a19);
-  a19=arg[2]? arg[2][6] : 0;
-  a21=(a19*a18);
-  a22=casadi_sq(a07);
-  a21=(a21*a22);
-  a15=(a15+a21);
-  a21=casadi_sq(a03);
-  a23=(a01*a21);
-  a24=(a23*a16);
-  a15=(a15+a24);
-  a24=(a23*a18);
-  a24=(a24*a20);
-  a15=(a15+a24);
-  if (res[0]!=0) res[0][12]=a15;
-  a15=(a19-a17);
-  a15=(a15-a23);
-  a15=(a15*a10);
-  a15=(a15*a07);
-  a15=(a15*a08);
-  if (res[0]!=0) res[0][13]=a15;
-  a24=(a09+a23);
-  a25=(a24*a11);
-  if (res[0]!=0) res[0][14]=a25;
-  if (res[0]!=0) res[0][15]=a13;
-  if (res[0]!=0) res[0][16]=a12;
-  if (res[0]!=0) res[0][17]=a15;
-  a15=(a17*a22);
-  a12=(a19*a20);
-  a15=(a15+a12);
-  a23=(a23*a22);
-  a15=(a15+a23);
-  if (res[0]!=0) res[0][18]=a15;
-  if (res[0]!=0) res[0][19]=a02;
-  if (res[0]!=0) res[0][20]=a14;
-  if (res[0]!=0) res[0][21]=a00;
-  if (res[0]!=0) res[0][22]=a25;
-  if (res[0]!=0) res[0][23]=a02;
-  if (res[0]!=0) res[0][24]=a24;
-  a24=arg[0]? arg[0][9] : 0;
+  a01=arg[0]? arg[0][6] : 0;
+  if (res[0]!=0) res[0][1]=a01;
   a02=arg[0]? arg[0][7] : 0;
-  a25=(a24*a02);
-  a00=(a25*a03);
-  a00=(a00*a01);
-  a14=(a00*a07);
-  a15=(a14*a06);
-  a23=casadi_sq(a24);
-  a23=(a04*a23);
-  a12=(a23*a08);
-  a12=(a12*a05);
-  a15=(a15-a12);
-  a12=arg[1]? arg[1][0] : 0;
-  a13=arg[2]? arg[2][10] : 0;
-  a12=(a12*a13);
-  a26=arg[2]? arg[2][12] : 0;
-  a27=(a12*a26);
-  a28=(a27*a06);
-  a29=arg[2]? arg[2][11] : 0;
-  a30=arg[2]? arg[2][9] : 0;
-  a31=(a29*a30);
-  a28=(a28/a31);
-  a15=(a15+a28);
-  a28=arg[0]? arg[0][8] : 0;
-  a32=casadi_sq(a28);
-  a33=(a04*a32);
-  a33=(a33*a07);
-  a34=(a33*a06);
-  a34=(a34*a11);
-  a15=(a15+a34);
-  a34=(a23*a07);
-  a35=(a34*a06);
-  a35=(a35*a11);
-  a15=(a15+a35);
-  a35=casadi_sq(a02);
-  a04=(a04*a35);
-  a36=(a04*a07);
-  a37=(a36*a06);
-  a37=(a37*a11);
-  a15=(a15+a37);
-  a37=(a04*a18);
-  a38=(a37*a08);
-  a38=(a38*a05);
-  a15=(a15-a38);
-  a04=(a04*a16);
-  a38=(a04*a08);
-  a38=(a38*a05);
-  a15=(a15-a38);
-  a38=-1.5000000000000000e+00;
-  a39=arg[0]? arg[0][5] : 0;
-  a40=(a38*a39);
-  a41=casadi_sq(a13);
-  a40=(a40*a41);
-  a42=casadi_sq(a26);
-  a40=(a40*a42);
-  a43=casadi_sq(a06);
-  a44=(a40*a43);
-  a30=casadi_sq(a30);
-  a29=(a29*a30);
-  a44=(a44/a29);
-  a15=(a15+a44);
-  a44=casadi_sq(a05);
-  a40=(a40*a44);
-  a40=(a40/a29);
-  a15=(a15+a40);
-  a40=-5.0000000000000000e-01;
-  a30=arg[1]? arg[1][1] : 0;
-  a45=(a40*a30);
-  a45=(a45*a13);
-  a45=(a45*a26);
-  a46=(a45*a06);
-  a46=(a46/a31);
-  a15=(a15+a46);
-  a46=arg[1]? arg[1][2] : 0;
-  a40=(a40*a46);
-  a40=(a40*a13);
-  a40=(a40*a26);
-  a47=(a40*a06);
-  a47=(a47/a31);
-  a15=(a15+a47);
-  a47=(a00*a18);
-  a47=(a47*a07);
-  a48=(a47*a06);
-  a15=(a15+a48);
-  a00=(a00*a16);
-  a00=(a00*a07);
-  a48=(a00*a06);
-  a15=(a15+a48);
-  a48=1.7320508075688772e+00;
-  a49=5.0000000000000000e-01;
-  a50=(a49*a46);
-  a50=(a50*a13);
-  a50=(a50*a26);
-  a50=(a48*a50);
-  a50=(a50*a05);
-  a50=(a50/a31);
-  a15=(a15+a50);
-  a50=-2.;
-  a51=(a50*a24);
-  a51=(a51*a02);
-  a52=(a51*a03);
-  a52=(a52*a01);
-  a52=(a52*a11);
-  a52=(a52*a08);
-  a52=(a52*a05);
-  a15=(a15+a52);
-  a52=(2.*a28);
-  a53=(a52*a24);
-  a54=(a53*a03);
-  a54=(a54*a01);
-  a54=(a54*a10);
-  a55=(a54*a06);
-  a55=(a55*a08);
-  a15=(a15+a55);
-  a52=(a52*a02);
-  a55=(a52*a03);
-  a55=(a55*a01);
-  a55=(a55*a10);
-  a55=(a55*a07);
-  a55=(a55*a05);
-  a15=(a15+a55);
-  a55=(a48*a45);
-  a55=(a55*a05);
-  a55=(a55/a31);
-  a15=(a15+a55);
-  if (res[1]!=0) res[1][0]=a15;
-  a23=(a23*a06);
-  a23=(a23*a08);
-  a14=(a14*a05);
-  a23=(a23+a14);
-  a27=(a27*a05);
-  a27=(a27/a31);
-  a23=(a23+a27);
-  a33=(a33*a11);
-  a33=(a33*a05);
-  a23=(a23+a33);
-  a34=(a34*a11);
-  a34=(a34*a05);
-  a23=(a23+a34);
-  a37=(a37*a06);
-  a37=(a37*a08);
-  a23=(a23+a37);
-  a04=(a04*a06);
-  a04=(a04*a08);
-  a23=(a23+a04);
-  a36=(a36*a11);
-  a36=(a36*a05);
-  a23=(a23+a36);
-  a36=arg[0]? arg[0][6] : 0;
-  a38=(a38*a36);
-  a38=(a38*a41);
-  a38=(a38*a42);
-  a43=(a38*a43);
-  a43=(a43/a29);
-  a23=(a23+a43);
-  a38=(a38*a44);
-  a38=(a38/a29);
-  a23=(a23+a38);
-  a45=(a45*a05);
-  a45=(a45/a31);
-  a23=(a23+a45);
-  a45=(a40*a05);
-  a45=(a45/a31);
-  a23=(a23+a45);
-  a47=(a47*a05);
-  a23=(a23+a47);
-  a00=(a00*a05);
-  a23=(a23+a00);
-  a49=(a49*a30);
-  a49=(a49*a13);
-  a49=(a49*a26);
-  a49=(a48*a49);
-  a49=(a49*a06);
-  a49=(a49/a31);
-  a23=(a23+a49);
-  a50=(a50*a28);
-  a49=(a50*a02);
-  a00=(a49*a03);
-  a00=(a00*a01);
-  a00=(a00*a10);
-  a00=(a00*a07);
-  a00=(a00*a06);
-  a23=(a23+a00);
-  a54=(a54*a08);
-  a54=(a54*a05);
-  a23=(a23+a54);
-  a54=(2.*a24);
-  a54=(a54*a02);
-  a00=(a54*a03);
-  a00=(a00*a01);
-  a00=(a00*a06);
-  a00=(a00*a11);
-  a00=(a00*a08);
-  a23=(a23+a00);
-  a48=(a48*a40);
-  a48=(a48*a06);
-  a48=(a48/a31);
-  a23=(a23+a48);
-  if (res[1]!=0) res[1][1]=a23;
-  a23=(a28*a24);
-  a48=(a23*a17);
-  a40=(a48*a22);
-  a40=(a40*a10);
-  a00=(a23*a09);
-  a00=(a00*a10);
-  a40=(a40-a00);
-  a00=(a23*a19);
-  a47=(a00*a20);
-  a47=(a47*a10);
-  a40=(a40+a47);
-  a47=(a19*a32);
-  a47=(a47*a07);
-  a45=(a47*a11);
-  a45=(a45*a08);
-  a40=(a40+a45);
-  a48=(a48*a20);
-  a48=(a48*a10);
-  a40=(a40-a48);
-  a00=(a00*a22);
-  a00=(a00*a10);
-  a40=(a40-a00);
-  a23=(a23*a01);
-  a23=(a23*a21);
-  a00=(a23*a10);
-  a40=(a40-a00);
-  a00=(a17*a32);
-  a00=(a00*a07);
-  a48=(a00*a11);
-  a48=(a48*a08);
-  a40=(a40-a48);
-  a48=(a49*a09);
-  a48=(a48*a10);
-  a48=(a48*a11);
-  a40=(a40+a48);
-  a48=(a23*a22);
-  a48=(a48*a10);
-  a40=(a40+a48);
-  a48=arg[2]? arg[2][8] : 0;
-  a12=(a12*a48);
-  a12=(a12*a26);
-  a12=(a12/a31);
-  a40=(a40+a12);
-  a30=(a30*a13);
-  a30=(a30*a48);
-  a30=(a30*a26);
-  a30=(a30/a31);
-  a40=(a40+a30);
-  a46=(a46*a13);
-  a46=(a46*a48);
-  a46=(a46*a26);
-  a46=(a46/a31);
-  a40=(a40+a46);
-  a23=(a23*a20);
-  a23=(a23*a10);
-  a40=(a40-a23);
-  a23=(a24*a39);
-  a23=(a23*a03);
-  a23=(a23*a01);
-  a46=(a23*a07);
-  a46=(a46*a06);
-  a40=(a40-a46);
-  a46=(a24*a36);
-  a46=(a46*a03);
-  a46=(a46*a01);
-  a31=(a46*a07);
-  a31=(a31*a05);
-  a40=(a40-a31);
-  a32=(a01*a32);
-  a32=(a32*a21);
-  a32=(a32*a07);
-  a31=(a32*a11);
-  a31=(a31*a08);
-  a40=(a40-a31);
-  a31=-3.;
-  a31=(a31*a02);
-  a31=(a31*a41);
-  a48=casadi_sq(a48);
-  a31=(a31*a48);
-  a31=(a31*a42);
-  a31=(a31/a29);
-  a40=(a40+a31);
-  a49=(a49*a01);
-  a49=(a49*a21);
-  a49=(a49*a10);
-  a49=(a49*a11);
-  a40=(a40+a49);
-  a49=(a51*a17);
-  a49=(a49*a18);
-  a49=(a49*a07);
-  a49=(a49*a08);
-  a40=(a40+a49);
-  a49=(a52*a17);
-  a49=(a49*a20);
-  a49=(a49*a10);
-  a49=(a49*a11);
-  a40=(a40+a49);
-  a49=(a52*a19);
-  a49=(a49*a22);
-  a49=(a49*a10);
-  a49=(a49*a11);
-  a40=(a40+a49);
-  a54=(a54*a19);
-  a54=(a54*a18);
-  a54=(a54*a07);
-  a54=(a54*a08);
-  a40=(a40+a54);
-  a54=(a23*a18);
-  a54=(a54*a07);
-  a54=(a54*a06);
-  a40=(a40+a54);
-  a23=(a23*a16);
-  a23=(a23*a07);
-  a23=(a23*a06);
-  a40=(a40+a23);
-  a23=(a46*a18);
-  a23=(a23*a07);
-  a23=(a23*a05);
-  a40=(a40+a23);
-  a46=(a46*a16);
-  a46=(a46*a07);
-  a46=(a46*a05);
-  a40=(a40+a46);
-  a51=(a51*a01);
-  a51=(a51*a21);
-  a51=(a51*a18);
-  a51=(a51*a07);
-  a51=(a51*a08);
-  a40=(a40+a51);
-  a52=(a52*a01);
-  a52=(a52*a21);
-  a52=(a52*a20);
-  a52=(a52*a10);
-  a52=(a52*a11);
-  a40=(a40+a52);
-  if (res[1]!=0) res[1][2]=a40;
-  a40=(a25*a09);
-  a40=(a40*a10);
-  a52=(a09*a35);
-  a52=(a52*a10);
-  a52=(a52*a11);
-  a40=(a40+a52);
-  a52=(a25*a17);
-  a51=(a52*a22);
-  a51=(a51*a10);
-  a40=(a40+a51);
-  a51=(a25*a19);
-  a46=(a51*a20);
-  a46=(a46*a10);
-  a40=(a40+a46);
-  a25=(a25*a01);
-  a25=(a25*a21);
-  a46=(a25*a10);
-  a40=(a40+a46);
-  a46=arg[2]? arg[2][0] : 0;
-  a46=(a46*a03);
-  a46=(a46*a01);
-  a23=(a46*a07);
-  a23=(a23*a11);
-  a40=(a40+a23);
-  a23=(a01*a35);
-  a23=(a23*a21);
-  a54=(a23*a10);
-  a54=(a54*a11);
-  a40=(a40+a54);
-  a52=(a52*a20);
-  a52=(a52*a10);
-  a40=(a40-a52);
-  a51=(a51*a22);
-  a51=(a51*a10);
-  a40=(a40-a51);
-  a51=(a17*a35);
-  a52=(a51*a20);
-  a52=(a52*a10);
-  a52=(a52*a11);
-  a40=(a40-a52);
-  a35=(a19*a35);
-  a52=(a35*a22);
-  a52=(a52*a10);
-  a52=(a52*a11);
-  a40=(a40-a52);
-  a50=(a50*a24);
-  a50=(a50*a19);
-  a50=(a50*a07);
-  a50=(a50*a08);
-  a40=(a40+a50);
-  a50=(a53*a17);
-  a50=(a50*a07);
-  a50=(a50*a08);
-  a40=(a40+a50);
-  a50=(a25*a22);
-  a50=(a50*a10);
-  a40=(a40+a50);
-  a25=(a25*a20);
-  a25=(a25*a10);
-  a40=(a40-a25);
-  a25=(a23*a20);
-  a25=(a25*a10);
-  a25=(a25*a11);
-  a40=(a40-a25);
-  a53=(a53*a01);
-  a53=(a53*a21);
-  a53=(a53*a07);
-  a53=(a53*a08);
-  a40=(a40+a53);
-  if (res[1]!=0) res[1][3]=a40;
-  a47=(a47*a08);
-  a28=(a28*a02);
-  a09=(a28*a09);
-  a09=(a09*a10);
-  a47=(a47-a09);
-  a00=(a00*a08);
-  a47=(a47-a00);
-  a17=(a28*a17);
-  a00=(a17*a20);
-  a00=(a00*a10);
-  a47=(a47+a00);
-  a19=(a28*a19);
-  a00=(a19*a22);
-  a00=(a00*a10);
-  a47=(a47+a00);
-  a51=(a51*a18);
-  a51=(a51*a07);
-  a51=(a51*a08);
-  a47=(a47+a51);
-  a46=(a46*a10);
-  a46=(a46*a08);
-  a47=(a47+a46);
-  a17=(a17*a22);
+  if (res[0]!=0) res[0][2]=a02;
+  a03=arg[0]? arg[0][8] : 0;
+  if (res[0]!=0) res[0][3]=a03;
+  a04=arg[0]? arg[0][9] : 0;
+  if (res[0]!=0) res[0][4]=a04;
+  a05=arg[2]? arg[2][1] : 0;
+  a06=arg[2]? arg[2][2] : 0;
+  a05=(a05+a06);
+  a07=casadi_sq(a05);
+  a08=arg[2]? arg[2][3] : 0;
+  a09=(a08*a06);
+  a10=arg[0]? arg[0][2] : 0;
+  a11=cos(a10);
+  a12=arg[0]? arg[0][4] : 0;
+  a13=sin(a12);
+  a14=(a11*a13);
+  a12=cos(a12);
+  a15=arg[0]? arg[0][3] : 0;
+  a16=sin(a15);
+  a17=(a12*a16);
+  a10=sin(a10);
   a17=(a17*a10);
-  a47=(a47-a17);
-  a19=(a19*a20);
-  a19=(a19*a10);
-  a47=(a47-a19);
-  a28=(a28*a01);
-  a28=(a28*a21);
-  a21=(a28*a10);
-  a47=(a47-a21);
-  a35=(a35*a18);
-  a35=(a35*a07);
-  a35=(a35*a08);
-  a47=(a47-a35);
-  a32=(a32*a08);
-  a47=(a47-a32);
-  a20=(a28*a20);
-  a20=(a20*a10);
-  a47=(a47+a20);
-  a39=(a02*a39);
-  a39=(a39*a03);
-  a39=(a39*a01);
-  a20=(a39*a07);
-  a20=(a20*a06);
-  a47=(a47+a20);
-  a02=(a02*a36);
-  a02=(a02*a03);
+  a14=(a14+a17);
+  a14=(a09*a14);
+  a17=casadi_sq(a14);
+  a17=(a07+a17);
+  a15=cos(a15);
+  a18=(a09*a15);
+  a18=(a18*a12);
+  a19=(a18*a11);
+  a20=casadi_sq(a19);
+  a17=(a17+a20);
+  a20=(a12*a10);
+  a21=(a11*a16);
+  a21=(a21*a13);
+  a20=(a20+a21);
+  a20=(a09*a20);
+  a21=casadi_sq(a20);
+  a17=(a17+a21);
+  a17=sqrt(a17);
+  a21=(a05/a17);
+  a22=(a04*a02);
+  a23=(a22*a08);
+  a23=(a23*a06);
+  a24=(a23*a12);
+  a25=(a24*a11);
+  a26=casadi_sq(a04);
+  a26=(a09*a26);
+  a27=(a26*a13);
+  a27=(a27*a10);
+  a25=(a25-a27);
+  a27=arg[1]? arg[1][0] : 0;
+  a28=arg[2]? arg[2][10] : 0;
+  a27=(a27*a28);
+  a29=arg[2]? arg[2][12] : 0;
+  a30=(a27*a29);
+  a31=(a30*a11);
+  a32=arg[2]? arg[2][11] : 0;
+  a33=arg[2]? arg[2][9] : 0;
+  a34=(a32*a33);
+  a31=(a31/a34);
+  a25=(a25+a31);
+  a31=casadi_sq(a03);
+  a35=(a09*a31);
+  a35=(a35*a12);
+  a36=(a35*a11);
+  a36=(a36*a16);
+  a25=(a25+a36);
+  a36=(a26*a12);
+  a37=(a36*a11);
+  a37=(a37*a16);
+  a25=(a25+a37);
+  a37=casadi_sq(a02);
+  a38=(a09*a37);
+  a39=(a38*a12);
+  a40=(a39*a11);
+  a40=(a40*a16);
+  a25=(a25+a40);
+  a40=casadi_sq(a15);
+  a41=(a38*a40);
+  a42=(a41*a13);
+  a42=(a42*a10);
+  a25=(a25-a42);
+  a42=casadi_sq(a16);
+  a38=(a38*a42);
+  a43=(a38*a13);
+  a43=(a43*a10);
+  a25=(a25-a43);
+  a43=-1.5000000000000000e+00;
+  a44=(a43*a00);
+  a45=casadi_sq(a28);
+  a44=(a44*a45);
+  a46=casadi_sq(a29);
+  a44=(a44*a46);
+  a47=casadi_sq(a11);
+  a48=(a44*a47);
+  a33=casadi_sq(a33);
+  a32=(a32*a33);
+  a48=(a48/a32);
+  a25=(a25+a48);
+  a48=casadi_sq(a10);
+  a44=(a44*a48);
+  a44=(a44/a32);
+  a25=(a25+a44);
+  a44=-5.0000000000000000e-01;
+  a33=arg[1]? arg[1][1] : 0;
+  a49=(a44*a33);
+  a49=(a49*a28);
+  a49=(a49*a29);
+  a50=(a49*a11);
+  a50=(a50/a34);
+  a25=(a25+a50);
+  a50=arg[1]? arg[1][2] : 0;
+  a44=(a44*a50);
+  a44=(a44*a28);
+  a44=(a44*a29);
+  a51=(a44*a11);
+  a51=(a51/a34);
+  a25=(a25+a51);
+  a51=(a23*a40);
+  a51=(a51*a12);
+  a52=(a51*a11);
+  a25=(a25+a52);
+  a23=(a23*a42);
+  a23=(a23*a12);
+  a52=(a23*a11);
+  a25=(a25+a52);
+  a52=1.7320508075688772e+00;
+  a53=5.0000000000000000e-01;
+  a54=(a53*a50);
+  a54=(a54*a28);
+  a54=(a54*a29);
+  a54=(a52*a54);
+  a54=(a54*a10);
+  a54=(a54/a34);
+  a25=(a25+a54);
+  a54=-2.;
+  a55=(a54*a04);
+  a55=(a55*a02);
+  a56=(a55*a08);
+  a56=(a56*a06);
+  a56=(a56*a16);
+  a56=(a56*a13);
+  a56=(a56*a10);
+  a25=(a25+a56);
+  a56=(2.*a03);
+  a57=(a56*a04);
+  a58=(a57*a08);
+  a58=(a58*a06);
+  a58=(a58*a15);
+  a59=(a58*a11);
+  a59=(a59*a13);
+  a25=(a25+a59);
+  a56=(a56*a02);
+  a59=(a56*a08);
+  a59=(a59*a06);
+  a59=(a59*a15);
+  a59=(a59*a12);
+  a59=(a59*a10);
+  a25=(a25+a59);
+  a59=(a52*a49);
+  a59=(a59*a10);
+  a59=(a59/a34);
+  a25=(a25+a59);
+  a59=(a21*a25);
+  a60=(a14/a17);
+  a61=(a03*a04);
+  a62=arg[2]? arg[2][5] : 0;
+  a63=(a61*a62);
+  a64=casadi_sq(a12);
+  a65=(a63*a64);
+  a65=(a65*a15);
+  a66=arg[2]? arg[2][4] : 0;
+  a67=(a61*a66);
+  a67=(a67*a15);
+  a65=(a65-a67);
+  a67=arg[2]? arg[2][6] : 0;
+  a68=(a61*a67);
+  a69=casadi_sq(a13);
+  a70=(a68*a69);
+  a70=(a70*a15);
+  a65=(a65+a70);
+  a70=(a67*a31);
+  a70=(a70*a12);
+  a71=(a70*a16);
+  a71=(a71*a13);
+  a65=(a65+a71);
+  a63=(a63*a69);
+  a63=(a63*a15);
+  a65=(a65-a63);
+  a68=(a68*a64);
+  a68=(a68*a15);
+  a65=(a65-a68);
+  a61=(a61*a06);
+  a68=casadi_sq(a08);
+  a61=(a61*a68);
+  a63=(a61*a15);
+  a65=(a65-a63);
+  a63=(a62*a31);
+  a63=(a63*a12);
+  a71=(a63*a16);
+  a71=(a71*a13);
+  a65=(a65-a71);
+  a54=(a54*a03);
+  a71=(a54*a02);
+  a72=(a71*a66);
+  a72=(a72*a15);
+  a72=(a72*a16);
+  a65=(a65+a72);
+  a72=(a61*a64);
+  a72=(a72*a15);
+  a65=(a65+a72);
+  a72=arg[2]? arg[2][8] : 0;
+  a27=(a27*a72);
+  a27=(a27*a29);
+  a27=(a27/a34);
+  a65=(a65+a27);
+  a27=(a33*a28);
+  a27=(a27*a72);
+  a27=(a27*a29);
+  a27=(a27/a34);
+  a65=(a65+a27);
+  a50=(a50*a28);
+  a50=(a50*a72);
+  a50=(a50*a29);
+  a50=(a50/a34);
+  a65=(a65+a50);
+  a61=(a61*a69);
+  a61=(a61*a15);
+  a65=(a65-a61);
+  a61=(a04*a00);
+  a61=(a61*a08);
+  a61=(a61*a06);
+  a50=(a61*a12);
+  a50=(a50*a11);
+  a65=(a65-a50);
+  a50=(a04*a01);
+  a50=(a50*a08);
+  a50=(a50*a06);
+  a27=(a50*a12);
+  a27=(a27*a10);
+  a65=(a65-a27);
+  a31=(a06*a31);
+  a31=(a31*a68);
+  a31=(a31*a12);
+  a27=(a31*a16);
+  a27=(a27*a13);
+  a65=(a65-a27);
+  a27=-3.;
+  a27=(a27*a02);
+  a27=(a27*a45);
+  a72=casadi_sq(a72);
+  a27=(a27*a72);
+  a27=(a27*a46);
+  a27=(a27/a32);
+  a65=(a65+a27);
+  a27=(a71*a06);
+  a27=(a27*a68);
+  a27=(a27*a15);
+  a27=(a27*a16);
+  a65=(a65+a27);
+  a27=(a55*a62);
+  a27=(a27*a40);
+  a27=(a27*a12);
+  a27=(a27*a13);
+  a65=(a65+a27);
+  a27=(a56*a62);
+  a27=(a27*a69);
+  a27=(a27*a15);
+  a27=(a27*a16);
+  a65=(a65+a27);
+  a27=(a56*a67);
+  a27=(a27*a64);
+  a27=(a27*a15);
+  a27=(a27*a16);
+  a65=(a65+a27);
+  a27=(2.*a04);
+  a27=(a27*a02);
+  a72=(a27*a67);
+  a72=(a72*a40);
+  a72=(a72*a12);
+  a72=(a72*a13);
+  a65=(a65+a72);
+  a72=(a61*a40);
+  a72=(a72*a12);
+  a72=(a72*a11);
+  a65=(a65+a72);
+  a61=(a61*a42);
+  a61=(a61*a12);
+  a61=(a61*a11);
+  a65=(a65+a61);
+  a61=(a50*a40);
+  a61=(a61*a12);
+  a61=(a61*a10);
+  a65=(a65+a61);
+  a50=(a50*a42);
+  a50=(a50*a12);
+  a50=(a50*a10);
+  a65=(a65+a50);
+  a55=(a55*a06);
+  a55=(a55*a68);
+  a55=(a55*a40);
+  a55=(a55*a12);
+  a55=(a55*a13);
+  a65=(a65+a55);
+  a56=(a56*a06);
+  a56=(a56*a68);
+  a56=(a56*a69);
+  a56=(a56*a15);
+  a56=(a56*a16);
+  a65=(a65+a56);
+  a56=(a60*a65);
+  a59=(a59-a56);
+  a56=(a19/a17);
+  a55=(a22*a66);
+  a55=(a55*a15);
+  a50=(a66*a37);
+  a50=(a50*a15);
+  a50=(a50*a16);
+  a55=(a55+a50);
+  a50=(a22*a62);
+  a61=(a50*a64);
+  a61=(a61*a15);
+  a55=(a55+a61);
+  a61=(a22*a67);
+  a72=(a61*a69);
+  a72=(a72*a15);
+  a55=(a55+a72);
+  a22=(a22*a06);
+  a22=(a22*a68);
+  a72=(a22*a15);
+  a55=(a55+a72);
+  a72=arg[2]? arg[2][0] : 0;
+  a72=(a72*a08);
+  a72=(a72*a06);
+  a73=(a72*a12);
+  a73=(a73*a16);
+  a55=(a55+a73);
+  a73=(a06*a37);
+  a73=(a73*a68);
+  a74=(a73*a15);
+  a74=(a74*a16);
+  a55=(a55+a74);
+  a50=(a50*a69);
+  a50=(a50*a15);
+  a55=(a55-a50);
+  a61=(a61*a64);
+  a61=(a61*a15);
+  a55=(a55-a61);
+  a61=(a62*a37);
+  a50=(a61*a69);
+  a50=(a50*a15);
+  a50=(a50*a16);
+  a55=(a55-a50);
+  a37=(a67*a37);
+  a50=(a37*a64);
+  a50=(a50*a15);
+  a50=(a50*a16);
+  a55=(a55-a50);
+  a54=(a54*a04);
+  a54=(a54*a67);
+  a54=(a54*a12);
+  a54=(a54*a13);
+  a55=(a55+a54);
+  a54=(a57*a62);
+  a54=(a54*a12);
+  a54=(a54*a13);
+  a55=(a55+a54);
+  a54=(a22*a64);
+  a54=(a54*a15);
+  a55=(a55+a54);
+  a22=(a22*a69);
+  a22=(a22*a15);
+  a55=(a55-a22);
+  a22=(a73*a69);
+  a22=(a22*a15);
+  a22=(a22*a16);
+  a55=(a55-a22);
+  a57=(a57*a06);
+  a57=(a57*a68);
+  a57=(a57*a12);
+  a57=(a57*a13);
+  a55=(a55+a57);
+  a57=(a56*a55);
+  a59=(a59+a57);
+  a57=(a20/a17);
+  a70=(a70*a13);
+  a03=(a03*a02);
+  a22=(a03*a66);
+  a22=(a22*a15);
+  a70=(a70-a22);
+  a63=(a63*a13);
+  a70=(a70-a63);
+  a63=(a03*a62);
+  a22=(a63*a69);
+  a22=(a22*a15);
+  a70=(a70+a22);
+  a22=(a03*a67);
+  a54=(a22*a64);
+  a54=(a54*a15);
+  a70=(a70+a54);
+  a61=(a61*a40);
+  a61=(a61*a12);
+  a61=(a61*a13);
+  a70=(a70+a61);
+  a72=(a72*a15);
+  a72=(a72*a13);
+  a70=(a70+a72);
+  a63=(a63*a64);
+  a63=(a63*a15);
+  a70=(a70-a63);
+  a22=(a22*a69);
+  a22=(a22*a15);
+  a70=(a70-a22);
+  a03=(a03*a06);
+  a03=(a03*a68);
+  a22=(a03*a15);
+  a70=(a70-a22);
+  a37=(a37*a40);
+  a37=(a37*a12);
+  a37=(a37*a13);
+  a70=(a70-a37);
+  a31=(a31*a13);
+  a70=(a70-a31);
+  a31=(a03*a69);
+  a31=(a31*a15);
+  a70=(a70+a31);
+  a00=(a02*a00);
+  a00=(a00*a08);
+  a00=(a00*a06);
+  a31=(a00*a12);
+  a31=(a31*a11);
+  a70=(a70+a31);
   a02=(a02*a01);
-  a01=(a02*a07);
-  a01=(a01*a05);
-  a47=(a47+a01);
-  a23=(a23*a18);
-  a23=(a23*a07);
-  a23=(a23*a08);
-  a47=(a47+a23);
-  a28=(a28*a22);
-  a28=(a28*a10);
-  a47=(a47-a28);
-  a28=(a39*a18);
-  a28=(a28*a07);
-  a28=(a28*a06);
-  a47=(a47-a28);
+  a02=(a02*a08);
+  a02=(a02*a06);
+  a31=(a02*a12);
+  a31=(a31*a10);
+  a70=(a70+a31);
+  a73=(a73*a40);
+  a73=(a73*a12);
+  a73=(a73*a13);
+  a70=(a70+a73);
+  a03=(a03*a64);
+  a03=(a03*a15);
+  a70=(a70-a03);
+  a03=(a00*a40);
+  a03=(a03*a12);
+  a03=(a03*a11);
+  a70=(a70-a03);
+  a00=(a00*a42);
+  a00=(a00*a12);
+  a00=(a00*a11);
+  a70=(a70-a00);
+  a00=(a02*a40);
+  a00=(a00*a12);
+  a00=(a00*a10);
+  a70=(a70-a00);
+  a02=(a02*a42);
+  a02=(a02*a12);
+  a02=(a02*a10);
+  a70=(a70-a02);
+  a02=(a57*a70);
+  a59=(a59-a02);
+  a02=(a20*a21);
+  a68=(a06*a68);
+  a00=(a66+a68);
+  a03=(a00*a16);
+  a73=(a03*a60);
+  a02=(a02+a73);
+  a73=(a00*a57);
+  a02=(a02+a73);
+  a73=(a02*a21);
+  a73=(a73-a20);
+  a20=(a12*a11);
+  a31=(a16*a13);
+  a31=(a31*a10);
+  a31=(a20-a31);
+  a31=(a09*a31);
+  a18=(a18*a10);
+  a37=(a18*a56);
+  a20=(a20*a16);
+  a22=(a13*a10);
+  a20=(a20-a22);
+  a09=(a09*a20);
+  a20=(a09*a60);
+  a37=(a37-a20);
+  a20=(a31*a57);
+  a37=(a37-a20);
+  a20=(a37*a21);
+  a22=casadi_sq(a20);
+  a22=(a22+a07);
+  a07=(a37*a60);
+  a07=(a09+a07);
+  a63=casadi_sq(a07);
+  a22=(a22+a63);
+  a63=(a37*a56);
+  a63=(a18-a63);
+  a72=casadi_sq(a63);
+  a22=(a22+a72);
+  a72=(a37*a57);
+  a72=(a31+a72);
+  a61=casadi_sq(a72);
+  a22=(a22+a61);
+  a22=sqrt(a22);
+  a05=(a05/a22);
+  a61=(a31*a05);
+  a20=(a20/a22);
+  a54=(a73*a20);
+  a61=(a61-a54);
+  a54=(a02*a60);
+  a54=(a03-a54);
+  a07=(a07/a22);
+  a04=(a54*a07);
+  a61=(a61+a04);
+  a04=(a02*a56);
+  a63=(a63/a22);
+  a50=(a04*a63);
+  a61=(a61+a50);
+  a50=(a02*a57);
+  a00=(a00-a50);
+  a72=(a72/a22);
+  a50=(a00*a72);
+  a61=(a61+a50);
+  a50=(a61*a20);
+  a73=(a73+a50);
+  a50=(a67-a62);
+  a50=(a50-a68);
+  a50=(a50*a15);
+  a50=(a50*a12);
+  a50=(a50*a13);
+  a74=(a50*a56);
+  a75=(a14*a21);
+  a76=arg[2]? arg[2][7] : 0;
+  a66=(a66*a42);
+  a76=(a76+a66);
+  a66=(a62*a40);
+  a66=(a66*a69);
+  a76=(a76+a66);
+  a66=(a67*a40);
+  a66=(a66*a64);
+  a76=(a76+a66);
+  a42=(a68*a42);
+  a76=(a76+a42);
+  a40=(a68*a40);
+  a40=(a40*a69);
+  a76=(a76+a40);
+  a40=(a76*a60);
+  a75=(a75+a40);
+  a74=(a74-a75);
+  a75=(a03*a57);
+  a74=(a74-a75);
+  a75=(a74*a21);
+  a14=(a14+a75);
+  a75=(a14*a20);
+  a40=(a09*a05);
+  a75=(a75+a40);
+  a40=(a74*a60);
+  a76=(a76+a40);
+  a40=(a76*a07);
+  a75=(a75+a40);
+  a40=(a74*a56);
+  a40=(a50-a40);
+  a42=(a40*a63);
+  a75=(a75+a42);
+  a42=(a74*a57);
+  a03=(a03+a42);
+  a42=(a03*a72);
+  a75=(a75+a42);
+  a42=(a75*a20);
+  a42=(a42-a14);
+  a14=casadi_sq(a42);
+  a66=(a75*a05);
+  a09=(a09-a66);
+  a66=casadi_sq(a09);
+  a14=(a14+a66);
+  a66=(a75*a07);
+  a76=(a76-a66);
+  a66=casadi_sq(a76);
+  a14=(a14+a66);
+  a66=(a75*a63);
+  a40=(a40-a66);
+  a66=casadi_sq(a40);
+  a14=(a14+a66);
+  a66=(a75*a72);
+  a03=(a03-a66);
+  a66=casadi_sq(a03);
+  a14=(a14+a66);
+  a14=sqrt(a14);
+  a42=(a42/a14);
+  a66=(a73*a42);
+  a77=(a61*a05);
+  a31=(a31-a77);
+  a09=(a09/a14);
+  a77=(a31*a09);
+  a66=(a66+a77);
+  a77=(a61*a07);
+  a54=(a54-a77);
+  a76=(a76/a14);
+  a77=(a54*a76);
+  a66=(a66+a77);
+  a77=(a61*a63);
+  a04=(a04-a77);
+  a40=(a40/a14);
+  a77=(a04*a40);
+  a66=(a66+a77);
+  a77=(a61*a72);
+  a00=(a00-a77);
+  a03=(a03/a14);
+  a77=(a00*a03);
+  a66=(a66+a77);
+  a77=(a66*a42);
+  a73=(a73-a77);
+  a77=(a19*a21);
+  a78=(a50*a60);
+  a77=(a77-a78);
+  a62=(a62*a64);
+  a67=(a67*a69);
+  a62=(a62+a67);
+  a68=(a68*a64);
+  a62=(a62+a68);
+  a68=(a62*a56);
+  a77=(a77+a68);
+  a21=(a77*a21);
+  a19=(a19-a21);
+  a21=(a18*a05);
+  a68=(a19*a20);
+  a21=(a21-a68);
+  a60=(a77*a60);
+  a50=(a50+a60);
+  a60=(a50*a07);
+  a21=(a21+a60);
+  a56=(a77*a56);
+  a62=(a62-a56);
+  a56=(a62*a63);
+  a21=(a21+a56);
+  a57=(a77*a57);
+  a56=(a57*a72);
+  a21=(a21+a56);
+  a56=(a21*a20);
+  a19=(a19+a56);
+  a56=(a19*a42);
+  a60=(a21*a05);
+  a18=(a18-a60);
+  a60=(a18*a09);
+  a56=(a56+a60);
+  a60=(a21*a07);
+  a50=(a50-a60);
+  a60=(a50*a76);
+  a56=(a56+a60);
+  a60=(a21*a63);
+  a62=(a62-a60);
+  a60=(a62*a40);
+  a56=(a56+a60);
+  a60=(a21*a72);
+  a57=(a57-a60);
+  a60=(a57*a03);
+  a56=(a56+a60);
+  a60=(a56*a42);
+  a19=(a19-a60);
+  a60=casadi_sq(a19);
+  a68=(a56*a09);
+  a18=(a18-a68);
+  a68=casadi_sq(a18);
+  a60=(a60+a68);
+  a68=(a56*a76);
+  a50=(a50-a68);
+  a68=casadi_sq(a50);
+  a60=(a60+a68);
+  a68=(a56*a40);
+  a62=(a62-a68);
+  a68=casadi_sq(a62);
+  a60=(a60+a68);
+  a68=(a56*a03);
+  a57=(a57-a68);
+  a68=casadi_sq(a57);
+  a60=(a60+a68);
+  a60=sqrt(a60);
+  a19=(a19/a60);
+  a68=(a73*a19);
+  a64=(a66*a09);
+  a31=(a31-a64);
+  a18=(a18/a60);
+  a64=(a31*a18);
+  a68=(a68+a64);
+  a64=(a66*a76);
+  a54=(a54-a64);
+  a50=(a50/a60);
+  a64=(a54*a50);
+  a68=(a68+a64);
+  a64=(a66*a40);
+  a04=(a04-a64);
+  a62=(a62/a60);
+  a64=(a04*a62);
+  a68=(a68+a64);
+  a64=(a66*a03);
+  a00=(a00-a64);
+  a57=(a57/a60);
+  a64=(a00*a57);
+  a68=(a68+a64);
+  a64=(a68*a19);
+  a73=(a73-a64);
+  a64=casadi_sq(a73);
+  a67=(a68*a18);
+  a31=(a31-a67);
+  a67=casadi_sq(a31);
+  a64=(a64+a67);
+  a67=(a68*a50);
+  a54=(a54-a67);
+  a67=casadi_sq(a54);
+  a64=(a64+a67);
+  a67=(a68*a62);
+  a04=(a04-a67);
+  a67=casadi_sq(a04);
+  a64=(a64+a67);
+  a67=(a68*a57);
+  a00=(a00-a67);
+  a67=casadi_sq(a00);
+  a64=(a64+a67);
+  a64=sqrt(a64);
+  a73=(a73/a64);
+  a73=(a73*a25);
+  a31=(a31/a64);
+  a26=(a26*a11);
+  a26=(a26*a13);
+  a24=(a24*a10);
+  a26=(a26+a24);
+  a30=(a30*a10);
+  a30=(a30/a34);
+  a26=(a26+a30);
+  a35=(a35*a16);
+  a35=(a35*a10);
+  a26=(a26+a35);
+  a36=(a36*a16);
+  a36=(a36*a10);
+  a26=(a26+a36);
+  a41=(a41*a11);
+  a41=(a41*a13);
+  a26=(a26+a41);
+  a38=(a38*a11);
+  a38=(a38*a13);
+  a26=(a26+a38);
   a39=(a39*a16);
-  a39=(a39*a07);
-  a39=(a39*a06);
-  a47=(a47-a39);
-  a18=(a02*a18);
-  a18=(a18*a07);
-  a18=(a18*a05);
-  a47=(a47-a18);
-  a02=(a02*a16);
-  a02=(a02*a07);
-  a02=(a02*a05);
-  a47=(a47-a02);
-  if (res[1]!=0) res[1][4]=a47;
-  return 0;
-}
-
-/* spherical_plant_ode:(x[10],u[3],p[13])->(xdot[10]) */
-static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real *qr_beta, *qr_r, *qr_v, *qr_w, **res1=res+1, *rr, *w1=w+56, *w2=w+61, *w4=w+64;
-  const casadi_real **arg1=arg+3, *ss, *wr0, *wr1, *wr3;
-  /* #0: @0 = input[0][0] */
-  wr0 = arg[0] ? arg[0] : casadi_zeros;
-  /* #1: @1 = @0[5:10] */
-  wr1 = wr0+5;
-  /* #2: output[0][0] = @1 */
-  casadi_copy(wr1, 5, res[0]);
-  /* #3: @2 = input[1][0] */
-  casadi_copy(arg[1], 3, w2);
-  /* #4: @3 = input[2][0] */
-  wr3 = arg[2] ? arg[2] : casadi_zeros;
-  /* #5: {@4, @1} = spherical_plant_ode_mass_forcing(@0, @2, @3) */
-  arg1[0]=wr0;
-  arg1[1]=w2;
-  arg1[2]=wr3;
-  res1[0]=w4;
-  res1[1]=w1;
-  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #6: @1 = (@4\@1) */
-  rr = w1;
-  ss = w4;
-  qr_v = w;
-  qr_r = w+15;
-  qr_beta = w+30;
-  qr_w = w+35;
-  casadi_qr(casadi_s1, ss, qr_w, casadi_s2, qr_v, casadi_s3, qr_r, qr_beta, casadi_s0, casadi_s0);
-  casadi_qr_solve(rr, 1, 0, casadi_s2, qr_v, casadi_s3, qr_r, qr_beta, casadi_s0, casadi_s0, qr_w);
-  /* #7: output[0][1] = @1 */
-  if (res[0]) casadi_copy(w1, 5, res[0]+5);
+  a39=(a39*a10);
+  a26=(a26+a39);
+  a43=(a43*a01);
+  a43=(a43*a45);
+  a43=(a43*a46);
+  a47=(a43*a47);
+  a47=(a47/a32);
+  a26=(a26+a47);
+  a43=(a43*a48);
+  a43=(a43/a32);
+  a26=(a26+a43);
+  a49=(a49*a10);
+  a49=(a49/a34);
+  a26=(a26+a49);
+  a49=(a44*a10);
+  a49=(a49/a34);
+  a26=(a26+a49);
+  a51=(a51*a10);
+  a26=(a26+a51);
+  a23=(a23*a10);
+  a26=(a26+a23);
+  a53=(a53*a33);
+  a53=(a53*a28);
+  a53=(a53*a29);
+  a53=(a52*a53);
+  a53=(a53*a11);
+  a53=(a53/a34);
+  a26=(a26+a53);
+  a71=(a71*a08);
+  a71=(a71*a06);
+  a71=(a71*a15);
+  a71=(a71*a12);
+  a71=(a71*a11);
+  a26=(a26+a71);
+  a58=(a58*a13);
+  a58=(a58*a10);
+  a26=(a26+a58);
+  a27=(a27*a08);
+  a27=(a27*a06);
+  a27=(a27*a11);
+  a27=(a27*a16);
+  a27=(a27*a13);
+  a26=(a26+a27);
+  a52=(a52*a44);
+  a52=(a52*a11);
+  a52=(a52/a34);
+  a26=(a26+a52);
+  a31=(a31*a26);
+  a73=(a73+a31);
+  a54=(a54/a64);
+  a54=(a54*a65);
+  a73=(a73+a54);
+  a04=(a04/a64);
+  a04=(a04*a55);
+  a73=(a73+a04);
+  a00=(a00/a64);
+  a00=(a00*a70);
+  a73=(a73+a00);
+  a73=(a73/a64);
+  a02=(a02*a73);
+  a59=(a59+a02);
+  a19=(a19*a25);
+  a18=(a18*a26);
+  a19=(a19+a18);
+  a50=(a50*a65);
+  a19=(a19+a50);
+  a62=(a62*a55);
+  a19=(a19+a62);
+  a57=(a57*a70);
+  a19=(a19+a57);
+  a68=(a68*a73);
+  a19=(a19-a68);
+  a19=(a19/a60);
+  a77=(a77*a19);
+  a59=(a59-a77);
+  a42=(a42*a25);
+  a09=(a09*a26);
+  a42=(a42+a09);
+  a76=(a76*a65);
+  a42=(a42+a76);
+  a40=(a40*a55);
+  a42=(a42+a40);
+  a03=(a03*a70);
+  a42=(a42+a03);
+  a66=(a66*a73);
+  a42=(a42-a66);
+  a56=(a56*a19);
+  a42=(a42-a56);
+  a42=(a42/a14);
+  a74=(a74*a42);
+  a59=(a59-a74);
+  a05=(a05*a26);
+  a20=(a20*a25);
+  a05=(a05-a20);
+  a07=(a07*a65);
+  a05=(a05+a07);
+  a63=(a63*a55);
+  a05=(a05+a63);
+  a72=(a72*a70);
+  a05=(a05+a72);
+  a61=(a61*a73);
+  a05=(a05-a61);
+  a21=(a21*a19);
+  a05=(a05-a21);
+  a75=(a75*a42);
+  a05=(a05-a75);
+  a05=(a05/a22);
+  a37=(a37*a05);
+  a59=(a59-a37);
+  a59=(a59/a17);
+  if (res[0]!=0) res[0][5]=a59;
+  if (res[0]!=0) res[0][6]=a05;
+  if (res[0]!=0) res[0][7]=a42;
+  if (res[0]!=0) res[0][8]=a19;
+  if (res[0]!=0) res[0][9]=a73;
   return 0;
 }
 
@@ -969,33 +985,33 @@ CASADI_SYMBOL_EXPORT const char* spherical_plant_ode_name_out(casadi_int i) {
 
 CASADI_SYMBOL_EXPORT const casadi_int* spherical_plant_ode_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
-    case 1: return casadi_s5;
-    case 2: return casadi_s6;
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s2;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* spherical_plant_ode_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
+    case 0: return casadi_s0;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int spherical_plant_ode_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 6;
-  if (sz_res) *sz_res = 3;
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 89;
+  if (sz_w) *sz_w = 0;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int spherical_plant_ode_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 3*sizeof(casadi_real*);
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 89*sizeof(casadi_real);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
 

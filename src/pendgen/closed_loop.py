@@ -142,19 +142,15 @@ def plant_function(system: str) -> ca.Function:
     """
     plant = get_model(PLANT_MODEL[system])
     n = len(plant.q)
-    # The generated ODE is an MX function (it holds a linear solver): build on MX.
-    x = ca.MX.sym("x", 2 * n + 3)
-    u = ca.MX.sym("u", len(plant.inputs))
-    p = ca.MX.sym("p", len(plant.params))
+    x = ca.SX.sym("x", 2 * n + 3)
+    u = ca.SX.sym("u", len(plant.inputs))
+    p = ca.SX.sym("p", len(plant.params))
     ode = _model_function(f"{PLANT_MODEL[system].replace('-', '_')}_ode")
-    xs = ca.SX.sym("x", 2 * n)
-    ps = ca.SX.sym("p", len(plant.params))
-    table = {s: xs[i] for i, s in enumerate(plant.states)}
-    table.update({s: ps[i] for i, s in enumerate(plant.params)})
+    table = {s: x[i] for i, s in enumerate(plant.states)}
+    table.update({s: p[i] for i, s in enumerate(plant.params)})
     tr = Translator(table)
     speeds = [tr(sp.expand(to_plain(w, plant.q))) for w in plant.extra["wheel_speeds"]]
-    wheel_rates = ca.Function("wheel_rates", [xs, ps], [ca.vertcat(*speeds)])
-    xdot = ca.vertcat(ode(x[: 2 * n], u, p), wheel_rates(x[: 2 * n], p))
+    xdot = ca.vertcat(ode(x[: 2 * n], u, p), *speeds)
     return ca.Function(f"{system}_loop_plant", [x, u, p], [xdot], ["x", "u", "p"], ["xdot"])
 
 

@@ -198,8 +198,15 @@ def _opts(kind) -> dict:
 def _build_ode(model: str) -> Built:
     ctx = _context(model)
     name = f"{function_prefix(model)}_ode"
-    kind, x, u, p = _symbols(ctx)
-    xdot = _ode_expr(ctx, x, u, p, name)
+    if ctx.numeric:
+        # SX: ca.solve on SX factorizes M(q) (QR, no pivoting: M is SPD) at every call in
+        # the generated C -- no symbolic inverse -- and, unlike an MX linear solver, inlines
+        # into the closed-loop step: 2.4x faster loops (measured on the spherical plant).
+        kind, x, u, p = ca.SX, ctx.x, ctx.u, ctx.p
+        xdot = ca.vertcat(x[ctx.n :], ca.solve(ctx.M, ctx.F))
+    else:
+        kind, x, u, p = _symbols(ctx)
+        xdot = _ode_expr(ctx, x, u, p, name)
     f = ca.Function(name, [x, u, p], [xdot], ["x", "u", "p"], ["xdot"], _opts(kind))
     n = ctx.n
 
