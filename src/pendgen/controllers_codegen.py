@@ -30,9 +30,10 @@ _SOURCES = (
     "pendgen.closed_loop",
     "pendgen.sliding",
     "pendgen.regular_form",
-    "pendgen.paper.equations",
     "pendgen.codegen.functions",
 )
+# Only the printed-equation controller is shaped by the paper's transcription.
+_PRINTED_SOURCES = (*_SOURCES, "pendgen.paper.equations")
 
 
 def _name(system: str, controller: str, kind: str) -> str:
@@ -54,6 +55,7 @@ def _loop_ports(system: str, controller: str, batch: bool = False):
 def _register(system: str, controller: str) -> None:
     info = controller_info(system, controller)
     lay = cl.layout(system)
+    sources = _PRINTED_SOURCES if controller == "stsmc-printed" else _SOURCES
 
     def controller_fn() -> Built:
         return Built(
@@ -107,31 +109,31 @@ def _register(system: str, controller: str) -> None:
     register(
         _name(system, controller, "controller"),
         controller_fn,
-        sources=_SOURCES,
+        sources=sources,
         doc=f"{label} controller: measured state -> [Fx, Fy, tau], next state, s",
     )
     register(
         _name(system, controller, "step"),
         step_fn,
-        sources=_SOURCES,
+        sources=sources,
         doc=f"{label}: one 1 ms sample of the closed loop",
     )
     register(
         _name(system, controller, "chunk"),
         chunk_fn,
-        sources=_SOURCES,
+        sources=sources,
         doc=f"{label}: {cl.CHUNK} samples of the closed loop, with the trajectory",
     )
     register(
         _name(system, controller, "run"),
         run_fn,
-        sources=_SOURCES,
+        sources=sources,
         doc=f"{label}: {cl.CHUNK} samples, final loop state only",
     )
     register(
         _name(system, controller, "batch"),
         batch_fn,
-        sources=_SOURCES,
+        sources=sources,
         doc=f"{label}: {cl.BATCH} runs of {cl.CHUNK} samples, threaded",
     )
 
