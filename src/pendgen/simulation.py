@@ -307,7 +307,7 @@ def simulate(
         keep = int(np.argmax(Y[fell_row] > 0.5)) + 1
     Y = Y[:, :keep]
     t = np.concatenate([[0.0], Y[0]])
-    x_init = S_init_states(system, sc["x0"] if x0 is None else x0)
+    x_init = _initial_plant_values(system, sc["x0"] if x0 is None else x0)
     signals = {}
     for i, n in enumerate(lay.Y):
         if n == "t":
@@ -332,7 +332,7 @@ def simulate(
     )
 
 
-def S_init_states(system: str, x0: Mapping[str, float]) -> dict:
+def _initial_plant_values(system: str, x0: Mapping[str, float]) -> dict:
     """Initial values of the plant states (zero unless given), for the t = 0 sample."""
     lay = cl.layout(system)
     return {n: float(x0.get(n, 0.0)) for n in lay.plant_states}
