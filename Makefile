@@ -14,7 +14,7 @@ demo: $(STAMP)
 	$(VENV)/bin/pendgen reproduce --out report/
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check src derivations tests benchmarks
+	$(VENV)/bin/ruff check src derivations tests $(wildcard benchmarks)
 
 test: $(STAMP) lint
 	$(PY) -m pytest -q
