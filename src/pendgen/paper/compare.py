@@ -67,6 +67,9 @@ def trig_normal(expr: sp.Expr) -> tuple[sp.Expr, dict] | None:
     ``None`` when ``expr`` is not rational in sines and cosines of the angles.
     """
     expr = _sincos(sp.sympify(expr))
+    # sin(phi + pi/6) and the like: expand over the sum first
+    expr = expr.replace(lambda f: isinstance(f, (sp.sin, sp.cos)) and f.args[0].is_Add,
+                        sp.expand_trig)
     trig = expr.atoms(sp.sin, sp.cos)
     # multiples of angles: sin(x/2), cos(2 x) ... -> one base variable per angle
     subs_angle = {}
