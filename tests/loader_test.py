@@ -286,3 +286,14 @@ def test_wheel_installs_and_loads(tmp_path):
     assert kind == "External"
     expected = np.array(pendgen.load("rotary_ode")(X, U, P)).ravel()
     np.testing.assert_allclose(ast.literal_eval(values), expected, rtol=1e-15)
+    # The derivations and the paper transcription ship too: verify runs from the wheel.
+    ver = subprocess.run(
+        [str(vpy), "-m", "pendgen", "verify", "--equation", "11", "12", "--format", "json"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env=env,
+    )
+    assert ver.returncode == 0, ver.stderr[-2000:]
+    statuses = {e["id"]: e["status"] for e in json.loads(ver.stdout)["equations"]}
+    assert statuses == {"11": "match", "12": "mismatch"}
