@@ -6,12 +6,12 @@ line per controller, as in the paper's Figures 6-16) and writes one PNG.
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")  # files only; never a window
 import matplotlib.pyplot as plt  # noqa: E402
@@ -41,14 +41,15 @@ def _label(r) -> str:
     return text + (" (fell)" if r.fell else "")
 
 
-def angles_figure(results: Sequence, path: Path, title: str = "") -> Path:
-    """Pendulum angle(s) and the robot's rotation angle [deg] against time [s]."""
-    names = ["beta", "phi"] if results[0].system == "rotary" else ["alpha", "beta", "phi"]
+def _time_panels(
+    results: Sequence, names: list[str], ylabels: list[str], scale, path: Path, title: str
+) -> Path:
+    """One panel per signal against time, one line per result."""
     fig, axes = plt.subplots(len(names), 1, figsize=(7, 2.3 * len(names)), sharex=True)
-    for ax, q in zip(axes, names, strict=True):
+    for ax, q, ylabel in zip(axes, names, ylabels, strict=True):
         for r in results:
-            ax.plot(r.t, [math.degrees(v) for v in r.signals[q]], label=_label(r), lw=1)
-        ax.set_ylabel(f"{_GREEK[q]} [deg]")
+            ax.plot(r.t, scale(r.signals[q]), label=_label(r), lw=1)
+        ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time [s]")
     axes[0].legend(fontsize=8)
@@ -56,22 +57,19 @@ def angles_figure(results: Sequence, path: Path, title: str = "") -> Path:
         axes[0].set_title(title)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def angles_figure(results: Sequence, path: Path, title: str = "") -> Path:
+    """Pendulum angle(s) and the robot's rotation angle [deg] against time [s]."""
+    names = ["beta", "phi"] if results[0].system == "rotary" else ["alpha", "beta", "phi"]
+    return _time_panels(
+        results, names, [f"{_GREEK[q]} [deg]" for q in names], np.degrees, path, title
+    )
 
 
 def position_figure(results: Sequence, path: Path, title: str = "") -> Path:
     """Robot position x and y [m] against time [s]."""
-    fig, axes = plt.subplots(2, 1, figsize=(7, 4.6), sharex=True)
-    for ax, q in zip(axes, ("x", "y"), strict=True):
-        for r in results:
-            ax.plot(r.t, r.signals[q], label=_label(r), lw=1)
-        ax.set_ylabel(f"{q} [m]")
-        ax.grid(alpha=0.3)
-    axes[-1].set_xlabel("time [s]")
-    axes[0].legend(fontsize=8)
-    if title:
-        axes[0].set_title(title)
-    fig.tight_layout()
-    return _save(fig, path)
+    return _time_panels(results, ["x", "y"], ["x [m]", "y [m]"], np.asarray, path, title)
 
 
 def trajectory_figure(results: Sequence, path: Path, title: str = "") -> Path:

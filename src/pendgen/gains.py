@@ -7,12 +7,12 @@ follows. The schema below is the single list of what a gain file must contain.
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
 
 from .errors import InputError
+from .tomlfiles import read_toml
 
 __all__ = ["SCHEMA", "load_gains", "default_gains_path"]
 
@@ -23,16 +23,24 @@ SCHEMA: dict[str, dict[str, dict[str, object]]] = {
     "rotary": {
         "design": {"angle_max": "pos", "rate_max": "pos", "phi_rate_max": "pos"},
         "stsmc": {**{k: "pos" for k in _SLIDING}, "delta": "pos", "lambda": "pos", "W": "pos"},
-        "smc": {**{k: "pos" for k in _SLIDING}, "q": "nonneg", "eta": "pos",
-                "boundary_layer": "nonneg"},
+        "smc": {
+            **{k: "pos" for k in _SLIDING},
+            "q": "nonneg",
+            "eta": "pos",
+            "boundary_layer": "nonneg",
+        },
         "lqr": {"Q": 4, "R": 1},
         "pd": {"Kx1": "pos", "Kx2": "pos", "Ky1": "pos", "Ky2": "pos"},
     },
     "spherical": {
         "design": {"angle_max": "pos", "rate_max": "pos"},
         "stsmc": {**{k: "pos" for k in _SLIDING}, "delta": "pos", "lambda": "pos", "W": "pos"},
-        "smc": {**{k: "pos" for k in _SLIDING}, "q": "nonneg", "eta": "pos",
-                "boundary_layer": "nonneg"},
+        "smc": {
+            **{k: "pos" for k in _SLIDING},
+            "q": "nonneg",
+            "eta": "pos",
+            "boundary_layer": "nonneg",
+        },
         "lqr": {"Q": 8, "R": 2},
         "pd": {"Kphi1": "pos", "Kphi2": "pos"},
     },
@@ -65,8 +73,9 @@ def _validate(system: str, data: Mapping, where: str) -> dict:
             raise InputError(f"{where}: missing table [{system}.{table}]")
         for k in tab:
             if k not in keys:
-                raise InputError(f"{where}: unknown key [{system}.{table}] {k}; "
-                                 f"expected {', '.join(keys)}")
+                raise InputError(
+                    f"{where}: unknown key [{system}.{table}] {k}; expected {', '.join(keys)}"
+                )
         out[table] = {}
         for k, kind in keys.items():
             if k not in tab:
@@ -117,12 +126,7 @@ def load_gains(system: str, source: str | Path | Mapping | None = None) -> dict:
     if source is not None and not isinstance(source, Mapping):
         path = Path(source)
         where = str(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read gain file ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    _, data = read_toml(path, "gain")
     if isinstance(source, Mapping):
         data = {s: {t: dict(v) for t, v in tabs.items()} for s, tabs in data.items()}
         for table, over in source.items():

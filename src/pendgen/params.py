@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
 from .errors import InputError
+from .tomlfiles import read_toml
 
 __all__ = ["SYSTEMS", "ROBOT_KEYS", "SYSTEM_KEYS", "Parameters", "load_params", "default_path"]
 
@@ -90,14 +90,7 @@ class Parameters:
 
 
 def _read(path: Path) -> tuple[dict, dict]:
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read parameter file ({exc.strerror})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    text, data = read_toml(path, "parameter")
     prov = {}
     for line in text.splitlines():
         mt = _COMMENT.match(line)

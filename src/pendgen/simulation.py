@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 import sys
 import time
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
@@ -25,6 +24,7 @@ from .controllers import CONTROLLERS, SYSTEMS, gain_vector
 from .errors import InputError
 from .gains import load_gains
 from .params import Parameters, load_params
+from .tomlfiles import read_toml
 
 __all__ = [
     "SCENARIOS",
@@ -78,12 +78,7 @@ def load_scenario(system: str, name: str, path: str | Path | None = None) -> dic
     if system not in SYSTEMS:
         raise InputError(f"unknown system {system!r}; known systems: {', '.join(SYSTEMS)}")
     p = Path(path) if path else _scenario_path()
-    try:
-        data = tomllib.loads(p.read_text())
-    except OSError as exc:
-        raise InputError(f"{p}: cannot read scenario file ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{p}: not valid TOML ({exc})") from None
+    _, data = read_toml(p, "scenario")
     names = [k for k in data if k != "common"]
     if name not in data or name == "common":
         raise InputError(f"unknown scenario {name!r}; known scenarios: {', '.join(names)}")
