@@ -1,0 +1,158 @@
+"""``pendgen reproduce``: tables from the runs, claims from the tables, a complete report."""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+from pendgen import reproduce as rp
+from pendgen.report import fmt_value
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    """One small but complete report (shorter runs, coarse ROA, small Monte Carlo)."""
+    out = tmp_path_factory.mktemp("report")
+    st = rp.Settings(
+        duration=6.0, mc_runs=64, mc_duration=1.0, roa_tol=5.0, basin=(3, 2), erratum=False
+    )
+    res = rp.reproduce(out, st, log=lambda _m: None)
+    return out, res
+
+
+def _rotary_tables(gains=None):
+    runs = rp.run_section5(gains=gains, systems=("rotary",), duration=6.0, printed=False)
+    return rp.build_tables(runs)
+
+
+def test_tables_are_computed_from_the_runs():
+    """Changing one gain changes that controller's numbers, and only its numbers."""
+    base = _rotary_tables()
+    changed = _rotary_tables({"rotary": {"stsmc": {"lambda": 8.0, "W": 40.0}}})
+    a, b = base["table1"]["rows"], changed["table1"]["rows"]
+    assert a["stsmc"]["max_deviation"] != b["stsmc"]["max_deviation"]
+    assert a["stsmc"]["steady_state_range"] != b["stsmc"]["steady_state_range"]
+    assert a["lqr"] == b["lqr"] and a["smc"] == b["smc"]
+
+
+def test_claims_follow_the_numbers():
+    """The evaluator decides from the table values: editing a value flips the verdict."""
+    T = _rotary_tables()
+    rows = T["table1"]["rows"]
+    claims = {c["id"]: c for c in rp.evaluate_claims(T)}
+    assert claims[1]["holds"] == all(not r["fell"] for r in rows.values())
+    expect2 = all(
+        abs(rows["stsmc"]["max_deviation"][q])
+        < min(abs(rows[c]["max_deviation"][q]) for c in ("lqr", "smc"))
+        for q in ("beta", "phi", "x", "y")
+    )
+    assert claims[2]["holds"] == expect2
+    assert claims[5]["holds"] is None  # spherical tables not computed
+
+    T2 = copy.deepcopy(T)
+    for q in ("beta", "phi", "x", "y"):
+        T2["table1"]["rows"]["stsmc"]["max_deviation"][q] = 0.0
+    assert {c["id"]: c for c in rp.evaluate_claims(T2)}[2]["holds"] is True
+    T3 = copy.deepcopy(T)
+    T3["table1"]["rows"]["lqr"]["fell"] = True
+    assert {c["id"]: c for c in rp.evaluate_claims(T3)}[1]["holds"] is False
+    T4 = copy.deepcopy(T)
+    for c in ("lqr", "smc"):
+        T4["large_angle_rotary"]["rows"][c]["recovered"] = False
+    T4["large_angle_rotary"]["rows"]["stsmc"]["recovered"] = True
+    assert {c["id"]: c for c in rp.evaluate_claims(T4)}[4]["holds"] is True
+
+
+@pytest.mark.slow
+def test_report_files_and_consistency(report):
+    out, res = report
+    for name in (
+        "index.md",
+        "claims.json",
+        "tables.json",
+        "roa.json",
+        "monte_carlo.json",
+        "inputs/params.toml",
+        "inputs/gains.toml",
+        "inputs/scenarios.toml",
+        "inputs/effective.json",
+    ):
+        assert (out / name).is_file(), name
+    assert not list(out.rglob("*.pendgen-tmp"))
+    figs = sorted(p.name for p in out.glob("fig*.png"))
+    assert len(figs) == 17  # Figures 6-22
+    for p in out.glob("*.png"):
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", p.name
+
+    claims = json.loads((out / "claims.json").read_text())["claims"]
+    tables = json.loads((out / "tables.json").read_text())["tables"]
+    assert [c["id"] for c in claims] == list(range(1, 10))
+    assert all(isinstance(c["holds"], bool) for c in claims)
+    # claims.json is what the evaluator says about tables.json
+    again = rp.evaluate_claims(tables)
+    assert [c["holds"] for c in again] == [c["holds"] for c in claims]
+
+    index = (out / "index.md").read_text()
+    n_hold = sum(c["holds"] for c in claims)
+    assert f"{n_hold} of 9 claims hold" in index
+    for key in ("table1", "table2"):
+        for c, row in tables[key]["rows"].items():
+            for q, v in row["max_deviation"].items():
+                assert fmt_value(q, v) in index, (key, c, q)
+    # the paper's own numbers are beside ours
+    assert f"({rp.PAPER['table1']['stsmc']['beta']:+.1f}°)" in index
+    assert "not experiment" in index or "not experiments" in index
+    for fig in figs:
+        assert f"({fig})" in index
+
+
+@pytest.mark.slow
+def test_report_beyond_the_paper(report):
+    out, res = report
+    roa = json.loads((out / "roa.json").read_text())
+    for key in ("rotary-beta", "spherical-beta", "spherical-diagonal"):
+        for c in rp.CONTROLLERS:
+            r = roa["bisection"][key]["controllers"][c]
+            assert r["bracket_deg"][0] <= r["boundary_deg"] <= r["bracket_deg"][1]
+    mc = json.loads((out / "monte_carlo.json").read_text())
+    for s in ("rotary", "spherical"):
+        for c in rp.CONTROLLERS:
+            v = mc[s]["summary"][c]
+            assert v["n"] == 64 and v["balanced"] == sum(mc[s]["runs"][c]["balanced"])
+    printed = res["tables"]["printed"]
+    assert set(printed) >= {"table1", "table2"}
+
+
+def test_cli_bad_settings_exit_2(tmp_path):
+    for argv, needle in (
+        (["--mc-spread", "2"], "--mc-spread"),
+        (["--duration", "-1"], "--duration"),
+        (["--basin", "1", "5"], "--basin"),
+    ):
+        r = subprocess.run(
+            [sys.executable, "-m", "pendgen", "reproduce", "--out", str(tmp_path / "r"), *argv],
+            capture_output=True,
+            text=True,
+        )
+        assert r.returncode == 2, argv
+        assert needle in r.stderr and "Traceback" not in r.stderr
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    r = subprocess.run(
+        [sys.executable, "-m", "pendgen", "reproduce", "--out", str(blocker / "sub")],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2 and "cannot create output folder" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_settings_quick_is_small():
+    q = rp.Settings.quick()
+    assert q.mc_runs < rp.Settings().mc_runs and q.roa_tol > rp.Settings().roa_tol
+    assert math.isfinite(q.duration)
