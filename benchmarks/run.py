@@ -1,0 +1,585 @@
+"""``make bench``: pendgen against what users would pick instead, side by side.
+
+Four parts, all in this process (part 4 in a fresh child process, for a clean cache):
+
+1. one 10 s closed-loop run of rotary/stsmc (disturbance scenario, ideal sensors) by six
+   contenders (:mod:`peers`), each checked against pendgen's compiled loop first;
+2. a batch of 10,000 initial states x 10 s through the threaded batch function, and the
+   scaling from 1 to 2 threads (:mod:`batch`);
+3. the cost of one call, in C and from Python, with the CasADi operation count (:mod:`percall`);
+4. ``make regenerate`` from a clean cache, by stage, and compiling every function (:mod:`regen`).
+
+Writes ``benchmarks/results.json`` and ``benchmarks/results.md`` and rewrites the table
+between ``<!-- bench:start -->`` and ``<!-- bench:end -->`` in the top-level README.md.
+Exit status 1 when any agreement check failed (the results are written all the same).
+``--quick`` runs everything on a tiny size (1 s runs, 128 batch runs; used by the tests) and
+leaves README.md alone unless ``--readme`` is given.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import math
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+import batch  # noqa: E402
+import peers  # noqa: E402
+import percall  # noqa: E402
+import regen  # noqa: E402
+
+ROOT = HERE.parent
+README = ROOT / "README.md"
+START, END = "<!-- bench:start -->", "<!-- bench:end -->"
+
+# Agreement tolerances (absolute, on every plant state -- rad, m, rad/s, m/s -- and every
+# motor voltage, at every sample):
+EXACT_TOL = 1e-10  # contenders that do the loop's own arithmetic (same RK4, same functions)
+SCIPY_TOL = 1e-6  # solve_ivp (adaptive RK45, rtol 1e-10, atol 1e-12) vs the fixed-step RK4
+
+
+def log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def timed(fn: Callable[[], object], repeats: int) -> list[float]:
+    """Wall times [s] of ``repeats`` calls of ``fn``."""
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+# -- part 1 ---------------------------------------------------------------------------------
+
+
+def single_run(args: argparse.Namespace) -> dict:
+    """Part 1: one closed loop, every contender, agreement first, then the timings."""
+    loop = peers.make_loop("rotary", "stsmc", "disturbance", duration=args.duration)
+    log(
+        f"[1/4] single run: rotary/stsmc, disturbance, {args.duration:g} s ({loop.n_steps} samples)"
+    )
+    fast, slow = args.repeats, args.slow_repeats
+    contenders = [
+        (
+            "pendgen compiled loop",
+            "`rotary_stsmc_chunk` via `pendgen.load` (C), 1000 samples per call",
+            peers.pendgen_chunk,
+            fast,
+            EXACT_TOL,
+        ),
+        (
+            "pendgen.simulate",
+            "the user API: compiled chunk + signals + metrics",
+            peers.pendgen_simulate,
+            fast,
+            EXACT_TOL,
+        ),
+        (
+            "CasADi VM",
+            "the serialized chunk, `pendgen.load(..., compiled=False)`",
+            peers.casadi_vm,
+            fast,
+            EXACT_TOL,
+        ),
+        (
+            "Python RK4 loop",
+            "Python loop calling the generated controller, inverse map and "
+            "loop plant (10 calls/sample)",
+            peers.python_rk4,
+            slow,
+            EXACT_TOL,
+        ),
+        (
+            "SciPy solve_ivp + SymPy lambdify",
+            "lambdified M, F, law, inverse map; RK45 rtol 1e-10 atol 1e-12 per sample",
+            peers.ScipyPeer,
+            slow,
+            SCIPY_TOL,
+        ),
+        (
+            "python-control",
+            "`interconnect` of a discrete sampled plant and controller, `input_output_response`",
+            peers.PythonControlPeer,
+            args.pc_repeats,
+            EXACT_TOL,
+        ),
+    ]
+    ref_run = peers.pendgen_chunk(loop)
+    reference = ref_run()
+    rows = []
+    for name, what, make, repeats, tol in contenders:
+        log(f"  {name}: setup")
+        t0 = time.perf_counter()
+        run = make(loop)
+        setup = time.perf_counter() - t0
+        traj = run()  # the check run (untimed)
+        err = peers.compare(reference, traj)
+        agrees = err["state"] <= tol and err["voltage"] <= tol
+        log(
+            f"  {name}: max |dx| {err['state']:.3g}, |du| {err['voltage']:.3g} "
+            f"(tol {tol:g}) {'ok' if agrees else 'DISAGREES'}; timing x{repeats}"
+        )
+        times = timed(run, repeats)
+        rows.append(
+            {
+                "name": name,
+                "what": what,
+                "repeats": repeats,
+                "time_s": statistics.median(times),
+                "times_s": times,
+                "setup_s": setup,
+                "max_abs_state_error": err["state"],
+                "max_abs_voltage_error": err["voltage"],
+                "tolerance": tol,
+                "agrees": agrees,
+            }
+        )
+    base = rows[0]["time_s"]
+    for r in rows:
+        r["ratio_to_pendgen"] = r["time_s"] / base
+
+    # Negative control: a classic reimplementation slip -- the disturbance one sample late
+    # (t starting at Ts) -- must be caught by the same check.
+    shifted = peers.make_loop("rotary", "stsmc", "disturbance", duration=args.duration)
+    shifted.S0 = shifted.S0.copy()
+    shifted.S0[shifted.lay.s_index("t")] = shifted.Ts
+    err = peers.compare(reference, peers.pendgen_chunk(shifted)())
+    detected = err["state"] > EXACT_TOL or err["voltage"] > EXACT_TOL
+    return {
+        "system": "rotary",
+        "controller": "stsmc",
+        "scenario": "disturbance",
+        "sensors": "ideal",
+        "duration_s": args.duration,
+        "samples": loop.n_steps,
+        "Ts": loop.Ts,
+        "rk4_substeps": 2,
+        "reference": rows[0]["name"],
+        "contenders": rows,
+        "negative_control": {
+            "what": "compiled loop with the disturbance one sample late",
+            "max_abs_state_error": err["state"],
+            "max_abs_voltage_error": err["voltage"],
+            "detected": detected,
+        },
+        "agreement_passed": all(r["agrees"] for r in rows) and detected,
+    }
+
+
+# -- part 2 ---------------------------------------------------------------------------------
+
+
+def batch_part(args: argparse.Namespace, work: Path) -> dict:
+    """Part 2: throughput of the threaded batch, 1 vs 2 threads, and agreement."""
+    loop = peers.make_loop("rotary", "stsmc", "nominal", duration=args.duration)
+    n, ns = args.runs, min(args.scaling_runs, args.runs)
+    log(f"[2/4] batch: {n} initial states x {args.duration:g} s; scaling on {ns}")
+    S0 = batch.initial_states(loop, n)
+    two = peers.load("rotary_stsmc_batch")
+    one, info = batch.build_batch("rotary", "stsmc", 1, work)
+    # The same construction with 2 threads should give the committed C (same code, flags).
+    ref2 = batch.build_batch("rotary", "stsmc", 2, work, compile_it=False)[1]["c_equals_generated"]
+
+    t0 = time.perf_counter()
+    out2 = batch.run_batch(two, S0, loop)
+    t_full = time.perf_counter() - t0
+    log(f"  2 threads, {n} runs: {t_full:.2f} s")
+    sub = S0[:ns]
+    out1 = batch.run_batch(one, sub, loop)  # check run of the one-thread build
+    d_threads = batch.max_diff(out1, out2[:ns])
+    run = peers.load("rotary_stsmc_run")
+    picks = sorted({0, n // 2, n - 1})
+    d_seq = max(batch.max_diff(batch.sequential(run, S0[i], loop), out2[i]) for i in picks)
+    t1 = timed(lambda: batch.run_batch(one, sub, loop), args.scaling_repeats)
+    t2 = timed(lambda: batch.run_batch(two, sub, loop), args.scaling_repeats)
+    m1, m2 = statistics.median(t1), statistics.median(t2)
+    log(f"  scaling on {ns}: 1 thread {m1:.2f} s, 2 threads {m2:.2f} s")
+    fell = int(np.sum(out2[:, loop.lay.s_index("fell")] > 0.5))
+    samples = loop.n_steps
+    agrees = d_threads <= EXACT_TOL and d_seq <= EXACT_TOL
+    return {
+        "system": "rotary",
+        "controller": "stsmc",
+        "scenario": "nominal",
+        "duration_s": args.duration,
+        "samples_per_run": samples,
+        "initial_states": n,
+        "fell": fell,
+        "full": {
+            "threads": 2,
+            "time_s": t_full,
+            "repeats": 1,
+            "states_per_s": n / t_full,
+            "samples_per_s": n * samples / t_full,
+        },
+        "scaling": {
+            "runs": ns,
+            "repeats": args.scaling_repeats,
+            "one_thread": {
+                "time_s": m1,
+                "times_s": t1,
+                "states_per_s": ns / m1,
+                "how": "closed_loop.batch_function(threads=1), CodeGenerator + "
+                "gcc with loader.CFLAGS in a temp dir",
+            },
+            "two_threads": {
+                "time_s": m2,
+                "times_s": t2,
+                "states_per_s": ns / m2,
+                "how": "generated rotary_stsmc_batch via pendgen.load",
+            },
+            "speedup": m1 / m2,
+            "one_thread_build_s": info["build_s"] + info["codegen_s"] + info["compile_s"],
+        },
+        "cpus": os.cpu_count(),
+        "two_thread_rebuild_equals_generated": ref2,
+        "max_abs_diff_1_vs_2_threads": d_threads,
+        "max_abs_diff_vs_sequential_run": d_seq,
+        "sequential_checked_runs": picks,
+        "tolerance": EXACT_TOL,
+        "agreement_passed": agrees,
+    }
+
+
+# -- part 3 ---------------------------------------------------------------------------------
+
+
+def per_call(args: argparse.Namespace, work: Path) -> dict:
+    """Part 3: ns per call in C, µs per call from Python, operation counts."""
+    log("[3/4] per call: C timing harness, Python, op counts")
+    loop = peers.make_loop("rotary", "stsmc", "disturbance", duration=1.0)
+    lay = loop.lay
+    xa = loop.S0[: lay.nxa].copy()
+    xa[lay.plant_states.index("beta_dot")] = 0.1  # a generic point: nonzero rates
+    xa[lay.plant_states.index("x_dot")] = 0.05
+    pp = loop.p[:-1]
+    u = np.array([0.5, -0.3, 0.2])
+    loop_args = [loop.S0, loop.p, loop.pn, loop.gains, loop.c]
+    cases = [
+        ("rotary_plant_ode", "plant ODE: M(q) q'' = F solved (QR)", [xa[:8], u, pp]),
+        ("rotary_loop_plant", "plant ODE + wheel angles (what RK4 calls)", [xa, u, pp]),
+        (
+            "rotary_stsmc_controller",
+            "super-twisting controller + PD (42)",
+            [xa[:8], loop.S0[lay.nxa : lay.nxa + 1], pp, loop.gains],
+        ),
+        ("rotary_stsmc_step", "one 1 ms sample of the whole loop (8 plant calls)", loop_args),
+        ("rotary_stsmc_chunk", "1000 samples (per call; per sample = / 1000)", loop_args),
+    ]
+    rows = []
+    for name, what, a in cases:
+        f = peers.load(name)
+        c = percall.c_timing(name, f, a, work / "c", repeats=args.repeats)
+        py = percall.python_timing(f, a, repeats=args.repeats)
+        ops = None
+        if name != "rotary_stsmc_chunk":
+            ops = percall.op_count(peers.load(name, compiled=False))
+        rows.append(
+            {
+                "name": name,
+                "what": what,
+                **c,
+                **{k: v for k, v in py.items() if k != "repeats"},
+                "ops": ops,
+            }
+        )
+        log(
+            f"  {name}: C {c['ns_per_call']:.0f} ns, Python {py['us_call']:.1f} us "
+            f"(buffer {py['us_buffer']:.2f} us)"
+        )
+    agrees = all(r["max_abs_diff_vs_load"] <= EXACT_TOL for r in rows)
+    return {
+        "point": "disturbance scenario's initial state, beta_dot = 0.1 rad/s, x_dot = "
+        "0.05 m/s, u = [0.5, -0.3, 0.2] V",
+        "c_flags": "gcc -std=c99 -O2",
+        "repeats": args.repeats,
+        "functions": rows,
+        "agreement_passed": agrees,
+    }
+
+
+# -- output ---------------------------------------------------------------------------------
+
+
+def _fmt_t(s: float) -> str:
+    if s >= 1:
+        return f"{s:.2f} s"
+    if s >= 1e-3:
+        return f"{s * 1e3:.1f} ms"
+    return f"{s * 1e6:.0f} µs"
+
+
+def _fmt_e(x: float) -> str:
+    return "0 (bit-identical)" if x == 0 else ("inf" if math.isinf(x) else f"{x:.1e}")
+
+
+def markdown(res: dict) -> str:
+    """The results as markdown tables (also the README section)."""
+    m = res["meta"]
+    lines = [
+        f"Measured {m['date']} on {m['cpu']} ({m['cpus']} CPUs, load average "
+        f"{m['load_before']} before the run), Python {m['python']}, CasADi {m['casadi']}, "
+        f"python-control {m['control']}, SciPy {m['scipy']}, {m['cc']}"
+        f"{' -- QUICK (tiny sizes)' if m['quick'] else ''}. Medians; `make bench` took "
+        f"{m['total_s']:.0f} s. Method and caveats: "
+        "[benchmarks/README.md](benchmarks/README.md).",
+        "",
+    ]
+    s = res.get("single_run")
+    if s:
+        lines += [
+            f"**1. One closed-loop run** (rotary, stsmc, {s['scenario']} scenario, ideal "
+            f"sensors, {s['duration_s']:g} s = {s['samples']} samples of 1 ms, 2 RK4 "
+            "substeps each; every contender checked against pendgen's compiled loop first)",
+            "",
+            "| contender | time | × pendgen | repeats | max state / voltage error | agrees |",
+            "| --- | --- | --- | --- | --- | --- |",
+        ]
+        for r in s["contenders"]:
+            err = (
+                f"{_fmt_e(r['max_abs_state_error'])} / {_fmt_e(r['max_abs_voltage_error'])}"
+                if r["max_abs_state_error"] or r["max_abs_voltage_error"]
+                else "0 / 0 (bit-identical)"
+            )
+            lines.append(
+                f"| {r['name']} | {_fmt_t(r['time_s'])} | {r['ratio_to_pendgen']:.1f} | "
+                f"{r['repeats']} | {err} | {'yes' if r['agrees'] else '**NO**'} "
+                f"(tol {r['tolerance']:g}) |"
+            )
+        nc = s["negative_control"]
+        lines += [
+            "",
+            f"Negative control: {nc['what']} differs by {nc['max_abs_state_error']:.1e} "
+            f"-- {'detected' if nc['detected'] else '**NOT detected**'}.",
+            "",
+        ]
+    b = res.get("batch")
+    if b:
+        sc = b["scaling"]
+        lines += [
+            f"**2. Batch** ({b['initial_states']} initial states x {b['duration_s']:g} s, "
+            f"rotary/stsmc nominal, 64 runs per threaded call; {b['fell']} of them fell)",
+            "",
+            "| what | runs | time | initial states/s | samples/s |",
+            "| --- | --- | --- | --- | --- |",
+            f"| generated batch, 2 threads | {b['initial_states']} | "
+            f"{_fmt_t(b['full']['time_s'])} | {b['full']['states_per_s']:.0f} | "
+            f"{b['full']['samples_per_s'] / 1e6:.1f} M |",
+            f"| same loop, 1 thread (built now) | {sc['runs']} | "
+            f"{_fmt_t(sc['one_thread']['time_s'])} | {sc['one_thread']['states_per_s']:.0f} | "
+            f"{sc['one_thread']['states_per_s'] * b['samples_per_run'] / 1e6:.1f} M |",
+            f"| generated batch, 2 threads | {sc['runs']} | "
+            f"{_fmt_t(sc['two_threads']['time_s'])} | "
+            f"{sc['two_threads']['states_per_s']:.0f} | "
+            f"{sc['two_threads']['states_per_s'] * b['samples_per_run'] / 1e6:.1f} M |",
+            "",
+            f"Scaling 1 -> 2 threads: {sc['speedup']:.2f}x on {b['cpus']} CPUs. Agreement: "
+            f"1 vs 2 threads {_fmt_e(b['max_abs_diff_1_vs_2_threads'])}, batch vs single "
+            f"`run` calls {_fmt_e(b['max_abs_diff_vs_sequential_run'])} -- "
+            f"{'passed' if b['agreement_passed'] else '**FAILED**'}.",
+            "",
+        ]
+    p = res.get("per_call")
+    if p:
+        lines += [
+            "**3. One call** (C: exported code in a C timing loop, gcc -O2; Python: "
+            "`pendgen.load(name)(*numpy_args)`, and through `Function.buffer()`; ops: CasADi "
+            "arithmetic operations per evaluation)",
+            "",
+            "| function | C ns/call | Python µs/call | Python buffer µs | ops | C ns/op |",
+            "| --- | --- | --- | --- | --- | --- |",
+        ]
+        for r in p["functions"]:
+            ops = r["ops"]["arithmetic"] if r["ops"] else None
+            nsop = f"{r['ns_per_call'] / ops:.2f}" if ops else "--"
+            name = r["name"]
+            if name.endswith("_chunk"):
+                name += " (1000 samples)"
+            lines.append(
+                f"| `{name}` | {r['ns_per_call']:.0f} | {r['us_call']:.1f} | "
+                f"{r['us_buffer']:.2f} | {ops if ops else '= 1000 x step'} | {nsop} |"
+            )
+        step = next(r for r in p["functions"] if r["name"].endswith("_step"))
+        calls = ", ".join(
+            f"{k} {v['n']} x {v['arithmetic']}" for k, v in step["ops"]["calls"].items()
+        )
+        lines += [
+            "",
+            f"Step ops = {calls}, plus {step['ops']['mx_level']} elementwise MX operations.",
+            "",
+        ]
+    g = res.get("regeneration")
+    if g:
+        lines += [
+            f"**4. Derivation and regeneration** ({g['functions']} functions, "
+            f"{g['c_bytes'] / 1e6:.1f} MB of C, fresh process, empty caches"
+            f"{', QUICK subset' if g['quick'] else ''})",
+            "",
+            "| stage | time |",
+            "| --- | --- |",
+            f"| import pendgen | {_fmt_t(g['import_s'])} |",
+            f"| derive (SymPy Lagrangian mechanics, every model) | {_fmt_t(g['derive_s'])} |",
+            f"| translate (SymPy -> CasADi, controllers, loops) | {_fmt_t(g['translate_s'])} |",
+            f"| C generation + serialization | {_fmt_t(g['c_generation_s'])} |",
+            f"| `make regenerate` total (generate) | {_fmt_t(g['generate_s'])} |",
+            f"| compile every function (loader flags, sequential) | {_fmt_t(g['compile_s'])} |",
+            f"| whole process | {_fmt_t(g['process_wall_s'])} |",
+            "",
+        ]
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def update_readme(table: str, path: Path = README) -> None:
+    """Replace the text between the bench markers of ``path`` (append a section if absent)."""
+    text = path.read_text()
+    block = f"{START}\n{table}{END}"
+    if START in text and END in text:
+        head, rest = text.split(START, 1)
+        _, tail = rest.split(END, 1)
+        text = head + block + tail
+    else:
+        text = (
+            text.rstrip() + "\n\n## Benchmarks\n\n`make bench` (see benchmarks/README.md) "
+            "writes this section.\n\n" + block + "\n"
+        )
+    path.write_text(text)
+
+
+def _meta(quick: bool) -> dict:
+    import casadi
+    import control
+    import scipy
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    try:
+        cc = subprocess.run(
+            ["gcc", "--version"], capture_output=True, text=True, check=True
+        ).stdout.splitlines()[0]
+    except (OSError, subprocess.CalledProcessError):
+        cc = "no gcc"
+    return {
+        "date": datetime.date.today().isoformat(),
+        "cpu": cpu,
+        "cpus": os.cpu_count(),
+        "python": platform.python_version(),
+        "casadi": casadi.__version__,
+        "control": control.__version__,
+        "scipy": scipy.__version__,
+        "numpy": np.__version__,
+        "cc": cc,
+        "quick": quick,
+        "load_before": " ".join(f"{x:.1f}" for x in os.getloadavg()),
+    }
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="tiny sizes (tests)")
+    ap.add_argument("--out", type=Path, default=HERE / "results.json")
+    ap.add_argument("--md", type=Path, default=None, help="markdown (default: OUT with .md)")
+    ap.add_argument(
+        "--readme",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="rewrite README.md's bench section (default: yes unless --quick)",
+    )
+    ap.add_argument("--runs", type=int, default=None, help="batch size (default 10000)")
+    ap.add_argument(
+        "--scaling-runs",
+        type=int,
+        default=None,
+        help="runs for the 1-vs-2-thread comparison (default 640)",
+    )
+    ap.add_argument("--duration", type=float, default=None, help="seconds per run (10)")
+    ap.add_argument("--parts", default="single,batch,percall,regen")
+    a = ap.parse_args(argv)
+    q = a.quick
+    a.runs = a.runs or (128 if q else 10_000)
+    a.scaling_runs = a.scaling_runs or (64 if q else 640)
+    a.duration = a.duration or (1.0 if q else 10.0)
+    a.repeats = 3 if q else 5
+    a.slow_repeats = 1 if q else 3
+    a.pc_repeats = 1 if q else 2
+    a.scaling_repeats = 1 if q else 3
+    a.readme = (not q) if a.readme is None else a.readme
+    a.md = a.md or a.out.with_suffix(".md")
+    return a
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    parts = set(args.parts.split(","))
+    t0 = time.perf_counter()
+    res: dict = {"meta": _meta(args.quick)}
+    if "regen" in parts:  # first: nothing else has run yet (it is a child process anyway)
+        log("[4/4] regeneration in a fresh process (runs first)")
+        res["regeneration"] = regen.measure(quick=args.quick)
+    with tempfile.TemporaryDirectory(prefix="pendgen-bench-") as tmp:
+        work = Path(tmp)
+        if "single" in parts:
+            res["single_run"] = single_run(args)
+        if "batch" in parts:
+            res["batch"] = batch_part(args, work)
+        if "percall" in parts:
+            res["per_call"] = per_call(args, work)
+    checks = {k: v["agreement_passed"] for k, v in res.items() if "agreement_passed" in v}
+    res["agreement"] = {
+        "passed": all(checks.values()),
+        "checks": checks,
+        "exact_tolerance": EXACT_TOL,
+        "scipy_tolerance": SCIPY_TOL,
+    }
+    res["meta"]["total_s"] = time.perf_counter() - t0
+    res["meta"]["load_after"] = " ".join(f"{x:.1f}" for x in os.getloadavg())
+    table = markdown(res)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(_clean(res), indent=1, allow_nan=False) + "\n")
+    args.md.write_text(table)
+    if args.readme:
+        update_readme(table)
+    print(table)
+    if not res["agreement"]["passed"]:
+        log(f"AGREEMENT FAILED: {checks}")
+        return 1
+    return 0
+
+
+def _clean(o: object) -> object:
+    """JSON-ready: NumPy scalars to Python, non-finite floats to the strings "inf"/"nan"."""
+    if isinstance(o, dict):
+        return {str(k): _clean(v) for k, v in o.items()}
+    if isinstance(o, list | tuple):
+        return [_clean(v) for v in o]
+    if isinstance(o, np.generic):
+        o = o.item()
+    if isinstance(o, float) and not math.isfinite(o):
+        return str(o)
+    return o
+
+
+if __name__ == "__main__":
+    sys.exit(main())
