@@ -213,12 +213,12 @@ class Settings:
     def __init__(
         self,
         duration: float | None = None,
-        mc_runs: int = 1024,
+        mc_runs: int = 1000,
         mc_duration: float = 5.0,
         mc_spread: float = 0.2,
         seed: int = 2024,
         roa_tol: float = 0.1,
-        basin: tuple[int, int] = (24, 16),
+        basin: tuple[int, int] = (21, 13),
         erratum: bool = True,
     ) -> None:
         if duration is not None and not (math.isfinite(duration) and duration > 0):
@@ -330,8 +330,21 @@ def _row(r: SimulationResult) -> dict:
         "steady_state_range": {q: (None if v is None else list(v)) for q, v in ss.items()},
         "settling_time": dict(m["settling_time"]),
         "control_effort": m["control_effort"],
+        "saturated_fraction": _saturated_fraction(r),
         "duration": m["duration"],
     }
+
+
+def _saturated_fraction(r: SimulationResult) -> float | None:
+    """Fraction of the samples (up to a fall) in which some motor voltage sat at +-V_max."""
+    if r.params is None or not all(k in r.signals for k in ("u1", "u2", "u3")):
+        return None
+    vmax = r.params.values["V_max"]
+    n = r.t.size
+    if r.fell and r.metrics["t_fell"] is not None:
+        n = max(1, int(np.searchsorted(r.t, r.metrics["t_fell"], side="right")))
+    u = np.abs(np.vstack([r.signals[k][:n] for k in ("u1", "u2", "u3")]))
+    return float(np.mean(np.any(u >= vmax * (1 - 1e-9), axis=0)))
 
 
 def build_tables(runs: Mapping[tuple, SimulationResult]) -> dict:
@@ -839,11 +852,12 @@ def _large_angle_table(t: dict) -> str:
         ss = r["steady_state_range"]
         rows.append(
             [_LABEL[c], "yes" if r["recovered"] else "no", _fell(r) or "no"]
+            + ["-" if r["saturated_fraction"] is None else f"{100 * r['saturated_fraction']:.0f}%"]
             + [fmt_value(q, r["max_deviation"][q]) for q in lay.tracked]
             + ["-" if ss[q] is None else fmt_range(q, *ss[q]) for q in lay.pendulum]
         )
     return md_table(
-        ["controller", "recovers", "fell"]
+        ["controller", "recovers", "fell", "samples at ±V_max"]
         + [f"max dev {q}" for q in lay.tracked]
         + [f"ss range {q}" for q in lay.pendulum],
         rows,
@@ -885,6 +899,29 @@ def _printed_table(p: Mapping) -> str:
         ],
         _pad(rows, 8),
     )
+
+
+def _printed_summary(p: Mapping) -> str:
+    """One sentence per system: are the printed and derived runs the same, and how far apart?"""
+    out = []
+    for system in ("rotary", "spherical"):
+        cases = [e for e in p.values() if e["system"] == system and e["sensors"] == "ideal"]
+        if not cases:
+            continue
+        pend = cl.layout(system).pendulum
+        worst = max(e["max_abs_difference"][q] for e in cases for q in pend)
+        if worst == 0.0:
+            out.append(
+                f"{system}: the printed law gives bit-identical runs (ideal sensors): the "
+                "printed equations it is built from agree with the derivation (see the "
+                "erratum), up to rearrangement."
+            )
+        else:
+            out.append(
+                f"{system}: the printed law's runs differ from the derived law's by up to "
+                f"{math.degrees(worst):.3f}° in the pendulum angle (ideal sensors)."
+            )
+    return " ".join(out)
 
 
 def _pad(rows: list[list], n: int) -> list[list]:
@@ -1162,6 +1199,8 @@ def _index_md(ctx: dict) -> str:
             + ".)",
             "",
             _printed_table(T["printed"]),
+            _printed_summary(T["printed"]),
+            "",
         ]
         for s in ("rotary", "spherical"):
             L += fig(f"printed-{s}")
@@ -1562,7 +1601,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--duration", type=float, help="seconds per Section 5 run (default 10)")
     p.add_argument(
-        "--mc-runs", type=int, help="Monte Carlo runs per controller (default 1024; 0 skips)"
+        "--mc-runs", type=int, help="Monte Carlo runs per controller (default 1000; 0 skips)"
     )
     p.add_argument("--mc-duration", type=float, help="Monte Carlo horizon [s] (default 5)")
     p.add_argument("--mc-spread", type=float, help="relative parameter spread (default 0.2)")
@@ -1575,7 +1614,7 @@ def configure(p: argparse.ArgumentParser) -> None:
         nargs=2,
         type=int,
         metavar=("N_ANGLE", "N_RATE"),
-        help="basin grid (default 24 16; 0 0 skips)",
+        help="basin grid (default 21 13: zero angle and rate on the grid; 0 0 skips)",
     )
     p.add_argument("--no-erratum", action="store_true", help="skip pendgen verify (~20 s)")
 
