@@ -16,9 +16,17 @@ import numpy as np
 matplotlib.use("Agg")  # files only; never a window
 import matplotlib.pyplot as plt  # noqa: E402
 
-__all__ = ["angles_figure", "position_figure", "trajectory_figure", "save_all"]
+__all__ = [
+    "LABELS",
+    "angles_figure",
+    "position_figure",
+    "trajectory_figure",
+    "trajectory_phi_figure",
+    "printed_figure",
+    "save_all",
+]
 
-_LABEL = {
+LABELS = {
     "lqr": "LQR",
     "smc": "Conventional SM",
     "stsmc": "Second-order SM",
@@ -37,7 +45,7 @@ def _save(fig, path: Path) -> Path:
 
 
 def _label(r) -> str:
-    text = _LABEL.get(r.controller, r.controller)
+    text = LABELS.get(r.controller, r.controller)
     return text + (" (fell)" if r.fell else "")
 
 
@@ -96,3 +104,47 @@ def save_all(results: Sequence, out: Path, prefix: str = "", title: str = "") ->
         position_figure(results, out / f"{prefix}position.png", title),
         trajectory_figure(results, out / f"{prefix}trajectory.png", title),
     ]
+
+
+def trajectory_phi_figure(results: Sequence, path: Path, title: str = "") -> Path:
+    """(a) the X-Y trajectory and (b) phi against time (the paper's Figures 13 and 22)."""
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
+    for r in results:
+        lab = LABELS.get(r.controller, r.controller) + (" (fell)" if r.fell else "")
+        a.plot(r.signals["x"], r.signals["y"], lw=1, label=lab)
+        b.plot(r.t, np.degrees(r.signals["phi"]), lw=1, label=lab)
+    a.set_xlabel("x [m]")
+    a.set_ylabel("y [m]")
+    a.set_aspect("equal", adjustable="datalim")
+    a.set_title("(a) trajectory", fontsize=9)
+    b.set_xlabel("time [s]")
+    b.set_ylabel(r"$\phi$ [deg]")
+    b.set_title("(b) rotation angle", fontsize=9)
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
+    a.legend(fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def printed_figure(a, b, qs: Sequence[str], path: Path, title: str = "") -> Path:
+    """Angles ``qs`` of two runs (derived and printed law) overlaid, and their difference."""
+    qs = list(qs)
+    fig, axes = plt.subplots(len(qs) + 1, 1, figsize=(7, 2.0 * (len(qs) + 1)), sharex=True)
+    n = min(a.t.size, b.t.size)
+    for ax, q in zip(axes, qs, strict=False):
+        for r in (a, b):
+            ax.plot(r.t, np.degrees(r.signals[q]), lw=1, label=LABELS[r.controller])
+        ax.set_ylabel(f"{q} [deg]")
+        ax.grid(alpha=0.3)
+    for q in qs:
+        axes[-1].plot(a.t[:n], np.degrees(b.signals[q][:n] - a.signals[q][:n]), lw=1, label=q)
+    axes[-1].set_ylabel("printed - derived [deg]")
+    axes[-1].set_xlabel("time [s]")
+    axes[-1].legend(fontsize=8)
+    axes[-1].grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[0].set_title(title, fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)

@@ -411,7 +411,7 @@ def basin_figure(
     import matplotlib.pyplot as plt
     from matplotlib.colors import ListedColormap
 
-    from .figures import _LABEL
+    from .figures import LABELS
 
     n = len(grids)
     fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 3.4), sharey=True, squeeze=False)
@@ -434,7 +434,7 @@ def basin_figure(
         if boundaries and c in boundaries:
             for s in (-1, 1):
                 ax.axvline(s * boundaries[c], color="k", lw=0.8, ls="--")
-        ax.set_title(f"{_LABEL.get(c, c)}: {100 * g.mean():.0f}% of grid", fontsize=9)
+        ax.set_title(f"{LABELS.get(c, c)}: {100 * g.mean():.0f}% of grid", fontsize=9)
         ax.set_xlabel("initial angle [deg]")
         ax.grid(alpha=0.2)
     axes[0][0].set_ylabel("initial rate [rad/s]")

@@ -257,7 +257,7 @@ def monte_carlo_figure(mc: dict, path: str | Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .figures import _LABEL
+    from .figures import LABELS
 
     system = mc["system"]
     lay = cl.layout(system)
@@ -271,7 +271,7 @@ def monte_carlo_figure(mc: dict, path: str | Path) -> Path:
             v = r["max_abs"][q][r["balanced"]]
             data.append(np.degrees(v) if q in ("alpha", "beta", "phi") else v)
             labels.append(
-                f"{_LABEL.get(c, c).replace(' SM', '')}\n{100 * r['balanced'].mean():.1f}% up"
+                f"{LABELS.get(c, c).replace(' SM', '')}\n{100 * r['balanced'].mean():.1f}% up"
             )
         ax.boxplot(data, whis=(5, 95), showfliers=True, flierprops={"markersize": 2})
         ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=7)
