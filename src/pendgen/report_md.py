@@ -156,11 +156,11 @@ def _printed_summary(p: Mapping) -> str:
             continue
         pend = cl.layout(system).pendulum
         worst = max(e["max_abs_difference"][q] for e in cases for q in pend)
-        if worst == 0.0:
+        if worst < 1e-9:  # rad: floating-point rounding of a rearranged expression
             out.append(
-                f"{system}: the printed law gives bit-identical runs (ideal sensors): the "
-                "printed equations it is built from agree with the derivation (see the "
-                "erratum), up to rearrangement."
+                f"{system}: the printed law's runs equal the derived law's to rounding "
+                f"(largest difference {math.degrees(worst):.2g}° in a pendulum angle, ideal "
+                "sensors): the printed equations it is built from agree with the derivation."
             )
         else:
             out.append(
@@ -356,66 +356,49 @@ def index_md(ctx: dict) -> str:
             ]
         return []
 
-    def sec_rotary():
-        out = ["## Rotary inverted pendulum (paper 5.1)", ""]
-        if "table1" in T:
+    def section(
+        system: str, heading: str, table: int, figs_nominal, dist_note: str, figs_dist, fig_large
+    ) -> list[str]:
+        """One paper section (5.1 or 5.2): nominal table, disturbance, large angle."""
+        key, dist, large = f"table{table}", f"disturbance_{system}", f"large_angle_{system}"
+        out = [heading, ""]
+        if key in T:
             out += [
-                f"### {T['table1']['title']}",
+                f"### {T[key]['title']}",
                 "",
-                "Ours, with the paper's Table 1 in parentheses (paper: simulation).",
+                f"Ours, with the paper's Table {table} in parentheses (paper: simulation).",
                 "",
-                _maxdev_table(T["table1"]),
+                _maxdev_table(T[key]),
             ]
-        for n in ("6", "7", "8"):
+        for n in figs_nominal:
             out += fig(n)
-        if "disturbance_rotary" in T:
-            out += [
-                f"### {T['disturbance_rotary']['title']}",
-                "",
-                "The paper has no table for this case (only Figure 9).",
-                "",
-                _range_table(T["disturbance_rotary"], paper=False, with_pos=False),
-            ]
-        out += fig("9")
-        if "large_angle_rotary" in T:
-            out += [
-                f"### {T['large_angle_rotary']['title']}",
-                "",
-                _large_angle_table(T["large_angle_rotary"]),
-            ]
-        out += fig("10")
-        return out
+        if dist in T:
+            out += [f"### {T[dist]['title']}", ""] + ([dist_note, ""] if dist_note else [])
+            out += [_range_table(T[dist], paper=False, with_pos=False)]
+        for n in figs_dist:
+            out += fig(n)
+        if large in T:
+            out += [f"### {T[large]['title']}", "", _large_angle_table(T[large])]
+        return out + fig(fig_large)
 
-    def sec_spherical():
-        out = ["## Spherical inverted pendulum (paper 5.2)", ""]
-        if "table2" in T:
-            out += [
-                f"### {T['table2']['title']}",
-                "",
-                "Ours, with the paper's Table 2 in parentheses (paper: simulation).",
-                "",
-                _maxdev_table(T["table2"]),
-            ]
-        for n in ("11", "12", "13"):
-            out += fig(n)
-        if "disturbance_spherical" in T:
-            out += [
-                f"### {T['disturbance_spherical']['title']}",
-                "",
-                _range_table(T["disturbance_spherical"], paper=False, with_pos=False),
-            ]
-        for n in ("14", "15"):
-            out += fig(n)
-        if "large_angle_spherical" in T:
-            out += [
-                f"### {T['large_angle_spherical']['title']}",
-                "",
-                _large_angle_table(T["large_angle_spherical"]),
-            ]
-        out += fig("16")
-        return out
-
-    L += sec_rotary() + sec_spherical()
+    L += section(
+        "rotary",
+        "## Rotary inverted pendulum (paper 5.1)",
+        1,
+        ("6", "7", "8"),
+        "The paper has no table for this case (only Figure 9).",
+        ("9",),
+        "10",
+    )
+    L += section(
+        "spherical",
+        "## Spherical inverted pendulum (paper 5.2)",
+        2,
+        ("11", "12", "13"),
+        "",
+        ("14", "15"),
+        "16",
+    )
     L += [
         "## Tables 3 and 4 analogues: simulation with sensor effects (paper 5.3, 5.4)",
         "",
