@@ -133,6 +133,8 @@ def test_cli_bad_settings_exit_2(tmp_path):
         (["--mc-spread", "2"], "--mc-spread"),
         (["--duration", "-1"], "--duration"),
         (["--basin", "1", "5"], "--basin"),
+        (["--gains", str(tmp_path / "missing.toml")], "missing.toml"),
+        (["--params", str(tmp_path / "missing.toml")], "missing.toml"),
     ):
         r = subprocess.run(
             [sys.executable, "-m", "pendgen", "reproduce", "--out", str(tmp_path / "r"), *argv],

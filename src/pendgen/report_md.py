@@ -449,7 +449,8 @@ def index_md(ctx: dict) -> str:
     L += [
         "Files: [inputs/params.toml](inputs/params.toml), "
         "[inputs/gains.toml](inputs/gains.toml), [inputs/scenarios.toml]"
-        "(inputs/scenarios.toml) (the packaged defaults); [inputs/effective.json]"
+        "(inputs/scenarios.toml) (the files this run read: the packaged ones unless "
+        "`--params` / `--gains` named others); [inputs/effective.json]"
         "(inputs/effective.json) holds the values actually used (with any overrides).",
         "",
     ]

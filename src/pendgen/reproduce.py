@@ -17,9 +17,9 @@ Every file is written atomically (temporary file + :func:`os.replace`). The numb
 computed from the runs of this invocation; only the paper's own values
 (:data:`pendgen.paper.section5.PAPER`) are transcribed. This module runs and tabulates; the
 claims are decided in :mod:`pendgen.claims`, the Markdown is written by
-:mod:`pendgen.report_md`. A claim that does not hold under the documented parameters and gains is reported
-as not holding -- a finding, not an error: the exit code is 0 whenever the report was written
-(2 for bad input).
+:mod:`pendgen.report_md`. A claim that does not hold under the documented parameters and
+gains is reported as not holding -- a finding, not an error: the exit code is 0 whenever the
+report was written (2 for bad input).
 
 Definitions (used by the tables and the claims)
 -----------------------------------------------
@@ -646,6 +646,7 @@ def reproduce(
         t_start,
         gains is not None,
         len(runs),
+        sources={"params.toml": params, "gains.toml": gains},
     )
     wall = time.perf_counter() - t_start
     log(f"report written to {out / 'index.md'} in {wall:.1f} s")
@@ -661,14 +662,29 @@ def reproduce(
 
 
 def _write(
-    out, tables, claims, figs, roa, mc, erratum, Ps, Gs, st, phases, t_start, overridden, n_runs
+    out,
+    tables,
+    claims,
+    figs,
+    roa,
+    mc,
+    erratum,
+    Ps,
+    Gs,
+    st,
+    phases,
+    t_start,
+    overridden,
+    n_runs,
+    sources: Mapping | None = None,
 ) -> list[Path]:
     files = []
     inputs = out / "inputs"
     inputs.mkdir(exist_ok=True)
+    given = {k: v for k, v in (sources or {}).items() if isinstance(v, str | Path)}
     for src, name in (
-        (default_path(), "params.toml"),
-        (default_gains_path(), "gains.toml"),
+        (given.get("params.toml", default_path()), "params.toml"),
+        (given.get("gains.toml", default_gains_path()), "gains.toml"),
         (_scenario_path(), "scenarios.toml"),
     ):
         files.append(atomic_write(inputs / name, Path(src).read_bytes()))
@@ -743,6 +759,12 @@ def configure(p: argparse.ArgumentParser) -> None:
         help="basin grid (default 21 13: zero angle and rate on the grid; 0 0 skips)",
     )
     p.add_argument("--no-erratum", action="store_true", help="skip pendgen verify (~20 s)")
+    p.add_argument(
+        "--params", help="parameter file (TOML, [rotary] and [spherical]); default: packaged"
+    )
+    p.add_argument(
+        "--gains", help="gain file (TOML, [rotary.*] and [spherical.*]); default: packaged"
+    )
 
 
 def _settings_from(args: argparse.Namespace) -> Settings:
@@ -768,7 +790,7 @@ def _settings_from(args: argparse.Namespace) -> Settings:
 def run(args: argparse.Namespace) -> int:
     """``pendgen reproduce``: write the report; exit 0 (2 for bad input)."""
     st = _settings_from(args)
-    res = reproduce(args.out, st)
+    res = reproduce(args.out, st, gains=args.gains, params=args.params)
     for c in res["claims"]:
         mark = {True: "holds", False: "does not hold", None: "not evaluated"}[c["holds"]]
         print(f"claim {c['id']}: {mark} -- {c['claim']}")
