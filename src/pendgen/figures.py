@@ -6,7 +6,6 @@ line per controller, as in the paper's Figures 6-16) and writes one PNG.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -15,6 +14,8 @@ import numpy as np
 
 matplotlib.use("Agg")  # files only; never a window
 import matplotlib.pyplot as plt  # noqa: E402
+
+from .report import save_figure  # noqa: E402
 
 __all__ = [
     "LABELS",
@@ -33,15 +34,6 @@ LABELS = {
     "stsmc-printed": "Second-order SM (printed (41))",
 }
 _GREEK = {"alpha": r"$\alpha$", "beta": r"$\beta$", "phi": r"$\phi$"}
-
-
-def _save(fig, path: Path) -> Path:
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
-    os.replace(tmp, path)
-    return path
 
 
 def _label(r) -> str:
@@ -64,7 +56,7 @@ def _time_panels(
     if title:
         axes[0].set_title(title)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def angles_figure(results: Sequence, path: Path, title: str = "") -> Path:
@@ -93,7 +85,7 @@ def trajectory_figure(results: Sequence, path: Path, title: str = "") -> Path:
     if title:
         ax.set_title(title)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def save_all(results: Sequence, out: Path, prefix: str = "", title: str = "") -> list[Path]:
@@ -125,7 +117,7 @@ def trajectory_phi_figure(results: Sequence, path: Path, title: str = "") -> Pat
     a.legend(fontsize=8)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def printed_figure(a, b, qs: Sequence[str], path: Path, title: str = "") -> Path:
@@ -147,4 +139,4 @@ def printed_figure(a, b, qs: Sequence[str], path: Path, title: str = "") -> Path
     axes[0].legend(fontsize=8)
     axes[0].set_title(title, fontsize=10)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -569,26 +569,21 @@ def reproduce(
                     lim = math.radians(min(75.0, max(10.0, 1.6 * top)))
                     angles = np.linspace(-lim, lim, st.basin[0])
                     rates = np.linspace(-6.0, 6.0, st.basin[1])
-                    grids = {
-                        c: roa_mod.basin(s, c, angles, rates, "beta", None, Ps[s], Gs[s])
-                        for c in CONTROLLERS
-                    }
                     name = f"roa_basin_{s}_beta.png"
-                    roa_mod.basin_figure(
-                        grids,
+                    b = roa_mod.basin_study(
+                        s,
+                        CONTROLLERS,
                         angles,
                         rates,
-                        out / name,
+                        "beta",
+                        None,
+                        Ps[s],
+                        Gs[s],
+                        figure=out / name,
                         title=f"{s}: recovering initial (beta, beta_dot)",
                         boundaries={c: v["boundary_deg"] for c, v in bis.items()},
                     )
-                    roa["basin"][f"{s}-beta"] = {
-                        "figure": name,
-                        "angles_deg": np.degrees(angles),
-                        "rates": rates,
-                        "fraction": {c: float(g.mean()) for c, g in grids.items()},
-                        "recovers": grids,
-                    }
+                    roa["basin"][f"{s}-beta"] = b | {"figure": name}  # relative to index.md
             phases["region of attraction"] = time.perf_counter() - t0
             log(f"region of attraction in {phases['region of attraction']:.1f} s")
 

@@ -48,7 +48,7 @@ from .errors import InputError
 from .gains import load_gains
 from .params import Parameters, load_params
 from .report import json_safe, prepare_folder, save_figure, write_json
-from .simulation import initial_state, load_scenario, simulate_batch
+from .simulation import check_names, initial_state, load_scenario, simulate_batch
 
 __all__ = [
     "DIRECTIONS",
@@ -60,6 +60,7 @@ __all__ = [
     "recovery_predicate",
     "region_of_attraction",
     "basin",
+    "basin_study",
     "basin_figure",
     "configure",
     "run",
@@ -216,16 +217,6 @@ def _start(system: str, direction: str, angle: float, rate: float) -> dict:
     return x0
 
 
-def _check_names(system: str, controllers: Sequence[str]) -> None:
-    if system not in SYSTEMS:
-        raise InputError(f"unknown system {system!r}; known systems: {', '.join(SYSTEMS)}")
-    for c in controllers:
-        if c not in CONTROLLERS:
-            raise InputError(
-                f"unknown controller {c!r}; known controllers: {', '.join(CONTROLLERS)}"
-            )
-
-
 def recovers(
     system: str,
     controller: str,
@@ -254,7 +245,7 @@ def recovers(
     -------
     ndarray of bool
     """
-    _check_names(system, [controller])
+    check_names(system, [controller])
     crit = criterion or RecoveryCriterion()
     sc = load_scenario(system, crit.scenario)
     c = sc["c"]
@@ -350,7 +341,7 @@ def region_of_attraction(
         each controller with ``boundary_deg`` (largest angle shown to recover),
         ``bracket_deg``, ``status``, ``calls``, ``runs`` and ``wall_time``.
     """
-    _check_names(system, controllers)
+    check_names(system, controllers)
     _start(system, direction, 0.0, 0.0)
     crit = criterion or RecoveryCriterion()
     sc = load_scenario(system, crit.scenario)
@@ -394,6 +385,42 @@ def basin(
     A, R = np.meshgrid(np.asarray(angles, float), np.asarray(rates, float))
     ok = recovers(system, controller, A.ravel(), R.ravel(), direction, criterion, params, gains)
     return ok.reshape(A.shape)
+
+
+def basin_study(
+    system: str,
+    controllers: Sequence[str],
+    angles: np.ndarray,
+    rates: np.ndarray,
+    direction: str = "beta",
+    criterion: RecoveryCriterion | None = None,
+    params=None,
+    gains=None,
+    figure: str | Path | None = None,
+    title: str = "",
+    boundaries: Mapping | None = None,
+) -> dict:
+    """:func:`basin` for each controller, summarised, and optionally drawn.
+
+    Returns
+    -------
+    dict
+        ``angles_deg``, ``rates``, ``fraction`` (share of the grid recovering) and
+        ``recovers`` (the grids) per controller; ``figure`` (the PNG path) when drawn.
+    """
+    grids = {
+        c: basin(system, c, angles, rates, direction, criterion, params, gains) for c in controllers
+    }
+    res = {
+        "angles_deg": np.degrees(angles),
+        "rates": np.asarray(rates, float),
+        "fraction": {c: float(g.mean()) for c, g in grids.items()},
+        "recovers": grids,
+    }
+    if figure is not None:
+        basin_figure(grids, angles, rates, figure, title=title, boundaries=boundaries)
+        res["figure"] = str(figure)
+    return res
 
 
 def basin_figure(
@@ -521,7 +548,7 @@ def _format_table(res: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """``pendgen roa``: bisection per controller, optional basin grid; exit 0 (2: bad input)."""
-    _check_names(args.system, args.controller)
+    check_names(args.system, args.controller)
     _start(args.system, args.direction, 0.0, 0.0)
     tol = math.radians(_positive("tol", args.tol))
     band = math.radians(_positive("band", args.band))
@@ -539,27 +566,20 @@ def run(args: argparse.Namespace) -> int:
         lim = load_scenario(args.system, "nominal")["c"]["fall_limit"]
         angles = np.linspace(-lim, lim, na)
         rates = np.linspace(-max_rate, max_rate, nr)
-        grids = {
-            c: basin(args.system, c, angles, rates, args.direction, crit, P, G)
-            for c in args.controller
-        }
-        res["basin"] = {
-            "angles_deg": np.degrees(angles),
-            "rates": rates,
-            "fraction": {c: float(g.mean()) for c, g in grids.items()},
-            "recovers": {c: g for c, g in grids.items()},
-        }
-        if out:
-            fig = out / f"roa_basin_{args.system}_{args.direction}.png"
-            basin_figure(
-                grids,
-                angles,
-                rates,
-                fig,
-                title=f"{args.system}: recovering initial states ({args.direction})",
-                boundaries={c: r["boundary_deg"] for c, r in res["controllers"].items()},
-            )
-            res["basin"]["figure"] = str(fig)
+        fig = out / f"roa_basin_{args.system}_{args.direction}.png" if out else None
+        res["basin"] = basin_study(
+            args.system,
+            args.controller,
+            angles,
+            rates,
+            args.direction,
+            crit,
+            P,
+            G,
+            figure=fig,
+            title=f"{args.system}: recovering initial states ({args.direction})",
+            boundaries={c: r["boundary_deg"] for c, r in res["controllers"].items()},
+        )
     if out:
         write_json(out / "roa.json", res)
     if args.format == "json":

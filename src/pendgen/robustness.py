@@ -33,12 +33,11 @@ from pathlib import Path
 import numpy as np
 
 from . import closed_loop as cl
-from .controllers import CONTROLLERS, SYSTEMS
 from .errors import InputError
 from .gains import load_gains
 from .params import Parameters, load_params
 from .report import save_figure
-from .simulation import initial_state, load_scenario, simulate_batch
+from .simulation import check_names, initial_state, load_scenario, simulate_batch
 
 __all__ = [
     "PERTURBED",
@@ -89,8 +88,7 @@ def perturb_parameters(
     InputError
         Unknown system, ``n < 1``, or a spread outside ``[0, 1)``.
     """
-    if system not in SYSTEMS:
-        raise InputError(f"unknown system {system!r}; known systems: {', '.join(SYSTEMS)}")
+    check_names(system)
     if not isinstance(n, int | np.integer) or n < 1:
         raise InputError(f"Monte Carlo runs = {n!r} must be a positive integer")
     if not (0 <= spread < 1):
@@ -180,11 +178,7 @@ def monte_carlo(
         "controllers": {c: {"balanced": bool array, "max_abs": {signal: array [rad or m]},
         "wall_time"}}}``.
     """
-    if system not in SYSTEMS:
-        raise InputError(f"unknown system {system!r}; known systems: {', '.join(SYSTEMS)}")
-    for c in controllers:
-        if c not in CONTROLLERS:
-            raise InputError(f"unknown controller {c!r}; known: {', '.join(CONTROLLERS)}")
+    check_names(system, controllers)
     if not (duration > 0 and math.isfinite(duration)):
         raise InputError(f"Monte Carlo duration = {duration!r} must be a positive number")
     Pn = params if isinstance(params, Parameters) else load_params(system, params)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -27,6 +27,7 @@ from .params import Parameters, load_params
 from .tomlfiles import read_toml
 
 __all__ = [
+    "check_names",
     "SCENARIOS",
     "SimulationResult",
     "load_scenario",
@@ -75,8 +76,7 @@ def load_scenario(system: str, name: str, path: str | Path | None = None) -> dic
         ``x0`` (dict of initial values), ``c`` (dict of :data:`closed_loop.SCENARIO_ENTRIES`)
         and ``duration`` [s].
     """
-    if system not in SYSTEMS:
-        raise InputError(f"unknown system {system!r}; known systems: {', '.join(SYSTEMS)}")
+    check_names(system)
     p = Path(path) if path else _scenario_path()
     _, data = read_toml(p, "scenario")
     names = [k for k in data if k != "common"]
@@ -159,13 +159,19 @@ class SimulationResult:
     wall_time: float = 0.0
 
 
-def _resolve(system, controller, params, gains, nominal_params):
+def check_names(system: str, controllers: Sequence[str] = ()) -> None:
+    """Raise :class:`InputError` naming an unknown system or controller (and the known ones)."""
     if system not in SYSTEMS:
         raise InputError(f"unknown system {system!r}; known systems: {', '.join(SYSTEMS)}")
-    if controller not in CONTROLLERS:
-        raise InputError(
-            f"unknown controller {controller!r}; known controllers: {', '.join(CONTROLLERS)}"
-        )
+    for c in controllers:
+        if c not in CONTROLLERS:
+            raise InputError(
+                f"unknown controller {c!r}; known controllers: {', '.join(CONTROLLERS)}"
+            )
+
+
+def _resolve(system, controller, params, gains, nominal_params):
+    check_names(system, [controller])
     P = params if isinstance(params, Parameters) else load_params(system, params)
     Pn = (
         nominal_params
