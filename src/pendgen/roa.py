@@ -502,7 +502,9 @@ def configure(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--params", help="parameter file (TOML), default: the packaged one")
     p.add_argument("--gains", help="gain file (TOML), default: the packaged one")
-    p.add_argument("--out", help="folder for roa.json and the basin picture")
+    p.add_argument(
+        "--out", default="roa", help="folder for roa.json and the basin picture (default: roa/)"
+    )
     p.add_argument("--format", default="table", choices=("table", "json"))
     p.add_argument(
         "--basin",
@@ -510,7 +512,7 @@ def configure(p: argparse.ArgumentParser) -> None:
         type=int,
         metavar=("N_ANGLE", "N_RATE"),
         default=None,
-        help="basin grid size (default 33 17 with --out, none without)",
+        help="basin grid over angle x rate (default 21 13; 0 0 skips)",
     )
     p.add_argument(
         "--max-rate", type=float, default=6.0, help="basin rate range +-[rad/s] (default 6)"
@@ -558,11 +560,11 @@ def run(args: argparse.Namespace) -> int:
     G = load_gains(args.system, args.gains)
     out = prepare_folder(args.out) if args.out else None
     res = region_of_attraction(args.system, args.controller, args.direction, tol, crit, P, G)
-    grid = args.basin if args.basin is not None else ((33, 17) if out else None)
-    if grid is not None:
+    grid = tuple(args.basin) if args.basin is not None else (21, 13)
+    if grid != (0, 0):
         na, nr = grid
         if na < 2 or nr < 2:
-            raise InputError(f"--basin {na} {nr}: need at least 2 x 2 grid points")
+            raise InputError(f"--basin {na} {nr}: need at least 2 x 2 grid points (0 0 skips)")
         lim = load_scenario(args.system, "nominal")["c"]["fall_limit"]
         angles = np.linspace(-lim, lim, na)
         rates = np.linspace(-max_rate, max_rate, nr)
