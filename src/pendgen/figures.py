@@ -102,7 +102,7 @@ def trajectory_phi_figure(results: Sequence, path: Path, title: str = "") -> Pat
     """(a) the X-Y trajectory and (b) phi against time (the paper's Figures 13 and 22)."""
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
     for r in results:
-        lab = LABELS.get(r.controller, r.controller) + (" (fell)" if r.fell else "")
+        lab = _label(r)
         a.plot(r.signals["x"], r.signals["y"], lw=1, label=lab)
         b.plot(r.t, np.degrees(r.signals["phi"]), lw=1, label=lab)
     a.set_xlabel("x [m]")

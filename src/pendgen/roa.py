@@ -432,13 +432,9 @@ def basin_figure(
     boundaries: Mapping | None = None,
 ) -> Path:
     """One panel per controller: recovering (filled) initial (angle, rate) cells."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.colors import ListedColormap
 
-    from .figures import LABELS
+    from .figures import LABELS, plt  # figures selects the file-only Agg backend
 
     n = len(grids)
     fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 3.4), sharey=True, squeeze=False)

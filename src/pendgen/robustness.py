@@ -246,12 +246,7 @@ def summarize(mc: dict) -> dict:
 def monte_carlo_figure(mc: dict, path: str | Path) -> Path:
     """Box plots of the maximum |pendulum angle| [deg] and |position| [m] per controller
     (balancing runs), with the fraction that balanced in the labels."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from .figures import LABELS
+    from .figures import LABELS, plt  # figures selects the file-only Agg backend
 
     system = mc["system"]
     lay = cl.layout(system)
