@@ -169,7 +169,7 @@ class Settings:
         mc_spread: float = 0.2,
         seed: int = 2024,
         roa_tol: float = 0.1,
-        basin: tuple[int, int] = (21, 13),
+        basin: tuple[int, int] = (17, 11),
         erratum: bool = True,
     ) -> None:
         if duration is not None and not (math.isfinite(duration) and duration > 0):
@@ -751,7 +751,7 @@ def configure(p: argparse.ArgumentParser) -> None:
         nargs=2,
         type=int,
         metavar=("N_ANGLE", "N_RATE"),
-        help="basin grid (default 21 13: zero angle and rate on the grid; 0 0 skips)",
+        help="basin grid (default 17 11: zero angle and rate on the grid; 0 0 skips)",
     )
     p.add_argument("--no-erratum", action="store_true", help="skip pendgen verify (~20 s)")
     p.add_argument(
