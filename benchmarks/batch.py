@@ -1,12 +1,12 @@
 """Batch throughput: many closed loops through the threaded batch function.
 
 The generated ``<system>_<controller>_batch`` maps the 1000-sample ``_run`` function over
-:data:`pendgen.closed_loop.BATCH` = 64 runs with a CasADi thread map of 2 threads. For the
+:data:`pendgen.build.closed_loop.BATCH` = 64 runs with a CasADi thread map of 2 threads. For the
 one-thread figure the *same* construction with ``threads=1``
-(``pendgen.closed_loop.batch_function(system, controller, threads=1)``: the ``_run``
+(``pendgen.build.closed_loop.batch_function(system, controller, threads=1)``: the ``_run``
 function ``.map(64, "thread", 1)``) is generated on the fly with ``casadi.CodeGenerator``
 (the options of ``pendgen regenerate``) and compiled with the loader's flags
-(``pendgen.loader.CFLAGS``) into a temporary folder.
+(``pendgen.runtime.loader.CFLAGS``) into a temporary folder.
 """
 
 from __future__ import annotations
@@ -20,10 +20,10 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from pendgen import closed_loop as cl
-from pendgen import loader
-from pendgen.codegen.regenerate import CODEGEN_OPTIONS
-from pendgen.simulation import initial_state
+from pendgen.build import closed_loop as cl
+from pendgen.build.regenerate import CODEGEN_OPTIONS
+from pendgen.runtime import loader
+from pendgen.sim.simulation import initial_state
 
 __all__ = ["initial_states", "run_batch", "build_batch", "sequential", "max_diff"]
 
@@ -49,7 +49,7 @@ def initial_states(loop, n: int, seed: int = 0) -> np.ndarray:
 def run_batch(fun: ca.Function, S0: np.ndarray, loop) -> np.ndarray:
     """Final loop vectors of every run, ``S0.shape``, ``loop.n_steps`` samples each.
 
-    Runs in blocks of :data:`~pendgen.closed_loop.BATCH` (the last block padded with copies
+    Runs in blocks of :data:`~pendgen.build.closed_loop.BATCH` (the last block padded with copies
     of its first run, then discarded), ``n_steps / CHUNK`` batch calls per block.
     """
     B = cl.BATCH

@@ -1,7 +1,7 @@
 """The contenders of the single-run comparison: one closed loop, six implementations.
 
 Every contender runs the *same* closed loop as ``<system>_<controller>_step`` of
-:mod:`pendgen.closed_loop` with ideal sensors:
+:mod:`pendgen.build.closed_loop` with ideal sensors:
 
 1. ``y = x`` (the exact plant state);
 2. the controller ``w, xc_next, s = ctrl(y, xc, pn, gains)``;
@@ -28,12 +28,12 @@ import casadi as ca
 import numpy as np
 
 import pendgen
-from pendgen import closed_loop as cl
-from pendgen.controllers import gain_vector
-from pendgen.errors import ArtifactError
-from pendgen.gains import load_gains
-from pendgen.params import load_params
-from pendgen.simulation import initial_state, load_scenario
+from pendgen.build import closed_loop as cl
+from pendgen.build.controllers import gain_vector
+from pendgen.core.errors import ArtifactError
+from pendgen.core.gains import load_gains
+from pendgen.core.params import load_params
+from pendgen.sim.simulation import initial_state, load_scenario
 
 __all__ = [
     "Loop",
@@ -385,7 +385,7 @@ class ScipyPeer:
     * plant: ``M(q)``, ``F(q, q', u)`` of ``get_model("<system>-plant")`` and the derived wheel
       speeds, lambdified together (``cse=True``); ``q'' = numpy.linalg.solve(M, F)``;
     * controller: the sliding variable and the control law of
-      ``pendgen.sliding.sliding_design`` lambdified, the super-twisting law and the robot's
+      ``pendgen.symbolic.sliding.sliding_design`` lambdified, the super-twisting law and the robot's
       translation PD (42) in NumPy (rotary system only);
     * inverse map: ``F = A P' + B u`` of the ``omni`` model, ``A = dF/dP'`` and ``B = dF/du``
       lambdified, ``u = B^{-1} (w + d - A P')`` -- the same map as the paper's
@@ -399,11 +399,11 @@ class ScipyPeer:
         import sympy as sp
         from scipy.integrate import solve_ivp
 
-        from pendgen.controllers import PLANT_MODEL
-        from pendgen.mechanics import to_plain
-        from pendgen.models import get_model
-        from pendgen.regular_form import regular_form
-        from pendgen.sliding import a, b, k, sliding_design, v
+        from pendgen.build.controllers import PLANT_MODEL
+        from pendgen.symbolic.mechanics import to_plain
+        from pendgen.symbolic.models import get_model
+        from pendgen.symbolic.regular_form import regular_form
+        from pendgen.symbolic.sliding import a, b, k, sliding_design, v
 
         if loop.system != "rotary" or loop.controller != "stsmc":
             raise ValueError("the SciPy peer implements rotary/stsmc only")

@@ -1,6 +1,6 @@
 """Cost of one call: exported C in a C timing loop, ``pendgen.load`` from Python, op counts.
 
-* **C**: ``pendgen.codegen.export_c.export(NAME, DIR)`` writes the standalone C of a
+* **C**: ``pendgen.runtime.export_c.export(NAME, DIR)`` writes the standalone C of a
   generated function; :data:`TIMING_MAIN` (a small C main) reads the inputs from stdin,
   calls ``NAME`` in a loop timed with ``clock_gettime(CLOCK_MONOTONIC)`` -- the batch size
   doubled until one batch takes >= 20 ms, then ``repeats`` batches -- and prints ns per
@@ -24,7 +24,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from pendgen.codegen.export_c import export
+from pendgen.runtime.export_c import export
 
 __all__ = ["TIMING_MAIN", "c_timing", "python_timing", "op_count", "NON_ARITHMETIC"]
 

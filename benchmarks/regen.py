@@ -6,12 +6,12 @@ SymPy derivation, registry build or compiled library of the parent is reused:
 fresh temporary folders. The worker
 
 1. imports pendgen (timed: ``import``);
-2. ``pendgen.codegen.regenerate.generate(tmp, timings=Timings())`` -- exactly what
+2. ``pendgen.build.regenerate.generate(tmp, timings=Timings())`` -- exactly what
    ``make regenerate`` does, into a temporary folder, never the repository's ``generated/``:
    ``derive`` (every model's Lagrangian mechanics in SymPy), ``translate`` (SymPy -> CasADi
    and the closed-loop construction, ``registry.build``), ``C generation`` (CasADi's code
    generator plus the gzipped serialized form, one stage in ``Timings.emit``);
-3. ``pendgen.loader.compile_function`` for every function (the loader's ``CFLAGS``, one
+3. ``pendgen.runtime.loader.compile_function`` for every function (the loader's ``CFLAGS``, one
    after the other as first loads would do) into the empty ``PENDGEN_CACHE``.
 """
 
@@ -39,8 +39,8 @@ QUICK_NAMES = [
 def worker(out_json: Path, quick: bool) -> None:
     """The measurement itself (in a fresh process; see the module docstring)."""
     t0 = time.perf_counter()
-    from pendgen import loader
-    from pendgen.codegen import regenerate as rg
+    from pendgen.build import regenerate as rg
+    from pendgen.runtime import loader
 
     t_import = time.perf_counter() - t0
     target = loader.generated_dir()  # PENDGEN_GENERATED: a fresh temporary folder

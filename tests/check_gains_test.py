@@ -1,4 +1,4 @@
-"""Tests of ``pendgen check-gains`` and :mod:`pendgen.stability` (issue 7)."""
+"""Tests of ``pendgen check-gains`` and :mod:`pendgen.design.stability` (issue 7)."""
 
 from __future__ import annotations
 
@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from pendgen import stability as st
-from pendgen.check_gains import check
 from pendgen.cli import main
-from pendgen.gains import load_gains
-from pendgen.params import load_params
+from pendgen.core.gains import load_gains
+from pendgen.core.params import load_params
+from pendgen.design import stability as st
+from pendgen.design.check_gains import check
 
 # -- helpers ---------------------------------------------------------------------------
 

@@ -12,14 +12,14 @@ import numpy as np
 import pytest
 
 import pendgen
-from pendgen import closed_loop as cl
+from pendgen.build import closed_loop as cl
+from pendgen.build.controllers import CONTROLLERS, gain_names, gain_vector
 from pendgen.cli import main
-from pendgen.controllers import CONTROLLERS, gain_names, gain_vector
-from pendgen.errors import InputError
-from pendgen.gains import load_gains
-from pendgen.models import get_model
-from pendgen.params import load_params
-from pendgen.simulation import initial_state, load_scenario, simulate
+from pendgen.core.errors import InputError
+from pendgen.core.gains import load_gains
+from pendgen.core.params import load_params
+from pendgen.sim.simulation import initial_state, load_scenario, simulate
+from pendgen.symbolic.models import get_model
 
 rng = np.random.default_rng(5)
 
@@ -122,7 +122,7 @@ def test_start_beyond_fall_limit_reports_a_fall():
 
 def test_batch_equals_single_runs():
     """The threaded batch gives the same final loop state as single compiled runs."""
-    from pendgen.simulation import simulate_batch
+    from pendgen.sim.simulation import simulate_batch
 
     sc = load_scenario("rotary", "nominal")
     starts = [{"beta": b} for b in (0.02, -0.05, 0.1)]
@@ -179,7 +179,7 @@ def test_simulate_bad_input(argv, needle):
 
 
 def test_gain_file_missing_key(tmp_path):
-    from pendgen.gains import default_gains_path
+    from pendgen.core.gains import default_gains_path
 
     text = default_gains_path().read_text().replace("lambda = ", "lambda_ = ")
     bad = tmp_path / "g.toml"

@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from pendgen import loader
-from pendgen.codegen import regenerate, registry
-from pendgen.codegen.translate import TranslationError, Translator, translate, translate_matrix
+from pendgen.build import catalog as registry
+from pendgen.build import regenerate
+from pendgen.build.translate import TranslationError, Translator, translate, translate_matrix
+from pendgen.runtime import loader
 
 N_SAMPLES = 200
 RTOL = 1e-12

@@ -14,7 +14,7 @@ def pytest_configure(config):
 @pytest.fixture
 def fresh_cache(tmp_path, monkeypatch):
     """An empty ``PENDGEN_CACHE`` and a loader that forgot what it loaded before."""
-    from pendgen import loader
+    from pendgen.runtime import loader
 
     cache = tmp_path / "cache"
     monkeypatch.setenv("PENDGEN_CACHE", str(cache))

@@ -92,7 +92,7 @@ def test_makefile_builds(tmp_path):
 
 
 def test_exported_c_includes_only_the_standard_library(tmp_path):
-    from pendgen.codegen.export_c import _INCLUDE, ALLOWED_INCLUDES
+    from pendgen.runtime.export_c import _INCLUDE, ALLOWED_INCLUDES
 
     out = _export("spherical_plant_linearize", tmp_path / "out")
     for path in out.glob("*.[ch]"):

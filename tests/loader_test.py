@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 import pendgen
-from pendgen import loader
-from pendgen.codegen import regenerate
-from pendgen.errors import ArtifactError, InputError
+from pendgen.build import regenerate
+from pendgen.core.errors import ArtifactError, InputError
+from pendgen.runtime import loader
 
 REPO = Path(__file__).resolve().parents[1]
 X = [0.1, -0.2, 0.3, 0.4]

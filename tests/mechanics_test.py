@@ -7,8 +7,8 @@ import pytest
 import sympy as sp
 from sympy.physics import mechanics as me
 
-from pendgen.mechanics import LagrangianModel
-from pendgen.models import get_model
+from pendgen.symbolic.mechanics import LagrangianModel
+from pendgen.symbolic.models import get_model
 
 ALL = [
     "omni",
@@ -200,7 +200,7 @@ def test_linearization_matches_jacobian_of_accelerations():
 
 
 def test_unknown_model_is_input_error():
-    from pendgen.errors import InputError
+    from pendgen.core.errors import InputError
 
     with pytest.raises(InputError, match="unknown model"):
         get_model("double-pendulum")

@@ -7,9 +7,9 @@ import re
 
 import pytest
 
-from pendgen.errors import InputError
-from pendgen.gains import load_gains
-from pendgen.params import default_path, load_params
+from pendgen.core.errors import InputError
+from pendgen.core.gains import load_gains
+from pendgen.core.params import default_path, load_params
 
 
 def test_defaults_load_with_provenance():
@@ -102,14 +102,14 @@ def test_gains_defaults_and_errors(tmp_path):
 
 
 def default_gains_text():
-    from pendgen.gains import default_gains_path
+    from pendgen.core.gains import default_gains_path
 
     return default_gains_path().read_text()
 
 
 def test_default_gains_file_is_the_rule_output():
-    """gains.toml is written by pendgen.gain_rule; any drift (by hand or by a change of the
+    """gains.toml is written by pendgen.design.gain_rule; any drift (by hand or by a change of the
     rule or the parameters) fails here."""
-    from pendgen.gain_rule import render_gains_toml
+    from pendgen.design.gain_rule import render_gains_toml
 
-    assert default_gains_text() == render_gains_toml(), "run: python -m pendgen.gain_rule"
+    assert default_gains_text() == render_gains_toml(), "run: python -m pendgen.design.gain_rule"

@@ -7,10 +7,10 @@ import pytest
 import sympy as sp
 from mechanics_test import furuta_model
 
-from pendgen.errors import InputError
-from pendgen.models import get_model
-from pendgen.regular_form import regular_form
-from pendgen.sliding import sliding_design, v
+from pendgen.core.errors import InputError
+from pendgen.symbolic.models import get_model
+from pendgen.symbolic.regular_form import regular_form
+from pendgen.symbolic.sliding import sliding_design, v
 
 rng = np.random.default_rng(7)
 

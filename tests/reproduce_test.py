@@ -10,8 +10,8 @@ import sys
 
 import pytest
 
-from pendgen import reproduce as rp
-from pendgen.report import fmt_value
+from pendgen.core.files import fmt_value
+from pendgen.report import reproduce as rp
 
 
 @pytest.fixture(scope="module")

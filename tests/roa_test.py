@@ -10,8 +10,8 @@ import sys
 import numpy as np
 import pytest
 
-from pendgen.errors import InputError
-from pendgen.roa import RecoveryCriterion, bisect_boundary, recovers, region_of_attraction
+from pendgen.core.errors import InputError
+from pendgen.sim.roa import RecoveryCriterion, bisect_boundary, recovers, region_of_attraction
 
 
 def cubic_recovers(x0: np.ndarray, horizon: float = 30.0, h: float = 1e-3) -> np.ndarray:

@@ -5,17 +5,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pendgen import closed_loop as cl
-from pendgen.errors import InputError
-from pendgen.params import load_params
-from pendgen.robustness import (
+from pendgen.build import closed_loop as cl
+from pendgen.core.errors import InputError
+from pendgen.core.params import load_params
+from pendgen.sim.robustness import (
     PERTURBED,
     monte_carlo,
     perturb_parameters,
     summarize,
     wilson_interval,
 )
-from pendgen.simulation import simulate
+from pendgen.sim.simulation import simulate
 
 INERTIAS = ("Ipxx", "Ipyy", "Ipzz")
 

@@ -15,12 +15,12 @@ __version__ = "0.1.0"
 # stays fast (CasADi, SymPy and python-control load only when needed). Other modules add
 # their entries here (e.g. ``"simulate": "pendgen.simulate"``).
 _LAZY: dict[str, str] = {
-    "load": "pendgen.loader",
-    "list_functions": "pendgen.loader",
-    "signature": "pendgen.loader",
-    "as_nlsys": "pendgen.interop",
-    "simulate": "pendgen.simulation",
-    "simulate_batch": "pendgen.simulation",
+    "load": "pendgen.runtime.loader",
+    "list_functions": "pendgen.runtime.loader",
+    "signature": "pendgen.runtime.loader",
+    "as_nlsys": "pendgen.runtime.interop",
+    "simulate": "pendgen.sim.simulation",
+    "simulate_batch": "pendgen.sim.simulation",
 }
 
 __all__ = ["__version__", *_LAZY]

@@ -1,5 +1,5 @@
 """``python -m pendgen`` runs the command line."""
 
-from .cli import main
+from pendgen.cli import main
 
 raise SystemExit(main())

@@ -19,7 +19,7 @@ from functools import reduce
 import numpy as np
 import sympy as sp
 
-from .equations import SYMBOLS
+from pendgen.paper.equations import SYMBOLS
 
 __all__ = [
     "canon",

@@ -1,7 +1,8 @@
 """The derived counterpart of every printed entry, computed by the engine.
 
 Nothing here is typed from the paper: each counterpart is an engine result
-(:mod:`pendgen.mechanics`, :mod:`pendgen.regular_form`, :mod:`pendgen.sliding`) or an
+(:mod:`pendgen.symbolic.mechanics`, :mod:`pendgen.symbolic.regular_form`,
+:mod:`pendgen.symbolic.sliding`) or an
 operation on one (a Jacobian, an inverse, a substitution of the disturbance). The recipes
 that *solve printed equations* (to tell whether a printed consequence follows from the
 printed equations it comes from) apply the same engine operations to printed sources.
@@ -15,11 +16,11 @@ from functools import cached_property
 
 import sympy as sp
 
-from ..mechanics import LagrangianModel, to_plain
-from ..models import get_model
-from ..regular_form import regular_form
-from ..sliding import sliding_design
-from .equations import SYMBOLS
+from pendgen.paper.equations import SYMBOLS
+from pendgen.symbolic.mechanics import LagrangianModel, to_plain
+from pendgen.symbolic.models import get_model
+from pendgen.symbolic.regular_form import regular_form
+from pendgen.symbolic.sliding import sliding_design
 
 __all__ = ["Engine", "ENGINE", "solve_accelerations", "solve_input", "inverse"]
 

@@ -52,7 +52,8 @@ _REAL = (
 SYMBOLS: dict[str, sp.Symbol] = {}
 SYMBOLS.update({p: sp.Symbol(p, positive=True) for p in _PARAMS})
 SYMBOLS.update({r: sp.Symbol(r, real=True) for r in _REAL})
-# the sliding design's gains and loop-transformation slopes (as pendgen.sliding declares them)
+# the sliding design's gains and loop-transformation slopes (as pendgen.symbolic.sliding
+# declares them)
 SYMBOLS.update({s: sp.Symbol(s, positive=True) for s in ("k", "a", "b", "K2", "g1")})
 SYMBOLS["s"] = sp.Symbol("s")  # Laplace variable
 # Claims are about the signs of gains, so there the gains are merely real.
@@ -108,7 +109,7 @@ SYMBOL_MAP: dict[str, tuple[str, str]] = {
     "d_{phi_1}": ("d_phi1", "matched disturbance, enters with tau: tau -> tau + d_phi1"),
     "d_{x1}": ("d_x1", "matched disturbance, enters with F_x: Fx -> Fx + d_x1"),
     "omega_i (5)": ("omega1..omega3", "wheel speeds, a reference to (2)"),
-    "k_x, a_x, b_x": ("k, a, b", "the generic gains of pendgen.sliding"),
+    "k_x, a_x, b_x": ("k, a, b", "the generic gains of pendgen.symbolic.sliding"),
     "lambda, W, delta (40)": ("lam, W, delta", "super-twisting gains and disturbance bound"),
     "Delta": ("Delta", "reference to the determinant under (25)"),
     "H(beta, phi_dot), H(alpha, alpha_dot)": ("H", "reference to (30) / (95)"),

@@ -36,11 +36,11 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import sympy as sp
 
-from ..errors import InputError
-from . import claims as _claims
-from .compare import coefficients, generators, is_zero, max_error, tidy
-from .derived import ENGINE, Engine, from_printed
-from .equations import CLAIM_SYMBOLS, EQUATIONS, LATEX_NAMES, SYMBOLS, PrintedEquation
+from pendgen.core.errors import InputError
+from pendgen.paper import claims as _claims
+from pendgen.paper.compare import coefficients, generators, is_zero, max_error, tidy
+from pendgen.paper.derived import ENGINE, Engine, from_printed
+from pendgen.paper.equations import CLAIM_SYMBOLS, EQUATIONS, LATEX_NAMES, SYMBOLS, PrintedEquation
 
 __all__ = [
     "Term",

@@ -1,0 +1,289 @@
+"""The table of generated functions: name -> how to build it, extensible by other modules.
+
+Every function that ends up in ``generated/`` is an entry here. An entry is a *builder*: a
+callable with no arguments that returns a :class:`Built` -- the ``casadi.Function`` (made
+from SymPy through :mod:`pendgen.build.translate`, or directly from CasADi MX/SX), the
+ordered names of the entries of every input and output, and optionally a NumPy reference
+(usually a SymPy ``lambdify`` of the source expressions) that the tests compare with.
+
+Adding functions from another module
+------------------------------------
+A *provider* is a module that calls :func:`register` when it is imported::
+
+    # src/pendgen/controllers_codegen.py
+    from pendgen.build.catalog import Built, Port, register
+
+    def _build_rotary_stsmc() -> Built:
+        ...
+        return Built(function=f, inputs=[Port("x", names)], outputs=[Port("u", ["tau"])])
+
+    register("rotary_stsmc", _build_rotary_stsmc, sources=("pendgen.symbolic.sliding",),
+             doc="super-twisting torque law (paper (41), corrected)")
+
+:data:`PROVIDERS` lists the provider modules :func:`functions` imports. The hook for the
+controllers issue is already there: ``pendgen.build.loops`` is imported when it
+exists and skipped while it does not, so creating that module (and running
+``make regenerate``) is all it takes. Another provider is one more line in
+:data:`PROVIDERS`.
+
+``sources`` names the modules (dotted names) whose source text shapes the entry's output,
+besides :data:`BASE_SOURCES` and the provider module itself. Their hash goes into the
+manifest, so that a change in them without ``make regenerate`` is caught (by the CI drift
+test and by :func:`pendgen.load`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.util
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+
+from pendgen.core.errors import InputError
+
+__all__ = [
+    "Port",
+    "Built",
+    "Spec",
+    "PROVIDERS",
+    "BASE_SOURCES",
+    "register",
+    "unregister",
+    "functions",
+    "build",
+    "source_modules",
+    "source_hashes",
+    "derivation_hash",
+]
+
+# Provider modules, imported in this order by functions(). A missing *optional* provider
+# (the module itself does not exist yet) is skipped; any other import error propagates.
+PROVIDERS: list[tuple[str, bool]] = [
+    ("pendgen.build.functions", False),  # the models (this issue)
+    ("pendgen.build.loops", True),  # controllers and closed loops (controllers issue)
+]
+
+# Modules whose source shapes every generated function: the derivations, the engine that
+# turns them into equations, and the translation and emission steps.
+BASE_SOURCES: tuple[str, ...] = (
+    "pendgen.symbolic.mechanics",
+    "pendgen.symbolic.models",
+    "pendgen.build.catalog",
+    "pendgen.build.translate",
+    "pendgen.build.regenerate",
+)
+
+
+@dataclass(frozen=True)
+class Port:
+    """One named input or output of a generated function.
+
+    Parameters
+    ----------
+    name : str
+        The CasADi input/output name (``"x"``, ``"xdot"``, ...).
+    entries : sequence of str
+        Names of its entries in CasADi's storage order (column-major for matrices).
+    shape : (int, int), optional
+        Defaults to a column ``(len(entries), 1)``.
+    """
+
+    name: str
+    entries: tuple[str, ...]
+    shape: tuple[int, int] | None = None
+    rows: tuple[str, ...] | None = None  # set by :meth:`matrix`: the manifest may then
+    cols: tuple[str, ...] | None = None  # store rows x cols instead of every entry
+
+    def __post_init__(self):
+        object.__setattr__(self, "entries", tuple(self.entries))
+        shape = tuple(self.shape) if self.shape else (len(self.entries), 1)
+        object.__setattr__(self, "shape", shape)
+        if shape[0] * shape[1] != len(self.entries):
+            raise ValueError(f"port {self.name}: shape {shape} but {len(self.entries)} entries")
+
+    @classmethod
+    def matrix(cls, name: str, rows: Sequence[str], cols: Sequence[str]) -> Port:
+        """A matrix port; entry ``(i, j)`` is named ``"row_i,col_j"``, column-major."""
+        entries = [f"{r},{c}" for c in cols for r in rows]
+        return cls(name, entries, (len(rows), len(cols)), tuple(rows), tuple(cols))
+
+
+@dataclass
+class Built:
+    """What a builder returns.
+
+    Attributes
+    ----------
+    function : casadi.Function
+        Named inputs and outputs equal to the ports' names, dense, of the ports' shapes.
+    inputs, outputs : list of Port
+    reference : callable, optional
+        ``reference(*inputs) -> list of arrays``: an independent NumPy evaluation (e.g. a
+        SymPy ``lambdify`` of the source expressions), for the tests.
+    """
+
+    function: ca.Function
+    inputs: list[Port]
+    outputs: list[Port]
+    reference: Callable[..., list[Any]] | None = None
+
+    def check(self, name: str) -> None:
+        """Raise ``ValueError`` when the function and the ports disagree."""
+        f = self.function
+        if f.name() != name:
+            raise ValueError(f"builder of {name} returned a function called {f.name()}")
+        if list(f.name_in()) != [p.name for p in self.inputs]:
+            raise ValueError(f"{name}: inputs {f.name_in()} != ports {self.inputs}")
+        if list(f.name_out()) != [p.name for p in self.outputs]:
+            raise ValueError(f"{name}: outputs {f.name_out()} != ports {self.outputs}")
+        for i, port in enumerate(self.inputs):
+            sp_ = f.sparsity_in(i)
+            if (sp_.size1(), sp_.size2()) != port.shape or not sp_.is_dense():
+                raise ValueError(f"{name}: input {port.name} is not dense {port.shape}")
+        for i, port in enumerate(self.outputs):
+            sp_ = f.sparsity_out(i)
+            if (sp_.size1(), sp_.size2()) != port.shape or not sp_.is_dense():
+                raise ValueError(f"{name}: output {port.name} is not dense {port.shape}")
+
+
+@dataclass(frozen=True)
+class Spec:
+    """A registry entry: a name, its builder and where its output comes from."""
+
+    name: str
+    builder: Callable[[], Built]
+    provider: str
+    sources: tuple[str, ...] = field(default=())
+    doc: str = ""
+
+
+_REGISTRY: dict[str, Spec] = {}
+_BUILT: dict[str, Built] = {}  # build() results, per name
+
+
+def register(
+    name: str,
+    builder: Callable[[], Built],
+    *,
+    sources: Sequence[str] = (),
+    doc: str = "",
+    provider: str | None = None,
+    replace: bool = False,
+) -> None:
+    """Add a function to the table.
+
+    Parameters
+    ----------
+    name : str
+        The function's name (a C identifier: letters, digits, ``_``).
+    builder : callable
+        No arguments, returns a :class:`Built` whose function is called ``name``.
+    sources : sequence of str
+        Dotted module names whose source shapes the output (besides :data:`BASE_SOURCES`
+        and the provider).
+    doc : str
+        One line for the manifest and ``pendgen.list_functions``.
+    provider : str, optional
+        The registering module; found from ``builder.__module__`` when omitted.
+    replace : bool
+        Allow replacing an existing entry of the same name.
+    """
+    if not name.isidentifier() or not name.isascii():
+        raise ValueError(f"function name {name!r} is not a C identifier")
+    if name in _REGISTRY and not replace:
+        raise ValueError(f"function {name!r} is already registered by {_REGISTRY[name].provider}")
+    provider = provider or getattr(builder, "__module__", None) or "unknown"
+    _REGISTRY[name] = Spec(name, builder, provider, tuple(sources), doc)
+    _BUILT.pop(name, None)
+
+
+def unregister(name: str) -> None:
+    """Remove ``name`` from the table (tests, interactive use); unknown names are ignored."""
+    _REGISTRY.pop(name, None)
+    _BUILT.pop(name, None)
+
+
+def _import_providers() -> None:
+    for module, optional in PROVIDERS:
+        try:
+            importlib.import_module(module)
+        except ModuleNotFoundError as exc:
+            if optional and exc.name == module:
+                continue
+            raise
+
+
+def functions() -> dict[str, Spec]:
+    """Every registered function, by name (sorted), after importing the providers."""
+    _import_providers()
+    return {k: _REGISTRY[k] for k in sorted(_REGISTRY)}
+
+
+def build(name: str) -> Built:
+    """Build (once per process) the function called ``name``.
+
+    Raises
+    ------
+    InputError
+        For an unknown name.
+    """
+    if name in _BUILT:
+        return _BUILT[name]
+    specs = functions()
+    if name not in specs:
+        raise InputError(f"unknown generated function {name!r}")
+    built = specs[name].builder()
+    built.check(name)
+    _BUILT[name] = built
+    return built
+
+
+# -- source hashes ----------------------------------------------------------------------
+
+
+def _derivation_modules() -> list[str]:
+    spec = importlib.util.find_spec("pendgen.derivations")
+    if spec is None or not spec.submodule_search_locations:
+        return []
+    root = Path(next(iter(spec.submodule_search_locations)))
+    return sorted(f"pendgen.derivations.{p.stem}" for p in root.glob("*.py"))
+
+
+def source_modules(spec: Spec) -> list[str]:
+    """The dotted names of every module whose source shapes ``spec``'s output (sorted)."""
+    mods = set(_derivation_modules()) | set(BASE_SOURCES) | {spec.provider} | set(spec.sources)
+    return sorted(mods)
+
+
+def module_file(module: str) -> Path | None:
+    """The source file of ``module``, or None when it is not available."""
+    try:
+        spec = importlib.util.find_spec(module)
+    except (ImportError, ValueError):
+        return None
+    if spec is None or not spec.origin or not spec.origin.endswith(".py"):
+        return None
+    path = Path(spec.origin)
+    return path if path.is_file() else None
+
+
+def source_hashes(modules: Sequence[str]) -> dict[str, str] | None:
+    """``module -> sha256 of its source``, or None when any source file is missing."""
+    out = {}
+    for mod in sorted(modules):
+        path = module_file(mod)
+        if path is None:
+            return None
+        out[mod] = hashlib.sha256(path.read_bytes()).hexdigest()
+    return out
+
+
+def derivation_hash(hashes: dict[str, str]) -> str:
+    """One hash over ``module -> sha256`` pairs (order-independent)."""
+    text = "".join(f"{m} {h}\n" for m, h in sorted(hashes.items()))
+    return hashlib.sha256(text.encode()).hexdigest()

@@ -1,0 +1,423 @@
+"""The whole closed loop -- plant, sensors, controller, hold -- as CasADi functions.
+
+One *step* is one controller sample (Ts = 1 ms, the paper's 1 kHz):
+
+1. measure: ``ideal`` (the exact state) or ``encoders`` (see :func:`encoder_sensor`);
+2. the controller (:mod:`pendgen.build.controllers`) asks for ``w = [Fx, Fy, tau]``;
+3. the matched disturbance ``d(t) = amp * sin(freq t)`` is added to ``w`` (what the wheels
+   deliver is the command plus the disturbance);
+4. the inverse voltage map (the correct (23), derived from the omni model) turns ``w + d``
+   into three motor voltages with the controller's *nominal* parameters and the *measured*
+   heading and velocities; the voltages saturate at +-V_max;
+5. the full plant (robot translating and turning, pendulum, motors with back-EMF) is
+   integrated over the sample with ``N_SUB`` fixed-step RK4 substeps, voltages held;
+6. the fall check: once ``|pendulum angle| > fall_limit`` or any state is not finite, the
+   state freezes, the run is marked fallen and the time recorded -- no NaN propagates.
+
+The loop over samples is ``step.mapaccum`` on MX symbols (the step is called, not unrolled),
+in chunks of :data:`CHUNK` samples; the batched version maps a chunk over many runs with
+threads. Metrics are accumulated inside the loop, so a batch returns only the final
+accumulated vector of each run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import casadi as ca
+import sympy as sp
+
+from pendgen.build.translate import Translator
+from pendgen.build.controllers import PLANT_MODEL, controller_function, gain_names, xc_size
+from pendgen.symbolic.mechanics import to_plain
+from pendgen.symbolic.models import get_model
+
+__all__ = [
+    "N_SUB",
+    "CHUNK",
+    "BATCH",
+    "SCENARIO_ENTRIES",
+    "LoopLayout",
+    "layout",
+    "plant_function",
+    "inverse_map_function",
+    "encoder_sensor",
+    "step_function",
+    "chunk_function",
+    "batch_function",
+]
+
+N_SUB = 2  # RK4 substeps per 1 ms sample: 0.5 ms differs from 0.125 ms by 2e-13 rad (measured)
+CHUNK = 1000  # samples per generated loop call (1 s at 1 kHz)
+BATCH = 64  # runs per batched call
+
+SCENARIO_ENTRIES = [
+    "d_Fx",  # N, disturbance amplitude on Fx
+    "d_Fy",  # N, on Fy
+    "d_tau",  # N m, on tau
+    "d_freq",  # rad/s, disturbance frequency
+    "fall_limit",  # rad, |pendulum angle| beyond which the run counts as fallen
+    "t_ss",  # s, start of the steady-state window
+    "sensors",  # 0 ideal, 1 encoders
+    "f_cut",  # Hz, low-pass cut-off of the encoder velocity estimates
+    "pend_counts",  # counts per revolution of the pendulum encoders
+    "motor_counts",  # counts per motor revolution (through the gear)
+    "Ts",  # s, sample time
+]
+
+
+@dataclass(frozen=True)
+class LoopLayout:
+    """Where each quantity sits in the loop's accumulated vector ``S`` and output ``Y``."""
+
+    system: str
+    plant_states: list[str]
+    pendulum: list[str]
+    tracked: list[str]  # signals whose max |.| and steady-state range are accumulated
+    nxa: int  # plant state + wheel angles
+    nxc: int
+    nsens: int
+    S: list[str]
+    Y: list[str]
+    p: list[str]
+
+    def s_index(self, name: str) -> int:
+        return self.S.index(name)
+
+
+@cache
+def layout(system: str) -> LoopLayout:
+    """The layout of ``S`` (accumulated) and ``Y`` (per-sample output) for ``system``."""
+    plant = get_model(PLANT_MODEL[system])
+    states = plant.state_names
+    pend = ["beta"] if system == "rotary" else ["alpha", "beta"]
+    tracked = pend + ["phi", "x", "y"]
+    wheels = ["theta1", "theta2", "theta3"]
+    nxc = xc_size(system)
+    sens = (
+        [f"{q}_prev" for q in pend]
+        + [f"{q}_rate_f" for q in pend]
+        + [f"{w}_prev" for w in wheels]
+        + ["x_hat", "y_hat", "phi_hat", "x_rate_f", "y_rate_f", "phi_rate_f"]
+    )
+    acc = (
+        ["fell", "t_fell"]
+        + [f"maxabs_{s}" for s in tracked]
+        + [f"ssmin_{s}" for s in tracked]
+        + [f"ssmax_{s}" for s in tracked]
+        + ["effort", "tv_Fx", "tv_Fy", "tv_tau", "w_prev_Fx", "w_prev_Fy", "w_prev_tau"]
+    )
+    S = states + wheels + [f"xc{i}" for i in range(nxc)] + sens + acc + ["t"]
+    Y = ["t"] + states + ["Fx", "Fy", "tau", "u1", "u2", "u3"] + [f"s{i}" for i in range(nxc)]
+    Y += [f"meas_{s}" for s in states] + ["fell"]
+    return LoopLayout(
+        system=system,
+        plant_states=states,
+        pendulum=pend,
+        tracked=tracked,
+        nxa=len(states) + 3,
+        nxc=nxc,
+        nsens=len(sens),
+        S=S,
+        Y=Y,
+        p=plant.param_names + ["V_max"],
+    )
+
+
+def _model_function(name: str) -> ca.Function:
+    """A generated model function (``<model>_ode``, ``omni_inverse``) from the registry."""
+    from pendgen.build.catalog import build
+
+    return build(name).function
+
+
+@cache
+def plant_function(system: str) -> ca.Function:
+    """``<system>_loop_plant(x, u, p) -> xdot``: the full plant plus the three wheel angles.
+
+    ``x = [q, q_dot, theta1..3]``, ``u`` the motor voltages. ``[q', q'']`` is the generated
+    ``<plant>_ode`` (a numeric solve of ``M(q) q'' = F``); the wheel rates are the derived
+    rolling constraint (2).
+    """
+    plant = get_model(PLANT_MODEL[system])
+    n = len(plant.q)
+    x = ca.SX.sym("x", 2 * n + 3)
+    u = ca.SX.sym("u", len(plant.inputs))
+    p = ca.SX.sym("p", len(plant.params))
+    ode = _model_function(f"{PLANT_MODEL[system].replace('-', '_')}_ode")
+    table = {s: x[i] for i, s in enumerate(plant.states)}
+    table.update({s: p[i] for i, s in enumerate(plant.params)})
+    tr = Translator(table)
+    speeds = [tr(sp.expand(to_plain(w, plant.q))) for w in plant.extra["wheel_speeds"]]
+    xdot = ca.vertcat(ode(x[: 2 * n], u, p), *speeds)
+    return ca.Function(f"{system}_loop_plant", [x, u, p], [xdot], ["x", "u", "p"], ["xdot"])
+
+
+@cache
+def inverse_map_function(system: str) -> ca.Function:
+    """``<system>_inverse_map(y, w, p) -> u``: desired ``[Fx, Fy, tau]`` -> motor voltages.
+
+    The generated ``omni_inverse`` (the correct (23), derived from the omni model) with the
+    robot-with-pendulum ``Mt = M + m`` and ``ICzz`` of :mod:`pendgen.core.params`; both cancel,
+    so the wheels deliver exactly ``w`` with the nominal motor constants. No saturation here.
+    """
+    plant = get_model(PLANT_MODEL[system])
+    omni = get_model("omni")
+    y = ca.SX.sym("y", len(plant.states))
+    w = ca.SX.sym("w", 3)
+    p = ca.SX.sym("p", len(plant.params))
+    P = {str(s): p[i] for i, s in enumerate(plant.params)}
+    Y = {str(s): y[i] for i, s in enumerate(plant.states)}
+    P["Mt"] = P["M"] + P["m"]
+    P["ICzz"] = P["Iczz"] + P["Ipzz"] + P["m"] * (P["Rc"] ** 2 if "Rc" in P else 0)
+    x_omni = ca.vertcat(*[Y[n] for n in omni.state_names])
+    p_omni = ca.vertcat(*[P[n] for n in omni.param_names])
+    u = _model_function("omni_inverse")(x_omni, w, p_omni)
+    return ca.Function(f"{system}_inverse_map", [y, w, p], [u], ["y", "w", "p"], ["u"])
+
+
+@cache
+def _wheel_jacobian(system: str) -> ca.Function:
+    """``W(phi)`` with ``omega = W(phi) [x_dot, y_dot, phi_dot]`` (the derived (2))."""
+    plant = get_model(PLANT_MODEL[system])
+    rates = [sp.Symbol(f"{c}_dot", real=True) for c in ("x", "y", "phi")]
+    speeds = sp.Matrix([sp.expand(to_plain(w, plant.q)) for w in plant.extra["wheel_speeds"]])
+    W = speeds.jacobian(rates)
+    phi = ca.SX.sym("phi")
+    p = ca.SX.sym("p", len(plant.params))
+    table = {sp.Symbol("phi", real=True): phi}
+    table.update({s: p[i] for i, s in enumerate(plant.params)})
+    tr = Translator(table)
+    Wn = ca.SX(3, 3)
+    for i in range(3):
+        for j in range(3):
+            Wn[i, j] = tr(W[i, j])
+    return ca.Function("wheel_jacobian", [phi, p], [Wn])
+
+
+def _quantize(x, counts):
+    res = 2 * ca.pi / counts
+    return res * ca.floor(x / res + 0.5)
+
+
+def encoder_sensor(system: str, xa, sens, p, c: dict):
+    """Measured state and next sensor memory with the paper's Section 4 sensors.
+
+    * Pendulum angles: encoders of ``pend_counts`` counts/rev (2000, quantized to the
+      nearest count); rates by backward differences through a first-order low-pass filter of
+      cut-off ``f_cut``.
+    * Robot pose by dead reckoning from the three motor encoders (``motor_counts`` per motor
+      revolution, ``n`` motor turns per wheel turn): wheel-angle increments turned into a
+      pose increment with the inverse of the derived kinematics (2) at the mid-step heading;
+      pose rates by differences through the same filter.
+    """
+    lay = layout(system)
+    P = {n: p[i] for i, n in enumerate(lay.p)}
+    st = {n: xa[i] for i, n in enumerate(lay.plant_states)}
+    wheels = [xa[len(lay.plant_states) + i] for i in range(3)]
+    npend = len(lay.pendulum)
+    Ts = c["Ts"]
+    alpha_f = Ts / (Ts + 1 / (2 * ca.pi * c["f_cut"]))
+    i = 0
+    prev = [sens[i + k] for k in range(npend)]
+    i += npend
+    rate_f = [sens[i + k] for k in range(npend)]
+    i += npend
+    w_prev = [sens[i + k] for k in range(3)]
+    i += 3
+    x_hat, y_hat, phi_hat = sens[i], sens[i + 1], sens[i + 2]
+    pose_rate_f = [sens[i + 3], sens[i + 4], sens[i + 5]]
+
+    pend_meas = [_quantize(st[q], c["pend_counts"]) for q in lay.pendulum]
+    pend_rate = [
+        rf + alpha_f * ((pm - pp) / Ts - rf)
+        for pm, pp, rf in zip(pend_meas, prev, rate_f, strict=True)
+    ]
+    wheel_counts = c["motor_counts"] * P["n"]
+    w_meas = [_quantize(th, wheel_counts) for th in wheels]
+    dtheta = ca.vertcat(*[wm - wp for wm, wp in zip(w_meas, w_prev, strict=True)])
+    # First a heading increment at the old heading, then the translation at the mid heading.
+    W = _wheel_jacobian(system)
+    d0 = ca.solve(W(phi_hat, p[: len(lay.p) - 1]), dtheta)
+    dpose = ca.solve(W(phi_hat + d0[2] / 2, p[: len(lay.p) - 1]), dtheta)
+    pose = [x_hat + dpose[0], y_hat + dpose[1], phi_hat + dpose[2]]
+    pose_rate = [rf + alpha_f * (dpose[k] / Ts - rf) for k, rf in enumerate(pose_rate_f)]
+
+    meas = dict(zip(["x", "y", "phi"], pose, strict=True))
+    meas.update(dict(zip(lay.pendulum, pend_meas, strict=True)))
+    meas.update(dict(zip(["x_dot", "y_dot", "phi_dot"], pose_rate, strict=True)))
+    meas.update({f"{q}_dot": r for q, r in zip(lay.pendulum, pend_rate, strict=True)})
+    y = ca.vertcat(*[meas[n] for n in lay.plant_states])
+    sens_next = ca.vertcat(*pend_meas, *pend_rate, *w_meas, *pose, *pose_rate)
+    return y, sens_next
+
+
+def _rk4(f, x, u, p, h, n):
+    for _ in range(n):
+        k1 = f(x, u, p)
+        k2 = f(x + h / 2 * k1, u, p)
+        k3 = f(x + h / 2 * k2, u, p)
+        k4 = f(x + h * k3, u, p)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x
+
+
+@cache
+def step_function(system: str, controller: str) -> ca.Function:
+    """``<system>_<controller>_step(S, p, pn, gains, c) -> (S_next, Y)``: one sample.
+
+    ``S`` and ``Y`` are laid out as :func:`layout` says; ``p`` the true plant parameters
+    (plus ``V_max``), ``pn`` the controller's nominal ones, ``c`` the scenario entries
+    :data:`SCENARIO_ENTRIES`.
+    """
+    lay = layout(system)
+    nS = len(lay.S)
+    S = ca.MX.sym("S", nS)
+    p = ca.MX.sym("p", len(lay.p))
+    pn = ca.MX.sym("pn", len(lay.p))
+    gnames = gain_names(system, controller)
+    gains = ca.MX.sym("gains", len(gnames))
+    cvec = ca.MX.sym("c", len(SCENARIO_ENTRIES))
+    c = {n: cvec[i] for i, n in enumerate(SCENARIO_ENTRIES)}
+    idx = {n: i for i, n in enumerate(lay.S)}
+    nx = len(lay.plant_states)
+    xa = S[: lay.nxa]
+    x = S[:nx]
+    xc = S[lay.nxa : lay.nxa + lay.nxc]
+    s0 = lay.nxa + lay.nxc
+    sens = S[s0 : s0 + lay.nsens]
+    t = S[idx["t"]]
+    fell = S[idx["fell"]]
+    p_plant = p[: len(lay.p) - 1]
+    pn_plant = pn[: len(lay.p) - 1]
+    Vmax = p[len(lay.p) - 1]
+
+    y_enc, sens_enc = encoder_sensor(system, xa, sens, pn, c)
+    use_enc = c["sensors"] > 0.5
+    y = ca.if_else(use_enc, y_enc, x)
+    sens_next = ca.if_else(use_enc, sens_enc, sens)
+
+    w, xc_next, s = controller_function(system, controller)(y, xc, pn_plant, gains)
+    d = ca.vertcat(c["d_Fx"], c["d_Fy"], c["d_tau"]) * ca.sin(c["d_freq"] * t)
+    u_cmd = inverse_map_function(system)(y, w + d, pn_plant)
+    u = ca.fmin(Vmax, ca.fmax(-Vmax, u_cmd))
+    Ts = c["Ts"]
+    xa_next = _rk4(plant_function(system), xa, u, p_plant, Ts / N_SUB, N_SUB)
+
+    # Fall check: pendulum beyond the limit, or anything non-finite (x - x != 0 for NaN/inf).
+    pend_idx = [lay.plant_states.index(q) for q in lay.pendulum]
+    beyond = 0
+    for i in pend_idx:
+        beyond = beyond + (ca.fabs(xa_next[i]) > c["fall_limit"])
+    finite = ca.sum1(ca.fabs(xa_next - xa_next)) + ca.sum1(ca.fabs(w - w)) == 0
+    falls_now = ca.logic_or(beyond > 0, ca.logic_not(finite))
+    fell_next = ca.logic_or(fell > 0.5, falls_now)
+    frozen = fell > 0.5
+    xa_out = ca.if_else(ca.logic_or(frozen, falls_now), xa, xa_next)
+    t_next = t + Ts
+    t_fell = ca.if_else(ca.logic_and(falls_now, ca.logic_not(frozen)), t_next, S[idx["t_fell"]])
+
+    # Metrics, accumulated only while the pendulum is up.
+    live = ca.logic_not(frozen)
+    x_next = xa_out[:nx]
+    val = {q: x_next[lay.plant_states.index(q)] for q in lay.tracked}
+    acc = {}
+    in_ss = t_next >= c["t_ss"]
+    for q in lay.tracked:
+        acc[f"maxabs_{q}"] = ca.if_else(
+            live, ca.fmax(S[idx[f"maxabs_{q}"]], ca.fabs(val[q])), S[idx[f"maxabs_{q}"]]
+        )
+        acc[f"ssmin_{q}"] = ca.if_else(
+            ca.logic_and(live, in_ss), ca.fmin(S[idx[f"ssmin_{q}"]], val[q]), S[idx[f"ssmin_{q}"]]
+        )
+        acc[f"ssmax_{q}"] = ca.if_else(
+            ca.logic_and(live, in_ss), ca.fmax(S[idx[f"ssmax_{q}"]], val[q]), S[idx[f"ssmax_{q}"]]
+        )
+    acc["effort"] = S[idx["effort"]] + ca.if_else(live, ca.sumsqr(u) * Ts, 0)
+    w_names = ["Fx", "Fy", "tau"]
+    first = t < Ts / 2  # no previous command at the first sample
+    for k, n in enumerate(w_names):
+        jump = ca.if_else(first, 0, ca.fabs(w[k] - S[idx[f"w_prev_{n}"]]))
+        acc[f"tv_{n}"] = S[idx[f"tv_{n}"]] + ca.if_else(ca.logic_and(live, finite), jump, 0)
+        acc[f"w_prev_{n}"] = ca.if_else(finite, w[k], S[idx[f"w_prev_{n}"]])
+    acc["fell"] = fell_next
+    acc["t_fell"] = t_fell
+
+    parts = {n: xa_out[i] for i, n in enumerate(lay.S[: lay.nxa])}
+    for i in range(lay.nxc):
+        parts[f"xc{i}"] = ca.if_else(live, xc_next[i], xc[i])
+    for i, n in enumerate(lay.S[s0 : s0 + lay.nsens]):
+        parts[n] = sens_next[i]
+    parts.update(acc)
+    parts["t"] = t_next
+    S_next = ca.vertcat(*[parts[n] for n in lay.S])
+    # Guard the outputs: a non-finite command is reported as 0 with the run marked fallen.
+    w_out = ca.if_else(finite, w, ca.DM.zeros(3))
+    u_out = ca.if_else(finite, u, ca.DM.zeros(3))
+    s_out = ca.if_else(finite, s, ca.DM.zeros(lay.nxc))
+    y_out = ca.if_else(finite, y, x)
+    Y = ca.vertcat(t_next, x_next, w_out, u_out, s_out, y_out, fell_next)
+    name = f"{system}_{controller.replace('-', '_')}_step"
+    return ca.Function(
+        name,
+        [S, p, pn, gains, cvec],
+        [S_next, Y],
+        ["S", "p", "pn", "gains", "c"],
+        ["S_next", "Y"],
+    )
+
+
+@cache
+def chunk_function(system: str, controller: str, with_output: bool = True) -> ca.Function:
+    """:data:`CHUNK` samples in one call: ``(S0, p, pn, gains, c) -> (S_end[, Y])``.
+
+    Built with ``mapaccum`` on MX symbols so that the step is called, not unrolled.
+    """
+    step = step_function(system, controller)
+    base = f"{system}_{controller.replace('-', '_')}"
+    if not with_output:
+        S = ca.MX.sym("S", step.size1_in(0))
+        args = [ca.MX.sym(step.name_in(i), step.size1_in(i)) for i in range(1, 5)]
+        Sn, _ = step(S, *args)
+        step = ca.Function(
+            f"{base}_step_state", [S, *args], [Sn], ["S", "p", "pn", "gains", "c"], ["S_next"]
+        )
+    acc = step.mapaccum(f"{base}_acc", CHUNK)
+    S0 = ca.MX.sym("S0", step.size1_in(0))
+    args = [ca.MX.sym(step.name_in(i), step.size1_in(i)) for i in range(1, 5)]
+    outs = acc(S0, *args)
+    if with_output:
+        Sall, Y = outs
+        return ca.Function(
+            f"{base}_chunk",
+            [S0, *args],
+            [Sall[:, -1], Y],
+            ["S0", "p", "pn", "gains", "c"],
+            ["S_end", "Y"],
+        )
+    Sall = outs
+    return ca.Function(
+        f"{base}_run", [S0, *args], [Sall[:, -1]], ["S0", "p", "pn", "gains", "c"], ["S_end"]
+    )
+
+
+@cache
+def batch_function(system: str, controller: str, threads: int = 2) -> ca.Function:
+    """:data:`BATCH` runs of one chunk each, threaded: columns are runs.
+
+    ``(S0[nS x BATCH], p[np x BATCH], pn, gains, c) -> S_end[nS x BATCH]``; ``pn``, ``gains``
+    and ``c`` are shared by all runs.
+    """
+    run = chunk_function(system, controller, with_output=False)
+    mapped = run.map(BATCH, "thread", threads)
+    base = f"{system}_{controller.replace('-', '_')}"
+    S0 = ca.MX.sym("S0", run.size1_in(0), BATCH)
+    p = ca.MX.sym("p", run.size1_in(1), BATCH)
+    pn = ca.MX.sym("pn", run.size1_in(2))
+    g = ca.MX.sym("gains", run.size1_in(3))
+    c = ca.MX.sym("c", run.size1_in(4))
+    out = mapped(S0, p, ca.repmat(pn, 1, BATCH), ca.repmat(g, 1, BATCH), ca.repmat(c, 1, BATCH))
+    return ca.Function(
+        f"{base}_batch", [S0, p, pn, g, c], [out], ["S0", "p", "pn", "gains", "c"], ["S_end"]
+    )

@@ -1,0 +1,350 @@
+"""The balance controllers, derived from the models and emitted as CasADi functions.
+
+Every controller of a system is one function with the same signature
+
+    <system>_<controller>_controller(y, xc, p, gains) -> (w, xc_next, s)
+
+* ``y``: the measured full-plant state (``rotary-plant`` / ``spherical-plant`` order);
+* ``xc``: the controller's internal state (the super-twisting integrators ``v1``; unused
+  entries are passed through by controllers without memory);
+* ``p``: the *nominal* physical parameters the controller was designed with;
+* ``gains``: the gain vector (names from :func:`gain_names`), including the sample time Ts;
+* ``w = [Fx, Fy, tau]``: planar force (world frame) and yaw torque asked of the robot;
+* ``s``: the sliding variable(s) (zeros for LQR).
+
+Controllers
+-----------
+``stsmc``
+    Second-order sliding mode: the coupled sliding variable (33)/(98) on the derived regular
+    form, the super-twisting law (38)-(39) (``v1`` integrated by forward Euler at Ts), and the
+    input that makes ``s_dot = v`` on the design model -- the *correct* counterpart of (41) and
+    (104), derived in :mod:`pendgen.symbolic.sliding`.
+``smc``
+    Conventional first-order sliding mode on the same sliding variable with the reaching law
+    ``v = -q s - eta sgn(s)`` (``sgn`` replaced by ``sat(s / boundary_layer)`` when
+    ``boundary_layer > 0``; default 0, pure sign). The authors' earlier work is not
+    available to us; this exponential reaching law (Gao and Hung, 1993) is our documented
+    choice of "conventional" law.
+``lqr``
+    ``u = -K x`` on the linearized design model (rotary: ``[beta, phi, beta_dot, phi_dot]``,
+    ``tau``; spherical: ``[x, alpha, y, beta, rates]``, ``[Fx, Fy]``), ``K`` from
+    python-control's ``lqr`` with the gain file's diagonal Q and R, computed in Python from
+    the nominal parameters and passed in ``gains``.
+``stsmc-printed``
+    The super-twisting controller with the paper's *printed* torque (41) (and the printed
+    H (30) it uses) for the rotary system, the printed (104) and (95) for the spherical one;
+    the expressions come from :mod:`pendgen.paper.equations`.
+
+Loops around the balance controller: the robot's translation PD (42) in the rotary
+system, its rotation PD (105) in the spherical one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import casadi as ca
+import numpy as np
+import sympy as sp
+
+from pendgen.build.translate import Translator
+from pendgen.core.errors import InputError
+from pendgen.core.gains import load_gains
+from pendgen.symbolic.models import get_model
+from pendgen.core.params import Parameters, load_params
+from pendgen.symbolic.regular_form import regular_form
+from pendgen.symbolic.sliding import a as a_sym
+from pendgen.symbolic.sliding import b as b_sym
+from pendgen.symbolic.sliding import k as k_sym
+from pendgen.symbolic.sliding import sliding_design
+from pendgen.symbolic.sliding import v as v_sym
+
+__all__ = [
+    "SYSTEMS",
+    "CONTROLLERS",
+    "PLANT_MODEL",
+    "controller_function",
+    "gain_names",
+    "gain_vector",
+    "lqr_gain",
+    "xc_size",
+]
+
+SYSTEMS = ("rotary", "spherical")
+CONTROLLERS = ("stsmc", "smc", "lqr", "stsmc-printed")
+PLANT_MODEL = {"rotary": "rotary-plant", "spherical": "spherical-plant"}
+DESIGN_MODEL = {"rotary": "rotary", "spherical": "spherical"}
+
+_PD = {"rotary": ["Kx1", "Kx2", "Ky1", "Ky2"], "spherical": ["Kphi1", "Kphi2"]}
+_SLIDING = ["k", "a", "b"]
+_LAW = {
+    "stsmc": ["lambda", "W"],
+    "stsmc-printed": ["lambda", "W"],
+    "smc": ["q", "eta", "boundary_layer"],
+}
+
+
+def _check(system: str, controller: str) -> None:
+    if system not in SYSTEMS:
+        raise InputError(f"unknown system {system!r}; known systems: {', '.join(SYSTEMS)}")
+    if controller not in CONTROLLERS:
+        raise InputError(
+            f"unknown controller {controller!r}; known controllers: {', '.join(CONTROLLERS)}"
+        )
+
+
+def xc_size(system: str) -> int:
+    """Length of the controller state: one super-twisting integrator per sliding variable."""
+    return 1 if system == "rotary" else 2
+
+
+def _lqr_dims(system: str) -> tuple[int, int]:
+    m = get_model(DESIGN_MODEL[system])
+    return len(m.inputs), len(m.states)
+
+
+def gain_names(system: str, controller: str) -> list[str]:
+    """Ordered names of the entries of the ``gains`` vector."""
+    _check(system, controller)
+    if controller == "lqr":
+        nu, nx = _lqr_dims(system)
+        m = get_model(DESIGN_MODEL[system])
+        core = [f"K_{u}_{x}" for u in m.input_names for x in m.state_names]
+        assert len(core) == nu * nx
+    else:
+        core = _SLIDING + _LAW[controller]
+    return core + _PD[system] + ["Ts"]
+
+
+def lqr_gain(system: str, params: Parameters, Q: list[float], R: list[float]) -> np.ndarray:
+    """LQR gain of the linearized design model at the upright, via python-control.
+
+    Parameters
+    ----------
+    system : {"rotary", "spherical"}
+    params : Parameters
+        Nominal parameters.
+    Q, R : list of float
+        Diagonals of the state and input weights.
+
+    Returns
+    -------
+    ndarray, shape (n_inputs, n_states)
+    """
+    import control
+
+    A, B = _linearization(system)
+    subs = {sym: params[str(sym)] for sym in A.free_symbols | B.free_symbols}
+    An = np.array(A.subs(subs), dtype=float)
+    Bn = np.array(B.subs(subs), dtype=float)
+    K, _, _ = control.lqr(An, Bn, np.diag(Q), np.diag(R))
+    return np.asarray(K)
+
+
+@cache
+def _linearization(system: str):
+    return get_model(DESIGN_MODEL[system]).linearize()
+
+
+def gain_vector(
+    system: str,
+    controller: str,
+    gains: dict | None = None,
+    params: Parameters | None = None,
+    Ts: float = 1e-3,
+) -> np.ndarray:
+    """The ``gains`` input of a controller function from a validated gain table.
+
+    Parameters
+    ----------
+    system, controller : str
+    gains : dict, optional
+        As returned by :func:`pendgen.core.gains.load_gains`; defaults when omitted.
+    params : Parameters, optional
+        Nominal parameters (needed for the LQR gain); defaults when omitted.
+    Ts : float
+        Sample time [s] (the paper's 1 kHz).
+    """
+    _check(system, controller)
+    gains = gains if gains is not None else load_gains(system)
+    params = params if params is not None else load_params(system)
+    pd = [gains["pd"][k] for k in _PD[system]]
+    if controller == "lqr":
+        K = lqr_gain(system, params, gains["lqr"]["Q"], gains["lqr"]["R"])
+        core = list(K.ravel())
+    else:
+        table = gains["smc"] if controller == "smc" else gains["stsmc"]
+        core = [table[k] for k in _SLIDING + _LAW[controller]]
+    return np.array(core + pd + [Ts], dtype=float)
+
+
+# --------------------------------------------------------------------------------------
+# symbolic pieces
+
+
+@cache
+def _sliding(model_name: str):
+    return sliding_design(regular_form(get_model(model_name)))
+
+
+def _resolve_refs(entry, z_rate, equations) -> sp.Expr:
+    """The printed expression of ``entry`` with every reference replaced by its printed
+    definition (recursively); references without a printed closed form (the rate of the
+    regular-form coordinate) by ``z_rate``."""
+    expr = entry.printed
+    for sym, ref in entry.refs.items():
+        value = z_rate if ref is None else _resolve_refs(equations.get(ref), z_rate, equations)
+        expr = expr.subs(sym, value)
+    return expr
+
+
+@cache
+def _printed_laws(system: str) -> list[tuple[sp.Expr, sp.Expr]]:
+    """``[(control law, sliding variable)]`` per axis from the paper's *printed* equations.
+
+    Rotary: the torque (41) with the printed H (30), Delta and varphi (27); the sliding
+    variable (33) with ``z = phi - varphi(beta)`` from the printed (27). Spherical: the force
+    (104) with the printed H (95) and varphi (92) for the X axis, and the same design for the
+    Y axis ("in the same way", Section 3.2: x -> y, alpha -> beta, Ipyy -> Ipxx).
+    """
+    from pendgen.paper import equations as E
+
+    def sym(name: str) -> sp.Symbol:
+        return sp.Symbol(name, real=True)
+
+    if system == "rotary":
+        qa, qu, law_id, varphi_id = "phi", "beta", "41", "27"
+    else:
+        qa, qu, law_id, varphi_id = "x", "alpha", "104", "92"
+    varphi = E.get(varphi_id).printed
+    z = sym(qa) - varphi
+    z_rate = sym(f"{qa}_dot") - sp.diff(varphi, sym(qu)) * sym(f"{qu}_dot")
+    law = _resolve_refs(E.get(law_id), z_rate, E)
+    s = k_sym * (z_rate + a_sym * z) + sym(f"{qu}_dot") + b_sym * sym(qu)
+    laws = [(law, s)]
+    if system == "spherical":
+        swap = {
+            sym("x"): sym("y"),
+            sym("alpha"): sym("beta"),
+            sym("x_dot"): sym("y_dot"),
+            sym("alpha_dot"): sym("beta_dot"),
+            sp.Symbol("Ipyy", positive=True): sp.Symbol("Ipxx", positive=True),
+        }
+        laws.append((law.xreplace(swap), s.xreplace(swap)))
+    for law_i, _ in laws:
+        if law_i.free_symbols & {sp.Symbol(n, real=True) for n in ("H", "Delta", "v_s")}:
+            raise InputError(f"printed law of {system} still has unresolved references")
+    return laws
+
+
+def _reaching(controller: str, s, G: dict, xc_i):
+    """``(v, xc_next)`` of the reaching law for one sliding variable."""
+    if controller in ("stsmc", "stsmc-printed"):
+        v = -G["lambda"] * ca.sqrt(ca.fabs(s)) * ca.sign(s) + xc_i
+        return v, xc_i - G["Ts"] * G["W"] * ca.sign(s)
+    phi = G["boundary_layer"]
+    sw = ca.if_else(phi > 0, ca.fmin(1, ca.fmax(-1, s / ca.fmax(phi, 1e-300))), ca.sign(s))
+    return -G["q"] * s - G["eta"] * sw, xc_i
+
+
+@cache
+def controller_function(system: str, controller: str) -> ca.Function:
+    """The CasADi function of one controller (see the module docstring).
+
+    Returns
+    -------
+    casadi.Function
+        ``<system>_<controller>_controller(y, xc, p, gains) -> (w, xc_next, s)``.
+    """
+    _check(system, controller)
+    plant = get_model(PLANT_MODEL[system])
+    name = f"{system}_{controller.replace('-', '_')}_controller"
+    ny = len(plant.states)
+    y = ca.SX.sym("y", ny)
+    nxc = xc_size(system)
+    xc = ca.SX.sym("xc", nxc)
+    p = ca.SX.sym("p", len(plant.params))
+    gnames = gain_names(system, controller)
+    gains = ca.SX.sym("gains", len(gnames))
+    G = {n: gains[i] for i, n in enumerate(gnames)}
+    table = {s: y[i] for i, s in enumerate(plant.states)}
+    table.update({s: p[i] for i, s in enumerate(plant.params)})
+    Y = {str(s): y[i] for i, s in enumerate(plant.states)}
+
+    if system == "rotary":
+        Fx = -G["Kx1"] * Y["x_dot"] - G["Kx2"] * Y["x"]  # (42)
+        Fy = -G["Ky1"] * Y["y_dot"] - G["Ky2"] * Y["y"]
+    else:
+        tau = -G["Kphi1"] * Y["phi_dot"] - G["Kphi2"] * Y["phi"]  # (105)
+
+    if controller == "lqr":
+        design = get_model(DESIGN_MODEL[system])
+        xd = ca.vertcat(*[Y[s] for s in design.state_names])
+        nu = len(design.inputs)
+        nx = xd.shape[0]
+        K = ca.reshape(gains[: nu * nx], nx, nu).T  # K stored row-major
+        ud = -K @ xd
+        s_out = ca.SX.zeros(nxc)
+        xc_next = xc
+        if system == "rotary":
+            tau = ud[0]
+        else:
+            Fx, Fy = ud[0], ud[1]
+    else:
+        axes = [("rotary", 0)] if system == "rotary" else [("cartpole", 0), ("cartpole-y", 1)]
+        us, ss, xcs = [], [], []
+        for model_name, i in axes:
+            if controller == "stsmc-printed":
+                law, s_expr = _printed_laws(system)[i]
+            else:
+                d = _sliding(model_name)
+                law, s_expr = d.control, d.s
+            sym = dict(table)
+            sym.update({k_sym: G["k"], a_sym: G["a"], b_sym: G["b"]})
+            tr = Translator(sym)
+            s_val = tr(s_expr)
+            v, xn = _reaching(controller, s_val, G, xc[i])
+            us.append(Translator({**sym, v_sym: v})(law))
+            ss.append(s_val)
+            xcs.append(xn)
+        s_out = ca.vertcat(*ss)
+        xc_next = ca.vertcat(*xcs)
+        if system == "rotary":
+            tau = us[0]
+        else:
+            Fx, Fy = us
+    w = ca.vertcat(Fx, Fy, tau)
+    return ca.Function(
+        name,
+        [y, xc, p, gains],
+        [w, xc_next, s_out],
+        ["y", "xc", "p", "gains"],
+        ["w", "xc_next", "s"],
+    )
+
+
+@dataclass(frozen=True)
+class ControllerInfo:
+    """Names of a controller function's entries, for the manifest and the simulator."""
+
+    system: str
+    controller: str
+    y: list[str]
+    xc: list[str]
+    p: list[str]
+    gains: list[str]
+    w: tuple[str, str, str] = ("Fx", "Fy", "tau")
+
+
+def controller_info(system: str, controller: str) -> ControllerInfo:
+    """Entry names of ``controller_function(system, controller)``."""
+    plant = get_model(PLANT_MODEL[system])
+    return ControllerInfo(
+        system=system,
+        controller=controller,
+        y=plant.state_names,
+        xc=[f"v1_{i}" for i in range(xc_size(system))],
+        p=plant.param_names,
+        gains=gain_names(system, controller),
+    )

@@ -1,0 +1,505 @@
+"""The models' generated functions: ODE, mass matrix, bias, energy, linearization, ...
+
+This module is the models' provider for :mod:`pendgen.build.catalog`: importing it
+registers, for every model ``<m>`` in :data:`MODEL_PREFIXES` (CLI names use ``-``,
+function names ``_``):
+
+==========================================  =================================================
+``<m>_ode(x, u, p) -> xdot``                ``x' = [q'; q'']``, ``M q'' = F(x, u)``
+``<m>_mass(x, p) -> M``                     the mass matrix ``M(q)``
+``<m>_bias(x, p) -> h``                     ``h(q, q')`` in ``M q'' + h = B u``
+``<m>_input_matrix(x, p) -> B``             ``B(q)`` in ``M q'' + h = B u``
+``<m>_energy(x, p) -> E``                   total mechanical energy ``T + V``
+``<m>_linearize(x0, u0, p) -> A, B``        jacobians of ``<m>_ode`` at ``(x0, u0)`` (*)
+``rotary_regular(x, p) -> z, z_dot, H``     regular form (26)-(30), also ``cartpole``
+``omni_forward(x, u, p) -> A_w, B_w, P_ddot``  the world-frame map (6)
+``omni_inverse(x, w, p) -> u``              the voltages that produce ``w = [Fx, Fy, tau]``
+==========================================  =================================================
+
+``x = [q..., q_dot...]`` in the model's coordinate order (``model.state_names``), ``u`` the
+model's inputs, ``p`` its parameters (``model.param_names``). The small models' ``q''``
+is the derived closed form ``M^{-1} F`` (adjugate over determinant); the full plants
+(``rotary_plant``: 4 dof, ``spherical_plant``: 5 dof) are not inverted symbolically:
+``M`` and ``F`` are translated and the function solves ``M q'' = F`` numerically
+(``casadi.solve``, a QR factorization inside the generated C).
+
+(*) For the small models, CasADi's jacobian of the ODE expression; for the plants, CasADi's
+jacobians of the residual ``M(q) a - F`` (implicit differentiation, see
+:func:`_plant_jacobians`) -- the same derivative without differentiating through the QR.
+
+The omni robot's forward map is ``P'' = A_w P' + B_w(phi) u`` with ``P = [x, y, phi]``,
+read off ``M^{-1} F`` of the ``omni`` model; ``omni_forward`` returns ``A_w``, ``B_w`` and
+``P''`` itself. The inverse map is the paper's ``u = B_w^{-1}(phi) (M^{-1} w - A_w P')``,
+``M = diag(Mt, Mt, ICzz)``, with ``B_w^{-1}`` derived symbolically (adjugate over the
+determinant, which is a constant).
+
+Every entry also carries a NumPy reference for the tests: SymPy ``lambdify`` of the
+source expressions, with ``q''`` from a numerical solve (never from the same closed form),
+and the linearization from implicit differentiation of ``M q'' = F``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache, cached_property
+
+import casadi as ca
+import numpy as np
+import sympy as sp
+
+from pendgen.symbolic.mechanics import LagrangianModel
+from pendgen.symbolic.models import get_model
+from pendgen.build.catalog import Built, Port, register
+from pendgen.build.translate import Translator, translate_matrix
+
+__all__ = ["MODEL_PREFIXES", "NUMERIC_SOLVE", "REGULAR_FORM_MODELS", "function_prefix"]
+
+# CLI model name -> function-name prefix.
+MODEL_PREFIXES: dict[str, str] = {
+    "omni": "omni",
+    "rotary": "rotary",
+    "spherical": "spherical",
+    "cartpole": "cartpole",
+    "rotary-plant": "rotary_plant",
+    "spherical-plant": "spherical_plant",
+}
+# Models whose ODE solves M q'' = F numerically instead of using a symbolic inverse.
+NUMERIC_SOLVE = frozenset({"rotary-plant", "spherical-plant"})
+REGULAR_FORM_MODELS = ("rotary", "cartpole")
+
+# SX functions: CasADi's own common-subexpression elimination on top of the memo.
+_SX_OPTS = {"cse": True}
+
+
+def function_prefix(model: str) -> str:
+    """``"rotary-plant"`` -> ``"rotary_plant"``."""
+    return MODEL_PREFIXES[model]
+
+
+def _lambdify(args, expr):
+    return sp.lambdify(args, expr, modules="numpy", cse=True)
+
+
+def _lazy(make):
+    """``make()`` on first call, then reused: references cost nothing at regeneration."""
+    box = []
+
+    def get():
+        if not box:
+            box.append(make())
+        return box[0]
+
+    return get
+
+
+@dataclass
+class _Context:
+    """Symbols, ports and translated pieces of one model, shared by its functions."""
+
+    key: str
+    model: LagrangianModel
+
+    def __post_init__(self):
+        m = self.model
+        self.numeric = self.key in NUMERIC_SOLVE
+        self.n = len(m.q)
+        self.x = ca.SX.sym("x", 2 * self.n)
+        self.u = ca.SX.sym("u", len(m.inputs))
+        self.p = ca.SX.sym("p", len(m.params))
+        symbols = {s: self.x[i] for i, s in enumerate(m.states)}
+        symbols.update({s: self.u[i] for i, s in enumerate(m.inputs)})
+        symbols.update({s: self.p[i] for i, s in enumerate(m.params)})
+        self.tr = Translator(symbols)
+        coords = m.coordinate_names
+        self.xdot_names = [f"{c}_dot" for c in coords] + [f"{c}_ddot" for c in coords]
+        self.port_x = Port("x", m.state_names)
+        self.port_u = Port("u", m.input_names)
+        self.port_p = Port("p", m.param_names)
+        self.args = (m.states, m.inputs, m.params)
+
+    # -- translated pieces (SX) ------------------------------------------------------------
+    @cached_property
+    def M(self):
+        return translate_matrix(self.model.mass_matrix, self.tr)
+
+    @cached_property
+    def F(self):
+        return translate_matrix(self.model.forcing, self.tr)
+
+    @cached_property
+    def qdd(self):
+        """The derived closed form of ``q''`` (small models only)."""
+        return translate_matrix(self.model.accelerations(), self.tr)
+
+    # -- numpy references ------------------------------------------------------------------
+    @cached_property
+    def num_M(self):
+        return _lambdify(self.args, self.model.mass_matrix)
+
+    @cached_property
+    def num_F(self):
+        return _lambdify(self.args, self.model.forcing)
+
+    def num_qdd(self, x, u, p):
+        M = np.asarray(self.num_M(x, u, p), float)
+        F = np.asarray(self.num_F(x, u, p), float).reshape(-1)
+        return np.linalg.solve(M, F)
+
+    @cached_property
+    def num_jacobians(self):
+        """``dF/dx``, ``dF/du`` and ``dM/dq_k`` as NumPy functions, for the linearization."""
+        m = self.model
+        if m.mass_matrix.free_symbols & set(m.qds):
+            raise ValueError(f"{m.name}: the mass matrix depends on the rates")
+        JFx = _lambdify(self.args, m.forcing.jacobian(m.states))
+        JFu = _lambdify(self.args, m.forcing.jacobian(m.inputs))
+        dM = _lambdify(self.args, [m.mass_matrix.diff(q) for q in m.qs])
+        return JFx, JFu, dM
+
+
+@cache
+def _context(model: str) -> _Context:
+    return _Context(model, get_model(model))
+
+
+# -- the ODE ------------------------------------------------------------------------------
+
+
+def _ode_expr(ctx: _Context, x, u, p, name: str):
+    """``xdot`` as an expression in the symbols of :func:`_symbols`."""
+    n = ctx.n
+    if ctx.numeric:
+        # Plants: M and F translated, q'' from a numerical solve inside the function.
+        mf = ca.Function(
+            f"{name}_mass_forcing",
+            [ctx.x, ctx.u, ctx.p],
+            [ctx.M, ctx.F],
+            ["x", "u", "p"],
+            ["M", "F"],
+            _SX_OPTS,
+        )
+        M, F = mf(x, u, p)
+        return ca.vertcat(x[n:], ca.solve(M, F))
+    return ca.vertcat(x[n:], ctx.qdd)
+
+
+def _symbols(ctx: _Context):
+    """The symbols of a function's inputs: fresh MX when a numerical solve is inside."""
+    if not ctx.numeric:
+        return ca.SX, ctx.x, ctx.u, ctx.p
+    n, nu, npar = 2 * ctx.n, len(ctx.model.inputs), len(ctx.model.params)
+    return ca.MX, ca.MX.sym("x", n), ca.MX.sym("u", nu), ca.MX.sym("p", npar)
+
+
+def _opts(kind) -> dict:
+    return dict(_SX_OPTS) if kind is ca.SX else {}
+
+
+def _build_ode(model: str) -> Built:
+    ctx = _context(model)
+    name = f"{function_prefix(model)}_ode"
+    if ctx.numeric:
+        # SX: ca.solve on SX factorizes M(q) (QR, no pivoting: M is SPD) at every call in
+        # the generated C -- no symbolic inverse -- and, unlike an MX linear solver, inlines
+        # into the closed-loop step: 2.4x faster loops (measured on the spherical plant).
+        kind, x, u, p = ca.SX, ctx.x, ctx.u, ctx.p
+        xdot = ca.vertcat(x[ctx.n :], ca.solve(ctx.M, ctx.F))
+    else:
+        kind, x, u, p = _symbols(ctx)
+        xdot = _ode_expr(ctx, x, u, p, name)
+    f = ca.Function(name, [x, u, p], [xdot], ["x", "u", "p"], ["xdot"], _opts(kind))
+    n = ctx.n
+
+    def reference(xv, uv, pv):
+        return [np.concatenate([np.asarray(xv)[n:], ctx.num_qdd(xv, uv, pv)])]
+
+    return Built(
+        f,
+        [ctx.port_x, ctx.port_u, ctx.port_p],
+        [Port("xdot", ctx.xdot_names)],
+        reference,
+    )
+
+
+def _plant_jacobians(ctx: _Context, x, u, p):
+    """``A, B`` of a plant by implicit differentiation of ``r = M(q) a - F(x, u) = 0``.
+
+    ``dq''/dx = -M^{-1} dr/dx`` and ``dq''/du = M^{-1} dF/du`` at ``a = q''``: CasADi
+    jacobians of the residual (SX, compact) and one numerical solve with many right-hand
+    sides. Differentiating through the QR solve instead gives the same numbers with C
+    code six times larger and eight times slower to compile.
+    """
+    n, nu = ctx.n, len(ctx.model.inputs)
+    a = ca.SX.sym("a", n)
+    r = ca.mtimes(ctx.M, a) - ctx.F
+    parts = ca.Function(
+        f"{function_prefix(ctx.key)}_linearize_parts",
+        [ctx.x, ctx.u, ctx.p, a],
+        [ctx.M, ctx.F, ca.densify(ca.jacobian(r, ctx.x)), ca.densify(ca.jacobian(ctx.F, ctx.u))],
+        ["x", "u", "p", "a"],
+        ["M", "F", "dr_dx", "dF_du"],
+        _SX_OPTS,
+    )
+    M, F, _, _ = parts(x, u, p, ca.MX.zeros(n))
+    qdd = ca.solve(M, F)
+    _, _, dr_dx, dF_du = parts(x, u, p, qdd)
+    lower = ca.solve(M, ca.horzcat(-dr_dx, dF_du))
+    A = ca.vertcat(ca.horzcat(ca.MX.zeros(n, n), ca.MX.eye(n)), lower[:, : 2 * n])
+    B = ca.vertcat(ca.MX.zeros(n, nu), lower[:, 2 * n :])
+    return A, B
+
+
+def _build_linearize(model: str) -> Built:
+    ctx = _context(model)
+    name = f"{function_prefix(model)}_linearize"
+    kind, x, u, p = _symbols(ctx)
+    if ctx.numeric:
+        A, B = _plant_jacobians(ctx, x, u, p)
+    else:
+        xdot = _ode_expr(ctx, x, u, p, name)
+        A = ca.jacobian(xdot, x)
+        B = ca.jacobian(xdot, u)
+    f = ca.Function(
+        name,
+        [x, u, p],
+        [ca.densify(A), ca.densify(B)],
+        ["x0", "u0", "p"],
+        ["A", "B"],
+        _opts(kind),
+    )
+    n, nu = ctx.n, len(ctx.model.inputs)
+
+    def reference(xv, uv, pv):
+        # Implicit differentiation of M(q) q'' = F(x, u): M dq''/dx = dF/dx - (dM/dx) q''.
+        JFx, JFu, dM = ctx.num_jacobians
+        M = np.asarray(ctx.num_M(xv, uv, pv), float)
+        qdd = ctx.num_qdd(xv, uv, pv)
+        rhs = np.asarray(JFx(xv, uv, pv), float).reshape(n, 2 * n).copy()
+        for k, dMk in enumerate(dM(xv, uv, pv)):
+            rhs[:, k] -= np.asarray(dMk, float) @ qdd
+        A = np.zeros((2 * n, 2 * n))
+        A[:n, n:] = np.eye(n)
+        A[n:, :] = np.linalg.solve(M, rhs)
+        Bm = np.zeros((2 * n, nu))
+        Bm[n:, :] = np.linalg.solve(M, np.asarray(JFu(xv, uv, pv), float).reshape(n, nu))
+        return [A, Bm]
+
+    return Built(
+        f,
+        [Port("x0", ctx.port_x.entries), Port("u0", ctx.port_u.entries), ctx.port_p],
+        [
+            Port.matrix("A", ctx.xdot_names, ctx.model.state_names),
+            Port.matrix("B", ctx.xdot_names, ctx.model.input_names),
+        ],
+        reference,
+    )
+
+
+# -- the pieces of M q'' + h = B u, and the energy --------------------------------------
+
+
+def _build_xp(model: str, suffix: str, out_port, expr_sym) -> Built:
+    """A function of ``(x, p)`` only, translated from the SymPy matrix ``expr_sym``."""
+    ctx = _context(model)
+    name = f"{function_prefix(model)}_{suffix}"
+    out = translate_matrix(expr_sym, ctx.tr)
+    if ca.depends_on(out, ctx.u):
+        raise ValueError(f"{name}: depends on the inputs")
+    f = ca.Function(name, [ctx.x, ctx.p], [out], ["x", "p"], [out_port.name], _SX_OPTS)
+    num = _lazy(lambda: _lambdify(ctx.args, expr_sym))
+    zeros_u = np.zeros(len(ctx.model.inputs))
+
+    def reference(xv, pv):
+        return [np.asarray(num()(xv, zeros_u, pv), float).reshape(out_port.shape)]
+
+    return Built(f, [ctx.port_x, ctx.port_p], [out_port], reference)
+
+
+def _build_mass(model: str) -> Built:
+    m = _context(model).model
+    c = m.coordinate_names
+    return _build_xp(model, "mass", Port.matrix("M", c, c), m.mass_matrix)
+
+
+def _build_bias(model: str) -> Built:
+    m = _context(model).model
+    return _build_xp(model, "bias", Port("h", m.coordinate_names), m.bias)
+
+
+def _build_input_matrix(model: str) -> Built:
+    m = _context(model).model
+    port = Port.matrix("B", m.coordinate_names, m.input_names)
+    return _build_xp(model, "input_matrix", port, m.input_matrix)
+
+
+def _build_energy(model: str) -> Built:
+    m = _context(model).model
+    return _build_xp(model, "energy", Port("E", ["E"]), sp.Matrix([m.energy]))
+
+
+# -- regular form -----------------------------------------------------------------------
+
+
+def _build_regular(model: str) -> Built:
+    from pendgen.symbolic.regular_form import regular_form
+
+    ctx = _context(model)
+    rf = regular_form(ctx.model)
+    if rf.H is None:
+        raise ValueError(f"{model}: z'' has no form H tan(q_u)")
+    name = f"{function_prefix(model)}_regular"
+    exprs = [rf.z, rf.z_dot, rf.H]
+    outs = [ctx.tr(e) for e in exprs]
+    f = ca.Function(name, [ctx.x, ctx.p], outs, ["x", "p"], ["z", "z_dot", "H"], _SX_OPTS)
+    nums = _lazy(lambda: [_lambdify(ctx.args, e) for e in exprs])
+    zeros_u = np.zeros(len(ctx.model.inputs))
+
+    def reference(xv, pv):
+        return [np.array([[float(g(xv, zeros_u, pv))]]) for g in nums()]
+
+    ports = [Port("z", ["z"]), Port("z_dot", ["z_dot"]), Port("H", ["H"])]
+    return Built(f, [ctx.port_x, ctx.port_p], ports, reference)
+
+
+# -- the omni robot's world-frame maps (6) ----------------------------------------------
+
+
+@cache
+def _omni_world_frame():
+    """``A_w``, ``B_w(phi)`` and ``B_w^{-1}(phi)`` of ``P'' = A_w P' + B_w u``."""
+    m = get_model("omni")
+    qdd = m.mass_matrix.inv() * m.forcing
+
+    def simp(e):  # targeted: sin^2 + cos^2 sums, never a blind simplify (slow)
+        return sp.factor_terms(sp.trigsimp(sp.expand(e)))
+
+    A_w = qdd.jacobian(m.qds).applyfunc(simp)
+    B_w = qdd.jacobian(m.inputs).applyfunc(simp)
+    residual = (qdd - A_w * sp.Matrix(m.qds) - B_w * sp.Matrix(m.inputs)).applyfunc(simp)
+    if residual != sp.zeros(*residual.shape) or A_w.free_symbols & set(m.states):
+        raise ValueError("omni: M^{-1} F is not of the form A_w P' + B_w(phi) u")
+    det = sp.trigsimp(sp.factor(sp.expand(B_w.det(method="berkowitz"))))
+    if det.free_symbols & set(m.states):
+        raise ValueError(f"omni: det B_w = {det} depends on the state")
+    adj = B_w.adjugate().applyfunc(lambda e: sp.trigsimp(sp.expand(e)))
+    B_w_inv = (adj / det).applyfunc(sp.factor_terms)
+    return m, A_w, B_w, B_w_inv
+
+
+def _build_omni_forward() -> Built:
+    ctx = _context("omni")
+    m, A_w, B_w, _ = _omni_world_frame()
+    P_ddot = A_w * sp.Matrix(m.qds) + B_w * sp.Matrix(m.inputs)
+    outs = [translate_matrix(e, ctx.tr) for e in (A_w, B_w, P_ddot)]
+    f = ca.Function(
+        "omni_forward",
+        [ctx.x, ctx.u, ctx.p],
+        outs,
+        ["x", "u", "p"],
+        ["A_w", "B_w", "P_ddot"],
+        _SX_OPTS,
+    )
+    c = m.coordinate_names
+    ddot, dot = [f"{q}_ddot" for q in c], [f"{q}_dot" for q in c]
+    JFx = _lazy(lambda: _lambdify(ctx.args, m.forcing.jacobian(m.qds)))
+
+    def reference(xv, uv, pv):
+        M = np.asarray(ctx.num_M(xv, uv, pv), float)
+        Aw = np.linalg.solve(M, np.asarray(JFx()(xv, uv, pv), float))
+        Bw = np.linalg.solve(M, np.asarray(_num_B()(xv, uv, pv), float))
+        return [Aw, Bw, ctx.num_qdd(xv, uv, pv)]
+
+    return Built(
+        f,
+        [ctx.port_x, ctx.port_u, ctx.port_p],
+        [
+            Port.matrix("A_w", ddot, dot),
+            Port.matrix("B_w", ddot, m.input_names),
+            Port("P_ddot", ddot),
+        ],
+        reference,
+    )
+
+
+@cache
+def _num_B():
+    ctx = _context("omni")
+    return _lambdify(ctx.args, ctx.model.input_matrix)
+
+
+def _build_omni_inverse() -> Built:
+    ctx = _context("omni")
+    m, A_w, _, B_w_inv = _omni_world_frame()
+    w_sym = sp.symbols("Fx Fy tau", real=True)
+    # M = diag(Mt, Mt, ICzz) for the omni robot: M^{-1} w = w ./ [Mt, Mt, ICzz], as in (6).
+    u_sym = B_w_inv * (m.mass_matrix.inv() * sp.Matrix(w_sym) - A_w * sp.Matrix(m.qds))
+    w = ca.SX.sym("w", 3)
+    tr = Translator({**ctx.tr.symbols, **{s: w[i] for i, s in enumerate(w_sym)}})
+    u = translate_matrix(u_sym, tr)
+    f = ca.Function("omni_inverse", [ctx.x, w, ctx.p], [u], ["x", "w", "p"], ["u"], _SX_OPTS)
+    JFx = _lazy(lambda: _lambdify(ctx.args, m.forcing.jacobian(m.qds)))
+    n = ctx.n
+
+    def reference(xv, wv, pv):
+        zeros_u = np.zeros(3)
+        M = np.asarray(ctx.num_M(xv, zeros_u, pv), float)
+        Aw = np.linalg.solve(M, np.asarray(JFx()(xv, zeros_u, pv), float))
+        Bw = np.linalg.solve(M, np.asarray(_num_B()(xv, zeros_u, pv), float))
+        rhs = np.linalg.solve(M, np.asarray(wv, float)) - Aw @ np.asarray(xv, float)[n:]
+        return [np.linalg.solve(Bw, rhs)]
+
+    return Built(
+        f,
+        [ctx.port_x, Port("w", ["Fx", "Fy", "tau"]), ctx.port_p],
+        [Port("u", m.input_names)],
+        reference,
+    )
+
+
+# -- registration -----------------------------------------------------------------------
+
+
+def _register_all() -> None:
+    src = ("pendgen.symbolic.regular_form",)
+    for model, prefix in MODEL_PREFIXES.items():
+        what = f"model {model}"
+        for suffix, builder, doc in (
+            ("ode", _build_ode, "x' = f(x, u): [q'; M^-1 F]"),
+            ("mass", _build_mass, "mass matrix M(q) of M q'' + h = B u"),
+            ("bias", _build_bias, "bias h(q, q') of M q'' + h = B u"),
+            ("input_matrix", _build_input_matrix, "input matrix B(q) of M q'' + h = B u"),
+            ("energy", _build_energy, "total mechanical energy T + V"),
+            ("linearize", _build_linearize, "A = d xdot/dx, B = d xdot/du at (x0, u0)"),
+        ):
+            register(
+                f"{prefix}_{suffix}",
+                lambda b=builder, m=model: b(m),
+                sources=src,
+                doc=f"{what}: {doc}",
+                provider=__name__,
+            )
+    for model in REGULAR_FORM_MODELS:
+        register(
+            f"{function_prefix(model)}_regular",
+            lambda m=model: _build_regular(m),
+            sources=src,
+            doc=f"model {model}: regular form z, z', H with z'' = H tan(q_u)",
+            provider=__name__,
+        )
+    register(
+        "omni_forward",
+        _build_omni_forward,
+        sources=src,
+        doc="omni robot (6): P'' = A_w P' + B_w(phi) u in the world frame",
+        provider=__name__,
+    )
+    register(
+        "omni_inverse",
+        _build_omni_inverse,
+        sources=src,
+        doc="omni robot: voltages u = B_w^-1 (w ./ [Mt, Mt, ICzz] - A_w P') for w = [Fx, Fy, tau]",
+        provider=__name__,
+    )
+
+
+_register_all()

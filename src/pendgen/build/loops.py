@@ -1,0 +1,180 @@
+"""Provider of the controllers and closed loops for :mod:`pendgen.build.catalog`.
+
+Registers, for every system ``S`` in (rotary, spherical) and controller ``C`` (``-`` written
+``_`` in names):
+
+=====================================  ======================================================
+``S_C_controller(y, xc, p, gains)``    -> ``w, xc_next, s`` (:mod:`pendgen.build.controllers`)
+``S_C_step(S, p, pn, gains, c)``       -> ``S_next, Y``: one 1 ms sample of the whole loop
+``S_C_chunk(S0, p, pn, gains, c)``     -> ``S_end, Y``: 1000 samples (``mapaccum``)
+``S_C_run(S0, p, pn, gains, c)``       -> ``S_end``: the same without the trajectory
+``S_C_batch(S0, p, pn, gains, c)``     -> ``S_end``: 64 runs, two threads
+``S_loop_plant(x, u, p)``              -> ``xdot``: the full plant with the wheel angles
+``S_inverse_map(y, w, p)``             -> ``u``: the correct (23)
+=====================================  ======================================================
+
+Entry names: ``S`` and ``Y`` as :func:`pendgen.build.closed_loop.layout` says; ``c`` as
+:data:`pendgen.build.closed_loop.SCENARIO_ENTRIES`; gains as :func:`pendgen.build.controllers.gain_names`.
+"""
+
+from __future__ import annotations
+
+from pendgen.build import closed_loop as cl
+from pendgen.build.catalog import Built, Port, register
+from pendgen.build.controllers import CONTROLLERS, SYSTEMS, controller_info
+
+__all__: list[str] = []
+
+_SOURCES = (
+    "pendgen.build.controllers",
+    "pendgen.build.closed_loop",
+    "pendgen.symbolic.sliding",
+    "pendgen.symbolic.regular_form",
+    "pendgen.build.functions",
+)
+# Only the printed-equation controller is shaped by the paper's transcription.
+_PRINTED_SOURCES = (*_SOURCES, "pendgen.paper.equations")
+
+
+def _name(system: str, controller: str, kind: str) -> str:
+    return f"{system}_{controller.replace('-', '_')}_{kind}"
+
+
+def _loop_ports(system: str, controller: str, batch: bool = False):
+    lay = cl.layout(system)
+    info = controller_info(system, controller)
+    if batch:
+        runs = [f"run{i}" for i in range(cl.BATCH)]
+        S = Port.matrix("S0", lay.S, runs)
+        p = Port.matrix("p", lay.p, runs)
+    else:
+        S, p = Port("S0", lay.S), Port("p", lay.p)
+    return [S, p, Port("pn", lay.p), Port("gains", info.gains), Port("c", cl.SCENARIO_ENTRIES)]
+
+
+def _register(system: str, controller: str) -> None:
+    info = controller_info(system, controller)
+    lay = cl.layout(system)
+    sources = _PRINTED_SOURCES if controller == "stsmc-printed" else _SOURCES
+
+    def controller_fn() -> Built:
+        return Built(
+            function=cl.controller_function(system, controller),
+            inputs=[
+                Port("y", info.y),
+                Port("xc", info.xc),
+                Port("p", info.p),
+                Port("gains", info.gains),
+            ],
+            outputs=[
+                Port("w", info.w),
+                Port("xc_next", info.xc),
+                Port("s", [f"s{i}" for i in range(len(info.xc))]),
+            ],
+        )
+
+    def step_fn() -> Built:
+        ins = _loop_ports(system, controller)
+        ins[0] = Port("S", lay.S)
+        return Built(
+            function=cl.step_function(system, controller),
+            inputs=ins,
+            outputs=[Port("S_next", lay.S), Port("Y", lay.Y)],
+        )
+
+    def chunk_fn() -> Built:
+        samples = [f"k{i}" for i in range(cl.CHUNK)]
+        return Built(
+            function=cl.chunk_function(system, controller, True),
+            inputs=_loop_ports(system, controller),
+            outputs=[Port("S_end", lay.S), Port.matrix("Y", lay.Y, samples)],
+        )
+
+    def run_fn() -> Built:
+        return Built(
+            function=cl.chunk_function(system, controller, False),
+            inputs=_loop_ports(system, controller),
+            outputs=[Port("S_end", lay.S)],
+        )
+
+    def batch_fn() -> Built:
+        runs = [f"run{i}" for i in range(cl.BATCH)]
+        return Built(
+            function=cl.batch_function(system, controller),
+            inputs=_loop_ports(system, controller, batch=True),
+            outputs=[Port.matrix("S_end", lay.S, runs)],
+        )
+
+    label = f"{system} {controller}"
+    register(
+        _name(system, controller, "controller"),
+        controller_fn,
+        sources=sources,
+        doc=f"{label} controller: measured state -> [Fx, Fy, tau], next state, s",
+    )
+    register(
+        _name(system, controller, "step"),
+        step_fn,
+        sources=sources,
+        doc=f"{label}: one 1 ms sample of the closed loop",
+    )
+    register(
+        _name(system, controller, "chunk"),
+        chunk_fn,
+        sources=sources,
+        doc=f"{label}: {cl.CHUNK} samples of the closed loop, with the trajectory",
+    )
+    register(
+        _name(system, controller, "run"),
+        run_fn,
+        sources=sources,
+        doc=f"{label}: {cl.CHUNK} samples, final loop state only",
+    )
+    register(
+        _name(system, controller, "batch"),
+        batch_fn,
+        sources=sources,
+        doc=f"{label}: {cl.BATCH} runs of {cl.CHUNK} samples, threaded",
+    )
+
+
+def _register_system(system: str) -> None:
+    lay = cl.layout(system)
+    xa = lay.plant_states + ["theta1", "theta2", "theta3"]
+
+    def plant_fn() -> Built:
+        return Built(
+            function=cl.plant_function(system),
+            inputs=[Port("x", xa), Port("u", ["u1", "u2", "u3"]), Port("p", lay.p[:-1])],
+            outputs=[Port("xdot", [f"d_{n}" for n in xa])],
+        )
+
+    def inverse_fn() -> Built:
+        return Built(
+            function=cl.inverse_map_function(system),
+            inputs=[
+                Port("y", lay.plant_states),
+                Port("w", ["Fx", "Fy", "tau"]),
+                Port("p", lay.p[:-1]),
+            ],
+            outputs=[Port("u", ["u1", "u2", "u3"])],
+        )
+
+    register(
+        f"{system}_loop_plant",
+        plant_fn,
+        sources=_SOURCES,
+        doc=f"{system} full plant with the wheel angles, driven by the motor voltages",
+    )
+    register(
+        f"{system}_inverse_map",
+        inverse_fn,
+        sources=_SOURCES,
+        doc=f"{system}: [Fx, Fy, tau] -> motor voltages (correct (23))",
+    )
+
+
+for _system in SYSTEMS:
+    _register_system(_system)
+    for _controller in CONTROLLERS:
+        _register(_system, _controller)

@@ -1,0 +1,145 @@
+"""``pendgen simulate``: one closed-loop run -> trajectory (CSV, NPZ), metrics.json, figures.
+
+Exit codes: 0 the pendulum stayed up; 1 it fell (every scenario expects balance); 2 bad
+input (unknown system, controller or scenario, invalid parameter or gain file).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from pendgen.build.controllers import CONTROLLERS, SYSTEMS
+from pendgen.core.errors import InputError
+from pendgen.sim.simulation import SCENARIOS, SIGNAL_UNITS, SimulationResult, simulate
+
+__all__ = ["configure", "run", "write_outputs"]
+
+
+def _atomic_write(path: Path, data: bytes | str) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    if isinstance(data, str):
+        tmp.write_text(data)
+    else:
+        tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def _json_safe(obj):
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_json_safe(v) for v in obj]
+    if isinstance(obj, float | np.floating):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
+def write_outputs(r: SimulationResult, out: Path, figures: bool = True) -> list[Path]:
+    """Write the trajectory, metrics and figures of ``r`` into ``out``."""
+    from pendgen.report import figures as figs
+
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"{out}: cannot create output folder ({exc.strerror})") from None
+    if not os.access(out, os.W_OK):
+        raise InputError(f"{out}: output folder is not writable")
+    names = ["t"] + list(r.signals)
+    cols = [r.t] + [r.signals[n] for n in r.signals]
+    units = [SIGNAL_UNITS.get(n.removeprefix("meas_"), "1") for n in names]
+    header = ",".join(f"{n} [{u}]" for n, u in zip(names, units, strict=True))
+    body = "\n".join(",".join(f"{v:.10g}" for v in row) for row in np.column_stack(cols))
+    written = []
+    csv = out / "trajectory.csv"
+    _atomic_write(csv, header + "\n" + body + "\n")
+    written.append(csv)
+    npz = out / "trajectory.npz"
+    tmp = out / f".trajectory.{os.getpid()}.npz"
+    np.savez_compressed(
+        tmp, t=r.t, units=np.array(units[1:]), names=np.array(names[1:]), **r.signals
+    )
+    os.replace(tmp, npz)
+    written.append(npz)
+    meta = {
+        "system": r.system,
+        "controller": r.controller,
+        "scenario": r.scenario,
+        "sensors": r.sensors,
+        "fell": r.fell,
+        "metrics": r.metrics,
+        "params_source": r.params.source if r.params else None,
+    }
+    mpath = out / "metrics.json"
+    _atomic_write(mpath, json.dumps(_json_safe(meta), indent=2) + "\n")
+    written.append(mpath)
+    if figures:
+        title = f"{r.system} / {r.controller} / {r.scenario} ({r.sensors})"
+        written += figs.save_all([r], out, title=title)
+    return written
+
+
+def _parse_x0(items: list[str] | None) -> dict | None:
+    if not items:
+        return None
+    x0 = {}
+    for item in items:
+        if "=" not in item:
+            raise InputError(f"--x0 {item!r}: expected NAME=VALUE (e.g. beta=0.05)")
+        k, v = item.split("=", 1)
+        try:
+            x0[k.strip()] = float(v)
+        except ValueError:
+            raise InputError(f"--x0 {item!r}: {v!r} is not a number") from None
+    return x0
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--system", required=True, help=", ".join(SYSTEMS))
+    p.add_argument("--controller", required=True, help=", ".join(CONTROLLERS))
+    p.add_argument("--scenario", default="nominal", help=", ".join(SCENARIOS))
+    p.add_argument("--params", help="parameter file (TOML), default: the packaged one")
+    p.add_argument("--gains", help="gain file (TOML), default: the packaged one")
+    p.add_argument("--sensors", default="ideal", choices=("ideal", "encoders"))
+    p.add_argument("--duration", type=float, help="seconds (default: the scenario's)")
+    p.add_argument("--x0", nargs="+", metavar="NAME=VALUE", help="initial values [SI]")
+    p.add_argument("--out", help="output folder (trajectory, metrics.json, figures)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+
+
+def run(args: argparse.Namespace) -> int:
+    r = simulate(
+        args.system,
+        args.controller,
+        scenario=args.scenario,
+        duration=args.duration,
+        x0=_parse_x0(args.x0),
+        params=args.params,
+        gains=args.gains,
+        sensors=args.sensors,
+        progress=sys.stderr.isatty(),
+    )
+    m = r.metrics
+    deg = {"alpha", "beta", "phi"}
+    dev = ", ".join(
+        f"{q} {math.degrees(v):+.2f} deg" if q in deg else f"{q} {v:+.4f} m"
+        for q, v in m["max_deviation"].items()
+    )
+    status = f"FELL at t = {m['t_fell']:.3f} s" if r.fell else "balanced"
+    print(f"{args.system} / {args.controller} / {args.scenario} ({args.sensors}): {status}")
+    print(f"  max deviation: {dev}")
+    print(f"  control effort {m['control_effort']:.4g} V^2 s; wall time {r.wall_time:.3f} s")
+    if args.out:
+        files = write_outputs(r, Path(args.out), figures=not args.no_figures)
+        print(f"  wrote {len(files)} files to {args.out}")
+    return 1 if r.fell else 0

@@ -1,0 +1,128 @@
+"""The closed loop's layout: constants and where each quantity sits in its vectors.
+
+One *step* of the loop is one controller sample; its state ``S`` holds the plant state, the
+wheel angles, the controller state, the sensor memory and the metrics accumulated so far;
+its per-sample output ``Y`` the time, the plant state, the commands, the voltages, the
+sliding variables and the measurement. :func:`loop_layout` is the one rule for both; the
+builder (:mod:`pendgen.build.closed_loop`) calls it with the derived plant's names, the
+runtime (:mod:`pendgen.runtime.layout`) with the names the manifest holds.
+
+Plain data: no SymPy, no CasADi.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from pendgen.core.registry import get_system
+
+__all__ = ["N_SUB", "CHUNK", "BATCH", "SCENARIO_ENTRIES", "WHEELS", "COMMANDS",
+    "VOLTAGES", "LoopLayout", "loop_layout"]
+
+N_SUB = 2  # RK4 substeps per 1 ms sample: 0.5 ms differs from 0.125 ms by 2e-13 rad (measured)
+CHUNK = 1000  # samples per generated loop call (1 s at 1 kHz)
+BATCH = 64  # runs per batched call
+
+SCENARIO_ENTRIES: tuple[str, ...] = (
+    "d_Fx",  # N, disturbance amplitude on Fx
+    "d_Fy",  # N, on Fy
+    "d_tau",  # N m, on tau
+    "d_freq",  # rad/s, disturbance frequency
+    "fall_limit",  # rad, |pendulum angle| beyond which the run counts as fallen
+    "t_ss",  # s, start of the steady-state window
+    "sensors",  # 0 ideal, 1 encoders
+    "f_cut",  # Hz, low-pass cut-off of the encoder velocity estimates
+    "pend_counts",  # counts per revolution of the pendulum encoders
+    "motor_counts",  # counts per motor revolution (through the gear)
+    "Ts",  # s, sample time
+)
+WHEELS: tuple[str, ...] = ("theta1", "theta2", "theta3")
+COMMANDS: tuple[str, ...] = ("Fx", "Fy", "tau")
+VOLTAGES: tuple[str, ...] = ("u1", "u2", "u3")
+
+
+@dataclass(frozen=True)
+class LoopLayout:
+    """Where each quantity sits in the loop's accumulated vector ``S`` and output ``Y``.
+
+    Attributes
+    ----------
+    system : str
+    plant_states : list of str
+        The full plant's state, in its order.
+    pendulum, tracked : list of str
+        As in the system's registry entry.
+    nxa : int
+        Plant state plus wheel angles.
+    nxc : int
+        Controller state.
+    nsens : int
+        Sensor memory.
+    S, Y : list of str
+        Entry names of the step's state and per-sample output.
+    p : list of str
+        Plant parameters plus ``V_max``.
+    """
+
+    system: str
+    plant_states: list[str]
+    pendulum: list[str]
+    tracked: list[str]
+    nxa: int
+    nxc: int
+    nsens: int
+    S: list[str]
+    Y: list[str]
+    p: list[str]
+
+    def s_index(self, name: str) -> int:
+        """Index of ``name`` in ``S``."""
+        return self.S.index(name)
+
+
+def loop_layout(system: str, plant_states: Sequence[str], plant_params: Sequence[str]) -> LoopLayout:
+    """The layout of ``S`` (accumulated) and ``Y`` (per-sample output) of ``system``'s loop.
+
+    Parameters
+    ----------
+    system : str
+        A registered system.
+    plant_states, plant_params : sequence of str
+        The names of the full plant's state and parameters, in order.
+    """
+    entry = get_system(system)
+    states = list(plant_states)
+    pend = list(entry.pendulum)
+    tracked = list(entry.tracked)
+    nxc = entry.xc_size
+    sens = (
+        [f"{q}_prev" for q in pend]
+        + [f"{q}_rate_f" for q in pend]
+        + [f"{w}_prev" for w in WHEELS]
+        + ["x_hat", "y_hat", "phi_hat", "x_rate_f", "y_rate_f", "phi_rate_f"]
+    )
+    acc = (
+        ["fell", "t_fell"]
+        + [f"maxabs_{s}" for s in tracked]
+        + [f"ssmin_{s}" for s in tracked]
+        + [f"ssmax_{s}" for s in tracked]
+        + ["effort"]
+        + [f"tv_{w}" for w in COMMANDS]
+        + [f"w_prev_{w}" for w in COMMANDS]
+    )
+    S = states + list(WHEELS) + [f"xc{i}" for i in range(nxc)] + sens + acc + ["t"]
+    Y = ["t", *states, *COMMANDS, *VOLTAGES] + [f"s{i}" for i in range(nxc)]
+    Y += [f"meas_{s}" for s in states] + ["fell"]
+    return LoopLayout(
+        system=system,
+        plant_states=states,
+        pendulum=pend,
+        tracked=tracked,
+        nxa=len(states) + len(WHEELS),
+        nxc=nxc,
+        nsens=len(sens),
+        S=S,
+        Y=Y,
+        p=[*plant_params, "V_max"],
+    )

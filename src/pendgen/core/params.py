@@ -1,0 +1,198 @@
+"""Physical parameters: one TOML file, loaded and validated here and nowhere else.
+
+The default file is ``pendgen/data/params.toml``: a ``[robot]`` table (the omni robot and its
+motors) and one table per pendulum system (``[rotary]``, ``[spherical]``). Each line carries
+its unit and provenance in a comment, ``key = value  # unit | source``.
+
+Derived parameters (documented once, here):
+
+* ``Mt = M + m``: the robot with the pendulum (paper Section 2.1).
+* ``ICzz``: yaw inertia of the robot with the pendulum upright about the robot centre,
+  ``Iczz + m Rc^2 + Ipzz`` (rotary) or ``Iczz + Ipzz`` (spherical) (paper (21)).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from pendgen.core.errors import InputError
+from pendgen.core.tomlfiles import read_toml
+
+__all__ = ["SYSTEMS", "ROBOT_KEYS", "SYSTEM_KEYS", "Parameters", "load_params", "default_path"]
+
+SYSTEMS = ("rotary", "spherical")
+ROBOT_KEYS = ("g", "M", "Iczz", "Lc", "Rw", "Kt", "Ra", "n", "V_max")
+SYSTEM_KEYS = {
+    "rotary": ("m", "l", "Rc", "Ipxx", "Ipyy", "Ipzz"),
+    "spherical": ("m", "l", "Ipxx", "Ipyy", "Ipzz"),
+}
+UNITS = {
+    "g": "m/s^2",
+    "M": "kg",
+    "Iczz": "kg m^2",
+    "Lc": "m",
+    "Rw": "m",
+    "Kt": "N m/A",
+    "Ra": "ohm",
+    "n": "1",
+    "V_max": "V",
+    "m": "kg",
+    "l": "m",
+    "Rc": "m",
+    "Ipxx": "kg m^2",
+    "Ipyy": "kg m^2",
+    "Ipzz": "kg m^2",
+    "Mt": "kg",
+    "ICzz": "kg m^2",
+}
+_COMMENT = re.compile(r"^\s*(\w+)\s*=\s*[^#]*#\s*(?P<unit>[^|]*)\|\s*(?P<src>.*)$")
+
+
+def default_path() -> Path:
+    """Path of the packaged default parameter file."""
+    return Path(str(resources.files("pendgen.data").joinpath("params.toml")))
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """Validated parameters of one system, with derived ones.
+
+    Attributes
+    ----------
+    system : str
+    values : dict
+        Name -> value (SI), physical and derived.
+    provenance : dict
+        Name -> ``(unit, source)`` as written in the file.
+    source : str
+        The file they came from (or ``"<defaults>"`` plus overrides).
+    """
+
+    system: str
+    values: dict
+    provenance: dict
+    source: str
+
+    def __getitem__(self, key: str) -> float:
+        return self.values[key]
+
+    def vector(self, names: list[str]) -> list[float]:
+        """Values in the order of ``names`` (e.g. a generated function's ``p`` entries)."""
+        missing = [k for k in names if k not in self.values]
+        if missing:
+            raise InputError(f"parameters of {self.system} lack {', '.join(missing)}")
+        return [float(self.values[k]) for k in names]
+
+
+def _read(path: Path) -> tuple[dict, dict]:
+    text, data = read_toml(path, "parameter")
+    prov = {}
+    for line in text.splitlines():
+        mt = _COMMENT.match(line)
+        if mt:
+            prov[mt.group(1)] = (mt.group("unit").strip(), mt.group("src").strip())
+    return data, prov
+
+
+def _check_value(key: str, value, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise InputError(f"{where}: {key} = {value!r} is not a number ({UNITS.get(key, '')})")
+    v = float(value)
+    if not math.isfinite(v):
+        raise InputError(f"{where}: {key} = {value!r} is not finite")
+    if v <= 0:
+        raise InputError(
+            f"{where}: {key} = {value!r} is non-physical: must be > 0 ({UNITS.get(key, '')})"
+        )
+    return v
+
+
+def _validate(system: str, data: Mapping, where: str) -> dict:
+    values = {}
+    for table, keys in (("robot", ROBOT_KEYS), (system, SYSTEM_KEYS[system])):
+        if table not in data:
+            raise InputError(f"{where}: missing table [{table}]")
+        tab = data[table]
+        if not isinstance(tab, Mapping):
+            raise InputError(f"{where}: [{table}] is not a table")
+        for k in tab:
+            if k not in keys:
+                raise InputError(f"{where}: unknown key [{table}] {k}; expected {', '.join(keys)}")
+        for k in keys:
+            if k not in tab:
+                raise InputError(f"{where}: missing key [{table}] {k} ({UNITS[k]})")
+            values[k] = _check_value(k, tab[k], f"{where} [{table}]")
+    # Principal inertias of a real body obey the triangle inequality.
+    a, b, c = values["Ipxx"], values["Ipyy"], values["Ipzz"]
+    if a + b < c or b + c < a or a + c < b:
+        raise InputError(
+            f"{where} [{system}]: Ipxx, Ipyy, Ipzz = {a}, {b}, {c} break the "
+            "triangle inequality of principal inertias (non-physical)"
+        )
+    if values["n"] < 1:
+        raise InputError(
+            f"{where} [robot]: n = {values['n']} is non-physical: a gear "
+            "ratio is >= 1 (motor turns per wheel turn)"
+        )
+    values["Mt"] = values["M"] + values["m"]
+    values["ICzz"] = values["Iczz"] + values["Ipzz"] + values["m"] * values.get("Rc", 0.0) ** 2
+    return values
+
+
+def load_params(system: str, source: str | Path | Mapping | None = None) -> Parameters:
+    """Load and validate the parameters of ``system``.
+
+    Parameters
+    ----------
+    system : {"rotary", "spherical"}
+    source : path, mapping or None
+        A TOML file with complete ``[robot]`` and ``[<system>]`` tables; or a mapping of
+        overrides (``{"m": 0.3}``) on the defaults; or None for the defaults.
+
+    Returns
+    -------
+    Parameters
+
+    Raises
+    ------
+    InputError
+        Unknown system; unreadable file; missing, unknown, non-numeric or non-physical value.
+
+    Examples
+    --------
+    >>> p = load_params("rotary", {"m": 0.25})
+    >>> round(p["Mt"], 3)
+    1.06
+    """
+    if system not in SYSTEMS:
+        raise InputError(f"unknown system {system!r}; known systems: {', '.join(SYSTEMS)}")
+    path = default_path()
+    data, prov = _read(path)
+    where = str(path)
+    if isinstance(source, Mapping):
+        data = {k: dict(v) for k, v in data.items()}
+        for k, v in source.items():
+            if k in ("Mt", "ICzz"):
+                raise InputError(f"{k} is derived from the others and cannot be set")
+            table = "robot" if k in ROBOT_KEYS else system
+            if k not in ROBOT_KEYS and k not in SYSTEM_KEYS[system]:
+                raise InputError(f"unknown parameter {k!r} for {system}")
+            data[table][k] = v
+        where = f"{path} (with overrides {dict(source)})"
+    elif source is not None:
+        path = Path(source)
+        data, prov_user = _read(path)
+        prov = {**prov, **prov_user}
+        where = str(path)
+    values = _validate(system, data, where)
+    prov = {
+        **prov,
+        "Mt": ("kg", "derived: M + m"),
+        "ICzz": ("kg m^2", "derived: Iczz + Ipzz + m Rc^2 (pendulum upright)"),
+    }
+    return Parameters(system=system, values=values, provenance=prov, source=where)

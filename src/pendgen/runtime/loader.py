@@ -1,0 +1,399 @@
+"""Load the generated functions: compiled C where a compiler exists, CasADi's VM otherwise.
+
+:func:`load` verifies the committed artifacts against ``generated/manifest.json`` (file
+hashes, and the hash of the derivation sources when those are present), compiles the
+function's C once per user into a cache keyed by the C file's hash, and returns
+``casadi.external(name, so)``. Without a C compiler it returns the serialized function
+(``casadi.Function.deserialize`` of the gzipped ``.casadi.gz``, run by CasADi's virtual
+machine) and warns once per function.
+
+Environment
+-----------
+``PENDGEN_GENERATED``
+    An alternative ``generated/`` folder (default: the installed ``pendgen.generated``).
+``PENDGEN_CACHE``
+    The compile cache (default ``$XDG_CACHE_HOME/pendgen`` or ``~/.cache/pendgen``).
+``PENDGEN_CC``
+    The C compiler (default: ``cc``, ``gcc`` or ``clang`` on ``PATH``). A name that does
+    not resolve to an executable means "no compiler".
+``PENDGEN_NO_COMPILE=1``
+    Never compile; use the virtual machine.
+"""
+
+from __future__ import annotations
+
+import difflib
+import gzip
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+import threading
+import warnings
+from importlib import resources
+from pathlib import Path
+
+import casadi as ca
+
+from pendgen.core.errors import ArtifactError, InputError
+
+__all__ = [
+    "CFLAGS",
+    "load",
+    "list_functions",
+    "signature",
+    "expand_entries",
+    "generated_dir",
+    "cache_dir",
+    "compiler",
+    "compile_function",
+    "read_manifest",
+    "check_artifacts",
+    "stats",
+    "CompileError",
+]
+
+# Portable optimization: no -march=native, so a cache on a shared home stays valid.
+# -pthread: the batched loops are CasADi thread maps, generated with POSIX threads.
+CFLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-shared", "-std=c99", "-pthread")
+LIBS: tuple[str, ...] = ("-lm",)
+_REGENERATE = "run `make regenerate` (pendgen regenerate)"
+
+
+class CompileError(ArtifactError):
+    """The C compiler is missing or failed (``load`` then falls back to the VM)."""
+
+
+# Counters for tests and curious users: how often this process compiled or loaded.
+stats: dict[str, int] = {"compiled": 0, "external": 0, "vm": 0}
+
+_lock = threading.Lock()
+_functions: dict[tuple, ca.Function] = {}
+_manifests: dict[tuple, dict] = {}
+
+
+# -- locations ----------------------------------------------------------------------------
+
+
+def generated_dir() -> Path:
+    """The ``generated/`` folder in use (``$PENDGEN_GENERATED`` or the installed one)."""
+    env = os.environ.get("PENDGEN_GENERATED")
+    if env:
+        return Path(env).expanduser().resolve()
+    return Path(str(resources.files("pendgen.generated"))).resolve()
+
+
+def cache_dir() -> Path:
+    """The per-user compile cache (``$PENDGEN_CACHE``, else XDG cache / ``~/.cache``)."""
+    env = os.environ.get("PENDGEN_CACHE")
+    if env:
+        return Path(env).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "pendgen"
+
+
+def compiler() -> str | None:
+    """Path of the C compiler to use, or None (``PENDGEN_NO_COMPILE``, none found)."""
+    if os.environ.get("PENDGEN_NO_COMPILE", "").strip() not in ("", "0"):
+        return None
+    env = os.environ.get("PENDGEN_CC")
+    candidates = [env] if env else ["cc", "gcc", "clang"]
+    for cand in candidates:
+        found = shutil.which(cand)
+        if found:
+            return found
+    return None
+
+
+# -- the manifest -------------------------------------------------------------------------
+
+
+def read_manifest(directory: Path | None = None) -> dict:
+    """The parsed ``manifest.json`` of ``directory`` (default :func:`generated_dir`).
+
+    Raises
+    ------
+    ArtifactError
+        When it is missing or unreadable.
+    """
+    directory = directory or generated_dir()
+    path = directory / "manifest.json"
+    try:
+        st = path.stat()
+        key = (str(path), st.st_mtime_ns, st.st_size)
+        if key in _manifests:
+            return _manifests[key]
+        data = json.loads(path.read_text())
+        if not isinstance(data, dict) or not isinstance(data.get("functions"), dict):
+            raise ValueError("no 'functions' table")
+    except FileNotFoundError:
+        raise ArtifactError(f"{path} is missing; {_REGENERATE}") from None
+    except (OSError, ValueError) as exc:
+        raise ArtifactError(f"{path} is unreadable ({exc}); {_REGENERATE}") from None
+    _manifests[key] = data
+    return data
+
+
+def _entry(name: str, manifest: dict) -> dict:
+    fns = manifest["functions"]
+    if not isinstance(name, str) or name not in fns:
+        close = difflib.get_close_matches(str(name), list(fns), n=5, cutoff=0.5)
+        hint = f"; did you mean {', '.join(close)}?" if close else ""
+        raise InputError(
+            f"unknown generated function {name!r}{hint} (pendgen.list_functions() lists "
+            f"all {len(fns)})"
+        )
+    return fns[name]
+
+
+def list_functions() -> list[str]:
+    """Names of the functions in ``generated/`` (sorted)."""
+    return sorted(read_manifest()["functions"])
+
+
+def signature(name: str) -> dict[str, dict[str, list[str]]]:
+    """Ordered names of every input and output entry of function ``name``.
+
+    Returns
+    -------
+    dict
+        ``{"inputs": {"x": [...], "u": [...], "p": [...]}, "outputs": {"xdot": [...]}}``,
+        in the function's argument order; matrix entries are ``"row,col"`` in CasADi's
+        column-major storage order.
+
+    Raises
+    ------
+    InputError
+        For an unknown name (the message lists close names).
+
+    Examples
+    --------
+    >>> signature("rotary_ode")["inputs"]["x"]
+    ['beta', 'phi', 'beta_dot', 'phi_dot']
+    """
+    e = _entry(name, read_manifest())
+    return {
+        "inputs": {k: expand_entries(v) for k, v in e["inputs"].items()},
+        "outputs": {k: expand_entries(v) for k, v in e["outputs"].items()},
+    }
+
+
+def expand_entries(v: list | dict) -> list[str]:
+    """A manifest port's entry names: a list, or ``{"rows", "cols"}`` for a large matrix
+    (expanded to ``"row,col"`` in column-major order)."""
+    if isinstance(v, dict):
+        return [f"{r},{c}" for c in v["cols"] for r in v["rows"]]
+    return list(v)
+
+
+# -- verification -------------------------------------------------------------------------
+
+
+def _file(directory: Path, entry: dict, kind: str) -> tuple[Path, bytes]:
+    """Read one artifact and check its hash against the manifest."""
+    info = entry["files"][kind]
+    path = directory / info["path"]
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise ArtifactError(f"{path} is unreadable ({exc.strerror}); {_REGENERATE}") from None
+    if hashlib.sha256(data).hexdigest() != info["sha256"]:
+        raise ArtifactError(
+            f"{path} does not match generated/manifest.json (hash mismatch: the file is "
+            f"corrupt or was edited by hand); {_REGENERATE}"
+        )
+    return path, data
+
+
+def _check_sources(name: str, entry: dict, manifest: dict) -> None:
+    """Compare the derivation hash with the current sources, when those are present."""
+    from pendgen.build import catalog as registry
+
+    deriv = entry.get("derivation") or {}
+    mods = deriv.get("sources") or []
+    current = registry.source_hashes(mods)
+    if current is None:
+        return  # an installation without (some of) the sources: nothing to compare with
+    if registry.derivation_hash(current) == deriv.get("hash"):
+        return
+    recorded = manifest.get("sources", {})
+    changed = [m for m in mods if recorded.get(m) != current[m]]
+    where = ", ".join(f"{m} ({registry.module_file(m)})" for m in changed) or "the sources"
+    raise ArtifactError(
+        f"generated/ is stale for {name}: {where} changed since the last regeneration; "
+        f"{_REGENERATE}"
+    )
+
+
+def check_artifacts(names: list[str] | None = None) -> list[str]:
+    """Verify the artifacts of ``names`` (default all); return the names checked.
+
+    Raises
+    ------
+    ArtifactError
+        The first stale, missing or corrupt artifact found.
+    """
+    directory = generated_dir()
+    manifest = read_manifest(directory)
+    names = sorted(manifest["functions"]) if names is None else names
+    for name in names:
+        entry = _entry(name, manifest)
+        for kind in entry["files"]:
+            _file(directory, entry, kind)
+        _check_sources(name, entry, manifest)
+    return names
+
+
+# -- compile and load ---------------------------------------------------------------------
+
+
+def compile_function(name: str, cc: str | None = None) -> Path:
+    """Compile ``name``'s committed C into the cache (once) and return the shared library.
+
+    Safe when several processes do it at once: each compiles into its own temporary file
+    in the cache folder and moves it into place with ``os.replace`` (atomic); the loser of
+    the race simply replaces an identical file.
+
+    Raises
+    ------
+    ArtifactError
+        Stale or corrupt artifacts.
+    CompileError
+        No compiler, or a compiler error.
+    """
+    directory = generated_dir()
+    manifest = read_manifest(directory)
+    entry = _entry(name, manifest)
+    c_path, c_data = _file(directory, entry, "c")
+    _check_sources(name, entry, manifest)
+    cc = cc or compiler()
+    if cc is None:
+        raise CompileError("no C compiler found (set PENDGEN_CC)")
+    key = hashlib.sha256(c_data + "\0".join((cc, *CFLAGS, *LIBS)).encode()).hexdigest()
+    cache = cache_dir()
+    so = cache / f"{name}-{key[:20]}.so"
+    if so.is_file():
+        return so
+    try:
+        cache.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{name}-", suffix=".so", dir=cache)
+        os.close(fd)
+    except OSError as exc:
+        raise CompileError(f"cannot write the compile cache {cache}: {exc.strerror}") from None
+    try:
+        # Compile a private copy of the verified bytes: the file cannot change under us.
+        with tempfile.TemporaryDirectory(prefix="pendgen-cc-") as work:
+            src = Path(work) / c_path.name
+            src.write_bytes(c_data)
+            proc = subprocess.run(
+                [cc, *CFLAGS, "-o", tmp, str(src), *LIBS],
+                capture_output=True,
+                text=True,
+            )
+        if proc.returncode != 0:
+            first = (proc.stderr.strip().splitlines() or ["(no output)"])[0]
+            raise CompileError(f"compiling {c_path} with {cc} failed: {first}")
+        os.chmod(tmp, 0o755)
+        os.replace(tmp, so)
+        stats["compiled"] += 1
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return so
+
+
+def _vm(name: str, directory: Path, entry: dict) -> ca.Function:
+    path, data = _file(directory, entry, "casadi")
+    try:
+        f = ca.Function.deserialize(gzip.decompress(data).decode())
+    except (OSError, EOFError, UnicodeDecodeError, RuntimeError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "?"
+        raise ArtifactError(f"{path} cannot be deserialized ({first}); {_REGENERATE}") from None
+    stats["vm"] += 1
+    return f
+
+
+def load(name: str, compiled: bool | None = None) -> ca.Function:
+    """The generated function ``name`` as a ``casadi.Function``.
+
+    Parameters
+    ----------
+    name : str
+        One of :func:`list_functions`, e.g. ``"rotary_ode"``.
+    compiled : bool, optional
+        True: compiled C or an error; False: CasADi's virtual machine (the serialized
+        function); None (default): compiled C where a compiler exists, else the virtual
+        machine with a warning.
+
+    Returns
+    -------
+    casadi.Function
+        Named inputs and outputs as in :func:`signature`. Loaded once per process.
+
+    Raises
+    ------
+    InputError
+        Unknown name.
+    ArtifactError
+        Stale, missing or corrupt artifacts (the message says ``make regenerate``).
+
+    Examples
+    --------
+    >>> f = load("rotary_ode")
+    >>> f.name_in()
+    ['x', 'u', 'p']
+    """
+    directory = generated_dir()
+    manifest = read_manifest(directory)
+    entry = _entry(name, manifest)
+    cc = None if compiled is False else compiler()
+    if compiled is True and cc is None:
+        raise CompileError("load(..., compiled=True): no C compiler found (set PENDGEN_CC)")
+    key = (str(directory), name, entry["files"]["c"]["sha256"], cc, str(cache_dir()))
+    with _lock:
+        if key in _functions:
+            return _functions[key]
+    _check_sources(name, entry, manifest)
+    if cc is None:
+        f = _vm(name, directory, entry)
+        if compiled is None:
+            warnings.warn(
+                f"pendgen: no C compiler found; {name} runs in CasADi's virtual machine "
+                "(slower). Install cc/gcc or set PENDGEN_CC.",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+    else:
+        try:
+            so = compile_function(name, cc)
+        except CompileError as exc:
+            if compiled:
+                raise
+            # A compiler that does not work is treated like no compiler at all.
+            warnings.warn(
+                f"pendgen: {exc}; {name} runs in CasADi's virtual machine (slower)",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+            f = _vm(name, directory, entry)
+        else:
+            try:
+                f = ca.external(name, str(so))
+            except RuntimeError as exc:
+                raise ArtifactError(
+                    f"cannot load the compiled {so} ({str(exc).strip().splitlines()[0]}); "
+                    f"delete it or {_REGENERATE}"
+                ) from None
+            stats["external"] += 1
+    with _lock:
+        _functions[key] = f
+    return f
+
+
+def _clear() -> None:
+    """Forget loaded functions and manifests (tests)."""
+    with _lock:
+        _functions.clear()
+        _manifests.clear()

@@ -1,0 +1,587 @@
+"""``pendgen roa``: the region of attraction of each balance controller, measured.
+
+The paper shows one recovery from 40 deg (rotary, Figure 10) and one from 30 deg
+(spherical, Figure 16). Here the largest initial pendulum deviation a controller recovers
+from is *measured*: a batched bisection over compiled closed-loop runs, plus a basin picture
+over initial angle and angular rate.
+
+Recovery criterion (our assumption, stated in every output)
+-----------------------------------------------------------
+A run *recovers* when, started at rest (robot at the origin, zero rates unless a rate is
+given) with the pendulum at the initial angle, it has not fallen (``|angle| > fall_limit``,
+75 deg) within the horizon (default 6 s) **and** every pendulum angle stays within
++-``band`` (default 1 deg) over the whole steady-state window ``[t_ss, horizon]``
+(``t_ss`` = 5 s from ``scenarios.toml``, so the last second). Ideal sensors, no disturbance
+(the ``nominal`` scenario's settings), the default parameters and gains unless overridden.
+
+Direction
+---------
+Rotary: ``beta``. Spherical: ``beta`` by default (``alpha = 0``); ``alpha`` (``beta = 0``)
+and ``diagonal`` (``alpha = beta``, the paper's Figure 16 start) are available.
+
+Bisection
+---------
+:func:`bisect_boundary` works on any *batched* predicate: each call evaluates many candidate
+values at once (a compiled batch runs 64 loops per call), and the bracket shrinks to the
+interval between the last recovering and the first non-recovering candidate, so each call
+divides it by ``n + 1``. The result is the boundary of the recovering set connected to
+``lo`` as far as the sampled candidates can tell (a non-monotone predicate with holes
+narrower than the sampling is not resolved).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pendgen.build import closed_loop as cl
+from pendgen.build.controllers import CONTROLLERS, SYSTEMS
+from pendgen.core.errors import InputError
+from pendgen.core.files import json_safe, prepare_folder, save_figure, write_json
+from pendgen.core.gains import load_gains
+from pendgen.core.params import Parameters, load_params
+from pendgen.sim.simulation import check_names, initial_state, load_scenario, simulate_batch
+
+__all__ = [
+    "DIRECTIONS",
+    "DEFAULT_CONTROLLERS",
+    "Boundary",
+    "RecoveryCriterion",
+    "bisect_boundary",
+    "recovers",
+    "recovery_predicate",
+    "region_of_attraction",
+    "basin",
+    "basin_study",
+    "basin_figure",
+    "configure",
+    "run",
+]
+
+DIRECTIONS = {"rotary": ("beta",), "spherical": ("beta", "alpha", "diagonal")}
+DEFAULT_CONTROLLERS = ("stsmc", "smc", "lqr")
+
+
+@dataclass(frozen=True)
+class Boundary:
+    """The result of :func:`bisect_boundary`.
+
+    Attributes
+    ----------
+    lo, hi : float
+        The final bracket: ``lo`` recovers, ``hi`` does not (or the search limits, see
+        ``status``).
+    status : str
+        ``"bracketed"``; ``"all-recover"`` (even the upper limit recovers: the boundary is
+        at least ``hi``); ``"none-recover"`` (the lower limit fails: at most ``lo``).
+    calls : int
+        Calls of the batched predicate.
+    evaluations : int
+        Candidate values evaluated.
+    tol : float
+        The requested tolerance on ``hi - lo``.
+    """
+
+    lo: float
+    hi: float
+    status: str
+    calls: int
+    evaluations: int
+    tol: float
+
+    @property
+    def estimate(self) -> float:
+        """The largest value shown to recover (``lo``)."""
+        return self.lo
+
+    @property
+    def width(self) -> float:
+        """``hi - lo``."""
+        return self.hi - self.lo
+
+
+def bisect_boundary(
+    recovers: Callable[[np.ndarray], np.ndarray],
+    lo: float,
+    hi: float,
+    tol: float,
+    n_per_call: int = 64,
+    max_calls: int = 64,
+) -> Boundary:
+    """Find where a batched predicate switches from True to False, to a tolerance.
+
+    Parameters
+    ----------
+    recovers : callable
+        ``recovers(values) -> bool array`` of the same length; evaluated on many values per
+        call (a compiled batch of closed-loop runs, or anything vectorised).
+    lo, hi : float
+        The search interval, ``lo < hi``; ``recovers(lo)`` is expected True.
+    tol : float
+        Stop when the bracket is at most ``tol`` wide (> 0).
+    n_per_call : int
+        Candidates per call (>= 1; with ``n`` the bracket shrinks by ``n + 1`` per call).
+        The first call evaluates ``n`` evenly spaced values including both ends.
+    max_calls : int
+        Safety limit on the number of calls.
+
+    Returns
+    -------
+    Boundary
+
+    Raises
+    ------
+    InputError
+        For an empty interval, a non-positive tolerance or fewer than 2 candidates on the
+        first call.
+
+    Examples
+    --------
+    >>> b = bisect_boundary(lambda x: x < 0.3, 0.0, 1.0, tol=1e-3, n_per_call=10)
+    >>> b.lo <= 0.3 < b.hi and b.width <= 1e-3
+    True
+    """
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise InputError(f"bisect_boundary: need lo < hi, got [{lo}, {hi}]")
+    if not (tol > 0 and math.isfinite(tol)):
+        raise InputError(f"bisect_boundary: tol = {tol} must be a positive number")
+    if n_per_call < 2:
+        raise InputError(f"bisect_boundary: n_per_call = {n_per_call} must be >= 2")
+
+    def ask(x: np.ndarray) -> np.ndarray:
+        ok = np.asarray(recovers(x), dtype=bool).ravel()
+        if ok.shape != x.shape:
+            raise ValueError(f"predicate returned {ok.shape} values for {x.shape} candidates")
+        return ok
+
+    x = np.linspace(lo, hi, n_per_call)
+    ok = ask(x)
+    calls, evals = 1, x.size
+    if not ok[0]:
+        return Boundary(lo, lo, "none-recover", calls, evals, tol)
+    bad = np.nonzero(~ok)[0]
+    if bad.size == 0:
+        return Boundary(hi, hi, "all-recover", calls, evals, tol)
+    a, b = float(x[bad[0] - 1]), float(x[bad[0]])
+    while b - a > tol and calls < max_calls:
+        x = a + (b - a) * np.arange(1, n_per_call + 1) / (n_per_call + 1)
+        ok = ask(x)
+        calls += 1
+        evals += x.size
+        bad = np.nonzero(~ok)[0]
+        if bad.size == 0:
+            a = float(x[-1])
+        else:
+            k = bad[0]
+            a, b = (float(x[k - 1]) if k > 0 else a), float(x[k])
+    return Boundary(a, b, "bracketed", calls, evals, tol)
+
+
+@dataclass(frozen=True)
+class RecoveryCriterion:
+    """What "recovers" means (see the module docstring)."""
+
+    horizon: float = 6.0  # s
+    band: float = math.radians(1.0)  # rad
+    scenario: str = "nominal"  # settings (no disturbance), not its initial state
+
+    def describe(self, t_ss: float) -> str:
+        """One sentence for reports."""
+        return (
+            f"not fallen (|angle| <= fall limit) within {self.horizon:g} s and every "
+            f"pendulum angle within ±{math.degrees(self.band):g}° over the whole window "
+            f"[{t_ss:g} s, {self.horizon:g} s]; start at rest (robot at the origin), ideal "
+            f"sensors, no disturbance, default parameters and gains"
+        )
+
+
+def _start(system: str, direction: str, angle: float, rate: float) -> dict:
+    if direction not in DIRECTIONS[system]:
+        raise InputError(
+            f"unknown direction {direction!r} for {system}; known: {', '.join(DIRECTIONS[system])}"
+        )
+    qs = ["alpha", "beta"] if direction == "diagonal" else [direction]
+    x0 = {}
+    for q in qs:
+        x0[q] = float(angle)
+        if rate:
+            x0[f"{q}_dot"] = float(rate)
+    return x0
+
+
+def recovers(
+    system: str,
+    controller: str,
+    angles: np.ndarray,
+    rates: np.ndarray | float = 0.0,
+    direction: str = "beta",
+    criterion: RecoveryCriterion | None = None,
+    params: str | Path | Mapping | Parameters | None = None,
+    gains: str | Path | Mapping | None = None,
+) -> np.ndarray:
+    """Whether closed loops started at ``angles`` (rad) with ``rates`` (rad/s) recover.
+
+    Parameters
+    ----------
+    system, controller : str
+    angles : array_like
+        Initial pendulum angles [rad] along ``direction``.
+    rates : array_like or float
+        Initial angular rates [rad/s] (same direction), broadcast against ``angles``.
+    direction : {"beta", "alpha", "diagonal"}
+    criterion : RecoveryCriterion, optional
+    params, gains : optional
+        Overrides, as for :func:`pendgen.sim.simulation.simulate`.
+
+    Returns
+    -------
+    ndarray of bool
+    """
+    check_names(system, [controller])
+    crit = criterion or RecoveryCriterion()
+    sc = load_scenario(system, crit.scenario)
+    c = sc["c"]
+    if crit.horizon <= c["t_ss"] + c["Ts"]:
+        raise InputError(
+            f"horizon = {crit.horizon:g} s must exceed the steady-state start t_ss = "
+            f"{c['t_ss']:g} s"
+        )
+    ang, rat = np.broadcast_arrays(
+        np.asarray(angles, float).ravel(), np.asarray(rates, float).ravel()
+    )
+    if ang.size == 0:
+        return np.zeros(0, dtype=bool)
+    P = params if isinstance(params, Parameters) else load_params(system, params)
+    G = load_gains(system, gains)
+    lay = cl.layout(system)
+    p = np.array(P.vector(lay.p), dtype=float)
+    S0 = np.array(
+        [
+            initial_state(system, _start(system, direction, a, r), c)
+            for a, r in zip(ang, rat, strict=True)
+        ]
+    )
+    mets = simulate_batch(
+        system,
+        controller,
+        S0,
+        p,
+        scenario=crit.scenario,
+        duration=crit.horizon,
+        nominal_params=P,
+        gains=G,
+    )
+    out = np.zeros(ang.size, dtype=bool)
+    for i, m in enumerate(mets):
+        if m["fell"]:
+            continue
+        ok = True
+        for q in lay.pendulum:
+            rng = m["steady_state_range"][q]
+            if rng is None or max(abs(rng[0]), abs(rng[1])) > crit.band:
+                ok = False
+                break
+        out[i] = ok
+    return out
+
+
+def recovery_predicate(
+    system: str,
+    controller: str,
+    direction: str = "beta",
+    rate: float = 0.0,
+    criterion: RecoveryCriterion | None = None,
+    params=None,
+    gains=None,
+) -> Callable[[np.ndarray], np.ndarray]:
+    """:func:`recovers` as a one-argument batched predicate of the initial angle."""
+    P = params if isinstance(params, Parameters) else load_params(system, params)
+    G = load_gains(system, gains)
+
+    def pred(angles: np.ndarray) -> np.ndarray:
+        return recovers(system, controller, angles, rate, direction, criterion, P, G)
+
+    return pred
+
+
+def region_of_attraction(
+    system: str,
+    controllers: Sequence[str] = DEFAULT_CONTROLLERS,
+    direction: str = "beta",
+    tol: float = math.radians(0.1),
+    criterion: RecoveryCriterion | None = None,
+    params=None,
+    gains=None,
+) -> dict:
+    """The largest recoverable initial deviation of each controller, by bisection.
+
+    Parameters
+    ----------
+    system : str
+    controllers : sequence of str
+    direction : str
+        See :data:`DIRECTIONS`.
+    tol : float
+        Bracket width [rad] (default 0.1 deg).
+    criterion : RecoveryCriterion, optional
+    params, gains : optional overrides
+
+    Returns
+    -------
+    dict
+        ``{"system", "direction", "criterion", "tol_deg", "controllers": {name: {...}}}``;
+        each controller with ``boundary_deg`` (largest angle shown to recover),
+        ``bracket_deg``, ``status``, ``calls``, ``runs`` and ``wall_time``.
+    """
+    check_names(system, controllers)
+    _start(system, direction, 0.0, 0.0)
+    crit = criterion or RecoveryCriterion()
+    sc = load_scenario(system, crit.scenario)
+    hi = sc["c"]["fall_limit"] * (1 - 1e-3)
+    out = {
+        "system": system,
+        "direction": direction,
+        "criterion": crit.describe(sc["c"]["t_ss"]),
+        "horizon_s": crit.horizon,
+        "band_deg": math.degrees(crit.band),
+        "tol_deg": math.degrees(tol),
+        "search_deg": [0.0, math.degrees(hi)],
+        "controllers": {},
+    }
+    for c in controllers:
+        t0 = time.perf_counter()
+        pred = recovery_predicate(system, c, direction, 0.0, crit, params, gains)
+        b = bisect_boundary(pred, 0.0, hi, tol, n_per_call=cl.BATCH)
+        out["controllers"][c] = {
+            "boundary_deg": math.degrees(b.estimate),
+            "bracket_deg": [math.degrees(b.lo), math.degrees(b.hi)],
+            "status": b.status,
+            "calls": b.calls,
+            "runs": b.evaluations,
+            "wall_time": time.perf_counter() - t0,
+        }
+    return out
+
+
+def basin(
+    system: str,
+    controller: str,
+    angles: np.ndarray,
+    rates: np.ndarray,
+    direction: str = "beta",
+    criterion: RecoveryCriterion | None = None,
+    params=None,
+    gains=None,
+) -> np.ndarray:
+    """Recovery over a grid: ``out[i, j]`` for ``rates[i]``, ``angles[j]`` (rad, rad/s)."""
+    A, R = np.meshgrid(np.asarray(angles, float), np.asarray(rates, float))
+    ok = recovers(system, controller, A.ravel(), R.ravel(), direction, criterion, params, gains)
+    return ok.reshape(A.shape)
+
+
+def basin_study(
+    system: str,
+    controllers: Sequence[str],
+    angles: np.ndarray,
+    rates: np.ndarray,
+    direction: str = "beta",
+    criterion: RecoveryCriterion | None = None,
+    params=None,
+    gains=None,
+    figure: str | Path | None = None,
+    title: str = "",
+    boundaries: Mapping | None = None,
+) -> dict:
+    """:func:`basin` for each controller, summarised, and optionally drawn.
+
+    Returns
+    -------
+    dict
+        ``angles_deg``, ``rates``, ``fraction`` (share of the grid recovering) and
+        ``recovers`` (the grids) per controller; ``figure`` (the PNG path) when drawn.
+    """
+    grids = {
+        c: basin(system, c, angles, rates, direction, criterion, params, gains) for c in controllers
+    }
+    res = {
+        "angles_deg": np.degrees(angles),
+        "rates": np.asarray(rates, float),
+        "fraction": {c: float(g.mean()) for c, g in grids.items()},
+        "recovers": grids,
+    }
+    if figure is not None:
+        basin_figure(grids, angles, rates, figure, title=title, boundaries=boundaries)
+        res["figure"] = str(figure)
+    return res
+
+
+def basin_figure(
+    grids: Mapping[str, np.ndarray],
+    angles: np.ndarray,
+    rates: np.ndarray,
+    path: str | Path,
+    title: str = "",
+    boundaries: Mapping | None = None,
+) -> Path:
+    """One panel per controller: recovering (filled) initial (angle, rate) cells."""
+    from matplotlib.colors import ListedColormap
+
+    from pendgen.report.figures import LABELS, plt  # figures selects the file-only Agg backend
+
+    n = len(grids)
+    fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 3.4), sharey=True, squeeze=False)
+    deg = np.degrees(np.asarray(angles))
+    da = (deg[1] - deg[0]) / 2 if deg.size > 1 else 1.0
+    dr = (rates[1] - rates[0]) / 2 if len(rates) > 1 else 0.1
+    extent = [deg[0] - da, deg[-1] + da, rates[0] - dr, rates[-1] + dr]
+    cmap = ListedColormap(["#f4d6d6", "#5b9bd5"])
+    for ax, (c, g) in zip(axes[0], grids.items(), strict=True):
+        ax.imshow(
+            g.astype(float),
+            origin="lower",
+            aspect="auto",
+            extent=extent,
+            cmap=cmap,
+            vmin=0,
+            vmax=1,
+            interpolation="nearest",
+        )
+        if boundaries and c in boundaries:
+            for s in (-1, 1):
+                ax.axvline(s * boundaries[c], color="k", lw=0.8, ls="--")
+        ax.set_title(f"{LABELS.get(c, c)}: {100 * g.mean():.0f}% of grid", fontsize=9)
+        ax.set_xlabel("initial angle [deg]")
+        ax.grid(alpha=0.2)
+    axes[0][0].set_ylabel("initial rate [rad/s]")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+# -- CLI ----------------------------------------------------------------------------------------
+def configure(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``pendgen roa``."""
+    p.add_argument("--system", required=True, help=", ".join(SYSTEMS))
+    p.add_argument(
+        "--controller",
+        nargs="+",
+        default=list(DEFAULT_CONTROLLERS),
+        help=f"one or more of {', '.join(CONTROLLERS)} (default: stsmc smc lqr)",
+    )
+    p.add_argument(
+        "--direction",
+        default="beta",
+        help="initial deviation: beta (default; spherical: alpha = 0), alpha, "
+        "or diagonal (spherical, alpha = beta)",
+    )
+    p.add_argument("--tol", type=float, default=0.1, help="bracket width [deg] (default 0.1)")
+    p.add_argument(
+        "--horizon",
+        type=float,
+        default=6.0,
+        help="run length [s]; recovery is judged over [t_ss = 5 s, horizon]",
+    )
+    p.add_argument(
+        "--band",
+        type=float,
+        default=1.0,
+        help="recovered when |angle| stays below this [deg] (default 1)",
+    )
+    p.add_argument("--params", help="parameter file (TOML), default: the packaged one")
+    p.add_argument("--gains", help="gain file (TOML), default: the packaged one")
+    p.add_argument(
+        "--out", default="roa", help="folder for roa.json and the basin picture (default: roa/)"
+    )
+    p.add_argument("--format", default="table", choices=("table", "json"))
+    p.add_argument(
+        "--basin",
+        nargs=2,
+        type=int,
+        metavar=("N_ANGLE", "N_RATE"),
+        default=None,
+        help="basin grid over angle x rate (default 21 13; 0 0 skips)",
+    )
+    p.add_argument(
+        "--max-rate", type=float, default=6.0, help="basin rate range +-[rad/s] (default 6)"
+    )
+
+
+def _positive(name: str, v: float) -> float:
+    if not (math.isfinite(v) and v > 0):
+        raise InputError(f"--{name} = {v!r} must be a positive number")
+    return v
+
+
+def _format_table(res: dict) -> str:
+    lines = [
+        f"{res['system']}: largest recoverable initial deviation along {res['direction']} "
+        f"(tolerance {res['tol_deg']:g} deg)",
+        f"recovery: {res['criterion']}",
+        "",
+        f"{'controller':<14} {'boundary [deg]':>15} {'bracket [deg]':>19} {'runs':>6}  status",
+    ]
+    for c, r in res["controllers"].items():
+        br = f"[{r['bracket_deg'][0]:.2f}, {r['bracket_deg'][1]:.2f}]"
+        lines.append(f"{c:<14} {r['boundary_deg']:>15.2f} {br:>19} {r['runs']:>6}  {r['status']}")
+    if "basin" in res:
+        b = res["basin"]
+        lines += [
+            "",
+            f"basin ({len(b['angles_deg'])} x {len(b['rates'])} grid): "
+            + ", ".join(f"{c} {100 * f:.0f}%" for c, f in b["fraction"].items()),
+        ]
+        if "figure" in b:
+            lines.append(f"basin picture: {b['figure']}")
+    return "\n".join(lines) + "\n"
+
+
+def run(args: argparse.Namespace) -> int:
+    """``pendgen roa``: bisection per controller, optional basin grid; exit 0 (2: bad input)."""
+    check_names(args.system, args.controller)
+    _start(args.system, args.direction, 0.0, 0.0)
+    tol = math.radians(_positive("tol", args.tol))
+    band = math.radians(_positive("band", args.band))
+    crit = RecoveryCriterion(horizon=_positive("horizon", args.horizon), band=band)
+    max_rate = _positive("max-rate", args.max_rate)
+    P = load_params(args.system, args.params)
+    G = load_gains(args.system, args.gains)
+    out = prepare_folder(args.out) if args.out else None
+    res = region_of_attraction(args.system, args.controller, args.direction, tol, crit, P, G)
+    grid = tuple(args.basin) if args.basin is not None else (21, 13)
+    if grid != (0, 0):
+        na, nr = grid
+        if na < 2 or nr < 2:
+            raise InputError(f"--basin {na} {nr}: need at least 2 x 2 grid points (0 0 skips)")
+        lim = load_scenario(args.system, "nominal")["c"]["fall_limit"]
+        angles = np.linspace(-lim, lim, na)
+        rates = np.linspace(-max_rate, max_rate, nr)
+        fig = out / f"roa_basin_{args.system}_{args.direction}.png" if out else None
+        res["basin"] = basin_study(
+            args.system,
+            args.controller,
+            angles,
+            rates,
+            args.direction,
+            crit,
+            P,
+            G,
+            figure=fig,
+            title=f"{args.system}: recovering initial states ({args.direction})",
+            boundaries={c: r["boundary_deg"] for c, r in res["controllers"].items()},
+        )
+    if out:
+        write_json(out / "roa.json", res)
+    if args.format == "json":
+        sys.stdout.write(json.dumps(json_safe(res), indent=2) + "\n")
+    else:
+        sys.stdout.write(_format_table(res))
+    return 0

@@ -1,0 +1,276 @@
+"""Robustness: Monte Carlo over the plant parameters, the controllers keeping the nominal model.
+
+Each run draws the *true* plant parameters independently and uniformly within
+``±spread`` (default 20 %) of their nominal values -- masses ``M, m``, lengths ``l, Rc, Lc,
+Rw``, inertias ``Iczz, Ipxx, Ipyy, Ipzz`` and motor constants ``Kt, Ra`` (gravity, the gear
+ratio and the supply voltage stay nominal) -- while the controller is built from the nominal
+parameters (``nominal_params`` of :func:`pendgen.sim.simulation.simulate_batch`). The same seeded
+sample is used for every controller (common random numbers), so the comparison between
+controllers is paired.
+
+Physical validity: every drawn value is positive (the spread is below 100 %). The three
+pendulum inertias are not drawn independently -- that would break the triangle inequality
+of principal inertias for the slender bar of ``params.toml`` almost every time (its ``Ipzz``
+is 0.3 % of the transverse inertias). Instead the *second moments of the mass distribution*
+about the principal axes, ``Sx = (Ipyy + Ipzz - Ipxx) / 2`` and its permutations (all
+``>= 0`` for a real body), are each scaled by an independent factor in ``1 ± spread`` and
+the inertias rebuilt (``Ipxx = Sy + Sz``, ...): every drawn set is a physically realisable
+body, and for the bar the two transverse inertias move together, as they do for any slender
+rod whose length is uncertain.
+
+A run *balances* when the pendulum has not fallen (``|angle| > fall_limit``) within the
+horizon (default 5 s) from the ``nominal`` scenario's start (rotary: beta = 2 deg;
+spherical: alpha = 1 deg, beta = 2 deg), ideal sensors, no disturbance.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from pendgen.build import closed_loop as cl
+from pendgen.core.errors import InputError
+from pendgen.core.files import save_figure
+from pendgen.core.gains import load_gains
+from pendgen.core.params import Parameters, load_params
+from pendgen.sim.simulation import check_names, initial_state, load_scenario, simulate_batch
+
+__all__ = [
+    "PERTURBED",
+    "perturb_parameters",
+    "wilson_interval",
+    "monte_carlo",
+    "summarize",
+    "monte_carlo_figure",
+]
+
+PERTURBED = ("M", "m", "l", "Rc", "Lc", "Rw", "Iczz", "Ipxx", "Ipyy", "Ipzz", "Kt", "Ra")
+
+
+def perturb_parameters(
+    system: str,
+    n: int,
+    spread: float = 0.2,
+    seed: int = 0,
+    nominal: Parameters | None = None,
+    keys: Sequence[str] = PERTURBED,
+) -> tuple[np.ndarray, dict]:
+    """Draw ``n`` physically valid parameter vectors around the nominal ones.
+
+    Parameters
+    ----------
+    system : {"rotary", "spherical"}
+    n : int
+        Number of sets (>= 1).
+    spread : float
+        Relative half-width of the uniform distribution, ``0 <= spread < 1``.
+    seed : int
+        Seed of :func:`numpy.random.default_rng`.
+    nominal : Parameters, optional
+        The centre (default parameters when omitted).
+    keys : sequence of str
+        Which parameters to perturb (those the system does not have are skipped).
+
+    Returns
+    -------
+    p : ndarray, shape (n, len(layout(system).p))
+        In the order of :attr:`closed_loop.LoopLayout.p`.
+    info : dict
+        ``perturbed`` (names), ``spread``, ``seed``, ``inertias`` (how they were drawn),
+        ``n``.
+
+    Raises
+    ------
+    InputError
+        Unknown system, ``n < 1``, or a spread outside ``[0, 1)``.
+    """
+    check_names(system)
+    if not isinstance(n, int | np.integer) or n < 1:
+        raise InputError(f"Monte Carlo runs = {n!r} must be a positive integer")
+    if not (0 <= spread < 1):
+        raise InputError(f"spread = {spread!r} must be in [0, 1)")
+    P = nominal if nominal is not None else load_params(system)
+    names = cl.layout(system).p
+    base = np.array(P.vector(names), dtype=float)
+    rng = np.random.default_rng(seed)
+    cols = [i for i, k in enumerate(names) if k in keys]
+    p = np.tile(base, (n, 1))
+    p[:, cols] *= rng.uniform(1 - spread, 1 + spread, size=(n, len(cols)))
+    ii = [names.index(k) for k in ("Ipxx", "Ipyy", "Ipzz")]
+    if any(k in keys for k in ("Ipxx", "Ipyy", "Ipzz")):
+        # Replace the independent draw on the inertias by one on the second moments.
+        S = _second_moments(base[ii])
+        p[:, ii] = _inertias(S[None, :] * rng.uniform(1 - spread, 1 + spread, size=(n, 3)))
+    assert np.all(p > 0)
+    return p, {
+        "perturbed": [names[i] for i in cols],
+        "spread": spread,
+        "seed": seed,
+        "inertias": "second moments Sx, Sy, Sz of the mass distribution scaled, inertias "
+        "rebuilt (Ipxx = Sy + Sz, ...)",
+        "n": n,
+    }
+
+
+def _second_moments(I: np.ndarray) -> np.ndarray:
+    """``[Sx, Sy, Sz]`` (kg m^2) of principal inertias ``I = [Ixx, Iyy, Izz]``."""
+    Ixx, Iyy, Izz = I
+    S = 0.5 * np.array([Iyy + Izz - Ixx, Ixx + Izz - Iyy, Ixx + Iyy - Izz])
+    if np.any(S < 0):
+        raise InputError(f"inertias {list(I)} break the triangle inequality")
+    return S
+
+
+def _inertias(S: np.ndarray) -> np.ndarray:
+    """Principal inertias from second moments, row-wise: ``[Sy + Sz, Sx + Sz, Sx + Sy]``."""
+    Sx, Sy, Sz = S[..., 0], S[..., 1], S[..., 2]
+    return np.stack([Sy + Sz, Sx + Sz, Sx + Sy], axis=-1)
+
+
+def wilson_interval(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson score interval of a binomial fraction ``k / n`` (95 % for ``z = 1.96``)."""
+    if n == 0:
+        return (0.0, 1.0)
+    ph = k / n
+    den = 1 + z * z / n
+    centre = (ph + z * z / (2 * n)) / den
+    half = z * math.sqrt(ph * (1 - ph) / n + z * z / (4 * n * n)) / den
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def monte_carlo(
+    system: str,
+    controllers: Sequence[str] = ("stsmc", "smc", "lqr"),
+    n: int = 1024,
+    spread: float = 0.2,
+    seed: int = 0,
+    duration: float = 5.0,
+    scenario: str = "nominal",
+    params: str | Path | Mapping | Parameters | None = None,
+    gains: str | Path | Mapping | None = None,
+) -> dict:
+    """Monte Carlo over plant parameters for each controller (batched compiled runs).
+
+    Parameters
+    ----------
+    system : str
+    controllers : sequence of str
+    n : int
+        Runs per controller (the same parameter sets for each).
+    spread, seed :
+        See :func:`perturb_parameters`.
+    duration : float
+        Horizon [s] (whole seconds are simulated).
+    scenario : str
+        Initial state and disturbance settings.
+    params, gains : optional
+        The nominal parameters (what the controller believes, and the centre of the
+        sample) and gain overrides.
+
+    Returns
+    -------
+    dict
+        ``{"system", "n", "spread", "seed", "duration", "inertias", "perturbed",
+        "controllers": {c: {"balanced": bool array, "max_abs": {signal: array [rad or m]},
+        "wall_time"}}}``.
+    """
+    check_names(system, controllers)
+    if not (duration > 0 and math.isfinite(duration)):
+        raise InputError(f"Monte Carlo duration = {duration!r} must be a positive number")
+    Pn = params if isinstance(params, Parameters) else load_params(system, params)
+    G = load_gains(system, gains)
+    p, info = perturb_parameters(system, n, spread, seed, Pn)
+    sc = load_scenario(system, scenario)
+    S0 = np.tile(initial_state(system, sc["x0"], sc["c"]), (n, 1))
+    lay = cl.layout(system)
+    out = {
+        "system": system,
+        "scenario": scenario,
+        "duration": duration,
+        "initial": sc["x0"],
+        **info,
+        "controllers": {},
+    }
+    for c in controllers:
+        t0 = time.perf_counter()
+        mets = simulate_batch(
+            system, c, S0, p, scenario=scenario, duration=duration, nominal_params=Pn, gains=G
+        )
+        out["controllers"][c] = {
+            "balanced": np.array([not m["fell"] for m in mets]),
+            "max_abs": {q: np.array([m["max_abs"][q] for m in mets]) for q in lay.tracked},
+            "wall_time": time.perf_counter() - t0,
+        }
+    return out
+
+
+def _pct(a: np.ndarray, q: float) -> float | None:
+    return float(np.percentile(a, q)) if a.size else None
+
+
+def summarize(mc: dict) -> dict:
+    """Per controller: fraction balanced with its 95 % Wilson interval and the distribution
+    (median, 95th percentile, max) of the maximum |deviation| over the balancing runs.
+
+    Returns
+    -------
+    dict
+        ``{controller: {"balanced": k, "n": n, "fraction": f, "ci95": [lo, hi],
+        "max_abs": {signal: {"median", "p95", "max"}}}}`` in rad / m.
+    """
+    res = {}
+    for c, r in mc["controllers"].items():
+        ok = r["balanced"]
+        k, n = int(ok.sum()), int(ok.size)
+        res[c] = {
+            "balanced": k,
+            "n": n,
+            "fraction": k / n,
+            "ci95": list(wilson_interval(k, n)),
+            "max_abs": {
+                q: {
+                    "median": _pct(v[ok], 50),
+                    "p95": _pct(v[ok], 95),
+                    "max": float(v[ok].max()) if k else None,
+                }
+                for q, v in r["max_abs"].items()
+            },
+        }
+    return res
+
+
+def monte_carlo_figure(mc: dict, path: str | Path) -> Path:
+    """Box plots of the maximum |pendulum angle| [deg] and |position| [m] per controller
+    (balancing runs), with the fraction that balanced in the labels."""
+    from pendgen.report.figures import LABELS, plt  # figures selects the file-only Agg backend
+
+    system = mc["system"]
+    lay = cl.layout(system)
+    sigs = lay.pendulum + ["x", "y"]
+    fig, axes = plt.subplots(1, len(sigs), figsize=(3.2 * len(sigs), 3.6))
+    names = list(mc["controllers"])
+    for ax, q in zip(axes, sigs, strict=True):
+        data, labels = [], []
+        for c in names:
+            r = mc["controllers"][c]
+            v = r["max_abs"][q][r["balanced"]]
+            data.append(np.degrees(v) if q in ("alpha", "beta", "phi") else v)
+            labels.append(
+                f"{LABELS.get(c, c).replace(' SM', '')}\n{100 * r['balanced'].mean():.1f}% up"
+            )
+        ax.boxplot(data, whis=(5, 95), showfliers=True, flierprops={"markersize": 2})
+        ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=7)
+        unit = "deg" if q in ("alpha", "beta", "phi") else "m"
+        ax.set_title(f"max |{q}| [{unit}]", fontsize=9)
+        ax.grid(alpha=0.3)
+    fig.suptitle(
+        f"{system}: Monte Carlo, {mc['n']} plants ±{100 * mc['spread']:.0f}% "
+        f"(balancing runs; whiskers 5-95 %)",
+        fontsize=9,
+    )
+    fig.tight_layout()
+    return save_figure(fig, path)
