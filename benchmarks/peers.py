@@ -29,11 +29,12 @@ import numpy as np
 
 import pendgen
 from pendgen.build import closed_loop as cl
-from pendgen.build.controllers import gain_vector
 from pendgen.core.errors import ArtifactError
 from pendgen.core.gains import load_gains
 from pendgen.core.params import load_params
-from pendgen.sim.simulation import initial_state, load_scenario
+from pendgen.core.scenarios import load_scenario
+from pendgen.runtime.gains import gain_vector
+from pendgen.sim.simulation import initial_state
 
 __all__ = [
     "Loop",
@@ -399,7 +400,7 @@ class ScipyPeer:
         import sympy as sp
         from scipy.integrate import solve_ivp
 
-        from pendgen.build.controllers import PLANT_MODEL
+        from pendgen.core.registry import get_system
         from pendgen.symbolic.mechanics import to_plain
         from pendgen.symbolic.models import get_model
         from pendgen.symbolic.regular_form import regular_form
@@ -410,7 +411,7 @@ class ScipyPeer:
         t0 = time.perf_counter()
         self.solve_ivp = solve_ivp
         self.loop, self.method, self.rtol, self.atol = loop, method, rtol, atol
-        plant = get_model(PLANT_MODEL[loop.system])
+        plant = get_model(get_system(loop.system).plant_model)
         speeds = sp.Matrix([sp.expand(to_plain(s, plant.q)) for s in plant.extra["wheel_speeds"]])
         args = [plant.states, plant.inputs, plant.params]
         self.mfw = sp.lambdify(args, [plant.mass_matrix, plant.forcing, speeds], cse=True)

@@ -13,12 +13,16 @@ import pytest
 
 import pendgen
 from pendgen.build import closed_loop as cl
-from pendgen.build.controllers import CONTROLLERS, gain_names, gain_vector
+from pendgen.build.controllers import gain_names
 from pendgen.cli import main
 from pendgen.core.errors import InputError
 from pendgen.core.gains import load_gains
+from pendgen.core.loop import CHUNK, SCENARIO_ENTRIES
 from pendgen.core.params import load_params
-from pendgen.sim.simulation import initial_state, load_scenario, simulate
+from pendgen.core.registry import CONTROLLERS, get_system
+from pendgen.core.scenarios import load_scenario
+from pendgen.runtime.gains import gain_vector
+from pendgen.sim.simulation import initial_state, simulate
 from pendgen.symbolic.models import get_model
 
 rng = np.random.default_rng(5)
@@ -40,7 +44,7 @@ def test_sliding_identity_on_design_model(system, controller):
     generated design-model dynamics driven by the controller's own output.
     """
     ctrl = pendgen.load(f"{system}_{controller}_controller", compiled=False)
-    plant = get_model(cl.PLANT_MODEL[system])
+    plant = get_model(get_system(system).plant_model)
     P = load_params(system)
     p = np.array(P.vector(plant.param_names))
     G = load_gains(system)
@@ -86,7 +90,7 @@ def test_compiled_loop_equals_python_loop(system):
     chunk = pendgen.load(f"{system}_stsmc_chunk")
     step = pendgen.load(f"{system}_stsmc_step")
     sc = load_scenario(system, "disturbance")
-    c = np.array([sc["c"][k] for k in cl.SCENARIO_ENTRIES])
+    c = np.array([sc["c"][k] for k in SCENARIO_ENTRIES])
     P = load_params(system)
     p = np.array(P.vector(cl.layout(system).p))
     g = gain_vector(system, "stsmc")
@@ -94,7 +98,7 @@ def test_compiled_loop_equals_python_loop(system):
     S_end, Y = chunk(S0, p, p, g, c)
     S = S0
     rows = []
-    for _ in range(cl.CHUNK):
+    for _ in range(CHUNK):
         S, y = step(S, p, p, g, c)
         rows.append(np.array(y).ravel())
     Yp = np.array(rows).T

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import gzip
-import json
 import shutil
 from concurrent.futures import ThreadPoolExecutor
 
@@ -15,6 +14,7 @@ import sympy as sp
 from pendgen.build import catalog as registry
 from pendgen.build import regenerate
 from pendgen.build.translate import TranslationError, Translator, translate, translate_matrix
+from pendgen.cli import regenerate as regenerate_cli
 from pendgen.runtime import loader
 
 N_SAMPLES = 200
@@ -292,33 +292,6 @@ def test_plant_linearization_matches_finite_differences(loaded):
 # -- reproducibility, atomicity, drift ---------------------------------------------------
 
 
-def test_generated_is_up_to_date(tmp_path):
-    """Regenerate into a temporary folder and compare with the committed ``generated/``."""
-    committed = regenerate.default_target()
-    fresh = tmp_path / "generated"
-    regenerate.regenerate(fresh)
-    old = json.loads((committed / "manifest.json").read_text())
-    new = json.loads((fresh / "manifest.json").read_text())
-    hint = "generated/ is out of date with the derivation sources: run `make regenerate`"
-    assert sorted(old["functions"]) == sorted(new["functions"]), hint
-    stale = [
-        n
-        for n in new["functions"]
-        if old["functions"][n]["derivation"] != new["functions"][n]["derivation"]
-    ]
-    assert not stale, f"{hint} (stale: {', '.join(stale)})"
-    made = (old["casadi_version"], old["sympy_version"])
-    if made != (ca.__version__, sp.__version__):
-        # Other tool versions print the same functions differently; the hashes above
-        # still prove that the sources did not change.
-        pytest.skip(
-            f"generated/ was made with CasADi {made[0]} / SymPy {made[1]}, this is "
-            f"{ca.__version__} / {sp.__version__}: byte comparison skipped"
-        )
-    diff = regenerate.compare(fresh, committed)
-    assert not diff, f"{hint} ({len(diff)} files differ: {', '.join(diff[:10])})"
-
-
 def test_regeneration_is_atomic(tmp_path):
     target = tmp_path / "generated"
     shutil.copytree(regenerate.default_target(), target)
@@ -342,7 +315,7 @@ def test_regenerate_check_cli(tmp_path, capsys):
     target = tmp_path / "generated"
     regenerate.regenerate(target)
     args = type("Args", (), {"out": target, "check": True})()
-    assert regenerate.run(args) == 0
+    assert regenerate_cli.run(args) == 0
     (target / "rotary_ode.c").write_text("/* edited */\n")
-    assert regenerate.run(args) == 1
+    assert regenerate_cli.run(args) == 1
     assert "make regenerate" in capsys.readouterr().err

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pendgen.build import closed_loop as cl
 from pendgen.core.errors import InputError
 from pendgen.core.params import load_params
+from pendgen.runtime.layout import layout
 from pendgen.sim.robustness import (
     PERTURBED,
     monte_carlo,
@@ -24,7 +24,7 @@ INERTIAS = ("Ipxx", "Ipyy", "Ipzz")
 def test_draws_are_physical_and_within_the_spread(system):
     spread = 0.2
     p, info = perturb_parameters(system, 2000, spread, seed=7)
-    names = cl.layout(system).p
+    names = layout(system).p
     base = np.array(load_params(system).vector(names))
     assert p.shape == (2000, len(names))
     assert np.all(p > 0)
@@ -52,7 +52,7 @@ def test_draws_are_seeded_and_spread_zero_is_nominal():
     c, _ = perturb_parameters("rotary", 50, 0.2, seed=4)
     assert np.array_equal(a, b) and not np.array_equal(a, c)
     z, _ = perturb_parameters("rotary", 5, 0.0)
-    base = np.array(load_params("rotary").vector(cl.layout("rotary").p))
+    base = np.array(load_params("rotary").vector(layout("rotary").p))
     assert np.allclose(z, base, rtol=1e-12, atol=0)  # inertias rebuilt: rounding only
 
 
@@ -77,7 +77,7 @@ def test_zero_spread_reproduces_the_nominal_run():
         ref = simulate("rotary", c, scenario="nominal", duration=2.0)
         r = mc["controllers"][c]
         assert r["balanced"].tolist() == [not ref.fell] * 3
-        for q in cl.layout("rotary").tracked:
+        for q in layout("rotary").tracked:
             assert np.allclose(r["max_abs"][q], ref.metrics["max_abs"][q], rtol=1e-9, atol=1e-12), (
                 c,
                 q,

@@ -34,7 +34,6 @@ test and by :func:`pendgen.load`).
 
 from __future__ import annotations
 
-import hashlib
 import importlib
 import importlib.util
 from collections.abc import Callable, Sequence
@@ -57,20 +56,19 @@ __all__ = [
     "functions",
     "build",
     "source_modules",
-    "source_hashes",
-    "derivation_hash",
 ]
 
-# Provider modules, imported in this order by functions(). A missing *optional* provider
-# (the module itself does not exist yet) is skipped; any other import error propagates.
-PROVIDERS: list[tuple[str, bool]] = [
-    ("pendgen.build.functions", False),  # the models (this issue)
-    ("pendgen.build.loops", True),  # controllers and closed loops (controllers issue)
-]
+# Provider modules, imported in this order by functions(): importing one registers its
+# functions.
+PROVIDERS: tuple[str, ...] = (
+    "pendgen.build.functions",  # the models
+    "pendgen.build.loops",  # controllers and closed loops
+)
 
 # Modules whose source shapes every generated function: the derivations, the engine that
 # turns them into equations, and the translation and emission steps.
 BASE_SOURCES: tuple[str, ...] = (
+    "pendgen.core.sources",
     "pendgen.symbolic.mechanics",
     "pendgen.symbolic.models",
     "pendgen.build.catalog",
@@ -209,13 +207,8 @@ def unregister(name: str) -> None:
 
 
 def _import_providers() -> None:
-    for module, optional in PROVIDERS:
-        try:
-            importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if optional and exc.name == module:
-                continue
-            raise
+    for module in PROVIDERS:
+        importlib.import_module(module)
 
 
 def functions() -> dict[str, Spec]:
@@ -258,32 +251,3 @@ def source_modules(spec: Spec) -> list[str]:
     """The dotted names of every module whose source shapes ``spec``'s output (sorted)."""
     mods = set(_derivation_modules()) | set(BASE_SOURCES) | {spec.provider} | set(spec.sources)
     return sorted(mods)
-
-
-def module_file(module: str) -> Path | None:
-    """The source file of ``module``, or None when it is not available."""
-    try:
-        spec = importlib.util.find_spec(module)
-    except (ImportError, ValueError):
-        return None
-    if spec is None or not spec.origin or not spec.origin.endswith(".py"):
-        return None
-    path = Path(spec.origin)
-    return path if path.is_file() else None
-
-
-def source_hashes(modules: Sequence[str]) -> dict[str, str] | None:
-    """``module -> sha256 of its source``, or None when any source file is missing."""
-    out = {}
-    for mod in sorted(modules):
-        path = module_file(mod)
-        if path is None:
-            return None
-        out[mod] = hashlib.sha256(path.read_bytes()).hexdigest()
-    return out
-
-
-def derivation_hash(hashes: dict[str, str]) -> str:
-    """One hash over ``module -> sha256`` pairs (order-independent)."""
-    text = "".join(f"{m} {h}\n" for m, h in sorted(hashes.items()))
-    return hashlib.sha256(text.encode()).hexdigest()

@@ -22,23 +22,27 @@ accumulated vector of each run.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from functools import cache
 
 import casadi as ca
 import sympy as sp
 
+from pendgen.build.controllers import controller_function, gain_names
 from pendgen.build.translate import Translator
-from pendgen.build.controllers import PLANT_MODEL, controller_function, gain_names, xc_size
+from pendgen.core.loop import (
+    BATCH,
+    CHUNK,
+    N_SUB,
+    SCENARIO_ENTRIES,
+    WHEELS,
+    LoopLayout,
+    loop_layout,
+)
+from pendgen.core.registry import function_name, get_system, model_function
 from pendgen.symbolic.mechanics import to_plain
 from pendgen.symbolic.models import get_model
 
 __all__ = [
-    "N_SUB",
-    "CHUNK",
-    "BATCH",
-    "SCENARIO_ENTRIES",
-    "LoopLayout",
     "layout",
     "plant_function",
     "inverse_map_function",
@@ -48,81 +52,12 @@ __all__ = [
     "batch_function",
 ]
 
-N_SUB = 2  # RK4 substeps per 1 ms sample: 0.5 ms differs from 0.125 ms by 2e-13 rad (measured)
-CHUNK = 1000  # samples per generated loop call (1 s at 1 kHz)
-BATCH = 64  # runs per batched call
-
-SCENARIO_ENTRIES = [
-    "d_Fx",  # N, disturbance amplitude on Fx
-    "d_Fy",  # N, on Fy
-    "d_tau",  # N m, on tau
-    "d_freq",  # rad/s, disturbance frequency
-    "fall_limit",  # rad, |pendulum angle| beyond which the run counts as fallen
-    "t_ss",  # s, start of the steady-state window
-    "sensors",  # 0 ideal, 1 encoders
-    "f_cut",  # Hz, low-pass cut-off of the encoder velocity estimates
-    "pend_counts",  # counts per revolution of the pendulum encoders
-    "motor_counts",  # counts per motor revolution (through the gear)
-    "Ts",  # s, sample time
-]
-
-
-@dataclass(frozen=True)
-class LoopLayout:
-    """Where each quantity sits in the loop's accumulated vector ``S`` and output ``Y``."""
-
-    system: str
-    plant_states: list[str]
-    pendulum: list[str]
-    tracked: list[str]  # signals whose max |.| and steady-state range are accumulated
-    nxa: int  # plant state + wheel angles
-    nxc: int
-    nsens: int
-    S: list[str]
-    Y: list[str]
-    p: list[str]
-
-    def s_index(self, name: str) -> int:
-        return self.S.index(name)
-
 
 @cache
 def layout(system: str) -> LoopLayout:
-    """The layout of ``S`` (accumulated) and ``Y`` (per-sample output) for ``system``."""
-    plant = get_model(PLANT_MODEL[system])
-    states = plant.state_names
-    pend = ["beta"] if system == "rotary" else ["alpha", "beta"]
-    tracked = pend + ["phi", "x", "y"]
-    wheels = ["theta1", "theta2", "theta3"]
-    nxc = xc_size(system)
-    sens = (
-        [f"{q}_prev" for q in pend]
-        + [f"{q}_rate_f" for q in pend]
-        + [f"{w}_prev" for w in wheels]
-        + ["x_hat", "y_hat", "phi_hat", "x_rate_f", "y_rate_f", "phi_rate_f"]
-    )
-    acc = (
-        ["fell", "t_fell"]
-        + [f"maxabs_{s}" for s in tracked]
-        + [f"ssmin_{s}" for s in tracked]
-        + [f"ssmax_{s}" for s in tracked]
-        + ["effort", "tv_Fx", "tv_Fy", "tv_tau", "w_prev_Fx", "w_prev_Fy", "w_prev_tau"]
-    )
-    S = states + wheels + [f"xc{i}" for i in range(nxc)] + sens + acc + ["t"]
-    Y = ["t"] + states + ["Fx", "Fy", "tau", "u1", "u2", "u3"] + [f"s{i}" for i in range(nxc)]
-    Y += [f"meas_{s}" for s in states] + ["fell"]
-    return LoopLayout(
-        system=system,
-        plant_states=states,
-        pendulum=pend,
-        tracked=tracked,
-        nxa=len(states) + 3,
-        nxc=nxc,
-        nsens=len(sens),
-        S=S,
-        Y=Y,
-        p=plant.param_names + ["V_max"],
-    )
+    """The loop layout of ``system`` from the derived plant (see :mod:`pendgen.core.loop`)."""
+    plant = get_model(get_system(system).plant_model)
+    return loop_layout(system, plant.state_names, plant.param_names)
 
 
 def _model_function(name: str) -> ca.Function:
@@ -140,18 +75,21 @@ def plant_function(system: str) -> ca.Function:
     ``<plant>_ode`` (a numeric solve of ``M(q) q'' = F``); the wheel rates are the derived
     rolling constraint (2).
     """
-    plant = get_model(PLANT_MODEL[system])
+    entry = get_system(system)
+    plant = get_model(entry.plant_model)
     n = len(plant.q)
     x = ca.SX.sym("x", 2 * n + 3)
     u = ca.SX.sym("u", len(plant.inputs))
     p = ca.SX.sym("p", len(plant.params))
-    ode = _model_function(f"{PLANT_MODEL[system].replace('-', '_')}_ode")
+    ode = _model_function(model_function(entry.plant_model, "ode"))
     table = {s: x[i] for i, s in enumerate(plant.states)}
     table.update({s: p[i] for i, s in enumerate(plant.params)})
     tr = Translator(table)
     speeds = [tr(sp.expand(to_plain(w, plant.q))) for w in plant.extra["wheel_speeds"]]
     xdot = ca.vertcat(ode(x[: 2 * n], u, p), *speeds)
-    return ca.Function(f"{system}_loop_plant", [x, u, p], [xdot], ["x", "u", "p"], ["xdot"])
+    return ca.Function(
+        function_name(system, None, "loop_plant"), [x, u, p], [xdot], ["x", "u", "p"], ["xdot"]
+    )
 
 
 @cache
@@ -162,7 +100,7 @@ def inverse_map_function(system: str) -> ca.Function:
     robot-with-pendulum ``Mt = M + m`` and ``ICzz`` of :mod:`pendgen.core.params`; both cancel,
     so the wheels deliver exactly ``w`` with the nominal motor constants. No saturation here.
     """
-    plant = get_model(PLANT_MODEL[system])
+    plant = get_model(get_system(system).plant_model)
     omni = get_model("omni")
     y = ca.SX.sym("y", len(plant.states))
     w = ca.SX.sym("w", 3)
@@ -173,14 +111,16 @@ def inverse_map_function(system: str) -> ca.Function:
     P["ICzz"] = P["Iczz"] + P["Ipzz"] + P["m"] * (P["Rc"] ** 2 if "Rc" in P else 0)
     x_omni = ca.vertcat(*[Y[n] for n in omni.state_names])
     p_omni = ca.vertcat(*[P[n] for n in omni.param_names])
-    u = _model_function("omni_inverse")(x_omni, w, p_omni)
-    return ca.Function(f"{system}_inverse_map", [y, w, p], [u], ["y", "w", "p"], ["u"])
+    u = _model_function(model_function("omni", "inverse"))(x_omni, w, p_omni)
+    return ca.Function(
+        function_name(system, None, "inverse_map"), [y, w, p], [u], ["y", "w", "p"], ["u"]
+    )
 
 
 @cache
 def _wheel_jacobian(system: str) -> ca.Function:
     """``W(phi)`` with ``omega = W(phi) [x_dot, y_dot, phi_dot]`` (the derived (2))."""
-    plant = get_model(PLANT_MODEL[system])
+    plant = get_model(get_system(system).plant_model)
     rates = [sp.Symbol(f"{c}_dot", real=True) for c in ("x", "y", "phi")]
     speeds = sp.Matrix([sp.expand(to_plain(w, plant.q)) for w in plant.extra["wheel_speeds"]])
     W = speeds.jacobian(rates)
@@ -215,7 +155,7 @@ def encoder_sensor(system: str, xa, sens, p, c: dict):
     lay = layout(system)
     P = {n: p[i] for i, n in enumerate(lay.p)}
     st = {n: xa[i] for i, n in enumerate(lay.plant_states)}
-    wheels = [xa[len(lay.plant_states) + i] for i in range(3)]
+    wheels = [xa[len(lay.plant_states) + i] for i in range(len(WHEELS))]
     npend = len(lay.pendulum)
     Ts = c["Ts"]
     alpha_f = Ts / (Ts + 1 / (2 * ca.pi * c["f_cut"]))
@@ -358,7 +298,7 @@ def step_function(system: str, controller: str) -> ca.Function:
     s_out = ca.if_else(finite, s, ca.DM.zeros(lay.nxc))
     y_out = ca.if_else(finite, y, x)
     Y = ca.vertcat(t_next, x_next, w_out, u_out, s_out, y_out, fell_next)
-    name = f"{system}_{controller.replace('-', '_')}_step"
+    name = function_name(system, controller, "step")
     return ca.Function(
         name,
         [S, p, pn, gains, cvec],
@@ -375,22 +315,25 @@ def chunk_function(system: str, controller: str, with_output: bool = True) -> ca
     Built with ``mapaccum`` on MX symbols so that the step is called, not unrolled.
     """
     step = step_function(system, controller)
-    base = f"{system}_{controller.replace('-', '_')}"
+
+    def name(kind: str) -> str:
+        return function_name(system, controller, kind)
+
     if not with_output:
         S = ca.MX.sym("S", step.size1_in(0))
         args = [ca.MX.sym(step.name_in(i), step.size1_in(i)) for i in range(1, 5)]
         Sn, _ = step(S, *args)
         step = ca.Function(
-            f"{base}_step_state", [S, *args], [Sn], ["S", "p", "pn", "gains", "c"], ["S_next"]
+            name("step_state"), [S, *args], [Sn], ["S", "p", "pn", "gains", "c"], ["S_next"]
         )
-    acc = step.mapaccum(f"{base}_acc", CHUNK)
+    acc = step.mapaccum(name("acc"), CHUNK)
     S0 = ca.MX.sym("S0", step.size1_in(0))
     args = [ca.MX.sym(step.name_in(i), step.size1_in(i)) for i in range(1, 5)]
     outs = acc(S0, *args)
     if with_output:
         Sall, Y = outs
         return ca.Function(
-            f"{base}_chunk",
+            name("chunk"),
             [S0, *args],
             [Sall[:, -1], Y],
             ["S0", "p", "pn", "gains", "c"],
@@ -398,7 +341,7 @@ def chunk_function(system: str, controller: str, with_output: bool = True) -> ca
         )
     Sall = outs
     return ca.Function(
-        f"{base}_run", [S0, *args], [Sall[:, -1]], ["S0", "p", "pn", "gains", "c"], ["S_end"]
+        name("run"), [S0, *args], [Sall[:, -1]], ["S0", "p", "pn", "gains", "c"], ["S_end"]
     )
 
 
@@ -411,7 +354,6 @@ def batch_function(system: str, controller: str, threads: int = 2) -> ca.Functio
     """
     run = chunk_function(system, controller, with_output=False)
     mapped = run.map(BATCH, "thread", threads)
-    base = f"{system}_{controller.replace('-', '_')}"
     S0 = ca.MX.sym("S0", run.size1_in(0), BATCH)
     p = ca.MX.sym("p", run.size1_in(1), BATCH)
     pn = ca.MX.sym("pn", run.size1_in(2))
@@ -419,5 +361,9 @@ def batch_function(system: str, controller: str, threads: int = 2) -> ca.Functio
     c = ca.MX.sym("c", run.size1_in(4))
     out = mapped(S0, p, ca.repmat(pn, 1, BATCH), ca.repmat(g, 1, BATCH), ca.repmat(c, 1, BATCH))
     return ca.Function(
-        f"{base}_batch", [S0, p, pn, g, c], [out], ["S0", "p", "pn", "gains", "c"], ["S_end"]
+        function_name(system, controller, "batch"),
+        [S0, p, pn, g, c],
+        [out],
+        ["S0", "p", "pn", "gains", "c"],
+        ["S_end"],
     )

@@ -45,14 +45,13 @@ from dataclasses import dataclass
 from functools import cache
 
 import casadi as ca
-import numpy as np
 import sympy as sp
 
 from pendgen.build.translate import Translator
 from pendgen.core.errors import InputError
-from pendgen.core.gains import load_gains
+from pendgen.core.loop import COMMANDS
+from pendgen.core.registry import check_names, function_name, get_system
 from pendgen.symbolic.models import get_model
-from pendgen.core.params import Parameters, load_params
 from pendgen.symbolic.regular_form import regular_form
 from pendgen.symbolic.sliding import a as a_sym
 from pendgen.symbolic.sliding import b as b_sym
@@ -61,22 +60,12 @@ from pendgen.symbolic.sliding import sliding_design
 from pendgen.symbolic.sliding import v as v_sym
 
 __all__ = [
-    "SYSTEMS",
-    "CONTROLLERS",
-    "PLANT_MODEL",
     "controller_function",
+    "controller_info",
     "gain_names",
-    "gain_vector",
-    "lqr_gain",
-    "xc_size",
+    "ControllerInfo",
 ]
 
-SYSTEMS = ("rotary", "spherical")
-CONTROLLERS = ("stsmc", "smc", "lqr", "stsmc-printed")
-PLANT_MODEL = {"rotary": "rotary-plant", "spherical": "spherical-plant"}
-DESIGN_MODEL = {"rotary": "rotary", "spherical": "spherical"}
-
-_PD = {"rotary": ["Kx1", "Kx2", "Ky1", "Ky2"], "spherical": ["Kphi1", "Kphi2"]}
 _SLIDING = ["k", "a", "b"]
 _LAW = {
     "stsmc": ["lambda", "W"],
@@ -85,98 +74,19 @@ _LAW = {
 }
 
 
-def _check(system: str, controller: str) -> None:
-    if system not in SYSTEMS:
-        raise InputError(f"unknown system {system!r}; known systems: {', '.join(SYSTEMS)}")
-    if controller not in CONTROLLERS:
-        raise InputError(
-            f"unknown controller {controller!r}; known controllers: {', '.join(CONTROLLERS)}"
-        )
-
-
-def xc_size(system: str) -> int:
-    """Length of the controller state: one super-twisting integrator per sliding variable."""
-    return 1 if system == "rotary" else 2
-
-
-def _lqr_dims(system: str) -> tuple[int, int]:
-    m = get_model(DESIGN_MODEL[system])
-    return len(m.inputs), len(m.states)
-
-
 def gain_names(system: str, controller: str) -> list[str]:
-    """Ordered names of the entries of the ``gains`` vector."""
-    _check(system, controller)
+    """Ordered names of the entries of the ``gains`` vector.
+
+    The runtime reads the same names from the manifest
+    (:func:`pendgen.runtime.gains.gain_names`); a test checks the two agree.
+    """
+    entry = check_names(system, [controller])
     if controller == "lqr":
-        nu, nx = _lqr_dims(system)
-        m = get_model(DESIGN_MODEL[system])
+        m = get_model(entry.design_model)
         core = [f"K_{u}_{x}" for u in m.input_names for x in m.state_names]
-        assert len(core) == nu * nx
     else:
         core = _SLIDING + _LAW[controller]
-    return core + _PD[system] + ["Ts"]
-
-
-def lqr_gain(system: str, params: Parameters, Q: list[float], R: list[float]) -> np.ndarray:
-    """LQR gain of the linearized design model at the upright, via python-control.
-
-    Parameters
-    ----------
-    system : {"rotary", "spherical"}
-    params : Parameters
-        Nominal parameters.
-    Q, R : list of float
-        Diagonals of the state and input weights.
-
-    Returns
-    -------
-    ndarray, shape (n_inputs, n_states)
-    """
-    import control
-
-    A, B = _linearization(system)
-    subs = {sym: params[str(sym)] for sym in A.free_symbols | B.free_symbols}
-    An = np.array(A.subs(subs), dtype=float)
-    Bn = np.array(B.subs(subs), dtype=float)
-    K, _, _ = control.lqr(An, Bn, np.diag(Q), np.diag(R))
-    return np.asarray(K)
-
-
-@cache
-def _linearization(system: str):
-    return get_model(DESIGN_MODEL[system]).linearize()
-
-
-def gain_vector(
-    system: str,
-    controller: str,
-    gains: dict | None = None,
-    params: Parameters | None = None,
-    Ts: float = 1e-3,
-) -> np.ndarray:
-    """The ``gains`` input of a controller function from a validated gain table.
-
-    Parameters
-    ----------
-    system, controller : str
-    gains : dict, optional
-        As returned by :func:`pendgen.core.gains.load_gains`; defaults when omitted.
-    params : Parameters, optional
-        Nominal parameters (needed for the LQR gain); defaults when omitted.
-    Ts : float
-        Sample time [s] (the paper's 1 kHz).
-    """
-    _check(system, controller)
-    gains = gains if gains is not None else load_gains(system)
-    params = params if params is not None else load_params(system)
-    pd = [gains["pd"][k] for k in _PD[system]]
-    if controller == "lqr":
-        K = lqr_gain(system, params, gains["lqr"]["Q"], gains["lqr"]["R"])
-        core = list(K.ravel())
-    else:
-        table = gains["smc"] if controller == "smc" else gains["stsmc"]
-        core = [table[k] for k in _SLIDING + _LAW[controller]]
-    return np.array(core + pd + [Ts], dtype=float)
+    return core + list(entry.outer_gains) + ["Ts"]
 
 
 # --------------------------------------------------------------------------------------
@@ -213,17 +123,15 @@ def _printed_laws(system: str) -> list[tuple[sp.Expr, sp.Expr]]:
     def sym(name: str) -> sp.Symbol:
         return sp.Symbol(name, real=True)
 
-    if system == "rotary":
-        qa, qu, law_id, varphi_id = "phi", "beta", "41", "27"
-    else:
-        qa, qu, law_id, varphi_id = "x", "alpha", "104", "92"
+    entry = get_system(system)
+    law_id, varphi_id, qa, qu = entry.printed
     varphi = E.get(varphi_id).printed
     z = sym(qa) - varphi
     z_rate = sym(f"{qa}_dot") - sp.diff(varphi, sym(qu)) * sym(f"{qu}_dot")
     law = _resolve_refs(E.get(law_id), z_rate, E)
     s = k_sym * (z_rate + a_sym * z) + sym(f"{qu}_dot") + b_sym * sym(qu)
     laws = [(law, s)]
-    if system == "spherical":
+    if len(entry.sliding_models) == 2:  # the second axis is the mirror of the first
         swap = {
             sym("x"): sym("y"),
             sym("alpha"): sym("beta"),
@@ -257,12 +165,12 @@ def controller_function(system: str, controller: str) -> ca.Function:
     casadi.Function
         ``<system>_<controller>_controller(y, xc, p, gains) -> (w, xc_next, s)``.
     """
-    _check(system, controller)
-    plant = get_model(PLANT_MODEL[system])
-    name = f"{system}_{controller.replace('-', '_')}_controller"
+    entry = check_names(system, [controller])
+    plant = get_model(entry.plant_model)
+    name = function_name(system, controller, "controller")
     ny = len(plant.states)
     y = ca.SX.sym("y", ny)
-    nxc = xc_size(system)
+    nxc = entry.xc_size
     xc = ca.SX.sym("xc", nxc)
     p = ca.SX.sym("p", len(plant.params))
     gnames = gain_names(system, controller)
@@ -272,14 +180,14 @@ def controller_function(system: str, controller: str) -> ca.Function:
     table.update({s: p[i] for i, s in enumerate(plant.params)})
     Y = {str(s): y[i] for i, s in enumerate(plant.states)}
 
-    if system == "rotary":
-        Fx = -G["Kx1"] * Y["x_dot"] - G["Kx2"] * Y["x"]  # (42)
-        Fy = -G["Ky1"] * Y["y_dot"] - G["Ky2"] * Y["y"]
-    else:
-        tau = -G["Kphi1"] * Y["phi_dot"] - G["Kphi2"] * Y["phi"]  # (105)
-
+    # The PD loop around the balance controller: (42) rotary, (105) spherical.
+    cmd = {
+        pd.command: -G[pd.rate_gain] * Y[f"{pd.coordinate}_dot"]
+        - G[pd.position_gain] * Y[pd.coordinate]
+        for pd in entry.outer_loop
+    }
     if controller == "lqr":
-        design = get_model(DESIGN_MODEL[system])
+        design = get_model(entry.design_model)
         xd = ca.vertcat(*[Y[s] for s in design.state_names])
         nu = len(design.inputs)
         nx = xd.shape[0]
@@ -287,14 +195,10 @@ def controller_function(system: str, controller: str) -> ca.Function:
         ud = -K @ xd
         s_out = ca.SX.zeros(nxc)
         xc_next = xc
-        if system == "rotary":
-            tau = ud[0]
-        else:
-            Fx, Fy = ud[0], ud[1]
+        cmd.update({n: ud[i] for i, n in enumerate(design.input_names)})
     else:
-        axes = [("rotary", 0)] if system == "rotary" else [("cartpole", 0), ("cartpole-y", 1)]
-        us, ss, xcs = [], [], []
-        for model_name, i in axes:
+        ss, xcs = [], []
+        for i, model_name in enumerate(entry.sliding_models):
             if controller == "stsmc-printed":
                 law, s_expr = _printed_laws(system)[i]
             else:
@@ -305,16 +209,13 @@ def controller_function(system: str, controller: str) -> ca.Function:
             tr = Translator(sym)
             s_val = tr(s_expr)
             v, xn = _reaching(controller, s_val, G, xc[i])
-            us.append(Translator({**sym, v_sym: v})(law))
+            (command,) = get_model(model_name).input_names
+            cmd[command] = Translator({**sym, v_sym: v})(law)
             ss.append(s_val)
             xcs.append(xn)
         s_out = ca.vertcat(*ss)
         xc_next = ca.vertcat(*xcs)
-        if system == "rotary":
-            tau = us[0]
-        else:
-            Fx, Fy = us
-    w = ca.vertcat(Fx, Fy, tau)
+    w = ca.vertcat(*[cmd[n] for n in COMMANDS])
     return ca.Function(
         name,
         [y, xc, p, gains],
@@ -339,12 +240,13 @@ class ControllerInfo:
 
 def controller_info(system: str, controller: str) -> ControllerInfo:
     """Entry names of ``controller_function(system, controller)``."""
-    plant = get_model(PLANT_MODEL[system])
+    entry = check_names(system, [controller])
+    plant = get_model(entry.plant_model)
     return ControllerInfo(
         system=system,
         controller=controller,
         y=plant.state_names,
-        xc=[f"v1_{i}" for i in range(xc_size(system))],
+        xc=[f"v1_{i}" for i in range(entry.xc_size)],
         p=plant.param_names,
         gains=gain_names(system, controller),
     )

@@ -1,8 +1,8 @@
 """The models' generated functions: ODE, mass matrix, bias, energy, linearization, ...
 
 This module is the models' provider for :mod:`pendgen.build.catalog`: importing it
-registers, for every model ``<m>`` in :data:`MODEL_PREFIXES` (CLI names use ``-``,
-function names ``_``):
+registers, for every model ``<m>`` of :data:`pendgen.core.registry.MODELS` with a ``prefix``
+(CLI names use ``-``, function names ``_``):
 
 ==========================================  =================================================
 ``<m>_ode(x, u, p) -> xdot``                ``x' = [q'; q'']``, ``M q'' = F(x, u)``
@@ -47,33 +47,17 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from pendgen.symbolic.mechanics import LagrangianModel
-from pendgen.symbolic.models import get_model
 from pendgen.build.catalog import Built, Port, register
 from pendgen.build.translate import Translator, translate_matrix
+from pendgen.core.loop import COMMANDS
+from pendgen.core.registry import MODELS, get_model_entry, model_function
+from pendgen.symbolic.mechanics import LagrangianModel
+from pendgen.symbolic.models import get_model
 
-__all__ = ["MODEL_PREFIXES", "NUMERIC_SOLVE", "REGULAR_FORM_MODELS", "function_prefix"]
-
-# CLI model name -> function-name prefix.
-MODEL_PREFIXES: dict[str, str] = {
-    "omni": "omni",
-    "rotary": "rotary",
-    "spherical": "spherical",
-    "cartpole": "cartpole",
-    "rotary-plant": "rotary_plant",
-    "spherical-plant": "spherical_plant",
-}
-# Models whose ODE solves M q'' = F numerically instead of using a symbolic inverse.
-NUMERIC_SOLVE = frozenset({"rotary-plant", "spherical-plant"})
-REGULAR_FORM_MODELS = ("rotary", "cartpole")
+__all__: list[str] = []
 
 # SX functions: CasADi's own common-subexpression elimination on top of the memo.
 _SX_OPTS = {"cse": True}
-
-
-def function_prefix(model: str) -> str:
-    """``"rotary-plant"`` -> ``"rotary_plant"``."""
-    return MODEL_PREFIXES[model]
 
 
 def _lambdify(args, expr):
@@ -101,7 +85,7 @@ class _Context:
 
     def __post_init__(self):
         m = self.model
-        self.numeric = self.key in NUMERIC_SOLVE
+        self.numeric = get_model_entry(self.key).numeric_solve
         self.n = len(m.q)
         self.x = ca.SX.sym("x", 2 * self.n)
         self.u = ca.SX.sym("u", len(m.inputs))
@@ -197,7 +181,7 @@ def _opts(kind) -> dict:
 
 def _build_ode(model: str) -> Built:
     ctx = _context(model)
-    name = f"{function_prefix(model)}_ode"
+    name = model_function(model, "ode")
     if ctx.numeric:
         # SX: ca.solve on SX factorizes M(q) (QR, no pivoting: M is SPD) at every call in
         # the generated C -- no symbolic inverse -- and, unlike an MX linear solver, inlines
@@ -233,7 +217,7 @@ def _plant_jacobians(ctx: _Context, x, u, p):
     a = ca.SX.sym("a", n)
     r = ca.mtimes(ctx.M, a) - ctx.F
     parts = ca.Function(
-        f"{function_prefix(ctx.key)}_linearize_parts",
+        model_function(ctx.key, "linearize_parts"),
         [ctx.x, ctx.u, ctx.p, a],
         [ctx.M, ctx.F, ca.densify(ca.jacobian(r, ctx.x)), ca.densify(ca.jacobian(ctx.F, ctx.u))],
         ["x", "u", "p", "a"],
@@ -251,7 +235,7 @@ def _plant_jacobians(ctx: _Context, x, u, p):
 
 def _build_linearize(model: str) -> Built:
     ctx = _context(model)
-    name = f"{function_prefix(model)}_linearize"
+    name = model_function(model, "linearize")
     kind, x, u, p = _symbols(ctx)
     if ctx.numeric:
         A, B = _plant_jacobians(ctx, x, u, p)
@@ -301,7 +285,7 @@ def _build_linearize(model: str) -> Built:
 def _build_xp(model: str, suffix: str, out_port, expr_sym) -> Built:
     """A function of ``(x, p)`` only, translated from the SymPy matrix ``expr_sym``."""
     ctx = _context(model)
-    name = f"{function_prefix(model)}_{suffix}"
+    name = model_function(model, suffix)
     out = translate_matrix(expr_sym, ctx.tr)
     if ca.depends_on(out, ctx.u):
         raise ValueError(f"{name}: depends on the inputs")
@@ -347,7 +331,7 @@ def _build_regular(model: str) -> Built:
     rf = regular_form(ctx.model)
     if rf.H is None:
         raise ValueError(f"{model}: z'' has no form H tan(q_u)")
-    name = f"{function_prefix(model)}_regular"
+    name = model_function(model, "regular")
     exprs = [rf.z, rf.z_dot, rf.H]
     outs = [ctx.tr(e) for e in exprs]
     f = ca.Function(name, [ctx.x, ctx.p], outs, ["x", "p"], ["z", "z_dot", "H"], _SX_OPTS)
@@ -450,7 +434,7 @@ def _build_omni_inverse() -> Built:
 
     return Built(
         f,
-        [ctx.port_x, Port("w", ["Fx", "Fy", "tau"]), ctx.port_p],
+        [ctx.port_x, Port("w", COMMANDS), ctx.port_p],
         [Port("u", m.input_names)],
         reference,
     )
@@ -460,9 +444,10 @@ def _build_omni_inverse() -> Built:
 
 
 def _register_all() -> None:
-    src = ("pendgen.symbolic.regular_form",)
-    for model, prefix in MODEL_PREFIXES.items():
-        what = f"model {model}"
+    src = ("pendgen.symbolic.regular_form", "pendgen.core.registry")
+    generated = [m for m in MODELS.values() if m.prefix is not None]
+    for entry in generated:
+        model, what = entry.name, f"model {entry.name}"
         for suffix, builder, doc in (
             ("ode", _build_ode, "x' = f(x, u): [q'; M^-1 F]"),
             ("mass", _build_mass, "mass matrix M(q) of M q'' + h = B u"),
@@ -472,29 +457,29 @@ def _register_all() -> None:
             ("linearize", _build_linearize, "A = d xdot/dx, B = d xdot/du at (x0, u0)"),
         ):
             register(
-                f"{prefix}_{suffix}",
+                model_function(model, suffix),
                 lambda b=builder, m=model: b(m),
                 sources=src,
                 doc=f"{what}: {doc}",
                 provider=__name__,
             )
-    for model in REGULAR_FORM_MODELS:
+    for entry in (m for m in generated if m.regular_form):
         register(
-            f"{function_prefix(model)}_regular",
-            lambda m=model: _build_regular(m),
+            model_function(entry.name, "regular"),
+            lambda m=entry.name: _build_regular(m),
             sources=src,
             doc=f"model {model}: regular form z, z', H with z'' = H tan(q_u)",
             provider=__name__,
         )
     register(
-        "omni_forward",
+        model_function("omni", "forward"),
         _build_omni_forward,
         sources=src,
         doc="omni robot (6): P'' = A_w P' + B_w(phi) u in the world frame",
         provider=__name__,
     )
     register(
-        "omni_inverse",
+        model_function("omni", "inverse"),
         _build_omni_inverse,
         sources=src,
         doc="omni robot: voltages u = B_w^-1 (w ./ [Mt, Mt, ICzz] - A_w P') for w = [Fx, Fy, tau]",

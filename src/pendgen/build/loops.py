@@ -14,18 +14,23 @@ Registers, for every system ``S`` in (rotary, spherical) and controller ``C`` (`
 =====================================  ======================================================
 
 Entry names: ``S`` and ``Y`` as :func:`pendgen.build.closed_loop.layout` says; ``c`` as
-:data:`pendgen.build.closed_loop.SCENARIO_ENTRIES`; gains as :func:`pendgen.build.controllers.gain_names`.
+:data:`pendgen.core.loop.SCENARIO_ENTRIES`; gains as
+:func:`pendgen.build.controllers.gain_names`.
 """
 
 from __future__ import annotations
 
 from pendgen.build import closed_loop as cl
 from pendgen.build.catalog import Built, Port, register
-from pendgen.build.controllers import CONTROLLERS, SYSTEMS, controller_info
+from pendgen.build.controllers import controller_function, controller_info
+from pendgen.core.loop import BATCH, CHUNK, COMMANDS, SCENARIO_ENTRIES, VOLTAGES
+from pendgen.core.registry import SYSTEMS, function_name
 
 __all__: list[str] = []
 
 _SOURCES = (
+    "pendgen.core.registry",
+    "pendgen.core.loop",
     "pendgen.build.controllers",
     "pendgen.build.closed_loop",
     "pendgen.symbolic.sliding",
@@ -36,20 +41,16 @@ _SOURCES = (
 _PRINTED_SOURCES = (*_SOURCES, "pendgen.paper.equations")
 
 
-def _name(system: str, controller: str, kind: str) -> str:
-    return f"{system}_{controller.replace('-', '_')}_{kind}"
-
-
 def _loop_ports(system: str, controller: str, batch: bool = False):
     lay = cl.layout(system)
     info = controller_info(system, controller)
     if batch:
-        runs = [f"run{i}" for i in range(cl.BATCH)]
+        runs = [f"run{i}" for i in range(BATCH)]
         S = Port.matrix("S0", lay.S, runs)
         p = Port.matrix("p", lay.p, runs)
     else:
         S, p = Port("S0", lay.S), Port("p", lay.p)
-    return [S, p, Port("pn", lay.p), Port("gains", info.gains), Port("c", cl.SCENARIO_ENTRIES)]
+    return [S, p, Port("pn", lay.p), Port("gains", info.gains), Port("c", SCENARIO_ENTRIES)]
 
 
 def _register(system: str, controller: str) -> None:
@@ -59,7 +60,7 @@ def _register(system: str, controller: str) -> None:
 
     def controller_fn() -> Built:
         return Built(
-            function=cl.controller_function(system, controller),
+            function=controller_function(system, controller),
             inputs=[
                 Port("y", info.y),
                 Port("xc", info.xc),
@@ -83,7 +84,7 @@ def _register(system: str, controller: str) -> None:
         )
 
     def chunk_fn() -> Built:
-        samples = [f"k{i}" for i in range(cl.CHUNK)]
+        samples = [f"k{i}" for i in range(CHUNK)]
         return Built(
             function=cl.chunk_function(system, controller, True),
             inputs=_loop_ports(system, controller),
@@ -98,7 +99,7 @@ def _register(system: str, controller: str) -> None:
         )
 
     def batch_fn() -> Built:
-        runs = [f"run{i}" for i in range(cl.BATCH)]
+        runs = [f"run{i}" for i in range(BATCH)]
         return Built(
             function=cl.batch_function(system, controller),
             inputs=_loop_ports(system, controller, batch=True),
@@ -107,34 +108,34 @@ def _register(system: str, controller: str) -> None:
 
     label = f"{system} {controller}"
     register(
-        _name(system, controller, "controller"),
+        function_name(system, controller, "controller"),
         controller_fn,
         sources=sources,
         doc=f"{label} controller: measured state -> [Fx, Fy, tau], next state, s",
     )
     register(
-        _name(system, controller, "step"),
+        function_name(system, controller, "step"),
         step_fn,
         sources=sources,
         doc=f"{label}: one 1 ms sample of the closed loop",
     )
     register(
-        _name(system, controller, "chunk"),
+        function_name(system, controller, "chunk"),
         chunk_fn,
         sources=sources,
-        doc=f"{label}: {cl.CHUNK} samples of the closed loop, with the trajectory",
+        doc=f"{label}: {CHUNK} samples of the closed loop, with the trajectory",
     )
     register(
-        _name(system, controller, "run"),
+        function_name(system, controller, "run"),
         run_fn,
         sources=sources,
-        doc=f"{label}: {cl.CHUNK} samples, final loop state only",
+        doc=f"{label}: {CHUNK} samples, final loop state only",
     )
     register(
-        _name(system, controller, "batch"),
+        function_name(system, controller, "batch"),
         batch_fn,
         sources=sources,
-        doc=f"{label}: {cl.BATCH} runs of {cl.CHUNK} samples, threaded",
+        doc=f"{label}: {BATCH} runs of {CHUNK} samples, threaded",
     )
 
 
@@ -145,7 +146,7 @@ def _register_system(system: str) -> None:
     def plant_fn() -> Built:
         return Built(
             function=cl.plant_function(system),
-            inputs=[Port("x", xa), Port("u", ["u1", "u2", "u3"]), Port("p", lay.p[:-1])],
+            inputs=[Port("x", xa), Port("u", VOLTAGES), Port("p", lay.p[:-1])],
             outputs=[Port("xdot", [f"d_{n}" for n in xa])],
         )
 
@@ -154,27 +155,27 @@ def _register_system(system: str) -> None:
             function=cl.inverse_map_function(system),
             inputs=[
                 Port("y", lay.plant_states),
-                Port("w", ["Fx", "Fy", "tau"]),
+                Port("w", COMMANDS),
                 Port("p", lay.p[:-1]),
             ],
-            outputs=[Port("u", ["u1", "u2", "u3"])],
+            outputs=[Port("u", VOLTAGES)],
         )
 
     register(
-        f"{system}_loop_plant",
+        function_name(system, None, "loop_plant"),
         plant_fn,
         sources=_SOURCES,
         doc=f"{system} full plant with the wheel angles, driven by the motor voltages",
     )
     register(
-        f"{system}_inverse_map",
+        function_name(system, None, "inverse_map"),
         inverse_fn,
         sources=_SOURCES,
         doc=f"{system}: [Fx, Fy, tau] -> motor voltages (correct (23))",
     )
 
 
-for _system in SYSTEMS:
-    _register_system(_system)
-    for _controller in CONTROLLERS:
-        _register(_system, _controller)
+for _system in SYSTEMS.values():
+    _register_system(_system.name)
+    for _controller in _system.controllers:
+        _register(_system.name, _controller)

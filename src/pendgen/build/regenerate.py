@@ -23,6 +23,7 @@ import argparse
 import filecmp
 import gzip
 import hashlib
+import importlib.util
 import json
 import os
 import shutil
@@ -35,8 +36,10 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
-from pendgen.core.errors import InputError
 from pendgen.build import catalog as registry
+from pendgen.core.errors import InputError
+from pendgen.core.registry import MODELS
+from pendgen.core.sources import derivation_hash, source_hashes
 
 __all__ = [
     "MANIFEST",
@@ -46,8 +49,6 @@ __all__ = [
     "generate",
     "regenerate",
     "compare",
-    "configure",
-    "run",
 ]
 
 MANIFEST = "manifest.json"
@@ -59,10 +60,14 @@ KEEP = ("__init__.py",)
 
 
 def default_target() -> Path:
-    """The ``generated/`` folder of this checkout (the ``pendgen.generated`` package)."""
-    import pendgen.generated as g
+    """The ``generated/`` folder of this checkout (the ``pendgen.generated`` package).
 
-    return Path(g.__file__).resolve().parent
+    Found, not imported: the builder writes the folder, it does not use it.
+    """
+    spec = importlib.util.find_spec("pendgen.generated")
+    if spec is None or not spec.submodule_search_locations:
+        raise InputError("the pendgen.generated package is missing from this installation")
+    return Path(next(iter(spec.submodule_search_locations))).resolve()
 
 
 @dataclass
@@ -88,9 +93,8 @@ def _sha256(path: Path) -> str:
 def _derive_all() -> None:
     """Derive every model up front (cached in-process), so the stages can be timed apart."""
     from pendgen.symbolic.models import get_model
-    from pendgen.build.functions import MODEL_PREFIXES
 
-    for name in MODEL_PREFIXES:
+    for name in (m.name for m in MODELS.values() if m.prefix is not None):
         m = get_model(name)
         for attr in ("mass_matrix", "forcing", "input_matrix", "bias", "energy"):
             getattr(m, attr)
@@ -195,7 +199,7 @@ def generate(out: Path, names: list[str] | None = None, timings: Timings | None 
         timings.emit += t3 - t2
         timings.per_function[name] = t3 - t1
         mods = registry.source_modules(spec)
-        hashes = registry.source_hashes(mods)
+        hashes = source_hashes(mods)
         if hashes is None:
             raise RuntimeError(f"{name}: a source module of {mods} has no source file")
         all_sources.update(hashes)
@@ -211,7 +215,7 @@ def generate(out: Path, names: list[str] | None = None, timings: Timings | None 
                 kind: {"path": fname, "sha256": _sha256(out / fname)}
                 for kind, fname in files.items()
             },
-            "derivation": {"hash": registry.derivation_hash(hashes), "sources": mods},
+            "derivation": {"hash": derivation_hash(hashes), "sources": mods},
         }
     manifest = {
         "format": FORMAT,
@@ -280,50 +284,3 @@ def compare(a: Path, b: Path) -> list[str]:
         if not filecmp.cmp(a / name, b / name, shallow=False):
             diff.append(name)
     return sorted(diff)
-
-
-def configure(parser: argparse.ArgumentParser) -> None:
-    """Arguments of ``pendgen regenerate``."""
-    parser.add_argument(
-        "--out",
-        type=Path,
-        default=None,
-        help="target folder (default: the package's generated/ folder)",
-    )
-    parser.add_argument(
-        "--check",
-        action="store_true",
-        help="regenerate into a temporary folder and compare; exit 1 when out of date",
-    )
-
-
-def run(args: argparse.Namespace) -> int:
-    """Run ``pendgen regenerate``."""
-    target = (args.out or default_target()).resolve()
-    timings = Timings()
-    t0 = time.perf_counter()
-    if args.check:
-        with tempfile.TemporaryDirectory() as tmpdir:
-            fresh = Path(tmpdir) / "generated"
-            regenerate(fresh, timings=timings)
-            if not target.is_dir():
-                sys.stderr.write(f"pendgen: {target} does not exist; run `make regenerate`\n")
-                return 1
-            diff = compare(fresh, target)
-        if diff:
-            sys.stderr.write(
-                f"pendgen: {target} is out of date ({len(diff)} files differ: "
-                f"{', '.join(diff[:8])}{' ...' if len(diff) > 8 else ''}); run `make regenerate`\n"
-            )
-            return 1
-        print(f"{target} is up to date ({time.perf_counter() - t0:.1f} s: {timings.summary()})")
-        return 0
-    try:
-        manifest = regenerate(target, timings=timings)
-    except OSError as exc:
-        raise InputError(f"cannot write {target}: {exc.strerror or exc}") from None
-    print(
-        f"wrote {len(manifest['functions'])} functions to {target} in "
-        f"{time.perf_counter() - t0:.1f} s ({timings.summary()})"
-    )
-    return 0

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+from collections.abc import Iterable
 
 from pendgen.core.errors import PendgenError
 
@@ -17,12 +18,12 @@ __all__ = ["main", "COMMANDS"]
 
 # subcommand -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "regenerate": ("pendgen.build.regenerate", "derivations -> generated/ (reproducible)"),
+    "regenerate": ("pendgen.cli.regenerate", "derivations -> generated/ (reproducible)"),
     "show": ("pendgen.symbolic.show", "print the derived equations of one model"),
     "verify": ("pendgen.paper.verify", "compare the derivation with the paper's equations"),
     "simulate": ("pendgen.cli.simulate", "one closed-loop run: data, metrics and figures"),
-    "reproduce": ("pendgen.report.reproduce", "every scenario of the paper's Section 5"),
-    "roa": ("pendgen.sim.roa", "region of attraction per controller"),
+    "reproduce": ("pendgen.cli.reproduce", "every scenario of the paper's Section 5"),
+    "roa": ("pendgen.cli.roa", "region of attraction per controller"),
     "check-gains": (
         "pendgen.design.check_gains",
         "the paper's stability conditions for given gains",
@@ -38,36 +39,33 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every subcommand that is available."""
+def build_parser(commands: Iterable[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser; the subcommands in ``commands`` (default: all) get their options.
+
+    Only the configured subcommands' modules are imported, so ``pendgen simulate`` does not
+    load SymPy for ``pendgen verify``'s options.
+    """
     parser = _Parser(prog="pendgen", description=__doc__.splitlines()[0])
     from pendgen import __version__
 
     parser.add_argument("--version", action="version", version=f"pendgen {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    wanted = set(COMMANDS if commands is None else commands)
     for name, (module, help_) in COMMANDS.items():
         p = sub.add_parser(name, help=help_, description=help_)
-        try:
+        if name in wanted:
             mod = importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name != module:
-                raise
-            p.set_defaults(_run=None, _missing=module)
-            continue
-        mod.configure(p)
-        p.set_defaults(_run=mod.run)
+            mod.configure(p)
+            p.set_defaults(_run=mod.run)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``pendgen`` console script."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    chosen = next((a for a in argv if not a.startswith("-")), None)
+    parser = build_parser([chosen] if chosen in COMMANDS else [])
     args = parser.parse_args(argv)
-    if args._run is None:
-        sys.stderr.write(
-            f"pendgen: {args.command} is not available in this build ({args._missing} is missing)\n"
-        )
-        return 2
     try:
         return int(args._run(args) or 0)
     except PendgenError as exc:

@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from pendgen.build.controllers import CONTROLLERS, SYSTEMS
 from pendgen.core.errors import InputError
-from pendgen.sim.simulation import SCENARIOS, SIGNAL_UNITS, SimulationResult, simulate
+from pendgen.core.registry import CONTROLLERS, SCENARIOS, SYSTEMS
+from pendgen.sim.simulation import SIGNAL_UNITS, SimulationResult, simulate
 
 __all__ = ["configure", "run", "write_outputs"]
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["PendgenError", "InputError", "CheckFailed", "ArtifactError"]
+__all__ = ["PendgenError", "InputError", "ArtifactError"]
 
 
 class PendgenError(Exception):
@@ -21,9 +21,3 @@ class ArtifactError(PendgenError, RuntimeError):
     """Stale, missing or corrupt ``generated/`` artifacts (exit 2); says ``make regenerate``."""
 
     exit_code = 2
-
-
-class CheckFailed(PendgenError):
-    """The check asked for failed (exit 1)."""
-
-    exit_code = 1

@@ -10,41 +10,39 @@ import math
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
+from types import MappingProxyType
 
 from pendgen.core.errors import InputError
+from pendgen.core.registry import SYSTEMS, System, get_system
 from pendgen.core.tomlfiles import read_toml
 
 __all__ = ["SCHEMA", "load_gains", "default_gains_path"]
 
 _SLIDING = ("k", "a", "b")
-# system -> table -> key -> (kind, allowed) ; kind "pos" (> 0), "nonneg" (>= 0), or an int
-# n for a list of n positive numbers.
-SCHEMA: dict[str, dict[str, dict[str, object]]] = {
-    "rotary": {
-        "design": {"angle_max": "pos", "rate_max": "pos", "phi_rate_max": "pos"},
-        "stsmc": {**{k: "pos" for k in _SLIDING}, "delta": "pos", "lambda": "pos", "W": "pos"},
+
+
+def _schema(entry: System) -> dict[str, dict[str, object]]:
+    """The tables and keys of one system's gains: kind "pos" (> 0), "nonneg" (>= 0), or an
+    int n for a list of n positive numbers."""
+    nq, nr = entry.lqr_weights
+    return {
+        "design": dict.fromkeys(entry.design_limits, "pos"),
+        "stsmc": {**dict.fromkeys(_SLIDING, "pos"), "delta": "pos", "lambda": "pos", "W": "pos"},
         "smc": {
-            **{k: "pos" for k in _SLIDING},
+            **dict.fromkeys(_SLIDING, "pos"),
             "q": "nonneg",
             "eta": "pos",
             "boundary_layer": "nonneg",
         },
-        "lqr": {"Q": 4, "R": 1},
-        "pd": {"Kx1": "pos", "Kx2": "pos", "Ky1": "pos", "Ky2": "pos"},
-    },
-    "spherical": {
-        "design": {"angle_max": "pos", "rate_max": "pos"},
-        "stsmc": {**{k: "pos" for k in _SLIDING}, "delta": "pos", "lambda": "pos", "W": "pos"},
-        "smc": {
-            **{k: "pos" for k in _SLIDING},
-            "q": "nonneg",
-            "eta": "pos",
-            "boundary_layer": "nonneg",
-        },
-        "lqr": {"Q": 8, "R": 2},
-        "pd": {"Kphi1": "pos", "Kphi2": "pos"},
-    },
-}
+        "lqr": {"Q": nq, "R": nr},
+        "pd": dict.fromkeys(entry.outer_gains, "pos"),
+    }
+
+
+#: system -> table -> key -> kind: the single list of what a gain file must contain.
+SCHEMA: Mapping[str, dict[str, dict[str, object]]] = MappingProxyType(
+    {name: _schema(entry) for name, entry in SYSTEMS.items()}
+)
 
 
 def default_gains_path() -> Path:
@@ -99,7 +97,8 @@ def load_gains(system: str, source: str | Path | Mapping | None = None) -> dict:
 
     Parameters
     ----------
-    system : {"rotary", "spherical"}
+    system : str
+        A registered system.
     source : path, mapping or None
         A TOML file with a complete ``[<system>.*]`` set of tables; a nested mapping of
         overrides on the defaults (``{"stsmc": {"W": 50.0}}``); or None for the defaults.
@@ -119,8 +118,7 @@ def load_gains(system: str, source: str | Path | Mapping | None = None) -> dict:
     >>> load_gains("rotary", {"stsmc": {"W": 50.0}})["stsmc"]["W"]
     50.0
     """
-    if system not in SCHEMA:
-        raise InputError(f"unknown system {system!r}; known systems: {', '.join(SCHEMA)}")
+    get_system(system)
     path = default_gains_path()
     where = str(path)
     if source is not None and not isinstance(source, Mapping):

@@ -81,7 +81,9 @@ class LoopLayout:
         return self.S.index(name)
 
 
-def loop_layout(system: str, plant_states: Sequence[str], plant_params: Sequence[str]) -> LoopLayout:
+def loop_layout(
+    system: str, plant_states: Sequence[str], plant_params: Sequence[str]
+) -> LoopLayout:
     """The layout of ``S`` (accumulated) and ``Y`` (per-sample output) of ``system``'s loop.
 
     Parameters

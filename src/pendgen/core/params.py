@@ -21,16 +21,11 @@ from importlib import resources
 from pathlib import Path
 
 from pendgen.core.errors import InputError
+from pendgen.core.registry import ROBOT_PARAMS, get_system
 from pendgen.core.tomlfiles import read_toml
 
-__all__ = ["SYSTEMS", "ROBOT_KEYS", "SYSTEM_KEYS", "Parameters", "load_params", "default_path"]
+__all__ = ["UNITS", "Parameters", "load_params", "default_path"]
 
-SYSTEMS = ("rotary", "spherical")
-ROBOT_KEYS = ("g", "M", "Iczz", "Lc", "Rw", "Kt", "Ra", "n", "V_max")
-SYSTEM_KEYS = {
-    "rotary": ("m", "l", "Rc", "Ipxx", "Ipyy", "Ipzz"),
-    "spherical": ("m", "l", "Ipxx", "Ipyy", "Ipzz"),
-}
 UNITS = {
     "g": "m/s^2",
     "M": "kg",
@@ -114,7 +109,7 @@ def _check_value(key: str, value, where: str) -> float:
 
 def _validate(system: str, data: Mapping, where: str) -> dict:
     values = {}
-    for table, keys in (("robot", ROBOT_KEYS), (system, SYSTEM_KEYS[system])):
+    for table, keys in (("robot", ROBOT_PARAMS), (system, get_system(system).params)):
         if table not in data:
             raise InputError(f"{where}: missing table [{table}]")
         tab = data[table]
@@ -149,7 +144,8 @@ def load_params(system: str, source: str | Path | Mapping | None = None) -> Para
 
     Parameters
     ----------
-    system : {"rotary", "spherical"}
+    system : str
+        A registered system (:data:`pendgen.core.registry.SYSTEMS`).
     source : path, mapping or None
         A TOML file with complete ``[robot]`` and ``[<system>]`` tables; or a mapping of
         overrides (``{"m": 0.3}``) on the defaults; or None for the defaults.
@@ -169,8 +165,7 @@ def load_params(system: str, source: str | Path | Mapping | None = None) -> Para
     >>> round(p["Mt"], 3)
     1.06
     """
-    if system not in SYSTEMS:
-        raise InputError(f"unknown system {system!r}; known systems: {', '.join(SYSTEMS)}")
+    entry = get_system(system)
     path = default_path()
     data, prov = _read(path)
     where = str(path)
@@ -179,8 +174,8 @@ def load_params(system: str, source: str | Path | Mapping | None = None) -> Para
         for k, v in source.items():
             if k in ("Mt", "ICzz"):
                 raise InputError(f"{k} is derived from the others and cannot be set")
-            table = "robot" if k in ROBOT_KEYS else system
-            if k not in ROBOT_KEYS and k not in SYSTEM_KEYS[system]:
+            table = "robot" if k in ROBOT_PARAMS else system
+            if k not in entry.param_keys:
                 raise InputError(f"unknown parameter {k!r} for {system}")
             data[table][k] = v
         where = f"{path} (with overrides {dict(source)})"

@@ -20,6 +20,7 @@ from pendgen.core.errors import InputError
 __all__ = [
     "Model",
     "System",
+    "PD",
     "MODELS",
     "SYSTEMS",
     "CONTROLLERS",
@@ -77,6 +78,26 @@ class Model:
 
 
 @dataclass(frozen=True)
+class PD:
+    """One axis of the PD loop around the balance controller: ``command = -Kd q' - Kp q``.
+
+    Attributes
+    ----------
+    command : str
+        Which of ``Fx, Fy, tau`` it drives.
+    coordinate : str
+        The robot coordinate it holds at zero.
+    rate_gain, position_gain : str
+        Names of its gains in ``gains.toml`` (``[<system>.pd]``).
+    """
+
+    command: str
+    coordinate: str
+    rate_gain: str
+    position_gain: str
+
+
+@dataclass(frozen=True)
 class System:
     """A configuration of pendulum and robot, with everything the pipeline needs of it.
 
@@ -92,12 +113,16 @@ class System:
         The design model of each sliding variable (one super-twisting integrator each).
     pendulum : tuple of str
         The pendulum angles: fall check, encoders, settling time.
-    outer_loop : tuple of str
-        Gains of the PD loop around the balance controller ((42) rotary, (105) spherical).
-    outer_inputs : tuple of str
-        Which of ``Fx, Fy, tau`` that PD loop commands; the balance controller the others.
+    outer_loop : tuple of PD
+        The PD loop around the balance controller ((42) rotary, (105) spherical); the
+        balance controller commands the design model's inputs, the PD loop the others.
     params : tuple of str
         The keys of its own table in ``params.toml`` (besides :data:`ROBOT_PARAMS`).
+    design_limits : tuple of str
+        The ``[<system>.design]`` keys of the gain rule (the state box it designs for).
+    lqr_weights : tuple of int
+        Lengths of the LQR's diagonal ``Q`` and ``R`` (the design model's states and
+        inputs; a test checks them against the derived model).
     printed : tuple of str
         For ``stsmc-printed``: the printed law, the printed varphi, the actuated and the
         unactuated coordinate of the first axis (the second axis, if any, is its mirror).
@@ -110,9 +135,10 @@ class System:
     design_model: str
     sliding_models: tuple[str, ...]
     pendulum: tuple[str, ...]
-    outer_loop: tuple[str, ...]
-    outer_inputs: tuple[str, ...]
+    outer_loop: tuple[PD, ...]
     params: tuple[str, ...]
+    design_limits: tuple[str, ...]
+    lqr_weights: tuple[int, int]
     printed: tuple[str, str, str, str]
     controllers: tuple[str, ...] = CONTROLLERS
     fall_limit_key: str = "fall_limit"
@@ -121,6 +147,11 @@ class System:
     def prefix(self) -> str:
         """Prefix of the system's generated functions (``-`` becomes ``_``)."""
         return self.name.replace("-", "_")
+
+    @property
+    def outer_gains(self) -> tuple[str, ...]:
+        """Names of the PD loop's gains, rate gain first per axis."""
+        return tuple(n for pd in self.outer_loop for n in (pd.rate_gain, pd.position_gain))
 
     @property
     def tracked(self) -> tuple[str, ...]:
@@ -190,9 +221,10 @@ SYSTEMS: Mapping[str, System] = MappingProxyType(
                 design_model="rotary",
                 sliding_models=("rotary",),
                 pendulum=("beta",),
-                outer_loop=("Kx1", "Kx2", "Ky1", "Ky2"),
-                outer_inputs=("Fx", "Fy"),
+                outer_loop=(PD("Fx", "x", "Kx1", "Kx2"), PD("Fy", "y", "Ky1", "Ky2")),
                 params=("m", "l", "Rc", "Ipxx", "Ipyy", "Ipzz"),
+                design_limits=("angle_max", "rate_max", "phi_rate_max"),
+                lqr_weights=(4, 1),
                 printed=("41", "27", "phi", "beta"),
             ),
             System(
@@ -201,9 +233,10 @@ SYSTEMS: Mapping[str, System] = MappingProxyType(
                 design_model="spherical",
                 sliding_models=("cartpole", "cartpole-y"),
                 pendulum=("alpha", "beta"),
-                outer_loop=("Kphi1", "Kphi2"),
-                outer_inputs=("tau",),
+                outer_loop=(PD("tau", "phi", "Kphi1", "Kphi2"),),
                 params=("m", "l", "Ipxx", "Ipyy", "Ipzz"),
+                design_limits=("angle_max", "rate_max"),
+                lqr_weights=(8, 2),
                 printed=("104", "92", "x", "alpha"),
             ),
         )

@@ -111,7 +111,7 @@ def rule_gains(system: str, params: Parameters | None = None) -> dict:
     W = W_MARGIN * _smallest_W(lam, DELTA)
     gain0 = d.s_dot_gain.subs({s: 0 for s in d.s_dot_gain.free_symbols if not s.is_positive})
     gain0 = abs(float(gain0.subs({s: P[str(s)] for s in gain0.free_symbols})))
-    from pendgen.sim.simulation import load_scenario
+    from pendgen.core.scenarios import load_scenario
 
     dist = load_scenario(system, "disturbance")["c"]
     amp = dist["d_tau"] if system == "rotary" else max(dist["d_Fx"], dist["d_Fy"])

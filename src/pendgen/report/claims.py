@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 
-from pendgen.build import closed_loop as cl
+from pendgen.runtime.layout import layout
 
 __all__ = ["CLAIMS", "evaluate_claims", "width"]
 
@@ -81,7 +81,7 @@ def _only_recovers(t: dict, who: str) -> tuple[bool, dict]:
             "t_fell": r["t_fell"],
             "recovered": r["recovered"],
             "steady_state_range": {
-                q: r["steady_state_range"][q] for q in cl.layout(t["system"]).pendulum
+                q: r["steady_state_range"][q] for q in layout(t["system"]).pendulum
             },
         }
         for c, r in t["rows"].items()

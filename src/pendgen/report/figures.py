@@ -6,7 +6,7 @@ line per controller, as in the paper's Figures 6-16) and writes one PNG.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -16,6 +16,7 @@ matplotlib.use("Agg")  # files only; never a window
 import matplotlib.pyplot as plt  # noqa: E402
 
 from pendgen.core.files import save_figure  # noqa: E402
+from pendgen.runtime.layout import layout  # noqa: E402
 
 __all__ = [
     "LABELS",
@@ -25,6 +26,8 @@ __all__ = [
     "trajectory_phi_figure",
     "printed_figure",
     "save_all",
+    "basin_figure",
+    "monte_carlo_figure",
 ]
 
 LABELS = {
@@ -138,5 +141,78 @@ def printed_figure(a, b, qs: Sequence[str], path: Path, title: str = "") -> Path
     axes[-1].grid(alpha=0.3)
     axes[0].legend(fontsize=8)
     axes[0].set_title(title, fontsize=10)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def basin_figure(
+    grids: Mapping[str, np.ndarray],
+    angles: np.ndarray,
+    rates: np.ndarray,
+    path: str | Path,
+    title: str = "",
+    boundaries: Mapping | None = None,
+) -> Path:
+    """One panel per controller: recovering (filled) initial (angle, rate) cells."""
+    from matplotlib.colors import ListedColormap
+
+    n = len(grids)
+    fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 3.4), sharey=True, squeeze=False)
+    deg = np.degrees(np.asarray(angles))
+    da = (deg[1] - deg[0]) / 2 if deg.size > 1 else 1.0
+    dr = (rates[1] - rates[0]) / 2 if len(rates) > 1 else 0.1
+    extent = [deg[0] - da, deg[-1] + da, rates[0] - dr, rates[-1] + dr]
+    cmap = ListedColormap(["#f4d6d6", "#5b9bd5"])
+    for ax, (c, g) in zip(axes[0], grids.items(), strict=True):
+        ax.imshow(
+            g.astype(float),
+            origin="lower",
+            aspect="auto",
+            extent=extent,
+            cmap=cmap,
+            vmin=0,
+            vmax=1,
+            interpolation="nearest",
+        )
+        if boundaries and c in boundaries:
+            for s in (-1, 1):
+                ax.axvline(s * boundaries[c], color="k", lw=0.8, ls="--")
+        ax.set_title(f"{LABELS.get(c, c)}: {100 * g.mean():.0f}% of grid", fontsize=9)
+        ax.set_xlabel("initial angle [deg]")
+        ax.grid(alpha=0.2)
+    axes[0][0].set_ylabel("initial rate [rad/s]")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def monte_carlo_figure(mc: dict, path: str | Path) -> Path:
+    """Box plots of the maximum |pendulum angle| [deg] and |position| [m] per controller
+    (balancing runs), with the fraction that balanced in the labels."""
+    system = mc["system"]
+    lay = layout(system)
+    sigs = lay.pendulum + ["x", "y"]
+    fig, axes = plt.subplots(1, len(sigs), figsize=(3.2 * len(sigs), 3.6))
+    names = list(mc["controllers"])
+    for ax, q in zip(axes, sigs, strict=True):
+        data, labels = [], []
+        for c in names:
+            r = mc["controllers"][c]
+            v = r["max_abs"][q][r["balanced"]]
+            data.append(np.degrees(v) if q in ("alpha", "beta", "phi") else v)
+            labels.append(
+                f"{LABELS.get(c, c).replace(' SM', '')}\n{100 * r['balanced'].mean():.1f}% up"
+            )
+        ax.boxplot(data, whis=(5, 95), showfliers=True, flierprops={"markersize": 2})
+        ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=7)
+        unit = "deg" if q in ("alpha", "beta", "phi") else "m"
+        ax.set_title(f"max |{q}| [{unit}]", fontsize=9)
+        ax.grid(alpha=0.3)
+    fig.suptitle(
+        f"{system}: Monte Carlo, {mc['n']} plants ±{100 * mc['spread']:.0f}% "
+        f"(balancing runs; whiskers 5-95 %)",
+        fontsize=9,
+    )
     fig.tight_layout()
     return save_figure(fig, path)

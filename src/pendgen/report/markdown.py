@@ -15,7 +15,7 @@ import time
 from collections.abc import Mapping
 from pathlib import Path
 
-from pendgen.build import closed_loop as cl
+from pendgen.runtime.layout import layout
 from pendgen.report.claims import width
 from pendgen.report.figures import LABELS
 from pendgen.core.gains import default_gains_path
@@ -69,7 +69,7 @@ def _maxdev_table(t: dict) -> str:
 
 
 def _range_table(t: dict, paper: bool = True, with_pos: bool = True) -> str:
-    lay = cl.layout(t["system"])
+    lay = layout(t["system"])
     angs = lay.pendulum + ["phi"]
     rows = []
     for c, r in t["rows"].items():
@@ -92,7 +92,7 @@ def _range_table(t: dict, paper: bool = True, with_pos: bool = True) -> str:
 
 
 def _large_angle_table(t: dict) -> str:
-    lay = cl.layout(t["system"])
+    lay = layout(t["system"])
     rows = []
     for c, r in t["rows"].items():
         ss = r["steady_state_range"]
@@ -113,7 +113,7 @@ def _large_angle_table(t: dict) -> str:
 def _printed_table(p: Mapping) -> str:
     rows = []
     for e in p.values():
-        lay = cl.layout(e["system"])
+        lay = layout(e["system"])
         case = f"{e['system']} {e['scenario']} ({e['sensors']})"
         for c in ("stsmc", PRINTED):
             r = e[c]
@@ -154,7 +154,7 @@ def _printed_summary(p: Mapping) -> str:
         cases = [e for e in p.values() if e["system"] == system and e["sensors"] == "ideal"]
         if not cases:
             continue
-        pend = cl.layout(system).pendulum
+        pend = layout(system).pendulum
         worst = max(e["max_abs_difference"][q] for e in cases for q in pend)
         if worst < 1e-9:  # rad: floating-point rounding of a rearranged expression
             out.append(
@@ -423,7 +423,7 @@ def index_md(ctx: dict) -> str:
             "equations as printed ((41) with its printed H (30) for the rotary system, (104) "
             "and (95) for the spherical one); `stsmc` uses the derived, correct counterparts. "
             "Same gains, same plant. (Max-dev columns: the tracked signals "
-            + ", ".join(f"{s}: {', '.join(cl.layout(s).tracked)}" for s in ("rotary", "spherical"))
+            + ", ".join(f"{s}: {', '.join(layout(s).tracked)}" for s in ("rotary", "spherical"))
             + ".)",
             "",
             _printed_table(T["printed"]),
@@ -530,7 +530,7 @@ def _mc_md(mc: dict | None) -> list[str]:
     rows = []
     for s, m in mc.items():
         for c, v in m["summary"].items():
-            lay = cl.layout(s)
+            lay = layout(s)
             cells = []
             for q in lay.pendulum + ["x", "y"]:
                 d = v["max_abs"][q]

@@ -47,12 +47,14 @@ from pathlib import Path
 
 import numpy as np
 
-from pendgen.build import closed_loop as cl
+from pendgen.runtime.layout import layout
 from pendgen.sim import roa as roa_mod
 from pendgen.sim import robustness as rb
 from pendgen.report.claims import CLAIMS, evaluate_claims
 from pendgen.core.errors import InputError
 from pendgen.report.figures import (
+    basin_figure,
+    monte_carlo_figure,
     angles_figure,
     position_figure,
     printed_figure,
@@ -64,7 +66,8 @@ from pendgen.paper.section5 import PAPER
 from pendgen.core.params import Parameters, default_path, load_params
 from pendgen.core.files import atomic_write, prepare_folder, remove_stale_temporaries, write_json
 from pendgen.report.markdown import PRINTED, git_commit, index_md
-from pendgen.sim.simulation import SimulationResult, _scenario_path, simulate
+from pendgen.core.scenarios import default_scenarios_path
+from pendgen.sim.simulation import SimulationResult, simulate
 
 __all__ = [
     "PAPER",
@@ -76,8 +79,6 @@ __all__ = [
     "build_tables",
     "evaluate_claims",
     "reproduce",
-    "configure",
-    "run",
 ]
 
 CONTROLLERS = ("lqr", "smc", "stsmc")  # the paper's order of rows
@@ -267,7 +268,7 @@ def run_section5(
 
 def _row(r: SimulationResult) -> dict:
     m = r.metrics
-    lay = cl.layout(r.system)
+    lay = layout(r.system)
     ss = m["steady_state_range"]
     recovered = (not r.fell) and all(
         ss[q] is not None and max(abs(ss[q][0]), abs(ss[q][1])) <= RECOVERY_BAND
@@ -324,7 +325,7 @@ def build_tables(runs: Mapping[tuple, SimulationResult]) -> dict:
             "system": system,
             "scenario": scenario,
             "sensors": sensors,
-            "signals": cl.layout(system).tracked,
+            "signals": layout(system).tracked,
             "rows": rows,
             "paper": PAPER.get(key),
             "recovery_band_rad": RECOVERY_BAND,
@@ -337,7 +338,7 @@ def build_tables(runs: Mapping[tuple, SimulationResult]) -> dict:
         n = min(a.t.size, b.t.size)
         diff = {
             q: float(np.max(np.abs(a.signals[q][:n] - b.signals[q][:n])))
-            for q in cl.layout(system).tracked
+            for q in layout(system).tracked
         }
         printed[key] = {
             "system": system,
@@ -471,7 +472,7 @@ def _figures(runs: Mapping[tuple, SimulationResult], out: Path) -> dict[str, tup
             printed_figure(
                 a,
                 b,
-                cl.layout(system).pendulum + ["phi"],
+                layout(system).pendulum + ["phi"],
                 out / name,
                 f"{system}, nominal: derived stsmc vs the printed law",
             )
@@ -579,7 +580,12 @@ def reproduce(
                         None,
                         Ps[s],
                         Gs[s],
-                        figure=out / name,
+                    )
+                    basin_figure(
+                        b["recovers"],
+                        angles,
+                        rates,
+                        out / name,
                         title=f"{s}: recovering initial (beta, beta_dot)",
                         boundaries={c: v["boundary_deg"] for c, v in bis.items()},
                     )
@@ -603,7 +609,7 @@ def reproduce(
                     gains=Gs[s],
                 )
                 name = f"monte_carlo_{s}.png"
-                rb.monte_carlo_figure(r, out / name)
+                monte_carlo_figure(r, out / name)
                 mc[s] = {k: v for k, v in r.items() if k != "controllers"}
                 mc[s]["summary"] = rb.summarize(r)
                 mc[s]["figure"] = name
@@ -680,7 +686,7 @@ def _write(
     for src, name in (
         (given.get("params.toml", default_path()), "params.toml"),
         (given.get("gains.toml", default_gains_path()), "gains.toml"),
-        (_scenario_path(), "scenarios.toml"),
+        (default_scenarios_path(), "scenarios.toml"),
     ):
         files.append(atomic_write(inputs / name, Path(src).read_bytes()))
     files.append(
@@ -724,70 +730,3 @@ def _write(
     }
     files.append(atomic_write(out / "index.md", index_md(ctx)))
     return files
-
-
-# -- CLI ----------------------------------------------------------------------------------------
-def configure(p: argparse.ArgumentParser) -> None:
-    """Arguments of ``pendgen reproduce``."""
-    p.add_argument("--out", default="report", help="output folder (default: report/)")
-    p.add_argument(
-        "--quick",
-        action="store_true",
-        help="small sizes for a smoke test (6 s runs, 64 Monte Carlo runs of 2 s, "
-        "ROA tolerance 2 deg, 8 x 8 basin, no erratum); later options win",
-    )
-    p.add_argument("--duration", type=float, help="seconds per Section 5 run (default 10)")
-    p.add_argument(
-        "--mc-runs", type=int, help="Monte Carlo runs per controller (default 1000; 0 skips)"
-    )
-    p.add_argument("--mc-duration", type=float, help="Monte Carlo horizon [s] (default 5)")
-    p.add_argument("--mc-spread", type=float, help="relative parameter spread (default 0.2)")
-    p.add_argument("--seed", type=int, help="Monte Carlo seed (default 2024)")
-    p.add_argument(
-        "--roa-tol", type=float, help="ROA bisection tolerance [deg] (default 0.1; 0 skips the ROA)"
-    )
-    p.add_argument(
-        "--basin",
-        nargs=2,
-        type=int,
-        metavar=("N_ANGLE", "N_RATE"),
-        help="basin grid (default 17 11: zero angle and rate on the grid; 0 0 skips)",
-    )
-    p.add_argument("--no-erratum", action="store_true", help="skip pendgen verify (~20 s)")
-    p.add_argument(
-        "--params", help="parameter file (TOML, [rotary] and [spherical]); default: packaged"
-    )
-    p.add_argument(
-        "--gains", help="gain file (TOML, [rotary.*] and [spherical.*]); default: packaged"
-    )
-
-
-def _settings_from(args: argparse.Namespace) -> Settings:
-    base = Settings.quick() if args.quick else Settings()
-    kw = base.as_dict()
-    for name, attr in (
-        ("duration", "duration"),
-        ("mc_runs", "mc_runs"),
-        ("mc_duration", "mc_duration"),
-        ("mc_spread", "mc_spread"),
-        ("seed", "seed"),
-        ("roa_tol", "roa_tol"),
-        ("basin", "basin"),
-    ):
-        v = getattr(args, name, None)
-        if v is not None:
-            kw[attr] = tuple(v) if name == "basin" else v
-    if args.no_erratum:
-        kw["erratum"] = False
-    return Settings(**kw)
-
-
-def run(args: argparse.Namespace) -> int:
-    """``pendgen reproduce``: write the report; exit 0 (2 for bad input)."""
-    st = _settings_from(args)
-    res = reproduce(args.out, st, gains=args.gains, params=args.params)
-    for c in res["claims"]:
-        mark = {True: "holds", False: "does not hold", None: "not evaluated"}[c["holds"]]
-        print(f"claim {c['id']}: {mark} -- {c['claim']}")
-    print(f"report: {Path(args.out) / 'index.md'} ({res['wall_time']:.1f} s)")
-    return 0

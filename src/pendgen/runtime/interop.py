@@ -19,30 +19,22 @@ from typing import Any
 import numpy as np
 
 from pendgen.core.errors import InputError
+from pendgen.core.registry import MODELS, Model, model_function
 
-__all__ = ["MODEL_SYSTEM", "as_nlsys", "parameter_vector"]
-
-# Which parameter table of params.toml a model's defaults come from.
-MODEL_SYSTEM: dict[str, str] = {
-    "omni": "rotary",
-    "rotary": "rotary",
-    "rotary_plant": "rotary",
-    "spherical": "spherical",
-    "cartpole": "spherical",
-    "spherical_plant": "spherical",
-}
+__all__ = ["as_nlsys", "parameter_vector"]
 
 
-def _model_of(name: str) -> str:
-    key = name.replace("-", "_")
-    if key.endswith("_ode"):
-        key = key[: -len("_ode")]
-    if key not in MODEL_SYSTEM:
+def _model_of(name: str) -> Model:
+    """The registry entry of a model given by its name or its ODE's name."""
+    key = name.removesuffix("_ode")
+    by_prefix = {m.prefix: m for m in MODELS.values() if m.prefix and m.params_of}
+    entry = MODELS.get(key) or by_prefix.get(key)
+    if entry is None or entry.prefix is None or entry.params_of is None:
         raise InputError(
-            f"unknown model {name!r} for as_nlsys; known: {', '.join(MODEL_SYSTEM)} "
+            f"unknown model {name!r} for as_nlsys; known: {', '.join(by_prefix)} "
             "(or their <model>_ode names)"
         )
-    return key
+    return entry
 
 
 def parameter_vector(
@@ -69,8 +61,9 @@ def parameter_vector(
     from pendgen.core.params import load_params
     from pendgen.runtime.loader import signature
 
-    model = _model_of(name)
-    names = signature(f"{model}_ode")["inputs"]["p"]
+    entry = _model_of(name)
+    model = entry.prefix
+    names = signature(model_function(entry.name, "ode"))["inputs"]["p"]
     if params is not None and not isinstance(params, Mapping | str) and hasattr(params, "__len__"):
         vec = np.asarray(params, dtype=float).reshape(-1)
         if vec.size != len(names):
@@ -79,7 +72,7 @@ def parameter_vector(
                 f"got {vec.size}"
             )
         return dict(zip(names, map(float, vec), strict=True))
-    values = load_params(MODEL_SYSTEM[model], params).vector(names)
+    values = load_params(entry.params_of, params).vector(names)
     return dict(zip(names, values, strict=True))
 
 
@@ -118,11 +111,12 @@ def as_nlsys(
 
     from pendgen.runtime.loader import load, signature
 
-    model = _model_of(name)
-    fname = f"{model}_ode"
+    entry = _model_of(name)
+    model = entry.prefix
+    fname = model_function(entry.name, "ode")
     sig = signature(fname)["inputs"]
     f = load(fname, compiled=compiled)
-    defaults = parameter_vector(model, params)
+    defaults = parameter_vector(entry.name, params)
     pnames = list(defaults)
 
     def updfcn(t, x, u, params):

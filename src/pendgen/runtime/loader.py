@@ -38,6 +38,7 @@ from pathlib import Path
 import casadi as ca
 
 from pendgen.core.errors import ArtifactError, InputError
+from pendgen.core.sources import derivation_hash, module_file, source_hashes
 
 __all__ = [
     "CFLAGS",
@@ -50,7 +51,6 @@ __all__ = [
     "compiler",
     "compile_function",
     "read_manifest",
-    "check_artifacts",
     "stats",
     "CompileError",
 ]
@@ -209,41 +209,20 @@ def _file(directory: Path, entry: dict, kind: str) -> tuple[Path, bytes]:
 
 def _check_sources(name: str, entry: dict, manifest: dict) -> None:
     """Compare the derivation hash with the current sources, when those are present."""
-    from pendgen.build import catalog as registry
-
     deriv = entry.get("derivation") or {}
     mods = deriv.get("sources") or []
-    current = registry.source_hashes(mods)
+    current = source_hashes(mods)
     if current is None:
         return  # an installation without (some of) the sources: nothing to compare with
-    if registry.derivation_hash(current) == deriv.get("hash"):
+    if derivation_hash(current) == deriv.get("hash"):
         return
     recorded = manifest.get("sources", {})
     changed = [m for m in mods if recorded.get(m) != current[m]]
-    where = ", ".join(f"{m} ({registry.module_file(m)})" for m in changed) or "the sources"
+    where = ", ".join(f"{m} ({module_file(m)})" for m in changed) or "the sources"
     raise ArtifactError(
         f"generated/ is stale for {name}: {where} changed since the last regeneration; "
         f"{_REGENERATE}"
     )
-
-
-def check_artifacts(names: list[str] | None = None) -> list[str]:
-    """Verify the artifacts of ``names`` (default all); return the names checked.
-
-    Raises
-    ------
-    ArtifactError
-        The first stale, missing or corrupt artifact found.
-    """
-    directory = generated_dir()
-    manifest = read_manifest(directory)
-    names = sorted(manifest["functions"]) if names is None else names
-    for name in names:
-        entry = _entry(name, manifest)
-        for kind in entry["files"]:
-            _file(directory, entry, kind)
-        _check_sources(name, entry, manifest)
-    return names
 
 
 # -- compile and load ---------------------------------------------------------------------

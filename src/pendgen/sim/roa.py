@@ -31,10 +31,7 @@ narrower than the sampling is not resolved).
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
-import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -42,13 +39,14 @@ from pathlib import Path
 
 import numpy as np
 
-from pendgen.build import closed_loop as cl
-from pendgen.build.controllers import CONTROLLERS, SYSTEMS
 from pendgen.core.errors import InputError
-from pendgen.core.files import json_safe, prepare_folder, save_figure, write_json
 from pendgen.core.gains import load_gains
+from pendgen.core.loop import BATCH
 from pendgen.core.params import Parameters, load_params
-from pendgen.sim.simulation import check_names, initial_state, load_scenario, simulate_batch
+from pendgen.core.registry import check_names
+from pendgen.core.scenarios import load_scenario
+from pendgen.runtime.layout import layout
+from pendgen.sim.simulation import initial_state, simulate_batch
 
 __all__ = [
     "DIRECTIONS",
@@ -61,9 +59,6 @@ __all__ = [
     "region_of_attraction",
     "basin",
     "basin_study",
-    "basin_figure",
-    "configure",
-    "run",
 ]
 
 DIRECTIONS = {"rotary": ("beta",), "spherical": ("beta", "alpha", "diagonal")}
@@ -261,7 +256,7 @@ def recovers(
         return np.zeros(0, dtype=bool)
     P = params if isinstance(params, Parameters) else load_params(system, params)
     G = load_gains(system, gains)
-    lay = cl.layout(system)
+    lay = layout(system)
     p = np.array(P.vector(lay.p), dtype=float)
     S0 = np.array(
         [
@@ -359,7 +354,7 @@ def region_of_attraction(
     for c in controllers:
         t0 = time.perf_counter()
         pred = recovery_predicate(system, c, direction, 0.0, crit, params, gains)
-        b = bisect_boundary(pred, 0.0, hi, tol, n_per_call=cl.BATCH)
+        b = bisect_boundary(pred, 0.0, hi, tol, n_per_call=BATCH)
         out["controllers"][c] = {
             "boundary_deg": math.degrees(b.estimate),
             "bracket_deg": [math.degrees(b.lo), math.degrees(b.hi)],
@@ -396,17 +391,15 @@ def basin_study(
     criterion: RecoveryCriterion | None = None,
     params=None,
     gains=None,
-    figure: str | Path | None = None,
-    title: str = "",
-    boundaries: Mapping | None = None,
 ) -> dict:
-    """:func:`basin` for each controller, summarised, and optionally drawn.
+    """:func:`basin` for each controller, summarised (drawn by
+    :func:`pendgen.report.figures.basin_figure`).
 
     Returns
     -------
     dict
         ``angles_deg``, ``rates``, ``fraction`` (share of the grid recovering) and
-        ``recovers`` (the grids) per controller; ``figure`` (the PNG path) when drawn.
+        ``recovers`` (the grids) per controller.
     """
     grids = {
         c: basin(system, c, angles, rates, direction, criterion, params, gains) for c in controllers
@@ -417,171 +410,4 @@ def basin_study(
         "fraction": {c: float(g.mean()) for c, g in grids.items()},
         "recovers": grids,
     }
-    if figure is not None:
-        basin_figure(grids, angles, rates, figure, title=title, boundaries=boundaries)
-        res["figure"] = str(figure)
     return res
-
-
-def basin_figure(
-    grids: Mapping[str, np.ndarray],
-    angles: np.ndarray,
-    rates: np.ndarray,
-    path: str | Path,
-    title: str = "",
-    boundaries: Mapping | None = None,
-) -> Path:
-    """One panel per controller: recovering (filled) initial (angle, rate) cells."""
-    from matplotlib.colors import ListedColormap
-
-    from pendgen.report.figures import LABELS, plt  # figures selects the file-only Agg backend
-
-    n = len(grids)
-    fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 3.4), sharey=True, squeeze=False)
-    deg = np.degrees(np.asarray(angles))
-    da = (deg[1] - deg[0]) / 2 if deg.size > 1 else 1.0
-    dr = (rates[1] - rates[0]) / 2 if len(rates) > 1 else 0.1
-    extent = [deg[0] - da, deg[-1] + da, rates[0] - dr, rates[-1] + dr]
-    cmap = ListedColormap(["#f4d6d6", "#5b9bd5"])
-    for ax, (c, g) in zip(axes[0], grids.items(), strict=True):
-        ax.imshow(
-            g.astype(float),
-            origin="lower",
-            aspect="auto",
-            extent=extent,
-            cmap=cmap,
-            vmin=0,
-            vmax=1,
-            interpolation="nearest",
-        )
-        if boundaries and c in boundaries:
-            for s in (-1, 1):
-                ax.axvline(s * boundaries[c], color="k", lw=0.8, ls="--")
-        ax.set_title(f"{LABELS.get(c, c)}: {100 * g.mean():.0f}% of grid", fontsize=9)
-        ax.set_xlabel("initial angle [deg]")
-        ax.grid(alpha=0.2)
-    axes[0][0].set_ylabel("initial rate [rad/s]")
-    if title:
-        fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    return save_figure(fig, path)
-
-
-# -- CLI ----------------------------------------------------------------------------------------
-def configure(p: argparse.ArgumentParser) -> None:
-    """Arguments of ``pendgen roa``."""
-    p.add_argument("--system", required=True, help=", ".join(SYSTEMS))
-    p.add_argument(
-        "--controller",
-        nargs="+",
-        default=list(DEFAULT_CONTROLLERS),
-        help=f"one or more of {', '.join(CONTROLLERS)} (default: stsmc smc lqr)",
-    )
-    p.add_argument(
-        "--direction",
-        default="beta",
-        help="initial deviation: beta (default; spherical: alpha = 0), alpha, "
-        "or diagonal (spherical, alpha = beta)",
-    )
-    p.add_argument("--tol", type=float, default=0.1, help="bracket width [deg] (default 0.1)")
-    p.add_argument(
-        "--horizon",
-        type=float,
-        default=6.0,
-        help="run length [s]; recovery is judged over [t_ss = 5 s, horizon]",
-    )
-    p.add_argument(
-        "--band",
-        type=float,
-        default=1.0,
-        help="recovered when |angle| stays below this [deg] (default 1)",
-    )
-    p.add_argument("--params", help="parameter file (TOML), default: the packaged one")
-    p.add_argument("--gains", help="gain file (TOML), default: the packaged one")
-    p.add_argument(
-        "--out", default="roa", help="folder for roa.json and the basin picture (default: roa/)"
-    )
-    p.add_argument("--format", default="table", choices=("table", "json"))
-    p.add_argument(
-        "--basin",
-        nargs=2,
-        type=int,
-        metavar=("N_ANGLE", "N_RATE"),
-        default=None,
-        help="basin grid over angle x rate (default 21 13; 0 0 skips)",
-    )
-    p.add_argument(
-        "--max-rate", type=float, default=6.0, help="basin rate range +-[rad/s] (default 6)"
-    )
-
-
-def _positive(name: str, v: float) -> float:
-    if not (math.isfinite(v) and v > 0):
-        raise InputError(f"--{name} = {v!r} must be a positive number")
-    return v
-
-
-def _format_table(res: dict) -> str:
-    lines = [
-        f"{res['system']}: largest recoverable initial deviation along {res['direction']} "
-        f"(tolerance {res['tol_deg']:g} deg)",
-        f"recovery: {res['criterion']}",
-        "",
-        f"{'controller':<14} {'boundary [deg]':>15} {'bracket [deg]':>19} {'runs':>6}  status",
-    ]
-    for c, r in res["controllers"].items():
-        br = f"[{r['bracket_deg'][0]:.2f}, {r['bracket_deg'][1]:.2f}]"
-        lines.append(f"{c:<14} {r['boundary_deg']:>15.2f} {br:>19} {r['runs']:>6}  {r['status']}")
-    if "basin" in res:
-        b = res["basin"]
-        lines += [
-            "",
-            f"basin ({len(b['angles_deg'])} x {len(b['rates'])} grid): "
-            + ", ".join(f"{c} {100 * f:.0f}%" for c, f in b["fraction"].items()),
-        ]
-        if "figure" in b:
-            lines.append(f"basin picture: {b['figure']}")
-    return "\n".join(lines) + "\n"
-
-
-def run(args: argparse.Namespace) -> int:
-    """``pendgen roa``: bisection per controller, optional basin grid; exit 0 (2: bad input)."""
-    check_names(args.system, args.controller)
-    _start(args.system, args.direction, 0.0, 0.0)
-    tol = math.radians(_positive("tol", args.tol))
-    band = math.radians(_positive("band", args.band))
-    crit = RecoveryCriterion(horizon=_positive("horizon", args.horizon), band=band)
-    max_rate = _positive("max-rate", args.max_rate)
-    P = load_params(args.system, args.params)
-    G = load_gains(args.system, args.gains)
-    out = prepare_folder(args.out) if args.out else None
-    res = region_of_attraction(args.system, args.controller, args.direction, tol, crit, P, G)
-    grid = tuple(args.basin) if args.basin is not None else (21, 13)
-    if grid != (0, 0):
-        na, nr = grid
-        if na < 2 or nr < 2:
-            raise InputError(f"--basin {na} {nr}: need at least 2 x 2 grid points (0 0 skips)")
-        lim = load_scenario(args.system, "nominal")["c"]["fall_limit"]
-        angles = np.linspace(-lim, lim, na)
-        rates = np.linspace(-max_rate, max_rate, nr)
-        fig = out / f"roa_basin_{args.system}_{args.direction}.png" if out else None
-        res["basin"] = basin_study(
-            args.system,
-            args.controller,
-            angles,
-            rates,
-            args.direction,
-            crit,
-            P,
-            G,
-            figure=fig,
-            title=f"{args.system}: recovering initial states ({args.direction})",
-            boundaries={c: r["boundary_deg"] for c, r in res["controllers"].items()},
-        )
-    if out:
-        write_json(out / "roa.json", res)
-    if args.format == "json":
-        sys.stdout.write(json.dumps(json_safe(res), indent=2) + "\n")
-    else:
-        sys.stdout.write(_format_table(res))
-    return 0

@@ -32,12 +32,13 @@ from pathlib import Path
 
 import numpy as np
 
-from pendgen.build import closed_loop as cl
 from pendgen.core.errors import InputError
-from pendgen.core.files import save_figure
 from pendgen.core.gains import load_gains
 from pendgen.core.params import Parameters, load_params
-from pendgen.sim.simulation import check_names, initial_state, load_scenario, simulate_batch
+from pendgen.core.registry import check_names
+from pendgen.core.scenarios import load_scenario
+from pendgen.runtime.layout import layout
+from pendgen.sim.simulation import initial_state, simulate_batch
 
 __all__ = [
     "PERTURBED",
@@ -45,7 +46,6 @@ __all__ = [
     "wilson_interval",
     "monte_carlo",
     "summarize",
-    "monte_carlo_figure",
 ]
 
 PERTURBED = ("M", "m", "l", "Rc", "Lc", "Rw", "Iczz", "Ipxx", "Ipyy", "Ipzz", "Kt", "Ra")
@@ -78,7 +78,7 @@ def perturb_parameters(
     Returns
     -------
     p : ndarray, shape (n, len(layout(system).p))
-        In the order of :attr:`closed_loop.LoopLayout.p`.
+        In the order of :attr:`pendgen.core.loop.LoopLayout.p`.
     info : dict
         ``perturbed`` (names), ``spread``, ``seed``, ``inertias`` (how they were drawn),
         ``n``.
@@ -94,7 +94,7 @@ def perturb_parameters(
     if not (0 <= spread < 1):
         raise InputError(f"spread = {spread!r} must be in [0, 1)")
     P = nominal if nominal is not None else load_params(system)
-    names = cl.layout(system).p
+    names = layout(system).p
     base = np.array(P.vector(names), dtype=float)
     rng = np.random.default_rng(seed)
     cols = [i for i, k in enumerate(names) if k in keys]
@@ -186,7 +186,7 @@ def monte_carlo(
     p, info = perturb_parameters(system, n, spread, seed, Pn)
     sc = load_scenario(system, scenario)
     S0 = np.tile(initial_state(system, sc["x0"], sc["c"]), (n, 1))
-    lay = cl.layout(system)
+    lay = layout(system)
     out = {
         "system": system,
         "scenario": scenario,
@@ -241,36 +241,3 @@ def summarize(mc: dict) -> dict:
             },
         }
     return res
-
-
-def monte_carlo_figure(mc: dict, path: str | Path) -> Path:
-    """Box plots of the maximum |pendulum angle| [deg] and |position| [m] per controller
-    (balancing runs), with the fraction that balanced in the labels."""
-    from pendgen.report.figures import LABELS, plt  # figures selects the file-only Agg backend
-
-    system = mc["system"]
-    lay = cl.layout(system)
-    sigs = lay.pendulum + ["x", "y"]
-    fig, axes = plt.subplots(1, len(sigs), figsize=(3.2 * len(sigs), 3.6))
-    names = list(mc["controllers"])
-    for ax, q in zip(axes, sigs, strict=True):
-        data, labels = [], []
-        for c in names:
-            r = mc["controllers"][c]
-            v = r["max_abs"][q][r["balanced"]]
-            data.append(np.degrees(v) if q in ("alpha", "beta", "phi") else v)
-            labels.append(
-                f"{LABELS.get(c, c).replace(' SM', '')}\n{100 * r['balanced'].mean():.1f}% up"
-            )
-        ax.boxplot(data, whis=(5, 95), showfliers=True, flierprops={"markersize": 2})
-        ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=7)
-        unit = "deg" if q in ("alpha", "beta", "phi") else "m"
-        ax.set_title(f"max |{q}| [{unit}]", fontsize=9)
-        ax.grid(alpha=0.3)
-    fig.suptitle(
-        f"{system}: Monte Carlo, {mc['n']} plants ±{100 * mc['spread']:.0f}% "
-        f"(balancing runs; whiskers 5-95 %)",
-        fontsize=9,
-    )
-    fig.tight_layout()
-    return save_figure(fig, path)

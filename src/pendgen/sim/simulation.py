@@ -11,33 +11,30 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from pendgen.build import closed_loop as cl
-from pendgen.build.controllers import CONTROLLERS, SYSTEMS, gain_vector
 from pendgen.core.errors import InputError
 from pendgen.core.gains import load_gains
+from pendgen.core.loop import BATCH, CHUNK, SCENARIO_ENTRIES
 from pendgen.core.params import Parameters, load_params
-from pendgen.core.tomlfiles import read_toml
+from pendgen.core.registry import SCENARIOS, SENSORS, check_choice, check_names, function_name
+from pendgen.core.scenarios import load_scenario
+from pendgen.runtime.gains import gain_vector
+from pendgen.runtime.layout import layout
+from pendgen.runtime.loader import load
 
 __all__ = [
-    "check_names",
-    "SCENARIOS",
     "SimulationResult",
-    "load_scenario",
     "simulate",
     "simulate_batch",
     "initial_state",
     "SIGNAL_UNITS",
 ]
-
-SCENARIOS = ("nominal", "disturbance", "large-angle")
 
 SIGNAL_UNITS = {
     "t": "s",
@@ -63,51 +60,9 @@ SIGNAL_UNITS = {
 }
 
 
-def _scenario_path() -> Path:
-    return Path(str(resources.files("pendgen.data").joinpath("scenarios.toml")))
-
-
-def load_scenario(system: str, name: str, path: str | Path | None = None) -> dict:
-    """The scenario ``name`` for ``system``: initial state, disturbance and common settings.
-
-    Returns
-    -------
-    dict
-        ``x0`` (dict of initial values), ``c`` (dict of :data:`closed_loop.SCENARIO_ENTRIES`)
-        and ``duration`` [s].
-    """
-    check_names(system)
-    p = Path(path) if path else _scenario_path()
-    _, data = read_toml(p, "scenario")
-    names = [k for k in data if k != "common"]
-    if name not in data or name == "common":
-        raise InputError(f"unknown scenario {name!r}; known scenarios: {', '.join(names)}")
-    common = data.get("common", {})
-    tab = data[name].get(system)
-    if tab is None:
-        raise InputError(f"{p}: scenario {name!r} has no [{name}.{system}] table")
-    c = {
-        "d_Fx": 0.0,
-        "d_Fy": 0.0,
-        "d_tau": 0.0,
-        "d_freq": 0.0,
-        "sensors": 0.0,
-        **{k: v for k, v in common.items() if k in cl.SCENARIO_ENTRIES},
-        **{k: v for k, v in tab.items() if k in cl.SCENARIO_ENTRIES},
-    }
-    missing = [k for k in cl.SCENARIO_ENTRIES if k not in c]
-    if missing:
-        raise InputError(f"{p}: scenario {name!r} lacks {', '.join(missing)}")
-    for k, v in c.items():
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            raise InputError(f"{p}: [{name}.{system}] {k} = {v!r} is not a finite number")
-    x0 = dict(tab.get("x0", {}))
-    return {"x0": x0, "c": c, "duration": float(common.get("duration", 10.0)), "name": name}
-
-
 def initial_state(system: str, x0: Mapping[str, float], c: Mapping[str, float]) -> np.ndarray:
     """The loop's accumulated vector ``S`` at t = 0 for plant initial values ``x0``."""
-    lay = cl.layout(system)
+    lay = layout(system)
     unknown = [k for k in x0 if k not in lay.plant_states]
     if unknown:
         raise InputError(
@@ -159,17 +114,6 @@ class SimulationResult:
     wall_time: float = 0.0
 
 
-def check_names(system: str, controllers: Sequence[str] = ()) -> None:
-    """Raise :class:`InputError` naming an unknown system or controller (and the known ones)."""
-    if system not in SYSTEMS:
-        raise InputError(f"unknown system {system!r}; known systems: {', '.join(SYSTEMS)}")
-    for c in controllers:
-        if c not in CONTROLLERS:
-            raise InputError(
-                f"unknown controller {c!r}; known controllers: {', '.join(CONTROLLERS)}"
-            )
-
-
 def _resolve(system, controller, params, gains, nominal_params):
     check_names(system, [controller])
     P = params if isinstance(params, Parameters) else load_params(system, params)
@@ -190,17 +134,15 @@ def _is_validated_gains(g) -> bool:
 
 def _functions(system: str, controller: str, kind: str) -> ca.Function:
     """The compiled loop function from ``generated/`` (kind: chunk, run or batch)."""
-    from pendgen.runtime.loader import load
-
-    return load(f"{system}_{controller.replace('-', '_')}_{kind}")
+    return load(function_name(system, controller, kind))
 
 
 def _pvec(system: str, P: Parameters) -> np.ndarray:
-    return np.array(P.vector(cl.layout(system).p), dtype=float)
+    return np.array(P.vector(layout(system).p), dtype=float)
 
 
 def _metrics_from_S(system: str, S: np.ndarray) -> dict:
-    lay = cl.layout(system)
+    lay = layout(system)
     get = {n: float(S[i]) for i, n in enumerate(lay.S)}
     ss = {}
     for q in lay.tracked:
@@ -264,10 +206,8 @@ def simulate(
     >>> r.fell
     False
     """
-    if scenario not in SCENARIOS:
-        raise InputError(f"unknown scenario {scenario!r}; known scenarios: {', '.join(SCENARIOS)}")
-    if sensors not in ("ideal", "encoders"):
-        raise InputError(f"unknown sensors {sensors!r}; expected ideal or encoders")
+    check_choice("scenario", scenario, SCENARIOS)
+    check_choice("sensors", sensors, SENSORS)
     P, Pn, G = _resolve(system, controller, params, gains, nominal_params)
     sc = load_scenario(system, scenario)
     c = dict(sc["c"])
@@ -276,12 +216,12 @@ def simulate(
     if not (dur > 0 and math.isfinite(dur)):
         raise InputError(f"duration = {duration!r} must be a positive number of seconds")
     S = initial_state(system, sc["x0"] if x0 is None else x0, c)
-    lay = cl.layout(system)
+    lay = layout(system)
     fun = function if function is not None else _functions(system, controller, "chunk")
     gvec = gain_vector(system, controller, G, Pn, Ts=c["Ts"])
-    cvec = np.array([c[k] for k in cl.SCENARIO_ENTRIES], dtype=float)
+    cvec = np.array([c[k] for k in SCENARIO_ENTRIES], dtype=float)
     p, pn = _pvec(system, P), _pvec(system, Pn)
-    chunk_s = cl.CHUNK * c["Ts"]
+    chunk_s = CHUNK * c["Ts"]
     n_chunks = max(1, math.ceil(dur / chunk_s - 1e-9))
     Ys = []
     t0 = time.perf_counter()
@@ -335,12 +275,12 @@ def simulate(
 
 def _initial_plant_values(system: str, x0: Mapping[str, float]) -> dict:
     """Initial values of the plant states (zero unless given), for the t = 0 sample."""
-    lay = cl.layout(system)
+    lay = layout(system)
     return {n: float(x0.get(n, 0.0)) for n in lay.plant_states}
 
 
 def _trajectory_metrics(system: str, t: np.ndarray, sig: dict, c: Mapping) -> dict:
-    lay = cl.layout(system)
+    lay = layout(system)
     maxdev = {}
     for q in lay.tracked:
         k = int(np.argmax(np.abs(sig[q])))
@@ -397,14 +337,14 @@ def simulate_batch(
     Pn = nominal_params if nominal_params is not None else load_params(system)
     G = gains if _is_validated_gains(gains) else load_gains(system, gains)
     gvec = gain_vector(system, controller, G, Pn, Ts=c["Ts"])
-    cvec = np.array([c[k] for k in cl.SCENARIO_ENTRIES], dtype=float)
+    cvec = np.array([c[k] for k in SCENARIO_ENTRIES], dtype=float)
     pn = _pvec(system, Pn)
     fun = function if function is not None else _functions(system, controller, "batch")
     n = S0.shape[0]
     p = np.broadcast_to(p, (n, pn.size))
-    B = cl.BATCH
+    B = BATCH
     out = np.empty_like(S0)
-    n_chunks = max(1, math.ceil(duration / (cl.CHUNK * c["Ts"]) - 1e-9))
+    n_chunks = max(1, math.ceil(duration / (CHUNK * c["Ts"]) - 1e-9))
     for start in range(0, n, B):
         stop = min(n, start + B)
         Sb = np.zeros((S0.shape[1], B))

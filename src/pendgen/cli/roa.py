@@ -1,0 +1,144 @@
+"""``pendgen roa``: the largest recoverable initial deviation per controller, and a basin."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+import numpy as np
+
+from pendgen.core.errors import InputError
+from pendgen.core.files import json_safe, prepare_folder, write_json
+from pendgen.core.gains import load_gains
+from pendgen.core.params import load_params
+from pendgen.core.registry import CONTROLLERS, SYSTEMS, check_names
+from pendgen.core.scenarios import load_scenario
+from pendgen.report.figures import basin_figure
+from pendgen.sim.roa import (
+    DEFAULT_CONTROLLERS,
+    RecoveryCriterion,
+    basin_study,
+    region_of_attraction,
+)
+
+__all__ = ["configure", "run"]
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``pendgen roa``."""
+    p.add_argument("--system", required=True, help=", ".join(SYSTEMS))
+    p.add_argument(
+        "--controller",
+        nargs="+",
+        default=list(DEFAULT_CONTROLLERS),
+        help=f"one or more of {', '.join(CONTROLLERS)} (default: stsmc smc lqr)",
+    )
+    p.add_argument(
+        "--direction",
+        default="beta",
+        help="initial deviation: beta (default; spherical: alpha = 0), alpha, "
+        "or diagonal (spherical, alpha = beta)",
+    )
+    p.add_argument("--tol", type=float, default=0.1, help="bracket width [deg] (default 0.1)")
+    p.add_argument(
+        "--horizon",
+        type=float,
+        default=6.0,
+        help="run length [s]; recovery is judged over [t_ss = 5 s, horizon]",
+    )
+    p.add_argument(
+        "--band",
+        type=float,
+        default=1.0,
+        help="recovered when |angle| stays below this [deg] (default 1)",
+    )
+    p.add_argument("--params", help="parameter file (TOML), default: the packaged one")
+    p.add_argument("--gains", help="gain file (TOML), default: the packaged one")
+    p.add_argument(
+        "--out", default="roa", help="folder for roa.json and the basin picture (default: roa/)"
+    )
+    p.add_argument("--format", default="table", choices=("table", "json"))
+    p.add_argument(
+        "--basin",
+        nargs=2,
+        type=int,
+        metavar=("N_ANGLE", "N_RATE"),
+        default=None,
+        help="basin grid over angle x rate (default 21 13; 0 0 skips)",
+    )
+    p.add_argument(
+        "--max-rate", type=float, default=6.0, help="basin rate range +-[rad/s] (default 6)"
+    )
+
+
+def _positive(name: str, v: float) -> float:
+    if not (math.isfinite(v) and v > 0):
+        raise InputError(f"--{name} = {v!r} must be a positive number")
+    return v
+
+
+def _format_table(res: dict) -> str:
+    lines = [
+        f"{res['system']}: largest recoverable initial deviation along {res['direction']} "
+        f"(tolerance {res['tol_deg']:g} deg)",
+        f"recovery: {res['criterion']}",
+        "",
+        f"{'controller':<14} {'boundary [deg]':>15} {'bracket [deg]':>19} {'runs':>6}  status",
+    ]
+    for c, r in res["controllers"].items():
+        br = f"[{r['bracket_deg'][0]:.2f}, {r['bracket_deg'][1]:.2f}]"
+        lines.append(f"{c:<14} {r['boundary_deg']:>15.2f} {br:>19} {r['runs']:>6}  {r['status']}")
+    if "basin" in res:
+        b = res["basin"]
+        lines += [
+            "",
+            f"basin ({len(b['angles_deg'])} x {len(b['rates'])} grid): "
+            + ", ".join(f"{c} {100 * f:.0f}%" for c, f in b["fraction"].items()),
+        ]
+        if "figure" in b:
+            lines.append(f"basin picture: {b['figure']}")
+    return "\n".join(lines) + "\n"
+
+
+def run(args: argparse.Namespace) -> int:
+    """``pendgen roa``: bisection per controller, optional basin grid; exit 0 (2: bad input)."""
+    check_names(args.system, args.controller)
+    tol = math.radians(_positive("tol", args.tol))
+    band = math.radians(_positive("band", args.band))
+    crit = RecoveryCriterion(horizon=_positive("horizon", args.horizon), band=band)
+    max_rate = _positive("max-rate", args.max_rate)
+    P = load_params(args.system, args.params)
+    G = load_gains(args.system, args.gains)
+    out = prepare_folder(args.out) if args.out else None
+    res = region_of_attraction(args.system, args.controller, args.direction, tol, crit, P, G)
+    grid = tuple(args.basin) if args.basin is not None else (21, 13)
+    if grid != (0, 0):
+        na, nr = grid
+        if na < 2 or nr < 2:
+            raise InputError(f"--basin {na} {nr}: need at least 2 x 2 grid points (0 0 skips)")
+        lim = load_scenario(args.system, "nominal")["c"]["fall_limit"]
+        angles = np.linspace(-lim, lim, na)
+        rates = np.linspace(-max_rate, max_rate, nr)
+        res["basin"] = basin_study(
+            args.system, args.controller, angles, rates, args.direction, crit, P, G
+        )
+        if out:
+            fig = out / f"roa_basin_{args.system}_{args.direction}.png"
+            basin_figure(
+                res["basin"]["recovers"],
+                angles,
+                rates,
+                fig,
+                title=f"{args.system}: recovering initial states ({args.direction})",
+                boundaries={c: r["boundary_deg"] for c, r in res["controllers"].items()},
+            )
+            res["basin"]["figure"] = str(fig)
+    if out:
+        write_json(out / "roa.json", res)
+    if args.format == "json":
+        sys.stdout.write(json.dumps(json_safe(res), indent=2) + "\n")
+    else:
+        sys.stdout.write(_format_table(res))
+    return 0

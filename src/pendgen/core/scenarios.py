@@ -1,0 +1,64 @@
+"""Scenarios of Section 5: one TOML file (``pendgen/data/scenarios.toml``), read here."""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+from importlib import resources
+from pathlib import Path
+
+from pendgen.core.errors import InputError
+from pendgen.core.loop import SCENARIO_ENTRIES
+from pendgen.core.registry import get_system
+from pendgen.core.tomlfiles import read_toml
+
+__all__ = ["default_scenarios_path", "load_scenario"]
+
+
+def default_scenarios_path() -> Path:
+    """Path of the packaged scenario file."""
+    return Path(str(resources.files("pendgen.data").joinpath("scenarios.toml")))
+
+
+@cache
+def _read(path: Path) -> dict:
+    _, data = read_toml(path, "scenario")
+    return data
+
+
+def load_scenario(system: str, name: str, path: str | Path | None = None) -> dict:
+    """The scenario ``name`` for ``system``: initial state, disturbance and common settings.
+
+    Returns
+    -------
+    dict
+        ``x0`` (dict of initial values), ``c`` (dict of :data:`pendgen.core.loop.SCENARIO_ENTRIES`)
+        and ``duration`` [s].
+    """
+    get_system(system)
+    p = Path(path) if path else default_scenarios_path()
+    data = _read(p.resolve())
+    names = [k for k in data if k != "common"]
+    if name not in data or name == "common":
+        raise InputError(f"unknown scenario {name!r}; known scenarios: {', '.join(names)}")
+    common = data.get("common", {})
+    tab = data[name].get(system)
+    if tab is None:
+        raise InputError(f"{p}: scenario {name!r} has no [{name}.{system}] table")
+    c = {
+        "d_Fx": 0.0,
+        "d_Fy": 0.0,
+        "d_tau": 0.0,
+        "d_freq": 0.0,
+        "sensors": 0.0,
+        **{k: v for k, v in common.items() if k in SCENARIO_ENTRIES},
+        **{k: v for k, v in tab.items() if k in SCENARIO_ENTRIES},
+    }
+    missing = [k for k in SCENARIO_ENTRIES if k not in c]
+    if missing:
+        raise InputError(f"{p}: scenario {name!r} lacks {', '.join(missing)}")
+    for k, v in c.items():
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise InputError(f"{p}: [{name}.{system}] {k} = {v!r} is not a finite number")
+    x0 = dict(tab.get("x0", {}))
+    return {"x0": x0, "c": c, "duration": float(common.get("duration", 10.0)), "name": name}

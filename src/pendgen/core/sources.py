@@ -1,0 +1,43 @@
+"""Source hashes: which version of the derivation sources a generated function came from.
+
+The builder records them in ``generated/manifest.json``; the loader compares them with the
+sources it finds, to refuse stale artifacts.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+from collections.abc import Sequence
+from pathlib import Path
+
+__all__ = ["module_file", "source_hashes", "derivation_hash"]
+
+
+def module_file(module: str) -> Path | None:
+    """The source file of ``module``, or None when it is not available."""
+    try:
+        spec = importlib.util.find_spec(module)
+    except (ImportError, ValueError):
+        return None
+    if spec is None or not spec.origin or not spec.origin.endswith(".py"):
+        return None
+    path = Path(spec.origin)
+    return path if path.is_file() else None
+
+
+def source_hashes(modules: Sequence[str]) -> dict[str, str] | None:
+    """``module -> sha256 of its source``, or None when any source file is missing."""
+    out = {}
+    for mod in sorted(modules):
+        path = module_file(mod)
+        if path is None:
+            return None
+        out[mod] = hashlib.sha256(path.read_bytes()).hexdigest()
+    return out
+
+
+def derivation_hash(hashes: dict[str, str]) -> str:
+    """One hash over ``module -> sha256`` pairs (order-independent)."""
+    text = "".join(f"{m} {h}\n" for m, h in sorted(hashes.items()))
+    return hashlib.sha256(text.encode()).hexdigest()
