@@ -63,7 +63,6 @@ extern "C" {
 #define casadi_s4 CASADI_PREFIX(s4)
 #define casadi_s5 CASADI_PREFIX(s5)
 #define casadi_s6 CASADI_PREFIX(s6)
-#define casadi_s7 CASADI_PREFIX(s7)
 #define casadi_scal CASADI_PREFIX(scal)
 #define casadi_sign CASADI_PREFIX(sign)
 #define casadi_sq CASADI_PREFIX(sq)
@@ -526,8 +525,7 @@ static const casadi_int casadi_s3[12] =
   1, 0, 1, 2};
 static const casadi_int casadi_s4[3] = {45, 64, 1};
 static const casadi_int casadi_s5[3] = {15, 64, 1};
-static const casadi_int casadi_s6[3] = {15, 1, 1};
-static const casadi_int casadi_s7[3] = {11, 1, 1};
+static const casadi_int casadi_s6[3] = {11, 64, 1};
 
 static const casadi_real casadi_zeros[2880] = 
   {0.};
@@ -3219,43 +3217,30 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_smc_batch:(S0[45x64],p[15x64],pn[15],gains[11],c[11])->(S_end[45x64]) */
+/* rotary_smc_batch:(S0[45x64],p[15x64],pn[15x64],gains[11x64],c[11x64])->(S_end[45x64]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_int i;
-  casadi_real **res1=res+1, *w3=w+216784, *w5=w+217744, *w6=w+218448, *w7=w+219152;
-  const casadi_real **arg1=arg+5, *wr0, *wr1, *wr2, *wr4;
+  casadi_real **res1=res+1, *w5=w+216784;
+  const casadi_real **arg1=arg+5, *wr0, *wr1, *wr2, *wr3, *wr4;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
   /* #1: @1 = input[1][0] */
   wr1 = arg[1] ? arg[1] : casadi_zeros;
   /* #2: @2 = input[2][0] */
   wr2 = arg[2] ? arg[2] : casadi_zeros;
-  /* #3: @3 = repmat(@2, 64) */
-  for (i=0;i<64;++i) {
-    casadi_copy(wr2, 15, w3+ i*15);
-  }
-  /* #4: @4 = input[3][0] */
-  wr4 = arg[3] ? arg[3] : casadi_zeros;
-  /* #5: @5 = repmat(@4, 64) */
-  for (i=0;i<64;++i) {
-    casadi_copy(wr4, 11, w5+ i*11);
-  }
-  /* #6: @4 = input[4][0] */
+  /* #3: @3 = input[3][0] */
+  wr3 = arg[3] ? arg[3] : casadi_zeros;
+  /* #4: @4 = input[4][0] */
   wr4 = arg[4] ? arg[4] : casadi_zeros;
-  /* #7: @6 = repmat(@4, 64) */
-  for (i=0;i<64;++i) {
-    casadi_copy(wr4, 11, w6+ i*11);
-  }
-  /* #8: @7 = threadmap2_map32_rotary_smc_run(@0, @1, @3, @5, @6) */
+  /* #5: @5 = threadmap2_map32_rotary_smc_run(@0, @1, @2, @3, @4) */
   arg1[0]=wr0;
   arg1[1]=wr1;
-  arg1[2]=w3;
-  arg1[3]=w5;
-  arg1[4]=w6;
-  res1[0]=w7;
+  arg1[2]=wr2;
+  arg1[3]=wr3;
+  arg1[4]=wr4;
+  res1[0]=w5;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #9: output[0][0] = @7 */
-  casadi_copy(w7, 2880, res[0]);
+  /* #6: output[0][0] = @5 */
+  casadi_copy(w5, 2880, res[0]);
   return 0;
 }
 
@@ -3308,9 +3293,9 @@ CASADI_SYMBOL_EXPORT const casadi_int* rotary_smc_batch_sparsity_in(casadi_int i
   switch (i) {
     case 0: return casadi_s4;
     case 1: return casadi_s5;
-    case 2: return casadi_s6;
-    case 3: return casadi_s7;
-    case 4: return casadi_s7;
+    case 2: return casadi_s5;
+    case 3: return casadi_s6;
+    case 4: return casadi_s6;
     default: return 0;
   }
 }
@@ -3326,7 +3311,7 @@ CASADI_SYMBOL_EXPORT int rotary_smc_batch_work(casadi_int *sz_arg, casadi_int* s
   if (sz_arg) *sz_arg = 102;
   if (sz_res) *sz_res = 24;
   if (sz_iw) *sz_iw = 2;
-  if (sz_w) *sz_w = 222032;
+  if (sz_w) *sz_w = 219664;
   return 0;
 }
 
@@ -3334,7 +3319,7 @@ CASADI_SYMBOL_EXPORT int rotary_smc_batch_work_bytes(casadi_int *sz_arg, casadi_
   if (sz_arg) *sz_arg = 102*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 24*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 2*sizeof(casadi_int);
-  if (sz_w) *sz_w = 222032*sizeof(casadi_real);
+  if (sz_w) *sz_w = 219664*sizeof(casadi_real);
   return 0;
 }
 

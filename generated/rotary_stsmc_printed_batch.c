@@ -64,7 +64,6 @@ extern "C" {
 #define casadi_s5 CASADI_PREFIX(s5)
 #define casadi_s6 CASADI_PREFIX(s6)
 #define casadi_s7 CASADI_PREFIX(s7)
-#define casadi_s8 CASADI_PREFIX(s8)
 #define casadi_scal CASADI_PREFIX(scal)
 #define casadi_sign CASADI_PREFIX(sign)
 #define casadi_sq CASADI_PREFIX(sq)
@@ -527,9 +526,8 @@ static const casadi_int casadi_s3[12] =
   1, 0, 1, 2};
 static const casadi_int casadi_s4[3] = {45, 64, 1};
 static const casadi_int casadi_s5[3] = {15, 64, 1};
-static const casadi_int casadi_s6[3] = {15, 1, 1};
-static const casadi_int casadi_s7[3] = {10, 1, 1};
-static const casadi_int casadi_s8[3] = {11, 1, 1};
+static const casadi_int casadi_s6[3] = {10, 64, 1};
+static const casadi_int casadi_s7[3] = {11, 64, 1};
 
 static const casadi_real casadi_zeros[2880] = 
   {0.};
@@ -3087,43 +3085,30 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_stsmc_printed_batch:(S0[45x64],p[15x64],pn[15],gains[10],c[11])->(S_end[45x64]) */
+/* rotary_stsmc_printed_batch:(S0[45x64],p[15x64],pn[15x64],gains[10x64],c[11x64])->(S_end[45x64]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_int i;
-  casadi_real **res1=res+1, *w3=w+214600, *w5=w+215560, *w7=w+216200, *w8=w+216904;
-  const casadi_real **arg1=arg+5, *wr0, *wr1, *wr2, *wr4, *wr6;
+  casadi_real **res1=res+1, *w5=w+214600;
+  const casadi_real **arg1=arg+5, *wr0, *wr1, *wr2, *wr3, *wr4;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
   /* #1: @1 = input[1][0] */
   wr1 = arg[1] ? arg[1] : casadi_zeros;
   /* #2: @2 = input[2][0] */
   wr2 = arg[2] ? arg[2] : casadi_zeros;
-  /* #3: @3 = repmat(@2, 64) */
-  for (i=0;i<64;++i) {
-    casadi_copy(wr2, 15, w3+ i*15);
-  }
-  /* #4: @4 = input[3][0] */
-  wr4 = arg[3] ? arg[3] : casadi_zeros;
-  /* #5: @5 = repmat(@4, 64) */
-  for (i=0;i<64;++i) {
-    casadi_copy(wr4, 10, w5+ i*10);
-  }
-  /* #6: @6 = input[4][0] */
-  wr6 = arg[4] ? arg[4] : casadi_zeros;
-  /* #7: @7 = repmat(@6, 64) */
-  for (i=0;i<64;++i) {
-    casadi_copy(wr6, 11, w7+ i*11);
-  }
-  /* #8: @8 = threadmap2_map32_rotary_stsmc_printed_run(@0, @1, @3, @5, @7) */
+  /* #3: @3 = input[3][0] */
+  wr3 = arg[3] ? arg[3] : casadi_zeros;
+  /* #4: @4 = input[4][0] */
+  wr4 = arg[4] ? arg[4] : casadi_zeros;
+  /* #5: @5 = threadmap2_map32_rotary_stsmc_printed_run(@0, @1, @2, @3, @4) */
   arg1[0]=wr0;
   arg1[1]=wr1;
-  arg1[2]=w3;
-  arg1[3]=w5;
-  arg1[4]=w7;
-  res1[0]=w8;
+  arg1[2]=wr2;
+  arg1[3]=wr3;
+  arg1[4]=wr4;
+  res1[0]=w5;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #9: output[0][0] = @8 */
-  casadi_copy(w8, 2880, res[0]);
+  /* #6: output[0][0] = @5 */
+  casadi_copy(w5, 2880, res[0]);
   return 0;
 }
 
@@ -3176,9 +3161,9 @@ CASADI_SYMBOL_EXPORT const casadi_int* rotary_stsmc_printed_batch_sparsity_in(ca
   switch (i) {
     case 0: return casadi_s4;
     case 1: return casadi_s5;
-    case 2: return casadi_s6;
-    case 3: return casadi_s7;
-    case 4: return casadi_s8;
+    case 2: return casadi_s5;
+    case 3: return casadi_s6;
+    case 4: return casadi_s7;
     default: return 0;
   }
 }
@@ -3194,7 +3179,7 @@ CASADI_SYMBOL_EXPORT int rotary_stsmc_printed_batch_work(casadi_int *sz_arg, cas
   if (sz_arg) *sz_arg = 102;
   if (sz_res) *sz_res = 24;
   if (sz_iw) *sz_iw = 2;
-  if (sz_w) *sz_w = 219784;
+  if (sz_w) *sz_w = 217480;
   return 0;
 }
 
@@ -3202,7 +3187,7 @@ CASADI_SYMBOL_EXPORT int rotary_stsmc_printed_batch_work_bytes(casadi_int *sz_ar
   if (sz_arg) *sz_arg = 102*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 24*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 2*sizeof(casadi_int);
-  if (sz_w) *sz_w = 219784*sizeof(casadi_real);
+  if (sz_w) *sz_w = 217480*sizeof(casadi_real);
   return 0;
 }
 

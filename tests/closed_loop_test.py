@@ -22,6 +22,7 @@ from pendgen.core.params import load_params
 from pendgen.core.registry import CONTROLLERS, get_system
 from pendgen.core.scenarios import load_scenario
 from pendgen.runtime.gains import gain_vector
+from pendgen.sim.batch import simulate_many
 from pendgen.sim.simulation import initial_state, simulate
 from pendgen.symbolic.models import get_model
 
@@ -126,18 +127,12 @@ def test_start_beyond_fall_limit_reports_a_fall():
 
 def test_batch_equals_single_runs():
     """The threaded batch gives the same final loop state as single compiled runs."""
-    from pendgen.sim.simulation import simulate_batch
-
-    sc = load_scenario("rotary", "nominal")
-    starts = [{"beta": b} for b in (0.02, -0.05, 0.1)]
-    S0 = np.array([initial_state("rotary", x0, sc["c"]) for x0 in starts])
-    P = load_params("rotary")
-    p = np.array(P.vector(cl.layout("rotary").p))
-    out = simulate_batch("rotary", "smc", S0, p, duration=1.0)
-    for x0, m in zip(starts, out, strict=True):
-        r = simulate("rotary", "smc", "nominal", duration=1.0, x0=x0)
-        assert m["fell"] == r.fell
-        assert abs(m["max_abs"]["beta"] - max(abs(r.signals["beta"]))) < 1e-12
+    betas = np.array([0.02, -0.05, 0.1])
+    b = simulate_many("rotary", "smc", {"beta": betas}, duration=1.0, x0={})
+    for i, beta in enumerate(betas):
+        r = simulate("rotary", "smc", "nominal", duration=1.0, x0={"beta": float(beta)})
+        assert b.fell[i] == r.fell
+        assert abs(b.metrics["max_abs"]["beta"][i] - max(abs(r.signals["beta"]))) < 1e-12
 
 
 def test_simulate_cli_writes_outputs(tmp_path):

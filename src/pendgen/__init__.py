@@ -20,7 +20,7 @@ _LAZY: dict[str, str] = {
     "signature": "pendgen.runtime.loader",
     "as_nlsys": "pendgen.runtime.interop",
     "simulate": "pendgen.sim.simulation",
-    "simulate_batch": "pendgen.sim.simulation",
+    "simulate_many": "pendgen.sim.batch",
 }
 
 __all__ = ["__version__", *_LAZY]

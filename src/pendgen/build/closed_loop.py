@@ -349,20 +349,15 @@ def chunk_function(system: str, controller: str, with_output: bool = True) -> ca
 def batch_function(system: str, controller: str, threads: int = 2) -> ca.Function:
     """:data:`BATCH` runs of one chunk each, threaded: columns are runs.
 
-    ``(S0[nS x BATCH], p[np x BATCH], pn, gains, c) -> S_end[nS x BATCH]``; ``pn``, ``gains``
-    and ``c`` are shared by all runs.
+    ``(S0, p, pn, gains, c) -> S_end``, every argument a matrix with one column per run, so
+    that each run has its own initial state, true and nominal parameters, gains and scenario.
     """
     run = chunk_function(system, controller, with_output=False)
-    mapped = run.map(BATCH, "thread", threads)
-    S0 = ca.MX.sym("S0", run.size1_in(0), BATCH)
-    p = ca.MX.sym("p", run.size1_in(1), BATCH)
-    pn = ca.MX.sym("pn", run.size1_in(2))
-    g = ca.MX.sym("gains", run.size1_in(3))
-    c = ca.MX.sym("c", run.size1_in(4))
-    out = mapped(S0, p, ca.repmat(pn, 1, BATCH), ca.repmat(g, 1, BATCH), ca.repmat(c, 1, BATCH))
+    args = [ca.MX.sym(run.name_in(i), run.size1_in(i), BATCH) for i in range(5)]
+    out = run.map(BATCH, "thread", threads)(*args)
     return ca.Function(
         function_name(system, controller, "batch"),
-        [S0, p, pn, g, c],
+        args,
         [out],
         ["S0", "p", "pn", "gains", "c"],
         ["S_end"],

@@ -8,7 +8,7 @@ Registers, for every system ``S`` in (rotary, spherical) and controller ``C`` (`
 ``S_C_step(S, p, pn, gains, c)``       -> ``S_next, Y``: one 1 ms sample of the whole loop
 ``S_C_chunk(S0, p, pn, gains, c)``     -> ``S_end, Y``: 1000 samples (``mapaccum``)
 ``S_C_run(S0, p, pn, gains, c)``       -> ``S_end``: the same without the trajectory
-``S_C_batch(S0, p, pn, gains, c)``     -> ``S_end``: 64 runs, two threads
+``S_C_batch(S0, p, pn, gains, c)``     -> ``S_end``: 64 runs (a column each), two threads
 ``S_loop_plant(x, u, p)``              -> ``xdot``: the full plant with the wheel angles
 ``S_inverse_map(y, w, p)``             -> ``u``: the correct (23)
 =====================================  ======================================================
@@ -44,13 +44,17 @@ _PRINTED_SOURCES = (*_SOURCES, "pendgen.paper.equations")
 def _loop_ports(system: str, controller: str, batch: bool = False):
     lay = cl.layout(system)
     info = controller_info(system, controller)
-    if batch:
+    ports = [
+        ("S0", lay.S),
+        ("p", lay.p),
+        ("pn", lay.p),
+        ("gains", info.gains),
+        ("c", list(SCENARIO_ENTRIES)),
+    ]
+    if batch:  # one column per run
         runs = [f"run{i}" for i in range(BATCH)]
-        S = Port.matrix("S0", lay.S, runs)
-        p = Port.matrix("p", lay.p, runs)
-    else:
-        S, p = Port("S0", lay.S), Port("p", lay.p)
-    return [S, p, Port("pn", lay.p), Port("gains", info.gains), Port("c", SCENARIO_ENTRIES)]
+        return [Port.matrix(name, rows, runs) for name, rows in ports]
+    return [Port(name, rows) for name, rows in ports]
 
 
 def _register(system: str, controller: str) -> None:

@@ -16,32 +16,25 @@ from pathlib import Path
 import numpy as np
 
 from pendgen.core.errors import InputError
+from pendgen.core.files import atomic_write, json_safe
 from pendgen.core.registry import CONTROLLERS, SCENARIOS, SYSTEMS
+from pendgen.runtime.layout import layout
 from pendgen.sim.simulation import SIGNAL_UNITS, SimulationResult, simulate
 
 __all__ = ["configure", "run", "write_outputs"]
 
 
-def _atomic_write(path: Path, data: bytes | str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    if isinstance(data, str):
-        tmp.write_text(data)
-    else:
-        tmp.write_bytes(data)
-    os.replace(tmp, path)
+# The zero-order-hold convention, said once in every output file (see pendgen.sim.batch).
+CONVENTION = (
+    "states at t; inputs and measurements computed from the measurement at t and held "
+    "over [t, t + Ts) (zero-order hold)"
+)
 
 
-def _json_safe(obj):
-    if isinstance(obj, dict):
-        return {k: _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_json_safe(v) for v in obj]
-    if isinstance(obj, float | np.floating):
-        v = float(obj)
-        return v if math.isfinite(v) else None
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
+def _column(name: str, states: set[str]) -> str:
+    unit = SIGNAL_UNITS.get(name.removeprefix("meas_"), "1")
+    when = "at t" if name in states or name in ("t", "fell") else "held from t"
+    return f"{name} [{unit}] ({when})"
 
 
 def write_outputs(r: SimulationResult, out: Path, figures: bool = True) -> list[Path]:
@@ -58,16 +51,22 @@ def write_outputs(r: SimulationResult, out: Path, figures: bool = True) -> list[
     names = ["t"] + list(r.signals)
     cols = [r.t] + [r.signals[n] for n in r.signals]
     units = [SIGNAL_UNITS.get(n.removeprefix("meas_"), "1") for n in names]
-    header = ",".join(f"{n} [{u}]" for n, u in zip(names, units, strict=True))
+    states = set(layout(r.system).plant_states)
+    header = ",".join(_column(n, states) for n in names)
     body = "\n".join(",".join(f"{v:.10g}" for v in row) for row in np.column_stack(cols))
     written = []
     csv = out / "trajectory.csv"
-    _atomic_write(csv, header + "\n" + body + "\n")
+    atomic_write(csv, header + "\n" + body + "\n")
     written.append(csv)
     npz = out / "trajectory.npz"
     tmp = out / f".trajectory.{os.getpid()}.npz"
     np.savez_compressed(
-        tmp, t=r.t, units=np.array(units[1:]), names=np.array(names[1:]), **r.signals
+        tmp,
+        t=r.t,
+        units=np.array(units[1:]),
+        names=np.array(names[1:]),
+        convention=np.array(CONVENTION),
+        **r.signals,
     )
     os.replace(tmp, npz)
     written.append(npz)
@@ -79,9 +78,10 @@ def write_outputs(r: SimulationResult, out: Path, figures: bool = True) -> list[
         "fell": r.fell,
         "metrics": r.metrics,
         "params_source": r.params.source if r.params else None,
+        "signal_convention": CONVENTION,
     }
     mpath = out / "metrics.json"
-    _atomic_write(mpath, json.dumps(_json_safe(meta), indent=2) + "\n")
+    atomic_write(mpath, json.dumps(json_safe(meta), indent=2) + "\n")
     written.append(mpath)
     if figures:
         title = f"{r.system} / {r.controller} / {r.scenario} ({r.sensors})"

@@ -19,12 +19,22 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 from pendgen.core.errors import InputError
 from pendgen.core.registry import ROBOT_PARAMS, get_system
 from pendgen.core.tomlfiles import read_toml
 
-__all__ = ["UNITS", "Parameters", "load_params", "default_path"]
+__all__ = [
+    "UNITS",
+    "Parameters",
+    "load_params",
+    "default_path",
+    "check_physical",
+    "derived",
+]
 
 UNITS = {
     "g": "m/s^2",
@@ -122,21 +132,49 @@ def _validate(system: str, data: Mapping, where: str) -> dict:
             if k not in tab:
                 raise InputError(f"{where}: missing key [{table}] {k} ({UNITS[k]})")
             values[k] = _check_value(k, tab[k], f"{where} [{table}]")
-    # Principal inertias of a real body obey the triangle inequality.
-    a, b, c = values["Ipxx"], values["Ipyy"], values["Ipzz"]
-    if a + b < c or b + c < a or a + c < b:
-        raise InputError(
-            f"{where} [{system}]: Ipxx, Ipyy, Ipzz = {a}, {b}, {c} break the "
-            "triangle inequality of principal inertias (non-physical)"
-        )
-    if values["n"] < 1:
-        raise InputError(
-            f"{where} [robot]: n = {values['n']} is non-physical: a gear "
-            "ratio is >= 1 (motor turns per wheel turn)"
-        )
-    values["Mt"] = values["M"] + values["m"]
-    values["ICzz"] = values["Iczz"] + values["Ipzz"] + values["m"] * values.get("Rc", 0.0) ** 2
+    check_physical(values, where=f"{where} [{system}]")
+    values.update(derived(values))
     return values
+
+
+def derived(values: Mapping[str, Any]) -> dict[str, Any]:
+    """The derived parameters ``Mt`` and ``ICzz`` (scalars or arrays alike)."""
+    return {
+        "Mt": values["M"] + values["m"],
+        "ICzz": values["Iczz"] + values["Ipzz"] + values["m"] * values.get("Rc", 0.0) ** 2,
+    }
+
+
+def check_physical(values: Mapping[str, Any], *, where: str) -> None:
+    """Raise :class:`InputError` for values no real robot has (scalars or arrays of cases).
+
+    Every value must be finite and positive, the principal inertias must obey the triangle
+    inequality and the gear ratio ``n`` be at least 1. For arrays the message names the
+    first bad case index.
+    """
+
+    def first_bad(ok) -> str | None:
+        ok = np.asarray(ok)
+        if ok.all():
+            return None
+        return f" (case {int(np.argmin(ok.ravel()))})" if ok.ndim else ""
+
+    for k, v in values.items():
+        bad = first_bad(np.isfinite(v) & (np.asarray(v) > 0))
+        if bad is not None:
+            raise InputError(f"{where}: {k}{bad} is non-physical: must be finite and > 0")
+    a, b, c = values["Ipxx"], values["Ipyy"], values["Ipzz"]
+    bad = first_bad((a + b >= c) & (b + c >= a) & (a + c >= b))
+    if bad is not None:
+        raise InputError(
+            f"{where}: Ipxx, Ipyy, Ipzz{bad} break the triangle inequality of principal "
+            "inertias (non-physical)"
+        )
+    bad = first_bad(np.asarray(values["n"]) >= 1)
+    if bad is not None:
+        raise InputError(
+            f"{where}: n{bad} is non-physical: a gear ratio is >= 1 (motor turns per wheel turn)"
+        )
 
 
 def load_params(system: str, source: str | Path | Mapping | None = None) -> Parameters:

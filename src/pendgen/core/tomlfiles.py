@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import copy
 import tomllib
+from functools import lru_cache
 from pathlib import Path
 
 from pendgen.core.errors import InputError
@@ -26,10 +28,17 @@ def read_toml(path: str | Path, kind: str) -> tuple[str, dict]:
     """
     p = Path(path)
     try:
-        text = p.read_text()
+        st = p.stat()
+        text, data = _parse(str(p.resolve()), st.st_mtime_ns, st.st_size)
     except OSError as exc:
         raise InputError(f"{p}: cannot read {kind} file ({exc.strerror})") from None
-    try:
-        return text, tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{p}: not valid TOML ({exc})") from None
+    return text, copy.deepcopy(data)  # callers may edit their copy
+
+
+@lru_cache(maxsize=64)
+def _parse(path: str, mtime_ns: int, size: int) -> tuple[str, dict]:
+    """Read and parse once per process and file version (a changed file is read again)."""
+    text = Path(path).read_text()
+    return text, tomllib.loads(text)

@@ -43,13 +43,13 @@ from pendgen.core.errors import InputError
 from pendgen.core.gains import load_gains
 from pendgen.core.loop import BATCH
 from pendgen.core.params import Parameters, load_params
-from pendgen.core.registry import check_names
+from pendgen.core.registry import check_choice, check_names
 from pendgen.core.scenarios import load_scenario
 from pendgen.runtime.layout import layout
-from pendgen.sim.simulation import initial_state, simulate_batch
+from pendgen.sim.batch import simulate_many
 
 __all__ = [
-    "DIRECTIONS",
+    "directions",
     "DEFAULT_CONTROLLERS",
     "Boundary",
     "RecoveryCriterion",
@@ -61,7 +61,14 @@ __all__ = [
     "basin_study",
 ]
 
-DIRECTIONS = {"rotary": ("beta",), "spherical": ("beta", "alpha", "diagonal")}
+
+
+def directions(system: str) -> tuple[str, ...]:
+    """Directions of an initial lean: each pendulum angle (``beta`` first), and ``diagonal``
+    (all angles equal) where there are two."""
+    pend = sorted(check_names(system).pendulum, key=lambda q: q != "beta")
+    return (*pend, "diagonal") if len(pend) > 1 else tuple(pend)
+
 DEFAULT_CONTROLLERS = ("stsmc", "smc", "lqr")
 
 
@@ -198,17 +205,14 @@ class RecoveryCriterion:
         )
 
 
-def _start(system: str, direction: str, angle: float, rate: float) -> dict:
-    if direction not in DIRECTIONS[system]:
-        raise InputError(
-            f"unknown direction {direction!r} for {system}; known: {', '.join(DIRECTIONS[system])}"
-        )
-    qs = ["alpha", "beta"] if direction == "diagonal" else [direction]
+def _start(system: str, direction: str, angle, rate) -> dict:
+    """Initial values (scalars or arrays) of a lean ``angle`` with ``rate`` along ``direction``."""
+    check_choice("direction", direction, directions(system))
+    qs = list(check_names(system).pendulum) if direction == "diagonal" else [direction]
     x0 = {}
     for q in qs:
-        x0[q] = float(angle)
-        if rate:
-            x0[f"{q}_dot"] = float(rate)
+        x0[q] = angle
+        x0[f"{q}_dot"] = rate
     return x0
 
 
@@ -254,38 +258,22 @@ def recovers(
     )
     if ang.size == 0:
         return np.zeros(0, dtype=bool)
-    P = params if isinstance(params, Parameters) else load_params(system, params)
-    G = load_gains(system, gains)
     lay = layout(system)
-    p = np.array(P.vector(lay.p), dtype=float)
-    S0 = np.array(
-        [
-            initial_state(system, _start(system, direction, a, r), c)
-            for a, r in zip(ang, rat, strict=True)
-        ]
-    )
-    mets = simulate_batch(
+    b = simulate_many(
         system,
         controller,
-        S0,
-        p,
+        _start(system, direction, ang, rat),
         scenario=crit.scenario,
         duration=crit.horizon,
-        nominal_params=P,
-        gains=G,
+        x0={},
+        params=params,
+        gains=gains,
     )
-    out = np.zeros(ang.size, dtype=bool)
-    for i, m in enumerate(mets):
-        if m["fell"]:
-            continue
-        ok = True
-        for q in lay.pendulum:
-            rng = m["steady_state_range"][q]
-            if rng is None or max(abs(rng[0]), abs(rng[1])) > crit.band:
-                ok = False
-                break
-        out[i] = ok
-    return out
+    ok = ~b.fell
+    for q in lay.pendulum:
+        rng = b.metrics["steady_state_range"][q]
+        ok &= np.isfinite(rng).all(axis=1) & (np.abs(rng).max(axis=1, initial=0) <= crit.band)
+    return ok
 
 
 def recovery_predicate(
@@ -323,7 +311,7 @@ def region_of_attraction(
     system : str
     controllers : sequence of str
     direction : str
-        See :data:`DIRECTIONS`.
+        See :func:`directions`.
     tol : float
         Bracket width [rad] (default 0.1 deg).
     criterion : RecoveryCriterion, optional

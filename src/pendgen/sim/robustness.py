@@ -4,7 +4,7 @@ Each run draws the *true* plant parameters independently and uniformly within
 ``±spread`` (default 20 %) of their nominal values -- masses ``M, m``, lengths ``l, Rc, Lc,
 Rw``, inertias ``Iczz, Ipxx, Ipyy, Ipzz`` and motor constants ``Kt, Ra`` (gravity, the gear
 ratio and the supply voltage stay nominal) -- while the controller is built from the nominal
-parameters (``nominal_params`` of :func:`pendgen.sim.simulation.simulate_batch`). The same seeded
+parameters (``nominal_params`` of :func:`pendgen.simulate_many`). The same seeded
 sample is used for every controller (common random numbers), so the comparison between
 controllers is paired.
 
@@ -38,7 +38,7 @@ from pendgen.core.params import Parameters, load_params
 from pendgen.core.registry import check_names
 from pendgen.core.scenarios import load_scenario
 from pendgen.runtime.layout import layout
-from pendgen.sim.simulation import initial_state, simulate_batch
+from pendgen.sim.batch import simulate_many
 
 __all__ = [
     "PERTURBED",
@@ -185,8 +185,8 @@ def monte_carlo(
     G = load_gains(system, gains)
     p, info = perturb_parameters(system, n, spread, seed, Pn)
     sc = load_scenario(system, scenario)
-    S0 = np.tile(initial_state(system, sc["x0"], sc["c"]), (n, 1))
     lay = layout(system)
+    drawn = {k: p[:, lay.p.index(k)] for k in info["perturbed"]}
     out = {
         "system": system,
         "scenario": scenario,
@@ -197,12 +197,19 @@ def monte_carlo(
     }
     for c in controllers:
         t0 = time.perf_counter()
-        mets = simulate_batch(
-            system, c, S0, p, scenario=scenario, duration=duration, nominal_params=Pn, gains=G
+        b = simulate_many(
+            system,
+            c,
+            drawn,
+            scenario=scenario,
+            duration=duration,
+            params=Pn,
+            nominal_params=Pn,
+            gains=G,
         )
         out["controllers"][c] = {
-            "balanced": np.array([not m["fell"] for m in mets]),
-            "max_abs": {q: np.array([m["max_abs"][q] for m in mets]) for q in lay.tracked},
+            "balanced": ~b.fell,
+            "max_abs": {q: b.metrics["max_abs"][q] for q in lay.tracked},
             "wall_time": time.perf_counter() - t0,
         }
     return out

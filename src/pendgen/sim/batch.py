@@ -1,0 +1,368 @@
+"""Many closed loops at once: :func:`simulate_many`, the engine under :func:`simulate`.
+
+The runs go through the compiled loop functions of ``generated/``:
+
+* metrics only: ``<system>_<controller>_batch`` (:data:`~pendgen.core.loop.BATCH` runs
+  of one 1 s chunk per call, a thread map of two threads), or with ``threads=1`` the
+  single-run ``_run`` function called run after run -- the same arithmetic, bit for bit;
+* with trajectories: ``_chunk`` (1 s of samples with the per-sample outputs) run by run.
+
+Recorded signals follow the zero-order-hold convention of Simulink and python-control:
+``signals[name][k]`` of a state is its value at ``t[k]``; of an input or a measurement
+(``Fx, Fy, tau``, ``u1..u3``, ``s0..``, ``meas_*``) the value computed from the
+measurement at ``t[k]`` and held over ``[t[k], t[k+1])``. The last sample of a run that
+balanced carries the command computed from the final measurement (one more controller
+evaluation, not a copy); a run that fell ends at its last sample inside the fall limit,
+whose input is the one under which it left.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pendgen.core.errors import InputError
+from pendgen.core.gains import load_gains
+from pendgen.core.loop import BATCH, CHUNK, LoopLayout
+from pendgen.core.params import Parameters, load_params
+from pendgen.core.registry import SCENARIOS, SENSORS, check_choice, check_names, function_name
+from pendgen.core.scenarios import load_scenario
+from pendgen.runtime.layout import layout
+from pendgen.runtime.loader import load
+from pendgen.sim.cases import ResolvedCases, resolve_cases
+
+__all__ = ["BatchResult", "simulate_many", "run_cases", "metrics_from_S", "MAX_DURATION"]
+
+#: Longest simulated time of one run [s]; a longer request is almost surely a typo.
+MAX_DURATION = 3600.0
+
+
+@dataclass
+class BatchResult:
+    """The runs of one :func:`simulate_many` call.
+
+    Attributes
+    ----------
+    system, controller, scenario, sensors : str
+    n : int
+        Number of runs.
+    fell : ndarray of bool, shape (n,)
+    t_fall : ndarray, shape (n,)
+        When the fall was detected [s]; NaN for runs that balanced.
+    metrics : dict
+        The metrics of :func:`pendgen.simulate`, each value an array of length n
+        (``steady_state_range[q]`` of shape (n, 2), NaN where the window is empty).
+    cases : dict
+        Every input of every run, fully resolved (name -> array of length n).
+    t : ndarray or None
+        Sample times of the recorded signals (every ``every``-th sample).
+    signals : dict
+        Name -> array of shape (n, len(t)) for the names asked for; after a fall the
+        values are NaN.
+    samples : ndarray of int or None
+        Recorded samples per run before thinning by ``every`` (a run that fell has fewer).
+    """
+
+    system: str
+    controller: str
+    scenario: str
+    sensors: str
+    n: int
+    fell: np.ndarray
+    t_fall: np.ndarray
+    metrics: dict
+    cases: dict
+    t: np.ndarray | None = None
+    signals: dict = field(default_factory=dict)
+    samples: np.ndarray | None = None
+
+
+def metrics_from_S(lay: LoopLayout, S: np.ndarray) -> dict:
+    """The metrics accumulated inside the loop, from final loop vectors ``S`` (n x len(S))."""
+    col = {name: S[:, i] for i, name in enumerate(lay.S)}
+    fell = col["fell"] > 0.5
+    ss = {}
+    for q in lay.tracked:
+        lo, hi = col[f"ssmin_{q}"], col[f"ssmax_{q}"]
+        ok = np.isfinite(lo) & np.isfinite(hi)
+        ss[q] = np.where(ok[:, None], np.column_stack([lo, hi]), np.nan)
+    return {
+        "fell": fell,
+        "t_fell": np.where(fell, col["t_fell"], np.nan),
+        "max_abs": {q: col[f"maxabs_{q}"].copy() for q in lay.tracked},
+        "steady_state_range": ss,
+        "control_effort": col["effort"].copy(),
+        "chattering": {w: col[f"tv_{w}"].copy() for w in ("Fx", "Fy", "tau")},
+    }
+
+
+def _n_chunks(duration: float, Ts: float) -> int:
+    if not (math.isfinite(duration) and 0 < duration <= MAX_DURATION):
+        raise InputError(
+            f"duration = {duration!r} s must be positive and at most {MAX_DURATION:g} s"
+        )
+    return max(1, math.ceil(duration / (CHUNK * Ts) - 1e-9))
+
+
+def _progress(label: str, done: float) -> None:
+    bar = "#" * int(30 * done)
+    sys.stderr.write(f"\r{label} [{bar:<30}] {100 * done:3.0f}%")
+    if done >= 1:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
+
+
+def run_cases(
+    system: str,
+    controller: str,
+    rc: ResolvedCases,
+    n_chunks: int,
+    *,
+    record: bool = False,
+    threads: int | None = None,
+    progress: bool = False,
+) -> tuple[np.ndarray, list[np.ndarray] | None]:
+    """Run resolved cases through the compiled loop.
+
+    Returns
+    -------
+    S_end : ndarray, shape (n, len(S))
+        The final loop vectors.
+    Y : list of ndarray or None
+        With ``record``: per run the per-sample outputs, shape (len(Y), samples run).
+    """
+    lay = layout(system)
+    fell = lay.s_index("fell")
+    label = f"{system}/{controller}"
+    if record:
+        fun = load(function_name(system, controller, "chunk"))
+        S_end = np.empty_like(rc.S0)
+        Ys = []
+        for i in range(rc.n):
+            S, rows = rc.S0[i], []
+            args = (rc.p[i], rc.pn[i], rc.gains[i], rc.c[i])
+            for k in range(n_chunks):
+                S_next, Y = fun(S, *args)
+                S = np.asarray(S_next).ravel()
+                rows.append(np.asarray(Y))
+                if progress and rc.n == 1 and n_chunks > 1:
+                    _progress(label, (k + 1) / n_chunks)
+                if S[fell] > 0.5:
+                    break
+            S_end[i] = S
+            Ys.append(np.hstack(rows))
+            if progress and rc.n > 1:
+                _progress(label, (i + 1) / rc.n)
+        return S_end, Ys
+    if threads == 1:  # one run after the other, the same function the thread map calls
+        fun = load(function_name(system, controller, "run"))
+        S_end = rc.S0.copy()
+        for i in range(rc.n):
+            args = (rc.p[i], rc.pn[i], rc.gains[i], rc.c[i])
+            for _ in range(n_chunks):
+                S_end[i] = np.asarray(fun(S_end[i], *args)).ravel()
+                if S_end[i, fell] > 0.5:
+                    break
+            if progress:
+                _progress(label, (i + 1) / rc.n)
+        return S_end, None
+    if threads not in (None, 2):
+        raise InputError(f"threads = {threads!r}: the generated batch runs 1 or 2 threads")
+    fun = load(function_name(system, controller, "batch"))
+    S_end = np.empty_like(rc.S0)
+    mats = (rc.S0, rc.p, rc.pn, rc.gains, rc.c)
+    for start in range(0, rc.n, BATCH):
+        stop = min(rc.n, start + BATCH)
+        # pad a short last block with copies of its first run (discarded)
+        idx = np.r_[np.arange(start, stop), np.full(BATCH - (stop - start), start)]
+        S, p, pn, g, c = (np.ascontiguousarray(m[idx].T) for m in mats)
+        for _ in range(n_chunks):
+            S = np.asarray(fun(S, p, pn, g, c))
+            if (S[fell] > 0.5).all():
+                break
+        S_end[start:stop] = S[:, : stop - start].T
+        if progress:
+            _progress(label, stop / rc.n)
+    return S_end, None
+
+
+def _final_command(system, controller, S_end: np.ndarray, rc: ResolvedCases, i: int):
+    """The per-sample outputs of one more step from the final state (its command)."""
+    step = load(function_name(system, controller, "step"))
+    _, Y = step(S_end, rc.p[i], rc.pn[i], rc.gains[i], rc.c[i])
+    return np.asarray(Y).ravel()
+
+
+def recorded_signals(
+    system: str, controller: str, rc: ResolvedCases, S_end: np.ndarray, Ys: Sequence
+) -> list[tuple[np.ndarray, dict[str, np.ndarray]]]:
+    """Per run ``(t, signals)`` on the zero-order-hold convention of the module docstring."""
+    lay = layout(system)
+    row = {name: i for i, name in enumerate(lay.Y)}
+    states = set(lay.plant_states)
+    out = []
+    for i, Y in enumerate(Ys):
+        fell = S_end[i, lay.s_index("fell")] > 0.5
+        if fell:
+            # the sample whose step detected the fall: its state did not happen (frozen)
+            k = int(np.argmax(Y[row["fell"]] > 0.5))
+            Yk = Y[:, : k + 1]
+            t = np.concatenate([[0.0], Yk[row["t"], :k]])
+            held = Yk
+        else:
+            t = np.concatenate([[0.0], Y[row["t"]]])
+            last = _final_command(system, controller, S_end[i], rc, i)
+            held = np.column_stack([Y, last])
+        sig = {}
+        x_init = {q: rc.S0[i, lay.s_index(q)] for q in lay.plant_states}
+        for name, r in row.items():
+            if name == "t":
+                continue
+            if name in states:
+                seq = Y[r, : t.size - 1]
+                sig[name] = np.concatenate([[x_init[name]], seq])
+            elif name == "fell":
+                sig[name] = np.zeros(t.size)
+                if fell:
+                    sig[name][-1] = 1.0
+            else:
+                sig[name] = held[r, : t.size].copy()
+        out.append((t, sig))
+    return out
+
+
+def simulate_many(
+    system: str,
+    controller: str,
+    cases: Mapping[str, object],
+    *,
+    scenario: str = "nominal",
+    duration: float = 10.0,
+    sensors: str = "ideal",
+    signals: Sequence[str] | None = None,
+    every: int = 1,
+    threads: int | None = None,
+    x0: Mapping[str, float] | None = None,
+    params: str | Mapping | Parameters | None = None,
+    nominal_params: str | Mapping | Parameters | None = None,
+    gains: str | Mapping | None = None,
+    progress: bool = False,
+) -> BatchResult:
+    """Run n closed loops, each with its own inputs, through the compiled loop.
+
+    Parameters
+    ----------
+    system, controller : str
+        Registered names.
+    cases : mapping
+        Name -> array of length n or scalar (broadcast): initial values, true-plant
+        parameters, ``nominal.<parameter>``, gains and scenario constants (the names are
+        listed in :mod:`pendgen.sim.cases`). Unknown names, unequal lengths and
+        non-physical values are rejected before anything runs.
+    scenario : {"nominal", "disturbance", "large-angle"}
+        The base initial state and scenario constants.
+    duration : float
+        Seconds per run (rounded up to whole 1 s chunks), at most :data:`MAX_DURATION`.
+    sensors : {"ideal", "encoders"}
+    signals : sequence of str, optional
+        Names of per-sample signals to record (states, ``Fx``, ``u1``, ``meas_beta``, ...;
+        ``"all"`` for every one).
+    every : int
+        Keep every ``every``-th sample of the recorded signals.
+    threads : {None, 1, 2}
+        None or 2: the generated two-thread batch; 1: run after run. The results are
+        bit-identical.
+    x0 : mapping, optional
+        Base initial values (the rest zero) instead of the scenario's.
+    params, nominal_params, gains : optional
+        Base true parameters, controller-model parameters (default: the true ones of each
+        case) and gains, as for :func:`pendgen.simulate`.
+    progress : bool
+        A progress bar on stderr.
+
+    Returns
+    -------
+    BatchResult
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> b = simulate_many("rotary", "lqr", {"beta": np.radians([2.0, 5.0])}, duration=1.0)
+    >>> b.n, b.fell.tolist()
+    (2, [False, False])
+    """
+    entry = check_names(system, [controller])
+    check_choice("scenario", scenario, SCENARIOS)
+    check_choice("sensors", sensors, SENSORS)
+    if not isinstance(every, int) or isinstance(every, bool) or every < 1:
+        raise InputError(f"every = {every!r} must be a positive integer")
+    lay = layout(system)
+    if signals is None:
+        names: list[str] = []
+    elif signals == "all" or list(signals) == ["all"]:
+        names = [n for n in lay.Y if n != "t"]
+    else:
+        names = list(signals)
+        unknown = [s for s in names if s not in lay.Y or s == "t"]
+        if unknown:
+            raise InputError(
+                f"unknown signal {unknown[0]!r}; known: {', '.join(n for n in lay.Y if n != 't')}"
+            )
+    sc = load_scenario(system, scenario)
+    c = dict(sc["c"], sensors=1.0 if sensors == "encoders" else 0.0)
+    P = params if isinstance(params, Parameters) else load_params(system, params)
+    Pn = (
+        nominal_params
+        if isinstance(nominal_params, Parameters) or nominal_params is None
+        else load_params(system, nominal_params)
+    )
+    G = gains if _is_gain_tables(gains) else load_gains(system, gains)
+    rc = resolve_cases(
+        system,
+        controller,
+        cases,
+        x0=sc["x0"] if x0 is None else x0,
+        c=c,
+        params=P,
+        nominal=Pn,
+        gains=G,
+    )
+    Ts = rc.values["Ts"]
+    n_chunks = _n_chunks(float(duration), float(Ts.max()))
+    if not np.all(Ts == Ts[0]):
+        raise InputError("cases['Ts'] must be one value for all runs of a batch")
+    S_end, Ys = run_cases(
+        system, controller, rc, n_chunks, record=bool(names), threads=threads, progress=progress
+    )
+    mets = metrics_from_S(lay, S_end)
+    res = BatchResult(
+        system=entry.name,
+        controller=controller,
+        scenario=scenario,
+        sensors=sensors,
+        n=rc.n,
+        fell=mets["fell"],
+        t_fall=mets["t_fell"],
+        metrics=mets,
+        cases=rc.values,
+    )
+    if names:
+        runs = recorded_signals(system, controller, rc, S_end, Ys)
+        t_full = max((t for t, _ in runs), key=len)
+        res.t = t_full[::every]
+        res.samples = np.array([t.size for t, _ in runs])
+        for name in names:
+            arr = np.full((rc.n, t_full.size), np.nan)
+            for i, (t, sig) in enumerate(runs):
+                arr[i, : t.size] = sig[name]
+            res.signals[name] = arr[:, ::every]
+    return res
+
+
+def _is_gain_tables(g) -> bool:
+    return isinstance(g, Mapping) and "design" in g and "pd" in g and "stsmc" in g
+

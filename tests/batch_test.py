@@ -1,0 +1,194 @@
+"""simulate_many: per-run inputs, bit-identity with simulate and across threads, clear errors,
+and the zero-order-hold convention of recorded signals (a replay through the generated plant).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import pendgen
+from pendgen.core.errors import InputError
+from pendgen.core.loop import N_SUB
+from pendgen.core.params import load_params
+from pendgen.core.registry import get_system, model_function
+from pendgen.runtime.layout import layout
+from pendgen.sim.batch import simulate_many
+
+
+def _same(a, b) -> bool:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return a.shape == b.shape and bool(np.all((a == b) | (np.isnan(a) & np.isnan(b))))
+
+
+@pytest.mark.parametrize(
+    ("system", "controller", "scenario", "sensors"),
+    [
+        ("rotary", "stsmc", "disturbance", "ideal"),
+        ("spherical", "lqr", "nominal", "encoders"),
+        ("rotary", "smc", "large-angle", "ideal"),  # falls
+    ],
+)
+def test_simulate_is_the_one_run_case_bit_for_bit(system, controller, scenario, sensors):
+    r = pendgen.simulate(system, controller, scenario, duration=2.0, sensors=sensors)
+    b = simulate_many(
+        system, controller, {}, scenario=scenario, duration=2.0, sensors=sensors, signals="all"
+    )
+    m = pendgen.simulate_many(system, controller, {}, scenario=scenario, duration=2.0,
+                              sensors=sensors)
+    assert b.n == 1 and b.fell[0] == r.fell == m.fell[0]
+    k = int(b.samples[0])
+    assert _same(b.t[:k], r.t)
+    for name, v in r.signals.items():
+        assert _same(b.signals[name][0, :k], v), name
+    for q, v in r.metrics["max_abs"].items():
+        assert v == b.metrics["max_abs"][q][0] == m.metrics["max_abs"][q][0]
+    assert r.metrics["control_effort"] == m.metrics["control_effort"][0]
+
+
+def test_per_run_parameters_and_gains_equal_single_runs():
+    cases = {
+        "beta": [0.03, 0.05, -0.04],
+        "m": [0.2, 0.25, 0.3],
+        "W": [40.0, 60.0, 80.0],
+        "nominal.l": [0.2, 0.22, 0.18],
+    }
+    b = simulate_many("rotary", "stsmc", cases, scenario="disturbance", duration=2.0)
+    for i in range(3):
+        r = pendgen.simulate(
+            "rotary",
+            "stsmc",
+            "disturbance",
+            duration=2.0,
+            x0={"beta": cases["beta"][i]},
+            params={"m": cases["m"][i]},
+            gains={"stsmc": {"W": cases["W"][i]}},
+            nominal_params={"m": cases["m"][i], "l": cases["nominal.l"][i]},
+        )
+        assert r.metrics["max_abs"]["beta"] == b.metrics["max_abs"]["beta"][i]
+        assert r.metrics["control_effort"] == b.metrics["control_effort"][i]
+    # every input is resolved and recorded
+    assert np.array_equal(b.cases["W"], cases["W"])
+    assert np.array_equal(b.cases["nominal.m"], cases["m"])  # nominal defaults to the truth
+    assert np.array_equal(b.cases["nominal.l"], cases["nominal.l"])
+    assert b.cases["l"][0] == load_params("rotary")["l"]
+
+
+def test_scenario_constants_per_case():
+    b = simulate_many("rotary", "stsmc", {"d_tau": [0.0, 0.1, 0.2]}, scenario="disturbance",
+                      duration=2.0)
+    e = b.metrics["control_effort"]
+    assert e[0] < e[1] < e[2]  # a larger disturbance costs more effort
+    r = pendgen.simulate("rotary", "stsmc", "nominal", duration=2.0)
+    assert r.metrics["control_effort"] == e[0]  # no disturbance: the nominal scenario
+
+
+def test_lqr_weights_per_case_rederive_the_gain():
+    b = simulate_many("rotary", "lqr", {"Q_beta": [10.0, 1000.0]}, duration=2.0)
+    Q = list(pendgen.simulate("rotary", "lqr").gains["lqr"]["Q"])
+    for i, qb in enumerate((10.0, 1000.0)):
+        r = pendgen.simulate("rotary", "lqr", duration=2.0, gains={"lqr": {"Q": [qb, *Q[1:]]}})
+        assert r.metrics["max_abs"]["phi"] == b.metrics["max_abs"]["phi"][i]
+    assert b.metrics["max_abs"]["phi"][0] != b.metrics["max_abs"]["phi"][1]
+
+
+def test_one_and_two_threads_are_bit_identical():
+    rng = np.random.default_rng(1)
+    n = 70  # more than one block of 64, the last one padded
+    cases = {
+        "beta": rng.uniform(-0.3, 0.3, n),
+        "beta_dot": rng.uniform(-1, 1, n),
+        "l": rng.uniform(0.15, 0.25, n),
+        "lambda": rng.uniform(5, 20, n),
+    }
+    one = simulate_many("rotary", "stsmc", cases, duration=2.0, threads=1)
+    two = simulate_many("rotary", "stsmc", cases, duration=2.0, threads=2)
+    assert 0 < one.fell.sum() < n  # some fall, some balance
+    assert np.array_equal(one.fell, two.fell)
+    for q in one.metrics["max_abs"]:
+        assert _same(one.metrics["max_abs"][q], two.metrics["max_abs"][q])
+        assert _same(one.metrics["steady_state_range"][q], two.metrics["steady_state_range"][q])
+    assert _same(one.t_fall, two.t_fall)
+
+
+@pytest.mark.parametrize(
+    ("cases", "message"),
+    [
+        ({"mass": 1.0}, "unknown case name 'mass'"),
+        ({"beta": [0.1, 0.2], "m": [0.2, 0.3, 0.4]}, "has 3 values, the others 2"),
+        ({"m": [0.2, -0.1]}, r"m \(case 1\) is non-physical"),
+        ({"nominal.Ipzz": [1e-4, 1.0]}, r"triangle inequality"),
+        ({"W": [1.0, 0.0]}, r"cases\['W'\]\[1\] must be > 0"),
+        ({"beta": [0.1, np.nan]}, r"cases\['beta'\]\[1\] is not a finite number"),
+        ({"K_tau_beta": 1.0}, "unknown case name"),
+    ],
+)
+def test_bad_cases_are_rejected_before_running(cases, message):
+    with pytest.raises(InputError, match=message):
+        simulate_many("rotary", "stsmc", cases, duration=1.0)
+
+
+def test_bad_options_are_rejected():
+    with pytest.raises(InputError, match="duration"):
+        simulate_many("rotary", "lqr", {}, duration=1e9)
+    with pytest.raises(InputError, match="unknown signal"):
+        simulate_many("rotary", "lqr", {}, signals=["alpha"])
+    with pytest.raises(InputError, match="every"):
+        simulate_many("rotary", "lqr", {}, signals=["beta"], every=0)
+    with pytest.raises(InputError, match="unknown system"):
+        simulate_many("planar", "lqr", {})
+
+
+def test_signals_every_thins_the_record():
+    b = simulate_many("rotary", "lqr", {"beta": [0.02, 0.04]}, duration=1.0,
+                      signals=["beta", "u1"], every=10)
+    assert b.signals["beta"].shape == (2, 101) and b.t[1] == pytest.approx(0.01)
+
+
+def _rk4(f, x, u, p, h, n):
+    for _ in range(n):
+        k1 = f(x, u, p)
+        k2 = f(x + h / 2 * k1, u, p)
+        k3 = f(x + h / 2 * k2, u, p)
+        k4 = f(x + h * k3, u, p)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x
+
+
+@pytest.mark.parametrize(
+    ("system", "controller", "scenario", "sensors"),
+    [
+        ("rotary", "stsmc", "disturbance", "ideal"),
+        ("rotary", "smc", "nominal", "encoders"),
+        ("spherical", "stsmc", "disturbance", "encoders"),
+        ("spherical", "lqr", "nominal", "ideal"),
+        ("rotary", "stsmc", "large-angle", "ideal"),  # falls
+    ],
+)
+def test_replay_through_the_generated_plant(system, controller, scenario, sensors):
+    """Holding the recorded voltages u[k] over [t_k, t_k+1) from the recorded state x[k]
+    reproduces x[k+1]: inputs are aligned with the sample they act on."""
+    r = pendgen.simulate(system, controller, scenario, duration=1.0, sensors=sensors)
+    lay = layout(system)
+    ode = pendgen.load(model_function(get_system(system).plant_model, "ode"))
+    p = np.array(r.params.vector(lay.p[:-1]))
+    X = np.column_stack([r.signals[q] for q in lay.plant_states])
+    U = np.column_stack([r.signals[u] for u in ("u1", "u2", "u3")])
+    Ts = 1e-3
+
+    def f(x, u, p):
+        return np.asarray(ode(x, u, p)).ravel()
+
+    worst = 0.0
+    for k in range(len(r.t) - 1):
+        x1 = _rk4(f, X[k], U[k], p, Ts / N_SUB, N_SUB)
+        worst = max(worst, float(np.max(np.abs(x1 - X[k + 1]))))
+    assert worst < 1e-10
+    # the shifted record (the old convention) does not replay: the test can fail
+    x1 = _rk4(f, X[0], U[1], p, Ts / N_SUB, N_SUB)
+    assert r.fell or np.max(np.abs(x1 - X[1])) > 1e-10 or np.array_equal(U[0], U[1])
+    if r.fell:
+        assert max(abs(r.signals[q][-1]) for q in lay.pendulum) <= r.metrics["max_abs"]["beta"]
+        assert r.t[-1] < 1.0 and math.isfinite(r.signals["u1"][-1])
