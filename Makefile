@@ -3,7 +3,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: demo test lint regenerate bench clean
+.PHONY: demo test test-fast lint typecheck regenerate artifacts bench clean
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || python3 -m venv $(VENV)
@@ -16,11 +16,23 @@ demo: $(STAMP)
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src derivations tests $(wildcard benchmarks)
 
-test: $(STAMP) lint
+typecheck: $(STAMP)
+	$(VENV)/bin/mypy
+
+test: $(STAMP) lint typecheck
 	$(PY) -m pytest -q
+
+# The inner loop: no lint, no type check, the slow end-to-end tests skipped (`make test`
+# stays what CI runs).
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m "not slow" -x
 
 regenerate: $(STAMP)
 	$(VENV)/bin/pendgen regenerate
+
+# Everything committed that is derived: generated/, docs/erratum.md, gains.toml.
+artifacts: $(STAMP)
+	$(PY) -m pendgen.build.artifacts
 
 bench: $(STAMP)
 	$(PY) benchmarks/run.py

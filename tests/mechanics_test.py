@@ -189,14 +189,20 @@ def test_omni_forward_and_inverse_maps_invert_each_other():
     assert (back - ades).applyfunc(sp.simplify) == sp.zeros(3, 1)
 
 
-def test_linearization_matches_jacobian_of_accelerations():
-    model = get_model("rotary")
+@pytest.mark.parametrize("name", ["rotary", "cartpole", "cartpole-y"])
+def test_linearization_matches_jacobian_of_accelerations(name):
+    """SymPy's linearizer (what ``linearize`` uses) equals the jacobian of M^-1 F."""
+    model = get_model(name)
     A, B = model.linearize()
+    n = len(model.q)
     qdd = model.accelerations()
     at = {s: 0 for s in model.states + model.inputs}
     J = qdd.jacobian(model.states).subs(at).applyfunc(sp.simplify)
-    assert (A[2:, :] - J).applyfunc(sp.simplify) == sp.zeros(2, 4)
-    assert (B[2:, :] - qdd.jacobian(model.inputs).subs(at)).applyfunc(sp.simplify) == sp.zeros(2, 1)
+    assert A[:n, :] == sp.zeros(n, n).row_join(sp.eye(n))
+    assert (A[n:, :] - J).applyfunc(sp.simplify) == sp.zeros(n, 2 * n)
+    Ju = qdd.jacobian(model.inputs).subs(at)
+    assert (B[n:, :] - Ju).applyfunc(sp.simplify) == sp.zeros(n, len(model.inputs))
+    assert B[:n, :] == sp.zeros(n, len(model.inputs))
 
 
 def test_unknown_model_is_input_error():

@@ -85,7 +85,7 @@ def _validate(system: str, data: Mapping, where: str) -> dict:
                     raise InputError(f"{label} must be a list of {kind} numbers")
                 out[table][k] = [_number(x, label, "pos") for x in val]
             else:
-                out[table][k] = _number(tab[k], label, kind)
+                out[table][k] = _number(tab[k], label, str(kind))
     for extra in data[system]:
         if extra not in SCHEMA[system]:
             raise InputError(f"{where}: unknown table [{system}.{extra}]")

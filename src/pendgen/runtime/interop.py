@@ -14,7 +14,8 @@ True
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 
@@ -72,7 +73,9 @@ def parameter_vector(
                 f"got {vec.size}"
             )
         return dict(zip(names, map(float, vec), strict=True))
-    values = load_params(entry.params_of, params).vector(names)
+    assert entry.params_of is not None  # _model_of admits only models with a table
+    source = cast("str | Path | Mapping | None", params)  # the vector case returned above
+    values = load_params(entry.params_of, source).vector(names)
     return dict(zip(names, values, strict=True))
 
 

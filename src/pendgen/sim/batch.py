@@ -22,6 +22,8 @@ import math
 import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TypeGuard
 
 import numpy as np
 
@@ -247,9 +249,9 @@ def simulate_many(
     every: int = 1,
     threads: int | None = None,
     x0: Mapping[str, float] | None = None,
-    params: str | Mapping | Parameters | None = None,
-    nominal_params: str | Mapping | Parameters | None = None,
-    gains: str | Mapping | None = None,
+    params: str | Path | Mapping | Parameters | None = None,
+    nominal_params: str | Path | Mapping | Parameters | None = None,
+    gains: str | Path | Mapping | None = None,
     progress: bool = False,
 ) -> BatchResult:
     """Run n closed loops, each with its own inputs, through the compiled loop.
@@ -350,7 +352,7 @@ def simulate_many(
         metrics=mets,
         cases=rc.values,
     )
-    if names:
+    if Ys is not None:
         runs = recorded_signals(system, controller, rc, S_end, Ys)
         t_full = max((t for t, _ in runs), key=len)
         res.t = t_full[::every]
@@ -363,6 +365,6 @@ def simulate_many(
     return res
 
 
-def _is_gain_tables(g) -> bool:
+def _is_gain_tables(g: object) -> TypeGuard[dict]:
     return isinstance(g, Mapping) and "design" in g and "pd" in g and "stsmc" in g
 

@@ -36,6 +36,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -329,7 +330,7 @@ def region_of_attraction(
     crit = criterion or RecoveryCriterion()
     sc = load_scenario(system, crit.scenario)
     hi = sc["c"]["fall_limit"] * (1 - 1e-3)
-    out = {
+    out: dict[str, Any] = {
         "system": system,
         "direction": direction,
         "criterion": crit.describe(sc["c"]["t_ss"]),

@@ -12,6 +12,7 @@ import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, TypeGuard
 
 import numpy as np
 
@@ -61,7 +62,8 @@ def initial_state(system: str, x0: Mapping[str, float], c: Mapping[str, float]) 
     for k, v in x0.items():
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
             raise InputError(f"initial value {k} = {v!r} is not a finite number")
-    return initial_states(system, {k: np.array([float(v)]) for k, v in x0.items()}, c, 1)[0]
+    cv = {k: np.array([float(v)]) for k, v in c.items()}
+    return initial_states(system, {k: np.array([float(v)]) for k, v in x0.items()}, cv, 1)[0]
 
 
 @dataclass
@@ -143,13 +145,13 @@ def simulate(
     Examples
     --------
     >>> r = simulate("rotary", "lqr", duration=1.0)
-    >>> r.fell, r.t[-1], r.signals["u1"].shape == r.t.shape
+    >>> r.fell, round(float(r.t[-1]), 9), r.signals["u1"].shape == r.t.shape
     (False, 1.0, True)
     """
     check_names(system, [controller])
     t0 = time.perf_counter()
     P = params if isinstance(params, Parameters) else load_params(system, params)
-    G = load_gains(system, gains) if not _is_gain_tables(gains) else gains
+    G = gains if _is_gain_tables(gains) else load_gains(system, gains)
     if duration is None:
         from pendgen.core.scenarios import load_scenario
 
@@ -168,10 +170,11 @@ def simulate(
         gains=G,
         progress=progress,
     )
+    assert b.t is not None and b.samples is not None  # signals were recorded
     k = int(b.samples[0])  # a run that fell ends early
     t = b.t[:k]
     signals = {name: v[0, :k] for name, v in b.signals.items()}
-    metrics = {
+    metrics: dict[str, Any] = {
         "fell": bool(b.fell[0]),
         "t_fell": float(b.t_fall[0]) if b.fell[0] else None,
         "max_abs": {q: float(v[0]) for q, v in b.metrics["max_abs"].items()},
@@ -191,24 +194,24 @@ def simulate(
         t=t,
         signals=signals,
         metrics=metrics,
-        fell=metrics["fell"],
+        fell=bool(b.fell[0]),
         params=P,
         gains=G,
         wall_time=time.perf_counter() - t0,
     )
 
 
-def _is_gain_tables(g) -> bool:
+def _is_gain_tables(g: object) -> TypeGuard[dict]:
     return isinstance(g, Mapping) and "design" in g and "pd" in g and "stsmc" in g
 
 
 def _trajectory_metrics(system: str, t: np.ndarray, sig: dict) -> dict:
     lay = layout(system)
-    maxdev = {}
+    maxdev: dict[str, float] = {}
     for q in lay.tracked:
         k = int(np.argmax(np.abs(sig[q])))
         maxdev[q] = float(sig[q][k])
-    settle = {}
+    settle: dict[str, float | None] = {}
     band = math.radians(1.0)
     for q in lay.pendulum:
         outside = np.nonzero(np.abs(sig[q]) > band)[0]

@@ -261,20 +261,23 @@ class LagrangianModel:
         """``(A, B)`` of ``x' = A dx + B du`` at rest at ``point`` (coordinates; zero rates).
 
         ``point`` maps coordinate names to values; missing ones are zero, as are the inputs.
+        The linearization is SymPy's own (:meth:`LagrangesMethod.linearize`); the inputs
+        become functions of time for it, so that it sees them as inputs, not constants.
         """
         point = point or {}
-        at = {s: point.get(str(s), 0) for s in self.qs}
-        at.update({s: 0 for s in self.qds})
-        at.update({u: 0 for u in self.inputs})
-        M0 = self.mass_matrix.subs(at)
-        M0inv = M0.inv()
-        F = self.forcing
-        Jx = F.jacobian(self.states).subs(at)
-        Ju = F.jacobian(self.inputs).subs(at) if self.inputs else sp.zeros(len(self.q), 0)
-        n = len(self.q)
-        A = sp.zeros(2 * n, 2 * n)
-        A[:n, n:] = sp.eye(n)
-        A[n:, :] = (M0inv * Jx).applyfunc(sp.simplify)
-        Bm = sp.zeros(2 * n, len(self.inputs))
-        Bm[n:, :] = (M0inv * Ju).applyfunc(sp.simplify)
-        return A, Bm
+        t = me.dynamicsymbols._t
+        u_t = [sp.Function(str(u))(t) for u in self.inputs]
+        to_t = dict(zip(self.inputs, u_t, strict=True))
+        forces = [(where, vec.subs(to_t)) for where, vec in (self.forcelist or [])]
+        L = me.Lagrangian(self.frame, *self.bodies) - self.potential
+        lm = me.LagrangesMethod(L, self.q, forcelist=forces or None, frame=self.frame)
+        lm.form_lagranges_equations()
+        qd = [q.diff(t) for q in self.q]
+        op = {q: point.get(str(s), 0) for q, s in zip(self.q, self.qs, strict=True)}
+        op |= {v: 0 for v in qd} | {v.diff(t): 0 for v in qd} | dict.fromkeys(u_t, 0)
+        A, B, r = lm.linearize(q_ind=self.q, qd_ind=qd, A_and_B=True, op_point=op, simplify=True)
+        n_u = len(self.inputs)
+        Bm = sp.zeros(2 * len(self.q), n_u)
+        for j, ri in enumerate(list(r)[:n_u] if n_u else []):
+            Bm[:, u_t.index(ri)] = B[:, j]
+        return to_plain(A, self.q), to_plain(Bm, self.q)
