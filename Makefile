@@ -2,12 +2,14 @@
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
+# The exact CasADi and SymPy that make generated/ byte-reproducible (users get ranges).
+PINS   := constraints/regenerate.txt
 
 .PHONY: demo test lint regenerate bench clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml $(PINS)
 	@test -x $(PY) || python3 -m venv $(VENV)
-	$(PY) -m pip install -q -e ".[test]"
+	$(PY) -m pip install -q -c $(PINS) -e ".[test]"
 	@touch $(STAMP)
 
 demo: $(STAMP)
@@ -20,6 +22,7 @@ test: $(STAMP) lint
 	$(PY) -m pytest -q
 
 regenerate: $(STAMP)
+	$(PY) -m pip install -q -r $(PINS)
 	$(VENV)/bin/pendgen regenerate
 
 bench: $(STAMP)

@@ -313,7 +313,8 @@ def test_generated_is_up_to_date(tmp_path):
         # still prove that the sources did not change.
         pytest.skip(
             f"generated/ was made with CasADi {made[0]} / SymPy {made[1]}, this is "
-            f"{ca.__version__} / {sp.__version__}: byte comparison skipped"
+            f"{ca.__version__} / {sp.__version__}: byte comparison skipped (install with "
+            f"-c {regenerate.PINS} to compare bytes)"
         )
     diff = regenerate.compare(fresh, committed)
     assert not diff, f"{hint} ({len(diff)} files differ: {', '.join(diff[:10])})"
