@@ -314,7 +314,7 @@ def test_generated_is_up_to_date(tmp_path):
         pytest.skip(
             f"generated/ was made with CasADi {made[0]} / SymPy {made[1]}, this is "
             f"{ca.__version__} / {sp.__version__}: byte comparison skipped (install with "
-            f"-c {regenerate.PINS} to compare bytes)"
+            "-c constraints/regenerate.txt to compare bytes)"
         )
     diff = regenerate.compare(fresh, committed)
     assert not diff, f"{hint} ({len(diff)} files differ: {', '.join(diff[:10])})"

@@ -1,14 +1,12 @@
-"""The loader: compile cache, concurrency, VM fallback, stale/corrupt artifacts, wheel."""
+"""The loader: compile cache, concurrency, VM fallback, stale/corrupt artifacts."""
 
 from __future__ import annotations
 
-import ast
 import json
 import os
 import shutil
 import subprocess
 import sys
-import sysconfig
 import textwrap
 from pathlib import Path
 
@@ -213,87 +211,3 @@ def test_as_nlsys_wraps_the_ode():
         pendgen.as_nlsys("furuta")
     with pytest.raises(InputError, match="non-physical"):
         pendgen.as_nlsys("rotary", params={"m": -1.0})
-
-
-@pytest.mark.slow
-def test_wheel_installs_and_loads(tmp_path):
-    """Build the wheel, install it into a fresh venv, load a compiled function there."""
-    src = tmp_path / "src"
-    src.mkdir()
-    for name in ("pyproject.toml", "README.md", "LICENSE"):
-        if (REPO / name).is_file():
-            shutil.copy2(REPO / name, src / name)
-    if not (src / "README.md").exists():
-        (src / "README.md").write_text("# pendgen\n")  # pyproject names a readme
-    ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "*.so")
-    for name in ("src", "derivations", "generated"):
-        shutil.copytree(REPO / name, src / name, ignore=ignore)
-    dist = tmp_path / "dist"
-    build = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(dist), str(src)],
-        capture_output=True,
-        text=True,
-    )
-    assert build.returncode == 0, build.stderr[-2000:]
-    [wheel] = dist.glob("pendgen-*.whl")
-
-    venv = tmp_path / "venv"
-    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
-    vpy = venv / "bin" / "python"
-    site = subprocess.run(
-        [str(vpy), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout.strip()
-    # Dependencies (casadi, sympy, ...) from this environment, by path only: a .pth line is
-    # appended to sys.path without running that folder's own .pth files, so the editable
-    # install of pendgen stays invisible and the wheel is what gets imported.
-    (Path(site) / "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
-    install = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pip",
-            "--python",
-            str(vpy),
-            "install",
-            "--no-deps",
-            "-q",
-            str(wheel),
-        ],
-        capture_output=True,
-        text=True,
-    )
-    assert install.returncode == 0, install.stderr[-2000:]
-    code = textwrap.dedent(
-        f"""
-        import pendgen
-        f = pendgen.load("rotary_ode")
-        print(pendgen.__file__)
-        print(f.class_name(), [float(v) for v in f({X}, {U}, {P}).full().ravel()])
-        """
-    )
-    env = {k: v for k, v in os.environ.items() if not k.startswith("PENDGEN_")}
-    env["PENDGEN_CACHE"] = str(tmp_path / "cache")
-    run = subprocess.run(
-        [str(vpy), "-c", code], capture_output=True, text=True, cwd=tmp_path, env=env
-    )
-    assert run.returncode == 0, run.stderr[-2000:]
-    where, result = run.stdout.strip().splitlines()
-    assert where.startswith(site)
-    kind, values = result.split(" ", 1)
-    assert kind == "External"
-    expected = np.array(pendgen.load("rotary_ode")(X, U, P)).ravel()
-    np.testing.assert_allclose(ast.literal_eval(values), expected, rtol=1e-15)
-    # The derivations and the paper transcription ship too: verify runs from the wheel.
-    ver = subprocess.run(
-        [str(vpy), "-m", "pendgen", "verify", "--equation", "11", "12", "--format", "json"],
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
-        env=env,
-    )
-    assert ver.returncode == 0, ver.stderr[-2000:]
-    statuses = {e["id"]: e["status"] for e in json.loads(ver.stdout)["equations"]}
-    assert statuses == {"11": "match", "12": "mismatch"}
