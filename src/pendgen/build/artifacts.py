@@ -119,7 +119,8 @@ def generated_drift(fresh: Path, committed: Path) -> GeneratedDrift:
     if made != (ca.__version__, sp.__version__):
         why = (
             f"generated/ was made with CasADi {made[0]} / SymPy {made[1]}, this is "
-            f"{ca.__version__} / {sp.__version__}: byte comparison skipped"
+            f"{ca.__version__} / {sp.__version__}: byte comparison skipped (install with "
+            "-c constraints/regenerate.txt to compare bytes)"
         )
         return GeneratedDrift(names, [], why)
     return GeneratedDrift(names, regenerate.compare(fresh, committed), None)

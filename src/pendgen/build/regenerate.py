@@ -19,7 +19,6 @@ the output depends on time, paths or dict ordering: two runs give byte-identical
 
 from __future__ import annotations
 
-import argparse
 import filecmp
 import gzip
 import hashlib
@@ -27,7 +26,6 @@ import importlib.util
 import json
 import os
 import shutil
-import sys
 import tempfile
 import time
 from dataclasses import dataclass, field
