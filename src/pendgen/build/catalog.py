@@ -66,6 +66,7 @@ __all__ = [
 PROVIDERS: list[tuple[str, bool]] = [
     ("pendgen.build.functions", False),  # the models (this issue)
     ("pendgen.build.loops", True),  # controllers and closed loops (controllers issue)
+    ("pendgen.build.dsp", False),  # the DSP step of the controller side (issue 16)
 ]
 
 # Modules whose source shapes every generated function: the derivations, the engine that

@@ -43,6 +43,7 @@ __all__ = [
     "plant_function",
     "inverse_map_function",
     "encoder_sensor",
+    "encoder_update",
     "step_function",
     "chunk_function",
     "batch_function",
@@ -196,8 +197,14 @@ def _wheel_jacobian(system: str) -> ca.Function:
     return ca.Function("wheel_jacobian", [phi, p], [Wn])
 
 
+def _resolution(counts):
+    """Angle of one encoder count [rad] for ``counts`` counts per revolution."""
+    return 2 * ca.pi / counts
+
+
 def _quantize(x, counts):
-    res = 2 * ca.pi / counts
+    # res * round(x / res): the count an encoder reads (see pendgen.build.dsp), times res.
+    res = _resolution(counts)
     return res * ca.floor(x / res + 0.5)
 
 
@@ -211,11 +218,35 @@ def encoder_sensor(system: str, xa, sens, p, c: dict):
       revolution, ``n`` motor turns per wheel turn): wheel-angle increments turned into a
       pose increment with the inverse of the derived kinematics (2) at the mid-step heading;
       pose rates by differences through the same filter.
+
+    The processing after the quantization is :func:`encoder_update`, which the DSP step
+    (:mod:`pendgen.build.dsp`) calls with angles made from raw counts.
     """
     lay = layout(system)
     P = {n: p[i] for i, n in enumerate(lay.p)}
     st = {n: xa[i] for i, n in enumerate(lay.plant_states)}
     wheels = [xa[len(lay.plant_states) + i] for i in range(3)]
+    pend_meas = [_quantize(st[q], c["pend_counts"]) for q in lay.pendulum]
+    wheel_counts = c["motor_counts"] * P["n"]
+    w_meas = [_quantize(th, wheel_counts) for th in wheels]
+    return encoder_update(system, pend_meas, w_meas, sens, p, c)
+
+
+def encoder_update(system: str, pend_meas, w_meas, sens, p, c: dict):
+    """Measured state and next sensor memory from measured (quantized) angles.
+
+    Parameters
+    ----------
+    pend_meas, w_meas : list
+        Pendulum angles and wheel angles as the encoders read them [rad].
+    sens : casadi vector
+        The sensor memory (``layout(system)``'s ``*_prev``, ``*_rate_f``, pose entries).
+    p : casadi vector
+        Nominal parameters plus ``V_max``.
+    c : dict
+        ``Ts`` and ``f_cut`` (and the encoder resolutions, unused here).
+    """
+    lay = layout(system)
     npend = len(lay.pendulum)
     Ts = c["Ts"]
     alpha_f = Ts / (Ts + 1 / (2 * ca.pi * c["f_cut"]))
@@ -229,13 +260,10 @@ def encoder_sensor(system: str, xa, sens, p, c: dict):
     x_hat, y_hat, phi_hat = sens[i], sens[i + 1], sens[i + 2]
     pose_rate_f = [sens[i + 3], sens[i + 4], sens[i + 5]]
 
-    pend_meas = [_quantize(st[q], c["pend_counts"]) for q in lay.pendulum]
     pend_rate = [
         rf + alpha_f * ((pm - pp) / Ts - rf)
         for pm, pp, rf in zip(pend_meas, prev, rate_f, strict=True)
     ]
-    wheel_counts = c["motor_counts"] * P["n"]
-    w_meas = [_quantize(th, wheel_counts) for th in wheels]
     dtheta = ca.vertcat(*[wm - wp for wm, wp in zip(w_meas, w_prev, strict=True)])
     # First a heading increment at the old heading, then the translation at the mid heading.
     W = _wheel_jacobian(system)

@@ -27,7 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "pendgen.design.check_gains",
         "the paper's stability conditions for given gains",
     ),
-    "export-c": ("pendgen.runtime.export_c", "self-contained C of one generated function"),
+    "export-c": ("pendgen.cli.export_c", "self-contained C of one function, or the DSP step"),
 }
 
 

@@ -1,4 +1,5 @@
-"""``pendgen export-c NAME --out DIR``: one generated function as standalone C99.
+"""One generated function as standalone C99 (``pendgen export-c NAME --out DIR``, whose
+command line is :mod:`pendgen.cli.export_c`).
 
 DIR receives
 
@@ -14,14 +15,13 @@ DIR receives
 
 from __future__ import annotations
 
-import argparse
 import os
 import re
 from pathlib import Path
 
 from pendgen.core.errors import ArtifactError, InputError
 
-__all__ = ["ALLOWED_INCLUDES", "export", "main_c", "configure", "run"]
+__all__ = ["ALLOWED_INCLUDES", "export", "main_c"]
 
 # Headers the exported C may include: the C99 standard library, nothing else.
 ALLOWED_INCLUDES = frozenset(
@@ -244,17 +244,3 @@ def export(name: str, out: Path) -> list[Path]:
     except OSError as exc:
         raise InputError(f"cannot write {out}: {exc.strerror or exc}") from None
     return list(files)
-
-
-def configure(parser: argparse.ArgumentParser) -> None:
-    """Arguments of ``pendgen export-c``."""
-    parser.add_argument("name", metavar="NAME", help="a generated function, e.g. rotary_ode")
-    parser.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
-
-
-def run(args: argparse.Namespace) -> int:
-    """Run ``pendgen export-c``."""
-    files = export(args.name, args.out)
-    print(f"wrote {', '.join(p.name for p in files)} to {args.out}")
-    print(f"build: make -C {args.out}  ->  {args.out}/{args.name} --help")
-    return 0

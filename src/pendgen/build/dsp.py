@@ -1,0 +1,221 @@
+"""The controller side of one 1 kHz sample as one CasADi function, for a DSP.
+
+Registers, for every system ``S`` and controller ``C`` of :mod:`pendgen.core.registry`,
+
+    ``S_C_dsp_step(counts, mem, cfg, d_w) -> (volts, mem_next)``
+
+(named by ``registry.function_name(S, C, "dsp_step")``): what the robot's DSP computes once
+per sample, from raw encoder counts to saturated motor voltages.
+
+* ``counts``: the pendulum encoder count(s) and the three motor encoder counts (integers
+  carried as reals; a motor count is ``1 / (motor_counts n)`` of a wheel turn), zero at
+  switch-on with the pendulum held upright;
+* ``mem``: the controller memory -- ``primed`` (0 before the first sample), the sensor
+  memory of the ``encoders`` loop (previous angles, filtered rates, dead-reckoned pose) and
+  the controller state ``xc`` (the super-twisting integrals);
+* ``cfg``: the nominal parameters (with ``V_max``), the gain vector (with ``Ts``) and the
+  encoder constants :data:`SENSOR_ENTRIES`;
+* ``d_w``: added to ``[Fx, Fy, tau]`` before the inverse voltage map. It is **zero on the
+  robot**: the matched disturbance of the simulation is physical (what the wheels deliver
+  besides the command); software-in-the-loop tests pass it so that the exported step
+  reproduces the simulated loop in the ``disturbance`` scenario too.
+
+The arithmetic is that of the ``encoders`` closed loop of :mod:`pendgen.build.closed_loop`
+(the same :func:`~pendgen.build.closed_loop.encoder_update`, controller function, inverse
+map and saturation): an angle read from ``k`` counts is ``res * k`` with
+``res = 2 pi / counts_per_rev``, exactly the loop's ``res * floor(angle / res + 0.5)``.
+The one addition is the first sample: it takes the previous angles from the counts it reads
+(``primed = 0``), as the simulation starts its sensor memory at the initial angles.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+from importlib import resources
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from pendgen.build import closed_loop as cl
+from pendgen.build.catalog import Built, Port, register
+from pendgen.build.controllers import controller_function, gain_names, gain_vector
+from pendgen.core import registry
+from pendgen.core.errors import InputError
+from pendgen.core.gains import load_gains
+from pendgen.core.params import Parameters, load_params
+from pendgen.core.tomlfiles import read_toml
+
+__all__ = [
+    "KIND",
+    "SENSOR_ENTRIES",
+    "count_names",
+    "memory_names",
+    "config_names",
+    "dsp_step_function",
+    "sensor_constants",
+    "config_vector",
+]
+
+KIND = "dsp_step"
+#: Encoder constants of the config vector (after the parameters and the gains).
+SENSOR_ENTRIES: tuple[str, ...] = ("f_cut", "pend_counts", "motor_counts")
+_MOTORS = ("motor1", "motor2", "motor3")
+
+
+def count_names(system: str) -> list[str]:
+    """Entries of ``counts``: the pendulum encoders, then the three motor encoders."""
+    return [f"{q}_counts" for q in registry.get_system(system).pendulum] + [
+        f"{m}_counts" for m in _MOTORS
+    ]
+
+
+def memory_names(system: str) -> list[str]:
+    """Entries of ``mem``: ``primed``, the loop's sensor memory, the controller state."""
+    lay = cl.layout(system)
+    s0 = lay.nxa + lay.nxc
+    return ["primed", *lay.S[s0 : s0 + lay.nsens], *lay.S[lay.nxa : lay.nxa + lay.nxc]]
+
+
+def config_names(system: str, controller: str) -> list[str]:
+    """Entries of ``cfg``: nominal parameters (with ``V_max``), gains (with ``Ts``), encoders."""
+    return [*cl.layout(system).p, *gain_names(system, controller), *SENSOR_ENTRIES]
+
+
+@cache
+def dsp_step_function(system: str, controller: str) -> ca.Function:
+    """``<system>_<controller>_dsp_step(counts, mem, cfg, d_w) -> (volts, mem_next)``."""
+    registry.check_names(system, [controller])
+    lay = cl.layout(system)
+    npend = len(lay.pendulum)
+    gnames = gain_names(system, controller)
+    npar, ng = len(lay.p), len(gnames)
+    counts = ca.MX.sym("counts", npend + 3)
+    mem = ca.MX.sym("mem", 1 + lay.nsens + lay.nxc)
+    cfg = ca.MX.sym("cfg", npar + ng + len(SENSOR_ENTRIES))
+    d_w = ca.MX.sym("d_w", 3)
+    pn = cfg[:npar]
+    gains = cfg[npar : npar + ng]
+    c = {n: cfg[npar + ng + i] for i, n in enumerate(SENSOR_ENTRIES)}
+    c["Ts"] = gains[ng - 1]  # one sample time: the loop passes the same value twice
+    primed = mem[0] > 0.5
+    sens = mem[1 : 1 + lay.nsens]
+    xc = mem[1 + lay.nsens :]
+
+    res_pend = cl._resolution(c["pend_counts"])
+    pend_meas = [res_pend * counts[i] for i in range(npend)]
+    res_wheel = cl._resolution(c["motor_counts"] * pn[lay.p.index("n")])
+    w_meas = [res_wheel * counts[npend + k] for k in range(3)]
+    # First sample: no previous reading; take the current one (zero rate), as the loop does.
+    sens = ca.vertcat(
+        ca.if_else(primed, sens[:npend], ca.vertcat(*pend_meas)),
+        sens[npend : 2 * npend],
+        ca.if_else(primed, sens[2 * npend : 2 * npend + 3], ca.vertcat(*w_meas)),
+        sens[2 * npend + 3 :],
+    )
+    y, sens_next = cl.encoder_update(system, pend_meas, w_meas, sens, pn, c)
+    pn_plant = pn[: npar - 1]
+    w, xc_next, _ = controller_function(system, controller)(y, xc, pn_plant, gains)
+    u_cmd = cl.inverse_map_function(system)(y, w + d_w, pn_plant)
+    Vmax = pn[npar - 1]
+    volts = ca.fmin(Vmax, ca.fmax(-Vmax, u_cmd))
+    mem_next = ca.vertcat(1, sens_next, xc_next)
+    return ca.Function(
+        registry.function_name(system, controller, KIND),
+        [counts, mem, cfg, d_w],
+        [volts, mem_next],
+        ["counts", "mem", "cfg", "d_w"],
+        ["volts", "mem_next"],
+    )
+
+
+def _scenario_path() -> Path:
+    return Path(str(resources.files("pendgen.data").joinpath("scenarios.toml")))
+
+
+def sensor_constants(path: str | Path | None = None) -> dict[str, float]:
+    """``f_cut``, ``pend_counts``, ``motor_counts`` and ``Ts`` of ``scenarios.toml``'s
+    ``[common]`` table (the packaged file by default)."""
+    p = Path(path) if path else _scenario_path()
+    _, data = read_toml(p, "scenario")
+    common = data.get("common", {})
+    out = {}
+    for k in (*SENSOR_ENTRIES, "Ts"):
+        v = common.get(k)
+        if isinstance(v, bool) or not isinstance(v, int | float) or not v > 0:
+            raise InputError(f"{p}: [common] {k} = {v!r} must be a positive number")
+        out[k] = float(v)
+    return out
+
+
+def config_vector(
+    system: str,
+    controller: str,
+    *,
+    params: str | Path | Parameters | dict | None = None,
+    gains: str | Path | dict | None = None,
+    sensors: dict | None = None,
+) -> dict[str, float]:
+    """The ``cfg`` entries, by name and in order, as the simulator computes them.
+
+    Parameters
+    ----------
+    system, controller : str
+    params : path, dict or Parameters, optional
+        The controller's nominal parameters (:func:`pendgen.core.params.load_params`).
+    gains : path or dict, optional
+        The gain file (:func:`pendgen.core.gains.load_gains`); the LQR gain is computed
+        from it and ``params`` as in the simulation.
+    sensors : dict, optional
+        :func:`sensor_constants` (the packaged scenario file by default).
+    """
+    registry.check_names(system, [controller])
+    P = params if isinstance(params, Parameters) else load_params(system, params)
+    G = load_gains(system, gains)
+    sc = sensor_constants() if sensors is None else sensors
+    values = [
+        *P.vector(cl.layout(system).p),
+        *gain_vector(system, controller, G, P, Ts=sc["Ts"]),
+        *(sc[k] for k in SENSOR_ENTRIES),
+    ]
+    names = config_names(system, controller)
+    return dict(zip(names, np.asarray(values, dtype=float).tolist(), strict=True))
+
+
+def _register(system: str, controller: str) -> None:
+    name = registry.function_name(system, controller, KIND)
+    sources = ("pendgen.paper.equations",) if controller == "stsmc-printed" else ()
+
+    def builder() -> Built:
+        return Built(
+            function=dsp_step_function(system, controller),
+            inputs=[
+                Port("counts", count_names(system)),
+                Port("mem", memory_names(system)),
+                Port("cfg", config_names(system, controller)),
+                Port("d_w", ["d_Fx", "d_Fy", "d_tau"]),
+            ],
+            outputs=[
+                Port("volts", ["u1", "u2", "u3"]),
+                Port("mem_next", memory_names(system)),
+            ],
+        )
+
+    register(
+        name,
+        builder,
+        sources=(
+            "pendgen.build.controllers",
+            "pendgen.build.closed_loop",
+            "pendgen.symbolic.sliding",
+            "pendgen.symbolic.regular_form",
+            "pendgen.build.functions",
+            *sources,
+        ),
+        doc=f"{system} {controller}: one DSP sample, encoder counts -> saturated voltages",
+    )
+
+
+for _system in registry.SYSTEMS:
+    for _controller in registry.get_system(_system).controllers:
+        _register(_system, _controller)
