@@ -3,7 +3,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: demo test lint regenerate bench clean
+.PHONY: demo test lint regenerate bench sil clean
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || python3 -m venv $(VENV)
@@ -24,6 +24,11 @@ regenerate: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/run.py
+
+# Software in the loop: export the DSP step of every system and controller, build it, drive it
+# with the generated plant and compare with the simulated encoder loop (SIL_ARGS: see --help).
+sil: $(STAMP)
+	$(PY) scripts/sil.py --timing $(SIL_ARGS)
 
 clean:
 	rm -rf $(VENV) build dist report *.egg-info src/*.egg-info
