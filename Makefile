@@ -5,7 +5,7 @@ STAMP  := $(VENV)/.installed-stamp
 # The exact CasADi and SymPy that make generated/ byte-reproducible (users get ranges).
 PINS   := constraints/regenerate.txt
 
-.PHONY: demo test test-fast lint typecheck regenerate artifacts bench clean
+.PHONY: demo test test-fast lint typecheck regenerate artifacts bench sil clean
 
 $(STAMP): pyproject.toml $(PINS)
 	@test -x $(PY) || python3 -m venv $(VENV)
@@ -39,6 +39,11 @@ artifacts: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/run.py
+
+# Software in the loop: export the DSP step of every system and controller, build it, drive it
+# with the generated plant and compare with the simulated encoder loop (SIL_ARGS: see --help).
+sil: $(STAMP)
+	$(PY) scripts/sil.py --timing $(SIL_ARGS)
 
 clean:
 	rm -rf $(VENV) build dist report *.egg-info src/*.egg-info

@@ -63,6 +63,7 @@ __all__ = [
 PROVIDERS: tuple[str, ...] = (
     "pendgen.build.functions",  # the models
     "pendgen.build.loops",  # controllers and closed loops
+    "pendgen.build.dsp",  # the controller side of one sample, for the DSP export
 )
 
 # Modules whose source shapes every generated function: the derivations, the engine that

@@ -1,0 +1,109 @@
+"""Interrupted commands leave the previous complete output or the new one, never a mix.
+
+A real ``pendgen`` process gets a real SIGINT (or SIGTERM) at a random moment; afterwards
+the target folder must be exactly the old result or a complete new one, with no staging
+folder left beside it.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from pendgen.core.errors import InputError
+from pendgen.core.outputs import MARKER, staged_folder
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _snapshot(folder: Path) -> dict[str, bytes]:
+    return {
+        str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()
+    }
+
+
+def _pendgen(*args: str) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "pendgen", *args],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _leftovers(target: Path) -> list[str]:
+    return [p.name for p in target.parent.iterdir() if p.name.startswith(f".{target.name}.")]
+
+
+def test_staged_folder_replaces_as_a_whole(tmp_path):
+    target = tmp_path / "out"
+    with staged_folder(target, command="test") as stage:
+        (stage / "a.txt").write_text("1")
+    assert _snapshot(target).keys() == {"a.txt", MARKER}
+    with pytest.raises(RuntimeError), staged_folder(target, command="test") as stage:
+        (stage / "b.txt").write_text("2")
+        raise RuntimeError("midway")
+    assert _snapshot(target).keys() == {"a.txt", MARKER}  # untouched
+    with staged_folder(target, command="test") as stage:
+        (stage / "b.txt").write_text("2")
+    assert _snapshot(target).keys() == {"b.txt", MARKER}  # no a.txt: a whole new result
+    assert not _leftovers(target)
+
+
+def test_foreign_folder_needs_force(tmp_path):
+    target = tmp_path / "mine"
+    target.mkdir()
+    (target / "thesis.tex").write_text("precious")
+    with (
+        pytest.raises(InputError, match="not a pendgen output"),
+        staged_folder(target, command="test"),
+    ):
+        pass
+    assert (target / "thesis.tex").read_text() == "precious"
+    with staged_folder(target, command="test", force=True) as stage:
+        (stage / "x").write_text("")
+    assert not (target / "thesis.tex").exists()
+
+
+def test_a_crash_between_the_renames_is_recovered(tmp_path):
+    target = tmp_path / "out"
+    with staged_folder(target, command="test") as stage:
+        (stage / "a.txt").write_text("old")
+    os.replace(target, tmp_path / ".out.pendgen-old")  # as if killed between the renames
+    with staged_folder(target, command="test") as stage:
+        assert (target / "a.txt").read_text() == "old"  # the previous result is back
+        (stage / "a.txt").write_text("new")
+    assert (target / "a.txt").read_text() == "new" and not _leftovers(target)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interrupted_simulate_keeps_the_old_result(tmp_path, sig):
+    target = tmp_path / "run"
+    base = ["simulate", "--system", "rotary", "--controller", "lqr", "--out", str(target)]
+    done = subprocess.run(
+        [sys.executable, "-m", "pendgen", *base, "--duration", "1", "--no-figures"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    old = _snapshot(target)
+    rng = random.Random(sig)
+    for _ in range(3):
+        proc = _pendgen(*base, "--duration", "3000")
+        time.sleep(rng.uniform(0.5, 3.0))
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=120)
+        assert proc.returncode == {signal.SIGINT: 130, signal.SIGTERM: 143}[sig], err
+        assert "Traceback" not in err and len(err.strip().splitlines()) <= 2
+        assert _snapshot(target) == old
+        assert not _leftovers(target)
