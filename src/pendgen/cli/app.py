@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
 from collections.abc import Iterable
 
@@ -63,10 +64,11 @@ def build_parser(commands: Iterable[str] | None = None) -> argparse.ArgumentPars
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``pendgen`` console script."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    chosen = next((a for a in argv if not a.startswith("-")), None)
-    parser = build_parser([chosen] if chosen in COMMANDS else [])
-    args = parser.parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
+        chosen = next((a for a in argv if not a.startswith("-")), None)
+        parser = build_parser([chosen] if chosen in COMMANDS else [])
+        args = parser.parse_args(argv)
         return int(args._run(args) or 0)
     except PendgenError as exc:
         sys.stderr.write(f"pendgen: error: {exc}\n")
@@ -74,6 +76,19 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("pendgen: interrupted\n")
         return 130
+    except Terminated:
+        sys.stderr.write("pendgen: terminated\n")
+        return 143
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised where the program is, so that partial outputs are cleaned up."""
+
+
+def _terminate(signum, frame) -> None:
+    raise Terminated
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -7,6 +7,7 @@ input (unknown system, controller or scenario, invalid parameter or gain file).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
@@ -17,6 +18,7 @@ import numpy as np
 
 from pendgen.core.errors import InputError
 from pendgen.core.files import atomic_write, json_safe
+from pendgen.core.outputs import staged_folder
 from pendgen.core.registry import CONTROLLERS, SCENARIOS, SYSTEMS
 from pendgen.runtime.layout import layout
 from pendgen.sim.simulation import SIGNAL_UNITS, SimulationResult, simulate
@@ -115,20 +117,27 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--x0", nargs="+", metavar="NAME=VALUE", help="initial values [SI]")
     p.add_argument("--out", help="output folder (trajectory, metrics.json, figures)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument(
+        "--force", action="store_true", help="replace an --out folder that is not a pendgen output"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
-    r = simulate(
-        args.system,
-        args.controller,
-        scenario=args.scenario,
-        duration=args.duration,
-        x0=_parse_x0(args.x0),
-        params=args.params,
-        gains=args.gains,
-        sensors=args.sensors,
-        progress=sys.stderr.isatty(),
-    )
+    """``pendgen simulate``: exit 0 balanced, 1 fell, 2 bad input."""
+    out = staged_folder(args.out, command="simulate", force=args.force) if args.out else None
+    with out or contextlib.nullcontext() as stage:  # the target is checked before the run
+        r = simulate(
+            args.system,
+            args.controller,
+            scenario=args.scenario,
+            duration=args.duration,
+            x0=_parse_x0(args.x0),
+            params=args.params,
+            gains=args.gains,
+            sensors=args.sensors,
+            progress=sys.stderr.isatty(),
+        )
+        files = write_outputs(r, stage, figures=not args.no_figures) if stage else []
     m = r.metrics
     deg = {"alpha", "beta", "phi"}
     dev = ", ".join(
@@ -140,6 +149,5 @@ def run(args: argparse.Namespace) -> int:
     print(f"  max deviation: {dev}")
     print(f"  control effort {m['control_effort']:.4g} V^2 s; wall time {r.wall_time:.3f} s")
     if args.out:
-        files = write_outputs(r, Path(args.out), figures=not args.no_figures)
         print(f"  wrote {len(files)} files to {args.out}")
     return 1 if r.fell else 0
