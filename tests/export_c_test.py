@@ -10,6 +10,7 @@ import pytest
 
 import pendgen
 from pendgen.cli import main
+from pendgen.core.outputs import MARKER
 
 CC = shutil.which("gcc") or shutil.which("cc")
 needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler")
@@ -45,7 +46,7 @@ def _parse(stdout: str) -> dict[str, np.ndarray]:
 def test_exported_c_compiles_alone_and_matches_python(name, tmp_path, fresh_cache):
     out = _export(name, tmp_path / "out")
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        [f"{name}.c", f"{name}.h", "main.c", "Makefile", "README.md"]
+        [f"{name}.c", f"{name}.h", "main.c", "Makefile", "README.md", MARKER]
     )
     prog = _build(out, name)  # no include paths, no CasADi library: self-contained
     f = pendgen.load(name, compiled=False)

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from pendgen.core import registry
 from pendgen.core.errors import InputError
+from pendgen.core.outputs import staged_folder
 
 __all__ = ["configure", "run"]
 
@@ -48,7 +49,8 @@ def _run_function(args: argparse.Namespace) -> int:
 
     if args.name is None:
         raise InputError("export-c: NAME is required (or --target dsp)")
-    files = export(args.name, args.out)
+    with staged_folder(args.out, command="export-c", force=args.force) as stage:
+        files = export(args.name, stage)
     print(f"wrote {', '.join(p.name for p in files)} to {args.out}")
     print(f"build: make -C {args.out}  ->  {args.out}/{args.name} --help")
     return 0

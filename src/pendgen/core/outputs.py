@@ -88,9 +88,9 @@ def staged_folder(target: str | Path, *, command: str, force: bool = False) -> I
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise InputError(f"{target.parent}: cannot create ({exc.strerror})") from None
+        raise InputError(f"cannot write {target}: {exc.strerror}") from None
     if not os.access(target.parent, os.W_OK):
-        raise InputError(f"{target.parent}: not writable")
+        raise InputError(f"cannot write {target}: {target.parent} is not writable")
     _recover(target)
     if (
         target.is_dir()

@@ -20,6 +20,7 @@ import re
 from pathlib import Path
 
 from pendgen.core.errors import ArtifactError, InputError
+from pendgen.runtime.loader import artifact
 
 __all__ = ["ALLOWED_INCLUDES", "export", "main_c"]
 
@@ -214,13 +215,9 @@ def export(name: str, out: Path) -> list[Path]:
     ArtifactError
         Stale or corrupt ``generated/`` files, or C that includes non-standard headers.
     """
-    from pendgen.runtime.loader import _entry, _file, generated_dir, read_manifest
-
-    directory = generated_dir()
-    manifest = read_manifest(directory)
-    entry = _entry(name, manifest)
-    c_path, c_data = _file(directory, entry, "c")
-    h_path, h_data = _file(directory, entry, "h")
+    c, h = artifact(name, "c"), artifact(name, "h")  # hashes and sources checked
+    entry, manifest = c.entry, c.manifest
+    c_path, c_data, h_path, h_data = c.path, c.data, h.path, h.data
     for path, data in ((c_path, c_data), (h_path, h_data)):
         for inc in _INCLUDE.findall(data.decode("utf-8", "replace")):
             if inc not in ALLOWED_INCLUDES and inc != h_path.name:

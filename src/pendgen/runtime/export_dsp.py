@@ -25,7 +25,6 @@ import collections
 import gzip
 import os
 import re
-import shutil
 import subprocess
 import tempfile
 from collections.abc import Mapping
@@ -37,10 +36,11 @@ import casadi as ca
 from pendgen.core import registry
 from pendgen.core.errors import ArtifactError, InputError
 from pendgen.core.gains import load_gains
+from pendgen.core.outputs import staged_folder
 from pendgen.core.params import Parameters, load_params
 from pendgen.core.scenarios import load_scenario
 from pendgen.runtime.gains import gain_names, gain_vector
-from pendgen.runtime.loader import signature
+from pendgen.runtime.loader import artifact, signature
 
 __all__ = [
     "PRECISIONS",
@@ -133,13 +133,8 @@ def op_count(f: ca.Function) -> int:
 
 
 def _load_function(name: str) -> tuple[ca.Function, dict, dict]:
-    from pendgen.runtime.loader import _check_sources, _entry, _file, generated_dir, read_manifest
-
-    directory = generated_dir()
-    manifest = read_manifest(directory)
-    entry = _entry(name, manifest)
-    _check_sources(name, entry, manifest)
-    path, data = _file(directory, entry, "casadi")
+    a = artifact(name, "casadi")  # hashes and derivation sources checked
+    path, data, entry, manifest = a.path, a.data, a.entry, a.manifest
     try:
         f = ca.Function.deserialize(gzip.decompress(data).decode())
     except (OSError, EOFError, UnicodeDecodeError, RuntimeError) as exc:
@@ -528,42 +523,32 @@ def export_dsp(
         f"{prefix}.h": header,
         "Makefile": _makefile(prefix),
     }
-    parent = out.resolve().parent
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-        staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.staging-", dir=parent))
-    except OSError as exc:
-        raise InputError(f"cannot write {out}: {exc.strerror or exc}") from None
-    try:
-        for fname, text in files.items():
-            (staging / fname).write_text(text)
-        info = {
-            "prefix": prefix,
-            "system": system,
-            "controller": controller,
-            "precision": precision,
-            "real": real,
-            "function": name,
-            "pendgen_version": manifest.get("pendgen_version", "?"),
-            "casadi_version": manifest.get("casadi_version", "?"),
-            "ops": op_count(fn),
-            "state_bytes": _state_bytes(fn, len(entry["inputs"]["mem"]), _REAL_SIZE[real]),
-            "stack": _stack_usage(prefix, name, staging / f"{prefix}.c"),
-            "cfg": dict(config),
-            "counts": list(entry["inputs"]["counts"]),
-            "mem": list(entry["inputs"]["mem"]),
-            "sz_w": fn.sz_w(),
-            "source": src,
-        }
-        (staging / "README.md").write_text(_readme(info))
-        os.chmod(staging, 0o755)
-        _swap_in(staging, out, force)
-    except OSError as exc:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise InputError(f"cannot write {out}: {exc.strerror or exc}") from None
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
+    with staged_folder(out, command="export-c --target dsp", force=True) as staging:
+        try:
+            for fname, text in files.items():
+                (staging / fname).write_text(text)
+            info = {
+                "prefix": prefix,
+                "system": system,
+                "controller": controller,
+                "precision": precision,
+                "real": real,
+                "function": name,
+                "pendgen_version": manifest.get("pendgen_version", "?"),
+                "casadi_version": manifest.get("casadi_version", "?"),
+                "ops": op_count(fn),
+                "state_bytes": _state_bytes(fn, len(entry["inputs"]["mem"]), _REAL_SIZE[real]),
+                "stack": _stack_usage(prefix, name, staging / f"{prefix}.c"),
+                "cfg": dict(config),
+                "counts": list(entry["inputs"]["counts"]),
+                "mem": list(entry["inputs"]["mem"]),
+                "sz_w": fn.sz_w(),
+                "source": src,
+            }
+            (staging / "README.md").write_text(_readme(info))
+            os.chmod(staging, 0o755)
+        except OSError as exc:
+            raise InputError(f"cannot write {out}: {exc.strerror or exc}") from None
     return DspExport(
         out=out,
         prefix=prefix,
@@ -574,15 +559,3 @@ def export_dsp(
         state_bytes=info["state_bytes"],
         stack_bytes=info["stack"],
     )
-
-
-def _swap_in(staging: Path, out: Path, force: bool) -> None:
-    """Rename ``staging`` to ``out``; an existing ``out`` (empty, or with ``force``) goes."""
-    _check_target(out, force)  # again: another process may have written meanwhile
-    old = None
-    if out.exists():
-        old = out.with_name(f".{out.name}.old-{os.getpid()}")
-        os.replace(out, old)
-    os.replace(staging, out)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)

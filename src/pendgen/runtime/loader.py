@@ -32,6 +32,7 @@ import subprocess
 import tempfile
 import threading
 import warnings
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
@@ -52,6 +53,8 @@ __all__ = [
     "compile_function",
     "read_manifest",
     "stats",
+    "artifact",
+    "Artifact",
     "CompileError",
 ]
 
@@ -223,6 +226,46 @@ def _check_sources(name: str, entry: dict, manifest: dict) -> None:
         f"generated/ is stale for {name}: {where} changed since the last regeneration; "
         f"{_REGENERATE}"
     )
+
+
+@dataclass(frozen=True)
+class Artifact:
+    """One verified file of a generated function (hash and derivation sources checked).
+
+    Attributes
+    ----------
+    path : Path
+        The file in ``generated/``.
+    data : bytes
+        Its content.
+    entry : dict
+        The function's manifest entry.
+    manifest : dict
+        The whole manifest (versions, sources).
+    """
+
+    path: Path
+    data: bytes
+    entry: dict
+    manifest: dict
+
+
+def artifact(name: str, kind: str) -> Artifact:
+    """The ``kind`` file (``"c"``, ``"h"``, ``"casadi"``) of function ``name``, verified.
+
+    Raises
+    ------
+    InputError
+        An unknown function.
+    ArtifactError
+        A missing, corrupt or stale artifact (the message says ``make regenerate``).
+    """
+    directory = generated_dir()
+    manifest = read_manifest(directory)
+    entry = _entry(name, manifest)
+    _check_sources(name, entry, manifest)
+    path, data = _file(directory, entry, kind)
+    return Artifact(path=path, data=data, entry=entry, manifest=manifest)
 
 
 # -- compile and load ---------------------------------------------------------------------
