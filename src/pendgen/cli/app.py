@@ -18,8 +18,8 @@ __all__ = ["main", "COMMANDS"]
 # subcommand -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "regenerate": ("pendgen.build.regenerate", "derivations -> generated/ (reproducible)"),
-    "show": ("pendgen.symbolic.show", "print the derived equations of one model"),
-    "verify": ("pendgen.paper.verify", "compare the derivation with the paper's equations"),
+    "show": ("pendgen.cli.show", "print the derived equations of one model"),
+    "verify": ("pendgen.cli.verify", "compare the derivation with the paper's equations"),
     "simulate": ("pendgen.cli.simulate", "one closed-loop run: data, metrics and figures"),
     "reproduce": ("pendgen.report.reproduce", "every scenario of the paper's Section 5"),
     "roa": ("pendgen.sim.roa", "region of attraction per controller"),

@@ -25,6 +25,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import sympy as sp
 
+from pendgen.paper.compare import numpy_function
+
 __all__ = ["Goal", "ClaimCheck", "check_claim", "routh_first_column"]
 
 
@@ -108,9 +110,12 @@ def _certify(expr: sp.Expr, slacks: list[sp.Expr]) -> str | None:
     return sn
 
 
-def _reduce(hyps) -> tuple[dict, list[sp.Expr], list[sp.Dummy], list]:
+def _reduce(hyps) -> tuple[dict, list[sp.Expr], list[sp.Dummy]]:
     """Substitutions ``x -> e + p`` for hypotheses ``x > e``, equalities solved, and the
-    remaining hypotheses as positive slacks."""
+    remaining hypotheses as positive slacks.
+
+    An equality that cannot be solved for a symbol gives no certificate; only the random
+    search, whose points must satisfy it, uses it."""
     subs: dict = {}
     slacks_raw: list[sp.Expr] = []
     fresh: list[sp.Dummy] = []
@@ -143,8 +148,7 @@ def _reduce(hyps) -> tuple[dict, list[sp.Expr], list[sp.Dummy], list]:
         subs = {k: v.xreplace(new) for k, v in subs.items()}
         subs.update(new)
     slacks = [sp.expand(s.xreplace(subs)) for s in slacks_raw if not isinstance(s, sp.Eq)]
-    eqs = [s for s in slacks_raw if isinstance(s, sp.Eq)]
-    return subs, slacks, fresh, eqs
+    return subs, slacks, fresh
 
 
 # -- sampling -------------------------------------------------------------------------------
@@ -158,14 +162,11 @@ def _draw(rng, sym, n):
 _OMEGA = np.concatenate([[0.0], np.logspace(-4, 4, 321)])
 
 
-def _lam(expr, syms):
-    return sp.lambdify(syms, expr, modules="numpy", dummify=True)
-
-
 def check_claim(
     eid: str,
     hyps: tuple,
     goals: list[Goal],
+    *,
     standing: list[sp.Expr] | None = None,
     n: int = 400,
 ) -> ClaimCheck:
@@ -183,13 +184,18 @@ def check_claim(
         Standing assumptions, each ``> 0`` (e.g. ``K2 - g1``).
     n : int
         Number of random points of the hypothesis region.
+
+    Returns
+    -------
+    ClaimCheck
+        The verdict, the certified and uncertified goals and any counterexample.
     """
     standing = list(standing or [])
     omega = sp.Symbol("omega", real=True)
     hyps = [h for h in hyps if h is not sp.true]
     if any(h is sp.false for h in hyps):
         return ClaimCheck(status="not-comparable", samples=0)
-    subs, slacks, fresh, eqs = _reduce(hyps)
+    subs, slacks, fresh = _reduce(hyps)
     slacks_all = slacks + [sp.expand(s.xreplace(subs)) for s in standing]
     # certificates
     certified, uncertified = [], []
@@ -218,10 +224,11 @@ def check_claim(
     draws = {s: _draw(rng, s, 20 * n) for s in free}
     values = {s: draws[s] for s in free}
     for sym, expr in subs.items():
-        values[sym] = np.broadcast_to(_lam(expr, free)(*[draws[s] for s in free]), (20 * n,))
+        f = numpy_function(expr, free)
+        values[sym] = np.broadcast_to(f(*[draws[s] for s in free]), (20 * n,))
     keep = np.ones(20 * n, dtype=bool)
     for h in hyps + [sp.Gt(s, 0) for s in standing]:
-        f = _lam(h.lhs - h.rhs, sorted(h.free_symbols, key=lambda s: s.name))
+        f = numpy_function(h.lhs - h.rhs, sorted(h.free_symbols, key=lambda s: s.name))
         with np.errstate(all="ignore"):
             val = np.broadcast_to(
                 f(*[values[s] for s in sorted(h.free_symbols, key=lambda s: s.name)]),
@@ -245,8 +252,8 @@ def check_claim(
         scale_expr = sp.Add(*[sp.Abs(t) for t in terms])
         args = [values[s][idx] for s in syms]
         if expr.has(omega):
-            f = _lam(expr, syms + [omega])
-            fs = _lam(scale_expr, syms + [omega])
+            f = numpy_function(expr, syms + [omega])
+            fs = numpy_function(scale_expr, syms + [omega])
             grid = _OMEGA[:, None]
             with np.errstate(all="ignore"):
                 shape = (len(_OMEGA), idx.size)
@@ -256,7 +263,7 @@ def check_claim(
             flat = np.where(bad.any(axis=0))[0]
             viol = np.where(bad, -val, 0).max(axis=0)
         else:
-            f, fs = _lam(expr, syms), _lam(scale_expr, syms)
+            f, fs = numpy_function(expr, syms), numpy_function(scale_expr, syms)
             with np.errstate(all="ignore"):
                 val = np.broadcast_to(f(*args), idx.shape)
                 sc = np.broadcast_to(fs(*args), idx.shape)

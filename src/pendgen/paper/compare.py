@@ -22,10 +22,11 @@ import sympy as sp
 from pendgen.paper.equations import SYMBOLS
 
 __all__ = [
-    "canon",
     "is_zero",
     "trig_normal",
     "sample",
+    "numpy_function",
+    "evaluate",
     "max_error",
     "coefficients",
     "generators",
@@ -37,17 +38,6 @@ ANGLES = ("beta", "phi", "alpha")
 _INPUTS = {"tau", "Fx", "Fy", "u1", "u2", "u3", "f1", "f2", "f3", "d_phi1", "d_x1", "v"}
 #: Largest expression (in operations) the symbolic decision is tried on.
 OPS_BUDGET = 40000
-
-
-def canon(expr):
-    """Replace every free symbol by pendgen's symbol of the same name (same assumptions)."""
-    expr = sp.sympify(expr)
-    rep = {}
-    for sym in expr.free_symbols:
-        target = SYMBOLS.get(sym.name)
-        if target is not None and target is not sym:
-            rep[sym] = target
-    return expr.xreplace(rep) if rep else expr
 
 
 # -- symbolic ---------------------------------------------------------------------------------
@@ -167,6 +157,15 @@ def sample(symbols, n: int = 32, seed: str = "") -> dict[sp.Symbol, np.ndarray]:
     return out
 
 
+def numpy_function(expr, syms):
+    """``expr`` as a NumPy function of ``syms`` (in that order), for arrays of points.
+
+    The one numeric translation of the comparison and of the claim checks (``dummify``: a
+    symbol's name never has to be a valid Python identifier).
+    """
+    return sp.lambdify(syms, expr, modules="numpy", dummify=True)
+
+
 def evaluate(expr, values: dict[sp.Symbol, np.ndarray]) -> np.ndarray:
     """``expr`` (scalar) at the sampled points, as a complex array (a logarithm of a
     negative number stays complex, so it cannot pass for a real value)."""
@@ -175,7 +174,7 @@ def evaluate(expr, values: dict[sp.Symbol, np.ndarray]) -> np.ndarray:
     missing = [s for s in syms if s not in values]
     if missing:
         raise KeyError(f"no sample for {missing}")
-    f = sp.lambdify(syms, expr, modules="numpy", dummify=True)
+    f = numpy_function(expr, syms)
     n = len(next(iter(values.values()))) if values else 1
     with np.errstate(all="ignore"):
         val = np.asarray(f(*[values[s] for s in syms]), dtype=complex)

@@ -1,4 +1,4 @@
-"""``pendgen verify``: the paper's printed equations against the derivation, as an erratum.
+"""The comparison behind ``pendgen verify``: the paper's printed equations against the derivation.
 
 For every transcribed entry (:mod:`pendgen.paper.equations`) the derived counterpart comes
 from the engine (:mod:`pendgen.paper.derived`), and the verdict from the comparison:
@@ -23,15 +23,15 @@ printed and the derived coefficient) and the correct form is given in the printe
 For an entry that the paper derives from other printed equations, the same engine operation
 (solving the 2x2 system, solving for the input, ...) is applied to the *printed* sources,
 which tells whether the error entered here or was inherited.
+
+The verdicts are :class:`~pendgen.paper.verdict.Result` records; :mod:`pendgen.paper.render`
+writes them as a table, JSON, Markdown or LaTeX (its :func:`render` and :func:`to_json`, and
+the records, are re-exported here). The command line is :mod:`pendgen.cli.verify`.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
-import time
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 import sympy as sp
@@ -40,191 +40,36 @@ from pendgen.core.errors import InputError
 from pendgen.paper import claims as _claims
 from pendgen.paper.compare import coefficients, generators, is_zero, max_error, tidy
 from pendgen.paper.derived import ENGINE, Engine, from_printed
-from pendgen.paper.equations import CLAIM_SYMBOLS, EQUATIONS, LATEX_NAMES, SYMBOLS, PrintedEquation
+from pendgen.paper.equations import CLAIM_SYMBOLS, EQUATIONS, SYMBOLS, PrintedEquation
+
+# the records and the renderers are re-exported: ``from pendgen.paper.verify import render,
+# summary, verify`` is the public way in
+from pendgen.paper.render import render, to_json
+from pendgen.paper.verdict import (
+    CONTRADICTIONS,
+    CONVENTIONS,
+    STATUSES,
+    Check,
+    Result,
+    Term,
+    summary,
+)
 
 __all__ = [
     "Term",
     "Check",
     "Result",
+    "STATUSES",
     "CONVENTIONS",
     "CONTRADICTIONS",
     "compare",
     "verify",
+    "summary",
     "to_json",
     "render",
-    "configure",
-    "run",
 ]
 
 _S = SYMBOLS
-STATUSES = ("match", "mismatch", "not-comparable")
-
-#: Conventions under which the comparison holds (from the derivations' docstrings).
-CONVENTIONS: list[str] = [
-    "Rotary (derivations/rotary.py): phi is the robot's yaw about Z_W, counter-clockwise seen "
-    "from above positive; the pivot sits at Rc on the body axis x'; beta is the rod's angle "
-    "from the upward vertical, positive when the rod leans the way the pivot moves for "
-    "positive phi (the pendulum frame is the body frame turned by -beta about x'). This is "
-    "the sign under which (11)'s +m l Rc cos(beta) phi'' holds.",
-    "Rotary inertias: Ipxx about x' (the swing axis), Ipyy about y', Ipzz along the rod, the "
-    "rod's central principal inertias; Iczz is the robot's own yaw inertia (I_czz of (12) and "
-    "the I_Czz of (24), (25), Delta, (31), (41), which must be the same quantity: the "
-    "pendulum's inertia is already in the other terms).",
-    "Spherical (derivations/spherical.py): the rod frame is the world frame turned by alpha "
-    "about Y_W, then by -beta about the once-turned X axis; the rod's direction is "
-    "(sin(alpha) cos(beta), sin(beta), cos(alpha) cos(beta)): alpha > 0 leans towards +X, "
-    "beta > 0 towards +Y. Ipyy is the alpha-swing inertia (y_p), Ipxx the beta-swing inertia "
-    "(x_p), Ipzz along the rod. M is the robot without the pendulum; Fx, Fy world-frame forces.",
-    "Cart-poles (derivations/cartpole.py): axis X is q = [x, alpha] with swing inertia Ipyy "
-    "((85), (86)); axis Y is q = [y, beta] with Ipxx ((87), (88)).",
-    "Omni robot (derivations/omni.py): wheel i pushes along d_1 = X_M, d_2 = (-1/2, sqrt(3)/2), "
-    "d_3 = (-1/2, -sqrt(3)/2) (body frame), the columns of (1)'s force matrix; rolling without "
-    "slip along d_i gives (2); the motor drives its wheel through a gear n: "
-    "f_i = n Kt/(Rw Ra) u_i - n^2 Kt^2/(Rw Ra) omega_i (5). The body is one rigid body of "
-    "mass Mt and yaw inertia ICzz (the robot with what it carries): I_y of (1), I_czz of (6), "
-    "I_Czz of (21)-(23).",
-    "Disturbances are matched: d_phi1 enters with the torque (tau -> tau + d_phi1 in (24), "
-    "(25)), d_x1 with the force (Fx -> Fx + d_x1 in (89), (90)).",
-    "A symbol that names another printed quantity (Delta, H, v_s, z_dot, a1, a2, b1, b2, the "
-    "wheel speeds omega_i) is replaced by its derived value when an entry is compared with "
-    "the derivation, and by its printed value when an entry is compared with its printed "
-    "sources; the coefficients of (6) are read off the derived Jacobians as A_w = diag(a1, "
-    "a1, a2), B_w[1,1] = 2 b1 cos(phi), B_w[3,1] = b2.",
-    "Equations of motion are compared as residuals LHS - RHS divided by their coefficient of "
-    "the row's own acceleration: two rows match when they are the same equation up to a "
-    "nonzero factor; nothing else (adding other rows) is allowed.",
-    "Numerical confirmation: 32 random points per entry, parameters uniform in [0.5, 2] "
-    "(drawn independently, so all inertias are distinct and a swapped inertia shows), angles "
-    "in [-1.2, 1.2] rad (the upper half plane, away from beta = +-pi/2), rates, inputs and "
-    "gains in [-2, 2]; tolerance 1e-9 relative.",
-    "The section 3.2 gains k_x, a_x, b_x are the engine's generic k, a, b; lambda of (38)-(40) "
-    "is written lam.",
-]
-
-#: Places where the paper's words contradict its equations (or each other).
-CONTRADICTIONS: list[str] = [
-    "Section 2.3 says alpha is the displacement 'around the X_M-axis' and beta 'around the "
-    "Y_M-axis', but (15)-(18) couple alpha with x, put Ipyy with alpha'' and Ipxx with "
-    "beta'': alpha is a rotation about Y and beta about X. The comparison follows the "
-    "equations.",
-    "I_czz (Sections 2.1, 2.2: the robot's inertia) and I_Czz (Section 2.4: the robot *with* "
-    "the pendulum) are used interchangeably: (12) has I_czz where (24), (25), Delta and (31) "
-    "have I_Czz, and (41) uses both in one formula.",
-    "(1) uses I_y, never defined, for the robot's yaw inertia, and multiplies the force map by "
-    "the mass matrix where Newton's law needs its inverse.",
-    "(4) f = tau_m / R_w has no gear ratio, but (5), 'combining (3) and (4)', carries n and "
-    "n^2; (6)'s a1, a2, b1, b2 then drop n again.",
-    "(23) is printed as a 3x3 matrix equal to the vector u_c; it only makes sense read as row "
-    "sums, and its rows 2 and 3 are printed identical.",
-    "(34) prints s_dot = k(z_dot + a z_dot) + beta_dot + b beta_dot where the derivative of "
-    "(33) is k(z'' + a z_dot) + beta'' + b beta_dot (its second line is right).",
-]
-
-
-# -- results ------------------------------------------------------------------------------------
-@dataclass
-class Term:
-    """One monomial whose coefficient differs between two expressions."""
-
-    where: str
-    monomial: sp.Expr
-    printed: sp.Expr
-    derived: sp.Expr
-    difference: sp.Expr
-
-
-@dataclass
-class Check:
-    """The outcome of comparing a printed value with a counterpart."""
-
-    status: str
-    max_abs_error: float | None
-    symbolic: bool | None = None
-    terms: list[Term] = field(default_factory=list)
-    correct: object = None
-    common: object = None
-    remark: str = ""
-
-
-@dataclass
-class Result:
-    """The verdict on one entry, with everything the report shows."""
-
-    entry: PrintedEquation
-    status: str
-    max_abs_error: float | None
-    derived_expr: object
-    check: Check | None = None
-    consistency: Check | None = None
-    consistency_against: str = ""
-    diagnostics: list[str] = field(default_factory=list)
-    claim: _claims.ClaimCheck | None = None
-    goals: list = field(default_factory=list)
-    note: str = ""
-    short: str = ""
-
-    @property
-    def id(self) -> str:
-        return self.entry.id
-
-    def difference_text(self) -> str:
-        """The differing terms as one line of text (empty on a match)."""
-        if self.claim is not None:
-            c = self.claim
-            if c.counterexample is None:
-                return ""
-            vals = ", ".join(f"{k}={v:.4g}" for k, v in c.counterexample.items())
-            return f"counterexample to '{c.failed_goal}': {vals}"
-        if self.check is None or self.status == "match":
-            return ""
-        return _terms_text(self.check)
-
-    def to_json(self) -> dict:
-        """The contract's JSON object for this entry."""
-        err = self.max_abs_error
-        if err is not None and not np.isfinite(err):
-            err = None
-        return {
-            "id": self.entry.id,
-            "section": self.entry.section,
-            "status": self.status,
-            "max_abs_error": err,
-            "printed": _printed_str(self.entry),
-            "derived": self.derived_text(),
-            "difference": self.difference_text(),
-            "note": self.note,
-        }
-
-    def derived_text(self) -> str:
-        if self.claim is not None:
-            return "; ".join(f"{g.label}" for g in self.goals)
-        if self.check is not None and self.check.correct is not None:
-            return _str(self.check.correct)
-        return _str(self.derived_expr)
-
-
-def _str(e) -> str:
-    if isinstance(e, sp.MatrixBase):
-        return str(e.tolist())
-    return str(e)
-
-
-def _printed_str(entry: PrintedEquation) -> str:
-    if entry.kind == "claim":
-        return " and ".join(str(r) for r in entry.printed)
-    return _str(entry.printed)
-
-
-def _terms_text(check: Check, limit: int = 12) -> str:
-    parts = []
-    for t in check.terms[:limit]:
-        where = f"{t.where}: " if t.where else ""
-        parts.append(f"{where}[{t.monomial}] printed {t.printed}, derived {t.derived}")
-    if len(check.terms) > limit:
-        parts.append(f"... {len(check.terms) - limit} more")
-    if check.common is not None and parts:
-        parts.insert(0, f"(numerators over {check.common})")
-    return "; ".join(parts)
 
 
 # -- resolving references ---------------------------------------------------------------------
@@ -270,7 +115,7 @@ def _elements(v):
         yield "", v
 
 
-def _compare(entry: PrintedEquation, pu, p, d, rep: dict, seed: str, terms: bool = True,
+def _compare(entry: PrintedEquation, pu, p, d, rep: dict, seed: str, *, terms: bool = True,
              symbolic: bool = True) -> Check:
     """Compare printed ``p`` (``pu`` before resolving ``rep``) with counterpart ``d``."""
     if isinstance(p, sp.MatrixBase) != isinstance(d, sp.MatrixBase) or (
@@ -529,11 +374,11 @@ _CLAIM_TEXT = {
 
 def _check_claim(entry: PrintedEquation, engine: Engine, entries: dict) -> Result:
     goals, standing, reverse = _claim_goals(entry.id, engine, entries)
-    chk = _claims.check_claim(entry.id, tuple(entry.printed), goals, standing)
+    chk = _claims.check_claim(entry.id, tuple(entry.printed), goals, standing=standing)
     parts = [f"implies: {_CLAIM_TEXT.get(entry.id, 'its goals')}"]
     status = chk.status
     for hyps, rgoals in reverse:
-        rchk = _claims.check_claim(entry.id + "-reverse", hyps, rgoals, standing)
+        rchk = _claims.check_claim(entry.id + "-reverse", hyps, rgoals, standing=standing)
         parts.append(f"converse (60)+(65) => (66): {rchk.status}"
                      + ("" if rchk.status != "mismatch"
                         else f" (counterexample to {rchk.failed_goal})"))
@@ -562,16 +407,23 @@ def _check_claim(entry: PrintedEquation, engine: Engine, entries: dict) -> Resul
     note = "; ".join(parts)
     return Result(entry=entry, status=status, max_abs_error=float(chk.violation),
                   derived_expr=None, claim=chk, goals=goals, note=note,
-                  short=_short(status, parts[-1] if status != "match" else parts[0]))
+                  short=_short(parts[-1] if status != "match" else parts[0]))
 
 
 # -- one entry ----------------------------------------------------------------------------------
-def _short(status, text, width: int = 88) -> str:
+def _short(text: str, width: int = 88) -> str:
     return text if len(text) <= width else text[: width - 3] + "..."
 
 
-def compare(entry: PrintedEquation, entries: dict | None = None, engine: Engine | None = None,
-            consistency: bool = True, diagnose: bool = True, details: bool = True) -> Result:
+def compare(
+    entry: PrintedEquation,
+    *,
+    entries: dict[str, PrintedEquation] | None = None,
+    engine: Engine | None = None,
+    consistency: bool = True,
+    diagnose: bool = True,
+    details: bool = True,
+) -> Result:
     """The verdict on ``entry``: its printed form against the engine's counterpart.
 
     Parameters
@@ -594,6 +446,7 @@ def compare(entry: PrintedEquation, entries: dict | None = None, engine: Engine 
     Returns
     -------
     Result
+        The verdict, the comparison and the note.
     """
     entries = EQUATIONS if entries is None else entries
     engine = ENGINE if engine is None else engine
@@ -607,15 +460,14 @@ def compare(entry: PrintedEquation, entries: dict | None = None, engine: Engine 
     if not details:
         consistency = diagnose = False
     chk = _compare(entry, pu, p, d, rep, seed, terms=details)
-    res = Result(entry=entry, status=chk.status, max_abs_error=chk.max_abs_error,
-                 derived_expr=sp.Eq(d, 0, evaluate=False) if entry.kind == "equation" else d,
-                 check=chk)
     notes = [f"decided {chk.remark}"]
+    diagnostics = []
     if chk.status == "mismatch" and diagnose:
-        res.diagnostics = _diagnose(entry, p, d, seed)
-        notes += res.diagnostics
+        diagnostics = _diagnose(entry, p, d, seed)
+        notes += diagnostics
     if chk.status == "mismatch" and chk.terms:
         notes.append(f"{len(chk.terms)} differing term(s)")
+    cc, against = None, ""
     if consistency and entry.sources:
         prep = _ref_values(entry, "printed", entries, engine)
         pp = pu.xreplace(prep) if prep else pu
@@ -626,15 +478,16 @@ def compare(entry: PrintedEquation, entries: dict | None = None, engine: Engine 
         fp = from_printed(entry.id, printed)
         if fp is not None:
             cc = _compare(entry, pu, pp, fp, prep, seed + "printed")
-            res.consistency = cc
-            res.consistency_against = " + ".join(f"({s})" for s in entry.sources)
+            against = " + ".join(f"({s})" for s in entry.sources)
             word = "consistent" if cc.status == "match" else "inconsistent"
-            notes.append(f"{word} with the printed {res.consistency_against}")
+            notes.append(f"{word} with the printed {against}")
     if entry.note:
         notes.append(entry.note)
-    res.note = "; ".join(notes)
-    res.short = _short(chk.status, _short_note(res))
-    return res
+    res = Result(entry=entry, status=chk.status, max_abs_error=chk.max_abs_error,
+                 derived_expr=sp.Eq(d, 0, evaluate=False) if entry.kind == "equation" else d,
+                 check=chk, consistency=cc, consistency_against=against,
+                 diagnostics=diagnostics, note="; ".join(notes))
+    return replace(res, short=_short(_short_note(res)))
 
 
 def _short_note(res: Result) -> str:
@@ -653,7 +506,18 @@ def _short_note(res: Result) -> str:
 
 
 def verify(ids: list[str] | None = None) -> list[Result]:
-    """Compare the entries ``ids`` (all when ``None``).
+    """Compare the transcribed entries ``ids`` with the derivation.
+
+    Parameters
+    ----------
+    ids : list of str, optional
+        The paper's equation numbers (``"12"``, ``"Delta"``, ``"23.u2"``); every entry, in
+        the paper's order, when ``None`` or empty. A repeated id is compared once.
+
+    Returns
+    -------
+    list of Result
+        One verdict per id, in the order given.
 
     Raises
     ------
@@ -667,243 +531,3 @@ def verify(ids: list[str] | None = None) -> list[Result]:
             f"unknown equation {', '.join(map(repr, unknown))}; known: {', '.join(EQUATIONS)}"
         )
     return [compare(EQUATIONS[i]) for i in dict.fromkeys(ids)]
-
-
-# -- output -------------------------------------------------------------------------------------
-def summary(results: list[Result]) -> dict[str, int]:
-    """Counts per status."""
-    out = {s: 0 for s in STATUSES}
-    for r in results:
-        out[r.status] += 1
-    return out
-
-
-def all_conventions() -> list[str]:
-    """The conventions, then the contradictions (prefixed), one line each."""
-    return CONVENTIONS + [f"Paper contradicts itself: {c}" for c in CONTRADICTIONS]
-
-
-def to_json(results: list[Result]) -> dict:
-    """The contract's JSON document."""
-    return {
-        "equations": [r.to_json() for r in results],
-        "conventions": all_conventions(),
-        "summary": summary(results),
-    }
-
-
-def _fmt_err(e) -> str:
-    if e is None:
-        return "-"
-    if not np.isfinite(e):
-        return "inf"
-    return f"{e:.1e}"
-
-
-def _table(results: list[Result]) -> str:
-    rows = [("id", "sec", "status", "max err", "note")]
-    for r in results:
-        rows.append((r.id, r.entry.section, r.status, _fmt_err(r.max_abs_error), r.short))
-    w = [max(len(row[i]) for row in rows) for i in range(4)]
-    lines = []
-    for k, row in enumerate(rows):
-        lines.append("  ".join(c.ljust(w[i]) for i, c in enumerate(row[:4])) + "  " + row[4])
-        if k == 0:
-            lines.append("  ".join("-" * x for x in w) + "  " + "-" * 4)
-    s = summary(results)
-    lines.append("")
-    lines.append(f"{s['match']} match, {s['mismatch']} mismatch, "
-                 f"{s['not-comparable']} not-comparable")
-    return "\n".join(lines) + "\n"
-
-
-def _tex(e) -> str:
-    if isinstance(e, tuple):
-        return r",\quad ".join(_tex(x) for x in e)
-    return sp.latex(e, symbol_names=LATEX_NAMES)
-
-
-def _md_escape(text: str) -> str:
-    return text.replace("|", "\\|")
-
-
-def _markdown(results: list[Result]) -> str:
-    s = summary(results)
-    out = [
-        "# Erratum: printed equations against the derivation",
-        "",
-        "<!-- generated by `pendgen verify --format markdown` (scripts/erratum.py); "
-        "do not edit by hand -->",
-        "",
-        "Paper: *Balance Control of a Configurable Inverted Pendulum on an "
-        "Omni-Directional Wheeled Mobile Robot*, Sections 2 and 3.",
-        "",
-        f"**{s['match']}** entries match, **{s['mismatch']}** do not, "
-        f"**{s['not-comparable']}** could not be compared. Every verdict comes from "
-        "comparing a transcription of the printed equation with the equation derived by "
-        "pendgen's engine (symbolically, confirmed at random states and parameters).",
-        "",
-        "## Conventions",
-        "",
-    ]
-    out += [f"- {c}" for c in CONVENTIONS]
-    out += ["", "## Where the paper contradicts itself", ""]
-    out += [f"- {c}" for c in CONTRADICTIONS]
-    out += ["", "## All entries", "",
-            "| id | section | what | status | max abs error | note |",
-            "| --- | --- | --- | --- | --- | --- |"]
-    for r in results:
-        out.append(f"| ({r.id}) | {r.entry.section} | {_md_escape(r.entry.title)} | "
-                   f"{r.status} | {_fmt_err(r.max_abs_error)} | {_md_escape(r.short)} |")
-    out += ["", "## Corrections", ""]
-    for r in results:
-        if r.status != "mismatch" or r.claim is not None:
-            continue
-        out += _md_entry(r)
-    out += ["## Claims", ""]
-    for r in results:
-        if r.claim is None:
-            continue
-        out += [f"### ({r.id}) {r.entry.title}: {r.status}", "",
-                f"$${_tex(tuple(r.entry.printed))}$$", "", _md_escape(r.note), ""]
-        if r.claim.counterexample:
-            out += [f"Counterexample: {r.difference_text()}", ""]
-    out += ["## Entries that match", ""]
-    for r in results:
-        if r.status == "match" and r.claim is None:
-            out.append(f"- ({r.id}) {r.entry.title}: {_md_escape(r.note)}")
-    out.append("")
-    return "\n".join(out)
-
-
-def _md_entry(r: Result) -> list[str]:
-    e = r.entry
-    q = f"{e.quantity} = " if e.kind == "expression" and e.quantity else ""
-    out = [f"### ({e.id}) {e.title} (Section {e.section})", "",
-           "Printed:", "", f"$${q}{_tex(e.printed)}$$", ""]
-    if r.check.correct is not None:
-        out += ["Correct:", "", f"$${q}{_tex(r.check.correct)}$$", ""]
-    if r.check.terms:
-        common = r.check.common
-        head = ("Differing terms" + (f" (numerators over ${_tex(common)}$)" if common is not None
-                                     else "") + ":")
-        out += [head, "", "| where | term | printed coefficient | correct coefficient | "
-                "printed - correct |", "| --- | --- | --- | --- | --- |"]
-        for t in r.check.terms:
-            out.append(f"| {t.where or '-'} | ${_tex(t.monomial)}$ | ${_tex(t.printed)}$ | "
-                       f"${_tex(t.derived)}$ | ${_tex(t.difference)}$ |")
-        out.append("")
-    if r.diagnostics:
-        out += ["Diagnosis: " + "; ".join(r.diagnostics) + ".", ""]
-    if r.consistency is not None:
-        word = "consistent" if r.consistency.status == "match" else "**inconsistent**"
-        line = f"Against its printed sources {r.consistency_against}: {word}"
-        if r.consistency.status != "match" and r.consistency.terms:
-            monos = ", ".join(sorted({f"${_tex(t.monomial)}$" for t in r.consistency.terms}))
-            line += f" (differs in {monos}): the error entered here"
-        elif r.consistency.status == "match":
-            line += ": the error is inherited from them"
-        out += [line + ".", ""]
-    if e.note:
-        out += [f"Reading: {_md_escape(e.note)}", ""]
-    out += [f"Largest absolute error at random points: {_fmt_err(r.max_abs_error)}.", ""]
-    return out
-
-
-def _latex(results: list[Result]) -> str:
-    s = summary(results)
-    out = [
-        "% generated by `pendgen verify --format latex`",
-        r"\section*{Erratum}",
-        f"{s['match']} printed entries agree with the derivation, {s['mismatch']} do not"
-        f" and {s['not-comparable']} could not be compared.",
-        r"\subsection*{Conventions}",
-        r"\begin{itemize}",
-    ]
-    out += [rf"\item {_latex_text(c)}" for c in CONVENTIONS]
-    out += [r"\end{itemize}", r"\subsection*{Contradictions in the text}", r"\begin{itemize}"]
-    out += [rf"\item {_latex_text(c)}" for c in CONTRADICTIONS]
-    out += [r"\end{itemize}", r"\subsection*{All entries}", r"\begin{tabular}{llll}",
-            r"\hline", r"equation & section & status & max.\ abs.\ error \\", r"\hline"]
-    for r in results:
-        out.append(f"({r.id}) & {r.entry.section} & {r.status} & "
-                   f"{_fmt_err(r.max_abs_error)} \\\\")
-    out += [r"\hline", r"\end{tabular}", r"\subsection*{Corrections}"]
-    for r in results:
-        if r.status != "mismatch" or r.claim is not None:
-            continue
-        e = r.entry
-        q = f"{e.quantity} = " if e.kind == "expression" and e.quantity else ""
-        out += [rf"\paragraph{{({e.id}) {_latex_text(e.title)}.}} Printed:",
-                r"\begin{equation*}", f"{q}{_tex(e.printed)}", r"\end{equation*}"]
-        if r.check.correct is not None:
-            out += ["Correct:", r"\begin{equation*}", f"{q}{_tex(r.check.correct)}",
-                    r"\end{equation*}"]
-        if r.check.terms:
-            out += ["Differing terms (printed $\\to$ correct coefficient):", r"\begin{itemize}"]
-            for t in r.check.terms:
-                where = f"{t.where}: " if t.where else ""
-                out.append(rf"\item {where}${_tex(t.monomial)}$: ${_tex(t.printed)}$ $\to$ "
-                           rf"${_tex(t.derived)}$ (difference ${_tex(t.difference)}$)")
-            out.append(r"\end{itemize}")
-        extra = list(r.diagnostics)
-        if r.consistency is not None:
-            extra.append(("consistent" if r.consistency.status == "match" else "inconsistent")
-                         + f" with the printed {r.consistency_against}")
-        if extra:
-            out.append(_latex_text("; ".join(extra) + "."))
-    out += [r"\subsection*{Claims}", r"\begin{itemize}"]
-    for r in results:
-        if r.claim is not None:
-            out.append(rf"\item ({r.id}) ${_tex(tuple(r.entry.printed))}$: {r.status}. "
-                       + _latex_text(r.note))
-    out += [r"\end{itemize}", ""]
-    return "\n".join(out)
-
-
-def _latex_text(t: str) -> str:
-    for a, b in (("\\", r"\textbackslash{}"), ("_", r"\_"), ("^", r"\^{}"), ("&", r"\&"),
-                 ("%", r"\%"), ("#", r"\#"), ("<=", r"$\le$"), (">=", r"$\ge$")):
-        t = t.replace(a, b)
-    return t
-
-
-def render(results: list[Result], fmt: str = "table") -> str:
-    """The results as ``table``, ``json``, ``markdown`` or ``latex`` text."""
-    if fmt == "json":
-        return json.dumps(to_json(results), indent=2) + "\n"
-    if fmt == "markdown":
-        return _markdown(results)
-    if fmt == "latex":
-        return _latex(results)
-    return _table(results)
-
-
-# -- CLI ----------------------------------------------------------------------------------------
-def configure(parser: argparse.ArgumentParser) -> None:
-    """Arguments of ``pendgen verify``."""
-    parser.add_argument("--equation", action="extend", nargs="+", metavar="ID", default=None,
-                        help="only these entries (the paper's numbers: 12, 24, Delta, 23.u2 "
-                        "...); repeatable")
-    parser.add_argument("--format", choices=["table", "json", "markdown", "latex"],
-                        default="table", help="output format (default: table)")
-    parser.add_argument("--strict", action="store_true",
-                        help="exit 1 when any entry is a mismatch")
-
-
-def run(args: argparse.Namespace) -> int:
-    """Run ``pendgen verify``; 1 with ``--strict`` and a mismatch, else 0."""
-    t0 = time.perf_counter()
-    results = verify(args.equation)
-    sys.stdout.write(render(results, args.format))
-    if args.format == "table":
-        sys.stderr.write(f"pendgen verify: {len(results)} entries in "
-                         f"{time.perf_counter() - t0:.1f} s\n")
-    if args.strict and any(r.status == "mismatch" for r in results):
-        return 1
-    return 0
-
-
-def _replace(entry: PrintedEquation, **kw) -> PrintedEquation:
-    """``dataclasses.replace`` for entries (used by the tests' mutations)."""
-    return replace(entry, **kw)

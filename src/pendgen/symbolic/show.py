@@ -1,18 +1,24 @@
-"""``pendgen show MODEL``: the derived equations of one model, as text or LaTeX."""
+"""The derived equations of one model, readable: what ``pendgen show MODEL`` prints.
+
+The models shown are those the registry marks ``showable``; the command line is
+:mod:`pendgen.cli.show`.
+"""
 
 from __future__ import annotations
-
-import argparse
 
 import sympy as sp
 
 from pendgen.core.errors import InputError
+from pendgen.core.registry import MODELS, check_choice
 from pendgen.symbolic.models import get_model
 from pendgen.symbolic.regular_form import regular_form
 
-__all__ = ["SHOWABLE", "render", "configure", "run"]
+__all__ = ["showable_models", "render"]
 
-SHOWABLE = ("omni", "rotary", "spherical", "cartpole", "rotary-plant", "spherical-plant")
+
+def showable_models() -> list[str]:
+    """The names of the models :func:`render` shows, in the registry's order."""
+    return [m.name for m in MODELS.values() if m.showable]
 
 
 def _omni_world_frame(model) -> tuple[sp.Matrix, sp.Matrix]:
@@ -24,9 +30,27 @@ def _omni_world_frame(model) -> tuple[sp.Matrix, sp.Matrix]:
 
 
 def render(name: str, fmt: str = "text") -> str:
-    """The derived equations of model ``name`` as a ``"text"`` or ``"latex"`` document."""
-    if name not in SHOWABLE:
-        raise InputError(f"unknown model {name!r}; known models: {', '.join(SHOWABLE)}")
+    """The derived equations of a model as a document.
+
+    Parameters
+    ----------
+    name : str
+        One of :func:`showable_models` (``"rotary"``, ``"spherical-plant"`` ...).
+    fmt : {"text", "latex"}
+        Plain text (SymPy's ``sstr``) or LaTeX ``equation`` environments.
+
+    Returns
+    -------
+    str
+        The Euler-Lagrange equations, the mass and input matrices, the energy, and where
+        the paper uses them the world-frame model (6) or the regular form.
+
+    Raises
+    ------
+    InputError
+        For a model that is not shown or an unknown format.
+    """
+    check_choice("model", name, showable_models())
     if fmt not in ("text", "latex"):
         raise InputError(f"unknown format {fmt!r}; expected text or latex")
     m = get_model(name)
@@ -60,13 +84,3 @@ def render(name: str, fmt: str = "text") -> str:
         if rf.H is not None:
             eq(f"regular form: H (z'' = H tan {rf.unactuated})", sp.Symbol("H"), rf.H)
     return "\n\n".join(out) + "\n"
-
-
-def configure(p: argparse.ArgumentParser) -> None:
-    p.add_argument("model", help=f"one of: {', '.join(SHOWABLE)}")
-    p.add_argument("--format", choices=("text", "latex"), default="text")
-
-
-def run(args: argparse.Namespace) -> int:
-    print(render(args.model, args.format), end="")
-    return 0
