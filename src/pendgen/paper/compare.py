@@ -6,7 +6,8 @@
   ``S**2 + C**2 - 1``. The remainder is zero exactly when the expression is identically zero.
   A budget on the size keeps it from hanging; ``None`` means "not decided".
 * :func:`sample` and :func:`max_error` -- numerical evaluation at random states and random
-  parameters (all inertias distinct).
+  parameters (all inertias distinct), through :func:`numpy_function`, the one SymPy -> NumPy
+  translation of ``pendgen.paper`` (the claim checks use it too).
 * :func:`coefficients` -- an expression split into monomials of chosen generators (rates,
   inputs) with their coefficients, to show which terms differ.
 """

@@ -1,7 +1,7 @@
 """The renderers of ``pendgen verify``: a list of verdicts as a table, JSON, Markdown or LaTeX.
 
 :func:`render` is the entry point; :func:`to_json` gives the contract's JSON document as a
-dict. The Markdown document is the committed erratum (``docs/erratum.md``).
+dict. The Markdown document is the committed erratum.
 """
 
 from __future__ import annotations
