@@ -3,7 +3,7 @@
 Each :class:`PrintedEquation` is one numbered equation (or one row of one) of the paper's
 Sections 2 and 3, typed from the paper by hand into SymPy with pendgen's symbols. Nothing in
 this module is computed from the engine: the derived counterparts live in
-:mod:`pendgen.paper.derived`, and :mod:`pendgen.paper.verify` compares the two.
+:mod:`pendgen.paper.verify`, which compares the two.
 
 Where the extracted text is ambiguous (a lost dot, a matrix that must be read as row sums)
 the *literal* reading is transcribed and the entry's ``note`` says so.
