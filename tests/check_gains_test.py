@@ -1,4 +1,4 @@
-"""Tests of ``pendgen check-gains`` and :mod:`pendgen.design.stability` (issue 7)."""
+"""Tests of ``pendgen check-gains`` and :mod:`pendgen.design.stability`."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import pytest
 import sympy as sp
 
 from pendgen.cli import main
+from pendgen.core.errors import InputError
 from pendgen.core.gains import load_gains
 from pendgen.core.params import load_params
 from pendgen.design import stability as st
@@ -91,7 +92,7 @@ def _sample_ratio(model_name, params, design, n, seed):
     model, rf, sd = st.design(model_name)
     zdd = rf.z_ddot
     rates = sorted((s for s in zdd.free_symbols if str(s).endswith("_dot")), key=str)
-    f = sp.lambdify([sd.qu, *rates], zdd.subs(st._param_subs(zdd, params)) / sd.qu, "numpy")
+    f = sp.lambdify([sd.qu, *rates], st.substitute(zdd, params) / sd.qu, "numpy")
     rng = np.random.default_rng(seed)
     q = rng.uniform(-design["angle_max"], design["angle_max"], n)
     cols = []
@@ -153,7 +154,7 @@ def test_K2_fallback_for_non_multiaffine_H():
 
 def test_sector_rejects_angle_beyond_singularity():
     p = load_params("rotary").values
-    with pytest.raises(st.InputError):
+    with pytest.raises(InputError):
         st.sector_for("rotary", p, {"angle_max": 1.6, "rate_max": 1.0, "phi_rate_max": 1.0})
 
 

@@ -24,7 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "reproduce": ("pendgen.report.reproduce", "every scenario of the paper's Section 5"),
     "roa": ("pendgen.sim.roa", "region of attraction per controller"),
     "check-gains": (
-        "pendgen.design.check_gains",
+        "pendgen.cli.check_gains",
         "the paper's stability conditions for given gains",
     ),
     "export-c": ("pendgen.runtime.export_c", "self-contained C of one generated function"),

@@ -1,12 +1,10 @@
-"""``pendgen check-gains``: the paper's stability conditions for given parameters and gains.
+"""The check of given parameters and gains against the paper's stability conditions.
 
-Usage::
+:func:`evaluate` runs every check (library functions in :mod:`pendgen.design.stability`) and
+returns a :class:`CheckGainsReport`; :func:`check` returns its JSON form, :func:`format_table`
+its text. ``pendgen check-gains`` (:mod:`pendgen.cli.check_gains`) prints one or the other.
 
-    pendgen check-gains --system S [--params FILE] [--gains FILE] [--format table|json]
-                        [--delta D] [--disturbance A] [--disturbance-frequency W]
-                        [--uncertainty REL] [--samples N]
-
-What is checked (library functions in :mod:`pendgen.design.stability`):
+What is checked:
 
 * the sector ``[g1, K2]`` of ``psi = H tan(q_u)`` over the gains' ``[design]`` box, per design
   model (``rotary``; ``cartpole`` and ``cartpole-y`` for the spherical system), ``K2`` a
@@ -14,16 +12,14 @@ What is checked (library functions in :mod:`pendgen.design.stability`):
 * for the ``stsmc`` and ``smc`` sliding parameters ``k, a, b``: (60), (64) (required), (66)
   (reported), strict positive realness of ``G1`` (59) decided exactly, with a feasible
   ``(k, a, b)`` when something fails;
-* (40) for the ``stsmc`` gains ``lambda, W`` with ``delta`` from the gain file (or ``--delta``),
-  the smallest ``W``; with ``--disturbance`` / ``--uncertainty`` also an estimate of the
+* (40) for the ``stsmc`` gains ``lambda, W`` with ``delta`` from the gain file (or ``delta=``),
+  the smallest ``W``; with ``disturbance=`` / ``uncertainty=`` also an estimate of the
   disturbance and the Levant condition ``|d'| <= C`` (which, unlike (37), a non-vanishing
   disturbance can meet);
 * the eigenvalues of every controller's loop linearized at upright.
 
-Exit codes: 0 all required conditions hold; 1 one fails (each failure named on stdout and
-summarised on stderr); 2 bad input.
-
-JSON output (``--format json``), one object:
+JSON form (:meth:`CheckGainsReport.as_dict`, ``pendgen check-gains --format json``), one
+object:
 
 ``system``, ``params_source``, ``gains_source`` : str
 ``verdict`` : ``"pass"`` or ``"fail"``
@@ -54,18 +50,24 @@ Non-finite numbers are written as the strings ``"inf"`` / ``"nan"``.
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
-import sys
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 from pendgen.core.errors import InputError
 from pendgen.core.gains import load_gains
 from pendgen.core.params import load_params
+from pendgen.core.registry import get_system
 from pendgen.design.stability import (
-    DESIGN_MODELS,
     Condition,
+    DisturbanceEstimate,
+    LevantResult,
+    LinearResult,
+    SectorBound,
+    SlidingParameters,
+    SPRResult,
+    SupertwistingResult,
+    estimate_disturbance,
     feasible_sliding_parameters,
     levant_condition,
     linear_check,
@@ -75,31 +77,230 @@ from pendgen.design.stability import (
     supertwisting_condition,
 )
 
-__all__ = ["configure", "run", "check"]
+__all__ = [
+    "SectorCheck",
+    "SlidingCheck",
+    "FeasibleChoice",
+    "SupertwistingCheck",
+    "DisturbanceCheck",
+    "CheckGainsReport",
+    "evaluate",
+    "check",
+    "format_table",
+]
 
+#: The controllers whose gains hold a sliding variable ``k, a, b``.
 _SLIDING_CONTROLLERS = ("stsmc", "smc")
 
 
-def configure(parser: argparse.ArgumentParser) -> None:
-    """Add the ``check-gains`` options to ``parser``."""
-    parser.add_argument("--system", required=True, help="rotary or spherical")
-    parser.add_argument("--params", default=None, metavar="FILE",
-                        help="parameter TOML file (default: the packaged parameters)")
-    parser.add_argument("--gains", default=None, metavar="FILE",
-                        help="gain TOML file (default: the packaged gains)")
-    parser.add_argument("--format", default="table", choices=("table", "json"),
-                        help="output format (default: table)")
-    parser.add_argument("--delta", type=float, default=None,
-                        help="disturbance bound delta of (37) (default: the gain file's)")
-    parser.add_argument("--disturbance", type=float, default=None, metavar="A",
-                        help="estimate the disturbance for an input disturbance of amplitude A "
-                             "(N m rotary, N spherical) and check the Levant condition")
-    parser.add_argument("--disturbance-frequency", type=float, default=1.0, metavar="W",
-                        help="angular frequency bound of that disturbance, rad/s (default 1)")
-    parser.add_argument("--uncertainty", type=float, default=None, metavar="REL",
-                        help="relative parameter uncertainty for the estimate (0.1 = 10%%)")
-    parser.add_argument("--samples", type=int, default=2000,
-                        help="random states for the disturbance estimate (default 2000)")
+def _conditions(conds: list[Condition]) -> list[dict]:
+    return [c.as_dict() for c in conds]
+
+
+def _finite_or_inf(x: float) -> float | str:
+    # a bound that no gain meets is reported as "inf"
+    return x if math.isfinite(x) else "inf"
+
+
+@dataclass(frozen=True)
+class SectorCheck:
+    """The sector of one design model (one axis) and its lower edge.
+
+    Attributes
+    ----------
+    model : str
+        The design model (``rotary``, ``cartpole``, ``cartpole-y``).
+    bound : SectorBound
+        Rigorous bounds of ``psi / q_u`` over the design box.
+    g1 : float
+        The lower sector edge, from the derived design.
+    conditions : list of Condition
+        ``57.lower``: ``inf psi / q_u >= g1`` on the box.
+    """
+
+    model: str
+    bound: SectorBound
+    g1: float
+    conditions: list[Condition]
+
+    def as_dict(self) -> dict:
+        """The check as JSON: ``g1``, the fields of the bound, ``conditions``."""
+        return {"g1": self.g1, **self.bound.as_dict(),
+                "conditions": _conditions(self.conditions)}
+
+
+@dataclass(frozen=True)
+class SlidingCheck:
+    """The conditions on one controller's ``k, a, b`` for one design model (one axis).
+
+    Attributes
+    ----------
+    controller, model : str
+    k, a, b : float
+        The gains' sliding variable.
+    K2, g1 : float
+        The model's sector.
+    conditions : list of Condition
+        (60), (64), (66) and ``59.SPR``.
+    spr : SPRResult
+        The exact strict-positive-realness decision.
+    feasible : SlidingParameters or None
+        A ``(k, a, b)`` by (66) for this sector; None when (66) admits none.
+    """
+
+    controller: str
+    model: str
+    k: float
+    a: float
+    b: float
+    K2: float
+    g1: float
+    conditions: list[Condition]
+    spr: SPRResult
+    feasible: SlidingParameters | None
+
+    def as_dict(self) -> dict:
+        """The check as JSON: ``k, a, b, K2, g1, conditions, spr, feasible``."""
+        return {"k": self.k, "a": self.a, "b": self.b, "K2": self.K2, "g1": self.g1,
+                "conditions": _conditions(self.conditions), "spr": self.spr.as_dict(),
+                "feasible": self.feasible.as_dict() if self.feasible is not None else None}
+
+
+@dataclass(frozen=True)
+class FeasibleChoice:
+    """One ``(k, a, b)`` verified on every design model of a system.
+
+    Attributes
+    ----------
+    parameters : SlidingParameters
+        Chosen by (66) for the largest ``K2``.
+    K2, g1 : float
+        The sector it was chosen for.
+    models : list of str
+        The design models it was verified on ((60), (64), SPR).
+    """
+
+    parameters: SlidingParameters
+    K2: float
+    g1: float
+    models: list[str]
+
+    def as_dict(self) -> dict:
+        """The choice as JSON: ``k, a, b, rule, K2, g1, models``."""
+        return {**self.parameters.as_dict(), "K2": self.K2, "g1": self.g1,
+                "models": list(self.models)}
+
+
+@dataclass(frozen=True)
+class SupertwistingCheck:
+    """Condition (40) for the gains' ``lambda, W`` and the ``delta`` used.
+
+    Attributes
+    ----------
+    result : SupertwistingResult
+    delta_source : str
+        Where ``delta`` came from (the option or the gain file).
+    """
+
+    result: SupertwistingResult
+    delta_source: str
+
+    def as_dict(self) -> dict:
+        """The check as JSON (``W_min`` ``"inf"`` when no ``W`` works)."""
+        r = self.result
+        return {"lambda": r.lam, "W": r.W, "delta": r.delta, "delta_source": self.delta_source,
+                "lambda_min": r.lambda_min, "W_min": _finite_or_inf(r.W_min), "holds": r.holds,
+                "conditions": _conditions(r.conditions)}
+
+
+@dataclass(frozen=True)
+class DisturbanceCheck:
+    """The disturbance estimated per design model and the Levant condition for the largest.
+
+    Attributes
+    ----------
+    estimates : dict
+        Design model -> :class:`~pendgen.design.stability.DisturbanceEstimate`.
+    levant : LevantResult
+        For ``C``, the largest estimated ``|d'|``.
+    """
+
+    estimates: dict[str, DisturbanceEstimate]
+    levant: LevantResult
+
+    @property
+    def C(self) -> float:
+        """The largest estimated ``|d'|`` over the design models."""
+        return self.levant.C
+
+    def as_dict(self) -> dict:
+        """The check as JSON: ``per_model``, ``C``, ``levant``."""
+        lev = self.levant
+        return {
+            "per_model": {name: e.as_dict() for name, e in self.estimates.items()},
+            "C": self.C,
+            "levant": {"C": self.C, "lambda_min": _finite_or_inf(lev.lambda_min),
+                       "holds": lev.holds, "conditions": _conditions(lev.conditions),
+                       "recommended": {"lambda": lev.recommended[0],
+                                       "W": lev.recommended[1]}},
+        }
+
+
+@dataclass(frozen=True)
+class CheckGainsReport:
+    """Every check of one system's parameters and gains.
+
+    Attributes
+    ----------
+    system, params_source, gains_source : str
+    sector : dict
+        Design model -> :class:`SectorCheck`.
+    sliding : dict
+        Controller (``stsmc``, ``smc``) -> design model -> :class:`SlidingCheck`.
+    feasible_all : FeasibleChoice or None
+    supertwisting : SupertwistingCheck
+    disturbance : DisturbanceCheck or None
+        Only when a disturbance or an uncertainty was given.
+    linear : list of LinearResult
+    failures : list of str
+        One line per failed required condition, in the order checked.
+    notes : list of str
+    """
+
+    system: str
+    params_source: str
+    gains_source: str
+    sector: dict[str, SectorCheck]
+    sliding: dict[str, dict[str, SlidingCheck]]
+    feasible_all: FeasibleChoice | None
+    supertwisting: SupertwistingCheck
+    disturbance: DisturbanceCheck | None
+    linear: list[LinearResult]
+    failures: list[str]
+    notes: list[str]
+
+    @property
+    def verdict(self) -> str:
+        """``"pass"`` when every required condition holds, else ``"fail"``."""
+        return "fail" if self.failures else "pass"
+
+    def as_dict(self) -> dict:
+        """The JSON form described in the module docstring."""
+        return {
+            "system": self.system,
+            "params_source": self.params_source,
+            "gains_source": self.gains_source,
+            "verdict": self.verdict,
+            "failures": list(self.failures),
+            "sector": {name: s.as_dict() for name, s in self.sector.items()},
+            "sliding": {ctrl: {name: e.as_dict() for name, e in per.items()}
+                        for ctrl, per in self.sliding.items()},
+            "feasible_all": self.feasible_all.as_dict() if self.feasible_all else None,
+            "supertwisting": self.supertwisting.as_dict(),
+            "disturbance": self.disturbance.as_dict() if self.disturbance else None,
+            "linear": [r.as_dict() for r in self.linear],
+            "notes": list(self.notes),
+        }
 
 
 def _fmt(x) -> str:
@@ -108,40 +309,67 @@ def _fmt(x) -> str:
     return f"{x:.6g}"
 
 
-def _cond_dict(c: Condition) -> dict:
-    return c.as_dict()
+def _source(gains_source) -> str:
+    if gains_source is not None and not isinstance(gains_source, Mapping):
+        return str(gains_source)
+    return "<defaults with overrides>" if gains_source else "<defaults>"
 
 
-def check(system: str, params_source=None, gains_source=None, delta: float | None = None,
-          disturbance: float | None = None, disturbance_frequency: float = 1.0,
-          uncertainty: float | None = None, samples: int = 2000) -> dict:
-    """Run every check; the JSON-ready report described in the module docstring.
+def evaluate(
+    system: str,
+    params_source=None,
+    gains_source=None,
+    *,
+    delta: float | None = None,
+    disturbance: float | None = None,
+    disturbance_frequency: float = 1.0,
+    uncertainty: float | None = None,
+    samples: int = 2000,
+) -> CheckGainsReport:
+    """Run every check of ``system``'s parameters and gains.
 
     Parameters
     ----------
     system : {"rotary", "spherical"}
     params_source, gains_source : path, mapping or None
-        As for :func:`~pendgen.core.params.load_params` and :func:`~pendgen.core.gains.load_gains`.
+        As for :func:`~pendgen.core.params.load_params` and
+        :func:`~pendgen.core.gains.load_gains`.
     delta : float, optional
         Overrides the gain file's ``delta``.
     disturbance, disturbance_frequency, uncertainty : float, optional
         When ``disturbance`` or ``uncertainty`` is given, the disturbance is estimated
-        (:func:`~pendgen.design.stability.estimate_disturbance`) and the Levant condition checked.
+        (:func:`~pendgen.design.stability.estimate_disturbance`) and the Levant condition
+        checked.
     samples : int
+        Random states for the disturbance estimate (>= 10).
 
     Returns
     -------
-    dict
+    CheckGainsReport
 
     Raises
     ------
     InputError
         Unknown system, invalid files or options.
     """
-    if system not in DESIGN_MODELS:
-        raise InputError(f"unknown system {system!r}; known systems: {', '.join(DESIGN_MODELS)}")
+    models = get_system(system).sliding_models
     params = load_params(system, params_source)
     gains = load_gains(system, gains_source)
+    st = gains["stsmc"]
+    d_src = "--delta" if delta is not None else "gain file [stsmc] delta"
+    dval = float(delta) if delta is not None else float(st["delta"])
+    if not (math.isfinite(dval) and dval > 0):
+        raise InputError(f"--delta = {delta!r} must be a finite number > 0")
+    estimate = disturbance is not None or uncertainty is not None
+    amp = float(disturbance or 0.0)
+    rel = float(uncertainty or 0.0)
+    if estimate:
+        if not (math.isfinite(amp) and math.isfinite(disturbance_frequency)
+                and math.isfinite(rel)):
+            raise InputError("--disturbance, --disturbance-frequency and --uncertainty must "
+                             "be finite")
+        if samples < 10:
+            raise InputError(f"--samples = {samples} must be >= 10")
     p = params.values
     failures: list[str] = []
     notes: list[str] = []
@@ -154,16 +382,15 @@ def check(system: str, params_source=None, gains_source=None, delta: float | Non
 
     # sector
     sectors = sector_for(system, p, gains["design"])
-    sector_out = {}
+    sector_out: dict[str, SectorCheck] = {}
     for name, (sb, g1) in sectors.items():
         conds = [Condition("57.lower", "psi/q_u >= g1 on the design box",
                            sb.inf_bound >= g1 * (1 - 1e-9), sb.inf_bound, g1)]
         record(f"sector/{name}", conds)
-        sector_out[name] = {"g1": g1, **sb.as_dict(),
-                            "conditions": [_cond_dict(c) for c in conds]}
+        sector_out[name] = SectorCheck(name, sb, g1, conds)
 
     # sliding parameters
-    sliding_out: dict[str, dict] = {}
+    sliding_out: dict[str, dict[str, SlidingCheck]] = {}
     for ctrl in _SLIDING_CONTROLLERS:
         k, a, b = (float(gains[ctrl][x]) for x in ("k", "a", "b"))
         sliding_out[ctrl] = {}
@@ -173,18 +400,16 @@ def check(system: str, params_source=None, gains_source=None, delta: float | Non
             conds.append(Condition("59.SPR", "G1(s) strictly positive real (exact)", spr.spr,
                                    spr.min_re, 0.0))
             record(f"{ctrl}/{name}", conds)
-            entry = {"k": k, "a": a, "b": b, "K2": sb.K2, "g1": g1,
-                     "conditions": [_cond_dict(c) for c in conds], "spr": spr.as_dict()}
             try:
-                entry["feasible"] = feasible_sliding_parameters(sb.K2, g1).as_dict()
+                feasible = feasible_sliding_parameters(sb.K2, g1)
             except ValueError as exc:
-                entry["feasible"] = None
+                feasible = None
                 notes.append(f"{ctrl}/{name}: no feasible (k, a, b) from (66): {exc}")
-            sliding_out[ctrl][name] = entry
-        if all(c["holds"] for e in sliding_out[ctrl].values() for c in e["conditions"]
-               if c["id"] == "59.SPR") and any(
-                   not c["holds"] for e in sliding_out[ctrl].values() for c in e["conditions"]
-                   if c["id"].startswith("64")):
+            sliding_out[ctrl][name] = SlidingCheck(ctrl, name, k, a, b, sb.K2, g1, conds, spr,
+                                                   feasible)
+        per_axis = [c for e in sliding_out[ctrl].values() for c in e.conditions]
+        if all(c.holds for c in per_axis if c.id == "59.SPR") and any(
+                not c.holds for c in per_axis if c.id.startswith("64")):
             notes.append(f"{ctrl}: G1 is SPR (exact) although (64) fails: (64) is the paper's "
                          "sufficient condition, stricter than SPR; the verdict follows the paper")
 
@@ -200,21 +425,11 @@ def check(system: str, params_source=None, gains_source=None, delta: float | Non
         and spr_check(fp.k, fp.a, fp.b, sb.K2, g1).spr
         for sb, g1 in sectors.values()
     ):
-        feasible_all = {**fp.as_dict(), "K2": K2max, "g1": g1max,
-                        "models": list(sectors)}
+        feasible_all = FeasibleChoice(fp, K2max, g1max, list(sectors))
 
     # super-twisting (40)
-    st = gains["stsmc"]
-    d_src = "--delta" if delta is not None else "gain file [stsmc] delta"
-    dval = float(delta) if delta is not None else float(st["delta"])
-    if not (math.isfinite(dval) and dval > 0):
-        raise InputError(f"--delta = {delta!r} must be a finite number > 0")
     stc = supertwisting_condition(float(st["lambda"]), float(st["W"]), dval)
     record("stsmc", stc.conditions)
-    st_out = {"lambda": stc.lam, "W": stc.W, "delta": stc.delta, "delta_source": d_src,
-              "lambda_min": stc.lambda_min, "W_min": stc.W_min if math.isfinite(stc.W_min)
-              else "inf", "holds": stc.holds,
-              "conditions": [_cond_dict(c) for c in stc.conditions]}
     notes.append("(37) |d| <= delta |s|^(1/2) requires the disturbance to vanish on s = 0; a "
                  "persistent disturbance or parameter error does not, so (40) is checked for "
                  "the stated delta as the paper does; use --disturbance/--uncertainty for the "
@@ -222,35 +437,16 @@ def check(system: str, params_source=None, gains_source=None, delta: float | Non
 
     # disturbance estimate and Levant
     dist_out = None
-    if disturbance is not None or uncertainty is not None:
-        from pendgen.design.stability import estimate_disturbance
-
-        amp = float(disturbance or 0.0)
-        rel = float(uncertainty or 0.0)
-        if not (math.isfinite(amp) and math.isfinite(disturbance_frequency)
-                and math.isfinite(rel)):
-            raise InputError("--disturbance, --disturbance-frequency and --uncertainty must "
-                             "be finite")
-        if samples < 10:
-            raise InputError(f"--samples = {samples} must be >= 10")
-        per_model = {}
-        for name in DESIGN_MODELS[system]:
-            est = estimate_disturbance(name, p, st, gains["design"], amplitude=amp,
+    if estimate:
+        per_model = {
+            name: estimate_disturbance(name, p, st, gains["design"], amplitude=amp,
                                        frequency=float(disturbance_frequency),
                                        rel_uncertainty=rel, samples=samples)
-            per_model[name] = est.as_dict()
-        C = max(e["C"] for e in per_model.values())
-        lev = levant_condition(stc.lam, stc.W, C)
-        record("stsmc", lev.conditions)
-        dist_out = {
-            "per_model": per_model,
-            "C": C,
-            "levant": {"C": C, "lambda_min": lev.lambda_min if math.isfinite(lev.lambda_min)
-                       else "inf", "holds": lev.holds,
-                       "conditions": [_cond_dict(c) for c in lev.conditions],
-                       "recommended": {"lambda": lev.recommended[0],
-                                       "W": lev.recommended[1]}},
+            for name in models
         }
+        lev = levant_condition(stc.lam, stc.W, max(e.C for e in per_model.values()))
+        record("stsmc", lev.conditions)
+        dist_out = DisturbanceCheck(per_model, lev)
 
     # linear check
     lin = linear_check(system, p, gains)
@@ -267,22 +463,48 @@ def check(system: str, params_source=None, gains_source=None, delta: float | Non
                      "(85)-(88) (cartpole: x/alpha with Ipyy; cartpole-y: y/beta with Ipxx); "
                      "the same gains serve both axes; the coupled spherical model is "
                      "linearized with both laws as a cross-check")
-    return {
-        "system": system,
-        "params_source": params.source,
-        "gains_source": str(gains_source) if gains_source is not None and not isinstance(
-            gains_source, Mapping) else ("<defaults with overrides>" if gains_source else
-                                         "<defaults>"),
-        "verdict": "fail" if failures else "pass",
-        "failures": failures,
-        "sector": sector_out,
-        "sliding": sliding_out,
-        "feasible_all": feasible_all,
-        "supertwisting": st_out,
-        "disturbance": dist_out,
-        "linear": [r.as_dict() for r in lin],
-        "notes": notes,
-    }
+    return CheckGainsReport(
+        system=system,
+        params_source=params.source,
+        gains_source=_source(gains_source),
+        sector=sector_out,
+        sliding=sliding_out,
+        feasible_all=feasible_all,
+        supertwisting=SupertwistingCheck(stc, d_src),
+        disturbance=dist_out,
+        linear=lin,
+        failures=failures,
+        notes=notes,
+    )
+
+
+def check(
+    system: str,
+    params_source=None,
+    gains_source=None,
+    *,
+    delta: float | None = None,
+    disturbance: float | None = None,
+    disturbance_frequency: float = 1.0,
+    uncertainty: float | None = None,
+    samples: int = 2000,
+) -> dict:
+    """Run every check; the JSON-ready report described in the module docstring.
+
+    The same as ``evaluate(...).as_dict()`` (see :func:`evaluate` for the parameters).
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    InputError
+        Unknown system, invalid files or options.
+    """
+    return evaluate(system, params_source, gains_source, delta=delta, disturbance=disturbance,
+                    disturbance_frequency=disturbance_frequency, uncertainty=uncertainty,
+                    samples=samples).as_dict()
 
 
 def _mark(ok: bool) -> str:
@@ -296,8 +518,22 @@ def _cx(z: list) -> str:
     return f"{re_:.4g}{'+' if im >= 0 else '-'}{abs(im):.4g}j"
 
 
-def format_table(rep: dict) -> str:
-    """The report as text for a terminal."""
+def format_table(report: CheckGainsReport) -> str:
+    """Render ``report`` as text for a terminal.
+
+    The text is written from the JSON form (:meth:`CheckGainsReport.as_dict`), so both show
+    the same numbers.
+
+    Parameters
+    ----------
+    report : CheckGainsReport
+
+    Returns
+    -------
+    str
+        Without a final newline.
+    """
+    rep = report.as_dict()
     L: list[str] = []
     L.append(f"pendgen check-gains --system {rep['system']}")
     L.append(f"  parameters: {rep['params_source']}")
@@ -392,19 +628,3 @@ def format_table(rep: dict) -> str:
     else:
         L.append("PASS: every required condition holds")
     return "\n".join(L)
-
-
-def run(args: argparse.Namespace) -> int:
-    """Run ``check-gains``; 0 when every required condition holds, 1 otherwise."""
-    rep = check(args.system, args.params, args.gains, delta=args.delta,
-                disturbance=args.disturbance, disturbance_frequency=args.disturbance_frequency,
-                uncertainty=args.uncertainty, samples=args.samples)
-    if args.format == "json":
-        sys.stdout.write(json.dumps(rep, indent=2, allow_nan=False) + "\n")
-    else:
-        sys.stdout.write(format_table(rep) + "\n")
-    if rep["failures"]:
-        sys.stderr.write(f"pendgen: check-gains: {len(rep['failures'])} condition(s) fail; "
-                         f"first: {rep['failures'][0]}\n")
-        return 1
-    return 0

@@ -34,6 +34,7 @@ import numpy as np
 import sympy as sp
 
 from pendgen.core.params import Parameters, load_params
+from pendgen.design.stability.supertwisting import smallest_W
 from pendgen.symbolic.models import get_model
 from pendgen.symbolic.regular_form import regular_form
 from pendgen.symbolic.sliding import sliding_design
@@ -79,10 +80,6 @@ def _unstable_pole(model_name: str, params: Parameters) -> float:
     return float(np.max(np.linalg.eigvals(An).real))
 
 
-def _smallest_W(lam: float, delta: float) -> float:
-    return lam * (5 * delta * lam + 4 * delta**2) / (2 * (lam - 2 * delta))
-
-
 def _stall(params: Parameters) -> tuple[float, float]:
     """Planar force and yaw torque the three wheels give at stall (V_max on all)."""
     f = params["n"] * params["Kt"] * params["V_max"] / (params["Rw"] * params["Ra"])
@@ -108,7 +105,7 @@ def rule_gains(system: str, params: Parameters | None = None) -> dict:
     r = sp.Symbol("r", positive=True)
     roots = sp.solve(sp.Eq(W_MARGIN * (5 * r + 4), LEVANT_RATIO * 2 * r * (r - 2)), r)
     lam = DELTA * float(max(roots))
-    W = W_MARGIN * _smallest_W(lam, DELTA)
+    W = W_MARGIN * smallest_W(lam, DELTA)
     gain0 = d.s_dot_gain.subs({s: 0 for s in d.s_dot_gain.free_symbols if not s.is_positive})
     gain0 = abs(float(gain0.subs({s: P[str(s)] for s in gain0.free_symbols})))
     from pendgen.sim.simulation import load_scenario
