@@ -124,7 +124,7 @@ class SectorCheck:
     conditions: list[Condition]
 
     def as_dict(self) -> dict:
-        """The check as JSON: ``g1``, the fields of the bound, ``conditions``."""
+        """Return the check as JSON: ``g1``, the fields of the bound, ``conditions``."""
         return {"g1": self.g1, **self.bound.as_dict(),
                 "conditions": _conditions(self.conditions)}
 
@@ -160,7 +160,7 @@ class SlidingCheck:
     feasible: SlidingParameters | None
 
     def as_dict(self) -> dict:
-        """The check as JSON: ``k, a, b, K2, g1, conditions, spr, feasible``."""
+        """Return the check as JSON: ``k, a, b, K2, g1, conditions, spr, feasible``."""
         return {"k": self.k, "a": self.a, "b": self.b, "K2": self.K2, "g1": self.g1,
                 "conditions": _conditions(self.conditions), "spr": self.spr.as_dict(),
                 "feasible": self.feasible.as_dict() if self.feasible is not None else None}
@@ -186,7 +186,7 @@ class FeasibleChoice:
     models: list[str]
 
     def as_dict(self) -> dict:
-        """The choice as JSON: ``k, a, b, rule, K2, g1, models``."""
+        """Return the choice as JSON: ``k, a, b, rule, K2, g1, models``."""
         return {**self.parameters.as_dict(), "K2": self.K2, "g1": self.g1,
                 "models": list(self.models)}
 
@@ -206,7 +206,7 @@ class SupertwistingCheck:
     delta_source: str
 
     def as_dict(self) -> dict:
-        """The check as JSON (``W_min`` ``"inf"`` when no ``W`` works)."""
+        """Return the check as JSON (``W_min`` ``"inf"`` when no ``W`` works)."""
         r = self.result
         return {"lambda": r.lam, "W": r.W, "delta": r.delta, "delta_source": self.delta_source,
                 "lambda_min": r.lambda_min, "W_min": _finite_or_inf(r.W_min), "holds": r.holds,
@@ -234,7 +234,7 @@ class DisturbanceCheck:
         return self.levant.C
 
     def as_dict(self) -> dict:
-        """The check as JSON: ``per_model``, ``C``, ``levant``."""
+        """Return the check as JSON: ``per_model``, ``C``, ``levant``."""
         lev = self.levant
         return {
             "per_model": {name: e.as_dict() for name, e in self.estimates.items()},
@@ -285,7 +285,7 @@ class CheckGainsReport:
         return "fail" if self.failures else "pass"
 
     def as_dict(self) -> dict:
-        """The JSON form described in the module docstring."""
+        """Return the JSON form described in the module docstring."""
         return {
             "system": self.system,
             "params_source": self.params_source,
@@ -313,6 +313,84 @@ def _source(gains_source) -> str:
     if gains_source is not None and not isinstance(gains_source, Mapping):
         return str(gains_source)
     return "<defaults with overrides>" if gains_source else "<defaults>"
+
+
+def _record(failures: list[str], prefix: str, conds: list[Condition]) -> None:
+    """Append one line per failed required condition of ``conds`` to ``failures``."""
+    for c in conds:
+        if c.required and not c.holds:
+            failures.append(f"{prefix}: ({c.id}) {c.text} fails: {_fmt(c.lhs)} vs {_fmt(c.rhs)}")
+
+
+def _sectors(sectors: Mapping[str, tuple[SectorBound, float]],
+             failures: list[str]) -> dict[str, SectorCheck]:
+    out = {}
+    for name, (sb, g1) in sectors.items():
+        conds = [Condition("57.lower", "psi/q_u >= g1 on the design box",
+                           sb.inf_bound >= g1 * (1 - 1e-9), sb.inf_bound, g1)]
+        _record(failures, f"sector/{name}", conds)
+        out[name] = SectorCheck(name, sb, g1, conds)
+    return out
+
+
+def _sliding(ctrl: str, gains: Mapping, sectors: Mapping[str, tuple[SectorBound, float]],
+             failures: list[str], notes: list[str]) -> dict[str, SlidingCheck]:
+    """(60), (64), (66) and SPR of one controller's ``k, a, b``, per design model."""
+    k, a, b = (float(gains[ctrl][x]) for x in ("k", "a", "b"))
+    out = {}
+    for name, (sb, g1) in sectors.items():
+        conds = sliding_conditions(k, a, b, sb.K2, g1)
+        spr = spr_check(k, a, b, sb.K2, g1)
+        conds.append(Condition("59.SPR", "G1(s) strictly positive real (exact)", spr.spr,
+                               spr.min_re, 0.0))
+        _record(failures, f"{ctrl}/{name}", conds)
+        try:
+            feasible = feasible_sliding_parameters(sb.K2, g1)
+        except ValueError as exc:
+            feasible = None
+            notes.append(f"{ctrl}/{name}: no feasible (k, a, b) from (66): {exc}")
+        out[name] = SlidingCheck(ctrl, name, k, a, b, sb.K2, g1, conds, spr, feasible)
+    per_axis = [c for e in out.values() for c in e.conditions]
+    if all(c.holds for c in per_axis if c.id == "59.SPR") and any(
+            not c.holds for c in per_axis if c.id.startswith("64")):
+        notes.append(f"{ctrl}: G1 is SPR (exact) although (64) fails: (64) is the paper's "
+                     "sufficient condition, stricter than SPR; the verdict follows the paper")
+    return out
+
+
+def _feasible_all(sectors: Mapping[str, tuple[SectorBound, float]]) -> FeasibleChoice | None:
+    """One ``(k, a, b)`` for every design model (the spherical axes share gains), or None."""
+    K2max, g1max = max(((sb.K2, g1) for sb, g1 in sectors.values()), key=lambda t: t[0])
+    try:
+        fp = feasible_sliding_parameters(K2max, g1max)
+    except ValueError:
+        return None
+    if all(
+        all(c.holds for c in sliding_conditions(fp.k, fp.a, fp.b, sb.K2, g1) if c.required)
+        and spr_check(fp.k, fp.a, fp.b, sb.K2, g1).spr
+        for sb, g1 in sectors.values()
+    ):
+        return FeasibleChoice(fp, K2max, g1max, list(sectors))
+    return None
+
+
+def _linear(system: str, params: Mapping[str, float], gains: Mapping,
+            failures: list[str], notes: list[str]) -> list[LinearResult]:
+    lin = linear_check(system, params, gains)
+    for r in lin:
+        if not r.stable:
+            mx = max(z.real for z in r.decisive)
+            failures.append(f"{r.controller}/{r.model}: linearized loop at upright unstable "
+                            f"(max Re eigenvalue {mx:.6g})")
+    if system == "rotary":
+        notes.append("rotary: the robot's translation PD (42) is decoupled in the design "
+                     "model (robot centre fixed); its loops Mt s^2 + Kx1 s + Kx2 are listed")
+    else:
+        notes.append("spherical: k, a, b are designed per axis on the decoupled cart-poles "
+                     "(85)-(88) (cartpole: x/alpha with Ipyy; cartpole-y: y/beta with Ipxx); "
+                     "the same gains serve both axes; the coupled spherical model is "
+                     "linearized with both laws as a cross-check")
+    return lin
 
 
 def evaluate(
@@ -361,81 +439,29 @@ def evaluate(
     if not (math.isfinite(dval) and dval > 0):
         raise InputError(f"--delta = {delta!r} must be a finite number > 0")
     estimate = disturbance is not None or uncertainty is not None
-    amp = float(disturbance or 0.0)
-    rel = float(uncertainty or 0.0)
-    if estimate:
-        if not (math.isfinite(amp) and math.isfinite(disturbance_frequency)
-                and math.isfinite(rel)):
-            raise InputError("--disturbance, --disturbance-frequency and --uncertainty must "
-                             "be finite")
-        if samples < 10:
-            raise InputError(f"--samples = {samples} must be >= 10")
+    amp, rel = float(disturbance or 0.0), float(uncertainty or 0.0)
+    if estimate and not (math.isfinite(amp) and math.isfinite(disturbance_frequency)
+                         and math.isfinite(rel)):
+        raise InputError("--disturbance, --disturbance-frequency and --uncertainty must "
+                         "be finite")
+    if estimate and samples < 10:
+        raise InputError(f"--samples = {samples} must be >= 10")
     p = params.values
     failures: list[str] = []
     notes: list[str] = []
 
-    def record(prefix: str, conds: list[Condition]) -> None:
-        for c in conds:
-            if c.required and not c.holds:
-                failures.append(f"{prefix}: ({c.id}) {c.text} fails: {_fmt(c.lhs)} vs "
-                                f"{_fmt(c.rhs)}")
-
-    # sector
     sectors = sector_for(system, p, gains["design"])
-    sector_out: dict[str, SectorCheck] = {}
-    for name, (sb, g1) in sectors.items():
-        conds = [Condition("57.lower", "psi/q_u >= g1 on the design box",
-                           sb.inf_bound >= g1 * (1 - 1e-9), sb.inf_bound, g1)]
-        record(f"sector/{name}", conds)
-        sector_out[name] = SectorCheck(name, sb, g1, conds)
+    sector_out = _sectors(sectors, failures)
+    sliding_out = {ctrl: _sliding(ctrl, gains, sectors, failures, notes)
+                   for ctrl in _SLIDING_CONTROLLERS}
+    feasible_all = _feasible_all(sectors)
 
-    # sliding parameters
-    sliding_out: dict[str, dict[str, SlidingCheck]] = {}
-    for ctrl in _SLIDING_CONTROLLERS:
-        k, a, b = (float(gains[ctrl][x]) for x in ("k", "a", "b"))
-        sliding_out[ctrl] = {}
-        for name, (sb, g1) in sectors.items():
-            conds = sliding_conditions(k, a, b, sb.K2, g1)
-            spr = spr_check(k, a, b, sb.K2, g1)
-            conds.append(Condition("59.SPR", "G1(s) strictly positive real (exact)", spr.spr,
-                                   spr.min_re, 0.0))
-            record(f"{ctrl}/{name}", conds)
-            try:
-                feasible = feasible_sliding_parameters(sb.K2, g1)
-            except ValueError as exc:
-                feasible = None
-                notes.append(f"{ctrl}/{name}: no feasible (k, a, b) from (66): {exc}")
-            sliding_out[ctrl][name] = SlidingCheck(ctrl, name, k, a, b, sb.K2, g1, conds, spr,
-                                                   feasible)
-        per_axis = [c for e in sliding_out[ctrl].values() for c in e.conditions]
-        if all(c.holds for c in per_axis if c.id == "59.SPR") and any(
-                not c.holds for c in per_axis if c.id.startswith("64")):
-            notes.append(f"{ctrl}: G1 is SPR (exact) although (64) fails: (64) is the paper's "
-                         "sufficient condition, stricter than SPR; the verdict follows the paper")
-
-    # one (k, a, b) for every design model of the system (the spherical axes share gains)
-    feasible_all = None
-    K2max, g1max = max(((sb.K2, g1) for sb, g1 in sectors.values()), key=lambda t: t[0])
-    try:
-        fp = feasible_sliding_parameters(K2max, g1max)
-    except ValueError:
-        fp = None
-    if fp is not None and all(
-        all(c.holds for c in sliding_conditions(fp.k, fp.a, fp.b, sb.K2, g1) if c.required)
-        and spr_check(fp.k, fp.a, fp.b, sb.K2, g1).spr
-        for sb, g1 in sectors.values()
-    ):
-        feasible_all = FeasibleChoice(fp, K2max, g1max, list(sectors))
-
-    # super-twisting (40)
     stc = supertwisting_condition(float(st["lambda"]), float(st["W"]), dval)
-    record("stsmc", stc.conditions)
+    _record(failures, "stsmc", stc.conditions)
     notes.append("(37) |d| <= delta |s|^(1/2) requires the disturbance to vanish on s = 0; a "
                  "persistent disturbance or parameter error does not, so (40) is checked for "
                  "the stated delta as the paper does; use --disturbance/--uncertainty for the "
                  "Levant condition |d'| <= C, which such a disturbance can meet")
-
-    # disturbance estimate and Levant
     dist_out = None
     if estimate:
         per_model = {
@@ -445,24 +471,10 @@ def evaluate(
             for name in models
         }
         lev = levant_condition(stc.lam, stc.W, max(e.C for e in per_model.values()))
-        record("stsmc", lev.conditions)
+        _record(failures, "stsmc", lev.conditions)
         dist_out = DisturbanceCheck(per_model, lev)
 
-    # linear check
-    lin = linear_check(system, p, gains)
-    for r in lin:
-        if not r.stable:
-            mx = max(z.real for z in r.decisive)
-            failures.append(f"{r.controller}/{r.model}: linearized loop at upright unstable "
-                            f"(max Re eigenvalue {mx:.6g})")
-    if system == "rotary":
-        notes.append("rotary: the robot's translation PD (42) is decoupled in the design "
-                     "model (robot centre fixed); its loops Mt s^2 + Kx1 s + Kx2 are listed")
-    else:
-        notes.append("spherical: k, a, b are designed per axis on the decoupled cart-poles "
-                     "(85)-(88) (cartpole: x/alpha with Ipyy; cartpole-y: y/beta with Ipxx); "
-                     "the same gains serve both axes; the coupled spherical model is "
-                     "linearized with both laws as a cross-check")
+    lin = _linear(system, p, gains, failures, notes)
     return CheckGainsReport(
         system=system,
         params_source=params.source,

@@ -41,7 +41,7 @@ class Condition:
     required: bool = True
 
     def as_dict(self) -> dict:
-        """The condition as JSON: ``id, text, holds, lhs, rhs, required``."""
+        """Return the condition as JSON: ``id, text, holds, lhs, rhs, required``."""
         return {
             "id": self.id,
             "text": self.text,

@@ -55,7 +55,7 @@ class DisturbanceEstimate:
     assumptions: list[str] = field(default_factory=list)
 
     def as_dict(self) -> dict:
-        """The estimate as JSON (the fields by name)."""
+        """Return the estimate as JSON (the fields by name)."""
         return {
             "d_max": self.d_max,
             "d_on_surface": self.d_on_surface,
@@ -173,7 +173,7 @@ def estimate_disturbance(
             corners.append(c)
 
     def d_of(x, pv):
-        """d with v = 0 and d1 = 0, and the true x', at the columns of x."""
+        """Return d (with v = 0, d1 = 0) and the true x' at the columns of x."""
         fx = np.array(f_fun(*x, u_fun(*x)[0], *pv))
         return np.einsum("ij,ij->j", np.array(gs_fun(*x)), fx), fx
 

@@ -68,7 +68,7 @@ class LinearResult:
     gain: list
 
     def as_dict(self) -> dict:
-        """The result as JSON, complex numbers as ``[re, im]``."""
+        """Return the result as JSON, complex numbers as ``[re, im]``."""
 
         def cx(z):
             return [float(np.real(z)), float(np.imag(z))]
@@ -104,7 +104,7 @@ def _jacobian_at_zero(fun: Callable, n: int) -> np.ndarray:
 
 
 def _linearized(model, params: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray]:
-    """``A, B`` of ``model`` linearized at the upright, at the parameter values."""
+    """Return ``A, B`` of ``model`` linearized at the upright, at the parameter values."""
     A, B = model.linearize()
     return (np.array(substitute(A, params).evalf(), dtype=float),
             np.array(substitute(B, params).evalf(), dtype=float))
@@ -126,8 +126,7 @@ def _sliding_feedback(model_name: str, params: Mapping[str, float], k: float, a:
 
 def sliding_linear_check(system: str, params: Mapping[str, float], k: float, a: float,
                          b: float, c: float, controller: str) -> list[LinearResult]:
-    """Linearize the sliding-mode loop at upright, on each design model and (spherical) the
-    coupled spherical model.
+    """Linearize the sliding-mode loop at upright, per design model and on the coupled model.
 
     The control law is the derived one
     (:attr:`~pendgen.symbolic.sliding.SlidingDesign.control`) with
@@ -212,10 +211,28 @@ def sliding_linear_check(system: str, params: Mapping[str, float], k: float, a: 
 
 def lqr_linear_check(system: str, params: Mapping[str, float], Q: Sequence[float],
                      R: Sequence[float]) -> LinearResult:
-    """LQR on the linearized design model, ``K = control.lqr(A, B, diag(Q), diag(R))``.
+    """Check the LQR on the linearized design model, ``K = control.lqr(A, B, diag(Q), diag(R))``.
 
-    The model is ``rotary`` (x = [beta, phi, beta_dot, phi_dot]) or ``spherical`` (x = [x, alpha,
-    y, beta, x_dot, alpha_dot, y_dot, beta_dot]); the loop ``A - B K``.
+    The model is the system's design model: ``rotary`` (x = [beta, phi, beta_dot, phi_dot]) or
+    ``spherical`` (x = [x, alpha, y, beta, x_dot, alpha_dot, y_dot, beta_dot]); the loop
+    ``A - B K``.
+
+    Parameters
+    ----------
+    system : {"rotary", "spherical"}
+    params : mapping
+        Parameter values.
+    Q, R : sequence of float
+        Diagonals of the weights, one per state and per input.
+
+    Returns
+    -------
+    LinearResult
+
+    Raises
+    ------
+    InputError
+        ``Q`` or ``R`` of the wrong length.
     """
     import control  # python-control only for this check: keeps the import light
 
@@ -235,9 +252,25 @@ def lqr_linear_check(system: str, params: Mapping[str, float], Q: Sequence[float
 
 def pd_linear_check(system: str, params: Mapping[str, float],
                     pd: Mapping[str, float]) -> list[LinearResult]:
-    """The decoupled PD loops: translation (42) for the rotary system (``Mt s^2 + K1 s + K2``
-    per axis, the robot with the pendulum as one mass) and rotation (105) for the spherical
-    one (``ICzz s^2 + Kphi1 s + Kphi2``)."""
+    """Check the decoupled PD loops around the balance controller.
+
+    Translation (42) for the rotary system (``Mt s^2 + K1 s + K2`` per axis, the robot with
+    the pendulum as one mass) and rotation (105) for the spherical one (``ICzz s^2 + Kphi1 s +
+    Kphi2``).
+
+    Parameters
+    ----------
+    system : {"rotary", "spherical"}
+    params : mapping
+        Parameter values (``Mt`` or ``ICzz`` among them).
+    pd : mapping
+        The gains' ``pd`` table.
+
+    Returns
+    -------
+    list of LinearResult
+        One per decoupled loop.
+    """
     out = []
     if system == "rotary":
         mass = float(params["Mt"])
@@ -261,7 +294,7 @@ def pd_linear_check(system: str, params: Mapping[str, float],
 
 def linear_check(system: str, params: Mapping[str, float],
                  gains: Mapping[str, Mapping]) -> list[LinearResult]:
-    """Every controller's linearized loop at upright (see the ``*_linear_check`` functions).
+    """Linearize every controller's loop at upright (see the ``*_linear_check`` functions).
 
     Parameters
     ----------

@@ -71,7 +71,7 @@ class SectorBound:
     argument: str
 
     def as_dict(self) -> dict:
-        """The bounds as JSON (the fields by name)."""
+        """Return the bounds as JSON (the fields by name)."""
         return {
             "K2": self.K2,
             "K2_sampled": self.K2_sampled,
@@ -161,8 +161,7 @@ def sector_bound_K2(
     n_initial: int = 256,
     max_intervals: int = 200_000,
 ) -> SectorBound:
-    """Rigorous bounds of ``psi/q_u = H tan(q_u)/q_u`` over ``|q_u| <= angle_max`` and the box
-    of rates.
+    """Bound ``psi/q_u = H tan(q_u)/q_u`` rigorously over ``|q_u| <= angle_max`` and the rates.
 
     The argument, each step checked on the derived ``H`` rather than assumed:
 
@@ -308,7 +307,7 @@ def sector_bound_K2(
 
 def _enclose_min(expr: sp.Expr, angle: sp.Symbol, qrange: tuple[float, float], env: dict,
                  pieces: int = 512) -> float:
-    """A rigorous lower bound of ``expr`` over ``angle in qrange`` (others given by ``env``)."""
+    """Return a rigorous lower bound of ``expr`` over ``angle in qrange`` (others from ``env``)."""
     if not expr.has(angle):
         return float(_iv_eval(expr, env).a)
     edges = np.linspace(qrange[0], qrange[1], pieces + 1)
@@ -388,7 +387,7 @@ def _branch_and_bound(Hn, angle, box, rtol, n_initial, max_intervals, upper):
 
 def sector_for(system: str, params: Mapping[str, float], design_gains: Mapping[str, float],
                rtol: float = 1e-9) -> dict[str, tuple[SectorBound, float]]:
-    """``K2`` and ``g1`` of each design model of ``system``.
+    """Return ``K2`` and ``g1`` of each design model of ``system``.
 
     Parameters
     ----------
@@ -398,6 +397,8 @@ def sector_for(system: str, params: Mapping[str, float], design_gains: Mapping[s
     design_gains : mapping
         The gains' ``design`` table: ``angle_max``, ``rate_max`` (the unactuated angle's rate)
         and, for the rotary system, ``phi_rate_max``.
+    rtol : float
+        Relative slack of the branch and bound (:func:`sector_bound_K2`).
 
     Returns
     -------

@@ -141,7 +141,7 @@ class SPRResult:
     spr: bool
 
     def as_dict(self) -> dict:
-        """The decision as JSON (see ``pendgen check-gains --format json``)."""
+        """Return the decision as JSON (see ``pendgen check-gains --format json``)."""
         return {
             "spr": self.spr,
             "denominator_hurwitz": self.routh.hurwitz,
@@ -172,8 +172,9 @@ def _G1_polys() -> tuple[sp.Poly, sp.Poly, sp.Poly]:
 
 
 def spr_check(k: float, a: float, b: float, K2: float, g1: float) -> SPRResult:
-    """Decide exactly whether ``G1(s) = (s^2 (s+b) + K2 k (s+a)) / (s^2 (s+b) + g1 k (s+a))`` is
-    strictly positive real.
+    """Decide exactly whether ``G1`` (59) is strictly positive real.
+
+    ``G1(s) = (s^2 (s+b) + K2 k (s+a)) / (s^2 (s+b) + g1 k (s+a))``.
 
     ``G1`` is taken from the derived :attr:`~pendgen.symbolic.sliding.SlidingDesign.G1` and its
     ``Re G1(j w)`` numerator from

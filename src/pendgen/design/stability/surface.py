@@ -70,7 +70,7 @@ class SlidingParameters:
     rule: str
 
     def as_dict(self) -> dict:
-        """The choice as JSON: ``k, a, b, rule``."""
+        """Return the choice as JSON: ``k, a, b, rule``."""
         return {"k": self.k, "a": self.a, "b": self.b, "rule": self.rule}
 
 
