@@ -196,12 +196,13 @@ def sliding_linear_check(system: str, params: Mapping[str, float], k: float, a: 
         if c > 0:
             decisive = eig
         else:
-            idx = np.argsort(np.abs(eig))[:2]
+            # drop one eigenvalue closest to 0 per axis (the s directions)
+            idx = np.argsort(np.abs(eig))[:len(entry.sliding_models)]
             decisive = [z for i, z in enumerate(eig) if i not in set(idx.tolist())]
         stable = bool(max(z.real for z in decisive) < 0)
         pred = sorted((z for r in out for z in r.predicted), key=lambda z: (z.real, z.imag))
         out.append(LinearResult(
-            controller, "spherical", eig, decisive, stable, pred,
+            controller, entry.design_model, eig, decisive, stable, pred,
             "coupled spherical model (15)-(18) linearized at upright, Fx and Fy from the "
             "per-axis cart-pole laws (98)-(104)" + (" with v = 0" if c == 0 else
                                                     f" with v = -{c:g} s"),
