@@ -157,6 +157,7 @@ def sector_bound_K2(
     angle_max: float,
     rate_bounds: Mapping[sp.Symbol, float],
     params: Mapping[str, float],
+    *,
     rtol: float = 1e-9,
     n_initial: int = 256,
     max_intervals: int = 200_000,
@@ -385,7 +386,7 @@ def _branch_and_bound(Hn, angle, box, rtol, n_initial, max_intervals, upper):
     return sign * bound, sign * best
 
 
-def sector_for(system: str, params: Mapping[str, float], design_gains: Mapping[str, float],
+def sector_for(system: str, params: Mapping[str, float], design_gains: Mapping[str, float], *,
                rtol: float = 1e-9) -> dict[str, tuple[SectorBound, float]]:
     """Return ``K2`` and ``g1`` of each design model of ``system``.
 
