@@ -26,7 +26,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "reproduce": ("pendgen.cli.reproduce", "every scenario of the paper's Section 5"),
     "roa": ("pendgen.cli.roa", "region of attraction per controller"),
     "check-gains": (
-        "pendgen.design.check_gains",
+        "pendgen.cli.check_gains",
         "the paper's stability conditions for given gains",
     ),
     "export-c": ("pendgen.cli.export_c", "self-contained C of one function, or the DSP step"),
