@@ -47,6 +47,7 @@ from pendgen.core.registry import check_choice, check_names
 from pendgen.core.scenarios import load_scenario
 from pendgen.runtime.layout import layout
 from pendgen.sim.batch import simulate_many
+from pendgen.sim.study import run_study, split_runs, study_threads
 
 __all__ = [
     "directions",
@@ -59,6 +60,7 @@ __all__ = [
     "region_of_attraction",
     "basin",
     "basin_study",
+    "basin_task",
 ]
 
 
@@ -225,6 +227,7 @@ def recovers(
     criterion: RecoveryCriterion | None = None,
     params: str | Path | Mapping | Parameters | None = None,
     gains: str | Path | Mapping | None = None,
+    threads: int | None = None,
 ) -> np.ndarray:
     """Whether closed loops started at ``angles`` (rad) with ``rates`` (rad/s) recover.
 
@@ -239,6 +242,8 @@ def recovers(
     criterion : RecoveryCriterion, optional
     params, gains : optional
         Overrides, as for :func:`pendgen.sim.simulation.simulate`.
+    threads : {None, 1, 2}
+        As for :func:`pendgen.simulate_many` (bit-identical results).
 
     Returns
     -------
@@ -268,6 +273,7 @@ def recovers(
         x0={},
         params=params,
         gains=gains,
+        threads=threads,
     )
     ok = ~b.fell
     for q in lay.pendulum:
@@ -370,6 +376,24 @@ def basin(
     return ok.reshape(A.shape)
 
 
+def basin_task(task: dict, seed: np.random.SeedSequence) -> dict:
+    """One task of :func:`basin_study` (run by :func:`pendgen.sim.study.run_study`):
+    :func:`recovers` of the task's ``angles``/``rates`` (deterministic: ``seed`` unused)."""
+    crit = RecoveryCriterion(**task["criterion"])
+    ok = recovers(
+        task["system"],
+        task["controller"],
+        np.asarray(task["angles"], float),
+        np.asarray(task["rates"], float),
+        task["direction"],
+        crit,
+        load_params(task["system"], task["params"]),
+        task["gains"],
+        threads=study_threads(),
+    )
+    return {"recovers": ok.tolist()}
+
+
 def basin_study(
     system: str,
     controllers: Sequence[str],
@@ -379,23 +403,83 @@ def basin_study(
     criterion: RecoveryCriterion | None = None,
     params=None,
     gains=None,
+    *,
+    scheduler: str | None = None,
+    out: str | Path | None = None,
+    resume: bool = False,
+    quiet: bool = True,
 ) -> dict:
     """:func:`basin` for each controller, summarised (drawn by
-    :func:`pendgen.report.figures.basin_figure`).
+    :func:`pendgen.report.figures.basin_figure`), as a study of
+    :func:`pendgen.sim.study.run_study` (tasks of at most
+    :data:`~pendgen.sim.study.TASK_RUNS` grid points of one controller).
+
+    Parameters
+    ----------
+    system, controllers, angles, rates, direction, criterion, params, gains :
+        As for :func:`basin`.
+    scheduler : str, optional
+        ``sync``, ``local``, ``tcp://HOST:PORT`` (see :func:`pendgen.sim.study.resolve_scheduler`).
+    out : path-like, optional
+        The study folder (task files); default: a temporary folder, removed afterwards.
+    resume : bool
+        Keep the valid task files already in ``out``.
+    quiet : bool
+        No progress output.
 
     Returns
     -------
     dict
         ``angles_deg``, ``rates``, ``fraction`` (share of the grid recovering) and
-        ``recovers`` (the grids) per controller.
+        ``recovers`` (the grids) per controller; ``study`` (computed, reused tasks,
+        scheduler, wall time).
     """
-    grids = {
-        c: basin(system, c, angles, rates, direction, criterion, params, gains) for c in controllers
+    check_names(system, controllers)
+    _start(system, direction, 0.0, 0.0)
+    crit = criterion or RecoveryCriterion()
+    P = params if isinstance(params, Parameters) else load_params(system, params)
+    G = load_gains(system, gains)
+    A, R = np.meshgrid(np.asarray(angles, float), np.asarray(rates, float))
+    a, r = A.ravel(), R.ravel()
+    common = {
+        "system": system,
+        "direction": direction,
+        "criterion": {"horizon": crit.horizon, "band": crit.band, "scenario": crit.scenario},
+        "params": {k: P[k] for k in check_names(system).param_keys},
+        "gains": G,
     }
+    tasks, owner = [], []
+    for c in controllers:
+        for part in split_runs(a.size):
+            tasks.append(
+                common | {"controller": c, "angles": a[part].tolist(), "rates": r[part].tolist()}
+            )
+            owner.append(c)
+    st = run_study(
+        basin_task,
+        tasks,
+        out=out,
+        scheduler=scheduler,
+        resume=resume,
+        quiet=quiet,
+        label="basin",
+        sizes=[len(t["angles"]) for t in tasks],
+    )
+    flat = {c: [] for c in controllers}
+    for c, res in zip(owner, st.results, strict=True):
+        flat[c] += res["recovers"]
+    grids = {c: np.array(v, dtype=bool).reshape(A.shape) for c, v in flat.items()}
     res = {
         "angles_deg": np.degrees(angles),
         "rates": np.asarray(rates, float),
         "fraction": {c: float(g.mean()) for c, g in grids.items()},
         "recovers": grids,
+        "study": {
+            "scheduler": st.scheduler,
+            "tasks": len(tasks),
+            "computed": st.computed,
+            "reused": st.reused,
+            "wall_time": st.wall_time,
+        },
     }
     return res
