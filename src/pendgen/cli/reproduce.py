@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from pendgen.report.reproduce import Settings, reproduce
+from pendgen.sim.study import SCHEDULER_ENV, check_scheduler
 
 __all__ = ["configure", "run"]
 
@@ -38,6 +39,11 @@ def configure(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--no-erratum", action="store_true", help="skip pendgen verify (~20 s)")
     p.add_argument(
+        "--scheduler",
+        help="where the Monte Carlo and basin studies run: sync, local or tcp://HOST:PORT "
+        f"(default ${SCHEDULER_ENV}, else by study size)",
+    )
+    p.add_argument(
         "--params", help="parameter file (TOML, [rotary] and [spherical]); default: packaged"
     )
     p.add_argument(
@@ -68,7 +74,8 @@ def _settings_from(args: argparse.Namespace) -> Settings:
 def run(args: argparse.Namespace) -> int:
     """``pendgen reproduce``: write the report; exit 0 (2 for bad input)."""
     st = _settings_from(args)
-    res = reproduce(args.out, st, gains=args.gains, params=args.params)
+    check_scheduler(args.scheduler)
+    res = reproduce(args.out, st, gains=args.gains, params=args.params, scheduler=args.scheduler)
     for c in res["claims"]:
         mark = {True: "holds", False: "does not hold", None: "not evaluated"}[c["holds"]]
         print(f"claim {c['id']}: {mark} -- {c['claim']}")

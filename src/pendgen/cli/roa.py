@@ -22,6 +22,7 @@ from pendgen.sim.roa import (
     basin_study,
     region_of_attraction,
 )
+from pendgen.sim.study import SCHEDULER_ENV, check_scheduler
 
 __all__ = ["configure", "run"]
 
@@ -71,6 +72,17 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--max-rate", type=float, default=6.0, help="basin rate range +-[rad/s] (default 6)"
     )
+    p.add_argument(
+        "--scheduler",
+        help="where the basin runs: sync, local (a Dask LocalCluster) or tcp://HOST:PORT; "
+        f"default ${SCHEDULER_ENV}, else sync or local by the grid's size",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the basin tasks already stored in OUT/basin-study/ and run only the rest",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress output")
 
 
 def _positive(name: str, v: float) -> float:
@@ -109,6 +121,7 @@ def run(args: argparse.Namespace) -> int:
     band = math.radians(_positive("band", args.band))
     crit = RecoveryCriterion(horizon=_positive("horizon", args.horizon), band=band)
     max_rate = _positive("max-rate", args.max_rate)
+    check_scheduler(args.scheduler)  # a bad name or a dead address fails before any run
     P = load_params(args.system, args.params)
     G = load_gains(args.system, args.gains)
     out = prepare_folder(args.out) if args.out else None
@@ -122,7 +135,18 @@ def run(args: argparse.Namespace) -> int:
         angles = np.linspace(-lim, lim, na)
         rates = np.linspace(-max_rate, max_rate, nr)
         res["basin"] = basin_study(
-            args.system, args.controller, angles, rates, args.direction, crit, P, G
+            args.system,
+            args.controller,
+            angles,
+            rates,
+            args.direction,
+            crit,
+            P,
+            G,
+            scheduler=args.scheduler,
+            out=out / "basin-study" if out else None,
+            resume=args.resume,
+            quiet=args.quiet,
         )
         if out:
             fig = out / f"roa_basin_{args.system}_{args.direction}.png"

@@ -509,6 +509,8 @@ def reproduce(
     gains: Mapping | str | Path | None = None,
     params: Mapping | str | Path | None = None,
     log: Callable[[str], None] = _log,
+    *,
+    scheduler: str | None = None,
 ) -> dict:
     """Run everything and write the report into ``out``.
 
@@ -523,6 +525,9 @@ def reproduce(
         region of attraction, Monte Carlo).
     log : callable
         Progress messages.
+    scheduler : str, optional
+        Where the basin and Monte Carlo studies run (:func:`pendgen.sim.study.run_study`);
+        the results do not depend on it.
 
     Returns
     -------
@@ -580,6 +585,7 @@ def reproduce(
                         None,
                         Ps[s],
                         Gs[s],
+                        scheduler=scheduler,
                     )
                     basin_figure(
                         b["recovers"],
@@ -607,6 +613,7 @@ def reproduce(
                     st.mc_duration,
                     params=Ps[s],
                     gains=Gs[s],
+                    scheduler=scheduler,
                 )
                 name = f"monte_carlo_{s}.png"
                 monte_carlo_figure(r, out / name)

@@ -26,7 +26,6 @@ spherical: alpha = 1 deg, beta = 2 deg), ideal sensors, no disturbance.
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -39,12 +38,14 @@ from pendgen.core.registry import check_names
 from pendgen.core.scenarios import load_scenario
 from pendgen.runtime.layout import layout
 from pendgen.sim.batch import simulate_many
+from pendgen.sim.study import run_study, split_runs, study_threads
 
 __all__ = [
     "PERTURBED",
     "perturb_parameters",
     "wilson_interval",
     "monte_carlo",
+    "monte_carlo_task",
     "summarize",
 ]
 
@@ -152,8 +153,17 @@ def monte_carlo(
     scenario: str = "nominal",
     params: str | Path | Mapping | Parameters | None = None,
     gains: str | Path | Mapping | None = None,
+    *,
+    scheduler: str | None = None,
+    out: str | Path | None = None,
+    resume: bool = False,
+    quiet: bool = True,
 ) -> dict:
     """Monte Carlo over plant parameters for each controller (batched compiled runs).
+
+    The sample is drawn here (so it depends on ``seed`` only) and run as a study of
+    :func:`pendgen.sim.study.run_study`: tasks of at most
+    :data:`~pendgen.sim.study.TASK_RUNS` runs of one controller.
 
     Parameters
     ----------
@@ -170,13 +180,22 @@ def monte_carlo(
     params, gains : optional
         The nominal parameters (what the controller believes, and the centre of the
         sample) and gain overrides.
+    scheduler : str, optional
+        ``sync``, ``local``, ``tcp://HOST:PORT`` (see :func:`pendgen.sim.study.resolve_scheduler`).
+    out : path-like, optional
+        The study folder (task files); default: a temporary folder, removed afterwards.
+    resume : bool
+        Keep the valid task files already in ``out``.
+    quiet : bool
+        No progress output.
 
     Returns
     -------
     dict
         ``{"system", "n", "spread", "seed", "duration", "inertias", "perturbed",
         "controllers": {c: {"balanced": bool array, "max_abs": {signal: array [rad or m]},
-        "wall_time"}}}``.
+        "wall_time"}}}``; ``wall_time`` is the study's wall time shared out by runs (the
+        controllers' tasks run interleaved).
     """
     check_names(system, controllers)
     if not (duration > 0 and math.isfinite(duration)):
@@ -187,7 +206,7 @@ def monte_carlo(
     sc = load_scenario(system, scenario)
     lay = layout(system)
     drawn = {k: p[:, lay.p.index(k)] for k in info["perturbed"]}
-    out = {
+    res = {
         "system": system,
         "scenario": scenario,
         "duration": duration,
@@ -195,24 +214,63 @@ def monte_carlo(
         **info,
         "controllers": {},
     }
-    for c in controllers:
-        t0 = time.perf_counter()
-        b = simulate_many(
-            system,
-            c,
-            drawn,
-            scenario=scenario,
-            duration=duration,
-            params=Pn,
-            nominal_params=Pn,
-            gains=G,
-        )
-        out["controllers"][c] = {
-            "balanced": ~b.fell,
-            "max_abs": {q: b.metrics["max_abs"][q] for q in lay.tracked},
-            "wall_time": time.perf_counter() - t0,
+    common = {
+        "system": system,
+        "scenario": scenario,
+        "duration": duration,
+        "params": {k: Pn[k] for k in check_names(system).param_keys},
+        "gains": G,
+    }
+    parts = split_runs(n)
+    tasks = [
+        common | {"controller": c, "drawn": {k: v[part].tolist() for k, v in drawn.items()}}
+        for c in controllers
+        for part in parts
+    ]
+    st = run_study(
+        monte_carlo_task,
+        tasks,
+        out=out,
+        seed=seed,
+        scheduler=scheduler,
+        resume=resume,
+        quiet=quiet,
+        label=f"Monte Carlo {system}",
+        sizes=[len(part) for _ in controllers for part in parts],
+    )
+    for k, c in enumerate(controllers):
+        mine = st.results[k * len(parts) : (k + 1) * len(parts)]
+        res["controllers"][c] = {
+            "balanced": np.array([b for r in mine for b in r["balanced"]], dtype=bool),
+            "max_abs": {
+                q: np.array([v for r in mine for v in r["max_abs"][q]], dtype=float)
+                for q in lay.tracked
+            },
+            "wall_time": st.wall_time / len(controllers),
         }
-    return out
+    return res
+
+
+def monte_carlo_task(task: dict, seed: np.random.SeedSequence) -> dict:
+    """One task of :func:`monte_carlo` (run by :func:`pendgen.sim.study.run_study`): the
+    task's drawn plants under one controller (the sample is in the task: ``seed`` unused)."""
+    system = task["system"]
+    Pn = load_params(system, task["params"])
+    b = simulate_many(
+        system,
+        task["controller"],
+        task["drawn"],
+        scenario=task["scenario"],
+        duration=task["duration"],
+        params=Pn,
+        nominal_params=Pn,
+        gains=task["gains"],
+        threads=study_threads(),
+    )
+    return {
+        "balanced": (~b.fell).tolist(),
+        "max_abs": {q: b.metrics["max_abs"][q].tolist() for q in layout(system).tracked},
+    }
 
 
 def _pct(a: np.ndarray, q: float) -> float | None:

@@ -64,6 +64,7 @@ __all__ = [
     "StudyResult",
     "run_study",
     "resolve_scheduler",
+    "check_scheduler",
     "split_runs",
     "task_seed",
     "study_threads",
@@ -212,6 +213,30 @@ def resolve_scheduler(scheduler: str | None, runs: int = 0) -> str:
         f"scheduler {scheduler!r}: expected sync, local, local:N or tcp://HOST:PORT "
         f"(also ${SCHEDULER_ENV})"
     )
+
+
+def check_scheduler(scheduler: str | None, runs: int = 0) -> str:
+    """:func:`resolve_scheduler`, and for ``tcp://`` a quick check that something listens
+    there (so a typo fails before a long computation, not after it).
+
+    Raises
+    ------
+    InputError
+        A bad name, or nothing accepting connections at the address.
+    """
+    s = resolve_scheduler(scheduler, runs)
+    if s.startswith("tcp://"):
+        import socket
+
+        host, port = s[len("tcp://") :].rsplit(":", 1)
+        try:
+            with socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT):
+                pass
+        except OSError as exc:
+            raise InputError(
+                f"cannot reach the Dask scheduler at {s} ({exc.strerror or exc})"
+            ) from None
+    return s
 
 
 def _canon(obj) -> str:
