@@ -519,8 +519,9 @@ def run_study(
     unit = "tasks" if sizes is None else "runs"
     prog = _Progress(label, sum(w[i] for i in todo), unit, quiet)
     if prog.mode == "log" and todo:
+        runs = f" ({sum(w[i] for i in todo)} runs)" if sizes is not None else ""
         sys.stderr.write(
-            f"{label}: {len(todo)} tasks ({sum(w[i] for i in todo)} {unit}) on {sched}"
+            f"{label}: {len(todo)} tasks{runs} on {sched}"
             + (f", {reused} reused" if reused else "")
             + f"; store {store.dir}\n"
         )

@@ -1,0 +1,19 @@
+"""A small seeded study for ``study_test.py``: importable by Dask workers (``PYTHONPATH``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import pendgen
+
+#: 8 tasks of 16 one-second runs.
+TASKS = [{"runs": 16, "spread_deg": 12.0} for _ in range(8)]
+
+
+def seeded_task(task: dict, seed: np.random.SeedSequence) -> dict:
+    """Random initial leans drawn from the task's seed; which of them fall."""
+    rng = np.random.default_rng(seed)
+    beta = np.radians(rng.uniform(-task["spread_deg"], task["spread_deg"], task["runs"]))
+    # threads=1: 16 runs would fill a quarter of the 64-run compiled batch
+    b = pendgen.simulate_many("rotary", "lqr", {"beta": beta}, duration=1.0, threads=1)
+    return {"beta": beta, "fell": b.fell, "max_beta": b.metrics["max_abs"]["beta"]}
