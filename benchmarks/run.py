@@ -41,6 +41,7 @@ import batch  # noqa: E402
 import peers  # noqa: E402
 import percall  # noqa: E402
 import regen  # noqa: E402
+import study as study_bench  # noqa: E402
 
 ROOT = HERE.parent
 README = ROOT / "README.md"
@@ -443,6 +444,8 @@ def markdown(res: dict) -> str:
             f"| whole process | {_fmt_t(g['process_wall_s'])} |",
             "",
         ]
+    if res.get("study"):
+        lines += [study_bench.markdown(res["study"])]
     return "\n".join(lines).rstrip() + "\n"
 
 
@@ -515,7 +518,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         help="runs for the 1-vs-2-thread comparison (default 640)",
     )
     ap.add_argument("--duration", type=float, default=None, help="seconds per run (10)")
-    ap.add_argument("--parts", default="single,batch,percall,regen")
+    ap.add_argument(
+        "--parts", default=None, help="single,batch,percall,regen,study (--quick: no study)"
+    )
     a = ap.parse_args(argv)
     q = a.quick
     a.runs = a.runs or (128 if q else 10_000)
@@ -527,6 +532,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     a.scaling_repeats = 1 if q else 3
     a.readme = (not q) if a.readme is None else a.readme
     a.md = a.md or a.out.with_suffix(".md")
+    a.parts = a.parts or "single,batch,percall,regen" + ("" if q else ",study")
     return a
 
 
@@ -546,6 +552,9 @@ def main(argv: list[str] | None = None) -> int:
             res["batch"] = batch_part(args, work)
         if "percall" in parts:
             res["per_call"] = per_call(args, work)
+    if "study" in parts:
+        log("[5/5] study runner: 1 and 2 local workers against one process")
+        res["study"] = study_bench.measure()
     checks = {k: v["agreement_passed"] for k, v in res.items() if "agreement_passed" in v}
     res["agreement"] = {
         "passed": all(checks.values()),

@@ -81,7 +81,7 @@ SCHEDULER_ENV = "PENDGEN_SCHEDULER"
 LOCAL_MIN_RUNS = 20_000
 
 #: Runs per task of :func:`split_runs` (a multiple of the compiled batch of 64 runs).
-TASK_RUNS = 4 * BATCH
+TASK_RUNS = 8 * BATCH
 
 #: Seconds to wait for a ``tcp://`` scheduler before giving up.
 CONNECT_TIMEOUT = 10.0
@@ -148,13 +148,14 @@ def split_runs(n: int, size: int = TASK_RUNS) -> list[range]:
     The cut depends on ``n`` and ``size`` only, never on the workers, so that the task
     seeds -- and the results -- do not depend on where the study runs.
 
-    Why 256 runs (measured with ``benchmarks/study.py`` on this 2-core VM, loaded):
-    one task round trip through a ``local`` cluster (submit, run a no-op, result back)
-    costs about 2-5 ms, plus about 5 ms inside the task for :func:`pendgen.simulate_many`'s
-    set-up; a 1 s rotary run costs about 23 ms on one core, so a task of 256 runs of 1 s
-    takes about 6 s and the scheduling overhead is about 0.1-0.2 % of it (under 1 % from
-    about 50 one-second runs on). Larger tasks would only lose balance at the end of a
-    study and lose more work to a killed worker.
+    Why 512 runs (measured with ``benchmarks/study.py`` on this 2-core VM under a load
+    average of about 7): a no-op task costs 13.5 ms of a worker's time with 2 local workers
+    busy (27 ms for one lone round trip) plus 0.7 ms in the driver to hash and store its
+    file, about 28 core-ms per task; a 1 s rotary stsmc run costs 8.5 ms on one core
+    (117 runs/s), so a task of 512 one-second runs takes 4.4 s and the overhead is 0.6 %
+    of it (1.3 % at 256 runs); the studies of pendgen run 5-6 s horizons, where it is
+    about 0.1 %. Larger tasks would only balance worse at the end of a study and lose more
+    work to a killed worker.
 
     Parameters
     ----------
@@ -169,8 +170,8 @@ def split_runs(n: int, size: int = TASK_RUNS) -> list[range]:
 
     Examples
     --------
-    >>> [len(r) for r in split_runs(600)]
-    [256, 256, 88]
+    >>> [len(r) for r in split_runs(1200)]
+    [512, 512, 176]
     """
     if not isinstance(n, int | np.integer) or n < 0:
         raise InputError(f"runs = {n!r} must be a non-negative integer")
