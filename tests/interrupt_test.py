@@ -29,9 +29,15 @@ def _snapshot(folder: Path) -> dict[str, bytes]:
     }
 
 
+# The console script, as users run it. (``python -m pendgen`` sometimes exits by SIGINT
+# itself after main() returned 130 when the signal came during the first imports: CPython's
+# -m path, not pendgen's handling; the console script does not.)
+PENDGEN = str(Path(sys.executable).with_name("pendgen"))
+
+
 def _pendgen(*args: str) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "pendgen", *args],
+        [PENDGEN, *args],
         cwd=ROOT,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,

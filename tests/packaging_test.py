@@ -233,7 +233,7 @@ def _lower_bounds() -> dict[str, str]:
     deps = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["dependencies"]
     bounds = {}
     for dep in deps:
-        m = re.match(r"^\s*([A-Za-z0-9_.-]+)\s*>=\s*([0-9][^,;\s]*)", dep)
+        m = re.match(r"^\s*([A-Za-z0-9_.-]+)(?:\[[^\]]*\])?\s*>=\s*([0-9][^,;\s]*)", dep)
         assert m, f"{dep!r}: every runtime dependency has a lower bound (>=)"
         bounds[m.group(1).lower()] = m.group(2)
     return bounds

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import signal
 import sys
 from collections.abc import Iterable
 
+from pendgen.core import interrupts
 from pendgen.core.errors import PendgenError
 
 __all__ = ["main", "COMMANDS"]
@@ -64,10 +64,11 @@ def build_parser(commands: Iterable[str] | None = None) -> argparse.ArgumentPars
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``pendgen`` console script."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    previous = signal.signal(signal.SIGTERM, _terminate)
+    restore = interrupts.install()
     try:
         chosen = next((a for a in argv if not a.startswith("-")), None)
-        parser = build_parser([chosen] if chosen in COMMANDS else [])
+        with interrupts.deferred():  # not in the middle of an extension's import
+            parser = build_parser([chosen] if chosen in COMMANDS else [])
         args = parser.parse_args(argv)
         return int(args._run(args) or 0)
     except PendgenError as exc:
@@ -76,19 +77,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("pendgen: interrupted\n")
         return 130
-    except Terminated:
+    except interrupts.Terminated:
         sys.stderr.write("pendgen: terminated\n")
         return 143
     finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
-class Terminated(BaseException):
-    """SIGTERM, raised where the program is, so that partial outputs are cleaned up."""
-
-
-def _terminate(signum, frame) -> None:
-    raise Terminated
+        restore()
 
 
 if __name__ == "__main__":  # pragma: no cover

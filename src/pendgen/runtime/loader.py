@@ -39,6 +39,7 @@ from pathlib import Path
 import casadi as ca
 
 from pendgen.core.errors import ArtifactError, InputError
+from pendgen.core.interrupts import deferred
 from pendgen.core.sources import derivation_hash, module_file, source_hashes
 
 __all__ = [
@@ -329,7 +330,8 @@ def compile_function(name: str, cc: str | None = None) -> Path:
 def _vm(name: str, directory: Path, entry: dict) -> ca.Function:
     path, data = _file(directory, entry, "casadi")
     try:
-        f = ca.Function.deserialize(gzip.decompress(data).decode())
+        with deferred():
+            f = ca.Function.deserialize(gzip.decompress(data).decode())
     except (OSError, EOFError, UnicodeDecodeError, RuntimeError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else "?"
         raise ArtifactError(f"{path} cannot be deserialized ({first}); {_REGENERATE}") from None
@@ -402,7 +404,8 @@ def load(name: str, compiled: bool | None = None) -> ca.Function:
             f = _vm(name, directory, entry)
         else:
             try:
-                f = ca.external(name, str(so))
+                with deferred():
+                    f = ca.external(name, str(so))
             except RuntimeError as exc:
                 raise ArtifactError(
                     f"cannot load the compiled {so} ({str(exc).strip().splitlines()[0]}); "

@@ -29,6 +29,7 @@ import numpy as np
 
 from pendgen.core.errors import InputError
 from pendgen.core.gains import load_gains
+from pendgen.core.interrupts import deferred
 from pendgen.core.loop import BATCH, CHUNK, LoopLayout
 from pendgen.core.params import Parameters, load_params
 from pendgen.core.registry import SCENARIOS, SENSORS, check_choice, check_names, function_name
@@ -148,9 +149,10 @@ def run_cases(
             S, rows = rc.S0[i], []
             args = (rc.p[i], rc.pn[i], rc.gains[i], rc.c[i])
             for k in range(n_chunks):
-                S_next, Y = fun(S, *args)
-                S = np.asarray(S_next).ravel()
-                rows.append(np.asarray(Y))
+                with deferred():  # Ctrl-C between chunks, never inside CasADi
+                    S_next, Y = fun(S, *args)
+                    S = np.asarray(S_next).ravel()
+                    rows.append(np.asarray(Y))
                 if progress and rc.n == 1 and n_chunks > 1:
                     _progress(label, (k + 1) / n_chunks)
                 if S[fell] > 0.5:
@@ -166,7 +168,8 @@ def run_cases(
         for i in range(rc.n):
             args = (rc.p[i], rc.pn[i], rc.gains[i], rc.c[i])
             for _ in range(n_chunks):
-                S_end[i] = np.asarray(fun(S_end[i], *args)).ravel()
+                with deferred():
+                    S_end[i] = np.asarray(fun(S_end[i], *args)).ravel()
                 if S_end[i, fell] > 0.5:
                     break
             if progress:
@@ -183,7 +186,8 @@ def run_cases(
         idx = np.r_[np.arange(start, stop), np.full(BATCH - (stop - start), start)]
         S, p, pn, g, c = (np.ascontiguousarray(m[idx].T) for m in mats)
         for _ in range(n_chunks):
-            S = np.asarray(fun(S, p, pn, g, c))
+            with deferred():
+                S = np.asarray(fun(S, p, pn, g, c))
             if (S[fell] > 0.5).all():
                 break
         S_end[start:stop] = S[:, : stop - start].T
@@ -195,8 +199,9 @@ def run_cases(
 def _final_command(system, controller, S_end: np.ndarray, rc: ResolvedCases, i: int):
     """The per-sample outputs of one more step from the final state (its command)."""
     step = load(function_name(system, controller, "step"))
-    _, Y = step(S_end, rc.p[i], rc.pn[i], rc.gains[i], rc.c[i])
-    return np.asarray(Y).ravel()
+    with deferred():
+        _, Y = step(S_end, rc.p[i], rc.pn[i], rc.gains[i], rc.c[i])
+        return np.asarray(Y).ravel()
 
 
 def recorded_signals(

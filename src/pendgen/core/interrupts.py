@@ -1,0 +1,58 @@
+"""Ctrl-C and SIGTERM at safe points: never inside a CasADi call or an import.
+
+A ``KeyboardInterrupt`` raised by Python's own SIGINT handler can land in the middle of a
+CasADi call (its SWIG layer then reports a ``SystemError``) or of an extension's import.
+:func:`install` replaces the handlers of SIGINT and SIGTERM: outside :func:`deferred`
+sections they raise at once (``KeyboardInterrupt``, :class:`Terminated`); inside one the
+signal is remembered and raised when the outermost section ends.
+"""
+
+from __future__ import annotations
+
+import signal
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+
+__all__ = ["Terminated", "deferred", "install"]
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised where the program is, so that partial outputs are cleaned up."""
+
+
+_depth = 0
+_pending: type[BaseException] | None = None
+
+
+def _handler(signum: int, frame: object) -> None:
+    global _pending
+    exc = KeyboardInterrupt if signum == signal.SIGINT else Terminated
+    if _depth:
+        _pending = exc
+        return
+    raise exc
+
+
+@contextmanager
+def deferred() -> Iterator[None]:
+    """A section in which SIGINT / SIGTERM wait until it ends (cheap: two integer updates)."""
+    global _depth, _pending
+    _depth += 1
+    try:
+        yield
+    finally:
+        _depth -= 1
+        if _depth == 0 and _pending is not None:
+            exc, _pending = _pending, None
+            raise exc
+
+
+def install() -> Callable[[], None]:
+    """Install the handlers; return a function that restores the previous ones."""
+    before = {s: signal.signal(s, _handler) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def restore() -> None:
+        for s, h in before.items():
+            signal.signal(s, h)
+
+    return restore
