@@ -195,7 +195,8 @@ def pendgen_simulate(loop: Loop) -> Callable[[], Trajectory]:
         )
         lay = loop.lay
         x = np.column_stack([r.signals[n][1:] for n in lay.plant_states])
-        u = np.column_stack([r.signals[n][1:] for n in ("u1", "u2", "u3")])
+        # inputs held from t_k (zero-order hold): sample k of the loop is index k
+        u = np.column_stack([r.signals[n][:-1] for n in ("u1", "u2", "u3")])
         return Trajectory(x=x, u=u)
 
     return run

@@ -182,6 +182,15 @@ def resolve_cases(
         if k not in known:
             listing = "; ".join(f"{g}s: {', '.join(v)}" for g, v in groups.items())
             raise InputError(f"unknown case name {k!r} for {system}/{controller} ({listing})")
+    unknown = [k for k in x0 if k not in lay.plant_states]
+    if unknown:
+        raise InputError(
+            f"unknown initial state {', '.join(unknown)}; the {system} plant's "
+            f"states are {', '.join(lay.plant_states)}"
+        )
+    for k, v in x0.items():
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise InputError(f"initial value {k} = {v!r} is not a finite number")
     val = {k: _numbers(k, v, n) for k, v in cases.items()}
 
     def pick(name: str, base: float) -> np.ndarray:

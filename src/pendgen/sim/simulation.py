@@ -55,13 +55,7 @@ def initial_state(system: str, x0: Mapping[str, float], c: Mapping[str, float]) 
     lay = layout(system)
     unknown = [k for k in x0 if k not in lay.plant_states]
     if unknown:
-        raise InputError(
-            f"unknown initial state {', '.join(unknown)}; the {system} plant's "
-            f"states are {', '.join(lay.plant_states)}"
-        )
-    for k, v in x0.items():
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            raise InputError(f"initial value {k} = {v!r} is not a finite number")
+        raise InputError(f"unknown initial state {', '.join(unknown)} for {system}")
     cv = {k: np.array([float(v)]) for k, v in c.items()}
     return initial_states(system, {k: np.array([float(v)]) for k, v in x0.items()}, cv, 1)[0]
 
