@@ -4,9 +4,11 @@
   generated function; :data:`TIMING_MAIN` (a small C main) reads the inputs from stdin,
   calls ``NAME`` in a loop timed with ``clock_gettime(CLOCK_MONOTONIC)`` -- the batch size
   doubled until one batch takes >= 20 ms, then ``repeats`` batches -- and prints ns per
-  call of each batch and the outputs once. Built with ``gcc -std=c99 -O2`` (the exported
-  Makefile's flags); the function lives in its own translation unit, so the calls cannot be
-  hoisted or folded away.
+  call of each batch and the outputs once. Each batch is also timed with
+  ``CLOCK_PROCESS_CPUTIME_ID`` (CPU time of the process): on a shared machine the wall
+  time includes the time the process waited for a core, the CPU time does not. Built with
+  ``gcc -std=c99 -O2`` (the exported Makefile's flags); the function lives in its own
+  translation unit, so the calls cannot be hoisted or folded away.
 * **Python**: ``f = pendgen.load(NAME)`` (compiled C), ``f(*args)`` with NumPy arrays (what
   a user writes), and the same through ``f.buffer()`` (CasADi's ``FunctionBuffer``: bound
   NumPy memory, no conversion).
@@ -26,7 +28,14 @@ import numpy as np
 
 from pendgen.runtime.export_c import export
 
-__all__ = ["TIMING_MAIN", "c_timing", "python_timing", "op_count", "NON_ARITHMETIC"]
+__all__ = [
+    "TIMING_MAIN",
+    "c_timing",
+    "python_timing",
+    "op_count",
+    "step_breakdown",
+    "NON_ARITHMETIC",
+]
 
 TIMING_MAIN = r"""/* bench_main.c: ns per call of NAME (written by benchmarks/percall.py). */
 #define _POSIX_C_SOURCE 199309L
@@ -54,6 +63,7 @@ int main(int argc, char **argv) {
   static const int in_sizes[] = {IN_SIZES_};
   static const int out_sizes[] = {OUT_SIZES_};
   int repeats = argc > 1 ? atoi(argv[1]) : 5;
+  struct timespec c0, c1;
   int i, k, r;
   long n, j;
   volatile double sink = 0;
@@ -73,9 +83,12 @@ int main(int argc, char **argv) {
   }
   for (r = 0; r < repeats; ++r) {
     double t0 = now(), t1;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c0);
     for (j = 0; j < n; ++j) { NAME(arg, res, iw, w, 0); sink += out[0]; }
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c1);
     t1 = now();
     printf("ns %.3f\n", 1e9 * (t1 - t0) / n);
+    printf("cpu %.3f\n", (1e9 * (c1.tv_sec - c0.tv_sec) + (c1.tv_nsec - c0.tv_nsec)) / n);
   }
   printf("calls %ld\n", n);
   printf("out");
@@ -145,11 +158,13 @@ def c_timing(
     proc = subprocess.run(
         [str(exe), str(repeats)], input=stdin, capture_output=True, text=True, check=True
     )
-    ns, calls, outs = [], 0, []
+    ns, cpu, calls, outs = [], [], 0, []
     for line in proc.stdout.splitlines():
         key, *vals = line.split()
         if key == "ns":
             ns.append(float(vals[0]))
+        elif key == "cpu":
+            cpu.append(float(vals[0]))
         elif key == "calls":
             calls = int(vals[0])
         elif key == "out":
@@ -160,6 +175,8 @@ def c_timing(
     return {
         "ns_per_call": statistics.median(ns),
         "ns_all": ns,
+        "cpu_ns_per_call": statistics.median(cpu),
+        "cpu_ns_all": cpu,
         "calls_per_batch": calls,
         "repeats": repeats,
         "max_abs_diff_vs_load": _max_diff(np.array(outs), ref),
@@ -224,19 +241,27 @@ _OPNAMES = {getattr(ca, n): n[3:].lower() for n in dir(ca) if n.startswith("OP_"
 def op_count(f: ca.Function) -> dict:
     """CasADi operation count of one evaluation of ``f`` (a floor on its work).
 
-    * An SX function: ``n_instructions()`` (its whole algorithm) and the arithmetic ones
-      among them (without inputs, outputs and constants).
-    * An MX function (the loop step): every instruction of its algorithm; a call of an SX
-      function counts the callee's arithmetic operations (as many times as it is called,
-      recursively for MX callees); an elementwise MX operation counts the number of entries
-      it produces (``x + h/2 k1`` on the 11 plant states is 11 operations); linear solves
-      (``solve``, from the encoder dead reckoning) count one each (a 3x3 QR is ~50 flops,
-      not included). Data movement (slices, concatenations, copies) is not counted.
+    * An SX function (the model functions and, since it is one expression, the loop step):
+      ``n_instructions()`` (its whole algorithm), the arithmetic ones among them (without
+      inputs, outputs and constants) and ``by_op``, the arithmetic ones by operation.
+    * An MX function: every instruction of its algorithm; a call of an SX function counts
+      the callee's arithmetic operations (as many times as it is called, recursively for MX
+      callees); an elementwise MX operation counts the number of entries it produces
+      (``x + h/2 k1`` on the 11 plant states is 11 operations); linear solves count one
+      each (a 3x3 QR is ~50 flops, not included). Data movement (slices, concatenations,
+      copies) is not counted.
     """
     if f.is_a("SXFunction"):
         ops = collections.Counter(f.instruction_id(k) for k in range(f.n_instructions()))
-        arith = sum(v for k, v in ops.items() if k not in NON_ARITHMETIC)
-        return {"kind": "SX", "instructions": f.n_instructions(), "arithmetic": arith, "calls": {}}
+        arith = {k: v for k, v in ops.items() if k not in NON_ARITHMETIC}
+        by_op = {_OPNAMES.get(k, str(k)): v for k, v in sorted(arith.items(), key=lambda i: -i[1])}
+        return {
+            "kind": "SX",
+            "instructions": f.n_instructions(),
+            "arithmetic": sum(arith.values()),
+            "by_op": by_op,
+            "calls": {},
+        }
     total = 0
     calls: dict[str, dict] = {}
     own = 0
@@ -257,4 +282,63 @@ def op_count(f: ca.Function) -> dict:
         "arithmetic": total + own,
         "mx_level": own,
         "calls": calls,
+    }
+
+
+def step_breakdown(system: str, controller: str) -> dict:
+    """Where the operations of ``<system>_<controller>_step`` go.
+
+    Each part of the sample as a function of its own (SX, CSE on): the encoder model, the
+    controller, the inverse map and one evaluation of the plant (``<system>_loop_plant``,
+    called ``4 N_SUB`` times by RK4), with its arithmetic operation count and how often
+    the step evaluates it. ``parts_sum`` is what the step would cost with every part
+    evaluated separately; the step itself (one SX expression) counts ``step``; ``shared``
+    is the difference: subexpressions the step evaluates once for several parts (the
+    parameter-only terms of the plant, the same angle's sine in several stages, ...) and
+    the glue (RK4 combinations, saturation, fall check, metrics) on top of the parts.
+    The plant row also splits into its mass matrix and forcing (the polynomial form the
+    ODE uses; a part of it, the parameter-only coefficients, is shared between the stages
+    in the step) and the ``L D L^T`` solve (of a dense symbolic matrix: the plant's zeros
+    make the real one a little cheaper).
+    """
+    from pendgen.build import closed_loop as cl
+    from pendgen.build.controllers import controller_function
+    from pendgen.build.functions import _context, ldl_solve
+    from pendgen.core.loop import N_SUB, SCENARIO_ENTRIES
+    from pendgen.core.registry import get_system
+
+    lay = cl.layout(system)
+    xa = ca.SX.sym("xa", lay.nxa)
+    sens = ca.SX.sym("sens", lay.nsens)
+    pn = ca.SX.sym("pn", len(lay.p))
+    cv = ca.SX.sym("c", len(SCENARIO_ENTRIES))
+    c = {n: cv[i] for i, n in enumerate(SCENARIO_ENTRIES)}
+    y, sn = cl.encoder_sensor(system, xa, sens, pn, c)
+    enc = ca.Function("enc", [xa, sens, pn, cv], [y, sn], {"cse": True})
+    ctx = _context(get_system(system).plant_model)
+    Mp, Fp = ctx.MF_poly
+    mf = ca.Function("mf", [ctx.x, ctx.u, ctx.p], [Mp, Fp], {"cse": True})
+    M = ca.SX.sym("M", Mp.shape[0], Mp.shape[1])
+    F = ca.SX.sym("F", Fp.shape[0])
+    solve = ca.Function("ldl", [M, F], [ldl_solve(M, F)], {"cse": True})
+    step = cl.step_function(system, controller)
+    n_plant = 4 * N_SUB
+    parts = {
+        "loop_plant": (cl.plant_function(system), n_plant),
+        "  of which mass matrix and forcing": (mf, n_plant),
+        "  of which L D L^T solve": (solve, n_plant),
+        "encoder_sensor": (enc, 1),
+        "controller": (controller_function(system, controller), 1),
+        "inverse_map": (cl.inverse_map_function(system), 1),
+    }
+    rows = {k: {"ops": op_count(f)["arithmetic"], "n": n} for k, (f, n) in parts.items()}
+    total = sum(r["ops"] * r["n"] for k, r in rows.items() if not k.startswith(" "))
+    ops = op_count(step)
+    return {
+        "parts": rows,
+        "parts_sum": total,
+        "step": ops["arithmetic"],
+        "shared": total - ops["arithmetic"],
+        "by_op": ops["by_op"],
+        "n_sub": N_SUB,
     }

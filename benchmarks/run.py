@@ -308,6 +308,7 @@ def per_call(args: argparse.Namespace, work: Path) -> dict:
     return {
         "point": "disturbance scenario's initial state, beta_dot = 0.1 rad/s, x_dot = "
         "0.05 m/s, u = [0.5, -0.3, 0.2] V",
+        "step_breakdown": percall.step_breakdown("rotary", "stsmc"),
         "c_flags": "gcc -std=c99 -O2",
         "repeats": args.repeats,
         "functions": rows,
@@ -403,28 +404,32 @@ def markdown(res: dict) -> str:
             "`pendgen.load(name)(*numpy_args)`, and through `Function.buffer()`; ops: CasADi "
             "arithmetic operations per evaluation)",
             "",
-            "| function | C ns/call | Python µs/call | Python buffer µs | ops | C ns/op |",
-            "| --- | --- | --- | --- | --- | --- |",
+            "| function | C ns/call | C CPU ns/call | Python µs/call | Python buffer µs | ops "
+            "| C CPU ns/op |",
+            "| --- | --- | --- | --- | --- | --- | --- |",
         ]
         for r in p["functions"]:
             ops = r["ops"]["arithmetic"] if r["ops"] else None
-            nsop = f"{r['ns_per_call'] / ops:.2f}" if ops else "--"
+            cpu = r.get("cpu_ns_per_call", math.nan)
+            nsop = f"{cpu / ops:.2f}" if ops else "--"
             name = r["name"]
             if name.endswith("_chunk"):
                 name += " (1000 samples)"
             lines.append(
-                f"| `{name}` | {r['ns_per_call']:.0f} | {r['us_call']:.1f} | "
+                f"| `{name}` | {r['ns_per_call']:.0f} | {cpu:.0f} | {r['us_call']:.1f} | "
                 f"{r['us_buffer']:.2f} | {ops if ops else '= 1000 x step'} | {nsop} |"
             )
-        step = next(r for r in p["functions"] if r["name"].endswith("_step"))
-        calls = ", ".join(
-            f"{k} {v['n']} x {v['arithmetic']}" for k, v in step["ops"]["calls"].items()
-        )
-        lines += [
-            "",
-            f"Step ops = {calls}, plus {step['ops']['mx_level']} elementwise MX operations.",
-            "",
-        ]
+        bd = p.get("step_breakdown")
+        if bd:
+            parts = ", ".join(f"{k.strip()} {v['n']} x {v['ops']}" for k, v in bd["parts"].items())
+            top = ", ".join(f"{k} {v}" for k, v in list(bd["by_op"].items())[:6])
+            lines += [
+                "",
+                f"Step ({bd['n_sub']} RK4 substeps, one SX expression): {bd['step']} ops; the "
+                f"parts evaluated separately would be {bd['parts_sum']} ({parts}); by "
+                f"operation: {top}, ...",
+                "",
+            ]
     g = res.get("regeneration")
     if g:
         lines += [

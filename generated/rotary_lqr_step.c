@@ -29,37 +29,16 @@ extern "C" {
 #endif
 
 /* Add prefix to internal symbols */
-#define casadi_clear CASADI_PREFIX(clear)
-#define casadi_copy CASADI_PREFIX(copy)
-#define casadi_dot CASADI_PREFIX(dot)
 #define casadi_f0 CASADI_PREFIX(f0)
-#define casadi_f1 CASADI_PREFIX(f1)
-#define casadi_f2 CASADI_PREFIX(f2)
-#define casadi_f3 CASADI_PREFIX(f3)
-#define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_fabs CASADI_PREFIX(fabs)
 #define casadi_fmax CASADI_PREFIX(fmax)
 #define casadi_fmin CASADI_PREFIX(fmin)
-#define casadi_house CASADI_PREFIX(house)
-#define casadi_if_else CASADI_PREFIX(if_else)
-#define casadi_qr CASADI_PREFIX(qr)
-#define casadi_qr_colcomb CASADI_PREFIX(qr_colcomb)
-#define casadi_qr_mv CASADI_PREFIX(qr_mv)
-#define casadi_qr_singular CASADI_PREFIX(qr_singular)
-#define casadi_qr_solve CASADI_PREFIX(qr_solve)
-#define casadi_qr_trs CASADI_PREFIX(qr_trs)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
-#define casadi_s5 CASADI_PREFIX(s5)
-#define casadi_s6 CASADI_PREFIX(s6)
-#define casadi_s7 CASADI_PREFIX(s7)
-#define casadi_s8 CASADI_PREFIX(s8)
-#define casadi_scal CASADI_PREFIX(scal)
 #define casadi_sq CASADI_PREFIX(sq)
-#define casadi_zeros CASADI_PREFIX(zeros)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -77,202 +56,6 @@ extern "C" {
 #endif
 
 casadi_real casadi_sq(casadi_real x) { return x*x;}
-
-void casadi_copy(const casadi_real* x, casadi_int n, casadi_real* y) {
-  casadi_int i;
-  if (y) {
-    if (x) {
-      for (i=0; i<n; ++i) *y++ = *x++;
-    } else {
-      for (i=0; i<n; ++i) *y++ = 0.;
-    }
-  }
-}
-
-casadi_real casadi_if_else(casadi_real c, casadi_real x, casadi_real y) { return c!=0 ? x : y;}
-
-void casadi_scal(casadi_int n, casadi_real alpha, casadi_real* x) {
-  casadi_int i;
-  if (!x) return;
-  for (i=0; i<n; ++i) *x++ *= alpha;
-}
-
-casadi_real casadi_dot(casadi_int n, const casadi_real* x, const casadi_real* y) {
-  casadi_int i;
-  casadi_real r = 0;
-  for (i=0; i<n; ++i) r += *x++ * *y++;
-  return r;
-}
-
-void casadi_clear(casadi_real* x, casadi_int n) {
-  casadi_int i;
-  if (x) {
-    for (i=0; i<n; ++i) *x++ = 0;
-  }
-}
-
-casadi_real casadi_house(casadi_real* v, casadi_real* beta, casadi_int nv) {
-  casadi_int i;
-  casadi_real v0, sigma, s, sigma_is_zero, v0_nonpos;
-  v0 = v[0];
-  sigma=0;
-  for (i=1; i<nv; ++i) sigma += v[i]*v[i];
-  s = sqrt(v0*v0 + sigma);
-  sigma_is_zero = sigma==0;
-  v0_nonpos = v0<=0;
-  v[0] = casadi_if_else(sigma_is_zero, 1,
-                 casadi_if_else(v0_nonpos, v0-s, -sigma/(v0+s)));
-  *beta = casadi_if_else(sigma_is_zero, 2*v0_nonpos, -1/(s*v[0]));
-  return s;
-}
-void casadi_qr(const casadi_int* sp_a, const casadi_real* nz_a, casadi_real* x,
-               const casadi_int* sp_v, casadi_real* nz_v, const casadi_int* sp_r, casadi_real* nz_r, casadi_real* beta,
-               const casadi_int* prinv, const casadi_int* pc) {
-   casadi_int ncol, nrow, r, c, k, k1;
-   casadi_real alpha;
-   const casadi_int *a_colind, *a_row, *v_colind, *v_row, *r_colind, *r_row;
-   ncol = sp_a[1];
-   a_colind=sp_a+2; a_row=sp_a+2+ncol+1;
-   nrow = sp_v[0];
-   v_colind=sp_v+2; v_row=sp_v+2+ncol+1;
-   r_colind=sp_r+2; r_row=sp_r+2+ncol+1;
-   for (r=0; r<nrow; ++r) x[r] = 0;
-   for (c=0; c<ncol; ++c) {
-     for (k=a_colind[pc[c]]; k<a_colind[pc[c]+1]; ++k) x[prinv[a_row[k]]] = nz_a[k];
-     for (k=r_colind[c]; k<r_colind[c+1] && (r=r_row[k])<c; ++k) {
-       alpha = 0;
-       for (k1=v_colind[r]; k1<v_colind[r+1]; ++k1) alpha += nz_v[k1]*x[v_row[k1]];
-       alpha *= beta[r];
-       for (k1=v_colind[r]; k1<v_colind[r+1]; ++k1) x[v_row[k1]] -= alpha*nz_v[k1];
-       *nz_r++ = x[r];
-       x[r] = 0;
-     }
-     for (k=v_colind[c]; k<v_colind[c+1]; ++k) {
-       nz_v[k] = x[v_row[k]];
-       x[v_row[k]] = 0;
-     }
-     *nz_r++ = casadi_house(nz_v + v_colind[c], beta + c, v_colind[c+1] - v_colind[c]);
-   }
- }
-void casadi_qr_mv(const casadi_int* sp_v, const casadi_real* v, const casadi_real* beta, casadi_real* x,
-                  casadi_int tr) {
-  casadi_int ncol, c, c1, k;
-  casadi_real alpha;
-  const casadi_int *colind, *row;
-  ncol=sp_v[1];
-  colind=sp_v+2; row=sp_v+2+ncol+1;
-  for (c1=0; c1<ncol; ++c1) {
-    c = tr ? c1 : ncol-1-c1;
-    alpha=0;
-    for (k=colind[c]; k<colind[c+1]; ++k) alpha += v[k]*x[row[k]];
-    alpha *= beta[c];
-    for (k=colind[c]; k<colind[c+1]; ++k) x[row[k]] -= alpha*v[k];
-  }
-}
-void casadi_qr_trs(const casadi_int* sp_r, const casadi_real* nz_r, casadi_real* x, casadi_int tr) {
-  casadi_int ncol, r, c, k;
-  const casadi_int *colind, *row;
-  ncol=sp_r[1];
-  colind=sp_r+2; row=sp_r+2+ncol+1;
-  if (tr) {
-    for (c=0; c<ncol; ++c) {
-      for (k=colind[c]; k<colind[c+1]; ++k) {
-        r = row[k];
-        if (r==c) {
-          x[c] /= nz_r[k];
-        } else {
-          x[c] -= nz_r[k]*x[r];
-        }
-      }
-    }
-  } else {
-    for (c=ncol-1; c>=0; --c) {
-      for (k=colind[c+1]-1; k>=colind[c]; --k) {
-        r=row[k];
-        if (r==c) {
-          x[r] /= nz_r[k];
-        } else {
-          x[r] -= nz_r[k]*x[c];
-        }
-      }
-    }
-  }
-}
-void casadi_qr_solve(casadi_real* x, casadi_int nrhs, casadi_int tr,
-                     const casadi_int* sp_v, const casadi_real* v, const casadi_int* sp_r, const casadi_real* r,
-                     const casadi_real* beta, const casadi_int* prinv, const casadi_int* pc, casadi_real* w) {
-  casadi_int k, c, nrow_ext, ncol;
-  nrow_ext = sp_v[0]; ncol = sp_v[1];
-  for (k=0; k<nrhs; ++k) {
-    if (tr) {
-      for (c=0; c<ncol; ++c) w[c] = x[pc[c]];
-      casadi_qr_trs(sp_r, r, w, 1);
-      casadi_qr_mv(sp_v, v, beta, w, 0);
-      for (c=0; c<ncol; ++c) x[c] = w[prinv[c]];
-    } else {
-      for (c=0; c<nrow_ext; ++c) w[c] = 0;
-      for (c=0; c<ncol; ++c) w[prinv[c]] = x[c];
-      casadi_qr_mv(sp_v, v, beta, w, 1);
-      casadi_qr_trs(sp_r, r, w, 0);
-      for (c=0; c<ncol; ++c) x[pc[c]] = w[c];
-    }
-    x += ncol;
-  }
-}
-casadi_int casadi_qr_singular(casadi_real* rmin, casadi_int* irmin, const casadi_real* nz_r,
-                             const casadi_int* sp_r, const casadi_int* pc, casadi_real eps) {
-  casadi_real rd, rd_min;
-  casadi_int ncol, c, nullity;
-  const casadi_int* r_colind;
-  nullity = 0;
-  rd_min = 0;
-  ncol = sp_r[1];
-  r_colind = sp_r + 2;
-  for (c=0; c<ncol; ++c) {
-    rd = fabs(nz_r[r_colind[c+1]-1]);
-    if (rd<eps) nullity++;
-    if (c==0 || rd < rd_min) {
-      rd_min = rd;
-      if (rmin) *rmin = rd;
-      if (irmin) *irmin = pc[c];
-    }
-  }
-  return nullity;
-}
-void casadi_qr_colcomb(casadi_real* v, const casadi_real* nz_r, const casadi_int* sp_r,
-                       const casadi_int* pc, casadi_real eps, casadi_int ind) {
-  casadi_int ncol, r, c, k;
-  const casadi_int *r_colind, *r_row;
-  ncol = sp_r[1];
-  r_colind = sp_r + 2;
-  r_row = r_colind + ncol + 1;
-  for (c=0; c<ncol; ++c) {
-    if (fabs(nz_r[r_colind[c+1]-1])<eps && 0==ind--) {
-      ind = c;
-      break;
-    }
-  }
-  casadi_clear(v, ncol);
-  v[pc[ind]] = 1.;
-  for (k=r_colind[ind]; k<r_colind[ind+1]-1; ++k) {
-    v[pc[r_row[k]]] = -nz_r[k];
-  }
-  for (c=ind-1; c>=0; --c) {
-    for (k=r_colind[c+1]-1; k>=r_colind[c]; --k) {
-      r=r_row[k];
-      if (r==c) {
-        if (fabs(nz_r[k])<eps) {
-          v[pc[r]] = 0;
-        } else {
-          v[pc[r]] /= nz_r[k];
-        }
-      } else {
-        v[pc[r]] -= nz_r[k]*v[pc[c]];
-      }
-    }
-  }
-  casadi_scal(ncol, 1./sqrt(casadi_dot(ncol, v, v)), v);
-}
 
 casadi_real casadi_fmax(casadi_real x, casadi_real y) {
 /* Pre-c99 compatibility */
@@ -301,6 +84,10 @@ casadi_real casadi_fabs(casadi_real x) {
 #endif
 }
 
+#ifndef casadi_inf
+  #define casadi_inf INFINITY
+#endif
+
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void rotary_lqr_step_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
@@ -310,1636 +97,2369 @@ CASADI_SYMBOL_EXPORT void rotary_lqr_step_casadi_version(int* major, int* minor,
 CASADI_SYMBOL_EXPORT int rotary_lqr_step_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int rotary_lqr_step_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {0, 1, 2};
-static const casadi_int casadi_s1[15] = 
-  {3, 3, 0, 3, 6, 9, 0, 1,
-  2, 0, 1, 2, 0, 1, 2};
-static const casadi_int casadi_s2[12] = 
-  {3, 3, 0, 3, 5, 6, 0, 1,
-  2, 1, 2, 2};
-static const casadi_int casadi_s3[12] = 
-  {3, 3, 0, 1, 3, 6, 0, 0,
-  1, 0, 1, 2};
-static const casadi_int casadi_s4[3] = {45, 1, 1};
-static const casadi_int casadi_s5[3] = {15, 1, 1};
-static const casadi_int casadi_s6[3] = {9, 1, 1};
-static const casadi_int casadi_s7[3] = {11, 1, 1};
-static const casadi_int casadi_s8[3] = {25, 1, 1};
-
-static const casadi_real casadi_zeros[45] = 
-  {0.};
-
-/* wheel_jacobian:(i0,i1[14])->(o0[3x3]) */
-static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
-  a0=arg[0]? arg[0][0] : 0;
-  a1=cos(a0);
-  a2=arg[1]? arg[1][10] : 0;
-  a3=(a1/a2);
-  if (res[0]!=0) res[0][0]=a3;
-  a3=-5.0000000000000000e-01;
-  a4=(a3*a1);
-  a4=(a4/a2);
-  a5=-8.6602540378443860e-01;
-  a0=sin(a0);
-  a6=(a5*a0);
-  a6=(a6/a2);
-  a6=(a4+a6);
-  if (res[0]!=0) res[0][1]=a6;
-  a6=8.6602540378443860e-01;
-  a7=(a6*a0);
-  a7=(a7/a2);
-  a4=(a4+a7);
-  if (res[0]!=0) res[0][2]=a4;
-  a4=(a0/a2);
-  if (res[0]!=0) res[0][3]=a4;
-  a3=(a3*a0);
-  a3=(a3/a2);
-  a6=(a6*a1);
-  a6=(a6/a2);
-  a6=(a3+a6);
-  if (res[0]!=0) res[0][4]=a6;
-  a5=(a5*a1);
-  a5=(a5/a2);
-  a3=(a3+a5);
-  if (res[0]!=0) res[0][5]=a3;
-  a3=arg[1]? arg[1][9] : 0;
-  a3=(a3/a2);
-  if (res[0]!=0) res[0][6]=a3;
-  if (res[0]!=0) res[0][7]=a3;
-  if (res[0]!=0) res[0][8]=a3;
-  return 0;
-}
-
-/* rotary_lqr_controller:(y[8],xc,p[14],gains[9])->(w[3],xc_next,s) */
-static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a0, a1, a2;
-  a0=arg[3]? arg[3][4] : 0;
-  a1=arg[0]? arg[0][4] : 0;
-  a0=(a0*a1);
-  a1=arg[3]? arg[3][5] : 0;
-  a2=arg[0]? arg[0][0] : 0;
-  a1=(a1*a2);
-  a0=(a0+a1);
-  a0=(-a0);
-  if (res[0]!=0) res[0][0]=a0;
-  a0=arg[3]? arg[3][6] : 0;
-  a1=arg[0]? arg[0][5] : 0;
-  a0=(a0*a1);
-  a1=arg[3]? arg[3][7] : 0;
-  a2=arg[0]? arg[0][1] : 0;
-  a1=(a1*a2);
-  a0=(a0+a1);
-  a0=(-a0);
-  if (res[0]!=0) res[0][1]=a0;
-  a0=arg[3]? arg[3][0] : 0;
-  a1=arg[0]? arg[0][3] : 0;
-  a0=(a0*a1);
-  a1=arg[3]? arg[3][1] : 0;
-  a2=arg[0]? arg[0][2] : 0;
-  a1=(a1*a2);
-  a0=(a0+a1);
-  a1=arg[3]? arg[3][2] : 0;
-  a2=arg[0]? arg[0][7] : 0;
-  a1=(a1*a2);
-  a0=(a0+a1);
-  a1=arg[3]? arg[3][3] : 0;
-  a2=arg[0]? arg[0][6] : 0;
-  a1=(a1*a2);
-  a0=(a0+a1);
-  a0=(-a0);
-  if (res[0]!=0) res[0][2]=a0;
-  a0=arg[1]? arg[1][0] : 0;
-  if (res[1]!=0) res[1][0]=a0;
-  a0=0.;
-  if (res[2]!=0) res[2][0]=a0;
-  return 0;
-}
-
-/* rotary_inverse_map:(y[8],w[3],p[14])->(u[3]) */
-static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14;
-  a00=3.3333333333333331e-01;
-  a01=arg[2]? arg[2][8] : 0;
-  a02=arg[2]? arg[2][7] : 0;
-  a01=(a01+a02);
-  a02=arg[2]? arg[2][2] : 0;
-  a03=arg[2]? arg[2][4] : 0;
-  a03=casadi_sq(a03);
-  a03=(a02*a03);
-  a01=(a01+a03);
-  a00=(a00*a01);
-  a03=arg[2]? arg[2][12] : 0;
-  a00=(a00*a03);
-  a04=arg[2]? arg[2][10] : 0;
-  a00=(a00*a04);
-  a05=arg[1]? arg[1][2] : 0;
-  a05=(a05/a01);
-  a06=3.;
-  a07=arg[0]? arg[0][6] : 0;
-  a06=(a06*a07);
-  a07=arg[2]? arg[2][11] : 0;
-  a08=casadi_sq(a07);
-  a06=(a06*a08);
-  a09=arg[2]? arg[2][9] : 0;
-  a10=casadi_sq(a09);
-  a06=(a06*a10);
-  a10=arg[2]? arg[2][13] : 0;
-  a11=casadi_sq(a10);
-  a06=(a06*a11);
-  a01=(a01*a03);
-  a12=casadi_sq(a04);
-  a01=(a01*a12);
-  a06=(a06/a01);
-  a05=(a05+a06);
-  a00=(a00*a05);
-  a09=(a07*a09);
-  a09=(a09*a10);
-  a00=(a00/a09);
-  a09=6.6666666666666663e-01;
-  a05=arg[2]? arg[2][1] : 0;
-  a05=(a05+a02);
-  a09=(a09*a05);
-  a09=(a09*a03);
-  a09=(a09*a04);
-  a02=arg[1]? arg[1][0] : 0;
-  a02=(a02/a05);
-  a06=1.5000000000000000e+00;
-  a01=arg[0]? arg[0][4] : 0;
-  a01=(a06*a01);
-  a01=(a01*a08);
-  a01=(a01*a11);
-  a13=(a05*a03);
-  a13=(a13*a12);
-  a01=(a01/a13);
-  a02=(a02+a01);
-  a01=(a09*a02);
-  a12=arg[0]? arg[0][2] : 0;
-  a14=cos(a12);
-  a01=(a01*a14);
-  a07=(a07*a10);
-  a01=(a01/a07);
-  a01=(a00+a01);
-  a10=arg[1]? arg[1][1] : 0;
-  a10=(a10/a05);
-  a14=arg[0]? arg[0][5] : 0;
-  a06=(a06*a14);
-  a06=(a06*a08);
-  a06=(a06*a11);
-  a06=(a06/a13);
-  a10=(a10+a06);
-  a09=(a09*a10);
-  a06=sin(a12);
-  a06=(a09*a06);
-  a06=(a06/a07);
-  a01=(a01+a06);
-  if (res[0]!=0) res[0][0]=a01;
-  a01=-6.6666666666666663e-01;
-  a01=(a01*a05);
-  a01=(a01*a03);
-  a01=(a01*a04);
-  a02=(a01*a02);
-  a04=5.2359877559829882e-01;
-  a04=(a12+a04);
-  a03=sin(a04);
-  a03=(a02*a03);
-  a03=(a03/a07);
-  a03=(a03+a00);
-  a04=cos(a04);
-  a09=(a09*a04);
-  a09=(a09/a07);
-  a03=(a03+a09);
-  if (res[0]!=0) res[0][1]=a03;
-  a03=1.0471975511965976e+00;
-  a12=(a12+a03);
-  a03=cos(a12);
-  a02=(a02*a03);
-  a02=(a02/a07);
-  a01=(a01*a10);
-  a12=sin(a12);
-  a01=(a01*a12);
-  a01=(a01/a07);
-  a02=(a02+a01);
-  a02=(a02+a00);
-  if (res[0]!=0) res[0][2]=a02;
-  return 0;
-}
-
-/* rotary_loop_plant:(x[11],u[3],p[14])->(xdot[11]) */
-static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
-  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
-  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
-  casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
-  casadi_real a60;
-  a00=arg[0]? arg[0][4] : 0;
-  if (res[0]!=0) res[0][0]=a00;
-  a01=arg[0]? arg[0][5] : 0;
-  if (res[0]!=0) res[0][1]=a01;
-  a02=arg[0]? arg[0][6] : 0;
-  if (res[0]!=0) res[0][2]=a02;
-  a03=arg[0]? arg[0][7] : 0;
-  if (res[0]!=0) res[0][3]=a03;
-  a04=arg[2]? arg[2][1] : 0;
-  a05=arg[2]? arg[2][2] : 0;
-  a04=(a04+a05);
-  a06=casadi_sq(a04);
-  a07=arg[2]? arg[2][4] : 0;
-  a08=arg[0]? arg[0][2] : 0;
-  a09=sin(a08);
-  a10=(a07*a09);
-  a11=arg[2]? arg[2][3] : 0;
-  a12=cos(a08);
-  a13=(a11*a12);
-  a14=arg[0]? arg[0][3] : 0;
-  a15=sin(a14);
-  a13=(a13*a15);
-  a10=(a10+a13);
-  a10=(a05*a10);
-  a13=casadi_sq(a10);
-  a13=(a06+a13);
-  a16=(a11*a05);
-  a14=cos(a14);
-  a17=(a16*a14);
-  a18=(a17*a09);
-  a19=casadi_sq(a18);
-  a13=(a13+a19);
-  a13=sqrt(a13);
-  a19=(a04/a13);
-  a20=(a07*a05);
-  a21=casadi_sq(a02);
-  a20=(a20*a21);
-  a22=(a20*a12);
-  a23=casadi_sq(a03);
-  a24=(a16*a23);
-  a25=(a24*a15);
-  a25=(a25*a09);
-  a22=(a22-a25);
-  a16=(a16*a21);
-  a25=(a16*a15);
-  a25=(a25*a09);
-  a22=(a22-a25);
-  a25=arg[1]? arg[1][0] : 0;
-  a26=arg[2]? arg[2][11] : 0;
-  a25=(a25*a26);
-  a27=arg[2]? arg[2][13] : 0;
-  a28=(a25*a27);
-  a29=(a28*a12);
-  a30=arg[2]? arg[2][12] : 0;
-  a31=arg[2]? arg[2][10] : 0;
-  a32=(a30*a31);
-  a29=(a29/a32);
-  a22=(a22+a29);
-  a29=(2.*a03);
-  a29=(a29*a02);
-  a33=(a29*a11);
-  a33=(a33*a05);
-  a33=(a33*a14);
-  a34=(a33*a12);
-  a22=(a22+a34);
-  a34=-1.5000000000000000e+00;
-  a35=(a34*a00);
-  a36=casadi_sq(a26);
-  a35=(a35*a36);
-  a37=casadi_sq(a27);
-  a35=(a35*a37);
-  a38=casadi_sq(a12);
-  a39=(a35*a38);
-  a40=casadi_sq(a31);
-  a30=(a30*a40);
-  a39=(a39/a30);
-  a22=(a22+a39);
-  a39=casadi_sq(a09);
-  a35=(a35*a39);
-  a35=(a35/a30);
-  a22=(a22+a35);
-  a35=-5.0000000000000000e-01;
-  a40=arg[1]? arg[1][1] : 0;
-  a41=(a35*a40);
-  a41=(a41*a26);
-  a41=(a41*a27);
-  a42=(a41*a12);
-  a42=(a42/a32);
-  a22=(a22+a42);
-  a42=arg[1]? arg[1][2] : 0;
-  a43=(a35*a42);
-  a43=(a43*a26);
-  a43=(a43*a27);
-  a44=(a43*a12);
-  a44=(a44/a32);
-  a22=(a22+a44);
-  a44=1.7320508075688772e+00;
-  a45=5.0000000000000000e-01;
-  a46=(a45*a42);
-  a46=(a46*a26);
-  a46=(a46*a27);
-  a46=(a44*a46);
-  a46=(a46*a09);
-  a46=(a46/a32);
-  a22=(a22+a46);
-  a46=(a44*a41);
-  a46=(a46*a09);
-  a46=(a46/a32);
-  a22=(a22+a46);
-  a46=(a19*a22);
-  a47=(a10/a13);
-  a48=(a07*a11);
-  a48=(a48*a05);
-  a23=(a48*a23);
-  a23=(a23*a15);
-  a49=-2.;
-  a49=(a49*a03);
-  a49=(a49*a02);
-  a03=arg[2]? arg[2][6] : 0;
-  a50=(a49*a03);
-  a50=(a50*a14);
-  a50=(a50*a15);
-  a23=(a23+a50);
-  a50=arg[2]? arg[2][7] : 0;
-  a29=(a29*a50);
-  a29=(a29*a14);
-  a29=(a29*a15);
-  a23=(a23+a29);
-  a29=arg[2]? arg[2][9] : 0;
-  a25=(a25*a29);
-  a25=(a25*a27);
-  a25=(a25/a32);
-  a23=(a23+a25);
-  a25=(a40*a26);
-  a25=(a25*a29);
-  a25=(a25*a27);
-  a25=(a25/a32);
-  a23=(a23+a25);
-  a42=(a42*a26);
-  a42=(a42*a29);
-  a42=(a42*a27);
-  a42=(a42/a32);
-  a23=(a23+a42);
-  a42=-3.;
-  a42=(a42*a02);
-  a42=(a42*a36);
-  a25=casadi_sq(a29);
-  a42=(a42*a25);
-  a42=(a42*a37);
-  a42=(a42/a30);
-  a23=(a23+a42);
-  a49=(a49*a05);
-  a42=casadi_sq(a11);
-  a49=(a49*a42);
-  a49=(a49*a14);
-  a49=(a49*a15);
-  a23=(a23+a49);
-  a49=(a47*a23);
-  a46=(a46-a49);
-  a49=(a18/a13);
-  a25=(a03*a21);
-  a25=(a25*a14);
-  a25=(a25*a15);
-  a51=arg[2]? arg[2][0] : 0;
-  a51=(a51*a11);
-  a51=(a51*a05);
-  a51=(a51*a15);
-  a25=(a25+a51);
-  a51=(a50*a21);
-  a51=(a51*a14);
-  a51=(a51*a15);
-  a25=(a25-a51);
-  a21=(a05*a21);
-  a21=(a21*a42);
-  a21=(a21*a14);
-  a21=(a21*a15);
-  a25=(a25+a21);
-  a21=(a49*a25);
-  a46=(a46-a21);
-  a21=(a18*a19);
-  a48=(a48*a14);
-  a51=(a48*a47);
-  a21=(a21+a51);
-  a51=arg[2]? arg[2][5] : 0;
-  a42=(a05*a42);
-  a51=(a51+a42);
-  a52=(a51*a49);
-  a21=(a21+a52);
-  a52=(a21*a19);
-  a52=(a52-a18);
-  a18=(a07*a12);
-  a11=(a11*a15);
-  a11=(a11*a09);
-  a18=(a18-a11);
-  a18=(a05*a18);
-  a11=(a18*a47);
-  a17=(a17*a12);
-  a53=(a17*a49);
-  a11=(a11+a53);
-  a53=(a11*a19);
-  a54=casadi_sq(a53);
-  a54=(a54+a06);
-  a06=(a11*a47);
-  a06=(a18-a06);
-  a55=casadi_sq(a06);
-  a54=(a54+a55);
-  a55=(a11*a49);
-  a55=(a17-a55);
-  a56=casadi_sq(a55);
-  a54=(a54+a56);
-  a54=sqrt(a54);
-  a53=(a53/a54);
-  a56=(a52*a53);
-  a04=(a04/a54);
-  a57=(a17*a04);
-  a56=(a56+a57);
-  a57=(a21*a47);
-  a57=(a48-a57);
-  a06=(a06/a54);
-  a58=(a57*a06);
-  a56=(a56+a58);
-  a58=(a21*a49);
-  a51=(a51-a58);
-  a55=(a55/a54);
-  a58=(a51*a55);
-  a56=(a56+a58);
-  a58=(a56*a53);
-  a52=(a52-a58);
-  a58=(a10*a19);
-  a59=arg[2]? arg[2][8] : 0;
-  a60=casadi_sq(a15);
-  a03=(a03*a60);
-  a59=(a59+a03);
-  a14=casadi_sq(a14);
-  a50=(a50*a14);
-  a59=(a59+a50);
-  a07=casadi_sq(a07);
-  a05=(a05*a07);
-  a59=(a59+a05);
-  a42=(a42*a60);
-  a59=(a59+a42);
-  a42=(a59*a47);
-  a58=(a58+a42);
-  a42=(a48*a49);
-  a58=(a58+a42);
-  a19=(a58*a19);
-  a19=(a19-a10);
-  a10=(a19*a53);
-  a42=(a18*a04);
-  a10=(a10+a42);
-  a47=(a58*a47);
-  a59=(a59-a47);
-  a47=(a59*a06);
-  a10=(a10+a47);
-  a49=(a58*a49);
-  a48=(a48-a49);
-  a49=(a48*a55);
-  a10=(a10+a49);
-  a49=(a10*a53);
-  a19=(a19-a49);
-  a49=casadi_sq(a19);
-  a47=(a10*a04);
-  a18=(a18-a47);
-  a47=casadi_sq(a18);
-  a49=(a49+a47);
-  a47=(a10*a06);
-  a59=(a59-a47);
-  a47=casadi_sq(a59);
-  a49=(a49+a47);
-  a47=(a10*a55);
-  a48=(a48-a47);
-  a47=casadi_sq(a48);
-  a49=(a49+a47);
-  a49=sqrt(a49);
-  a19=(a19/a49);
-  a47=(a52*a19);
-  a42=(a56*a04);
-  a17=(a17-a42);
-  a18=(a18/a49);
-  a42=(a17*a18);
-  a47=(a47+a42);
-  a42=(a56*a06);
-  a57=(a57-a42);
-  a59=(a59/a49);
-  a42=(a57*a59);
-  a47=(a47+a42);
-  a42=(a56*a55);
-  a51=(a51-a42);
-  a48=(a48/a49);
-  a42=(a51*a48);
-  a47=(a47+a42);
-  a42=(a47*a19);
-  a52=(a52-a42);
-  a42=casadi_sq(a52);
-  a60=(a47*a18);
-  a17=(a17-a60);
-  a60=casadi_sq(a17);
-  a42=(a42+a60);
-  a60=(a47*a59);
-  a57=(a57-a60);
-  a60=casadi_sq(a57);
-  a42=(a42+a60);
-  a60=(a47*a48);
-  a51=(a51-a60);
-  a60=casadi_sq(a51);
-  a42=(a42+a60);
-  a42=sqrt(a42);
-  a52=(a52/a42);
-  a52=(a52*a22);
-  a17=(a17/a42);
-  a20=(a20*a09);
-  a24=(a24*a12);
-  a24=(a24*a15);
-  a20=(a20+a24);
-  a16=(a16*a12);
-  a16=(a16*a15);
-  a20=(a20+a16);
-  a28=(a28*a09);
-  a28=(a28/a32);
-  a20=(a20+a28);
-  a33=(a33*a09);
-  a20=(a20+a33);
-  a34=(a34*a01);
-  a34=(a34*a36);
-  a34=(a34*a37);
-  a38=(a34*a38);
-  a38=(a38/a30);
-  a20=(a20+a38);
-  a34=(a34*a39);
-  a34=(a34/a30);
-  a20=(a20+a34);
-  a41=(a41*a09);
-  a41=(a41/a32);
-  a20=(a20+a41);
-  a09=(a43*a09);
-  a09=(a09/a32);
-  a20=(a20+a09);
-  a45=(a45*a40);
-  a45=(a45*a26);
-  a45=(a45*a27);
-  a45=(a44*a45);
-  a45=(a45*a12);
-  a45=(a45/a32);
-  a20=(a20+a45);
-  a44=(a44*a43);
-  a44=(a44*a12);
-  a44=(a44/a32);
-  a20=(a20+a44);
-  a17=(a17*a20);
-  a52=(a52+a17);
-  a57=(a57/a42);
-  a57=(a57*a23);
-  a52=(a52+a57);
-  a51=(a51/a42);
-  a51=(a51*a25);
-  a52=(a52+a51);
-  a52=(a52/a42);
-  a21=(a21*a52);
-  a46=(a46+a21);
-  a19=(a19*a22);
-  a18=(a18*a20);
-  a19=(a19+a18);
-  a59=(a59*a23);
-  a19=(a19+a59);
-  a48=(a48*a25);
-  a19=(a19+a48);
-  a47=(a47*a52);
-  a19=(a19-a47);
-  a19=(a19/a49);
-  a58=(a58*a19);
-  a46=(a46+a58);
-  a53=(a53*a22);
-  a04=(a04*a20);
-  a53=(a53+a04);
-  a06=(a06*a23);
-  a53=(a53+a06);
-  a55=(a55*a25);
-  a53=(a53+a55);
-  a56=(a56*a52);
-  a53=(a53-a56);
-  a10=(a10*a19);
-  a53=(a53-a10);
-  a53=(a53/a54);
-  a11=(a11*a53);
-  a46=(a46+a11);
-  a46=(a46/a13);
-  if (res[0]!=0) res[0][4]=a46;
-  if (res[0]!=0) res[0][5]=a53;
-  if (res[0]!=0) res[0][6]=a19;
-  if (res[0]!=0) res[0][7]=a52;
-  a02=(a02*a29);
-  a02=(a02/a31);
-  a29=cos(a08);
-  a52=(a00*a29);
-  a52=(a52/a31);
-  a52=(a02+a52);
-  a08=sin(a08);
-  a19=(a01*a08);
-  a19=(a19/a31);
-  a52=(a52+a19);
-  if (res[0]!=0) res[0][8]=a52;
-  a52=(a35*a00);
-  a52=(a52*a29);
-  a52=(a52/a31);
-  a19=(a02+a52);
-  a35=(a35*a01);
-  a35=(a35*a08);
-  a35=(a35/a31);
-  a19=(a19+a35);
-  a53=8.6602540378443860e-01;
-  a46=(a53*a01);
-  a46=(a46*a29);
-  a46=(a46/a31);
-  a19=(a19+a46);
-  a46=-8.6602540378443860e-01;
-  a13=(a46*a00);
-  a13=(a13*a08);
-  a13=(a13/a31);
-  a19=(a19+a13);
-  if (res[0]!=0) res[0][9]=a19;
-  a02=(a02+a52);
-  a02=(a02+a35);
-  a53=(a53*a00);
-  a53=(a53*a08);
-  a53=(a53/a31);
-  a02=(a02+a53);
-  a46=(a46*a01);
-  a46=(a46*a29);
-  a46=(a46/a31);
-  a02=(a02+a46);
-  if (res[0]!=0) res[0][10]=a02;
-  return 0;
-}
+static const casadi_int casadi_s0[3] = {45, 1, 1};
+static const casadi_int casadi_s1[3] = {15, 1, 1};
+static const casadi_int casadi_s2[3] = {9, 1, 1};
+static const casadi_int casadi_s3[3] = {11, 1, 1};
+static const casadi_int casadi_s4[3] = {25, 1, 1};
 
 /* rotary_lqr_step:(S[45],p[15],pn[15],gains[9],c[11])->(S_next[45],Y[25]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_int i;
-  casadi_real *qr_beta, *qr_r, *qr_v, *qr_w, **res1=res+2, *rr, w00, w02, w03, w04, w06, *w07=w+61;
-  casadi_real w08, w09, w10, w12, w13, w14, w15, w16, w17, w19, w20, w21;
-  casadi_real w22, w23, *w24=w+72, *w26=w+75, *w27=w+84, w28, w29, w30, w31, w32, *w33=w+87, *w34=w+95;
-  casadi_real w35, w36, w37, *w38=w+103, *w39=w+106, *w40=w+117, *w41=w+128, *w42=w+139;
-  const casadi_real **arg1=arg+5, *cr, *cs, *ss, *wr01, *wr05, *wr07, *wr11, *wr18, *wr25, *wr26, *wr34;
-  const casadi_real *wr41;
-  /* #0: @0 = 0.5 */
-  w00 = 5.0000000000000000e-01;
-  /* #1: @1 = input[0][0] */
-  wr01 = arg[0] ? arg[0] : casadi_zeros;
-  /* #2: @2 = @1[23] */
-  w02 = wr01[23];
-  /* #3: @0 = (@0<@2) */
-  w00  = (w00<w02);
-  /* #4: @3 = 0 */
-  w03 = 0.;
-  /* #5: @4 = 0 */
-  w04 = 0.;
-  /* #6: @5 = input[4][0] */
-  wr05 = arg[4] ? arg[4] : casadi_zeros;
-  /* #7: @6 = @5[4] */
-  w06 = wr05[4];
-  /* #8: @7 = @1[:11] */
-  wr07 = wr01+0;
-  /* #9: @8 = @5[10] */
-  w08 = wr05[10];
-  /* #10: @9 = 2 */
-  w09 = 2.;
-  /* #11: @9 = (@8/@9) */
-  w09  = (w08/w09);
-  /* #12: @10 = 6 */
-  w10 = 6.;
-  /* #13: @10 = (@9/@10) */
-  w10  = (w09/w10);
-  /* #14: @11 = input[1][0] */
-  wr11 = arg[1] ? arg[1] : casadi_zeros;
-  /* #15: @12 = @11[14] */
-  w12 = wr11[14];
-  /* #16: @13 = (-@12) */
-  w13 = (- w12 );
-  /* #17: @14 = 0.5 */
-  w14 = 5.0000000000000000e-01;
-  /* #18: @15 = @5[6] */
-  w15 = wr05[6];
-  /* #19: @14 = (@14<@15) */
-  w14  = (w14<w15);
-  /* #20: @15 = @1[17] */
-  w15 = wr01[17];
-  /* #21: @16 = 6.28319 */
-  w16 = 6.2831853071795862e+00;
-  /* #22: @17 = @5[9] */
-  w17 = wr05[9];
-  /* #23: @18 = input[2][0] */
-  wr18 = arg[2] ? arg[2] : casadi_zeros;
-  /* #24: @19 = @18[13] */
-  w19 = wr18[13];
-  /* #25: @17 = (@17*@19) */
-  w17 *= w19;
-  /* #26: @16 = (@16/@17) */
-  w16 /= w17;
-  /* #27: @19 = 0.5 */
-  w19 = 5.0000000000000000e-01;
-  /* #28: @20 = @1[8] */
-  w20 = wr01[8];
-  /* #29: @20 = (@20/@16) */
-  w20 /= w16;
-  /* #30: @19 = (@19+@20) */
-  w19 += w20;
-  /* #31: @19 = floor(@19) */
-  w19 = floor( w19 );
-  /* #32: @16 = (@16*@19) */
-  w16 *= w19;
-  /* #33: @19 = @1[14] */
-  w19 = wr01[14];
-  /* #34: @19 = (@16-@19) */
-  w19  = (w16-w19);
-  /* #35: @20 = 6.28319 */
-  w20 = 6.2831853071795862e+00;
-  /* #36: @20 = (@20/@17) */
-  w20 /= w17;
-  /* #37: @21 = 0.5 */
-  w21 = 5.0000000000000000e-01;
-  /* #38: @22 = @1[9] */
-  w22 = wr01[9];
-  /* #39: @22 = (@22/@20) */
-  w22 /= w20;
-  /* #40: @21 = (@21+@22) */
-  w21 += w22;
-  /* #41: @21 = floor(@21) */
-  w21 = floor( w21 );
-  /* #42: @20 = (@20*@21) */
-  w20 *= w21;
-  /* #43: @21 = @1[15] */
-  w21 = wr01[15];
-  /* #44: @21 = (@20-@21) */
-  w21  = (w20-w21);
-  /* #45: @22 = 6.28319 */
-  w22 = 6.2831853071795862e+00;
-  /* #46: @22 = (@22/@17) */
-  w22 /= w17;
-  /* #47: @17 = 0.5 */
-  w17 = 5.0000000000000000e-01;
-  /* #48: @23 = @1[10] */
-  w23 = wr01[10];
-  /* #49: @23 = (@23/@22) */
-  w23 /= w22;
-  /* #50: @17 = (@17+@23) */
-  w17 += w23;
-  /* #51: @17 = floor(@17) */
-  w17 = floor( w17 );
-  /* #52: @22 = (@22*@17) */
-  w22 *= w17;
-  /* #53: @17 = @1[16] */
-  w17 = wr01[16];
-  /* #54: @17 = (@22-@17) */
-  w17  = (w22-w17);
-  /* #55: @24 = vertcat(@19, @21, @17) */
-  rr=w24;
-  *rr++ = w19;
-  *rr++ = w21;
-  *rr++ = w17;
-  /* #56: @19 = @1[19] */
-  w19 = wr01[19];
-  /* #57: @25 = @18[:14] */
-  wr25 = wr18+0;
-  /* #58: @26 = wheel_jacobian(@19, @25) */
-  arg1[0]=(&w19);
-  arg1[1]=wr25;
-  res1[0]=w26;
-  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #59: @27 = (@26\@24) */
-  rr = w27;
-  ss = w26;
-  casadi_copy(w24, 3, rr);
-  qr_v = w;
-  qr_r = w+6;
-  qr_beta = w+12;
-  qr_w = w+15;
-  casadi_qr(casadi_s1, ss, qr_w, casadi_s2, qr_v, casadi_s3, qr_r, qr_beta, casadi_s0, casadi_s0);
-  casadi_qr_solve(rr, 1, 0, casadi_s2, qr_v, casadi_s3, qr_r, qr_beta, casadi_s0, casadi_s0, qr_w);
-  /* #60: @21 = @27[2] */
-  for (rr=(&w21), cs=w27+2; cs!=w27+3; cs+=1) *rr++ = *cs;
-  /* #61: @17 = 2 */
-  w17 = 2.;
-  /* #62: @21 = (@21/@17) */
-  w21 /= w17;
-  /* #63: @21 = (@19+@21) */
-  w21  = (w19+w21);
-  /* #64: @25 = @18[:14] */
-  wr25 = wr18+0;
-  /* #65: @26 = wheel_jacobian(@21, @25) */
-  arg1[0]=(&w21);
-  arg1[1]=wr25;
-  res1[0]=w26;
-  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #66: @24 = (@26\@24) */
-  rr = w24;
-  ss = w26;
-  qr_v = w;
-  qr_r = w+6;
-  qr_beta = w+12;
-  qr_w = w+15;
-  casadi_qr(casadi_s1, ss, qr_w, casadi_s2, qr_v, casadi_s3, qr_r, qr_beta, casadi_s0, casadi_s0);
-  casadi_qr_solve(rr, 1, 0, casadi_s2, qr_v, casadi_s3, qr_r, qr_beta, casadi_s0, casadi_s0, qr_w);
-  /* #67: @21 = @24[0] */
-  for (rr=(&w21), cs=w24+0; cs!=w24+1; cs+=1) *rr++ = *cs;
-  /* #68: @15 = (@15+@21) */
-  w15 += w21;
-  /* #69: @21 = @1[18] */
-  w21 = wr01[18];
-  /* #70: @17 = @24[1] */
-  for (rr=(&w17), cs=w24+1; cs!=w24+2; cs+=1) *rr++ = *cs;
-  /* #71: @21 = (@21+@17) */
-  w21 += w17;
-  /* #72: @17 = @24[2] */
-  for (rr=(&w17), cs=w24+2; cs!=w24+3; cs+=1) *rr++ = *cs;
-  /* #73: @19 = (@19+@17) */
-  w19 += w17;
-  /* #74: @17 = 6.28319 */
-  w17 = 6.2831853071795862e+00;
-  /* #75: @23 = @5[8] */
-  w23 = wr05[8];
-  /* #76: @17 = (@17/@23) */
-  w17 /= w23;
-  /* #77: @23 = 0.5 */
-  w23 = 5.0000000000000000e-01;
-  /* #78: @28 = @1[3] */
-  w28 = wr01[3];
-  /* #79: @28 = (@28/@17) */
-  w28 /= w17;
-  /* #80: @23 = (@23+@28) */
-  w23 += w28;
-  /* #81: @23 = floor(@23) */
-  w23 = floor( w23 );
-  /* #82: @17 = (@17*@23) */
-  w17 *= w23;
-  /* #83: @23 = @1[20] */
-  w23 = wr01[20];
-  /* #84: @28 = 6.28319 */
-  w28 = 6.2831853071795862e+00;
-  /* #85: @29 = @5[7] */
-  w29 = wr05[7];
-  /* #86: @28 = (@28*@29) */
-  w28 *= w29;
-  /* #87: @28 = (1./@28) */
-  w28 = (1./ w28 );
-  /* #88: @28 = (@8+@28) */
-  w28  = (w08+w28);
-  /* #89: @28 = (@8/@28) */
-  w28  = (w08/w28);
-  /* #90: @29 = @24[0] */
-  for (rr=(&w29), cs=w24+0; cs!=w24+1; cs+=1) *rr++ = *cs;
-  /* #91: @29 = (@29/@8) */
-  w29 /= w08;
-  /* #92: @29 = (@29-@23) */
-  w29 -= w23;
-  /* #93: @29 = (@28*@29) */
-  w29  = (w28*w29);
-  /* #94: @23 = (@23+@29) */
-  w23 += w29;
-  /* #95: @29 = @1[21] */
-  w29 = wr01[21];
-  /* #96: @30 = @24[1] */
-  for (rr=(&w30), cs=w24+1; cs!=w24+2; cs+=1) *rr++ = *cs;
-  /* #97: @30 = (@30/@8) */
-  w30 /= w08;
-  /* #98: @30 = (@30-@29) */
-  w30 -= w29;
-  /* #99: @30 = (@28*@30) */
-  w30  = (w28*w30);
-  /* #100: @29 = (@29+@30) */
-  w29 += w30;
-  /* #101: @30 = @1[22] */
-  w30 = wr01[22];
-  /* #102: @31 = @24[2] */
-  for (rr=(&w31), cs=w24+2; cs!=w24+3; cs+=1) *rr++ = *cs;
-  /* #103: @31 = (@31/@8) */
-  w31 /= w08;
-  /* #104: @31 = (@31-@30) */
-  w31 -= w30;
-  /* #105: @31 = (@28*@31) */
-  w31  = (w28*w31);
-  /* #106: @30 = (@30+@31) */
-  w30 += w31;
-  /* #107: @31 = @1[13] */
-  w31 = wr01[13];
-  /* #108: @32 = @1[12] */
-  w32 = wr01[12];
-  /* #109: @32 = (@17-@32) */
-  w32  = (w17-w32);
-  /* #110: @32 = (@32/@8) */
-  w32 /= w08;
-  /* #111: @32 = (@32-@31) */
-  w32 -= w31;
-  /* #112: @28 = (@28*@32) */
-  w28 *= w32;
-  /* #113: @31 = (@31+@28) */
-  w31 += w28;
-  /* #114: @33 = vertcat(@15, @21, @19, @17, @23, @29, @30, @31) */
-  rr=w33;
-  *rr++ = w15;
-  *rr++ = w21;
-  *rr++ = w19;
-  *rr++ = w17;
-  *rr++ = w23;
-  *rr++ = w29;
-  *rr++ = w30;
-  *rr++ = w31;
-  /* #115: @33 = (@14?@33:0) */
-  for (i=0, rr=w33, cs=w33; i<8; ++i) (*rr++)  = (w14?cs[i]:0);
-  /* #116: @28 = (!@14) */
-  w28 = (! w14 );
-  /* #117: @34 = @1[:8] */
-  wr34 = wr01+0;
-  /* #118: @34 = (@28?@34:0) */
-  for (i=0, rr=w34, cs=wr34; i<8; ++i) (*rr++)  = (w28?cs[i]:0);
-  /* #119: @33 = (@33+@34) */
-  for (i=0, rr=w33, cs=w34; i<8; ++i) (*rr++) += (*cs++);
-  /* #120: @28 = @1[11] */
-  w28 = wr01[11];
-  /* #121: @25 = @18[:14] */
-  wr25 = wr18+0;
-  /* #122: @26 = input[3][0] */
-  wr26 = arg[3] ? arg[3] : casadi_zeros;
-  /* #123: {@24, @32, @35} = rotary_lqr_controller(@33, @28, @25, @26) */
-  arg1[0]=w33;
-  arg1[1]=(&w28);
-  arg1[2]=wr25;
-  arg1[3]=wr26;
-  res1[0]=w24;
-  res1[1]=(&w32);
-  res1[2]=(&w35);
-  if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
-  /* #124: @28 = @5[0] */
-  w28 = wr05[0];
-  /* #125: @36 = @5[1] */
-  w36 = wr05[1];
-  /* #126: @37 = @5[2] */
-  w37 = wr05[2];
-  /* #127: @27 = vertcat(@28, @36, @37) */
-  rr=w27;
-  *rr++ = w28;
-  *rr++ = w36;
-  *rr++ = w37;
-  /* #128: @28 = @5[3] */
-  w28 = wr05[3];
-  /* #129: @36 = @1[44] */
-  w36 = wr01[44];
-  /* #130: @28 = (@28*@36) */
-  w28 *= w36;
-  /* #131: @28 = sin(@28) */
-  w28 = sin( w28 );
-  /* #132: @27 = (@27*@28) */
-  for (i=0, rr=w27; i<3; ++i) (*rr++) *= w28;
-  /* #133: @27 = (@24+@27) */
-  for (i=0, rr=w27, cr=w24, cs=w27; i<3; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #134: @38 = rotary_inverse_map(@33, @27, @25) */
-  arg1[0]=w33;
-  arg1[1]=w27;
-  arg1[2]=wr25;
-  res1[0]=w38;
-  if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
-  /* #135: @38 = fmax(@13,@38) */
-  for (i=0, rr=w38, cs=w38; i<3; ++i) (*rr++)  = casadi_fmax(w13,(*cs++));
-  /* #136: @38 = fmin(@12,@38) */
-  for (i=0, rr=w38, cs=w38; i<3; ++i) (*rr++)  = casadi_fmin(w12,(*cs++));
-  /* #137: @25 = @11[:14] */
-  wr25 = wr11+0;
-  /* #138: @39 = rotary_loop_plant(@7, @38, @25) */
-  arg1[0]=wr07;
-  arg1[1]=w38;
-  arg1[2]=wr25;
-  res1[0]=w39;
-  if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
-  /* #139: @12 = 2 */
-  w12 = 2.;
-  /* #140: @12 = (@9/@12) */
-  w12  = (w09/w12);
-  /* #141: @40 = (@12*@39) */
-  for (i=0, rr=w40, cs=w39; i<11; ++i) (*rr++)  = (w12*(*cs++));
-  /* #142: @40 = (@7+@40) */
-  for (i=0, rr=w40, cr=wr07, cs=w40; i<11; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #143: @41 = rotary_loop_plant(@40, @38, @25) */
-  arg1[0]=w40;
-  arg1[1]=w38;
-  arg1[2]=wr25;
-  res1[0]=w41;
-  if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
-  /* #144: @40 = (2.*@41) */
-  for (i=0, rr=w40, cs=w41; i<11; ++i) *rr++ = (2.* *cs++ );
-  /* #145: @39 = (@39+@40) */
-  for (i=0, rr=w39, cs=w40; i<11; ++i) (*rr++) += (*cs++);
-  /* #146: @12 = 2 */
-  w12 = 2.;
-  /* #147: @12 = (@9/@12) */
-  w12  = (w09/w12);
-  /* #148: @41 = (@12*@41) */
-  for (i=0, rr=w41, cs=w41; i<11; ++i) (*rr++)  = (w12*(*cs++));
-  /* #149: @41 = (@7+@41) */
-  for (i=0, rr=w41, cr=wr07, cs=w41; i<11; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #150: @40 = rotary_loop_plant(@41, @38, @25) */
-  arg1[0]=w41;
-  arg1[1]=w38;
-  arg1[2]=wr25;
-  res1[0]=w40;
-  if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
-  /* #151: @41 = (2.*@40) */
-  for (i=0, rr=w41, cs=w40; i<11; ++i) *rr++ = (2.* *cs++ );
-  /* #152: @39 = (@39+@41) */
-  for (i=0, rr=w39, cs=w41; i<11; ++i) (*rr++) += (*cs++);
-  /* #153: @40 = (@9*@40) */
-  for (i=0, rr=w40, cs=w40; i<11; ++i) (*rr++)  = (w09*(*cs++));
-  /* #154: @40 = (@7+@40) */
-  for (i=0, rr=w40, cr=wr07, cs=w40; i<11; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #155: @41 = rotary_loop_plant(@40, @38, @25) */
-  arg1[0]=w40;
-  arg1[1]=w38;
-  arg1[2]=wr25;
-  res1[0]=w41;
-  if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
-  /* #156: @39 = (@39+@41) */
-  for (i=0, rr=w39, cs=w41; i<11; ++i) (*rr++) += (*cs++);
-  /* #157: @39 = (@10*@39) */
-  for (i=0, rr=w39, cs=w39; i<11; ++i) (*rr++)  = (w10*(*cs++));
-  /* #158: @39 = (@7+@39) */
-  for (i=0, rr=w39, cr=wr07, cs=w39; i<11; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #159: @10 = 6 */
-  w10 = 6.;
-  /* #160: @10 = (@9/@10) */
-  w10  = (w09/w10);
-  /* #161: @41 = rotary_loop_plant(@39, @38, @25) */
-  arg1[0]=w39;
-  arg1[1]=w38;
-  arg1[2]=wr25;
-  res1[0]=w41;
-  if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
-  /* #162: @12 = 2 */
-  w12 = 2.;
-  /* #163: @12 = (@9/@12) */
-  w12  = (w09/w12);
-  /* #164: @40 = (@12*@41) */
-  for (i=0, rr=w40, cs=w41; i<11; ++i) (*rr++)  = (w12*(*cs++));
-  /* #165: @40 = (@39+@40) */
-  for (i=0, rr=w40, cr=w39, cs=w40; i<11; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #166: @42 = rotary_loop_plant(@40, @38, @25) */
-  arg1[0]=w40;
-  arg1[1]=w38;
-  arg1[2]=wr25;
-  res1[0]=w42;
-  if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
-  /* #167: @40 = (2.*@42) */
-  for (i=0, rr=w40, cs=w42; i<11; ++i) *rr++ = (2.* *cs++ );
-  /* #168: @41 = (@41+@40) */
-  for (i=0, rr=w41, cs=w40; i<11; ++i) (*rr++) += (*cs++);
-  /* #169: @12 = 2 */
-  w12 = 2.;
-  /* #170: @12 = (@9/@12) */
-  w12  = (w09/w12);
-  /* #171: @42 = (@12*@42) */
-  for (i=0, rr=w42, cs=w42; i<11; ++i) (*rr++)  = (w12*(*cs++));
-  /* #172: @42 = (@39+@42) */
-  for (i=0, rr=w42, cr=w39, cs=w42; i<11; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #173: @40 = rotary_loop_plant(@42, @38, @25) */
-  arg1[0]=w42;
-  arg1[1]=w38;
-  arg1[2]=wr25;
-  res1[0]=w40;
-  if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
-  /* #174: @42 = (2.*@40) */
-  for (i=0, rr=w42, cs=w40; i<11; ++i) *rr++ = (2.* *cs++ );
-  /* #175: @41 = (@41+@42) */
-  for (i=0, rr=w41, cs=w42; i<11; ++i) (*rr++) += (*cs++);
-  /* #176: @40 = (@9*@40) */
-  for (i=0, rr=w40, cs=w40; i<11; ++i) (*rr++)  = (w09*(*cs++));
-  /* #177: @40 = (@39+@40) */
-  for (i=0, rr=w40, cr=w39, cs=w40; i<11; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  /* #178: @42 = rotary_loop_plant(@40, @38, @25) */
-  arg1[0]=w40;
-  arg1[1]=w38;
-  arg1[2]=wr25;
-  res1[0]=w42;
-  if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
-  /* #179: @41 = (@41+@42) */
-  for (i=0, rr=w41, cs=w42; i<11; ++i) (*rr++) += (*cs++);
-  /* #180: @41 = (@10*@41) */
-  for (i=0, rr=w41, cs=w41; i<11; ++i) (*rr++)  = (w10*(*cs++));
-  /* #181: @39 = (@39+@41) */
-  for (i=0, rr=w39, cs=w41; i<11; ++i) (*rr++) += (*cs++);
-  /* #182: @10 = @39[3] */
-  for (rr=(&w10), cs=w39+3; cs!=w39+4; cs+=1) *rr++ = *cs;
-  /* #183: @10 = fabs(@10) */
-  w10 = casadi_fabs( w10 );
-  /* #184: @6 = (@6<@10) */
-  w06  = (w06<w10);
-  /* #185: @4 = (@4<@6) */
-  w04  = (w04<w06);
-  /* #186: @3 = (@3||@4) */
-  w03  = (w03||w04);
-  /* #187: @4 = (@0||@3) */
-  w04  = (w00||w03);
-  /* #188: @7 = (@4?@7:0) */
-  for (i=0, rr=w07, cs=wr07; i<11; ++i) (*rr++)  = (w04?cs[i]:0);
-  /* #189: @4 = (!@4) */
-  w04 = (! w04 );
-  /* #190: @39 = (@4?@39:0) */
-  for (i=0, rr=w39, cs=w39; i<11; ++i) (*rr++)  = (w04?cs[i]:0);
-  /* #191: @7 = (@7+@39) */
-  for (i=0, rr=w07, cs=w39; i<11; ++i) (*rr++) += (*cs++);
-  /* #192: @4 = @7[0] */
-  for (rr=(&w04), cs=w07+0; cs!=w07+1; cs+=1) *rr++ = *cs;
-  /* #193: output[0][0] = @4 */
-  if (res[0]) res[0][0] = w04;
-  /* #194: @4 = @7[1] */
-  for (rr=(&w04), cs=w07+1; cs!=w07+2; cs+=1) *rr++ = *cs;
-  /* #195: output[0][1] = @4 */
-  if (res[0]) res[0][1] = w04;
-  /* #196: @4 = @7[2] */
-  for (rr=(&w04), cs=w07+2; cs!=w07+3; cs+=1) *rr++ = *cs;
-  /* #197: output[0][2] = @4 */
-  if (res[0]) res[0][2] = w04;
-  /* #198: @4 = @7[3] */
-  for (rr=(&w04), cs=w07+3; cs!=w07+4; cs+=1) *rr++ = *cs;
-  /* #199: output[0][3] = @4 */
-  if (res[0]) res[0][3] = w04;
-  /* #200: @4 = @7[4] */
-  for (rr=(&w04), cs=w07+4; cs!=w07+5; cs+=1) *rr++ = *cs;
-  /* #201: output[0][4] = @4 */
-  if (res[0]) res[0][4] = w04;
-  /* #202: @4 = @7[5] */
-  for (rr=(&w04), cs=w07+5; cs!=w07+6; cs+=1) *rr++ = *cs;
-  /* #203: output[0][5] = @4 */
-  if (res[0]) res[0][5] = w04;
-  /* #204: @4 = @7[6] */
-  for (rr=(&w04), cs=w07+6; cs!=w07+7; cs+=1) *rr++ = *cs;
-  /* #205: output[0][6] = @4 */
-  if (res[0]) res[0][6] = w04;
-  /* #206: @4 = @7[7] */
-  for (rr=(&w04), cs=w07+7; cs!=w07+8; cs+=1) *rr++ = *cs;
-  /* #207: output[0][7] = @4 */
-  if (res[0]) res[0][7] = w04;
-  /* #208: @4 = @7[8] */
-  for (rr=(&w04), cs=w07+8; cs!=w07+9; cs+=1) *rr++ = *cs;
-  /* #209: output[0][8] = @4 */
-  if (res[0]) res[0][8] = w04;
-  /* #210: @4 = @7[9] */
-  for (rr=(&w04), cs=w07+9; cs!=w07+10; cs+=1) *rr++ = *cs;
-  /* #211: output[0][9] = @4 */
-  if (res[0]) res[0][9] = w04;
-  /* #212: @4 = @7[10] */
-  for (rr=(&w04), cs=w07+10; cs!=w07+11; cs+=1) *rr++ = *cs;
-  /* #213: output[0][10] = @4 */
-  if (res[0]) res[0][10] = w04;
-  /* #214: @4 = (!@0) */
-  w04 = (! w00 );
-  /* #215: @32 = (@4?@32:0) */
-  w32  = (w04?w32:0);
-  /* #216: @6 = (!@4) */
-  w06 = (! w04 );
-  /* #217: @10 = @1[11] */
-  w10 = wr01[11];
-  /* #218: @6 = (@6?@10:0) */
-  w06  = (w06?w10:0);
-  /* #219: @32 = (@32+@6) */
-  w32 += w06;
-  /* #220: output[0][11] = @32 */
-  if (res[0]) res[0][11] = w32;
-  /* #221: @39 = vertcat(@17, @31, @16, @20, @22, @15, @21, @19, @23, @29, @30) */
-  rr=w39;
-  *rr++ = w17;
-  *rr++ = w31;
-  *rr++ = w16;
-  *rr++ = w20;
-  *rr++ = w22;
-  *rr++ = w15;
-  *rr++ = w21;
-  *rr++ = w19;
-  *rr++ = w23;
-  *rr++ = w29;
-  *rr++ = w30;
-  /* #222: @39 = (@14?@39:0) */
-  for (i=0, rr=w39, cs=w39; i<11; ++i) (*rr++)  = (w14?cs[i]:0);
-  /* #223: @14 = (!@14) */
-  w14 = (! w14 );
-  /* #224: @41 = @1[12:23] */
-  wr41 = wr01+12;
-  /* #225: @41 = (@14?@41:0) */
-  for (i=0, rr=w41, cs=wr41; i<11; ++i) (*rr++)  = (w14?cs[i]:0);
-  /* #226: @39 = (@39+@41) */
-  for (i=0, rr=w39, cs=w41; i<11; ++i) (*rr++) += (*cs++);
-  /* #227: @14 = @39[0] */
-  for (rr=(&w14), cs=w39+0; cs!=w39+1; cs+=1) *rr++ = *cs;
-  /* #228: output[0][12] = @14 */
-  if (res[0]) res[0][12] = w14;
-  /* #229: @14 = @39[1] */
-  for (rr=(&w14), cs=w39+1; cs!=w39+2; cs+=1) *rr++ = *cs;
-  /* #230: output[0][13] = @14 */
-  if (res[0]) res[0][13] = w14;
-  /* #231: @14 = @39[2] */
-  for (rr=(&w14), cs=w39+2; cs!=w39+3; cs+=1) *rr++ = *cs;
-  /* #232: output[0][14] = @14 */
-  if (res[0]) res[0][14] = w14;
-  /* #233: @14 = @39[3] */
-  for (rr=(&w14), cs=w39+3; cs!=w39+4; cs+=1) *rr++ = *cs;
-  /* #234: output[0][15] = @14 */
-  if (res[0]) res[0][15] = w14;
-  /* #235: @14 = @39[4] */
-  for (rr=(&w14), cs=w39+4; cs!=w39+5; cs+=1) *rr++ = *cs;
-  /* #236: output[0][16] = @14 */
-  if (res[0]) res[0][16] = w14;
-  /* #237: @14 = @39[5] */
-  for (rr=(&w14), cs=w39+5; cs!=w39+6; cs+=1) *rr++ = *cs;
-  /* #238: output[0][17] = @14 */
-  if (res[0]) res[0][17] = w14;
-  /* #239: @14 = @39[6] */
-  for (rr=(&w14), cs=w39+6; cs!=w39+7; cs+=1) *rr++ = *cs;
-  /* #240: output[0][18] = @14 */
-  if (res[0]) res[0][18] = w14;
-  /* #241: @14 = @39[7] */
-  for (rr=(&w14), cs=w39+7; cs!=w39+8; cs+=1) *rr++ = *cs;
-  /* #242: output[0][19] = @14 */
-  if (res[0]) res[0][19] = w14;
-  /* #243: @14 = @39[8] */
-  for (rr=(&w14), cs=w39+8; cs!=w39+9; cs+=1) *rr++ = *cs;
-  /* #244: output[0][20] = @14 */
-  if (res[0]) res[0][20] = w14;
-  /* #245: @14 = @39[9] */
-  for (rr=(&w14), cs=w39+9; cs!=w39+10; cs+=1) *rr++ = *cs;
-  /* #246: output[0][21] = @14 */
-  if (res[0]) res[0][21] = w14;
-  /* #247: @14 = @39[10] */
-  for (rr=(&w14), cs=w39+10; cs!=w39+11; cs+=1) *rr++ = *cs;
-  /* #248: output[0][22] = @14 */
-  if (res[0]) res[0][22] = w14;
-  /* #249: @14 = 0.5 */
-  w14 = 5.0000000000000000e-01;
-  /* #250: @14 = (@14<@2) */
-  w14  = (w14<w02);
-  /* #251: @14 = (@14||@3) */
-  w14  = (w14||w03);
-  /* #252: output[0][23] = @14 */
-  if (res[0]) res[0][23] = w14;
-  /* #253: @0 = (!@0) */
-  w00 = (! w00 );
-  /* #254: @3 = (@3&&@0) */
-  w03  = (w03&&w00);
-  /* #255: @0 = (@36+@8) */
-  w00  = (w36+w08);
-  /* #256: @2 = (@3?@0:0) */
-  w02  = (w03?w00:0);
-  /* #257: @3 = (!@3) */
-  w03 = (! w03 );
-  /* #258: @17 = @1[24] */
-  w17 = wr01[24];
-  /* #259: @3 = (@3?@17:0) */
-  w03  = (w03?w17:0);
-  /* #260: @2 = (@2+@3) */
-  w02 += w03;
-  /* #261: output[0][24] = @2 */
-  if (res[0]) res[0][24] = w02;
-  /* #262: @2 = @1[25] */
-  w02 = wr01[25];
-  /* #263: @3 = @7[3] */
-  for (rr=(&w03), cs=w07+3; cs!=w07+4; cs+=1) *rr++ = *cs;
-  /* #264: @17 = fabs(@3) */
-  w17 = casadi_fabs( w03 );
-  /* #265: @2 = fmax(@2,@17) */
-  w02  = casadi_fmax(w02,w17);
-  /* #266: @2 = (@4?@2:0) */
-  w02  = (w04?w02:0);
-  /* #267: @17 = (!@4) */
-  w17 = (! w04 );
-  /* #268: @31 = @1[25] */
-  w31 = wr01[25];
-  /* #269: @17 = (@17?@31:0) */
-  w17  = (w17?w31:0);
-  /* #270: @2 = (@2+@17) */
-  w02 += w17;
-  /* #271: output[0][25] = @2 */
-  if (res[0]) res[0][25] = w02;
-  /* #272: @2 = @1[26] */
-  w02 = wr01[26];
-  /* #273: @17 = @7[2] */
-  for (rr=(&w17), cs=w07+2; cs!=w07+3; cs+=1) *rr++ = *cs;
-  /* #274: @31 = fabs(@17) */
-  w31 = casadi_fabs( w17 );
-  /* #275: @2 = fmax(@2,@31) */
-  w02  = casadi_fmax(w02,w31);
-  /* #276: @2 = (@4?@2:0) */
-  w02  = (w04?w02:0);
-  /* #277: @31 = (!@4) */
-  w31 = (! w04 );
-  /* #278: @16 = @1[26] */
-  w16 = wr01[26];
-  /* #279: @31 = (@31?@16:0) */
-  w31  = (w31?w16:0);
-  /* #280: @2 = (@2+@31) */
-  w02 += w31;
-  /* #281: output[0][26] = @2 */
-  if (res[0]) res[0][26] = w02;
-  /* #282: @2 = @1[27] */
-  w02 = wr01[27];
-  /* #283: @31 = @7[0] */
-  for (rr=(&w31), cs=w07+0; cs!=w07+1; cs+=1) *rr++ = *cs;
-  /* #284: @16 = fabs(@31) */
-  w16 = casadi_fabs( w31 );
-  /* #285: @2 = fmax(@2,@16) */
-  w02  = casadi_fmax(w02,w16);
-  /* #286: @2 = (@4?@2:0) */
-  w02  = (w04?w02:0);
-  /* #287: @16 = (!@4) */
-  w16 = (! w04 );
-  /* #288: @20 = @1[27] */
-  w20 = wr01[27];
-  /* #289: @16 = (@16?@20:0) */
-  w16  = (w16?w20:0);
-  /* #290: @2 = (@2+@16) */
-  w02 += w16;
-  /* #291: output[0][27] = @2 */
-  if (res[0]) res[0][27] = w02;
-  /* #292: @2 = @1[28] */
-  w02 = wr01[28];
-  /* #293: @16 = @7[1] */
-  for (rr=(&w16), cs=w07+1; cs!=w07+2; cs+=1) *rr++ = *cs;
-  /* #294: @20 = fabs(@16) */
-  w20 = casadi_fabs( w16 );
-  /* #295: @2 = fmax(@2,@20) */
-  w02  = casadi_fmax(w02,w20);
-  /* #296: @2 = (@4?@2:0) */
-  w02  = (w04?w02:0);
-  /* #297: @20 = (!@4) */
-  w20 = (! w04 );
-  /* #298: @22 = @1[28] */
-  w22 = wr01[28];
-  /* #299: @20 = (@20?@22:0) */
-  w20  = (w20?w22:0);
-  /* #300: @2 = (@2+@20) */
-  w02 += w20;
-  /* #301: output[0][28] = @2 */
-  if (res[0]) res[0][28] = w02;
-  /* #302: @2 = @5[5] */
-  w02 = wr05[5];
-  /* #303: @2 = (@2<=@0) */
-  w02  = (w02<=w00);
-  /* #304: @20 = (@4&&@2) */
-  w20  = (w04&&w02);
-  /* #305: @22 = @1[29] */
-  w22 = wr01[29];
-  /* #306: @22 = fmin(@22,@3) */
-  w22  = casadi_fmin(w22,w03);
-  /* #307: @22 = (@20?@22:0) */
-  w22  = (w20?w22:0);
-  /* #308: @20 = (!@20) */
-  w20 = (! w20 );
-  /* #309: @15 = @1[29] */
-  w15 = wr01[29];
-  /* #310: @20 = (@20?@15:0) */
-  w20  = (w20?w15:0);
-  /* #311: @22 = (@22+@20) */
-  w22 += w20;
-  /* #312: output[0][29] = @22 */
-  if (res[0]) res[0][29] = w22;
-  /* #313: @22 = (@4&&@2) */
-  w22  = (w04&&w02);
-  /* #314: @20 = @1[30] */
-  w20 = wr01[30];
-  /* #315: @20 = fmin(@20,@17) */
-  w20  = casadi_fmin(w20,w17);
-  /* #316: @20 = (@22?@20:0) */
-  w20  = (w22?w20:0);
-  /* #317: @22 = (!@22) */
-  w22 = (! w22 );
-  /* #318: @15 = @1[30] */
-  w15 = wr01[30];
-  /* #319: @22 = (@22?@15:0) */
-  w22  = (w22?w15:0);
-  /* #320: @20 = (@20+@22) */
-  w20 += w22;
-  /* #321: output[0][30] = @20 */
-  if (res[0]) res[0][30] = w20;
-  /* #322: @20 = (@4&&@2) */
-  w20  = (w04&&w02);
-  /* #323: @22 = @1[31] */
-  w22 = wr01[31];
-  /* #324: @22 = fmin(@22,@31) */
-  w22  = casadi_fmin(w22,w31);
-  /* #325: @22 = (@20?@22:0) */
-  w22  = (w20?w22:0);
-  /* #326: @20 = (!@20) */
-  w20 = (! w20 );
-  /* #327: @15 = @1[31] */
-  w15 = wr01[31];
-  /* #328: @20 = (@20?@15:0) */
-  w20  = (w20?w15:0);
-  /* #329: @22 = (@22+@20) */
-  w22 += w20;
-  /* #330: output[0][31] = @22 */
-  if (res[0]) res[0][31] = w22;
-  /* #331: @22 = (@4&&@2) */
-  w22  = (w04&&w02);
-  /* #332: @20 = @1[32] */
-  w20 = wr01[32];
-  /* #333: @20 = fmin(@20,@16) */
-  w20  = casadi_fmin(w20,w16);
-  /* #334: @20 = (@22?@20:0) */
-  w20  = (w22?w20:0);
-  /* #335: @22 = (!@22) */
-  w22 = (! w22 );
-  /* #336: @15 = @1[32] */
-  w15 = wr01[32];
-  /* #337: @22 = (@22?@15:0) */
-  w22  = (w22?w15:0);
-  /* #338: @20 = (@20+@22) */
-  w20 += w22;
-  /* #339: output[0][32] = @20 */
-  if (res[0]) res[0][32] = w20;
-  /* #340: @20 = (@4&&@2) */
-  w20  = (w04&&w02);
-  /* #341: @22 = @1[33] */
-  w22 = wr01[33];
-  /* #342: @22 = fmax(@22,@3) */
-  w22  = casadi_fmax(w22,w03);
-  /* #343: @22 = (@20?@22:0) */
-  w22  = (w20?w22:0);
-  /* #344: @20 = (!@20) */
-  w20 = (! w20 );
-  /* #345: @3 = @1[33] */
-  w03 = wr01[33];
-  /* #346: @20 = (@20?@3:0) */
-  w20  = (w20?w03:0);
-  /* #347: @22 = (@22+@20) */
-  w22 += w20;
-  /* #348: output[0][33] = @22 */
-  if (res[0]) res[0][33] = w22;
-  /* #349: @22 = (@4&&@2) */
-  w22  = (w04&&w02);
-  /* #350: @20 = @1[34] */
-  w20 = wr01[34];
-  /* #351: @20 = fmax(@20,@17) */
-  w20  = casadi_fmax(w20,w17);
-  /* #352: @20 = (@22?@20:0) */
-  w20  = (w22?w20:0);
-  /* #353: @22 = (!@22) */
-  w22 = (! w22 );
-  /* #354: @17 = @1[34] */
-  w17 = wr01[34];
-  /* #355: @22 = (@22?@17:0) */
-  w22  = (w22?w17:0);
-  /* #356: @20 = (@20+@22) */
-  w20 += w22;
-  /* #357: output[0][34] = @20 */
-  if (res[0]) res[0][34] = w20;
-  /* #358: @20 = (@4&&@2) */
-  w20  = (w04&&w02);
-  /* #359: @22 = @1[35] */
-  w22 = wr01[35];
-  /* #360: @22 = fmax(@22,@31) */
-  w22  = casadi_fmax(w22,w31);
-  /* #361: @22 = (@20?@22:0) */
-  w22  = (w20?w22:0);
-  /* #362: @20 = (!@20) */
-  w20 = (! w20 );
-  /* #363: @31 = @1[35] */
-  w31 = wr01[35];
-  /* #364: @20 = (@20?@31:0) */
-  w20  = (w20?w31:0);
-  /* #365: @22 = (@22+@20) */
-  w22 += w20;
-  /* #366: output[0][35] = @22 */
-  if (res[0]) res[0][35] = w22;
-  /* #367: @2 = (@4&&@2) */
-  w02  = (w04&&w02);
-  /* #368: @22 = @1[36] */
-  w22 = wr01[36];
-  /* #369: @22 = fmax(@22,@16) */
-  w22  = casadi_fmax(w22,w16);
-  /* #370: @22 = (@2?@22:0) */
-  w22  = (w02?w22:0);
-  /* #371: @2 = (!@2) */
-  w02 = (! w02 );
-  /* #372: @16 = @1[36] */
-  w16 = wr01[36];
-  /* #373: @2 = (@2?@16:0) */
-  w02  = (w02?w16:0);
-  /* #374: @22 = (@22+@2) */
-  w22 += w02;
-  /* #375: output[0][36] = @22 */
-  if (res[0]) res[0][36] = w22;
-  /* #376: @22 = @1[37] */
-  w22 = wr01[37];
-  /* #377: @2 = dot(@38, @38) */
-  w02 = casadi_dot(3, w38, w38);
-  /* #378: @2 = (@2*@8) */
-  w02 *= w08;
-  /* #379: @2 = (@4?@2:0) */
-  w02  = (w04?w02:0);
-  /* #380: @22 = (@22+@2) */
-  w22 += w02;
-  /* #381: output[0][37] = @22 */
-  if (res[0]) res[0][37] = w22;
-  /* #382: @22 = @1[38] */
-  w22 = wr01[38];
-  /* #383: @2 = 1 */
-  w02 = 1.;
-  /* #384: @16 = (@2&&@4) */
-  w16  = (w02&&w04);
-  /* #385: @20 = 2 */
-  w20 = 2.;
-  /* #386: @8 = (@8/@20) */
-  w08 /= w20;
-  /* #387: @36 = (@36<@8) */
-  w36  = (w36<w08);
-  /* #388: @8 = (!@36) */
-  w08 = (! w36 );
-  /* #389: @20 = @24[0] */
-  for (rr=(&w20), cs=w24+0; cs!=w24+1; cs+=1) *rr++ = *cs;
-  /* #390: @31 = @1[41] */
-  w31 = wr01[41];
-  /* #391: @20 = (@20-@31) */
-  w20 -= w31;
-  /* #392: @20 = fabs(@20) */
-  w20 = casadi_fabs( w20 );
-  /* #393: @8 = (@8?@20:0) */
-  w08  = (w08?w20:0);
-  /* #394: @16 = (@16?@8:0) */
-  w16  = (w16?w08:0);
-  /* #395: @22 = (@22+@16) */
-  w22 += w16;
-  /* #396: output[0][38] = @22 */
-  if (res[0]) res[0][38] = w22;
-  /* #397: @22 = @1[39] */
-  w22 = wr01[39];
-  /* #398: @16 = (@2&&@4) */
-  w16  = (w02&&w04);
-  /* #399: @8 = (!@36) */
-  w08 = (! w36 );
-  /* #400: @20 = @24[1] */
-  for (rr=(&w20), cs=w24+1; cs!=w24+2; cs+=1) *rr++ = *cs;
-  /* #401: @31 = @1[42] */
-  w31 = wr01[42];
-  /* #402: @20 = (@20-@31) */
-  w20 -= w31;
-  /* #403: @20 = fabs(@20) */
-  w20 = casadi_fabs( w20 );
-  /* #404: @8 = (@8?@20:0) */
-  w08  = (w08?w20:0);
-  /* #405: @16 = (@16?@8:0) */
-  w16  = (w16?w08:0);
-  /* #406: @22 = (@22+@16) */
-  w22 += w16;
-  /* #407: output[0][39] = @22 */
-  if (res[0]) res[0][39] = w22;
-  /* #408: @22 = @1[40] */
-  w22 = wr01[40];
-  /* #409: @4 = (@2&&@4) */
-  w04  = (w02&&w04);
-  /* #410: @36 = (!@36) */
-  w36 = (! w36 );
-  /* #411: @16 = @24[2] */
-  for (rr=(&w16), cs=w24+2; cs!=w24+3; cs+=1) *rr++ = *cs;
-  /* #412: @8 = @1[43] */
-  w08 = wr01[43];
-  /* #413: @16 = (@16-@8) */
-  w16 -= w08;
-  /* #414: @16 = fabs(@16) */
-  w16 = casadi_fabs( w16 );
-  /* #415: @36 = (@36?@16:0) */
-  w36  = (w36?w16:0);
-  /* #416: @4 = (@4?@36:0) */
-  w04  = (w04?w36:0);
-  /* #417: @22 = (@22+@4) */
-  w22 += w04;
-  /* #418: output[0][40] = @22 */
-  if (res[0]) res[0][40] = w22;
-  /* #419: @22 = @24[0] */
-  for (rr=(&w22), cs=w24+0; cs!=w24+1; cs+=1) *rr++ = *cs;
-  /* #420: output[0][41] = @22 */
-  if (res[0]) res[0][41] = w22;
-  /* #421: @22 = @24[1] */
-  for (rr=(&w22), cs=w24+1; cs!=w24+2; cs+=1) *rr++ = *cs;
-  /* #422: output[0][42] = @22 */
-  if (res[0]) res[0][42] = w22;
-  /* #423: @22 = @24[2] */
-  for (rr=(&w22), cs=w24+2; cs!=w24+3; cs+=1) *rr++ = *cs;
-  /* #424: output[0][43] = @22 */
-  if (res[0]) res[0][43] = w22;
-  /* #425: output[0][44] = @0 */
-  if (res[0]) res[0][44] = w00;
-  /* #426: output[1][0] = @0 */
-  if (res[1]) res[1][0] = w00;
-  /* #427: @34 = @7[:8] */
-  for (rr=w34, cs=w07+0; cs!=w07+8; cs+=1) *rr++ = *cs;
-  /* #428: output[1][1] = @34 */
-  if (res[1]) casadi_copy(w34, 8, res[1]+1);
-  /* #429: @24 = (@2?@24:0) */
-  for (i=0, rr=w24, cs=w24; i<3; ++i) (*rr++)  = (w02?cs[i]:0);
-  /* #430: output[1][2] = @24 */
-  if (res[1]) casadi_copy(w24, 3, res[1]+9);
-  /* #431: @38 = (@2?@38:0) */
-  for (i=0, rr=w38, cs=w38; i<3; ++i) (*rr++)  = (w02?cs[i]:0);
-  /* #432: output[1][3] = @38 */
-  if (res[1]) casadi_copy(w38, 3, res[1]+12);
-  /* #433: output[1][4] = @35 */
-  if (res[1]) res[1][15] = w35;
-  /* #434: @33 = (@2?@33:0) */
-  for (i=0, rr=w33, cs=w33; i<8; ++i) (*rr++)  = (w02?cs[i]:0);
-  /* #435: output[1][5] = @33 */
-  if (res[1]) casadi_copy(w33, 8, res[1]+16);
-  /* #436: output[1][6] = @14 */
-  if (res[1]) res[1][24] = w14;
+  casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
+  casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
+  casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
+  casadi_real a036, a037, a038, a039, a040, a041, a042, a043, a044, a045, a046, a047;
+  casadi_real a048, a049, a050, a051, a052, a053, a054, a055, a056, a057, a058, a059;
+  casadi_real a060, a061, a062, a063, a064, a065, a066, a067, a068, a069, a070, a071;
+  casadi_real a072, a073, a074, a075, a076, a077, a078, a079, a080, a081, a082, a083;
+  casadi_real a084, a085, a086, a087, a088, a089, a090, a091, a092, a093, a094, a095;
+  casadi_real a096, a097, a098, a099, a100, a101, a102, a103, a104, a105, a106, a107;
+  casadi_real a108, a109, a110, a111, a112, a113, a114, a115, a116, a117, a118, a119;
+  casadi_real a120, a121, a122, a123, a124, a125, a126, a127, a128, a129, a130, a131;
+  casadi_real a132, a133, a134, a135, a136, a137, a138, a139, a140, a141, a142, a143;
+  casadi_real a144, a145;
+  a000=5.0000000000000000e-01;
+  a001=arg[0]? arg[0][23] : 0;
+  a001=(a000<a001);
+  a002=0.;
+  a003=arg[4]? arg[4][4] : 0;
+  a004=arg[0]? arg[0][3] : 0;
+  a005=arg[4]? arg[4][10] : 0;
+  a006=2.;
+  a007=(a005/a006);
+  a008=6.;
+  a008=(a007/a008);
+  a009=arg[0]? arg[0][7] : 0;
+  a010=(a007/a006);
+  a011=arg[1]? arg[1][0] : 0;
+  a012=arg[1]? arg[1][3] : 0;
+  a011=(a011*a012);
+  a013=arg[1]? arg[1][2] : 0;
+  a011=(a011*a013);
+  a014=sin(a004);
+  a015=(a011*a014);
+  a016=arg[1]? arg[1][6] : 0;
+  a017=arg[1]? arg[1][7] : 0;
+  a018=(a016-a017);
+  a019=casadi_sq(a012);
+  a019=(a013*a019);
+  a018=(a018+a019);
+  a020=cos(a004);
+  a021=(a014*a020);
+  a022=arg[0]? arg[0][6] : 0;
+  a021=(a021*a022);
+  a023=(a021*a022);
+  a023=(a018*a023);
+  a015=(a015+a023);
+  a023=(a012*a013);
+  a024=arg[0]? arg[0][2] : 0;
+  a025=cos(a024);
+  a026=(a025*a020);
+  a027=(a023*a026);
+  a028=arg[1]? arg[1][1] : 0;
+  a028=(a028+a013);
+  a029=(a027/a028);
+  a030=-1.5000000000000000e+00;
+  a031=arg[1]? arg[1][11] : 0;
+  a032=casadi_sq(a031);
+  a030=(a030*a032);
+  a033=arg[1]? arg[1][13] : 0;
+  a034=casadi_sq(a033);
+  a030=(a030*a034);
+  a035=arg[1]? arg[1][12] : 0;
+  a036=arg[1]? arg[1][10] : 0;
+  a037=casadi_sq(a036);
+  a037=(a035*a037);
+  a030=(a030/a037);
+  a038=arg[0]? arg[0][5] : 0;
+  a039=(a030*a038);
+  a040=1.7320508075688772e+00;
+  a041=-5.0000000000000000e-01;
+  a042=(a041*a031);
+  a042=(a042*a033);
+  a043=(a040*a042);
+  a035=(a035*a036);
+  a043=(a043/a035);
+  a044=arg[1]? arg[1][14] : 0;
+  a045=(-a044);
+  a046=-6.6666666666666663e-01;
+  a047=arg[2]? arg[2][1] : 0;
+  a048=arg[2]? arg[2][2] : 0;
+  a047=(a047+a048);
+  a046=(a046*a047);
+  a049=arg[2]? arg[2][12] : 0;
+  a046=(a046*a049);
+  a050=arg[2]? arg[2][10] : 0;
+  a046=(a046*a050);
+  a051=arg[4]? arg[4][0] : 0;
+  a052=arg[4]? arg[4][3] : 0;
+  a053=arg[0]? arg[0][44] : 0;
+  a052=(a052*a053);
+  a052=sin(a052);
+  a051=(a051*a052);
+  a054=arg[3]? arg[3][4] : 0;
+  a055=arg[4]? arg[4][6] : 0;
+  a055=(a000<a055);
+  a056=arg[0]? arg[0][20] : 0;
+  a057=6.2831853071795862e+00;
+  a058=arg[4]? arg[4][7] : 0;
+  a058=(a057*a058);
+  a058=(1./a058);
+  a058=(a005+a058);
+  a058=(a005/a058);
+  a059=arg[0]? arg[0][19] : 0;
+  a060=cos(a059);
+  a061=(a041*a060);
+  a061=(a061/a050);
+  a062=-8.6602540378443860e-01;
+  a063=sin(a059);
+  a064=(a062*a063);
+  a064=(a064/a050);
+  a064=(a061+a064);
+  a065=(a041*a063);
+  a065=(a065/a050);
+  a066=(a062*a060);
+  a066=(a066/a050);
+  a066=(a065+a066);
+  a067=(a064*a066);
+  a068=8.6602540378443860e-01;
+  a069=(a068*a060);
+  a069=(a069/a050);
+  a065=(a065+a069);
+  a069=(a068*a063);
+  a069=(a069/a050);
+  a061=(a061+a069);
+  a069=(a065*a061);
+  a067=(a067-a069);
+  a060=(a060/a050);
+  a069=arg[2]? arg[2][9] : 0;
+  a070=(a069/a050);
+  a071=(a065*a070);
+  a072=(a070*a066);
+  a071=(a071-a072);
+  a071=(a060*a071);
+  a063=(a063/a050);
+  a072=(a064*a070);
+  a073=(a070*a061);
+  a072=(a072-a073);
+  a072=(a063*a072);
+  a071=(a071-a072);
+  a072=(a070*a067);
+  a071=(a071+a072);
+  a067=(a067/a071);
+  a072=arg[4]? arg[4][9] : 0;
+  a073=arg[2]? arg[2][13] : 0;
+  a072=(a072*a073);
+  a072=(a057/a072);
+  a074=arg[0]? arg[0][8] : 0;
+  a075=(a074/a072);
+  a075=(a075+a000);
+  a075=floor(a075);
+  a075=(a072*a075);
+  a076=arg[0]? arg[0][14] : 0;
+  a077=(a075-a076);
+  a067=(a067*a077);
+  a066=(a060*a066);
+  a061=(a063*a061);
+  a066=(a066-a061);
+  a066=(a066/a071);
+  a061=arg[0]? arg[0][9] : 0;
+  a078=(a061/a072);
+  a078=(a078+a000);
+  a078=floor(a078);
+  a078=(a072*a078);
+  a079=arg[0]? arg[0][15] : 0;
+  a080=(a078-a079);
+  a066=(a066*a080);
+  a067=(a067-a066);
+  a060=(a060*a065);
+  a063=(a063*a064);
+  a060=(a060-a063);
+  a060=(a060/a071);
+  a071=arg[0]? arg[0][10] : 0;
+  a063=(a071/a072);
+  a063=(a063+a000);
+  a063=floor(a063);
+  a072=(a072*a063);
+  a063=arg[0]? arg[0][16] : 0;
+  a064=(a072-a063);
+  a060=(a060*a064);
+  a067=(a067+a060);
+  a067=(a067/a006);
+  a067=(a059+a067);
+  a006=sin(a067);
+  a060=(a041*a006);
+  a060=(a060/a050);
+  a067=cos(a067);
+  a065=(a068*a067);
+  a065=(a065/a050);
+  a065=(a060+a065);
+  a066=(a065*a070);
+  a081=(a062*a067);
+  a081=(a081/a050);
+  a060=(a060+a081);
+  a081=(a070*a060);
+  a066=(a066-a081);
+  a082=(a067/a050);
+  a083=(a082*a066);
+  a084=(a006/a050);
+  a067=(a041*a067);
+  a067=(a067/a050);
+  a085=(a062*a006);
+  a085=(a085/a050);
+  a085=(a067+a085);
+  a086=(a085*a070);
+  a006=(a068*a006);
+  a006=(a006/a050);
+  a067=(a067+a006);
+  a006=(a070*a067);
+  a086=(a086-a006);
+  a087=(a084*a086);
+  a083=(a083-a087);
+  a087=(a085*a060);
+  a088=(a065*a067);
+  a087=(a087-a088);
+  a088=(a070*a087);
+  a083=(a083+a088);
+  a066=(a066/a083);
+  a066=(a066*a077);
+  a088=(a084*a070);
+  a081=(a088-a081);
+  a081=(a081/a083);
+  a081=(a081*a080);
+  a066=(a066-a081);
+  a081=(a070*a065);
+  a088=(a088-a081);
+  a088=(a088/a083);
+  a088=(a088*a064);
+  a066=(a066+a088);
+  a088=(a066/a005);
+  a088=(a088-a056);
+  a088=(a058*a088);
+  a088=(a056+a088);
+  a088=(a055?a088:0);
+  a081=(!a055);
+  a089=arg[0]? arg[0][4] : 0;
+  a090=(a081?a089:0);
+  a090=(a088+a090);
+  a054=(a054*a090);
+  a091=arg[3]? arg[3][5] : 0;
+  a092=arg[0]? arg[0][17] : 0;
+  a066=(a092+a066);
+  a066=(a055?a066:0);
+  a093=arg[0]? arg[0][0] : 0;
+  a094=(a081?a093:0);
+  a094=(a066+a094);
+  a091=(a091*a094);
+  a054=(a054+a091);
+  a051=(a051-a054);
+  a051=(a051/a047);
+  a091=1.5000000000000000e+00;
+  a095=(a091*a090);
+  a096=arg[2]? arg[2][11] : 0;
+  a097=casadi_sq(a096);
+  a095=(a095*a097);
+  a098=casadi_sq(a073);
+  a095=(a095*a098);
+  a099=(a047*a049);
+  a100=casadi_sq(a050);
+  a099=(a099*a100);
+  a095=(a095/a099);
+  a051=(a051+a095);
+  a095=(a046*a051);
+  a087=(a087/a083);
+  a087=(a087*a077);
+  a060=(a082*a060);
+  a067=(a084*a067);
+  a060=(a060-a067);
+  a060=(a060/a083);
+  a060=(a060*a080);
+  a087=(a087-a060);
+  a065=(a082*a065);
+  a084=(a084*a085);
+  a065=(a065-a084);
+  a065=(a065/a083);
+  a065=(a065*a064);
+  a087=(a087+a065);
+  a065=(a059+a087);
+  a065=(a055?a065:0);
+  a084=(a081?a024:0);
+  a084=(a065+a084);
+  a060=1.0471975511965976e+00;
+  a060=(a084+a060);
+  a067=cos(a060);
+  a067=(a095*a067);
+  a101=(a096*a073);
+  a067=(a067/a101);
+  a102=arg[4]? arg[4][1] : 0;
+  a102=(a102*a052);
+  a103=arg[3]? arg[3][6] : 0;
+  a104=arg[0]? arg[0][21] : 0;
+  a082=(a082*a070);
+  a006=(a082-a006);
+  a006=(a006/a083);
+  a006=(a006*a080);
+  a086=(a086/a083);
+  a086=(a086*a077);
+  a006=(a006-a086);
+  a070=(a070*a085);
+  a082=(a082-a070);
+  a082=(a082/a083);
+  a082=(a082*a064);
+  a006=(a006-a082);
+  a082=(a006/a005);
+  a082=(a082-a104);
+  a082=(a058*a082);
+  a082=(a104+a082);
+  a082=(a055?a082:0);
+  a064=(a081?a038:0);
+  a064=(a082+a064);
+  a103=(a103*a064);
+  a083=arg[3]? arg[3][7] : 0;
+  a070=arg[0]? arg[0][18] : 0;
+  a006=(a070+a006);
+  a006=(a055?a006:0);
+  a085=arg[0]? arg[0][1] : 0;
+  a086=(a081?a085:0);
+  a086=(a006+a086);
+  a083=(a083*a086);
+  a103=(a103+a083);
+  a102=(a102-a103);
+  a102=(a102/a047);
+  a091=(a091*a064);
+  a091=(a091*a097);
+  a091=(a091*a098);
+  a091=(a091/a099);
+  a102=(a102+a091);
+  a046=(a046*a102);
+  a060=sin(a060);
+  a046=(a046*a060);
+  a046=(a046/a101);
+  a067=(a067+a046);
+  a046=3.3333333333333331e-01;
+  a060=arg[2]? arg[2][8] : 0;
+  a091=arg[2]? arg[2][7] : 0;
+  a060=(a060+a091);
+  a091=arg[2]? arg[2][4] : 0;
+  a091=casadi_sq(a091);
+  a048=(a048*a091);
+  a060=(a060+a048);
+  a046=(a046*a060);
+  a046=(a046*a049);
+  a046=(a046*a050);
+  a048=arg[4]? arg[4][2] : 0;
+  a048=(a048*a052);
+  a052=arg[3]? arg[3][0] : 0;
+  a091=arg[4]? arg[4][8] : 0;
+  a057=(a057/a091);
+  a091=(a004/a057);
+  a091=(a091+a000);
+  a091=floor(a091);
+  a057=(a057*a091);
+  a091=(a055?a057:0);
+  a099=(a081?a004:0);
+  a099=(a091+a099);
+  a052=(a052*a099);
+  a083=arg[3]? arg[3][1] : 0;
+  a083=(a083*a084);
+  a052=(a052+a083);
+  a083=arg[3]? arg[3][2] : 0;
+  a077=arg[0]? arg[0][13] : 0;
+  a080=arg[0]? arg[0][12] : 0;
+  a057=(a057-a080);
+  a057=(a057/a005);
+  a057=(a057-a077);
+  a057=(a058*a057);
+  a057=(a077+a057);
+  a057=(a055?a057:0);
+  a105=(a081?a009:0);
+  a105=(a057+a105);
+  a083=(a083*a105);
+  a052=(a052+a083);
+  a083=arg[3]? arg[3][3] : 0;
+  a106=arg[0]? arg[0][22] : 0;
+  a087=(a087/a005);
+  a087=(a087-a106);
+  a058=(a058*a087);
+  a058=(a106+a058);
+  a058=(a055?a058:0);
+  a087=(a081?a022:0);
+  a087=(a058+a087);
+  a083=(a083*a087);
+  a052=(a052+a083);
+  a048=(a048-a052);
+  a048=(a048/a060);
+  a083=3.;
+  a083=(a083*a087);
+  a083=(a083*a097);
+  a097=casadi_sq(a069);
+  a083=(a083*a097);
+  a083=(a083*a098);
+  a060=(a060*a049);
+  a060=(a060*a100);
+  a083=(a083/a060);
+  a048=(a048+a083);
+  a046=(a046*a048);
+  a096=(a096*a069);
+  a096=(a096*a073);
+  a046=(a046/a096);
+  a067=(a067+a046);
+  a067=casadi_fmax(a045,a067);
+  a067=casadi_fmin(a044,a067);
+  a096=(a025*a067);
+  a073=(a043*a096);
+  a039=(a039+a073);
+  a000=(a000*a031);
+  a000=(a000*a033);
+  a040=(a040*a000);
+  a040=(a040/a035);
+  a000=5.2359877559829882e-01;
+  a000=(a084+a000);
+  a073=sin(a000);
+  a095=(a095*a073);
+  a095=(a095/a101);
+  a095=(a095+a046);
+  a073=6.6666666666666663e-01;
+  a073=(a073*a047);
+  a073=(a073*a049);
+  a073=(a073*a050);
+  a102=(a073*a102);
+  a000=cos(a000);
+  a000=(a102*a000);
+  a000=(a000/a101);
+  a095=(a095+a000);
+  a095=casadi_fmax(a045,a095);
+  a095=casadi_fmin(a044,a095);
+  a000=(a025*a095);
+  a050=(a040*a000);
+  a039=(a039+a050);
+  a050=(a025*a014);
+  a049=(a050*a009);
+  a049=(a049*a009);
+  a049=(a023*a049);
+  a039=(a039+a049);
+  a049=(a050*a022);
+  a049=(a049*a022);
+  a049=(a023*a049);
+  a039=(a039+a049);
+  a042=(a042/a035);
+  a049=sin(a024);
+  a047=(a049*a067);
+  a069=(a042*a047);
+  a039=(a039+a069);
+  a069=(a049*a095);
+  a048=(a042*a069);
+  a039=(a039+a048);
+  a048=(a031*a033);
+  a048=(a048/a035);
+  a073=(a073*a051);
+  a051=cos(a084);
+  a073=(a073*a051);
+  a073=(a073/a101);
+  a046=(a046+a073);
+  a073=sin(a084);
+  a102=(a102*a073);
+  a102=(a102/a101);
+  a046=(a046+a102);
+  a045=casadi_fmax(a045,a046);
+  a044=casadi_fmin(a044,a045);
+  a045=(a049*a044);
+  a045=(a048*a045);
+  a039=(a039+a045);
+  a045=arg[1]? arg[1][4] : 0;
+  a046=(a045*a013);
+  a102=(a049*a022);
+  a102=(a102*a022);
+  a102=(a046*a102);
+  a039=(a039+a102);
+  a102=(2.*a012);
+  a102=(a102*a013);
+  a101=(a049*a020);
+  a073=(a101*a022);
+  a073=(a073*a009);
+  a073=(a102*a073);
+  a039=(a039+a073);
+  a073=(a029*a039);
+  a101=(a023*a101);
+  a051=(a101/a028);
+  a083=(a030*a089);
+  a096=(a042*a096);
+  a083=(a083+a096);
+  a000=(a042*a000);
+  a083=(a083+a000);
+  a000=(a025*a044);
+  a000=(a048*a000);
+  a083=(a083+a000);
+  a000=(a025*a022);
+  a000=(a000*a022);
+  a000=(a046*a000);
+  a083=(a083+a000);
+  a026=(a026*a022);
+  a026=(a026*a009);
+  a026=(a102*a026);
+  a083=(a083+a026);
+  a047=(a040*a047);
+  a083=(a083+a047);
+  a069=(a043*a069);
+  a083=(a083+a069);
+  a069=(a049*a014);
+  a047=(a069*a009);
+  a047=(a047*a009);
+  a047=(a023*a047);
+  a083=(a083-a047);
+  a047=(a069*a022);
+  a047=(a047*a022);
+  a047=(a023*a047);
+  a083=(a083-a047);
+  a047=(a051*a083);
+  a073=(a073-a047);
+  a012=(a045*a012);
+  a012=(a012*a013);
+  a020=(a012*a020);
+  a050=(a023*a050);
+  a047=(a046*a049);
+  a050=(a050+a047);
+  a047=(a051*a050);
+  a026=(a046*a025);
+  a069=(a023*a069);
+  a026=(a026-a069);
+  a069=(a029*a026);
+  a047=(a047+a069);
+  a020=(a020-a047);
+  a047=arg[1]? arg[1][8] : 0;
+  a047=(a047+a017);
+  a045=casadi_sq(a045);
+  a013=(a013*a045);
+  a047=(a047+a013);
+  a013=casadi_sq(a014);
+  a013=(a018*a013);
+  a013=(a047+a013);
+  a045=(a050/a028);
+  a050=(a045*a050);
+  a069=(a026/a028);
+  a026=(a069*a026);
+  a050=(a050+a026);
+  a013=(a013-a050);
+  a050=(a020/a013);
+  a026=arg[1]? arg[1][9] : 0;
+  a031=(a031*a026);
+  a031=(a031*a033);
+  a031=(a031/a035);
+  a035=(a031*a067);
+  a033=(a031*a095);
+  a035=(a035+a033);
+  a031=(a031*a044);
+  a035=(a035+a031);
+  a031=-3.;
+  a031=(a031*a032);
+  a032=casadi_sq(a026);
+  a031=(a031*a032);
+  a031=(a031*a034);
+  a031=(a031/a037);
+  a037=(a031*a022);
+  a037=(a035+a037);
+  a014=(a014*a009);
+  a014=(a014*a009);
+  a014=(a012*a014);
+  a037=(a037+a014);
+  a017=(a017-a016);
+  a017=(a017-a019);
+  a017=(2.*a017);
+  a021=(a021*a009);
+  a021=(a017*a021);
+  a037=(a037+a021);
+  a021=(a069*a039);
+  a016=(a045*a083);
+  a021=(a021-a016);
+  a037=(a037-a021);
+  a021=(a050*a037);
+  a073=(a073+a021);
+  a015=(a015-a073);
+  a073=arg[1]? arg[1][5] : 0;
+  a073=(a073+a019);
+  a101=(a051*a101);
+  a027=(a029*a027);
+  a101=(a101+a027);
+  a020=(a050*a020);
+  a101=(a101+a020);
+  a101=(a073-a101);
+  a015=(a015/a101);
+  a101=(a010*a015);
+  a101=(a009+a101);
+  a020=(2.*a101);
+  a020=(a009+a020);
+  a027=(a010*a009);
+  a027=(a004+a027);
+  a019=sin(a027);
+  a021=(a011*a019);
+  a027=cos(a027);
+  a016=(a019*a027);
+  a037=(a037/a013);
+  a050=(a050*a015);
+  a037=(a037-a050);
+  a050=(a010*a037);
+  a050=(a022+a050);
+  a016=(a016*a050);
+  a013=(a016*a050);
+  a013=(a018*a013);
+  a021=(a021+a013);
+  a013=(a010*a022);
+  a013=(a024+a013);
+  a014=cos(a013);
+  a034=(a014*a027);
+  a032=(a023*a034);
+  a033=(a032/a028);
+  a039=(a039/a028);
+  a069=(a069*a037);
+  a029=(a029*a015);
+  a069=(a069+a029);
+  a039=(a039-a069);
+  a069=(a010*a039);
+  a069=(a038+a069);
+  a029=(a030*a069);
+  a000=(a014*a067);
+  a096=(a043*a000);
+  a029=(a029+a096);
+  a096=(a014*a095);
+  a060=(a040*a096);
+  a029=(a029+a060);
+  a060=(a014*a019);
+  a100=(a060*a101);
+  a100=(a100*a101);
+  a100=(a023*a100);
+  a029=(a029+a100);
+  a100=(a060*a050);
+  a100=(a100*a050);
+  a100=(a023*a100);
+  a029=(a029+a100);
+  a013=sin(a013);
+  a100=(a013*a067);
+  a098=(a042*a100);
+  a029=(a029+a098);
+  a098=(a013*a095);
+  a097=(a042*a098);
+  a029=(a029+a097);
+  a097=(a013*a044);
+  a097=(a048*a097);
+  a029=(a029+a097);
+  a097=(a013*a050);
+  a097=(a097*a050);
+  a097=(a046*a097);
+  a029=(a029+a097);
+  a097=(a013*a027);
+  a107=(a097*a050);
+  a107=(a107*a101);
+  a107=(a102*a107);
+  a029=(a029+a107);
+  a107=(a033*a029);
+  a097=(a023*a097);
+  a108=(a097/a028);
+  a083=(a083/a028);
+  a045=(a045*a037);
+  a051=(a051*a015);
+  a045=(a045+a051);
+  a083=(a083+a045);
+  a045=(a010*a083);
+  a045=(a089+a045);
+  a051=(a030*a045);
+  a000=(a042*a000);
+  a051=(a051+a000);
+  a096=(a042*a096);
+  a051=(a051+a096);
+  a096=(a014*a044);
+  a096=(a048*a096);
+  a051=(a051+a096);
+  a096=(a014*a050);
+  a096=(a096*a050);
+  a096=(a046*a096);
+  a051=(a051+a096);
+  a034=(a034*a050);
+  a034=(a034*a101);
+  a034=(a102*a034);
+  a051=(a051+a034);
+  a100=(a040*a100);
+  a051=(a051+a100);
+  a098=(a043*a098);
+  a051=(a051+a098);
+  a098=(a013*a019);
+  a100=(a098*a101);
+  a100=(a100*a101);
+  a100=(a023*a100);
+  a051=(a051-a100);
+  a100=(a098*a050);
+  a100=(a100*a050);
+  a100=(a023*a100);
+  a051=(a051-a100);
+  a100=(a108*a051);
+  a107=(a107-a100);
+  a027=(a012*a027);
+  a060=(a023*a060);
+  a100=(a046*a013);
+  a060=(a060+a100);
+  a100=(a108*a060);
+  a034=(a046*a014);
+  a098=(a023*a098);
+  a034=(a034-a098);
+  a098=(a033*a034);
+  a100=(a100+a098);
+  a027=(a027-a100);
+  a100=casadi_sq(a019);
+  a100=(a018*a100);
+  a100=(a047+a100);
+  a098=(a060/a028);
+  a060=(a098*a060);
+  a096=(a034/a028);
+  a034=(a096*a034);
+  a060=(a060+a034);
+  a100=(a100-a060);
+  a060=(a027/a100);
+  a034=(a031*a050);
+  a034=(a035+a034);
+  a019=(a019*a101);
+  a019=(a019*a101);
+  a019=(a012*a019);
+  a034=(a034+a019);
+  a016=(a016*a101);
+  a016=(a017*a016);
+  a034=(a034+a016);
+  a016=(a096*a029);
+  a019=(a098*a051);
+  a016=(a016-a019);
+  a034=(a034-a016);
+  a016=(a060*a034);
+  a107=(a107+a016);
+  a021=(a021-a107);
+  a097=(a108*a097);
+  a032=(a033*a032);
+  a097=(a097+a032);
+  a027=(a060*a027);
+  a097=(a097+a027);
+  a097=(a073-a097);
+  a021=(a021/a097);
+  a097=(a010*a021);
+  a097=(a009+a097);
+  a027=(2.*a097);
+  a020=(a020+a027);
+  a101=(a010*a101);
+  a101=(a004+a101);
+  a027=sin(a101);
+  a032=(a011*a027);
+  a101=cos(a101);
+  a107=(a027*a101);
+  a034=(a034/a100);
+  a060=(a060*a021);
+  a034=(a034-a060);
+  a060=(a010*a034);
+  a060=(a022+a060);
+  a107=(a107*a060);
+  a100=(a107*a060);
+  a100=(a018*a100);
+  a032=(a032+a100);
+  a100=(a010*a050);
+  a100=(a024+a100);
+  a016=cos(a100);
+  a019=(a016*a101);
+  a000=(a023*a019);
+  a109=(a000/a028);
+  a029=(a029/a028);
+  a096=(a096*a034);
+  a033=(a033*a021);
+  a096=(a096+a033);
+  a029=(a029-a096);
+  a096=(a010*a029);
+  a096=(a038+a096);
+  a033=(a030*a096);
+  a110=(a016*a067);
+  a111=(a043*a110);
+  a033=(a033+a111);
+  a111=(a016*a095);
+  a112=(a040*a111);
+  a033=(a033+a112);
+  a112=(a016*a027);
+  a113=(a112*a097);
+  a113=(a113*a097);
+  a113=(a023*a113);
+  a033=(a033+a113);
+  a113=(a112*a060);
+  a113=(a113*a060);
+  a113=(a023*a113);
+  a033=(a033+a113);
+  a100=sin(a100);
+  a113=(a100*a067);
+  a114=(a042*a113);
+  a033=(a033+a114);
+  a114=(a100*a095);
+  a115=(a042*a114);
+  a033=(a033+a115);
+  a115=(a100*a044);
+  a115=(a048*a115);
+  a033=(a033+a115);
+  a115=(a100*a060);
+  a115=(a115*a060);
+  a115=(a046*a115);
+  a033=(a033+a115);
+  a115=(a100*a101);
+  a116=(a115*a060);
+  a116=(a116*a097);
+  a116=(a102*a116);
+  a033=(a033+a116);
+  a116=(a109*a033);
+  a115=(a023*a115);
+  a117=(a115/a028);
+  a051=(a051/a028);
+  a098=(a098*a034);
+  a108=(a108*a021);
+  a098=(a098+a108);
+  a051=(a051+a098);
+  a098=(a010*a051);
+  a098=(a089+a098);
+  a108=(a030*a098);
+  a110=(a042*a110);
+  a108=(a108+a110);
+  a111=(a042*a111);
+  a108=(a108+a111);
+  a111=(a016*a044);
+  a111=(a048*a111);
+  a108=(a108+a111);
+  a111=(a016*a060);
+  a111=(a111*a060);
+  a111=(a046*a111);
+  a108=(a108+a111);
+  a019=(a019*a060);
+  a019=(a019*a097);
+  a019=(a102*a019);
+  a108=(a108+a019);
+  a113=(a040*a113);
+  a108=(a108+a113);
+  a114=(a043*a114);
+  a108=(a108+a114);
+  a114=(a100*a027);
+  a113=(a114*a097);
+  a113=(a113*a097);
+  a113=(a023*a113);
+  a108=(a108-a113);
+  a113=(a114*a060);
+  a113=(a113*a060);
+  a113=(a023*a113);
+  a108=(a108-a113);
+  a113=(a117*a108);
+  a116=(a116-a113);
+  a101=(a012*a101);
+  a112=(a023*a112);
+  a113=(a046*a100);
+  a112=(a112+a113);
+  a113=(a117*a112);
+  a019=(a046*a016);
+  a114=(a023*a114);
+  a019=(a019-a114);
+  a114=(a109*a019);
+  a113=(a113+a114);
+  a101=(a101-a113);
+  a113=casadi_sq(a027);
+  a113=(a018*a113);
+  a113=(a047+a113);
+  a114=(a112/a028);
+  a112=(a114*a112);
+  a111=(a019/a028);
+  a019=(a111*a019);
+  a112=(a112+a019);
+  a113=(a113-a112);
+  a112=(a101/a113);
+  a019=(a031*a060);
+  a019=(a035+a019);
+  a027=(a027*a097);
+  a027=(a027*a097);
+  a027=(a012*a027);
+  a019=(a019+a027);
+  a107=(a107*a097);
+  a107=(a017*a107);
+  a019=(a019+a107);
+  a107=(a111*a033);
+  a027=(a114*a108);
+  a107=(a107-a027);
+  a019=(a019-a107);
+  a107=(a112*a019);
+  a116=(a116+a107);
+  a032=(a032-a116);
+  a115=(a117*a115);
+  a000=(a109*a000);
+  a115=(a115+a000);
+  a101=(a112*a101);
+  a115=(a115+a101);
+  a115=(a073-a115);
+  a032=(a032/a115);
+  a115=(a007*a032);
+  a115=(a009+a115);
+  a020=(a020+a115);
+  a020=(a008*a020);
+  a020=(a004+a020);
+  a021=(2.*a021);
+  a015=(a015+a021);
+  a021=(2.*a032);
+  a015=(a015+a021);
+  a097=(a007*a097);
+  a097=(a004+a097);
+  a021=sin(a097);
+  a101=(a011*a021);
+  a097=cos(a097);
+  a000=(a021*a097);
+  a019=(a019/a113);
+  a112=(a112*a032);
+  a019=(a019-a112);
+  a112=(a007*a019);
+  a112=(a022+a112);
+  a000=(a000*a112);
+  a113=(a000*a112);
+  a113=(a018*a113);
+  a101=(a101+a113);
+  a113=(a007*a060);
+  a113=(a024+a113);
+  a116=cos(a113);
+  a107=(a116*a097);
+  a027=(a023*a107);
+  a110=(a027/a028);
+  a033=(a033/a028);
+  a111=(a111*a019);
+  a109=(a109*a032);
+  a111=(a111+a109);
+  a033=(a033-a111);
+  a111=(a007*a033);
+  a111=(a038+a111);
+  a109=(a030*a111);
+  a118=(a116*a067);
+  a119=(a043*a118);
+  a109=(a109+a119);
+  a119=(a116*a095);
+  a120=(a040*a119);
+  a109=(a109+a120);
+  a120=(a116*a021);
+  a121=(a120*a115);
+  a121=(a121*a115);
+  a121=(a023*a121);
+  a109=(a109+a121);
+  a121=(a120*a112);
+  a121=(a121*a112);
+  a121=(a023*a121);
+  a109=(a109+a121);
+  a113=sin(a113);
+  a121=(a113*a067);
+  a122=(a042*a121);
+  a109=(a109+a122);
+  a122=(a113*a095);
+  a123=(a042*a122);
+  a109=(a109+a123);
+  a123=(a113*a044);
+  a123=(a048*a123);
+  a109=(a109+a123);
+  a123=(a113*a112);
+  a123=(a123*a112);
+  a123=(a046*a123);
+  a109=(a109+a123);
+  a123=(a113*a097);
+  a124=(a123*a112);
+  a124=(a124*a115);
+  a124=(a102*a124);
+  a109=(a109+a124);
+  a124=(a110*a109);
+  a123=(a023*a123);
+  a125=(a123/a028);
+  a108=(a108/a028);
+  a114=(a114*a019);
+  a117=(a117*a032);
+  a114=(a114+a117);
+  a108=(a108+a114);
+  a114=(a007*a108);
+  a114=(a089+a114);
+  a117=(a030*a114);
+  a118=(a042*a118);
+  a117=(a117+a118);
+  a119=(a042*a119);
+  a117=(a117+a119);
+  a119=(a116*a044);
+  a119=(a048*a119);
+  a117=(a117+a119);
+  a119=(a116*a112);
+  a119=(a119*a112);
+  a119=(a046*a119);
+  a117=(a117+a119);
+  a107=(a107*a112);
+  a107=(a107*a115);
+  a107=(a102*a107);
+  a117=(a117+a107);
+  a121=(a040*a121);
+  a117=(a117+a121);
+  a122=(a043*a122);
+  a117=(a117+a122);
+  a122=(a113*a021);
+  a121=(a122*a115);
+  a121=(a121*a115);
+  a121=(a023*a121);
+  a117=(a117-a121);
+  a121=(a122*a112);
+  a121=(a121*a112);
+  a121=(a023*a121);
+  a117=(a117-a121);
+  a121=(a125*a117);
+  a124=(a124-a121);
+  a097=(a012*a097);
+  a120=(a023*a120);
+  a121=(a046*a113);
+  a120=(a120+a121);
+  a121=(a125*a120);
+  a107=(a046*a116);
+  a122=(a023*a122);
+  a107=(a107-a122);
+  a122=(a110*a107);
+  a121=(a121+a122);
+  a097=(a097-a121);
+  a121=casadi_sq(a021);
+  a121=(a018*a121);
+  a121=(a047+a121);
+  a122=(a120/a028);
+  a120=(a122*a120);
+  a119=(a107/a028);
+  a107=(a119*a107);
+  a120=(a120+a107);
+  a121=(a121-a120);
+  a120=(a097/a121);
+  a107=(a031*a112);
+  a107=(a035+a107);
+  a021=(a021*a115);
+  a021=(a021*a115);
+  a021=(a012*a021);
+  a107=(a107+a021);
+  a000=(a000*a115);
+  a000=(a017*a000);
+  a107=(a107+a000);
+  a000=(a119*a109);
+  a115=(a122*a117);
+  a000=(a000-a115);
+  a107=(a107-a000);
+  a000=(a120*a107);
+  a124=(a124+a000);
+  a101=(a101-a124);
+  a123=(a125*a123);
+  a027=(a110*a027);
+  a123=(a123+a027);
+  a097=(a120*a097);
+  a123=(a123+a097);
+  a123=(a073-a123);
+  a101=(a101/a123);
+  a015=(a015+a101);
+  a015=(a008*a015);
+  a015=(a009+a015);
+  a123=sin(a020);
+  a097=(a011*a123);
+  a027=cos(a020);
+  a124=(a123*a027);
+  a034=(2.*a034);
+  a037=(a037+a034);
+  a019=(2.*a019);
+  a037=(a037+a019);
+  a107=(a107/a121);
+  a120=(a120*a101);
+  a107=(a107-a120);
+  a037=(a037+a107);
+  a037=(a008*a037);
+  a037=(a022+a037);
+  a124=(a124*a037);
+  a120=(a124*a037);
+  a120=(a018*a120);
+  a097=(a097+a120);
+  a120=(2.*a050);
+  a120=(a022+a120);
+  a121=(2.*a060);
+  a120=(a120+a121);
+  a120=(a120+a112);
+  a120=(a008*a120);
+  a120=(a024+a120);
+  a121=cos(a120);
+  a019=(a121*a027);
+  a034=(a023*a019);
+  a000=(a034/a028);
+  a029=(2.*a029);
+  a039=(a039+a029);
+  a033=(2.*a033);
+  a039=(a039+a033);
+  a109=(a109/a028);
+  a119=(a119*a107);
+  a110=(a110*a101);
+  a119=(a119+a110);
+  a109=(a109-a119);
+  a039=(a039+a109);
+  a039=(a008*a039);
+  a039=(a038+a039);
+  a109=(a030*a039);
+  a119=(a121*a067);
+  a110=(a043*a119);
+  a109=(a109+a110);
+  a110=(a121*a095);
+  a033=(a040*a110);
+  a109=(a109+a033);
+  a033=(a121*a123);
+  a029=(a033*a015);
+  a029=(a029*a015);
+  a029=(a023*a029);
+  a109=(a109+a029);
+  a029=(a033*a037);
+  a029=(a029*a037);
+  a029=(a023*a029);
+  a109=(a109+a029);
+  a029=sin(a120);
+  a115=(a029*a067);
+  a021=(a042*a115);
+  a109=(a109+a021);
+  a021=(a029*a095);
+  a118=(a042*a021);
+  a109=(a109+a118);
+  a118=(a029*a044);
+  a118=(a048*a118);
+  a109=(a109+a118);
+  a118=(a029*a037);
+  a118=(a118*a037);
+  a118=(a046*a118);
+  a109=(a109+a118);
+  a118=(a029*a027);
+  a032=(a118*a037);
+  a032=(a032*a015);
+  a032=(a102*a032);
+  a109=(a109+a032);
+  a032=(a000*a109);
+  a118=(a023*a118);
+  a126=(a118/a028);
+  a051=(2.*a051);
+  a083=(a083+a051);
+  a108=(2.*a108);
+  a083=(a083+a108);
+  a117=(a117/a028);
+  a122=(a122*a107);
+  a125=(a125*a101);
+  a122=(a122+a125);
+  a117=(a117+a122);
+  a083=(a083+a117);
+  a083=(a008*a083);
+  a083=(a089+a083);
+  a117=(a030*a083);
+  a119=(a042*a119);
+  a117=(a117+a119);
+  a110=(a042*a110);
+  a117=(a117+a110);
+  a110=(a121*a044);
+  a110=(a048*a110);
+  a117=(a117+a110);
+  a110=(a121*a037);
+  a110=(a110*a037);
+  a110=(a046*a110);
+  a117=(a117+a110);
+  a019=(a019*a037);
+  a019=(a019*a015);
+  a019=(a102*a019);
+  a117=(a117+a019);
+  a115=(a040*a115);
+  a117=(a117+a115);
+  a021=(a043*a021);
+  a117=(a117+a021);
+  a021=(a029*a123);
+  a115=(a021*a015);
+  a115=(a115*a015);
+  a115=(a023*a115);
+  a117=(a117-a115);
+  a115=(a021*a037);
+  a115=(a115*a037);
+  a115=(a023*a115);
+  a117=(a117-a115);
+  a115=(a126*a117);
+  a032=(a032-a115);
+  a027=(a012*a027);
+  a033=(a023*a033);
+  a115=(a046*a029);
+  a033=(a033+a115);
+  a115=(a126*a033);
+  a019=(a046*a121);
+  a021=(a023*a021);
+  a019=(a019-a021);
+  a021=(a000*a019);
+  a115=(a115+a021);
+  a027=(a027-a115);
+  a115=casadi_sq(a123);
+  a115=(a018*a115);
+  a115=(a047+a115);
+  a021=(a033/a028);
+  a033=(a021*a033);
+  a110=(a019/a028);
+  a019=(a110*a019);
+  a033=(a033+a019);
+  a115=(a115-a033);
+  a033=(a027/a115);
+  a019=(a031*a037);
+  a019=(a035+a019);
+  a123=(a123*a015);
+  a123=(a123*a015);
+  a123=(a012*a123);
+  a019=(a019+a123);
+  a124=(a124*a015);
+  a124=(a017*a124);
+  a019=(a019+a124);
+  a124=(a110*a109);
+  a123=(a021*a117);
+  a124=(a124-a123);
+  a019=(a019-a124);
+  a124=(a033*a019);
+  a032=(a032+a124);
+  a097=(a097-a032);
+  a118=(a126*a118);
+  a034=(a000*a034);
+  a118=(a118+a034);
+  a027=(a033*a027);
+  a118=(a118+a027);
+  a118=(a073-a118);
+  a097=(a097/a118);
+  a118=(a010*a097);
+  a118=(a015+a118);
+  a027=(2.*a118);
+  a027=(a015+a027);
+  a034=(a010*a015);
+  a034=(a020+a034);
+  a032=sin(a034);
+  a124=(a011*a032);
+  a034=cos(a034);
+  a123=(a032*a034);
+  a019=(a019/a115);
+  a033=(a033*a097);
+  a019=(a019-a033);
+  a033=(a010*a019);
+  a033=(a037+a033);
+  a123=(a123*a033);
+  a115=(a123*a033);
+  a115=(a018*a115);
+  a124=(a124+a115);
+  a115=(a010*a037);
+  a115=(a120+a115);
+  a119=cos(a115);
+  a122=(a119*a034);
+  a125=(a023*a122);
+  a101=(a125/a028);
+  a109=(a109/a028);
+  a110=(a110*a019);
+  a000=(a000*a097);
+  a110=(a110+a000);
+  a109=(a109-a110);
+  a110=(a010*a109);
+  a110=(a039+a110);
+  a000=(a030*a110);
+  a107=(a119*a067);
+  a108=(a043*a107);
+  a000=(a000+a108);
+  a108=(a119*a095);
+  a051=(a040*a108);
+  a000=(a000+a051);
+  a051=(a119*a032);
+  a127=(a051*a118);
+  a127=(a127*a118);
+  a127=(a023*a127);
+  a000=(a000+a127);
+  a127=(a051*a033);
+  a127=(a127*a033);
+  a127=(a023*a127);
+  a000=(a000+a127);
+  a115=sin(a115);
+  a127=(a115*a067);
+  a128=(a042*a127);
+  a000=(a000+a128);
+  a128=(a115*a095);
+  a129=(a042*a128);
+  a000=(a000+a129);
+  a129=(a115*a044);
+  a129=(a048*a129);
+  a000=(a000+a129);
+  a129=(a115*a033);
+  a129=(a129*a033);
+  a129=(a046*a129);
+  a000=(a000+a129);
+  a129=(a115*a034);
+  a130=(a129*a033);
+  a130=(a130*a118);
+  a130=(a102*a130);
+  a000=(a000+a130);
+  a130=(a101*a000);
+  a129=(a023*a129);
+  a131=(a129/a028);
+  a117=(a117/a028);
+  a021=(a021*a019);
+  a126=(a126*a097);
+  a021=(a021+a126);
+  a117=(a117+a021);
+  a021=(a010*a117);
+  a021=(a083+a021);
+  a126=(a030*a021);
+  a107=(a042*a107);
+  a126=(a126+a107);
+  a108=(a042*a108);
+  a126=(a126+a108);
+  a108=(a119*a044);
+  a108=(a048*a108);
+  a126=(a126+a108);
+  a108=(a119*a033);
+  a108=(a108*a033);
+  a108=(a046*a108);
+  a126=(a126+a108);
+  a122=(a122*a033);
+  a122=(a122*a118);
+  a122=(a102*a122);
+  a126=(a126+a122);
+  a127=(a040*a127);
+  a126=(a126+a127);
+  a128=(a043*a128);
+  a126=(a126+a128);
+  a128=(a115*a032);
+  a127=(a128*a118);
+  a127=(a127*a118);
+  a127=(a023*a127);
+  a126=(a126-a127);
+  a127=(a128*a033);
+  a127=(a127*a033);
+  a127=(a023*a127);
+  a126=(a126-a127);
+  a127=(a131*a126);
+  a130=(a130-a127);
+  a034=(a012*a034);
+  a051=(a023*a051);
+  a127=(a046*a115);
+  a051=(a051+a127);
+  a127=(a131*a051);
+  a122=(a046*a119);
+  a128=(a023*a128);
+  a122=(a122-a128);
+  a128=(a101*a122);
+  a127=(a127+a128);
+  a034=(a034-a127);
+  a127=casadi_sq(a032);
+  a127=(a018*a127);
+  a127=(a047+a127);
+  a128=(a051/a028);
+  a051=(a128*a051);
+  a108=(a122/a028);
+  a122=(a108*a122);
+  a051=(a051+a122);
+  a127=(a127-a051);
+  a051=(a034/a127);
+  a122=(a031*a033);
+  a122=(a035+a122);
+  a032=(a032*a118);
+  a032=(a032*a118);
+  a032=(a012*a032);
+  a122=(a122+a032);
+  a123=(a123*a118);
+  a123=(a017*a123);
+  a122=(a122+a123);
+  a123=(a108*a000);
+  a032=(a128*a126);
+  a123=(a123-a032);
+  a122=(a122-a123);
+  a123=(a051*a122);
+  a130=(a130+a123);
+  a124=(a124-a130);
+  a129=(a131*a129);
+  a125=(a101*a125);
+  a129=(a129+a125);
+  a034=(a051*a034);
+  a129=(a129+a034);
+  a129=(a073-a129);
+  a124=(a124/a129);
+  a129=(a010*a124);
+  a129=(a015+a129);
+  a034=(2.*a129);
+  a027=(a027+a034);
+  a118=(a010*a118);
+  a118=(a020+a118);
+  a034=sin(a118);
+  a125=(a011*a034);
+  a118=cos(a118);
+  a130=(a034*a118);
+  a122=(a122/a127);
+  a051=(a051*a124);
+  a122=(a122-a051);
+  a051=(a010*a122);
+  a051=(a037+a051);
+  a130=(a130*a051);
+  a127=(a130*a051);
+  a127=(a018*a127);
+  a125=(a125+a127);
+  a127=(a010*a033);
+  a127=(a120+a127);
+  a123=cos(a127);
+  a032=(a123*a118);
+  a107=(a023*a032);
+  a132=(a107/a028);
+  a000=(a000/a028);
+  a108=(a108*a122);
+  a101=(a101*a124);
+  a108=(a108+a101);
+  a000=(a000-a108);
+  a108=(a010*a000);
+  a108=(a039+a108);
+  a101=(a030*a108);
+  a133=(a123*a067);
+  a134=(a043*a133);
+  a101=(a101+a134);
+  a134=(a123*a095);
+  a135=(a040*a134);
+  a101=(a101+a135);
+  a135=(a123*a034);
+  a136=(a135*a129);
+  a136=(a136*a129);
+  a136=(a023*a136);
+  a101=(a101+a136);
+  a136=(a135*a051);
+  a136=(a136*a051);
+  a136=(a023*a136);
+  a101=(a101+a136);
+  a127=sin(a127);
+  a136=(a127*a067);
+  a137=(a042*a136);
+  a101=(a101+a137);
+  a137=(a127*a095);
+  a138=(a042*a137);
+  a101=(a101+a138);
+  a138=(a127*a044);
+  a138=(a048*a138);
+  a101=(a101+a138);
+  a138=(a127*a051);
+  a138=(a138*a051);
+  a138=(a046*a138);
+  a101=(a101+a138);
+  a138=(a127*a118);
+  a139=(a138*a051);
+  a139=(a139*a129);
+  a139=(a102*a139);
+  a101=(a101+a139);
+  a139=(a132*a101);
+  a138=(a023*a138);
+  a140=(a138/a028);
+  a126=(a126/a028);
+  a128=(a128*a122);
+  a131=(a131*a124);
+  a128=(a128+a131);
+  a126=(a126+a128);
+  a010=(a010*a126);
+  a010=(a083+a010);
+  a128=(a030*a010);
+  a133=(a042*a133);
+  a128=(a128+a133);
+  a134=(a042*a134);
+  a128=(a128+a134);
+  a134=(a123*a044);
+  a134=(a048*a134);
+  a128=(a128+a134);
+  a134=(a123*a051);
+  a134=(a134*a051);
+  a134=(a046*a134);
+  a128=(a128+a134);
+  a032=(a032*a051);
+  a032=(a032*a129);
+  a032=(a102*a032);
+  a128=(a128+a032);
+  a136=(a040*a136);
+  a128=(a128+a136);
+  a137=(a043*a137);
+  a128=(a128+a137);
+  a137=(a127*a034);
+  a136=(a137*a129);
+  a136=(a136*a129);
+  a136=(a023*a136);
+  a128=(a128-a136);
+  a136=(a137*a051);
+  a136=(a136*a051);
+  a136=(a023*a136);
+  a128=(a128-a136);
+  a136=(a140*a128);
+  a139=(a139-a136);
+  a118=(a012*a118);
+  a135=(a023*a135);
+  a136=(a046*a127);
+  a135=(a135+a136);
+  a136=(a140*a135);
+  a032=(a046*a123);
+  a137=(a023*a137);
+  a032=(a032-a137);
+  a137=(a132*a032);
+  a136=(a136+a137);
+  a118=(a118-a136);
+  a136=casadi_sq(a034);
+  a136=(a018*a136);
+  a136=(a047+a136);
+  a137=(a135/a028);
+  a135=(a137*a135);
+  a134=(a032/a028);
+  a032=(a134*a032);
+  a135=(a135+a032);
+  a136=(a136-a135);
+  a135=(a118/a136);
+  a032=(a031*a051);
+  a032=(a035+a032);
+  a034=(a034*a129);
+  a034=(a034*a129);
+  a034=(a012*a034);
+  a032=(a032+a034);
+  a130=(a130*a129);
+  a130=(a017*a130);
+  a032=(a032+a130);
+  a130=(a134*a101);
+  a034=(a137*a128);
+  a130=(a130-a034);
+  a032=(a032-a130);
+  a130=(a135*a032);
+  a139=(a139+a130);
+  a125=(a125-a139);
+  a138=(a140*a138);
+  a107=(a132*a107);
+  a138=(a138+a107);
+  a118=(a135*a118);
+  a138=(a138+a118);
+  a138=(a073-a138);
+  a125=(a125/a138);
+  a138=(a007*a125);
+  a138=(a015+a138);
+  a027=(a027+a138);
+  a027=(a008*a027);
+  a027=(a020+a027);
+  a118=casadi_fabs(a027);
+  a003=(a003<a118);
+  a003=(a002<a003);
+  a107=(2.*a045);
+  a107=(a089+a107);
+  a139=(2.*a098);
+  a107=(a107+a139);
+  a107=(a107+a114);
+  a107=(a008*a107);
+  a107=(a093+a107);
+  a139=(2.*a021);
+  a139=(a083+a139);
+  a130=(2.*a010);
+  a139=(a139+a130);
+  a128=(a128/a028);
+  a032=(a032/a136);
+  a135=(a135*a125);
+  a032=(a032-a135);
+  a137=(a137*a032);
+  a140=(a140*a125);
+  a137=(a137+a140);
+  a128=(a128+a137);
+  a137=(a007*a128);
+  a137=(a083+a137);
+  a139=(a139+a137);
+  a139=(a008*a139);
+  a107=(a107+a139);
+  a139=casadi_fabs(a107);
+  a140=(2.*a069);
+  a140=(a038+a140);
+  a135=(2.*a096);
+  a140=(a140+a135);
+  a140=(a140+a111);
+  a140=(a008*a140);
+  a140=(a085+a140);
+  a135=(2.*a110);
+  a135=(a039+a135);
+  a136=(2.*a108);
+  a135=(a135+a136);
+  a101=(a101/a028);
+  a134=(a134*a032);
+  a132=(a132*a125);
+  a134=(a134+a132);
+  a101=(a101-a134);
+  a134=(a007*a101);
+  a134=(a039+a134);
+  a135=(a135+a134);
+  a135=(a008*a135);
+  a140=(a140+a135);
+  a135=casadi_fabs(a140);
+  a139=(a139+a135);
+  a135=(2.*a033);
+  a135=(a037+a135);
+  a132=(2.*a051);
+  a135=(a135+a132);
+  a132=(a007*a032);
+  a132=(a037+a132);
+  a135=(a135+a132);
+  a135=(a008*a135);
+  a135=(a120+a135);
+  a136=casadi_fabs(a135);
+  a139=(a139+a136);
+  a139=(a139+a118);
+  a126=(2.*a126);
+  a117=(a117+a126);
+  a128=(2.*a128);
+  a117=(a117+a128);
+  a128=(a030*a137);
+  a126=(a007*a051);
+  a120=(a120+a126);
+  a126=cos(a120);
+  a118=(a126*a067);
+  a136=(a042*a118);
+  a128=(a128+a136);
+  a136=(a126*a095);
+  a130=(a042*a136);
+  a128=(a128+a130);
+  a130=(a126*a044);
+  a130=(a048*a130);
+  a128=(a128+a130);
+  a130=(a126*a132);
+  a130=(a130*a132);
+  a130=(a046*a130);
+  a128=(a128+a130);
+  a129=(a007*a129);
+  a020=(a020+a129);
+  a129=cos(a020);
+  a130=(a126*a129);
+  a034=(a130*a132);
+  a034=(a034*a138);
+  a034=(a102*a034);
+  a128=(a128+a034);
+  a120=sin(a120);
+  a034=(a120*a067);
+  a133=(a040*a034);
+  a128=(a128+a133);
+  a133=(a120*a095);
+  a131=(a043*a133);
+  a128=(a128+a131);
+  a020=sin(a020);
+  a131=(a120*a020);
+  a141=(a131*a138);
+  a141=(a141*a138);
+  a141=(a023*a141);
+  a128=(a128-a141);
+  a141=(a131*a132);
+  a141=(a141*a132);
+  a141=(a023*a141);
+  a128=(a128-a141);
+  a141=(a128/a028);
+  a142=(a126*a020);
+  a143=(a023*a142);
+  a144=(a046*a120);
+  a143=(a143+a144);
+  a144=(a143/a028);
+  a031=(a031*a132);
+  a035=(a035+a031);
+  a031=(a020*a138);
+  a031=(a031*a138);
+  a031=(a012*a031);
+  a035=(a035+a031);
+  a031=(a020*a129);
+  a031=(a031*a132);
+  a145=(a031*a138);
+  a017=(a017*a145);
+  a035=(a035+a017);
+  a017=(a046*a126);
+  a131=(a023*a131);
+  a017=(a017-a131);
+  a131=(a017/a028);
+  a030=(a030*a134);
+  a043=(a043*a118);
+  a030=(a030+a043);
+  a040=(a040*a136);
+  a030=(a030+a040);
+  a040=(a142*a138);
+  a040=(a040*a138);
+  a040=(a023*a040);
+  a030=(a030+a040);
+  a142=(a142*a132);
+  a142=(a142*a132);
+  a142=(a023*a142);
+  a030=(a030+a142);
+  a034=(a042*a034);
+  a030=(a030+a034);
+  a042=(a042*a133);
+  a030=(a030+a042);
+  a042=(a120*a044);
+  a048=(a048*a042);
+  a030=(a030+a048);
+  a048=(a120*a132);
+  a048=(a048*a132);
+  a046=(a046*a048);
+  a030=(a030+a046);
+  a046=(a120*a129);
+  a048=(a046*a132);
+  a048=(a048*a138);
+  a102=(a102*a048);
+  a030=(a030+a102);
+  a102=(a131*a030);
+  a048=(a144*a128);
+  a102=(a102-a048);
+  a035=(a035-a102);
+  a102=casadi_sq(a020);
+  a102=(a018*a102);
+  a047=(a047+a102);
+  a102=(a144*a143);
+  a048=(a131*a017);
+  a102=(a102+a048);
+  a047=(a047-a102);
+  a102=(a035/a047);
+  a012=(a012*a129);
+  a046=(a023*a046);
+  a129=(a046/a028);
+  a143=(a129*a143);
+  a023=(a023*a130);
+  a130=(a023/a028);
+  a017=(a130*a017);
+  a143=(a143+a017);
+  a012=(a012-a143);
+  a047=(a012/a047);
+  a011=(a011*a020);
+  a031=(a031*a132);
+  a018=(a018*a031);
+  a011=(a011+a018);
+  a018=(a130*a030);
+  a128=(a129*a128);
+  a018=(a018-a128);
+  a035=(a047*a035);
+  a018=(a018+a035);
+  a011=(a011-a018);
+  a046=(a129*a046);
+  a023=(a130*a023);
+  a046=(a046+a023);
+  a012=(a047*a012);
+  a046=(a046+a012);
+  a073=(a073-a046);
+  a011=(a011/a073);
+  a047=(a047*a011);
+  a102=(a102-a047);
+  a144=(a144*a102);
+  a129=(a129*a011);
+  a144=(a144+a129);
+  a141=(a141+a144);
+  a117=(a117+a141);
+  a117=(a008*a117);
+  a117=(a083+a117);
+  a141=casadi_fabs(a117);
+  a139=(a139+a141);
+  a000=(2.*a000);
+  a109=(a109+a000);
+  a101=(2.*a101);
+  a109=(a109+a101);
+  a030=(a030/a028);
+  a131=(a131*a102);
+  a130=(a130*a011);
+  a131=(a131+a130);
+  a030=(a030-a131);
+  a109=(a109+a030);
+  a109=(a008*a109);
+  a109=(a039+a109);
+  a030=casadi_fabs(a109);
+  a139=(a139+a030);
+  a122=(2.*a122);
+  a019=(a019+a122);
+  a032=(2.*a032);
+  a019=(a019+a032);
+  a019=(a019+a102);
+  a019=(a008*a019);
+  a019=(a037+a019);
+  a102=casadi_fabs(a019);
+  a139=(a139+a102);
+  a124=(2.*a124);
+  a097=(a097+a124);
+  a125=(2.*a125);
+  a097=(a097+a125);
+  a097=(a097+a011);
+  a097=(a008*a097);
+  a015=(a015+a097);
+  a097=casadi_fabs(a015);
+  a139=(a139+a097);
+  a097=(a022*a026);
+  a097=(a097/a036);
+  a011=(a089*a025);
+  a011=(a011/a036);
+  a011=(a097+a011);
+  a125=(a038*a049);
+  a125=(a125/a036);
+  a011=(a011+a125);
+  a050=(a050*a026);
+  a050=(a050/a036);
+  a125=(a045*a014);
+  a125=(a125/a036);
+  a125=(a050+a125);
+  a124=(a069*a013);
+  a124=(a124/a036);
+  a125=(a125+a124);
+  a125=(2.*a125);
+  a011=(a011+a125);
+  a060=(a060*a026);
+  a060=(a060/a036);
+  a125=(a098*a016);
+  a125=(a125/a036);
+  a125=(a060+a125);
+  a124=(a096*a100);
+  a124=(a124/a036);
+  a125=(a125+a124);
+  a125=(2.*a125);
+  a011=(a011+a125);
+  a112=(a112*a026);
+  a112=(a112/a036);
+  a125=(a114*a116);
+  a125=(a125/a036);
+  a125=(a112+a125);
+  a124=(a111*a113);
+  a124=(a124/a036);
+  a125=(a125+a124);
+  a011=(a011+a125);
+  a011=(a008*a011);
+  a011=(a074+a011);
+  a037=(a037*a026);
+  a037=(a037/a036);
+  a125=(a083*a121);
+  a125=(a125/a036);
+  a125=(a037+a125);
+  a124=(a039*a029);
+  a124=(a124/a036);
+  a125=(a125+a124);
+  a033=(a033*a026);
+  a033=(a033/a036);
+  a124=(a021*a119);
+  a124=(a124/a036);
+  a124=(a033+a124);
+  a102=(a110*a115);
+  a102=(a102/a036);
+  a124=(a124+a102);
+  a124=(2.*a124);
+  a125=(a125+a124);
+  a051=(a051*a026);
+  a051=(a051/a036);
+  a124=(a010*a123);
+  a124=(a124/a036);
+  a124=(a051+a124);
+  a102=(a108*a127);
+  a102=(a102/a036);
+  a124=(a124+a102);
+  a124=(2.*a124);
+  a125=(a125+a124);
+  a132=(a132*a026);
+  a132=(a132/a036);
+  a026=(a137*a126);
+  a026=(a026/a036);
+  a026=(a132+a026);
+  a124=(a134*a120);
+  a124=(a124/a036);
+  a026=(a026+a124);
+  a125=(a125+a026);
+  a125=(a008*a125);
+  a011=(a011+a125);
+  a125=casadi_fabs(a011);
+  a139=(a139+a125);
+  a125=(a041*a089);
+  a125=(a125*a025);
+  a125=(a125/a036);
+  a097=(a097+a125);
+  a125=(a041*a038);
+  a125=(a125*a049);
+  a125=(a125/a036);
+  a097=(a097+a125);
+  a125=(a068*a038);
+  a125=(a125*a025);
+  a125=(a125/a036);
+  a125=(a097+a125);
+  a026=(a062*a089);
+  a026=(a026*a049);
+  a026=(a026/a036);
+  a125=(a125+a026);
+  a026=(a041*a045);
+  a026=(a026*a014);
+  a026=(a026/a036);
+  a050=(a050+a026);
+  a026=(a041*a069);
+  a026=(a026*a013);
+  a026=(a026/a036);
+  a050=(a050+a026);
+  a026=(a068*a069);
+  a026=(a026*a014);
+  a026=(a026/a036);
+  a026=(a050+a026);
+  a124=(a062*a045);
+  a124=(a124*a013);
+  a124=(a124/a036);
+  a026=(a026+a124);
+  a026=(2.*a026);
+  a125=(a125+a026);
+  a026=(a041*a098);
+  a026=(a026*a016);
+  a026=(a026/a036);
+  a060=(a060+a026);
+  a026=(a041*a096);
+  a026=(a026*a100);
+  a026=(a026/a036);
+  a060=(a060+a026);
+  a026=(a068*a096);
+  a026=(a026*a016);
+  a026=(a026/a036);
+  a026=(a060+a026);
+  a124=(a062*a098);
+  a124=(a124*a100);
+  a124=(a124/a036);
+  a026=(a026+a124);
+  a026=(2.*a026);
+  a125=(a125+a026);
+  a026=(a041*a114);
+  a026=(a026*a116);
+  a026=(a026/a036);
+  a112=(a112+a026);
+  a026=(a041*a111);
+  a026=(a026*a113);
+  a026=(a026/a036);
+  a112=(a112+a026);
+  a026=(a068*a111);
+  a026=(a026*a116);
+  a026=(a026/a036);
+  a026=(a112+a026);
+  a124=(a062*a114);
+  a124=(a124*a113);
+  a124=(a124/a036);
+  a026=(a026+a124);
+  a125=(a125+a026);
+  a125=(a008*a125);
+  a125=(a061+a125);
+  a026=(a041*a083);
+  a026=(a026*a121);
+  a026=(a026/a036);
+  a037=(a037+a026);
+  a026=(a041*a039);
+  a026=(a026*a029);
+  a026=(a026/a036);
+  a037=(a037+a026);
+  a026=(a068*a039);
+  a026=(a026*a121);
+  a026=(a026/a036);
+  a026=(a037+a026);
+  a124=(a062*a083);
+  a124=(a124*a029);
+  a124=(a124/a036);
+  a026=(a026+a124);
+  a124=(a041*a021);
+  a124=(a124*a119);
+  a124=(a124/a036);
+  a033=(a033+a124);
+  a124=(a041*a110);
+  a124=(a124*a115);
+  a124=(a124/a036);
+  a033=(a033+a124);
+  a124=(a068*a110);
+  a124=(a124*a119);
+  a124=(a124/a036);
+  a124=(a033+a124);
+  a102=(a062*a021);
+  a102=(a102*a115);
+  a102=(a102/a036);
+  a124=(a124+a102);
+  a124=(2.*a124);
+  a026=(a026+a124);
+  a124=(a041*a010);
+  a124=(a124*a123);
+  a124=(a124/a036);
+  a051=(a051+a124);
+  a124=(a041*a108);
+  a124=(a124*a127);
+  a124=(a124/a036);
+  a051=(a051+a124);
+  a124=(a068*a108);
+  a124=(a124*a123);
+  a124=(a124/a036);
+  a124=(a051+a124);
+  a102=(a062*a010);
+  a102=(a102*a127);
+  a102=(a102/a036);
+  a124=(a124+a102);
+  a124=(2.*a124);
+  a026=(a026+a124);
+  a124=(a041*a137);
+  a124=(a124*a126);
+  a124=(a124/a036);
+  a132=(a132+a124);
+  a041=(a041*a134);
+  a041=(a041*a120);
+  a041=(a041/a036);
+  a132=(a132+a041);
+  a041=(a068*a134);
+  a041=(a041*a126);
+  a041=(a041/a036);
+  a041=(a132+a041);
+  a124=(a062*a137);
+  a124=(a124*a120);
+  a124=(a124/a036);
+  a041=(a041+a124);
+  a026=(a026+a041);
+  a026=(a008*a026);
+  a125=(a125+a026);
+  a026=casadi_fabs(a125);
+  a139=(a139+a026);
+  a026=(a068*a089);
+  a026=(a026*a049);
+  a026=(a026/a036);
+  a097=(a097+a026);
+  a026=(a062*a038);
+  a026=(a026*a025);
+  a026=(a026/a036);
+  a097=(a097+a026);
+  a045=(a068*a045);
+  a045=(a045*a013);
+  a045=(a045/a036);
+  a050=(a050+a045);
+  a069=(a062*a069);
+  a069=(a069*a014);
+  a069=(a069/a036);
+  a050=(a050+a069);
+  a050=(2.*a050);
+  a097=(a097+a050);
+  a098=(a068*a098);
+  a098=(a098*a100);
+  a098=(a098/a036);
+  a060=(a060+a098);
+  a096=(a062*a096);
+  a096=(a096*a016);
+  a096=(a096/a036);
+  a060=(a060+a096);
+  a060=(2.*a060);
+  a097=(a097+a060);
+  a114=(a068*a114);
+  a114=(a114*a113);
+  a114=(a114/a036);
+  a112=(a112+a114);
+  a111=(a062*a111);
+  a111=(a111*a116);
+  a111=(a111/a036);
+  a112=(a112+a111);
+  a097=(a097+a112);
+  a097=(a008*a097);
+  a097=(a071+a097);
+  a083=(a068*a083);
+  a083=(a083*a029);
+  a083=(a083/a036);
+  a037=(a037+a083);
+  a039=(a062*a039);
+  a039=(a039*a121);
+  a039=(a039/a036);
+  a037=(a037+a039);
+  a021=(a068*a021);
+  a021=(a021*a115);
+  a021=(a021/a036);
+  a033=(a033+a021);
+  a110=(a062*a110);
+  a110=(a110*a119);
+  a110=(a110/a036);
+  a033=(a033+a110);
+  a033=(2.*a033);
+  a037=(a037+a033);
+  a010=(a068*a010);
+  a010=(a010*a127);
+  a010=(a010/a036);
+  a051=(a051+a010);
+  a108=(a062*a108);
+  a108=(a108*a123);
+  a108=(a108/a036);
+  a051=(a051+a108);
+  a051=(2.*a051);
+  a037=(a037+a051);
+  a068=(a068*a137);
+  a068=(a068*a120);
+  a068=(a068/a036);
+  a132=(a132+a068);
+  a062=(a062*a134);
+  a062=(a062*a126);
+  a062=(a062/a036);
+  a132=(a132+a062);
+  a037=(a037+a132);
+  a008=(a008*a037);
+  a097=(a097+a008);
+  a008=casadi_fabs(a097);
+  a139=(a139+a008);
+  a008=casadi_fabs(a054);
+  a037=casadi_fabs(a103);
+  a008=(a008+a037);
+  a037=casadi_fabs(a052);
+  a008=(a008+a037);
+  a139=(a139+a008);
+  a008=casadi_inf;
+  a139=(a139<a008);
+  a008=(!a139);
+  a003=(a003||a008);
+  a037=(a001||a003);
+  a132=(a037?a093:0);
+  a062=(!a037);
+  a107=(a062?a107:0);
+  a132=(a132+a107);
+  if (res[0]!=0) res[0][0]=a132;
+  a107=(a037?a085:0);
+  a140=(a062?a140:0);
+  a107=(a107+a140);
+  if (res[0]!=0) res[0][1]=a107;
+  a140=(a037?a024:0);
+  a135=(a062?a135:0);
+  a140=(a140+a135);
+  if (res[0]!=0) res[0][2]=a140;
+  a135=(a037?a004:0);
+  a027=(a062?a027:0);
+  a135=(a135+a027);
+  if (res[0]!=0) res[0][3]=a135;
+  a027=(a037?a089:0);
+  a117=(a062?a117:0);
+  a027=(a027+a117);
+  if (res[0]!=0) res[0][4]=a027;
+  a117=(a037?a038:0);
+  a109=(a062?a109:0);
+  a117=(a117+a109);
+  if (res[0]!=0) res[0][5]=a117;
+  a109=(a037?a022:0);
+  a019=(a062?a019:0);
+  a109=(a109+a019);
+  if (res[0]!=0) res[0][6]=a109;
+  a019=(a037?a009:0);
+  a015=(a062?a015:0);
+  a019=(a019+a015);
+  if (res[0]!=0) res[0][7]=a019;
+  a074=(a037?a074:0);
+  a011=(a062?a011:0);
+  a074=(a074+a011);
+  if (res[0]!=0) res[0][8]=a074;
+  a061=(a037?a061:0);
+  a125=(a062?a125:0);
+  a061=(a061+a125);
+  if (res[0]!=0) res[0][9]=a061;
+  a071=(a037?a071:0);
+  a062=(a062?a097:0);
+  a071=(a071+a062);
+  if (res[0]!=0) res[0][10]=a071;
+  a071=(!a001);
+  a062=arg[0]? arg[0][11] : 0;
+  a097=(a071?a062:0);
+  a062=(a001?a062:0);
+  a097=(a097+a062);
+  if (res[0]!=0) res[0][11]=a097;
+  a080=(a081?a080:0);
+  a091=(a091+a080);
+  if (res[0]!=0) res[0][12]=a091;
+  a077=(a081?a077:0);
+  a057=(a057+a077);
+  if (res[0]!=0) res[0][13]=a057;
+  a075=(a055?a075:0);
+  a076=(a081?a076:0);
+  a075=(a075+a076);
+  if (res[0]!=0) res[0][14]=a075;
+  a078=(a055?a078:0);
+  a079=(a081?a079:0);
+  a078=(a078+a079);
+  if (res[0]!=0) res[0][15]=a078;
+  a055=(a055?a072:0);
+  a063=(a081?a063:0);
+  a055=(a055+a063);
+  if (res[0]!=0) res[0][16]=a055;
+  a092=(a081?a092:0);
+  a066=(a066+a092);
+  if (res[0]!=0) res[0][17]=a066;
+  a070=(a081?a070:0);
+  a006=(a006+a070);
+  if (res[0]!=0) res[0][18]=a006;
+  a059=(a081?a059:0);
+  a065=(a065+a059);
+  if (res[0]!=0) res[0][19]=a065;
+  a056=(a081?a056:0);
+  a088=(a088+a056);
+  if (res[0]!=0) res[0][20]=a088;
+  a104=(a081?a104:0);
+  a082=(a082+a104);
+  if (res[0]!=0) res[0][21]=a082;
+  a081=(a081?a106:0);
+  a058=(a058+a081);
+  if (res[0]!=0) res[0][22]=a058;
+  if (res[0]!=0) res[0][23]=a037;
+  a003=(a003&&a071);
+  a058=(a053+a005);
+  a081=(a003?a058:0);
+  a003=(!a003);
+  a106=arg[0]? arg[0][24] : 0;
+  a003=(a003?a106:0);
+  a081=(a081+a003);
+  if (res[0]!=0) res[0][24]=a081;
+  a081=arg[0]? arg[0][25] : 0;
+  a003=casadi_fabs(a135);
+  a003=casadi_fmax(a081,a003);
+  a003=(a071?a003:0);
+  a081=(a001?a081:0);
+  a003=(a003+a081);
+  if (res[0]!=0) res[0][25]=a003;
+  a003=arg[0]? arg[0][26] : 0;
+  a081=casadi_fabs(a140);
+  a081=casadi_fmax(a003,a081);
+  a081=(a071?a081:0);
+  a003=(a001?a003:0);
+  a081=(a081+a003);
+  if (res[0]!=0) res[0][26]=a081;
+  a081=arg[0]? arg[0][27] : 0;
+  a003=casadi_fabs(a132);
+  a003=casadi_fmax(a081,a003);
+  a003=(a071?a003:0);
+  a081=(a001?a081:0);
+  a003=(a003+a081);
+  if (res[0]!=0) res[0][27]=a003;
+  a003=arg[0]? arg[0][28] : 0;
+  a081=casadi_fabs(a107);
+  a081=casadi_fmax(a003,a081);
+  a081=(a071?a081:0);
+  a001=(a001?a003:0);
+  a081=(a081+a001);
+  if (res[0]!=0) res[0][28]=a081;
+  a081=arg[4]? arg[4][5] : 0;
+  a081=(a081<=a058);
+  a081=(a071&&a081);
+  a001=arg[0]? arg[0][29] : 0;
+  a003=casadi_fmin(a001,a135);
+  a003=(a081?a003:0);
+  a106=(!a081);
+  a001=(a106?a001:0);
+  a003=(a003+a001);
+  if (res[0]!=0) res[0][29]=a003;
+  a003=arg[0]? arg[0][30] : 0;
+  a001=casadi_fmin(a003,a140);
+  a001=(a081?a001:0);
+  a003=(a106?a003:0);
+  a001=(a001+a003);
+  if (res[0]!=0) res[0][30]=a001;
+  a001=arg[0]? arg[0][31] : 0;
+  a003=casadi_fmin(a001,a132);
+  a003=(a081?a003:0);
+  a001=(a106?a001:0);
+  a003=(a003+a001);
+  if (res[0]!=0) res[0][31]=a003;
+  a003=arg[0]? arg[0][32] : 0;
+  a001=casadi_fmin(a003,a107);
+  a001=(a081?a001:0);
+  a003=(a106?a003:0);
+  a001=(a001+a003);
+  if (res[0]!=0) res[0][32]=a001;
+  a001=arg[0]? arg[0][33] : 0;
+  a003=casadi_fmax(a001,a135);
+  a003=(a081?a003:0);
+  a001=(a106?a001:0);
+  a003=(a003+a001);
+  if (res[0]!=0) res[0][33]=a003;
+  a003=arg[0]? arg[0][34] : 0;
+  a001=casadi_fmax(a003,a140);
+  a001=(a081?a001:0);
+  a003=(a106?a003:0);
+  a001=(a001+a003);
+  if (res[0]!=0) res[0][34]=a001;
+  a001=arg[0]? arg[0][35] : 0;
+  a003=casadi_fmax(a001,a132);
+  a003=(a081?a003:0);
+  a001=(a106?a001:0);
+  a003=(a003+a001);
+  if (res[0]!=0) res[0][35]=a003;
+  a003=arg[0]? arg[0][36] : 0;
+  a001=casadi_fmax(a003,a107);
+  a081=(a081?a001:0);
+  a106=(a106?a003:0);
+  a081=(a081+a106);
+  if (res[0]!=0) res[0][36]=a081;
+  a081=arg[0]? arg[0][37] : 0;
+  a106=casadi_sq(a044);
+  a003=casadi_sq(a095);
+  a106=(a106+a003);
+  a003=casadi_sq(a067);
+  a106=(a106+a003);
+  a106=(a106*a005);
+  a106=(a071?a106:0);
+  a081=(a081+a106);
+  if (res[0]!=0) res[0][37]=a081;
+  a081=arg[0]? arg[0][38] : 0;
+  a071=(a071&&a139);
+  a053=(a053<a007);
+  a053=(!a053);
+  a007=arg[0]? arg[0][41] : 0;
+  a106=(a054+a007);
+  a106=casadi_fabs(a106);
+  a106=(a053?a106:0);
+  a106=(a071?a106:0);
+  a081=(a081+a106);
+  if (res[0]!=0) res[0][38]=a081;
+  a081=arg[0]? arg[0][39] : 0;
+  a106=arg[0]? arg[0][42] : 0;
+  a005=(a103+a106);
+  a005=casadi_fabs(a005);
+  a005=(a053?a005:0);
+  a005=(a071?a005:0);
+  a081=(a081+a005);
+  if (res[0]!=0) res[0][39]=a081;
+  a081=arg[0]? arg[0][40] : 0;
+  a005=arg[0]? arg[0][43] : 0;
+  a003=(a052+a005);
+  a003=casadi_fabs(a003);
+  a053=(a053?a003:0);
+  a071=(a071?a053:0);
+  a081=(a081+a071);
+  if (res[0]!=0) res[0][40]=a081;
+  a054=(-a054);
+  a054=(a139?a054:0);
+  a007=(a008?a007:0);
+  a007=(a054+a007);
+  if (res[0]!=0) res[0][41]=a007;
+  a103=(-a103);
+  a103=(a139?a103:0);
+  a106=(a008?a106:0);
+  a106=(a103+a106);
+  if (res[0]!=0) res[0][42]=a106;
+  a052=(-a052);
+  a052=(a139?a052:0);
+  a005=(a008?a005:0);
+  a005=(a052+a005);
+  if (res[0]!=0) res[0][43]=a005;
+  if (res[0]!=0) res[0][44]=a058;
+  if (res[1]!=0) res[1][0]=a058;
+  if (res[1]!=0) res[1][1]=a132;
+  if (res[1]!=0) res[1][2]=a107;
+  if (res[1]!=0) res[1][3]=a140;
+  if (res[1]!=0) res[1][4]=a135;
+  if (res[1]!=0) res[1][5]=a027;
+  if (res[1]!=0) res[1][6]=a117;
+  if (res[1]!=0) res[1][7]=a109;
+  if (res[1]!=0) res[1][8]=a019;
+  if (res[1]!=0) res[1][9]=a054;
+  if (res[1]!=0) res[1][10]=a103;
+  if (res[1]!=0) res[1][11]=a052;
+  a044=(a139?a044:0);
+  if (res[1]!=0) res[1][12]=a044;
+  a095=(a139?a095:0);
+  if (res[1]!=0) res[1][13]=a095;
+  a067=(a139?a067:0);
+  if (res[1]!=0) res[1][14]=a067;
+  if (res[1]!=0) res[1][15]=a002;
+  a094=(a139?a094:0);
+  a093=(a008?a093:0);
+  a094=(a094+a093);
+  if (res[1]!=0) res[1][16]=a094;
+  a086=(a139?a086:0);
+  a085=(a008?a085:0);
+  a086=(a086+a085);
+  if (res[1]!=0) res[1][17]=a086;
+  a084=(a139?a084:0);
+  a024=(a008?a024:0);
+  a084=(a084+a024);
+  if (res[1]!=0) res[1][18]=a084;
+  a099=(a139?a099:0);
+  a004=(a008?a004:0);
+  a099=(a099+a004);
+  if (res[1]!=0) res[1][19]=a099;
+  a090=(a139?a090:0);
+  a089=(a008?a089:0);
+  a090=(a090+a089);
+  if (res[1]!=0) res[1][20]=a090;
+  a064=(a139?a064:0);
+  a038=(a008?a038:0);
+  a064=(a064+a038);
+  if (res[1]!=0) res[1][21]=a064;
+  a087=(a139?a087:0);
+  a022=(a008?a022:0);
+  a087=(a087+a022);
+  if (res[1]!=0) res[1][22]=a087;
+  a139=(a139?a105:0);
+  a008=(a008?a009:0);
+  a139=(a139+a008);
+  if (res[1]!=0) res[1][23]=a139;
+  if (res[1]!=0) res[1][24]=a037;
   return 0;
 }
 
@@ -1991,36 +2511,36 @@ CASADI_SYMBOL_EXPORT const char* rotary_lqr_step_name_out(casadi_int i) {
 
 CASADI_SYMBOL_EXPORT const casadi_int* rotary_lqr_step_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
-    case 1: return casadi_s5;
-    case 2: return casadi_s5;
-    case 3: return casadi_s6;
-    case 4: return casadi_s7;
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s1;
+    case 3: return casadi_s2;
+    case 4: return casadi_s3;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* rotary_lqr_step_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
-    case 1: return casadi_s8;
+    case 0: return casadi_s0;
+    case 1: return casadi_s4;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int rotary_lqr_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 16;
-  if (sz_res) *sz_res = 5;
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 2;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 150;
+  if (sz_w) *sz_w = 0;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int rotary_lqr_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 16*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 5*sizeof(casadi_real*);
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 150*sizeof(casadi_real);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
 

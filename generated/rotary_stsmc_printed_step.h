@@ -31,10 +31,10 @@ const casadi_int* rotary_stsmc_printed_step_sparsity_in(casadi_int i);
 const casadi_int* rotary_stsmc_printed_step_sparsity_out(casadi_int i);
 int rotary_stsmc_printed_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int rotary_stsmc_printed_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define rotary_stsmc_printed_step_SZ_ARG 16
-#define rotary_stsmc_printed_step_SZ_RES 5
+#define rotary_stsmc_printed_step_SZ_ARG 5
+#define rotary_stsmc_printed_step_SZ_RES 2
 #define rotary_stsmc_printed_step_SZ_IW 0
-#define rotary_stsmc_printed_step_SZ_W 150
+#define rotary_stsmc_printed_step_SZ_W 0
 void rotary_stsmc_printed_step_casadi_version(int* major, int* minor, int* patch);
 int rotary_stsmc_printed_step_casadi_int_size(void);
 int rotary_stsmc_printed_step_casadi_real_size(void);

@@ -14,7 +14,9 @@ One *step* is one controller sample (Ts = 1 ms, the paper's 1 kHz):
 6. the fall check: once ``|pendulum angle| > fall_limit`` or any state is not finite, the
    state freezes, the run is marked fallen and the time recorded -- no NaN propagates.
 
-The loop over samples is ``step.mapaccum`` on MX symbols (the step is called, not unrolled),
+The step is one SX function (everything it calls is SX and inlined, so CasADi's common
+subexpression elimination spans the whole sample); the loop over samples is
+``step.mapaccum`` on MX symbols (the step is called, not unrolled),
 in chunks of :data:`CHUNK` samples; the batched version maps a chunk over many runs with
 threads. Metrics are accumulated inside the loop, so a batch returns only the final
 accumulated vector of each run.
@@ -204,21 +206,31 @@ def _rk4(f, x, u, p, h, n):
 
 
 @cache
-def step_function(system: str, controller: str) -> ca.Function:
+def step_function(system: str, controller: str, *, n_sub: int = N_SUB) -> ca.Function:
     """``<system>_<controller>_step(S, p, pn, gains, c) -> (S_next, Y)``: one sample.
 
     ``S`` and ``Y`` are laid out as :func:`layout` says; ``p`` the true plant parameters
     (plus ``V_max``), ``pn`` the controller's nominal ones, ``c`` the scenario entries
-    :data:`SCENARIO_ENTRIES`.
+    :data:`SCENARIO_ENTRIES`. ``n_sub`` RK4 substeps per sample (default :data:`N_SUB`;
+    other values only for the accuracy study, the generated step uses the default).
+
+    One SX function: the plant's ``L D L^T`` solve, the sensors, the controller, the
+    inverse map and the RK4 stages are one scalar expression with shared subexpressions.
     """
+    if n_sub < 1:
+        raise ValueError(f"n_sub must be >= 1, got {n_sub}")
     lay = layout(system)
     nS = len(lay.S)
-    S = ca.MX.sym("S", nS)
-    p = ca.MX.sym("p", len(lay.p))
-    pn = ca.MX.sym("pn", len(lay.p))
+    # SX throughout: every callee is an SX function, so calling it on SX symbols inlines it
+    # and the whole sample is one scalar expression; CasADi's CSE then shares what the RK4
+    # stages, the sensors, the controller and the inverse map have in common (parameter
+    # products, trigonometry of the same angle, ...).
+    S = ca.SX.sym("S", nS)
+    p = ca.SX.sym("p", len(lay.p))
+    pn = ca.SX.sym("pn", len(lay.p))
     gnames = gain_names(system, controller)
-    gains = ca.MX.sym("gains", len(gnames))
-    cvec = ca.MX.sym("c", len(SCENARIO_ENTRIES))
+    gains = ca.SX.sym("gains", len(gnames))
+    cvec = ca.SX.sym("c", len(SCENARIO_ENTRIES))
     c = {n: cvec[i] for i, n in enumerate(SCENARIO_ENTRIES)}
     idx = {n: i for i, n in enumerate(lay.S)}
     nx = len(lay.plant_states)
@@ -243,14 +255,16 @@ def step_function(system: str, controller: str) -> ca.Function:
     u_cmd = inverse_map_function(system)(y, w + d, pn_plant)
     u = ca.fmin(Vmax, ca.fmax(-Vmax, u_cmd))
     Ts = c["Ts"]
-    xa_next = _rk4(plant_function(system), xa, u, p_plant, Ts / N_SUB, N_SUB)
+    xa_next = _rk4(plant_function(system), xa, u, p_plant, Ts / n_sub, n_sub)
 
-    # Fall check: pendulum beyond the limit, or anything non-finite (x - x != 0 for NaN/inf).
+    # Fall check: pendulum beyond the limit, or anything non-finite. A sum of magnitudes is
+    # below inf only if every term is finite (NaN compares false); SX folds x - x to 0, so
+    # the test cannot be written that way here.
     pend_idx = [lay.plant_states.index(q) for q in lay.pendulum]
     beyond = 0
     for i in pend_idx:
         beyond = beyond + (ca.fabs(xa_next[i]) > c["fall_limit"])
-    finite = ca.sum1(ca.fabs(xa_next - xa_next)) + ca.sum1(ca.fabs(w - w)) == 0
+    finite = ca.sum1(ca.fabs(xa_next)) + ca.sum1(ca.fabs(w)) < ca.inf
     falls_now = ca.logic_or(beyond > 0, ca.logic_not(finite))
     fell_next = ca.logic_or(fell > 0.5, falls_now)
     frozen = fell > 0.5
@@ -305,6 +319,7 @@ def step_function(system: str, controller: str) -> ca.Function:
         [S_next, Y],
         ["S", "p", "pn", "gains", "c"],
         ["S_next", "Y"],
+        {"cse": True},
     )
 
 

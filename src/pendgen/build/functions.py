@@ -20,12 +20,14 @@ registers, for every model ``<m>`` of :data:`pendgen.core.registry.MODELS` with 
 model's inputs, ``p`` its parameters (``model.param_names``). The small models' ``q''``
 is the derived closed form ``M^{-1} F`` (adjugate over determinant); the full plants
 (``rotary_plant``: 4 dof, ``spherical_plant``: 5 dof) are not inverted symbolically:
-``M`` and ``F`` are translated and the function solves ``M q'' = F`` numerically
-(``casadi.solve``, a QR factorization inside the generated C).
+``M`` and ``F`` are translated and the function solves ``M q'' = F`` numerically by an
+``L D L^T`` factorization of the symmetric positive definite ``M(q)`` written out in SX
+(:func:`ldl_solve`): plain scalar arithmetic inside the generated C, which the closed-loop
+step inlines and shares subexpressions across (see :mod:`pendgen.build.closed_loop`).
 
 (*) For the small models, CasADi's jacobian of the ODE expression; for the plants, CasADi's
 jacobians of the residual ``M(q) a - F`` (implicit differentiation, see
-:func:`_plant_jacobians`) -- the same derivative without differentiating through the QR.
+:func:`_plant_jacobians`) -- the same derivative without differentiating through the solve.
 
 The omni robot's forward map is ``P'' = A_w P' + B_w(phi) u`` with ``P = [x, y, phi]``,
 read off ``M^{-1} F`` of the ``omni`` model; ``omni_forward`` returns ``A_w``, ``B_w`` and
@@ -54,7 +56,7 @@ from pendgen.core.registry import MODELS, get_model_entry, model_function
 from pendgen.symbolic.mechanics import LagrangianModel
 from pendgen.symbolic.models import get_model
 
-__all__: list[str] = []
+__all__ = ["ldl_solve"]
 
 # SX functions: CasADi's own common-subexpression elimination on top of the memo.
 _SX_OPTS = {"cse": True}
@@ -111,6 +113,19 @@ class _Context:
         return translate_matrix(self.model.forcing, self.tr)
 
     @cached_property
+    def MF_poly(self):
+        """``M`` and ``F`` of a plant as polynomials in the state-dependent atoms (SX).
+
+        See :func:`_poly_matrix`: the same values as :attr:`M`, :attr:`F` to round-off, in a
+        form whose parameter-only coefficients the closed-loop step computes once per sample
+        instead of once per RK4 stage.
+        """
+        m = self.model
+        trig = [f(q) for q in m.qs for f in (sp.sin, sp.cos)]
+        gens = [*trig, *m.qds, *m.inputs]
+        return _poly_matrix(m.mass_matrix, gens, self.tr), _poly_matrix(m.forcing, gens, self.tr)
+
+    @cached_property
     def qdd(self):
         """The derived closed form of ``q''`` (small models only)."""
         return translate_matrix(self.model.accelerations(), self.tr)
@@ -139,6 +154,114 @@ class _Context:
         JFu = _lambdify(self.args, m.forcing.jacobian(m.inputs))
         dM = _lambdify(self.args, [m.mass_matrix.diff(q) for q in m.qs])
         return JFx, JFu, dM
+
+
+def _poly_matrix(A: sp.Matrix, gens: list, tr: Translator) -> ca.SX:
+    """``A`` as SX, each entry a polynomial in ``gens`` with parameter-only coefficients.
+
+    ``gens`` holds ``sin q, cos q`` (in pairs) for every coordinate ``q``, then the rates and
+    the inputs. Every entry is expanded, ``cos^2 q`` is reduced to ``1 - sin^2 q`` (the motor
+    terms of the plants come out as ``c (sin^2 + cos^2)`` otherwise) and the entry is written
+    ``sum_k c_k(p) m_k(x, u)``. The coefficients ``c_k`` depend on the parameters only, so in
+    the step, where the plant is evaluated ``4 N_SUB`` times with the same parameters, CSE
+    evaluates them once; the monomials ``m_k`` are built atom by atom in one order, so that
+    they share their prefixes. An entry that is not polynomial in ``gens`` is translated as
+    it is.
+    """
+    atoms = [tr(g) for g in gens]
+    cos_of = {i + 1: i for i in range(0, 2 * (len(gens) // 2), 2) if gens[i].func is sp.sin}
+    monomials: dict[tuple, ca.SX] = {}
+
+    def monomial(exps: tuple) -> ca.SX:
+        if exps not in monomials:
+            last = max(i for i, e in enumerate(exps) if e)
+            rest = exps[:last] + (exps[last] - 1,) + exps[last + 1 :]
+            monomials[exps] = atoms[last] if not any(rest) else monomial(rest) * atoms[last]
+        return monomials[exps]
+
+    def reduce(terms: dict) -> dict:
+        # c^2 -> 1 - s^2, repeatedly, on the exponent tuples (exact: sin^2 + cos^2 = 1).
+        out: dict = {}
+        todo = list(terms.items())
+        while todo:
+            exps, coef = todo.pop()
+            k = next((c for c in cos_of if c < len(exps) and exps[c] >= 2), None)
+            if k is None:
+                out[exps] = out.get(exps, 0) + coef
+                continue
+            lower = list(exps)
+            lower[k] -= 2
+            todo.append((tuple(lower), coef))
+            lower[cos_of[k]] += 2
+            todo.append((tuple(lower), -coef))
+        return {e: sp.factor_terms(c) for e, c in out.items() if c != 0}
+
+    out = ca.SX(*A.shape)
+    for i in range(A.shape[0]):
+        for j in range(A.shape[1]):
+            e = sp.expand(A[i, j])
+            try:
+                terms = sp.Poly(e, *gens).as_dict()
+            except sp.PolynomialError:
+                out[i, j] = tr(e)
+                continue
+            entry = ca.SX(0)
+            for exps, coef in sorted(reduce(terms).items()):
+                entry = entry + (tr(coef) if not any(exps) else tr(coef) * monomial(exps))
+            out[i, j] = entry
+    return out
+
+
+def ldl_solve(M: ca.SX, b: ca.SX) -> ca.SX:
+    """``M^{-1} b`` for a small symmetric positive definite SX matrix, written out.
+
+    ``M = L D L^T`` (unit lower ``L``, diagonal ``D``, no pivoting: ``M`` is SPD), then the
+    two triangular substitutions, all as SX scalar expressions. Only the lower triangle of
+    ``M`` is read; an entry that is structurally or symbolically zero costs nothing (SX
+    folds ``0 * a``), so the zeros of the mass matrix are exploited for free. Against
+    ``casadi.solve`` on SX (a QR written out) this is 54 instead of 142 operations on the
+    rotary plant's 4x4 mass matrix (measured), and it divides by the pivots ``D_j > 0`` only.
+
+    Parameters
+    ----------
+    M : casadi.SX
+        ``n x n``, symmetric positive definite where it is evaluated.
+    b : casadi.SX
+        ``n x 1``.
+
+    Returns
+    -------
+    casadi.SX
+        ``n x 1``, the solution.
+    """
+    n = M.shape[0]
+    if M.shape != (n, n) or b.shape != (n, 1):
+        raise ValueError(f"ldl_solve: M is {M.shape}, b is {b.shape}")
+    # Divisions by the pivots, not products with reciprocals: SX folds a * (1 / d) back into
+    # a / d, and the C timing did not change when that was prevented (measured).
+    L = [[None] * n for _ in range(n)]
+    D: list = []
+    for j in range(n):
+        # v_k = L_jk D_k, shared by D_j and the column below it.
+        v = [L[j][k] * D[k] for k in range(j)]
+        D.append(M[j, j] - _dot(L[j][:j], v))
+        for i in range(j + 1, n):
+            L[i][j] = (M[i, j] - _dot(L[i][:j], v)) / D[j]
+    z = [None] * n  # L z = b
+    for i in range(n):
+        z[i] = b[i] - _dot(L[i][:i], z[:i])
+    x = [None] * n  # D L^T x = z
+    for i in reversed(range(n)):
+        x[i] = z[i] / D[i] - _dot([L[k][i] for k in range(i + 1, n)], x[i + 1 :])
+    return ca.vertcat(*x)
+
+
+def _dot(a: list, b: list) -> ca.SX:
+    """``sum(a_k b_k)`` as SX, 0 for empty lists."""
+    out = ca.SX(0)
+    for ak, bk in zip(a, b, strict=True):
+        out = out + ak * bk
+    return out
 
 
 @cache
@@ -183,11 +306,10 @@ def _build_ode(model: str) -> Built:
     ctx = _context(model)
     name = model_function(model, "ode")
     if ctx.numeric:
-        # SX: ca.solve on SX factorizes M(q) (QR, no pivoting: M is SPD) at every call in
-        # the generated C -- no symbolic inverse -- and, unlike an MX linear solver, inlines
-        # into the closed-loop step: 2.4x faster loops (measured on the spherical plant).
+        # SX: M(q) is factorized at every call in the generated C (no symbolic inverse),
+        # as scalar code that inlines into the closed-loop step.
         kind, x, u, p = ca.SX, ctx.x, ctx.u, ctx.p
-        xdot = ca.vertcat(x[ctx.n :], ca.solve(ctx.M, ctx.F))
+        xdot = ca.vertcat(x[ctx.n :], ldl_solve(*ctx.MF_poly))
     else:
         kind, x, u, p = _symbols(ctx)
         xdot = _ode_expr(ctx, x, u, p, name)

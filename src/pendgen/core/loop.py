@@ -20,7 +20,14 @@ from pendgen.core.registry import get_system
 __all__ = ["N_SUB", "CHUNK", "BATCH", "SCENARIO_ENTRIES", "WHEELS", "COMMANDS",
     "VOLTAGES", "LoopLayout", "loop_layout"]
 
-N_SUB = 2  # RK4 substeps per 1 ms sample: 0.5 ms differs from 0.125 ms by 2e-13 rad (measured)
+# RK4 substeps per 1 ms sample, measured against 8 (tests/step_accuracy_test.py, disturbance
+# scenario, every system and controller): largest angle difference over 10 s with ideal
+# sensors 1.1e-10 rad for 1 substep (rotary smc), 7.0e-12 for 2, 4.1e-13 for 4. With encoders
+# over the first 1 s: 8.0e-9, 5.0e-10, 2.9e-11 -- there the loop amplifies any difference
+# (a 1e-15 rad change of the initial angle alone gives 4.5e-13 at 1 s, 1e-2 rad by 5 s), so
+# the 1e-10 rad criterion is applied to the ideal-sensor runs: 2 is the smallest count that
+# meets it.
+N_SUB = 2
 CHUNK = 1000  # samples per generated loop call (1 s at 1 kHz)
 BATCH = 64  # runs per batched call
 
