@@ -30,6 +30,7 @@ import casadi as ca
 import sympy as sp
 
 from pendgen.build.controllers import controller_function, gain_names
+from pendgen.build.functions import polynomial_form
 from pendgen.build.translate import Translator
 from pendgen.core.loop import (
     BATCH,
@@ -87,8 +88,12 @@ def plant_function(system: str) -> ca.Function:
     table = {s: x[i] for i, s in enumerate(plant.states)}
     table.update({s: p[i] for i, s in enumerate(plant.params)})
     tr = Translator(table)
-    speeds = [tr(sp.expand(to_plain(w, plant.q))) for w in plant.extra["wheel_speeds"]]
-    xdot = ca.vertcat(ode(x[: 2 * n], u, p), *speeds)
+    # The same polynomial form as the plant ODE: 1/Rw and the geometry become coefficients
+    # computed once per sample instead of divisions in every RK4 stage.
+    gens = [f(q) for q in plant.qs for f in (sp.sin, sp.cos)] + list(plant.qds)
+    wheels = sp.Matrix([to_plain(w, plant.q) for w in plant.extra["wheel_speeds"]])
+    speeds = polynomial_form(wheels, gens, tr)
+    xdot = ca.vertcat(ode(x[: 2 * n], u, p), speeds)
     return ca.Function(
         function_name(system, None, "loop_plant"), [x, u, p], [xdot], ["x", "u", "p"], ["xdot"]
     )

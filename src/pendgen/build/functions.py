@@ -56,7 +56,7 @@ from pendgen.core.registry import MODELS, get_model_entry, model_function
 from pendgen.symbolic.mechanics import LagrangianModel
 from pendgen.symbolic.models import get_model
 
-__all__ = ["ldl_solve"]
+__all__ = ["ldl_solve", "polynomial_form"]
 
 # SX functions: CasADi's own common-subexpression elimination on top of the memo.
 _SX_OPTS = {"cse": True}
@@ -116,14 +116,14 @@ class _Context:
     def MF_poly(self):
         """``M`` and ``F`` of a plant as polynomials in the state-dependent atoms (SX).
 
-        See :func:`_poly_matrix`: the same values as :attr:`M`, :attr:`F` to round-off, in a
+        See :func:`polynomial_form`: the same values as :attr:`M`, :attr:`F` to round-off, in a
         form whose parameter-only coefficients the closed-loop step computes once per sample
         instead of once per RK4 stage.
         """
         m = self.model
         trig = [f(q) for q in m.qs for f in (sp.sin, sp.cos)]
         gens = [*trig, *m.qds, *m.inputs]
-        return _poly_matrix(m.mass_matrix, gens, self.tr), _poly_matrix(m.forcing, gens, self.tr)
+        return polynomial_form(m.mass_matrix, gens, self.tr), polynomial_form(m.forcing, gens, self.tr)
 
     @cached_property
     def qdd(self):
@@ -156,17 +156,31 @@ class _Context:
         return JFx, JFu, dM
 
 
-def _poly_matrix(A: sp.Matrix, gens: list, tr: Translator) -> ca.SX:
+def polynomial_form(A: sp.Matrix, gens: list, tr: Translator) -> ca.SX:
     """``A`` as SX, each entry a polynomial in ``gens`` with parameter-only coefficients.
 
     ``gens`` holds ``sin q, cos q`` (in pairs) for every coordinate ``q``, then the rates and
     the inputs. Every entry is expanded, ``cos^2 q`` is reduced to ``1 - sin^2 q`` (the motor
     terms of the plants come out as ``c (sin^2 + cos^2)`` otherwise) and the entry is written
-    ``sum_k c_k(p) m_k(x, u)``. The coefficients ``c_k`` depend on the parameters only, so in
-    the step, where the plant is evaluated ``4 N_SUB`` times with the same parameters, CSE
-    evaluates them once; the monomials ``m_k`` are built atom by atom in one order, so that
-    they share their prefixes. An entry that is not polynomial in ``gens`` is translated as
-    it is.
+    ``sum_k c_k(p) m_k(x, u)``, nested by a greedy multivariate Horner scheme (the atom most
+    terms share is factored out first). The coefficients ``c_k`` depend on the parameters
+    only, so in the step, where the plant is evaluated ``4 N_SUB`` times with the same
+    parameters, CSE evaluates them once. An entry that is not polynomial in ``gens`` is
+    translated as it is.
+
+    Parameters
+    ----------
+    A : sympy.Matrix
+        In the symbols of ``tr``.
+    gens : list
+        The state-dependent atoms: ``sin q, cos q`` pairs first, then rates and inputs.
+    tr : Translator
+        SymPy -> SX.
+
+    Returns
+    -------
+    casadi.SX
+        ``A``'s shape; equal to ``translate_matrix(A, tr)`` to round-off.
     """
     atoms = [tr(g) for g in gens]
     cos_of = {i + 1: i for i in range(0, 2 * (len(gens) // 2), 2) if gens[i].func is sp.sin}
@@ -178,6 +192,25 @@ def _poly_matrix(A: sp.Matrix, gens: list, tr: Translator) -> ca.SX:
             rest = exps[:last] + (exps[last] - 1,) + exps[last + 1 :]
             monomials[exps] = atoms[last] if not any(rest) else monomial(rest) * atoms[last]
         return monomials[exps]
+
+    def horner(terms: dict) -> ca.SX:
+        # Greedy multivariate Horner: factor out the atom that most terms share, recurse.
+        counts = [sum(1 for e in terms if e[g]) for g in range(len(atoms))]
+        best = max(range(len(atoms)), key=lambda g: (counts[g], -g)) if terms else 0
+        if not terms or counts[best] <= 1:
+            entry = ca.SX(0)
+            for exps, coef in sorted(terms.items()):
+                entry = entry + (tr(coef) if not any(exps) else tr(coef) * monomial(exps))
+            return entry
+        inner = {}
+        rest = {}
+        for exps, coef in terms.items():
+            if exps[best]:
+                inner[exps[:best] + (exps[best] - 1,) + exps[best + 1 :]] = coef
+            else:
+                rest[exps] = coef
+        factored = atoms[best] * horner(inner)
+        return factored + horner(rest) if rest else factored
 
     def reduce(terms: dict) -> dict:
         # c^2 -> 1 - s^2, repeatedly, on the exponent tuples (exact: sin^2 + cos^2 = 1).
@@ -205,10 +238,7 @@ def _poly_matrix(A: sp.Matrix, gens: list, tr: Translator) -> ca.SX:
             except sp.PolynomialError:
                 out[i, j] = tr(e)
                 continue
-            entry = ca.SX(0)
-            for exps, coef in sorted(reduce(terms).items()):
-                entry = entry + (tr(coef) if not any(exps) else tr(coef) * monomial(exps))
-            out[i, j] = entry
+            out[i, j] = horner(reduce(terms))
     return out
 
 
