@@ -113,3 +113,54 @@ def test_interrupted_simulate_keeps_the_old_result(tmp_path, sig):
         assert "Traceback" not in err and len(err.strip().splitlines()) <= 2
         assert _snapshot(target) == old
         assert not _leftovers(target)
+
+
+def _old_result(target: Path) -> dict[str, bytes]:
+    """A previous complete pendgen output in ``target`` (what an interruption must keep)."""
+    with staged_folder(target, command="earlier run") as stage:
+        (stage / "index.md").write_text("an earlier, complete result\n")
+    return _snapshot(target)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("args", "complete"),
+    [
+        (["reproduce", "--quick", "--no-erratum"], "index.md"),
+        (
+            ["roa", "--system", "rotary", "--controller", "lqr", "--tol", "1", "--basin", "9", "5"],
+            "roa.json",
+        ),
+        (
+            [
+                "export-c",
+                "--target",
+                "dsp",
+                "--system",
+                "rotary",
+                "--controller",
+                "stsmc",
+                "--force",
+            ],
+            "pendgen_rotary_stsmc.c",
+        ),
+    ],
+)
+def test_interrupted_commands_leave_old_or_new(tmp_path, args, complete):
+    target = tmp_path / "out"
+    old = _old_result(target)
+    rng = random.Random(" ".join(args))
+    proc = _pendgen(*args, "--out", str(target))
+    time.sleep(rng.uniform(0.5, 4.0))
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=600)
+    assert "Traceback" not in err, err
+    assert not _leftovers(target) or all(
+        n.endswith("pendgen-study") for n in _leftovers(target)
+    )  # a resumable basin keeps its finished tasks, and says so
+    if proc.returncode == 130:
+        assert _snapshot(target) == old
+    else:  # it finished before the signal: a whole new result
+        assert proc.returncode == 0, err
+        assert (target / complete).is_file() and (target / MARKER).is_file()
+        assert "index.md" not in _snapshot(target) or complete == "index.md"

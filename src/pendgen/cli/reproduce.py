@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from pendgen.core.outputs import staged_folder
 from pendgen.report.reproduce import Settings, reproduce
 from pendgen.sim.study import SCHEDULER_ENV, check_scheduler
 
@@ -14,6 +15,9 @@ __all__ = ["configure", "run"]
 def configure(p: argparse.ArgumentParser) -> None:
     """Arguments of ``pendgen reproduce``."""
     p.add_argument("--out", default="report", help="output folder (default: report/)")
+    p.add_argument(
+        "--force", action="store_true", help="replace an --out folder that is not a pendgen output"
+    )
     p.add_argument(
         "--quick",
         action="store_true",
@@ -75,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
     """``pendgen reproduce``: write the report; exit 0 (2 for bad input)."""
     st = _settings_from(args)
     check_scheduler(args.scheduler)
-    res = reproduce(args.out, st, gains=args.gains, params=args.params, scheduler=args.scheduler)
+    with staged_folder(args.out, command="reproduce", force=args.force) as stage:
+        res = reproduce(stage, st, gains=args.gains, params=args.params, scheduler=args.scheduler)
     for c in res["claims"]:
         mark = {True: "holds", False: "does not hold", None: "not evaluated"}[c["holds"]]
         print(f"claim {c['id']}: {mark} -- {c['claim']}")

@@ -5,13 +5,16 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import shutil
 import sys
+from pathlib import Path
 
 import numpy as np
 
 from pendgen.core.errors import InputError
-from pendgen.core.files import json_safe, prepare_folder, write_json
+from pendgen.core.files import json_safe, write_json
 from pendgen.core.gains import load_gains
+from pendgen.core.outputs import staged_folder
 from pendgen.core.params import load_params
 from pendgen.core.registry import CONTROLLERS, SYSTEMS, check_names
 from pendgen.core.scenarios import load_scenario
@@ -59,6 +62,9 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gains", help="gain file (TOML), default: the packaged one")
     p.add_argument(
         "--out", default="roa", help="folder for roa.json and the basin picture (default: roa/)"
+    )
+    p.add_argument(
+        "--force", action="store_true", help="replace an --out folder that is not a pendgen output"
     )
     p.add_argument("--format", default="table", choices=("table", "json"))
     p.add_argument(
@@ -124,7 +130,23 @@ def run(args: argparse.Namespace) -> int:
     check_scheduler(args.scheduler)  # a bad name or a dead address fails before any run
     P = load_params(args.system, args.params)
     G = load_gains(args.system, args.gains)
-    out = prepare_folder(args.out) if args.out else None
+    with staged_folder(args.out, command="roa", force=args.force) as out:
+        res = _run_in(args, out, tol, crit, max_rate, P, G)
+    if args.format == "json":
+        sys.stdout.write(json.dumps(json_safe(res), indent=2) + "\n")
+    else:
+        sys.stdout.write(_format_table(res))
+    return 0
+
+
+def _run_in(args, out, tol, crit, max_rate, P, G) -> dict:
+    """The bisection and the basin, written into the staging folder ``out``.
+
+    The basin's task store lives beside the target (``.<out>.pendgen-study``), not in the
+    staging folder: an interrupted basin keeps its finished tasks for ``--resume``.
+    """
+    target = Path(args.out).absolute()
+    store = target.parent / f".{target.name}.pendgen-study"
     res = region_of_attraction(args.system, args.controller, args.direction, tol, crit, P, G)
     grid = tuple(args.basin) if args.basin is not None else (21, 13)
     if grid != (0, 0):
@@ -144,25 +166,21 @@ def run(args: argparse.Namespace) -> int:
             P,
             G,
             scheduler=args.scheduler,
-            out=out / "basin-study" if out else None,
+            out=store,
             resume=args.resume,
             quiet=args.quiet,
         )
-        if out:
-            fig = out / f"roa_basin_{args.system}_{args.direction}.png"
-            basin_figure(
-                res["basin"]["recovers"],
-                angles,
-                rates,
-                fig,
-                title=f"{args.system}: recovering initial states ({args.direction})",
-                boundaries={c: r["boundary_deg"] for c, r in res["controllers"].items()},
-            )
-            res["basin"]["figure"] = str(fig)
-    if out:
-        write_json(out / "roa.json", res)
-    if args.format == "json":
-        sys.stdout.write(json.dumps(json_safe(res), indent=2) + "\n")
-    else:
-        sys.stdout.write(_format_table(res))
-    return 0
+        fig = out / f"roa_basin_{args.system}_{args.direction}.png"
+        basin_figure(
+            res["basin"]["recovers"],
+            angles,
+            rates,
+            fig,
+            title=f"{args.system}: recovering initial states ({args.direction})",
+            boundaries={c: r["boundary_deg"] for c, r in res["controllers"].items()},
+        )
+        res["basin"]["figure"] = fig.name  # relative: the folder moves into place
+        shutil.copytree(store, out / "basin-study")
+        shutil.rmtree(store)
+    write_json(out / "roa.json", res)
+    return res
