@@ -188,9 +188,9 @@ def resolve_cases(
             f"unknown initial state {', '.join(unknown)}; the {system} plant's "
             f"states are {', '.join(lay.plant_states)}"
         )
-    for k, v in x0.items():
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            raise InputError(f"initial value {k} = {v!r} is not a finite number")
+    for k, x in x0.items():
+        if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+            raise InputError(f"initial value {k} = {x!r} is not a finite number")
     val = {k: _numbers(k, v, n) for k, v in cases.items()}
 
     def pick(name: str, base: float) -> np.ndarray:
@@ -216,17 +216,17 @@ def resolve_cases(
     base_gain = {**gains["pd"], **(table if controller != "lqr" else {})}
     kinds = {**SCHEMA[system]["pd"], **SCHEMA[system]["smc" if controller == "smc" else "stsmc"]}
     G = {g: pick(g, base_gain[g]) for g in gnames if not g.startswith("K_")}
-    for g, v in G.items():
-        low = v < 0 if kinds.get(g) == "nonneg" else v <= 0
+    for g, arr in G.items():
+        low = arr < 0 if kinds.get(g) == "nonneg" else arr <= 0
         if low.any():
             rule = ">= 0" if kinds.get(g) == "nonneg" else "> 0"
             raise InputError(f"cases[{g!r}][{int(np.argmax(low))}] must be {rule}")
     if controller == "lqr":
         W = {w: pick(w, b) for w, b in zip(qnames, gains["lqr"]["Q"], strict=True)}
         W.update({w: pick(w, b) for w, b in zip(rnames, gains["lqr"]["R"], strict=True)})
-        for w, v in W.items():
-            if (v <= 0).any():
-                raise InputError(f"cases[{w!r}][{int(np.argmax(v <= 0))}] must be > 0")
+        for w, arr in W.items():
+            if (arr <= 0).any():
+                raise InputError(f"cases[{w!r}][{int(np.argmax(arr <= 0))}] must be > 0")
         G.update(_lqr_gains(system, gnames, Pn, W, qnames, rnames, n))
     G["Ts"] = C["Ts"]
 
