@@ -466,7 +466,7 @@ def basin_study(
         label="basin",
         sizes=[len(t["angles"]) for t in tasks],
     )
-    flat = {c: [] for c in controllers}
+    flat: dict[str, list[bool]] = {c: [] for c in controllers}
     for c, res in zip(owner, st.results, strict=True):
         flat[c] += res["recovers"]
     grids = {c: np.array(v, dtype=bool).reshape(A.shape) for c, v in flat.items()}
