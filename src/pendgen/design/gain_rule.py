@@ -34,12 +34,13 @@ import numpy as np
 import sympy as sp
 
 from pendgen.core.params import Parameters, load_params
+from pendgen.core.registry import SYSTEMS, get_system
 from pendgen.design.stability.supertwisting import smallest_W
 from pendgen.symbolic.models import get_model
 from pendgen.symbolic.regular_form import regular_form
 from pendgen.symbolic.sliding import sliding_design
 
-__all__ = ["rule_gains", "render_gains_toml", "write_default_gains", "DELTA"]
+__all__ = ["rule_gains", "render_gains_toml", "write_default_gains", "DELTA", "BRYSON"]
 
 SLIDING_BANDWIDTH_FACTOR = 2.0  # omega_s / unstable pole
 DELTA = 2.0  # 1/s^(3/2), the design bound of (37)
@@ -47,31 +48,41 @@ W_MARGIN = 1.2
 LEVANT_RATIO = 0.5  # W / lambda^2
 ETA_FACTOR = 3.0
 PD_BANDWIDTH = 5.0  # rad/s
+#: Bryson's maximum deviations, per state name (every system's LQR design state is a subset).
 BRYSON = {
-    "rotary": {"beta": math.radians(5), "phi": math.radians(90), "beta_dot": 1.0, "phi_dot": 3.0},
-    "spherical": {
-        "x": 0.1,
-        "alpha": math.radians(5),
-        "y": 0.1,
-        "beta": math.radians(5),
-        "x_dot": 0.5,
-        "alpha_dot": 1.0,
-        "y_dot": 0.5,
-        "beta_dot": 1.0,
-    },
+    "x": 0.1,
+    "y": 0.1,
+    "phi": math.radians(90),
+    "alpha": math.radians(5),
+    "beta": math.radians(5),
+    "x_dot": 0.5,
+    "y_dot": 0.5,
+    "phi_dot": 3.0,
+    "alpha_dot": 1.0,
+    "beta_dot": 1.0,
 }
-DESIGN_BOUNDS = {
-    "rotary": {
-        "angle_max": (0.6981, "rad", "40 deg, the paper's large-angle test (Figure 10)"),
-        "rate_max": (3.0, "rad/s", "bound on |beta_dot| in the design region"),
-        "phi_rate_max": (3.0, "rad/s", "bound on |phi_dot| in the design region"),
-    },
-    "spherical": {
-        "angle_max": (0.5236, "rad", "30 deg, the paper's large-angle test (Fig. 16)"),
-        "rate_max": (3.0, "rad/s", "bound on the angle rates in the design region"),
-    },
+#: The design region's bounds other than the angle (that one is the large-angle scenario's).
+RATE_BOUNDS = {
+    "rate_max": (3.0, "rad/s", "bound on the pendulum angle rates in the design region"),
+    "phi_rate_max": (3.0, "rad/s", "bound on |phi_dot| in the design region"),
 }
-DESIGN_AXIS = {"rotary": "rotary", "spherical": "cartpole"}
+
+
+def _design_bounds(system: str) -> dict:
+    """``[<system>.design]``: the largest lean of the system's large-angle scenario, rates."""
+    from pendgen.core.scenarios import load_scenario
+
+    entry = get_system(system)
+    x0 = load_scenario(system, "large-angle")["x0"]
+    angle = max(abs(float(x0.get(q, 0.0))) for q in entry.pendulum)
+    out = {}
+    for key in entry.design_limits:
+        if key == "angle_max":
+            why = f"{math.degrees(angle):.0f} deg, the start of the large-angle scenario"
+            out[key] = (angle, "rad", why)
+        else:
+            out[key] = RATE_BOUNDS[key]
+    return out
 
 
 def _unstable_pole(model_name: str, params: Parameters) -> float:
@@ -95,7 +106,9 @@ def rule_gains(system: str, params: Parameters | None = None) -> dict:
         ``{table: {key: (value, unit, why)}}`` for every key of the gain schema.
     """
     P = params or load_params(system)
-    axis = DESIGN_AXIS[system]
+    entry = get_system(system)
+    # The sliding gains are designed on the first sliding model (the others mirror it).
+    axis = entry.sliding_models[0]
     d = sliding_design(regular_form(get_model(axis)))
     g1 = float(d.g1.subs({s: P[str(s)] for s in d.g1.free_symbols}))
     pole = _unstable_pole(axis, P)
@@ -111,16 +124,17 @@ def rule_gains(system: str, params: Parameters | None = None) -> dict:
     from pendgen.core.scenarios import load_scenario
 
     dist = load_scenario(system, "disturbance")["c"]
-    amp = dist["d_tau"] if system == "rotary" else max(dist["d_Fx"], dist["d_Fy"])
+    sliding_inputs = [u for name in entry.sliding_models for u in get_model(name).input_names]
+    amp = max(dist[f"d_{u}"] for u in sliding_inputs)
     eta = ETA_FACTOR * gain0 * amp
     F_max, tau_max = _stall(P)
-    model = get_model(system)
-    Q = [1 / BRYSON[system][s] ** 2 for s in model.state_names]
+    model = get_model(entry.design_model)
+    Q = [1 / BRYSON[s] ** 2 for s in model.state_names]
     R = [1 / (tau_max if u == "tau" else F_max) ** 2 for u in model.input_names]
     w = PD_BANDWIDTH
     sl = "(k, a, b): triple pole of the zero dynamics at -omega_s"
     out = {
-        "design": DESIGN_BOUNDS[system],
+        "design": _design_bounds(system),
         "stsmc": {
             "k": (k, "1", f"{sl}: 3 omega_s^2 / g1, omega_s = {ws:.4g} rad/s"),
             "a": (a, "1/s", f"{sl}: omega_s / 3"),
@@ -142,25 +156,22 @@ def rule_gains(system: str, params: Parameters | None = None) -> dict:
                 Q,
                 "per state " + str(model.state_names),
                 "Bryson: 1/x_max^2 with x_max = "
-                + ", ".join(f"{v:.4g}" for v in BRYSON[system].values()),
+                + ", ".join(f"{BRYSON[s]:.4g}" for s in model.state_names),
             ),
             "R": (R, "per input " + str(model.input_names), "Bryson: 1/u_max^2, wheel stall"),
         },
     }
-    if system == "rotary":
-        m_t = P["Mt"]
-        out["pd"] = {
-            "Kx1": (2 * m_t * w, "N s/m", f"(42) critically damped at {w} rad/s on Mt"),
-            "Kx2": (m_t * w**2, "N/m", f"(42) critically damped at {w} rad/s on Mt"),
-            "Ky1": (2 * m_t * w, "N s/m", f"(42) critically damped at {w} rad/s on Mt"),
-            "Ky2": (m_t * w**2, "N/m", f"(42) critically damped at {w} rad/s on Mt"),
-        }
-    else:
-        J = P["ICzz"]
-        out["pd"] = {
-            "Kphi1": (2 * J * w, "N m s/rad", f"(105) critically damped at {w} rad/s on ICzz"),
-            "Kphi2": (J * w**2, "N m/rad", f"(105) critically damped at {w} rad/s on ICzz"),
-        }
+    out["pd"] = {}
+    for pd in entry.outer_loop:
+        # A force loop acts on the robot with the pendulum, a torque loop on its yaw inertia.
+        inertia, label, units = (
+            ("ICzz", "(105)", ("N m s/rad", "N m/rad"))
+            if pd.command == "tau"
+            else ("Mt", "(42)", ("N s/m", "N/m"))
+        )
+        J, why = P[inertia], f"{label} critically damped at {w} rad/s on {inertia}"
+        out["pd"][pd.rate_gain] = (2 * J * w, units[0], why)
+        out["pd"][pd.position_gain] = (J * w**2, units[1], why)
     return out
 
 
@@ -180,7 +191,7 @@ def render_gains_toml() -> str:
         "# The paper prints no gains; the rule is in src/pendgen/design/gain_rule.py's docstring.",
     ]
     lines = list(head)
-    for system in ("rotary", "spherical"):
+    for system in SYSTEMS:
         for table, entries in rule_gains(system).items():
             lines += ["", f"[{system}.{table}]"]
             for key, (value, unit, why) in entries.items():

@@ -76,7 +76,7 @@ def render(name: str, fmt: str = "text") -> str:
         A, B = _omni_world_frame(m)
         eq("world-frame model (6): A_w", sp.Symbol("A_w"), A)
         eq("world-frame model (6): B_w(phi)", sp.Symbol("B_w"), B)
-    if name in ("rotary", "cartpole"):
+    if MODELS[name].regular_form:
         rf = regular_form(m)
         eq(f"regular form: varphi({rf.unactuated})", sp.Symbol("varphi"), rf.varphi)
         eq("regular form: z", sp.Symbol("z"), rf.z)
