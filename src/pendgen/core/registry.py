@@ -207,6 +207,24 @@ MODELS: Mapping[str, Model] = MappingProxyType(
                 showable=True,
             ),
             Model("spherical-plant-forces", "spherical_plant", {"drive": "forces"}),
+            Model(
+                "spherical-offset",
+                "spherical_offset",
+                {"drive": "forces"},
+                "spherical_offset",
+                "spherical-offset",
+                numeric_solve=True,  # 5 dof: no symbolic inverse of M
+                showable=True,
+            ),
+            Model(
+                "spherical-offset-plant",
+                "spherical_offset_plant",
+                {"drive": "voltages"},
+                "spherical_offset_plant",
+                "spherical-offset",
+                numeric_solve=True,
+                showable=True,
+            ),
         )
     }
 )
@@ -238,6 +256,21 @@ SYSTEMS: Mapping[str, System] = MappingProxyType(
                 design_limits=("angle_max", "rate_max"),
                 lqr_weights=(8, 2),
                 printed=("104", "92", "x", "alpha"),
+            ),
+            System(
+                # The gimbal off-centre (paper Section 4): the sliding modes keep the paper's
+                # decoupled cart-pole design, the LQR is designed on the off-centre model.
+                name="spherical-offset",
+                plant_model="spherical-offset-plant",
+                design_model="spherical-offset",
+                sliding_models=("cartpole", "cartpole-y"),
+                pendulum=("alpha", "beta"),
+                outer_loop=(PD("tau", "phi", "Kphi1", "Kphi2"),),
+                params=("m", "l", "Rc", "Ipxx", "Ipyy", "Ipzz"),
+                design_limits=("angle_max", "rate_max"),
+                lqr_weights=(10, 3),
+                printed=("104", "92", "x", "alpha"),
+                controllers=("stsmc", "smc", "lqr"),
             ),
         )
     }
