@@ -171,3 +171,19 @@ def test_nominal_scenario_balances_at_the_default_offset():
         small = all(np.abs(r.signals[q][ss]).max() < np.radians(1) for q in ("alpha", "beta"))
         balanced[controller] = (not r.fell) and small
     assert any(balanced.values()), balanced
+
+
+@pytest.mark.slow
+def test_offset_study_yaw_grows_with_the_offset():
+    """The report's study: the nominal run's peak yaw is (near) zero centred and grows off
+    centre (the coupling is the offset's), leans are within the search range, and the
+    section has one row per offset and controller."""
+    from pendgen.report.offset import RC_CENTRED, offset_md, offset_study
+
+    lc = load_params(SYSTEM)["Lc"]
+    s = offset_study(offsets=[RC_CENTRED, lc], controllers=["lqr"], tol=np.radians(5.0))
+    yaw = s.yaw_nominal_deg["lqr"]
+    assert yaw[1] > 10 * yaw[0]
+    assert all(0.0 <= v < 75.0 for v in s.lean_deg["lqr"])
+    table = [line for line in offset_md(s) if line.startswith("| ")]
+    assert len(table[0].splitlines()) == 2 + 2  # header, rule, two rows

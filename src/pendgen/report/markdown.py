@@ -18,6 +18,7 @@ from pathlib import Path
 from pendgen.runtime.layout import layout
 from pendgen.report.claims import width
 from pendgen.report.figures import LABELS
+from pendgen.report.offset import offset_md
 from pendgen.core.gains import default_gains_path
 from pendgen.core.params import Parameters
 from pendgen.core.files import ANGLES, fmt_range, fmt_value, md_table
@@ -433,6 +434,8 @@ def index_md(ctx: dict) -> str:
         for s in ("rotary", "spherical"):
             L += fig(f"printed-{s}")
     L += _roa_md(ctx.get("roa"), st)
+    off = (ctx.get("roa") or {}).get("offset")
+    L += offset_md(off, off["figure"] if off else "")
     L += _mc_md(ctx.get("mc"))
     L += ["## Parameters, gains and scenarios used", ""]
     for s in ("rotary", "spherical"):

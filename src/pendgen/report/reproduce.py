@@ -65,6 +65,7 @@ from pendgen.core.gains import default_gains_path, load_gains
 from pendgen.paper.section5 import PAPER
 from pendgen.core.params import Parameters, default_path, load_params
 from pendgen.core.files import atomic_write, prepare_folder, remove_stale_temporaries, write_json
+from pendgen.report import offset as offset_mod
 from pendgen.report.markdown import PRINTED, git_commit, index_md
 from pendgen.core.scenarios import default_scenarios_path
 from pendgen.sim.simulation import SimulationResult, simulate
@@ -598,6 +599,11 @@ def reproduce(
                     roa["basin"][f"{s}-beta"] = b | {"figure": name}  # relative to index.md
             phases["region of attraction"] = time.perf_counter() - t0
             log(f"region of attraction in {phases['region of attraction']:.1f} s")
+            t0 = time.perf_counter()  # beyond the paper: the off-centre mount
+            study = offset_mod.offset_study(tol=tol)
+            roa["offset"] = study.as_dict() | {"figure": "offset.png"}
+            offset_mod.offset_figure(study, out / "offset.png")
+            phases["off-centre mount"] = time.perf_counter() - t0
 
         mc = None
         if st.mc_runs > 0:
