@@ -64,7 +64,7 @@ def _time_panels(
 
 def angles_figure(results: Sequence, path: Path, title: str = "") -> Path:
     """Pendulum angle(s) and the robot's rotation angle [deg] against time [s]."""
-    names = ["beta", "phi"] if results[0].system == "rotary" else ["alpha", "beta", "phi"]
+    names = [*layout(results[0].system).pendulum, "phi"]
     return _time_panels(
         results, names, [f"{_GREEK[q]} [deg]" for q in names], np.degrees, path, title
     )
