@@ -15,13 +15,13 @@ import time
 from collections.abc import Mapping
 from pathlib import Path
 
-from pendgen.runtime.layout import layout
+from pendgen.core.files import ANGLES, fmt_range, fmt_value, md_table
+from pendgen.core.gains import default_gains_path
+from pendgen.core.params import Parameters
 from pendgen.report.claims import width
 from pendgen.report.figures import LABELS
 from pendgen.report.offset import offset_md
-from pendgen.core.gains import default_gains_path
-from pendgen.core.params import Parameters
-from pendgen.core.files import ANGLES, fmt_range, fmt_value, md_table
+from pendgen.runtime.layout import layout
 
 __all__ = ["PRINTED", "index_md", "git_commit"]
 

@@ -36,7 +36,6 @@ Definitions (used by the tables and the claims)
 
 from __future__ import annotations
 
-import argparse
 import math
 import multiprocessing as mp
 import sys
@@ -47,27 +46,27 @@ from pathlib import Path
 
 import numpy as np
 
-from pendgen.runtime.layout import layout
-from pendgen.sim import roa as roa_mod
-from pendgen.sim import robustness as rb
-from pendgen.report.claims import CLAIMS, evaluate_claims
 from pendgen.core.errors import InputError
+from pendgen.core.files import atomic_write, prepare_folder, remove_stale_temporaries, write_json
+from pendgen.core.gains import default_gains_path, load_gains
+from pendgen.core.params import Parameters, default_path, load_params
+from pendgen.core.scenarios import default_scenarios_path
+from pendgen.paper.section5 import PAPER
+from pendgen.report import offset as offset_mod
+from pendgen.report.claims import CLAIMS, evaluate_claims
 from pendgen.report.figures import (
+    angles_figure,
     basin_figure,
     monte_carlo_figure,
-    angles_figure,
     position_figure,
     printed_figure,
     trajectory_figure,
     trajectory_phi_figure,
 )
-from pendgen.core.gains import default_gains_path, load_gains
-from pendgen.paper.section5 import PAPER
-from pendgen.core.params import Parameters, default_path, load_params
-from pendgen.core.files import atomic_write, prepare_folder, remove_stale_temporaries, write_json
-from pendgen.report import offset as offset_mod
 from pendgen.report.markdown import PRINTED, git_commit, index_md
-from pendgen.core.scenarios import default_scenarios_path
+from pendgen.runtime.layout import layout
+from pendgen.sim import roa as roa_mod
+from pendgen.sim import robustness as rb
 from pendgen.sim.simulation import SimulationResult, simulate
 
 __all__ = [
