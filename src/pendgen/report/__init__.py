@@ -1,0 +1,1 @@
+"""pendgen.report."""
