@@ -599,7 +599,7 @@ def reproduce(
             phases["region of attraction"] = time.perf_counter() - t0
             log(f"region of attraction in {phases['region of attraction']:.1f} s")
             t0 = time.perf_counter()  # beyond the paper: the off-centre mount
-            study = offset_mod.offset_study(tol=max(tol, math.radians(0.5)))  # 0.5 deg is plenty here
+            study = offset_mod.offset_study(tol=max(tol, math.radians(0.5)))  # plenty here
             roa["offset"] = study.as_dict() | {"figure": "offset.png"}
             offset_mod.offset_figure(study, out / "offset.png")
             phases["off-centre mount"] = time.perf_counter() - t0
