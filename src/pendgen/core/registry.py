@@ -65,6 +65,8 @@ class Model:
         A ``<prefix>_regular`` function is generated (the single-input design models).
     showable : bool
         ``pendgen show`` renders it.
+    printed_as : str
+        The paper's equations of the model, where it prints them (``"(15)-(18)"``).
     """
 
     name: str
@@ -75,6 +77,7 @@ class Model:
     numeric_solve: bool = False
     regular_form: bool = False
     showable: bool = False
+    printed_as: str = ""
 
 
 @dataclass(frozen=True)
@@ -176,7 +179,15 @@ MODELS: Mapping[str, Model] = MappingProxyType(
             Model("omni", "omni", {"drive": "voltages"}, "omni", "rotary", showable=True),
             Model("omni-forces", "omni", {"drive": "forces"}),
             Model("rotary", "rotary", {}, "rotary", "rotary", regular_form=True, showable=True),
-            Model("spherical", "spherical", {}, "spherical", "spherical", showable=True),
+            Model(
+                "spherical",
+                "spherical",
+                {},
+                "spherical",
+                "spherical",
+                showable=True,
+                printed_as="(15)-(18)",
+            ),
             Model(
                 "cartpole",
                 "cartpole",

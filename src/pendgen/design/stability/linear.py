@@ -14,7 +14,7 @@ import numpy as np
 import sympy as sp
 
 from pendgen.core.errors import InputError
-from pendgen.core.registry import get_system
+from pendgen.core.registry import get_model_entry, get_system
 from pendgen.design.stability.derived import design, substitute
 from pendgen.symbolic.models import get_model
 from pendgen.symbolic.sliding import a as a_sym
@@ -125,7 +125,8 @@ def _sliding_feedback(model_name: str, params: Mapping[str, float], k: float, a:
 
 
 def sliding_linear_check(system: str, params: Mapping[str, float], k: float, a: float,
-                         b: float, c: float, controller: str) -> list[LinearResult]:
+                         b: float, c: float, controller: str, *,
+                         pd: Mapping[str, float] | None = None) -> list[LinearResult]:
     """Linearize the sliding-mode loop at upright, per design model and on the coupled model.
 
     The control law is the derived one
@@ -147,12 +148,15 @@ def sliding_linear_check(system: str, params: Mapping[str, float], k: float, a: 
         Linear reaching gain (``q`` of the conventional SMC; 0 for the super-twisting).
     controller : str
         Label.
+    pd : mapping, optional
+        The PD gains (``[<system>.pd]``): on a coupled model with more inputs than sliding
+        laws (the off-centre mount's yaw torque) the PD loop closes the remaining inputs.
 
     Returns
     -------
     list of LinearResult
-        One per design model; for ``spherical`` also the loop on the coupled ``spherical``
-        model with both axes' laws.
+        One per design model; for a system with two sliding axes also the loop on the
+        coupled design model with both axes' laws (and the PD loop on any other input).
     """
     entry = get_system(system)
     out = []
@@ -186,12 +190,18 @@ def sliding_linear_check(system: str, params: Mapping[str, float], k: float, a: 
     if len(entry.sliding_models) > 1:  # the axes' laws together on the coupled model
         model = get_model(entry.design_model)
         An, Bn = _linearized(model, params)
-        Kc = np.zeros((len(entry.sliding_models), len(model.states)))
-        names = model.state_names
-        for row, name in enumerate(entry.sliding_models):
+        Kc = np.zeros((len(model.inputs), len(model.states)))
+        names, inputs = model.state_names, model.input_names
+        for name in entry.sliding_models:  # each law in the row of the input it commands
             dm = design(name)[0]
+            (command,) = dm.input_names
             for j, nm in enumerate(dm.state_names):
-                Kc[row, names.index(nm)] = gains_by_model[name][j]
+                Kc[inputs.index(command), names.index(nm)] = gains_by_model[name][j]
+        for axis in entry.outer_loop:  # the PD loop closes any other input of the model
+            if axis.command in inputs and pd is not None:
+                row = inputs.index(axis.command)
+                Kc[row, names.index(axis.coordinate)] = -pd[axis.position_gain]
+                Kc[row, names.index(f"{axis.coordinate}_dot")] = -pd[axis.rate_gain]
         eig = _sorted(np.linalg.eigvals(An + Bn @ Kc))
         if c > 0:
             decisive = eig
@@ -201,11 +211,15 @@ def sliding_linear_check(system: str, params: Mapping[str, float], k: float, a: 
             decisive = [z for i, z in enumerate(eig) if i not in set(idx.tolist())]
         stable = bool(max(z.real for z in decisive) < 0)
         pred = sorted((z for r in out for z in r.predicted), key=lambda z: (z.real, z.imag))
+        printed = get_model_entry(entry.design_model).printed_as
+        sliding = " and ".join(design(n)[0].input_names[0] for n in entry.sliding_models)
+        closed = [a.command for a in entry.outer_loop if a.command in inputs]
         out.append(LinearResult(
             controller, entry.design_model, eig, decisive, stable, pred,
-            "coupled spherical model (15)-(18) linearized at upright, Fx and Fy from the "
-            "per-axis cart-pole laws (98)-(104)" + (" with v = 0" if c == 0 else
-                                                    f" with v = -{c:g} s"),
+            f"coupled {entry.design_model} model{' ' + printed if printed else ''} linearized "
+            f"at upright, {sliding} from the per-axis cart-pole laws (98)-(104)"
+            + (" with v = 0" if c == 0 else f" with v = -{c:g} s")
+            + (f", {' and '.join(closed)} from the PD loop (105)" if closed and pd else ""),
             Kc.tolist()))
     return out
 
@@ -313,9 +327,11 @@ def linear_check(system: str, params: Mapping[str, float],
     get_system(system)  # InputError naming the known systems
     out = []
     st = gains["stsmc"]
-    out += sliding_linear_check(system, params, st["k"], st["a"], st["b"], 0.0, "stsmc")
+    out += sliding_linear_check(system, params, st["k"], st["a"], st["b"], 0.0, "stsmc",
+                                pd=gains["pd"])
     sm = gains["smc"]
-    out += sliding_linear_check(system, params, sm["k"], sm["a"], sm["b"], float(sm["q"]), "smc")
+    out += sliding_linear_check(system, params, sm["k"], sm["a"], sm["b"], float(sm["q"]), "smc",
+                                pd=gains["pd"])
     out.append(lqr_linear_check(system, params, gains["lqr"]["Q"], gains["lqr"]["R"]))
     out += pd_linear_check(system, params, gains["pd"])
     return out
