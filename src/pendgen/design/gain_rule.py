@@ -28,18 +28,27 @@ No gain is tuned by hand. Given the nominal parameters of a system:
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 
 import numpy as np
 import sympy as sp
 
-from pendgen.core.params import Parameters, load_params
+from pendgen.core.params import load_params
 from pendgen.design.stability.supertwisting import smallest_W
 from pendgen.symbolic.models import get_model
 from pendgen.symbolic.regular_form import regular_form
 from pendgen.symbolic.sliding import sliding_design
 
-__all__ = ["rule_gains", "render_gains_toml", "write_default_gains", "DELTA"]
+__all__ = [
+    "RuleOptions",
+    "rule_gains",
+    "rule_gain_tables",
+    "render_gains_toml",
+    "write_default_gains",
+    "DELTA",
+]
 
 SLIDING_BANDWIDTH_FACTOR = 2.0  # omega_s / unstable pole
 DELTA = 2.0  # 1/s^(3/2), the design bound of (37)
@@ -74,19 +83,86 @@ DESIGN_BOUNDS = {
 DESIGN_AXIS = {"rotary": "rotary", "spherical": "cartpole"}
 
 
-def _unstable_pole(model_name: str, params: Parameters) -> float:
-    A, _ = get_model(model_name).linearize()
-    An = np.array(A.subs({s: params[str(s)] for s in A.free_symbols}), dtype=float)
-    return float(np.max(np.linalg.eigvals(An).real))
+@dataclass(frozen=True)
+class RuleOptions:
+    """The rule's own constants, as the study of the claims varies them.
+
+    Attributes
+    ----------
+    bandwidth_factor : float
+        ``omega_s`` / the unstable open-loop pole (:data:`SLIDING_BANDWIDTH_FACTOR`).
+    w_margin : float
+        ``W`` / the smallest ``W`` of (40) (:data:`W_MARGIN`).
+    levant_ratio : float
+        ``W / lambda^2`` (:data:`LEVANT_RATIO`).
+    lqr_r_scale : float
+        Multiplies Bryson's ``R`` (> 1: a cheaper, gentler LQR).
+    disturbance : float or None
+        The disturbance amplitude ``eta`` is sized for (N m or N); None: the scenario's.
+    """
+
+    bandwidth_factor: float = SLIDING_BANDWIDTH_FACTOR
+    w_margin: float = W_MARGIN
+    levant_ratio: float = LEVANT_RATIO
+    lqr_r_scale: float = 1.0
+    disturbance: float | None = None
 
 
-def _stall(params: Parameters) -> tuple[float, float]:
+@cache
+def _design_functions(system: str):
+    """The symbolic parts of the rule, lambdified once: ``g1(P)``, ``A(P)``, ``s_dot_gain(P)``
+    at the upright (each a function of the parameter symbols, by name)."""
+    axis = DESIGN_AXIS[system]
+    d = sliding_design(regular_form(get_model(axis)))
+    A, _ = get_model(axis).linearize()
+    gain0 = d.s_dot_gain.subs({s: 0 for s in d.s_dot_gain.free_symbols if not s.is_positive})
+
+    def fn(expr):
+        syms = sorted(expr.free_symbols, key=str)
+        f = sp.lambdify(syms, expr, "numpy")
+        names = [str(s) for s in syms]
+        return lambda P: f(*(P[k] for k in names))
+
+    return fn(d.g1), fn(A), fn(gain0)
+
+
+def _unstable_pole(system: str, params) -> float:
+    A = np.array(_design_functions(system)[1](params), dtype=float)
+    return float(np.max(np.linalg.eigvals(A).real))
+
+
+def _stall(params) -> tuple[float, float]:
     """Planar force and yaw torque the three wheels give at stall (V_max on all)."""
     f = params["n"] * params["Kt"] * params["V_max"] / (params["Rw"] * params["Ra"])
     return 2 * f, 3 * params["Lc"] * f  # two wheels push along an axis, roughly
 
 
-def rule_gains(system: str, params: Parameters | None = None) -> dict:
+def _levant_lambda(w_margin: float, ratio: float) -> float:
+    """``lambda`` with ``w_margin * smallest_W(lambda) = ratio * lambda^2`` (largest root).
+
+    With ``lambda = delta r``: ``w_margin (5 r + 4) = 2 ratio r (r - 2)``, a quadratic in r.
+    """
+    a, b, c = 2 * ratio, -(4 * ratio + 5 * w_margin), -4 * w_margin
+    return DELTA * (-b + math.sqrt(b * b - 4 * a * c)) / (2 * a)
+
+
+def rule_gain_tables(system: str, params=None, options: RuleOptions | None = None) -> dict:
+    """The gains of the rule as plain tables ``{table: {key: value}}`` (the layout of
+    :func:`pendgen.core.gains.load_gains`), fast enough to call per sample of a study.
+
+    Parameters
+    ----------
+    system : str
+    params : Parameters or mapping, optional
+        The nominal parameters (with the derived ``Mt``, ``ICzz``); the defaults when None.
+    options : RuleOptions, optional
+        The rule's constants (the documented ones when None).
+    """
+    return {t: {k: v[0] for k, v in tab.items()} for t, tab in rule_gains(
+        system, params, options).items()}
+
+
+def rule_gains(system: str, params=None, options: RuleOptions | None = None) -> dict:
     """The default gains of ``system`` by the rule of this module.
 
     Returns
@@ -94,29 +170,28 @@ def rule_gains(system: str, params: Parameters | None = None) -> dict:
     dict
         ``{table: {key: (value, unit, why)}}`` for every key of the gain schema.
     """
-    P = params or load_params(system)
-    axis = DESIGN_AXIS[system]
-    d = sliding_design(regular_form(get_model(axis)))
-    g1 = float(d.g1.subs({s: P[str(s)] for s in d.g1.free_symbols}))
-    pole = _unstable_pole(axis, P)
-    ws = SLIDING_BANDWIDTH_FACTOR * pole
+    P = params if params is not None else load_params(system)
+    o = options or RuleOptions()
+    g1_f, _, gain0_f = _design_functions(system)
+    g1 = float(g1_f(P))
+    pole = _unstable_pole(system, P)
+    ws = o.bandwidth_factor * pole
     k, a, b = 3 * ws**2 / g1, ws / 3, 3 * ws
-    # lambda with W_MARGIN * smallest_W(lambda) = LEVANT_RATIO * lambda^2 (largest root).
-    r = sp.Symbol("r", positive=True)
-    roots = sp.solve(sp.Eq(W_MARGIN * (5 * r + 4), LEVANT_RATIO * 2 * r * (r - 2)), r)
-    lam = DELTA * float(max(roots))
-    W = W_MARGIN * smallest_W(lam, DELTA)
-    gain0 = d.s_dot_gain.subs({s: 0 for s in d.s_dot_gain.free_symbols if not s.is_positive})
-    gain0 = abs(float(gain0.subs({s: P[str(s)] for s in gain0.free_symbols})))
-    from pendgen.core.scenarios import load_scenario
+    lam = _levant_lambda(o.w_margin, o.levant_ratio)
+    W = o.w_margin * smallest_W(lam, DELTA)
+    gain0 = abs(float(gain0_f(P)))
+    if o.disturbance is None:
+        from pendgen.core.scenarios import load_scenario
 
-    dist = load_scenario(system, "disturbance")["c"]
-    amp = dist["d_tau"] if system == "rotary" else max(dist["d_Fx"], dist["d_Fy"])
+        dist = load_scenario(system, "disturbance")["c"]
+        amp = dist["d_tau"] if system == "rotary" else max(dist["d_Fx"], dist["d_Fy"])
+    else:
+        amp = o.disturbance
     eta = ETA_FACTOR * gain0 * amp
     F_max, tau_max = _stall(P)
     model = get_model(system)
     Q = [1 / BRYSON[system][s] ** 2 for s in model.state_names]
-    R = [1 / (tau_max if u == "tau" else F_max) ** 2 for u in model.input_names]
+    R = [o.lqr_r_scale / (tau_max if u == "tau" else F_max) ** 2 for u in model.input_names]
     w = PD_BANDWIDTH
     sl = "(k, a, b): triple pole of the zero dynamics at -omega_s"
     out = {
@@ -127,7 +202,7 @@ def rule_gains(system: str, params: Parameters | None = None) -> dict:
             "b": (b, "1/s", f"{sl}: 3 omega_s"),
             "delta": (DELTA, "1/s^(3/2)", "stated disturbance bound of (37)"),
             "lambda": (lam, "1/s^(1/2)", "(40) with W = lambda^2/2 (Levant's ratio)"),
-            "W": (W, "1/s^2", f"{W_MARGIN} x the smallest W of (40)"),
+            "W": (W, "1/s^2", f"{o.w_margin} x the smallest W of (40)"),
         },
         "smc": {
             "k": (k, "1", "same sliding variable as stsmc"),
