@@ -38,7 +38,14 @@ from pendgen.runtime.layout import layout
 from pendgen.runtime.loader import load
 from pendgen.sim.cases import ResolvedCases, resolve_cases
 
-__all__ = ["BatchResult", "simulate_many", "run_cases", "metrics_from_S", "MAX_DURATION"]
+__all__ = [
+    "BatchResult",
+    "simulate_many",
+    "run_cases",
+    "metrics_from_S",
+    "sensor_spec",
+    "MAX_DURATION",
+]
 
 #: Longest simulated time of one run [s]; a longer request is almost surely a typo.
 MAX_DURATION = 3600.0
@@ -249,7 +256,7 @@ def simulate_many(
     *,
     scenario: str = "nominal",
     duration: float = 10.0,
-    sensors: str = "ideal",
+    sensors: str | Mapping[str, object] = "ideal",
     signals: Sequence[str] | None = None,
     every: int = 1,
     threads: int | None = None,
@@ -274,7 +281,10 @@ def simulate_many(
         The base initial state and scenario constants.
     duration : float
         Seconds per run (rounded up to whole 1 s chunks), at most :data:`MAX_DURATION`.
-    sensors : {"ideal", "encoders"}
+    sensors : {"ideal", "encoders"} or mapping
+        The sensor model, or ``{"model": "ideal" | "encoders", <constant>: value, ...}``:
+        the model with the run's scenario constants (``pend_counts``, ``f_cut``, ``d_tau``,
+        ...; see :func:`sensor_spec`), the form the study of the claims records.
     signals : sequence of str, optional
         Names of per-sample signals to record (states, ``Fx``, ``u1``, ``meas_beta``, ...;
         ``"all"`` for every one).
@@ -304,7 +314,7 @@ def simulate_many(
     """
     entry = check_names(system, [controller])
     check_choice("scenario", scenario, SCENARIOS)
-    check_choice("sensors", sensors, SENSORS)
+    sensors, constants = sensor_spec(sensors)
     if not isinstance(every, int) or isinstance(every, bool) or every < 1:
         raise InputError(f"every = {every!r} must be a positive integer")
     lay = layout(system)
@@ -320,7 +330,7 @@ def simulate_many(
                 f"unknown signal {unknown[0]!r}; known: {', '.join(n for n in lay.Y if n != 't')}"
             )
     sc = load_scenario(system, scenario)
-    c = dict(sc["c"], sensors=1.0 if sensors == "encoders" else 0.0)
+    c = dict(sc["c"], **constants, sensors=1.0 if sensors == "encoders" else 0.0)
     P = params if isinstance(params, Parameters) else load_params(system, params)
     Pn = (
         nominal_params
@@ -368,6 +378,32 @@ def simulate_many(
                 arr[i, : t.size] = sig[name]
             res.signals[name] = arr[:, ::every]
     return res
+
+
+def sensor_spec(sensors: str | Mapping[str, object]) -> tuple[str, dict[str, float]]:
+    """``(model, scenario constants)`` of a ``sensors`` argument (a name or a mapping).
+
+    The mapping form carries, beside ``"model"``, scenario constants that override the
+    scenario's (the sensor settings ``pend_counts``, ``motor_counts``, ``f_cut`` and the
+    disturbance ``d_tau``, ``d_Fx``, ``d_Fy``, ``d_freq``), so that one recorded run is
+    reproduced by its ``x0``, ``sensors``, ``params`` and ``gains`` alone.
+    """
+    if isinstance(sensors, Mapping):
+        model = sensors.get("model", "ideal")
+        check_choice("sensors", model, SENSORS)
+        allowed = ("pend_counts", "motor_counts", "f_cut", "d_tau", "d_Fx", "d_Fy", "d_freq")
+        extra = {}
+        for k, v in sensors.items():
+            if k == "model":
+                continue
+            if k not in allowed:
+                raise InputError(f"unknown sensors entry {k!r}; known: model, {', '.join(allowed)}")
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise InputError(f"sensors[{k!r}] = {v!r} is not a finite number")
+            extra[k] = float(v)
+        return str(model), extra
+    check_choice("sensors", sensors, SENSORS)
+    return str(sensors), {}
 
 
 def _is_gain_tables(g: object) -> TypeGuard[dict]:

@@ -104,7 +104,7 @@ def simulate(
     x0: Mapping[str, float] | None = None,
     params: str | Path | Mapping | Parameters | None = None,
     gains: str | Path | Mapping | None = None,
-    sensors: str = "ideal",
+    sensors: str | Mapping[str, object] = "ideal",
     *,
     nominal_params: str | Path | Mapping | Parameters | None = None,
     progress: bool = False,
@@ -126,7 +126,9 @@ def simulate(
         The *true* plant parameters (path, or overrides on the defaults).
     gains : path or dict, optional
         Gain file, or nested overrides on the default gains.
-    sensors : {"ideal", "encoders"}
+    sensors : {"ideal", "encoders"} or mapping
+        The sensor model, or ``{"model": ..., <scenario constant>: value}`` (see
+        :func:`pendgen.sim.batch.sensor_spec`).
     nominal_params : optional
         The parameters the controller believes; the true ones by default.
     progress : bool
@@ -184,7 +186,7 @@ def simulate(
         system=system,
         controller=controller,
         scenario=scenario,
-        sensors=sensors,
+        sensors=b.sensors,
         t=t,
         signals=signals,
         metrics=metrics,

@@ -1,0 +1,58 @@
+"""``pendgen study claims`` and ``pendgen study fit``: what decides each Section 5 claim."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from pendgen.core.errors import InputError
+from pendgen.sim.study import SCHEDULER_ENV, check_scheduler
+
+__all__ = ["configure", "run"]
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``pendgen study``."""
+    sub = p.add_subparsers(dest="study", required=True, metavar="{claims,fit}")
+    c = sub.add_parser("claims", help="which unreported values decide each claim")
+    c.add_argument("--method", default="morris", help="morris (default) or sobol")
+    c.add_argument(
+        "--samples",
+        type=int,
+        default=10,
+        help="Morris trajectories (default 10: 10 x (k + 1) samples) or Sobol base samples "
+        "(a power of two)",
+    )
+    c.add_argument("--duration", type=float, default=None, help="seconds per run (default 10)")
+    c.add_argument("--seed", type=int, default=2024, help="sampling seed (default 2024)")
+    c.add_argument("--out", default="study-claims", help="output folder (default study-claims)")
+    c.add_argument("--resume", action="store_true", help="reuse the stored tasks of --out")
+    c.add_argument("--quiet", action="store_true", help="no progress output")
+    c.add_argument(
+        "--scheduler", default=None, help=f"sync, local[:N] or tcp://HOST:PORT (${SCHEDULER_ENV})"
+    )
+    f = sub.add_parser("fit", help="parameters that best reproduce Tables 1 and 2")
+    f.add_argument("--out", default="study-fit", help="output folder (default study-fit)")
+    f.add_argument(
+        "--scheduler", default=None, help=f"sync, local[:N] or tcp://HOST:PORT (${SCHEDULER_ENV})"
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    check_scheduler(args.scheduler)
+    if args.study == "fit":
+        raise InputError("pendgen study fit is not implemented yet (issue 14, step 5)")
+    from pendgen.report.claims_study import run_claims_study
+
+    res = run_claims_study(
+        out=args.out, method=args.method, samples=args.samples, seed=args.seed,
+        duration=args.duration, scheduler=args.scheduler, resume=args.resume, quiet=args.quiet,
+    )  # fmt: skip
+    for cid, c in res.study["claims"].items():
+        dec = ", ".join(c["deciding_factors"][:3]) or "none"
+        sys.stdout.write(
+            f"claim {cid}: holds in {100 * c['hold_fraction']:5.1f} % of "
+            f"{res.study['samples']} samples; deciding: {dec}\n"
+        )
+    sys.stdout.write(f"study written to {args.out} in {res.wall_time:.1f} s\n")
+    return 0

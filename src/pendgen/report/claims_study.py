@@ -1,0 +1,526 @@
+"""``pendgen study claims``: which unreported values decide each Section 5 claim.
+
+The factors of ``data/factors.toml`` (geometry, masses, motor, encoder reading, velocity
+filter, initial leans, the reading of "30 deg", disturbance amplitude, LQR weights, sliding
+bandwidth, lambda and W) span the plausible space. SALib's Morris screening (default) or
+Sobol's method samples it; every sample re-derives the gains from the gain rule
+(:func:`pendgen.design.gain_rule.rule_gain_tables`), runs every claim's scenarios (both
+systems, three controllers, ideal and encoder sensors: 24 closed loops) through
+:func:`pendgen.simulate_many` batches, in tasks of :func:`pendgen.sim.study.run_study`, and
+evaluates every claim as a margin (:mod:`pendgen.report.margins`). The sensitivity index of a
+factor is Morris' ``mu*`` (Sobol: the total index ``ST``) of the claim's margin.
+
+Outputs (``OUT``): ``study.json``, ``samples.jsonl`` (schemas in CONTRACT.md),
+``sensitivity.png`` (bars per claim), ``hold_maps.png`` (hold fraction over the two deciding
+factors), ``runs/`` (the study runner's task files, for ``--resume``).
+
+Run keys of ``samples.jsonl``: ``"<system>/<scenario>/<controller>"`` for the ideal-sensor
+runs, ``"<system>/<scenario>+encoders/<controller>"`` for the runs with sensor effects
+(Tables 3, 4); every run records its ``scenario``, ``x0``, ``sensors`` (the model with the
+run's scenario constants, the mapping form of :func:`pendgen.sim.batch.sensor_spec`) and
+``duration``, so ``pendgen.simulate`` reproduces it from the line alone.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from pendgen.core.errors import InputError
+from pendgen.core.files import atomic_write, json_safe, prepare_folder, write_json
+from pendgen.core.params import load_params
+from pendgen.core.scenarios import load_scenario
+from pendgen.design.feasibility import planar_force_bound, yaw_torque_bound
+from pendgen.design.gain_rule import RuleOptions, rule_gain_tables
+from pendgen.report.claims import CLAIMS
+from pendgen.report.margins import TIE_RTOL, claim_margins
+from pendgen.runtime.layout import layout
+from pendgen.sim.batch import simulate_many
+from pendgen.sim.study import run_study, study_threads
+
+__all__ = [
+    "Factor",
+    "ClaimsStudy",
+    "load_factors",
+    "sample_setup",
+    "claims_task",
+    "run_claims_study",
+    "CASES",
+    "CONTROLLERS",
+    "METHODS",
+]
+
+CONTROLLERS = ("lqr", "smc", "stsmc")
+METHODS = ("morris", "sobol")
+MORRIS_LEVELS = 4
+SAMPLES_PER_TASK = 8
+RECOVERY_BAND = math.radians(1.0)
+#: (table key, system, scenario, sensors) of every claim's runs
+CASES = (
+    ("table1", "rotary", "nominal", "ideal"),
+    ("disturbance_rotary", "rotary", "disturbance", "ideal"),
+    ("large_angle_rotary", "rotary", "large-angle", "ideal"),
+    ("table3", "rotary", "nominal", "encoders"),
+    ("table2", "spherical", "nominal", "ideal"),
+    ("disturbance_spherical", "spherical", "disturbance", "ideal"),
+    ("large_angle_spherical", "spherical", "large-angle", "ideal"),
+    ("table4", "spherical", "nominal", "encoders"),
+)
+_DERIVED = ("Mt", "ICzz")
+_BAR = (0.010, 0.020)  # m: the bar's cross-section of params.toml (inertias follow l and m)
+
+
+@dataclass(frozen=True)
+class Factor:
+    """One unreported value of ``data/factors.toml``."""
+
+    name: str
+    low: float
+    high: float
+    unit: str
+    system: str
+    kind: str
+    target: str
+    reason: str
+    log: bool = False
+    choices: tuple[float, ...] = ()
+
+    def value(self, u: float) -> float:
+        """The factor's value at ``u`` in [0, 1] of its range."""
+        if self.kind == "choice":
+            return float(self.choices[0] if u < 0.5 else self.choices[1])
+        if self.log:
+            lo, hi = math.log(self.low), math.log(self.high)
+            return float(math.exp(lo + u * (hi - lo)))
+        return float(self.low + u * (self.high - self.low))
+
+    def applies(self, system: str) -> bool:
+        return self.system in ("both", system)
+
+
+def factors_path() -> Path:
+    return Path(str(resources.files("pendgen.data").joinpath("factors.toml")))
+
+
+def load_factors(path: str | Path | None = None) -> list[Factor]:
+    """The factors, in file order (InputError on a malformed entry, naming it)."""
+    p = Path(path) if path else factors_path()
+    try:
+        data = tomllib.loads(p.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise InputError(f"{p}: cannot read the factors ({exc})") from None
+    out = []
+    for name, d in data.items():
+        try:
+            f = Factor(
+                name=name, low=float(d["low"]), high=float(d["high"]), unit=str(d["unit"]),
+                system=str(d["system"]), kind=str(d["kind"]), target=str(d["target"]),
+                reason=str(d["reason"]), log=bool(d.get("log", False)),
+                choices=tuple(float(c) for c in d.get("choices", ())),
+            )  # fmt: skip
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InputError(f"{p}: factor [{name}] is malformed ({exc})") from None
+        if not f.low < f.high or f.system not in ("rotary", "spherical", "both"):
+            raise InputError(f"{p}: factor [{name}] needs low < high and a known system")
+        out.append(f)
+    return out
+
+
+def _defaults(factors: Sequence[Factor]) -> dict[str, float]:
+    """Values the factors take under the documented defaults (for sentences and tests)."""
+    return {f.name: f.value(0.0) for f in factors}
+
+
+def sample_setup(values: Mapping[str, float], factors: Sequence[Factor]) -> dict:
+    """Everything one sample runs with, per system: ``params`` (every parameter, the
+    overrides :func:`pendgen.core.params.load_params` takes), ``gains`` per controller (by
+    the gain rule, from these params and the sample's rule constants), ``x0`` per scenario
+    and the scenario constants ``constants`` per scenario."""
+    by = {f.name: f for f in factors}
+    out = {}
+    for system in ("rotary", "spherical"):
+        P0 = load_params(system)
+        pv = {k: v for k, v in P0.values.items() if k not in _DERIVED}
+        opts = {}
+        lean = math.degrees(load_scenario(system, "nominal")["x0"]["beta"])
+        reading = 0.0
+        dscale = 1.0
+        consts: dict[str, float] = {}
+        for name, v in values.items():
+            f = by[name]
+            if not f.applies(system):
+                continue
+            if f.kind == "param":
+                pv[f.target] = v
+            elif f.kind == "rule":
+                opts[f.target] = v
+            elif f.kind == "lean":
+                lean = v
+            elif f.kind == "scale":
+                dscale = v
+            elif f.target == "large_angle":
+                reading = v
+            else:
+                consts[f.target] = v
+        m, L = pv["m"], 2 * pv["l"]  # the bar of params.toml, pivot at one end
+        pv["Ipxx"] = m * (L**2 + _BAR[0] ** 2) / 12
+        pv["Ipyy"] = m * (L**2 + _BAR[1] ** 2) / 12
+        pv["Ipzz"] = m * (_BAR[0] ** 2 + _BAR[1] ** 2) / 12
+        P = load_params(system, pv)
+        dist = dict(load_scenario(system, "disturbance")["c"])
+        dkeys = ("d_tau",) if system == "rotary" else ("d_Fx", "d_Fy")
+        dist_c = {k: dist[k] * dscale for k in dkeys}
+        G = rule_gain_tables(
+            system, P, RuleOptions(disturbance=max(dist_c.values()), **opts)
+        )
+        lean_r = math.radians(lean)
+        x_small = {"beta": lean_r} if system == "rotary" else {"alpha": lean_r / 2, "beta": lean_r}
+        big = load_scenario(system, "large-angle")["x0"]
+        if system == "spherical":
+            big = {"alpha": big["alpha"] if reading < 0.5 else 0.0, "beta": big["beta"]}
+        gains = {}
+        for c in CONTROLLERS:
+            table = "smc" if c == "smc" else ("lqr" if c == "lqr" else "stsmc")
+            gains[c] = {table: G[table], "pd": G["pd"]}
+        out[system] = {
+            "params": pv,
+            "gains": gains,
+            "x0": {"nominal": x_small, "disturbance": x_small, "large-angle": dict(big)},
+            "constants": {
+                "nominal": dict(consts),
+                "disturbance": {**consts, **dist_c},
+                "large-angle": dict(consts),
+            },
+        }
+    return out
+
+
+def _gain_cases(system: str, controller: str, tabs: Sequence[Mapping]) -> dict[str, list]:
+    """The case arrays of the controller's gains over the samples of a task."""
+    from pendgen.runtime.gains import gain_names
+    from pendgen.sim.cases import _lqr_weights
+
+    cases: dict[str, list] = {}
+    if controller == "lqr":
+        qn, rn = _lqr_weights(system)
+        for j, w in enumerate(qn):
+            cases[w] = [g["lqr"]["Q"][j] for g in tabs]
+        for j, w in enumerate(rn):
+            cases[w] = [g["lqr"]["R"][j] for g in tabs]
+    table = "smc" if controller == "smc" else "stsmc"
+    for g in gain_names(system, controller):
+        if g == "Ts" or g.startswith("K_"):
+            continue
+        src = "pd" if g in tabs[0]["pd"] else table
+        cases[g] = [t[src][g] for t in tabs]
+    return cases
+
+
+def claims_task(task: dict, seed: np.random.SeedSequence) -> dict:
+    """One task of the study: every claim's runs for the samples of ``task``.
+
+    ``task``: ``{"first": index of its first sample, "values": [factor values per sample],
+    "duration": seconds or None (the scenarios')}``. Returns ``{"lines": [...]}``, one
+    ``samples.jsonl`` line per sample. Importable by Dask workers (module level).
+    """
+    del seed  # deterministic runs: the samples are drawn by the driver
+    factors = load_factors()
+    setups = [sample_setup(v, factors) for v in task["values"]]
+    n = len(setups)
+    lines = [
+        {
+            "index": task["first"] + i,
+            "factors": task["values"][i],
+            "params": {s: setups[i][s]["params"] for s in setups[i]},
+            "gains": {s: setups[i][s]["gains"] for s in setups[i]},
+            "runs": {},
+        }
+        for i in range(n)
+    ]
+    tables: list[dict] = [{} for _ in range(n)]
+    threads = study_threads()
+    for key, system, scenario, sensors in CASES:
+        sc = load_scenario(system, scenario)
+        duration = float(task["duration"] or sc["duration"])
+        lay = layout(system)
+        x0s = [s[system]["x0"][scenario] for s in setups]
+        consts = [s[system]["constants"][scenario] for s in setups]
+        for i in range(n):
+            tables[i].setdefault(key, {"system": system, "rows": {}})
+        for c in CONTROLLERS:
+            cases: dict[str, list] = {}
+            for k in setups[0][system]["params"]:
+                cases[k] = [s[system]["params"][k] for s in setups]
+            for q in lay.pendulum:
+                cases[q] = [x.get(q, 0.0) for x in x0s]
+            for k in consts[0]:
+                cases[k] = [cc[k] for cc in consts]
+            cases.update(_gain_cases(system, c, [s[system]["gains"][c] for s in setups]))
+            b = simulate_many(
+                system, c, {k: np.asarray(v, dtype=float) for k, v in cases.items()},
+                scenario=scenario, duration=duration, sensors=sensors, threads=threads,
+                x0={q: 0.0 for q in lay.pendulum},
+            )  # fmt: skip
+            for i in range(n):
+                ss = {
+                    q: None if np.isnan(v[i]).any() else [float(v[i, 0]), float(v[i, 1])]
+                    for q, v in b.metrics["steady_state_range"].items()
+                }
+                fell = bool(b.fell[i])
+                row = {
+                    "fell": fell,
+                    "t_fell": float(b.t_fall[i]) if fell else None,
+                    "max_deviation": {q: float(v[i]) for q, v in b.metrics["max_abs"].items()},
+                    "steady_state_range": ss,
+                    "duration": duration,
+                }
+                row["recovered"] = (not fell) and all(
+                    ss[q] is not None and max(abs(ss[q][0]), abs(ss[q][1])) <= RECOVERY_BAND
+                    for q in lay.pendulum
+                )
+                tables[i][key]["rows"][c] = row
+                label = f"{scenario}+encoders" if sensors == "encoders" else scenario
+                lines[i]["runs"][f"{system}/{label}/{c}"] = {
+                    "scenario": scenario,
+                    "x0": {q: float(x0s[i].get(q, 0.0)) for q in lay.pendulum},
+                    "sensors": {"model": sensors, **consts[i]},
+                    "duration": duration,
+                    "fell": fell,
+                    "recovered": row["recovered"],
+                    "t_fell": row["t_fell"],
+                    "max_abs": row["max_deviation"],
+                    "steady_state_range": ss,
+                    "control_effort": float(b.metrics["control_effort"][i]),
+                }
+    fall = float(load_scenario("rotary", "nominal")["c"]["fall_limit"])
+    for i in range(n):
+        starts = {
+            "table1": setups[i]["rotary"]["x0"]["nominal"],
+            "table2": setups[i]["spherical"]["x0"]["nominal"],
+        }
+        ms = claim_margins(tables[i], fall_limit=fall, band=RECOVERY_BAND, starts=starts)
+        lines[i]["claims"] = {str(m.id): m.verdict for m in ms}
+        lines[i]["margins"] = {str(m.id): m.margin for m in ms}
+        lines[i]["overshoot"] = {
+            str(m.id): m.overshoot["margin"] for m in ms if m.overshoot is not None
+        }
+    return {"lines": lines}
+
+
+# -- sampling and analysis ----------------------------------------------------------------------
+def _problem(factors: Sequence[Factor]) -> dict:
+    return {
+        "num_vars": len(factors),
+        "names": [f.name for f in factors],
+        "bounds": [[0.0, 1.0]] * len(factors),
+    }
+
+
+def _sample(factors, method: str, samples: int, seed: int) -> np.ndarray:
+    """Unit-cube samples: Morris ``samples`` trajectories of k + 1 points, or Sobol
+    ``samples`` base points (a power of two) x (k + 2)."""
+    problem = _problem(factors)
+    if method == "morris":
+        from SALib.sample import morris
+
+        return morris.sample(problem, samples, num_levels=MORRIS_LEVELS, seed=seed)
+    from SALib.sample import sobol
+
+    return sobol.sample(problem, samples, calc_second_order=False, seed=seed)
+
+
+def _indices(factors, method: str, X: np.ndarray, Y: np.ndarray) -> dict[str, float]:
+    problem = _problem(factors)
+    if np.ptp(Y) == 0:
+        return {f.name: 0.0 for f in factors}
+    if method == "morris":
+        from SALib.analyze import morris
+
+        r = morris.analyze(problem, X, Y, num_levels=MORRIS_LEVELS)
+        vals = r["mu_star"]
+    else:
+        from SALib.analyze import sobol
+
+        r = sobol.analyze(problem, Y, calc_second_order=False)
+        vals = r["ST"]
+    vals = [0.0 if not np.isfinite(v) else float(v) for v in vals]
+    return {f.name: v for f, v in zip(factors, vals, strict=True)}
+
+
+def _deciding(indices: Mapping[str, float], share: float = 0.1) -> list[str]:
+    """Factors with an index at least ``share`` of the largest, ranked."""
+    top = max(indices.values(), default=0.0)
+    if top <= 0:
+        return []
+    return [k for k, v in sorted(indices.items(), key=lambda kv: -kv[1]) if v >= share * top]
+
+
+def default_feasibility() -> dict[str, dict]:
+    """Claims 4 and 8's bounds under the documented parameters."""
+    beta0 = load_scenario("rotary", "large-angle")["x0"]["beta"]
+    b4 = yaw_torque_bound(load_params("rotary"), beta0)
+    x = load_scenario("spherical", "large-angle")["x0"]
+    b8 = planar_force_bound(load_params("spherical"), x["alpha"], x["beta"])
+    return {"4": b4.as_dict(), "8": b8.as_dict()}
+
+
+def _sample_feasibility(line: Mapping) -> dict[str, bool]:
+    pr = load_params("rotary", line["params"]["rotary"])
+    b4 = yaw_torque_bound(pr, line["runs"]["rotary/large-angle/stsmc"]["x0"]["beta"])
+    ps = load_params("spherical", line["params"]["spherical"])
+    x = line["runs"]["spherical/large-angle/stsmc"]["x0"]
+    b8 = planar_force_bound(ps, x["alpha"], x["beta"])
+    return {"4": b4.feasible, "8": b8.feasible}
+
+
+@dataclass(frozen=True)
+class ClaimsStudy:
+    """What :func:`run_claims_study` returns.
+
+    Attributes
+    ----------
+    study : dict
+        The content of ``study.json``.
+    lines : list of dict
+        The lines of ``samples.jsonl``.
+    files : list of Path
+    wall_time : float
+    computed, reused : int
+        Tasks computed in this call, and loaded from the store (``resume``).
+    """
+
+    study: dict
+    lines: list
+    files: list
+    wall_time: float
+    computed: int = 0
+    reused: int = 0
+
+
+def run_claims_study(
+    *,
+    out: str | Path,
+    method: str = "morris",
+    samples: int = 10,
+    seed: int = 2024,
+    duration: float | None = None,
+    scheduler: str | None = None,
+    resume: bool = False,
+    quiet: bool = False,
+    plots: bool = True,
+    factors: Sequence[Factor] | None = None,
+) -> ClaimsStudy:
+    """Sample the factor space, run every claim per sample, write the study into ``out``.
+
+    Parameters
+    ----------
+    out : path-like
+        Output folder (created).
+    method : {"morris", "sobol"}
+    samples : int
+        Morris: trajectories (``samples x (k + 1)`` points); Sobol: base samples, a power
+        of two (``samples x (k + 2)`` points).
+    seed : int
+        Seed of the sampling.
+    duration : float, optional
+        Seconds per run; None: the scenarios' (10 s), as ``pendgen.simulate`` defaults to.
+    scheduler, resume, quiet :
+        As for :func:`pendgen.sim.study.run_study`.
+    plots : bool
+        Write ``sensitivity.png`` and ``hold_maps.png``.
+    factors : sequence of Factor, optional
+        A subset of the factors (default: all of ``factors.toml``).
+    """
+    if method not in METHODS:
+        raise InputError(f"--method {method!r}: choose one of {', '.join(METHODS)}")
+    if not isinstance(samples, int) or samples < 1:
+        raise InputError(f"--samples {samples!r} must be a positive integer")
+    if method == "sobol" and samples & (samples - 1):
+        raise InputError(f"--samples {samples} must be a power of two for Sobol' sampling")
+    if duration is not None and not (math.isfinite(duration) and duration > 5.0):
+        raise InputError(f"duration = {duration!r} must exceed the 5 s steady-state start")
+    t0 = time.perf_counter()
+    fs = list(factors) if factors is not None else load_factors()
+    out = prepare_folder(out)
+    U = _sample(fs, method, samples, seed)
+    values = [{f.name: f.value(float(u)) for f, u in zip(fs, row, strict=True)} for row in U]
+    tasks = [
+        {"first": a, "values": values[a : a + SAMPLES_PER_TASK], "duration": duration}
+        for a in range(0, len(values), SAMPLES_PER_TASK)
+    ]
+    sizes = [len(t["values"]) * len(CASES) * len(CONTROLLERS) for t in tasks]
+    res = run_study(
+        claims_task, tasks, out=out / "runs", seed=seed, scheduler=scheduler, resume=resume,
+        quiet=quiet, label="study claims", sizes=sizes,
+    )  # fmt: skip
+    lines = [ln for r in res.results for ln in r["lines"]]
+    study = _analyze(fs, method, samples, U, lines)
+    files = [write_json(out / "study.json", study)]
+    text = "".join(json.dumps(json_safe(ln), allow_nan=False) + "\n" for ln in lines)
+    files.append(atomic_write(out / "samples.jsonl", text))
+    if plots:
+        from pendgen.report.figures_study import hold_map_figure, sensitivity_figure
+
+        files.append(sensitivity_figure(study, out / "sensitivity.png"))
+        files.append(hold_map_figure(study, fs, U, lines, out / "hold_maps.png"))
+    return ClaimsStudy(
+        study=study, lines=lines, files=files, wall_time=time.perf_counter() - t0,
+        computed=res.computed, reused=res.reused,
+    )  # fmt: skip
+
+
+def _analyze(fs, method, samples, U, lines) -> dict:
+    feas_default = default_feasibility()
+    feas_samples = [_sample_feasibility(ln) for ln in lines]
+    claims = {}
+    for cid, text, _needs, _fn in CLAIMS:
+        k = str(cid)
+        m = np.array([ln["margins"][k] for ln in lines], dtype=float)
+        v = [ln["claims"][k] for ln in lines]
+        idx = _indices(fs, method, U, m)
+        entry = {
+            "statement": text,
+            "hold_fraction": float(np.mean([x is True for x in v])),
+            "tie_fraction": float(np.mean([x == "tie" for x in v])),
+            "margin": {
+                "min": float(m.min()),
+                "median": float(np.median(m)),
+                "max": float(m.max()),
+            },
+            "indices": idx,
+            "deciding_factors": _deciding(idx),
+            "feasibility": None,
+        }
+        if k in feas_default:
+            entry["feasibility"] = feas_default[k] | {
+                "feasible_fraction": float(np.mean([f[k] for f in feas_samples]))
+            }
+        if cid in (2, 6):
+            o = np.array([ln["overshoot"][k] for ln in lines], dtype=float)
+            entry["overshoot"] = {
+                "hold_fraction": float(np.mean(o > TIE_RTOL)),
+                "margin": {"min": float(o.min()), "median": float(np.median(o)),
+                           "max": float(o.max())},
+            }  # fmt: skip
+        claims[k] = entry
+    return {
+        "factors": {
+            f.name: {"low": f.low, "high": f.high, "reason": f.reason, "unit": f.unit,
+                     "system": f.system}
+            for f in fs
+        },  # fmt: skip
+        "method": method,
+        "samples": int(len(lines)),
+        "trajectories_or_base": int(samples),
+        "index": "Morris mu* of the margin" if method == "morris" else "Sobol total index ST",
+        "tolerance": TIE_RTOL,
+        "claims": claims,
+    }
