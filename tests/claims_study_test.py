@@ -1,0 +1,160 @@
+"""The study of the claims: margins against the strict verdicts, sensitivity of a factor a
+claim cannot depend on, reruns of a samples.jsonl line, feasibility bounds, the fast rule."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import pendgen
+from pendgen.core.params import load_params
+from pendgen.design.feasibility import planar_force_bound, yaw_torque_bound
+from pendgen.design.gain_rule import rule_gain_tables, rule_gains
+from pendgen.report.claims import evaluate_claims
+from pendgen.report.claims_study import load_factors, run_claims_study
+from pendgen.report.margins import TIE_RTOL, claim_margins, verdict
+
+_TABLE_OF = {
+    "rotary/nominal": "table1",
+    "rotary/disturbance": "disturbance_rotary",
+    "rotary/large-angle": "large_angle_rotary",
+    "rotary/nominal+encoders": "table3",
+    "spherical/nominal": "table2",
+    "spherical/disturbance": "disturbance_spherical",
+    "spherical/large-angle": "large_angle_spherical",
+    "spherical/nominal+encoders": "table4",
+}
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    """A tiny Morris study: two factors (one of each system), one trajectory, 6 s runs."""
+    fs = [f for f in load_factors() if f.name in ("lean_rotary", "l_spherical")]
+    out = tmp_path_factory.mktemp("claims")
+    res = run_claims_study(
+        out=out, samples=1, duration=6.0, scheduler="sync", quiet=True, plots=True, factors=fs
+    )
+    return res, out
+
+
+def _tables(line: dict) -> dict:
+    T: dict = {}
+    for key, run in line["runs"].items():
+        system, label, c = key.split("/")
+        t = T.setdefault(_TABLE_OF[f"{system}/{label}"], {"system": system, "rows": {}})
+        t["rows"][c] = {
+            "fell": run["fell"],
+            "t_fell": run["t_fell"],
+            "recovered": run["recovered"],
+            "max_deviation": run["max_abs"],
+            "steady_state_range": run["steady_state_range"],
+            "duration": run["duration"],
+        }
+    return T
+
+
+def test_margins_flip_where_the_strict_verdicts_flip(study):
+    res, _ = study
+    fall = 1.309
+    seen = set()
+    for line in res.lines:
+        T = _tables(line)
+        strict = {c["id"]: c["holds"] for c in evaluate_claims(T)}
+        for m in claim_margins(T, fall_limit=fall, band=math.radians(1.0)):
+            assert (m.margin > 0) == strict[m.id], (line["index"], m.id, m.conditions)
+            seen.add(strict[m.id])
+    assert seen == {True, False}  # both sides of the flip occur in the sample
+
+
+def test_verdict_tolerance_and_ties():
+    assert verdict(2 * TIE_RTOL) is True
+    assert verdict(0.0) == "tie" and verdict(-TIE_RTOL / 2) == "tie"
+    assert verdict(-2 * TIE_RTOL) is False
+    # equal maximum deviations (all at the start value) are a tie, not a failure
+    row = {"fell": False, "max_deviation": {"beta": 0.0349, "phi": 0.1, "x": 0.01, "y": 0.01},
+           "steady_state_range": {}, "duration": 6.0}  # fmt: skip
+    rows = {c: row for c in ("lqr", "smc", "stsmc")}
+    T = {"table1": {"system": "rotary", "rows": rows}}
+    (m2,) = [m for m in claim_margins(T, fall_limit=1.309, band=0.01) if m.id == 2]
+    assert m2.verdict == "tie"
+
+
+def test_a_spherical_factor_has_no_influence_on_rotary_claims(study):
+    res, _ = study
+    for cid in ("1", "2", "3", "4"):
+        assert res.study["claims"][cid]["indices"]["l_spherical"] == pytest.approx(0, abs=1e-12)
+    # while the rotary lean moves the margin of the rotary maximum-deviation claim
+    assert res.study["claims"]["2"]["indices"]["lean_rotary"] > 1e-6
+
+
+def test_study_files_follow_the_contract(study):
+    res, out = study
+    s = json.loads((out / "study.json").read_text())
+    assert set(s) >= {"factors", "method", "samples", "claims"}
+    assert set(s["claims"]) == {str(i) for i in range(1, 10)}
+    for c in s["claims"].values():
+        assert set(c) >= {"statement", "hold_fraction", "margin", "indices",
+                          "deciding_factors", "feasibility"}  # fmt: skip
+        assert 0 <= c["hold_fraction"] <= 1
+    assert s["claims"]["4"]["feasibility"]["unit"] == "N m"
+    lines = (out / "samples.jsonl").read_text().splitlines()
+    assert len(lines) == s["samples"] == 3  # one Morris trajectory of 2 factors
+    line = json.loads(lines[0])
+    assert set(line) >= {"index", "factors", "params", "gains", "runs", "claims"}
+    assert (out / "sensitivity.png").stat().st_size > 0
+    assert (out / "hold_maps.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize(
+    "key", ["rotary/large-angle/stsmc", "rotary/nominal+encoders/lqr", "spherical/large-angle/smc"]
+)
+def test_a_line_reruns_with_simulate(study, key):
+    res, _ = study
+    line = res.lines[-1]
+    system, _, c = key.split("/")
+    run = line["runs"][key]
+    r = pendgen.simulate(
+        system, c, scenario=run["scenario"], x0=run["x0"], sensors=run["sensors"],
+        params=line["params"][system], gains=line["gains"][system][c], duration=run["duration"],
+    )  # fmt: skip
+    ss = r.metrics["steady_state_range"]
+    recovered = (not r.fell) and all(
+        ss[q] is not None and max(map(abs, ss[q])) <= math.radians(1.0)
+        for q in (["beta"] if system == "rotary" else ["alpha", "beta"])
+    )
+    assert r.fell == run["fell"] and recovered == run["recovered"]
+    for q, v in run["max_abs"].items():
+        assert r.metrics["max_abs"][q] == v
+
+
+def test_feasibility_bounds_follow_the_geometry():
+    P = load_params("rotary")
+    b = yaw_torque_bound(P, math.radians(40))
+    assert b.required > b.available  # the issue's 2.75 N m against 2.64 N m
+    # a pivot farther out needs less yaw torque; more voltage gives more
+    assert yaw_torque_bound(load_params("rotary", {"Rc": 0.11}), math.radians(40)).required < (
+        b.required
+    )
+    assert yaw_torque_bound(load_params("rotary", {"V_max": 24.0}), 0.7).available == (
+        pytest.approx(2 * b.available)
+    )
+    # small angle: tau ~ g (...) beta / Rc -> zero at zero
+    assert yaw_torque_bound(P, 1e-6).required < 1e-3
+    S = load_params("spherical")
+    both = planar_force_bound(S, math.radians(30), math.radians(30))
+    beta = planar_force_bound(S, 0.0, math.radians(30))
+    assert both.required > beta.required
+    assert beta.required == pytest.approx((S["M"] + S["m"]) * S["g"] * math.tan(math.radians(30)))
+
+
+def test_fast_rule_equals_the_documented_rule_at_other_parameters():
+    P = load_params("rotary", {"l": 0.35, "Rc": 0.05})
+    slow = rule_gains("rotary", P)
+    fast = rule_gain_tables("rotary", P)
+    for table, entries in slow.items():
+        for k, (v, _, _) in entries.items():
+            assert np.allclose(fast[table][k], v)
+    assert fast["stsmc"]["k"] != rule_gain_tables("rotary")["stsmc"]["k"]
