@@ -158,3 +158,16 @@ def test_fast_rule_equals_the_documented_rule_at_other_parameters():
         for k, (v, _, _) in entries.items():
             assert np.allclose(fast[table][k], v)
     assert fast["stsmc"]["k"] != rule_gain_tables("rotary")["stsmc"]["k"]
+
+
+def test_params_without_gains_rederive_the_gains_by_the_rule():
+    from pendgen.core.gains import load_gains
+    from pendgen.design.gain_rule import gains_for
+
+    assert gains_for("rotary", None) is None  # the packaged defaults
+    assert gains_for("rotary", {"l": 0.2}, "given.toml") == "given.toml"
+    g = gains_for("rotary", {"l": 0.4})
+    assert g["stsmc"]["k"] == rule_gain_tables("rotary", load_params("rotary", {"l": 0.4}))[
+        "stsmc"
+    ]["k"]
+    assert g["stsmc"]["k"] != load_gains("rotary")["stsmc"]["k"]

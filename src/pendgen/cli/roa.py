@@ -123,7 +123,12 @@ def run(args: argparse.Namespace) -> int:
     max_rate = _positive("max-rate", args.max_rate)
     check_scheduler(args.scheduler)  # a bad name or a dead address fails before any run
     P = load_params(args.system, args.params)
-    G = load_gains(args.system, args.gains)
+    if args.params is None or args.gains is not None:
+        G = load_gains(args.system, args.gains)
+    else:  # --params without --gains: the rule's gains for those parameters (SymPy: lazily)
+        from pendgen.design.gain_rule import rule_gain_tables
+
+        G = rule_gain_tables(args.system, P)
     out = prepare_folder(args.out) if args.out else None
     res = region_of_attraction(args.system, args.controller, args.direction, tol, crit, P, G)
     grid = tuple(args.basin) if args.basin is not None else (21, 13)

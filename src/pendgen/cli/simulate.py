@@ -122,6 +122,15 @@ def configure(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _gains(args: argparse.Namespace):
+    """--params without --gains: the rule's gains for those parameters (SymPy, so lazily)."""
+    if args.params is None or args.gains is not None:
+        return args.gains
+    from pendgen.design.gain_rule import gains_for
+
+    return gains_for(args.system, args.params)
+
+
 def run(args: argparse.Namespace) -> int:
     """``pendgen simulate``: exit 0 balanced, 1 fell, 2 bad input."""
     out = staged_folder(args.out, command="simulate", force=args.force) if args.out else None
@@ -133,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
             duration=args.duration,
             x0=_parse_x0(args.x0),
             params=args.params,
-            gains=args.gains,
+            gains=_gains(args),
             sensors=args.sensors,
             progress=sys.stderr.isatty(),
         )

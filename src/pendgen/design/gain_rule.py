@@ -45,6 +45,7 @@ __all__ = [
     "RuleOptions",
     "rule_gains",
     "rule_gain_tables",
+    "gains_for",
     "render_gains_toml",
     "write_default_gains",
     "DELTA",
@@ -160,6 +161,18 @@ def rule_gain_tables(system: str, params=None, options: RuleOptions | None = Non
     """
     return {t: {k: v[0] for k, v in tab.items()} for t, tab in rule_gains(
         system, params, options).items()}
+
+
+def gains_for(system: str, params, gains=None):
+    """The gains a run with ``params`` uses: ``gains`` when given, else -- when ``params``
+    is given -- re-derived by the rule from those parameters (never the defaults' gains,
+    which were derived for other parameters), else None (the packaged defaults)."""
+    if gains is not None or params is None:
+        return gains
+    P = params if hasattr(params, "values") and hasattr(params, "source") else None
+    if P is None:
+        P = load_params(system, params)
+    return rule_gain_tables(system, P)
 
 
 def rule_gains(system: str, params=None, options: RuleOptions | None = None) -> dict:

@@ -62,6 +62,7 @@ from pendgen.report.figures import (
     trajectory_phi_figure,
 )
 from pendgen.core.gains import default_gains_path, load_gains
+from pendgen.design.gain_rule import rule_gain_tables
 from pendgen.paper.section5 import PAPER
 from pendgen.core.params import Parameters, default_path, load_params
 from pendgen.core.files import atomic_write, prepare_folder, remove_stale_temporaries, write_json
@@ -540,7 +541,13 @@ def reproduce(
     t_start = time.perf_counter()
     phases: dict[str, float] = {}
     Ps = {s: _params(s, _per_system(params, s)) for s in ("rotary", "spherical")}
-    Gs = {s: load_gains(s, _per_system(gains, s)) for s in ("rotary", "spherical")}
+    # --params without --gains: the rule's gains for those parameters, not the defaults'
+    Gs = {
+        s: load_gains(s, _per_system(gains, s))
+        if gains is not None or params is None
+        else rule_gain_tables(s, Ps[s])
+        for s in ("rotary", "spherical")
+    }
 
     pool, fut = None, None
     if st.erratum:
