@@ -171,3 +171,22 @@ def test_params_without_gains_rederive_the_gains_by_the_rule():
         "stsmc"
     ]["k"]
     assert g["stsmc"]["k"] != load_gains("rotary")["stsmc"]["k"]
+
+
+def test_the_decides_section_states_the_numbers():
+    from pendgen.report.decides import decides_section
+
+    feas = {"required": 2.75, "available": 2.64, "unit": "N m", "definition": "",
+            "feasible": False, "feasible_fraction": 0.25}  # fmt: skip
+    claims = {
+        str(i): {"hold_fraction": i / 10, "margin": {"min": -1, "median": 0, "max": 1},
+                 "deciding_factors": ["l_rotary", "Rc_rotary"], "indices": {},
+                 "feasibility": feas if i == 4 else None}  # fmt: skip
+        for i in range(1, 10)
+    }
+    study = {"method": "morris", "samples": 24, "index": "mu*", "claims": claims}
+    sec = decides_section(study, [{"id": i, "holds": i == 1} for i in range(1, 10)])
+    md = sec.to_markdown()
+    assert len(sec.rows) == 9 and "What decides each claim" in md
+    assert "holds in 40 %" in md and "2.75 N m against 2.64 N m" in md
+    assert "Claim 1 holds under the documented values" in md

@@ -36,7 +36,7 @@ Definitions (used by the tables and the claims)
 
 from __future__ import annotations
 
-import argparse
+import json
 import math
 import multiprocessing as mp
 import sys
@@ -47,27 +47,27 @@ from pathlib import Path
 
 import numpy as np
 
-from pendgen.runtime.layout import layout
-from pendgen.sim import roa as roa_mod
-from pendgen.sim import robustness as rb
-from pendgen.report.claims import CLAIMS, evaluate_claims
 from pendgen.core.errors import InputError
+from pendgen.core.files import atomic_write, prepare_folder, remove_stale_temporaries, write_json
+from pendgen.core.gains import default_gains_path, load_gains
+from pendgen.core.params import Parameters, default_path, load_params
+from pendgen.core.scenarios import default_scenarios_path
+from pendgen.design.gain_rule import rule_gain_tables
+from pendgen.paper.section5 import PAPER
+from pendgen.report.claims import CLAIMS, evaluate_claims
 from pendgen.report.figures import (
+    angles_figure,
     basin_figure,
     monte_carlo_figure,
-    angles_figure,
     position_figure,
     printed_figure,
     trajectory_figure,
     trajectory_phi_figure,
 )
-from pendgen.core.gains import default_gains_path, load_gains
-from pendgen.design.gain_rule import rule_gain_tables
-from pendgen.paper.section5 import PAPER
-from pendgen.core.params import Parameters, default_path, load_params
-from pendgen.core.files import atomic_write, prepare_folder, remove_stale_temporaries, write_json
 from pendgen.report.markdown import PRINTED, git_commit, index_md
-from pendgen.core.scenarios import default_scenarios_path
+from pendgen.runtime.layout import layout
+from pendgen.sim import roa as roa_mod
+from pendgen.sim import robustness as rb
 from pendgen.sim.simulation import SimulationResult, simulate
 
 __all__ = [
@@ -512,6 +512,7 @@ def reproduce(
     log: Callable[[str], None] = _log,
     *,
     scheduler: str | None = None,
+    study: str | Path | None = None,
 ) -> dict:
     """Run everything and write the report into ``out``.
 
@@ -529,6 +530,8 @@ def reproduce(
     scheduler : str, optional
         Where the basin and Monte Carlo studies run (:func:`pendgen.sim.study.run_study`);
         the results do not depend on it.
+    study : path-like, optional
+        A ``study.json`` of ``pendgen study claims``: adds "What decides each claim".
 
     Returns
     -------
@@ -662,6 +665,7 @@ def reproduce(
         gains is not None,
         len(runs),
         sources={"params.toml": params, "gains.toml": gains},
+        ctx_study=None if study is None else json.loads(Path(study).read_text()),
     )
     wall = time.perf_counter() - t_start
     log(f"report written to {out / 'index.md'} in {wall:.1f} s")
@@ -692,6 +696,7 @@ def _write(
     overridden,
     n_runs,
     sources: Mapping | None = None,
+    ctx_study: Mapping | None = None,
 ) -> list[Path]:
     files = []
     inputs = out / "inputs"
@@ -742,5 +747,10 @@ def _write(
         "commit": git_commit(),
         "n_runs": n_runs,
     }
-    files.append(atomic_write(out / "index.md", index_md(ctx)))
+    text = index_md(ctx)
+    if ctx_study is not None:  # the section's content comes from report/decides.py
+        from pendgen.report.decides import decides_section
+
+        text += "\n" + decides_section(ctx_study, claims).to_markdown()
+    files.append(atomic_write(out / "index.md", text))
     return files
