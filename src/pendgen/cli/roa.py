@@ -129,7 +129,12 @@ def run(args: argparse.Namespace) -> int:
     max_rate = _positive("max-rate", args.max_rate)
     check_scheduler(args.scheduler)  # a bad name or a dead address fails before any run
     P = load_params(args.system, args.params)
-    G = load_gains(args.system, args.gains)
+    if args.params is None or args.gains is not None:
+        G = load_gains(args.system, args.gains)
+    else:  # --params without --gains: the rule's gains for those parameters (SymPy: lazily)
+        from pendgen.design.gain_rule import rule_gain_tables
+
+        G = rule_gain_tables(args.system, P)
     with staged_folder(args.out, command="roa", force=args.force) as out:
         res = _run_in(args, out, tol, crit, max_rate, P, G)
     if args.format == "json":

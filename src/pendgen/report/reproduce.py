@@ -36,6 +36,7 @@ Definitions (used by the tables and the claims)
 
 from __future__ import annotations
 
+import json
 import math
 import multiprocessing as mp
 import sys
@@ -51,6 +52,7 @@ from pendgen.core.files import atomic_write, prepare_folder, remove_stale_tempor
 from pendgen.core.gains import default_gains_path, load_gains
 from pendgen.core.params import Parameters, default_path, load_params
 from pendgen.core.scenarios import default_scenarios_path
+from pendgen.design.gain_rule import rule_gain_tables
 from pendgen.paper.section5 import PAPER
 from pendgen.report import offset as offset_mod
 from pendgen.report.claims import CLAIMS, evaluate_claims
@@ -511,6 +513,7 @@ def reproduce(
     log: Callable[[str], None] = _log,
     *,
     scheduler: str | None = None,
+    study: str | Path | None = None,
 ) -> dict:
     """Run everything and write the report into ``out``.
 
@@ -528,6 +531,8 @@ def reproduce(
     scheduler : str, optional
         Where the basin and Monte Carlo studies run (:func:`pendgen.sim.study.run_study`);
         the results do not depend on it.
+    study : path-like, optional
+        A ``study.json`` of ``pendgen study claims``: adds "What decides each claim".
 
     Returns
     -------
@@ -540,7 +545,13 @@ def reproduce(
     t_start = time.perf_counter()
     phases: dict[str, float] = {}
     Ps = {s: _params(s, _per_system(params, s)) for s in ("rotary", "spherical")}
-    Gs = {s: load_gains(s, _per_system(gains, s)) for s in ("rotary", "spherical")}
+    # --params without --gains: the rule's gains for those parameters, not the defaults'
+    Gs = {
+        s: load_gains(s, _per_system(gains, s))
+        if gains is not None or params is None
+        else rule_gain_tables(s, Ps[s])
+        for s in ("rotary", "spherical")
+    }
 
     pool, fut = None, None
     if st.erratum:
@@ -660,6 +671,7 @@ def reproduce(
         gains is not None,
         len(runs),
         sources={"params.toml": params, "gains.toml": gains},
+        ctx_study=None if study is None else json.loads(Path(study).read_text()),
     )
     wall = time.perf_counter() - t_start
     log(f"report written to {out / 'index.md'} in {wall:.1f} s")
@@ -690,6 +702,7 @@ def _write(
     overridden,
     n_runs,
     sources: Mapping | None = None,
+    ctx_study: Mapping | None = None,
 ) -> list[Path]:
     files = []
     inputs = out / "inputs"
@@ -740,5 +753,10 @@ def _write(
         "commit": git_commit(),
         "n_runs": n_runs,
     }
-    files.append(atomic_write(out / "index.md", index_md(ctx)))
+    text = index_md(ctx)
+    if ctx_study is not None:  # the section's content comes from report/decides.py
+        from pendgen.report.decides import decides_section
+
+        text += "\n" + decides_section(ctx_study, claims).to_markdown()
+    files.append(atomic_write(out / "index.md", text))
     return files
