@@ -45,7 +45,6 @@ def _replace(key, new_line):
 @pytest.mark.parametrize(
     "text_fn,needle",
     [
-        (lambda: _replace("m", None), "missing key [rotary] m"),
         (lambda: _replace("m", "m = -0.2"), "m = -0.2"),
         (lambda: _replace("l", "l = 0"), "l = 0"),
         (lambda: _replace("Kt", 'Kt = "fast"'), "not a number"),
@@ -53,7 +52,8 @@ def _replace(key, new_line):
         (lambda: _replace("n", "n = 0.5"), "gear ratio"),
         (lambda: _replace("Ipzz", "Ipzz = 1.0"), "triangle inequality"),
         (lambda: _replace("m", "m = 0.2\nmass = 3"), "unknown key"),
-        (lambda: "[robot]\ng = 9.81\n", "missing"),
+        (lambda: "[robot]\ng = 9.81\n[rotray]\nm = 0.3\n", "unknown table [rotray]"),
+        (lambda: "[spherical]\nRc = 0.1\n", "unknown key [spherical] Rc"),
         (lambda: "this is = = not toml", "not valid TOML"),
     ],
 )
@@ -91,9 +91,17 @@ def test_gains_defaults_and_errors(tmp_path):
     with pytest.raises(InputError, match="W"):
         load_gains("rotary", {"stsmc": {"W": -1.0}})
     bad = tmp_path / "g.toml"
-    bad.write_text("[rotary.stsmc]\nk = 1\n")
-    with pytest.raises(InputError, match="missing"):
-        load_gains("rotary", bad)
+    # with overlays a missing key is the default; what is still rejected names key and file
+    for text, needle in [
+        ("[rotary.stsmc]\nkk = 1\n", "unknown key [rotary.stsmc] kk"),
+        ("[rotary.stsmcc]\nk = 1\n", "unknown table [rotary.stsmcc]"),
+        ("[rotry.stsmc]\nk = 1\n", "unknown system table [rotry]"),
+        ("[rotary.smc]\nq = -1\n", "[rotary.smc] q"),
+    ]:
+        bad.write_text(text)
+        with pytest.raises(InputError, match=re.escape(needle)) as exc:
+            load_gains("rotary", bad)
+        assert str(bad) in str(exc.value)
     text = re.sub(r"(\[rotary\.lqr\]\nQ = )\[[^]]*\]", r"\1[1.0, 1.0]", default_gains_text())
     assert "Q = [1.0, 1.0]" in text
     bad.write_text(text)

@@ -27,9 +27,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``check-gains`` options to ``parser``."""
     parser.add_argument("--system", required=True, help="rotary or spherical")
     parser.add_argument("--params", default=None, metavar="FILE",
-                        help="parameter TOML file (default: the packaged parameters)")
+                        help="parameter TOML file: only the keys it changes")
     parser.add_argument("--gains", default=None, metavar="FILE",
-                        help="gain TOML file (default: the packaged gains)")
+                        help="gain TOML file: only the keys it changes")
     parser.add_argument("--format", default="table", choices=("table", "json"),
                         help="output format (default: table)")
     parser.add_argument("--delta", type=float, default=None,

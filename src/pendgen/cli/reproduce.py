@@ -5,6 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from pendgen.cli.options import (
+    MAX_DURATION,
+    MAX_RUNS,
+    Stages,
+    check_duration,
+    check_grid,
+    check_runs,
+)
 from pendgen.report.reproduce import Settings, reproduce
 from pendgen.sim.study import SCHEDULER_ENV, check_scheduler
 
@@ -20,11 +28,21 @@ def configure(p: argparse.ArgumentParser) -> None:
         help="small sizes for a smoke test (6 s runs, 64 Monte Carlo runs of 2 s, "
         "ROA tolerance 2 deg, 8 x 8 basin, no erratum); later options win",
     )
-    p.add_argument("--duration", type=float, help="seconds per Section 5 run (default 10)")
     p.add_argument(
-        "--mc-runs", type=int, help="Monte Carlo runs per controller (default 1000; 0 skips)"
+        "--duration",
+        type=float,
+        help=f"seconds per Section 5 run (default 10; at most {MAX_DURATION:g})",
     )
-    p.add_argument("--mc-duration", type=float, help="Monte Carlo horizon [s] (default 5)")
+    p.add_argument(
+        "--mc-runs",
+        type=int,
+        help=f"Monte Carlo runs per controller (default 1000; 0 skips; at most {MAX_RUNS:,})",
+    )
+    p.add_argument(
+        "--mc-duration",
+        type=float,
+        help=f"Monte Carlo horizon [s] (default 5; at most {MAX_DURATION:g})",
+    )
     p.add_argument("--mc-spread", type=float, help="relative parameter spread (default 0.2)")
     p.add_argument("--seed", type=int, help="Monte Carlo seed (default 2024)")
     p.add_argument(
@@ -35,7 +53,8 @@ def configure(p: argparse.ArgumentParser) -> None:
         nargs=2,
         type=int,
         metavar=("N_ANGLE", "N_RATE"),
-        help="basin grid (default 17 11: zero angle and rate on the grid; 0 0 skips)",
+        help="basin grid (default 17 11: zero angle and rate on the grid; 0 0 skips; at most "
+        f"{MAX_RUNS:,} runs over 3 controllers x 2 systems)",
     )
     p.add_argument("--no-erratum", action="store_true", help="skip pendgen verify (~20 s)")
     p.add_argument(
@@ -44,11 +63,24 @@ def configure(p: argparse.ArgumentParser) -> None:
         f"(default ${SCHEDULER_ENV}, else by study size)",
     )
     p.add_argument(
-        "--params", help="parameter file (TOML, [rotary] and [spherical]); default: packaged"
+        "--params",
+        help="parameter file (TOML, [robot], [rotary], [spherical]): only the keys it changes",
     )
     p.add_argument(
-        "--gains", help="gain file (TOML, [rotary.*] and [spherical.*]); default: packaged"
+        "--gains",
+        help="gain file (TOML, [rotary.*], [spherical.*]): only the keys it changes",
     )
+    p.add_argument("--quiet", action="store_true", help="no progress bars or stage lines")
+
+
+def _check_bounds(args: argparse.Namespace) -> None:
+    """The documented upper limits (:mod:`pendgen.cli.options`), before any run."""
+    check_duration("--duration", args.duration)
+    check_duration("--mc-duration", args.mc_duration)
+    if args.mc_runs is not None:
+        check_runs("--mc-runs", args.mc_runs)
+    if args.basin is not None:
+        check_grid("--basin", tuple(args.basin), 3 * 2)
 
 
 def _settings_from(args: argparse.Namespace) -> Settings:
@@ -73,9 +105,19 @@ def _settings_from(args: argparse.Namespace) -> Settings:
 
 def run(args: argparse.Namespace) -> int:
     """``pendgen reproduce``: write the report; exit 0 (2 for bad input)."""
+    _check_bounds(args)
     st = _settings_from(args)
     check_scheduler(args.scheduler)
-    res = reproduce(args.out, st, gains=args.gains, params=args.params, scheduler=args.scheduler)
+    stages = Stages("reproduce", args.quiet)
+    res = reproduce(
+        args.out,
+        st,
+        gains=args.gains,
+        params=args.params,
+        log=stages.log,
+        scheduler=args.scheduler,
+        quiet=args.quiet,
+    )
     for c in res["claims"]:
         mark = {True: "holds", False: "does not hold", None: "not evaluated"}[c["holds"]]
         print(f"claim {c['id']}: {mark} -- {c['claim']}")

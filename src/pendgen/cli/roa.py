@@ -9,6 +9,16 @@ import sys
 
 import numpy as np
 
+from pendgen.cli.options import (
+    MAX_DURATION,
+    MAX_RUNS,
+    MAX_TOL_DEG,
+    MIN_TOL_DEG,
+    Stages,
+    check_duration,
+    check_grid,
+    check_tol,
+)
 from pendgen.core.errors import InputError
 from pendgen.core.files import json_safe, prepare_folder, write_json
 from pendgen.core.gains import load_gains
@@ -42,12 +52,18 @@ def configure(p: argparse.ArgumentParser) -> None:
         help="initial deviation: beta (default; spherical: alpha = 0), alpha, "
         "or diagonal (spherical, alpha = beta)",
     )
-    p.add_argument("--tol", type=float, default=0.1, help="bracket width [deg] (default 0.1)")
+    p.add_argument(
+        "--tol",
+        type=float,
+        default=0.1,
+        help=f"bracket width [deg] (default 0.1; {MIN_TOL_DEG:g} to {MAX_TOL_DEG:g})",
+    )
     p.add_argument(
         "--horizon",
         type=float,
         default=6.0,
-        help="run length [s]; recovery is judged over [t_ss = 5 s, horizon]",
+        help="run length [s]; recovery is judged over [t_ss = 5 s, horizon] "
+        f"(default 6; at most {MAX_DURATION:g})",
     )
     p.add_argument(
         "--band",
@@ -55,8 +71,8 @@ def configure(p: argparse.ArgumentParser) -> None:
         default=1.0,
         help="recovered when |angle| stays below this [deg] (default 1)",
     )
-    p.add_argument("--params", help="parameter file (TOML), default: the packaged one")
-    p.add_argument("--gains", help="gain file (TOML), default: the packaged one")
+    p.add_argument("--params", help="parameter file (TOML): only the keys it changes")
+    p.add_argument("--gains", help="gain file (TOML): only the keys it changes")
     p.add_argument(
         "--out", default="roa", help="folder for roa.json and the basin picture (default: roa/)"
     )
@@ -67,7 +83,8 @@ def configure(p: argparse.ArgumentParser) -> None:
         type=int,
         metavar=("N_ANGLE", "N_RATE"),
         default=None,
-        help="basin grid over angle x rate (default 21 13; 0 0 skips)",
+        help="basin grid over angle x rate (default 21 13; 0 0 skips; at most "
+        f"{MAX_RUNS:,} runs over all controllers)",
     )
     p.add_argument(
         "--max-rate", type=float, default=6.0, help="basin rate range +-[rad/s] (default 6)"
@@ -82,7 +99,7 @@ def configure(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="keep the basin tasks already stored in OUT/basin-study/ and run only the rest",
     )
-    p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or stage lines")
 
 
 def _positive(name: str, v: float) -> float:
@@ -117,23 +134,25 @@ def _format_table(res: dict) -> str:
 def run(args: argparse.Namespace) -> int:
     """``pendgen roa``: bisection per controller, optional basin grid; exit 0 (2: bad input)."""
     check_names(args.system, args.controller)
-    tol = math.radians(_positive("tol", args.tol))
+    tol = math.radians(check_tol("--tol", args.tol))
     band = math.radians(_positive("band", args.band))
-    crit = RecoveryCriterion(horizon=_positive("horizon", args.horizon), band=band)
+    horizon = check_duration("--horizon", args.horizon)
+    crit = RecoveryCriterion(horizon=_positive("horizon", horizon), band=band)
     max_rate = _positive("max-rate", args.max_rate)
+    grid = check_grid("--basin", tuple(args.basin or (21, 13)), len(args.controller))
+    log = Stages("roa", args.quiet)
     check_scheduler(args.scheduler)  # a bad name or a dead address fails before any run
     P = load_params(args.system, args.params)
     G = load_gains(args.system, args.gains)
     out = prepare_folder(args.out) if args.out else None
-    res = region_of_attraction(args.system, args.controller, args.direction, tol, crit, P, G)
-    grid = tuple(args.basin) if args.basin is not None else (21, 13)
+    with log.stage(f"bisection of {len(args.controller)} controllers"):
+        res = region_of_attraction(args.system, args.controller, args.direction, tol, crit, P, G)
     if grid != (0, 0):
         na, nr = grid
-        if na < 2 or nr < 2:
-            raise InputError(f"--basin {na} {nr}: need at least 2 x 2 grid points (0 0 skips)")
         lim = load_scenario(args.system, "nominal")["c"]["fall_limit"]
         angles = np.linspace(-lim, lim, na)
         rates = np.linspace(-max_rate, max_rate, nr)
+        log.log(f"basin: {na} x {nr} grid x {len(args.controller)} controllers")
         res["basin"] = basin_study(
             args.system,
             args.controller,

@@ -11,11 +11,11 @@ import contextlib
 import json
 import math
 import os
-import sys
 from pathlib import Path
 
 import numpy as np
 
+from pendgen.cli.options import MAX_DURATION, Stages, check_duration
 from pendgen.core.errors import InputError
 from pendgen.core.files import atomic_write, json_safe
 from pendgen.core.outputs import staged_folder
@@ -110,34 +110,49 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--system", required=True, help=", ".join(SYSTEMS))
     p.add_argument("--controller", required=True, help=", ".join(CONTROLLERS))
     p.add_argument("--scenario", default="nominal", help=", ".join(SCENARIOS))
-    p.add_argument("--params", help="parameter file (TOML), default: the packaged one")
-    p.add_argument("--gains", help="gain file (TOML), default: the packaged one")
+    p.add_argument(
+        "--params", help="parameter file (TOML): only the keys it changes; the rest are defaults"
+    )
+    p.add_argument(
+        "--gains", help="gain file (TOML): only the keys it changes; the rest are defaults"
+    )
     p.add_argument("--sensors", default="ideal", choices=("ideal", "encoders"))
-    p.add_argument("--duration", type=float, help="seconds (default: the scenario's)")
+    p.add_argument(
+        "--duration",
+        type=float,
+        help=f"seconds (default: the scenario's; at most {MAX_DURATION:g})",
+    )
     p.add_argument("--x0", nargs="+", metavar="NAME=VALUE", help="initial values [SI]")
     p.add_argument("--out", help="output folder (trajectory, metrics.json, figures)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument(
         "--force", action="store_true", help="replace an --out folder that is not a pendgen output"
     )
+    p.add_argument("--quiet", action="store_true", help="no progress bar or stage lines")
 
 
 def run(args: argparse.Namespace) -> int:
     """``pendgen simulate``: exit 0 balanced, 1 fell, 2 bad input."""
+    check_duration("--duration", args.duration)
+    log = Stages("simulate", args.quiet)
     out = staged_folder(args.out, command="simulate", force=args.force) if args.out else None
     with out or contextlib.nullcontext() as stage:  # the target is checked before the run
-        r = simulate(
-            args.system,
-            args.controller,
-            scenario=args.scenario,
-            duration=args.duration,
-            x0=_parse_x0(args.x0),
-            params=args.params,
-            gains=args.gains,
-            sensors=args.sensors,
-            progress=sys.stderr.isatty(),
-        )
-        files = write_outputs(r, stage, figures=not args.no_figures) if stage else []
+        with log.stage("simulated"):
+            r = simulate(
+                args.system,
+                args.controller,
+                scenario=args.scenario,
+                duration=args.duration,
+                x0=_parse_x0(args.x0),
+                params=args.params,
+                gains=args.gains,
+                sensors=args.sensors,
+                progress=log.bar,
+            )
+        files = []
+        if stage:
+            with log.stage(f"wrote {args.out}"):
+                files = write_outputs(r, stage, figures=not args.no_figures)
     m = r.metrics
     deg = {"alpha", "beta", "phi"}
     dev = ", ".join(

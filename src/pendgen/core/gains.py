@@ -1,7 +1,12 @@
 """Controller gains: one TOML file beside the parameters, loaded and validated here.
 
 The default file is ``pendgen/data/gains.toml``; its header states the rule each default
-follows. The schema below is the single list of what a gain file must contain.
+follows. The schema below is the single list of what the gains of a system consist of.
+
+A user's gain file is an overlay: it gives only the tables and keys it changes
+(``[rotary.stsmc]`` with ``W = 50.0`` alone is a complete file), every other gain is the
+packaged default; :func:`gain_origins` says which file each value came from. An unknown
+table or key and an invalid value are still errors naming the key and the file.
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ from pendgen.core.errors import InputError
 from pendgen.core.registry import SYSTEMS, System, get_system
 from pendgen.core.tomlfiles import read_toml
 
-__all__ = ["SCHEMA", "load_gains", "default_gains_path"]
+__all__ = ["SCHEMA", "load_gains", "gain_origins", "default_gains_path"]
 
 _SLIDING = ("k", "a", "b")
 
@@ -61,24 +66,71 @@ def _number(v, where: str, kind: str) -> float:
     return v
 
 
-def _validate(system: str, data: Mapping, where: str) -> dict:
-    if system not in data or not isinstance(data[system], Mapping):
-        raise InputError(f"{where}: missing table [{system}]")
+def _check_keys(data: Mapping, where: str) -> None:
+    """Every table of a gain file is known and has only known keys (every system: one file may
+    serve several, as ``pendgen reproduce --gains`` does)."""
+    for system, tabs in data.items():
+        if system not in SCHEMA:
+            raise InputError(
+                f"{where}: unknown system table [{system}]; expected one of {', '.join(SCHEMA)}"
+            )
+        if not isinstance(tabs, Mapping):
+            raise InputError(f"{where}: [{system}] is not a table")
+        for table, tab in tabs.items():
+            keys = SCHEMA[system].get(table)
+            if keys is None:
+                raise InputError(
+                    f"{where}: unknown table [{system}.{table}]; "
+                    f"expected {', '.join(SCHEMA[system])}"
+                )
+            if not isinstance(tab, Mapping):
+                raise InputError(f"{where}: [{system}.{table}] is not a table")
+            for k in tab:
+                if k not in keys:
+                    raise InputError(
+                        f"{where}: unknown key [{system}.{table}] {k}; expected {', '.join(keys)}"
+                    )
+
+
+def _merged(system: str, source) -> tuple[dict, dict]:
+    """The default tables overlaid by ``source``, and ``{(table, key): origin}``."""
+    get_system(system)
+    path = default_gains_path()
+    _, data = read_toml(path, "gain")
+    tabs = data[system]
+    origin = {(t, k): str(path) for t, keys in SCHEMA[system].items() for k in keys}
+    if isinstance(source, Mapping):
+        for table, over in source.items():
+            if table not in SCHEMA[system] or not isinstance(over, Mapping):
+                raise InputError(f"unknown gain table {table!r} for {system}")
+            for k in over:
+                if k not in SCHEMA[system][table]:
+                    raise InputError(
+                        f"unknown gain {table}.{k} for {system}; "
+                        f"expected {', '.join(SCHEMA[system][table])}"
+                    )
+                origin[table, k] = "overrides"
+            tabs[table].update(over)
+    elif source is not None:
+        user = Path(source)
+        _, over = read_toml(user, "gain")
+        _check_keys(over, str(user))
+        for table, tab in over.get(system, {}).items():
+            for k in tab:
+                origin[table, k] = str(user)
+            tabs[table].update(tab)
+    return tabs, origin
+
+
+def _validate(system: str, tabs: Mapping, origin: Mapping) -> dict:
     out: dict[str, dict] = {}
     for table, keys in SCHEMA[system].items():
-        tab = data[system].get(table)
-        if not isinstance(tab, Mapping):
-            raise InputError(f"{where}: missing table [{system}.{table}]")
-        for k in tab:
-            if k not in keys:
-                raise InputError(
-                    f"{where}: unknown key [{system}.{table}] {k}; expected {', '.join(keys)}"
-                )
+        tab = tabs.get(table, {})
         out[table] = {}
         for k, kind in keys.items():
-            if k not in tab:
-                raise InputError(f"{where}: missing key [{system}.{table}] {k}")
-            label = f"{where}: [{system}.{table}] {k}"
+            if k not in tab:  # only the packaged file can lack one (a broken install)
+                raise InputError(f"{default_gains_path()}: missing key [{system}.{table}] {k}")
+            label = f"{origin[table, k]}: [{system}.{table}] {k}"
             if isinstance(kind, int):
                 val = tab[k]
                 if not isinstance(val, list) or len(val) != kind:
@@ -86,22 +138,20 @@ def _validate(system: str, data: Mapping, where: str) -> dict:
                 out[table][k] = [_number(x, label, "pos") for x in val]
             else:
                 out[table][k] = _number(tab[k], label, str(kind))
-    for extra in data[system]:
-        if extra not in SCHEMA[system]:
-            raise InputError(f"{where}: unknown table [{system}.{extra}]")
     return out
 
 
 def load_gains(system: str, source: str | Path | Mapping | None = None) -> dict:
-    """Load and validate the gains of ``system``.
+    """Load and validate the gains of ``system``: the defaults, overlaid by ``source``.
 
     Parameters
     ----------
     system : str
         A registered system.
     source : path, mapping or None
-        A TOML file with a complete ``[<system>.*]`` set of tables; a nested mapping of
-        overrides on the defaults (``{"stsmc": {"W": 50.0}}``); or None for the defaults.
+        A TOML file with only the ``[<system>.<table>]`` keys it changes (every other gain is
+        the packaged default); a nested mapping of overrides on the defaults
+        (``{"stsmc": {"W": 50.0}}``); or None for the defaults.
 
     Returns
     -------
@@ -111,25 +161,36 @@ def load_gains(system: str, source: str | Path | Mapping | None = None) -> dict:
     Raises
     ------
     InputError
-        Unknown system, unreadable file, missing or unknown key, invalid value.
+        Unknown system, unreadable file, unknown table or key, invalid value (naming the key
+        and the file).
 
     Examples
     --------
     >>> load_gains("rotary", {"stsmc": {"W": 50.0}})["stsmc"]["W"]
     50.0
     """
-    get_system(system)
-    path = default_gains_path()
-    where = str(path)
-    if source is not None and not isinstance(source, Mapping):
-        path = Path(source)
-        where = str(path)
-    _, data = read_toml(path, "gain")
-    if isinstance(source, Mapping):
-        data = {s: {t: dict(v) for t, v in tabs.items()} for s, tabs in data.items()}
-        for table, over in source.items():
-            if table not in SCHEMA[system] or not isinstance(over, Mapping):
-                raise InputError(f"unknown gain table {table!r} for {system}")
-            data[system][table].update(over)
-        where = f"{path} (with overrides)"
-    return _validate(system, data, where)
+    return _validate(system, *_merged(system, source))
+
+
+def gain_origins(system: str, source: str | Path | Mapping | None = None) -> dict:
+    """Which file each gain of :func:`load_gains` ``(system, source)`` came from.
+
+    Parameters
+    ----------
+    system : str
+        A registered system.
+    source : path, mapping or None
+        As for :func:`load_gains`.
+
+    Returns
+    -------
+    dict
+        ``{(table, key): origin}``: the packaged file's path, the overlay's path, or
+        ``"overrides"`` for a mapping.
+
+    Examples
+    --------
+    >>> gain_origins("rotary", {"stsmc": {"W": 50.0}})["stsmc", "W"]
+    'overrides'
+    """
+    return _merged(system, source)[1]

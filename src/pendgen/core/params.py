@@ -4,6 +4,11 @@ The default file is ``pendgen/data/params.toml``: a ``[robot]`` table (the omni 
 motors) and one table per pendulum system (``[rotary]``, ``[spherical]``). Each line carries
 its unit and provenance in a comment, ``key = value  # unit | source``.
 
+A user's file is an overlay: it gives only the keys it changes, every other value is the
+packaged default, and :attr:`Parameters.origin` records which file each value came from. An
+unknown table or key, a non-numeric or a non-physical value is still an error naming the key
+and the file.
+
 Derived parameters (documented once, here):
 
 * ``Mt = M + m``: the robot with the pendulum (paper Section 2.1).
@@ -16,7 +21,7 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -24,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from pendgen.core.errors import InputError
-from pendgen.core.registry import ROBOT_PARAMS, get_system
+from pendgen.core.registry import ROBOT_PARAMS, SYSTEMS, get_system
 from pendgen.core.tomlfiles import read_toml
 
 __all__ = [
@@ -75,13 +80,18 @@ class Parameters:
     provenance : dict
         Name -> ``(unit, source)`` as written in the file.
     source : str
-        The file they came from (or ``"<defaults>"`` plus overrides).
+        The file given (an overlay on the packaged defaults), or the packaged file when none
+        was, with the overrides of a mapping.
+    origin : dict
+        Name -> the file its value came from (the packaged file, the overlay), or
+        ``"overrides"`` (a mapping) or ``"derived"`` (``Mt``, ``ICzz``).
     """
 
     system: str
     values: dict
     provenance: dict
     source: str
+    origin: dict = field(default_factory=dict)
 
     def __getitem__(self, key: str) -> float:
         return self.values[key]
@@ -94,14 +104,46 @@ class Parameters:
         return [float(self.values[k]) for k in names]
 
 
+_TABLE = re.compile(r"^\s*\[\s*([\w-]+)\s*\]")
+
+
 def _read(path: Path) -> tuple[dict, dict]:
+    """The tables of a parameter file and ``{(table, key): (unit, source)}`` of its comments."""
     text, data = read_toml(path, "parameter")
     prov = {}
+    table = None
     for line in text.splitlines():
-        mt = _COMMENT.match(line)
+        mt = _TABLE.match(line)
         if mt:
-            prov[mt.group(1)] = (mt.group("unit").strip(), mt.group("src").strip())
+            table = mt.group(1)
+            continue
+        mt = _COMMENT.match(line)
+        if mt and table is not None:
+            prov[table, mt.group(1)] = (mt.group("unit").strip(), mt.group("src").strip())
     return data, prov
+
+
+def _tables(system: str) -> tuple[tuple[str, tuple[str, ...]], ...]:
+    """The tables ``system`` reads and their keys: ``[robot]`` first, then its own."""
+    return (("robot", ROBOT_PARAMS), (system, get_system(system).params))
+
+
+def _check_keys(data: Mapping, where: str) -> None:
+    """Every table of a parameter file is known and has only known keys (all systems: one file
+    may serve several, as ``pendgen reproduce --params`` does)."""
+    known = {"robot": ROBOT_PARAMS, **{name: s.params for name, s in SYSTEMS.items()}}
+    for table, tab in data.items():
+        if table not in known:
+            raise InputError(
+                f"{where}: unknown table [{table}]; expected {', '.join(f'[{t}]' for t in known)}"
+            )
+        if not isinstance(tab, Mapping):
+            raise InputError(f"{where}: [{table}] is not a table")
+        for k in tab:
+            if k not in known[table]:
+                raise InputError(
+                    f"{where}: unknown key [{table}] {k}; expected {', '.join(known[table])}"
+                )
 
 
 def _check_value(key: str, value, where: str) -> float:
@@ -117,22 +159,17 @@ def _check_value(key: str, value, where: str) -> float:
     return v
 
 
-def _validate(system: str, data: Mapping, where: str) -> dict:
+def _validate(system: str, data: Mapping, where: Mapping[str, str]) -> dict:
+    """Check the merged tables; ``where[key]`` names the file each value came from."""
     values = {}
-    for table, keys in (("robot", ROBOT_PARAMS), (system, get_system(system).params)):
-        if table not in data:
-            raise InputError(f"{where}: missing table [{table}]")
-        tab = data[table]
-        if not isinstance(tab, Mapping):
-            raise InputError(f"{where}: [{table}] is not a table")
-        for k in tab:
-            if k not in keys:
-                raise InputError(f"{where}: unknown key [{table}] {k}; expected {', '.join(keys)}")
+    for table, keys in _tables(system):
+        tab = data.get(table, {})
         for k in keys:
-            if k not in tab:
-                raise InputError(f"{where}: missing key [{table}] {k} ({UNITS[k]})")
-            values[k] = _check_value(k, tab[k], f"{where} [{table}]")
-    check_physical(values, where=f"{where} [{system}]")
+            if k not in tab:  # only the packaged file can lack one (a broken install)
+                raise InputError(f"{where.get(k, default_path())}: missing key [{table}] {k}")
+            values[k] = _check_value(k, tab[k], f"{where[k]} [{table}]")
+    files = sorted(set(where[k] for k in values))
+    check_physical(values, where=f"{' + '.join(files)} [{system}]")
     values.update(derived(values))
     return values
 
@@ -178,34 +215,41 @@ def check_physical(values: Mapping[str, Any], *, where: str) -> None:
 
 
 def load_params(system: str, source: str | Path | Mapping | None = None) -> Parameters:
-    """Load and validate the parameters of ``system``.
+    """Load and validate the parameters of ``system``: the defaults, overlaid by ``source``.
 
     Parameters
     ----------
     system : str
         A registered system (:data:`pendgen.core.registry.SYSTEMS`).
     source : path, mapping or None
-        A TOML file with complete ``[robot]`` and ``[<system>]`` tables; or a mapping of
-        overrides (``{"m": 0.3}``) on the defaults; or None for the defaults.
+        A TOML file with any of the ``[robot]`` and ``[<system>]`` tables and only the keys it
+        changes (an overlay: every value it does not give is the packaged default); or a
+        mapping of overrides (``{"m": 0.3}``) on the defaults; or None for the defaults.
 
     Returns
     -------
     Parameters
+        The merged values; :attr:`Parameters.origin` names the file each came from.
 
     Raises
     ------
     InputError
-        Unknown system; unreadable file; missing, unknown, non-numeric or non-physical value.
+        Unknown system; unreadable file; unknown table or key, non-numeric or non-physical
+        value (the message names the key and the file).
 
     Examples
     --------
     >>> p = load_params("rotary", {"m": 0.25})
     >>> round(p["Mt"], 3)
     1.06
+    >>> p.origin["m"], p.origin["M"] == str(default_path())
+    ('overrides', True)
     """
     entry = get_system(system)
     path = default_path()
-    data, prov = _read(path)
+    data, prov_all = _read(path)
+    prov = {k: prov_all[t, k] for t, keys in _tables(system) for k in keys if (t, k) in prov_all}
+    origin = dict.fromkeys(entry.param_keys, str(path))
     where = str(path)
     if isinstance(source, Mapping):
         data = {k: dict(v) for k, v in data.items()}
@@ -216,16 +260,25 @@ def load_params(system: str, source: str | Path | Mapping | None = None) -> Para
             if k not in entry.param_keys:
                 raise InputError(f"unknown parameter {k!r} for {system}")
             data[table][k] = v
+            origin[k] = "overrides"
+            prov[k] = (UNITS[k], "override")
         where = f"{path} (with overrides {dict(source)})"
     elif source is not None:
-        path = Path(source)
-        data, prov_user = _read(path)
-        prov = {**prov, **prov_user}
-        where = str(path)
-    values = _validate(system, data, where)
+        user = Path(source)
+        over, prov_user = _read(user)
+        _check_keys(over, str(user))
+        for table, _ in _tables(system):
+            for k, v in over.get(table, {}).items():
+                data[table][k] = v
+                origin[k] = str(user)
+                # the default's comment describes the default value, not this one
+                prov[k] = prov_user.get((table, k), (UNITS[k], f"set in {user}"))
+        where = str(user)
+    values = _validate(system, data, origin)
     prov = {
         **prov,
         "Mt": ("kg", "derived: M + m"),
         "ICzz": ("kg m^2", "derived: Iczz + Ipzz + m Rc^2 (pendulum upright)"),
     }
-    return Parameters(system=system, values=values, provenance=prov, source=where)
+    origin.update(Mt="derived", ICzz="derived")
+    return Parameters(system=system, values=values, provenance=prov, source=where, origin=origin)

@@ -511,6 +511,7 @@ def reproduce(
     log: Callable[[str], None] = _log,
     *,
     scheduler: str | None = None,
+    quiet: bool = True,
 ) -> dict:
     """Run everything and write the report into ``out``.
 
@@ -528,6 +529,9 @@ def reproduce(
     scheduler : str, optional
         Where the basin and Monte Carlo studies run (:func:`pendgen.sim.study.run_study`);
         the results do not depend on it.
+    quiet : bool
+        No progress bars (or, when stderr is not a terminal, per-minute lines) of the basin
+        and Monte Carlo studies; ``log`` still gets one line per stage.
 
     Returns
     -------
@@ -561,6 +565,7 @@ def reproduce(
 
         roa = None
         if st.roa_tol > 0:
+            log("region of attraction: bisections, then the basins")
             t0 = time.perf_counter()
             roa = {"bisection": {}, "basin": {}}
             tol = math.radians(st.roa_tol)
@@ -586,6 +591,7 @@ def reproduce(
                         Ps[s],
                         Gs[s],
                         scheduler=scheduler,
+                        quiet=quiet,
                     )
                     basin_figure(
                         b["recovers"],
@@ -601,6 +607,7 @@ def reproduce(
 
         mc = None
         if st.mc_runs > 0:
+            log(f"Monte Carlo: {st.mc_runs} runs x 3 controllers x 2 systems")
             t0 = time.perf_counter()
             mc = {}
             for s in ("rotary", "spherical"):
@@ -614,6 +621,7 @@ def reproduce(
                     params=Ps[s],
                     gains=Gs[s],
                     scheduler=scheduler,
+                    quiet=quiet,
                 )
                 name = f"monte_carlo_{s}.png"
                 monte_carlo_figure(r, out / name)
