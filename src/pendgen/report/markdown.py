@@ -19,7 +19,7 @@ from pendgen.runtime.layout import layout
 from pendgen.report.claims import width
 from pendgen.report.figures import LABELS
 from pendgen.core.gains import default_gains_path
-from pendgen.core.params import Parameters
+from pendgen.core.params import Parameters, default_path
 from pendgen.core.files import ANGLES, fmt_range, fmt_value, md_table
 
 __all__ = ["PRINTED", "index_md", "git_commit"]
@@ -232,8 +232,11 @@ def _provenance_md(P: Parameters) -> str:
         if k not in P.values:
             continue
         unit, src = P.provenance.get(k, ("", "derived (pendgen.core.params)"))
-        rows.append([f"`{k}`", f"{P.values[k]:.6g}", unit, src])
-    return md_table(["parameter", "value", "unit", "source"], rows)
+        # a --params file is an overlay: say which file each merged value came from
+        file = P.origin.get(k, "")
+        file = "default" if file == str(default_path()) else file
+        rows.append([f"`{k}`", f"{P.values[k]:.6g}", unit, src, file])
+    return md_table(["parameter", "value", "unit", "source", "file"], rows)
 
 
 def _gain_provenance(system: str) -> dict:
