@@ -5,7 +5,7 @@ STAMP  := $(VENV)/.installed-stamp
 # The exact CasADi and SymPy that make generated/ byte-reproducible (users get ranges).
 PINS   := constraints/regenerate.txt
 
-.PHONY: demo test test-fast lint typecheck regenerate artifacts bench sil clean
+.PHONY: demo test test-fast lint typecheck regenerate artifacts bench sil docs clean
 
 $(STAMP): pyproject.toml $(PINS)
 	@test -x $(PY) || python3 -m venv $(VENV)
@@ -45,5 +45,15 @@ bench: $(STAMP)
 sil: $(STAMP)
 	$(PY) scripts/sil.py --timing $(SIL_ARGS)
 
+# The documentation site into site/: --strict fails on a warning (a broken link, a docstring
+# griffe cannot parse, an undocumented public parameter: docs/hooks/pendgen_docs.py).
+DOCS_STAMP := $(VENV)/.docs-stamp
+$(DOCS_STAMP): $(STAMP)
+	$(PY) -m pip install -q -c $(PINS) -e ".[test,docs]"
+	@touch $(DOCS_STAMP)
+
+docs: $(DOCS_STAMP)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict
+
 clean:
-	rm -rf $(VENV) build dist report *.egg-info src/*.egg-info
+	rm -rf $(VENV) build dist report site *.egg-info src/*.egg-info

@@ -40,8 +40,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--precision", default="double", choices=("double", "single"))
     parser.add_argument("--force", action="store_true", help="replace a non-empty DIR")
-    parser.add_argument("--params", help="parameter file (TOML), default: the packaged one")
-    parser.add_argument("--gains", help="gain file (TOML), default: the packaged one")
+    parser.add_argument("--params", help="parameter file (TOML): only the keys it changes")
+    parser.add_argument("--gains", help="gain file (TOML): only the keys it changes")
 
 
 def _run_function(args: argparse.Namespace) -> int:

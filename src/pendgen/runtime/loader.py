@@ -160,6 +160,11 @@ def list_functions() -> list[str]:
 def signature(name: str) -> dict[str, dict[str, list[str]]]:
     """Ordered names of every input and output entry of function ``name``.
 
+    Parameters
+    ----------
+    name : str
+        A generated function (:func:`list_functions`).
+
     Returns
     -------
     dict
