@@ -17,7 +17,7 @@ from pathlib import Path
 
 from pendgen.core.files import ANGLES, fmt_range, fmt_value, md_table
 from pendgen.core.gains import default_gains_path
-from pendgen.core.params import Parameters
+from pendgen.core.params import Parameters, default_path
 from pendgen.report.claims import width
 from pendgen.report.figures import LABELS
 from pendgen.report.offset import offset_md
@@ -233,8 +233,11 @@ def _provenance_md(P: Parameters) -> str:
         if k not in P.values:
             continue
         unit, src = P.provenance.get(k, ("", "derived (pendgen.core.params)"))
-        rows.append([f"`{k}`", f"{P.values[k]:.6g}", unit, src])
-    return md_table(["parameter", "value", "unit", "source"], rows)
+        # a --params file is an overlay: say which file each merged value came from
+        file = P.origin.get(k, "")
+        file = "default" if file == str(default_path()) else file
+        rows.append([f"`{k}`", f"{P.values[k]:.6g}", unit, src, file])
+    return md_table(["parameter", "value", "unit", "source", "file"], rows)
 
 
 def _gain_provenance(system: str) -> dict:

@@ -514,6 +514,7 @@ def reproduce(
     *,
     scheduler: str | None = None,
     study: str | Path | None = None,
+    quiet: bool = True,
 ) -> dict:
     """Run everything and write the report into ``out``.
 
@@ -533,6 +534,9 @@ def reproduce(
         the results do not depend on it.
     study : path-like, optional
         A ``study.json`` of ``pendgen study claims``: adds "What decides each claim".
+    quiet : bool
+        No progress bars (or, when stderr is not a terminal, per-minute lines) of the basin
+        and Monte Carlo studies; ``log`` still gets one line per stage.
 
     Returns
     -------
@@ -572,6 +576,7 @@ def reproduce(
 
         roa = None
         if st.roa_tol > 0:
+            log("region of attraction: bisections, then the basins")
             t0 = time.perf_counter()
             roa = {"bisection": {}, "basin": {}}
             tol = math.radians(st.roa_tol)
@@ -597,6 +602,7 @@ def reproduce(
                         Ps[s],
                         Gs[s],
                         scheduler=scheduler,
+                        quiet=quiet,
                     )
                     basin_figure(
                         b["recovers"],
@@ -617,6 +623,7 @@ def reproduce(
 
         mc = None
         if st.mc_runs > 0:
+            log(f"Monte Carlo: {st.mc_runs} runs x 3 controllers x 2 systems")
             t0 = time.perf_counter()
             mc = {}
             for s in ("rotary", "spherical"):
@@ -630,6 +637,7 @@ def reproduce(
                     params=Ps[s],
                     gains=Gs[s],
                     scheduler=scheduler,
+                    quiet=quiet,
                 )
                 name = f"monte_carlo_{s}.png"
                 monte_carlo_figure(r, out / name)
