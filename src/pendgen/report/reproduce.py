@@ -616,9 +616,9 @@ def reproduce(
             phases["region of attraction"] = time.perf_counter() - t0
             log(f"region of attraction in {phases['region of attraction']:.1f} s")
             t0 = time.perf_counter()  # beyond the paper: the off-centre mount
-            study = offset_mod.offset_study(tol=max(tol, math.radians(0.5)))  # plenty here
-            roa["offset"] = study.as_dict() | {"figure": "offset.png"}
-            offset_mod.offset_figure(study, out / "offset.png")
+            off = offset_mod.offset_study(tol=max(tol, math.radians(0.5)))  # plenty here
+            roa["offset"] = off.as_dict() | {"figure": "offset.png"}
+            offset_mod.offset_figure(off, out / "offset.png")
             phases["off-centre mount"] = time.perf_counter() - t0
 
         mc = None
@@ -682,7 +682,7 @@ def reproduce(
         ctx_study=None if study is None else json.loads(Path(study).read_text()),
     )
     wall = time.perf_counter() - t_start
-    log(f"report written to {out / 'index.md'} in {wall:.1f} s")
+    log(f"report complete in {wall:.1f} s")
     return {
         "tables": tables,
         "claims": claims,

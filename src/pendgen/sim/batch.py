@@ -389,7 +389,7 @@ def sensor_spec(sensors: str | Mapping[str, object]) -> tuple[str, dict[str, flo
     reproduced by its ``x0``, ``sensors``, ``params`` and ``gains`` alone.
     """
     if isinstance(sensors, Mapping):
-        model = sensors.get("model", "ideal")
+        model = str(sensors.get("model", "ideal"))
         check_choice("sensors", model, SENSORS)
         allowed = ("pend_counts", "motor_counts", "f_cut", "d_tau", "d_Fx", "d_Fy", "d_freq")
         extra = {}
