@@ -102,6 +102,7 @@ def _install(vpy: Path, what: Path, cwd: Path, *options: str) -> None:
     assert out.returncode == 0, out.stderr[-3000:]
 
 
+@pytest.fixture(scope="session")
 def dists(tmp_path_factory) -> dict[str, Path]:
     """The sdist, and the wheel built from that sdist (``python -m build``'s default)."""
     pytest.importorskip("build")
