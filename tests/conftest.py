@@ -27,3 +27,16 @@ def fresh_cache(tmp_path, monkeypatch):
 def session_cache(tmp_path_factory):
     """One compile cache for the whole session (set in the environment while used)."""
     return tmp_path_factory.mktemp("pendgen-cache")
+
+
+@pytest.fixture(scope="session")
+def small_report(tmp_path_factory):
+    """One small but complete report (shorter runs, coarse ROA, small Monte Carlo), shared by
+    the report tests: ``(folder, ReproduceResult)``."""
+    from pendgen.report import reproduce as rp
+
+    out = tmp_path_factory.mktemp("report")
+    st = rp.Settings(
+        duration=6.0, mc_runs=64, mc_duration=1.0, roa_tol=5.0, basin=(3, 2), erratum=False
+    )
+    return out, rp.reproduce(out, st, log=lambda _m: None)

@@ -11,23 +11,21 @@ import sys
 import pytest
 
 from pendgen.core.files import fmt_value
+from pendgen.paper.section5 import PAPER
 from pendgen.report import reproduce as rp
+from pendgen.report import section5 as s5
+from pendgen.report.claims import evaluate_claims
 
 
-@pytest.fixture(scope="module")
-def report(tmp_path_factory):
-    """One small but complete report (shorter runs, coarse ROA, small Monte Carlo)."""
-    out = tmp_path_factory.mktemp("report")
-    st = rp.Settings(
-        duration=6.0, mc_runs=64, mc_duration=1.0, roa_tol=5.0, basin=(3, 2), erratum=False
-    )
-    res = rp.reproduce(out, st, log=lambda _m: None)
-    return out, res
+@pytest.fixture
+def report(small_report):
+    """The session's small but complete report (``conftest.small_report``)."""
+    return small_report
 
 
 def _rotary_tables(gains=None):
-    runs = rp.run_section5(gains=gains, systems=("rotary",), duration=6.0, printed=False)
-    return rp.build_tables(runs)
+    runs = s5.run_section5(gains=gains, systems=("rotary",), duration=6.0, printed=False)
+    return s5.build_tables(runs)
 
 
 def test_tables_are_computed_from_the_runs():
@@ -44,28 +42,28 @@ def test_claims_follow_the_numbers():
     """The evaluator decides from the table values: editing a value flips the verdict."""
     T = _rotary_tables()
     rows = T["table1"]["rows"]
-    claims = {c["id"]: c for c in rp.evaluate_claims(T)}
-    assert claims[1]["holds"] == all(not r["fell"] for r in rows.values())
+    claims = {c.id: c for c in evaluate_claims(T)}
+    assert claims[1].holds == all(not r["fell"] for r in rows.values())
     expect2 = all(
         abs(rows["stsmc"]["max_deviation"][q])
         < min(abs(rows[c]["max_deviation"][q]) for c in ("lqr", "smc"))
         for q in ("beta", "phi", "x", "y")
     )
-    assert claims[2]["holds"] == expect2
-    assert claims[5]["holds"] is None  # spherical tables not computed
+    assert claims[2].holds == expect2
+    assert claims[5].holds is None  # spherical tables not computed
 
     T2 = copy.deepcopy(T)
     for q in ("beta", "phi", "x", "y"):
         T2["table1"]["rows"]["stsmc"]["max_deviation"][q] = 0.0
-    assert {c["id"]: c for c in rp.evaluate_claims(T2)}[2]["holds"] is True
+    assert {c.id: c for c in evaluate_claims(T2)}[2].holds is True
     T3 = copy.deepcopy(T)
     T3["table1"]["rows"]["lqr"]["fell"] = True
-    assert {c["id"]: c for c in rp.evaluate_claims(T3)}[1]["holds"] is False
+    assert {c.id: c for c in evaluate_claims(T3)}[1].holds is False
     T4 = copy.deepcopy(T)
     for c in ("lqr", "smc"):
         T4["large_angle_rotary"]["rows"][c]["recovered"] = False
     T4["large_angle_rotary"]["rows"]["stsmc"]["recovered"] = True
-    assert {c["id"]: c for c in rp.evaluate_claims(T4)}[4]["holds"] is True
+    assert {c.id: c for c in evaluate_claims(T4)}[4].holds is True
 
 
 @pytest.mark.slow
@@ -73,6 +71,7 @@ def test_report_files_and_consistency(report):
     out, res = report
     for name in (
         "index.md",
+        "index.html",
         "claims.json",
         "tables.json",
         "roa.json",
@@ -94,8 +93,8 @@ def test_report_files_and_consistency(report):
     assert [c["id"] for c in claims] == list(range(1, 10))
     assert all(isinstance(c["holds"], bool) for c in claims)
     # claims.json is what the evaluator says about tables.json
-    again = rp.evaluate_claims(tables)
-    assert [c["holds"] for c in again] == [c["holds"] for c in claims]
+    again = evaluate_claims(tables)
+    assert [c.holds for c in again] == [c["holds"] for c in claims]
 
     index = (out / "index.md").read_text()
     n_hold = sum(c["holds"] for c in claims)
@@ -105,7 +104,7 @@ def test_report_files_and_consistency(report):
             for q, v in row["max_deviation"].items():
                 assert fmt_value(q, v) in index, (key, c, q)
     # the paper's own numbers are beside ours
-    assert f"({rp.PAPER['table1']['stsmc']['beta']:+.1f}°)" in index
+    assert f"({PAPER['table1']['stsmc']['beta']:+.1f}°)" in index
     assert "not experiment" in index or "not experiments" in index
     for fig in figs:
         assert f"({fig})" in index
@@ -116,15 +115,15 @@ def test_report_beyond_the_paper(report):
     out, res = report
     roa = json.loads((out / "roa.json").read_text())
     for key in ("rotary-beta", "spherical-beta", "spherical-diagonal"):
-        for c in rp.CONTROLLERS:
+        for c in s5.CONTROLLERS:
             r = roa["bisection"][key]["controllers"][c]
             assert r["bracket_deg"][0] <= r["boundary_deg"] <= r["bracket_deg"][1]
     mc = json.loads((out / "monte_carlo.json").read_text())
     for s in ("rotary", "spherical"):
-        for c in rp.CONTROLLERS:
+        for c in s5.CONTROLLERS:
             v = mc[s]["summary"][c]
             assert v["n"] == 64 and v["balanced"] == sum(mc[s]["runs"][c]["balanced"])
-    printed = res["tables"]["printed"]
+    printed = res.tables["printed"]
     assert set(printed) >= {"table1", "table2"}
 
 

@@ -76,8 +76,8 @@ def run(args: argparse.Namespace) -> int:
     st = _settings_from(args)
     check_scheduler(args.scheduler)
     res = reproduce(args.out, st, gains=args.gains, params=args.params, scheduler=args.scheduler)
-    for c in res["claims"]:
-        mark = {True: "holds", False: "does not hold", None: "not evaluated"}[c["holds"]]
-        print(f"claim {c['id']}: {mark} -- {c['claim']}")
-    print(f"report: {Path(args.out) / 'index.md'} ({res['wall_time']:.1f} s)")
+    for c in res.claims:
+        mark = {True: "holds", False: "does not hold", None: "not evaluated"}[c.holds]
+        print(f"claim {c.id}: {mark} -- {c.statement}")
+    print(f"report: {Path(args.out) / 'index.md'} ({res.wall_time:.1f} s)")
     return 0

@@ -1,6 +1,6 @@
 """The paper's nine Section 5 claims, decided from the tables of our runs.
 
-Each claim is a function of the tables built by :func:`pendgen.report.reproduce.build_tables`
+Each claim is a function of the tables built by :func:`pendgen.report.section5.build_tables`
 (numbers in rad and m) that returns ``holds`` and the evidence it used. Nothing here knows
 what the paper expects: a claim holds or not by the numbers.
 
@@ -19,13 +19,50 @@ Definitions
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 
 from pendgen.runtime.layout import layout
 
-__all__ = ["CLAIMS", "evaluate_claims", "width"]
+__all__ = ["CLAIMS", "ClaimResult", "evaluate_claims", "width"]
 
 
-def width(row: dict, q: str) -> float | None:
+@dataclass(frozen=True)
+class ClaimResult:
+    """One claim decided from the tables.
+
+    Attributes
+    ----------
+    id : int
+        The claim's number (1-9, the order of Section 5).
+    statement : str
+        What the paper claims, in words.
+    tables : tuple of str
+        The table keys it is decided from.
+    holds : bool or None
+        The verdict; None when its tables were not computed.
+    evidence : dict
+        The numbers it used (rad, m), nested by signal or sub-claim.
+    """
+
+    id: int
+    statement: str
+    tables: tuple[str, ...]
+    holds: bool | None
+    evidence: dict
+
+    def as_dict(self) -> dict:
+        """The claim as stored in ``claims.json``."""
+        return {
+            "id": self.id,
+            "claim": self.statement,
+            "tables": list(self.tables),
+            "holds": self.holds,
+            "evidence": self.evidence,
+        }
+
+
+def width(row: Mapping, q: str) -> float | None:
+    """Width ``max - min`` of the steady-state range of ``q`` in a table row (None: no data)."""
     v = row["steady_state_range"].get(q)
     return None if v is None else v[1] - v[0]
 
@@ -185,30 +222,25 @@ CLAIMS: list[tuple[int, str, tuple[str, ...], Callable]] = [
 ]
 
 
-def evaluate_claims(tables: Mapping) -> list[dict]:
-    """Each claim of :data:`CLAIMS` with ``holds`` and its evidence, from ``tables``.
+def evaluate_claims(tables: Mapping) -> list[ClaimResult]:
+    """Each claim of :data:`CLAIMS` with its verdict and evidence, from ``tables``.
+
+    Parameters
+    ----------
+    tables : mapping
+        As built by :func:`pendgen.report.section5.build_tables` (or read back from
+        ``tables.json``).
 
     Returns
     -------
-    list of dict
-        ``{"id", "claim", "tables", "holds", "evidence"}``; a claim whose tables are missing
-        has ``holds = None``.
+    list of ClaimResult
+        In the order of :data:`CLAIMS`; a claim whose tables are missing has ``holds = None``.
     """
     out = []
     for cid, text, needs, fn in CLAIMS:
         if not all(k in tables for k in needs):
-            out.append(
-                {
-                    "id": cid,
-                    "claim": text,
-                    "tables": list(needs),
-                    "holds": None,
-                    "evidence": {"note": "tables not computed"},
-                }
-            )
+            out.append(ClaimResult(cid, text, needs, None, {"note": "tables not computed"}))
             continue
         holds, ev = fn(tables)
-        out.append(
-            {"id": cid, "claim": text, "tables": list(needs), "holds": bool(holds), "evidence": ev}
-        )
+        out.append(ClaimResult(cid, text, needs, bool(holds), ev))
     return out

@@ -1,0 +1,187 @@
+"""``index.html`` of ``pendgen reproduce``: the same content as ``index.md``, checked in a real
+browser (headless Chromium through Selenium and Debian's ``chromedriver``).
+
+Selenium drives the system's Chromium with the matching system driver: nothing is downloaded
+(the machine may be offline), and the browser's console log comes with it. The page is served
+over ``http://127.0.0.1`` by a thread of :mod:`http.server`, as a reader opening the report.
+"""
+
+from __future__ import annotations
+
+import collections
+import functools
+import json
+import re
+import shutil
+import threading
+import time
+from http.server import SimpleHTTPRequestHandler, ThreadingHTTPServer
+
+import pytest
+
+pytestmark = pytest.mark.slow
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+CHROMEDRIVER = shutil.which("chromedriver")
+# the network is closed on CI machines: without these Chromium stalls on its own requests
+FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--window-size=1280,2400",
+)
+_DECIMAL = re.compile(r"\d+\.\d+")
+
+
+def _html(out) -> str:
+    return (out / "index.html").read_text(encoding="utf-8")
+
+
+def test_html_is_self_contained(small_report):
+    """Inline CSS, no script, every src/href relative (or a page anchor), no external URL."""
+    out, _ = small_report
+    page = _html(out)
+    assert "<style>" in page and "<script" not in page
+    refs = re.findall(r'(?:src|href)="([^"]*)"', page)
+    assert refs
+    for ref in refs:
+        assert not re.match(r"^(?:[a-z]+:)?//", ref), ref
+        assert ref == "data:," or not re.match(r"^[a-z]+:", ref), ref
+    for ref in refs:  # relative links name files that exist beside the page
+        if not ref.startswith("#") and ref != "data:,":
+            assert (out / ref).exists(), ref
+
+
+def test_html_claims_coloured_by_their_verdict(small_report):
+    """One claim item per claim of claims.json, its class and words from that verdict."""
+    out, _ = small_report
+    claims = json.loads((out / "claims.json").read_text())["claims"]
+    page = _html(out)
+    found = re.findall(
+        r'<li class="claim (\w+)" id="claim-(\d+)"><span class="verdict">([^<]+)<', page
+    )
+    assert [int(i) for _, i, _ in found] == [c["id"] for c in claims]
+    expect = {
+        True: ("holds", "holds"),
+        False: ("fails", "does not hold"),
+        None: ("open", "not evaluated"),
+    }
+    for (cls, _, words), c in zip(found, claims, strict=True):
+        assert (cls, words) == expect[c["holds"]]
+
+
+def _serve(folder):
+    class Quiet(SimpleHTTPRequestHandler):
+        def log_message(self, *args):  # the test prints what matters
+            pass
+
+    httpd = ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(Quiet, directory=str(folder)))
+    thread = threading.Thread(target=httpd.serve_forever, daemon=True)
+    thread.start()
+    return httpd
+
+
+@pytest.fixture(scope="module")
+def page(small_report, tmp_path_factory):
+    """The report opened in headless Chromium: ``(driver, folder)``."""
+    if CHROMIUM is None or CHROMEDRIVER is None:
+        pytest.skip("needs Debian's chromium and chromium-driver (.ci/run installs them)")
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    out, _ = small_report
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = CHROMIUM
+    for f in FLAGS:
+        opts.add_argument(f)
+    opts.add_argument(f"--user-data-dir={tmp_path_factory.mktemp('chromium-profile')}")
+    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    httpd = _serve(out)
+    t0 = time.perf_counter()
+    driver = webdriver.Chrome(service=Service(executable_path=CHROMEDRIVER), options=opts)
+    try:
+        driver.set_page_load_timeout(60)
+        driver.get(f"http://127.0.0.1:{httpd.server_address[1]}/index.html")
+        # every image finished (loaded or failed) before anything is judged
+        deadline = time.monotonic() + 30
+        while not driver.execute_script("return [...document.images].every(i => i.complete)"):
+            assert time.monotonic() < deadline, "images still loading after 30 s"
+            time.sleep(0.1)
+        yield driver, out
+    finally:
+        driver.quit()
+        httpd.shutdown()
+        httpd.server_close()
+        print(f"\nbrowser test: Chromium session {time.perf_counter() - t0:.1f} s")
+
+
+def test_every_image_loads(page):
+    driver, out = page
+    imgs = driver.execute_script(
+        "return [...document.images].map(i => [i.getAttribute('src'), i.naturalWidth])"
+    )
+    md = (out / "index.md").read_text(encoding="utf-8")
+    # the page shows exactly the figures of index.md, each decoded by the browser
+    assert sorted(src for src, _ in imgs) == sorted(
+        re.findall(r"^!\[[^\]]*\]\(([^)]+)\)", md, re.M)
+    )
+    assert len(imgs) >= 17
+    assert [src for src, w in imgs if not w > 0] == []
+
+
+def test_every_internal_link_resolves(page):
+    driver, _ = page
+    links = driver.execute_script(
+        "return [...document.querySelectorAll('a[href^=\"#\"]')].map(a => a.getAttribute('href'))"
+    )
+    n_sections = driver.execute_script("return document.querySelectorAll('section').length")
+    assert len(links) == n_sections - 1  # the contents list every section below the title
+    missing = driver.execute_script(
+        "return arguments[0].filter(h => !document.getElementById(decodeURIComponent(h.slice(1))))",
+        links,
+    )
+    assert missing == []
+
+
+def test_console_has_no_errors(page):
+    driver, _ = page
+    errors = [e for e in driver.get_log("browser") if e["level"] in ("SEVERE", "ERROR")]
+    assert errors == []
+
+
+def test_verdict_colours_differ(page):
+    driver, _ = page
+    colours = driver.execute_script(
+        "return Object.fromEntries(['holds', 'fails', 'open'].map(c => {"
+        " const e = document.querySelector('li.claim.' + c);"
+        " return [c, e ? getComputedStyle(e).borderLeftColor : null]; }))"
+    )
+    shown = [c for c in colours.values() if c is not None]
+    assert len(shown) >= 1 and len(set(shown)) == len(shown)
+
+
+def test_html_shows_the_numbers_of_the_markdown(page):
+    """Both renderers show one content: the same decimal numbers, as often, outside the
+    contents list."""
+    driver, out = page
+    text = driver.execute_script(
+        "const b = document.body.cloneNode(true); b.querySelector('nav').remove();"
+        " return b.textContent"
+    )
+    md = (out / "index.md").read_text(encoding="utf-8")
+    md_numbers = collections.Counter(_DECIMAL.findall(md))
+    assert sum(md_numbers.values()) > 100
+    assert collections.Counter(_DECIMAL.findall(text)) == md_numbers
+
+
+def test_screenshot(page, tmp_path):
+    driver, _ = page
+    path = tmp_path / "index.png"
+    assert driver.save_screenshot(str(path))
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    print(f"\nscreenshot: {path}")
