@@ -19,7 +19,18 @@ from http.server import SimpleHTTPRequestHandler, ThreadingHTTPServer
 
 import pytest
 
-pytestmark = pytest.mark.slow
+from pendgen.report.content import (
+    Claims,
+    ClaimView,
+    Figure,
+    Paragraph,
+    Report,
+    Section,
+    Table,
+    Value,
+)
+from pendgen.report.html_render import anchors, render_html
+from pendgen.report.markdown import render_markdown
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 CHROMEDRIVER = shutil.which("chromedriver")
@@ -33,7 +44,7 @@ FLAGS = (
     "--disable-background-networking",
     "--disable-component-update",
     "--disable-sync",
-    "--window-size=1280,2400",
+    "--window-size=1280,1400",
 )
 _DECIMAL = re.compile(r"\d+\.\d+")
 
@@ -42,6 +53,35 @@ def _html(out) -> str:
     return (out / "index.html").read_text(encoding="utf-8")
 
 
+def _tiny() -> Report:
+    return Report(
+        "T",
+        [
+            Section("T", level=1).add(Paragraph("a < b, **strong**, *em*, `x<y>`, [f](f.json)")),
+            Section("Same").add(
+                Table(("q", "ours (paper)"), (("|x|", Value("1.00°", "2.0°")), ("y", Value("3")))),
+                Figure("f.png", "cap", "alt"),
+            ),
+            Section("Same", level=3).add(Claims((ClaimView(1, "s", False, "e"),))),
+        ],
+    )
+
+
+def test_renderers_of_one_content():
+    """Markdown escapes a cell's pipe once; HTML escapes text, keeps code verbatim, sets the
+    paper's value apart and gives repeated titles distinct anchors."""
+    rep = _tiny()
+    md, page = render_markdown(rep), render_html(rep)
+    assert "| \\|x\\| | 1.00° (2.0°) |" in md and "| y | 3 |" in md
+    assert "**does not hold**" in md and "![alt](f.png)" in md and "*cap*" in md
+    assert "a &lt; b" in page and "<strong>strong</strong>" in page and "<em>em</em>" in page
+    assert "<code>x&lt;y&gt;</code>" in page and '<a href="f.json">f</a>' in page
+    assert '1.00° <span class="paper"' in page and "(2.0°)</span>" in page
+    assert anchors(rep) == ["t", "same", "same-2"]
+    assert page.count('href="#same-2"') == 1 and 'class="claim fails"' in page
+
+
+@pytest.mark.slow
 def test_html_is_self_contained(small_report):
     """Inline CSS, no script, every src/href relative (or a page anchor), no external URL."""
     out, _ = small_report
@@ -57,6 +97,7 @@ def test_html_is_self_contained(small_report):
             assert (out / ref).exists(), ref
 
 
+@pytest.mark.slow
 def test_html_claims_coloured_by_their_verdict(small_report):
     """One claim item per claim of claims.json, its class and words from that verdict."""
     out, _ = small_report
@@ -120,6 +161,7 @@ def page(small_report, tmp_path_factory):
         print(f"\nbrowser test: Chromium session {time.perf_counter() - t0:.1f} s")
 
 
+@pytest.mark.slow
 def test_every_image_loads(page):
     driver, out = page
     imgs = driver.execute_script(
@@ -134,6 +176,7 @@ def test_every_image_loads(page):
     assert [src for src, w in imgs if not w > 0] == []
 
 
+@pytest.mark.slow
 def test_every_internal_link_resolves(page):
     driver, _ = page
     links = driver.execute_script(
@@ -148,12 +191,14 @@ def test_every_internal_link_resolves(page):
     assert missing == []
 
 
+@pytest.mark.slow
 def test_console_has_no_errors(page):
     driver, _ = page
     errors = [e for e in driver.get_log("browser") if e["level"] in ("SEVERE", "ERROR")]
     assert errors == []
 
 
+@pytest.mark.slow
 def test_verdict_colours_differ(page):
     driver, _ = page
     colours = driver.execute_script(
@@ -162,16 +207,21 @@ def test_verdict_colours_differ(page):
         " return [c, e ? getComputedStyle(e).borderLeftColor : null]; }))"
     )
     shown = [c for c in colours.values() if c is not None]
-    assert len(shown) >= 1 and len(set(shown)) == len(shown)
+    text = driver.execute_script("return getComputedStyle(document.body).color")
+    assert len(shown) >= 1 and len(set(shown)) == len(shown) and text not in shown
 
 
+@pytest.mark.slow
 def test_html_shows_the_numbers_of_the_markdown(page):
     """Both renderers show one content: the same decimal numbers, as often, outside the
     contents list."""
     driver, out = page
+    # every text node on its own (adjacent table cells would otherwise run together)
     text = driver.execute_script(
         "const b = document.body.cloneNode(true); b.querySelector('nav').remove();"
-        " return b.textContent"
+        " const w = document.createTreeWalker(b, NodeFilter.SHOW_TEXT), parts = [];"
+        " while (w.nextNode()) parts.push(w.currentNode.nodeValue);"
+        " return parts.join(' ')"
     )
     md = (out / "index.md").read_text(encoding="utf-8")
     md_numbers = collections.Counter(_DECIMAL.findall(md))
@@ -179,6 +229,7 @@ def test_html_shows_the_numbers_of_the_markdown(page):
     assert collections.Counter(_DECIMAL.findall(text)) == md_numbers
 
 
+@pytest.mark.slow
 def test_screenshot(page, tmp_path):
     driver, _ = page
     path = tmp_path / "index.png"

@@ -32,6 +32,7 @@ body { font-family: system-ui, sans-serif; line-height: 1.45; color: #1b1b1b;
 h1 { font-size: 1.7rem; } h2 { margin-top: 2.5rem; border-bottom: 1px solid #ccc; }
 code { background: #f2f2f2; padding: 0 .2em; border-radius: 3px; font-size: .9em; }
 nav#contents { background: #f7f7f9; border: 1px solid #ddd; padding: .5rem 1.5rem; }
+nav#contents h2 { margin-top: .5rem; border: none; }
 nav#contents ol ol { font-size: .92em; }
 .table-wrap { overflow-x: auto; margin: 1rem 0; }
 table { border-collapse: collapse; font-size: .88rem; }
@@ -45,9 +46,9 @@ figure img { max-width: 100%; height: auto; border: 1px solid #eee; }
 figcaption { font-style: italic; font-size: .9rem; color: #444; }
 ol.claims { padding-left: 0; list-style: none; }
 ol.claims li { border-left: .45rem solid; padding: .4rem .8rem; margin: .5rem 0; }
-li.holds { border-color: #2e7d32; background: #edf7ee; }
-li.fails { border-color: #c62828; background: #fdeeee; }
-li.open { border-color: #9e9e9e; background: #f4f4f4; }
+ol.claims li.holds { border-color: #2e7d32; background: #edf7ee; }
+ol.claims li.fails { border-color: #c62828; background: #fdeeee; }
+ol.claims li.open { border-color: #9e9e9e; background: #f4f4f4; }
 .verdict { font-weight: bold; text-transform: uppercase; font-size: .8rem; margin-right: .5em; }
 li.holds .verdict { color: #2e7d32; } li.fails .verdict { color: #c62828; }
 li.open .verdict { color: #616161; }
