@@ -41,7 +41,11 @@ class Bullets:
 
 @dataclass(frozen=True)
 class Value:
-    """A table cell of ours beside the paper's value (``paper`` None: ours alone)."""
+    """A table cell of ours beside the paper's value (``paper`` None: ours alone).
+
+    >>> str(Value("+2.00°", "+4.0°")), str(Value("0.001 m"))
+    ('+2.00° (+4.0°)', '0.001 m')
+    """
 
     ours: str
     paper: str | None = None

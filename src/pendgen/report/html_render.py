@@ -165,7 +165,7 @@ def render_html(report: Report) -> str:
         claims coloured by verdict, images linked relative to the page.
     """
     body: list[str] = []
-    listed = []
+    listed: list[tuple[Section, str]] = []
     at = 0  # the contents follow the title and its introduction
     for sec, aid in zip(report.sections, anchors(report), strict=True):
         level = min(max(sec.level, 1), 6)

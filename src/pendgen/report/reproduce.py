@@ -246,10 +246,11 @@ def reproduce(
     Ps = {s: system_params(s, per_system(params, s)) for s in ("rotary", "spherical")}
     Gs = {s: load_gains(s, per_system(gains, s)) for s in ("rotary", "spherical")}
 
-    pool, fut = None, None
+    pool: ProcessPoolExecutor | None = None
+    fut: Future | None = None
     if st.erratum:
         pool = ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"))
-        fut: Future | None = pool.submit(erratum_summary)
+        fut = pool.submit(erratum_summary)
     try:
         t0 = time.perf_counter()
         runs = run_section5(gains=Gs, params=Ps, duration=st.duration)
