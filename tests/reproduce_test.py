@@ -149,7 +149,8 @@ def test_cli_bad_settings_exit_2(tmp_path):
         capture_output=True,
         text=True,
     )
-    assert r.returncode == 2 and "cannot create output folder" in r.stderr
+    # the staged output folder (core/outputs.py) words it "cannot write <path>: ..."
+    assert r.returncode == 2 and "cannot" in r.stderr and str(blocker / "sub") in r.stderr
     assert "Traceback" not in r.stderr
 
 

@@ -65,6 +65,8 @@ class Model:
         A ``<prefix>_regular`` function is generated (the single-input design models).
     showable : bool
         ``pendgen show`` renders it.
+    printed_as : str
+        The paper's equations of the model, where it prints them (``"(15)-(18)"``).
     """
 
     name: str
@@ -75,6 +77,7 @@ class Model:
     numeric_solve: bool = False
     regular_form: bool = False
     showable: bool = False
+    printed_as: str = ""
 
 
 @dataclass(frozen=True)
@@ -176,7 +179,15 @@ MODELS: Mapping[str, Model] = MappingProxyType(
             Model("omni", "omni", {"drive": "voltages"}, "omni", "rotary", showable=True),
             Model("omni-forces", "omni", {"drive": "forces"}),
             Model("rotary", "rotary", {}, "rotary", "rotary", regular_form=True, showable=True),
-            Model("spherical", "spherical", {}, "spherical", "spherical", showable=True),
+            Model(
+                "spherical",
+                "spherical",
+                {},
+                "spherical",
+                "spherical",
+                showable=True,
+                printed_as="(15)-(18)",
+            ),
             Model(
                 "cartpole",
                 "cartpole",
@@ -207,6 +218,24 @@ MODELS: Mapping[str, Model] = MappingProxyType(
                 showable=True,
             ),
             Model("spherical-plant-forces", "spherical_plant", {"drive": "forces"}),
+            Model(
+                "spherical-offset",
+                "spherical_offset",
+                {"drive": "forces"},
+                "spherical_offset",
+                "spherical-offset",
+                numeric_solve=True,  # 5 dof: no symbolic inverse of M
+                showable=True,
+            ),
+            Model(
+                "spherical-offset-plant",
+                "spherical_offset_plant",
+                {"drive": "voltages"},
+                "spherical_offset_plant",
+                "spherical-offset",
+                numeric_solve=True,
+                showable=True,
+            ),
         )
     }
 )
@@ -238,6 +267,21 @@ SYSTEMS: Mapping[str, System] = MappingProxyType(
                 design_limits=("angle_max", "rate_max"),
                 lqr_weights=(8, 2),
                 printed=("104", "92", "x", "alpha"),
+            ),
+            System(
+                # The gimbal off-centre (paper Section 4): the sliding modes keep the paper's
+                # decoupled cart-pole design, the LQR is designed on the off-centre model.
+                name="spherical-offset",
+                plant_model="spherical-offset-plant",
+                design_model="spherical-offset",
+                sliding_models=("cartpole", "cartpole-y"),
+                pendulum=("alpha", "beta"),
+                outer_loop=(PD("tau", "phi", "Kphi1", "Kphi2"),),
+                params=("m", "l", "Rc", "Ipxx", "Ipyy", "Ipzz"),
+                design_limits=("angle_max", "rate_max"),
+                lqr_weights=(10, 3),
+                printed=("104", "92", "x", "alpha"),
+                controllers=("stsmc", "smc", "lqr"),
             ),
         )
     }

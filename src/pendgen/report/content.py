@@ -9,6 +9,7 @@ both renderers understand (``**strong**``, ``*emphasis*``, ```code```, ``[text](
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 
 __all__ = [
@@ -22,6 +23,7 @@ __all__ = [
     "Block",
     "Section",
     "Report",
+    "from_markdown_lines",
 ]
 
 
@@ -128,3 +130,53 @@ class Report:
         return tuple(
             c for s in self.sections for b in s.blocks if isinstance(b, Claims) for c in b.items
         )
+
+
+_HEADING = re.compile(r"^(#{1,6}) (.*)$")
+_IMAGE = re.compile(r"^!\[([^\]]*)\]\(([^)]+)\)$")
+
+
+def _cells(line: str) -> tuple[str, ...]:
+    inner = line.strip()[1:-1]
+    return tuple(c.strip().replace("\\|", "|") for c in re.split(r"(?<!\\)\|", inner))
+
+
+def from_markdown_lines(lines: list[str]) -> list[Section]:
+    """Sections from the Markdown of a section module that writes text (headings, one-line
+    paragraphs, pipe tables, images with an optional ``*caption*`` line after them), so that
+    both renderers show it.
+    """
+    out: list[Section] = []
+    rows: list[str] = []
+
+    def flush_table() -> None:
+        if rows:
+            head, body = _cells(rows[0]), [_cells(r) for r in rows[2:]]
+            out[-1].add(Table(head, tuple(body)))
+            rows.clear()
+
+    for line in "\n".join(lines).split("\n"):
+        if line.startswith("|"):
+            rows.append(line)
+            continue
+        flush_table()
+        if not line.strip():
+            continue
+        if m := _HEADING.match(line):
+            out.append(Section(m[2], level=len(m[1])))
+        elif not out:
+            raise ValueError(f"text before the first heading: {line[:40]!r}")
+        elif m := _IMAGE.match(line):
+            out[-1].add(Figure(m[2], "", m[1]))
+        elif (
+            out[-1].blocks
+            and isinstance(fig := out[-1].blocks[-1], Figure)
+            and not fig.caption
+            and line.startswith("*")
+            and line.endswith("*")
+        ):
+            out[-1].blocks[-1] = Figure(fig.path, line[1:-1], fig.alt)
+        else:
+            out[-1].add(Paragraph(line))
+    flush_table()
+    return out

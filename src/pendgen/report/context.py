@@ -48,6 +48,8 @@ class ReportContext:
         The pendgen commit (``unknown`` outside a checkout).
     n_runs : int
         Number of Section 5 closed-loop runs.
+    study : mapping or None
+        A ``study.json`` of ``pendgen study claims`` (None: no "What decides each claim").
     generated, python, machine : str
         When and where the report was made.
     """
@@ -66,6 +68,7 @@ class ReportContext:
     wall_time: float
     commit: str
     n_runs: int
+    study: Mapping | None = None
     generated: str = field(default_factory=lambda: time.strftime("%Y-%m-%d %H:%M:%S"))
     python: str = field(default_factory=platform.python_version)
     machine: str = field(default_factory=platform.machine)

@@ -24,10 +24,13 @@ from pendgen.report.content import (
     Section,
     Table,
     Value,
+    from_markdown_lines,
 )
 from pendgen.report.context import ReportContext
+from pendgen.report.decides import decides_section
 from pendgen.report.figures import LABELS
 from pendgen.report.inputs import erratum_sections, inputs_sections
+from pendgen.report.offset import offset_md
 from pendgen.report.roa_mc import monte_carlo_sections, roa_sections
 from pendgen.report.section5 import PRINTED
 from pendgen.runtime.layout import layout
@@ -391,6 +394,25 @@ def printed_sections(ctx: ReportContext) -> list[Section]:
     return [sec]
 
 
+def offset_sections(ctx: ReportContext) -> list[Section]:
+    """Beyond the paper: the off-centre mount (written by :mod:`pendgen.report.offset`)."""
+    off = (ctx.roa or {}).get("offset")
+    return from_markdown_lines(offset_md(off, off["figure"] if off else ""))
+
+
+def decides_sections(ctx: ReportContext) -> list[Section]:
+    """What decides each claim (:mod:`pendgen.report.decides`), when a claims study is given."""
+    if ctx.study is None:
+        return []
+    d = decides_section(ctx.study, [c.as_dict() for c in ctx.claims])
+    return [
+        Section(d.title).add(
+            Table(tuple(d.header), tuple(tuple(r) for r in d.rows), caption=d.title),
+            *(Paragraph(p) for p in d.paragraphs),
+        )
+    ]
+
+
 #: The report, section by section, in reading order. A new section: a builder added here.
 SECTIONS: list[SectionBuilder] = [
     intro_sections,
@@ -400,9 +422,11 @@ SECTIONS: list[SectionBuilder] = [
     sensor_sections,
     printed_sections,
     roa_sections,
+    offset_sections,
     monte_carlo_sections,
     inputs_sections,
     erratum_sections,
+    decides_sections,
 ]
 
 

@@ -54,8 +54,13 @@ def _provenance_table(P: Parameters) -> Table:
         if k not in P.values:
             continue
         unit, src = P.provenance.get(k, ("", "derived (pendgen.core.params)"))
-        rows.append((f"`{k}`", f"{P.values[k]:.6g}", unit, src))
-    return Table(("parameter", "value", "unit", "source"), tuple(rows), caption="Parameters")
+        # a --params file is an overlay: say which file each merged value came from
+        file = P.origin.get(k, "")
+        file = "default" if file == str(default_path()) else file
+        rows.append((f"`{k}`", f"{P.values[k]:.6g}", unit, src, file))
+    return Table(
+        ("parameter", "value", "unit", "source", "file"), tuple(rows), caption="Parameters"
+    )
 
 
 def _gain_provenance(system: str) -> dict:

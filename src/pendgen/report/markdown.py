@@ -28,7 +28,7 @@ def _block(b: Block) -> list[str]:
         # md_table ends with a newline: joined, that is the blank line after the table
         return [md_table(b.headers, [[str(c) for c in row] for row in b.rows])]
     if isinstance(b, Figure):
-        return [f"![{b.alt}]({b.path})", "", f"*{b.caption}*", ""]
+        return [f"![{b.alt}]({b.path})", ""] + ([f"*{b.caption}*", ""] if b.caption else [])
     if isinstance(b, Claims):
         lines = []
         for c in b.items:

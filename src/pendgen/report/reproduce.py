@@ -29,6 +29,7 @@ The definitions the tables and claims use are in :mod:`pendgen.report.section5`.
 
 from __future__ import annotations
 
+import json
 import math
 import multiprocessing as mp
 import subprocess
@@ -42,7 +43,9 @@ from pathlib import Path
 from pendgen.core.errors import InputError
 from pendgen.core.files import atomic_write, prepare_folder, remove_stale_temporaries, write_json
 from pendgen.core.gains import load_gains
+from pendgen.design.gain_rule import rule_gain_tables
 from pendgen.paper.section5 import PAPER
+from pendgen.report import offset as offset_mod
 from pendgen.report.claims import ClaimResult, evaluate_claims
 from pendgen.report.context import ReportContext
 from pendgen.report.document import build_report
@@ -216,6 +219,8 @@ def reproduce(
     params: Mapping | str | Path | None = None,
     log: Callable[[str], None] = _log,
     scheduler: str | None = None,
+    study: str | Path | None = None,
+    quiet: bool = True,
 ) -> ReproduceResult:
     """Run everything and write the report into ``out``.
 
@@ -233,6 +238,11 @@ def reproduce(
     scheduler : str, optional
         Where the basin and Monte Carlo studies run (:func:`pendgen.sim.study.run_study`);
         the results do not depend on it.
+    study : path-like, optional
+        A ``study.json`` of ``pendgen study claims``: adds "What decides each claim".
+    quiet : bool
+        No progress bars (or, when stderr is not a terminal, per-minute lines) of the basin
+        and Monte Carlo studies; ``log`` still gets one line per stage.
 
     Returns
     -------
@@ -244,7 +254,13 @@ def reproduce(
     t_start = time.perf_counter()
     phases: dict[str, float] = {}
     Ps = {s: system_params(s, per_system(params, s)) for s in ("rotary", "spherical")}
-    Gs = {s: load_gains(s, per_system(gains, s)) for s in ("rotary", "spherical")}
+    # --params without --gains: the rule's gains for those parameters, not the defaults'
+    Gs = {
+        s: load_gains(s, per_system(gains, s))
+        if gains is not None or params is None
+        else rule_gain_tables(s, Ps[s])
+        for s in ("rotary", "spherical")
+    }
 
     pool: ProcessPoolExecutor | None = None
     fut: Future | None = None
@@ -266,15 +282,29 @@ def reproduce(
 
         roa = None
         if st.roa_tol > 0:
+            log("region of attraction: bisections, then the basins")
             t0 = time.perf_counter()
             roa = roa_stage(
-                out, params=Ps, gains=Gs, tol_deg=st.roa_tol, basin=st.basin, scheduler=scheduler
+                out,
+                params=Ps,
+                gains=Gs,
+                tol_deg=st.roa_tol,
+                basin=st.basin,
+                scheduler=scheduler,
+                quiet=quiet,
             )
             phases["region of attraction"] = time.perf_counter() - t0
             log(f"region of attraction in {phases['region of attraction']:.1f} s")
+            t0 = time.perf_counter()  # beyond the paper: the off-centre mount
+            tol = math.radians(st.roa_tol)
+            off = offset_mod.offset_study(tol=max(tol, math.radians(0.5)))  # plenty here
+            roa["offset"] = off.as_dict() | {"figure": "offset.png"}
+            offset_mod.offset_figure(off, out / "offset.png")
+            phases["off-centre mount"] = time.perf_counter() - t0
 
         mc = None
         if st.mc_runs > 0:
+            log(f"Monte Carlo: {st.mc_runs} runs x 3 controllers x 2 systems")
             t0 = time.perf_counter()
             mc = monte_carlo_stage(
                 out,
@@ -285,6 +315,7 @@ def reproduce(
                 seed=st.seed,
                 duration=st.mc_duration,
                 scheduler=scheduler,
+                quiet=quiet,
             )
             phases["Monte Carlo"] = time.perf_counter() - t0
             log(
@@ -335,10 +366,11 @@ def reproduce(
         wall_time=time.perf_counter() - t_start,
         commit=git_commit(),
         n_runs=len(runs),
+        study=None if study is None else json.loads(Path(study).read_text()),
     )
     report = build_report(ctx)
     files.append(atomic_write(out / "index.md", render_markdown(report)))
     files.append(atomic_write(out / "index.html", render_html(report)))
     wall = time.perf_counter() - t_start
-    log(f"report written to {out / 'index.md'} and index.html in {wall:.1f} s")
+    log(f"report complete in {wall:.1f} s")
     return ReproduceResult(tables, claims, roa, mc, wall, phases, files)

@@ -43,6 +43,7 @@ def roa_stage(
     tol_deg: float,
     basin: tuple[int, int],
     scheduler: str | None = None,
+    quiet: bool = True,
 ) -> dict:
     """Largest recovered start by bisection, and the (beta, beta_dot) basin per system.
 
@@ -58,6 +59,8 @@ def roa_stage(
         Basin grid (angles, rates); no basin when a size is below 2.
     scheduler : str, optional
         Where the basin study runs (:func:`pendgen.sim.study.run_study`).
+    quiet : bool
+        No progress bar (or per-minute lines) of the basin study.
 
     Returns
     -------
@@ -81,7 +84,16 @@ def roa_stage(
         rates = np.linspace(-6.0, 6.0, basin[1])
         name = f"roa_basin_{s}_beta.png"
         b = roa_mod.basin_study(
-            s, CONTROLLERS, angles, rates, "beta", None, params[s], gains[s], scheduler=scheduler
+            s,
+            CONTROLLERS,
+            angles,
+            rates,
+            "beta",
+            None,
+            params[s],
+            gains[s],
+            scheduler=scheduler,
+            quiet=quiet,
         )
         basin_figure(
             b["recovers"],
@@ -105,6 +117,7 @@ def monte_carlo_stage(
     seed: int,
     duration: float,
     scheduler: str | None = None,
+    quiet: bool = True,
 ) -> dict:
     """The seeded Monte Carlo over plant parameters, per system, with its figure.
 
@@ -123,6 +136,8 @@ def monte_carlo_stage(
         Horizon of each run [s].
     scheduler : str, optional
         Where the study runs.
+    quiet : bool
+        No progress bar (or per-minute lines) of the study.
 
     Returns
     -------
@@ -141,6 +156,7 @@ def monte_carlo_stage(
             params=params[s],
             gains=gains[s],
             scheduler=scheduler,
+            quiet=quiet,
         )
         name = f"monte_carlo_{s}.png"
         monte_carlo_figure(r, out / name)
