@@ -62,7 +62,7 @@ def test_margins_flip_where_the_strict_verdicts_flip(study):
     seen = set()
     for line in res.lines:
         T = _tables(line)
-        strict = {c["id"]: c["holds"] for c in evaluate_claims(T)}
+        strict = {c.id: c.holds for c in evaluate_claims(T)}
         for m in claim_margins(T, fall_limit=fall, band=math.radians(1.0)):
             assert (m.margin > 0) == strict[m.id], (line["index"], m.id, m.conditions)
             seen.add(strict[m.id])

@@ -18,6 +18,7 @@ import struct
 import subprocess
 import sys
 import termios
+import types
 
 import pytest
 
@@ -193,7 +194,7 @@ def test_reproduce_passes_quiet_and_its_stage_log(monkeypatch, tmp_path):
     def fake(out, st, **kw):
         seen.update(kw)
         kw["log"]("a stage in 0.0 s")
-        return {"claims": [], "wall_time": 0.0}
+        return types.SimpleNamespace(claims=[], wall_time=0.0)
 
     monkeypatch.setattr("pendgen.cli.reproduce.reproduce", fake)
     for quiet in (True, False):

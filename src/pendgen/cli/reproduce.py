@@ -123,8 +123,8 @@ def run(args: argparse.Namespace) -> int:
             scheduler=args.scheduler,
             quiet=args.quiet,
         )
-    for c in res["claims"]:
-        mark = {True: "holds", False: "does not hold", None: "not evaluated"}[c["holds"]]
-        print(f"claim {c['id']}: {mark} -- {c['claim']}")
-    print(f"report: {Path(args.out) / 'index.md'} ({res['wall_time']:.1f} s)")
+    for c in res.claims:
+        mark = {True: "holds", False: "does not hold", None: "not evaluated"}[c.holds]
+        print(f"claim {c.id}: {mark} -- {c.statement}")
+    print(f"report: {Path(args.out) / 'index.md'} ({res.wall_time:.1f} s)")
     return 0
