@@ -31,10 +31,10 @@ const casadi_int* rotary_stsmc_run_sparsity_in(casadi_int i);
 const casadi_int* rotary_stsmc_run_sparsity_out(casadi_int i);
 int rotary_stsmc_run_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int rotary_stsmc_run_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define rotary_stsmc_run_SZ_ARG 30
-#define rotary_stsmc_run_SZ_RES 7
+#define rotary_stsmc_run_SZ_ARG 25
+#define rotary_stsmc_run_SZ_RES 5
 #define rotary_stsmc_run_SZ_IW 0
-#define rotary_stsmc_run_SZ_W 107118
+#define rotary_stsmc_run_SZ_W 35996
 void rotary_stsmc_run_casadi_version(int* major, int* minor, int* patch);
 int rotary_stsmc_run_casadi_int_size(void);
 int rotary_stsmc_run_casadi_real_size(void);

@@ -15,9 +15,10 @@ One *step* is one controller sample (Ts = 1 ms, the paper's 1 kHz):
    state freezes, the run is marked fallen and the time recorded -- no NaN propagates.
 
 The step is one SX function (everything it calls is SX and inlined, so CasADi's common
-subexpression elimination spans the whole sample); the loop over samples is
-``step.mapaccum`` on MX symbols (the step is called, not unrolled),
-in chunks of :data:`CHUNK` samples; the batched version maps a chunk over many runs with
+subexpression elimination spans the whole sample), built for one sensor choice (ideal
+or encoders: two functions, see :func:`pendgen.core.loop.loop_kind`); the loop over
+samples is a ``mapaccum`` on MX symbols over blocks of :data:`BLOCK` inlined steps, in
+chunks of :data:`CHUNK` samples; the batched version maps a chunk over many runs with
 threads. Metrics are accumulated inside the loop, so a batch returns only the final
 accumulated vector of each run.
 """
@@ -34,14 +35,22 @@ from pendgen.build.functions import polynomial_form
 from pendgen.build.translate import Translator
 from pendgen.core.loop import (
     BATCH,
+    BLOCK,
     CHUNK,
     N_SUB,
     SCENARIO_ENTRIES,
     WHEELS,
     LoopLayout,
+    loop_kind,
     loop_layout,
 )
-from pendgen.core.registry import function_name, get_system, model_function
+from pendgen.core.registry import (
+    SENSORS,
+    check_choice,
+    function_name,
+    get_system,
+    model_function,
+)
 from pendgen.symbolic.mechanics import to_plain
 from pendgen.symbolic.models import get_model
 
@@ -52,6 +61,7 @@ __all__ = [
     "encoder_sensor",
     "encoder_update",
     "step_function",
+    "step_state_function",
     "chunk_function",
     "batch_function",
 ]
@@ -238,18 +248,14 @@ def _rk4(f, x, u, p, h, n):
     return x
 
 
-@cache
-def step_function(system: str, controller: str, *, n_sub: int = N_SUB) -> ca.Function:
-    """``<system>_<controller>_step(S, p, pn, gains, c) -> (S_next, Y)``: one sample.
+def _step_expressions(system: str, controller: str, n_sub: int, sensors: str):
+    """One sample as SX: the inputs ``[S, p, pn, gains, c]`` and the outputs ``S_next, Y``.
 
-    ``S`` and ``Y`` are laid out as :func:`layout` says; ``p`` the true plant parameters
-    (plus ``V_max``), ``pn`` the controller's nominal ones, ``c`` the scenario entries
-    :data:`SCENARIO_ENTRIES`. ``n_sub`` RK4 substeps per sample (default :data:`N_SUB`;
-    other values only for the accuracy study, the generated step uses the default).
-
-    One SX function: the plant's ``L D L^T`` solve, the sensors, the controller, the
-    inverse map and the RK4 stages are one scalar expression with shared subexpressions.
+    ``sensors`` is fixed here, not read from ``c``: an SX ``if_else`` evaluates both of its
+    branches, so a step that could do either would pay for the encoder model (169
+    operations of the rotary step) in every ideal-sensor sample.
     """
+    check_choice("sensors", sensors, SENSORS)
     if n_sub < 1:
         raise ValueError(f"n_sub must be >= 1, got {n_sub}")
     lay = layout(system)
@@ -278,10 +284,10 @@ def step_function(system: str, controller: str, *, n_sub: int = N_SUB) -> ca.Fun
     pn_plant = pn[: len(lay.p) - 1]
     Vmax = p[len(lay.p) - 1]
 
-    y_enc, sens_enc = encoder_sensor(system, xa, sens, pn, c)
-    use_enc = c["sensors"] > 0.5
-    y = ca.if_else(use_enc, y_enc, x)
-    sens_next = ca.if_else(use_enc, sens_enc, sens)
+    if sensors == "encoders":
+        y, sens_next = encoder_sensor(system, xa, sens, pn, c)
+    else:  # the exact state; the sensor memory stays as it is
+        y, sens_next = x, sens
 
     w, xc_next, s = controller_function(system, controller)(y, xc, pn_plant, gains)
     d = ca.vertcat(c["d_Fx"], c["d_Fy"], c["d_tau"]) * ca.sin(c["d_freq"] * t)
@@ -345,68 +351,115 @@ def step_function(system: str, controller: str, *, n_sub: int = N_SUB) -> ca.Fun
     s_out = ca.if_else(finite, s, ca.DM.zeros(lay.nxc))
     y_out = ca.if_else(finite, y, x)
     Y = ca.vertcat(t_next, x_next, w_out, u_out, s_out, y_out, fell_next)
-    name = function_name(system, controller, "step")
-    return ca.Function(
-        name,
-        [S, p, pn, gains, cvec],
-        [S_next, Y],
-        ["S", "p", "pn", "gains", "c"],
-        ["S_next", "Y"],
-        {"cse": True},
-    )
+    return [S, p, pn, gains, cvec], S_next, Y
+
+
+_LOOP_IN = ["S", "p", "pn", "gains", "c"]
 
 
 @cache
-def chunk_function(system: str, controller: str, with_output: bool = True) -> ca.Function:
+def step_function(
+    system: str, controller: str, *, n_sub: int = N_SUB, sensors: str = "ideal"
+) -> ca.Function:
+    """``<system>_<controller>_step(S, p, pn, gains, c) -> (S_next, Y)``: one sample.
+
+    ``S`` and ``Y`` are laid out as :func:`layout` says; ``p`` the true plant parameters
+    (plus ``V_max``), ``pn`` the controller's nominal ones, ``c`` the scenario entries
+    :data:`SCENARIO_ENTRIES` (its ``sensors`` entry is not read: ``sensors`` chooses the
+    function, ``_step`` for ideal sensors, ``_step_encoders`` for the encoders). ``n_sub``
+    RK4 substeps per sample (default :data:`N_SUB`; other values only for the accuracy
+    study, the generated step uses the default).
+
+    One SX function: the plant's ``L D L^T`` solve, the sensors, the controller, the
+    inverse map and the RK4 stages are one scalar expression with shared subexpressions.
+    """
+    ins, S_next, Y = _step_expressions(system, controller, n_sub, sensors)
+    name = function_name(system, controller, loop_kind("step", sensors))
+    return ca.Function(name, ins, [S_next, Y], _LOOP_IN, ["S_next", "Y"], {"cse": True})
+
+
+@cache
+def step_state_function(system: str, controller: str, *, sensors: str = "ideal") -> ca.Function:
+    """The step without its per-sample output: ``(S, p, pn, gains, c) -> S_next``, SX.
+
+    Its own SX function (not a wrapper that drops ``Y``), so that the metrics-only loops
+    neither compute the outputs nor copy the state once more per sample.
+    """
+    ins, S_next, _ = _step_expressions(system, controller, N_SUB, sensors)
+    name = function_name(system, controller, loop_kind("step_state", sensors))
+    return ca.Function(name, ins, [S_next], _LOOP_IN, ["S_next"], {"cse": True})
+
+
+def _block(step: ca.Function, with_output: bool) -> ca.Function:
+    """:data:`BLOCK` steps as one SX function, ``(S, p, pn, gains, c) -> (S_next[, Y])``.
+
+    The steps are inlined, so the block is one expression: ``mapaccum`` then copies the
+    state and repeats the constant inputs once per block instead of once per sample (with
+    a single step per iteration those copies cost ~200 ns of the ~960 ns of a sample).
+    ``Y`` holds the samples' outputs side by side, in order.
+    """
+    S = ca.SX.sym("S", step.size1_in(0))
+    args = [ca.SX.sym(step.name_in(i), step.size1_in(i)) for i in range(1, 5)]
+    x, ys = S, []
+    for _ in range(BLOCK):
+        out = step(x, *args)
+        if with_output:
+            x, y = out
+            ys.append(y)
+        else:
+            x = out
+    name = f"{step.name()}_block"
+    if with_output:
+        return ca.Function(name, [S, *args], [x, ca.horzcat(*ys)], _LOOP_IN, ["S_next", "Y"])
+    return ca.Function(name, [S, *args], [x], _LOOP_IN, ["S_next"])
+
+
+@cache
+def chunk_function(
+    system: str, controller: str, with_output: bool = True, *, sensors: str = "ideal"
+) -> ca.Function:
     """:data:`CHUNK` samples in one call: ``(S0, p, pn, gains, c) -> (S_end[, Y])``.
 
-    Built with ``mapaccum`` on MX symbols so that the step is called, not unrolled.
+    ``mapaccum`` on MX symbols over blocks of :data:`BLOCK` samples (:func:`_block`), so
+    that the step is called, not unrolled over the whole chunk. With ``with_output`` the
+    ``_chunk`` function (``_chunk_encoders`` for the encoders), else ``_run``
+    (``_run_encoders``), built on :func:`step_state_function` (no per-sample output).
     """
-    step = step_function(system, controller)
+    if with_output:
+        step = step_function(system, controller, sensors=sensors)
+    else:
+        step = step_state_function(system, controller, sensors=sensors)
 
     def name(kind: str) -> str:
-        return function_name(system, controller, kind)
+        return function_name(system, controller, loop_kind(kind, sensors))
 
-    if not with_output:
-        S = ca.MX.sym("S", step.size1_in(0))
-        args = [ca.MX.sym(step.name_in(i), step.size1_in(i)) for i in range(1, 5)]
-        Sn, _ = step(S, *args)
-        step = ca.Function(
-            name("step_state"), [S, *args], [Sn], ["S", "p", "pn", "gains", "c"], ["S_next"]
-        )
-    acc = step.mapaccum(name("acc"), CHUNK)
+    acc = _block(step, with_output).mapaccum(name("acc"), CHUNK // BLOCK)
     S0 = ca.MX.sym("S0", step.size1_in(0))
     args = [ca.MX.sym(step.name_in(i), step.size1_in(i)) for i in range(1, 5)]
     outs = acc(S0, *args)
+    ins = ["S0", *_LOOP_IN[1:]]
     if with_output:
         Sall, Y = outs
-        return ca.Function(
-            name("chunk"),
-            [S0, *args],
-            [Sall[:, -1], Y],
-            ["S0", "p", "pn", "gains", "c"],
-            ["S_end", "Y"],
-        )
-    Sall = outs
-    return ca.Function(
-        name("run"), [S0, *args], [Sall[:, -1]], ["S0", "p", "pn", "gains", "c"], ["S_end"]
-    )
+        return ca.Function(name("chunk"), [S0, *args], [Sall[:, -1], Y], ins, ["S_end", "Y"])
+    return ca.Function(name("run"), [S0, *args], [outs[:, -1]], ins, ["S_end"])
 
 
 @cache
-def batch_function(system: str, controller: str, threads: int = 2) -> ca.Function:
+def batch_function(
+    system: str, controller: str, threads: int = 2, *, sensors: str = "ideal"
+) -> ca.Function:
     """:data:`BATCH` runs of one chunk each, threaded: columns are runs.
 
     ``(S0, p, pn, gains, c) -> S_end``, every argument a matrix with one column per run, so
     that each run has its own initial state, true and nominal parameters, gains and scenario.
     """
-    run = chunk_function(system, controller, with_output=False)
+    run = chunk_function(system, controller, with_output=False, sensors=sensors)
     args = [ca.MX.sym(run.name_in(i), run.size1_in(i), BATCH) for i in range(5)]
     out = run.map(BATCH, "thread", threads)(*args)
     return ca.Function(
-        function_name(system, controller, "batch"),
+        function_name(system, controller, loop_kind("batch", sensors)),
         args,
         [out],
-        ["S0", "p", "pn", "gains", "c"],
+        ["S0", *_LOOP_IN[1:]],
         ["S_end"],
     )

@@ -6,25 +6,30 @@ Registers, for every system ``S`` in (rotary, spherical) and controller ``C`` (`
 =====================================  ======================================================
 ``S_C_controller(y, xc, p, gains)``    -> ``w, xc_next, s`` (:mod:`pendgen.build.controllers`)
 ``S_C_step(S, p, pn, gains, c)``       -> ``S_next, Y``: one 1 ms sample of the whole loop
-``S_C_chunk(S0, p, pn, gains, c)``     -> ``S_end, Y``: 1000 samples (``mapaccum``)
+``S_C_chunk(S0, p, pn, gains, c)``     -> ``S_end, Y``: 1000 samples (``mapaccum`` of blocks)
 ``S_C_run(S0, p, pn, gains, c)``       -> ``S_end``: the same without the trajectory
 ``S_C_batch(S0, p, pn, gains, c)``     -> ``S_end``: 64 runs (a column each), two threads
 ``S_loop_plant(x, u, p)``              -> ``xdot``: the full plant with the wheel angles
 ``S_inverse_map(y, w, p)``             -> ``u``: the correct (23)
 =====================================  ======================================================
 
-Entry names: ``S`` and ``Y`` as :func:`pendgen.build.closed_loop.layout` says; ``c`` as
-:data:`pendgen.core.loop.SCENARIO_ENTRIES`; gains as
-:func:`pendgen.build.controllers.gain_names`.
+Each of ``step``, ``chunk``, ``run`` and ``batch`` is registered for ideal sensors (the
+names above) and for the encoders (``S_C_step_encoders``, ...; see
+:func:`pendgen.core.loop.loop_kind`). Entry names: ``S`` and ``Y`` as
+:func:`pendgen.build.closed_loop.layout` says; ``c`` as
+:data:`pendgen.core.loop.SCENARIO_ENTRIES` (its ``sensors`` entry is not read: the function
+name says which sensors); gains as :func:`pendgen.build.controllers.gain_names`.
 """
 
 from __future__ import annotations
 
+from functools import partial
+
 from pendgen.build import closed_loop as cl
 from pendgen.build.catalog import Built, Port, register
 from pendgen.build.controllers import controller_function, controller_info
-from pendgen.core.loop import BATCH, CHUNK, COMMANDS, SCENARIO_ENTRIES, VOLTAGES
-from pendgen.core.registry import SYSTEMS, function_name
+from pendgen.core.loop import BATCH, CHUNK, COMMANDS, SCENARIO_ENTRIES, VOLTAGES, loop_kind
+from pendgen.core.registry import SENSORS, SYSTEMS, function_name
 
 __all__: list[str] = []
 
@@ -78,34 +83,34 @@ def _register(system: str, controller: str) -> None:
             ],
         )
 
-    def step_fn() -> Built:
+    def step_fn(sensors: str) -> Built:
         ins = _loop_ports(system, controller)
         ins[0] = Port("S", lay.S)
         return Built(
-            function=cl.step_function(system, controller),
+            function=cl.step_function(system, controller, sensors=sensors),
             inputs=ins,
             outputs=[Port("S_next", lay.S), Port("Y", lay.Y)],
         )
 
-    def chunk_fn() -> Built:
+    def chunk_fn(sensors: str) -> Built:
         samples = [f"k{i}" for i in range(CHUNK)]
         return Built(
-            function=cl.chunk_function(system, controller, True),
+            function=cl.chunk_function(system, controller, True, sensors=sensors),
             inputs=_loop_ports(system, controller),
             outputs=[Port("S_end", lay.S), Port.matrix("Y", lay.Y, samples)],
         )
 
-    def run_fn() -> Built:
+    def run_fn(sensors: str) -> Built:
         return Built(
-            function=cl.chunk_function(system, controller, False),
+            function=cl.chunk_function(system, controller, False, sensors=sensors),
             inputs=_loop_ports(system, controller),
             outputs=[Port("S_end", lay.S)],
         )
 
-    def batch_fn() -> Built:
+    def batch_fn(sensors: str) -> Built:
         runs = [f"run{i}" for i in range(BATCH)]
         return Built(
-            function=cl.batch_function(system, controller),
+            function=cl.batch_function(system, controller, sensors=sensors),
             inputs=_loop_ports(system, controller, batch=True),
             outputs=[Port.matrix("S_end", lay.S, runs)],
         )
@@ -117,30 +122,20 @@ def _register(system: str, controller: str) -> None:
         sources=sources,
         doc=f"{label} controller: measured state -> [Fx, Fy, tau], next state, s",
     )
-    register(
-        function_name(system, controller, "step"),
-        step_fn,
-        sources=sources,
-        doc=f"{label}: one 1 ms sample of the closed loop",
+    loops = (
+        ("step", step_fn, "one 1 ms sample of the closed loop"),
+        ("chunk", chunk_fn, f"{CHUNK} samples of the closed loop, with the trajectory"),
+        ("run", run_fn, f"{CHUNK} samples, final loop state only"),
+        ("batch", batch_fn, f"{BATCH} runs of {CHUNK} samples, threaded"),
     )
-    register(
-        function_name(system, controller, "chunk"),
-        chunk_fn,
-        sources=sources,
-        doc=f"{label}: {CHUNK} samples of the closed loop, with the trajectory",
-    )
-    register(
-        function_name(system, controller, "run"),
-        run_fn,
-        sources=sources,
-        doc=f"{label}: {CHUNK} samples, final loop state only",
-    )
-    register(
-        function_name(system, controller, "batch"),
-        batch_fn,
-        sources=sources,
-        doc=f"{label}: {BATCH} runs of {CHUNK} samples, threaded",
-    )
+    for sensors in SENSORS:
+        for kind, fn, what in loops:
+            register(
+                function_name(system, controller, loop_kind(kind, sensors)),
+                partial(fn, sensors),
+                sources=sources,
+                doc=f"{label}: {what} ({sensors} sensors)",
+            )
 
 
 def _register_system(system: str) -> None:

@@ -15,10 +15,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from pendgen.core.registry import get_system
+from pendgen.core.registry import SENSORS, check_choice, get_system
 
-__all__ = ["N_SUB", "CHUNK", "BATCH", "SCENARIO_ENTRIES", "WHEELS", "COMMANDS",
-    "VOLTAGES", "LoopLayout", "loop_layout"]
+__all__ = ["N_SUB", "CHUNK", "BLOCK", "BATCH", "SCENARIO_ENTRIES", "WHEELS", "COMMANDS",
+    "VOLTAGES", "LoopLayout", "loop_layout", "loop_kind"]
 
 # RK4 substeps per 1 ms sample, measured against 8 (tests/step_accuracy_test.py, disturbance
 # scenario, every system and controller): largest angle difference over 10 s with ideal
@@ -29,6 +29,10 @@ __all__ = ["N_SUB", "CHUNK", "BATCH", "SCENARIO_ENTRIES", "WHEELS", "COMMANDS",
 # meets it.
 N_SUB = 2
 CHUNK = 1000  # samples per generated loop call (1 s at 1 kHz)
+# Samples per inlined block of the chunk's mapaccum (a divisor of CHUNK). Rotary STSMC
+# metrics-only loop, CPU ns per sample in the C harness on the loaded 2-core machine:
+# 1 -> 780, 2 -> 715, 4 -> 677, 5 -> 675; C size 69, 100, 169, 200 kB, compile 2.1 - 6.6 s.
+BLOCK = 4
 BATCH = 64  # runs per batched call
 
 SCENARIO_ENTRIES: tuple[str, ...] = (
@@ -135,3 +139,18 @@ def loop_layout(
         Y=Y,
         p=[*plant_params, "V_max"],
     )
+
+
+def loop_kind(kind: str, sensors: str) -> str:
+    """The function kind of a loop function for ``sensors``: ``"chunk"``, ``"chunk_encoders"``.
+
+    Each loop function (``step``, ``chunk``, ``run``, ``batch``) is generated once per sensor
+    choice: an SX ``if_else`` evaluates both branches, so one function for both would pay
+    for the encoder model in every ideal-sensor sample. The ideal-sensor function keeps the
+    plain kind; pass the result to ``registry.function_name(system, controller, kind)``.
+
+    >>> loop_kind("chunk", "ideal"), loop_kind("batch", "encoders")
+    ('chunk', 'batch_encoders')
+    """
+    check_choice("sensors", sensors, SENSORS)
+    return kind if sensors == "ideal" else f"{kind}_{sensors}"

@@ -7,6 +7,9 @@ The runs go through the compiled loop functions of ``generated/``:
   single-run ``_run`` function called run after run -- the same arithmetic, bit for bit;
 * with trajectories: ``_chunk`` (1 s of samples with the per-sample outputs) run by run.
 
+Each exists once per sensor choice (``_batch``, ``_batch_encoders``, ...: see
+:func:`pendgen.core.loop.loop_kind`); the batch's ``sensors`` picks the function.
+
 Recorded signals follow the zero-order-hold convention of Simulink and python-control:
 ``signals[name][k]`` of a state is its value at ``t[k]``; of an input or a measurement
 (``Fx, Fy, tau``, ``u1..u3``, ``s0..``, ``meas_*``) the value computed from the
@@ -30,7 +33,7 @@ import numpy as np
 from pendgen.core.errors import InputError
 from pendgen.core.gains import load_gains
 from pendgen.core.interrupts import deferred
-from pendgen.core.loop import BATCH, CHUNK, LoopLayout
+from pendgen.core.loop import BATCH, CHUNK, SCENARIO_ENTRIES, LoopLayout, loop_kind
 from pendgen.core.params import Parameters, load_params
 from pendgen.core.registry import SCENARIOS, SENSORS, check_choice, check_names, function_name
 from pendgen.core.scenarios import load_scenario
@@ -141,8 +144,13 @@ def run_cases(
     lay = layout(system)
     fell = lay.s_index("fell")
     label = f"{system}/{controller}"
+    sensors = _sensors_of(rc)
+
+    def loop(kind: str):
+        return load(function_name(system, controller, loop_kind(kind, sensors)))
+
     if record:
-        fun = load(function_name(system, controller, "chunk"))
+        fun = loop("chunk")
         S_end = np.empty_like(rc.S0)
         Ys = []
         for i in range(rc.n):
@@ -163,7 +171,7 @@ def run_cases(
                 _progress(label, (i + 1) / rc.n)
         return S_end, Ys
     if threads == 1:  # one run after the other, the same function the thread map calls
-        fun = load(function_name(system, controller, "run"))
+        fun = loop("run")
         S_end = rc.S0.copy()
         for i in range(rc.n):
             args = (rc.p[i], rc.pn[i], rc.gains[i], rc.c[i])
@@ -177,7 +185,7 @@ def run_cases(
         return S_end, None
     if threads not in (None, 2):
         raise InputError(f"threads = {threads!r}: the generated batch runs 1 or 2 threads")
-    fun = load(function_name(system, controller, "batch"))
+    fun = loop("batch")
     S_end = np.empty_like(rc.S0)
     mats = (rc.S0, rc.p, rc.pn, rc.gains, rc.c)
     for start in range(0, rc.n, BATCH):
@@ -196,9 +204,19 @@ def run_cases(
     return S_end, None
 
 
+def _sensors_of(rc: ResolvedCases) -> str:
+    """The sensors of a batch (one choice for all its runs: ``sensors`` is not a case)."""
+    col = SCENARIO_ENTRIES.index("sensors")
+    enc = rc.c[:, col] > 0.5
+    if enc.any() != enc.all():
+        raise InputError("the runs of one batch must share their sensors")
+    return "encoders" if rc.n and enc[0] else "ideal"
+
+
 def _final_command(system, controller, S_end: np.ndarray, rc: ResolvedCases, i: int):
     """The per-sample outputs of one more step from the final state (its command)."""
-    step = load(function_name(system, controller, "step"))
+    kind = loop_kind("step", _sensors_of(rc))
+    step = load(function_name(system, controller, kind))
     with deferred():
         _, Y = step(S_end, rc.p[i], rc.pn[i], rc.gains[i], rc.c[i])
         return np.asarray(Y).ravel()
