@@ -76,6 +76,8 @@ stats: dict[str, int] = {"compiled": 0, "external": 0, "vm": 0}
 _lock = threading.Lock()
 _functions: dict[tuple, ca.Function] = {}
 _manifests: dict[tuple, dict] = {}
+_dirs: dict[str | None, Path] = {}
+_compilers: dict[tuple, str | None] = {}
 
 
 # -- locations ----------------------------------------------------------------------------
@@ -84,9 +86,14 @@ _manifests: dict[tuple, dict] = {}
 def generated_dir() -> Path:
     """The ``generated/`` folder in use (``$PENDGEN_GENERATED`` or the installed one)."""
     env = os.environ.get("PENDGEN_GENERATED")
-    if env:
-        return Path(env).expanduser().resolve()
-    return Path(str(resources.files("pendgen.generated"))).resolve()
+    found = _dirs.get(env)
+    if found is None:  # resolving costs ~0.4 ms of file-system calls: once per setting
+        if env:
+            found = Path(env).expanduser().resolve()
+        else:
+            found = Path(str(resources.files("pendgen.generated"))).resolve()
+        _dirs[env] = found
+    return found
 
 
 def cache_dir() -> Path:
@@ -103,12 +110,17 @@ def compiler() -> str | None:
     if os.environ.get("PENDGEN_NO_COMPILE", "").strip() not in ("", "0"):
         return None
     env = os.environ.get("PENDGEN_CC")
+    key = (env, os.environ.get("PATH"))
+    if key in _compilers:  # a PATH search per load() call: once per setting
+        return _compilers[key]
     candidates = [env] if env else ["cc", "gcc", "clang"]
+    found = None
     for cand in candidates:
         found = shutil.which(cand)
         if found:
-            return found
-    return None
+            break
+    _compilers[key] = found
+    return found
 
 
 # -- the manifest -------------------------------------------------------------------------
@@ -422,3 +434,5 @@ def _clear() -> None:
     with _lock:
         _functions.clear()
         _manifests.clear()
+        _dirs.clear()
+        _compilers.clear()

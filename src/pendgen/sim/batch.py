@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import sys
+import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -150,34 +151,42 @@ def run_cases(
         return load(function_name(system, controller, loop_kind(kind, sensors)))
 
     if record:
-        fun = loop("chunk")
+        call = _Call.of(loop("chunk"))
         S_end = np.empty_like(rc.S0)
+        S = np.empty((2, rc.S0.shape[1]))  # this chunk's start and end, swapped per chunk
         Ys = []
         for i in range(rc.n):
-            S, rows = rc.S0[i], []
-            args = (rc.p[i], rc.pn[i], rc.gains[i], rc.c[i])
+            # Y of a chunk is len(Y) x CHUNK column-major: CHUNK rows of one C-order array
+            Yall = np.empty((n_chunks * CHUNK, len(lay.Y)))
+            S[0] = rc.S0[i]
+            for j, a in enumerate((rc.p[i], rc.pn[i], rc.gains[i], rc.c[i]), start=1):
+                call.arg(j, a)
             for k in range(n_chunks):
-                with deferred():  # Ctrl-C between chunks, never inside CasADi
-                    S_next, Y = fun(S, *args)
-                    S = np.asarray(S_next).ravel()
-                    rows.append(np.asarray(Y))
+                call.arg(0, S[k % 2])
+                call.res(0, S[(k + 1) % 2])
+                call.res(1, Yall[k * CHUNK : (k + 1) * CHUNK])
+                call()
                 if progress and rc.n == 1 and n_chunks > 1:
                     _progress(label, (k + 1) / n_chunks)
-                if S[fell] > 0.5:
+                if S[(k + 1) % 2, fell] > 0.5:
                     break
-            S_end[i] = S
-            Ys.append(np.hstack(rows))
+            S_end[i] = S[(k + 1) % 2]
+            Ys.append(Yall[: (k + 1) * CHUNK].T)
             if progress and rc.n > 1:
                 _progress(label, (i + 1) / rc.n)
         return S_end, Ys
     if threads == 1:  # one run after the other, the same function the thread map calls
-        fun = loop("run")
+        call = _Call.of(loop("run"))
         S_end = rc.S0.copy()
+        S = np.empty(rc.S0.shape[1])
         for i in range(rc.n):
-            args = (rc.p[i], rc.pn[i], rc.gains[i], rc.c[i])
+            for j, a in enumerate((rc.p[i], rc.pn[i], rc.gains[i], rc.c[i]), start=1):
+                call.arg(j, a)
+            call.arg(0, S)
+            call.res(0, S_end[i])
             for _ in range(n_chunks):
-                with deferred():
-                    S_end[i] = np.asarray(fun(S_end[i], *args)).ravel()
+                S[:] = S_end[i]
+                call()
                 if S_end[i, fell] > 0.5:
                     break
             if progress:
@@ -185,23 +194,73 @@ def run_cases(
         return S_end, None
     if threads not in (None, 2):
         raise InputError(f"threads = {threads!r}: the generated batch runs 1 or 2 threads")
-    fun = loop("batch")
+    call = _Call.of(loop("batch"))
     S_end = np.empty_like(rc.S0)
     mats = (rc.S0, rc.p, rc.pn, rc.gains, rc.c)
+    S_out = np.empty((BATCH, rc.S0.shape[1]))
     for start in range(0, rc.n, BATCH):
         stop = min(rc.n, start + BATCH)
         # pad a short last block with copies of its first run (discarded)
         idx = np.r_[np.arange(start, stop), np.full(BATCH - (stop - start), start)]
-        S, p, pn, g, c = (np.ascontiguousarray(m[idx].T) for m in mats)
+        # a run's column of the column-major (rows x BATCH) input is a row of m[idx]
+        S, p, pn, g, c = (np.ascontiguousarray(m[idx]) for m in mats)
+        for j, a in enumerate((S, p, pn, g, c)):
+            call.arg(j, a)
+        call.res(0, S_out)
         for _ in range(n_chunks):
-            with deferred():
-                S = np.asarray(fun(S, p, pn, g, c))
-            if (S[fell] > 0.5).all():
+            call()
+            S[:] = S_out
+            if (S[:, fell] > 0.5).all():
                 break
-        S_end[start:stop] = S[:, : stop - start].T
+        S_end[start:stop] = S[: stop - start]
         if progress:
             _progress(label, stop / rc.n)
     return S_end, None
+
+
+class _Call:
+    """A loaded function called on NumPy memory through CasADi's ``FunctionBuffer``.
+
+    Inputs are read from and outputs written into the arrays given (C-contiguous float64,
+    as many values as the port holds): no DM is made and no output converted, which was
+    most of the Python time of a :func:`pendgen.simulate` call.
+    """
+
+    _cache = threading.local()  # one buffer per function and thread: a buffer is state
+
+    def __init__(self, fun) -> None:
+        self._fun = fun
+        self._buf, self._trigger = fun.buffer()
+        self._held: dict = {}  # keep the arrays alive while CasADi points into them
+
+    @classmethod
+    def of(cls, fun) -> _Call:
+        """The caller of ``fun`` for this thread, made once (a buffer costs ~1 ms)."""
+        calls = cls._cache.__dict__.setdefault("calls", {})
+        call = calls.get(id(fun))
+        if call is None or call._fun is not fun:
+            call = calls[id(fun)] = cls(fun)
+        return call
+
+    def nnz_out(self, i: int) -> int:
+        return self._fun.nnz_out(i)
+
+    def _check(self, a: np.ndarray, n: int) -> memoryview:
+        if a.dtype != np.float64 or not a.flags.c_contiguous or a.size != n:
+            raise ValueError(f"{self._fun.name()}: need {n} contiguous float64 values")
+        return memoryview(a).cast("B")
+
+    def arg(self, i: int, a: np.ndarray) -> None:
+        self._held["a", i] = a
+        self._buf.set_arg(i, self._check(a, self._fun.nnz_in(i)))
+
+    def res(self, i: int, a: np.ndarray) -> None:
+        self._held["r", i] = a
+        self._buf.set_res(i, self._check(a, self._fun.nnz_out(i)))
+
+    def __call__(self) -> None:
+        with deferred():  # Ctrl-C between calls, never inside CasADi
+            self._trigger()
 
 
 def _sensors_of(rc: ResolvedCases) -> str:
@@ -216,10 +275,15 @@ def _sensors_of(rc: ResolvedCases) -> str:
 def _final_command(system, controller, S_end: np.ndarray, rc: ResolvedCases, i: int):
     """The per-sample outputs of one more step from the final state (its command)."""
     kind = loop_kind("step", _sensors_of(rc))
-    step = load(function_name(system, controller, kind))
-    with deferred():
-        _, Y = step(S_end, rc.p[i], rc.pn[i], rc.gains[i], rc.c[i])
-        return np.asarray(Y).ravel()
+    call = _Call.of(load(function_name(system, controller, kind)))
+    S_next = np.empty_like(S_end)
+    Y = np.empty(call.nnz_out(1))
+    for j, a in enumerate((np.ascontiguousarray(S_end), rc.p[i], rc.pn[i], rc.gains[i], rc.c[i])):
+        call.arg(j, a)
+    call.res(0, S_next)
+    call.res(1, Y)
+    call()
+    return Y
 
 
 def recorded_signals(
@@ -241,7 +305,7 @@ def recorded_signals(
         else:
             t = np.concatenate([[0.0], Y[row["t"]]])
             last = _final_command(system, controller, S_end[i], rc, i)
-            held = np.column_stack([Y, last])
+            held = None
         sig = {}
         x_init = {q: rc.S0[i, lay.s_index(q)] for q in lay.plant_states}
         for name, r in row.items():
@@ -254,6 +318,8 @@ def recorded_signals(
                 sig[name] = np.zeros(t.size)
                 if fell:
                     sig[name][-1] = 1.0
+            elif held is None:  # balanced: the samples, then the final command
+                sig[name] = np.append(Y[r], last[r])
             else:
                 sig[name] = held[r, : t.size].copy()
         out.append((t, sig))
