@@ -192,3 +192,21 @@ def test_replay_through_the_generated_plant(system, controller, scenario, sensor
     if r.fell:
         assert max(abs(r.signals[q][-1]) for q in lay.pendulum) <= r.metrics["max_abs"]["beta"]
         assert r.t[-1] < 1.0 and math.isfinite(r.signals["u1"][-1])
+
+
+@pytest.mark.parametrize("system", ["rotary", "spherical"])
+def test_sensor_choice_picks_its_own_loop_function(system):
+    # The ideal loop measures the exact state; the encoder loop (its own generated function,
+    # core.loop.loop_kind) quantizes it. Each recorded measurement says which one ran.
+    lay = layout(system)
+    runs = {
+        s: simulate_many(system, "lqr", {}, duration=1.0, sensors=s, signals="all")
+        for s in ("ideal", "encoders")
+    }
+    q = lay.pendulum[0]
+    ideal, enc = runs["ideal"].signals, runs["encoders"].signals
+    assert _same(ideal[f"meas_{q}"][:, :-1], ideal[q][:, :-1])
+    res = 2 * math.pi / 2000  # the pendulum encoder's count (scenarios.toml: 2000 per rev)
+    counts = enc[f"meas_{q}"][0] / res
+    assert np.allclose(counts, np.round(counts), atol=1e-6)
+    assert not _same(enc[f"meas_{q}"], enc[q])

@@ -66,7 +66,7 @@ def run(
     g = gain_vector(system, controller, load_gains(system), P, Ts=cd["Ts"])
     c = np.array([cd[k] for k in SCENARIO_ENTRIES], dtype=float)
     n = int(round(duration / cd["Ts"]))
-    acc = step_function(system, controller, n_sub=n_sub).mapaccum("acc", n)
+    acc = step_function(system, controller, n_sub=n_sub, sensors=sensors).mapaccum("acc", n)
     _, Y = acc(S0, p, p, g, c)
     Y = np.asarray(Y)
     return Y[[lay.Y.index(q) for q in angles(system)]]

@@ -35,7 +35,7 @@ def configure(p: argparse.ArgumentParser) -> None:
         nargs=2,
         type=int,
         metavar=("N_ANGLE", "N_RATE"),
-        help="basin grid (default 17 11: zero angle and rate on the grid; 0 0 skips)",
+        help="basin grid (default 61 41: zero angle and rate on the grid; 0 0 skips)",
     )
     p.add_argument("--no-erratum", action="store_true", help="skip pendgen verify (~20 s)")
     p.add_argument(

@@ -165,12 +165,12 @@ class Settings:
     def __init__(
         self,
         duration: float | None = None,
-        mc_runs: int = 1000,
+        mc_runs: int = 10_000,
         mc_duration: float = 5.0,
         mc_spread: float = 0.2,
         seed: int = 2024,
         roa_tol: float = 0.1,
-        basin: tuple[int, int] = (17, 11),
+        basin: tuple[int, int] = (61, 41),
         erratum: bool = True,
     ) -> None:
         if duration is not None and not (math.isfinite(duration) and duration > 0):
