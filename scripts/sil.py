@@ -15,7 +15,7 @@ then per 1 ms sample
 3. the plant: ``pendgen.load(function_name(S, None, "loop_plant"))`` integrated with the
    loop's RK4 (``N_SUB`` substeps, same operation order), voltages held.
 
-Reference: the generated ``<S>_<C>_chunk`` (the loop of ``pendgen.simulate(...,
+Reference: the generated ``<S>_<C>_chunk_encoders`` (the loop of ``pendgen.simulate(...,
 sensors="encoders")``) with the same inputs as ``simulate``. Alignment compared: column k of
 the chunk's ``Y`` against SIL sample k -- ``u`` the voltages computed from the state at
 ``t_k`` (applied over ``[t_k, t_k+1]``) and the plant state at ``t_k+1``; the comparison stops
@@ -244,7 +244,8 @@ def _setup(system: str, controller: str, scenario: str):
 def reference(system: str, controller: str, scenario: str, duration: float) -> dict:
     """The generated chunk loop with ``simulate``'s inputs: ``Y`` (columns are samples)."""
     sc, c, p, G, P, lay, S = _setup(system, controller, scenario)
-    fun = pendgen.load(registry.function_name(system, controller, "chunk"))
+    kind = cl.loop_kind("chunk", "encoders")  # the encoder loop has its own function
+    fun = pendgen.load(registry.function_name(system, controller, kind))
     gvec = gain_vector(system, controller, G, P, Ts=c["Ts"])
     cvec = np.array([c[k] for k in cl.SCENARIO_ENTRIES], dtype=float)
     n = max(1, math.ceil(duration / (cl.CHUNK * c["Ts"]) - 1e-9))
