@@ -40,7 +40,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--mc-runs",
         type=int,
-        help=f"Monte Carlo runs per controller (default 1000; 0 skips; at most {MAX_RUNS:,})",
+        help=f"Monte Carlo runs per controller (default 2000; 0 skips; at most {MAX_RUNS:,})",
     )
     p.add_argument(
         "--mc-duration",
@@ -57,7 +57,7 @@ def configure(p: argparse.ArgumentParser) -> None:
         nargs=2,
         type=int,
         metavar=("N_ANGLE", "N_RATE"),
-        help="basin grid (default 17 11: zero angle and rate on the grid; 0 0 skips; at most "
+        help="basin grid (default 31 21: zero angle and rate on the grid; 0 0 skips; at most "
         f"{MAX_RUNS:,} runs over 3 controllers x 2 systems)",
     )
     p.add_argument("--no-erratum", action="store_true", help="skip pendgen verify (~20 s)")

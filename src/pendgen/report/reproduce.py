@@ -88,12 +88,12 @@ class Settings:
     """
 
     duration: float | None = None
-    mc_runs: int = 1000
+    mc_runs: int = 2000
     mc_duration: float = 5.0
     mc_spread: float = 0.2
     seed: int = 2024
     roa_tol: float = 0.1
-    basin: tuple[int, int] = (17, 11)
+    basin: tuple[int, int] = (31, 21)
     erratum: bool = True
 
     def __post_init__(self) -> None:
