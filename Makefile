@@ -38,6 +38,7 @@ artifacts: $(STAMP)
 	$(PY) -m pendgen.build.artifacts
 
 bench: $(STAMP)
+	$(PY) -m pip install -q -c $(PINS) -e ".[test,bench]"
 	$(PY) benchmarks/run.py
 
 # Software in the loop: export the DSP step of every system and controller, build it, drive it

@@ -7,19 +7,24 @@ Four parts, all in this process (part 4 in a fresh child process, for a clean ca
 2. a batch of 10,000 initial states x 10 s through the threaded batch function, and the
    scaling from 1 to 2 threads (:mod:`batch`);
 3. the cost of one call, in C and from Python, with the CasADi operation count (:mod:`percall`);
-4. ``make regenerate`` from a clean cache, by stage, and compiling every function (:mod:`regen`).
+4. ``make regenerate`` from a clean cache, by stage, and compiling every function (:mod:`regen`);
+5. the JAX contender (:mod:`jax_loop`, needs the ``bench`` extra; skipped with one line when
+   JAX is missing): one run and batches of 1,000 and 10,000 runs on one core and on both,
+   beside ``pendgen.simulate`` / ``pendgen.simulate_many``, and the operations per sample.
 
 Writes ``benchmarks/results.json`` and ``benchmarks/results.md`` and rewrites the table
 between ``<!-- bench:start -->`` and ``<!-- bench:end -->`` in the top-level README.md.
 Exit status 1 when any agreement check failed (the results are written all the same).
 ``--quick`` runs everything on a tiny size (1 s runs, 128 batch runs; used by the tests) and
-leaves README.md alone unless ``--readme`` is given.
+leaves README.md alone unless ``--readme`` is given. ``--only jax`` (or any part) runs one part
+(for development; the README is then left alone unless ``--readme``).
 """
 
 from __future__ import annotations
 
 import argparse
 import datetime
+import importlib.metadata
 import json
 import math
 import os
@@ -38,6 +43,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 import batch  # noqa: E402
+import jax_loop  # noqa: E402
 import peers  # noqa: E402
 import percall  # noqa: E402
 import regen  # noqa: E402
@@ -317,6 +323,120 @@ def per_call(args: argparse.Namespace, work: Path) -> dict:
     }
 
 
+# -- part 5: JAX ----------------------------------------------------------------------------
+
+JAX_TOL = 1e-9  # printed SymPy expressions in XLA vs pendgen's polynomial form + L D L^T in C
+
+
+def _child(what: str, cores: int, *extra: str) -> dict:
+    """Run ``jax_loop.py what ...`` in a fresh process on ``cores`` cores; its JSON."""
+    prefix, env = jax_loop.subprocess_env(cores)
+    cmd = [*prefix, sys.executable, str(HERE / "jax_loop.py"), what, *extra]
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    if r.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed:\n{r.stderr[-3000:]}")
+    return json.loads(r.stdout.splitlines()[-1])
+
+
+def _batch_cases(n: int, seed: int = 0) -> dict:
+    """The initial deviations of :func:`batch.initial_states` as ``simulate_many`` cases."""
+    rng = np.random.default_rng(seed)
+    lo = np.array([-0.2, -0.3, -0.1, -0.1])
+    draws = rng.uniform(lo, -lo, size=(n, 4))
+    return {q: draws[:, i] for i, q in enumerate(("beta", "phi", "x", "y"))}
+
+
+def jax_part(args: argparse.Namespace) -> dict:
+    """Part 5: the JAX contender against pendgen, agreement first, on 1 and 2 cores."""
+    import pendgen
+
+    reason = jax_loop.available()
+    if reason is not None:
+        log(f"[jax] JAX not installed ({reason}): JAX rows skipped (pip install -e '.[bench]')")
+        return {"skipped": reason, "agreement_passed": True}
+    cores = [1, 2] if (os.cpu_count() or 1) >= 2 else [1]
+    log(f"[jax] single run {args.duration:g} s, batches {args.jax_batches} x "
+        f"{args.jax_duration:g} s, cores {cores}")
+    loop = peers.make_loop("rotary", "stsmc", "disturbance", duration=args.duration)
+    reference = peers.pendgen_chunk(loop)()
+    pg_single = timed(peers.pendgen_simulate(loop), args.repeats)
+    rows = []
+    ops = None
+    for nc in cores if not args.quick else cores[-1:]:
+        r = _child("single", nc, "--duration", str(args.duration), "--repeats", str(args.repeats))
+        err = peers.compare(reference, peers.Trajectory(x=np.array(r["x"]), u=np.array(r["u"])))
+        ops = r["ops"]
+        agrees = err["state"] <= JAX_TOL and err["voltage"] <= JAX_TOL
+        rows.append({
+            "kind": "single", "runs": 1, "duration_s": args.duration, "cores": nc,
+            "jax_setup_s": r["setup_s"], "jax_compile_s": r["compile_s"],
+            "jax_s": statistics.median(r["times_s"]), "jax_times_s": r["times_s"],
+            "pendgen_s": statistics.median(pg_single), "pendgen_times_s": pg_single,
+            "pendgen_how": "pendgen.simulate (one thread)",
+            "max_abs_state_error": err["state"], "max_abs_voltage_error": err["voltage"],
+            "agrees": agrees,
+        })
+        log(f"  single, {nc} core(s): JAX {rows[-1]['jax_s']:.3f} s (compile "
+            f"{r['compile_s']:.1f} s), pendgen {rows[-1]['pendgen_s']:.4f} s; max |dx| "
+            f"{err['state']:.2g} |du| {err['voltage']:.2g} {'ok' if agrees else 'DISAGREES'}")
+
+    bloop = peers.make_loop("rotary", "stsmc", "nominal", duration=args.jax_duration)
+    run = peers.load("rotary_stsmc_run")
+    fusions = None
+    for n in args.jax_batches:
+        S0 = batch.initial_states(bloop, n)
+        picks = sorted({0, n // 2, n - 1})
+        seq = {i: batch.sequential(run, S0[i], bloop)[: bloop.lay.nxa] for i in picks}
+        cases = _batch_cases(n)
+        reps = 1 if n >= 10_000 else args.scaling_repeats
+        for nc in cores:
+            threads = 1 if nc == 1 else 2
+
+            def many(threads=threads, cases=cases):
+                return pendgen.simulate_many(
+                    "rotary", "stsmc", cases, scenario="nominal",
+                    duration=args.jax_duration, threads=threads,
+                )
+
+            pg_fell = int(np.sum(many().fell))  # check run (untimed)
+            pg_times = timed(many, reps)
+            r = _child("batch", nc, "--runs", str(n), "--duration", str(args.jax_duration),
+                       "--repeats", str(reps), "--picks", *map(str, picks))
+            fusions = r.get("fusions", fusions)
+            d = max(float(np.max(np.abs(np.array(r["picks"][str(i)]) - seq[i]))) for i in picks)
+            agrees = d <= JAX_TOL and r["fell"] == pg_fell
+            rows.append({
+                "kind": "batch", "runs": n, "duration_s": args.jax_duration, "cores": nc,
+                "jax_setup_s": r["setup_s"], "jax_compile_s": r["compile_s"],
+                "jax_s": statistics.median(r["times_s"]), "jax_times_s": r["times_s"],
+                "pendgen_s": statistics.median(pg_times), "pendgen_times_s": pg_times,
+                "pendgen_how": f"pendgen.simulate_many(threads={threads})",
+                "max_abs_state_error": d, "checked_runs": picks,
+                "fell_jax": r["fell"], "fell_pendgen": pg_fell, "agrees": agrees,
+            })
+            log(f"  batch {n}, {nc} core(s): JAX {rows[-1]['jax_s']:.2f} s (compile "
+                f"{r['compile_s']:.1f} s), pendgen {rows[-1]['pendgen_s']:.2f} s; picks "
+                f"max |dx| {d:.2g}, fell {r['fell']} / {pg_fell} "
+                f"{'ok' if agrees else 'DISAGREES'}")
+    for r in rows:
+        r["ratio_jax_to_pendgen"] = r["jax_s"] / r["pendgen_s"]
+        r["run_samples"] = r["runs"] * round(r["duration_s"] / loop.Ts)
+    pg_ops = percall.op_count(peers.load("rotary_stsmc_step", compiled=False))["arithmetic"]
+    return {
+        "system": "rotary",
+        "controller": "stsmc",
+        "single_scenario": "disturbance",
+        "batch_scenario": "nominal",
+        "jax": importlib.metadata.version("jax"),
+        "xla_one_core": jax_loop.ONE_CORE_ENV["XLA_FLAGS"] + " + taskset -c 0",
+        "tolerance": JAX_TOL,
+        "rows": rows,
+        "ops": {"pendgen_step": pg_ops, **(ops or {}), "jax_batch_fusions": fusions},
+        "agreement_passed": all(r["agrees"] for r in rows),
+    }
+
+
+
 # -- output ---------------------------------------------------------------------------------
 
 
@@ -449,9 +569,120 @@ def markdown(res: dict) -> str:
             f"| whole process | {_fmt_t(g['process_wall_s'])} |",
             "",
         ]
+    if res.get("jax"):
+        lines += [jax_markdown(res["jax"])]
     if res.get("study"):
         lines += [study_bench.markdown(res["study"])]
     return "\n".join(lines).rstrip() + "\n"
+
+
+def _ratio(r: dict) -> str:
+    x = r["ratio_jax_to_pendgen"]
+    return f"{x:.1f}" if x >= 1 else f"1/{1 / x:.1f}"
+
+
+def jax_markdown(j: dict) -> str:
+    """The JAX section: rows beside pendgen, the floor, where pendgen is ahead or behind."""
+    if "skipped" in j:
+        return (
+            "**5. JAX**: skipped, JAX is not installed (`pip install -e '.[bench]'`; "
+            f"{j['skipped']}).\n"
+        )
+    rows = j["rows"]
+    lines = [
+        f"**5. JAX on the identical loop** (JAX {j['jax']}: the same derived SymPy "
+        "expressions printed to `jax.numpy`, `jit(lax.scan)` for one run, "
+        "`jit(vmap(lax.scan))` for a batch, float64; one core: "
+        f"`{j['xla_one_core']}`, each measurement in its own process; checked against "
+        f"pendgen's compiled loop first, tolerance {j['tolerance']:g})",
+        "",
+        "| what | cores | JAX compile | JAX run | pendgen | JAX / pendgen | ns per run-sample "
+        "JAX / pendgen | max state / voltage error | agrees |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in rows:
+        what = (
+            f"one run, {r['duration_s']:g} s ({j['single_scenario']})"
+            if r["kind"] == "single"
+            else f"{r['runs']:,} runs x {r['duration_s']:g} s ({j['batch_scenario']})"
+        )
+        err = f"{_fmt_e(r['max_abs_state_error'])}"
+        if r["kind"] == "single":
+            err += f" / {_fmt_e(r['max_abs_voltage_error'])}"
+        else:
+            err += f" (runs {r['checked_runs']}; fell {r['fell_jax']} / {r['fell_pendgen']})"
+        ns = 1e9 / r["run_samples"]
+        lines.append(
+            f"| {what} | {r['cores']} | {_fmt_t(r['jax_compile_s'])} | {_fmt_t(r['jax_s'])} | "
+            f"{_fmt_t(r['pendgen_s'])} `{r['pendgen_how']}` | {_ratio(r)} | "
+            f"{r['jax_s'] * ns:.0f} / {r['pendgen_s'] * ns:.0f} | {err} | "
+            f"{'yes' if r['agrees'] else '**NO**'} |"
+        )
+    o = j["ops"]
+    batches = [r for r in rows if r["kind"] == "batch"]
+    if batches:
+        big = max(r["runs"] for r in batches)
+        best = {
+            nc: min(r["jax_s"] / r["run_samples"] for r in batches if r["cores"] == nc)
+            for nc in {r["cores"] for r in batches}
+        }
+        pg = {
+            nc: min(r["pendgen_s"] / r["run_samples"] for r in batches if r["cores"] == nc)
+            for nc in best
+        }
+        one = min(best)
+        hlo, jx = o.get("hlo_instructions"), o.get("jaxpr_equations")
+        lines += [
+            "",
+            "Floor (operations of one sample, ns per operation on one core, best batch):",
+            "",
+            "| contender | ops per sample | counted as | ns per run-sample | ns per op |",
+            "| --- | --- | --- | --- | --- |",
+            f"| pendgen | {o['pendgen_step']} | CasADi arithmetic operations of "
+            f"`rotary_stsmc_step` | {pg[one] * 1e9:.0f} | "
+            f"{pg[one] * 1e9 / o['pendgen_step']:.2f} |",
+        ]
+        if jx:
+            lines.append(
+                f"| JAX | {jx} | jaxpr equations of one step | {best[one] * 1e9:.0f} | "
+                f"{best[one] * 1e9 / jx:.2f} |"
+            )
+        if hlo:
+            lines.append(
+                f"| JAX | {hlo} | optimized HLO instructions of one step (jit) | "
+                f"{best[one] * 1e9:.0f} | {best[one] * 1e9 / hlo:.2f} |"
+            )
+        singles = [r for r in rows if r["kind"] == "single"]
+        bigs = {r["cores"]: r for r in batches if r["runs"] == big}
+        verdict = [
+            (f"pendgen ahead {r['ratio_jax_to_pendgen']:.1f}x" if r["ratio_jax_to_pendgen"] > 1
+             else f"JAX ahead {1 / r['ratio_jax_to_pendgen']:.1f}x") + f" on {nc} core(s)"
+            for nc, r in sorted(bigs.items())
+        ]
+        lines += [""]
+        s1 = singles[0] if singles else None
+        text = []
+        if s1:
+            who = "pendgen" if s1["ratio_jax_to_pendgen"] > 1 else "JAX"
+            text.append(
+                f"One run: {who} ahead, JAX / pendgen = {_ratio(s1)} "
+                f"({_fmt_t(s1['jax_s'])} against {_fmt_t(s1['pendgen_s'])}), and JAX adds "
+                f"{_fmt_t(s1['jax_compile_s'])} of XLA compilation in every new process "
+                "(pendgen's C is committed and compiled once into the cache)."
+            )
+        text.append(
+            f"{big:,} runs: {', '.join(verdict)}. Why: "
+            + "the step is scalar C with common subexpressions shared across the RK4 stages "
+            f"({o['pendgen_step']} operations); XLA runs the vmapped step as "
+            f"about {o.get('jax_batch_fusions')} fused kernels per sample, each over the arrays of "
+            "all runs, so the intermediates between kernels go through memory, and the "
+            "printed code evaluates each RK4 stage's expressions in full (XLA shares what it "
+            "can prove equal, more operations remain than in the SX step: see the floor). "
+            "Where JAX is better: no code generation step and no C compiler, and the same "
+            "code would run on a GPU (not measured here)."
+        )
+        lines += [" ".join(text), ""]
+    return "\n".join(lines)
 
 
 def update_readme(table: str, path: Path = README) -> None:
@@ -524,7 +755,17 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     ap.add_argument("--duration", type=float, default=None, help="seconds per run (10)")
     ap.add_argument(
-        "--parts", default=None, help="single,batch,percall,regen,study (--quick: no study)"
+        "--parts", default=None, help="single,batch,percall,regen,study,jax (--quick: no study)"
+    )
+    ap.add_argument("--only", default=None, help="one part (e.g. jax); README left alone")
+    ap.add_argument(
+        "--jax-batches",
+        type=lambda t: [int(x) for x in t.split(",")],
+        default=None,
+        help="batch sizes of the JAX rows (default 1000,10000; --quick 16)",
+    )
+    ap.add_argument(
+        "--jax-duration", type=float, default=None, help="seconds per batch run (default 1)"
     )
     a = ap.parse_args(argv)
     q = a.quick
@@ -535,9 +776,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     a.slow_repeats = 1 if q else 3
     a.pc_repeats = 1 if q else 2
     a.scaling_repeats = 1 if q else 3
-    a.readme = (not q) if a.readme is None else a.readme
+    if a.only and a.parts:
+        ap.error("--only and --parts exclude each other")
+    a.readme = (not q and not a.only) if a.readme is None else a.readme
     a.md = a.md or a.out.with_suffix(".md")
-    a.parts = a.parts or "single,batch,percall,regen" + ("" if q else ",study")
+    a.parts = a.only or a.parts or "single,batch,percall,regen,jax" + ("" if q else ",study")
+    a.jax_batches = a.jax_batches or ([16] if q else [1000, 10_000])
+    a.jax_duration = a.jax_duration or 1.0
     return a
 
 
@@ -557,6 +802,8 @@ def main(argv: list[str] | None = None) -> int:
             res["batch"] = batch_part(args, work)
         if "percall" in parts:
             res["per_call"] = per_call(args, work)
+    if "jax" in parts:
+        res["jax"] = jax_part(args)
     if "study" in parts:
         log("[5/5] study runner: 1 and 2 local workers against one process")
         res["study"] = study_bench.measure()
