@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
@@ -46,6 +47,13 @@ def test_bench_quick_runs_and_agrees(tmp_path):
     assert res["regeneration"]["derive_s"] > 0
     md = out.with_suffix(".md").read_text()
     assert "| pendgen compiled loop |" in md and "QUICK" in md
+    # JAX is an optional extra: its rows are there and agree, or skipped with the reason.
+    if importlib.util.find_spec("jax") is None:
+        assert "skipped" in res["jax"] and "JAX rows skipped" in r.stderr
+    else:
+        assert res["jax"]["agreement_passed"] is True
+        assert {row["kind"] for row in res["jax"]["rows"]} == {"single", "batch"}
+        assert "**5. JAX" in md
 
 
 def test_readme_section_is_replaced_between_markers(tmp_path):
@@ -58,3 +66,28 @@ def test_readme_section_is_replaced_between_markers(tmp_path):
     assert "old table" not in text and "| new |" not in text and "| newer | table |" in text
     assert text.startswith("# x\n\nbefore") and text.rstrip().endswith("after")
     assert text.count(mod.START) == 1 and text.count(mod.END) == 1
+
+
+def test_jax_contender_agrees_on_a_short_run():
+    """With JAX installed (the ``bench`` extra): one 1 s run of the JAX loop, printed from the
+    same SymPy expressions, follows pendgen's compiled loop to 1e-9 (states and voltages)."""
+    pytest.importorskip("jax")
+    sys.path.insert(0, str(BENCH))
+    try:
+        import jax_loop
+        import peers
+    finally:
+        sys.path.remove(str(BENCH))
+    r = jax_loop.measure_single(1.0, 1)
+    loop = peers.make_loop("rotary", "stsmc", "disturbance", duration=1.0)
+    ref = peers.pendgen_chunk(loop)()
+    traj = peers.Trajectory(x=np.array(r["x"]), u=np.array(r["u"]))
+    err = peers.compare(ref, traj)
+    assert err["state"] <= 1e-9 and err["voltage"] <= 1e-9, err
+    # The check can fail: the same trajectory with the disturbance one sample late differs.
+    late = peers.make_loop("rotary", "stsmc", "disturbance", duration=1.0)
+    late.S0 = late.S0.copy()
+    late.S0[late.lay.s_index("t")] = late.Ts
+    shifted = peers.compare(peers.pendgen_chunk(late)(), traj)
+    assert shifted["state"] > 1e-9 or shifted["voltage"] > 1e-9
+    assert r["ops"]["jaxpr_equations"] > 0 and r["compile_s"] > 0
