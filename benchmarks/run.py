@@ -1,6 +1,6 @@
 """``make bench``: pendgen against what users would pick instead, side by side.
 
-Four parts, all in this process (part 4 in a fresh child process, for a clean cache):
+Six parts, all in this process (part 4 and the JAX measurements in fresh child processes):
 
 1. one 10 s closed-loop run of rotary/stsmc (disturbance scenario, ideal sensors) by six
    contenders (:mod:`peers`), each checked against pendgen's compiled loop first;
@@ -8,7 +8,8 @@ Four parts, all in this process (part 4 in a fresh child process, for a clean ca
    scaling from 1 to 2 threads (:mod:`batch`);
 3. the cost of one call, in C and from Python, with the CasADi operation count (:mod:`percall`);
 4. ``make regenerate`` from a clean cache, by stage, and compiling every function (:mod:`regen`);
-5. the JAX contender (:mod:`jax_loop`, needs the ``bench`` extra; skipped with one line when
+5. the study runner on 1 and 2 local Dask workers (:mod:`study`, not with ``--quick``);
+6. the JAX contender (:mod:`jax_loop`, needs the ``bench`` extra; skipped with one line when
    JAX is missing): one run and batches of 1,000 and 10,000 runs on one core and on both,
    beside ``pendgen.simulate`` / ``pendgen.simulate_many``, and the operations per sample.
 
@@ -569,10 +570,10 @@ def markdown(res: dict) -> str:
             f"| whole process | {_fmt_t(g['process_wall_s'])} |",
             "",
         ]
-    if res.get("jax"):
-        lines += [jax_markdown(res["jax"])]
     if res.get("study"):
         lines += [study_bench.markdown(res["study"])]
+    if res.get("jax"):
+        lines += [jax_markdown(res["jax"])]
     return "\n".join(lines).rstrip() + "\n"
 
 
@@ -585,12 +586,12 @@ def jax_markdown(j: dict) -> str:
     """The JAX section: rows beside pendgen, the floor, where pendgen is ahead or behind."""
     if "skipped" in j:
         return (
-            "**5. JAX**: skipped, JAX is not installed (`pip install -e '.[bench]'`; "
+            "**6. JAX**: skipped, JAX is not installed (`pip install -e '.[bench]'`; "
             f"{j['skipped']}).\n"
         )
     rows = j["rows"]
     lines = [
-        f"**5. JAX on the identical loop** (JAX {j['jax']}: the same derived SymPy "
+        f"**6. JAX on the identical loop** (JAX {j['jax']}: the same derived SymPy "
         "expressions printed to `jax.numpy`, `jit(lax.scan)` for one run, "
         "`jit(vmap(lax.scan))` for a batch, float64; one core: "
         f"`{j['xla_one_core']}`, each measurement in its own process; checked against "

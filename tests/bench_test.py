@@ -53,7 +53,7 @@ def test_bench_quick_runs_and_agrees(tmp_path):
     else:
         assert res["jax"]["agreement_passed"] is True
         assert {row["kind"] for row in res["jax"]["rows"]} == {"single", "batch"}
-        assert "**5. JAX" in md
+        assert "**6. JAX" in md
 
 
 def test_readme_section_is_replaced_between_markers(tmp_path):
