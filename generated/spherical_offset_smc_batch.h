@@ -31,10 +31,10 @@ const casadi_int* spherical_offset_smc_batch_sparsity_in(casadi_int i);
 const casadi_int* spherical_offset_smc_batch_sparsity_out(casadi_int i);
 int spherical_offset_smc_batch_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int spherical_offset_smc_batch_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define spherical_offset_smc_batch_SZ_ARG 80
-#define spherical_offset_smc_batch_SZ_RES 18
+#define spherical_offset_smc_batch_SZ_ARG 70
+#define spherical_offset_smc_batch_SZ_RES 14
 #define spherical_offset_smc_batch_SZ_IW 2
-#define spherical_offset_smc_batch_SZ_W 233420
+#define spherical_offset_smc_batch_SZ_W 80770
 void spherical_offset_smc_batch_casadi_version(int* major, int* minor, int* patch);
 int spherical_offset_smc_batch_casadi_int_size(void);
 int spherical_offset_smc_batch_casadi_real_size(void);

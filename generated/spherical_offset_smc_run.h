@@ -31,10 +31,10 @@ const casadi_int* spherical_offset_smc_run_sparsity_in(casadi_int i);
 const casadi_int* spherical_offset_smc_run_sparsity_out(casadi_int i);
 int spherical_offset_smc_run_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int spherical_offset_smc_run_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define spherical_offset_smc_run_SZ_ARG 30
-#define spherical_offset_smc_run_SZ_RES 7
+#define spherical_offset_smc_run_SZ_ARG 25
+#define spherical_offset_smc_run_SZ_RES 5
 #define spherical_offset_smc_run_SZ_IW 0
-#define spherical_offset_smc_run_SZ_W 114979
+#define spherical_offset_smc_run_SZ_W 38654
 void spherical_offset_smc_run_casadi_version(int* major, int* minor, int* patch);
 int spherical_offset_smc_run_casadi_int_size(void);
 int spherical_offset_smc_run_casadi_real_size(void);

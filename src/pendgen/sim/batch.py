@@ -185,14 +185,14 @@ def run_cases(
     if threads == 1:  # one run after the other, the same function the thread map calls
         call = _Call.of(loop("run"))
         S_end = rc.S0.copy()
-        S = np.empty(rc.S0.shape[1])
+        S1 = np.empty(rc.S0.shape[1])
         for i in range(rc.n):
             for j, a in enumerate((rc.p[i], rc.pn[i], rc.gains[i], rc.c[i]), start=1):
                 call.arg(j, a)
-            call.arg(0, S)
+            call.arg(0, S1)
             call.res(0, S_end[i])
             for _ in range(n_chunks):
-                S[:] = S_end[i]
+                S1[:] = S_end[i]
                 call()
                 if S_end[i, fell] > 0.5:
                     break
@@ -255,7 +255,7 @@ class _Call:
     def _check(self, a: np.ndarray, n: int) -> memoryview:
         if a.dtype != np.float64 or not a.flags.c_contiguous or a.size != n:
             raise ValueError(f"{self._fun.name()}: need {n} contiguous float64 values")
-        return memoryview(a).cast("B")
+        return a.data.cast("B")
 
     def arg(self, i: int, a: np.ndarray) -> None:
         self._held["a", i] = a
