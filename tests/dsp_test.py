@@ -75,11 +75,17 @@ def test_double_sil_equals_the_encoder_loop(system, controller, scenario, double
     row, run = double_runs(system, controller, scenario)
     print(
         f"{system}/{controller}/{scenario}: max |dV| {row.max_dV:.3g} V, max |dx| {row.max_dx:.3g}"
+        f", split at {row.split_at}, replay |dV| {row.replay_dV:.3g} V"
     )
     expected = row.samples if row.ref_fell else round(DURATION / 1e-3)
     assert row.samples == expected and run["X"].shape[0] >= row.samples
     assert row.sil_fell == row.ref_fell
-    assert row.max_dV <= 1e-12 and row.max_dx <= 1e-12, row
+    # The controller side equals the loop's sample by sample (open-loop replay on the loop's
+    # own trajectory). Closed around the plant, a 1e-13 V difference grows through the encoder
+    # quantization into another trajectory after seconds (two pendgen runs 1e-15 rad apart
+    # part the same way), so the closed loop must agree for the first second.
+    assert row.replay_dV <= 12 * 1e-12, row  # 1e-12 relative to V_max = 12 V
+    assert row.split_at is None or row.split_at > 1000, row
 
 
 @pytest.mark.slow

@@ -57,6 +57,7 @@ from pendgen.symbolic.models import get_model
 __all__ = [
     "layout",
     "plant_function",
+    "plant_step_function",
     "inverse_map_function",
     "encoder_sensor",
     "encoder_update",
@@ -236,6 +237,30 @@ def encoder_update(system: str, pend_meas, w_meas, sens, p, c: dict):
     y = ca.vertcat(*[meas[n] for n in lay.plant_states])
     sens_next = ca.vertcat(*pend_meas, *pend_rate, *w_meas, *pose, *pose_rate)
     return y, sens_next
+
+
+@cache
+def plant_step_function(system: str) -> ca.Function:
+    """``<system>_plant_step(x, u, p, Ts) -> x_next``: one sample of the plant, voltages held.
+
+    The same RK4 expression as inside :func:`step_function` (``N_SUB`` substeps of the loop
+    plant), so that a loop closed around it outside pendgen -- the DSP export's software in
+    the loop -- integrates with the loop's own arithmetic, bit for bit.
+    """
+    f = plant_function(system)
+    x = ca.SX.sym("x", f.size1_in(0))
+    u = ca.SX.sym("u", f.size1_in(1))
+    p = ca.SX.sym("p", f.size1_in(2))
+    Ts = ca.SX.sym("Ts")
+    x_next = _rk4(f, x, u, p, Ts / N_SUB, N_SUB)
+    return ca.Function(
+        function_name(system, None, "plant_step"),
+        [x, u, p, Ts],
+        [x_next],
+        ["x", "u", "p", "Ts"],
+        ["x_next"],
+        {"cse": True},
+    )
 
 
 def _rk4(f, x, u, p, h, n):

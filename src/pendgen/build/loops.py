@@ -149,6 +149,13 @@ def _register_system(system: str) -> None:
             outputs=[Port("xdot", [f"d_{n}" for n in xa])],
         )
 
+    def plant_step_fn() -> Built:
+        return Built(
+            function=cl.plant_step_function(system),
+            inputs=[Port("x", xa), Port("u", VOLTAGES), Port("p", lay.p[:-1]), Port("Ts", ["Ts"])],
+            outputs=[Port("x_next", xa)],
+        )
+
     def inverse_fn() -> Built:
         return Built(
             function=cl.inverse_map_function(system),
@@ -165,6 +172,12 @@ def _register_system(system: str) -> None:
         plant_fn,
         sources=_SOURCES,
         doc=f"{system} full plant with the wheel angles, driven by the motor voltages",
+    )
+    register(
+        function_name(system, None, "plant_step"),
+        plant_step_fn,
+        sources=_SOURCES,
+        doc=f"{system}: one sample of the plant with the loop's RK4, voltages held",
     )
     register(
         function_name(system, None, "inverse_map"),
