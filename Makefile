@@ -21,8 +21,10 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(VENV)/bin/mypy
 
+# Two worker processes (one per core of the CI machine), a test file per worker at a time:
+# the suite's session fixtures (the report, the Dask clusters) stay within a file.
 test: $(STAMP) lint typecheck
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n 2 --dist loadfile
 
 # The inner loop: no lint, no type check, the slow end-to-end tests skipped (`make test`
 # stays what CI runs).
