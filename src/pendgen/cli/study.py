@@ -41,7 +41,7 @@ def configure(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     check_scheduler(args.scheduler)
     if args.study == "fit":
-        raise InputError("pendgen study fit is not implemented yet (issue 14, step 5)")
+        raise InputError("pendgen study fit is not implemented yet")
     from pendgen.report.claims_study import run_claims_study
 
     res = run_claims_study(
