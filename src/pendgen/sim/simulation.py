@@ -12,7 +12,7 @@ import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TypeGuard
+from typing import Any
 
 import numpy as np
 
@@ -21,7 +21,7 @@ from pendgen.core.gains import load_gains
 from pendgen.core.params import Parameters, load_params
 from pendgen.core.registry import check_names
 from pendgen.runtime.layout import layout
-from pendgen.sim.batch import simulate_many
+from pendgen.sim.batch import _is_gain_tables, simulate_many
 from pendgen.sim.cases import initial_states
 
 __all__ = ["SimulationResult", "simulate", "initial_state", "SIGNAL_UNITS"]
@@ -195,10 +195,6 @@ def simulate(
         gains=G,
         wall_time=time.perf_counter() - t0,
     )
-
-
-def _is_gain_tables(g: object) -> TypeGuard[dict]:
-    return isinstance(g, Mapping) and "design" in g and "pd" in g and "stsmc" in g
 
 
 def _trajectory_metrics(system: str, t: np.ndarray, sig: dict) -> dict:
