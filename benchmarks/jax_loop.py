@@ -290,9 +290,7 @@ def build(loop, *, solve: str = "ldl") -> JaxLoop:
         return jax.lax.scan(body, carry0, None, length=n_steps)[0]
 
     trajectory = jax.jit(lambda *a_: _scan(*a_, True))
-    final = jax.jit(
-        jax.vmap(lambda *a_: _scan(*a_, False), in_axes=(0, 0, None, None, None, None))
-    )
+    final = jax.jit(jax.vmap(lambda *a_: _scan(*a_, False), in_axes=(0, 0, None, None, None, None)))
     if nxc != len(entry.sliding_models):
         raise ValueError(f"{loop.system}: {nxc} controller states for {len(laws)} laws")
     return JaxLoop(

@@ -356,8 +356,10 @@ def jax_part(args: argparse.Namespace) -> dict:
         log(f"[jax] JAX not installed ({reason}): JAX rows skipped (pip install -e '.[bench]')")
         return {"skipped": reason, "agreement_passed": True}
     cores = [1, 2] if (os.cpu_count() or 1) >= 2 else [1]
-    log(f"[jax] single run {args.duration:g} s, batches {args.jax_batches} x "
-        f"{args.jax_duration:g} s, cores {cores}")
+    log(
+        f"[jax] single run {args.duration:g} s, batches {args.jax_batches} x "
+        f"{args.jax_duration:g} s, cores {cores}"
+    )
     loop = peers.make_loop("rotary", "stsmc", "disturbance", duration=args.duration)
     reference = peers.pendgen_chunk(loop)()
     pg_single = timed(peers.pendgen_simulate(loop), args.repeats)
@@ -368,18 +370,29 @@ def jax_part(args: argparse.Namespace) -> dict:
         err = peers.compare(reference, peers.Trajectory(x=np.array(r["x"]), u=np.array(r["u"])))
         ops = r["ops"]
         agrees = err["state"] <= JAX_TOL and err["voltage"] <= JAX_TOL
-        rows.append({
-            "kind": "single", "runs": 1, "duration_s": args.duration, "cores": nc,
-            "jax_setup_s": r["setup_s"], "jax_compile_s": r["compile_s"],
-            "jax_s": statistics.median(r["times_s"]), "jax_times_s": r["times_s"],
-            "pendgen_s": statistics.median(pg_single), "pendgen_times_s": pg_single,
-            "pendgen_how": "pendgen.simulate (one thread)",
-            "max_abs_state_error": err["state"], "max_abs_voltage_error": err["voltage"],
-            "agrees": agrees,
-        })
-        log(f"  single, {nc} core(s): JAX {rows[-1]['jax_s']:.3f} s (compile "
+        rows.append(
+            {
+                "kind": "single",
+                "runs": 1,
+                "duration_s": args.duration,
+                "cores": nc,
+                "jax_setup_s": r["setup_s"],
+                "jax_compile_s": r["compile_s"],
+                "jax_s": statistics.median(r["times_s"]),
+                "jax_times_s": r["times_s"],
+                "pendgen_s": statistics.median(pg_single),
+                "pendgen_times_s": pg_single,
+                "pendgen_how": "pendgen.simulate (one thread)",
+                "max_abs_state_error": err["state"],
+                "max_abs_voltage_error": err["voltage"],
+                "agrees": agrees,
+            }
+        )
+        log(
+            f"  single, {nc} core(s): JAX {rows[-1]['jax_s']:.3f} s (compile "
             f"{r['compile_s']:.1f} s), pendgen {rows[-1]['pendgen_s']:.4f} s; max |dx| "
-            f"{err['state']:.2g} |du| {err['voltage']:.2g} {'ok' if agrees else 'DISAGREES'}")
+            f"{err['state']:.2g} |du| {err['voltage']:.2g} {'ok' if agrees else 'DISAGREES'}"
+        )
 
     bloop = peers.make_loop("rotary", "stsmc", "nominal", duration=args.jax_duration)
     run = peers.load("rotary_stsmc_run")
@@ -395,30 +408,57 @@ def jax_part(args: argparse.Namespace) -> dict:
 
             def many(threads=threads, cases=cases):
                 return pendgen.simulate_many(
-                    "rotary", "stsmc", cases, scenario="nominal",
-                    duration=args.jax_duration, threads=threads,
+                    "rotary",
+                    "stsmc",
+                    cases,
+                    scenario="nominal",
+                    duration=args.jax_duration,
+                    threads=threads,
                 )
 
             pg_fell = int(np.sum(many().fell))  # check run (untimed)
             pg_times = timed(many, reps)
-            r = _child("batch", nc, "--runs", str(n), "--duration", str(args.jax_duration),
-                       "--repeats", str(reps), "--picks", *map(str, picks))
+            r = _child(
+                "batch",
+                nc,
+                "--runs",
+                str(n),
+                "--duration",
+                str(args.jax_duration),
+                "--repeats",
+                str(reps),
+                "--picks",
+                *map(str, picks),
+            )
             fusions = r.get("fusions", fusions)
             d = max(float(np.max(np.abs(np.array(r["picks"][str(i)]) - seq[i]))) for i in picks)
             agrees = d <= JAX_TOL and r["fell"] == pg_fell
-            rows.append({
-                "kind": "batch", "runs": n, "duration_s": args.jax_duration, "cores": nc,
-                "jax_setup_s": r["setup_s"], "jax_compile_s": r["compile_s"],
-                "jax_s": statistics.median(r["times_s"]), "jax_times_s": r["times_s"],
-                "pendgen_s": statistics.median(pg_times), "pendgen_times_s": pg_times,
-                "pendgen_how": f"pendgen.simulate_many(threads={threads})",
-                "max_abs_state_error": d, "checked_runs": picks,
-                "fell_jax": r["fell"], "fell_pendgen": pg_fell, "agrees": agrees,
-            })
-            log(f"  batch {n}, {nc} core(s): JAX {rows[-1]['jax_s']:.2f} s (compile "
+            rows.append(
+                {
+                    "kind": "batch",
+                    "runs": n,
+                    "duration_s": args.jax_duration,
+                    "cores": nc,
+                    "jax_setup_s": r["setup_s"],
+                    "jax_compile_s": r["compile_s"],
+                    "jax_s": statistics.median(r["times_s"]),
+                    "jax_times_s": r["times_s"],
+                    "pendgen_s": statistics.median(pg_times),
+                    "pendgen_times_s": pg_times,
+                    "pendgen_how": f"pendgen.simulate_many(threads={threads})",
+                    "max_abs_state_error": d,
+                    "checked_runs": picks,
+                    "fell_jax": r["fell"],
+                    "fell_pendgen": pg_fell,
+                    "agrees": agrees,
+                }
+            )
+            log(
+                f"  batch {n}, {nc} core(s): JAX {rows[-1]['jax_s']:.2f} s (compile "
                 f"{r['compile_s']:.1f} s), pendgen {rows[-1]['pendgen_s']:.2f} s; picks "
                 f"max |dx| {d:.2g}, fell {r['fell']} / {pg_fell} "
-                f"{'ok' if agrees else 'DISAGREES'}")
+                f"{'ok' if agrees else 'DISAGREES'}"
+            )
     for r in rows:
         r["ratio_jax_to_pendgen"] = r["jax_s"] / r["pendgen_s"]
         r["run_samples"] = r["runs"] * round(r["duration_s"] / loop.Ts)
@@ -435,7 +475,6 @@ def jax_part(args: argparse.Namespace) -> dict:
         "ops": {"pendgen_step": pg_ops, **(ops or {}), "jax_batch_fusions": fusions},
         "agreement_passed": all(r["agrees"] for r in rows),
     }
-
 
 
 # -- output ---------------------------------------------------------------------------------
@@ -656,8 +695,12 @@ def jax_markdown(j: dict) -> str:
         singles = [r for r in rows if r["kind"] == "single"]
         bigs = {r["cores"]: r for r in batches if r["runs"] == big}
         verdict = [
-            (f"pendgen ahead {r['ratio_jax_to_pendgen']:.1f}x" if r["ratio_jax_to_pendgen"] > 1
-             else f"JAX ahead {1 / r['ratio_jax_to_pendgen']:.1f}x") + f" on {nc} core(s)"
+            (
+                f"pendgen ahead {r['ratio_jax_to_pendgen']:.1f}x"
+                if r["ratio_jax_to_pendgen"] > 1
+                else f"JAX ahead {1 / r['ratio_jax_to_pendgen']:.1f}x"
+            )
+            + f" on {nc} core(s)"
             for nc, r in sorted(bigs.items())
         ]
         lines += [""]

@@ -139,7 +139,7 @@ def test_the_checker_sees_an_upward_import(tmp_path):
     """The rule can fail: an upward import inside a function is found."""
     bad = tmp_path / "bad.py"
     bad.write_text("def f():\n    from pendgen.sim.simulation import simulate\n")
-    (target, line), = _imports("pendgen.core.bad", bad)
+    ((target, line),) = _imports("pendgen.core.bad", bad)
     assert target == "pendgen.sim.simulation" and line == 2
     assert layer_of(target) > layer_of("pendgen.core.bad")
 

@@ -36,8 +36,9 @@ def test_simulate_is_the_one_run_case_bit_for_bit(system, controller, scenario, 
     b = simulate_many(
         system, controller, {}, scenario=scenario, duration=2.0, sensors=sensors, signals="all"
     )
-    m = pendgen.simulate_many(system, controller, {}, scenario=scenario, duration=2.0,
-                              sensors=sensors)
+    m = pendgen.simulate_many(
+        system, controller, {}, scenario=scenario, duration=2.0, sensors=sensors
+    )
     assert b.n == 1 and b.fell[0] == r.fell == m.fell[0]
     k = int(b.samples[0])
     assert _same(b.t[:k], r.t)
@@ -77,8 +78,9 @@ def test_per_run_parameters_and_gains_equal_single_runs():
 
 
 def test_scenario_constants_per_case():
-    b = simulate_many("rotary", "stsmc", {"d_tau": [0.0, 0.1, 0.2]}, scenario="disturbance",
-                      duration=2.0)
+    b = simulate_many(
+        "rotary", "stsmc", {"d_tau": [0.0, 0.1, 0.2]}, scenario="disturbance", duration=2.0
+    )
     e = b.metrics["control_effort"]
     assert e[0] < e[1] < e[2]  # a larger disturbance costs more effort
     r = pendgen.simulate("rotary", "stsmc", "nominal", duration=2.0)
@@ -142,8 +144,9 @@ def test_bad_options_are_rejected():
 
 
 def test_signals_every_thins_the_record():
-    b = simulate_many("rotary", "lqr", {"beta": [0.02, 0.04]}, duration=1.0,
-                      signals=["beta", "u1"], every=10)
+    b = simulate_many(
+        "rotary", "lqr", {"beta": [0.02, 0.04]}, duration=1.0, signals=["beta", "u1"], every=10
+    )
     assert b.signals["beta"].shape == (2, 101) and b.t[1] == pytest.approx(0.01)
 
 

@@ -135,8 +135,7 @@ def test_K2_when_a_rate_coefficient_is_negative():
     assert vals.max() <= sb.K2
     assert vals.min() >= sb.inf_bound
     assert vals.min() < g1  # the lower sector edge g1 fails here ...
-    rep = check("rotary", {"l": 0.01, "Ipxx": 0.001, "Ipyy": 0.001, "Ipzz": 0.0019},
-                {"design": d})
+    rep = check("rotary", {"l": 0.01, "Ipxx": 0.001, "Ipyy": 0.001, "Ipzz": 0.0019}, {"design": d})
     assert any("(57.lower)" in f for f in rep["failures"])  # ... and the check says so
 
 
@@ -161,8 +160,9 @@ def test_sector_rejects_angle_beyond_singularity():
 def test_g1_comes_from_the_design(rotary_sector):
     p, _, _, g1 = rotary_sector
     assert g1 == pytest.approx(p["g"] / p["Rc"])
-    sph = st.sector_for("spherical", load_params("spherical").values,
-                        load_gains("spherical")["design"])
+    sph = st.sector_for(
+        "spherical", load_params("spherical").values, load_gains("spherical")["design"]
+    )
     assert [g for _, g in sph.values()] == pytest.approx([9.81, 9.81])
 
 
@@ -184,8 +184,9 @@ def test_b_below_K2_plus_g1_fails_64(rotary_sector):
     _, _, sb, g1 = rotary_sector
     fp = st.feasible_sliding_parameters(sb.K2, g1)
     b = 0.9 * (sb.K2 + g1)
-    failed = [c.id for c in st.sliding_conditions(fp.k, fp.a, b, sb.K2, g1)
-              if c.required and not c.holds]
+    failed = [
+        c.id for c in st.sliding_conditions(fp.k, fp.a, b, sb.K2, g1) if c.required and not c.holds
+    ]
     assert failed == ["64.1"]
     g = good_gains("rotary", sb.K2, g1)
     g["stsmc"]["b"] = b
@@ -224,8 +225,12 @@ def test_spr_decision_agrees_with_dense_sweep():
         g1 = float(rng.uniform(1, 100))
         K2 = g1 * float(rng.uniform(1.01, 6))
         if rng.uniform() < 0.4:  # feasible by (66)
-            fp = st.feasible_sliding_parameters(K2, g1, margin=float(rng.uniform(1.01, 2)),
-                                                a_fraction=float(rng.uniform(0.05, 0.95)))
+            fp = st.feasible_sliding_parameters(
+                K2,
+                g1,
+                margin=float(rng.uniform(1.01, 2)),
+                a_fraction=float(rng.uniform(0.05, 0.95)),
+            )
             k, a, b = fp.k, fp.a, fp.b
         else:
             k = (K2 + g1) * float(10 ** rng.uniform(-1.5, 1))
@@ -277,8 +282,12 @@ def test_linear_sliding_loop_matches_the_characteristic_polynomial(rotary_sector
     fp = st.feasible_sliding_parameters(sb.K2, g1)
     (res,) = st.sliding_linear_check("rotary", p, fp.k, fp.a, fp.b, 5.0, "smc")
     assert res.stable
-    np.testing.assert_allclose(np.sort_complex(np.array(res.eigenvalues)),
-                               np.sort_complex(np.array(res.predicted)), rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(
+        np.sort_complex(np.array(res.eigenvalues)),
+        np.sort_complex(np.array(res.predicted)),
+        rtol=1e-6,
+        atol=1e-6,
+    )
     # An unstable surface (b < a breaks (60)) shows up in the linear check.
     (bad,) = st.sliding_linear_check("rotary", p, fp.k, 50.0, 1.0, 0.0, "stsmc")
     assert not bad.stable
@@ -289,8 +298,9 @@ def test_linear_check_spherical_coupled_equals_axes():
     res = st.sliding_linear_check("spherical", p, 20.0, 2.0, 25.0, 3.0, "smc")
     assert [r.model for r in res] == ["cartpole", "cartpole-y", "spherical"]
     axes = np.sort_complex(np.array(res[0].eigenvalues + res[1].eigenvalues))
-    np.testing.assert_allclose(np.sort_complex(np.array(res[2].eigenvalues)), axes,
-                               rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(
+        np.sort_complex(np.array(res[2].eigenvalues)), axes, rtol=1e-6, atol=1e-6
+    )
 
 
 def test_lqr_linear_check_is_stable():
@@ -308,8 +318,7 @@ def test_disturbance_estimate_is_zero_without_disturbance_and_grows_with_it():
     sl = {"k": 23.7, "a": 2.6, "b": 26.0}
     zero = st.estimate_disturbance("cartpole", p, sl, d, samples=300)
     assert zero.d_max < 1e-8 and zero.C < 1e-3
-    est = st.estimate_disturbance("cartpole", p, sl, d, amplitude=1.0, frequency=2.0,
-                                  samples=300)
+    est = st.estimate_disturbance("cartpole", p, sl, d, amplitude=1.0, frequency=2.0, samples=300)
     assert est.d_on_surface > 0.1 and est.C > 1.0
     assert any("(37)" in a for a in est.assumptions)
 
@@ -346,8 +355,21 @@ def test_cli_exit_1_names_the_failed_condition(tmp_path, capsys, rotary_sector):
 def test_cli_json_with_disturbance_estimate(tmp_path, capsys, rotary_sector):
     _, _, sb, g1 = rotary_sector
     path = write_gains(tmp_path / "good.toml", "rotary", good_gains("rotary", sb.K2, g1))
-    argv = ["check-gains", "--system", "rotary", "--format", "json", "--uncertainty", "0.05",
-            "--disturbance", "0.01", "--samples", "50", "--gains", path]
+    argv = [
+        "check-gains",
+        "--system",
+        "rotary",
+        "--format",
+        "json",
+        "--uncertainty",
+        "0.05",
+        "--disturbance",
+        "0.01",
+        "--samples",
+        "50",
+        "--gains",
+        path,
+    ]
     assert main(argv) in (0, 1)
     rep = json.loads(capsys.readouterr().out)
     lev = rep["disturbance"]["levant"]
@@ -359,11 +381,14 @@ def test_cli_json_with_disturbance_estimate(tmp_path, capsys, rotary_sector):
     assert any("(37)" in a for a in rep["disturbance"]["per_model"]["rotary"]["assumptions"])
 
 
-@pytest.mark.parametrize("argv,needle", [
-    (["--system", "bogus"], "unknown system"),
-    (["--system", "rotary", "--params", "/nonexistent/params.toml"], "cannot read"),
-    (["--system", "rotary", "--gains", "/nonexistent/gains.toml"], "cannot read"),
-])
+@pytest.mark.parametrize(
+    "argv,needle",
+    [
+        (["--system", "bogus"], "unknown system"),
+        (["--system", "rotary", "--params", "/nonexistent/params.toml"], "cannot read"),
+        (["--system", "rotary", "--gains", "/nonexistent/gains.toml"], "cannot read"),
+    ],
+)
 def test_cli_exit_2_on_bad_input(argv, needle, capsys):
     assert main(["check-gains", *argv]) == 2
     err = capsys.readouterr().err

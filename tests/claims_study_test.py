@@ -167,9 +167,10 @@ def test_params_without_gains_rederive_the_gains_by_the_rule():
     assert gains_for("rotary", None) is None  # the packaged defaults
     assert gains_for("rotary", {"l": 0.2}, "given.toml") == "given.toml"
     g = gains_for("rotary", {"l": 0.4})
-    assert g["stsmc"]["k"] == rule_gain_tables("rotary", load_params("rotary", {"l": 0.4}))[
-        "stsmc"
-    ]["k"]
+    assert (
+        g["stsmc"]["k"]
+        == rule_gain_tables("rotary", load_params("rotary", {"l": 0.4}))["stsmc"]["k"]
+    )
     assert g["stsmc"]["k"] != load_gains("rotary")["stsmc"]["k"]
 
 
@@ -179,9 +180,13 @@ def test_the_decides_section_states_the_numbers():
     feas = {"required": 2.75, "available": 2.64, "unit": "N m", "definition": "",
             "feasible": False, "feasible_fraction": 0.25}  # fmt: skip
     claims = {
-        str(i): {"hold_fraction": i / 10, "margin": {"min": -1, "median": 0, "max": 1},
-                 "deciding_factors": ["l_rotary", "Rc_rotary"], "indices": {},
-                 "feasibility": feas if i == 4 else None}  # fmt: skip
+        str(i): {
+            "hold_fraction": i / 10,
+            "margin": {"min": -1, "median": 0, "max": 1},
+            "deciding_factors": ["l_rotary", "Rc_rotary"],
+            "indices": {},
+            "feasibility": feas if i == 4 else None,
+        }  # fmt: skip
         for i in range(1, 10)
     }
     study = {"method": "morris", "samples": 24, "index": "mu*", "claims": claims}

@@ -121,18 +121,23 @@ def main() -> int:
     for system, entry in SYSTEMS.items():
         for controller in entry.controllers:
             for sensors in ("ideal", "encoders"):
-                ref = run(system, controller, n_sub=REFERENCE, sensors=sensors,
-                          duration=_horizon(sensors))
+                ref = run(
+                    system, controller, n_sub=REFERENCE, sensors=sensors, duration=_horizon(sensors)
+                )
                 row = {}
                 for n in (1, 2, 4):
-                    a = run(system, controller, n_sub=n, sensors=sensors,
-                            duration=_horizon(sensors))
+                    a = run(
+                        system, controller, n_sub=n, sensors=sensors, duration=_horizon(sensors)
+                    )
                     row[n] = float(np.max(np.abs(a - ref)))
                     worst[n] = max(worst[n], row[n])
                 floor = roundoff_floor(system, controller, sensors)
-                print(f"{system + '/' + controller + '/' + sensors:36s} "
-                      + " ".join(f"{row[n]:9.1e}" for n in (1, 2, 4)) + f" {floor:9.1e}",
-                      flush=True)
+                print(
+                    f"{system + '/' + controller + '/' + sensors:36s} "
+                    + " ".join(f"{row[n]:9.1e}" for n in (1, 2, 4))
+                    + f" {floor:9.1e}",
+                    flush=True,
+                )
     print("worst " + ", ".join(f"n={n}: {v:.1e}" for n, v in worst.items()))
     return 0
 

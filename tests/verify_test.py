@@ -48,8 +48,7 @@ def _mutations(e: sp.Expr):
     if isinstance(e, sp.Mul):
         for i, a in enumerate(e.args):
             if a.is_Symbol:
-                yield f"{a} squared", sp.Mul(*[x**2 if j == i else x for j, x in
-                                               enumerate(e.args)])
+                yield f"{a} squared", sp.Mul(*[x**2 if j == i else x for j, x in enumerate(e.args)])
     if e.is_Rational and e != 0:
         yield f"number {e}", e + 1
     for i, a in enumerate(e.args):
@@ -80,8 +79,9 @@ def _printed_mutations(printed):
     if isinstance(printed, sp.MatrixBase):
         for idx in range(len(printed)):
             el = printed[idx]
-            for label, new in list(_mutations(el)) + ([("sign", -el), ("squared", el**2)]
-                                                       if el != 0 else []):
+            for label, new in list(_mutations(el)) + (
+                [("sign", -el), ("squared", el**2)] if el != 0 else []
+            ):
                 m = sp.Matrix(printed)
                 m[idx] = new
                 yield f"element {idx}: {label}", m
@@ -98,9 +98,36 @@ def _sample(items, k, seed):
     return random.Random(seed).sample(items, k)
 
 
-MATCHING = ["2", "5", "6.Aw", "6.Bw", "11", "15", "16", "17", "18", "23.u1", "Delta", "27",
-            "35", "58", "59", "62", "63", "85", "86", "87", "88", "89", "90", "92", "95",
-            "96", "100", "104"]
+MATCHING = [
+    "2",
+    "5",
+    "6.Aw",
+    "6.Bw",
+    "11",
+    "15",
+    "16",
+    "17",
+    "18",
+    "23.u1",
+    "Delta",
+    "27",
+    "35",
+    "58",
+    "59",
+    "62",
+    "63",
+    "85",
+    "86",
+    "87",
+    "88",
+    "89",
+    "90",
+    "92",
+    "95",
+    "96",
+    "100",
+    "104",
+]
 
 
 def test_matching_list_is_what_verify_finds(results):
@@ -194,8 +221,7 @@ def _validate(doc: dict) -> None:
     assert set(doc) == {"equations", "conventions", "summary"}
     assert isinstance(doc["conventions"], list) and doc["conventions"]
     assert all(isinstance(c, str) and c for c in doc["conventions"])
-    keys = {"id", "section", "status", "max_abs_error", "printed", "derived", "difference",
-            "note"}
+    keys = {"id", "section", "status", "max_abs_error", "printed", "derived", "difference", "note"}
     counts = {"match": 0, "mismatch": 0, "not-comparable": 0}
     for e in doc["equations"]:
         assert set(e) == keys, set(e) ^ keys
@@ -225,8 +251,9 @@ def test_cli_json_and_strict(results, capsys):
     capsys.readouterr()
     assert main(["verify", "--strict", "--equation", "12"]) == 1
     capsys.readouterr()
-    assert main(["verify", "--equation", "11", "--equation", "Delta", "27",
-                 "--format", "json"]) == 0
+    assert (
+        main(["verify", "--equation", "11", "--equation", "Delta", "27", "--format", "json"]) == 0
+    )
     doc = json.loads(capsys.readouterr().out)
     _validate(doc)
     assert [e["id"] for e in doc["equations"]] == ["11", "Delta", "27"]
@@ -234,8 +261,13 @@ def test_cli_json_and_strict(results, capsys):
 
 
 def test_unknown_equation_exits_2_without_traceback():
-    proc = subprocess.run([sys.executable, "-m", "pendgen", "verify", "--equation", "999"],
-                          capture_output=True, text=True, cwd=ROOT, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "pendgen", "verify", "--equation", "999"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=120,
+    )
     assert proc.returncode == 2
     err = proc.stderr.strip().splitlines()
     assert len(err) == 1 and "999" in err[0] and "unknown equation" in err[0]

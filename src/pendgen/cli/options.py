@@ -51,9 +51,7 @@ def check_duration(option: str, value: float | None) -> float | None:
         Naming the option and the limit.
     """
     if value is not None and not (math.isfinite(value) and 0 < value <= MAX_DURATION):
-        raise InputError(
-            f"{option} = {value!r} s: must be positive and at most {MAX_DURATION:g} s"
-        )
+        raise InputError(f"{option} = {value!r} s: must be positive and at most {MAX_DURATION:g} s")
     return value
 
 
@@ -74,8 +72,7 @@ def check_grid(option: str, grid: tuple[int, int], copies: int) -> tuple[int, in
         raise InputError(f"{option} {na} {nr}: need at least 2 x 2 grid points (0 0 skips)")
     if na * nr * copies > MAX_RUNS:
         raise InputError(
-            f"{option} {na} {nr}: {na * nr * copies:,} runs ({copies} grids), "
-            f"at most {MAX_RUNS:,}"
+            f"{option} {na} {nr}: {na * nr * copies:,} runs ({copies} grids), at most {MAX_RUNS:,}"
         )
     return grid
 

@@ -17,8 +17,19 @@ from dataclasses import dataclass
 
 from pendgen.core.registry import SENSORS, check_choice, get_system
 
-__all__ = ["N_SUB", "CHUNK", "BLOCK", "BATCH", "SCENARIO_ENTRIES", "WHEELS", "COMMANDS",
-    "VOLTAGES", "LoopLayout", "loop_layout", "loop_kind"]
+__all__ = [
+    "N_SUB",
+    "CHUNK",
+    "BLOCK",
+    "BATCH",
+    "SCENARIO_ENTRIES",
+    "WHEELS",
+    "COMMANDS",
+    "VOLTAGES",
+    "LoopLayout",
+    "loop_layout",
+    "loop_kind",
+]
 
 # RK4 substeps per 1 ms sample, measured against 8 (tests/step_accuracy_test.py, disturbance
 # scenario, every system and controller): largest angle difference over 10 s with ideal

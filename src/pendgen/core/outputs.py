@@ -92,12 +92,7 @@ def staged_folder(target: str | Path, *, command: str, force: bool = False) -> I
     if not os.access(target.parent, os.W_OK):
         raise InputError(f"cannot write {target}: {target.parent} is not writable")
     _recover(target)
-    if (
-        target.is_dir()
-        and any(target.iterdir())
-        and not is_pendgen_output(target)
-        and not force
-    ):
+    if target.is_dir() and any(target.iterdir()) and not is_pendgen_output(target) and not force:
         raise InputError(
             f"{target}: not empty and not a pendgen output; choose another folder or pass "
             "--force to replace it"

@@ -125,8 +125,7 @@ class SectorCheck:
 
     def as_dict(self) -> dict:
         """Return the check as JSON: ``g1``, the fields of the bound, ``conditions``."""
-        return {"g1": self.g1, **self.bound.as_dict(),
-                "conditions": _conditions(self.conditions)}
+        return {"g1": self.g1, **self.bound.as_dict(), "conditions": _conditions(self.conditions)}
 
 
 @dataclass(frozen=True)
@@ -161,9 +160,16 @@ class SlidingCheck:
 
     def as_dict(self) -> dict:
         """Return the check as JSON: ``k, a, b, K2, g1, conditions, spr, feasible``."""
-        return {"k": self.k, "a": self.a, "b": self.b, "K2": self.K2, "g1": self.g1,
-                "conditions": _conditions(self.conditions), "spr": self.spr.as_dict(),
-                "feasible": self.feasible.as_dict() if self.feasible is not None else None}
+        return {
+            "k": self.k,
+            "a": self.a,
+            "b": self.b,
+            "K2": self.K2,
+            "g1": self.g1,
+            "conditions": _conditions(self.conditions),
+            "spr": self.spr.as_dict(),
+            "feasible": self.feasible.as_dict() if self.feasible is not None else None,
+        }
 
 
 @dataclass(frozen=True)
@@ -187,8 +193,12 @@ class FeasibleChoice:
 
     def as_dict(self) -> dict:
         """Return the choice as JSON: ``k, a, b, rule, K2, g1, models``."""
-        return {**self.parameters.as_dict(), "K2": self.K2, "g1": self.g1,
-                "models": list(self.models)}
+        return {
+            **self.parameters.as_dict(),
+            "K2": self.K2,
+            "g1": self.g1,
+            "models": list(self.models),
+        }
 
 
 @dataclass(frozen=True)
@@ -208,9 +218,16 @@ class SupertwistingCheck:
     def as_dict(self) -> dict:
         """Return the check as JSON (``W_min`` ``"inf"`` when no ``W`` works)."""
         r = self.result
-        return {"lambda": r.lam, "W": r.W, "delta": r.delta, "delta_source": self.delta_source,
-                "lambda_min": r.lambda_min, "W_min": _finite_or_inf(r.W_min), "holds": r.holds,
-                "conditions": _conditions(r.conditions)}
+        return {
+            "lambda": r.lam,
+            "W": r.W,
+            "delta": r.delta,
+            "delta_source": self.delta_source,
+            "lambda_min": r.lambda_min,
+            "W_min": _finite_or_inf(r.W_min),
+            "holds": r.holds,
+            "conditions": _conditions(r.conditions),
+        }
 
 
 @dataclass(frozen=True)
@@ -239,10 +256,13 @@ class DisturbanceCheck:
         return {
             "per_model": {name: e.as_dict() for name, e in self.estimates.items()},
             "C": self.C,
-            "levant": {"C": self.C, "lambda_min": _finite_or_inf(lev.lambda_min),
-                       "holds": lev.holds, "conditions": _conditions(lev.conditions),
-                       "recommended": {"lambda": lev.recommended[0],
-                                       "W": lev.recommended[1]}},
+            "levant": {
+                "C": self.C,
+                "lambda_min": _finite_or_inf(lev.lambda_min),
+                "holds": lev.holds,
+                "conditions": _conditions(lev.conditions),
+                "recommended": {"lambda": lev.recommended[0], "W": lev.recommended[1]},
+            },
         }
 
 
@@ -293,8 +313,10 @@ class CheckGainsReport:
             "verdict": self.verdict,
             "failures": list(self.failures),
             "sector": {name: s.as_dict() for name, s in self.sector.items()},
-            "sliding": {ctrl: {name: e.as_dict() for name, e in per.items()}
-                        for ctrl, per in self.sliding.items()},
+            "sliding": {
+                ctrl: {name: e.as_dict() for name, e in per.items()}
+                for ctrl, per in self.sliding.items()
+            },
             "feasible_all": self.feasible_all.as_dict() if self.feasible_all else None,
             "supertwisting": self.supertwisting.as_dict(),
             "disturbance": self.disturbance.as_dict() if self.disturbance else None,
@@ -322,27 +344,41 @@ def _record(failures: list[str], prefix: str, conds: list[Condition]) -> None:
             failures.append(f"{prefix}: ({c.id}) {c.text} fails: {_fmt(c.lhs)} vs {_fmt(c.rhs)}")
 
 
-def _sectors(sectors: Mapping[str, tuple[SectorBound, float]],
-             failures: list[str]) -> dict[str, SectorCheck]:
+def _sectors(
+    sectors: Mapping[str, tuple[SectorBound, float]], failures: list[str]
+) -> dict[str, SectorCheck]:
     out = {}
     for name, (sb, g1) in sectors.items():
-        conds = [Condition("57.lower", "psi/q_u >= g1 on the design box",
-                           sb.inf_bound >= g1 * (1 - 1e-9), sb.inf_bound, g1)]
+        conds = [
+            Condition(
+                "57.lower",
+                "psi/q_u >= g1 on the design box",
+                sb.inf_bound >= g1 * (1 - 1e-9),
+                sb.inf_bound,
+                g1,
+            )
+        ]
         _record(failures, f"sector/{name}", conds)
         out[name] = SectorCheck(name, sb, g1, conds)
     return out
 
 
-def _sliding(ctrl: str, gains: Mapping, sectors: Mapping[str, tuple[SectorBound, float]],
-             failures: list[str], notes: list[str]) -> dict[str, SlidingCheck]:
+def _sliding(
+    ctrl: str,
+    gains: Mapping,
+    sectors: Mapping[str, tuple[SectorBound, float]],
+    failures: list[str],
+    notes: list[str],
+) -> dict[str, SlidingCheck]:
     """(60), (64), (66) and SPR of one controller's ``k, a, b``, per design model."""
     k, a, b = (float(gains[ctrl][x]) for x in ("k", "a", "b"))
     out = {}
     for name, (sb, g1) in sectors.items():
         conds = sliding_conditions(k, a, b, sb.K2, g1)
         spr = spr_check(k, a, b, sb.K2, g1)
-        conds.append(Condition("59.SPR", "G1(s) strictly positive real (exact)", spr.spr,
-                               spr.min_re, 0.0))
+        conds.append(
+            Condition("59.SPR", "G1(s) strictly positive real (exact)", spr.spr, spr.min_re, 0.0)
+        )
         _record(failures, f"{ctrl}/{name}", conds)
         try:
             feasible = feasible_sliding_parameters(sb.K2, g1)
@@ -352,9 +388,12 @@ def _sliding(ctrl: str, gains: Mapping, sectors: Mapping[str, tuple[SectorBound,
         out[name] = SlidingCheck(ctrl, name, k, a, b, sb.K2, g1, conds, spr, feasible)
     per_axis = [c for e in out.values() for c in e.conditions]
     if all(c.holds for c in per_axis if c.id == "59.SPR") and any(
-            not c.holds for c in per_axis if c.id.startswith("64")):
-        notes.append(f"{ctrl}: G1 is SPR (exact) although (64) fails: (64) is the paper's "
-                     "sufficient condition, stricter than SPR; the verdict follows the paper")
+        not c.holds for c in per_axis if c.id.startswith("64")
+    ):
+        notes.append(
+            f"{ctrl}: G1 is SPR (exact) although (64) fails: (64) is the paper's "
+            "sufficient condition, stricter than SPR; the verdict follows the paper"
+        )
     return out
 
 
@@ -374,22 +413,29 @@ def _feasible_all(sectors: Mapping[str, tuple[SectorBound, float]]) -> FeasibleC
     return None
 
 
-def _linear(system: str, params: Mapping[str, float], gains: Mapping,
-            failures: list[str], notes: list[str]) -> list[LinearResult]:
+def _linear(
+    system: str, params: Mapping[str, float], gains: Mapping, failures: list[str], notes: list[str]
+) -> list[LinearResult]:
     lin = linear_check(system, params, gains)
     for r in lin:
         if not r.stable:
             mx = max(z.real for z in r.decisive)
-            failures.append(f"{r.controller}/{r.model}: linearized loop at upright unstable "
-                            f"(max Re eigenvalue {mx:.6g})")
+            failures.append(
+                f"{r.controller}/{r.model}: linearized loop at upright unstable "
+                f"(max Re eigenvalue {mx:.6g})"
+            )
     if system == "rotary":
-        notes.append("rotary: the robot's translation PD (42) is decoupled in the design "
-                     "model (robot centre fixed); its loops Mt s^2 + Kx1 s + Kx2 are listed")
+        notes.append(
+            "rotary: the robot's translation PD (42) is decoupled in the design "
+            "model (robot centre fixed); its loops Mt s^2 + Kx1 s + Kx2 are listed"
+        )
     else:
-        notes.append("spherical: k, a, b are designed per axis on the decoupled cart-poles "
-                     "(85)-(88) (cartpole: x/alpha with Ipyy; cartpole-y: y/beta with Ipxx); "
-                     "the same gains serve both axes; the coupled spherical model is "
-                     "linearized with both laws as a cross-check")
+        notes.append(
+            "spherical: k, a, b are designed per axis on the decoupled cart-poles "
+            "(85)-(88) (cartpole: x/alpha with Ipyy; cartpole-y: y/beta with Ipxx); "
+            "the same gains serve both axes; the coupled spherical model is "
+            "linearized with both laws as a cross-check"
+        )
     return lin
 
 
@@ -440,10 +486,10 @@ def evaluate(
         raise InputError(f"--delta = {delta!r} must be a finite number > 0")
     estimate = disturbance is not None or uncertainty is not None
     amp, rel = float(disturbance or 0.0), float(uncertainty or 0.0)
-    if estimate and not (math.isfinite(amp) and math.isfinite(disturbance_frequency)
-                         and math.isfinite(rel)):
-        raise InputError("--disturbance, --disturbance-frequency and --uncertainty must "
-                         "be finite")
+    if estimate and not (
+        math.isfinite(amp) and math.isfinite(disturbance_frequency) and math.isfinite(rel)
+    ):
+        raise InputError("--disturbance, --disturbance-frequency and --uncertainty must be finite")
     if estimate and samples < 10:
         raise InputError(f"--samples = {samples} must be >= 10")
     p = params.values
@@ -452,22 +498,32 @@ def evaluate(
 
     sectors = sector_for(system, p, gains["design"])
     sector_out = _sectors(sectors, failures)
-    sliding_out = {ctrl: _sliding(ctrl, gains, sectors, failures, notes)
-                   for ctrl in _SLIDING_CONTROLLERS}
+    sliding_out = {
+        ctrl: _sliding(ctrl, gains, sectors, failures, notes) for ctrl in _SLIDING_CONTROLLERS
+    }
     feasible_all = _feasible_all(sectors)
 
     stc = supertwisting_condition(float(st["lambda"]), float(st["W"]), dval)
     _record(failures, "stsmc", stc.conditions)
-    notes.append("(37) |d| <= delta |s|^(1/2) requires the disturbance to vanish on s = 0; a "
-                 "persistent disturbance or parameter error does not, so (40) is checked for "
-                 "the stated delta as the paper does; use --disturbance/--uncertainty for the "
-                 "Levant condition |d'| <= C, which such a disturbance can meet")
+    notes.append(
+        "(37) |d| <= delta |s|^(1/2) requires the disturbance to vanish on s = 0; a "
+        "persistent disturbance or parameter error does not, so (40) is checked for "
+        "the stated delta as the paper does; use --disturbance/--uncertainty for the "
+        "Levant condition |d'| <= C, which such a disturbance can meet"
+    )
     dist_out = None
     if estimate:
         per_model = {
-            name: estimate_disturbance(name, p, st, gains["design"], amplitude=amp,
-                                       frequency=float(disturbance_frequency),
-                                       rel_uncertainty=rel, samples=samples)
+            name: estimate_disturbance(
+                name,
+                p,
+                st,
+                gains["design"],
+                amplitude=amp,
+                frequency=float(disturbance_frequency),
+                rel_uncertainty=rel,
+                samples=samples,
+            )
             for name in models
         }
         lev = levant_condition(stc.lam, stc.W, max(e.C for e in per_model.values()))
@@ -514,9 +570,16 @@ def check(
     InputError
         Unknown system, invalid files or options.
     """
-    return evaluate(system, params_source, gains_source, delta=delta, disturbance=disturbance,
-                    disturbance_frequency=disturbance_frequency, uncertainty=uncertainty,
-                    samples=samples).as_dict()
+    return evaluate(
+        system,
+        params_source,
+        gains_source,
+        delta=delta,
+        disturbance=disturbance,
+        disturbance_frequency=disturbance_frequency,
+        uncertainty=uncertainty,
+        samples=samples,
+    ).as_dict()
 
 
 def _mark(ok: bool) -> str:
@@ -556,10 +619,10 @@ def format_table(report: CheckGainsReport) -> str:
         rates = ", ".join(f"|{k}| <= {_fmt(v)}" for k, v in s["rate_bounds"].items())
         L.append(f"  {name}: |q_u| <= {_fmt(s['angle_max'])} rad, {rates}")
         L.append(f"    g1 = {_fmt(s['g1'])}  (sliding_design.g1 at the parameters)")
-        L.append(f"    K2 = {s['K2']:.10g}  (rigorous upper bound; sampled max "
-                 f"{s['K2_sampled']:.10g})")
-        L.append(f"    inf psi/q_u >= {s['inf_bound']:.10g}  (sampled min "
-                 f"{s['inf_sampled']:.10g})")
+        L.append(
+            f"    K2 = {s['K2']:.10g}  (rigorous upper bound; sampled max {s['K2_sampled']:.10g})"
+        )
+        L.append(f"    inf psi/q_u >= {s['inf_bound']:.10g}  (sampled min {s['inf_sampled']:.10g})")
         L.append(f"    argument: {s['argument']}")
         for c in s["conditions"]:
             L.append(f"    [{_mark(c['holds'])}] ({c['id']}) {c['text']}")
@@ -567,60 +630,81 @@ def format_table(report: CheckGainsReport) -> str:
     for ctrl, per in rep["sliding"].items():
         L.append(f"Sliding surface of {ctrl}")
         for name, e in per.items():
-            L.append(f"  {name}: k = {_fmt(e['k'])}, a = {_fmt(e['a'])}, b = {_fmt(e['b'])}; "
-                     f"sector [{_fmt(e['g1'])}, {_fmt(e['K2'])}]")
+            L.append(
+                f"  {name}: k = {_fmt(e['k'])}, a = {_fmt(e['a'])}, b = {_fmt(e['b'])}; "
+                f"sector [{_fmt(e['g1'])}, {_fmt(e['K2'])}]"
+            )
             for c in e["conditions"]:
                 tag = "" if c["required"] else "  (recipe, not required)"
-                L.append(f"    [{_mark(c['holds'])}] ({c['id']}) {c['text']}: "
-                         f"{_fmt(c['lhs'])} vs {_fmt(c['rhs'])}{tag}")
+                L.append(
+                    f"    [{_mark(c['holds'])}] ({c['id']}) {c['text']}: "
+                    f"{_fmt(c['lhs'])} vs {_fmt(c['rhs'])}{tag}"
+                )
             spr = e["spr"]
-            L.append(f"    SPR: denominator Hurwitz (Routh) {spr['denominator_hurwitz']}; "
-                     f"Re G1(jw) > 0 for all w (exact, real-root isolation) "
-                     f"{spr['re_positive']}; min Re G1(jw) = {_fmt(spr['min_re_G1'])} at w = "
-                     f"{_fmt(spr['w_at_min'])}")
+            L.append(
+                f"    SPR: denominator Hurwitz (Routh) {spr['denominator_hurwitz']}; "
+                f"Re G1(jw) > 0 for all w (exact, real-root isolation) "
+                f"{spr['re_positive']}; min Re G1(jw) = {_fmt(spr['min_re_G1'])} at w = "
+                f"{_fmt(spr['w_at_min'])}"
+            )
             if spr["bad_frequencies"]:
                 bands = ", ".join(f"[{lo:.4g}, {hi:.4g}]" for lo, hi in spr["bad_frequencies"])
                 L.append(f"    Re G1(jw) = 0 at w in {bands} (isolating intervals)")
             f = e["feasible"]
             if f and not all(c["holds"] for c in e["conditions"] if c["required"]):
-                L.append(f"    feasible: k = {f['k']:.6g}, a = {f['a']:.6g}, b = {f['b']:.6g}"
-                         f"  [{f['rule']}]")
+                L.append(
+                    f"    feasible: k = {f['k']:.6g}, a = {f['a']:.6g}, b = {f['b']:.6g}"
+                    f"  [{f['rule']}]"
+                )
         L.append("")
     fa = rep["feasible_all"]
     if fa:
-        L.append(f"Feasible (k, a, b) for {', '.join(fa['models'])}: k = {fa['k']:.6g}, "
-                 f"a = {fa['a']:.6g}, b = {fa['b']:.6g}  [{fa['rule']}, K2 = {fa['K2']:.6g}, "
-                 f"g1 = {fa['g1']:.6g}; verified on each]")
+        L.append(
+            f"Feasible (k, a, b) for {', '.join(fa['models'])}: k = {fa['k']:.6g}, "
+            f"a = {fa['a']:.6g}, b = {fa['b']:.6g}  [{fa['rule']}, K2 = {fa['K2']:.6g}, "
+            f"g1 = {fa['g1']:.6g}; verified on each]"
+        )
         L.append("")
     s = rep["supertwisting"]
-    L.append(f"Super-twisting (40): lambda = {_fmt(s['lambda'])}, W = {_fmt(s['W'])}, delta = "
-             f"{_fmt(s['delta'])} ({s['delta_source']})")
+    L.append(
+        f"Super-twisting (40): lambda = {_fmt(s['lambda'])}, W = {_fmt(s['W'])}, delta = "
+        f"{_fmt(s['delta'])} ({s['delta_source']})"
+    )
     for c in s["conditions"]:
-        L.append(f"  [{_mark(c['holds'])}] ({c['id']}) {c['text']}: {_fmt(c['lhs'])} vs "
-                 f"{_fmt(c['rhs'])}")
+        L.append(
+            f"  [{_mark(c['holds'])}] ({c['id']}) {c['text']}: {_fmt(c['lhs'])} vs {_fmt(c['rhs'])}"
+        )
     wmin = s["W_min"]
     wtxt = wmin if isinstance(wmin, str) else f"{wmin:.6g}"
-    L.append(f"  smallest W for this lambda and delta: {wtxt} (W must exceed it); lambda must "
-             f"exceed {_fmt(s['lambda_min'])}")
+    L.append(
+        f"  smallest W for this lambda and delta: {wtxt} (W must exceed it); lambda must "
+        f"exceed {_fmt(s['lambda_min'])}"
+    )
     d = rep["disturbance"]
     if d is not None:
         L.append("")
         L.append("Disturbance estimate (sampled, not a proof)")
         for name, e in d["per_model"].items():
-            L.append(f"  {name}: max|d| = {e['d_max']:.4g}, on s = 0: {e['d_on_surface']:.4g}, "
-                     f"max|d'| = C = {e['C']:.4g} (on s = 0: {e['C_on_surface']:.4g}), input "
-                     f"gain ratio in [{e['gain_ratio'][0]:.4g}, {e['gain_ratio'][1]:.4g}]")
+            L.append(
+                f"  {name}: max|d| = {e['d_max']:.4g}, on s = 0: {e['d_on_surface']:.4g}, "
+                f"max|d'| = C = {e['C']:.4g} (on s = 0: {e['C_on_surface']:.4g}), input "
+                f"gain ratio in [{e['gain_ratio'][0]:.4g}, {e['gain_ratio'][1]:.4g}]"
+            )
         first = next(iter(d["per_model"].values()))
         for a in first["assumptions"]:
             L.append(f"    assumes: {a}")
         lev = d["levant"]
         L.append(f"  Levant condition for |d'| <= C = {lev['C']:.6g}:")
         for c in lev["conditions"]:
-            L.append(f"    [{_mark(c['holds'])}] ({c['id']}) {c['text']}: {_fmt(c['lhs'])} vs "
-                     f"{_fmt(c['rhs'])}")
-        L.append(f"    recommended tuning (Levant): lambda = 1.5 sqrt(C) = "
-                 f"{lev['recommended']['lambda']:.6g}, W = 1.1 C = "
-                 f"{lev['recommended']['W']:.6g}")
+            L.append(
+                f"    [{_mark(c['holds'])}] ({c['id']}) {c['text']}: {_fmt(c['lhs'])} vs "
+                f"{_fmt(c['rhs'])}"
+            )
+        L.append(
+            f"    recommended tuning (Levant): lambda = 1.5 sqrt(C) = "
+            f"{lev['recommended']['lambda']:.6g}, W = 1.1 C = "
+            f"{lev['recommended']['W']:.6g}"
+        )
     L.append("")
     L.append("Linearized loops at upright")
     for r in rep["linear"]:

@@ -170,8 +170,10 @@ def rule_gain_tables(system: str, params=None, options: RuleOptions | None = Non
     options : RuleOptions, optional
         The rule's constants (the documented ones when None).
     """
-    return {t: {k: v[0] for k, v in tab.items()} for t, tab in rule_gains(
-        system, params, options).items()}
+    return {
+        t: {k: v[0] for k, v in tab.items()}
+        for t, tab in rule_gains(system, params, options).items()
+    }
 
 
 def gains_for(system: str, params, gains=None):

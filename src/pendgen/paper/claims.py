@@ -62,8 +62,9 @@ def routh_first_column(coeffs: list[sp.Expr]) -> list[sp.Expr]:
         r1, r2 = rows[-2], rows[-1]
         if r2[0] == 0:
             raise ValueError("zero pivot in the Routh array")
-        new = [sp.cancel((r2[0] * r1[j + 1] - r1[0] * r2[j + 1]) / r2[0])
-               for j in range(width - 1)] + [sp.Integer(0)]
+        new = [
+            sp.cancel((r2[0] * r1[j + 1] - r1[0] * r2[j + 1]) / r2[0]) for j in range(width - 1)
+        ] + [sp.Integer(0)]
         rows.append(new)
     return [r[0] for r in rows[: n + 1]]
 
@@ -133,12 +134,11 @@ def _reduce(hyps) -> tuple[dict, list[sp.Expr], list[sp.Dummy]]:
                 slacks_raw.append(sp.Eq(lhs_s, rhs_s))
                 continue
         else:
-            if (lhs_s.is_Symbol and not lhs_s.is_positive and lhs_s not in rhs_s.free_symbols):
+            if lhs_s.is_Symbol and not lhs_s.is_positive and lhs_s not in rhs_s.free_symbols:
                 p = sp.Dummy(f"p{i}", positive=True)
                 fresh.append(p)
                 new = {lhs_s: rhs_s + p}
-            elif (rhs_s.is_Symbol and not rhs_s.is_positive
-                  and rhs_s not in lhs_s.free_symbols):
+            elif rhs_s.is_Symbol and not rhs_s.is_positive and rhs_s not in lhs_s.free_symbols:
                 p = sp.Dummy(f"p{i}", positive=True)
                 fresh.append(p)
                 new = {rhs_s: lhs_s - p}
@@ -242,8 +242,9 @@ def check_claim(
             keep &= val > 0
     idx = np.flatnonzero(keep)[:n]
     if idx.size == 0:
-        return ClaimCheck(status="not-comparable", samples=0, certified=certified,
-                          uncertified=uncertified)
+        return ClaimCheck(
+            status="not-comparable", samples=0, certified=certified, uncertified=uncertified
+        )
     worst, failed, counter = 0.0, "", None
     for goal in goals:
         syms = sorted(goal.expr.free_symbols - {omega}, key=lambda s: s.name)
@@ -276,8 +277,11 @@ def check_claim(
             flat = np.where(bad)[0]
         if flat.size and counter is None:
             j = flat[0]
-            counter = {s.name: float(values[s][idx][j]) for s in sorted(
-                base - set(fresh), key=lambda s: s.name) if s in values}
+            counter = {
+                s.name: float(values[s][idx][j])
+                for s in sorted(base - set(fresh), key=lambda s: s.name)
+                if s in values
+            }
             failed = goal.label
         if flat.size:
             worst = max(worst, float(np.max(viol)))
@@ -285,6 +289,12 @@ def check_claim(
         status = "mismatch"
     else:
         status = "match"
-    return ClaimCheck(status=status, samples=int(idx.size), certified=certified,
-                      uncertified=uncertified, counterexample=counter, failed_goal=failed,
-                      violation=worst)
+    return ClaimCheck(
+        status=status,
+        samples=int(idx.size),
+        certified=certified,
+        uncertified=uncertified,
+        counterexample=counter,
+        failed_goal=failed,
+        violation=worst,
+    )

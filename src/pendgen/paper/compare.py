@@ -59,8 +59,9 @@ def trig_normal(expr: sp.Expr) -> tuple[sp.Expr, dict] | None:
     """
     expr = _sincos(sp.sympify(expr))
     # sin(phi + pi/6) and the like: expand over the sum first
-    expr = expr.replace(lambda f: isinstance(f, (sp.sin, sp.cos)) and f.args[0].is_Add,
-                        sp.expand_trig)
+    expr = expr.replace(
+        lambda f: isinstance(f, (sp.sin, sp.cos)) and f.args[0].is_Add, sp.expand_trig
+    )
     trig = expr.atoms(sp.sin, sp.cos)
     # multiples of angles: sin(x/2), cos(2 x) ... -> one base variable per angle
     subs_angle = {}
@@ -209,11 +210,14 @@ def generators(*exprs) -> list[sp.Symbol]:
     disturbances, ``v``, and ``omega`` (for polynomials in omega)."""
     syms = set()
     for e in exprs:
-        for x in (list(e) if isinstance(e, sp.MatrixBase) else [e]):
+        for x in list(e) if isinstance(e, sp.MatrixBase) else [e]:
             syms |= sp.sympify(x).free_symbols
     gens = [
-        s for s in syms
-        if s.name.endswith("_dot") or s.name.endswith("_ddot") or s.name in _INPUTS
+        s
+        for s in syms
+        if s.name.endswith("_dot")
+        or s.name.endswith("_ddot")
+        or s.name in _INPUTS
         or s.name in ("omega",)
     ]
     return sorted(gens, key=lambda s: s.name)

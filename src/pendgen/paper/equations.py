@@ -120,21 +120,61 @@ SYMBOL_MAP: dict[str, tuple[str, str]] = {
 
 #: LaTeX for the symbols (``sympy.latex(..., symbol_names=LATEX_NAMES)``).
 LATEX_NAMES: dict[sp.Symbol, str] = {}
-for _c, _tex in [("x", "x"), ("y", "y"), ("phi", r"\phi"), ("beta", r"\beta"),
-                 ("alpha", r"\alpha")]:
+for _c, _tex in [
+    ("x", "x"),
+    ("y", "y"),
+    ("phi", r"\phi"),
+    ("beta", r"\beta"),
+    ("alpha", r"\alpha"),
+]:
     LATEX_NAMES[_S[_c]] = _tex
     LATEX_NAMES[_S[_c + "_dot"]] = rf"\dot{{{_tex}}}"
     LATEX_NAMES[_S[_c + "_ddot"]] = rf"\ddot{{{_tex}}}"
-LATEX_NAMES.update({
-    Ipxx: "I_{p_{xx}}", Ipyy: "I_{p_{yy}}", Ipzz: "I_{p_{zz}}", Iczz: "I_{czz}",
-    ICzz: "I_{Czz}", Rc: "R_c", Lc: "L_c", Rw: "R_w", Kt: "K_t", Ra: "R_a", Mt: "M_t",
-    tau: r"\tau_\phi", Fx: "F_x", Fy: "F_y", u1: "u_1", u2: "u_2", u3: "u_3", f1: "f_1",
-    f2: "f_2", f3: "f_3", omega1: r"\omega_1", omega2: r"\omega_2", omega3: r"\omega_3",
-    d_phi1: r"d_{\phi_1}", d_x1: "d_{x1}", Delta: r"\Delta", H: "H", v_s: "v_s",
-    z_phi_dot: r"\dot{z}_\phi", z_x_dot: r"\dot{z}_x", a1: "a_1", a2: "a_2", b1: "b_1",
-    b2: "b_2", K2: "K_2", g1: "g_1", omega: r"\omega", lam: r"\lambda", delta: r"\delta",
-    K2c: "K_2", g1c: "g_1",
-})
+LATEX_NAMES.update(
+    {
+        Ipxx: "I_{p_{xx}}",
+        Ipyy: "I_{p_{yy}}",
+        Ipzz: "I_{p_{zz}}",
+        Iczz: "I_{czz}",
+        ICzz: "I_{Czz}",
+        Rc: "R_c",
+        Lc: "L_c",
+        Rw: "R_w",
+        Kt: "K_t",
+        Ra: "R_a",
+        Mt: "M_t",
+        tau: r"\tau_\phi",
+        Fx: "F_x",
+        Fy: "F_y",
+        u1: "u_1",
+        u2: "u_2",
+        u3: "u_3",
+        f1: "f_1",
+        f2: "f_2",
+        f3: "f_3",
+        omega1: r"\omega_1",
+        omega2: r"\omega_2",
+        omega3: r"\omega_3",
+        d_phi1: r"d_{\phi_1}",
+        d_x1: "d_{x1}",
+        Delta: r"\Delta",
+        H: "H",
+        v_s: "v_s",
+        z_phi_dot: r"\dot{z}_\phi",
+        z_x_dot: r"\dot{z}_x",
+        a1: "a_1",
+        a2: "a_2",
+        b1: "b_1",
+        b2: "b_2",
+        K2: "K_2",
+        g1: "g_1",
+        omega: r"\omega",
+        lam: r"\lambda",
+        delta: r"\delta",
+        K2c: "K_2",
+        g1c: "g_1",
+    }
+)
 
 
 # -- the entry ------------------------------------------------------------------------------
@@ -201,8 +241,11 @@ def _add(**kw) -> None:
 _rot = sp.Matrix([[cos(phi), -sin(phi), 0], [sin(phi), cos(phi), 0], [0, 0, 1]])
 _s3 = sqrt(3) / 2
 _add(
-    id="1", section="2.1", title="robot dynamics: accelerations from the wheel forces",
-    kind="expression", quantity=r"[\ddot{x}_W, \ddot{y}_W, \ddot{\phi}]^T",
+    id="1",
+    section="2.1",
+    title="robot dynamics: accelerations from the wheel forces",
+    kind="expression",
+    quantity=r"[\ddot{x}_W, \ddot{y}_W, \ddot{\phi}]^T",
     printed=sp.diag(Mt, Mt, ICzz)
     * _rot
     * sp.Matrix([[1, -half, -half], [0, _s3, -_s3], [Lc, Lc, Lc]])
@@ -213,8 +256,11 @@ _add(
     "*times* the force map, where Newton's law needs its inverse.",
 )
 _add(
-    id="2", section="2.1", title="wheel speeds from the robot's velocity",
-    kind="expression", quantity=r"[\omega_1, \omega_2, \omega_3]^T",
+    id="2",
+    section="2.1",
+    title="wheel speeds from the robot's velocity",
+    kind="expression",
+    quantity=r"[\omega_1, \omega_2, \omega_3]^T",
     printed=(1 / Rw)
     * sp.Matrix([[1, 0, Lc], [-half, _s3, Lc], [-half, -_s3, Lc]])
     * _rot.T
@@ -222,11 +268,16 @@ _add(
     paper_symbols="R_w -> Rw, L_c -> Lc",
 )
 _add(
-    id="4", section="2.1", title="wheel force from the motor voltage, (3) put into (4)",
-    kind="expression", quantity=r"[f_1, f_2, f_3]^T",
+    id="4",
+    section="2.1",
+    title="wheel force from the motor voltage, (3) put into (4)",
+    kind="expression",
+    quantity=r"[f_1, f_2, f_3]^T",
     printed=sp.Matrix(
-        [(1 / Rw) * (Kt / Ra * u - Kt**2 / Ra * w)
-         for u, w in [(u1, omega1), (u2, omega2), (u3, omega3)]]
+        [
+            (1 / Rw) * (Kt / Ra * u - Kt**2 / Ra * w)
+            for u, w in [(u1, omega1), (u2, omega2), (u3, omega3)]
+        ]
     ),
     refs={omega1: "2", omega2: "2", omega3: "2"},
     paper_symbols="K_t, R_a, R_w -> Kt, Ra, Rw; omega_m -> omega_i (the motor turns with "
@@ -236,50 +287,90 @@ _add(
     "carries a gear ratio n that neither has.",
 )
 _add(
-    id="5", section="2.1", title="wheel forces from the motor voltages (with gear n)",
-    kind="expression", quantity=r"[f_1, f_2, f_3]^T",
+    id="5",
+    section="2.1",
+    title="wheel forces from the motor voltages (with gear n)",
+    kind="expression",
+    quantity=r"[f_1, f_2, f_3]^T",
     printed=n * Kt / (Rw * Ra) * sp.Matrix([u1, u2, u3])
     - n**2 * Kt**2 / (Rw * Ra) * sp.Matrix([omega1, omega2, omega3]),
     refs={omega1: "2", omega2: "2", omega3: "2"},
     paper_symbols="n -> n (gear ratio, not defined in the paper's list)",
 )
 _add(
-    id="6.Aw", section="2.1", title="structure of A_w in (6): diag(a1, a1, a2)",
-    kind="expression", quantity="A_w", printed=sp.diag(a1, a1, a2),
+    id="6.Aw",
+    section="2.1",
+    title="structure of A_w in (6): diag(a1, a1, a2)",
+    kind="expression",
+    quantity="A_w",
+    printed=sp.diag(a1, a1, a2),
     refs={a1: "6.a1", a2: "6.a2"},
     note="Compared with the Jacobian of the derived accelerations with respect to the "
     "velocities, a1, a2 standing for the derived coefficients.",
 )
 _cph, _sph = cos(phi), sin(phi)
 _add(
-    id="6.Bw", section="2.1", title="structure of B_w(phi) in (6)",
-    kind="expression", quantity=r"B_w(\phi)",
-    printed=sp.Matrix([
-        [2 * b1 * _cph, -b1 * _cph - sqrt(3) * b1 * _sph, -b1 * _cph + sqrt(3) * b1 * _sph],
-        [2 * b1 * _sph, -b1 * _sph + sqrt(3) * b1 * _cph, -b1 * _sph - sqrt(3) * b1 * _cph],
-        [b2, b2, b2],
-    ]),
+    id="6.Bw",
+    section="2.1",
+    title="structure of B_w(phi) in (6)",
+    kind="expression",
+    quantity=r"B_w(\phi)",
+    printed=sp.Matrix(
+        [
+            [2 * b1 * _cph, -b1 * _cph - sqrt(3) * b1 * _sph, -b1 * _cph + sqrt(3) * b1 * _sph],
+            [2 * b1 * _sph, -b1 * _sph + sqrt(3) * b1 * _cph, -b1 * _sph - sqrt(3) * b1 * _cph],
+            [b2, b2, b2],
+        ]
+    ),
     refs={b1: "6.b1", b2: "6.b2"},
     note="Compared with the Jacobian of the derived accelerations with respect to the "
     "voltages, b1, b2 standing for the derived coefficients.",
 )
-_add(id="6.a1", section="2.1", title="coefficient a1 of (6)", kind="expression",
-     quantity="a_1", printed=-3 * Kt**2 / (2 * Rw**2 * Mt * Ra),
-     paper_symbols="M_t -> Mt")
-_add(id="6.a2", section="2.1", title="coefficient a2 of (6)", kind="expression",
-     quantity="a_2", printed=-3 * Kt**2 * Lc**2 / (Rw**2 * ICzz * Ra),
-     paper_symbols="I_czz -> ICzz (the rigid body of (1): robot with what it carries)")
-_add(id="6.b1", section="2.1", title="coefficient b1 of (6)", kind="expression",
-     quantity="b_1", printed=Kt / (2 * Rw * Mt * Ra), paper_symbols="M_t -> Mt")
-_add(id="6.b2", section="2.1", title="coefficient b2 of (6)", kind="expression",
-     quantity="b_2", printed=Kt * Lc / (Rw * ICzz * Ra),
-     paper_symbols="I_czz -> ICzz (as in a2)")
+_add(
+    id="6.a1",
+    section="2.1",
+    title="coefficient a1 of (6)",
+    kind="expression",
+    quantity="a_1",
+    printed=-3 * Kt**2 / (2 * Rw**2 * Mt * Ra),
+    paper_symbols="M_t -> Mt",
+)
+_add(
+    id="6.a2",
+    section="2.1",
+    title="coefficient a2 of (6)",
+    kind="expression",
+    quantity="a_2",
+    printed=-3 * Kt**2 * Lc**2 / (Rw**2 * ICzz * Ra),
+    paper_symbols="I_czz -> ICzz (the rigid body of (1): robot with what it carries)",
+)
+_add(
+    id="6.b1",
+    section="2.1",
+    title="coefficient b1 of (6)",
+    kind="expression",
+    quantity="b_1",
+    printed=Kt / (2 * Rw * Mt * Ra),
+    paper_symbols="M_t -> Mt",
+)
+_add(
+    id="6.b2",
+    section="2.1",
+    title="coefficient b2 of (6)",
+    kind="expression",
+    quantity="b_2",
+    printed=Kt * Lc / (Rw * ICzz * Ra),
+    paper_symbols="I_czz -> ICzz (as in a2)",
+)
 
 # -- 2.2 the rotary pendulum -----------------------------------------------------------------
 _sb, _cb = sin(beta), cos(beta)
 _add(
-    id="11", section="2.2", title="rotary pendulum, equation of beta",
-    kind="equation", pivot=beta_ddot,
+    id="11",
+    section="2.2",
+    title="rotary pendulum, equation of beta",
+    kind="equation",
+    pivot=beta_ddot,
     printed=_eq(
         (m * l**2 + Ipxx) * beta_ddot
         + m * l * Rc * _cb * phi_ddot
@@ -290,8 +381,11 @@ _add(
     paper_symbols="I_{p_xx}.. -> Ipxx..; R_c -> Rc",
 )
 _add(
-    id="12", section="2.2", title="rotary pendulum, equation of phi",
-    kind="equation", pivot=phi_ddot,
+    id="12",
+    section="2.2",
+    title="rotary pendulum, equation of phi",
+    kind="equation",
+    pivot=phi_ddot,
     printed=_eq(
         m * l * Rc * _cb * beta_ddot
         + (m * l**2 * _sb**2 + m * Rc**2 + Ipyy * _sb**2 + Ipzz * _cb**2 + Iczz) * phi_ddot
@@ -307,38 +401,53 @@ _add(
 _Mphi = (m * l**2 + Ipyy) * _sb**2 + Ipzz * _cb**2 + m * Rc**2 + Iczz
 _A = m * l**2 + Ipyy - Ipzz
 _add(
-    id="24", section="3.1", title="rotary pendulum, beta'' solved",
-    kind="expression", quantity=r"\ddot{\beta}",
-    printed=(1 / Delta) * (
+    id="24",
+    section="3.1",
+    title="rotary pendulum, beta'' solved",
+    kind="expression",
+    quantity=r"\ddot{\beta}",
+    printed=(1 / Delta)
+    * (
         _A * phi_dot**2 * _sb * _cb * _Mphi
         + 2 * m * l * Rc * _A * phi_dot * _sb * _cb**2
         + m**2 * l**2 * Rc**2 * beta_dot * _sb * _cb
         + g * m * l * _sb * _Mphi
         - m * l * Rc * _cb * (tau + d_phi1)
     ),
-    refs={Delta: "Delta"}, sources=("11", "12"),
+    refs={Delta: "Delta"},
+    sources=("11", "12"),
     paper_symbols="I_{Pxx} -> Ipxx; I_{Czz} -> Iczz (see SYMBOL_MAP); d_{phi_1} -> d_phi1",
     note="Literal reading of the single rates 'phi_dot' and 'beta_dot' in the 2nd and 3rd "
     "terms (they are what printed (12) gives).",
 )
 _add(
-    id="25", section="3.1", title="rotary pendulum, phi'' solved",
-    kind="expression", quantity=r"\ddot{\phi}",
-    printed=(1 / Delta) * (
+    id="25",
+    section="3.1",
+    title="rotary pendulum, phi'' solved",
+    kind="expression",
+    quantity=r"\ddot{\phi}",
+    printed=(1 / Delta)
+    * (
         -m * l * Rc * (Ipyy - Ipzz + m * l**2) * phi_dot**2 * _sb * _cb**2
-        - 2 * phi_dot * _sb * _cb * (
-            m * l**2 * (Ipxx + Ipyy - Ipzz) + m**2 * l**4 - Ipxx * Ipzz + Ipxx * Ipyy
-        )
+        - 2
+        * phi_dot
+        * _sb
+        * _cb
+        * (m * l**2 * (Ipxx + Ipyy - Ipzz) + m**2 * l**4 - Ipxx * Ipzz + Ipxx * Ipyy)
         - m * l * Rc * (Ipxx + m * l**2) * beta_dot * _sb
         - g * m**2 * l**2 * Rc * _sb * _cb
         + (m * l**2 + Ipxx) * (tau + d_phi1)
     ),
-    refs={Delta: "Delta"}, sources=("11", "12"),
+    refs={Delta: "Delta"},
+    sources=("11", "12"),
     paper_symbols="I_{pxx} -> Ipxx; d_{phi_1} -> d_phi1",
 )
 _add(
-    id="Delta", section="3.1", title="determinant of the rotary mass matrix (under (25))",
-    kind="expression", quantity=r"\Delta",
+    id="Delta",
+    section="3.1",
+    title="determinant of the rotary mass matrix (under (25))",
+    kind="expression",
+    quantity=r"\Delta",
     printed=(m * l**2 + Ipyy) * (m * l**2 + Ipxx) * _sb**2
     - (m**2 * l**2 * Rc**2 - m * l**2 * Ipzz - Ipxx * Ipzz) * _cb**2
     + (m * l**2 + Ipxx) * (m * Rc**2 + Iczz),
@@ -346,54 +455,73 @@ _add(
     paper_symbols="I_{Czz} -> Iczz (see SYMBOL_MAP)",
 )
 _add(
-    id="27", section="3.1", title="regular-form change of variables varphi(beta)",
-    kind="expression", quantity=r"\varphi(\beta)",
-    printed=-(m * l**2 + Ipxx) / (m * l * Rc)
-    * log((1 + tan(beta / 2)) / (1 - tan(beta / 2))),
+    id="27",
+    section="3.1",
+    title="regular-form change of variables varphi(beta)",
+    kind="expression",
+    quantity=r"\varphi(\beta)",
+    printed=-(m * l**2 + Ipxx) / (m * l * Rc) * log((1 + tan(beta / 2)) / (1 - tan(beta / 2))),
     paper_symbols="I_{pxx} -> Ipxx",
 )
 _add(
-    id="30", section="3.1", title="regular form: H(beta, phi_dot) of z'' = H tan(beta)",
-    kind="expression", quantity=r"H(\beta, \dot{\phi})",
-    printed=g / Rc + phi_dot**2 / (m * l * Rc * _cb)
-    * ((m * l**2 + Ipyy - Ipzz) * _cb**2 + m * l**2 + Ipxx),
+    id="30",
+    section="3.1",
+    title="regular form: H(beta, phi_dot) of z'' = H tan(beta)",
+    kind="expression",
+    quantity=r"H(\beta, \dot{\phi})",
+    printed=g / Rc
+    + phi_dot**2 / (m * l * Rc * _cb) * ((m * l**2 + Ipyy - Ipzz) * _cb**2 + m * l**2 + Ipxx),
     paper_symbols="I_{Pxx} -> Ipxx",
 )
 _add(
-    id="31", section="3.1", title="regular form: v_s = beta''",
-    kind="expression", quantity=r"v_s(\beta, \dot{\beta}, \dot{\phi}, \tau_\phi)",
-    printed=(1 / Delta) * (
+    id="31",
+    section="3.1",
+    title="regular form: v_s = beta''",
+    kind="expression",
+    quantity=r"v_s(\beta, \dot{\beta}, \dot{\phi}, \tau_\phi)",
+    printed=(1 / Delta)
+    * (
         ((Ipzz - m * l**2 - Ipyy) * phi_dot**2 * _sb * _cb + g * m * l * _sb) * _Mphi
-        + m * l * Rc * _cb * (
-            2 * _A * phi_dot * _sb * _cb + beta_dot * m * l * Rc * _sb - tau
-        )
+        + m * l * Rc * _cb * (2 * _A * phi_dot * _sb * _cb + beta_dot * m * l * Rc * _sb - tau)
     ),
-    refs={Delta: "Delta"}, sources=("24",),
+    refs={Delta: "Delta"},
+    sources=("24",),
     paper_symbols="I_{Czz} -> Iczz",
     note="(31) restates (24) without the disturbance.",
 )
 _add(
-    id="35", section="3.1", title="the input v that gives s_dot = v",
-    kind="expression", quantity="v",
+    id="35",
+    section="3.1",
+    title="the input v that gives s_dot = v",
+    kind="expression",
+    quantity="v",
     printed=v_s + k * (H * tan(beta) + a * z_phi_dot) + b * beta_dot,
     refs={v_s: "31", H: "30", z_phi_dot: None},
 )
 _add(
-    id="41", section="3.1", title="rotary control torque tau_phi",
-    kind="expression", quantity=r"\tau_\phi",
-    printed=-1 / (m * l * Rc * _cb) * (
+    id="41",
+    section="3.1",
+    title="rotary control torque tau_phi",
+    kind="expression",
+    quantity=r"\tau_\phi",
+    printed=-1
+    / (m * l * Rc * _cb)
+    * (
         (v - k * H * tan(beta) - k * a * z_phi_dot - b * beta_dot) * Delta
-        + phi_dot**2 * _sb * _cb * (
+        + phi_dot**2
+        * _sb
+        * _cb
+        * (
             (Ipzz - m * l**2 - Ipyy)
             * (m * Rc**2 + m * l**2 * _sb**2 + Ipyy * _sb**2 + Ipzz * _cb**2)
             - m * l**2 * Iczz
         )
-        - g * m * l * _sb * (m * l**2 * _sb**2 + Ipyy * _sb**2 + Ipzz * _cb**2 + m * Rc**2
-                             + Iczz)
+        - g * m * l * _sb * (m * l**2 * _sb**2 + Ipyy * _sb**2 + Ipzz * _cb**2 + m * Rc**2 + Iczz)
         - m**2 * l**2 * Rc**2 * beta_dot * _sb * _cb
         - 2 * m * l * Rc * _A * phi_dot * _sb * _cb**2
     ),
-    refs={Delta: "Delta", H: "30", z_phi_dot: None}, sources=("35", "31"),
+    refs={Delta: "Delta", H: "30", z_phi_dot: None},
+    sources=("35", "31"),
     paper_symbols="I_{czz} and I_{Czz} (both appear) -> Iczz",
     note="The phi_dot^2 bracket prints '- m l^2 I_czz'; literal reading.",
 )
@@ -401,41 +529,69 @@ _add(
 # -- 2.3 the spherical pendulum --------------------------------------------------------------
 _sa, _ca = sin(alpha), cos(alpha)
 _add(
-    id="15", section="2.3", title="spherical pendulum, equation of x",
-    kind="equation", pivot=x_ddot,
+    id="15",
+    section="2.3",
+    title="spherical pendulum, equation of x",
+    kind="equation",
+    pivot=x_ddot,
     printed=_eq(
-        (m + M) * x_ddot + (m * l * _ca * _cb) * alpha_ddot + (-m * l * _sa * _sb) * beta_ddot
+        (m + M) * x_ddot
+        + (m * l * _ca * _cb) * alpha_ddot
+        + (-m * l * _sa * _sb) * beta_ddot
         + (-m * l * alpha_dot * _sa * _cb - m * l * beta_dot * _ca * _sb) * alpha_dot
         + (-m * l * beta_dot * _sa * _cb - m * l * alpha_dot * _ca * _sb) * beta_dot,
         Fx,
     ),
 )
 _add(
-    id="16", section="2.3", title="spherical pendulum, equation of alpha",
-    kind="equation", pivot=alpha_ddot,
+    id="16",
+    section="2.3",
+    title="spherical pendulum, equation of alpha",
+    kind="equation",
+    pivot=alpha_ddot,
     printed=_eq(
         (m * l * _ca * _cb) * x_ddot
         + (m * l**2 * _cb**2 + Ipyy * _cb**2 + Ipzz * _sb**2) * alpha_ddot
-        + (-m * l**2 * beta_dot * _sb * _cb - Ipyy * beta_dot * _sb * _cb
-           + Ipzz * beta_dot * _sb * _cb) * alpha_dot
-        + (-m * l**2 * alpha_dot * _sb * _cb - Ipyy * alpha_dot * _sb * _cb
-           + Ipzz * alpha_dot * _sb * _cb) * beta_dot
+        + (
+            -m * l**2 * beta_dot * _sb * _cb
+            - Ipyy * beta_dot * _sb * _cb
+            + Ipzz * beta_dot * _sb * _cb
+        )
+        * alpha_dot
+        + (
+            -m * l**2 * alpha_dot * _sb * _cb
+            - Ipyy * alpha_dot * _sb * _cb
+            + Ipzz * alpha_dot * _sb * _cb
+        )
+        * beta_dot
         - m * g * l * _sa * _cb,
         0,
     ),
 )
 _add(
-    id="17", section="2.3", title="spherical pendulum, equation of y",
-    kind="equation", pivot=y_ddot,
+    id="17",
+    section="2.3",
+    title="spherical pendulum, equation of y",
+    kind="equation",
+    pivot=y_ddot,
     printed=_eq((m + M) * y_ddot + (m * l * _cb) * beta_ddot - m * l * beta_dot**2 * _sb, Fy),
 )
 _add(
-    id="18", section="2.3", title="spherical pendulum, equation of beta",
-    kind="equation", pivot=beta_ddot,
+    id="18",
+    section="2.3",
+    title="spherical pendulum, equation of beta",
+    kind="equation",
+    pivot=beta_ddot,
     printed=_eq(
-        (-m * l * _sa * _sb) * x_ddot + (m * l * _cb) * y_ddot + (m * l**2 + Ipxx) * beta_ddot
-        + (m * l**2 * alpha_dot * _sb * _cb + Ipyy * alpha_dot * _sb * _cb
-           - Ipzz * alpha_dot * _sb * _cb) * alpha_dot
+        (-m * l * _sa * _sb) * x_ddot
+        + (m * l * _cb) * y_ddot
+        + (m * l**2 + Ipxx) * beta_ddot
+        + (
+            m * l**2 * alpha_dot * _sb * _cb
+            + Ipyy * alpha_dot * _sb * _cb
+            - Ipzz * alpha_dot * _sb * _cb
+        )
+        * alpha_dot
         - m * g * l * _ca * _sb,
         0,
     ),
@@ -448,15 +604,22 @@ _Z = tau / ICzz - a2 * phi_dot
 _rows23 = {
     "u1": _cph / (3 * b1) * _X + _sph / (3 * b1) * _Y + _Z / (3 * b2),
     "u2": -(sqrt(3) * _sph - _cph) / (6 * b1) * _X
-    - (sqrt(3) * _cph + _sph) / (6 * b1) * _Y + _Z / (3 * b2),
+    - (sqrt(3) * _cph + _sph) / (6 * b1) * _Y
+    + _Z / (3 * b2),
     "u3": -(sqrt(3) * _sph - _cph) / (6 * b1) * _X
-    - (sqrt(3) * _cph + _sph) / (6 * b1) * _Y + _Z / (3 * b2),
+    - (sqrt(3) * _cph + _sph) / (6 * b1) * _Y
+    + _Z / (3 * b2),
 }
 for _name, _row in _rows23.items():
     _add(
-        id=f"23.{_name}", section="2.4", title=f"motor voltage {_name} from Fx, Fy, tau",
-        kind="expression", quantity=_name.replace("u", "u_"), printed=_row,
-        refs={a1: "6.a1", a2: "6.a2", b1: "6.b1", b2: "6.b2"}, sources=("6.Aw", "6.Bw"),
+        id=f"23.{_name}",
+        section="2.4",
+        title=f"motor voltage {_name} from Fx, Fy, tau",
+        kind="expression",
+        quantity=_name.replace("u", "u_"),
+        printed=_row,
+        refs={a1: "6.a1", a2: "6.a2", b1: "6.b1", b2: "6.b2"},
+        sources=("6.Aw", "6.Bw"),
         paper_symbols="I_{Czz} -> ICzz; M_t -> Mt",
         note="(23) is printed as a 3x3 'matrix' equal to the vector u_c; read as the sum of "
         "each row's three entries (the F_x, F_y and tau parts). Rows 2 and 3 are printed "
@@ -464,96 +627,212 @@ for _name, _row in _rows23.items():
     )
 
 # -- 3.1 zero dynamics and the loop transformation -------------------------------------------
-_add(id="58", section="3.1", title="G0(s), zero dynamics from u_z to beta",
-     kind="expression", quantity="G_0(s)", printed=k * (s + a) / (s**2 * (s + b)))
-_add(id="59", section="3.1", title="G1(s) = (1 + K2 G0)/(1 + g1 G0)", kind="expression",
-     quantity="G_1(s)",
-     printed=(s**2 * (s + b) + K2 * k * (s + a)) / (s**2 * (s + b) + g1 * k * (s + a)))
-_add(id="62", section="3.1", title="denominator of Re G1(j omega)", kind="expression",
-     quantity=r"\Delta_{G_1}(\omega)",
-     printed=(-b * omega**2 + g1 * k * a) ** 2 + omega**2 * (-(omega**2) + g1 * k) ** 2)
-_add(id="63", section="3.1", title="numerator of Re G1(j omega)", kind="expression",
-     quantity=r"\Delta_{G_1}(\omega)\,\mathrm{Re}[G_1(j\omega)]",
-     printed=omega**6 + (b**2 - k * (K2 + g1)) * omega**4
-     + (K2 * g1 * k**2 - b * k * a * (K2 + g1)) * omega**2 + K2 * g1 * k**2 * a**2)
+_add(
+    id="58",
+    section="3.1",
+    title="G0(s), zero dynamics from u_z to beta",
+    kind="expression",
+    quantity="G_0(s)",
+    printed=k * (s + a) / (s**2 * (s + b)),
+)
+_add(
+    id="59",
+    section="3.1",
+    title="G1(s) = (1 + K2 G0)/(1 + g1 G0)",
+    kind="expression",
+    quantity="G_1(s)",
+    printed=(s**2 * (s + b) + K2 * k * (s + a)) / (s**2 * (s + b) + g1 * k * (s + a)),
+)
+_add(
+    id="62",
+    section="3.1",
+    title="denominator of Re G1(j omega)",
+    kind="expression",
+    quantity=r"\Delta_{G_1}(\omega)",
+    printed=(-b * omega**2 + g1 * k * a) ** 2 + omega**2 * (-(omega**2) + g1 * k) ** 2,
+)
+_add(
+    id="63",
+    section="3.1",
+    title="numerator of Re G1(j omega)",
+    kind="expression",
+    quantity=r"\Delta_{G_1}(\omega)\,\mathrm{Re}[G_1(j\omega)]",
+    printed=omega**6
+    + (b**2 - k * (K2 + g1)) * omega**4
+    + (K2 * g1 * k**2 - b * k * a * (K2 + g1)) * omega**2
+    + K2 * g1 * k**2 * a**2,
+)
 
 # claims: the hypotheses, as printed
-_add(id="40", section="3.1", title="super-twisting gain condition", kind="claim",
-     printed=(sp.Gt(lam, 2 * delta),
-              sp.Gt(W, lam * (5 * delta * lam + 4 * delta**2) / (2 * (lam - 2 * delta)))),
-     paper_symbols="lambda -> lam, W -> W, delta -> delta (|d_phi| <= delta |s|^(1/2), (37))",
-     note="Claim: with (37), (40) makes the super-twisting loop (36), (38), (39) converge to "
-     "s = s_dot = 0 in finite time (Moreno & Osorio).")
-_add(id="60", section="3.1", title="Routh-Hurwitz condition for G1", kind="claim",
-     printed=(sp.Gt(kc, 0), sp.Gt(bc, ac), sp.Gt(ac, 0)),
-     note="Claim: (60) makes G1(s) Hurwitz (analytic in Re s >= 0), for K2 > g1 > 0.")
-_add(id="64", section="3.1", title="condition for Re G1(j omega) > 0", kind="claim",
-     printed=(sp.Gt(bc**2, kc * (K2c + g1c)),
-              sp.Gt(K2c * g1c * kc**2, bc * kc * ac * (K2c + g1c))),
-     note="Claim: (64) gives Re G1(j omega) > 0 for all omega.")
-_add(id="65", section="3.1", title="simple gain choice for (64)", kind="claim",
-     printed=(sp.Eq(kc, K2c + g1c), sp.Gt(bc, K2c + g1c), sp.Lt(ac * bc, K2c * g1c)),
-     sources=("64",),
-     note="Claim: (65) implies (64), hence Re G1(j omega) > 0.")
-_add(id="66", section="3.1", title="strict positive realness of G1", kind="claim",
-     printed=(sp.Gt(bc, ac), sp.Gt(ac, 0), sp.Eq(kc, K2c + g1c), sp.Gt(bc, K2c + g1c),
-              sp.Lt(ac * bc, K2c * g1c)),
-     sources=("60", "65"),
-     note="Claim: (66) = (60) and (65) together; it makes G1 strictly positive real.")
+_add(
+    id="40",
+    section="3.1",
+    title="super-twisting gain condition",
+    kind="claim",
+    printed=(
+        sp.Gt(lam, 2 * delta),
+        sp.Gt(W, lam * (5 * delta * lam + 4 * delta**2) / (2 * (lam - 2 * delta))),
+    ),
+    paper_symbols="lambda -> lam, W -> W, delta -> delta (|d_phi| <= delta |s|^(1/2), (37))",
+    note="Claim: with (37), (40) makes the super-twisting loop (36), (38), (39) converge to "
+    "s = s_dot = 0 in finite time (Moreno & Osorio).",
+)
+_add(
+    id="60",
+    section="3.1",
+    title="Routh-Hurwitz condition for G1",
+    kind="claim",
+    printed=(sp.Gt(kc, 0), sp.Gt(bc, ac), sp.Gt(ac, 0)),
+    note="Claim: (60) makes G1(s) Hurwitz (analytic in Re s >= 0), for K2 > g1 > 0.",
+)
+_add(
+    id="64",
+    section="3.1",
+    title="condition for Re G1(j omega) > 0",
+    kind="claim",
+    printed=(sp.Gt(bc**2, kc * (K2c + g1c)), sp.Gt(K2c * g1c * kc**2, bc * kc * ac * (K2c + g1c))),
+    note="Claim: (64) gives Re G1(j omega) > 0 for all omega.",
+)
+_add(
+    id="65",
+    section="3.1",
+    title="simple gain choice for (64)",
+    kind="claim",
+    printed=(sp.Eq(kc, K2c + g1c), sp.Gt(bc, K2c + g1c), sp.Lt(ac * bc, K2c * g1c)),
+    sources=("64",),
+    note="Claim: (65) implies (64), hence Re G1(j omega) > 0.",
+)
+_add(
+    id="66",
+    section="3.1",
+    title="strict positive realness of G1",
+    kind="claim",
+    printed=(
+        sp.Gt(bc, ac),
+        sp.Gt(ac, 0),
+        sp.Eq(kc, K2c + g1c),
+        sp.Gt(bc, K2c + g1c),
+        sp.Lt(ac * bc, K2c * g1c),
+    ),
+    sources=("60", "65"),
+    note="Claim: (66) = (60) and (65) together; it makes G1 strictly positive real.",
+)
 
 # -- 3.2 the spherical pendulum as two cart-poles --------------------------------------------
-_add(id="85", section="3.2", title="cart-pole X: equation of x", kind="equation", pivot=x_ddot,
-     printed=_eq((m + M) * x_ddot + (m * l * _ca) * alpha_ddot
-                 - (m * l * alpha_dot * _sa) * alpha_dot, Fx))
-_add(id="86", section="3.2", title="cart-pole X: equation of alpha", kind="equation",
-     pivot=alpha_ddot,
-     printed=_eq((m * l * _ca) * x_ddot + (m * l**2 + Ipyy) * alpha_ddot
-                 - m * g * l * _sa, 0))
-_add(id="87", section="3.2", title="cart-pole Y: equation of y", kind="equation", pivot=y_ddot,
-     printed=_eq((m + M) * y_ddot + (m * l * _cb) * beta_ddot
-                 - (m * l * beta_dot * _sb) * beta_dot, Fy))
-_add(id="88", section="3.2", title="cart-pole Y: equation of beta", kind="equation",
-     pivot=beta_ddot,
-     printed=_eq((m * l * _cb) * y_ddot + (m * l**2 + Ipxx) * beta_ddot
-                 - m * g * l * _sb, 0))
+_add(
+    id="85",
+    section="3.2",
+    title="cart-pole X: equation of x",
+    kind="equation",
+    pivot=x_ddot,
+    printed=_eq(
+        (m + M) * x_ddot + (m * l * _ca) * alpha_ddot - (m * l * alpha_dot * _sa) * alpha_dot, Fx
+    ),
+)
+_add(
+    id="86",
+    section="3.2",
+    title="cart-pole X: equation of alpha",
+    kind="equation",
+    pivot=alpha_ddot,
+    printed=_eq((m * l * _ca) * x_ddot + (m * l**2 + Ipyy) * alpha_ddot - m * g * l * _sa, 0),
+)
+_add(
+    id="87",
+    section="3.2",
+    title="cart-pole Y: equation of y",
+    kind="equation",
+    pivot=y_ddot,
+    printed=_eq(
+        (m + M) * y_ddot + (m * l * _cb) * beta_ddot - (m * l * beta_dot * _sb) * beta_dot, Fy
+    ),
+)
+_add(
+    id="88",
+    section="3.2",
+    title="cart-pole Y: equation of beta",
+    kind="equation",
+    pivot=beta_ddot,
+    printed=_eq((m * l * _cb) * y_ddot + (m * l**2 + Ipxx) * beta_ddot - m * g * l * _sb, 0),
+)
 _Dx = m**2 * l**2 + M * m * l**2 + (m + M) * Ipyy - m**2 * l**2 * _ca**2
-_add(id="89", section="3.2", title="cart-pole X: x'' solved", kind="expression",
-     quantity=r"\ddot{x}", sources=("85", "86"),
-     printed=((m * l**2 + Ipyy) * (m * l * alpha_dot**2 * _sa)
-              - m**2 * l**2 * g * _sa * _ca) / _Dx
-     + (m * l**2 + Ipyy) / _Dx * (Fx + d_x1),
-     paper_symbols="d_{x1} -> d_x1")
-_add(id="90", section="3.2", title="cart-pole X: alpha'' solved", kind="expression",
-     quantity=r"\ddot{\alpha}", sources=("85", "86"),
-     printed=(-m**2 * l**2 * alpha_dot**2 * _sa * _ca + (m + M) * m * g * l * _sa) / _Dx
-     + (-m * l * _ca) / _Dx * (Fx + d_x1),
-     paper_symbols="d_{x1} -> d_x1")
-_add(id="92", section="3.2", title="regular-form change of variables varphi(alpha)",
-     kind="expression", quantity=r"\varphi(\alpha)",
-     printed=-(m * l**2 + Ipyy) / (m * l) * log((1 + tan(alpha / 2)) / (1 - tan(alpha / 2))))
-_add(id="95", section="3.2", title="regular form: H(alpha, alpha_dot)", kind="expression",
-     quantity=r"H(\alpha, \dot{\alpha})",
-     printed=g + (m * l**2 + Ipyy) / (m * l * _ca) * alpha_dot**2)
+_add(
+    id="89",
+    section="3.2",
+    title="cart-pole X: x'' solved",
+    kind="expression",
+    quantity=r"\ddot{x}",
+    sources=("85", "86"),
+    printed=((m * l**2 + Ipyy) * (m * l * alpha_dot**2 * _sa) - m**2 * l**2 * g * _sa * _ca) / _Dx
+    + (m * l**2 + Ipyy) / _Dx * (Fx + d_x1),
+    paper_symbols="d_{x1} -> d_x1",
+)
+_add(
+    id="90",
+    section="3.2",
+    title="cart-pole X: alpha'' solved",
+    kind="expression",
+    quantity=r"\ddot{\alpha}",
+    sources=("85", "86"),
+    printed=(-(m**2) * l**2 * alpha_dot**2 * _sa * _ca + (m + M) * m * g * l * _sa) / _Dx
+    + (-m * l * _ca) / _Dx * (Fx + d_x1),
+    paper_symbols="d_{x1} -> d_x1",
+)
+_add(
+    id="92",
+    section="3.2",
+    title="regular-form change of variables varphi(alpha)",
+    kind="expression",
+    quantity=r"\varphi(\alpha)",
+    printed=-(m * l**2 + Ipyy) / (m * l) * log((1 + tan(alpha / 2)) / (1 - tan(alpha / 2))),
+)
+_add(
+    id="95",
+    section="3.2",
+    title="regular form: H(alpha, alpha_dot)",
+    kind="expression",
+    quantity=r"H(\alpha, \dot{\alpha})",
+    printed=g + (m * l**2 + Ipyy) / (m * l * _ca) * alpha_dot**2,
+)
 _Dx2 = (m + M) * (m * l**2 + Ipyy) - m**2 * l**2 * _ca**2
-_add(id="96", section="3.2", title="regular form: v_s = alpha''", kind="expression",
-     quantity=r"v_s(\alpha, \dot{\alpha}, F_x)", sources=("90",),
-     printed=(-m**2 * l**2 * alpha_dot**2 * _sa * _ca + (m + M) * m * g * l * _sa) / _Dx2
-     + (-m * l * _ca) / _Dx2 * Fx,
-     note="(96) restates (90) without the disturbance.")
-_add(id="100", section="3.2", title="the input v that gives s_x_dot = v", kind="expression",
-     quantity="v",
-     printed=v_s + k * (H * tan(alpha) + a * z_x_dot) + b * alpha_dot,
-     refs={v_s: "96", H: "95", z_x_dot: None},
-     paper_symbols="k_x, a_x, b_x -> k, a, b")
-_add(id="104", section="3.2", title="cart-pole control force F_x", kind="expression",
-     quantity="F_x", sources=("100", "96"),
-     printed=-1 / (m * l * _ca) * (
-         (v - k * H * tan(alpha) - k * a * z_x_dot - b * alpha_dot) * _Dx2
-         + m**2 * l**2 * alpha_dot**2 * _sa * _ca - (m + M) * m * g * l * _sa
-     ),
-     refs={H: "95", z_x_dot: None},
-     paper_symbols="k_x, a_x, b_x -> k, a, b")
-
+_add(
+    id="96",
+    section="3.2",
+    title="regular form: v_s = alpha''",
+    kind="expression",
+    quantity=r"v_s(\alpha, \dot{\alpha}, F_x)",
+    sources=("90",),
+    printed=(-(m**2) * l**2 * alpha_dot**2 * _sa * _ca + (m + M) * m * g * l * _sa) / _Dx2
+    + (-m * l * _ca) / _Dx2 * Fx,
+    note="(96) restates (90) without the disturbance.",
+)
+_add(
+    id="100",
+    section="3.2",
+    title="the input v that gives s_x_dot = v",
+    kind="expression",
+    quantity="v",
+    printed=v_s + k * (H * tan(alpha) + a * z_x_dot) + b * alpha_dot,
+    refs={v_s: "96", H: "95", z_x_dot: None},
+    paper_symbols="k_x, a_x, b_x -> k, a, b",
+)
+_add(
+    id="104",
+    section="3.2",
+    title="cart-pole control force F_x",
+    kind="expression",
+    quantity="F_x",
+    sources=("100", "96"),
+    printed=-1
+    / (m * l * _ca)
+    * (
+        (v - k * H * tan(alpha) - k * a * z_x_dot - b * alpha_dot) * _Dx2
+        + m**2 * l**2 * alpha_dot**2 * _sa * _ca
+        - (m + M) * m * g * l * _sa
+    ),
+    refs={H: "95", z_x_dot: None},
+    paper_symbols="k_x, a_x, b_x -> k, a, b",
+)
 
 
 def _order(e: PrintedEquation) -> tuple:

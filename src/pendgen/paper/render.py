@@ -53,7 +53,6 @@ def _terms_text(check: Check, limit: int = 12) -> str:
     return "; ".join(parts)
 
 
-
 def difference_text(r: Result) -> str:
     """The differing terms of ``r`` as one line of text (empty on a match).
 
@@ -127,8 +126,9 @@ def _table(results: list[Result]) -> str:
             lines.append("  ".join("-" * x for x in w) + "  " + "-" * 4)
     s = summary(results)
     lines.append("")
-    lines.append(f"{s['match']} match, {s['mismatch']} mismatch, "
-                 f"{s['not-comparable']} not-comparable")
+    lines.append(
+        f"{s['match']} match, {s['mismatch']} mismatch, {s['not-comparable']} not-comparable"
+    )
     return "\n".join(lines) + "\n"
 
 
@@ -164,12 +164,18 @@ def _markdown(results: list[Result]) -> str:
     out += [f"- {c}" for c in CONVENTIONS]
     out += ["", "## Where the paper contradicts itself", ""]
     out += [f"- {c}" for c in CONTRADICTIONS]
-    out += ["", "## All entries", "",
-            "| id | section | what | status | max abs error | note |",
-            "| --- | --- | --- | --- | --- | --- |"]
+    out += [
+        "",
+        "## All entries",
+        "",
+        "| id | section | what | status | max abs error | note |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
     for r in results:
-        out.append(f"| ({r.id}) | {r.entry.section} | {_md_escape(r.entry.title)} | "
-                   f"{r.status} | {_fmt_err(r.max_abs_error)} | {_md_escape(r.short)} |")
+        out.append(
+            f"| ({r.id}) | {r.entry.section} | {_md_escape(r.entry.title)} | "
+            f"{r.status} | {_fmt_err(r.max_abs_error)} | {_md_escape(r.short)} |"
+        )
     out += ["", "## Corrections", ""]
     for r in results:
         if r.status != "mismatch" or r.claim is not None:
@@ -179,8 +185,14 @@ def _markdown(results: list[Result]) -> str:
     for r in results:
         if r.claim is None:
             continue
-        out += [f"### ({r.id}) {r.entry.title}: {r.status}", "",
-                f"$${_tex(tuple(r.entry.printed))}$$", "", _md_escape(r.note), ""]
+        out += [
+            f"### ({r.id}) {r.entry.title}: {r.status}",
+            "",
+            f"$${_tex(tuple(r.entry.printed))}$$",
+            "",
+            _md_escape(r.note),
+            "",
+        ]
         if r.claim.counterexample:
             out += [f"Counterexample: {difference_text(r)}", ""]
     out += ["## Entries that match", ""]
@@ -194,19 +206,34 @@ def _markdown(results: list[Result]) -> str:
 def _md_entry(r: Result) -> list[str]:
     e = r.entry
     q = f"{e.quantity} = " if e.kind == "expression" and e.quantity else ""
-    out = [f"### ({e.id}) {e.title} (Section {e.section})", "",
-           "Printed:", "", f"$${q}{_tex(e.printed)}$$", ""]
+    out = [
+        f"### ({e.id}) {e.title} (Section {e.section})",
+        "",
+        "Printed:",
+        "",
+        f"$${q}{_tex(e.printed)}$$",
+        "",
+    ]
     if r.check.correct is not None:
         out += ["Correct:", "", f"$${q}{_tex(r.check.correct)}$$", ""]
     if r.check.terms:
         common = r.check.common
-        head = ("Differing terms" + (f" (numerators over ${_tex(common)}$)" if common is not None
-                                     else "") + ":")
-        out += [head, "", "| where | term | printed coefficient | correct coefficient | "
-                "printed - correct |", "| --- | --- | --- | --- | --- |"]
+        head = (
+            "Differing terms"
+            + (f" (numerators over ${_tex(common)}$)" if common is not None else "")
+            + ":"
+        )
+        out += [
+            head,
+            "",
+            "| where | term | printed coefficient | correct coefficient | printed - correct |",
+            "| --- | --- | --- | --- | --- |",
+        ]
         for t in r.check.terms:
-            out.append(f"| {t.where or '-'} | ${_tex(t.monomial)}$ | ${_tex(t.printed)}$ | "
-                       f"${_tex(t.derived)}$ | ${_tex(t.difference)}$ |")
+            out.append(
+                f"| {t.where or '-'} | ${_tex(t.monomial)}$ | ${_tex(t.printed)}$ | "
+                f"${_tex(t.derived)}$ | ${_tex(t.difference)}$ |"
+            )
         out.append("")
     if r.diagnostics:
         out += ["Diagnosis: " + "; ".join(r.diagnostics) + ".", ""]
@@ -238,47 +265,74 @@ def _latex(results: list[Result]) -> str:
     out += [rf"\item {_latex_text(c)}" for c in CONVENTIONS]
     out += [r"\end{itemize}", r"\subsection*{Contradictions in the text}", r"\begin{itemize}"]
     out += [rf"\item {_latex_text(c)}" for c in CONTRADICTIONS]
-    out += [r"\end{itemize}", r"\subsection*{All entries}", r"\begin{tabular}{llll}",
-            r"\hline", r"equation & section & status & max.\ abs.\ error \\", r"\hline"]
+    out += [
+        r"\end{itemize}",
+        r"\subsection*{All entries}",
+        r"\begin{tabular}{llll}",
+        r"\hline",
+        r"equation & section & status & max.\ abs.\ error \\",
+        r"\hline",
+    ]
     for r in results:
-        out.append(f"({r.id}) & {r.entry.section} & {r.status} & "
-                   f"{_fmt_err(r.max_abs_error)} \\\\")
+        out.append(f"({r.id}) & {r.entry.section} & {r.status} & {_fmt_err(r.max_abs_error)} \\\\")
     out += [r"\hline", r"\end{tabular}", r"\subsection*{Corrections}"]
     for r in results:
         if r.status != "mismatch" or r.claim is not None:
             continue
         e = r.entry
         q = f"{e.quantity} = " if e.kind == "expression" and e.quantity else ""
-        out += [rf"\paragraph{{({e.id}) {_latex_text(e.title)}.}} Printed:",
-                r"\begin{equation*}", f"{q}{_tex(e.printed)}", r"\end{equation*}"]
+        out += [
+            rf"\paragraph{{({e.id}) {_latex_text(e.title)}.}} Printed:",
+            r"\begin{equation*}",
+            f"{q}{_tex(e.printed)}",
+            r"\end{equation*}",
+        ]
         if r.check.correct is not None:
-            out += ["Correct:", r"\begin{equation*}", f"{q}{_tex(r.check.correct)}",
-                    r"\end{equation*}"]
+            out += [
+                "Correct:",
+                r"\begin{equation*}",
+                f"{q}{_tex(r.check.correct)}",
+                r"\end{equation*}",
+            ]
         if r.check.terms:
             out += ["Differing terms (printed $\\to$ correct coefficient):", r"\begin{itemize}"]
             for t in r.check.terms:
                 where = f"{t.where}: " if t.where else ""
-                out.append(rf"\item {where}${_tex(t.monomial)}$: ${_tex(t.printed)}$ $\to$ "
-                           rf"${_tex(t.derived)}$ (difference ${_tex(t.difference)}$)")
+                out.append(
+                    rf"\item {where}${_tex(t.monomial)}$: ${_tex(t.printed)}$ $\to$ "
+                    rf"${_tex(t.derived)}$ (difference ${_tex(t.difference)}$)"
+                )
             out.append(r"\end{itemize}")
         extra = list(r.diagnostics)
         if r.consistency is not None:
-            extra.append(("consistent" if r.consistency.status == "match" else "inconsistent")
-                         + f" with the printed {r.consistency_against}")
+            extra.append(
+                ("consistent" if r.consistency.status == "match" else "inconsistent")
+                + f" with the printed {r.consistency_against}"
+            )
         if extra:
             out.append(_latex_text("; ".join(extra) + "."))
     out += [r"\subsection*{Claims}", r"\begin{itemize}"]
     for r in results:
         if r.claim is not None:
-            out.append(rf"\item ({r.id}) ${_tex(tuple(r.entry.printed))}$: {r.status}. "
-                       + _latex_text(r.note))
+            out.append(
+                rf"\item ({r.id}) ${_tex(tuple(r.entry.printed))}$: {r.status}. "
+                + _latex_text(r.note)
+            )
     out += [r"\end{itemize}", ""]
     return "\n".join(out)
 
 
 def _latex_text(t: str) -> str:
-    for a, b in (("\\", r"\textbackslash{}"), ("_", r"\_"), ("^", r"\^{}"), ("&", r"\&"),
-                 ("%", r"\%"), ("#", r"\#"), ("<=", r"$\le$"), (">=", r"$\ge$")):
+    for a, b in (
+        ("\\", r"\textbackslash{}"),
+        ("_", r"\_"),
+        ("^", r"\^{}"),
+        ("&", r"\&"),
+        ("%", r"\%"),
+        ("#", r"\#"),
+        ("<=", r"$\le$"),
+        (">=", r"$\ge$"),
+    ):
         t = t.replace(a, b)
     return t
 

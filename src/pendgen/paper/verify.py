@@ -115,8 +115,17 @@ def _elements(v):
         yield "", v
 
 
-def _compare(entry: PrintedEquation, pu, p, d, rep: dict, seed: str, *, terms: bool = True,
-             symbolic: bool = True) -> Check:
+def _compare(
+    entry: PrintedEquation,
+    pu,
+    p,
+    d,
+    rep: dict,
+    seed: str,
+    *,
+    terms: bool = True,
+    symbolic: bool = True,
+) -> Check:
     """Compare printed ``p`` (``pu`` before resolving ``rep``) with counterpart ``d``."""
     if isinstance(p, sp.MatrixBase) != isinstance(d, sp.MatrixBase) or (
         isinstance(p, sp.MatrixBase) and p.shape != d.shape
@@ -133,8 +142,7 @@ def _compare(entry: PrintedEquation, pu, p, d, rep: dict, seed: str, *, terms: b
             cp, cd = sp.diff(pe, piv), sp.diff(de, piv)
             if cp == 0 or cd == 0 or cp.has(piv):
                 err_all, sym_all = float("inf"), False
-                remarks.append(f"the printed row is not linear in {piv} with a nonzero "
-                               "coefficient")
+                remarks.append(f"the printed row is not linear in {piv} with a nonzero coefficient")
                 continue
             err, scale = max_error(pe / cp, de / cd, seed=seed)
             sym = is_zero(sp.expand(pe * cd - de * cp)) if symbolic else None
@@ -179,8 +187,15 @@ def _compare(entry: PrintedEquation, pu, p, d, rep: dict, seed: str, *, terms: b
         else:
             correct = corrects[0]
     remark = "; ".join([how] + remarks)
-    return Check(status, err_all, sym_all, out_terms, correct,
-                 next(iter(commons)) if len(commons) == 1 else None, remark)
+    return Check(
+        status,
+        err_all,
+        sym_all,
+        out_terms,
+        correct,
+        next(iter(commons)) if len(commons) == 1 else None,
+        remark,
+    )
 
 
 def _term_diff(entry, where, pu, p, d, rep, seed):
@@ -255,8 +270,11 @@ def _as_equation(res) -> sp.Eq:
 # -- diagnostics --------------------------------------------------------------------------------
 _DIAGNOSES = [
     ("n = 1 (no gear ratio)", {_S["n"]: 1}, "both"),
-    ("the mass matrix inverted (Mt -> 1/Mt, ICzz -> 1/ICzz)",
-     {_S["Mt"]: 1 / _S["Mt"], _S["ICzz"]: 1 / _S["ICzz"]}, "printed"),
+    (
+        "the mass matrix inverted (Mt -> 1/Mt, ICzz -> 1/ICzz)",
+        {_S["Mt"]: 1 / _S["Mt"], _S["ICzz"]: 1 / _S["ICzz"]},
+        "printed",
+    ),
     ("Ipxx and Ipyy swapped", {_S["Ipxx"]: _S["Ipyy"], _S["Ipyy"]: _S["Ipxx"]}, "printed"),
 ]
 
@@ -300,9 +318,12 @@ def _hurwitz_goals(engine: Engine) -> list[_claims.Goal]:
     if coeffs[0].could_extract_minus_sign():
         coeffs = [-c for c in coeffs]
     col = _claims.routh_first_column(coeffs)
-    return [_claims.Goal(f"Routh entry {i + 1} of the derived G1 denominator "
-                         f"({sp.expand(den)}): {c} > 0", c)
-            for i, c in enumerate(col)]
+    return [
+        _claims.Goal(
+            f"Routh entry {i + 1} of the derived G1 denominator ({sp.expand(den)}): {c} > 0", c
+        )
+        for i, c in enumerate(col)
+    ]
 
 
 def _re_goal(engine: Engine) -> _claims.Goal:
@@ -355,16 +376,20 @@ def _claim_goals(eid: str, engine: Engine, entries: dict) -> tuple[list, list, l
     if eid == "66":
         goals = _hurwitz_goals(engine) + [_re_goal(engine)]
         goals += [_rel_goal(r) for src in ("60", "65") for r in entries[src].printed]
-        reverse = [(tuple(entries["60"].printed) + tuple(entries["65"].printed),
-                    [_rel_goal(r) for r in entries["66"].printed])]
+        reverse = [
+            (
+                tuple(entries["60"].printed) + tuple(entries["65"].printed),
+                [_rel_goal(r) for r in entries["66"].printed],
+            )
+        ]
         return goals, standing, reverse
     raise KeyError(f"no check for claim {eid!r}")
 
 
 _CLAIM_TEXT = {
     "40": "with the Moreno-Osorio Lyapunov function V = zeta^T P zeta, "
-          "P = [[4W + lam^2, -lam], [-lam, 2]], the derivative matrix is negative definite for "
-          "every perturbation |r| <= delta",
+    "P = [[4W + lam^2, -lam], [-lam, 2]], the derivative matrix is negative definite for "
+    "every perturbation |r| <= delta",
     "60": "the Routh array of the derived G1 denominator has a positive first column",
     "64": "the derived numerator of Re G1(j omega) is positive for all omega",
     "65": "(64) holds and the derived numerator of Re G1(j omega) is positive",
@@ -379,9 +404,10 @@ def _check_claim(entry: PrintedEquation, engine: Engine, entries: dict) -> Resul
     status = chk.status
     for hyps, rgoals in reverse:
         rchk = _claims.check_claim(entry.id + "-reverse", hyps, rgoals, standing=standing)
-        parts.append(f"converse (60)+(65) => (66): {rchk.status}"
-                     + ("" if rchk.status != "mismatch"
-                        else f" (counterexample to {rchk.failed_goal})"))
+        parts.append(
+            f"converse (60)+(65) => (66): {rchk.status}"
+            + ("" if rchk.status != "mismatch" else f" (counterexample to {rchk.failed_goal})")
+        )
         if rchk.status == "mismatch":
             status = "mismatch"
             if chk.counterexample is None:
@@ -396,18 +422,31 @@ def _check_claim(entry: PrintedEquation, engine: Engine, entries: dict) -> Resul
     elif status == "mismatch":
         parts.append(f"fails: '{chk.failed_goal}' at a point satisfying the hypotheses")
     elif not chk.uncertified:
-        parts.append(f"proved (positivity certificate for every goal), no counterexample in "
-                     f"{chk.samples} samples")
+        parts.append(
+            f"proved (positivity certificate for every goal), no counterexample in "
+            f"{chk.samples} samples"
+        )
     else:
-        parts.append(f"no counterexample in {chk.samples} samples; certificate for "
-                     f"{len(chk.certified)} of {len(chk.certified) + len(chk.uncertified)} goals")
+        parts.append(
+            f"no counterexample in {chk.samples} samples; certificate for "
+            f"{len(chk.certified)} of {len(chk.certified) + len(chk.uncertified)} goals"
+        )
     if entry.id == "40" and status == "match":
-        parts.append(f"for comparison, negative definiteness at r = +delta needs only "
-                     f"W > {_sta_exact_bound()} (for lam > 2 delta)")
+        parts.append(
+            f"for comparison, negative definiteness at r = +delta needs only "
+            f"W > {_sta_exact_bound()} (for lam > 2 delta)"
+        )
     note = "; ".join(parts)
-    return Result(entry=entry, status=status, max_abs_error=float(chk.violation),
-                  derived_expr=None, claim=chk, goals=goals, note=note,
-                  short=_short(parts[-1] if status != "match" else parts[0]))
+    return Result(
+        entry=entry,
+        status=status,
+        max_abs_error=float(chk.violation),
+        derived_expr=None,
+        claim=chk,
+        goals=goals,
+        note=note,
+        short=_short(parts[-1] if status != "match" else parts[0]),
+    )
 
 
 # -- one entry ----------------------------------------------------------------------------------
@@ -483,10 +522,17 @@ def compare(
             notes.append(f"{word} with the printed {against}")
     if entry.note:
         notes.append(entry.note)
-    res = Result(entry=entry, status=chk.status, max_abs_error=chk.max_abs_error,
-                 derived_expr=sp.Eq(d, 0, evaluate=False) if entry.kind == "equation" else d,
-                 check=chk, consistency=cc, consistency_against=against,
-                 diagnostics=diagnostics, note="; ".join(notes))
+    res = Result(
+        entry=entry,
+        status=chk.status,
+        max_abs_error=chk.max_abs_error,
+        derived_expr=sp.Eq(d, 0, evaluate=False) if entry.kind == "equation" else d,
+        check=chk,
+        consistency=cc,
+        consistency_against=against,
+        diagnostics=diagnostics,
+        note="; ".join(notes),
+    )
     return replace(res, short=_short(_short_note(res)))
 
 
@@ -498,8 +544,10 @@ def _short_note(res: Result) -> str:
             bits.append("terms " + ", ".join(monos[:4]) + (" ..." if len(monos) > 4 else ""))
     bits += [d.replace(" (numerically)", "") for d in res.diagnostics]
     if res.consistency is not None:
-        bits.append(("consistent with " if res.consistency.status == "match"
-                     else "inconsistent with ") + res.consistency_against)
+        bits.append(
+            ("consistent with " if res.consistency.status == "match" else "inconsistent with ")
+            + res.consistency_against
+        )
     if not bits:
         bits.append(res.entry.title)
     return "; ".join(bits)

@@ -178,9 +178,7 @@ def sample_setup(values: Mapping[str, float], factors: Sequence[Factor]) -> dict
         dist = dict(load_scenario(system, "disturbance")["c"])
         dkeys = ("d_tau",) if system == "rotary" else ("d_Fx", "d_Fy")
         dist_c = {k: dist[k] * dscale for k in dkeys}
-        G = rule_gain_tables(
-            system, P, RuleOptions(disturbance=max(dist_c.values()), **opts)
-        )
+        G = rule_gain_tables(system, P, RuleOptions(disturbance=max(dist_c.values()), **opts))
         lean_r = math.radians(lean)
         x_small = {"beta": lean_r} if system == "rotary" else {"alpha": lean_r / 2, "beta": lean_r}
         big = load_scenario(system, "large-angle")["x0"]
@@ -513,8 +511,13 @@ def _analyze(fs, method, samples, U, lines) -> dict:
         claims[k] = entry
     return {
         "factors": {
-            f.name: {"low": f.low, "high": f.high, "reason": f.reason, "unit": f.unit,
-                     "system": f.system}
+            f.name: {
+                "low": f.low,
+                "high": f.high,
+                "reason": f.reason,
+                "unit": f.unit,
+                "system": f.system,
+            }
             for f in fs
         },  # fmt: skip
         "method": method,

@@ -77,10 +77,17 @@ def decides_section(study: Mapping, defaults: Sequence[Mapping]) -> Section:
         paras.append(s)
     return Section(
         title="What decides each claim",
-        paragraphs=[f"From a {study['method']} study of {n} samples ({study['index']}); "
-                    "the fitted-parameter and matched-tuning verdicts are not computed yet."]
+        paragraphs=[
+            f"From a {study['method']} study of {n} samples ({study['index']}); "
+            "the fitted-parameter and matched-tuning verdicts are not computed yet."
+        ]
         + paras,  # fmt: skip
-        header=["claim", "documented values", "hold fraction", "deciding factors",
-                "feasibility"],  # fmt: skip
+        header=[
+            "claim",
+            "documented values",
+            "hold fraction",
+            "deciding factors",
+            "feasibility",
+        ],  # fmt: skip
         rows=rows,
     )

@@ -18,6 +18,7 @@ from pendgen.runtime.loader import load, signature
 
 __all__ = ["gain_names", "lqr_gain", "gain_vector"]
 
+
 def gain_names(system: str, controller: str) -> list[str]:
     """Ordered names of the entries of the controller's ``gains`` input (from the manifest).
 

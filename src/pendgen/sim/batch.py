@@ -492,4 +492,3 @@ def sensor_spec(sensors: str | Mapping[str, object]) -> tuple[str, dict[str, flo
 
 def _is_gain_tables(g: object) -> TypeGuard[dict]:
     return isinstance(g, Mapping) and "design" in g and "pd" in g and "stsmc" in g
-

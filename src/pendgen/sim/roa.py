@@ -65,12 +65,12 @@ __all__ = [
 ]
 
 
-
 def directions(system: str) -> tuple[str, ...]:
     """Directions of an initial lean: each pendulum angle (``beta`` first), and ``diagonal``
     (all angles equal) where there are two."""
     pend = sorted(check_names(system).pendulum, key=lambda q: q != "beta")
     return (*pend, "diagonal") if len(pend) > 1 else tuple(pend)
+
 
 DEFAULT_CONTROLLERS = ("stsmc", "smc", "lqr")
 

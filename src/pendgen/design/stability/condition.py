@@ -86,4 +86,3 @@ def exact(x: float | int | sp.Basic) -> sp.Rational:
     if isinstance(x, bool) or not math.isfinite(float(x)):
         raise ValueError(f"{x!r} has no exact rational value")
     return sp.Rational(x)
-

@@ -115,8 +115,9 @@ def estimate_disturbance(
     DisturbanceEstimate
     """
     if amplitude < 0 or frequency < 0 or not 0 <= rel_uncertainty < 1:
-        raise InputError("disturbance amplitude and frequency must be >= 0 and the "
-                         "uncertainty in [0, 1)")
+        raise InputError(
+            "disturbance amplitude and frequency must be >= 0 and the uncertainty in [0, 1)"
+        )
     model, rf, sd = design(model_name)
     states = model.states
     gvals = {k_sym: float(sliding["k"]), a_sym: float(sliding["a"]), b_sym: float(sliding["b"])}
@@ -232,7 +233,6 @@ def estimate_disturbance(
         gain_ratio=(float(ratio_lo), float(ratio_hi)),
         assumptions=assumptions,
     )
-
 
 
 def _vectorized(args: Sequence[sp.Symbol], exprs: Sequence[sp.Expr]) -> Callable:

@@ -106,16 +106,19 @@ def _jacobian_at_zero(fun: Callable, n: int) -> np.ndarray:
 def _linearized(model, params: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray]:
     """Return ``A, B`` of ``model`` linearized at the upright, at the parameter values."""
     A, B = model.linearize()
-    return (np.array(substitute(A, params).evalf(), dtype=float),
-            np.array(substitute(B, params).evalf(), dtype=float))
+    return (
+        np.array(substitute(A, params).evalf(), dtype=float),
+        np.array(substitute(B, params).evalf(), dtype=float),
+    )
 
 
 def _sorted(eigs) -> list:
     return sorted((complex(z) for z in eigs), key=lambda z: (z.real, z.imag))
 
 
-def _sliding_feedback(model_name: str, params: Mapping[str, float], k: float, a: float,
-                      b: float, c: float) -> np.ndarray:
+def _sliding_feedback(
+    model_name: str, params: Mapping[str, float], k: float, a: float, b: float, c: float
+) -> np.ndarray:
     """Jacobian at 0 of the control law with ``v = -c s``, on the model's state order."""
     model, _, sd = design(model_name)
     gv = {k_sym: k, a_sym: a, b_sym: b}
@@ -124,9 +127,17 @@ def _sliding_feedback(model_name: str, params: Mapping[str, float], k: float, a:
     return _jacobian_at_zero(lambda x: fun(list(x)), len(model.states))
 
 
-def sliding_linear_check(system: str, params: Mapping[str, float], k: float, a: float,
-                         b: float, c: float, controller: str, *,
-                         pd: Mapping[str, float] | None = None) -> list[LinearResult]:
+def sliding_linear_check(
+    system: str,
+    params: Mapping[str, float],
+    k: float,
+    a: float,
+    b: float,
+    c: float,
+    controller: str,
+    *,
+    pd: Mapping[str, float] | None = None,
+) -> list[LinearResult]:
     """Linearize the sliding-mode loop at upright, per design model and on the coupled model.
 
     The control law is the derived one
@@ -180,13 +191,14 @@ def sliding_linear_check(system: str, params: Mapping[str, float], k: float, a: 
         what = (
             f"{name} model, u = derived control law with v = -{c:g} s (equivalent control + "
             "linear reaching); eigenvalues = {-c} + roots of s^2 (s+b) + g1 k (s+a)"
-            if c > 0 else
-            f"{name} model, u = equivalent control (v = 0; the super-twisting term is not "
+            if c > 0
+            else f"{name} model, u = equivalent control (v = 0; the super-twisting term is not "
             "differentiable at s = 0): eigenvalue 0 along s (finite-time reaching), the others "
             "= roots of s^2 (s+b) + g1 k (s+a), the linear sliding dynamics"
         )
-        out.append(LinearResult(controller, name, eig, decisive, stable, predicted, what,
-                                [J.tolist()]))
+        out.append(
+            LinearResult(controller, name, eig, decisive, stable, predicted, what, [J.tolist()])
+        )
     if len(entry.sliding_models) > 1:  # the axes' laws together on the coupled model
         model = get_model(entry.design_model)
         An, Bn = _linearized(model, params)
@@ -207,25 +219,34 @@ def sliding_linear_check(system: str, params: Mapping[str, float], k: float, a: 
             decisive = eig
         else:
             # drop one eigenvalue closest to 0 per axis (the s directions)
-            idx = np.argsort(np.abs(eig))[:len(entry.sliding_models)]
+            idx = np.argsort(np.abs(eig))[: len(entry.sliding_models)]
             decisive = [z for i, z in enumerate(eig) if i not in set(idx.tolist())]
         stable = bool(max(z.real for z in decisive) < 0)
         pred = sorted((z for r in out for z in r.predicted), key=lambda z: (z.real, z.imag))
         printed = get_model_entry(entry.design_model).printed_as
         sliding = " and ".join(design(n)[0].input_names[0] for n in entry.sliding_models)
         closed = [a.command for a in entry.outer_loop if a.command in inputs]
-        out.append(LinearResult(
-            controller, entry.design_model, eig, decisive, stable, pred,
-            f"coupled {entry.design_model} model{' ' + printed if printed else ''} linearized "
-            f"at upright, {sliding} from the per-axis cart-pole laws (98)-(104)"
-            + (" with v = 0" if c == 0 else f" with v = -{c:g} s")
-            + (f", {' and '.join(closed)} from the PD loop (105)" if closed and pd else ""),
-            Kc.tolist()))
+        out.append(
+            LinearResult(
+                controller,
+                entry.design_model,
+                eig,
+                decisive,
+                stable,
+                pred,
+                f"coupled {entry.design_model} model{' ' + printed if printed else ''} linearized "
+                f"at upright, {sliding} from the per-axis cart-pole laws (98)-(104)"
+                + (" with v = 0" if c == 0 else f" with v = -{c:g} s")
+                + (f", {' and '.join(closed)} from the PD loop (105)" if closed and pd else ""),
+                Kc.tolist(),
+            )
+        )
     return out
 
 
-def lqr_linear_check(system: str, params: Mapping[str, float], Q: Sequence[float],
-                     R: Sequence[float]) -> LinearResult:
+def lqr_linear_check(
+    system: str, params: Mapping[str, float], Q: Sequence[float], R: Sequence[float]
+) -> LinearResult:
     """Check the LQR on the linearized design model, ``K = control.lqr(A, B, diag(Q), diag(R))``.
 
     The model is the system's design model: ``rotary`` (x = [beta, phi, beta_dot, phi_dot]) or
@@ -259,14 +280,21 @@ def lqr_linear_check(system: str, params: Mapping[str, float], Q: Sequence[float
     K = np.asarray(K, dtype=float)
     eig = _sorted(np.linalg.eigvals(An - Bn @ K))
     return LinearResult(
-        "lqr", system, eig, eig, bool(max(z.real for z in eig) < 0), [],
+        "lqr",
+        system,
+        eig,
+        eig,
+        bool(max(z.real for z in eig) < 0),
+        [],
         f"{system} model linearized at upright, u = -K x, K = control.lqr(A, B, diag(Q), "
         f"diag(R)), x = {model.state_names}",
-        K.tolist())
+        K.tolist(),
+    )
 
 
-def pd_linear_check(system: str, params: Mapping[str, float],
-                    pd: Mapping[str, float]) -> list[LinearResult]:
+def pd_linear_check(
+    system: str, params: Mapping[str, float], pd: Mapping[str, float]
+) -> list[LinearResult]:
     """Check the decoupled PD loops around the balance controller.
 
     Translation (42) for the rotary system (``Mt s^2 + K1 s + K2`` per axis, the robot with
@@ -292,23 +320,42 @@ def pd_linear_check(system: str, params: Mapping[str, float],
         for ax in ("x", "y"):
             K1, K2_ = float(pd[f"K{ax}1"]), float(pd[f"K{ax}2"])
             eig = _sorted(np.roots([mass, K1, K2_]))
-            out.append(LinearResult(
-                "pd", f"translation-{ax}", eig, eig, bool(max(z.real for z in eig) < 0), [],
-                f"(42) F{ax} = -K{ax}1 {ax}_dot - K{ax}2 {ax} on Mt {ax}'' = F{ax}; decoupled "
-                "from the pendulum in the design model (robot centre fixed)", [[K1, K2_]]))
+            out.append(
+                LinearResult(
+                    "pd",
+                    f"translation-{ax}",
+                    eig,
+                    eig,
+                    bool(max(z.real for z in eig) < 0),
+                    [],
+                    f"(42) F{ax} = -K{ax}1 {ax}_dot - K{ax}2 {ax} on Mt {ax}'' = F{ax}; decoupled "
+                    "from the pendulum in the design model (robot centre fixed)",
+                    [[K1, K2_]],
+                )
+            )
     else:
         inertia = float(params["ICzz"])
         K1, K2_ = float(pd["Kphi1"]), float(pd["Kphi2"])
         eig = _sorted(np.roots([inertia, K1, K2_]))
-        out.append(LinearResult(
-            "pd", "rotation-phi", eig, eig, bool(max(z.real for z in eig) < 0), [],
-            "(105) tau = -Kphi1 phi_dot - Kphi2 phi on ICzz phi'' = tau (rotation decoupled at "
-            "upright)", [[K1, K2_]]))
+        out.append(
+            LinearResult(
+                "pd",
+                "rotation-phi",
+                eig,
+                eig,
+                bool(max(z.real for z in eig) < 0),
+                [],
+                "(105) tau = -Kphi1 phi_dot - Kphi2 phi on ICzz phi'' = tau (rotation decoupled at "
+                "upright)",
+                [[K1, K2_]],
+            )
+        )
     return out
 
 
-def linear_check(system: str, params: Mapping[str, float],
-                 gains: Mapping[str, Mapping]) -> list[LinearResult]:
+def linear_check(
+    system: str, params: Mapping[str, float], gains: Mapping[str, Mapping]
+) -> list[LinearResult]:
     """Linearize every controller's loop at upright (see the ``*_linear_check`` functions).
 
     Parameters
@@ -327,11 +374,13 @@ def linear_check(system: str, params: Mapping[str, float],
     get_system(system)  # InputError naming the known systems
     out = []
     st = gains["stsmc"]
-    out += sliding_linear_check(system, params, st["k"], st["a"], st["b"], 0.0, "stsmc",
-                                pd=gains["pd"])
+    out += sliding_linear_check(
+        system, params, st["k"], st["a"], st["b"], 0.0, "stsmc", pd=gains["pd"]
+    )
     sm = gains["smc"]
-    out += sliding_linear_check(system, params, sm["k"], sm["a"], sm["b"], float(sm["q"]), "smc",
-                                pd=gains["pd"])
+    out += sliding_linear_check(
+        system, params, sm["k"], sm["a"], sm["b"], float(sm["q"]), "smc", pd=gains["pd"]
+    )
     out.append(lqr_linear_check(system, params, gains["lqr"]["Q"], gains["lqr"]["R"]))
     out += pd_linear_check(system, params, gains["pd"])
     return out

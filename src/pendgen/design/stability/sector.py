@@ -216,7 +216,8 @@ def sector_bound_K2(
     left = Hn.free_symbols - set(rates) - {angle}
     if left:
         raise InputError(
-            f"H still depends on {sorted(map(str, left))}: give their bounds or values")
+            f"H still depends on {sorted(map(str, left))}: give their bounds or values"
+        )
     rates = [r for r in rates if Hn.has(r)]
     bounds = {r: float(rate_bounds[r]) for r in rates}
     even = sp.simplify(Hn.subs(angle, -angle) - Hn) == 0
@@ -232,13 +233,21 @@ def sector_bound_K2(
         choices = []
         for i, r in enumerate(rates):
             coeff = sum(
-                (c * sp.Mul(*[rr ** e for j, (rr, e) in enumerate(zip(rates, m, strict=True))
-                               if j != i]))
+                (
+                    c
+                    * sp.Mul(
+                        *[rr**e for j, (rr, e) in enumerate(zip(rates, m, strict=True)) if j != i]
+                    )
+                )
                 for m, c in zip(poly.monoms(), poly.coeffs(), strict=True)
                 if m[i] == 2
             )
-            lo = _enclose_min(sp.sympify(coeff), angle, full_range, {
-                rr: iv.mpf([0, bounds[rr]]) for rr in rates if rr != r})
+            lo = _enclose_min(
+                sp.sympify(coeff),
+                angle,
+                full_range,
+                {rr: iv.mpf([0, bounds[rr]]) for rr in rates if rr != r},
+            )
             monotone[str(r)] = bool(lo >= 0)
             choices.append([bounds[r]] if monotone[str(r)] else [0.0, bounds[r]])
         vertices_hi = [dict(zip(rates, v, strict=True)) for v in product(*choices)]
@@ -266,13 +275,15 @@ def sector_bound_K2(
 
     hi_bound, hi_sample = -math.inf, -math.inf
     for vert in vertices_hi:
-        ub, smp = _branch_and_bound(Hn, angle, env_for(vert), rtol, n_initial,
-                                    max_intervals, upper=True)
+        ub, smp = _branch_and_bound(
+            Hn, angle, env_for(vert), rtol, n_initial, max_intervals, upper=True
+        )
         hi_bound, hi_sample = max(hi_bound, ub), max(hi_sample, smp)
     lo_bound, lo_sample = math.inf, math.inf
     for vert in vertices_lo:
-        lb, smp = _branch_and_bound(Hn, angle, env_for(vert), rtol, n_initial,
-                                    max_intervals, upper=False)
+        lb, smp = _branch_and_bound(
+            Hn, angle, env_for(vert), rtol, n_initial, max_intervals, upper=False
+        )
         lo_bound, lo_sample = min(lo_bound, lb), min(lo_sample, smp)
 
     if multiaffine:
@@ -283,8 +294,10 @@ def sector_bound_K2(
             f"each squared rate proven >= 0 over the angle range (monotone) - {mono}"
         )
     else:
-        step1 = ("H is not affine in the squared rates: the rates enter the interval "
-                 "enclosure as intervals and are branched on (relative slack 1e-3)")
+        step1 = (
+            "H is not affine in the squared rates: the rates enter the interval "
+            "enclosure as intervals and are branched on (relative slack 1e-3)"
+        )
     argument = (
         f"{step1}. psi/q_u = H * tan(q_u)/q_u with tan(q)/q even and increasing in |q| on "
         f"(0, pi/2); H {'even' if even else 'not even'} in q_u (symbolic check); "
@@ -306,8 +319,9 @@ def sector_bound_K2(
     )
 
 
-def _enclose_min(expr: sp.Expr, angle: sp.Symbol, qrange: tuple[float, float], env: dict,
-                 pieces: int = 512) -> float:
+def _enclose_min(
+    expr: sp.Expr, angle: sp.Symbol, qrange: tuple[float, float], env: dict, pieces: int = 512
+) -> float:
     """Return a rigorous lower bound of ``expr`` over ``angle in qrange`` (others from ``env``)."""
     if not expr.has(angle):
         return float(_iv_eval(expr, env).a)
@@ -386,8 +400,13 @@ def _branch_and_bound(Hn, angle, box, rtol, n_initial, max_intervals, upper):
     return sign * bound, sign * best
 
 
-def sector_for(system: str, params: Mapping[str, float], design_gains: Mapping[str, float], *,
-               rtol: float = 1e-9) -> dict[str, tuple[SectorBound, float]]:
+def sector_for(
+    system: str,
+    params: Mapping[str, float],
+    design_gains: Mapping[str, float],
+    *,
+    rtol: float = 1e-9,
+) -> dict[str, tuple[SectorBound, float]]:
     """Return ``K2`` and ``g1`` of each design model of ``system``.
 
     Parameters
@@ -422,8 +441,9 @@ def sector_for(system: str, params: Mapping[str, float], design_gains: Mapping[s
             if key not in design_gains:
                 raise InputError(f"the [design] table lacks {key} (bound on |{nm}|)")
             bounds[sym] = float(design_gains[key])
-        sb = sector_bound_K2(rf.H, sd.qu, float(design_gains["angle_max"]), bounds, params,
-                             rtol=rtol)
+        sb = sector_bound_K2(
+            rf.H, sd.qu, float(design_gains["angle_max"]), bounds, params, rtol=rtol
+        )
         g1 = float(substitute(sd.g1, params))
         out[name] = (sb, g1)
     return out

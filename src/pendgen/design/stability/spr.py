@@ -97,8 +97,11 @@ def routh_hurwitz(coeffs: Sequence) -> RouthResult:
         rows.append(new)
     first = [r[0] for r in rows]
     if zero:
-        changes = sum(1 for x, y in zip(first[:-1], first[1:], strict=True)
-                      if x != 0 and y != 0 and (x > 0) != (y > 0))
+        changes = sum(
+            1
+            for x, y in zip(first[:-1], first[1:], strict=True)
+            if x != 0 and y != 0 and (x > 0) != (y > 0)
+        )
         return RouthResult(False, first, changes, True)
     changes = sum(1 for x, y in zip(first[:-1], first[1:], strict=True) if (x > 0) != (y > 0))
     return RouthResult(all(x > 0 for x in first), first, changes, False)
@@ -167,8 +170,11 @@ def _G1_polys() -> tuple[sp.Poly, sp.Poly, sp.Poly]:
     num, den = sp.fraction(sp.cancel(sd.G1))
     Np, Dp = sp.Poly(num, laplace_s), sp.Poly(den, laplace_s)
     lc = Dp.LC()
-    return sp.Poly(Np.as_expr() / lc, laplace_s), sp.Poly(Dp.as_expr() / lc, laplace_s), \
-        sd.re_G1_numerator
+    return (
+        sp.Poly(Np.as_expr() / lc, laplace_s),
+        sp.Poly(Dp.as_expr() / lc, laplace_s),
+        sd.re_G1_numerator,
+    )
 
 
 def spr_check(k: float, a: float, b: float, K2: float, g1: float) -> SPRResult:
@@ -192,8 +198,7 @@ def spr_check(k: float, a: float, b: float, K2: float, g1: float) -> SPRResult:
     SPRResult
     """
     Np, Dp, Rp = _G1_polys()
-    vals = {k_sym: exact(k), a_sym: exact(a), b_sym: exact(b), K2_sym: exact(K2),
-            g1_sym: exact(g1)}
+    vals = {k_sym: exact(k), a_sym: exact(a), b_sym: exact(b), K2_sym: exact(K2), g1_sym: exact(g1)}
     N = [exact(sp.sympify(c).subs(vals)) for c in Np.all_coeffs()]
     D = [exact(sp.sympify(c).subs(vals)) for c in Dp.all_coeffs()]
     routh = routh_hurwitz(D)
@@ -227,8 +232,12 @@ def spr_check(k: float, a: float, b: float, K2: float, g1: float) -> SPRResult:
     if 0 < i < len(ws) - 1 and math.isfinite(m_min):
         from scipy.optimize import minimize_scalar  # only when refining: keeps import light
 
-        res = minimize_scalar(lambda w: float(re_g1(w)), bounds=(ws[i - 1], ws[i + 1]),
-                              method="bounded", options={"xatol": 1e-12 * scale})
+        res = minimize_scalar(
+            lambda w: float(re_g1(w)),
+            bounds=(ws[i - 1], ws[i + 1]),
+            method="bounded",
+            options={"xatol": 1e-12 * scale},
+        )
         if res.fun < m_min:
             w_min, m_min = float(res.x), float(res.fun)
     return SPRResult(

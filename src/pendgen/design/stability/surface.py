@@ -13,8 +13,9 @@ from pendgen.design.stability.condition import Condition
 __all__ = ["SlidingParameters", "sliding_conditions", "feasible_sliding_parameters"]
 
 
-def sliding_conditions(k: float, a: float, b: float, K2: float, g1: float, *,
-                       k_rtol: float = 1e-3) -> list[Condition]:
+def sliding_conditions(
+    k: float, a: float, b: float, K2: float, g1: float, *, k_rtol: float = 1e-3
+) -> list[Condition]:
     """Evaluate the paper's conditions on ``k, a, b`` for the sector ``[g1, K2]``.
 
     (60) (``k > 0``, ``b > a > 0``: ``D`` Hurwitz) and (64) (``b^2 > k (K2 + g1)``, ``K2 g1 k^2 >
@@ -43,8 +44,13 @@ def sliding_conditions(k: float, a: float, b: float, K2: float, g1: float, *,
         Condition("60.1", "k > 0", k > 0, k, 0.0),
         Condition("60.2", "b > a > 0", b > a > 0, b, a),
         Condition("64.1", "b^2 > k (K2 + g1)", b * b > k * s, b * b, k * s),
-        Condition("64.2", "K2 g1 k^2 > b k a (K2 + g1)", K2 * g1 * k * k > b * k * a * s,
-                  K2 * g1 * k * k, b * k * a * s),
+        Condition(
+            "64.2",
+            "K2 g1 k^2 > b k a (K2 + g1)",
+            K2 * g1 * k * k > b * k * a * s,
+            K2 * g1 * k * k,
+            b * k * a * s,
+        ),
         Condition("66.1", "b > a > 0", b > a > 0, b, a, required=False),
         Condition("66.2", "k = K2 + g1", abs(k - s) <= k_rtol * s, k, s, required=False),
         Condition("66.3", "b > K2 + g1", b > s, b, s, required=False),
@@ -74,8 +80,9 @@ class SlidingParameters:
         return {"k": self.k, "a": self.a, "b": self.b, "rule": self.rule}
 
 
-def feasible_sliding_parameters(K2: float, g1: float, *, margin: float = 1.1,
-                                a_fraction: float = 0.5) -> SlidingParameters:
+def feasible_sliding_parameters(
+    K2: float, g1: float, *, margin: float = 1.1, a_fraction: float = 0.5
+) -> SlidingParameters:
     """Choose ``(k, a, b)`` meeting (66), hence (60) and (64), for the sector ``[g1, K2]``.
 
     ``k = K2 + g1``, ``b = margin (K2 + g1)``, ``a = a_fraction K2 g1 / b``. Then ``b > K2 + g1``
@@ -119,5 +126,5 @@ def feasible_sliding_parameters(K2: float, g1: float, *, margin: float = 1.1,
     failed = [c.id for c in conds if not c.holds]
     if failed:  # pragma: no cover - excluded by the argument above, up to rounding
         raise ValueError(f"rounding broke {failed} for K2 = {K2}, g1 = {g1}")
-    rule = (f"(66): k = K2 + g1, b = {margin:g} (K2 + g1), a = {a_fraction:g} K2 g1 / b")
+    rule = f"(66): k = K2 + g1, b = {margin:g} (K2 + g1), a = {a_fraction:g} K2 g1 / b"
     return SlidingParameters(k=float(k), a=float(a), b=float(b), rule=rule)
