@@ -32,9 +32,9 @@ const casadi_int* rotary_lqr_dsp_step_sparsity_out(casadi_int i);
 int rotary_lqr_dsp_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int rotary_lqr_dsp_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 #define rotary_lqr_dsp_step_SZ_ARG 12
-#define rotary_lqr_dsp_step_SZ_RES 5
+#define rotary_lqr_dsp_step_SZ_RES 8
 #define rotary_lqr_dsp_step_SZ_IW 0
-#define rotary_lqr_dsp_step_SZ_W 48
+#define rotary_lqr_dsp_step_SZ_W 77
 void rotary_lqr_dsp_step_casadi_version(int* major, int* minor, int* patch);
 int rotary_lqr_dsp_step_casadi_int_size(void);
 int rotary_lqr_dsp_step_casadi_real_size(void);

@@ -29,33 +29,16 @@ extern "C" {
 #endif
 
 /* Add prefix to internal symbols */
-#define casadi_clear CASADI_PREFIX(clear)
 #define casadi_copy CASADI_PREFIX(copy)
-#define casadi_dot CASADI_PREFIX(dot)
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
-#define casadi_f2 CASADI_PREFIX(f2)
-#define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_fabs CASADI_PREFIX(fabs)
 #define casadi_fmax CASADI_PREFIX(fmax)
 #define casadi_fmin CASADI_PREFIX(fmin)
-#define casadi_house CASADI_PREFIX(house)
-#define casadi_if_else CASADI_PREFIX(if_else)
-#define casadi_qr CASADI_PREFIX(qr)
-#define casadi_qr_colcomb CASADI_PREFIX(qr_colcomb)
-#define casadi_qr_mv CASADI_PREFIX(qr_mv)
-#define casadi_qr_singular CASADI_PREFIX(qr_singular)
-#define casadi_qr_solve CASADI_PREFIX(qr_solve)
-#define casadi_qr_trs CASADI_PREFIX(qr_trs)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
-#define casadi_s4 CASADI_PREFIX(s4)
-#define casadi_s5 CASADI_PREFIX(s5)
-#define casadi_s6 CASADI_PREFIX(s6)
-#define casadi_s7 CASADI_PREFIX(s7)
-#define casadi_scal CASADI_PREFIX(scal)
 #define casadi_sign CASADI_PREFIX(sign)
 #define casadi_sq CASADI_PREFIX(sq)
 #define casadi_zeros CASADI_PREFIX(zeros)
@@ -88,202 +71,6 @@ casadi_real casadi_fabs(casadi_real x) {
 
 casadi_real casadi_sign(casadi_real x) { return x<0 ? -1 : x>0 ? 1 : x;}
 
-void casadi_copy(const casadi_real* x, casadi_int n, casadi_real* y) {
-  casadi_int i;
-  if (y) {
-    if (x) {
-      for (i=0; i<n; ++i) *y++ = *x++;
-    } else {
-      for (i=0; i<n; ++i) *y++ = 0.;
-    }
-  }
-}
-
-casadi_real casadi_if_else(casadi_real c, casadi_real x, casadi_real y) { return c!=0 ? x : y;}
-
-void casadi_scal(casadi_int n, casadi_real alpha, casadi_real* x) {
-  casadi_int i;
-  if (!x) return;
-  for (i=0; i<n; ++i) *x++ *= alpha;
-}
-
-casadi_real casadi_dot(casadi_int n, const casadi_real* x, const casadi_real* y) {
-  casadi_int i;
-  casadi_real r = 0;
-  for (i=0; i<n; ++i) r += *x++ * *y++;
-  return r;
-}
-
-void casadi_clear(casadi_real* x, casadi_int n) {
-  casadi_int i;
-  if (x) {
-    for (i=0; i<n; ++i) *x++ = 0;
-  }
-}
-
-casadi_real casadi_house(casadi_real* v, casadi_real* beta, casadi_int nv) {
-  casadi_int i;
-  casadi_real v0, sigma, s, sigma_is_zero, v0_nonpos;
-  v0 = v[0];
-  sigma=0;
-  for (i=1; i<nv; ++i) sigma += v[i]*v[i];
-  s = sqrt(v0*v0 + sigma);
-  sigma_is_zero = sigma==0;
-  v0_nonpos = v0<=0;
-  v[0] = casadi_if_else(sigma_is_zero, 1,
-                 casadi_if_else(v0_nonpos, v0-s, -sigma/(v0+s)));
-  *beta = casadi_if_else(sigma_is_zero, 2*v0_nonpos, -1/(s*v[0]));
-  return s;
-}
-void casadi_qr(const casadi_int* sp_a, const casadi_real* nz_a, casadi_real* x,
-               const casadi_int* sp_v, casadi_real* nz_v, const casadi_int* sp_r, casadi_real* nz_r, casadi_real* beta,
-               const casadi_int* prinv, const casadi_int* pc) {
-   casadi_int ncol, nrow, r, c, k, k1;
-   casadi_real alpha;
-   const casadi_int *a_colind, *a_row, *v_colind, *v_row, *r_colind, *r_row;
-   ncol = sp_a[1];
-   a_colind=sp_a+2; a_row=sp_a+2+ncol+1;
-   nrow = sp_v[0];
-   v_colind=sp_v+2; v_row=sp_v+2+ncol+1;
-   r_colind=sp_r+2; r_row=sp_r+2+ncol+1;
-   for (r=0; r<nrow; ++r) x[r] = 0;
-   for (c=0; c<ncol; ++c) {
-     for (k=a_colind[pc[c]]; k<a_colind[pc[c]+1]; ++k) x[prinv[a_row[k]]] = nz_a[k];
-     for (k=r_colind[c]; k<r_colind[c+1] && (r=r_row[k])<c; ++k) {
-       alpha = 0;
-       for (k1=v_colind[r]; k1<v_colind[r+1]; ++k1) alpha += nz_v[k1]*x[v_row[k1]];
-       alpha *= beta[r];
-       for (k1=v_colind[r]; k1<v_colind[r+1]; ++k1) x[v_row[k1]] -= alpha*nz_v[k1];
-       *nz_r++ = x[r];
-       x[r] = 0;
-     }
-     for (k=v_colind[c]; k<v_colind[c+1]; ++k) {
-       nz_v[k] = x[v_row[k]];
-       x[v_row[k]] = 0;
-     }
-     *nz_r++ = casadi_house(nz_v + v_colind[c], beta + c, v_colind[c+1] - v_colind[c]);
-   }
- }
-void casadi_qr_mv(const casadi_int* sp_v, const casadi_real* v, const casadi_real* beta, casadi_real* x,
-                  casadi_int tr) {
-  casadi_int ncol, c, c1, k;
-  casadi_real alpha;
-  const casadi_int *colind, *row;
-  ncol=sp_v[1];
-  colind=sp_v+2; row=sp_v+2+ncol+1;
-  for (c1=0; c1<ncol; ++c1) {
-    c = tr ? c1 : ncol-1-c1;
-    alpha=0;
-    for (k=colind[c]; k<colind[c+1]; ++k) alpha += v[k]*x[row[k]];
-    alpha *= beta[c];
-    for (k=colind[c]; k<colind[c+1]; ++k) x[row[k]] -= alpha*v[k];
-  }
-}
-void casadi_qr_trs(const casadi_int* sp_r, const casadi_real* nz_r, casadi_real* x, casadi_int tr) {
-  casadi_int ncol, r, c, k;
-  const casadi_int *colind, *row;
-  ncol=sp_r[1];
-  colind=sp_r+2; row=sp_r+2+ncol+1;
-  if (tr) {
-    for (c=0; c<ncol; ++c) {
-      for (k=colind[c]; k<colind[c+1]; ++k) {
-        r = row[k];
-        if (r==c) {
-          x[c] /= nz_r[k];
-        } else {
-          x[c] -= nz_r[k]*x[r];
-        }
-      }
-    }
-  } else {
-    for (c=ncol-1; c>=0; --c) {
-      for (k=colind[c+1]-1; k>=colind[c]; --k) {
-        r=row[k];
-        if (r==c) {
-          x[r] /= nz_r[k];
-        } else {
-          x[r] -= nz_r[k]*x[c];
-        }
-      }
-    }
-  }
-}
-void casadi_qr_solve(casadi_real* x, casadi_int nrhs, casadi_int tr,
-                     const casadi_int* sp_v, const casadi_real* v, const casadi_int* sp_r, const casadi_real* r,
-                     const casadi_real* beta, const casadi_int* prinv, const casadi_int* pc, casadi_real* w) {
-  casadi_int k, c, nrow_ext, ncol;
-  nrow_ext = sp_v[0]; ncol = sp_v[1];
-  for (k=0; k<nrhs; ++k) {
-    if (tr) {
-      for (c=0; c<ncol; ++c) w[c] = x[pc[c]];
-      casadi_qr_trs(sp_r, r, w, 1);
-      casadi_qr_mv(sp_v, v, beta, w, 0);
-      for (c=0; c<ncol; ++c) x[c] = w[prinv[c]];
-    } else {
-      for (c=0; c<nrow_ext; ++c) w[c] = 0;
-      for (c=0; c<ncol; ++c) w[prinv[c]] = x[c];
-      casadi_qr_mv(sp_v, v, beta, w, 1);
-      casadi_qr_trs(sp_r, r, w, 0);
-      for (c=0; c<ncol; ++c) x[pc[c]] = w[c];
-    }
-    x += ncol;
-  }
-}
-casadi_int casadi_qr_singular(casadi_real* rmin, casadi_int* irmin, const casadi_real* nz_r,
-                             const casadi_int* sp_r, const casadi_int* pc, casadi_real eps) {
-  casadi_real rd, rd_min;
-  casadi_int ncol, c, nullity;
-  const casadi_int* r_colind;
-  nullity = 0;
-  rd_min = 0;
-  ncol = sp_r[1];
-  r_colind = sp_r + 2;
-  for (c=0; c<ncol; ++c) {
-    rd = fabs(nz_r[r_colind[c+1]-1]);
-    if (rd<eps) nullity++;
-    if (c==0 || rd < rd_min) {
-      rd_min = rd;
-      if (rmin) *rmin = rd;
-      if (irmin) *irmin = pc[c];
-    }
-  }
-  return nullity;
-}
-void casadi_qr_colcomb(casadi_real* v, const casadi_real* nz_r, const casadi_int* sp_r,
-                       const casadi_int* pc, casadi_real eps, casadi_int ind) {
-  casadi_int ncol, r, c, k;
-  const casadi_int *r_colind, *r_row;
-  ncol = sp_r[1];
-  r_colind = sp_r + 2;
-  r_row = r_colind + ncol + 1;
-  for (c=0; c<ncol; ++c) {
-    if (fabs(nz_r[r_colind[c+1]-1])<eps && 0==ind--) {
-      ind = c;
-      break;
-    }
-  }
-  casadi_clear(v, ncol);
-  v[pc[ind]] = 1.;
-  for (k=r_colind[ind]; k<r_colind[ind+1]-1; ++k) {
-    v[pc[r_row[k]]] = -nz_r[k];
-  }
-  for (c=ind-1; c>=0; --c) {
-    for (k=r_colind[c+1]-1; k>=r_colind[c]; --k) {
-      r=r_row[k];
-      if (r==c) {
-        if (fabs(nz_r[k])<eps) {
-          v[pc[r]] = 0;
-        } else {
-          v[pc[r]] /= nz_r[k];
-        }
-      } else {
-        v[pc[r]] -= nz_r[k]*v[pc[c]];
-      }
-    }
-  }
-  casadi_scal(ncol, 1./sqrt(casadi_dot(ncol, v, v)), v);
-}
-
 casadi_real casadi_fmax(casadi_real x, casadi_real y) {
 /* Pre-c99 compatibility */
 #if __STDC_VERSION__ < 199901L
@@ -302,6 +89,17 @@ casadi_real casadi_fmin(casadi_real x, casadi_real y) {
 #endif
 }
 
+void casadi_copy(const casadi_real* x, casadi_int n, casadi_real* y) {
+  casadi_int i;
+  if (y) {
+    if (x) {
+      for (i=0; i<n; ++i) *y++ = *x++;
+    } else {
+      for (i=0; i<n; ++i) *y++ = 0.;
+    }
+  }
+}
+
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void rotary_stsmc_printed_dsp_step_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
@@ -311,675 +109,666 @@ CASADI_SYMBOL_EXPORT void rotary_stsmc_printed_dsp_step_casadi_version(int* majo
 CASADI_SYMBOL_EXPORT int rotary_stsmc_printed_dsp_step_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int rotary_stsmc_printed_dsp_step_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {0, 1, 2};
-static const casadi_int casadi_s1[15] = 
-  {3, 3, 0, 3, 6, 9, 0, 1,
-  2, 0, 1, 2, 0, 1, 2};
-static const casadi_int casadi_s2[12] = 
-  {3, 3, 0, 3, 5, 6, 0, 1,
-  2, 1, 2, 2};
-static const casadi_int casadi_s3[12] = 
-  {3, 3, 0, 1, 3, 6, 0, 0,
-  1, 0, 1, 2};
-static const casadi_int casadi_s4[3] = {4, 1, 1};
-static const casadi_int casadi_s5[3] = {13, 1, 1};
-static const casadi_int casadi_s6[3] = {28, 1, 1};
-static const casadi_int casadi_s7[3] = {3, 1, 1};
+static const casadi_int casadi_s0[3] = {4, 1, 1};
+static const casadi_int casadi_s1[3] = {13, 1, 1};
+static const casadi_int casadi_s2[3] = {28, 1, 1};
+static const casadi_int casadi_s3[3] = {3, 1, 1};
 
 static const casadi_real casadi_zeros[28] = 
   {0.};
 
-/* wheel_jacobian:(i0,i1[14])->(o0[3x3]) */
+/* rotary_stsmc_printed_controller_side:(pend,wheels[3],sens[11],xc,pn[15],gains[10],ts_fc[2],d_w[3])->(u[3],w[3],s,y[8],sens_next[11],xc_next) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
-  a0=arg[0]? arg[0][0] : 0;
-  a1=cos(a0);
-  a2=arg[1]? arg[1][10] : 0;
-  a3=(a1/a2);
-  if (res[0]!=0) res[0][0]=a3;
-  a3=-5.0000000000000000e-01;
-  a4=(a3*a1);
-  a4=(a4/a2);
-  a5=-8.6602540378443860e-01;
-  a0=sin(a0);
-  a6=(a5*a0);
-  a6=(a6/a2);
-  a6=(a4+a6);
-  if (res[0]!=0) res[0][1]=a6;
-  a6=8.6602540378443860e-01;
-  a7=(a6*a0);
-  a7=(a7/a2);
-  a4=(a4+a7);
-  if (res[0]!=0) res[0][2]=a4;
-  a4=(a0/a2);
-  if (res[0]!=0) res[0][3]=a4;
-  a3=(a3*a0);
-  a3=(a3/a2);
-  a6=(a6*a1);
-  a6=(a6/a2);
-  a6=(a3+a6);
-  if (res[0]!=0) res[0][4]=a6;
-  a5=(a5*a1);
-  a5=(a5/a2);
-  a3=(a3+a5);
-  if (res[0]!=0) res[0][5]=a3;
-  a3=arg[1]? arg[1][9] : 0;
-  a3=(a3/a2);
-  if (res[0]!=0) res[0][6]=a3;
-  if (res[0]!=0) res[0][7]=a3;
-  if (res[0]!=0) res[0][8]=a3;
-  return 0;
-}
-
-/* rotary_stsmc_printed_controller:(y[8],xc,p[14],gains[10])->(w[3],xc_next,s) */
-static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
-  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34;
-  a00=arg[3]? arg[3][5] : 0;
-  a01=arg[0]? arg[0][4] : 0;
-  a00=(a00*a01);
-  a01=arg[3]? arg[3][6] : 0;
-  a02=arg[0]? arg[0][0] : 0;
-  a01=(a01*a02);
-  a00=(a00+a01);
-  a00=(-a00);
-  if (res[0]!=0) res[0][0]=a00;
-  a00=arg[3]? arg[3][7] : 0;
-  a01=arg[0]? arg[0][5] : 0;
-  a00=(a00*a01);
-  a01=arg[3]? arg[3][8] : 0;
-  a02=arg[0]? arg[0][1] : 0;
-  a01=(a01*a02);
-  a00=(a00+a01);
-  a00=(-a00);
-  if (res[0]!=0) res[0][1]=a00;
-  a00=arg[2]? arg[2][8] : 0;
-  a01=arg[2]? arg[2][2] : 0;
-  a02=arg[2]? arg[2][4] : 0;
-  a03=casadi_sq(a02);
-  a04=(a01*a03);
-  a05=(a00+a04);
-  a06=arg[2]? arg[2][5] : 0;
-  a07=arg[2]? arg[2][3] : 0;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58;
+  a00=arg[4]? arg[4][14] : 0;
+  a01=(-a00);
+  a02=3.3333333333333331e-01;
+  a03=arg[4]? arg[4][8] : 0;
+  a04=arg[4]? arg[4][7] : 0;
+  a05=(a03+a04);
+  a06=arg[4]? arg[4][2] : 0;
+  a07=arg[4]? arg[4][4] : 0;
   a08=casadi_sq(a07);
-  a09=(a01*a08);
-  a10=(a06+a09);
-  a05=(a05*a10);
-  a11=arg[0]? arg[0][3] : 0;
-  a12=cos(a11);
-  a13=casadi_sq(a12);
-  a14=(a03*a08);
-  a15=casadi_sq(a01);
-  a14=(a14*a15);
-  a16=arg[2]? arg[2][7] : 0;
+  a08=(a06*a08);
+  a05=(a05+a08);
+  a02=(a02*a05);
+  a08=arg[4]? arg[4][12] : 0;
+  a02=(a02*a08);
+  a09=arg[4]? arg[4][10] : 0;
+  a02=(a02*a09);
+  a10=arg[7]? arg[7][2] : 0;
+  a11=casadi_sq(a07);
+  a12=(a06*a11);
+  a13=(a03+a12);
+  a14=arg[4]? arg[4][5] : 0;
+  a15=arg[4]? arg[4][3] : 0;
+  a16=casadi_sq(a15);
   a17=(a06*a16);
-  a14=(a14-a17);
-  a17=(a16*a01);
-  a17=(a17*a08);
-  a14=(a14-a17);
-  a14=(a13*a14);
-  a05=(a05-a14);
-  a14=sin(a11);
-  a17=casadi_sq(a14);
-  a10=(a17*a10);
-  a18=arg[2]? arg[2][6] : 0;
-  a19=(a18+a09);
-  a10=(a10*a19);
-  a05=(a05+a10);
-  a10=arg[1]? arg[1][0] : 0;
-  a19=arg[3]? arg[3][3] : 0;
-  a20=arg[0]? arg[0][7] : 0;
-  a21=arg[3]? arg[3][2] : 0;
-  a22=(a11*a21);
-  a22=(a20+a22);
-  a23=arg[3]? arg[3][0] : 0;
-  a24=arg[0]? arg[0][6] : 0;
-  a25=arg[3]? arg[3][1] : 0;
-  a26=arg[0]? arg[0][2] : 0;
-  a27=casadi_sq(a07);
-  a27=(a01*a27);
-  a27=(a06+a27);
-  a28=1.;
-  a29=5.0000000000000000e-01;
-  a30=(a29*a11);
-  a30=tan(a30);
-  a31=(a28+a30);
-  a32=(a28-a30);
-  a33=(a31/a32);
-  a33=log(a33);
-  a33=(a27*a33);
-  a34=(a02*a07);
-  a34=(a34*a01);
-  a33=(a33/a34);
-  a26=(a26+a33);
-  a26=(a25*a26);
-  a26=(a24+a26);
-  a33=(a20*a32);
-  a33=(a33*a27);
-  a30=casadi_sq(a30);
+  a18=(a14+a17);
+  a13=(a13*a18);
+  a19=arg[0]? arg[0][0] : 0;
+  a20=cos(a19);
+  a21=casadi_sq(a20);
+  a22=(a11*a16);
+  a23=casadi_sq(a06);
+  a22=(a22*a23);
+  a24=(a14*a04);
+  a22=(a22-a24);
+  a24=(a04*a06);
+  a24=(a24*a16);
+  a22=(a22-a24);
+  a22=(a21*a22);
+  a13=(a13-a22);
+  a22=sin(a19);
+  a24=casadi_sq(a22);
+  a18=(a24*a18);
+  a25=arg[4]? arg[4][6] : 0;
+  a26=(a25+a17);
+  a18=(a18*a26);
+  a13=(a13+a18);
+  a18=arg[3]? arg[3][0] : 0;
+  a26=arg[5]? arg[5][3] : 0;
+  a27=arg[2]? arg[2][1] : 0;
+  a28=arg[6]? arg[6][0] : 0;
+  a29=6.2831853071795862e+00;
+  a30=arg[6]? arg[6][1] : 0;
+  a29=(a29*a30);
+  a29=(1./a29);
+  a29=(a28+a29);
+  a29=(a28/a29);
+  a30=arg[2]? arg[2][0] : 0;
+  a30=(a19-a30);
+  a30=(a30/a28);
+  a30=(a30-a27);
   a30=(a29*a30);
-  a30=(a29+a30);
-  a27=(a30/a32);
-  a30=(a31*a30);
-  a32=casadi_sq(a32);
-  a30=(a30/a32);
   a27=(a27+a30);
-  a33=(a33*a27);
-  a27=(a02*a07);
-  a27=(a27*a01);
-  a27=(a27*a31);
-  a33=(a33/a27);
-  a26=(a26+a33);
-  a26=(a23*a26);
-  a22=(a22+a26);
-  a26=casadi_fabs(a22);
-  a26=sqrt(a26);
-  a19=(a19*a26);
-  a26=casadi_sign(a22);
-  a19=(a19*a26);
-  a19=(a10-a19);
-  a21=(a20*a21);
-  a19=(a19-a21);
-  a25=(a25*a23);
-  a21=(a29*a11);
-  a21=tan(a21);
-  a26=(a28-a21);
-  a33=(a20*a26);
-  a27=(a01*a08);
-  a31=(a06+a27);
-  a33=(a33*a31);
-  a31=casadi_sq(a21);
-  a31=(a29*a31);
-  a29=(a29+a31);
-  a31=(a29/a26);
-  a28=(a28+a21);
-  a29=(a28*a29);
-  a26=casadi_sq(a26);
-  a29=(a29/a26);
-  a31=(a31+a29);
-  a33=(a33*a31);
-  a31=(a02*a07);
-  a31=(a31*a01);
-  a31=(a31*a28);
-  a33=(a33/a31);
-  a33=(a24+a33);
-  a25=(a25*a33);
-  a19=(a19-a25);
-  a25=arg[2]? arg[2][0] : 0;
-  a33=(a25/a02);
-  a31=casadi_sq(a24);
-  a06=(a06+a09);
-  a28=(a18-a16);
-  a28=(a28+a09);
-  a09=(a13*a28);
-  a06=(a06+a09);
-  a06=(a31*a06);
-  a09=(a02*a07);
-  a09=(a09*a01);
-  a09=(a09*a12);
-  a06=(a06/a09);
-  a33=(a33+a06);
-  a23=(a23*a33);
-  a11=tan(a11);
-  a23=(a23*a11);
-  a19=(a19-a23);
-  a05=(a05*a19);
-  a19=(a16-a18);
-  a19=(a19-a27);
-  a18=(a18*a17);
-  a16=(a16*a13);
-  a27=(a18+a16);
-  a27=(a27+a04);
-  a23=(a01*a08);
-  a23=(a23*a17);
-  a27=(a27+a23);
-  a19=(a19*a27);
-  a27=(a00*a01);
-  a27=(a27*a08);
-  a19=(a19-a27);
-  a31=(a31*a19);
-  a31=(a31*a12);
-  a31=(a31*a14);
-  a05=(a05+a31);
-  a25=(a25*a07);
-  a25=(a25*a01);
-  a00=(a00+a18);
-  a00=(a00+a16);
-  a00=(a00+a04);
-  a00=(a00+a23);
-  a25=(a25*a00);
-  a25=(a25*a14);
-  a05=(a05-a25);
-  a20=(a20*a03);
-  a20=(a20*a08);
-  a20=(a20*a15);
-  a20=(a20*a12);
-  a20=(a20*a14);
-  a05=(a05-a20);
-  a20=-2.;
-  a20=(a20*a24);
-  a20=(a20*a02);
-  a20=(a20*a07);
-  a20=(a20*a01);
-  a20=(a20*a13);
-  a20=(a20*a28);
-  a20=(a20*a14);
-  a05=(a05+a20);
-  a02=(a02*a07);
-  a02=(a02*a01);
-  a02=(a02*a12);
-  a05=(a05/a02);
-  a05=(-a05);
-  if (res[0]!=0) res[0][2]=a05;
-  a05=arg[3]? arg[3][9] : 0;
-  a02=arg[3]? arg[3][4] : 0;
-  a05=(a05*a02);
-  a02=casadi_sign(a22);
-  a05=(a05*a02);
-  a10=(a10-a05);
-  if (res[1]!=0) res[1][0]=a10;
-  if (res[2]!=0) res[2][0]=a22;
-  return 0;
-}
-
-/* rotary_inverse_map:(y[8],w[3],p[14])->(u[3]) */
-static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14;
-  a00=3.3333333333333331e-01;
-  a01=arg[2]? arg[2][8] : 0;
-  a02=arg[2]? arg[2][7] : 0;
-  a01=(a01+a02);
-  a02=arg[2]? arg[2][2] : 0;
-  a03=arg[2]? arg[2][4] : 0;
-  a03=casadi_sq(a03);
-  a03=(a02*a03);
-  a01=(a01+a03);
-  a00=(a00*a01);
-  a03=arg[2]? arg[2][12] : 0;
-  a00=(a00*a03);
-  a04=arg[2]? arg[2][10] : 0;
-  a00=(a00*a04);
-  a05=arg[1]? arg[1][2] : 0;
-  a05=(a05/a01);
-  a06=3.;
-  a07=arg[0]? arg[0][6] : 0;
-  a06=(a06*a07);
-  a07=arg[2]? arg[2][11] : 0;
-  a08=casadi_sq(a07);
-  a06=(a06*a08);
-  a09=arg[2]? arg[2][9] : 0;
-  a10=casadi_sq(a09);
-  a06=(a06*a10);
-  a10=arg[2]? arg[2][13] : 0;
-  a11=casadi_sq(a10);
-  a06=(a06*a11);
-  a01=(a01*a03);
-  a12=casadi_sq(a04);
-  a01=(a01*a12);
-  a06=(a06/a01);
-  a05=(a05+a06);
-  a00=(a00*a05);
-  a09=(a07*a09);
-  a09=(a09*a10);
-  a00=(a00/a09);
-  a09=6.6666666666666663e-01;
-  a05=arg[2]? arg[2][1] : 0;
-  a05=(a05+a02);
-  a09=(a09*a05);
-  a09=(a09*a03);
-  a09=(a09*a04);
-  a02=arg[1]? arg[1][0] : 0;
-  a02=(a02/a05);
-  a06=1.5000000000000000e+00;
-  a01=arg[0]? arg[0][4] : 0;
-  a01=(a06*a01);
-  a01=(a01*a08);
-  a01=(a01*a11);
-  a13=(a05*a03);
-  a13=(a13*a12);
-  a01=(a01/a13);
-  a02=(a02+a01);
-  a01=(a09*a02);
-  a12=arg[0]? arg[0][2] : 0;
-  a14=cos(a12);
-  a01=(a01*a14);
-  a07=(a07*a10);
-  a01=(a01/a07);
-  a01=(a00+a01);
-  a10=arg[1]? arg[1][1] : 0;
+  a30=arg[5]? arg[5][2] : 0;
+  a31=(a19*a30);
+  a31=(a27+a31);
+  a32=arg[5]? arg[5][0] : 0;
+  a33=arg[2]? arg[2][10] : 0;
+  a34=-5.0000000000000000e-01;
+  a35=arg[2]? arg[2][7] : 0;
+  a36=cos(a35);
+  a37=(a34*a36);
+  a37=(a37/a09);
+  a38=-8.6602540378443860e-01;
+  a39=sin(a35);
+  a40=(a38*a39);
+  a40=(a40/a09);
+  a40=(a37+a40);
+  a41=(a34*a39);
+  a41=(a41/a09);
+  a42=(a38*a36);
+  a42=(a42/a09);
+  a42=(a41+a42);
+  a43=(a40*a42);
+  a44=8.6602540378443860e-01;
+  a45=(a44*a36);
+  a45=(a45/a09);
+  a41=(a41+a45);
+  a45=(a44*a39);
+  a45=(a45/a09);
+  a37=(a37+a45);
+  a45=(a41*a37);
+  a43=(a43-a45);
+  a36=(a36/a09);
+  a45=arg[4]? arg[4][9] : 0;
+  a46=(a45/a09);
+  a47=(a41*a46);
+  a48=(a46*a42);
+  a47=(a47-a48);
+  a47=(a36*a47);
+  a39=(a39/a09);
+  a48=(a40*a46);
+  a49=(a46*a37);
+  a48=(a48-a49);
+  a48=(a39*a48);
+  a47=(a47-a48);
+  a48=(a40*a42);
+  a49=(a41*a37);
+  a48=(a48-a49);
+  a46=(a46*a48);
+  a47=(a47+a46);
+  a43=(a43/a47);
+  a46=arg[1]? arg[1][0] : 0;
+  a48=arg[2]? arg[2][2] : 0;
+  a48=(a46-a48);
+  a43=(a43*a48);
+  a42=(a36*a42);
+  a37=(a39*a37);
+  a42=(a42-a37);
+  a42=(a42/a47);
+  a37=arg[1]? arg[1][1] : 0;
+  a49=arg[2]? arg[2][3] : 0;
+  a49=(a37-a49);
+  a42=(a42*a49);
+  a43=(a43-a42);
+  a36=(a36*a41);
+  a39=(a39*a40);
+  a36=(a36-a39);
+  a36=(a36/a47);
+  a47=arg[1]? arg[1][2] : 0;
+  a39=arg[2]? arg[2][4] : 0;
+  a39=(a47-a39);
+  a36=(a36*a39);
+  a43=(a43+a36);
+  a36=2.;
+  a43=(a43/a36);
+  a43=(a35+a43);
+  a36=cos(a43);
+  a40=(a34*a36);
+  a40=(a40/a09);
+  a43=sin(a43);
+  a41=(a38*a43);
+  a41=(a41/a09);
+  a41=(a40+a41);
+  a34=(a34*a43);
+  a34=(a34/a09);
+  a38=(a38*a36);
+  a38=(a38/a09);
+  a38=(a34+a38);
+  a42=(a41*a38);
+  a50=(a44*a36);
+  a50=(a50/a09);
+  a34=(a34+a50);
+  a44=(a44*a43);
+  a44=(a44/a09);
+  a40=(a40+a44);
+  a44=(a34*a40);
+  a42=(a42-a44);
+  a36=(a36/a09);
+  a44=(a45/a09);
+  a50=(a34*a44);
+  a51=(a44*a38);
+  a50=(a50-a51);
+  a50=(a36*a50);
+  a43=(a43/a09);
+  a51=(a41*a44);
+  a52=(a44*a40);
+  a51=(a51-a52);
+  a51=(a43*a51);
+  a50=(a50-a51);
+  a51=(a41*a38);
+  a52=(a34*a40);
+  a51=(a51-a52);
+  a51=(a44*a51);
+  a50=(a50+a51);
+  a42=(a42/a50);
+  a42=(a42*a48);
+  a51=(a36*a38);
+  a52=(a43*a40);
+  a51=(a51-a52);
+  a51=(a51/a50);
+  a51=(a51*a49);
+  a42=(a42-a51);
+  a51=(a36*a34);
+  a52=(a43*a41);
+  a51=(a51-a52);
+  a51=(a51/a50);
+  a51=(a51*a39);
+  a42=(a42+a51);
+  a51=(a42/a28);
+  a51=(a51-a33);
+  a51=(a29*a51);
+  a33=(a33+a51);
+  a51=arg[5]? arg[5][1] : 0;
+  a35=(a35+a42);
+  a42=casadi_sq(a15);
+  a42=(a06*a42);
+  a42=(a14+a42);
+  a52=1.;
+  a53=5.0000000000000000e-01;
+  a54=(a53*a19);
+  a54=tan(a54);
+  a55=(a52+a54);
+  a56=(a52-a54);
+  a57=(a55/a56);
+  a57=log(a57);
+  a57=(a42*a57);
+  a58=(a07*a15);
+  a58=(a58*a06);
+  a57=(a57/a58);
+  a57=(a35+a57);
+  a57=(a51*a57);
+  a57=(a33+a57);
+  a58=(a27*a56);
+  a58=(a58*a42);
+  a54=casadi_sq(a54);
+  a54=(a53*a54);
+  a54=(a53+a54);
+  a42=(a54/a56);
+  a54=(a55*a54);
+  a56=casadi_sq(a56);
+  a54=(a54/a56);
+  a42=(a42+a54);
+  a58=(a58*a42);
+  a42=(a07*a15);
+  a42=(a42*a06);
+  a42=(a42*a55);
+  a58=(a58/a42);
+  a57=(a57+a58);
+  a57=(a32*a57);
+  a31=(a31+a57);
+  a57=casadi_fabs(a31);
+  a57=sqrt(a57);
+  a26=(a26*a57);
+  a57=casadi_sign(a31);
+  a26=(a26*a57);
+  a26=(a18-a26);
+  a30=(a27*a30);
+  a26=(a26-a30);
+  a51=(a51*a32);
+  a30=(a53*a19);
+  a30=tan(a30);
+  a57=(a52-a30);
+  a58=(a27*a57);
+  a42=(a06*a16);
+  a55=(a14+a42);
+  a58=(a58*a55);
+  a55=casadi_sq(a30);
+  a55=(a53*a55);
+  a53=(a53+a55);
+  a55=(a53/a57);
+  a52=(a52+a30);
+  a53=(a52*a53);
+  a57=casadi_sq(a57);
+  a53=(a53/a57);
+  a55=(a55+a53);
+  a58=(a58*a55);
+  a55=(a07*a15);
+  a55=(a55*a06);
+  a55=(a55*a52);
+  a58=(a58/a55);
+  a58=(a33+a58);
+  a51=(a51*a58);
+  a26=(a26-a51);
+  a51=arg[4]? arg[4][0] : 0;
+  a58=(a51/a07);
+  a55=casadi_sq(a33);
+  a14=(a14+a17);
+  a52=(a25-a04);
+  a52=(a52+a17);
+  a17=(a21*a52);
+  a14=(a14+a17);
+  a14=(a55*a14);
+  a17=(a07*a15);
+  a17=(a17*a06);
+  a17=(a17*a20);
+  a14=(a14/a17);
+  a58=(a58+a14);
+  a32=(a32*a58);
+  a58=tan(a19);
+  a32=(a32*a58);
+  a26=(a26-a32);
+  a13=(a13*a26);
+  a26=(a04-a25);
+  a26=(a26-a42);
+  a25=(a25*a24);
+  a04=(a04*a21);
+  a42=(a25+a04);
+  a42=(a42+a12);
+  a32=(a06*a16);
+  a32=(a32*a24);
+  a42=(a42+a32);
+  a26=(a26*a42);
+  a42=(a03*a06);
+  a42=(a42*a16);
+  a26=(a26-a42);
+  a55=(a55*a26);
+  a55=(a55*a20);
+  a55=(a55*a22);
+  a13=(a13+a55);
+  a51=(a51*a15);
+  a51=(a51*a06);
+  a03=(a03+a25);
+  a03=(a03+a04);
+  a03=(a03+a12);
+  a03=(a03+a32);
+  a51=(a51*a03);
+  a51=(a51*a22);
+  a13=(a13-a51);
+  a11=(a27*a11);
+  a11=(a11*a16);
+  a11=(a11*a23);
+  a11=(a11*a20);
+  a11=(a11*a22);
+  a13=(a13-a11);
+  a11=-2.;
+  a11=(a11*a33);
+  a11=(a11*a07);
+  a11=(a11*a15);
+  a11=(a11*a06);
+  a11=(a11*a21);
+  a11=(a11*a52);
+  a11=(a11*a22);
+  a13=(a13+a11);
+  a07=(a07*a15);
+  a07=(a07*a06);
+  a07=(a07*a20);
+  a13=(a13/a07);
+  a10=(a10-a13);
   a10=(a10/a05);
-  a14=arg[0]? arg[0][5] : 0;
-  a06=(a06*a14);
-  a06=(a06*a08);
-  a06=(a06*a11);
-  a06=(a06/a13);
+  a07=3.;
+  a07=(a07*a33);
+  a20=arg[4]? arg[4][11] : 0;
+  a15=casadi_sq(a20);
+  a07=(a07*a15);
+  a11=casadi_sq(a45);
+  a07=(a07*a11);
+  a11=arg[4]? arg[4][13] : 0;
+  a22=casadi_sq(a11);
+  a07=(a07*a22);
+  a05=(a05*a08);
+  a52=casadi_sq(a09);
+  a05=(a05*a52);
+  a07=(a07/a05);
+  a10=(a10+a07);
+  a02=(a02*a10);
+  a45=(a20*a45);
+  a45=(a45*a11);
+  a02=(a02/a45);
+  a45=6.6666666666666663e-01;
+  a10=arg[4]? arg[4][1] : 0;
   a10=(a10+a06);
-  a09=(a09*a10);
-  a06=sin(a12);
-  a06=(a09*a06);
-  a06=(a06/a07);
-  a01=(a01+a06);
-  if (res[0]!=0) res[0][0]=a01;
-  a01=-6.6666666666666663e-01;
-  a01=(a01*a05);
-  a01=(a01*a03);
-  a01=(a01*a04);
-  a02=(a01*a02);
-  a04=5.2359877559829882e-01;
-  a04=(a12+a04);
-  a03=sin(a04);
-  a03=(a02*a03);
-  a03=(a03/a07);
-  a03=(a03+a00);
-  a04=cos(a04);
-  a09=(a09*a04);
-  a09=(a09/a07);
-  a03=(a03+a09);
-  if (res[0]!=0) res[0][1]=a03;
-  a03=1.0471975511965976e+00;
-  a12=(a12+a03);
-  a03=cos(a12);
-  a02=(a02*a03);
-  a02=(a02/a07);
-  a01=(a01*a10);
-  a12=sin(a12);
-  a01=(a01*a12);
-  a01=(a01/a07);
-  a02=(a02+a01);
-  a02=(a02+a00);
-  if (res[0]!=0) res[0][2]=a02;
+  a45=(a45*a10);
+  a45=(a45*a08);
+  a45=(a45*a09);
+  a06=arg[7]? arg[7][0] : 0;
+  a07=arg[5]? arg[5][5] : 0;
+  a05=arg[2]? arg[2][8] : 0;
+  a21=(a34*a44);
+  a23=(a44*a38);
+  a21=(a21-a23);
+  a21=(a21/a50);
+  a21=(a21*a48);
+  a23=(a43*a44);
+  a38=(a44*a38);
+  a23=(a23-a38);
+  a23=(a23/a50);
+  a23=(a23*a49);
+  a21=(a21-a23);
+  a43=(a43*a44);
+  a34=(a44*a34);
+  a43=(a43-a34);
+  a43=(a43/a50);
+  a43=(a43*a39);
+  a21=(a21+a43);
+  a43=(a21/a28);
+  a43=(a43-a05);
+  a43=(a29*a43);
+  a05=(a05+a43);
+  a07=(a07*a05);
+  a43=arg[5]? arg[5][6] : 0;
+  a34=arg[2]? arg[2][5] : 0;
+  a34=(a34+a21);
+  a43=(a43*a34);
+  a07=(a07+a43);
+  a06=(a06-a07);
+  a06=(a06/a10);
+  a43=1.5000000000000000e+00;
+  a21=(a43*a05);
+  a21=(a21*a15);
+  a21=(a21*a22);
+  a23=(a10*a08);
+  a23=(a23*a52);
+  a21=(a21/a23);
+  a06=(a06+a21);
+  a21=(a45*a06);
+  a52=cos(a35);
+  a21=(a21*a52);
+  a20=(a20*a11);
+  a21=(a21/a20);
+  a21=(a02+a21);
+  a11=arg[7]? arg[7][1] : 0;
+  a52=arg[5]? arg[5][7] : 0;
+  a38=arg[2]? arg[2][9] : 0;
+  a16=(a36*a44);
+  a51=(a44*a40);
+  a16=(a16-a51);
+  a16=(a16/a50);
+  a16=(a16*a49);
+  a49=(a41*a44);
+  a40=(a44*a40);
+  a49=(a49-a40);
+  a49=(a49/a50);
+  a49=(a49*a48);
+  a16=(a16-a49);
+  a36=(a36*a44);
+  a44=(a44*a41);
+  a36=(a36-a44);
+  a36=(a36/a50);
+  a36=(a36*a39);
+  a16=(a16-a36);
+  a28=(a16/a28);
+  a28=(a28-a38);
+  a29=(a29*a28);
+  a38=(a38+a29);
+  a52=(a52*a38);
+  a29=arg[5]? arg[5][8] : 0;
+  a28=arg[2]? arg[2][6] : 0;
+  a28=(a28+a16);
+  a29=(a29*a28);
+  a52=(a52+a29);
+  a11=(a11-a52);
+  a11=(a11/a10);
+  a43=(a43*a38);
+  a43=(a43*a15);
+  a43=(a43*a22);
+  a43=(a43/a23);
+  a11=(a11+a43);
+  a45=(a45*a11);
+  a43=sin(a35);
+  a43=(a45*a43);
+  a43=(a43/a20);
+  a21=(a21+a43);
+  a21=casadi_fmax(a01,a21);
+  a21=casadi_fmin(a00,a21);
+  if (res[0]!=0) res[0][0]=a21;
+  a21=-6.6666666666666663e-01;
+  a21=(a21*a10);
+  a21=(a21*a08);
+  a21=(a21*a09);
+  a06=(a21*a06);
+  a09=5.2359877559829882e-01;
+  a09=(a35+a09);
+  a08=sin(a09);
+  a08=(a06*a08);
+  a08=(a08/a20);
+  a08=(a08+a02);
+  a09=cos(a09);
+  a45=(a45*a09);
+  a45=(a45/a20);
+  a08=(a08+a45);
+  a08=casadi_fmax(a01,a08);
+  a08=casadi_fmin(a00,a08);
+  if (res[0]!=0) res[0][1]=a08;
+  a08=1.0471975511965976e+00;
+  a08=(a35+a08);
+  a45=cos(a08);
+  a06=(a06*a45);
+  a06=(a06/a20);
+  a21=(a21*a11);
+  a08=sin(a08);
+  a21=(a21*a08);
+  a21=(a21/a20);
+  a06=(a06+a21);
+  a06=(a06+a02);
+  a01=casadi_fmax(a01,a06);
+  a00=casadi_fmin(a00,a01);
+  if (res[0]!=0) res[0][2]=a00;
+  a07=(-a07);
+  if (res[1]!=0) res[1][0]=a07;
+  a52=(-a52);
+  if (res[1]!=0) res[1][1]=a52;
+  a13=(-a13);
+  if (res[1]!=0) res[1][2]=a13;
+  if (res[2]!=0) res[2][0]=a31;
+  if (res[3]!=0) res[3][0]=a34;
+  if (res[3]!=0) res[3][1]=a28;
+  if (res[3]!=0) res[3][2]=a35;
+  if (res[3]!=0) res[3][3]=a19;
+  if (res[3]!=0) res[3][4]=a05;
+  if (res[3]!=0) res[3][5]=a38;
+  if (res[3]!=0) res[3][6]=a33;
+  if (res[3]!=0) res[3][7]=a27;
+  if (res[4]!=0) res[4][0]=a19;
+  if (res[4]!=0) res[4][1]=a27;
+  if (res[4]!=0) res[4][2]=a46;
+  if (res[4]!=0) res[4][3]=a37;
+  if (res[4]!=0) res[4][4]=a47;
+  if (res[4]!=0) res[4][5]=a34;
+  if (res[4]!=0) res[4][6]=a28;
+  if (res[4]!=0) res[4][7]=a35;
+  if (res[4]!=0) res[4][8]=a05;
+  if (res[4]!=0) res[4][9]=a38;
+  if (res[4]!=0) res[4][10]=a33;
+  a33=arg[5]? arg[5][9] : 0;
+  a38=arg[5]? arg[5][4] : 0;
+  a33=(a33*a38);
+  a31=casadi_sign(a31);
+  a33=(a33*a31);
+  a18=(a18-a33);
+  if (res[5]!=0) res[5][0]=a18;
   return 0;
 }
 
 /* rotary_stsmc_printed_dsp_step:(counts[4],mem[13],cfg[28],d_w[3])->(volts[3],mem_next[13]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real *qr_beta, *qr_r, *qr_v, *qr_w, **res1=res+2, *rr, w01, w02, w04, w05, w06, w07;
-  casadi_real *w08=w+35, w09, *w10=w+39, w11, w12, *w13=w+42, w14, *w16=w+45, w17, w18, w19, w20;
-  casadi_real w21, w22, w23, *w24=w+54;
-  const casadi_real **arg1=arg+4, *cs, *ss, *wr00, *wr03, *wr10, *wr15, *wr25;
-  /* #0: @0 = input[2][0] */
-  wr00 = arg[2] ? arg[2] : casadi_zeros;
-  /* #1: @1 = @0[14] */
-  w01 = wr00[14];
-  /* #2: @2 = (-@1) */
-  w02 = (- w01 );
-  /* #3: @3 = input[1][0] */
-  wr03 = arg[1] ? arg[1] : casadi_zeros;
-  /* #4: @4 = @3[6] */
-  w04 = wr03[6];
-  /* #5: @5 = 6.28319 */
-  w05 = 6.2831853071795862e+00;
-  /* #6: @6 = @0[27] */
-  w06 = wr00[27];
-  /* #7: @7 = @0[13] */
-  w07 = wr00[13];
-  /* #8: @6 = (@6*@7) */
-  w06 *= w07;
-  /* #9: @5 = (@5/@6) */
-  w05 /= w06;
-  /* #10: @8 = input[0][0] */
-  casadi_copy(arg[0], 4, w08);
-  /* #11: @6 = @8[1] */
-  for (rr=(&w06), cs=w08+1; cs!=w08+2; cs+=1) *rr++ = *cs;
-  /* #12: @6 = (@5*@6) */
-  w06  = (w05*w06);
-  /* #13: @7 = 0.5 */
-  w07 = 5.0000000000000000e-01;
-  /* #14: @9 = @3[0] */
-  w09 = wr03[0];
-  /* #15: @7 = (@7<@9) */
-  w07  = (w07<w09);
-  /* #16: @10 = @3[3:6] */
-  wr10 = wr03+3;
-  /* #17: @10 = (@7?@10:0) */
-  for (i=0, rr=w10, cs=wr10; i<3; ++i) (*rr++)  = (w07?cs[i]:0);
-  /* #18: @9 = (!@7) */
-  w09 = (! w07 );
-  /* #19: @11 = @8[2] */
-  for (rr=(&w11), cs=w08+2; cs!=w08+3; cs+=1) *rr++ = *cs;
-  /* #20: @11 = (@5*@11) */
-  w11  = (w05*w11);
-  /* #21: @12 = @8[3] */
-  for (rr=(&w12), cs=w08+3; cs!=w08+4; cs+=1) *rr++ = *cs;
-  /* #22: @5 = (@5*@12) */
-  w05 *= w12;
-  /* #23: @13 = vertcat(@6, @11, @5) */
-  rr=w13;
-  *rr++ = w06;
-  *rr++ = w11;
-  *rr++ = w05;
-  /* #24: @13 = (@9?@13:0) */
-  for (i=0, rr=w13, cs=w13; i<3; ++i) (*rr++)  = (w09?cs[i]:0);
-  /* #25: @10 = (@10+@13) */
-  for (i=0, rr=w10, cs=w13; i<3; ++i) (*rr++) += (*cs++);
-  /* #26: @9 = @10[0] */
-  for (rr=(&w09), cs=w10+0; cs!=w10+1; cs+=1) *rr++ = *cs;
-  /* #27: @9 = (@6-@9) */
-  w09  = (w06-w09);
-  /* #28: @12 = @10[1] */
-  for (rr=(&w12), cs=w10+1; cs!=w10+2; cs+=1) *rr++ = *cs;
-  /* #29: @12 = (@11-@12) */
-  w12  = (w11-w12);
-  /* #30: @14 = @10[2] */
-  for (rr=(&w14), cs=w10+2; cs!=w10+3; cs+=1) *rr++ = *cs;
-  /* #31: @14 = (@5-@14) */
-  w14  = (w05-w14);
-  /* #32: @10 = vertcat(@9, @12, @14) */
-  rr=w10;
-  *rr++ = w09;
-  *rr++ = w12;
-  *rr++ = w14;
-  /* #33: @9 = @3[8] */
-  w09 = wr03[8];
-  /* #34: @15 = @0[:14] */
-  wr15 = wr00+0;
-  /* #35: @16 = wheel_jacobian(@9, @15) */
-  arg1[0]=(&w09);
-  arg1[1]=wr15;
-  res1[0]=w16;
-  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #36: @13 = (@16\@10) */
-  rr = w13;
-  ss = w16;
-  casadi_copy(w10, 3, rr);
-  qr_v = w;
-  qr_r = w+6;
-  qr_beta = w+12;
-  qr_w = w+15;
-  casadi_qr(casadi_s1, ss, qr_w, casadi_s2, qr_v, casadi_s3, qr_r, qr_beta, casadi_s0, casadi_s0);
-  casadi_qr_solve(rr, 1, 0, casadi_s2, qr_v, casadi_s3, qr_r, qr_beta, casadi_s0, casadi_s0, qr_w);
-  /* #37: @12 = @13[2] */
-  for (rr=(&w12), cs=w13+2; cs!=w13+3; cs+=1) *rr++ = *cs;
-  /* #38: @14 = 2 */
-  w14 = 2.;
-  /* #39: @12 = (@12/@14) */
-  w12 /= w14;
-  /* #40: @12 = (@9+@12) */
-  w12  = (w09+w12);
-  /* #41: @15 = @0[:14] */
-  wr15 = wr00+0;
-  /* #42: @16 = wheel_jacobian(@12, @15) */
-  arg1[0]=(&w12);
-  arg1[1]=wr15;
-  res1[0]=w16;
-  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #43: @10 = (@16\@10) */
-  rr = w10;
-  ss = w16;
-  qr_v = w;
-  qr_r = w+6;
-  qr_beta = w+12;
-  qr_w = w+15;
-  casadi_qr(casadi_s1, ss, qr_w, casadi_s2, qr_v, casadi_s3, qr_r, qr_beta, casadi_s0, casadi_s0);
-  casadi_qr_solve(rr, 1, 0, casadi_s2, qr_v, casadi_s3, qr_r, qr_beta, casadi_s0, casadi_s0, qr_w);
-  /* #44: @12 = @10[0] */
-  for (rr=(&w12), cs=w10+0; cs!=w10+1; cs+=1) *rr++ = *cs;
-  /* #45: @4 = (@4+@12) */
-  w04 += w12;
-  /* #46: @12 = @3[7] */
-  w12 = wr03[7];
-  /* #47: @14 = @10[1] */
-  for (rr=(&w14), cs=w10+1; cs!=w10+2; cs+=1) *rr++ = *cs;
-  /* #48: @12 = (@12+@14) */
-  w12 += w14;
-  /* #49: @14 = @10[2] */
-  for (rr=(&w14), cs=w10+2; cs!=w10+3; cs+=1) *rr++ = *cs;
-  /* #50: @9 = (@9+@14) */
-  w09 += w14;
-  /* #51: @14 = 6.28319 */
-  w14 = 6.2831853071795862e+00;
-  /* #52: @17 = @0[26] */
-  w17 = wr00[26];
-  /* #53: @14 = (@14/@17) */
-  w14 /= w17;
-  /* #54: @17 = @8[0] */
-  for (rr=(&w17), cs=w08+0; cs!=w08+1; cs+=1) *rr++ = *cs;
-  /* #55: @14 = (@14*@17) */
-  w14 *= w17;
-  /* #56: @17 = @3[9] */
-  w17 = wr03[9];
-  /* #57: @18 = @0[24] */
-  w18 = wr00[24];
-  /* #58: @19 = 6.28319 */
-  w19 = 6.2831853071795862e+00;
-  /* #59: @20 = @0[25] */
-  w20 = wr00[25];
-  /* #60: @19 = (@19*@20) */
-  w19 *= w20;
-  /* #61: @19 = (1./@19) */
-  w19 = (1./ w19 );
-  /* #62: @19 = (@18+@19) */
-  w19  = (w18+w19);
-  /* #63: @19 = (@18/@19) */
-  w19  = (w18/w19);
-  /* #64: @20 = @10[0] */
-  for (rr=(&w20), cs=w10+0; cs!=w10+1; cs+=1) *rr++ = *cs;
-  /* #65: @20 = (@20/@18) */
-  w20 /= w18;
-  /* #66: @20 = (@20-@17) */
-  w20 -= w17;
-  /* #67: @20 = (@19*@20) */
-  w20  = (w19*w20);
-  /* #68: @17 = (@17+@20) */
-  w17 += w20;
-  /* #69: @20 = @3[10] */
-  w20 = wr03[10];
-  /* #70: @21 = @10[1] */
-  for (rr=(&w21), cs=w10+1; cs!=w10+2; cs+=1) *rr++ = *cs;
-  /* #71: @21 = (@21/@18) */
-  w21 /= w18;
-  /* #72: @21 = (@21-@20) */
-  w21 -= w20;
-  /* #73: @21 = (@19*@21) */
-  w21  = (w19*w21);
-  /* #74: @20 = (@20+@21) */
-  w20 += w21;
-  /* #75: @21 = @3[11] */
-  w21 = wr03[11];
-  /* #76: @22 = @10[2] */
-  for (rr=(&w22), cs=w10+2; cs!=w10+3; cs+=1) *rr++ = *cs;
-  /* #77: @22 = (@22/@18) */
-  w22 /= w18;
-  /* #78: @22 = (@22-@21) */
-  w22 -= w21;
-  /* #79: @22 = (@19*@22) */
-  w22  = (w19*w22);
-  /* #80: @21 = (@21+@22) */
-  w21 += w22;
-  /* #81: @22 = @3[2] */
-  w22 = wr03[2];
-  /* #82: @23 = @3[1] */
-  w23 = wr03[1];
-  /* #83: @23 = (@7?@23:0) */
-  w23  = (w07?w23:0);
-  /* #84: @7 = (!@7) */
-  w07 = (! w07 );
-  /* #85: @7 = (@7?@14:0) */
-  w07  = (w07?w14:0);
-  /* #86: @23 = (@23+@7) */
-  w23 += w07;
-  /* #87: @23 = (@14-@23) */
-  w23  = (w14-w23);
-  /* #88: @23 = (@23/@18) */
-  w23 /= w18;
-  /* #89: @23 = (@23-@22) */
-  w23 -= w22;
-  /* #90: @19 = (@19*@23) */
-  w19 *= w23;
-  /* #91: @22 = (@22+@19) */
-  w22 += w19;
-  /* #92: @24 = vertcat(@4, @12, @9, @14, @17, @20, @21, @22) */
-  rr=w24;
+  casadi_real **res1=res+2, *rr, w00, w02, *w03=w+59, w04, w05, w06, *w07=w+63, w09, w10, *w11=w+66;
+  casadi_real *w12=w+69, *w14=w+72, *w17=w+83, *w18=w+85;
+  const casadi_real **arg1=arg+4, *cs, *wr01, *wr08, *wr11, *wr13, *wr15, *wr16;
+  /* #0: @0 = 6.28319 */
+  w00 = 6.2831853071795862e+00;
+  /* #1: @1 = input[2][0] */
+  wr01 = arg[2] ? arg[2] : casadi_zeros;
+  /* #2: @2 = @1[26] */
+  w02 = wr01[26];
+  /* #3: @0 = (@0/@2) */
+  w00 /= w02;
+  /* #4: @3 = input[0][0] */
+  casadi_copy(arg[0], 4, w03);
+  /* #5: @2 = @3[0] */
+  for (rr=(&w02), cs=w03+0; cs!=w03+1; cs+=1) *rr++ = *cs;
+  /* #6: @0 = (@0*@2) */
+  w00 *= w02;
+  /* #7: @2 = 6.28319 */
+  w02 = 6.2831853071795862e+00;
+  /* #8: @4 = @1[27] */
+  w04 = wr01[27];
+  /* #9: @5 = @1[13] */
+  w05 = wr01[13];
+  /* #10: @4 = (@4*@5) */
+  w04 *= w05;
+  /* #11: @2 = (@2/@4) */
+  w02 /= w04;
+  /* #12: @4 = @3[1] */
+  for (rr=(&w04), cs=w03+1; cs!=w03+2; cs+=1) *rr++ = *cs;
+  /* #13: @4 = (@2*@4) */
+  w04  = (w02*w04);
+  /* #14: @5 = @3[2] */
+  for (rr=(&w05), cs=w03+2; cs!=w03+3; cs+=1) *rr++ = *cs;
+  /* #15: @5 = (@2*@5) */
+  w05  = (w02*w05);
+  /* #16: @6 = @3[3] */
+  for (rr=(&w06), cs=w03+3; cs!=w03+4; cs+=1) *rr++ = *cs;
+  /* #17: @2 = (@2*@6) */
+  w02 *= w06;
+  /* #18: @7 = vertcat(@4, @5, @2) */
+  rr=w07;
   *rr++ = w04;
-  *rr++ = w12;
+  *rr++ = w05;
+  *rr++ = w02;
+  /* #19: @6 = 0.5 */
+  w06 = 5.0000000000000000e-01;
+  /* #20: @8 = input[1][0] */
+  wr08 = arg[1] ? arg[1] : casadi_zeros;
+  /* #21: @9 = @8[0] */
+  w09 = wr08[0];
+  /* #22: @6 = (@6<@9) */
+  w06  = (w06<w09);
+  /* #23: @9 = @8[1] */
+  w09 = wr08[1];
+  /* #24: @9 = (@6?@9:0) */
+  w09  = (w06?w09:0);
+  /* #25: @10 = (!@6) */
+  w10 = (! w06 );
+  /* #26: @10 = (@10?@0:0) */
+  w10  = (w10?w00:0);
+  /* #27: @9 = (@9+@10) */
+  w09 += w10;
+  /* #28: @10 = @8[2] */
+  w10 = wr08[2];
+  /* #29: @11 = @8[3:6] */
+  wr11 = wr08+3;
+  /* #30: @11 = (@6?@11:0) */
+  for (i=0, rr=w11, cs=wr11; i<3; ++i) (*rr++)  = (w06?cs[i]:0);
+  /* #31: @6 = (!@6) */
+  w06 = (! w06 );
+  /* #32: @12 = vertcat(@4, @5, @2) */
+  rr=w12;
+  *rr++ = w04;
+  *rr++ = w05;
+  *rr++ = w02;
+  /* #33: @12 = (@6?@12:0) */
+  for (i=0, rr=w12, cs=w12; i<3; ++i) (*rr++)  = (w06?cs[i]:0);
+  /* #34: @11 = (@11+@12) */
+  for (i=0, rr=w11, cs=w12; i<3; ++i) (*rr++) += (*cs++);
+  /* #35: @13 = @8[6:12] */
+  wr13 = wr08+6;
+  /* #36: @14 = vertcat(@9, @10, @11, @13) */
+  rr=w14;
   *rr++ = w09;
-  *rr++ = w14;
-  *rr++ = w17;
-  *rr++ = w20;
-  *rr++ = w21;
-  *rr++ = w22;
-  /* #93: @19 = @3[12] */
-  w19 = wr03[12];
-  /* #94: @15 = @0[:14] */
-  wr15 = wr00+0;
-  /* #95: @25 = @0[15:25] */
-  wr25 = wr00+15;
-  /* #96: {@10, @23, NULL} = rotary_stsmc_printed_controller(@24, @19, @15, @25) */
-  arg1[0]=w24;
-  arg1[1]=(&w19);
-  arg1[2]=wr15;
-  arg1[3]=wr25;
-  res1[0]=w10;
-  res1[1]=(&w23);
+  *rr++ = w10;
+  for (i=0, cs=w11; i<3; ++i) *rr++ = *cs++;
+  for (i=0, cs=wr13; i<6; ++i) *rr++ = *cs++;
+  /* #37: @9 = @8[12] */
+  w09 = wr08[12];
+  /* #38: @15 = @1[:15] */
+  wr15 = wr01+0;
+  /* #39: @16 = @1[15:25] */
+  wr16 = wr01+15;
+  /* #40: @10 = @1[24] */
+  w10 = wr01[24];
+  /* #41: @6 = @1[25] */
+  w06 = wr01[25];
+  /* #42: @17 = vertcat(@10, @6) */
+  rr=w17;
+  *rr++ = w10;
+  *rr++ = w06;
+  /* #43: @11 = input[3][0] */
+  casadi_copy(arg[3], 3, w11);
+  /* #44: {@12, NULL, NULL, NULL, @18, @10} = rotary_stsmc_printed_controller_side(@0, @7, @14, @9, @15, @16, @17, @11) */
+  arg1[0]=(&w00);
+  arg1[1]=w07;
+  arg1[2]=w14;
+  arg1[3]=(&w09);
+  arg1[4]=wr15;
+  arg1[5]=wr16;
+  arg1[6]=w17;
+  arg1[7]=w11;
+  res1[0]=w12;
+  res1[1]=0;
   res1[2]=0;
-  if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
-  /* #97: @13 = input[3][0] */
-  casadi_copy(arg[3], 3, w13);
-  /* #98: @10 = (@10+@13) */
-  for (i=0, rr=w10, cs=w13; i<3; ++i) (*rr++) += (*cs++);
-  /* #99: @13 = rotary_inverse_map(@24, @10, @15) */
-  arg1[0]=w24;
-  arg1[1]=w10;
-  arg1[2]=wr15;
-  res1[0]=w13;
-  if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
-  /* #100: @13 = fmax(@2,@13) */
-  for (i=0, rr=w13, cs=w13; i<3; ++i) (*rr++)  = casadi_fmax(w02,(*cs++));
-  /* #101: @13 = fmin(@1,@13) */
-  for (i=0, rr=w13, cs=w13; i<3; ++i) (*rr++)  = casadi_fmin(w01,(*cs++));
-  /* #102: output[0][0] = @13 */
-  casadi_copy(w13, 3, res[0]);
-  /* #103: @1 = 1 */
-  w01 = 1.;
-  /* #104: output[1][0] = @1 */
-  if (res[1]) res[1][0] = w01;
-  /* #105: output[1][1] = @14 */
-  if (res[1]) res[1][1] = w14;
-  /* #106: output[1][2] = @22 */
-  if (res[1]) res[1][2] = w22;
-  /* #107: output[1][3] = @6 */
-  if (res[1]) res[1][3] = w06;
-  /* #108: output[1][4] = @11 */
-  if (res[1]) res[1][4] = w11;
-  /* #109: output[1][5] = @5 */
-  if (res[1]) res[1][5] = w05;
-  /* #110: output[1][6] = @4 */
-  if (res[1]) res[1][6] = w04;
-  /* #111: output[1][7] = @12 */
-  if (res[1]) res[1][7] = w12;
-  /* #112: output[1][8] = @9 */
-  if (res[1]) res[1][8] = w09;
-  /* #113: output[1][9] = @17 */
-  if (res[1]) res[1][9] = w17;
-  /* #114: output[1][10] = @20 */
-  if (res[1]) res[1][10] = w20;
-  /* #115: output[1][11] = @21 */
-  if (res[1]) res[1][11] = w21;
-  /* #116: output[1][12] = @23 */
-  if (res[1]) res[1][12] = w23;
+  res1[3]=0;
+  res1[4]=w18;
+  res1[5]=(&w10);
+  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
+  /* #45: output[0][0] = @12 */
+  casadi_copy(w12, 3, res[0]);
+  /* #46: @0 = 1 */
+  w00 = 1.;
+  /* #47: output[1][0] = @0 */
+  if (res[1]) res[1][0] = w00;
+  /* #48: output[1][1] = @18 */
+  if (res[1]) casadi_copy(w18, 11, res[1]+1);
+  /* #49: output[1][2] = @10 */
+  if (res[1]) res[1][12] = w10;
   return 0;
 }
 
@@ -1030,35 +819,35 @@ CASADI_SYMBOL_EXPORT const char* rotary_stsmc_printed_dsp_step_name_out(casadi_i
 
 CASADI_SYMBOL_EXPORT const casadi_int* rotary_stsmc_printed_dsp_step_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
-    case 1: return casadi_s5;
-    case 2: return casadi_s6;
-    case 3: return casadi_s7;
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s2;
+    case 3: return casadi_s3;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* rotary_stsmc_printed_dsp_step_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s7;
-    case 1: return casadi_s5;
+    case 0: return casadi_s3;
+    case 1: return casadi_s1;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int rotary_stsmc_printed_dsp_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 12;
-  if (sz_res) *sz_res = 5;
+  if (sz_res) *sz_res = 8;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 62;
+  if (sz_w) *sz_w = 96;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int rotary_stsmc_printed_dsp_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 12*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 5*sizeof(casadi_real*);
+  if (sz_res) *sz_res = 8*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 62*sizeof(casadi_real);
+  if (sz_w) *sz_w = 96*sizeof(casadi_real);
   return 0;
 }
 

@@ -203,7 +203,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a042=arg[1]? arg[1][10] : 0;
   a043=(a041*a042);
   a044=(a039/a043);
-  a045=arg[1]? arg[1][14] : 0;
+  a045=arg[2]? arg[2][14] : 0;
   a046=(-a045);
   a047=-6.6666666666666663e-01;
   a048=arg[2]? arg[2][1] : 0;

@@ -177,7 +177,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a039=arg[1]? arg[1][10] : 0;
   a040=(a038*a039);
   a041=(a036/a040);
-  a042=arg[1]? arg[1][14] : 0;
+  a042=arg[2]? arg[2][14] : 0;
   a043=(-a042);
   a044=-6.6666666666666663e-01;
   a045=arg[2]? arg[2][1] : 0;

@@ -31,10 +31,10 @@ const casadi_int* spherical_lqr_dsp_step_sparsity_in(casadi_int i);
 const casadi_int* spherical_lqr_dsp_step_sparsity_out(casadi_int i);
 int spherical_lqr_dsp_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int spherical_lqr_dsp_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define spherical_lqr_dsp_step_SZ_ARG 14
-#define spherical_lqr_dsp_step_SZ_RES 5
+#define spherical_lqr_dsp_step_SZ_ARG 12
+#define spherical_lqr_dsp_step_SZ_RES 8
 #define spherical_lqr_dsp_step_SZ_IW 0
-#define spherical_lqr_dsp_step_SZ_W 55
+#define spherical_lqr_dsp_step_SZ_W 85
 void spherical_lqr_dsp_step_casadi_version(int* major, int* minor, int* patch);
 int spherical_lqr_dsp_step_casadi_int_size(void);
 int spherical_lqr_dsp_step_casadi_real_size(void);

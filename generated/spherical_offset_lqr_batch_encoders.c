@@ -441,7 +441,7 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a057=arg[1]? arg[1][10] : 0;
   a058=(a056*a057);
   a059=(a054/a058);
-  a060=arg[1]? arg[1][14] : 0;
+  a060=arg[2]? arg[2][14] : 0;
   a061=(-a060);
   a062=-6.6666666666666663e-01;
   a063=arg[2]? arg[2][1] : 0;

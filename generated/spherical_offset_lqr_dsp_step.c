@@ -29,32 +29,15 @@ extern "C" {
 #endif
 
 /* Add prefix to internal symbols */
-#define casadi_clear CASADI_PREFIX(clear)
 #define casadi_copy CASADI_PREFIX(copy)
-#define casadi_dot CASADI_PREFIX(dot)
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
-#define casadi_f2 CASADI_PREFIX(f2)
-#define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_fmax CASADI_PREFIX(fmax)
 #define casadi_fmin CASADI_PREFIX(fmin)
-#define casadi_house CASADI_PREFIX(house)
-#define casadi_if_else CASADI_PREFIX(if_else)
-#define casadi_qr CASADI_PREFIX(qr)
-#define casadi_qr_colcomb CASADI_PREFIX(qr_colcomb)
-#define casadi_qr_mv CASADI_PREFIX(qr_mv)
-#define casadi_qr_singular CASADI_PREFIX(qr_singular)
-#define casadi_qr_solve CASADI_PREFIX(qr_solve)
-#define casadi_qr_trs CASADI_PREFIX(qr_trs)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
-#define casadi_s4 CASADI_PREFIX(s4)
-#define casadi_s5 CASADI_PREFIX(s5)
-#define casadi_s6 CASADI_PREFIX(s6)
-#define casadi_s7 CASADI_PREFIX(s7)
-#define casadi_scal CASADI_PREFIX(scal)
 #define casadi_sq CASADI_PREFIX(sq)
 #define casadi_zeros CASADI_PREFIX(zeros)
 
@@ -75,202 +58,6 @@ extern "C" {
 
 casadi_real casadi_sq(casadi_real x) { return x*x;}
 
-void casadi_copy(const casadi_real* x, casadi_int n, casadi_real* y) {
-  casadi_int i;
-  if (y) {
-    if (x) {
-      for (i=0; i<n; ++i) *y++ = *x++;
-    } else {
-      for (i=0; i<n; ++i) *y++ = 0.;
-    }
-  }
-}
-
-casadi_real casadi_if_else(casadi_real c, casadi_real x, casadi_real y) { return c!=0 ? x : y;}
-
-void casadi_scal(casadi_int n, casadi_real alpha, casadi_real* x) {
-  casadi_int i;
-  if (!x) return;
-  for (i=0; i<n; ++i) *x++ *= alpha;
-}
-
-casadi_real casadi_dot(casadi_int n, const casadi_real* x, const casadi_real* y) {
-  casadi_int i;
-  casadi_real r = 0;
-  for (i=0; i<n; ++i) r += *x++ * *y++;
-  return r;
-}
-
-void casadi_clear(casadi_real* x, casadi_int n) {
-  casadi_int i;
-  if (x) {
-    for (i=0; i<n; ++i) *x++ = 0;
-  }
-}
-
-casadi_real casadi_house(casadi_real* v, casadi_real* beta, casadi_int nv) {
-  casadi_int i;
-  casadi_real v0, sigma, s, sigma_is_zero, v0_nonpos;
-  v0 = v[0];
-  sigma=0;
-  for (i=1; i<nv; ++i) sigma += v[i]*v[i];
-  s = sqrt(v0*v0 + sigma);
-  sigma_is_zero = sigma==0;
-  v0_nonpos = v0<=0;
-  v[0] = casadi_if_else(sigma_is_zero, 1,
-                 casadi_if_else(v0_nonpos, v0-s, -sigma/(v0+s)));
-  *beta = casadi_if_else(sigma_is_zero, 2*v0_nonpos, -1/(s*v[0]));
-  return s;
-}
-void casadi_qr(const casadi_int* sp_a, const casadi_real* nz_a, casadi_real* x,
-               const casadi_int* sp_v, casadi_real* nz_v, const casadi_int* sp_r, casadi_real* nz_r, casadi_real* beta,
-               const casadi_int* prinv, const casadi_int* pc) {
-   casadi_int ncol, nrow, r, c, k, k1;
-   casadi_real alpha;
-   const casadi_int *a_colind, *a_row, *v_colind, *v_row, *r_colind, *r_row;
-   ncol = sp_a[1];
-   a_colind=sp_a+2; a_row=sp_a+2+ncol+1;
-   nrow = sp_v[0];
-   v_colind=sp_v+2; v_row=sp_v+2+ncol+1;
-   r_colind=sp_r+2; r_row=sp_r+2+ncol+1;
-   for (r=0; r<nrow; ++r) x[r] = 0;
-   for (c=0; c<ncol; ++c) {
-     for (k=a_colind[pc[c]]; k<a_colind[pc[c]+1]; ++k) x[prinv[a_row[k]]] = nz_a[k];
-     for (k=r_colind[c]; k<r_colind[c+1] && (r=r_row[k])<c; ++k) {
-       alpha = 0;
-       for (k1=v_colind[r]; k1<v_colind[r+1]; ++k1) alpha += nz_v[k1]*x[v_row[k1]];
-       alpha *= beta[r];
-       for (k1=v_colind[r]; k1<v_colind[r+1]; ++k1) x[v_row[k1]] -= alpha*nz_v[k1];
-       *nz_r++ = x[r];
-       x[r] = 0;
-     }
-     for (k=v_colind[c]; k<v_colind[c+1]; ++k) {
-       nz_v[k] = x[v_row[k]];
-       x[v_row[k]] = 0;
-     }
-     *nz_r++ = casadi_house(nz_v + v_colind[c], beta + c, v_colind[c+1] - v_colind[c]);
-   }
- }
-void casadi_qr_mv(const casadi_int* sp_v, const casadi_real* v, const casadi_real* beta, casadi_real* x,
-                  casadi_int tr) {
-  casadi_int ncol, c, c1, k;
-  casadi_real alpha;
-  const casadi_int *colind, *row;
-  ncol=sp_v[1];
-  colind=sp_v+2; row=sp_v+2+ncol+1;
-  for (c1=0; c1<ncol; ++c1) {
-    c = tr ? c1 : ncol-1-c1;
-    alpha=0;
-    for (k=colind[c]; k<colind[c+1]; ++k) alpha += v[k]*x[row[k]];
-    alpha *= beta[c];
-    for (k=colind[c]; k<colind[c+1]; ++k) x[row[k]] -= alpha*v[k];
-  }
-}
-void casadi_qr_trs(const casadi_int* sp_r, const casadi_real* nz_r, casadi_real* x, casadi_int tr) {
-  casadi_int ncol, r, c, k;
-  const casadi_int *colind, *row;
-  ncol=sp_r[1];
-  colind=sp_r+2; row=sp_r+2+ncol+1;
-  if (tr) {
-    for (c=0; c<ncol; ++c) {
-      for (k=colind[c]; k<colind[c+1]; ++k) {
-        r = row[k];
-        if (r==c) {
-          x[c] /= nz_r[k];
-        } else {
-          x[c] -= nz_r[k]*x[r];
-        }
-      }
-    }
-  } else {
-    for (c=ncol-1; c>=0; --c) {
-      for (k=colind[c+1]-1; k>=colind[c]; --k) {
-        r=row[k];
-        if (r==c) {
-          x[r] /= nz_r[k];
-        } else {
-          x[r] -= nz_r[k]*x[c];
-        }
-      }
-    }
-  }
-}
-void casadi_qr_solve(casadi_real* x, casadi_int nrhs, casadi_int tr,
-                     const casadi_int* sp_v, const casadi_real* v, const casadi_int* sp_r, const casadi_real* r,
-                     const casadi_real* beta, const casadi_int* prinv, const casadi_int* pc, casadi_real* w) {
-  casadi_int k, c, nrow_ext, ncol;
-  nrow_ext = sp_v[0]; ncol = sp_v[1];
-  for (k=0; k<nrhs; ++k) {
-    if (tr) {
-      for (c=0; c<ncol; ++c) w[c] = x[pc[c]];
-      casadi_qr_trs(sp_r, r, w, 1);
-      casadi_qr_mv(sp_v, v, beta, w, 0);
-      for (c=0; c<ncol; ++c) x[c] = w[prinv[c]];
-    } else {
-      for (c=0; c<nrow_ext; ++c) w[c] = 0;
-      for (c=0; c<ncol; ++c) w[prinv[c]] = x[c];
-      casadi_qr_mv(sp_v, v, beta, w, 1);
-      casadi_qr_trs(sp_r, r, w, 0);
-      for (c=0; c<ncol; ++c) x[pc[c]] = w[c];
-    }
-    x += ncol;
-  }
-}
-casadi_int casadi_qr_singular(casadi_real* rmin, casadi_int* irmin, const casadi_real* nz_r,
-                             const casadi_int* sp_r, const casadi_int* pc, casadi_real eps) {
-  casadi_real rd, rd_min;
-  casadi_int ncol, c, nullity;
-  const casadi_int* r_colind;
-  nullity = 0;
-  rd_min = 0;
-  ncol = sp_r[1];
-  r_colind = sp_r + 2;
-  for (c=0; c<ncol; ++c) {
-    rd = fabs(nz_r[r_colind[c+1]-1]);
-    if (rd<eps) nullity++;
-    if (c==0 || rd < rd_min) {
-      rd_min = rd;
-      if (rmin) *rmin = rd;
-      if (irmin) *irmin = pc[c];
-    }
-  }
-  return nullity;
-}
-void casadi_qr_colcomb(casadi_real* v, const casadi_real* nz_r, const casadi_int* sp_r,
-                       const casadi_int* pc, casadi_real eps, casadi_int ind) {
-  casadi_int ncol, r, c, k;
-  const casadi_int *r_colind, *r_row;
-  ncol = sp_r[1];
-  r_colind = sp_r + 2;
-  r_row = r_colind + ncol + 1;
-  for (c=0; c<ncol; ++c) {
-    if (fabs(nz_r[r_colind[c+1]-1])<eps && 0==ind--) {
-      ind = c;
-      break;
-    }
-  }
-  casadi_clear(v, ncol);
-  v[pc[ind]] = 1.;
-  for (k=r_colind[ind]; k<r_colind[ind+1]-1; ++k) {
-    v[pc[r_row[k]]] = -nz_r[k];
-  }
-  for (c=ind-1; c>=0; --c) {
-    for (k=r_colind[c+1]-1; k>=r_colind[c]; --k) {
-      r=r_row[k];
-      if (r==c) {
-        if (fabs(nz_r[k])<eps) {
-          v[pc[r]] = 0;
-        } else {
-          v[pc[r]] /= nz_r[k];
-        }
-      } else {
-        v[pc[r]] -= nz_r[k]*v[pc[c]];
-      }
-    }
-  }
-  casadi_scal(ncol, 1./sqrt(casadi_dot(ncol, v, v)), v);
-}
-
 casadi_real casadi_fmax(casadi_real x, casadi_real y) {
 /* Pre-c99 compatibility */
 #if __STDC_VERSION__ < 199901L
@@ -289,6 +76,17 @@ casadi_real casadi_fmin(casadi_real x, casadi_real y) {
 #endif
 }
 
+void casadi_copy(const casadi_real* x, casadi_int n, casadi_real* y) {
+  casadi_int i;
+  if (y) {
+    if (x) {
+      for (i=0; i<n; ++i) *y++ = *x++;
+    } else {
+      for (i=0; i<n; ++i) *y++ = 0.;
+    }
+  }
+}
+
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void spherical_offset_lqr_dsp_step_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
@@ -298,609 +96,596 @@ CASADI_SYMBOL_EXPORT void spherical_offset_lqr_dsp_step_casadi_version(int* majo
 CASADI_SYMBOL_EXPORT int spherical_offset_lqr_dsp_step_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int spherical_offset_lqr_dsp_step_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {0, 1, 2};
-static const casadi_int casadi_s1[15] = 
-  {3, 3, 0, 3, 6, 9, 0, 1,
-  2, 0, 1, 2, 0, 1, 2};
-static const casadi_int casadi_s2[12] = 
-  {3, 3, 0, 3, 5, 6, 0, 1,
-  2, 1, 2, 2};
-static const casadi_int casadi_s3[12] = 
-  {3, 3, 0, 1, 3, 6, 0, 0,
-  1, 0, 1, 2};
-static const casadi_int casadi_s4[3] = {5, 1, 1};
-static const casadi_int casadi_s5[3] = {16, 1, 1};
-static const casadi_int casadi_s6[3] = {51, 1, 1};
-static const casadi_int casadi_s7[3] = {3, 1, 1};
+static const casadi_int casadi_s0[3] = {5, 1, 1};
+static const casadi_int casadi_s1[3] = {16, 1, 1};
+static const casadi_int casadi_s2[3] = {51, 1, 1};
+static const casadi_int casadi_s3[3] = {3, 1, 1};
 
 static const casadi_real casadi_zeros[51] = 
   {0.};
 
-/* wheel_jacobian:(i0,i1[14])->(o0[3x3]) */
+/* spherical_offset_lqr_controller_side:(pend[2],wheels[3],sens[13],xc[2],pn[15],gains[33],ts_fc[2],d_w[3])->(u[3],w[3],s[2],y[10],sens_next[13],xc_next[2]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
-  a0=arg[0]? arg[0][0] : 0;
-  a1=cos(a0);
-  a2=arg[1]? arg[1][10] : 0;
-  a3=(a1/a2);
-  if (res[0]!=0) res[0][0]=a3;
-  a3=-5.0000000000000000e-01;
-  a4=(a3*a1);
-  a4=(a4/a2);
-  a5=-8.6602540378443860e-01;
-  a0=sin(a0);
-  a6=(a5*a0);
-  a6=(a6/a2);
-  a6=(a4+a6);
-  if (res[0]!=0) res[0][1]=a6;
-  a6=8.6602540378443860e-01;
-  a7=(a6*a0);
-  a7=(a7/a2);
-  a4=(a4+a7);
-  if (res[0]!=0) res[0][2]=a4;
-  a4=(a0/a2);
-  if (res[0]!=0) res[0][3]=a4;
-  a3=(a3*a0);
-  a3=(a3/a2);
-  a6=(a6*a1);
-  a6=(a6/a2);
-  a6=(a3+a6);
-  if (res[0]!=0) res[0][4]=a6;
-  a5=(a5*a1);
-  a5=(a5/a2);
-  a3=(a3+a5);
-  if (res[0]!=0) res[0][5]=a3;
-  a3=arg[1]? arg[1][9] : 0;
-  a3=(a3/a2);
-  if (res[0]!=0) res[0][6]=a3;
-  if (res[0]!=0) res[0][7]=a3;
-  if (res[0]!=0) res[0][8]=a3;
-  return 0;
-}
-
-/* spherical_offset_lqr_controller:(y[10],xc[2],p[14],gains[33])->(w[3],xc_next[2],s[2]) */
-static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  a00=arg[3]? arg[3][0] : 0;
-  a01=arg[0]? arg[0][0] : 0;
-  a00=(a00*a01);
-  a02=arg[3]? arg[3][1] : 0;
-  a03=arg[0]? arg[0][1] : 0;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31;
+  a00=arg[4]? arg[4][14] : 0;
+  a01=(-a00);
+  a02=3.3333333333333331e-01;
+  a03=arg[4]? arg[4][8] : 0;
+  a04=arg[4]? arg[4][7] : 0;
+  a03=(a03+a04);
+  a04=arg[4]? arg[4][2] : 0;
+  a05=arg[4]? arg[4][4] : 0;
+  a05=casadi_sq(a05);
+  a05=(a04*a05);
+  a03=(a03+a05);
   a02=(a02*a03);
-  a00=(a00+a02);
-  a02=arg[3]? arg[3][2] : 0;
-  a04=arg[0]? arg[0][2] : 0;
-  a02=(a02*a04);
-  a00=(a00+a02);
-  a02=arg[3]? arg[3][3] : 0;
-  a05=arg[0]? arg[0][3] : 0;
+  a05=arg[4]? arg[4][12] : 0;
   a02=(a02*a05);
-  a00=(a00+a02);
-  a02=arg[3]? arg[3][4] : 0;
-  a06=arg[0]? arg[0][4] : 0;
+  a06=arg[4]? arg[4][10] : 0;
   a02=(a02*a06);
-  a00=(a00+a02);
-  a02=arg[3]? arg[3][5] : 0;
-  a07=arg[0]? arg[0][5] : 0;
+  a07=arg[7]? arg[7][2] : 0;
+  a08=arg[5]? arg[5][20] : 0;
+  a09=arg[2]? arg[2][7] : 0;
+  a10=-5.0000000000000000e-01;
+  a11=arg[2]? arg[2][9] : 0;
+  a12=cos(a11);
+  a13=(a10*a12);
+  a13=(a13/a06);
+  a14=-8.6602540378443860e-01;
+  a15=sin(a11);
+  a16=(a14*a15);
+  a16=(a16/a06);
+  a16=(a13+a16);
+  a17=(a10*a15);
+  a17=(a17/a06);
+  a18=(a14*a12);
+  a18=(a18/a06);
+  a18=(a17+a18);
+  a19=(a16*a18);
+  a20=8.6602540378443860e-01;
+  a21=(a20*a12);
+  a21=(a21/a06);
+  a17=(a17+a21);
+  a21=(a20*a15);
+  a21=(a21/a06);
+  a13=(a13+a21);
+  a21=(a17*a13);
+  a19=(a19-a21);
+  a12=(a12/a06);
+  a21=arg[4]? arg[4][9] : 0;
+  a22=(a21/a06);
+  a23=(a17*a22);
+  a24=(a22*a18);
+  a23=(a23-a24);
+  a23=(a12*a23);
+  a15=(a15/a06);
+  a24=(a16*a22);
+  a25=(a22*a13);
+  a24=(a24-a25);
+  a24=(a15*a24);
+  a23=(a23-a24);
+  a24=(a16*a18);
+  a25=(a17*a13);
+  a24=(a24-a25);
+  a22=(a22*a24);
+  a23=(a23+a22);
+  a19=(a19/a23);
+  a22=arg[1]? arg[1][0] : 0;
+  a24=arg[2]? arg[2][4] : 0;
+  a24=(a22-a24);
+  a19=(a19*a24);
+  a18=(a12*a18);
+  a13=(a15*a13);
+  a18=(a18-a13);
+  a18=(a18/a23);
+  a13=arg[1]? arg[1][1] : 0;
+  a25=arg[2]? arg[2][5] : 0;
+  a25=(a13-a25);
+  a18=(a18*a25);
+  a19=(a19-a18);
+  a12=(a12*a17);
+  a15=(a15*a16);
+  a12=(a12-a15);
+  a12=(a12/a23);
+  a23=arg[1]? arg[1][2] : 0;
+  a15=arg[2]? arg[2][6] : 0;
+  a15=(a23-a15);
+  a12=(a12*a15);
+  a19=(a19+a12);
+  a12=2.;
+  a19=(a19/a12);
+  a19=(a11+a19);
+  a12=sin(a19);
+  a16=(a10*a12);
+  a16=(a16/a06);
+  a19=cos(a19);
+  a17=(a20*a19);
+  a17=(a17/a06);
+  a17=(a16+a17);
+  a18=(a21/a06);
+  a26=(a17*a18);
+  a27=(a14*a19);
+  a27=(a27/a06);
+  a16=(a16+a27);
+  a27=(a18*a16);
+  a26=(a26-a27);
+  a27=(a19/a06);
+  a28=(a17*a18);
+  a29=(a18*a16);
+  a28=(a28-a29);
+  a28=(a27*a28);
+  a29=(a12/a06);
+  a10=(a10*a19);
+  a10=(a10/a06);
+  a14=(a14*a12);
+  a14=(a14/a06);
+  a14=(a10+a14);
+  a19=(a14*a18);
+  a20=(a20*a12);
+  a20=(a20/a06);
+  a10=(a10+a20);
+  a20=(a18*a10);
+  a19=(a19-a20);
+  a19=(a29*a19);
+  a28=(a28-a19);
+  a19=(a14*a16);
+  a20=(a17*a10);
+  a19=(a19-a20);
+  a19=(a18*a19);
+  a28=(a28+a19);
+  a26=(a26/a28);
+  a26=(a26*a24);
+  a19=(a29*a18);
+  a20=(a18*a16);
+  a19=(a19-a20);
+  a19=(a19/a28);
+  a19=(a19*a25);
+  a26=(a26-a19);
+  a19=(a29*a18);
+  a20=(a18*a17);
+  a19=(a19-a20);
+  a19=(a19/a28);
+  a19=(a19*a15);
+  a26=(a26+a19);
+  a09=(a09+a26);
+  a08=(a08*a09);
+  a19=arg[5]? arg[5][21] : 0;
+  a20=arg[2]? arg[2][8] : 0;
+  a12=(a27*a18);
+  a30=(a18*a10);
+  a12=(a12-a30);
+  a12=(a12/a28);
+  a12=(a12*a25);
+  a30=(a14*a18);
+  a31=(a18*a10);
+  a30=(a30-a31);
+  a30=(a30/a28);
+  a30=(a30*a24);
+  a12=(a12-a30);
+  a30=(a27*a18);
+  a18=(a18*a14);
+  a30=(a30-a18);
+  a30=(a30/a28);
+  a30=(a30*a15);
+  a12=(a12-a30);
+  a20=(a20+a12);
+  a19=(a19*a20);
+  a08=(a08+a19);
+  a19=arg[5]? arg[5][22] : 0;
+  a30=(a14*a16);
+  a18=(a17*a10);
+  a30=(a30-a18);
+  a30=(a30/a28);
+  a30=(a30*a24);
+  a16=(a27*a16);
+  a10=(a29*a10);
+  a16=(a16-a10);
+  a16=(a16/a28);
+  a16=(a16*a25);
+  a30=(a30-a16);
+  a27=(a27*a17);
+  a29=(a29*a14);
+  a27=(a27-a29);
+  a27=(a27/a28);
+  a27=(a27*a15);
+  a30=(a30+a27);
+  a11=(a11+a30);
+  a19=(a19*a11);
+  a08=(a08+a19);
+  a19=arg[5]? arg[5][23] : 0;
+  a27=arg[0]? arg[0][0] : 0;
+  a19=(a19*a27);
+  a08=(a08+a19);
+  a19=arg[5]? arg[5][24] : 0;
+  a15=arg[0]? arg[0][1] : 0;
+  a19=(a19*a15);
+  a08=(a08+a19);
+  a19=arg[5]? arg[5][25] : 0;
+  a28=arg[2]? arg[2][10] : 0;
+  a29=arg[6]? arg[6][0] : 0;
+  a14=6.2831853071795862e+00;
+  a17=arg[6]? arg[6][1] : 0;
+  a14=(a14*a17);
+  a14=(1./a14);
+  a14=(a29+a14);
+  a14=(a29/a14);
+  a26=(a26/a29);
+  a26=(a26-a28);
+  a26=(a14*a26);
+  a28=(a28+a26);
+  a19=(a19*a28);
+  a08=(a08+a19);
+  a19=arg[5]? arg[5][26] : 0;
+  a26=arg[2]? arg[2][11] : 0;
+  a12=(a12/a29);
+  a12=(a12-a26);
+  a12=(a14*a12);
+  a26=(a26+a12);
+  a19=(a19*a26);
+  a08=(a08+a19);
+  a19=arg[5]? arg[5][27] : 0;
+  a12=arg[2]? arg[2][12] : 0;
+  a30=(a30/a29);
+  a30=(a30-a12);
+  a30=(a14*a30);
+  a12=(a12+a30);
+  a19=(a19*a12);
+  a08=(a08+a19);
+  a19=arg[5]? arg[5][28] : 0;
+  a30=arg[2]? arg[2][2] : 0;
+  a17=arg[2]? arg[2][0] : 0;
+  a17=(a27-a17);
+  a17=(a17/a29);
+  a17=(a17-a30);
+  a17=(a14*a17);
+  a30=(a30+a17);
+  a19=(a19*a30);
+  a08=(a08+a19);
+  a19=arg[5]? arg[5][29] : 0;
+  a17=arg[2]? arg[2][3] : 0;
+  a16=arg[2]? arg[2][1] : 0;
+  a16=(a15-a16);
+  a16=(a16/a29);
+  a16=(a16-a17);
+  a14=(a14*a16);
+  a17=(a17+a14);
+  a19=(a19*a17);
+  a08=(a08+a19);
+  a07=(a07-a08);
+  a07=(a07/a03);
+  a19=3.;
+  a19=(a19*a12);
+  a14=arg[4]? arg[4][11] : 0;
+  a16=casadi_sq(a14);
+  a19=(a19*a16);
+  a29=casadi_sq(a21);
+  a19=(a19*a29);
+  a29=arg[4]? arg[4][13] : 0;
+  a25=casadi_sq(a29);
+  a19=(a19*a25);
+  a03=(a03*a05);
+  a10=casadi_sq(a06);
+  a03=(a03*a10);
+  a19=(a19/a03);
+  a07=(a07+a19);
   a02=(a02*a07);
-  a00=(a00+a02);
-  a02=arg[3]? arg[3][6] : 0;
-  a08=arg[0]? arg[0][6] : 0;
-  a02=(a02*a08);
-  a00=(a00+a02);
-  a02=arg[3]? arg[3][7] : 0;
-  a09=arg[0]? arg[0][7] : 0;
-  a02=(a02*a09);
-  a00=(a00+a02);
-  a02=arg[3]? arg[3][8] : 0;
-  a10=arg[0]? arg[0][8] : 0;
-  a02=(a02*a10);
-  a00=(a00+a02);
-  a02=arg[3]? arg[3][9] : 0;
-  a11=arg[0]? arg[0][9] : 0;
-  a02=(a02*a11);
-  a00=(a00+a02);
-  a00=(-a00);
-  if (res[0]!=0) res[0][0]=a00;
-  a00=arg[3]? arg[3][10] : 0;
-  a00=(a00*a01);
-  a02=arg[3]? arg[3][11] : 0;
-  a02=(a02*a03);
-  a00=(a00+a02);
-  a02=arg[3]? arg[3][12] : 0;
-  a02=(a02*a04);
-  a00=(a00+a02);
-  a02=arg[3]? arg[3][13] : 0;
-  a02=(a02*a05);
-  a00=(a00+a02);
-  a02=arg[3]? arg[3][14] : 0;
-  a02=(a02*a06);
-  a00=(a00+a02);
-  a02=arg[3]? arg[3][15] : 0;
-  a02=(a02*a07);
-  a00=(a00+a02);
-  a02=arg[3]? arg[3][16] : 0;
-  a02=(a02*a08);
-  a00=(a00+a02);
-  a02=arg[3]? arg[3][17] : 0;
-  a02=(a02*a09);
-  a00=(a00+a02);
-  a02=arg[3]? arg[3][18] : 0;
-  a02=(a02*a10);
-  a00=(a00+a02);
-  a02=arg[3]? arg[3][19] : 0;
-  a02=(a02*a11);
-  a00=(a00+a02);
-  a00=(-a00);
-  if (res[0]!=0) res[0][1]=a00;
-  a00=arg[3]? arg[3][20] : 0;
-  a00=(a00*a01);
-  a01=arg[3]? arg[3][21] : 0;
-  a01=(a01*a03);
-  a00=(a00+a01);
-  a01=arg[3]? arg[3][22] : 0;
-  a01=(a01*a04);
-  a00=(a00+a01);
-  a01=arg[3]? arg[3][23] : 0;
-  a01=(a01*a05);
-  a00=(a00+a01);
-  a01=arg[3]? arg[3][24] : 0;
-  a01=(a01*a06);
-  a00=(a00+a01);
-  a01=arg[3]? arg[3][25] : 0;
-  a01=(a01*a07);
-  a00=(a00+a01);
-  a01=arg[3]? arg[3][26] : 0;
-  a01=(a01*a08);
-  a00=(a00+a01);
-  a01=arg[3]? arg[3][27] : 0;
-  a01=(a01*a09);
-  a00=(a00+a01);
-  a01=arg[3]? arg[3][28] : 0;
-  a01=(a01*a10);
-  a00=(a00+a01);
-  a01=arg[3]? arg[3][29] : 0;
-  a01=(a01*a11);
-  a00=(a00+a01);
-  a00=(-a00);
-  if (res[0]!=0) res[0][2]=a00;
-  a00=arg[1]? arg[1][0] : 0;
-  if (res[1]!=0) res[1][0]=a00;
-  a00=arg[1]? arg[1][1] : 0;
-  if (res[1]!=0) res[1][1]=a00;
-  a00=0.;
-  if (res[2]!=0) res[2][0]=a00;
-  if (res[2]!=0) res[2][1]=a00;
-  return 0;
-}
-
-/* spherical_offset_inverse_map:(y[10],w[3],p[14])->(u[3]) */
-static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14;
-  a00=3.3333333333333331e-01;
-  a01=arg[2]? arg[2][8] : 0;
-  a02=arg[2]? arg[2][7] : 0;
-  a01=(a01+a02);
-  a02=arg[2]? arg[2][2] : 0;
-  a03=arg[2]? arg[2][4] : 0;
-  a03=casadi_sq(a03);
-  a03=(a02*a03);
-  a01=(a01+a03);
-  a00=(a00*a01);
-  a03=arg[2]? arg[2][12] : 0;
-  a00=(a00*a03);
-  a04=arg[2]? arg[2][10] : 0;
-  a00=(a00*a04);
-  a05=arg[1]? arg[1][2] : 0;
-  a05=(a05/a01);
-  a06=3.;
-  a07=arg[0]? arg[0][7] : 0;
-  a06=(a06*a07);
-  a07=arg[2]? arg[2][11] : 0;
-  a08=casadi_sq(a07);
-  a06=(a06*a08);
-  a09=arg[2]? arg[2][9] : 0;
-  a10=casadi_sq(a09);
-  a06=(a06*a10);
-  a10=arg[2]? arg[2][13] : 0;
-  a11=casadi_sq(a10);
-  a06=(a06*a11);
-  a01=(a01*a03);
-  a12=casadi_sq(a04);
-  a01=(a01*a12);
-  a06=(a06/a01);
-  a05=(a05+a06);
-  a00=(a00*a05);
-  a09=(a07*a09);
-  a09=(a09*a10);
-  a00=(a00/a09);
-  a09=6.6666666666666663e-01;
-  a05=arg[2]? arg[2][1] : 0;
+  a21=(a14*a21);
+  a21=(a21*a29);
+  a02=(a02/a21);
+  a21=6.6666666666666663e-01;
+  a07=arg[4]? arg[4][1] : 0;
+  a07=(a07+a04);
+  a21=(a21*a07);
+  a21=(a21*a05);
+  a21=(a21*a06);
+  a04=arg[7]? arg[7][0] : 0;
+  a19=arg[5]? arg[5][0] : 0;
+  a19=(a19*a09);
+  a03=arg[5]? arg[5][1] : 0;
+  a03=(a03*a20);
+  a19=(a19+a03);
+  a03=arg[5]? arg[5][2] : 0;
+  a03=(a03*a11);
+  a19=(a19+a03);
+  a03=arg[5]? arg[5][3] : 0;
+  a03=(a03*a27);
+  a19=(a19+a03);
+  a03=arg[5]? arg[5][4] : 0;
+  a03=(a03*a15);
+  a19=(a19+a03);
+  a03=arg[5]? arg[5][5] : 0;
+  a03=(a03*a28);
+  a19=(a19+a03);
+  a03=arg[5]? arg[5][6] : 0;
+  a03=(a03*a26);
+  a19=(a19+a03);
+  a03=arg[5]? arg[5][7] : 0;
+  a03=(a03*a12);
+  a19=(a19+a03);
+  a03=arg[5]? arg[5][8] : 0;
+  a03=(a03*a30);
+  a19=(a19+a03);
+  a03=arg[5]? arg[5][9] : 0;
+  a03=(a03*a17);
+  a19=(a19+a03);
+  a04=(a04-a19);
+  a04=(a04/a07);
+  a03=1.5000000000000000e+00;
+  a24=(a03*a28);
+  a24=(a24*a16);
+  a24=(a24*a25);
+  a18=(a07*a05);
+  a18=(a18*a10);
+  a24=(a24/a18);
+  a04=(a04+a24);
+  a24=(a21*a04);
+  a10=cos(a11);
+  a24=(a24*a10);
+  a14=(a14*a29);
+  a24=(a24/a14);
+  a24=(a02+a24);
+  a29=arg[7]? arg[7][1] : 0;
+  a10=arg[5]? arg[5][10] : 0;
+  a10=(a10*a09);
+  a31=arg[5]? arg[5][11] : 0;
+  a31=(a31*a20);
+  a10=(a10+a31);
+  a31=arg[5]? arg[5][12] : 0;
+  a31=(a31*a11);
+  a10=(a10+a31);
+  a31=arg[5]? arg[5][13] : 0;
+  a31=(a31*a27);
+  a10=(a10+a31);
+  a31=arg[5]? arg[5][14] : 0;
+  a31=(a31*a15);
+  a10=(a10+a31);
+  a31=arg[5]? arg[5][15] : 0;
+  a31=(a31*a28);
+  a10=(a10+a31);
+  a31=arg[5]? arg[5][16] : 0;
+  a31=(a31*a26);
+  a10=(a10+a31);
+  a31=arg[5]? arg[5][17] : 0;
+  a31=(a31*a12);
+  a10=(a10+a31);
+  a31=arg[5]? arg[5][18] : 0;
+  a31=(a31*a30);
+  a10=(a10+a31);
+  a31=arg[5]? arg[5][19] : 0;
+  a31=(a31*a17);
+  a10=(a10+a31);
+  a29=(a29-a10);
+  a29=(a29/a07);
+  a03=(a03*a26);
+  a03=(a03*a16);
+  a03=(a03*a25);
+  a03=(a03/a18);
+  a29=(a29+a03);
+  a21=(a21*a29);
+  a03=sin(a11);
+  a03=(a21*a03);
+  a03=(a03/a14);
+  a24=(a24+a03);
+  a24=casadi_fmax(a01,a24);
+  a24=casadi_fmin(a00,a24);
+  if (res[0]!=0) res[0][0]=a24;
+  a24=-6.6666666666666663e-01;
+  a24=(a24*a07);
+  a24=(a24*a05);
+  a24=(a24*a06);
+  a04=(a24*a04);
+  a06=5.2359877559829882e-01;
+  a06=(a11+a06);
+  a05=sin(a06);
+  a05=(a04*a05);
+  a05=(a05/a14);
   a05=(a05+a02);
-  a09=(a09*a05);
-  a09=(a09*a03);
-  a09=(a09*a04);
-  a02=arg[1]? arg[1][0] : 0;
-  a02=(a02/a05);
-  a06=1.5000000000000000e+00;
-  a01=arg[0]? arg[0][5] : 0;
-  a01=(a06*a01);
-  a01=(a01*a08);
-  a01=(a01*a11);
-  a13=(a05*a03);
-  a13=(a13*a12);
-  a01=(a01/a13);
-  a02=(a02+a01);
-  a01=(a09*a02);
-  a12=arg[0]? arg[0][2] : 0;
-  a14=cos(a12);
-  a01=(a01*a14);
-  a07=(a07*a10);
-  a01=(a01/a07);
-  a01=(a00+a01);
-  a10=arg[1]? arg[1][1] : 0;
-  a10=(a10/a05);
-  a14=arg[0]? arg[0][6] : 0;
-  a06=(a06*a14);
-  a06=(a06*a08);
-  a06=(a06*a11);
-  a06=(a06/a13);
-  a10=(a10+a06);
-  a09=(a09*a10);
-  a06=sin(a12);
-  a06=(a09*a06);
-  a06=(a06/a07);
-  a01=(a01+a06);
-  if (res[0]!=0) res[0][0]=a01;
-  a01=-6.6666666666666663e-01;
-  a01=(a01*a05);
-  a01=(a01*a03);
-  a01=(a01*a04);
-  a02=(a01*a02);
-  a04=5.2359877559829882e-01;
-  a04=(a12+a04);
-  a03=sin(a04);
-  a03=(a02*a03);
-  a03=(a03/a07);
-  a03=(a03+a00);
-  a04=cos(a04);
-  a09=(a09*a04);
-  a09=(a09/a07);
-  a03=(a03+a09);
-  if (res[0]!=0) res[0][1]=a03;
-  a03=1.0471975511965976e+00;
-  a12=(a12+a03);
-  a03=cos(a12);
-  a02=(a02*a03);
-  a02=(a02/a07);
-  a01=(a01*a10);
-  a12=sin(a12);
-  a01=(a01*a12);
-  a01=(a01/a07);
-  a02=(a02+a01);
-  a02=(a02+a00);
-  if (res[0]!=0) res[0][2]=a02;
+  a06=cos(a06);
+  a21=(a21*a06);
+  a21=(a21/a14);
+  a05=(a05+a21);
+  a05=casadi_fmax(a01,a05);
+  a05=casadi_fmin(a00,a05);
+  if (res[0]!=0) res[0][1]=a05;
+  a05=1.0471975511965976e+00;
+  a05=(a11+a05);
+  a21=cos(a05);
+  a04=(a04*a21);
+  a04=(a04/a14);
+  a24=(a24*a29);
+  a05=sin(a05);
+  a24=(a24*a05);
+  a24=(a24/a14);
+  a04=(a04+a24);
+  a04=(a04+a02);
+  a01=casadi_fmax(a01,a04);
+  a00=casadi_fmin(a00,a01);
+  if (res[0]!=0) res[0][2]=a00;
+  a19=(-a19);
+  if (res[1]!=0) res[1][0]=a19;
+  a10=(-a10);
+  if (res[1]!=0) res[1][1]=a10;
+  a08=(-a08);
+  if (res[1]!=0) res[1][2]=a08;
+  a08=0.;
+  if (res[2]!=0) res[2][0]=a08;
+  if (res[2]!=0) res[2][1]=a08;
+  if (res[3]!=0) res[3][0]=a09;
+  if (res[3]!=0) res[3][1]=a20;
+  if (res[3]!=0) res[3][2]=a11;
+  if (res[3]!=0) res[3][3]=a27;
+  if (res[3]!=0) res[3][4]=a15;
+  if (res[3]!=0) res[3][5]=a28;
+  if (res[3]!=0) res[3][6]=a26;
+  if (res[3]!=0) res[3][7]=a12;
+  if (res[3]!=0) res[3][8]=a30;
+  if (res[3]!=0) res[3][9]=a17;
+  if (res[4]!=0) res[4][0]=a27;
+  if (res[4]!=0) res[4][1]=a15;
+  if (res[4]!=0) res[4][2]=a30;
+  if (res[4]!=0) res[4][3]=a17;
+  if (res[4]!=0) res[4][4]=a22;
+  if (res[4]!=0) res[4][5]=a13;
+  if (res[4]!=0) res[4][6]=a23;
+  if (res[4]!=0) res[4][7]=a09;
+  if (res[4]!=0) res[4][8]=a20;
+  if (res[4]!=0) res[4][9]=a11;
+  if (res[4]!=0) res[4][10]=a28;
+  if (res[4]!=0) res[4][11]=a26;
+  if (res[4]!=0) res[4][12]=a12;
+  a12=arg[3]? arg[3][0] : 0;
+  if (res[5]!=0) res[5][0]=a12;
+  a12=arg[3]? arg[3][1] : 0;
+  if (res[5]!=0) res[5][1]=a12;
   return 0;
 }
 
 /* spherical_offset_lqr_dsp_step:(counts[5],mem[16],cfg[51],d_w[3])->(volts[3],mem_next[16]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real *qr_beta, *qr_r, *qr_v, *qr_w, **res1=res+2, *rr, w01, w02, w04, w05, w06, w07;
-  casadi_real *w08=w+21, w09, *w10=w+26, w11, w12, *w13=w+29, w14, *w16=w+32, w17, w18, w19, w20;
-  casadi_real w21, w22, w23, *w24=w+41, *w25=w+43, w26, *w27=w+45;
-  const casadi_real **arg1=arg+4, *cs, *ss, *wr00, *wr03, *wr10, *wr15, *wr24, *wr28;
-  /* #0: @0 = input[2][0] */
-  wr00 = arg[2] ? arg[2] : casadi_zeros;
-  /* #1: @1 = @0[14] */
-  w01 = wr00[14];
-  /* #2: @2 = (-@1) */
-  w02 = (- w01 );
-  /* #3: @3 = input[1][0] */
-  wr03 = arg[1] ? arg[1] : casadi_zeros;
-  /* #4: @4 = @3[8] */
-  w04 = wr03[8];
-  /* #5: @5 = 6.28319 */
-  w05 = 6.2831853071795862e+00;
-  /* #6: @6 = @0[50] */
-  w06 = wr00[50];
-  /* #7: @7 = @0[13] */
-  w07 = wr00[13];
-  /* #8: @6 = (@6*@7) */
+  casadi_real **res1=res+2, *rr, w00, w02, *w03=w+32, w04, *w05=w+37, w06, w07, w08, *w09=w+39, w11;
+  casadi_real *w12=w+42, *w13=w+44, *w14=w+46, *w15=w+49, *w17=w+52, *w20=w+65, *w21=w+78;
+  const casadi_real **arg1=arg+4, *cs, *wr01, *wr10, *wr12, *wr13, *wr14, *wr16, *wr18, *wr19;
+  /* #0: @0 = 6.28319 */
+  w00 = 6.2831853071795862e+00;
+  /* #1: @1 = input[2][0] */
+  wr01 = arg[2] ? arg[2] : casadi_zeros;
+  /* #2: @2 = @1[49] */
+  w02 = wr01[49];
+  /* #3: @0 = (@0/@2) */
+  w00 /= w02;
+  /* #4: @3 = input[0][0] */
+  casadi_copy(arg[0], 5, w03);
+  /* #5: @2 = @3[0] */
+  for (rr=(&w02), cs=w03+0; cs!=w03+1; cs+=1) *rr++ = *cs;
+  /* #6: @2 = (@0*@2) */
+  w02  = (w00*w02);
+  /* #7: @4 = @3[1] */
+  for (rr=(&w04), cs=w03+1; cs!=w03+2; cs+=1) *rr++ = *cs;
+  /* #8: @0 = (@0*@4) */
+  w00 *= w04;
+  /* #9: @5 = vertcat(@2, @0) */
+  rr=w05;
+  *rr++ = w02;
+  *rr++ = w00;
+  /* #10: @4 = 6.28319 */
+  w04 = 6.2831853071795862e+00;
+  /* #11: @6 = @1[50] */
+  w06 = wr01[50];
+  /* #12: @7 = @1[13] */
+  w07 = wr01[13];
+  /* #13: @6 = (@6*@7) */
   w06 *= w07;
-  /* #9: @5 = (@5/@6) */
-  w05 /= w06;
-  /* #10: @8 = input[0][0] */
-  casadi_copy(arg[0], 5, w08);
-  /* #11: @6 = @8[2] */
-  for (rr=(&w06), cs=w08+2; cs!=w08+3; cs+=1) *rr++ = *cs;
-  /* #12: @6 = (@5*@6) */
-  w06  = (w05*w06);
-  /* #13: @7 = 0.5 */
-  w07 = 5.0000000000000000e-01;
-  /* #14: @9 = @3[0] */
-  w09 = wr03[0];
-  /* #15: @7 = (@7<@9) */
-  w07  = (w07<w09);
-  /* #16: @10 = @3[5:8] */
-  wr10 = wr03+5;
-  /* #17: @10 = (@7?@10:0) */
-  for (i=0, rr=w10, cs=wr10; i<3; ++i) (*rr++)  = (w07?cs[i]:0);
-  /* #18: @9 = (!@7) */
-  w09 = (! w07 );
-  /* #19: @11 = @8[3] */
-  for (rr=(&w11), cs=w08+3; cs!=w08+4; cs+=1) *rr++ = *cs;
-  /* #20: @11 = (@5*@11) */
-  w11  = (w05*w11);
-  /* #21: @12 = @8[4] */
-  for (rr=(&w12), cs=w08+4; cs!=w08+5; cs+=1) *rr++ = *cs;
-  /* #22: @5 = (@5*@12) */
-  w05 *= w12;
-  /* #23: @13 = vertcat(@6, @11, @5) */
-  rr=w13;
+  /* #14: @4 = (@4/@6) */
+  w04 /= w06;
+  /* #15: @6 = @3[2] */
+  for (rr=(&w06), cs=w03+2; cs!=w03+3; cs+=1) *rr++ = *cs;
+  /* #16: @6 = (@4*@6) */
+  w06  = (w04*w06);
+  /* #17: @7 = @3[3] */
+  for (rr=(&w07), cs=w03+3; cs!=w03+4; cs+=1) *rr++ = *cs;
+  /* #18: @7 = (@4*@7) */
+  w07  = (w04*w07);
+  /* #19: @8 = @3[4] */
+  for (rr=(&w08), cs=w03+4; cs!=w03+5; cs+=1) *rr++ = *cs;
+  /* #20: @4 = (@4*@8) */
+  w04 *= w08;
+  /* #21: @9 = vertcat(@6, @7, @4) */
+  rr=w09;
   *rr++ = w06;
-  *rr++ = w11;
-  *rr++ = w05;
-  /* #24: @13 = (@9?@13:0) */
-  for (i=0, rr=w13, cs=w13; i<3; ++i) (*rr++)  = (w09?cs[i]:0);
-  /* #25: @10 = (@10+@13) */
-  for (i=0, rr=w10, cs=w13; i<3; ++i) (*rr++) += (*cs++);
-  /* #26: @9 = @10[0] */
-  for (rr=(&w09), cs=w10+0; cs!=w10+1; cs+=1) *rr++ = *cs;
-  /* #27: @9 = (@6-@9) */
-  w09  = (w06-w09);
-  /* #28: @12 = @10[1] */
-  for (rr=(&w12), cs=w10+1; cs!=w10+2; cs+=1) *rr++ = *cs;
-  /* #29: @12 = (@11-@12) */
-  w12  = (w11-w12);
-  /* #30: @14 = @10[2] */
-  for (rr=(&w14), cs=w10+2; cs!=w10+3; cs+=1) *rr++ = *cs;
-  /* #31: @14 = (@5-@14) */
-  w14  = (w05-w14);
-  /* #32: @10 = vertcat(@9, @12, @14) */
-  rr=w10;
-  *rr++ = w09;
-  *rr++ = w12;
-  *rr++ = w14;
-  /* #33: @9 = @3[10] */
-  w09 = wr03[10];
-  /* #34: @15 = @0[:14] */
-  wr15 = wr00+0;
-  /* #35: @16 = wheel_jacobian(@9, @15) */
-  arg1[0]=(&w09);
-  arg1[1]=wr15;
-  res1[0]=w16;
-  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #36: @13 = (@16\@10) */
-  rr = w13;
-  ss = w16;
-  casadi_copy(w10, 3, rr);
-  qr_v = w;
-  qr_r = w+6;
-  qr_beta = w+12;
-  qr_w = w+15;
-  casadi_qr(casadi_s1, ss, qr_w, casadi_s2, qr_v, casadi_s3, qr_r, qr_beta, casadi_s0, casadi_s0);
-  casadi_qr_solve(rr, 1, 0, casadi_s2, qr_v, casadi_s3, qr_r, qr_beta, casadi_s0, casadi_s0, qr_w);
-  /* #37: @12 = @13[2] */
-  for (rr=(&w12), cs=w13+2; cs!=w13+3; cs+=1) *rr++ = *cs;
-  /* #38: @14 = 2 */
-  w14 = 2.;
-  /* #39: @12 = (@12/@14) */
-  w12 /= w14;
-  /* #40: @12 = (@9+@12) */
-  w12  = (w09+w12);
-  /* #41: @15 = @0[:14] */
-  wr15 = wr00+0;
-  /* #42: @16 = wheel_jacobian(@12, @15) */
-  arg1[0]=(&w12);
-  arg1[1]=wr15;
-  res1[0]=w16;
-  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #43: @10 = (@16\@10) */
-  rr = w10;
-  ss = w16;
-  qr_v = w;
-  qr_r = w+6;
-  qr_beta = w+12;
-  qr_w = w+15;
-  casadi_qr(casadi_s1, ss, qr_w, casadi_s2, qr_v, casadi_s3, qr_r, qr_beta, casadi_s0, casadi_s0);
-  casadi_qr_solve(rr, 1, 0, casadi_s2, qr_v, casadi_s3, qr_r, qr_beta, casadi_s0, casadi_s0, qr_w);
-  /* #44: @12 = @10[0] */
-  for (rr=(&w12), cs=w10+0; cs!=w10+1; cs+=1) *rr++ = *cs;
-  /* #45: @4 = (@4+@12) */
-  w04 += w12;
-  /* #46: @12 = @3[9] */
-  w12 = wr03[9];
-  /* #47: @14 = @10[1] */
-  for (rr=(&w14), cs=w10+1; cs!=w10+2; cs+=1) *rr++ = *cs;
-  /* #48: @12 = (@12+@14) */
-  w12 += w14;
-  /* #49: @14 = @10[2] */
-  for (rr=(&w14), cs=w10+2; cs!=w10+3; cs+=1) *rr++ = *cs;
-  /* #50: @9 = (@9+@14) */
-  w09 += w14;
-  /* #51: @14 = 6.28319 */
-  w14 = 6.2831853071795862e+00;
-  /* #52: @17 = @0[49] */
-  w17 = wr00[49];
-  /* #53: @14 = (@14/@17) */
-  w14 /= w17;
-  /* #54: @17 = @8[0] */
-  for (rr=(&w17), cs=w08+0; cs!=w08+1; cs+=1) *rr++ = *cs;
-  /* #55: @17 = (@14*@17) */
-  w17  = (w14*w17);
-  /* #56: @18 = @8[1] */
-  for (rr=(&w18), cs=w08+1; cs!=w08+2; cs+=1) *rr++ = *cs;
-  /* #57: @14 = (@14*@18) */
-  w14 *= w18;
-  /* #58: @18 = @3[11] */
-  w18 = wr03[11];
-  /* #59: @19 = @0[47] */
-  w19 = wr00[47];
-  /* #60: @20 = 6.28319 */
-  w20 = 6.2831853071795862e+00;
-  /* #61: @21 = @0[48] */
-  w21 = wr00[48];
-  /* #62: @20 = (@20*@21) */
-  w20 *= w21;
-  /* #63: @20 = (1./@20) */
-  w20 = (1./ w20 );
-  /* #64: @20 = (@19+@20) */
-  w20  = (w19+w20);
-  /* #65: @20 = (@19/@20) */
-  w20  = (w19/w20);
-  /* #66: @21 = @10[0] */
-  for (rr=(&w21), cs=w10+0; cs!=w10+1; cs+=1) *rr++ = *cs;
-  /* #67: @21 = (@21/@19) */
-  w21 /= w19;
-  /* #68: @21 = (@21-@18) */
-  w21 -= w18;
-  /* #69: @21 = (@20*@21) */
-  w21  = (w20*w21);
-  /* #70: @18 = (@18+@21) */
-  w18 += w21;
-  /* #71: @21 = @3[12] */
-  w21 = wr03[12];
-  /* #72: @22 = @10[1] */
-  for (rr=(&w22), cs=w10+1; cs!=w10+2; cs+=1) *rr++ = *cs;
-  /* #73: @22 = (@22/@19) */
-  w22 /= w19;
-  /* #74: @22 = (@22-@21) */
-  w22 -= w21;
-  /* #75: @22 = (@20*@22) */
-  w22  = (w20*w22);
-  /* #76: @21 = (@21+@22) */
-  w21 += w22;
-  /* #77: @22 = @3[13] */
-  w22 = wr03[13];
-  /* #78: @23 = @10[2] */
-  for (rr=(&w23), cs=w10+2; cs!=w10+3; cs+=1) *rr++ = *cs;
-  /* #79: @23 = (@23/@19) */
-  w23 /= w19;
-  /* #80: @23 = (@23-@22) */
-  w23 -= w22;
-  /* #81: @23 = (@20*@23) */
-  w23  = (w20*w23);
-  /* #82: @22 = (@22+@23) */
-  w22 += w23;
-  /* #83: @23 = @3[3] */
-  w23 = wr03[3];
-  /* #84: @24 = @3[1:3] */
-  wr24 = wr03+1;
-  /* #85: @24 = (@7?@24:0) */
-  for (i=0, rr=w24, cs=wr24; i<2; ++i) (*rr++)  = (w07?cs[i]:0);
-  /* #86: @7 = (!@7) */
-  w07 = (! w07 );
-  /* #87: @25 = vertcat(@17, @14) */
-  rr=w25;
-  *rr++ = w17;
-  *rr++ = w14;
-  /* #88: @25 = (@7?@25:0) */
-  for (i=0, rr=w25, cs=w25; i<2; ++i) (*rr++)  = (w07?cs[i]:0);
-  /* #89: @24 = (@24+@25) */
-  for (i=0, rr=w24, cs=w25; i<2; ++i) (*rr++) += (*cs++);
-  /* #90: @7 = @24[0] */
-  for (rr=(&w07), cs=w24+0; cs!=w24+1; cs+=1) *rr++ = *cs;
-  /* #91: @7 = (@17-@7) */
-  w07  = (w17-w07);
-  /* #92: @7 = (@7/@19) */
-  w07 /= w19;
-  /* #93: @7 = (@7-@23) */
-  w07 -= w23;
-  /* #94: @7 = (@20*@7) */
-  w07  = (w20*w07);
-  /* #95: @23 = (@23+@7) */
-  w23 += w07;
-  /* #96: @7 = @3[4] */
-  w07 = wr03[4];
-  /* #97: @26 = @24[1] */
-  for (rr=(&w26), cs=w24+1; cs!=w24+2; cs+=1) *rr++ = *cs;
-  /* #98: @26 = (@14-@26) */
-  w26  = (w14-w26);
-  /* #99: @26 = (@26/@19) */
-  w26 /= w19;
-  /* #100: @26 = (@26-@7) */
-  w26 -= w07;
-  /* #101: @20 = (@20*@26) */
-  w20 *= w26;
-  /* #102: @7 = (@7+@20) */
-  w07 += w20;
-  /* #103: @27 = vertcat(@4, @12, @9, @17, @14, @18, @21, @22, @23, @7) */
-  rr=w27;
-  *rr++ = w04;
-  *rr++ = w12;
-  *rr++ = w09;
-  *rr++ = w17;
-  *rr++ = w14;
-  *rr++ = w18;
-  *rr++ = w21;
-  *rr++ = w22;
-  *rr++ = w23;
   *rr++ = w07;
-  /* #104: @24 = @3[14:16] */
-  wr24 = wr03+14;
-  /* #105: @15 = @0[:14] */
-  wr15 = wr00+0;
-  /* #106: @28 = @0[15:48] */
-  wr28 = wr00+15;
-  /* #107: {@10, @25, NULL} = spherical_offset_lqr_controller(@27, @24, @15, @28) */
-  arg1[0]=w27;
-  arg1[1]=wr24;
-  arg1[2]=wr15;
-  arg1[3]=wr28;
-  res1[0]=w10;
-  res1[1]=w25;
+  *rr++ = w04;
+  /* #22: @8 = 0.5 */
+  w08 = 5.0000000000000000e-01;
+  /* #23: @10 = input[1][0] */
+  wr10 = arg[1] ? arg[1] : casadi_zeros;
+  /* #24: @11 = @10[0] */
+  w11 = wr10[0];
+  /* #25: @8 = (@8<@11) */
+  w08  = (w08<w11);
+  /* #26: @12 = @10[1:3] */
+  wr12 = wr10+1;
+  /* #27: @12 = (@8?@12:0) */
+  for (i=0, rr=w12, cs=wr12; i<2; ++i) (*rr++)  = (w08?cs[i]:0);
+  /* #28: @11 = (!@8) */
+  w11 = (! w08 );
+  /* #29: @13 = vertcat(@2, @0) */
+  rr=w13;
+  *rr++ = w02;
+  *rr++ = w00;
+  /* #30: @13 = (@11?@13:0) */
+  for (i=0, rr=w13, cs=w13; i<2; ++i) (*rr++)  = (w11?cs[i]:0);
+  /* #31: @12 = (@12+@13) */
+  for (i=0, rr=w12, cs=w13; i<2; ++i) (*rr++) += (*cs++);
+  /* #32: @13 = @10[3:5] */
+  wr13 = wr10+3;
+  /* #33: @14 = @10[5:8] */
+  wr14 = wr10+5;
+  /* #34: @14 = (@8?@14:0) */
+  for (i=0, rr=w14, cs=wr14; i<3; ++i) (*rr++)  = (w08?cs[i]:0);
+  /* #35: @8 = (!@8) */
+  w08 = (! w08 );
+  /* #36: @15 = vertcat(@6, @7, @4) */
+  rr=w15;
+  *rr++ = w06;
+  *rr++ = w07;
+  *rr++ = w04;
+  /* #37: @15 = (@8?@15:0) */
+  for (i=0, rr=w15, cs=w15; i<3; ++i) (*rr++)  = (w08?cs[i]:0);
+  /* #38: @14 = (@14+@15) */
+  for (i=0, rr=w14, cs=w15; i<3; ++i) (*rr++) += (*cs++);
+  /* #39: @16 = @10[8:14] */
+  wr16 = wr10+8;
+  /* #40: @17 = vertcat(@12, @13, @14, @16) */
+  rr=w17;
+  for (i=0, cs=w12; i<2; ++i) *rr++ = *cs++;
+  for (i=0, cs=wr13; i<2; ++i) *rr++ = *cs++;
+  for (i=0, cs=w14; i<3; ++i) *rr++ = *cs++;
+  for (i=0, cs=wr16; i<6; ++i) *rr++ = *cs++;
+  /* #41: @12 = @10[14:16] */
+  wr12 = wr10+14;
+  /* #42: @18 = @1[:15] */
+  wr18 = wr01+0;
+  /* #43: @19 = @1[15:48] */
+  wr19 = wr01+15;
+  /* #44: @8 = @1[47] */
+  w08 = wr01[47];
+  /* #45: @6 = @1[48] */
+  w06 = wr01[48];
+  /* #46: @13 = vertcat(@8, @6) */
+  rr=w13;
+  *rr++ = w08;
+  *rr++ = w06;
+  /* #47: @14 = input[3][0] */
+  casadi_copy(arg[3], 3, w14);
+  /* #48: {@15, NULL, NULL, NULL, @20, @21} = spherical_offset_lqr_controller_side(@5, @9, @17, @12, @18, @19, @13, @14) */
+  arg1[0]=w05;
+  arg1[1]=w09;
+  arg1[2]=w17;
+  arg1[3]=wr12;
+  arg1[4]=wr18;
+  arg1[5]=wr19;
+  arg1[6]=w13;
+  arg1[7]=w14;
+  res1[0]=w15;
+  res1[1]=0;
   res1[2]=0;
-  if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
-  /* #108: @13 = input[3][0] */
-  casadi_copy(arg[3], 3, w13);
-  /* #109: @10 = (@10+@13) */
-  for (i=0, rr=w10, cs=w13; i<3; ++i) (*rr++) += (*cs++);
-  /* #110: @13 = spherical_offset_inverse_map(@27, @10, @15) */
-  arg1[0]=w27;
-  arg1[1]=w10;
-  arg1[2]=wr15;
-  res1[0]=w13;
-  if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
-  /* #111: @13 = fmax(@2,@13) */
-  for (i=0, rr=w13, cs=w13; i<3; ++i) (*rr++)  = casadi_fmax(w02,(*cs++));
-  /* #112: @13 = fmin(@1,@13) */
-  for (i=0, rr=w13, cs=w13; i<3; ++i) (*rr++)  = casadi_fmin(w01,(*cs++));
-  /* #113: output[0][0] = @13 */
-  casadi_copy(w13, 3, res[0]);
-  /* #114: @1 = 1 */
-  w01 = 1.;
-  /* #115: output[1][0] = @1 */
-  if (res[1]) res[1][0] = w01;
-  /* #116: output[1][1] = @17 */
-  if (res[1]) res[1][1] = w17;
-  /* #117: output[1][2] = @14 */
-  if (res[1]) res[1][2] = w14;
-  /* #118: output[1][3] = @23 */
-  if (res[1]) res[1][3] = w23;
-  /* #119: output[1][4] = @7 */
-  if (res[1]) res[1][4] = w07;
-  /* #120: output[1][5] = @6 */
-  if (res[1]) res[1][5] = w06;
-  /* #121: output[1][6] = @11 */
-  if (res[1]) res[1][6] = w11;
-  /* #122: output[1][7] = @5 */
-  if (res[1]) res[1][7] = w05;
-  /* #123: output[1][8] = @4 */
-  if (res[1]) res[1][8] = w04;
-  /* #124: output[1][9] = @12 */
-  if (res[1]) res[1][9] = w12;
-  /* #125: output[1][10] = @9 */
-  if (res[1]) res[1][10] = w09;
-  /* #126: output[1][11] = @18 */
-  if (res[1]) res[1][11] = w18;
-  /* #127: output[1][12] = @21 */
-  if (res[1]) res[1][12] = w21;
-  /* #128: output[1][13] = @22 */
-  if (res[1]) res[1][13] = w22;
-  /* #129: output[1][14] = @25 */
-  if (res[1]) casadi_copy(w25, 2, res[1]+14);
+  res1[3]=0;
+  res1[4]=w20;
+  res1[5]=w21;
+  if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
+  /* #49: output[0][0] = @15 */
+  casadi_copy(w15, 3, res[0]);
+  /* #50: @8 = 1 */
+  w08 = 1.;
+  /* #51: output[1][0] = @8 */
+  if (res[1]) res[1][0] = w08;
+  /* #52: output[1][1] = @20 */
+  if (res[1]) casadi_copy(w20, 13, res[1]+1);
+  /* #53: output[1][2] = @21 */
+  if (res[1]) casadi_copy(w21, 2, res[1]+14);
   return 0;
 }
 
@@ -951,35 +736,35 @@ CASADI_SYMBOL_EXPORT const char* spherical_offset_lqr_dsp_step_name_out(casadi_i
 
 CASADI_SYMBOL_EXPORT const casadi_int* spherical_offset_lqr_dsp_step_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s4;
-    case 1: return casadi_s5;
-    case 2: return casadi_s6;
-    case 3: return casadi_s7;
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s2;
+    case 3: return casadi_s3;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* spherical_offset_lqr_dsp_step_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s7;
-    case 1: return casadi_s5;
+    case 0: return casadi_s3;
+    case 1: return casadi_s1;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int spherical_offset_lqr_dsp_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 14;
-  if (sz_res) *sz_res = 5;
+  if (sz_arg) *sz_arg = 12;
+  if (sz_res) *sz_res = 8;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 55;
+  if (sz_w) *sz_w = 80;
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int spherical_offset_lqr_dsp_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 14*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 5*sizeof(casadi_real*);
+  if (sz_arg) *sz_arg = 12*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 8*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 55*sizeof(casadi_real);
+  if (sz_w) *sz_w = 80*sizeof(casadi_real);
   return 0;
 }
 

@@ -215,7 +215,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a051=arg[1]? arg[1][9] : 0;
   a052=(a050*a051);
   a053=(a048/a052);
-  a054=arg[1]? arg[1][13] : 0;
+  a054=arg[2]? arg[2][13] : 0;
   a055=(-a054);
   a056=-6.6666666666666663e-01;
   a057=arg[2]? arg[2][1] : 0;

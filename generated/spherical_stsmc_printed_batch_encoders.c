@@ -437,7 +437,7 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a054=arg[1]? arg[1][9] : 0;
   a055=(a053*a054);
   a056=(a051/a055);
-  a057=arg[1]? arg[1][13] : 0;
+  a057=arg[2]? arg[2][13] : 0;
   a058=(-a057);
   a059=-6.6666666666666663e-01;
   a060=arg[2]? arg[2][1] : 0;

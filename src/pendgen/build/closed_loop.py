@@ -60,7 +60,10 @@ __all__ = [
     "plant_step_function",
     "inverse_map_function",
     "encoder_sensor",
+    "encoder_readings",
     "encoder_update",
+    "CONTROLLER_SIDE_ENTRIES",
+    "controller_side_function",
     "step_function",
     "step_state_function",
     "chunk_function",
@@ -180,6 +183,16 @@ def encoder_sensor(system: str, xa, sens, p, c: dict):
     The processing after the quantization is :func:`encoder_update`, which the DSP step
     (:mod:`pendgen.build.dsp`) calls with angles made from raw counts.
     """
+    pend_meas, w_meas = encoder_readings(system, xa, p, c)
+    return encoder_update(system, pend_meas, w_meas, sens, p, c)
+
+
+def encoder_readings(system: str, xa, p, c: dict) -> tuple[list, list]:
+    """The pendulum and wheel angles the encoders read: the true angles quantized.
+
+    ``pend_counts`` counts per revolution on the pendulum, ``motor_counts`` per motor turn
+    times the nominal gear ratio ``n`` (from ``p``) on the wheels, to the nearest count.
+    """
     lay = layout(system)
     P = {n: p[i] for i, n in enumerate(lay.p)}
     st = {n: xa[i] for i, n in enumerate(lay.plant_states)}
@@ -187,7 +200,7 @@ def encoder_sensor(system: str, xa, sens, p, c: dict):
     pend_meas = [_quantize(st[q], c["pend_counts"]) for q in lay.pendulum]
     wheel_counts = c["motor_counts"] * P["n"]
     w_meas = [_quantize(th, wheel_counts) for th in wheels]
-    return encoder_update(system, pend_meas, w_meas, sens, p, c)
+    return pend_meas, w_meas
 
 
 def encoder_update(system: str, pend_meas, w_meas, sens, p, c: dict):
@@ -237,6 +250,64 @@ def encoder_update(system: str, pend_meas, w_meas, sens, p, c: dict):
     y = ca.vertcat(*[meas[n] for n in lay.plant_states])
     sens_next = ca.vertcat(*pend_meas, *pend_rate, *w_meas, *pose, *pose_rate)
     return y, sens_next
+
+
+#: Scenario entries the controller side reads (``ts_fc`` of :func:`controller_side_function`).
+CONTROLLER_SIDE_ENTRIES: tuple[str, ...] = ("Ts", "f_cut")
+
+
+@cache
+def controller_side_function(system: str, controller: str) -> ca.Function:
+    """The controller side of one encoder sample, as one SX function.
+
+    ``<system>_<controller>_controller_side(pend, wheels, sens, xc, pn, gains, ts_fc, d_w)
+    -> (u, w, s, y, sens_next, xc_next)``:
+
+    * ``pend``, ``wheels``: the pendulum and wheel angles the encoders read [rad];
+    * ``sens``, ``xc``: the sensor memory and the controller state;
+    * ``pn``: the nominal parameters plus ``V_max``; ``gains``: the gain vector (with
+      ``Ts``); ``ts_fc``: the sample time and the filter cut-off
+      (:data:`CONTROLLER_SIDE_ENTRIES`); ``d_w``: added to ``w`` before the inverse map;
+    * ``u``: the saturated voltages; ``w``, ``s``: the controller's command and sliding
+      variable(s); ``y``: the measured state; ``sens_next``, ``xc_next``: the next memory.
+
+    :func:`encoder_update`, the controller, the inverse voltage map and the saturation. The
+    ``encoders`` loop (:func:`step_function`) and the DSP step (:mod:`pendgen.build.dsp`)
+    both call this one function, so that they compute the voltages with the same arithmetic,
+    operation for operation: the loop inlines it, the DSP step runs it as it stands.
+    """
+    lay = layout(system)
+    npend = len(lay.pendulum)
+    gnames = gain_names(system, controller)
+    pend = ca.SX.sym("pend", npend)
+    wheels = ca.SX.sym("wheels", len(WHEELS))
+    sens = ca.SX.sym("sens", lay.nsens)
+    xc = ca.SX.sym("xc", lay.nxc)
+    pn = ca.SX.sym("pn", len(lay.p))
+    gains = ca.SX.sym("gains", len(gnames))
+    ts_fc = ca.SX.sym("ts_fc", len(CONTROLLER_SIDE_ENTRIES))
+    d_w = ca.SX.sym("d_w", 3)
+    c = {n: ts_fc[i] for i, n in enumerate(CONTROLLER_SIDE_ENTRIES)}
+    y, sens_next = encoder_update(
+        system,
+        [pend[i] for i in range(npend)],
+        [wheels[i] for i in range(len(WHEELS))],
+        sens,
+        pn,
+        c,
+    )
+    pn_plant = pn[: len(lay.p) - 1]
+    w, xc_next, s = controller_function(system, controller)(y, xc, pn_plant, gains)
+    u_cmd = inverse_map_function(system)(y, w + d_w, pn_plant)
+    Vmax = pn[len(lay.p) - 1]
+    u = ca.fmin(Vmax, ca.fmax(-Vmax, u_cmd))
+    return ca.Function(
+        function_name(system, controller, "controller_side"),
+        [pend, wheels, sens, xc, pn, gains, ts_fc, d_w],
+        [u, w, s, y, sens_next, xc_next],
+        ["pend", "wheels", "sens", "xc", "pn", "gains", "ts_fc", "d_w"],
+        ["u", "w", "s", "y", "sens_next", "xc_next"],
+    )
 
 
 @cache
@@ -309,15 +380,20 @@ def _step_expressions(system: str, controller: str, n_sub: int, sensors: str):
     pn_plant = pn[: len(lay.p) - 1]
     Vmax = p[len(lay.p) - 1]
 
+    d = ca.vertcat(c["d_Fx"], c["d_Fy"], c["d_tau"]) * ca.sin(c["d_freq"] * t)
     if sensors == "encoders":
-        y, sens_next = encoder_sensor(system, xa, sens, pn, c)
+        # The controller side is the DSP step's own function (see controller_side_function).
+        pend_meas, w_meas = encoder_readings(system, xa, pn, c)
+        ts_fc = ca.vertcat(*[c[n] for n in CONTROLLER_SIDE_ENTRIES])
+        side = controller_side_function(system, controller)
+        u, w, s, y, sens_next, xc_next = side(
+            ca.vertcat(*pend_meas), ca.vertcat(*w_meas), sens, xc, pn, gains, ts_fc, d
+        )
     else:  # the exact state; the sensor memory stays as it is
         y, sens_next = x, sens
-
-    w, xc_next, s = controller_function(system, controller)(y, xc, pn_plant, gains)
-    d = ca.vertcat(c["d_Fx"], c["d_Fy"], c["d_tau"]) * ca.sin(c["d_freq"] * t)
-    u_cmd = inverse_map_function(system)(y, w + d, pn_plant)
-    u = ca.fmin(Vmax, ca.fmax(-Vmax, u_cmd))
+        w, xc_next, s = controller_function(system, controller)(y, xc, pn_plant, gains)
+        u_cmd = inverse_map_function(system)(y, w + d, pn_plant)
+        u = ca.fmin(Vmax, ca.fmax(-Vmax, u_cmd))
     Ts = c["Ts"]
     xa_next = _rk4(plant_function(system), xa, u, p_plant, Ts / n_sub, n_sub)
 

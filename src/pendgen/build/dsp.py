@@ -36,7 +36,7 @@ import casadi as ca
 
 from pendgen.build import closed_loop as cl
 from pendgen.build.catalog import Built, Port, register
-from pendgen.build.controllers import controller_function, gain_names
+from pendgen.build.controllers import gain_names
 from pendgen.core import registry
 
 __all__ = [
@@ -104,12 +104,13 @@ def dsp_step_function(system: str, controller: str) -> ca.Function:
         ca.if_else(primed, sens[2 * npend : 2 * npend + 3], ca.vertcat(*w_meas)),
         sens[2 * npend + 3 :],
     )
-    y, sens_next = cl.encoder_update(system, pend_meas, w_meas, sens, pn, c)
-    pn_plant = pn[: npar - 1]
-    w, xc_next, _ = controller_function(system, controller)(y, xc, pn_plant, gains)
-    u_cmd = cl.inverse_map_function(system)(y, w + d_w, pn_plant)
-    Vmax = pn[npar - 1]
-    volts = ca.fmin(Vmax, ca.fmax(-Vmax, u_cmd))
+    # The loop's own controller side (one SX function, called, not rebuilt here): the same
+    # operations in the same order as in the encoders loop, which inlines it.
+    side = cl.controller_side_function(system, controller)
+    ts_fc = ca.vertcat(*[c[n] for n in cl.CONTROLLER_SIDE_ENTRIES])
+    volts, _, _, _, sens_next, xc_next = side(
+        ca.vertcat(*pend_meas), ca.vertcat(*w_meas), sens, xc, pn, gains, ts_fc, d_w
+    )
     mem_next = ca.vertcat(1, sens_next, xc_next)
     return ca.Function(
         registry.function_name(system, controller, KIND),
