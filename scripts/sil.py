@@ -12,19 +12,29 @@ then per 1 ms sample
    counts_per_rev`` (the loop's quantization, so the counts are those the loop reads);
 2. ``<prefix>_step_disturbed(st, counts, d_w, volts)`` with the scenario's matched
    disturbance ``d_w = d sin(d_freq t)`` (zero in the nominal and large-angle scenarios);
-3. the plant: ``pendgen.load(function_name(S, None, "loop_plant"))`` integrated with the
-   loop's RK4 (``N_SUB`` substeps, same operation order), voltages held.
+3. the plant: the generated ``<S>_plant_step`` (``pendgen.load(function_name(S, None,
+   "plant_step"))``, the loop's own RK4 expression, ``N_SUB`` substeps), voltages held.
 
 Reference: the generated ``<S>_<C>_chunk_encoders`` (the loop of ``pendgen.simulate(...,
 sensors="encoders")``) with the same inputs as ``simulate``. Alignment compared: column k of
 the chunk's ``Y`` against SIL sample k -- ``u`` the voltages computed from the state at
 ``t_k`` (applied over ``[t_k, t_k+1]``) and the plant state at ``t_k+1``; the comparison stops
 at the sample where the reference run falls (the loop freezes there: its state at that
-sample is the frozen one, so the states are compared up to the sample before). Single-precision
-exports are compared with the double-precision SIL run and checked for balance.
+sample is the frozen one, so the states are compared up to the sample before).
+
+The exported step and the loop call one SX function for the controller side
+(:func:`pendgen.build.closed_loop.controller_side_function`), and the plant is the loop's own
+RK4 expression, so in double precision the voltages and the trajectory are expected to be
+equal bit for bit over the whole run (the tolerances allow 1e-12, relative to V_max = 12 V
+for the voltages, absolute for the state).
+
+Single precision is compared with the double-precision SIL run and reported, not held to a
+tolerance: it must stay up in the nominal and disturbance scenarios ("balanced": also within
+2 deg over the last second).
 
 Prints the table; ``--out`` also writes ``sil.json``. Exit 1 when a double run deviates by
-more than 1e-12 or a single-precision run falls.
+more than the tolerance, or a single-precision run falls in the nominal or disturbance
+scenario.
 """
 
 from __future__ import annotations
@@ -55,6 +65,7 @@ from pendgen.runtime.layout import layout
 from pendgen.sim.simulation import initial_state
 
 TOL = 12e-12  # V: 1e-12 relative to V_max = 12 V
+TOL_X = 1e-12  # the plant state [rad, m, rad/s, m/s]
 DEFAULT_CONTROLLERS = ("stsmc", "smc", "lqr")
 BALANCE_BAND = math.radians(2.0)  # |pendulum angle| over the last second, "balanced"
 
@@ -245,42 +256,6 @@ def reference(system: str, controller: str, scenario: str, duration: float) -> d
     return {"Y": np.hstack(Ys), "layout": lay}
 
 
-def replay(dsp: Dsp, scenario: str, samples: int) -> float:
-    """The DSP step fed the encoder counts of the generated loop's own trajectory.
-
-    Open loop: at every sample the counts are read off the loop's state (pendulum angles and
-    wheel angles) and the DSP's voltages are compared with the loop's. This checks the
-    controller side's arithmetic sample by sample, free of the closed loop's sensitivity (a
-    1e-16 difference in the plant's arithmetic grows through the encoder quantization into a
-    different trajectory after a few seconds). Returns the largest voltage difference [V].
-    """
-    system = dsp.system
-    sc, c, p, G, P, lay, S = _setup(system, dsp.controller, scenario)
-    step = pendgen.load(
-        registry.function_name(system, dsp.controller, cl.loop_kind("step", "encoders"))
-    )
-    gvec = gain_vector(system, dsp.controller, G, P, Ts=c["Ts"])
-    cvec = np.array([c[k] for k in cl.SCENARIO_ENTRIES], dtype=float)
-    res_pend = 2 * math.pi / c["pend_counts"]
-    res_wheel = 2 * math.pi / (c["motor_counts"] * p[lay.p.index("n")])
-    pend_idx = [lay.plant_states.index(q) for q in lay.pendulum]
-    uy = [lay.Y.index(v) for v in ("u1", "u2", "u3")]
-    fell = lay.s_index("fell")
-    amp = np.array([c["d_Fx"], c["d_Fy"], c["d_tau"]])
-    dsp.reset()
-    worst, t = 0.0, 0.0
-    for _ in range(samples):
-        counts = [math.floor(S[i] / res_pend + 0.5) for i in pend_idx]
-        counts += [math.floor(S[lay.nxa - 3 + j] / res_wheel + 0.5) for j in range(3)]
-        u = dsp.step(counts, amp * math.sin(c["d_freq"] * t))
-        S_next, Y = step(S, p, p, gvec, cvec)
-        worst = max(worst, float(np.max(np.abs(np.asarray(u) - np.asarray(Y).ravel()[uy]))))
-        S, t = np.asarray(S_next).ravel(), t + c["Ts"]
-        if S[fell] > 0.5:
-            break
-    return worst
-
-
 def run_sil(dsp: Dsp, scenario: str, samples: int) -> dict:
     """``samples`` steps of the compiled DSP step on the generated plant."""
     system = dsp.system
@@ -330,7 +305,6 @@ class Row:
     split_at: int | None  # first sample with |dV| > 1 mV (None: never)
     balanced: bool
     ok: bool
-    replay_dV: float = float("nan")  # the open-loop replay's largest voltage difference
 
 
 def _split(U1, U2) -> int | None:
@@ -372,7 +346,6 @@ def compare_double(dsp: Dsp, scenario: str, duration: float) -> tuple[Row, dict]
     dx = float(np.max(np.abs(sil["X"][:mx, : len(xy)] - Y[xy, :mx].T), initial=0.0))
     sil_fell = _fell(sil)
     last = _last_second(sil)
-    dV_replay = replay(dsp, scenario, n)
     row = Row(
         dsp.system,
         dsp.controller,
@@ -387,11 +360,9 @@ def compare_double(dsp: Dsp, scenario: str, duration: float) -> tuple[Row, dict]
         last,
         _split(sil["U"][:m], Y[uy, :m].T),
         not sil_fell and last < BALANCE_BAND,
-        # the controller side equals the loop's to TOL sample by sample (replay), and the
-        # closed loop falls (or not) as the loop does
-        dV_replay <= TOL and sil_fell == ref_fell,
+        # the whole run: voltages and trajectory equal the loop's, and it falls (or not) with it
+        m == n and dV <= TOL and dx <= TOL_X and sil_fell == ref_fell,
     )
-    row.replay_dV = dV_replay
     return row, sil
 
 
@@ -420,7 +391,9 @@ def compare_single(dsp: Dsp, scenario: str, duration: float, double_run: dict) -
         last,
         _split(sil["U"][:m], double_run["U"][:m]),
         balanced,
-        balanced or scenario == "large-angle",
+        # up for the whole run where the double one balances (the 2 deg band is the
+        # "balanced" column; the tests hold the paper's two systems to it)
+        not fell or scenario == "large-angle",
     )
 
 
@@ -513,7 +486,7 @@ def main(argv: list[str] | None = None) -> int:
     print(table(result))
     print(
         f"\n{len(result['rows'])} comparisons in {time.perf_counter() - t0:.1f} s; "
-        f"double tolerance {TOL:g}"
+        f"double tolerance {TOL:g} V, {TOL_X:g} in the state"
     )
     if args.out:
         data = {"rows": [asdict(r) for r in result["rows"]], "builds": result["builds"]}

@@ -20,12 +20,15 @@ per sample, from raw encoder counts to saturated motor voltages.
   besides the command); software-in-the-loop tests pass it so that the exported step
   reproduces the simulated loop in the ``disturbance`` scenario too.
 
-The arithmetic is that of the ``encoders`` closed loop of :mod:`pendgen.build.closed_loop`
-(the same :func:`~pendgen.build.closed_loop.encoder_update`, controller function, inverse
-map and saturation): an angle read from ``k`` counts is ``res * k`` with
-``res = 2 pi / counts_per_rev``, exactly the loop's ``res * floor(angle / res + 0.5)``.
-The one addition is the first sample: it takes the previous angles from the counts it reads
-(``primed = 0``), as the simulation starts its sensor memory at the initial angles.
+The arithmetic is that of the ``encoders`` closed loop of :mod:`pendgen.build.closed_loop`,
+operation for operation: after turning counts into angles the step calls
+:func:`~pendgen.build.closed_loop.controller_side_function` (sensor processing, controller,
+inverse map, saturation), the one SX function the loop inlines for its controller side, so
+that the compiled step and the simulated loop compute bit-identical voltages. An angle read
+from ``k`` counts is ``res * k`` with ``res = 2 pi / counts_per_rev``, exactly the loop's
+``res * floor(angle / res + 0.5)``. The one addition is the first sample: it takes the
+previous angles from the counts it reads (``primed = 0``), as the simulation starts its
+sensor memory at the quantized initial angles.
 """
 
 from __future__ import annotations

@@ -398,8 +398,9 @@ Build: `make` (lib{exp["prefix"]}.a, `-std=c99 -Wall -Wextra`), `make shared`, `
 
 ## Cost of one step
 
-- operations: {exp["ops"]} arithmetic operations (CasADi's count: elementwise operations
-  by entry, each 3x3 linear solve of the dead reckoning as one, data movement not counted)
+- operations: {exp["ops"]} arithmetic operations (CasADi's count of the step and the
+  controller-side function it calls, the dead reckoning's two 3x3 solves written out;
+  data movement not counted)
 - state: `sizeof({exp["prefix"]}_state)` = {exp["state_bytes"]} bytes on a 64-bit target
   (memory: {len(exp["mem"])} reals, CasADi work array: {exp["sz_w"]} reals)
 - stack: {stack}
