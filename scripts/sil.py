@@ -164,6 +164,7 @@ def build(system: str, controller: str, precision: str, work: Path) -> Dsp:
             "-std=c99",
             "-Wall",
             "-Wextra",
+            "-ffp-contract=off",
             "-O2",
             "-fPIC",
             "-shared",

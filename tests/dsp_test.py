@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import re
 import shutil
 import subprocess
 import sys
@@ -131,12 +132,41 @@ def test_make_builds_without_warnings(tmp_path):
     assert "-std=c99 -Wall -Wextra" in proc.stdout
     assert "warning" not in proc.stderr.lower(), proc.stderr
     assert (out / "libpendgen_rotary_stsmc.a").is_file()
+    stack = subprocess.run(["make", "-s", "-C", str(out), "stack"], capture_output=True, text=True)
+    assert stack.returncode == 0 and "pendgen_rotary_stsmc_step_disturbed" in stack.stdout, stack
     readme = (out / "README.md").read_text()
     assert "arithmetic operations" in readme and "sizeof(pendgen_rotary_stsmc_state)" in readme
     # Only the C99 standard library and the export's own header.
     text = (out / "pendgen_rotary_stsmc.c").read_text()
     incs = set(__import__("re").findall(r'#\s*include\s*[<"]([^>"]+)[>"]', text))
     assert incs <= {"math.h", "string.h", "pendgen_rotary_stsmc.h"}, incs
+
+
+def _fused_ops(obj: Path) -> int:
+    dis = subprocess.run(["objdump", "-d", str(obj)], capture_output=True, text=True, check=True)
+    return len(re.findall(r"\bv?f(n?)m(add|sub)\w*", dis.stdout))
+
+
+@pytest.mark.skipif(shutil.which("objdump") is None, reason="needs objdump")
+def test_the_makefile_keeps_the_arithmetic_as_written(builds, tmp_path):
+    """No fused multiply-add, even for a target that has it (-march=native): the SIL's bit
+    identity with the loop assumes IEEE operations one by one, as CasADi wrote them."""
+    d = builds["rotary", "stsmc", "double"]
+    src = d.folder / f"{d.prefix}.c"
+    loose = tmp_path / "loose.o"  # the control: contraction allowed, does this target fuse?
+    args = ["-O2", "-march=native", "-c"]
+    subprocess.run([CC, "-std=gnu99", "-ffp-contract=fast", *args, "-o", str(loose), str(src)])
+    if not loose.is_file() or _fused_ops(loose) == 0:
+        pytest.skip("this compiler and CPU do not fuse multiply-adds")
+    out = tmp_path / "export"
+    shutil.copytree(d.folder, out)
+    subprocess.run(["make", "-s", "-C", str(out), "clean"], check=True)
+    proc = subprocess.run(
+        ["make", "-C", str(out), "CFLAGS=-O2 -march=native"], capture_output=True, text=True
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "-ffp-contract=off" in proc.stdout
+    assert _fused_ops(out / f"{d.prefix}.o") == 0
 
 
 @pytest.mark.parametrize("key", [("spherical", "stsmc", "single"), ("rotary", "lqr", "double")])

@@ -298,23 +298,26 @@ CC ?= cc
 AR ?= ar
 CFLAGS ?= -O2
 WARN := -std=c99 -Wall -Wextra
+# IEEE arithmetic as written: no fused multiply-add contraction (gcc's default in -std=c99
+# mode anyway, even with -march=native; clang's default is "on"), no -ffast-math.
+FP := -ffp-contract=off
 
 lib{prefix}.a: {prefix}.o
 \t$(AR) rcs $@ {prefix}.o
 
 {prefix}.o: {prefix}.c {prefix}.h
-\t$(CC) $(WARN) $(CFLAGS) -c -o $@ {prefix}.c
+\t$(CC) $(WARN) $(FP) $(CFLAGS) -c -o $@ {prefix}.c
 
 shared: lib{prefix}.so
 
 lib{prefix}.so: {prefix}.c {prefix}.h
-\t$(CC) $(WARN) $(CFLAGS) -fPIC -shared -o $@ {prefix}.c -lm
+\t$(CC) $(WARN) $(FP) $(CFLAGS) -fPIC -shared -o $@ {prefix}.c -lm
 
 stack: {prefix}.c {prefix}.h
-\t$(CC) $(WARN) $(CFLAGS) -fstack-usage -c -o stack.o {prefix}.c && cat {prefix}.su
+\t$(CC) $(WARN) $(FP) $(CFLAGS) -fstack-usage -c -o stack.o {prefix}.c && cat stack.su
 
 clean:
-\trm -f {prefix}.o lib{prefix}.a lib{prefix}.so stack.o {prefix}.su
+\trm -f {prefix}.o lib{prefix}.a lib{prefix}.so stack.o stack.su
 
 .PHONY: shared stack clean
 """
@@ -395,6 +398,13 @@ if ({exp["prefix"]}_step(&ctl, counts, volts) != 0) {{ /* not finite: volts are 
 ```
 
 Build: `make` (lib{exp["prefix"]}.a, `-std=c99 -Wall -Wextra`), `make shared`, `make stack`.
+
+The step computes its voltages with the same operations, in the same order, as pendgen's
+simulated loop (one shared CasADi function): compiled with IEEE double arithmetic as
+written, it reproduces `pendgen.simulate(..., sensors="encoders")` bit for bit (`make sil`
+in pendgen checks it over 10 s of every scenario). Keep it that way on the target: no
+`-ffast-math`, no fused multiply-add contraction (the Makefile passes
+`-ffp-contract=off`; for another compiler, its equivalent).
 
 ## Cost of one step
 
