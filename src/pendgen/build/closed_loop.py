@@ -14,6 +14,10 @@ One *step* is one controller sample (Ts = 1 ms, the paper's 1 kHz):
 6. the fall check: once ``|pendulum angle| > fall_limit`` or any state is not finite, the
    state freezes, the run is marked fallen and the time recorded -- no NaN propagates.
 
+With the encoders, steps 1 (after the quantization) to 4 are one SX function,
+:func:`controller_side_function`, which the DSP export (:mod:`pendgen.build.dsp`) calls as
+well: the exported C step and the simulated loop compute the same voltages, bit for bit.
+
 The step is one SX function (everything it calls is SX and inlined, so CasADi's common
 subexpression elimination spans the whole sample), built for one sensor choice (ideal
 or encoders: two functions, see :func:`pendgen.core.loop.loop_kind`); the loop over
