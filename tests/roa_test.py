@@ -83,12 +83,12 @@ def test_bisection_bad_input(args):
 def test_rotary_lqr_boundary_is_a_real_switch():
     """The measured boundary of the compiled loop: recovers just below, not just above."""
     tol = math.radians(0.5)
-    res = region_of_attraction("rotary", ["lqr"], "beta", tol=tol)
-    r = res["controllers"]["lqr"]
-    assert r["status"] == "bracketed"
-    lo, hi = (math.radians(v) for v in r["bracket_deg"])
+    res = region_of_attraction("rotary", ["lqr"], direction="beta", tol=tol)
+    r = res.controllers["lqr"]
+    assert r.status == "bracketed"
+    lo, hi = (math.radians(v) for v in r.bracket_deg)
     assert hi - lo <= tol * (1 + 1e-9)
-    assert 1.0 < r["boundary_deg"] < 70.0
+    assert 1.0 < r.boundary_deg < 70.0
     ok = recovers("rotary", "lqr", np.array([0.0, lo, hi]))
     assert ok.tolist() == [True, True, False]
     # a stricter criterion can only shrink the recovering set
@@ -143,6 +143,21 @@ def test_cli_roa_writes_boundary_and_basin(tmp_path):
     assert saved["controllers"]["lqr"]["bracket_deg"] == res["controllers"]["lqr"]["bracket_deg"]
     grid = np.array(saved["basin"]["recovers"]["lqr"])
     assert grid.shape == (2, 3)
+    # the file is the API's result in its JSON form (to_dict), timings aside
+    api = region_of_attraction("rotary", ["lqr"], tol=math.radians(5.0)).to_dict()
+    untimed = {k: v for k, v in saved["controllers"]["lqr"].items() if k != "wall_time"}
+    assert untimed == {k: v for k, v in api["controllers"]["lqr"].items() if k != "wall_time"}
+    assert {k: v for k, v in saved.items() if k not in ("controllers", "basin")} == {
+        k: v for k, v in api.items() if k != "controllers"
+    }
+    assert list(saved["basin"]) == [
+        "angles_deg",
+        "rates",
+        "fraction",
+        "recovers",
+        "study",
+        "figure",
+    ]
     png = out / "roa_basin_rotary_beta.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not list(out.glob("*.pendgen-tmp"))

@@ -23,7 +23,7 @@ INERTIAS = ("Ipxx", "Ipyy", "Ipzz")
 @pytest.mark.parametrize("system", ["rotary", "spherical"])
 def test_draws_are_physical_and_within_the_spread(system):
     spread = 0.2
-    p, info = perturb_parameters(system, 2000, spread, seed=7)
+    p, info = perturb_parameters(system, 2000, spread=spread, seed=7)
     names = layout(system).p
     base = np.array(load_params(system).vector(names))
     assert p.shape == (2000, len(names))
@@ -47,11 +47,11 @@ def test_draws_are_physical_and_within_the_spread(system):
 
 
 def test_draws_are_seeded_and_spread_zero_is_nominal():
-    a, _ = perturb_parameters("rotary", 50, 0.2, seed=3)
-    b, _ = perturb_parameters("rotary", 50, 0.2, seed=3)
-    c, _ = perturb_parameters("rotary", 50, 0.2, seed=4)
+    a, _ = perturb_parameters("rotary", 50, spread=0.2, seed=3)
+    b, _ = perturb_parameters("rotary", 50, spread=0.2, seed=3)
+    c, _ = perturb_parameters("rotary", 50, spread=0.2, seed=4)
     assert np.array_equal(a, b) and not np.array_equal(a, c)
-    z, _ = perturb_parameters("rotary", 5, 0.0)
+    z, _ = perturb_parameters("rotary", 5, spread=0.0)
     base = np.array(load_params("rotary").vector(layout("rotary").p))
     assert np.allclose(z, base, rtol=1e-12, atol=0)  # inertias rebuilt: rounding only
 
@@ -60,7 +60,7 @@ def test_draws_are_seeded_and_spread_zero_is_nominal():
 def test_bad_draw_arguments(kw):
     args = {"n": 4, "spread": 0.2} | kw
     with pytest.raises(InputError):
-        perturb_parameters("rotary", args["n"], args["spread"])
+        perturb_parameters("rotary", args["n"], spread=args["spread"])
 
 
 def test_unknown_names_rejected():

@@ -177,7 +177,7 @@ def test_cli_roa_on_local_and_on_a_scheduler(cluster, tmp_path):
     address, _ = cluster
     angles, rates = np.radians(np.linspace(-75.0, 75.0, 5)), np.linspace(-6.0, 6.0, 3)
     ref = basin_study("rotary", ["stsmc"], angles, rates, scheduler="sync")
-    assert ref["recovers"]["stsmc"].any() and not ref["recovers"]["stsmc"].all()
+    assert ref.recovers["stsmc"].any() and not ref.recovers["stsmc"].all()
     for sched in ("local", address):
         out = tmp_path / sched.replace(":", "_").replace("/", "_")
         r = subprocess.run(
@@ -189,7 +189,7 @@ def test_cli_roa_on_local_and_on_a_scheduler(cluster, tmp_path):
         assert r.returncode == 0, r.stderr
         res = json.loads(r.stdout)
         assert res["basin"]["study"]["scheduler"] == sched
-        assert res["basin"]["recovers"]["stsmc"] == ref["recovers"]["stsmc"].tolist()
+        assert res["basin"]["recovers"]["stsmc"] == ref.recovers["stsmc"].tolist()
         assert len(list((out / "basin-study" / "tasks").glob("task-*.json"))) == 1
 
 

@@ -99,6 +99,7 @@ class Port:
     cols: tuple[str, ...] | None = None  # store rows x cols instead of every entry
 
     def __post_init__(self):
+        """Store ``entries`` as a tuple and default ``shape`` to a column; check the two agree."""
         object.__setattr__(self, "entries", tuple(self.entries))
         shape = tuple(self.shape) if self.shape else (len(self.entries), 1)
         object.__setattr__(self, "shape", shape)

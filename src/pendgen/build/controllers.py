@@ -99,9 +99,11 @@ def _sliding(model_name: str):
 
 
 def _resolve_refs(entry, z_rate, equations) -> sp.Expr:
-    """The printed expression of ``entry`` with every reference replaced by its printed
-    definition (recursively); references without a printed closed form (the rate of the
-    regular-form coordinate) by ``z_rate``."""
+    """The printed expression of ``entry`` with every reference expanded.
+
+    Each reference is replaced by its printed definition (recursively); references without a printed
+    closed form (the rate of the regular-form coordinate) by ``z_rate``.
+    """
     expr = entry.printed
     for sym, ref in entry.refs.items():
         value = z_rate if ref is None else _resolve_refs(equations.get(ref), z_rate, equations)

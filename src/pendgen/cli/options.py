@@ -63,8 +63,11 @@ def check_runs(option: str, runs: int) -> int:
 
 
 def check_grid(option: str, grid: tuple[int, int], copies: int) -> tuple[int, int]:
-    """A basin grid ``(n_angle, n_rate)``: ``(0, 0)`` or both >= 2, at most :data:`MAX_RUNS`
-    runs for its ``copies`` (one per controller, or per controller and system)."""
+    """A checked basin grid ``(n_angle, n_rate)``.
+
+    ``(0, 0)`` or both >= 2, at most :data:`MAX_RUNS` runs for its ``copies`` (one per controller,
+    or per controller and system).
+    """
     na, nr = grid
     if (na, nr) == (0, 0):
         return grid
@@ -87,9 +90,11 @@ def check_tol(option: str, tol_deg: float) -> float:
 
 
 class Stages:
-    """Lines on stderr for the stages of a subcommand: one per stage when it ends, nothing
-    when quiet. The long stages themselves draw a progress bar on a terminal (the study
-    runner's tqdm bar, the simulation's bar); ``bar`` says whether stderr is one.
+    """Lines on stderr for the stages of a subcommand.
+
+    One line per stage when it ends, nothing when quiet. The long stages themselves draw a progress
+    bar on a terminal (the study runner's tqdm bar, the simulation's bar); ``bar`` says whether
+    stderr is one.
 
     Parameters
     ----------

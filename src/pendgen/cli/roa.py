@@ -173,22 +173,26 @@ def _run_in(args, out, log, grid, tol, crit, max_rate, P, G) -> dict:
     target = Path(args.out).absolute()
     store = target.parent / f".{target.name}.pendgen-study"
     with log.stage(f"bisection of {len(args.controller)} controllers"):
-        res = region_of_attraction(args.system, args.controller, args.direction, tol, crit, P, G)
+        roa = region_of_attraction(
+            args.system, args.controller, direction=args.direction, tol=tol, criterion=crit,
+            params=P, gains=G,
+        )  # fmt: skip
+    res = roa.to_dict()
     if grid != (0, 0):
         na, nr = grid
         lim = load_scenario(args.system, "nominal")["c"]["fall_limit"]
         angles = np.linspace(-lim, lim, na)
         rates = np.linspace(-max_rate, max_rate, nr)
         log.log(f"basin: {na} x {nr} grid x {len(args.controller)} controllers")
-        res["basin"] = basin_study(
+        b = basin_study(
             args.system,
             args.controller,
             angles,
             rates,
-            args.direction,
-            crit,
-            P,
-            G,
+            direction=args.direction,
+            criterion=crit,
+            params=P,
+            gains=G,
             scheduler=args.scheduler,
             out=store,
             resume=args.resume,
@@ -196,14 +200,15 @@ def _run_in(args, out, log, grid, tol, crit, max_rate, P, G) -> dict:
         )
         fig = out / f"roa_basin_{args.system}_{args.direction}.png"
         basin_figure(
-            res["basin"]["recovers"],
+            b.recovers,
             angles,
             rates,
             fig,
             title=f"{args.system}: recovering initial states ({args.direction})",
-            boundaries={c: r["boundary_deg"] for c, r in res["controllers"].items()},
+            boundaries={c: r.boundary_deg for c, r in roa.controllers.items()},
         )
-        res["basin"]["figure"] = fig.name  # relative: the folder moves into place
+        # the figure's name is relative: the folder moves into place
+        res["basin"] = b.to_dict() | {"figure": fig.name}
         shutil.copytree(store, out / "basin-study")
         shutil.rmtree(store)
     write_json(out / "roa.json", res)

@@ -107,6 +107,7 @@ def _parse_x0(items: list[str] | None) -> dict | None:
 
 
 def configure(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``pendgen simulate``."""
     p.add_argument("--system", required=True, help=", ".join(SYSTEMS))
     p.add_argument("--controller", required=True, help=", ".join(CONTROLLERS))
     p.add_argument("--scenario", default="nominal", help=", ".join(SCENARIOS))

@@ -39,6 +39,7 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """``pendgen study``: run the claims study and print each claim's deciding factors."""
     check_scheduler(args.scheduler)
     if args.study == "fit":
         raise InputError("pendgen study fit is not implemented yet")

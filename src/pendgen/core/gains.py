@@ -27,8 +27,10 @@ _SLIDING = ("k", "a", "b")
 
 
 def _schema(entry: System) -> dict[str, dict[str, object]]:
-    """The tables and keys of one system's gains: kind "pos" (> 0), "nonneg" (>= 0), or an
-    int n for a list of n positive numbers."""
+    """The tables and keys of one system's gains.
+
+    Each key's kind is "pos" (> 0), "nonneg" (>= 0), or an int n for a list of n positive numbers.
+    """
     nq, nr = entry.lqr_weights
     return {
         "design": dict.fromkeys(entry.design_limits, "pos"),
@@ -67,8 +69,10 @@ def _number(v, where: str, kind: str) -> float:
 
 
 def _check_keys(data: Mapping, where: str) -> None:
-    """Every table of a gain file is known and has only known keys (every system: one file may
-    serve several, as ``pendgen reproduce --gains`` does)."""
+    """Check that every table of a gain file is known and has only known keys.
+
+    Every system is checked: one file may serve several, as ``pendgen reproduce --gains`` does.
+    """
     for system, tabs in data.items():
         if system not in SCHEMA:
             raise InputError(

@@ -24,7 +24,7 @@ _depth = 0
 _pending: type[BaseException] | None = None
 
 
-def _handler(signum: int, frame: object) -> None:
+def _handler(signum: int, _frame: object) -> None:
     global _pending
     exc = KeyboardInterrupt if signum == signal.SIGINT else Terminated
     if _depth:

@@ -94,6 +94,7 @@ class Parameters:
     origin: dict = field(default_factory=dict)
 
     def __getitem__(self, key: str) -> float:
+        """The value of parameter ``key``."""
         return self.values[key]
 
     def vector(self, names: list[str]) -> list[float]:
@@ -129,8 +130,10 @@ def _tables(system: str) -> tuple[tuple[str, tuple[str, ...]], ...]:
 
 
 def _check_keys(data: Mapping, where: str) -> None:
-    """Every table of a parameter file is known and has only known keys (all systems: one file
-    may serve several, as ``pendgen reproduce --params`` does)."""
+    """Check that every table of a parameter file is known and has only known keys.
+
+    All systems are checked: one file may serve several, as ``pendgen reproduce --params`` does.
+    """
     known = {"robot": ROBOT_PARAMS, **{name: s.params for name, s in SYSTEMS.items()}}
     for table, tab in data.items():
         if table not in known:
@@ -228,7 +231,7 @@ def load_params(system: str, source: str | Path | Mapping | None = None) -> Para
 
     Returns
     -------
-    Parameters
+    params : Parameters
         The merged values; :attr:`Parameters.origin` names the file each came from.
 
     Raises

@@ -38,7 +38,10 @@ def read_toml(path: str | Path, kind: str) -> tuple[str, dict]:
 
 
 @lru_cache(maxsize=64)
-def _parse(path: str, mtime_ns: int, size: int) -> tuple[str, dict]:
-    """Read and parse once per process and file version (a changed file is read again)."""
+def _parse(path: str, mtime_ns: int, size: int) -> tuple[str, dict]:  # noqa: ARG001
+    """Read and parse once per process and file version (a changed file is read again).
+
+    ``mtime_ns`` and ``size`` are read by nothing but the cache: they are part of its key.
+    """
     text = Path(path).read_text()
     return text, tomllib.loads(text)

@@ -1,0 +1,1 @@
+"""Packaged data: the parameter, gain, scenario and study-factor tables (TOML)."""

@@ -593,27 +593,8 @@ def _cx(z: list) -> str:
     return f"{re_:.4g}{'+' if im >= 0 else '-'}{abs(im):.4g}j"
 
 
-def format_table(report: CheckGainsReport) -> str:
-    """Render ``report`` as text for a terminal.
-
-    The text is written from the JSON form (:meth:`CheckGainsReport.as_dict`), so both show
-    the same numbers.
-
-    Parameters
-    ----------
-    report : CheckGainsReport
-
-    Returns
-    -------
-    str
-        Without a final newline.
-    """
-    rep = report.as_dict()
-    L: list[str] = []
-    L.append(f"pendgen check-gains --system {rep['system']}")
-    L.append(f"  parameters: {rep['params_source']}")
-    L.append(f"  gains:      {rep['gains_source']}")
-    L.append("")
+def _sector_lines(rep: dict, L: list[str]) -> None:
+    """Append the sector section of ``rep`` (the JSON form) to ``L``."""
     L.append("Sector of psi = H tan(q_u) over the design box (from the derived H)")
     for name, s in rep["sector"].items():
         rates = ", ".join(f"|{k}| <= {_fmt(v)}" for k, v in s["rate_bounds"].items())
@@ -626,7 +607,10 @@ def format_table(report: CheckGainsReport) -> str:
         L.append(f"    argument: {s['argument']}")
         for c in s["conditions"]:
             L.append(f"    [{_mark(c['holds'])}] ({c['id']}) {c['text']}")
-    L.append("")
+
+
+def _sliding_lines(rep: dict, L: list[str]) -> None:
+    """Append the sliding-surface and super-twisting sections to ``L``."""
     for ctrl, per in rep["sliding"].items():
         L.append(f"Sliding surface of {ctrl}")
         for name, e in per.items():
@@ -680,6 +664,10 @@ def format_table(report: CheckGainsReport) -> str:
         f"  smallest W for this lambda and delta: {wtxt} (W must exceed it); lambda must "
         f"exceed {_fmt(s['lambda_min'])}"
     )
+
+
+def _disturbance_lines(rep: dict, L: list[str]) -> None:
+    """Append the disturbance estimate and Levant's condition, if any."""
     d = rep["disturbance"]
     if d is not None:
         L.append("")
@@ -705,7 +693,10 @@ def format_table(report: CheckGainsReport) -> str:
             f"{lev['recommended']['lambda']:.6g}, W = 1.1 C = "
             f"{lev['recommended']['W']:.6g}"
         )
-    L.append("")
+
+
+def _linear_lines(rep: dict, L: list[str]) -> None:
+    """Append the linearized loops, the notes and the verdict to ``L``."""
     L.append("Linearized loops at upright")
     for r in rep["linear"]:
         eig = ", ".join(_cx(z) for z in r["eigenvalues"])
@@ -723,4 +714,33 @@ def format_table(report: CheckGainsReport) -> str:
             L.append(f"  {f}")
     else:
         L.append("PASS: every required condition holds")
+
+
+def format_table(report: CheckGainsReport) -> str:
+    """Render ``report`` as text for a terminal.
+
+    The text is written from the JSON form (:meth:`CheckGainsReport.as_dict`), so both show
+    the same numbers.
+
+    Parameters
+    ----------
+    report : CheckGainsReport
+
+    Returns
+    -------
+    str
+        Without a final newline.
+    """
+    rep = report.as_dict()
+    L: list[str] = []
+    L.append(f"pendgen check-gains --system {rep['system']}")
+    L.append(f"  parameters: {rep['params_source']}")
+    L.append(f"  gains:      {rep['gains_source']}")
+    L.append("")
+    _sector_lines(rep, L)
+    L.append("")
+    _sliding_lines(rep, L)
+    _disturbance_lines(rep, L)
+    L.append("")
+    _linear_lines(rep, L)
     return "\n".join(L)

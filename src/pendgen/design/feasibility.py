@@ -54,9 +54,11 @@ class FeasibilityBound:
 
     @property
     def feasible(self) -> bool:
+        """Whether the motors give what holding the start needs (``required <= available``)."""
         return self.required <= self.available
 
     def as_dict(self) -> dict:
+        """The fields as a JSON-ready dict, with ``feasible``."""
         return {
             "required": self.required,
             "available": self.available,
@@ -73,8 +75,11 @@ def _at_rest(model) -> dict:
 
 @cache
 def bound_expressions() -> dict:
-    """The symbolic bounds: ``{"tau": expr in beta and the rotary parameters,
-    "F": (Fx, Fy) exprs in alpha, beta and the spherical parameters, "tau_max", "B_xy"}``."""
+    """The symbolic bounds of claim 4.
+
+    ``{"tau": expr in beta and the rotary parameters, "F": (Fx, Fy) exprs in alpha, beta and the
+    spherical parameters, "tau_max", "B_xy"}``.
+    """
     rot = get_model("rotary")
     tau = sp.Symbol("tau", real=True)
     acc = rot.mass_matrix.LUsolve(rot.forcing.subs(_at_rest(rot)))
@@ -101,8 +106,10 @@ def _subs(expr, values) -> float:
 
 
 def yaw_torque_bound(params, beta0: float) -> FeasibilityBound:
-    """Claim 4's bound for the rotary parameters ``params`` (with ``Lc, Rw, Kt, Ra, n,
-    V_max``) and the start angle ``beta0`` [rad]."""
+    """Claim 4's bound for the rotary parameters at a start angle.
+
+    ``params`` holds ``Lc, Rw, Kt, Ra, n, V_max``; ``beta0`` is the start angle [rad].
+    """
     e = bound_expressions()
     vals = dict(getattr(params, "values", params))
     vals["beta"] = beta0

@@ -106,8 +106,11 @@ class RuleOptions:
 
 @cache
 def _design_functions(axis: str):
-    """The symbolic parts of the rule on design model ``axis``, lambdified once: ``g1(P)``,
-    ``A(P)``, ``s_dot_gain(P)`` at the upright (each a function of the parameters, by name)."""
+    """The symbolic parts of the rule on design model ``axis``, lambdified once.
+
+    ``g1(P)``, ``A(P)``, ``s_dot_gain(P)`` at the upright (each a function of the parameters, by
+    name).
+    """
     d = sliding_design(regular_form(get_model(axis)))
     A, _ = get_model(axis).linearize()
     gain0 = d.s_dot_gain.subs({s: 0 for s in d.s_dot_gain.free_symbols if not s.is_positive})
@@ -159,8 +162,9 @@ def _levant_lambda(w_margin: float, ratio: float) -> float:
 
 
 def rule_gain_tables(system: str, params=None, options: RuleOptions | None = None) -> dict:
-    """The gains of the rule as plain tables ``{table: {key: value}}`` (the layout of
-    :func:`pendgen.core.gains.load_gains`), fast enough to call per sample of a study.
+    """The gains of the rule as plain tables ``{table: {key: value}}``.
+
+    The layout of :func:`pendgen.core.gains.load_gains`; fast enough to call per sample of a study.
 
     Parameters
     ----------
@@ -177,9 +181,12 @@ def rule_gain_tables(system: str, params=None, options: RuleOptions | None = Non
 
 
 def gains_for(system: str, params, gains=None):
-    """The gains a run with ``params`` uses: ``gains`` when given, else -- when ``params``
-    is given -- re-derived by the rule from those parameters (never the defaults' gains,
-    which were derived for other parameters), else None (the packaged defaults)."""
+    """The gains a run with ``params`` uses.
+
+    ``gains`` when given, else -- when ``params`` is given -- re-derived by the rule from those
+    parameters (never the defaults' gains, which were derived for other parameters), else None (the
+    packaged defaults).
+    """
     if gains is not None or params is None:
         return gains
     P = params if hasattr(params, "values") and hasattr(params, "source") else None

@@ -112,11 +112,14 @@ def _certify(expr: sp.Expr, slacks: list[sp.Expr]) -> str | None:
 
 
 def _reduce(hyps) -> tuple[dict, list[sp.Expr], list[sp.Dummy]]:
-    """Substitutions ``x -> e + p`` for hypotheses ``x > e``, equalities solved, and the
-    remaining hypotheses as positive slacks.
+    """Substitutions that turn hypotheses into positive slacks.
+
+    ``x -> e + p`` for hypotheses ``x > e``, equalities solved, and the remaining hypotheses as
+    positive slacks.
 
     An equality that cannot be solved for a symbol gives no certificate; only the random
-    search, whose points must satisfy it, uses it."""
+    search, whose points must satisfy it, uses it.
+    """
     subs: dict = {}
     slacks_raw: list[sp.Expr] = []
     fresh: list[sp.Dummy] = []
@@ -162,6 +165,62 @@ def _draw(rng, sym, n):
 _OMEGA = np.concatenate([[0.0], np.logspace(-4, 4, 321)])
 
 
+def _certify_goals(
+    goals: list[Goal], subs: dict, slacks: list[sp.Expr], omega: sp.Symbol
+) -> tuple[list[str], list[str]]:
+    """The labels of the goals a sign certificate proves, and of the others.
+
+    Each goal is taken through the substitution ``subs`` of :func:`_reduce`; a polynomial in
+    ``omega`` needs every coefficient certified non-negative and the leading one positive.
+    """
+    certified, uncertified = [], []
+    for goal in goals:
+        e = sp.expand(goal.expr.xreplace(subs))
+        if goal.equality:
+            ok = sp.simplify(e) == 0
+        elif e.has(omega):
+            coeffs = sp.Poly(e, omega).all_coeffs()
+            signs = [_certify(c, slacks) if c != 0 else "nonneg" for c in coeffs]
+            ok = signs[0] == "pos" and all(s in ("pos", "nonneg") for s in signs)
+        else:
+            ok = _certify(e, slacks) == "pos"
+        (certified if ok else uncertified).append(goal.label)
+    return certified, uncertified
+
+
+def _hypothesis_sample(
+    eid: str, hyps: list, standing: list[sp.Expr], subs: dict, fresh: list, base: set, n: int
+) -> tuple[dict, np.ndarray]:
+    """Random points of the hypothesis region: the values of every symbol, and the kept points.
+
+    ``20 n`` points are drawn (seeded by ``eid``) for the symbols the substitution leaves free,
+    the substituted symbols follow from them, and the indices of at most ``n`` points where
+    every hypothesis and standing assumption holds are returned with the values.
+    """
+    free = sorted((base - set(subs)) | set(fresh), key=lambda s: s.name)
+    rng = np.random.default_rng(zlib.crc32(eid.encode()))
+    draws = {s: _draw(rng, s, 20 * n) for s in free}
+    values = {s: draws[s] for s in free}
+    for sym, expr in subs.items():
+        f = numpy_function(expr, free)
+        values[sym] = np.broadcast_to(f(*[draws[s] for s in free]), (20 * n,))
+    keep = np.ones(20 * n, dtype=bool)
+    for h in hyps + [sp.Gt(s, 0) for s in standing]:
+        f = numpy_function(h.lhs - h.rhs, sorted(h.free_symbols, key=lambda s: s.name))
+        with np.errstate(all="ignore"):
+            val = np.broadcast_to(
+                f(*[values[s] for s in sorted(h.free_symbols, key=lambda s: s.name)]),
+                (20 * n,),
+            )
+        if isinstance(h, sp.Equality):
+            keep &= np.abs(val) <= 1e-9 * (1 + np.abs(val))
+        elif isinstance(h, (sp.StrictLessThan, sp.LessThan)):
+            keep &= val < 0
+        else:
+            keep &= val > 0
+    return values, np.flatnonzero(keep)[:n]
+
+
 def check_claim(
     eid: str,
     hyps: tuple,
@@ -197,19 +256,7 @@ def check_claim(
         return ClaimCheck(status="not-comparable", samples=0)
     subs, slacks, fresh = _reduce(hyps)
     slacks_all = slacks + [sp.expand(s.xreplace(subs)) for s in standing]
-    # certificates
-    certified, uncertified = [], []
-    for goal in goals:
-        e = sp.expand(goal.expr.xreplace(subs))
-        if goal.equality:
-            ok = sp.simplify(e) == 0
-        elif e.has(omega):
-            coeffs = sp.Poly(e, omega).all_coeffs()
-            signs = [_certify(c, slacks_all) if c != 0 else "nonneg" for c in coeffs]
-            ok = signs[0] == "pos" and all(s in ("pos", "nonneg") for s in signs)
-        else:
-            ok = _certify(e, slacks_all) == "pos"
-        (certified if ok else uncertified).append(goal.label)
+    certified, uncertified = _certify_goals(goals, subs, slacks_all, omega)
     # the random search, through the same substitution
     base = set()
     for h in hyps:
@@ -219,28 +266,7 @@ def check_claim(
     for st in standing:
         base |= st.free_symbols
     base -= {omega}
-    free = sorted((base - set(subs)) | set(fresh), key=lambda s: s.name)
-    rng = np.random.default_rng(zlib.crc32(eid.encode()))
-    draws = {s: _draw(rng, s, 20 * n) for s in free}
-    values = {s: draws[s] for s in free}
-    for sym, expr in subs.items():
-        f = numpy_function(expr, free)
-        values[sym] = np.broadcast_to(f(*[draws[s] for s in free]), (20 * n,))
-    keep = np.ones(20 * n, dtype=bool)
-    for h in hyps + [sp.Gt(s, 0) for s in standing]:
-        f = numpy_function(h.lhs - h.rhs, sorted(h.free_symbols, key=lambda s: s.name))
-        with np.errstate(all="ignore"):
-            val = np.broadcast_to(
-                f(*[values[s] for s in sorted(h.free_symbols, key=lambda s: s.name)]),
-                (20 * n,),
-            )
-        if isinstance(h, sp.Equality):
-            keep &= np.abs(val) <= 1e-9 * (1 + np.abs(val))
-        elif isinstance(h, (sp.StrictLessThan, sp.LessThan)):
-            keep &= val < 0
-        else:
-            keep &= val > 0
-    idx = np.flatnonzero(keep)[:n]
+    values, idx = _hypothesis_sample(eid, hyps, standing, subs, fresh, base, n)
     if idx.size == 0:
         return ClaimCheck(
             status="not-comparable", samples=0, certified=certified, uncertified=uncertified

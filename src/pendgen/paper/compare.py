@@ -148,9 +148,12 @@ def _domain(name: str) -> tuple[float, float]:
 
 
 def sample(symbols, n: int = 32, seed: str = "") -> dict[sp.Symbol, np.ndarray]:
-    """Random values for ``symbols``: parameters in [0.5, 2], angles in [-1.2, 1.2] rad,
-    everything else in [-2, 2]. Parameters are drawn independently, so all inertias are
-    distinct. ``seed`` makes the draw reproducible per entry."""
+    """Random values for ``symbols``, reproducible per ``seed``.
+
+    Parameters in [0.5, 2], angles in [-1.2, 1.2] rad, everything else in [-2, 2]. Parameters are
+    drawn independently, so all inertias are distinct. ``seed`` makes the draw reproducible per
+    entry.
+    """
     rng = np.random.default_rng(zlib.crc32(seed.encode()))
     out = {}
     for sym in sorted(symbols, key=lambda s: s.name):
@@ -169,8 +172,10 @@ def numpy_function(expr, syms):
 
 
 def evaluate(expr, values: dict[sp.Symbol, np.ndarray]) -> np.ndarray:
-    """``expr`` (scalar) at the sampled points, as a complex array (a logarithm of a
-    negative number stays complex, so it cannot pass for a real value)."""
+    """``expr`` (scalar) at the sampled points, as a complex array.
+
+    A logarithm of a negative number stays complex, so it cannot pass for a real value.
+    """
     expr = sp.sympify(expr)
     syms = sorted(expr.free_symbols, key=lambda s: s.name)
     missing = [s for s in syms if s not in values]
@@ -206,8 +211,10 @@ def max_error(p, d, seed: str = "", n: int = 32) -> tuple[float, float]:
 
 # -- terms ------------------------------------------------------------------------------------
 def generators(*exprs) -> list[sp.Symbol]:
-    """The symbols that make the 'terms' of an expression: rates, accelerations, inputs,
-    disturbances, ``v``, and ``omega`` (for polynomials in omega)."""
+    """The symbols that make the 'terms' of an expression.
+
+    Rates, accelerations, inputs, disturbances, ``v``, and ``omega`` (for polynomials in omega).
+    """
     syms = set()
     for e in exprs:
         for x in list(e) if isinstance(e, sp.MatrixBase) else [e]:

@@ -67,38 +67,47 @@ class Engine:
 
     @cached_property
     def rotary(self) -> LagrangianModel:
+        """The rotary pendulum's Lagrangian model."""
         return get_model("rotary")
 
     @cached_property
     def rot_rf(self):
+        """The rotary model's regular form."""
         return regular_form(self.rotary)
 
     @cached_property
     def rot_design(self):
+        """The sliding design on the rotary regular form."""
         return sliding_design(self.rot_rf)
 
     @cached_property
     def rot_acc(self) -> sp.Matrix:
+        """The rotary model's accelerations ``q''``."""
         return self.rotary.accelerations()
 
     @cached_property
     def cartpole(self) -> LagrangianModel:
+        """The cart-pole's Lagrangian model."""
         return get_model("cartpole")
 
     @cached_property
     def cp_rf(self):
+        """The cart-pole's regular form."""
         return regular_form(self.cartpole)
 
     @cached_property
     def cp_design(self):
+        """The sliding design on the cart-pole regular form."""
         return sliding_design(self.cp_rf)
 
     @cached_property
     def omni(self) -> LagrangianModel:
+        """The omni robot's Lagrangian model (voltage inputs)."""
         return get_model("omni")
 
     @cached_property
     def omni_acc(self) -> sp.Matrix:
+        """The omni robot's accelerations ``q''``."""
         return self.omni.accelerations()
 
     @cached_property
@@ -113,12 +122,15 @@ class Engine:
 
     @cached_property
     def wheel_speeds(self) -> sp.Matrix:
+        """The wheel speeds of the omni robot in plain symbols."""
         return sp.Matrix([to_plain(w, self.omni.q) for w in self.omni.extra["wheel_speeds"]])
 
     @cached_property
     def rim_forces(self) -> sp.Matrix:
-        """The wheels' rim forces: the voltage model's generalized forces mapped back through
-        the force model's input matrix, ``f = G^{-1} Q``."""
+        """The wheels' rim forces, ``f = G^{-1} Q``.
+
+        The voltage model's generalized forces mapped back through the force model's input matrix.
+        """
         G = get_model("omni-forces").input_matrix
         return (inverse(G) * self.omni.generalized_forces).applyfunc(
             lambda e: sp.trigsimp(sp.expand(e))
@@ -126,8 +138,11 @@ class Engine:
 
     @cached_property
     def voltages(self) -> sp.Matrix:
-        """Inverse dynamics of the robot: the voltages whose generalized forces are
-        ``(Fx, Fy, tau)``: ``M q'' + h - B u = 0`` with ``M q'' = (Fx, Fy, tau)``."""
+        """Inverse dynamics of the robot: the voltages that give ``(Fx, Fy, tau)``.
+
+        The voltages whose generalized forces are ``(Fx, Fy, tau)``: ``M q'' + h - B u = 0`` with
+        ``M q'' = (Fx, Fy, tau)``.
+        """
         Q = sp.Matrix([_S["Fx"], _S["Fy"], _S["tau"]])
         u = inverse(self.omni.input_matrix) * (Q + self.omni.bias)
         return u.applyfunc(lambda e: sp.trigsimp(sp.expand(e)))

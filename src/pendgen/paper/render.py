@@ -70,8 +70,10 @@ def difference_text(r: Result) -> str:
 
 
 def derived_text(r: Result) -> str:
-    """The derived side of ``r`` as one line: the correct form of a mismatch, the derived
-    counterpart otherwise, the goals of a claim."""
+    """The derived side of ``r`` as one line.
+
+    The correct form of a mismatch, the derived counterpart otherwise, the goals of a claim.
+    """
     if r.claim is not None:
         return "; ".join(f"{g.label}" for g in r.goals)
     if r.check is not None and r.check.correct is not None:

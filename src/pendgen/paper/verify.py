@@ -332,10 +332,12 @@ def _re_goal(engine: Engine) -> _claims.Goal:
 
 
 def _sta_goals() -> list[_claims.Goal]:
-    """Moreno-Osorio: V = zeta^T P zeta, zeta = (|s|^(1/2) sgn s, v1); with the perturbation
-    d = r |s|^(1/2) sgn(s), |r| <= delta, zeta' = A(r) zeta / |zeta_1| and
-    V' = zeta^T (A(r)^T P + P A(r)) zeta / |zeta_1|; Q(r) is affine in r, so it is negative
-    definite on [-delta, delta] iff it is at both ends."""
+    """The Moreno-Osorio conditions: V = zeta^T P zeta, zeta = (|s|^(1/2) sgn s, v1).
+
+    With the perturbation d = r |s|^(1/2) sgn(s), |r| <= delta, zeta' = A(r) zeta / |zeta_1| and V'
+    = zeta^T (A(r)^T P + P A(r)) zeta / |zeta_1|; Q(r) is affine in r, so it is negative definite on
+    [-delta, delta] iff it is at both ends.
+    """
     lam, W, delta = CLAIM_SYMBOLS["lam"], CLAIM_SYMBOLS["W"], CLAIM_SYMBOLS["delta"]
     r = sp.Symbol("r", real=True)
     P = sp.Matrix([[4 * W + lam**2, -lam], [-lam, 2]])
@@ -353,8 +355,10 @@ def _sta_goals() -> list[_claims.Goal]:
 
 
 def _sta_exact_bound() -> sp.Expr:
-    """The W above which det(-Q(delta)) > 0 (it is affine in W): the exact requirement of the
-    Lyapunov function, to compare with the printed (40)."""
+    """The W above which det(-Q(delta)) > 0 (it is affine in W).
+
+    The exact requirement of the Lyapunov function, to compare with the printed (40).
+    """
     W = CLAIM_SYMBOLS["W"]
     det = next(g.expr for g in _sta_goals() if g.label == "det(-Q(r=+delta)) > 0")
     c1, c0 = sp.diff(det, W), det.subs(W, 0)

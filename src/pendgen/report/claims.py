@@ -79,7 +79,7 @@ def _all_balance(t: dict) -> tuple[bool, dict]:
 def _smallest(
     t: dict, signals: Sequence[str], best: str, measure: Callable, largest: bool = False
 ) -> tuple[bool, dict]:
-    """Is ``best`` strictly the smallest (or largest) of the rows in each signal?"""
+    """Whether ``best`` is strictly the smallest (or largest) of the rows in each signal."""
     key = "width" if measure is width else "values"  # what the evidence numbers are
     ev, ok = {}, True
     for q in signals:
@@ -105,7 +105,7 @@ def _less_than(
             ev[q] = {"width": vals, "holds": False, "note": "no steady-state data"}
             ok = False
             continue
-        h = all(vals[b] < vals[than] for b in better)
+        h = all(vals[b] < vals[than] for b in better)  # type: ignore[operator]  # no None here
         ev[q] = {"width": vals, "holds": h}
         ok = ok and h
     return ok, ev

@@ -103,6 +103,7 @@ class Factor:
         return float(self.low + u * (self.high - self.low))
 
     def applies(self, system: str) -> bool:
+        """Whether the factor acts on ``system`` (its own system, or both)."""
         return self.system in ("both", system)
 
 
@@ -140,10 +141,12 @@ def _defaults(factors: Sequence[Factor]) -> dict[str, float]:
 
 
 def sample_setup(values: Mapping[str, float], factors: Sequence[Factor]) -> dict:
-    """Everything one sample runs with, per system: ``params`` (every parameter, the
-    overrides :func:`pendgen.core.params.load_params` takes), ``gains`` per controller (by
-    the gain rule, from these params and the sample's rule constants), ``x0`` per scenario
-    and the scenario constants ``constants`` per scenario."""
+    """Everything one sample runs with, per system.
+
+    ``params`` (every parameter, the overrides :func:`pendgen.core.params.load_params` takes),
+    ``gains`` per controller (by the gain rule, from these params and the sample's rule constants),
+    ``x0`` per scenario and the scenario constants ``constants`` per scenario.
+    """
     by = {f.name: f for f in factors}
     out = {}
     for system in ("rotary", "spherical"):
@@ -281,7 +284,7 @@ def claims_task(task: dict, seed: np.random.SeedSequence) -> dict:
                     "duration": duration,
                 }
                 row["recovered"] = (not fell) and all(
-                    ss[q] is not None and max(abs(ss[q][0]), abs(ss[q][1])) <= RECOVERY_BAND
+                    (w := ss[q]) is not None and max(abs(w[0]), abs(w[1])) <= RECOVERY_BAND
                     for q in lay.pendulum
                 )
                 tables[i][key]["rows"][c] = row
@@ -323,8 +326,11 @@ def _problem(factors: Sequence[Factor]) -> dict:
 
 
 def _sample(factors, method: str, samples: int, seed: int) -> np.ndarray:
-    """Unit-cube samples: Morris ``samples`` trajectories of k + 1 points, or Sobol
-    ``samples`` base points (a power of two) x (k + 2)."""
+    """Unit-cube samples of the chosen method.
+
+    Morris ``samples`` trajectories of k + 1 points, or Sobol ``samples`` base points (a power of
+    two) x (k + 2).
+    """
     problem = _problem(factors)
     if method == "morris":
         from SALib.sample import morris
@@ -450,7 +456,7 @@ def run_claims_study(
     out = prepare_folder(out)
     U = _sample(fs, method, samples, seed)
     values = [{f.name: f.value(float(u)) for f, u in zip(fs, row, strict=True)} for row in U]
-    tasks = [
+    tasks: list[dict] = [
         {"first": a, "values": values[a : a + SAMPLES_PER_TASK], "duration": duration}
         for a in range(0, len(values), SAMPLES_PER_TASK)
     ]

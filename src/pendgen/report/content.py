@@ -53,6 +53,7 @@ class Value:
     paper: str | None = None
 
     def __str__(self) -> str:
+        """The cell text: ours, with the paper's value in parentheses when there is one."""
         return self.ours if self.paper is None else f"{self.ours} ({self.paper})"
 
 
@@ -142,9 +143,10 @@ def _cells(line: str) -> tuple[str, ...]:
 
 
 def from_markdown_lines(lines: list[str]) -> list[Section]:
-    """Sections from the Markdown of a section module that writes text (headings, one-line
-    paragraphs, pipe tables, images with an optional ``*caption*`` line after them), so that
-    both renderers show it.
+    """Sections from the Markdown of a section module that writes text.
+
+    Headings, one-line paragraphs, pipe tables, images with an optional ``*caption*`` line after
+    them, so that both renderers show it.
     """
     out: list[Section] = []
     rows: list[str] = []

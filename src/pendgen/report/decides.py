@@ -24,6 +24,7 @@ class Section:
     rows: list[list[str]] = field(default_factory=list)
 
     def to_markdown(self) -> str:
+        """The section as Markdown: heading, paragraphs, then the table."""
         out = [f"## {self.title}", ""]
         if self.rows:
             out += ["| " + " | ".join(self.header) + " |",
@@ -40,8 +41,10 @@ def _v(x) -> str:
 
 
 def decides_section(study: Mapping, defaults: Sequence[Mapping]) -> Section:
-    """The section from ``study`` (``study.json``) and ``defaults`` (the claims of
-    :func:`pendgen.report.claims.evaluate_claims` under the documented values).
+    """The section from ``study`` (``study.json``) and ``defaults``.
+
+    ``defaults``: the claims of :func:`pendgen.report.claims.evaluate_claims` under the documented
+    values.
 
     Not yet included: the verdicts under the fitted parameters and under matched tuning
     (``pendgen study fit`` and ``--tuning matched`` are not implemented).

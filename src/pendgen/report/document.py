@@ -1,5 +1,7 @@
-"""The one writer of the report's content: a :class:`~pendgen.report.content.Report` from the
-results (:class:`~pendgen.report.context.ReportContext`).
+"""The one writer of the report's content.
+
+A :class:`~pendgen.report.content.Report` from the results
+(:class:`~pendgen.report.context.ReportContext`).
 
 Pure formatting: every number comes in through the context; nothing is computed here except
 unit conversions and the choice of words for a result (e.g. whether two runs were identical).
@@ -147,7 +149,7 @@ def _printed_table(p: Mapping) -> Table:
 
 
 def _printed_summary(p: Mapping) -> str:
-    """One sentence per system: are the printed and derived runs the same, and how far apart?"""
+    """One sentence per system: whether the printed and derived runs agree, and how closely."""
     out = []
     for system in ("rotary", "spherical"):
         cases = [e for e in p.values() if e["system"] == system and e["sensors"] == "ideal"]

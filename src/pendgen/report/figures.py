@@ -188,8 +188,10 @@ def basin_figure(
 
 
 def monte_carlo_figure(mc: dict, path: str | Path) -> Path:
-    """Box plots of the maximum |pendulum angle| [deg] and |position| [m] per controller
-    (balancing runs), with the fraction that balanced in the labels."""
+    """Box plots of the maximum |pendulum angle| [deg] and |position| [m] per controller.
+
+    Over the balancing runs, with the fraction that balanced in the labels.
+    """
     system = mc["system"]
     lay = layout(system)
     sigs = lay.pendulum + ["x", "y"]

@@ -40,8 +40,10 @@ def hold_map_figure(
     study: Mapping, factors: Sequence, U: np.ndarray, lines: Sequence[Mapping], path: Path,
     bins: int = 4,
 ) -> Path:  # fmt: skip
-    """One panel per claim: fraction of samples where it holds over its two deciding
-    factors (unit ranges binned ``bins x bins``; blank: no sample in the bin)."""
+    """One panel per claim: fraction of samples where it holds.
+
+    Over its two deciding factors (unit ranges binned ``bins x bins``; blank: no sample in the bin).
+    """
     plt = _plt()
     names = [f.name for f in factors]
     fig, axes = plt.subplots(3, 3, figsize=(13, 11))

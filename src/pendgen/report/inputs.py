@@ -1,5 +1,6 @@
-"""The report's inputs and erratum: parameters and gains with their provenance, the files read,
-and the summary of ``pendgen verify``.
+"""The report's inputs and erratum.
+
+Parameters and gains with their provenance, the files read, and the summary of ``pendgen verify``.
 """
 
 from __future__ import annotations

@@ -58,6 +58,7 @@ class ClaimMargin:
     overshoot: dict | None = None
 
     def as_dict(self) -> dict:
+        """The fields as a JSON-ready dict, with the tie tolerance."""
         return {
             "id": self.id,
             "margin": self.margin,
@@ -134,7 +135,7 @@ def _less(t: Mapping, signals: Sequence[str], better: Sequence[str], than: str) 
         if any(v is None for v in vals.values()):
             out[q] = -_FLOOR
             continue
-        out[q] = min(_log_ratio(vals[than], vals[b]) for b in better)
+        out[q] = min(_log_ratio(vals[than], vals[b]) for b in better)  # type: ignore[arg-type]
     return out
 
 

@@ -1,5 +1,6 @@
-"""The Markdown renderer of the report (``index.md``): :class:`~pendgen.report.content.Report`
-to GitHub-flavoured Markdown.
+"""The Markdown renderer of the report (``index.md``).
+
+:class:`~pendgen.report.content.Report` to GitHub-flavoured Markdown.
 
 Pure layout: the content (every word and number) comes from
 :func:`pendgen.report.document.build_report`; the HTML renderer

@@ -123,12 +123,13 @@ def offset_study(
     first = None
     for rc in offsets:
         r = region_of_attraction(
-            SYSTEM, controllers, direction, tol, params={**base, "Rc": rc}, gains=gains
-        )
+            SYSTEM, controllers, direction=direction, tol=tol, params={**base, "Rc": rc},
+            gains=gains,
+        )  # fmt: skip
         first = first or r
-        for c, v in r["controllers"].items():
-            lean[c].append(v["boundary_deg"])
-            status[c].append(v["status"])
+        for c, v in r.controllers.items():
+            lean[c].append(v.boundary_deg)
+            status[c].append(v.status)
     crit = RecoveryCriterion()
     qs = list(entry.pendulum) if direction == "diagonal" else [direction]
     rcs = np.array(offsets)
@@ -158,7 +159,7 @@ def offset_study(
         yaw_nominal_deg=yaw_nom,
         yaw_at_lean_deg=yaw_lean,
         fell_nominal=fell,
-        criterion=first["criterion"] if first else "",
+        criterion=first.criterion if first else "",
         tol_deg=math.degrees(tol),
     )
 

@@ -97,6 +97,7 @@ class Settings:
     erratum: bool = True
 
     def __post_init__(self) -> None:
+        """Check every size; :class:`~pendgen.core.errors.InputError` names the bad option."""
         duration, mc_runs, mc_duration = self.duration, self.mc_runs, self.mc_duration
         mc_spread, roa_tol, basin = self.mc_spread, self.roa_tol, tuple(self.basin)
         if duration is not None and not (math.isfinite(duration) and duration > 0):

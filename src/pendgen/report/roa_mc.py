@@ -71,8 +71,8 @@ def roa_stage(
     tol = math.radians(tol_deg)
     for s, d in ROA_DIRECTIONS:
         roa["bisection"][f"{s}-{d}"] = roa_mod.region_of_attraction(
-            s, CONTROLLERS, d, tol, params=params[s], gains=gains[s]
-        )
+            s, CONTROLLERS, direction=d, tol=tol, params=params[s], gains=gains[s]
+        ).to_dict()
     if min(basin) < 2:
         return roa
     for s in ("rotary", "spherical"):
@@ -88,22 +88,21 @@ def roa_stage(
             CONTROLLERS,
             angles,
             rates,
-            "beta",
-            None,
-            params[s],
-            gains[s],
+            direction="beta",
+            params=params[s],
+            gains=gains[s],
             scheduler=scheduler,
             quiet=quiet,
         )
         basin_figure(
-            b["recovers"],
+            b.recovers,
             angles,
             rates,
             out / name,
             title=f"{s}: recovering initial (beta, beta_dot)",
             boundaries={c: v["boundary_deg"] for c, v in bis.items()},
         )
-        roa["basin"][f"{s}-beta"] = b | {"figure": name}
+        roa["basin"][f"{s}-beta"] = b.to_dict() | {"figure": name}
     return roa
 
 
@@ -149,10 +148,10 @@ def monte_carlo_stage(
         r = rb.monte_carlo(
             s,
             CONTROLLERS,
-            runs,
-            spread,
-            seed,
-            duration,
+            n=runs,
+            spread=spread,
+            seed=seed,
+            duration=duration,
             params=params[s],
             gains=gains[s],
             scheduler=scheduler,

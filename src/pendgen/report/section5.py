@@ -113,8 +113,11 @@ CASES = [
 
 
 def per_system(source, system: str):
-    """The source for ``system``: ``source`` is None, a per-system mapping
-    ``{"rotary": ..., "spherical": ...}``, or a path used for both systems."""
+    """The source for ``system``.
+
+    ``source`` is None, a per-system mapping ``{"rotary": ..., "spherical": ...}``, or a path used
+    for both systems.
+    """
     if source is None:
         return None
     if isinstance(source, Mapping):

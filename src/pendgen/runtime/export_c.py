@@ -1,5 +1,6 @@
-"""One generated function as standalone C99 (``pendgen export-c NAME --out DIR``, whose
-command line is :mod:`pendgen.cli.export_c`).
+"""One generated function as standalone C99 (``pendgen export-c NAME --out DIR``).
+
+Its command line is :mod:`pendgen.cli.export_c`.
 
 DIR receives
 

@@ -328,7 +328,7 @@ def _state_bytes(fn: ca.Function, n_mem: int, real_size: int) -> int:
 
 
 def _stack_usage(prefix: str, name: str, src: Path) -> dict | None:
-    """gcc ``-fstack-usage`` of the step: the main call chain and a bound (every frame)."""
+    """Gcc ``-fstack-usage`` of the step: the main call chain and a bound (every frame)."""
     from pendgen.runtime.loader import compiler
 
     cc = compiler()

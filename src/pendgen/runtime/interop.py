@@ -122,11 +122,11 @@ def as_nlsys(
     defaults = parameter_vector(entry.name, params)
     pnames = list(defaults)
 
-    def updfcn(t, x, u, params):
+    def updfcn(_t, x, u, params):  # python-control's callback signature
         p = [params.get(k, defaults[k]) for k in pnames] if params else list(defaults.values())
         return np.asarray(f(x, u, p)).reshape(-1)
 
-    def outfcn(t, x, u, params):
+    def outfcn(_t, x, _u, _params):  # the state is the output
         return np.asarray(x, dtype=float)
 
     return control.NonlinearIOSystem(

@@ -202,8 +202,11 @@ def signature(name: str) -> dict[str, dict[str, list[str]]]:
 
 
 def expand_entries(v: list | dict) -> list[str]:
-    """A manifest port's entry names: a list, or ``{"rows", "cols"}`` for a large matrix
-    (expanded to ``"row,col"`` in column-major order)."""
+    """A manifest port's entry names.
+
+    A list, or ``{"rows", "cols"}`` for a large matrix (expanded to ``"row,col"`` in column-major
+    order).
+    """
     if isinstance(v, dict):
         return [f"{r},{c}" for c in v["cols"] for r in v["rows"]]
     return list(v)
@@ -344,7 +347,7 @@ def compile_function(name: str, cc: str | None = None) -> Path:
     return so
 
 
-def _vm(name: str, directory: Path, entry: dict) -> ca.Function:
+def _vm(directory: Path, entry: dict) -> ca.Function:
     path, data = _file(directory, entry, "casadi")
     try:
         with deferred():
@@ -398,7 +401,7 @@ def load(name: str, compiled: bool | None = None) -> ca.Function:
             return _functions[key]
     _check_sources(name, entry, manifest)
     if cc is None:
-        f = _vm(name, directory, entry)
+        f = _vm(directory, entry)
         if compiled is None:
             warnings.warn(
                 f"pendgen: no C compiler found; {name} runs in CasADi's virtual machine "
@@ -418,7 +421,7 @@ def load(name: str, compiled: bool | None = None) -> ca.Function:
                 RuntimeWarning,
                 stacklevel=2,
             )
-            f = _vm(name, directory, entry)
+            f = _vm(directory, entry)
         else:
             try:
                 with deferred():

@@ -130,7 +130,7 @@ def _progress(label: str, done: float) -> None:
     sys.stderr.flush()
 
 
-def run_cases(
+def run_cases(  # noqa: C901 (three routes of one loop: recorded, one by one, batched)
     system: str,
     controller: str,
     rc: ResolvedCases,

@@ -227,7 +227,7 @@ def resolve_cases(
         for w, arr in W.items():
             if (arr <= 0).any():
                 raise InputError(f"cases[{w!r}][{int(np.argmax(arr <= 0))}] must be > 0")
-        G.update(_lqr_gains(system, gnames, Pn, W, qnames, rnames, n))
+        G.update(_lqr_gains(system, gnames, Pn, W, qnames, rnames))
     G["Ts"] = C["Ts"]
 
     p_names = lay.p
@@ -245,7 +245,7 @@ def resolve_cases(
     )
 
 
-def _lqr_gains(system, gnames, Pn, W, qnames, rnames, n) -> dict[str, np.ndarray]:
+def _lqr_gains(system, gnames, Pn, W, qnames, rnames) -> dict[str, np.ndarray]:
     """Per-case LQR gain entries ``K_<input>_<state>``, each unique case solved once."""
     knames = [g for g in gnames if g.startswith("K_")]
     keys = list(Pn) + qnames + rnames

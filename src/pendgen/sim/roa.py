@@ -55,6 +55,10 @@ __all__ = [
     "DEFAULT_CONTROLLERS",
     "Boundary",
     "RecoveryCriterion",
+    "ControllerBoundary",
+    "RegionOfAttraction",
+    "StudyStats",
+    "BasinStudy",
     "bisect_boundary",
     "recovers",
     "recovery_predicate",
@@ -66,8 +70,10 @@ __all__ = [
 
 
 def directions(system: str) -> tuple[str, ...]:
-    """Directions of an initial lean: each pendulum angle (``beta`` first), and ``diagonal``
-    (all angles equal) where there are two."""
+    """Directions of an initial lean.
+
+    Each pendulum angle (``beta`` first), and ``diagonal`` (all angles equal) where there are two.
+    """
     pend = sorted(check_names(system).pendulum, key=lambda q: q != "beta")
     return (*pend, "diagonal") if len(pend) > 1 else tuple(pend)
 
@@ -118,6 +124,7 @@ def bisect_boundary(
     lo: float,
     hi: float,
     tol: float,
+    *,
     n_per_call: int = 64,
     max_calls: int = 64,
 ) -> Boundary:
@@ -224,6 +231,7 @@ def recovers(
     controller: str,
     angles: np.ndarray,
     rates: np.ndarray | float = 0.0,
+    *,
     direction: str = "beta",
     criterion: RecoveryCriterion | None = None,
     params: str | Path | Mapping | Parameters | None = None,
@@ -286,6 +294,7 @@ def recovers(
 def recovery_predicate(
     system: str,
     controller: str,
+    *,
     direction: str = "beta",
     rate: float = 0.0,
     criterion: RecoveryCriterion | None = None,
@@ -297,20 +306,110 @@ def recovery_predicate(
     G = load_gains(system, gains)
 
     def pred(angles: np.ndarray) -> np.ndarray:
-        return recovers(system, controller, angles, rate, direction, criterion, P, G)
+        return recovers(
+            system, controller, angles, rate, direction=direction, criterion=criterion,
+            params=P, gains=G,
+        )  # fmt: skip
 
     return pred
+
+
+@dataclass(frozen=True)
+class ControllerBoundary:
+    """One controller's largest recoverable initial deviation (see :func:`region_of_attraction`).
+
+    Attributes
+    ----------
+    boundary_deg : float
+        The largest initial angle shown to recover [deg] (the bracket's lower end).
+    bracket_deg : tuple of float
+        The final bracket ``(lo, hi)`` [deg]: ``lo`` recovers, ``hi`` does not (or the
+        search limits, see ``status``).
+    status : str
+        As :attr:`Boundary.status`: ``"bracketed"``, ``"all-recover"`` or ``"none-recover"``.
+    calls : int
+        Calls of the batched predicate.
+    runs : int
+        Closed-loop runs evaluated.
+    wall_time : float
+        Seconds of this controller's bisection.
+    """
+
+    boundary_deg: float
+    bracket_deg: tuple[float, float]
+    status: str
+    calls: int
+    runs: int
+    wall_time: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form written to ``roa.json`` (the bracket as a list)."""
+        return {
+            "boundary_deg": self.boundary_deg,
+            "bracket_deg": list(self.bracket_deg),
+            "status": self.status,
+            "calls": self.calls,
+            "runs": self.runs,
+            "wall_time": self.wall_time,
+        }
+
+
+@dataclass(frozen=True)
+class RegionOfAttraction:
+    """What :func:`region_of_attraction` returns.
+
+    Attributes
+    ----------
+    system : str
+    direction : str
+        The lean direction (see :func:`directions`).
+    criterion : str
+        The recovery criterion in one sentence (:meth:`RecoveryCriterion.describe`).
+    horizon_s : float
+        Run length [s].
+    band_deg : float
+        The steady-state band [deg].
+    tol_deg : float
+        The requested bracket width [deg].
+    search_deg : tuple of float
+        The search interval ``(0, just below the fall limit)`` [deg].
+    controllers : dict of str to ControllerBoundary
+        Per controller, in the order asked for.
+    """
+
+    system: str
+    direction: str
+    criterion: str
+    horizon_s: float
+    band_deg: float
+    tol_deg: float
+    search_deg: tuple[float, float]
+    controllers: dict[str, ControllerBoundary]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form (``roa.json``): the fields in order, each controller as a dict."""
+        return {
+            "system": self.system,
+            "direction": self.direction,
+            "criterion": self.criterion,
+            "horizon_s": self.horizon_s,
+            "band_deg": self.band_deg,
+            "tol_deg": self.tol_deg,
+            "search_deg": list(self.search_deg),
+            "controllers": {c: b.to_dict() for c, b in self.controllers.items()},
+        }
 
 
 def region_of_attraction(
     system: str,
     controllers: Sequence[str] = DEFAULT_CONTROLLERS,
+    *,
     direction: str = "beta",
     tol: float = math.radians(0.1),
     criterion: RecoveryCriterion | None = None,
     params=None,
     gains=None,
-) -> dict:
+) -> RegionOfAttraction:
     """The largest recoverable initial deviation of each controller, by bisection.
 
     Parameters
@@ -326,39 +425,45 @@ def region_of_attraction(
 
     Returns
     -------
-    dict
-        ``{"system", "direction", "criterion", "tol_deg", "controllers": {name: {...}}}``;
-        each controller with ``boundary_deg`` (largest angle shown to recover),
-        ``bracket_deg``, ``status``, ``calls``, ``runs`` and ``wall_time``.
+    RegionOfAttraction
+        The criterion and search settings, and a :class:`ControllerBoundary` per controller.
+
+    Examples
+    --------
+    >>> r = region_of_attraction("rotary", ["lqr"], tol=math.radians(20.0))
+    >>> r.controllers["lqr"].status, r.controllers["lqr"].boundary_deg > 10.0
+    ('bracketed', True)
     """
     check_names(system, controllers)
     _start(system, direction, 0.0, 0.0)
     crit = criterion or RecoveryCriterion()
     sc = load_scenario(system, crit.scenario)
     hi = sc["c"]["fall_limit"] * (1 - 1e-3)
-    out: dict[str, Any] = {
-        "system": system,
-        "direction": direction,
-        "criterion": crit.describe(sc["c"]["t_ss"]),
-        "horizon_s": crit.horizon,
-        "band_deg": math.degrees(crit.band),
-        "tol_deg": math.degrees(tol),
-        "search_deg": [0.0, math.degrees(hi)],
-        "controllers": {},
-    }
+    bounds: dict[str, ControllerBoundary] = {}
     for c in controllers:
         t0 = time.perf_counter()
-        pred = recovery_predicate(system, c, direction, 0.0, crit, params, gains)
+        pred = recovery_predicate(
+            system, c, direction=direction, criterion=crit, params=params, gains=gains
+        )
         b = bisect_boundary(pred, 0.0, hi, tol, n_per_call=BATCH)
-        out["controllers"][c] = {
-            "boundary_deg": math.degrees(b.estimate),
-            "bracket_deg": [math.degrees(b.lo), math.degrees(b.hi)],
-            "status": b.status,
-            "calls": b.calls,
-            "runs": b.evaluations,
-            "wall_time": time.perf_counter() - t0,
-        }
-    return out
+        bounds[c] = ControllerBoundary(
+            boundary_deg=math.degrees(b.estimate),
+            bracket_deg=(math.degrees(b.lo), math.degrees(b.hi)),
+            status=b.status,
+            calls=b.calls,
+            runs=b.evaluations,
+            wall_time=time.perf_counter() - t0,
+        )
+    return RegionOfAttraction(
+        system=system,
+        direction=direction,
+        criterion=crit.describe(sc["c"]["t_ss"]),
+        horizon_s=crit.horizon,
+        band_deg=math.degrees(crit.band),
+        tol_deg=math.degrees(tol),
+        search_deg=(0.0, math.degrees(hi)),
+        controllers=bounds,
+    )
 
 
 def basin(
@@ -366,6 +471,7 @@ def basin(
     controller: str,
     angles: np.ndarray,
     rates: np.ndarray,
+    *,
     direction: str = "beta",
     criterion: RecoveryCriterion | None = None,
     params=None,
@@ -373,26 +479,99 @@ def basin(
 ) -> np.ndarray:
     """Recovery over a grid: ``out[i, j]`` for ``rates[i]``, ``angles[j]`` (rad, rad/s)."""
     A, R = np.meshgrid(np.asarray(angles, float), np.asarray(rates, float))
-    ok = recovers(system, controller, A.ravel(), R.ravel(), direction, criterion, params, gains)
+    ok = recovers(
+        system, controller, A.ravel(), R.ravel(), direction=direction, criterion=criterion,
+        params=params, gains=gains,
+    )  # fmt: skip
     return ok.reshape(A.shape)
 
 
-def basin_task(task: dict, seed: np.random.SeedSequence) -> dict:
-    """One task of :func:`basin_study` (run by :func:`pendgen.sim.study.run_study`):
-    :func:`recovers` of the task's ``angles``/``rates`` (deterministic: ``seed`` unused)."""
+def basin_task(task: dict, _seed: np.random.SeedSequence) -> dict:
+    """One task of :func:`basin_study` (run by :func:`pendgen.sim.study.run_study`).
+
+    :func:`recovers` of the task's ``angles``/``rates`` (deterministic: the seed is unused).
+    """
     crit = RecoveryCriterion(**task["criterion"])
     ok = recovers(
         task["system"],
         task["controller"],
         np.asarray(task["angles"], float),
         np.asarray(task["rates"], float),
-        task["direction"],
-        crit,
-        load_params(task["system"], task["params"]),
-        task["gains"],
+        direction=task["direction"],
+        criterion=crit,
+        params=load_params(task["system"], task["params"]),
+        gains=task["gains"],
         threads=study_threads(),
     )
     return {"recovers": ok.tolist()}
+
+
+@dataclass(frozen=True)
+class StudyStats:
+    """How a study of :func:`pendgen.sim.study.run_study` ran.
+
+    Attributes
+    ----------
+    scheduler : str
+        Where the computed tasks ran.
+    tasks : int
+        Tasks of the study.
+    computed, reused : int
+        Tasks computed in this call, and loaded from the store (``resume``).
+    wall_time : float
+        Seconds of the study.
+    """
+
+    scheduler: str
+    tasks: int
+    computed: int
+    reused: int
+    wall_time: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form (the fields in order)."""
+        return {
+            "scheduler": self.scheduler,
+            "tasks": self.tasks,
+            "computed": self.computed,
+            "reused": self.reused,
+            "wall_time": self.wall_time,
+        }
+
+
+@dataclass(frozen=True)
+class BasinStudy:
+    """What :func:`basin_study` returns (drawn by :func:`pendgen.report.figures.basin_figure`).
+
+    Attributes
+    ----------
+    angles_deg : ndarray
+        The grid's initial angles [deg].
+    rates : ndarray
+        The grid's initial angular rates [rad/s].
+    fraction : dict of str to float
+        Per controller, the share of the grid that recovers.
+    recovers : dict of str to ndarray of bool
+        Per controller, the grid: ``recovers[c][i, j]`` for ``rates[i]``, ``angles[j]``.
+    study : StudyStats
+        How the study ran.
+    """
+
+    angles_deg: np.ndarray
+    rates: np.ndarray
+    fraction: dict[str, float]
+    recovers: dict[str, np.ndarray]
+    study: StudyStats
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form (``roa.json``'s ``basin``; arrays stay arrays until written)."""
+        return {
+            "angles_deg": self.angles_deg,
+            "rates": self.rates,
+            "fraction": dict(self.fraction),
+            "recovers": dict(self.recovers),
+            "study": self.study.to_dict(),
+        }
 
 
 def basin_study(
@@ -400,20 +579,20 @@ def basin_study(
     controllers: Sequence[str],
     angles: np.ndarray,
     rates: np.ndarray,
+    *,
     direction: str = "beta",
     criterion: RecoveryCriterion | None = None,
     params=None,
     gains=None,
-    *,
     scheduler: str | None = None,
     out: str | Path | None = None,
     resume: bool = False,
     quiet: bool = True,
-) -> dict:
-    """:func:`basin` for each controller, summarised (drawn by
-    :func:`pendgen.report.figures.basin_figure`), as a study of
-    :func:`pendgen.sim.study.run_study` (tasks of at most
-    :data:`~pendgen.sim.study.TASK_RUNS` grid points of one controller).
+) -> BasinStudy:
+    """:func:`basin` for each controller, summarised, as a study.
+
+    A study of :func:`pendgen.sim.study.run_study`: tasks of at most
+    :data:`~pendgen.sim.study.TASK_RUNS` grid points of one controller.
 
     Parameters
     ----------
@@ -430,10 +609,8 @@ def basin_study(
 
     Returns
     -------
-    dict
-        ``angles_deg``, ``rates``, ``fraction`` (share of the grid recovering) and
-        ``recovers`` (the grids) per controller; ``study`` (computed, reused tasks,
-        scheduler, wall time).
+    BasinStudy
+        The grids and the share of each that recovers, per controller, and how the study ran.
     """
     check_names(system, controllers)
     _start(system, direction, 0.0, 0.0)
@@ -470,17 +647,16 @@ def basin_study(
     for c, res in zip(owner, st.results, strict=True):
         flat[c] += res["recovers"]
     grids = {c: np.array(v, dtype=bool).reshape(A.shape) for c, v in flat.items()}
-    res = {
-        "angles_deg": np.degrees(angles),
-        "rates": np.asarray(rates, float),
-        "fraction": {c: float(g.mean()) for c, g in grids.items()},
-        "recovers": grids,
-        "study": {
-            "scheduler": st.scheduler,
-            "tasks": len(tasks),
-            "computed": st.computed,
-            "reused": st.reused,
-            "wall_time": st.wall_time,
-        },
-    }
-    return res
+    return BasinStudy(
+        angles_deg=np.degrees(angles),
+        rates=np.asarray(rates, float),
+        fraction={c: float(g.mean()) for c, g in grids.items()},
+        recovers=grids,
+        study=StudyStats(
+            scheduler=st.scheduler,
+            tasks=len(tasks),
+            computed=st.computed,
+            reused=st.reused,
+            wall_time=st.wall_time,
+        ),
+    )

@@ -55,6 +55,7 @@ PERTURBED = ("M", "m", "l", "Rc", "Lc", "Rw", "Iczz", "Ipxx", "Ipyy", "Ipzz", "K
 def perturb_parameters(
     system: str,
     n: int,
+    *,
     spread: float = 0.2,
     seed: int = 0,
     nominal: Parameters | None = None,
@@ -146,6 +147,7 @@ def wilson_interval(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
 def monte_carlo(
     system: str,
     controllers: Sequence[str] = ("stsmc", "smc", "lqr"),
+    *,
     n: int = 1024,
     spread: float = 0.2,
     seed: int = 0,
@@ -153,7 +155,6 @@ def monte_carlo(
     scenario: str = "nominal",
     params: str | Path | Mapping | Parameters | None = None,
     gains: str | Path | Mapping | None = None,
-    *,
     scheduler: str | None = None,
     out: str | Path | None = None,
     resume: bool = False,
@@ -202,7 +203,7 @@ def monte_carlo(
         raise InputError(f"Monte Carlo duration = {duration!r} must be a positive number")
     Pn = params if isinstance(params, Parameters) else load_params(system, params)
     G = load_gains(system, gains)
-    p, info = perturb_parameters(system, n, spread, seed, Pn)
+    p, info = perturb_parameters(system, n, spread=spread, seed=seed, nominal=Pn)
     sc = load_scenario(system, scenario)
     lay = layout(system)
     drawn = {k: p[:, lay.p.index(k)] for k in info["perturbed"]}
@@ -251,9 +252,11 @@ def monte_carlo(
     return res
 
 
-def monte_carlo_task(task: dict, seed: np.random.SeedSequence) -> dict:
-    """One task of :func:`monte_carlo` (run by :func:`pendgen.sim.study.run_study`): the
-    task's drawn plants under one controller (the sample is in the task: ``seed`` unused)."""
+def monte_carlo_task(task: dict, _seed: np.random.SeedSequence) -> dict:
+    """One task of :func:`monte_carlo` (run by :func:`pendgen.sim.study.run_study`).
+
+    The task's drawn plants under one controller (the sample is in the task: the seed is unused).
+    """
     system = task["system"]
     Pn = load_params(system, task["params"])
     b = simulate_many(
@@ -278,8 +281,10 @@ def _pct(a: np.ndarray, q: float) -> float | None:
 
 
 def summarize(mc: dict) -> dict:
-    """Per controller: fraction balanced with its 95 % Wilson interval and the distribution
-    (median, 95th percentile, max) of the maximum |deviation| over the balancing runs.
+    """Per controller: the fraction balanced and the distribution of the deviation.
+
+    The fraction balanced with its 95 % Wilson interval and the distribution (median, 95th
+    percentile, max) of the maximum |deviation| over the balancing runs.
 
     Returns
     -------

@@ -128,9 +128,11 @@ def task_seed(seed: int, index: int) -> np.random.SeedSequence:
 
 
 def study_threads() -> int | None:
-    """Threads a task should give :func:`pendgen.simulate_many`: 1 inside a Dask worker
-    (one process per core), None (the two-thread batch) in this process. The results are
-    bit-identical either way."""
+    """Threads a task should give :func:`pendgen.simulate_many`.
+
+    1 inside a Dask worker (one process per core), None (the two-thread batch) in this process. The
+    results are bit-identical either way.
+    """
     if "distributed" not in sys.modules:
         return None
     from distributed import get_worker
@@ -217,8 +219,9 @@ def resolve_scheduler(scheduler: str | None, runs: int = 0) -> str:
 
 
 def check_scheduler(scheduler: str | None, runs: int = 0) -> str:
-    """:func:`resolve_scheduler`, and for ``tcp://`` a quick check that something listens
-    there (so a typo fails before a long computation, not after it).
+    """:func:`resolve_scheduler`, and for ``tcp://`` a check that something listens.
+
+    A quick check, so that a typo fails before a long computation, not after it.
 
     Raises
     ------
@@ -404,6 +407,58 @@ def _client(scheduler: str):
         client.close()
 
 
+def _write_manifest(
+    out: Path, label: str, name: str, seed: int, n: int, study_hash: str, *, resume, quiet
+) -> None:
+    """Write the study manifest; on a resume, first say if it described another study."""
+    man = out / _MANIFEST
+    if resume and man.exists() and not quiet:
+        try:
+            other = json.loads(man.read_text(encoding="utf-8")).get("tasks_sha256")
+        except (OSError, ValueError, AttributeError):
+            other = None
+        if other != study_hash:
+            sys.stderr.write(
+                f"{label}: {man} describes another study; every task file is checked\n"
+            )
+    manifest = {
+        "format": _STUDY_FORMAT,
+        "label": label,
+        "fn": name,
+        "seed": seed,
+        "n_tasks": n,
+        "tasks_sha256": study_hash,
+        "pendgen": __version__,
+        "task_files": "tasks/task-NNNNNN.json (index, input_sha256, sha256, result)",
+    }
+    atomic_write(man, json.dumps(manifest, indent=2, sort_keys=True) + "\n")
+
+
+def _stored_results(store: _Store, hashes: list[str], resume: bool) -> tuple[list, list, int, int]:
+    """The valid stored results when resuming; every other task file is removed.
+
+    Returns ``(results, have, reused, invalid)``: a result (or None) and a flag per task, and
+    the counts of reused and of invalid (reported, then replaced) task files.
+    """
+    n = len(hashes)
+    results: list = [None] * n
+    have = [False] * n
+    reused = invalid = 0
+    for i, path in store.files().items():
+        if resume and i < n:
+            r, bad = store.load(i, hashes[i])
+            if not bad:
+                results[i], have[i] = r, True
+                reused += 1
+                continue
+            invalid += 1
+        elif resume:
+            store.report(path, f"is beyond this study's {n} tasks")
+            invalid += 1
+        path.unlink(missing_ok=True)
+    return results, have, reused, invalid
+
+
 def run_study(
     fn: Callable[[dict, np.random.SeedSequence], dict],
     tasks: Sequence[dict],
@@ -478,43 +533,8 @@ def run_study(
     out = prepare_folder(out)
     store = _Store(out, label, quiet)
     study_hash = _sha(_canon({"fn": name, "seed": seed, "inputs": hashes}))
-    man = out / _MANIFEST
-    if resume and man.exists() and not quiet:
-        try:
-            other = json.loads(man.read_text(encoding="utf-8")).get("tasks_sha256")
-        except (OSError, ValueError, AttributeError):
-            other = None
-        if other != study_hash:
-            sys.stderr.write(
-                f"{label}: {man} describes another study; every task file is checked\n"
-            )
-    manifest = {
-        "format": _STUDY_FORMAT,
-        "label": label,
-        "fn": name,
-        "seed": seed,
-        "n_tasks": n,
-        "tasks_sha256": study_hash,
-        "pendgen": __version__,
-        "task_files": "tasks/task-NNNNNN.json (index, input_sha256, sha256, result)",
-    }
-    atomic_write(man, json.dumps(manifest, indent=2, sort_keys=True) + "\n")
-
-    results: list = [None] * n
-    have = [False] * n
-    reused = invalid = 0
-    for i, path in store.files().items():
-        if resume and i < n:
-            r, bad = store.load(i, hashes[i])
-            if not bad:
-                results[i], have[i] = r, True
-                reused += 1
-                continue
-            invalid += 1
-        elif resume:
-            store.report(path, f"is beyond this study's {n} tasks")
-            invalid += 1
-        path.unlink(missing_ok=True)
+    _write_manifest(out, label, name, seed, n, study_hash, resume=resume, quiet=quiet)
+    results, have, reused, invalid = _stored_results(store, hashes, resume)
     todo = [i for i in range(n) if not have[i]]
     sched = resolve_scheduler(scheduler, sum(w))
     unit = "tasks" if sizes is None else "runs"

@@ -111,6 +111,7 @@ class LagrangianModel:
     # -- names --------------------------------------------------------------------------
     @property
     def coordinate_names(self) -> list[str]:
+        """The generalized coordinates' names, in the order of ``q``."""
         return [qi.func.__name__ for qi in self.q]
 
     @property
@@ -120,10 +121,12 @@ class LagrangianModel:
 
     @property
     def input_names(self) -> list[str]:
+        """The inputs' names, in the order of ``u``."""
         return [str(u) for u in self.inputs]
 
     @property
     def param_names(self) -> list[str]:
+        """The parameters' names, in the order of ``params``."""
         return [str(p) for p in self.params]
 
     @cached_property
@@ -143,6 +146,7 @@ class LagrangianModel:
 
     @property
     def states(self) -> list[sp.Symbol]:
+        """Plain state symbols ``[q..., q_dot...]``."""
         return self.qs + self.qds
 
     # -- energy -------------------------------------------------------------------------
@@ -153,6 +157,7 @@ class LagrangianModel:
 
     @cached_property
     def potential_energy(self) -> sp.Expr:
+        """``V``, in plain symbols."""
         return to_plain(sp.sympify(self.potential), self.q)
 
     @cached_property

@@ -72,8 +72,10 @@ class SlidingDesign:
 
     @cached_property
     def g1(self) -> sp.Expr:
-        """Slope of ``H tan(q_u)`` at ``q_u = 0`` with the rates at zero: the sector's lower
-        bound (``g/Rc`` rotary, ``g`` cart-pole)."""
+        """Slope of ``H tan(q_u)`` at ``q_u = 0`` with the rates at zero.
+
+        The sector's lower bound (``g/Rc`` rotary, ``g`` cart-pole).
+        """
         rest = {sym: 0 for sym in self.rf.z_ddot.free_symbols if str(sym).endswith("_dot")}
         return sp.simplify(sp.limit(self.rf.z_ddot.subs(rest) / self.qu, self.qu, 0))
 
