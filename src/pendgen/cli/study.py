@@ -34,14 +34,26 @@ def configure(p: argparse.ArgumentParser) -> None:
     f = sub.add_parser("fit", help="parameters that best reproduce Tables 1 and 2")
     f.add_argument("--out", default="study-fit", help="output folder (default study-fit)")
     f.add_argument(
-        "--scheduler", default=None, help=f"sync, local[:N] or tcp://HOST:PORT (${SCHEDULER_ENV})"
+        "--scheduler",
+        default=None,
+        help=f"where the sweep runs: sync, local[:N] or tcp://HOST:PORT (${SCHEDULER_ENV})",
+    )
+    f.add_argument(
+        "--quick",
+        action="store_true",
+        help="a small fit (about half a minute) instead of the real one",
+    )
+    f.add_argument("--seed", type=int, default=2024, help="seed of the Sobol sweep (default 2024)")
+    f.add_argument("--quiet", action="store_true", help="no progress output")
+    f.add_argument(
+        "--force", action="store_true", help="replace an --out folder that is not a pendgen output"
     )
 
 
 def run(args: argparse.Namespace) -> int:
     check_scheduler(args.scheduler)
     if args.study == "fit":
-        raise InputError("pendgen study fit is not implemented yet")
+        return _fit(args)
     from pendgen.report.claims_study import run_claims_study
 
     res = run_claims_study(
@@ -55,4 +67,32 @@ def run(args: argparse.Namespace) -> int:
             f"{res.study['samples']} samples; deciding: {dec}\n"
         )
     sys.stdout.write(f"study written to {args.out} in {res.wall_time:.1f} s\n")
+    return 0
+
+
+def _fit(args: argparse.Namespace) -> int:
+    """``pendgen study fit``: fit, write ``fit.json`` and ``params.toml``, print a summary."""
+    if args.seed < 0:
+        raise InputError(f"--seed {args.seed} must be a non-negative integer")
+    from pendgen.core.outputs import staged_folder
+    from pendgen.report.fit import fit_paper, write_fit
+
+    with staged_folder(args.out, command="study fit", force=args.force) as stage:
+        res = fit_paper(
+            quick=args.quick, seed=args.seed, scheduler=args.scheduler, quiet=args.quiet
+        )
+        write_fit(res, stage)
+    for n in res.factors:
+        se = res.stderr[n]
+        pm = f" +- {se:.3g}" if se is not None else " (not determined)"
+        bound = " (at the end of its range)" if res.at_bound[n] else ""
+        sys.stdout.write(
+            f"{n:>15} = {res.values[n]:.4g}{pm} {res.units[n]}{bound}  "
+            f"(default {res.defaults[n]:.4g})\n"
+        )
+    sys.stdout.write(
+        f"loss {res.loss_before:.2f} (defaults) -> {res.loss_after:.2f} (fit) over "
+        f"{len(res.entries)} entries; fit.json and params.toml written to {args.out} in "
+        f"{res.wall_time:.1f} s\n"
+    )
     return 0
