@@ -37,14 +37,20 @@ The search
    cube of the fitted factors, plus the documented defaults, run as tasks of
    :func:`pendgen.sim.study.run_study` (``scheduler``), every point a
    :func:`pendgen.simulate_many` batch row.
-2. From the ``starts`` best points, :func:`scipy.optimize.least_squares` (trust region
-   reflective, bounded to the ranges) on the residual vector, with the Jacobian by central
-   differences computed as one batch of ``2k`` rows per iteration, in this process.
-3. At the best point: the Jacobian ``J`` again, ``s^2 = loss / (N - k)`` and the covariance
+2. :func:`scipy.optimize.differential_evolution` (``vectorized=True``: a generation is one
+   batch) whose first population is the ``population`` best sweep points, then
+   :func:`scipy.optimize.least_squares` (trust region reflective, bounded to the ranges) on
+   the residual vector from its best member, with the Jacobian by central differences
+   computed as one batch of ``2k`` rows per iteration. The loss has cliffs (a controller
+   near the edge of its stability jumps), so the global stage matters: a local optimiser
+   alone stopped at 48.5 where the evolution goes lower.
+3. With ``slices`` points, a 1-D slice of the loss along every factor (the others held at
+   the fit) over its whole range: :attr:`FitResult.slices`; a slice point below the fit
+   restarts the polish from it (at most 3 rounds).
+4. At the best point: the Jacobian ``J`` again, ``s^2 = loss / (N - k)`` and the covariance
    ``s^2 (J^T J)^-1`` of the factors (the Gauss-Newton curvature of the loss, treating the
-   residuals as independent errors of equal size): :attr:`FitResult.stderr`. With
-   ``slices`` points, a 1-D slice of the loss along every factor (the others held at the
-   fit) over its whole range: :attr:`FitResult.slices`.
+   residuals as independent errors of equal size): :attr:`FitResult.stderr`. It is local:
+   where a slice shows a cliff near the fit, the slice is the better picture.
 
 The runs are ``duration`` seconds long (default :data:`DURATION`): measured on the defaults
 and on the corners of the ranges, every maximum of a run that balances occurs before 0.5 s
@@ -115,6 +121,7 @@ FLOOR = 1e-9
 TABLES = (("table1", "rotary"), ("table2", "spherical"))
 _ANGLES = ("alpha", "beta", "phi")
 _SAMPLES_PER_TASK = 32
+_SLICE_ROUNDS = 3  # slices computed at most this often (each lower point restarts the polish)
 _AT_BOUND = 1e-3  # of the range: a fit this close to an end of it is "at the bound"
 
 
@@ -280,7 +287,8 @@ class FitSettings:
     quick: bool
     factors: tuple[str, ...]
     sweep: int
-    starts: int
+    population: int
+    generations: int
     max_nfev: int
     duration: float
     ratio: bool
@@ -314,10 +322,17 @@ class FitResult:
         "rotary": {"l", "Rc", "m", "Ipxx", "Ipyy", "Ipzz"}, "spherical": {"l", "m", "Ipxx",
         "Ipyy", "Ipzz"}}`` (SI units). The pendulum inertias follow the bar of params.toml
         (``m (4 l^2 + w^2) / 12``), as in the study of the claims; the gains are *not* in it:
-        pendgen re-derives them from the gain rule whenever ``--params`` comes without
-        ``--gains``. Use it as ``pendgen reproduce --params OUT/params.toml`` (the file
-        :meth:`params_toml` writes), or in Python as ``load_params(system,
-        result.system_params(system))``. It does not carry the initial lean: see ``x0``.
+        the CLI (``simulate``, ``roa``, ``reproduce``) re-derives them from the gain rule
+        whenever ``--params`` comes without ``--gains``. On the command line:
+        ``--params OUT/params.toml`` (the file :meth:`params_toml` writes). In Python, where
+        :func:`pendgen.simulate` keeps the packaged gains unless given others::
+
+            P = load_params(system, result.system_params(system))  # or OUT/params.toml
+            G = pendgen.design.gain_rule.gains_for(system, P)     # the rule's gains for P
+            pendgen.simulate(system, c, x0=result.x0[system], params=P, gains=G)
+
+        reproduces the fitted table rows bit for bit (tests/fit_test.py). The overlay does
+        not carry the initial lean: see ``x0``.
     x0 : dict
         The fitted start of the nominal (and disturbance) runs per system in rad:
         ``{"rotary": {"beta": ..}, "spherical": {"alpha": .., "beta": ..}}`` (alpha = beta /
@@ -333,6 +348,9 @@ class FitResult:
     loss_before, loss_after : float
     slices : dict
         Factor -> ``{"values": [...], "loss": [...]}`` (empty without ``slices``).
+    slices_at_fit : bool
+        Whether the slices pass through the fit (False only when the last allowed round
+        still found a lower point: they pass through the point before it).
     duration_check : float or None
         Largest ``|ln(v_10s / v_duration)|`` over the fitted tables' entries.
     settings : FitSettings
@@ -362,6 +380,7 @@ class FitResult:
     evaluations: int
     wall_time: float
     slices: dict = field(default_factory=dict)
+    slices_at_fit: bool = True
     duration_check: float | None = None
     units: dict = field(default_factory=dict)
 
@@ -418,12 +437,14 @@ class FitResult:
                 for c, row in t.items()
             },
             "slices": self.slices,
+            "slices_at_fit": self.slices_at_fit,
             "duration_check": self.duration_check,
             "settings": {
                 "quick": s.quick,
                 "factors": list(s.factors),
                 "sweep": s.sweep,
-                "starts": s.starts,
+                "population": s.population,
+                "generations": s.generations,
                 "max_nfev": s.max_nfev,
                 "duration": s.duration,
                 "ratio": s.ratio,
@@ -506,7 +527,8 @@ def fit_paper(
     factors: Sequence[str] = FIT_FACTORS,
     targets: Mapping | None = None,
     sweep: int | None = None,
-    starts: int | None = None,
+    population: int | None = None,
+    generations: int | None = None,
     max_nfev: int | None = None,
     duration: float | None = None,
     ratio: bool = True,
@@ -521,8 +543,8 @@ def fit_paper(
     Parameters
     ----------
     quick : bool
-        Small settings (a sweep of 32 points, one local start, 1 s runs, no slices): about
-        half a minute. The default settings are the real fit (a few minutes).
+        Small settings (a sweep of 32 points, 4 generations of 16, 1 s runs, no slices):
+        under a minute. The default settings are the real fit (a few minutes).
     factors : sequence of str
         Names in ``data/factors.toml`` of kind ``param`` or ``lean`` (default
         :data:`FIT_FACTORS`).
@@ -531,10 +553,12 @@ def fit_paper(
         rotary factors alone); default the paper's.
     sweep : int, optional
         Sobol points, a power of two (default 512; quick 32).
-    starts : int, optional
-        Best sweep points refined locally (default 3; quick 1).
+    population : int, optional
+        Members of the differential evolution, the best sweep points (default 48; quick 16).
+    generations : int, optional
+        Its generations (default 30; quick 4).
     max_nfev : int, optional
-        Residual evaluations per local refinement (default 40; quick 12).
+        Residual evaluations of each least-squares polish (default 20; quick 6).
     duration : float, optional
         Seconds per run (default :data:`DURATION`; quick 1).
     ratio : bool
@@ -546,8 +570,8 @@ def fit_paper(
     seed : int
         Seed of the Sobol scrambling.
     scheduler : str, optional
-        Where the sweep runs (:func:`pendgen.sim.study.run_study`); the local refinement runs
-        in this process.
+        Where the sweep runs (:func:`pendgen.sim.study.run_study`); the evolution and the
+        polish run in this process (one batch per generation or Jacobian).
     quiet : bool
         No stage lines on stderr.
 
@@ -576,14 +600,16 @@ def fit_paper(
     if not tg or any(k not in dict(TABLES) for k in tg):
         raise InputError(f"targets must hold some of {', '.join(k for k, _ in TABLES)}")
     sweep = (32 if quick else 512) if sweep is None else sweep
-    starts = (1 if quick else 3) if starts is None else starts
-    max_nfev = (12 if quick else 40) if max_nfev is None else max_nfev
+    population = (16 if quick else 48) if population is None else population
+    generations = (4 if quick else 30) if generations is None else generations
+    max_nfev = (6 if quick else 20) if max_nfev is None else max_nfev
     duration = (1.0 if quick else DURATION) if duration is None else float(duration)
     slices = (0 if quick else 11) if slices is None else slices
     if not isinstance(sweep, int) or sweep < 1 or sweep & (sweep - 1):
         raise InputError(f"sweep = {sweep!r} must be a power of two")
     for label, v, least in (
-        ("starts", starts, 1),
+        ("population", population, 5),
+        ("generations", generations, 1),
         ("max_nfev", max_nfev, 1),
         ("slices", slices, 0),
     ):
@@ -619,7 +645,8 @@ def fit_paper(
         label="study fit", sizes=[len(t["values"]) * 3 * len(obj.systems) for t in tasks],
     )  # fmt: skip
     settings = FitSettings(
-        quick=quick, factors=names, sweep=sweep, starts=starts, max_nfev=max_nfev,
+        quick=quick, factors=names, sweep=sweep, population=population,
+        generations=generations, max_nfev=max_nfev,
         duration=duration, ratio=ratio, step=step, slices=slices, seed=seed,
         scheduler=res.scheduler,
     )  # fmt: skip
@@ -630,21 +657,63 @@ def fit_paper(
     L = (R**2).sum(axis=1)
     loss_before = float(L[0])
 
-    # 2. local refinement from the best sweep points
-    from scipy.optimize import least_squares
+    # 2. differential evolution seeded with the best sweep points, then a least-squares polish
+    from scipy.optimize import differential_evolution, least_squares
 
-    best_u, best_loss = U[0], loss_before
-    for j, i in enumerate(np.argsort(L)[:starts]):
-        _stage(log, f"local refinement {j + 1}/{starts} from loss {L[i]:.3f}")
+    order = np.argsort(L, kind="stable")
+    init = U[order[: min(population, len(U))]]
+    _stage(
+        log,
+        f"differential evolution: {len(init)} members x {generations} generations "
+        f"from loss {L[order[0]]:.3f}",
+    )
+    de = differential_evolution(
+        lambda X: (obj.batch(np.asarray(X).T) ** 2).sum(axis=1), [(0.0, 1.0)] * k,
+        vectorized=True, updating="deferred", init=init, maxiter=generations, tol=0.0,
+        polish=False, seed=seed, mutation=(0.5, 1.0), recombination=0.7,
+    )  # fmt: skip
+
+    def polish(u: np.ndarray) -> tuple[np.ndarray, float]:
         sol = least_squares(
-            lambda u: obj.batch(u)[0], U[i], jac=lambda u: obj.jac(u, step),
+            lambda v: obj.batch(v)[0], u, jac=lambda v: obj.jac(v, step),
             bounds=(0.0, 1.0), method="trf", max_nfev=max_nfev, x_scale=1.0,
         )  # fmt: skip
-        loss = float((obj.batch(sol.x)[0] ** 2).sum())
-        if loss < best_loss:
-            best_u, best_loss = np.clip(sol.x, 0.0, 1.0), loss
+        v = np.clip(sol.x, 0.0, 1.0)
+        lv = float((obj.batch(v)[0] ** 2).sum())
+        lu = float((obj.batch(u)[0] ** 2).sum())
+        return (v, lv) if lv < lu else (np.asarray(u, dtype=float), lu)
 
-    # 3. the curvature at the fit, the slices, the 10 s check
+    _stage(log, f"least-squares polish from loss {de.fun:.3f}")
+    best_u, best_loss = polish(np.clip(de.x, 0.0, 1.0))
+
+    # 3. slices along every factor; a lower point on one restarts the polish from it
+    sl: dict = {}
+    centred = True
+    grid = np.linspace(0.0, 1.0, slices)
+    for _ in range(_SLICE_ROUNDS if slices else 0):
+        _stage(log, f"slices: {slices} points x {k} factors around loss {best_loss:.3f}")
+        pts = []
+        for a in range(k):
+            for g in grid:
+                u = best_u.copy()
+                u[a] = g
+                pts.append(u)
+        P = np.array(pts)
+        Ls = (obj.batch(P) ** 2).sum(axis=1)
+        sl = {
+            f.name: {
+                "values": [_to_value(f, g) for g in grid],
+                "loss": Ls[a * slices : (a + 1) * slices].tolist(),
+            }
+            for a, f in enumerate(fs)
+        }
+        centred = bool(Ls.min() >= best_loss - 1e-9)
+        if centred:
+            break
+        _stage(log, f"a slice point has loss {Ls.min():.3f}: polish from it")
+        best_u, best_loss = polish(P[int(np.argmin(Ls))])
+
+    # 4. the curvature at the fit, the 10 s check
     _stage(log, f"curvature at the fit (loss {best_loss:.3f})")
     J = obj.jac(best_u, step)
     r_after = obj.batch(best_u)[0]
@@ -652,7 +721,7 @@ def fit_paper(
     s2 = best_loss / max(N - k, 1)
     scale = np.array([_dvalue_du(f, u) for f, u in zip(fs, best_u, strict=True)])
     stderr: dict[str, float | None] = {}
-    corr = [[None] * k for _ in range(k)]
+    corr: list = [[None] * k for _ in range(k)]
     JtJ = J.T @ J
     if np.linalg.matrix_rank(JtJ) == k and np.linalg.cond(JtJ) < 1e12:
         C = s2 * np.linalg.inv(JtJ)
@@ -662,23 +731,6 @@ def fit_paper(
         corr = (C / np.outer(sd, sd)).tolist()
     else:
         stderr = {f.name: None for f in fs}
-    sl: dict = {}
-    if slices:
-        _stage(log, f"slices: {slices} points x {k} factors")
-        grid = np.linspace(0.0, 1.0, slices)
-        pts = []
-        for a in range(k):
-            for g in grid:
-                u = best_u.copy()
-                u[a] = g
-                pts.append(u)
-        Rs = obj.batch(np.array(pts))
-        for a, f in enumerate(fs):
-            block = Rs[a * slices : (a + 1) * slices]
-            sl[f.name] = {
-                "values": [_to_value(f, g) for g in grid],
-                "loss": [float((r**2).sum()) for r in block],
-            }
     tab_before = obj.memo[tuple(np.round(U[0], 12))][1]
     tab_after = obj.memo[tuple(np.round(best_u, 12))][1]
     long = obj.tables(np.array([best_u]), duration=10.0)[0]
@@ -713,6 +765,7 @@ def fit_paper(
         evaluations=obj.evaluations,
         wall_time=time.perf_counter() - t0,
         slices=sl,
+        slices_at_fit=centred,
         duration_check=float(check),
         units={f.name: f.unit for f in fs},
     )
