@@ -100,9 +100,15 @@ __all__ = [
     "write_fit",
 ]
 
-#: The fitted factors of ``data/factors.toml``: the geometry, the masses and the initial leans,
-#: the factors that move Tables 1 and 2 most (the screen of the module docstring's numbers is
-#: in the issue notes). ``M`` is the robot's and moves both tables.
+#: The fitted factors of ``data/factors.toml``: the geometry, the masses and the initial leans
+#: (``M`` is the robot's and moves both tables). A screen at the defaults (every factor alone
+#: at both ends of its range, 2 s runs; loss 177.6 at the defaults) moved the loss most with
+#: lean_spherical (560 / 165 at 1 / 5 deg), l_rotary (204 / 85), Rc_rotary (121 / 201),
+#: lean_rotary (253 / 102), M (224 / 204), m_rotary (214 / 145); the motor (n: 178 / 325, Kt,
+#: Ra) and the gain rule's constants (spherical bandwidth 341 / 190, LQR R, W, lambda) move
+#: the tables as much, but they change the actuator or the tuning, not the unreported robot.
+#: ``factors=`` takes any factor of kind "param" (the motor's too) or "lean"; the rule's
+#: constants are not fitted (a ``--params`` overlay could not carry them).
 FIT_FACTORS = (
     "l_rotary",
     "Rc_rotary",
