@@ -673,10 +673,18 @@ def fit_paper(
         f"differential evolution: {len(init)} members x {generations} generations "
         f"from loss {L[order[0]]:.3f}",
     )
+    gen = [0]
+
+    def progress(xk, convergence=None) -> None:  # the legacy (xk, convergence) form: scipy 1.10
+        gen[0] += 1
+        if gen[0] % 5 == 0 or gen[0] == generations:
+            best = float((obj.batch(xk)[0] ** 2).sum())
+            _stage(log, f"generation {gen[0]}/{generations}: loss {best:.3f}")
+
     de = differential_evolution(
         lambda X: (obj.batch(np.asarray(X).T) ** 2).sum(axis=1), [(0.0, 1.0)] * k,
         vectorized=True, updating="deferred", init=init, maxiter=generations, tol=0.0,
-        polish=False, seed=seed, mutation=(0.5, 1.0), recombination=0.7,
+        polish=False, seed=seed, mutation=(0.5, 1.0), recombination=0.7, callback=progress,
     )  # fmt: skip
 
     def polish(u: np.ndarray) -> tuple[np.ndarray, float]:
