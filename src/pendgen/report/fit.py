@@ -41,9 +41,10 @@ The search
    batch) whose first population is the ``population`` best sweep points, then
    :func:`scipy.optimize.least_squares` (trust region reflective, bounded to the ranges) on
    the residual vector from its best member, with the Jacobian by central differences
-   computed as one batch of ``2k`` rows per iteration. The loss has cliffs (a controller
-   near the edge of its stability jumps), so the global stage matters: a local optimiser
-   alone stopped at 48.5 where the evolution goes lower.
+   computed as one batch of ``2k`` rows per iteration. The loss has cliffs (where a
+   controller nears the edge of its stability its maxima jump), so the global stage
+   matters: measured on the paper's tables, least squares from the 3 best of 513 sweep
+   points stopped at a loss of 48.5; the evolution and the polish reach 35.1.
 3. With ``slices`` points, a 1-D slice of the loss along every factor (the others held at
    the fit) over its whole range: :attr:`FitResult.slices`; a slice point below the fit
    restarts the polish from it (at most 3 rounds).
