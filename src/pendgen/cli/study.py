@@ -41,7 +41,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     f.add_argument(
         "--quick",
         action="store_true",
-        help="a small fit (about half a minute) instead of the real one",
+        help="a small fit (under a minute) instead of the real one (several minutes)",
     )
     f.add_argument("--seed", type=int, default=2024, help="seed of the Sobol sweep (default 2024)")
     f.add_argument("--quiet", action="store_true", help="no progress output")
