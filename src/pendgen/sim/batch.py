@@ -182,6 +182,9 @@ def run_cases(
             if progress and rc.n > 1:
                 _progress(label, (i + 1) / rc.n)
         return S_end, Ys
+    if threads is None and rc.n < BATCH // 2:
+        # a batch call costs BATCH // 2 runs per thread however few columns hold a run
+        threads = 1
     if threads == 1:  # one run after the other, the same function the thread map calls
         call = _Call.of(loop("run"))
         S_end = rc.S0.copy()
@@ -201,28 +204,65 @@ def run_cases(
         return S_end, None
     if threads not in (None, 2):
         raise InputError(f"threads = {threads!r}: the generated batch runs 1 or 2 threads")
-    call = _Call.of(loop("batch"))
-    S_end = np.empty_like(rc.S0)
+    return _run_batched(_Call.of(loop("batch")), rc, n_chunks, fell, label, progress), None
+
+
+def _run_batched(call, rc: ResolvedCases, n_chunks: int, fell: int, label: str, progress: bool):
+    """The runs through the threaded batch function, its :data:`BATCH` columns as slots.
+
+    Each call advances every slot by one chunk. A slot whose run is done -- it fell, or ran
+    ``n_chunks`` chunks -- takes the next run waiting, so a run that falls early frees its
+    column for the others instead of being carried, frozen, to the end of its block (with
+    runs that fall, most of the work of fixed blocks went into fallen runs). A column is
+    computed by the same code whatever its neighbours, so the results do not depend on
+    which slot a run had: bit for bit those of ``threads=1``. Slots left without a run at
+    the end repeat a finished run's last state (discarded).
+    """
     mats = (rc.S0, rc.p, rc.pn, rc.gains, rc.c)
-    S_out = np.empty((BATCH, rc.S0.shape[1]))
-    for start in range(0, rc.n, BATCH):
-        stop = min(rc.n, start + BATCH)
-        # pad a short last block with copies of its first run (discarded)
-        idx = np.r_[np.arange(start, stop), np.full(BATCH - (stop - start), start)]
-        # a run's column of the column-major (rows x BATCH) input is a row of m[idx]
-        S, p, pn, g, c = (np.ascontiguousarray(m[idx]) for m in mats)
-        for j, a in enumerate((S, p, pn, g, c)):
-            call.arg(j, a)
-        call.res(0, S_out)
-        for _ in range(n_chunks):
-            call()
-            S[:] = S_out
-            if (S[:, fell] > 0.5).all():
-                break
-        S_end[start:stop] = S[: stop - start]
-        if progress:
-            _progress(label, stop / rc.n)
-    return S_end, None
+    bufs = [np.empty((BATCH, m.shape[1])) for m in mats]
+    S = bufs[0]
+    S_out = np.empty_like(S)
+    S_end = np.empty_like(rc.S0)
+    for j, a in enumerate(bufs):
+        call.arg(j, a)
+    call.res(0, S_out)
+    run = np.full(BATCH, -1)  # the run in each slot, -1 for none
+    done_chunks = np.zeros(BATCH, dtype=int)
+    following = 0  # the next run to start
+    finished = 0
+
+    def start(slots: np.ndarray) -> None:
+        nonlocal following
+        take = min(slots.size, rc.n - following)
+        idx = np.arange(following, following + take)
+        for b, m in zip(bufs, mats, strict=True):
+            # a run's column of the column-major (rows x BATCH) input is a row here
+            b[slots[:take]] = m[idx]
+        run[slots[:take]] = idx
+        done_chunks[slots[:take]] = 0
+        run[slots[take:]] = -1
+        following += take
+
+    start(np.arange(BATCH))
+    idle = run < 0
+    if idle.any():  # fewer runs than slots: the spare columns repeat the first run
+        for b in bufs:
+            b[idle] = b[0]
+    while True:
+        call()
+        S[:] = S_out
+        done_chunks += 1
+        busy = run >= 0
+        ended = busy & ((done_chunks >= n_chunks) | (S[:, fell] > 0.5))
+        if ended.any():
+            slots = np.flatnonzero(ended)
+            S_end[run[slots]] = S[slots]
+            finished += slots.size
+            start(slots)
+            if progress:
+                _progress(label, finished / rc.n)
+        if finished == rc.n:
+            return S_end
 
 
 class _Call:
@@ -375,8 +415,9 @@ def simulate_many(
     every : int
         Keep every ``every``-th sample of the recorded signals.
     threads : {None, 1, 2}
-        None or 2: the generated two-thread batch; 1: run after run. The results are
-        bit-identical.
+        2: the generated two-thread batch; 1: run after run; None: the batch from
+        ``BATCH // 2`` = 32 runs on, run after run below (a batch call computes all its
+        columns however few hold a run). The results are bit-identical.
     x0 : mapping, optional
         Base initial values (the rest zero) instead of the scenario's.
     params, nominal_params, gains : optional
