@@ -44,6 +44,7 @@ from pendgen.core.sources import derivation_hash, module_file, source_hashes
 
 __all__ = [
     "CFLAGS",
+    "OPTIONAL_CFLAGS",
     "load",
     "list_functions",
     "signature",
@@ -61,7 +62,21 @@ __all__ = [
 
 # Portable optimization: no -march=native, so a cache on a shared home stays valid.
 # -pthread: the batched loops are CasADi thread maps, generated with POSIX threads.
-CFLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-shared", "-std=c99", "-pthread")
+# -fno-semantic-interposition: the generated C's helpers (casadi_sq, casadi_fabs, ...) are
+# global functions; in a shared library a global may be interposed by another library, so
+# without the flag GCC calls each through the PLT instead of inlining it -- ~100 calls per
+# loop sample, 660 -> 550 ns per sample of the rotary STSMC loop (measured). The flag
+# changes no arithmetic (same bits out); a compiler that rejects it compiles without it.
+CFLAGS: tuple[str, ...] = (
+    "-O2",
+    "-fPIC",
+    "-shared",
+    "-std=c99",
+    "-pthread",
+    "-fno-semantic-interposition",
+)
+#: Flags of CFLAGS that only speed up and are dropped for a compiler that rejects them.
+OPTIONAL_CFLAGS: tuple[str, ...] = ("-fno-semantic-interposition",)
 LIBS: tuple[str, ...] = ("-lm",)
 _REGENERATE = "run `make regenerate` (pendgen regenerate)"
 
@@ -332,6 +347,13 @@ def compile_function(name: str, cc: str | None = None) -> Path:
                 capture_output=True,
                 text=True,
             )
+            if proc.returncode != 0:  # perhaps an optional flag this compiler lacks
+                basic = [f for f in CFLAGS if f not in OPTIONAL_CFLAGS]
+                proc = subprocess.run(
+                    [cc, *basic, "-o", tmp, str(src), *LIBS],
+                    capture_output=True,
+                    text=True,
+                )
         if proc.returncode != 0:
             first = (proc.stderr.strip().splitlines() or ["(no output)"])[0]
             raise CompileError(f"compiling {c_path} with {cc} failed: {first}")
