@@ -4,8 +4,10 @@ Six parts, all in this process (part 4 and the JAX measurements in fresh child p
 
 1. one 10 s closed-loop run of rotary/stsmc (disturbance scenario, ideal sensors) by six
    contenders (:mod:`peers`), each checked against pendgen's compiled loop first;
-2. a batch of 10,000 initial states x 10 s through the threaded batch function, and the
-   scaling from 1 to 2 threads (:mod:`batch`);
+2. the batch engine against its targets (:mod:`targets`): ns per sample of the loop with
+   its operation count, the time of ``pendgen.simulate`` outside the compiled loop, 10,000
+   runs x 10 s with per-run gains and parameters on 1 and 2 threads, the peak memory of a
+   100,000-run batch, and the peers' ratios to ``pendgen.simulate`` from part 1;
 3. the cost of one call, in C and from Python, with the CasADi operation count (:mod:`percall`);
 4. ``make regenerate`` from a clean cache, by stage, and compiling every function (:mod:`regen`);
 5. the study runner on 1 and 2 local Dask workers (:mod:`study`, not with ``--quick``);
@@ -49,6 +51,7 @@ import peers  # noqa: E402
 import percall  # noqa: E402
 import regen  # noqa: E402
 import study as study_bench  # noqa: E402
+import targets  # noqa: E402
 
 ROOT = HERE.parent
 README = ROOT / "README.md"
@@ -194,76 +197,123 @@ def single_run(args: argparse.Namespace) -> dict:
 # -- part 2 ---------------------------------------------------------------------------------
 
 
-def batch_part(args: argparse.Namespace, work: Path) -> dict:
-    """Part 2: throughput of the threaded batch, 1 vs 2 threads, and agreement."""
-    loop = peers.make_loop("rotary", "stsmc", "nominal", duration=args.duration)
-    n, ns = args.runs, min(args.scaling_runs, args.runs)
-    log(f"[2/4] batch: {n} initial states x {args.duration:g} s; scaling on {ns}")
-    S0 = batch.initial_states(loop, n)
-    two = peers.load("rotary_stsmc_batch")
-    one, info = batch.build_batch("rotary", "stsmc", 1, work)
-    # The same construction with 2 threads should give the committed C (same code, flags).
-    ref2 = batch.build_batch("rotary", "stsmc", 2, work, compile_it=False)[1]["c_equals_generated"]
-
-    t0 = time.perf_counter()
-    out2 = batch.run_batch(two, S0, loop)
-    t_full = time.perf_counter() - t0
-    log(f"  2 threads, {n} runs: {t_full:.2f} s")
-    sub = S0[:ns]
-    out1 = batch.run_batch(one, sub, loop)  # check run of the one-thread build
-    d_threads = batch.max_diff(out1, out2[:ns])
-    run = peers.load("rotary_stsmc_run")
-    picks = sorted({0, n // 2, n - 1})
-    d_seq = max(batch.max_diff(batch.sequential(run, S0[i], loop), out2[i]) for i in picks)
-    t1 = timed(lambda: batch.run_batch(one, sub, loop), args.scaling_repeats)
-    t2 = timed(lambda: batch.run_batch(two, sub, loop), args.scaling_repeats)
-    m1, m2 = statistics.median(t1), statistics.median(t2)
-    log(f"  scaling on {ns}: 1 thread {m1:.2f} s, 2 threads {m2:.2f} s")
-    fell = int(np.sum(out2[:, loop.lay.s_index("fell")] > 0.5))
-    samples = loop.n_steps
-    agrees = d_threads <= EXACT_TOL and d_seq <= EXACT_TOL
+def batch_part(args: argparse.Namespace, single: dict | None = None) -> dict:
+    """Part 2: the batch engine against its targets (:mod:`targets`), before and after."""
+    q = args.quick
+    log(
+        f"[2/4] batch engine: loop cost, time outside the loop, {args.runs} runs x "
+        f"{args.duration:g} s on 1 and 2 threads, memory of {args.memory_runs} runs"
+    )
+    cost = targets.loop_cost(runs=4 if q else 16, duration=args.duration, repeats=args.repeats)
+    log(
+        f"  loop: {cost['ns_per_sample']:.0f} ns/sample wall, {cost['cpu_ns_per_sample']:.0f} "
+        f"CPU, {cost['ops']} ops, {cost['cpu_ns_per_op']:.2f} ns/op"
+    )
+    outside = targets.outside_share(duration=args.duration, repeats=args.repeats)
+    log(
+        f"  outside the loop: {outside['outside_pct']:.0f} % wall, "
+        f"{outside['outside_cpu_pct']:.0f} % CPU of {_fmt_t(outside['simulate_s'])}"
+    )
+    many = targets.many_runs(runs=args.runs, duration=args.duration)
+    log(
+        f"  {args.runs} runs: 1 thread {_fmt_t(many['threads_1']['time_s'])}, 2 threads "
+        f"{_fmt_t(many['threads_2']['time_s'])} ({many['speedup']:.2f}x), bit-identical "
+        f"{many['bit_identical_1_vs_2_threads']}"
+    )
+    mem = targets.peak_memory(runs=args.memory_runs, duration=1.0)
+    log(f"  memory, {args.memory_runs} runs: peak {mem['peak_mib']:.0f} MiB")
+    ratios = {}
+    if single:
+        t = {r["name"]: r["time_s"] for r in single["contenders"]}
+        sim = t["pendgen.simulate"]
+        for key, name in (
+            ("python_control", "python-control"),
+            ("scipy", "SciPy solve_ivp + SymPy lambdify"),
+        ):
+            if name in t:
+                ratios[key] = t[name] / sim
     return {
         "system": "rotary",
         "controller": "stsmc",
         "scenario": "nominal",
         "duration_s": args.duration,
-        "samples_per_run": samples,
-        "initial_states": n,
-        "fell": fell,
-        "full": {
-            "threads": 2,
-            "time_s": t_full,
-            "repeats": 1,
-            "states_per_s": n / t_full,
-            "samples_per_s": n * samples / t_full,
-        },
-        "scaling": {
-            "runs": ns,
-            "repeats": args.scaling_repeats,
-            "one_thread": {
-                "time_s": m1,
-                "times_s": t1,
-                "states_per_s": ns / m1,
-                "how": "closed_loop.batch_function(threads=1), CodeGenerator + "
-                "gcc with loader.CFLAGS in a temp dir",
-            },
-            "two_threads": {
-                "time_s": m2,
-                "times_s": t2,
-                "states_per_s": ns / m2,
-                "how": "generated rotary_stsmc_batch via pendgen.load",
-            },
-            "speedup": m1 / m2,
-            "one_thread_build_s": info["build_s"] + info["codegen_s"] + info["compile_s"],
-        },
-        "cpus": os.cpu_count(),
-        "two_thread_rebuild_equals_generated": ref2,
-        "max_abs_diff_1_vs_2_threads": d_threads,
-        "max_abs_diff_vs_sequential_run": d_seq,
-        "sequential_checked_runs": picks,
-        "tolerance": EXACT_TOL,
-        "agreement_passed": agrees,
+        "initial_states": args.runs,
+        "loop": cost,
+        "outside": outside,
+        "many": many,
+        "memory": mem,
+        "peer_ratios_to_simulate": ratios,
+        "before": targets.BEFORE,
+        "targets": targets.TARGETS,
+        "load_after": " ".join(f"{x:.1f}" for x in os.getloadavg()),
+        "agreement_passed": many["bit_identical_1_vs_2_threads"],
     }
+
+
+def batch_markdown(b: dict) -> list[str]:
+    """Part 2's table: each target with its before figure, the figure now and the target."""
+    L, o, m, mem = b["loop"], b["outside"], b["many"], b["memory"]
+    before, target = b["before"], b["targets"]
+    t1, t2 = m["threads_1"]["time_s"], m["threads_2"]["time_s"]
+    runs = f"{m['runs']:,} runs x {m['duration_s']:g} s"
+    rows = [
+        (
+            "full rotary STSMC loop, ns per 1 ms sample, one core",
+            before["ns_per_sample"],
+            f"{L['ns_per_sample']:.0f} ns wall, {L['cpu_ns_per_sample']:.0f} ns CPU; "
+            f"{L['ops']} ops, {L['cpu_ns_per_op']:.2f} ns/op",
+            target["ns_per_sample"],
+        ),
+        (
+            "time outside the compiled loop, % of a `pendgen.simulate` call "
+            f"({o['duration_s']:g} s, disturbance)",
+            before["outside_pct"],
+            f"{o['outside_pct']:.0f} % wall, {o['outside_cpu_pct']:.0f} % CPU (call "
+            f"{_fmt_t(o['simulate_s'])}, loop {_fmt_t(o['loop_s'])})",
+            target["outside_pct"],
+        ),
+        (
+            f"{runs}, `simulate_many`, per-run gains and parameters, 2 threads",
+            before["runs_10k_s"],
+            f"{_fmt_t(t2)} ({m['ns_per_sample_2_threads']:.0f} ns per run-sample; "
+            f"{m['fell']} fell)",
+            target["runs_10k_s"] + " (for 10,000 x 10 s)",
+        ),
+        (
+            "the same, 1 thread -> 2 threads",
+            before["speedup"],
+            f"{_fmt_t(t1)} -> {_fmt_t(t2)}: {m['speedup']:.2f}x, bit-identical: "
+            f"{'yes' if m['bit_identical_1_vs_2_threads'] else '**NO**'}",
+            target["speedup"],
+        ),
+        (
+            f"peak memory, {mem['runs']:,} runs metrics only (child process)",
+            before["memory_100k"],
+            f"{mem['peak_mib']:.0f} MiB (of which {mem['before_batch_mib']:.0f} MiB "
+            f"before the batch), {_fmt_t(mem['time_s'])}",
+            target["memory_100k"],
+        ),
+    ]
+    r = b["peer_ratios_to_simulate"]
+    for key, name in (("python_control", "python-control"), ("scipy", "SciPy")):
+        if key in r:
+            rows.append(
+                (
+                    f"one run, {name} / `pendgen.simulate` (part 1)",
+                    before[key],
+                    f"{r[key]:.0f}x",
+                    target[key],
+                )
+            )
+    lines = [
+        f"**2. Batch engine** (rotary/stsmc, nominal scenario, ideal sensors; the targets "
+        f"of issue 12; load average after: {b['load_after']})",
+        "",
+        "| what | before | now | target |",
+        "| --- | --- | --- | --- |",
+    ]
+    lines += [f"| {w} | {bf} | {now} | {tg} |" for w, bf, now, tg in rows]
+    return [*lines, ""]
 
 
 # -- part 3 ---------------------------------------------------------------------------------
@@ -534,30 +584,7 @@ def markdown(res: dict) -> str:
         ]
     b = res.get("batch")
     if b:
-        sc = b["scaling"]
-        lines += [
-            f"**2. Batch** ({b['initial_states']} initial states x {b['duration_s']:g} s, "
-            f"rotary/stsmc nominal, 64 runs per threaded call; {b['fell']} of them fell)",
-            "",
-            "| what | runs | time | initial states/s | samples/s |",
-            "| --- | --- | --- | --- | --- |",
-            f"| generated batch, 2 threads | {b['initial_states']} | "
-            f"{_fmt_t(b['full']['time_s'])} | {b['full']['states_per_s']:.0f} | "
-            f"{b['full']['samples_per_s'] / 1e6:.1f} M |",
-            f"| same loop, 1 thread (built now) | {sc['runs']} | "
-            f"{_fmt_t(sc['one_thread']['time_s'])} | {sc['one_thread']['states_per_s']:.0f} | "
-            f"{sc['one_thread']['states_per_s'] * b['samples_per_run'] / 1e6:.1f} M |",
-            f"| generated batch, 2 threads | {sc['runs']} | "
-            f"{_fmt_t(sc['two_threads']['time_s'])} | "
-            f"{sc['two_threads']['states_per_s']:.0f} | "
-            f"{sc['two_threads']['states_per_s'] * b['samples_per_run'] / 1e6:.1f} M |",
-            "",
-            f"Scaling 1 -> 2 threads: {sc['speedup']:.2f}x on {b['cpus']} CPUs. Agreement: "
-            f"1 vs 2 threads {_fmt_e(b['max_abs_diff_1_vs_2_threads'])}, batch vs single "
-            f"`run` calls {_fmt_e(b['max_abs_diff_vs_sequential_run'])} -- "
-            f"{'passed' if b['agreement_passed'] else '**FAILED**'}.",
-            "",
-        ]
+        lines += batch_markdown(b)
     p = res.get("per_call")
     if p:
         lines += [
@@ -791,13 +818,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         help="rewrite README.md's bench section (default: yes unless --quick)",
     )
     ap.add_argument("--runs", type=int, default=None, help="batch size (default 10000)")
-    ap.add_argument(
-        "--scaling-runs",
-        type=int,
-        default=None,
-        help="runs for the 1-vs-2-thread comparison (default 640)",
-    )
     ap.add_argument("--duration", type=float, default=None, help="seconds per run (10)")
+    ap.add_argument("--memory-runs", type=int, default=None, help="runs of the memory row (100000)")
     ap.add_argument(
         "--parts", default=None, help="single,batch,percall,regen,study,jax (--quick: no study)"
     )
@@ -814,12 +836,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     a = ap.parse_args(argv)
     q = a.quick
     a.runs = a.runs or (128 if q else 10_000)
-    a.scaling_runs = a.scaling_runs or (64 if q else 640)
     a.duration = a.duration or (1.0 if q else 10.0)
     a.repeats = 3 if q else 5
     a.slow_repeats = 1 if q else 3
     a.pc_repeats = 1 if q else 2
     a.scaling_repeats = 1 if q else 3
+    a.memory_runs = a.memory_runs or (2_000 if q else 100_000)
     if a.only and a.parts:
         ap.error("--only and --parts exclude each other")
     a.readme = (not q and not a.only) if a.readme is None else a.readme
@@ -843,7 +865,7 @@ def main(argv: list[str] | None = None) -> int:
         if "single" in parts:
             res["single_run"] = single_run(args)
         if "batch" in parts:
-            res["batch"] = batch_part(args, work)
+            res["batch"] = batch_part(args, res.get("single_run"))
         if "percall" in parts:
             res["per_call"] = per_call(args, work)
     if "jax" in parts:

@@ -1,0 +1,264 @@
+"""The speed targets of the batch engine (issue 12), each measured with its before figure.
+
+* :func:`loop_cost`: ns per 1 ms sample of the metrics-only compiled loop on one core
+  (``simulate_many(threads=1)``, runs that do not fall), wall and CPU time, beside the
+  CasADi operation count of the step and ns per operation;
+* :func:`outside_share`: the time of a ``pendgen.simulate`` call spent outside the
+  compiled loop -- the call against its ``_chunk`` calls alone, through a
+  ``Function.buffer`` on the same inputs;
+* :func:`many_runs`: n runs x d s through ``simulate_many`` with per-run initial states,
+  plant parameters and gains, on 1 and on 2 threads (bit-identity of the two checked);
+* :func:`peak_memory`: the peak resident memory of a metrics-only batch of 100,000 runs,
+  measured in a child process (``resource.getrusage`` max RSS) beside the same process's
+  peak before the batch.
+
+Times are the minimum over repeats (on a shared machine the minimum is the least
+disturbed); CPU times are ``time.process_time`` of this process (both threads of the
+two-thread batch count).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+import pendgen
+from pendgen.core.gains import load_gains
+from pendgen.core.params import load_params
+from pendgen.core.scenarios import load_scenario
+from pendgen.runtime.loader import load
+from pendgen.sim.cases import resolve_cases
+
+__all__ = [
+    "BEFORE",
+    "TARGETS",
+    "per_run_cases",
+    "loop_cost",
+    "outside_share",
+    "many_runs",
+    "peak_memory",
+]
+
+#: Figures before this work: the issue's (make bench of the old engine) and, where the
+#: engine of the previous session was measured by the lead on the idle machine, those.
+BEFORE = {
+    "ns_per_sample": "issue: 1,800-2,200 ns (4,116 ops, 0.44 ns/op); simulate_many 1 thread "
+    "(lead, idle): 693 ns",
+    "outside_pct": "issue: ~55 % (45-53 ms call, loop ~22 ms); last session: ~3.5 ms of "
+    "10.7-11.2 ms (~30 %)",
+    "runs_10k_s": "issue: 140.7 s (one gain set); simulate_many (lead, idle, 533 ns/sample "
+    "on 2 threads): ~53 s",
+    "speedup": "1.30x (lead, idle)",
+    "memory_100k": "not measured",
+    "python_control": "315x (issue)",
+    "scipy": "133x (issue)",
+}
+TARGETS = {
+    "ns_per_sample": "<= 600 ns",
+    "outside_pct": "<= 10 %",
+    "runs_10k_s": "<= 20 s",
+    "speedup": ">= 1.8x",
+    "memory_100k": "< 1 GiB",
+    "python_control": ">= 1000x",
+    "scipy": ">= 300x",
+}
+
+
+def _best(fn: Callable[[], object], repeats: int) -> tuple[float, float, object]:
+    """Minimum wall and CPU time [s] of ``repeats`` calls of ``fn``, and its last result."""
+    wall, cpu, out = [], [], None
+    for _ in range(repeats):
+        w0, c0 = time.perf_counter(), time.process_time()
+        out = fn()
+        wall.append(time.perf_counter() - w0)
+        cpu.append(time.process_time() - c0)
+    return min(wall), min(cpu), out
+
+
+def per_run_cases(n: int, seed: int = 0) -> dict[str, np.ndarray]:
+    """Cases with everything per run: initial deviations, plant mass and length, gains.
+
+    beta in +-0.2 rad, phi in +-0.3 rad, x and y in +-0.1 m (as the old batch benchmark);
+    ``m``, ``l`` and the sliding gains ``k``, ``lambda``, ``W`` each 0.9-1.1 times the
+    defaults, independently per run.
+    """
+    rng = np.random.default_rng(seed)
+    P = load_params("rotary")
+    G = load_gains("rotary")["stsmc"]
+    lo = np.array([-0.2, -0.3, -0.1, -0.1])
+    draws = rng.uniform(lo, -lo, size=(n, 4))
+    cases = {q: draws[:, i] for i, q in enumerate(("beta", "phi", "x", "y"))}
+    for k, base in (("m", P["m"]), ("l", P["l"])):
+        cases[k] = base * rng.uniform(0.9, 1.1, n)
+    for k in ("k", "lambda", "W"):
+        cases[k] = G[k] * rng.uniform(0.9, 1.1, n)
+    return cases
+
+
+def _ops() -> int:
+    """CasADi arithmetic operations of one sample (``rotary_stsmc_step``, SX)."""
+    import percall
+
+    return int(percall.op_count(load("rotary_stsmc_step", compiled=False))["arithmetic"])
+
+
+def loop_cost(*, runs: int, duration: float, repeats: int) -> dict:
+    """ns per sample of the metrics-only loop on one thread, with the operation count."""
+    cases = {"beta": np.linspace(-0.05, 0.05, runs)}  # none falls: every sample is run
+
+    def go():
+        return pendgen.simulate_many(
+            "rotary", "stsmc", cases, scenario="nominal", duration=duration, threads=1
+        )
+
+    go()  # load and compile outside the timing
+    wall, cpu, r = _best(go, repeats)
+    samples = runs * round(duration / 1e-3)
+    ops = _ops()
+    return {
+        "runs": runs,
+        "duration_s": duration,
+        "fell": int(r.fell.sum()),
+        "ns_per_sample": 1e9 * wall / samples,
+        "cpu_ns_per_sample": 1e9 * cpu / samples,
+        "ops": ops,
+        "cpu_ns_per_op": 1e9 * cpu / samples / ops,
+        "how": "simulate_many(threads=1), the _run function, min of repeats",
+    }
+
+
+def outside_share(*, duration: float, repeats: int) -> dict:
+    """Share of a ``pendgen.simulate`` call spent outside the compiled loop."""
+    kw = {"scenario": "disturbance", "duration": duration}
+    pendgen.simulate("rotary", "stsmc", **kw)
+    w_sim, c_sim, _ = _best(lambda: pendgen.simulate("rotary", "stsmc", **kw), repeats)
+    # The compiled part alone: the same _chunk calls on the same inputs, NumPy memory bound.
+    sc = load_scenario("rotary", "disturbance")
+    rc = resolve_cases(
+        "rotary",
+        "stsmc",
+        {},
+        x0=sc["x0"],
+        c=dict(sc["c"], sensors=0.0),
+        params=load_params("rotary"),
+        nominal=None,
+        gains=load_gains("rotary"),
+    )
+    f = load("rotary_stsmc_chunk")
+    buf, trigger = f.buffer()
+    S = [rc.S0[0].copy(), np.empty_like(rc.S0[0])]
+    Y = np.empty(f.nnz_out(1))
+    ins = [rc.p[0].copy(), rc.pn[0].copy(), rc.gains[0].copy(), rc.c[0].copy()]
+    for i, a in enumerate(ins, start=1):
+        buf.set_arg(i, memoryview(a))
+    buf.set_res(1, memoryview(Y))
+    n_chunks = round(duration)
+
+    def chunks():
+        for k in range(n_chunks):
+            buf.set_arg(0, memoryview(S[k % 2]))
+            buf.set_res(0, memoryview(S[(k + 1) % 2]))
+            trigger()
+
+    w_loop, c_loop, _ = _best(chunks, repeats)
+    return {
+        "duration_s": duration,
+        "simulate_s": w_sim,
+        "simulate_cpu_s": c_sim,
+        "loop_s": w_loop,
+        "loop_cpu_s": c_loop,
+        "outside_pct": 100 * (1 - w_loop / w_sim),
+        "outside_cpu_pct": 100 * (1 - c_loop / c_sim),
+        "how": "pendgen.simulate (disturbance) against its _chunk calls through "
+        "Function.buffer, min of repeats",
+    }
+
+
+def _same(a, b) -> bool:
+    a, b = np.asarray(a), np.asarray(b)
+    return bool(np.array_equal(a, b, equal_nan=True))
+
+
+def many_runs(*, runs: int, duration: float, repeats: int = 1) -> dict:
+    """``runs`` runs x ``duration`` s with per-run everything, 1 and 2 threads."""
+    cases = per_run_cases(runs)
+    out = {}
+    res = {}
+    for threads in (1, 2):
+
+        def go(threads=threads):
+            return pendgen.simulate_many(
+                "rotary", "stsmc", cases, scenario="nominal", duration=duration, threads=threads
+            )
+
+        pendgen.simulate_many("rotary", "stsmc", {"beta": [0.0] * 64}, duration=1.0)
+        wall, cpu, r = _best(go, repeats)
+        res[threads] = r
+        out[f"threads_{threads}"] = {"time_s": wall, "cpu_s": cpu}
+    one, two = res[1], res[2]
+    identical = _same(one.fell, two.fell) and _same(one.t_fall, two.t_fall)
+    for group in ("max_abs", "steady_state_range", "chattering"):
+        for k in one.metrics[group]:
+            identical &= _same(one.metrics[group][k], two.metrics[group][k])
+    identical &= _same(one.metrics["control_effort"], two.metrics["control_effort"])
+    samples = runs * round(duration / 1e-3)
+    t1, t2 = out["threads_1"]["time_s"], out["threads_2"]["time_s"]
+    return {
+        "runs": runs,
+        "duration_s": duration,
+        "per_run": sorted(cases),
+        "fell": int(one.fell.sum()),
+        **out,
+        "speedup": t1 / t2,
+        "ns_per_sample_2_threads": 1e9 * t2 / samples,
+        "bit_identical_1_vs_2_threads": bool(identical),
+        "cpus": os.cpu_count(),
+    }
+
+
+_CHILD = r"""
+import json, resource, sys, time
+sys.path.insert(0, {here!r})
+import numpy as np
+import pendgen
+from targets import per_run_cases
+n, duration = {runs}, {duration}
+pendgen.simulate_many("rotary", "stsmc", {{"beta": [0.0] * 64}}, duration=1.0)
+before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+cases = per_run_cases(n)
+t0 = time.perf_counter()
+r = pendgen.simulate_many("rotary", "stsmc", cases, duration=duration)
+t = time.perf_counter() - t0
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(json.dumps({{"before_kib": before, "peak_kib": peak, "time_s": t, "n": r.n,
+                  "fell": int(r.fell.sum())}}))
+"""
+
+
+def peak_memory(*, runs: int, duration: float) -> dict:
+    """Peak RSS of a metrics-only ``simulate_many`` batch of ``runs`` runs, in a child."""
+    from pathlib import Path
+
+    here = str(Path(__file__).resolve().parent)
+    code = _CHILD.format(here=here, runs=runs, duration=duration)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"memory child failed:\n{r.stderr[-3000:]}")
+    d = json.loads(r.stdout.splitlines()[-1])
+    return {
+        "runs": d["n"],
+        "duration_s": duration,
+        "fell": d["fell"],
+        "time_s": d["time_s"],
+        "peak_mib": d["peak_kib"] / 1024,
+        "before_batch_mib": d["before_kib"] / 1024,
+        "batch_mib": (d["peak_kib"] - d["before_kib"]) / 1024,
+        "how": "child process, resource.getrusage(RUSAGE_SELF).ru_maxrss after the batch "
+        "(and after loading, before it)",
+    }
