@@ -22,6 +22,7 @@ import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -110,6 +111,12 @@ _TABLE = re.compile(r"^\s*\[\s*([\w-]+)\s*\]")
 def _read(path: Path) -> tuple[dict, dict]:
     """The tables of a parameter file and ``{(table, key): (unit, source)}`` of its comments."""
     text, data = read_toml(path, "parameter")
+    return data, dict(_provenance(text))
+
+
+@lru_cache(maxsize=16)
+def _provenance(text: str) -> dict:
+    """``{(table, key): (unit, source)}`` of a file's comments, parsed once per text."""
     prov = {}
     table = None
     for line in text.splitlines():
@@ -120,7 +127,7 @@ def _read(path: Path) -> tuple[dict, dict]:
         mt = _COMMENT.match(line)
         if mt and table is not None:
             prov[table, mt.group(1)] = (mt.group("unit").strip(), mt.group("src").strip())
-    return data, prov
+    return prov
 
 
 def _tables(system: str) -> tuple[tuple[str, tuple[str, ...]], ...]:

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import copy
 import tomllib
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 from pendgen.core.errors import InputError
 
@@ -34,7 +34,19 @@ def read_toml(path: str | Path, kind: str) -> tuple[str, dict]:
         raise InputError(f"{p}: cannot read {kind} file ({exc.strerror})") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{p}: not valid TOML ({exc})") from None
-    return text, copy.deepcopy(data)  # callers may edit their copy
+    return text, _copy(data)  # callers may edit their copy
+
+
+def _copy(o: Any) -> Any:
+    """A deep copy of parsed TOML: tables and arrays copied, the values (immutable) shared.
+
+    Several times faster than ``copy.deepcopy``, which was a third of a ``load_params``.
+    """
+    if isinstance(o, dict):
+        return {k: _copy(v) for k, v in o.items()}
+    if isinstance(o, list):
+        return [_copy(v) for v in o]
+    return o
 
 
 @lru_cache(maxsize=64)

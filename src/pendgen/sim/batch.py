@@ -498,6 +498,9 @@ def simulate_many(
         res.t = t_full[::every]
         res.samples = np.array([t.size for t, _ in runs])
         for name in names:
+            if rc.n == 1:  # the run's own array, no padded copy
+                res.signals[name] = runs[0][1][name][None, ::every]
+                continue
             arr = np.full((rc.n, t_full.size), np.nan)
             for i, (t, sig) in enumerate(runs):
                 arr[i, : t.size] = sig[name]
