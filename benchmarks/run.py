@@ -246,8 +246,17 @@ def batch_part(args: argparse.Namespace, single: dict | None = None) -> dict:
         "before": targets.BEFORE,
         "targets": targets.TARGETS,
         "load_after": " ".join(f"{x:.1f}" for x in os.getloadavg()),
+        "sched_autogroup": _autogroup(),
         "agreement_passed": many["bit_identical_1_vs_2_threads"],
     }
+
+
+def _autogroup() -> bool | None:
+    """Whether Linux shares the CPU per session (autogroup), not per thread; None: unknown."""
+    try:
+        return Path("/proc/sys/kernel/sched_autogroup_enabled").read_text().strip() == "1"
+    except OSError:
+        return None
 
 
 def batch_markdown(b: dict) -> list[str]:
@@ -282,7 +291,9 @@ def batch_markdown(b: dict) -> list[str]:
         (
             "the same, 1 thread -> 2 threads",
             before["speedup"],
-            f"{_fmt_t(t1)} -> {_fmt_t(t2)}: {m['speedup']:.2f}x, bit-identical: "
+            f"{_fmt_t(t1)} -> {_fmt_t(t2)}: {m['speedup']:.2f}x (CPU time "
+            f"{m['threads_1']['cpu_s']:.1f} s -> {m['threads_2']['cpu_s']:.1f} s: the work "
+            f"the second thread adds), bit-identical: "
             f"{'yes' if m['bit_identical_1_vs_2_threads'] else '**NO**'}",
             target["speedup"],
         ),
@@ -313,6 +324,14 @@ def batch_markdown(b: dict) -> list[str]:
         "| --- | --- | --- | --- |",
     ]
     lines += [f"| {w} | {bf} | {now} | {tg} |" for w, bf, now, tg in rows]
+    if b.get("sched_autogroup"):
+        lines += [
+            "",
+            "The kernel shares the CPU per session (`sched_autogroup_enabled` = 1): while "
+            "other sessions are busy, the two threads share one session's share, so the "
+            "wall-time speedup and the 2-thread times only mean something on an idle machine "
+            "(the CPU times above do not depend on it).",
+        ]
     return [*lines, ""]
 
 
