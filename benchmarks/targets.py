@@ -2,7 +2,7 @@
 
 * :func:`loop_cost`: ns per 1 ms sample of the metrics-only compiled loop on one core
   (``simulate_many(threads=1)``, runs that do not fall), wall and CPU time, beside the
-  CasADi operation count of the step and ns per operation;
+  CasADi arithmetic operations per sample of that function and CPU ns per operation;
 * :func:`outside_share`: the time of a ``pendgen.simulate`` call spent outside the
   compiled loop -- the call against its ``_chunk`` calls alone, through a
   ``Function.buffer`` on the same inputs;
@@ -102,10 +102,17 @@ def per_run_cases(n: int, seed: int = 0) -> dict[str, np.ndarray]:
 
 
 def _ops() -> int:
-    """CasADi arithmetic operations of one sample (``rotary_stsmc_step``, SX)."""
+    """CasADi arithmetic operations per sample of the timed ``rotary_stsmc_run``.
+
+    Its SX callee (the ``mapaccum`` of 4-sample blocks) over the chunk's samples: the
+    metrics-only step, without the per-sample output of ``rotary_stsmc_step``.
+    """
     import percall
 
-    return int(percall.op_count(load("rotary_stsmc_step", compiled=False))["arithmetic"])
+    from pendgen.core.loop import CHUNK
+
+    ops = percall.op_count(load("rotary_stsmc_run", compiled=False))
+    return round(sum(c["n"] * c["arithmetic"] for c in ops["calls"].values()) / CHUNK)
 
 
 def loop_cost(*, runs: int, duration: float, repeats: int) -> dict:
