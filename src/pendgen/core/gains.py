@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from functools import cache
 from importlib import resources
 from pathlib import Path
 from types import MappingProxyType
@@ -50,6 +51,7 @@ SCHEMA: Mapping[str, dict[str, dict[str, object]]] = MappingProxyType(
 )
 
 
+@cache  # the packaged location does not move within a process
 def default_gains_path() -> Path:
     """Path of the packaged default gain file."""
     return Path(str(resources.files("pendgen.data").joinpath("gains.toml")))

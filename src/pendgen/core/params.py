@@ -22,7 +22,7 @@ import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache, lru_cache
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -64,6 +64,7 @@ UNITS = {
 _COMMENT = re.compile(r"^\s*(\w+)\s*=\s*[^#]*#\s*(?P<unit>[^|]*)\|\s*(?P<src>.*)$")
 
 
+@cache  # the packaged location does not move within a process
 def default_path() -> Path:
     """Path of the packaged default parameter file."""
     return Path(str(resources.files("pendgen.data").joinpath("params.toml")))

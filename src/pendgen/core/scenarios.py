@@ -15,6 +15,7 @@ from pendgen.core.tomlfiles import read_toml
 __all__ = ["default_scenarios_path", "load_scenario"]
 
 
+@cache  # the packaged location does not move within a process
 def default_scenarios_path() -> Path:
     """Path of the packaged scenario file."""
     return Path(str(resources.files("pendgen.data").joinpath("scenarios.toml")))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import tomllib
 from functools import lru_cache
 from pathlib import Path
@@ -29,7 +30,8 @@ def read_toml(path: str | Path, kind: str) -> tuple[str, dict]:
     p = Path(path)
     try:
         st = p.stat()
-        text, data = _parse(str(p.resolve()), st.st_mtime_ns, st.st_size)
+        # the absolute path, not the resolved one: realpath costs a syscall per component
+        text, data = _parse(os.path.abspath(p), st.st_mtime_ns, st.st_size)
     except OSError as exc:
         raise InputError(f"{p}: cannot read {kind} file ({exc.strerror})") from None
     except tomllib.TOMLDecodeError as exc:
