@@ -1,6 +1,7 @@
 """``make bench``: pendgen against what users would pick instead, side by side.
 
-Six parts, all in this process (part 4 and the JAX measurements in fresh child processes):
+Six parts, all in this process (part 4, the memory row of part 2 and the JAX measurements in
+fresh child processes):
 
 1. one 10 s closed-loop run of rotary/stsmc (disturbance scenario, ideal sensors) by six
    contenders (:mod:`peers`), each checked against pendgen's compiled loop first;
