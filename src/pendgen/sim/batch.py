@@ -342,35 +342,44 @@ def recorded_signals(
     states = set(lay.plant_states)
     out = []
     for i, Y in enumerate(Ys):
+        m = Y.shape[1]
+        # Every signal is a row of one buffer C: C[:, 1 : m + 1] = Y (copied in blocks that
+        # stay in cache: Y is a transposed view, a row of it a column of the chunks' output).
+        # A state is C[r, 0 : T] with C[r, 0] its initial value; an input or measurement,
+        # held from t[k], is C[r, 1 : T + 1] with C[r, m + 1] the final command.
+        C = np.empty((len(row), m + 2))
+        for j in range(0, m, _BLOCK):
+            e = min(m, j + _BLOCK)
+            C[:, 1 + j : 1 + e] = Y[:, j:e]
+        C[row["t"], 0] = 0.0
+        for q in lay.plant_states:
+            C[row[q], 0] = rc.S0[i, lay.s_index(q)]
         fell = S_end[i, lay.s_index("fell")] > 0.5
         if fell:
             # the sample whose step detected the fall: its state did not happen (frozen)
             k = int(np.argmax(Y[row["fell"]] > 0.5))
-            Yk = Y[:, : k + 1]
-            t = np.concatenate([[0.0], Yk[row["t"], :k]])
-            held = Yk
+            T = k + 1
         else:
-            t = np.concatenate([[0.0], Y[row["t"]]])
-            last = _final_command(system, controller, S_end[i], rc, i)
-            held = None
+            T = m + 1
+            C[:, m + 1] = _final_command(system, controller, S_end[i], rc, i)
+        t = C[row["t"], :T]
         sig = {}
-        x_init = {q: rc.S0[i, lay.s_index(q)] for q in lay.plant_states}
         for name, r in row.items():
             if name == "t":
                 continue
             if name in states:
-                seq = Y[r, : t.size - 1]
-                sig[name] = np.concatenate([[x_init[name]], seq])
+                sig[name] = C[r, :T]
             elif name == "fell":
-                sig[name] = np.zeros(t.size)
+                sig[name] = np.zeros(T)
                 if fell:
                     sig[name][-1] = 1.0
-            elif held is None:  # balanced: the samples, then the final command
-                sig[name] = np.append(Y[r], last[r])
             else:
-                sig[name] = held[r, : t.size].copy()
+                sig[name] = C[r, 1 : T + 1]
         out.append((t, sig))
     return out
+
+
+_BLOCK = 256  # samples per block of the copy into the signal buffer (33 x 256 x 8 B)
 
 
 def simulate_many(
