@@ -3,8 +3,10 @@
 The runs go through the compiled loop functions of ``generated/``:
 
 * metrics only: ``<system>_<controller>_batch`` (:data:`~pendgen.core.loop.BATCH` runs
-  of one 1 s chunk per call, a thread map of two threads), or with ``threads=1`` the
-  single-run ``_run`` function called run after run -- the same arithmetic, bit for bit;
+  of one 1 s chunk per call, a thread map of two threads; its columns are slots that take
+  the next run as soon as theirs falls or ends), or with ``threads=1`` (and by default
+  below ``BATCH // 2`` runs) the single-run ``_run`` function called run after run -- the
+  same arithmetic, bit for bit;
 * with trajectories: ``_chunk`` (1 s of samples with the per-sample outputs) run by run.
 
 Each exists once per sensor choice (``_batch``, ``_batch_encoders``, ...: see
