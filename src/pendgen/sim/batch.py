@@ -206,10 +206,13 @@ def run_cases(
         return S_end, None
     if threads not in (None, 2):
         raise InputError(f"threads = {threads!r}: the generated batch runs 1 or 2 threads")
-    return _run_batched(_Call.of(loop("batch")), rc, n_chunks, fell, label, progress), None
+    calls = _Call.of(loop("batch")), _Call.of(loop("run"))
+    return _run_batched(*calls, rc, n_chunks, fell, label, progress), None
 
 
-def _run_batched(call, rc: ResolvedCases, n_chunks: int, fell: int, label: str, progress: bool):
+def _run_batched(
+    call, single, rc: ResolvedCases, n_chunks: int, fell: int, label: str, progress: bool
+):
     """The runs through the threaded batch function, its :data:`BATCH` columns as slots.
 
     Each call advances every slot by one chunk. A slot whose run is done -- it fell, or ran
@@ -218,7 +221,10 @@ def _run_batched(call, rc: ResolvedCases, n_chunks: int, fell: int, label: str, 
     runs that fall, most of the work of fixed blocks went into fallen runs). A column is
     computed by the same code whatever its neighbours, so the results do not depend on
     which slot a run had: bit for bit those of ``threads=1``. Slots left without a run at
-    the end repeat a finished run's last state (discarded).
+    the end repeat a finished run's last state (discarded); once no run waits and fewer
+    than ``BATCH // 2`` slots hold one -- a call costs ``BATCH // 2`` runs per thread
+    however few columns work -- the rest finish through ``single`` (the ``_run``
+    function), run after run.
     """
     mats = (rc.S0, rc.p, rc.pn, rc.gains, rc.c)
     bufs = [np.empty((BATCH, m.shape[1])) for m in mats]
@@ -265,6 +271,27 @@ def _run_batched(call, rc: ResolvedCases, n_chunks: int, fell: int, label: str, 
                 _progress(label, finished / rc.n)
         if finished == rc.n:
             return S_end
+        busy = run >= 0
+        if following == rc.n and busy.sum() < BATCH // 2:
+            break
+    S1 = np.empty(S.shape[1])
+    for slot in np.flatnonzero(busy):
+        # the same function the thread map calls, so the same bits as in the batch
+        for j, b in enumerate(bufs[1:], start=1):
+            single.arg(j, b[slot])
+        single.arg(0, S1)
+        out = S_end[run[slot]]
+        out[:] = S[slot]
+        single.res(0, out)
+        for _ in range(n_chunks - int(done_chunks[slot])):
+            if out[fell] > 0.5:
+                break
+            S1[:] = out
+            single()
+        finished += 1
+        if progress:
+            _progress(label, finished / rc.n)
+    return S_end
 
 
 class _Call:
