@@ -164,23 +164,27 @@ def run_cases(
         S_end = np.empty_like(rc.S0)
         S = np.empty((2, rc.S0.shape[1]))  # this chunk's start and end, swapped per chunk
         Ys = []
+        # Y of a chunk is len(Y) x CHUNK column-major: CHUNK rows of a C-order array, one
+        # buffer for every chunk (it stays in cache), copied at once into the run's
+        # signal-major buffer -- with a spare column on each side, see recorded_signals.
+        Yk = np.empty((CHUNK, len(lay.Y)))
+        call.res(1, Yk)
         for i in range(rc.n):
-            # Y of a chunk is len(Y) x CHUNK column-major: CHUNK rows of one C-order array
-            Yall = np.empty((n_chunks * CHUNK, len(lay.Y)))
+            Yc = np.empty((len(lay.Y), n_chunks * CHUNK + 2))
             S[0] = rc.S0[i]
             for j, a in enumerate((rc.p[i], rc.pn[i], rc.gains[i], rc.c[i]), start=1):
                 call.arg(j, a)
             for k in range(n_chunks):
                 call.arg(0, S[k % 2])
                 call.res(0, S[(k + 1) % 2])
-                call.res(1, Yall[k * CHUNK : (k + 1) * CHUNK])
                 call()
+                Yc[:, 1 + k * CHUNK : 1 + (k + 1) * CHUNK] = Yk.T
                 if progress and rc.n == 1 and n_chunks > 1:
                     _progress(label, (k + 1) / n_chunks)
                 if S[(k + 1) % 2, fell] > 0.5:
                     break
             S_end[i] = S[(k + 1) % 2]
-            Ys.append(Yall[: (k + 1) * CHUNK].T)
+            Ys.append(Yc[:, 1 : 1 + (k + 1) * CHUNK])
             if progress and rc.n > 1:
                 _progress(label, (i + 1) / rc.n)
         return S_end, Ys
@@ -372,14 +376,14 @@ def recorded_signals(
     out = []
     for i, Y in enumerate(Ys):
         m = Y.shape[1]
-        # Every signal is a row of one buffer C: C[:, 1 : m + 1] = Y (copied in blocks that
-        # stay in cache: Y is a transposed view, a row of it a column of the chunks' output).
-        # A state is C[r, 0 : T] with C[r, 0] its initial value; an input or measurement,
-        # held from t[k], is C[r, 1 : T + 1] with C[r, m + 1] the final command.
-        C = np.empty((len(row), m + 2))
-        for j in range(0, m, _BLOCK):
-            e = min(m, j + _BLOCK)
-            C[:, 1 + j : 1 + e] = Y[:, j:e]
+        # Every signal is a row of one buffer C with C[:, 1 : m + 1] = Y: a state is
+        # C[r, 0 : T] with C[r, 0] its initial value; an input or measurement, held from
+        # t[k], is C[r, 1 : T + 1] with C[r, m + 1] the final command. run_cases hands Y
+        # as that view of such a buffer (no copy then); any other Y is copied.
+        C = _padded_base(Y)
+        if C is None:
+            C = np.empty((len(row), m + 2))
+            C[:, 1 : m + 1] = Y
         C[row["t"], 0] = 0.0
         for q in lay.plant_states:
             C[row[q], 0] = rc.S0[i, lay.s_index(q)]
@@ -408,7 +412,16 @@ def recorded_signals(
     return out
 
 
-_BLOCK = 256  # samples per block of the copy into the signal buffer (33 x 256 x 8 B)
+def _padded_base(Y: np.ndarray) -> np.ndarray | None:
+    """The buffer ``B`` with ``Y = B[:, 1 : m + 1]`` and a column to spare after, or None."""
+    B = Y.base
+    if not isinstance(B, np.ndarray) or B.ndim != 2 or not B.flags.c_contiguous:
+        return None
+    m = Y.shape[1]
+    if B.shape[0] != Y.shape[0] or B.shape[1] < m + 2 or Y.strides != B.strides:
+        return None
+    offset = Y.__array_interface__["data"][0] - B.__array_interface__["data"][0]
+    return B if offset == B.itemsize else None
 
 
 def simulate_many(
