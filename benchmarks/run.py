@@ -293,7 +293,7 @@ def batch_markdown(b: dict) -> list[str]:
             "the same, 1 thread -> 2 threads",
             before["speedup"],
             f"{_fmt_t(t1)} -> {_fmt_t(t2)}: {m['speedup']:.2f}x (CPU time "
-            f"{m['threads_1']['cpu_s']:.1f} s -> {m['threads_2']['cpu_s']:.1f} s: the work "
+            f"{m['threads_1']['cpu_s']:.2f} s -> {m['threads_2']['cpu_s']:.2f} s: the work "
             f"the second thread adds), bit-identical: "
             f"{'yes' if m['bit_identical_1_vs_2_threads'] else '**NO**'}",
             target["speedup"],
