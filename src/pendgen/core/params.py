@@ -22,6 +22,7 @@ import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cache, lru_cache
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -63,6 +64,7 @@ UNITS = {
 _COMMENT = re.compile(r"^\s*(\w+)\s*=\s*[^#]*#\s*(?P<unit>[^|]*)\|\s*(?P<src>.*)$")
 
 
+@cache  # the packaged location does not move within a process
 def default_path() -> Path:
     """Path of the packaged default parameter file."""
     return Path(str(resources.files("pendgen.data").joinpath("params.toml")))
@@ -111,6 +113,12 @@ _TABLE = re.compile(r"^\s*\[\s*([\w-]+)\s*\]")
 def _read(path: Path) -> tuple[dict, dict]:
     """The tables of a parameter file and ``{(table, key): (unit, source)}`` of its comments."""
     text, data = read_toml(path, "parameter")
+    return data, dict(_provenance(text))
+
+
+@lru_cache(maxsize=16)
+def _provenance(text: str) -> dict:
+    """``{(table, key): (unit, source)}`` of a file's comments, parsed once per text."""
     prov = {}
     table = None
     for line in text.splitlines():
@@ -121,7 +129,7 @@ def _read(path: Path) -> tuple[dict, dict]:
         mt = _COMMENT.match(line)
         if mt and table is not None:
             prov[table, mt.group(1)] = (mt.group("unit").strip(), mt.group("src").strip())
-    return data, prov
+    return prov
 
 
 def _tables(system: str) -> tuple[tuple[str, tuple[str, ...]], ...]:

@@ -3,8 +3,10 @@
 The runs go through the compiled loop functions of ``generated/``:
 
 * metrics only: ``<system>_<controller>_batch`` (:data:`~pendgen.core.loop.BATCH` runs
-  of one 1 s chunk per call, a thread map of two threads), or with ``threads=1`` the
-  single-run ``_run`` function called run after run -- the same arithmetic, bit for bit;
+  of one 1 s chunk per call, a thread map of two threads; its columns are slots that take
+  the next run as soon as theirs falls or ends), or with ``threads=1`` (and by default
+  below ``BATCH // 2`` runs) the single-run ``_run`` function called run after run -- the
+  same arithmetic, bit for bit;
 * with trajectories: ``_chunk`` (1 s of samples with the per-sample outputs) run by run.
 
 Each exists once per sensor choice (``_batch``, ``_batch_encoders``, ...: see
@@ -162,26 +164,33 @@ def run_cases(  # noqa: C901 (three routes of one loop: recorded, one by one, ba
         S_end = np.empty_like(rc.S0)
         S = np.empty((2, rc.S0.shape[1]))  # this chunk's start and end, swapped per chunk
         Ys = []
+        # Y of a chunk is len(Y) x CHUNK column-major: CHUNK rows of a C-order array, one
+        # buffer for every chunk (it stays in cache), copied at once into the run's
+        # signal-major buffer -- with a spare column on each side, see recorded_signals.
+        Yk = np.empty((CHUNK, len(lay.Y)))
+        call.res(1, Yk)
         for i in range(rc.n):
-            # Y of a chunk is len(Y) x CHUNK column-major: CHUNK rows of one C-order array
-            Yall = np.empty((n_chunks * CHUNK, len(lay.Y)))
+            Yc = np.empty((len(lay.Y), n_chunks * CHUNK + 2))
             S[0] = rc.S0[i]
             for j, a in enumerate((rc.p[i], rc.pn[i], rc.gains[i], rc.c[i]), start=1):
                 call.arg(j, a)
             for k in range(n_chunks):
                 call.arg(0, S[k % 2])
                 call.res(0, S[(k + 1) % 2])
-                call.res(1, Yall[k * CHUNK : (k + 1) * CHUNK])
                 call()
+                Yc[:, 1 + k * CHUNK : 1 + (k + 1) * CHUNK] = Yk.T
                 if progress and rc.n == 1 and n_chunks > 1:
                     _progress(label, (k + 1) / n_chunks)
                 if S[(k + 1) % 2, fell] > 0.5:
                     break
             S_end[i] = S[(k + 1) % 2]
-            Ys.append(Yall[: (k + 1) * CHUNK].T)
+            Ys.append(Yc[:, 1 : 1 + (k + 1) * CHUNK])
             if progress and rc.n > 1:
                 _progress(label, (i + 1) / rc.n)
         return S_end, Ys
+    if threads is None and rc.n < BATCH // 2:
+        # a batch call costs BATCH // 2 runs per thread however few columns hold a run
+        threads = 1
     if threads == 1:  # one run after the other, the same function the thread map calls
         call = _Call.of(loop("run"))
         S_end = rc.S0.copy()
@@ -201,28 +210,92 @@ def run_cases(  # noqa: C901 (three routes of one loop: recorded, one by one, ba
         return S_end, None
     if threads not in (None, 2):
         raise InputError(f"threads = {threads!r}: the generated batch runs 1 or 2 threads")
-    call = _Call.of(loop("batch"))
-    S_end = np.empty_like(rc.S0)
+    calls = _Call.of(loop("batch")), _Call.of(loop("run"))
+    return _run_batched(*calls, rc, n_chunks, fell, label, progress), None
+
+
+def _run_batched(
+    call, single, rc: ResolvedCases, n_chunks: int, fell: int, label: str, progress: bool
+):
+    """The runs through the threaded batch function, its :data:`BATCH` columns as slots.
+
+    Each call advances every slot by one chunk. A slot whose run is done -- it fell, or ran
+    ``n_chunks`` chunks -- takes the next run waiting, so a run that falls early frees its
+    column for the others instead of being carried, frozen, to the end of its block (with
+    runs that fall, most of the work of fixed blocks went into fallen runs). A column is
+    computed by the same code whatever its neighbours, so the results do not depend on
+    which slot a run had: bit for bit those of ``threads=1``. Slots left without a run at
+    the end repeat a finished run's last state (discarded); once no run waits and fewer
+    than ``BATCH // 2`` slots hold one -- a call costs ``BATCH // 2`` runs per thread
+    however few columns work -- the rest finish through ``single`` (the ``_run``
+    function), run after run.
+    """
     mats = (rc.S0, rc.p, rc.pn, rc.gains, rc.c)
-    S_out = np.empty((BATCH, rc.S0.shape[1]))
-    for start in range(0, rc.n, BATCH):
-        stop = min(rc.n, start + BATCH)
-        # pad a short last block with copies of its first run (discarded)
-        idx = np.r_[np.arange(start, stop), np.full(BATCH - (stop - start), start)]
-        # a run's column of the column-major (rows x BATCH) input is a row of m[idx]
-        S, p, pn, g, c = (np.ascontiguousarray(m[idx]) for m in mats)
-        for j, a in enumerate((S, p, pn, g, c)):
-            call.arg(j, a)
-        call.res(0, S_out)
-        for _ in range(n_chunks):
-            call()
-            S[:] = S_out
-            if (S[:, fell] > 0.5).all():
+    bufs = [np.empty((BATCH, m.shape[1])) for m in mats]
+    S = bufs[0]
+    S_out = np.empty_like(S)
+    S_end = np.empty_like(rc.S0)
+    for j, a in enumerate(bufs):
+        call.arg(j, a)
+    call.res(0, S_out)
+    run = np.full(BATCH, -1)  # the run in each slot, -1 for none
+    done_chunks = np.zeros(BATCH, dtype=int)
+    following = 0  # the next run to start
+    finished = 0
+
+    def start(slots: np.ndarray) -> None:
+        nonlocal following
+        take = min(slots.size, rc.n - following)
+        idx = np.arange(following, following + take)
+        for b, m in zip(bufs, mats, strict=True):
+            # a run's column of the column-major (rows x BATCH) input is a row here
+            b[slots[:take]] = m[idx]
+        run[slots[:take]] = idx
+        done_chunks[slots[:take]] = 0
+        run[slots[take:]] = -1
+        following += take
+
+    start(np.arange(BATCH))
+    idle = run < 0
+    if idle.any():  # fewer runs than slots: the spare columns repeat the first run
+        for b in bufs:
+            b[idle] = b[0]
+    while True:
+        call()
+        S[:] = S_out
+        done_chunks += 1
+        busy = run >= 0
+        ended = busy & ((done_chunks >= n_chunks) | (S[:, fell] > 0.5))
+        if ended.any():
+            slots = np.flatnonzero(ended)
+            S_end[run[slots]] = S[slots]
+            finished += slots.size
+            start(slots)
+            if progress:
+                _progress(label, finished / rc.n)
+        if finished == rc.n:
+            return S_end
+        busy = run >= 0
+        if following == rc.n and busy.sum() < BATCH // 2:
+            break
+    S1 = np.empty(S.shape[1])
+    for slot in np.flatnonzero(busy):
+        # the same function the thread map calls, so the same bits as in the batch
+        for j, b in enumerate(bufs[1:], start=1):
+            single.arg(j, b[slot])
+        single.arg(0, S1)
+        out = S_end[run[slot]]
+        out[:] = S[slot]
+        single.res(0, out)
+        for _ in range(n_chunks - int(done_chunks[slot])):
+            if out[fell] > 0.5:
                 break
-        S_end[start:stop] = S[: stop - start]
+            S1[:] = out
+            single()
+        finished += 1
         if progress:
-            _progress(label, stop / rc.n)
-    return S_end, None
+            _progress(label, finished / rc.n)
+    return S_end
 
 
 class _Call:
@@ -302,35 +375,53 @@ def recorded_signals(
     states = set(lay.plant_states)
     out = []
     for i, Y in enumerate(Ys):
+        m = Y.shape[1]
+        # Every signal is a row of one buffer C with C[:, 1 : m + 1] = Y: a state is
+        # C[r, 0 : T] with C[r, 0] its initial value; an input or measurement, held from
+        # t[k], is C[r, 1 : T + 1] with C[r, m + 1] the final command. run_cases hands Y
+        # as that view of such a buffer (no copy then); any other Y is copied.
+        C = _padded_base(Y)
+        if C is None:
+            C = np.empty((len(row), m + 2))
+            C[:, 1 : m + 1] = Y
+        C[row["t"], 0] = 0.0
+        for q in lay.plant_states:
+            C[row[q], 0] = rc.S0[i, lay.s_index(q)]
         fell = S_end[i, lay.s_index("fell")] > 0.5
         if fell:
             # the sample whose step detected the fall: its state did not happen (frozen)
             k = int(np.argmax(Y[row["fell"]] > 0.5))
-            Yk = Y[:, : k + 1]
-            t = np.concatenate([[0.0], Yk[row["t"], :k]])
-            held = Yk
+            T = k + 1
         else:
-            t = np.concatenate([[0.0], Y[row["t"]]])
-            last = _final_command(system, controller, S_end[i], rc, i)
-            held = None
+            T = m + 1
+            C[:, m + 1] = _final_command(system, controller, S_end[i], rc, i)
+        t = C[row["t"], :T]
         sig = {}
-        x_init = {q: rc.S0[i, lay.s_index(q)] for q in lay.plant_states}
         for name, r in row.items():
             if name == "t":
                 continue
             if name in states:
-                seq = Y[r, : t.size - 1]
-                sig[name] = np.concatenate([[x_init[name]], seq])
+                sig[name] = C[r, :T]
             elif name == "fell":
-                sig[name] = np.zeros(t.size)
+                sig[name] = np.zeros(T)
                 if fell:
                     sig[name][-1] = 1.0
-            elif held is None:  # balanced: the samples, then the final command
-                sig[name] = np.append(Y[r], last[r])
             else:
-                sig[name] = held[r, : t.size].copy()
+                sig[name] = C[r, 1 : T + 1]
         out.append((t, sig))
     return out
+
+
+def _padded_base(Y: np.ndarray) -> np.ndarray | None:
+    """The buffer ``B`` with ``Y = B[:, 1 : m + 1]`` and a column to spare after, or None."""
+    B = Y.base
+    if not isinstance(B, np.ndarray) or B.ndim != 2 or not B.flags.c_contiguous:
+        return None
+    m = Y.shape[1]
+    if B.shape[0] != Y.shape[0] or B.shape[1] < m + 2 or Y.strides != B.strides:
+        return None
+    offset = Y.__array_interface__["data"][0] - B.__array_interface__["data"][0]
+    return B if offset == B.itemsize else None
 
 
 def simulate_many(
@@ -375,8 +466,9 @@ def simulate_many(
     every : int
         Keep every ``every``-th sample of the recorded signals.
     threads : {None, 1, 2}
-        None or 2: the generated two-thread batch; 1: run after run. The results are
-        bit-identical.
+        2: the generated two-thread batch; 1: run after run; None: the batch from
+        ``BATCH // 2`` = 32 runs on, run after run below (a batch call computes all its
+        columns however few hold a run). The results are bit-identical.
     x0 : mapping, optional
         Base initial values (the rest zero) instead of the scenario's.
     params, nominal_params, gains : optional
@@ -457,6 +549,9 @@ def simulate_many(
         res.t = t_full[::every]
         res.samples = np.array([t.size for t, _ in runs])
         for name in names:
+            if rc.n == 1:  # the run's own array, no padded copy
+                res.signals[name] = runs[0][1][name][None, ::every]
+                continue
             arr = np.full((rc.n, t_full.size), np.nan)
             for i, (t, sig) in enumerate(runs):
                 arr[i, : t.size] = sig[name]
