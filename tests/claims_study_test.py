@@ -194,4 +194,23 @@ def test_the_decides_section_states_the_numbers():
     md = sec.to_markdown()
     assert len(sec.rows) == 9 and "What decides each claim" in md
     assert "holds in 40 %" in md and "2.75 N m against 2.64 N m" in md
-    assert "Claim 1 holds under the documented values" in md
+    assert "Claim 1 holds under the documented defaults" in md
+    assert md.count("No fit was run") >= 9 and "The matched tuning was not run" in md
+
+    # with the matched tuning and a fit: verdicts and margins per claim, sentences from them
+    def under(label, sign):
+        return {
+            "label": label,
+            "verdicts": {str(i): (sign * (i - 5) > 0) for i in range(1, 10)},
+            "margins": {str(i): sign * (i - 5) / 10 for i in range(1, 10)},
+            "values": {"l_rotary": 0.5} if label == "fitted" else {},
+        }
+
+    sec = decides_section(study, under("default", 1), matched=under("matched", -1),
+                          fitted=under("fitted", 1))  # fmt: skip
+    md = sec.to_markdown()
+    assert "No fit was run" not in md and "Fitted parameters: l_rotary = 0.5" in md
+    assert "Claim 9 holds under the documented defaults (margin +0.4)" in md
+    assert "Under the matched tuning it does not hold (margin -0.4, -0.8 from the defaults)" in md
+    assert "The tuning decides this verdict" in md
+    assert sec.rows[8][1:4] == ["holds (+0.4)", "does not hold (-0.4)", "holds (+0.4)"]

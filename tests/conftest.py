@@ -29,14 +29,52 @@ def session_cache(tmp_path_factory):
     return tmp_path_factory.mktemp("pendgen-cache")
 
 
+#: The report fixture's fit: a params overlay by factor and by parameter name.
+FITTED = {"l_rotary": 0.3, "M": 0.9}
+
+
 @pytest.fixture(scope="session")
-def small_report(tmp_path_factory):
-    """One small but complete report (shorter runs, coarse ROA, small Monte Carlo), shared by
-    the report tests: ``(folder, ReproduceResult)``."""
+def tiny_study(tmp_path_factory):
+    """A tiny claims study through the study cache (two factors, one Morris trajectory, 6 s
+    runs), in its own cache folder: ``(CachedStudy, factors file, cache folder)``."""
+    import os
+    import tomllib
+
+    from pendgen.report.claims_study import factors_path
+    from pendgen.report.study_cache import StudySettings, cached_study
+
+    root = tmp_path_factory.mktemp("study-cache")
+    data = tomllib.loads(factors_path().read_text())
+    lines = []
+    for name in ("lean_rotary", "l_spherical"):
+        lines.append(f"[{name}]")
+        for k, v in data[name].items():
+            val = f'"{v}"' if isinstance(v, str) else str(v).lower() if isinstance(v, bool) else v
+            lines.append(f"{k} = {val}")
+    ff = root / "factors.toml"
+    ff.write_text("\n".join(lines) + "\n")
+    old = os.environ.get("PENDGEN_STUDY_CACHE")
+    os.environ["PENDGEN_STUDY_CACHE"] = str(root / "cache")
+    try:
+        cs = cached_study(StudySettings(samples=1, duration=6.0), factors_file=ff, scheduler="sync")
+    finally:
+        if old is None:
+            os.environ.pop("PENDGEN_STUDY_CACHE")
+        else:
+            os.environ["PENDGEN_STUDY_CACHE"] = old
+    return cs, ff, root / "cache"
+
+
+@pytest.fixture(scope="session")
+def small_report(tmp_path_factory, tiny_study):
+    """One small but complete report (shorter runs, coarse ROA, small Monte Carlo, the tiny
+    study, a fit overlay), shared by the report tests: ``(folder, ReproduceResult)``."""
     from pendgen.report import reproduce as rp
 
     out = tmp_path_factory.mktemp("report")
     st = rp.Settings(
-        duration=6.0, mc_runs=64, mc_duration=1.0, roa_tol=5.0, basin=(3, 2), erratum=False
-    )
-    return out, rp.reproduce(out, st, log=lambda _m: None)
+        duration=6.0, mc_runs=64, mc_duration=1.0, roa_tol=5.0, basin=(3, 2), erratum=False,
+        study_samples=0,
+    )  # fmt: skip
+    study = tiny_study[0].folder / "study.json"
+    return out, rp.reproduce(out, st, log=lambda _m: None, study=study, fitted=FITTED)

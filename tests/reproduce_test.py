@@ -158,3 +158,54 @@ def test_settings_quick_is_small():
     q = rp.Settings.quick()
     assert q.mc_runs < rp.Settings().mc_runs and q.roa_tol > rp.Settings().roa_tol
     assert math.isfinite(q.duration)
+
+
+@pytest.mark.slow
+def test_claims_under_both_tunings_and_the_fit(report):
+    from conftest import FITTED
+
+    out, res = report
+    data = json.loads((out / "claims.json").read_text())
+    under = data["under"]
+    assert data["tuning"] == "default" and set(under) == {"default", "matched", "fitted"}
+    # the report's own claims are the default tuning's
+    assert under["default"]["holds"] == {str(c.id): c.holds for c in res.claims}
+    for label in ("default", "matched", "fitted"):
+        u = under[label]
+        assert set(u["margins"]) == {str(i) for i in range(1, 10)}
+        # the margin is > 0 exactly where the strict verdict holds
+        assert all((u["margins"][k] > 0) == bool(u["holds"][k]) for k in u["margins"])
+    for s in ("rotary", "spherical"):
+        bm, bd = under["matched"]["bandwidths"][s], under["default"]["bandwidths"][s]
+        assert max(bm.values()) / min(bm.values()) < 1.01
+        assert max(bd.values()) / min(bd.values()) > 2
+    assert under["fitted"]["values"]["l_rotary"] == FITTED["l_rotary"]
+    assert {under["fitted"]["values"][k] for k in ("M",)} == {FITTED["M"]}
+
+    index = (out / "index.md").read_text()
+    html = (out / "index.html").read_text()
+    sec = index[index.index("## What decides each claim") :]
+    for cid in range(1, 10):
+        m = under["matched"]["margins"][str(cid)]
+        assert f"Claim {cid} " in sec and f"{m:+.3g}" in sec
+    assert "What decides each claim" in html and "matched tuning" in html
+    assert "bandwidth" in sec and "Fitted parameters: " in sec
+    assert "No fit was run" not in sec
+
+
+def test_the_quick_study_is_cached_by_its_inputs(tiny_study, monkeypatch):
+    from pendgen.report.study_cache import StudySettings, cached_study, study_key
+
+    cs, ff, cache = tiny_study
+    monkeypatch.setenv("PENDGEN_STUDY_CACHE", str(cache))
+    st = StudySettings(samples=1, duration=6.0)
+    again = cached_study(st, factors_file=ff)
+    assert not cs.reused and again.reused and again.study == cs.study
+    assert again.folder == cs.folder
+    # any input moves the key: a setting, the factor file
+    assert study_key(StudySettings(samples=1, duration=7.0), ff) != cs.key
+    assert study_key(StudySettings(samples=2, duration=6.0), ff) != cs.key
+    ff2 = ff.with_name("factors2.toml")
+    ff2.write_text(ff.read_text().replace("high = 5.0", "high = 6.0"))
+    assert study_key(st, ff2) != cs.key
+    assert study_key(st, ff) == cs.key

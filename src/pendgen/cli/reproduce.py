@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 from pendgen.cli.options import (
@@ -13,6 +14,7 @@ from pendgen.cli.options import (
     check_grid,
     check_runs,
 )
+from pendgen.core.errors import InputError
 from pendgen.core.outputs import staged_folder
 from pendgen.report.reproduce import Settings, reproduce
 from pendgen.sim.study import SCHEDULER_ENV, check_scheduler
@@ -74,6 +76,31 @@ def configure(p: argparse.ArgumentParser) -> None:
         "--gains",
         help="gain file (TOML, [rotary.*], [spherical.*]): only the keys it changes",
     )
+    p.add_argument(
+        "--tuning",
+        choices=("default", "matched"),
+        default="default",
+        help="the report's gains: the documented rule (default) or the matched tuning (the "
+        "three controllers at the same dominant closed-loop bandwidth); the claims are decided "
+        "under both",
+    )
+    p.add_argument(
+        "--study",
+        help="a study.json of `pendgen study claims` for 'What decides each claim' (default: "
+        "the quick study, cached in the user cache)",
+    )
+    p.add_argument(
+        "--study-samples",
+        type=int,
+        help="Morris trajectories of the quick claims study (default 1; 0 skips it)",
+    )
+    p.add_argument(
+        "--study-duration", type=float, help="seconds per run of the quick study (default 6)"
+    )
+    p.add_argument(
+        "--fit",
+        help="a fit.json of `pendgen study fit`: the claims are also decided under its values",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bars or stage lines")
 
 
@@ -98,6 +125,8 @@ def _settings_from(args: argparse.Namespace) -> Settings:
         ("seed", "seed"),
         ("roa_tol", "roa_tol"),
         ("basin", "basin"),
+        ("study_samples", "study_samples"),
+        ("study_duration", "study_duration"),
     ):
         v = getattr(args, name, None)
         if v is not None:
@@ -107,11 +136,37 @@ def _settings_from(args: argparse.Namespace) -> Settings:
     return Settings(**kw)
 
 
+def _fitted(path: str | None) -> dict[str, float] | None:
+    """The values of a ``fit.json`` (``{"parameters": {name: {"value": ...}}}``)."""
+    if path is None:
+        return None
+    try:
+        data = json.loads(Path(path).read_text())
+        return {k: float(v["value"]) for k, v in data["parameters"].items()}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise InputError(f"--fit {path}: not a readable fit.json ({exc})") from None
+
+
 def run(args: argparse.Namespace) -> int:
     """``pendgen reproduce``: write the report; exit 0 (2 for bad input)."""
     _check_bounds(args)
     st = _settings_from(args)
     check_scheduler(args.scheduler)
+    fitted = _fitted(args.fit)
+    if fitted is not None:
+        from pendgen.report.claims_study import load_factors
+        from pendgen.report.tunings import fit_values
+
+        fit_values(fitted, load_factors())  # unknown names: exit 2 before any run
+    if args.study is not None:
+        try:
+            json.loads(Path(args.study).read_text())["claims"]
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise InputError(f"--study {args.study}: not a readable study.json ({exc})") from None
+    if args.tuning != "default" and args.gains is not None:
+        raise InputError(
+            f"--tuning {args.tuning} derives the gains; it cannot be used with --gains"
+        )
     stages = Stages("reproduce", args.quiet)
     with staged_folder(args.out, command="reproduce", force=args.force) as stage:
         res = reproduce(
@@ -121,6 +176,9 @@ def run(args: argparse.Namespace) -> int:
             params=args.params,
             log=stages.log,
             scheduler=args.scheduler,
+            study=args.study,
+            tuning=args.tuning,
+            fitted=fitted,
             quiet=args.quiet,
         )
     for c in res.claims:

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pendgen.core.params import Parameters
 from pendgen.report.claims import ClaimResult
 from pendgen.report.section5 import FigureFile
+from pendgen.report.tunings import ClaimsUnder
 
 __all__ = ["ReportContext"]
 
@@ -49,7 +50,18 @@ class ReportContext:
     n_runs : int
         Number of Section 5 closed-loop runs.
     study : mapping or None
-        A ``study.json`` of ``pendgen study claims`` (None: no "What decides each claim").
+        A ``study.json`` of ``pendgen study claims`` (None: no study was run).
+    study_note : str
+        Where the study came from (a file, or the cache and its key).
+    tuning : str
+        The tuning of the report's gains (``default``, ``matched`` or ``given gains``).
+    under : mapping
+        The claims (verdicts, margins, bandwidths) under each tuning, the report's included
+        (:class:`pendgen.report.tunings.ClaimsUnder`).
+    fitted : ClaimsUnder or None
+        The claims under fitted parameters (None: no fit was given).
+    feasibility : mapping or None
+        Claim id -> the feasibility bound at the start under the documented parameters.
     generated, python, machine : str
         When and where the report was made.
     """
@@ -69,6 +81,11 @@ class ReportContext:
     commit: str
     n_runs: int
     study: Mapping | None = None
+    study_note: str = ""
+    tuning: str = "default"
+    under: Mapping[str, ClaimsUnder] = field(default_factory=dict)
+    fitted: ClaimsUnder | None = None
+    feasibility: Mapping[str, Mapping] | None = None
     generated: str = field(default_factory=lambda: time.strftime("%Y-%m-%d %H:%M:%S"))
     python: str = field(default_factory=platform.python_version)
     machine: str = field(default_factory=platform.machine)

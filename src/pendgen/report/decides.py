@@ -1,9 +1,12 @@
 """The report section "What decides each claim", as content generated from the numbers.
 
-:func:`decides_section` reads a claims study (``study.json`` of ``pendgen study claims``) and
-the claims decided under the documented defaults, and returns a :class:`Section`: per claim
-one paragraph of plain sentences and one table row. Renderers call :meth:`Section.to_markdown`
-(an HTML renderer can use the same fields).
+:func:`decides_section` takes the claims decided under each tuning (the documented rule and
+the matched tuning, :class:`pendgen.report.tunings.ClaimsUnder`), optionally under fitted
+parameters, and a claims study (``study.json`` of ``pendgen study claims``), and returns a
+:class:`Section`: one table row and one paragraph of plain sentences per claim, written from
+those numbers. :func:`pendgen.report.document.decides_sections` turns it into the report's
+content model (both index.md and index.html show it); :meth:`Section.to_markdown` is a direct
+rendering.
 """
 
 from __future__ import annotations
@@ -11,7 +14,19 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
-__all__ = ["Section", "decides_section"]
+__all__ = ["Section", "decides_section", "MATCHING"]
+
+#: What the matched tuning matches, and why (repeated in the report).
+MATCHING = (
+    "The *matched tuning* gives the three controllers the same dominant closed-loop bandwidth "
+    "(the decay rate of the slowest pole of the loop linearized at the upright): the LQR keeps "
+    "Bryson's weights and the sliding surface moves to the LQR's slowest pole, every other gain "
+    "following the documented rule. The bandwidth, not the control effort, is matched because "
+    "it is a property of the models and gains alone, the same in every scenario, while the "
+    "effort changes with the start, the disturbance and the chattering of the sliding laws. "
+    "The LQR is not the one moved because its slowest pole (a mode of the robot coordinate) "
+    "stays near 2 rad/s whatever its diagonal weights."
+)
 
 
 @dataclass(frozen=True)
@@ -36,58 +51,191 @@ class Section:
 
 
 def _v(x) -> str:
-    return {True: "holds", False: "does not hold", None: "not computed"}.get(x, str(x))
+    return {True: "holds", False: "does not hold", "tie": "is a tie", None: "not computed"}.get(
+        x, str(x)
+    )
 
 
-def decides_section(study: Mapping, defaults: Sequence[Mapping]) -> Section:
-    """The section from ``study`` (``study.json``) and ``defaults`` (the claims of
-    :func:`pendgen.report.claims.evaluate_claims` under the documented values).
+def _get(under, cid: str):
+    """``(verdict, margin)`` of claim ``cid`` in a ClaimsUnder or its dict (None: absent)."""
+    if under is None:
+        return None, None
+    d = under.as_dict() if hasattr(under, "as_dict") else under
+    return d.get("verdicts", {}).get(cid), d.get("margins", {}).get(cid)
 
-    Not yet included: the verdicts under the fitted parameters and under matched tuning
-    (``pendgen study fit`` and ``--tuning matched`` are not implemented).
+
+def _cell(under, cid: str) -> str:
+    if under is None:
+        return "-"
+    d = under.as_dict() if hasattr(under, "as_dict") else under
+    v, m = d["verdicts"].get(cid), d["margins"].get(cid)
+    return "-" if m is None else f"{_v(v)} ({m:+.3g})"
+
+
+def _bandwidth_text(under: Mapping) -> str:
+    bits = []
+    for label in ("default", "matched"):
+        u = under.get(label)
+        if u is None:
+            continue
+        d = u.as_dict() if hasattr(u, "as_dict") else u
+        per = "; ".join(
+            f"{s}: LQR {b['lqr']:.3g}, SMC {b['smc']:.3g}, STSMC {b['stsmc']:.3g} rad/s"
+            for s, b in d.get("bandwidths", {}).items()
+        )
+        if per:
+            bits.append(f"under the {label} tuning {per}")
+    return ("Dominant closed-loop bandwidths " + ", and ".join(bits) + ".") if bits else ""
+
+
+def decides_section(
+    study: Mapping | None,
+    defaults: Sequence[Mapping] | object,
+    *,
+    matched=None,
+    fitted=None,
+    under: Mapping | None = None,
+    study_note: str = "",
+    feasibility: Mapping[str, Mapping] | None = None,
+) -> Section:
+    """The section from the claims under each assumption and a claims study.
+
+    Parameters
+    ----------
+    study : mapping or None
+        ``study.json`` of ``pendgen study claims`` (None: no study, the hold fractions and
+        deciding factors are "not computed").
+    defaults : ClaimsUnder, its dict, or a sequence of claim dicts
+        The claims under the documented defaults (a sequence of
+        :meth:`pendgen.report.claims.ClaimResult.as_dict`: verdicts only, no margins).
+    matched, fitted : ClaimsUnder or dict, optional
+        The claims under the matched tuning and under fitted parameters (None: not run;
+        the text says so).
+    under : mapping, optional
+        All tunings by label (for the bandwidth sentence).
+    study_note : str
+        Where the study came from.
+    feasibility : mapping, optional
+        Claim id -> feasibility bound (``required``, ``available``, ``unit``); the study's
+        when None.
     """
-    by_id = {str(c["id"]): c for c in defaults}
+    if isinstance(defaults, Sequence):
+        seq = list(defaults)
+        defaults = {
+            "verdicts": {str(c["id"]): c.get("holds") for c in seq},
+            "margins": {str(c["id"]): c.get("margin") for c in seq},
+        }
+    dd = defaults.as_dict() if hasattr(defaults, "as_dict") else defaults
+    ids = sorted(
+        set(dd["verdicts"]) | set((study or {}).get("claims", {})), key=lambda c: int(c)
+    )  # fmt: skip
     rows, paras = [], []
-    n = study["samples"]
-    for cid, c in study["claims"].items():
-        d = by_id.get(cid, {}).get("holds")
-        dec = c["deciding_factors"][:3]
-        hf = 100 * c["hold_fraction"]
-        feas = c.get("feasibility")
-        fs = ""
+    n = study["samples"] if study else 0
+    for cid in ids:
+        c = (study or {}).get("claims", {}).get(cid)
+        dv, dm = dd["verdicts"].get(cid), dd["margins"].get(cid)
+        mv, mm = _get(matched, cid)
+        fv, fm = _get(fitted, cid)
+        feas = (c or {}).get("feasibility") or (feasibility or {}).get(cid)
+        fs = "-"
         if feas:
-            fs = (f"{feas['required']:.3g} needed / {feas['available']:.3g} available "
-                  f"{feas['unit']}"
-                  f" (feasible in {100 * feas['feasible_fraction']:.0f} % of samples)")  # fmt: skip
-        rows.append([cid, _v(d), f"{hf:.0f} %", ", ".join(dec) or "-", fs or "-"])
-        s = (f"Claim {cid} {_v(d)} under the documented values and holds in {hf:.0f} % of the "
-             f"{n} sampled plausible values (ties: {100 * c.get('tie_fraction', 0):.0f} %); its "
-             f"margin ranges from {c['margin']['min']:+.3g} to {c['margin']['max']:+.3g} "
-             f"(median {c['margin']['median']:+.3g}).")  # fmt: skip
-        if dec:
-            s += f" It is decided mostly by {', '.join(dec)}."
+            fs = f"{feas['required']:.3g} needed / {feas['available']:.3g} available {feas['unit']}"
+            if "feasible_fraction" in feas:
+                fs += f" (feasible in {100 * feas['feasible_fraction']:.0f} % of samples)"
+        dec = c["deciding_factors"][:3] if c else []
+        hf = f"{100 * c['hold_fraction']:.0f} %" if c else "-"
+        rows.append(
+            [
+                cid,
+                "-" if dm is None and dv is None else (
+                    _v(dv) if dm is None else f"{_v(dv)} ({dm:+.3g})"),
+                _cell(matched, cid),
+                _cell(fitted, cid) if fitted is not None else "no fit run",
+                hf,
+                ", ".join(dec) or "-",
+                fs,
+            ]
+        )  # fmt: skip
+        s = f"Claim {cid} {_v(dv)} under the documented defaults"
+        s += f" (margin {dm:+.3g})." if dm is not None else "."
+        if mm is not None:
+            same = (mv is True) == (dv is True)
+            s += (
+                f" Under the matched tuning it {_v(mv)}"
+                + (" as well" if same and mv is True else (" either" if same else ""))
+                + f" (margin {mm:+.3g}"
+                + (f", {mm - dm:+.3g} from the defaults)." if dm is not None else ").")
+            )
+            if not same:
+                s += " The tuning decides this verdict."
+        else:
+            s += " The matched tuning was not run."
+        if fitted is None:
+            s += " No fit was run, so there is no verdict under fitted parameters."
+        elif fm is not None:
+            s += f" Under the fitted parameters it {_v(fv)} (margin {fm:+.3g})."
+        if c:
+            s += (
+                f" Over the plausible space it holds in {100 * c['hold_fraction']:.0f} % of "
+                f"the {n} sampled values (ties: {100 * c.get('tie_fraction', 0):.0f} %), with "
+                f"margins from {c['margin']['min']:+.3g} to {c['margin']['max']:+.3g} "
+                f"(median {c['margin']['median']:+.3g})."
+            )
+            if dec:
+                s += f" It is decided mostly by {', '.join(dec)}."
+            else:
+                s += " No factor moved its margin in this study."
+            if "overshoot" in c:
+                s += (
+                    " Measured as overshoot beyond the start it holds in "
+                    f"{100 * c['overshoot']['hold_fraction']:.0f} % of the samples."
+                )
         if feas:
-            s += (f" Holding the rod at the start needs {feas['required']:.3g} {feas['unit']} "
-                  f"against {feas['available']:.3g} {feas['unit']} the motors give at V_max: "
-                  + ("feasible." if feas["feasible"] else
-                     "no controller can hold it, whatever its law."))  # fmt: skip
-        if "overshoot" in c:
-            s += (f" Measured as overshoot beyond the start it holds in "
-                  f"{100 * c['overshoot']['hold_fraction']:.0f} % of the samples.")  # fmt: skip
+            ok = feas["required"] <= feas["available"]
+            s += (
+                f" Holding the rod at the start needs {feas['required']:.3g} {feas['unit']} "
+                f"against {feas['available']:.3g} {feas['unit']} the motors give at V_max: "
+                + (
+                    "feasible (necessary, not sufficient)."
+                    if ok
+                    else "no controller can hold it, whatever its law or tuning."
+                )
+            )
         paras.append(s)
+    head = []
+    if study:
+        head.append(
+            f"Hold fractions and deciding factors from a {study['method']} study of {n} "
+            f"samples of the factors of `factors.toml` ({study['index']})"
+            + (f", {study_note}." if study_note else ".")
+            + " A claim's margin is signed: positive where it holds, its size the relative "
+            f"distance to flipping; within ±{study.get('tolerance', 1e-3):g} it is a tie."
+        )
+    else:
+        head.append("No claims study was run: hold fractions and deciding factors are not shown.")
+    head.append(MATCHING)
+    bw = _bandwidth_text(under or {})
+    if bw:
+        head.append(bw)
+    if fitted is None:
+        head.append("No fit was run (`pendgen study fit`; `pendgen reproduce --fit fit.json`).")
+    else:
+        fd = fitted.as_dict() if hasattr(fitted, "as_dict") else fitted
+        vals = ", ".join(f"{k} = {v:.4g}" for k, v in fd.get("values", {}).items())
+        head.append(
+            f"Fitted parameters: {vals or 'none'}; gains re-derived by the documented rule."
+        )
     return Section(
         title="What decides each claim",
-        paragraphs=[
-            f"From a {study['method']} study of {n} samples ({study['index']}); "
-            "the fitted-parameter and matched-tuning verdicts are not computed yet."
-        ]
-        + paras,  # fmt: skip
+        paragraphs=head + paras,
         header=[
             "claim",
-            "documented values",
+            "documented defaults (margin)",
+            "matched tuning (margin)",
+            "fitted parameters (margin)",
             "hold fraction",
             "deciding factors",
-            "feasibility",
-        ],  # fmt: skip
+            "feasibility at the start",
+        ],
         rows=rows,
     )

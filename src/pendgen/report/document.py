@@ -401,10 +401,22 @@ def offset_sections(ctx: ReportContext) -> list[Section]:
 
 
 def decides_sections(ctx: ReportContext) -> list[Section]:
-    """What decides each claim (:mod:`pendgen.report.decides`), when a claims study is given."""
-    if ctx.study is None:
+    """What decides each claim (:mod:`pendgen.report.decides`): the claims under each tuning,
+    under a fit, and over the plausible space of a claims study."""
+    if not ctx.under:
         return []
-    d = decides_section(ctx.study, [c.as_dict() for c in ctx.claims])
+    defaults = ctx.under.get("default")
+    if defaults is None:  # not computed: the report's own claims, verdicts only
+        defaults = [c.as_dict() for c in ctx.claims]
+    d = decides_section(
+        ctx.study,
+        defaults,
+        matched=ctx.under.get("matched"),
+        fitted=ctx.fitted,
+        under=ctx.under,
+        study_note=ctx.study_note,
+        feasibility=ctx.feasibility,
+    )
     return [
         Section(d.title).add(
             Table(tuple(d.header), tuple(tuple(r) for r in d.rows), caption=d.title),

@@ -44,9 +44,11 @@ from pendgen.core.errors import InputError
 from pendgen.core.files import atomic_write, prepare_folder, remove_stale_temporaries, write_json
 from pendgen.core.gains import load_gains
 from pendgen.design.gain_rule import rule_gain_tables
+from pendgen.design.matched import TUNINGS
 from pendgen.paper.section5 import PAPER
 from pendgen.report import offset as offset_mod
 from pendgen.report.claims import ClaimResult, evaluate_claims
+from pendgen.report.claims_study import default_feasibility
 from pendgen.report.context import ReportContext
 from pendgen.report.document import build_report
 from pendgen.report.html_render import render_html
@@ -59,6 +61,16 @@ from pendgen.report.section5 import (
     run_section5,
     section5_figures,
     system_params,
+)
+from pendgen.report.study_cache import QUICK, StudySettings, cached_study
+from pendgen.report.tunings import (
+    ClaimsUnder,
+    bandwidths_of,
+    claims_under_fit,
+    claims_under_tuning,
+    report_margins,
+    summarize,
+    tuning_gains,
 )
 
 __all__ = ["Settings", "ReproduceResult", "reproduce", "erratum_summary", "git_commit"]
@@ -85,6 +97,11 @@ class Settings:
         Basin grid (angles, rates); ``(0, 0)`` skips it.
     erratum : bool
         Run ``pendgen verify`` for the erratum summary (about 20 s, in a second process).
+    study_samples : int
+        Morris trajectories of the quick claims study behind "What decides each claim"
+        (:mod:`pendgen.report.study_cache`, cached between runs); 0 skips it.
+    study_duration : float
+        Seconds per run of that study (> 5).
     """
 
     duration: float | None = None
@@ -95,6 +112,8 @@ class Settings:
     roa_tol: float = 0.1
     basin: tuple[int, int] = (31, 21)
     erratum: bool = True
+    study_samples: int = QUICK.samples
+    study_duration: float = QUICK.duration
 
     def __post_init__(self) -> None:
         duration, mc_runs, mc_duration = self.duration, self.mc_runs, self.mc_duration
@@ -111,6 +130,12 @@ class Settings:
             raise InputError(f"--roa-tol = {roa_tol!r} must be >= 0 (0 skips it)")
         if len(basin) != 2 or min(basin) < 0 or (min(basin) < 2 and max(basin) > 0):
             raise InputError(f"--basin {basin}: need two sizes >= 2 (or 0 0 to skip)")
+        if self.study_samples < 0:
+            raise InputError(f"--study-samples = {self.study_samples} must be >= 0 (0 skips it)")
+        if not (math.isfinite(self.study_duration) and self.study_duration > 5.0):
+            raise InputError(
+                f"--study-duration = {self.study_duration!r} must exceed the 5 s steady-state start"
+            )
         # normalized types (the CLI passes what argparse parsed)
         for name, kind in (
             ("mc_runs", int),
@@ -119,15 +144,24 @@ class Settings:
             ("seed", int),
             ("roa_tol", float),
             ("erratum", bool),
+            ("study_samples", int),
+            ("study_duration", float),
         ):
             object.__setattr__(self, name, kind(getattr(self, name)))
         object.__setattr__(self, "basin", (int(basin[0]), int(basin[1])))
 
     @classmethod
     def quick(cls) -> Settings:
-        """Small sizes for smoke tests: 6 s runs, 64 Monte Carlo runs of 2 s, a coarse ROA."""
+        """Small sizes for smoke tests: 6 s runs, 64 Monte Carlo runs of 2 s, a coarse ROA,
+        no claims study."""
         return cls(
-            duration=6.0, mc_runs=64, mc_duration=2.0, roa_tol=2.0, basin=(8, 8), erratum=False
+            duration=6.0,
+            mc_runs=64,
+            mc_duration=2.0,
+            roa_tol=2.0,
+            basin=(8, 8),
+            erratum=False,
+            study_samples=0,
         )
 
     def as_dict(self) -> dict:
@@ -220,6 +254,8 @@ def reproduce(
     log: Callable[[str], None] = _log,
     scheduler: str | None = None,
     study: str | Path | None = None,
+    tuning: str = "default",
+    fitted: Mapping[str, float] | None = None,
     quiet: bool = True,
 ) -> ReproduceResult:
     """Run everything and write the report into ``out``.
@@ -239,7 +275,14 @@ def reproduce(
         Where the basin and Monte Carlo studies run (:func:`pendgen.sim.study.run_study`);
         the results do not depend on it.
     study : path-like, optional
-        A ``study.json`` of ``pendgen study claims``: adds "What decides each claim".
+        A ``study.json`` of ``pendgen study claims`` for "What decides each claim"; None: the
+        quick study of ``settings`` (cached, :mod:`pendgen.report.study_cache`), if any.
+    tuning : {"default", "matched"}
+        The gains of the report: the documented rule, or the matched tuning
+        (:mod:`pendgen.design.matched`). The claims are also decided under the other one.
+    fitted : mapping, optional
+        A params overlay from a fit (factor or parameter names -> values): the claims are also
+        decided under it, gains re-derived (:func:`pendgen.report.tunings.claims_under_fit`).
     quiet : bool
         No progress bars (or, when stderr is not a terminal, per-minute lines) of the basin
         and Monte Carlo studies; ``log`` still gets one line per stage.
@@ -253,14 +296,21 @@ def reproduce(
     remove_stale_temporaries(out)
     t_start = time.perf_counter()
     phases: dict[str, float] = {}
+    if tuning not in TUNINGS:
+        raise InputError(f"--tuning {tuning!r}: choose one of {', '.join(TUNINGS)}")
+    if tuning != "default" and gains is not None:
+        raise InputError(f"--tuning {tuning} derives the gains; it cannot be used with --gains")
     Ps = {s: system_params(s, per_system(params, s)) for s in ("rotary", "spherical")}
     # --params without --gains: the rule's gains for those parameters, not the defaults'
-    Gs = {
-        s: load_gains(s, per_system(gains, s))
-        if gains is not None or params is None
-        else rule_gain_tables(s, Ps[s])
-        for s in ("rotary", "spherical")
-    }
+    if tuning == "matched":
+        Gs = tuning_gains(tuning, Ps)
+    else:
+        Gs = {
+            s: load_gains(s, per_system(gains, s))
+            if gains is not None or params is None
+            else rule_gain_tables(s, Ps[s])
+            for s in ("rotary", "spherical")
+        }
 
     pool: ProcessPoolExecutor | None = None
     fut: Future | None = None
@@ -274,6 +324,45 @@ def reproduce(
         log(f"{len(runs)} Section 5 runs in {phases['section 5 runs']:.1f} s")
         tables = build_tables(runs)
         claims = evaluate_claims(tables)
+        margins = report_margins(tables)
+
+        # the claims under the other tuning(s), and under a fit
+        t0 = time.perf_counter()
+        main_label = tuning if gains is None else "given gains"
+        alt: dict[str, ClaimsUnder] = {
+            main_label: summarize(main_label, claims, margins, bandwidths=bandwidths_of(Ps, Gs))
+        }
+        for other in TUNINGS:
+            if other not in alt:
+                alt[other] = claims_under_tuning(other, params=Ps, duration=st.duration)
+        fit = None if fitted is None else claims_under_fit(fitted, duration=st.duration)
+        phases["claims under other assumptions"] = time.perf_counter() - t0
+        log(
+            f"claims under {', '.join(k for k in alt if k != main_label)}"
+            + (" and the fit" if fit else "")
+            + f" in {phases['claims under other assumptions']:.1f} s"
+        )
+
+        study_data, study_note = None, ""
+        if study is not None:
+            study_data = json.loads(Path(study).read_text())
+            study_note = f"read from `{study}`"
+        elif st.study_samples > 0:
+            t0 = time.perf_counter()
+            ss = StudySettings(samples=st.study_samples, duration=st.study_duration)
+            cs = cached_study(ss, scheduler=scheduler, quiet=quiet)
+            study_data = cs.study
+            phases["claims study"] = time.perf_counter() - t0
+            study_note = (
+                f"{'reused from' if cs.reused else 'computed into'} the user cache "
+                f"`{cs.folder}` (key {cs.key}: a hash of the factor, parameter, gain and "
+                "scenario files, the study's code and settings, the pendgen version and the "
+                "generated manifest)"
+            )
+            log(
+                f"claims study ({ss.samples} Morris trajectories, {ss.duration:g} s runs) "
+                f"{'reused' if cs.reused else 'computed'} in {phases['claims study']:.1f} s"
+            )
 
         t0 = time.perf_counter()
         figs = section5_figures(runs, out)
@@ -344,7 +433,18 @@ def reproduce(
             {"paper": PAPER, "tables": tables, "units": "rad, m, s (paper: deg, m)"},
         )
     )
-    files.append(write_json(out / "claims.json", {"claims": [c.as_dict() for c in claims]}))
+    files.append(
+        write_json(
+            out / "claims.json",
+            {
+                "claims": [c.as_dict() for c in claims],
+                "tuning": main_label,
+                "margins": [m.as_dict() for m in margins],
+                "under": {k: v.as_dict() for k, v in alt.items()}
+                | ({"fitted": fit.as_dict()} if fit else {}),
+            },
+        )
+    )
     if roa is not None:
         files.append(write_json(out / "roa.json", roa))
     if mc is not None:
@@ -366,7 +466,12 @@ def reproduce(
         wall_time=time.perf_counter() - t_start,
         commit=git_commit(),
         n_runs=len(runs),
-        study=None if study is None else json.loads(Path(study).read_text()),
+        study=study_data,
+        study_note=study_note,
+        tuning=main_label,
+        under=alt,
+        fitted=fit,
+        feasibility=default_feasibility() if study_data is None else None,
     )
     report = build_report(ctx)
     files.append(atomic_write(out / "index.md", render_markdown(report)))

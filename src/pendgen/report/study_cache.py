@@ -1,0 +1,152 @@
+"""The quick claims study of ``pendgen reproduce``, cached between runs and keyed by its inputs.
+
+``make demo`` (``pendgen reproduce --out report/``) shows "What decides each claim" from a
+small Morris screening (:data:`QUICK`). The study is computed once per set of inputs and kept
+in the **user cache** (``$PENDGEN_STUDY_CACHE/<key>/`` if set, else
+``$PENDGEN_CACHE/studies/<key>/``, by default ``~/.cache/pendgen/studies/<key>/``, beside the
+compile cache): a report folder is replaced as a whole by every ``reproduce``, so it is no
+place to keep anything between runs.
+
+The key is the SHA-256 of everything the study's numbers depend on: the bytes of the factor
+file, ``params.toml``, ``gains.toml`` and ``scenarios.toml``; the source of the modules that
+compute it (the gain rule, the study, the claims and their margins); the study settings
+(method, trajectories, seed, run length); the pendgen version and the hash of the generated
+``manifest.json``. Changing any of them computes a new study; an interrupted one resumes from
+its task files (:func:`pendgen.sim.study.run_study`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+__all__ = ["StudySettings", "QUICK", "CachedStudy", "study_key", "study_cache_dir", "cached_study"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class StudySettings:
+    """The settings of a claims study (:func:`pendgen.report.claims_study.run_claims_study`).
+
+    Attributes
+    ----------
+    method : {"morris", "sobol"}
+    samples : int
+        Morris trajectories (``samples x (k + 1)`` points) or Sobol base samples.
+    seed : int
+    duration : float
+        Seconds per run (> 5 s: the steady-state window starts at 5 s).
+    """
+
+    method: str = "morris"
+    samples: int = 1
+    seed: int = 2024
+    duration: float = 6.0
+
+
+#: The quick study of ``make demo``: one Morris trajectory (24 samples of the 23 factors), 6 s
+#: runs -- a screening, not a converged sensitivity analysis (``pendgen study claims`` is).
+QUICK = StudySettings()
+
+
+@dataclass(frozen=True)
+class CachedStudy:
+    """A study from the cache.
+
+    Attributes
+    ----------
+    study : dict
+        ``study.json``.
+    folder : Path
+        Where it is cached (with ``samples.jsonl`` and the plots).
+    key : str
+    reused : bool
+        True when it was read from the cache, False when computed by this call.
+    """
+
+    study: dict
+    folder: Path
+    key: str
+    reused: bool
+
+
+def _sources() -> list[Path]:
+    from pendgen.core.gains import default_gains_path
+    from pendgen.core.params import default_path as default_params_path
+    from pendgen.core.scenarios import default_scenarios_path
+    from pendgen.design import gain_rule
+    from pendgen.report import claims, claims_study, margins
+
+    mods = [gain_rule, claims_study, claims, margins]
+    data = [default_params_path(), default_gains_path(), default_scenarios_path()]
+    return data + [Path(str(m.__file__)) for m in mods]
+
+
+def study_key(settings: StudySettings, factors_file: str | Path | None = None) -> str:
+    """The cache key of a study: SHA-256 (hex, 16 digits) of its inputs."""
+    import pendgen
+    from pendgen.report.claims_study import factors_path
+    from pendgen.runtime.loader import generated_dir
+
+    h = hashlib.sha256()
+    files = [Path(factors_file) if factors_file else factors_path(), *_sources()]
+    for p in files:
+        h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
+    h.update((generated_dir() / "manifest.json").read_bytes())
+    h.update(json.dumps(asdict(settings), sort_keys=True).encode())
+    h.update(pendgen.__version__.encode())
+    return h.hexdigest()[:16]
+
+
+def study_cache_dir() -> Path:
+    """The root of the cached studies: ``$PENDGEN_STUDY_CACHE``, else ``<user cache>/studies``
+    (the compile cache's root, :func:`pendgen.runtime.loader.cache_dir`)."""
+    import os
+
+    from pendgen.runtime.loader import cache_dir
+
+    env = os.environ.get("PENDGEN_STUDY_CACHE")
+    return Path(env).expanduser() if env else cache_dir() / "studies"
+
+
+def cached_study(
+    settings: StudySettings = QUICK,
+    *,
+    factors_file: str | Path | None = None,
+    scheduler: str | None = None,
+    quiet: bool = True,
+) -> CachedStudy:
+    """The study of ``settings``, from the cache or computed (and cached).
+
+    Parameters
+    ----------
+    settings : StudySettings
+    factors_file : path-like, optional
+        A factor file (default: the packaged ``factors.toml``).
+    scheduler, quiet :
+        As for :func:`pendgen.report.claims_study.run_claims_study`.
+    """
+    from pendgen.report.claims_study import load_factors, run_claims_study
+
+    key = study_key(settings, factors_file)
+    folder = study_cache_dir() / key
+    done = folder / "study.json"
+    if done.is_file():
+        try:
+            return CachedStudy(json.loads(done.read_text()), folder, key, True)
+        except (OSError, json.JSONDecodeError):
+            pass  # a damaged entry is recomputed (its task files are checked by the runner)
+    res = run_claims_study(
+        out=folder,
+        method=settings.method,
+        samples=settings.samples,
+        seed=settings.seed,
+        duration=settings.duration,
+        scheduler=scheduler,
+        resume=True,
+        quiet=quiet,
+        plots=True,
+        factors=load_factors(factors_file) if factors_file else None,
+    )
+    return CachedStudy(res.study, folder, key, False)
