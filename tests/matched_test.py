@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from pendgen.core.errors import InputError
 from pendgen.core.gains import load_gains
 from pendgen.core.params import load_params
 from pendgen.core.registry import get_system, model_function
@@ -22,9 +23,10 @@ from pendgen.symbolic.models import get_model
 from pendgen.symbolic.regular_form import regular_form
 from pendgen.symbolic.sliding import sliding_design
 
-#: Stated tolerance: under the matched tuning the largest dominant bandwidth is within 1 % of
-#: the smallest (the triple root of the zero dynamics is found to about 1e-5 relative).
-TOL = 0.01
+#: Stated tolerance: under the matched tuning the largest dominant bandwidth is within 5 % of
+#: the smallest. The surface's poles are a triple root, which a relative change e of the gains
+#: moves by about e^(1/3): the 6 digits of gains.toml alone move it by about 1-2 %.
+TOL = 0.05
 SYSTEMS = ("rotary", "spherical")
 
 
@@ -61,7 +63,8 @@ def _spread(bw: dict[str, float]) -> float:
 @pytest.mark.parametrize("system", SYSTEMS)
 def test_matched_bandwidths_agree_and_the_default_ones_do_not(system):
     P = {system: load_params(system)}
-    matched = {**load_gains(system), **tuning_gains("matched", P)[system]}
+    # the report's route: gains.toml with the surface moved to the generated LQR's pole
+    matched = tuning_gains("matched", P, base={system: load_gains(system)})[system]
     bw_m = _measured(system, matched)
     bw_d = _measured(system, load_gains(system))
     assert _spread(bw_m) <= 1 + TOL, bw_m
@@ -72,17 +75,29 @@ def test_matched_bandwidths_agree_and_the_default_ones_do_not(system):
     assert matched["stsmc"]["k"] != load_gains(system)["stsmc"]["k"]
 
 
-def test_the_sympy_and_the_generated_linearization_give_the_same_matched_gains():
+@pytest.mark.parametrize("system", SYSTEMS)
+def test_the_three_routes_give_the_same_matched_gains(system):
+    """SymPy's linearization and the rule's bandwidth factor; the generated linearization and
+    the same; the report's route (gains.toml, the surface moved by match_sliding)."""
     from pendgen.report.tunings import generated_linearization
 
+    P = load_params(system)
+    lin = generated_linearization(system)
+    a = tuned_gain_tables(system, P, tuning="matched")
+    b = tuned_gain_tables(system, P, tuning="matched", linearization=lin)
+    c = tuning_gains("matched", {system: P}, base={system: load_gains(system)})[system]
+    for t, key in [("stsmc", k) for k in ("k", "a", "b", "lambda", "W")] + [("smc", "q")]:
+        assert a[t][key] == pytest.approx(b[t][key], rel=1e-9)
+        assert a[t][key] == pytest.approx(c[t][key], rel=1e-5)  # gains.toml: 6 digits
+
+
+def test_default_tuning_is_the_documented_rule():
     P = load_params("rotary")
-    a = tuned_gain_tables("rotary", P, tuning="matched")
-    b = tuned_gain_tables(
-        "rotary", P, tuning="matched", linearization=generated_linearization("rotary")
-    )
-    for key in ("k", "a", "b", "lambda", "W"):
-        assert a["stsmc"][key] == pytest.approx(b["stsmc"][key], rel=1e-9)
-    assert tuned_gain_tables("rotary", P) == tuned_gain_tables("rotary", P, tuning="default")
+    d = tuned_gain_tables("rotary", P, tuning="default")
+    for key in ("k", "a", "b"):
+        assert d["stsmc"][key] == pytest.approx(load_gains("rotary")["stsmc"][key], rel=1e-5)
+    with pytest.raises(InputError, match="--tuning"):
+        tuned_gain_tables("rotary", P, tuning="fast")
 
 
 def test_matched_loops_balance_the_nominal_runs():
@@ -94,14 +109,22 @@ def test_matched_loops_balance_the_nominal_runs():
         assert not r.fell
 
 
-def test_cli_tuning_with_gains_exits_2(tmp_path):
+@pytest.mark.parametrize("case", ["tuning+gains", "fit-name", "fit-file", "study-file"])
+def test_cli_bad_tuning_fit_or_study_exits_2(tmp_path, case):
     g = tmp_path / "g.toml"
     g.write_text("[rotary.stsmc]\nk = 1.0\n")
+    fit = tmp_path / "fit.json"
+    fit.write_text('{"parameters": {"no_such_factor": {"value": 1.0}}}')
+    argv = {
+        "tuning+gains": ["--tuning", "matched", "--gains", str(g)],
+        "fit-name": ["--fit", str(fit)],
+        "fit-file": ["--fit", str(tmp_path / "missing.json")],
+        "study-file": ["--study", str(g)],
+    }[case]
     r = subprocess.run(
-        [sys.executable, "-m", "pendgen", "reproduce", "--tuning", "matched", "--gains", str(g),
-         "--out", str(tmp_path / "out")],
-        capture_output=True, text=True, timeout=120,
+        [sys.executable, "-m", "pendgen", "reproduce", *argv, "--out", str(tmp_path / "out")],
+        capture_output=True, text=True, timeout=300,
     )  # fmt: skip
-    assert r.returncode == 2
+    assert r.returncode == 2, r.stderr
     assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
     assert not (tmp_path / "out" / "index.md").exists()

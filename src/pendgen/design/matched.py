@@ -60,6 +60,8 @@ __all__ = [
     "lqr_poles",
     "sliding_poles",
     "dominant_bandwidths",
+    "lqr_bandwidth",
+    "match_sliding",
     "matched_options",
     "tuned_gain_tables",
 ]
@@ -154,6 +156,40 @@ def dominant_bandwidths(
     return Bandwidths(lqr=lqr, smc=smc, stsmc=surface(gains["stsmc"]))
 
 
+def lqr_bandwidth(
+    system: str, params: Parameters, tables: Mapping, *, linearization: Linearization | None = None
+) -> float:
+    """The LQR's dominant bandwidth ``min(-Re p)`` [1/s] with the weights of ``tables``."""
+    Q, R = tables["lqr"]["Q"], tables["lqr"]["R"]
+    return float(np.min(-lqr_poles(system, params, Q, R, linearization=linearization).real))
+
+
+def match_sliding(tables: Mapping, omega: float) -> dict:
+    """The rule's gain tables with the sliding surface moved to ``omega_s = omega``.
+
+    The rule sets ``k = 3 omega_s^2 / g1``, ``a = omega_s / 3``, ``b = 3 omega_s`` and
+    ``q = omega_s`` (:mod:`pendgen.design.gain_rule`), so moving ``omega_s`` by a factor ``r``
+    multiplies ``k`` by ``r^2`` and ``a``, ``b``, ``q`` by ``r``; ``g1``, ``lambda``, ``W``,
+    ``eta`` and the LQR and PD tables are unchanged. This is the rule evaluated at another
+    bandwidth without its SymPy part (a test checks it against :func:`tuned_gain_tables`).
+
+    Parameters
+    ----------
+    tables : mapping
+        Gain tables of the rule (``q`` of the ``smc`` table is their ``omega_s``).
+    omega : float
+        The new ``omega_s`` [rad/s].
+    """
+    r = float(omega) / float(tables["smc"]["q"])
+    out = {t: dict(v) for t, v in tables.items()}
+    for t in ("smc", "stsmc"):
+        out[t]["k"] = tables[t]["k"] * r * r
+        out[t]["a"] = tables[t]["a"] * r
+        out[t]["b"] = tables[t]["b"] * r
+    out["smc"]["q"] = float(omega)
+    return out
+
+
 def matched_options(
     system: str,
     params: Parameters,
@@ -164,8 +200,7 @@ def matched_options(
     """The rule's constants with the sliding bandwidth at the LQR's dominant pole."""
     o = options or RuleOptions()
     G = rule_gain_tables(system, params, o)
-    Q, R = G["lqr"]["Q"], G["lqr"]["R"]
-    w_lqr = float(np.min(-lqr_poles(system, params, Q, R, linearization=linearization).real))
+    w_lqr = lqr_bandwidth(system, params, G, linearization=linearization)
     pole = _unstable_pole(get_system(system).sliding_models[0], params)
     return replace(o, bandwidth_factor=w_lqr / pole)
 

@@ -62,7 +62,13 @@ from pendgen.report.section5 import (
     section5_figures,
     system_params,
 )
-from pendgen.report.study_cache import QUICK, StudySettings, cached_study
+from pendgen.report.study_cache import (
+    QUICK,
+    CachedStudy,
+    StudySettings,
+    cached_study,
+    lookup_study,
+)
 from pendgen.report.tunings import (
     ClaimsUnder,
     bandwidths_of,
@@ -301,22 +307,34 @@ def reproduce(
     if tuning != "default" and gains is not None:
         raise InputError(f"--tuning {tuning} derives the gains; it cannot be used with --gains")
     Ps = {s: system_params(s, per_system(params, s)) for s in ("rotary", "spherical")}
-    # --params without --gains: the rule's gains for those parameters, not the defaults'
-    if tuning == "matched":
-        Gs = tuning_gains(tuning, Ps)
+    # the documented rule's gains for Ps: --params without --gains re-derives them
+    base = {
+        s: load_gains(s) if params is None else rule_gain_tables(s, Ps[s])
+        for s in ("rotary", "spherical")
+    }
+    if gains is not None:
+        Gs = {s: load_gains(s, per_system(gains, s)) for s in ("rotary", "spherical")}
     else:
-        Gs = {
-            s: load_gains(s, per_system(gains, s))
-            if gains is not None or params is None
-            else rule_gain_tables(s, Ps[s])
-            for s in ("rotary", "spherical")
-        }
+        Gs = tuning_gains(tuning, Ps, base=base)
 
+    # The quick claims study: read from the cache, or computed in a second process while
+    # the stages below run (it only needs the packaged inputs its cache key hashes).
+    ss = StudySettings(samples=st.study_samples, duration=st.study_duration)
+    cached: CachedStudy | None = None
+    if study is None and st.study_samples > 0:
+        cached = lookup_study(ss)
+    n_bg = int(st.erratum) + int(study is None and st.study_samples > 0 and cached is None)
     pool: ProcessPoolExecutor | None = None
     fut: Future | None = None
-    if st.erratum:
-        pool = ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"))
+    study_fut: Future | None = None
+    if n_bg:
+        pool = ProcessPoolExecutor(max_workers=n_bg, mp_context=mp.get_context("spawn"))
+    if st.erratum and pool is not None:
         fut = pool.submit(erratum_summary)
+    if pool is not None and study is None and st.study_samples > 0 and cached is None:
+        log(f"claims study ({ss.samples} Morris trajectories, {ss.duration:g} s runs) started")
+        study_fut = pool.submit(cached_study, ss, scheduler=scheduler, quiet=True)
+        t_study = time.perf_counter()
     try:
         t0 = time.perf_counter()
         runs = run_section5(gains=Gs, params=Ps, duration=st.duration)
@@ -334,7 +352,7 @@ def reproduce(
         }
         for other in TUNINGS:
             if other not in alt:
-                alt[other] = claims_under_tuning(other, params=Ps, duration=st.duration)
+                alt[other] = claims_under_tuning(other, params=Ps, duration=st.duration, base=base)
         fit = None if fitted is None else claims_under_fit(fitted, duration=st.duration)
         phases["claims under other assumptions"] = time.perf_counter() - t0
         log(
@@ -342,27 +360,6 @@ def reproduce(
             + (" and the fit" if fit else "")
             + f" in {phases['claims under other assumptions']:.1f} s"
         )
-
-        study_data, study_note = None, ""
-        if study is not None:
-            study_data = json.loads(Path(study).read_text())
-            study_note = f"read from `{study}`"
-        elif st.study_samples > 0:
-            t0 = time.perf_counter()
-            ss = StudySettings(samples=st.study_samples, duration=st.study_duration)
-            cs = cached_study(ss, scheduler=scheduler, quiet=quiet)
-            study_data = cs.study
-            phases["claims study"] = time.perf_counter() - t0
-            study_note = (
-                f"{'reused from' if cs.reused else 'computed into'} the user cache "
-                f"`{cs.folder}` (key {cs.key}: a hash of the factor, parameter, gain and "
-                "scenario files, the study's code and settings, the pendgen version and the "
-                "generated manifest)"
-            )
-            log(
-                f"claims study ({ss.samples} Morris trajectories, {ss.duration:g} s runs) "
-                f"{'reused' if cs.reused else 'computed'} in {phases['claims study']:.1f} s"
-            )
 
         t0 = time.perf_counter()
         figs = section5_figures(runs, out)
@@ -420,6 +417,28 @@ def reproduce(
             except Exception as exc:  # a failure of verify must not lose the report
                 erratum = {"error": f"{type(exc).__name__}: {exc}"}
             phases["waiting for verify"] = time.perf_counter() - t0
+
+        study_data, study_note = None, ""
+        if study is not None:
+            study_data = json.loads(Path(study).read_text())
+            study_note = f"read from `{study}`"
+        elif st.study_samples > 0:
+            if study_fut is not None:
+                t0 = time.perf_counter()
+                cached = study_fut.result()
+                phases["waiting for the claims study"] = time.perf_counter() - t0
+                log(
+                    f"claims study computed in {time.perf_counter() - t_study:.1f} s "
+                    f"(beside the other stages)"
+                )
+            assert cached is not None
+            study_data = cached.study
+            study_note = (
+                f"{'reused from' if cached.reused else 'computed into'} the user cache "
+                f"`{cached.folder}` (key {cached.key}: a hash of the factor, parameter, gain "
+                "and scenario files, the study's code and settings, the pendgen version and "
+                "the generated manifest)"
+            )
     finally:
         if pool is not None:
             pool.shutdown(wait=False, cancel_futures=True)

@@ -22,7 +22,15 @@ import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-__all__ = ["StudySettings", "QUICK", "CachedStudy", "study_key", "study_cache_dir", "cached_study"]
+__all__ = [
+    "StudySettings",
+    "QUICK",
+    "CachedStudy",
+    "study_key",
+    "study_cache_dir",
+    "lookup_study",
+    "cached_study",
+]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -110,6 +118,18 @@ def study_cache_dir() -> Path:
     return Path(env).expanduser() if env else cache_dir() / "studies"
 
 
+def lookup_study(
+    settings: StudySettings = QUICK, *, factors_file: str | Path | None = None
+) -> CachedStudy | None:
+    """The cached study of ``settings`` if there is one (None: it must be computed)."""
+    key = study_key(settings, factors_file)
+    folder = study_cache_dir() / key
+    try:
+        return CachedStudy(json.loads((folder / "study.json").read_text()), folder, key, True)
+    except (OSError, json.JSONDecodeError):
+        return None  # absent, or damaged: recomputed (the runner checks its task files)
+
+
 def cached_study(
     settings: StudySettings = QUICK,
     *,
@@ -129,14 +149,11 @@ def cached_study(
     """
     from pendgen.report.claims_study import load_factors, run_claims_study
 
+    hit = lookup_study(settings, factors_file=factors_file)
+    if hit is not None:
+        return hit
     key = study_key(settings, factors_file)
     folder = study_cache_dir() / key
-    done = folder / "study.json"
-    if done.is_file():
-        try:
-            return CachedStudy(json.loads(done.read_text()), folder, key, True)
-        except (OSError, json.JSONDecodeError):
-            pass  # a damaged entry is recomputed (its task files are checked by the runner)
     res = run_claims_study(
         out=folder,
         method=settings.method,

@@ -21,7 +21,7 @@ from pendgen.core.errors import InputError
 from pendgen.core.params import Parameters
 from pendgen.core.registry import get_system, model_function
 from pendgen.core.scenarios import load_scenario
-from pendgen.design.matched import TUNINGS, dominant_bandwidths, tuned_gain_tables
+from pendgen.design.matched import TUNINGS, lqr_bandwidth, match_sliding, tuned_gain_tables
 from pendgen.report.claims import ClaimResult, evaluate_claims
 from pendgen.report.margins import ClaimMargin, claim_margins
 from pendgen.report.section5 import RECOVERY_BAND, build_tables, run_section5
@@ -94,25 +94,64 @@ def generated_linearization(system: str):
     return lin
 
 
-def tuning_gains(tuning: str, params: Mapping[str, Parameters]) -> dict[str, dict]:
-    """Per system the gain tables of ``tuning`` for ``params`` (the generated linearization)."""
+def tuning_gains(
+    tuning: str, params: Mapping[str, Parameters], *, base: Mapping[str, Mapping] | None = None
+) -> dict[str, dict]:
+    """Per system the gain tables of ``tuning`` for ``params``.
+
+    Parameters
+    ----------
+    tuning : {"default", "matched"}
+    params : mapping
+        Per system, the nominal parameters.
+    base : mapping, optional
+        Per system, the documented rule's tables for ``params`` (e.g. ``gains.toml`` for the
+        defaults). Given, the matched tables are those with the surface moved to the LQR's
+        dominant pole on the generated linearization
+        (:func:`pendgen.design.matched.match_sliding`, no SymPy); None:
+        :func:`pendgen.design.matched.tuned_gain_tables`.
+    """
     if tuning not in TUNINGS:
         raise InputError(f"--tuning {tuning!r}: choose one of {', '.join(TUNINGS)}")
+    if base is None:
+        return {
+            s: tuned_gain_tables(
+                s, params[s], tuning=tuning, linearization=generated_linearization(s)
+            )
+            for s in params
+        }
+    if tuning == "default":
+        return {s: dict(base[s]) for s in params}
     return {
-        s: tuned_gain_tables(s, params[s], tuning=tuning, linearization=generated_linearization(s))
+        s: match_sliding(
+            base[s],
+            lqr_bandwidth(s, params[s], base[s], linearization=generated_linearization(s)),
+        )
         for s in params
     }
 
 
 def bandwidths_of(params: Mapping[str, Parameters], gains: Mapping[str, Mapping]) -> dict:
-    """Per system, :func:`pendgen.design.matched.dominant_bandwidths` as a dict."""
-    return {
-        s: dominant_bandwidths(
-            s, params[s], gains[s], linearization=generated_linearization(s)
-        ).as_dict()
-        for s in params
-        if s in gains
-    }
+    """Per system, the dominant bandwidth of each controller [1/s].
+
+    The LQR's: its slowest pole on the generated linearization. The sliding controllers':
+    the surface's ``omega_s = b / 3``, the triple root of their zero dynamics by the rule
+    (for the SMC also its reaching rate ``q``).
+    :func:`pendgen.design.matched.dominant_bandwidths` measures the roots themselves
+    (with SymPy's ``g1``; the tests compare).
+    """
+    out = {}
+    for s in params:
+        if s not in gains:
+            continue
+        G = gains[s]
+        lqr = lqr_bandwidth(s, params[s], G, linearization=generated_linearization(s))
+        out[s] = {
+            "lqr": lqr,
+            "smc": min(G["smc"]["b"] / 3, G["smc"]["q"]),
+            "stsmc": G["stsmc"]["b"] / 3,
+        }
+    return out
 
 
 def _starts() -> dict[str, dict[str, float]]:
@@ -152,6 +191,7 @@ def claims_under_tuning(
     *,
     params: Mapping[str, Parameters],
     duration: float | None = None,
+    base: Mapping[str, Mapping] | None = None,
 ) -> ClaimsUnder:
     """Run the claims' Section 5 scenarios with the gains of ``tuning`` and decide them.
 
@@ -162,8 +202,10 @@ def claims_under_tuning(
         Per system, the parameters of the report.
     duration : float, optional
         Seconds per run (the report's Section 5 duration).
+    base : mapping, optional
+        As for :func:`tuning_gains`.
     """
-    G = tuning_gains(tuning, params)
+    G = tuning_gains(tuning, params, base=base)
     runs = run_section5(gains=G, params=dict(params), duration=duration, printed=False)
     tables = build_tables(runs)
     return summarize(
