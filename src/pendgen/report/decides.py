@@ -160,9 +160,10 @@ def decides_section(
         s += f" (margin {dm:+.3g})." if dm is not None else "."
         if mm is not None:
             same = (mv is True) == (dv is True)
+            also = {True: " as well", False: " either", "tie": " too"}.get(mv, "")
             s += (
                 f" Under the matched tuning it {_v(mv)}"
-                + (" as well" if same and mv is True else (" either" if same else ""))
+                + (also if mv == dv else "")
                 + f" (margin {mm:+.3g}"
                 + (f", {mm - dm:+.3g} from the defaults)." if dm is not None else ").")
             )

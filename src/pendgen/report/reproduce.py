@@ -342,7 +342,7 @@ def reproduce(
         log(f"{len(runs)} Section 5 runs in {phases['section 5 runs']:.1f} s")
         tables = build_tables(runs)
         claims = evaluate_claims(tables)
-        margins = report_margins(tables)
+        margins = report_margins(tables, duration=st.duration)
 
         # the claims under the other tuning(s), and under a fit
         t0 = time.perf_counter()

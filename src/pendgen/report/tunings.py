@@ -161,10 +161,23 @@ def _starts() -> dict[str, dict[str, float]]:
     }
 
 
-def report_margins(tables: Mapping) -> list[ClaimMargin]:
-    """The margins of the claims of Section 5 tables (the scenarios' fall limit and starts)."""
+def report_margins(tables: Mapping, *, duration: float | None = None) -> list[ClaimMargin]:
+    """The margins of the claims of Section 5 tables (the scenarios' fall limit and starts).
+
+    A fallen run's balance margin is the share of the *scheduled* run it did not last
+    (:mod:`pendgen.report.margins`); a Section 5 row's ``duration`` is how long it ran (up
+    to the fall), so the rows get the scheduled length -- ``duration``, else the scenario's
+    -- as the claims study's rows have it.
+    """
     fall = float(load_scenario("rotary", "nominal")["c"]["fall_limit"])
-    return claim_margins(tables, fall_limit=fall, band=RECOVERY_BAND, starts=_starts())
+    T = {}
+    for key, t in tables.items():
+        if not isinstance(t, Mapping) or "rows" not in t or "scenario" not in t:
+            T[key] = t
+            continue
+        planned = float(duration or load_scenario(t["system"], t["scenario"])["duration"])
+        T[key] = {**t, "rows": {c: {**r, "duration": planned} for c, r in t["rows"].items()}}
+    return claim_margins(T, fall_limit=fall, band=RECOVERY_BAND, starts=_starts())
 
 
 def summarize(
@@ -211,7 +224,7 @@ def claims_under_tuning(
     return summarize(
         tuning,
         evaluate_claims(tables),
-        report_margins(tables),
+        report_margins(tables, duration=duration),
         bandwidths=bandwidths_of(params, G),
     )
 
