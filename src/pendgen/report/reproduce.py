@@ -323,6 +323,8 @@ def reproduce(
     cached: CachedStudy | None = None
     if study is None and st.study_samples > 0:
         cached = lookup_study(ss)
+        if cached is not None:
+            log(f"claims study reused from the cache {cached.folder}")
     n_bg = int(st.erratum) + int(study is None and st.study_samples > 0 and cached is None)
     pool: ProcessPoolExecutor | None = None
     fut: Future | None = None
