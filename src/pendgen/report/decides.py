@@ -213,7 +213,11 @@ def decides_section(
             f"distance to flipping; within ±{study.get('tolerance', 1e-3):g} it is a tie."
         )
     else:
-        head.append("No claims study was run: hold fractions and deciding factors are not shown.")
+        head.append(
+            "No claims study was run"
+            + (f" ({study_note})" if study_note else "")
+            + ": hold fractions and deciding factors are not shown."
+        )
     head.append(MATCHING)
     bw = _bandwidth_text(under or {})
     if bw:

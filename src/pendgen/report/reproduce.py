@@ -427,20 +427,33 @@ def reproduce(
         elif st.study_samples > 0:
             if study_fut is not None:
                 t0 = time.perf_counter()
-                cached = study_fut.result()
+                try:
+                    cached = study_fut.result()
+                except Exception as exc:  # a failed study must not lose the report
+                    cached = None
+                    study_note = f"the claims study failed: {type(exc).__name__}: {exc}"
+                    log(study_note)
                 phases["waiting for the claims study"] = time.perf_counter() - t0
-                log(
-                    f"claims study computed in {time.perf_counter() - t_study:.1f} s "
-                    f"(beside the other stages)"
+                if cached is not None:
+                    log(
+                        f"claims study computed in {time.perf_counter() - t_study:.1f} s "
+                        f"(beside the other stages)"
+                    )
+            if cached is not None:
+                study_data = cached.study
+                study_note = (
+                    f"{'reused from' if cached.reused else 'computed into'} the user cache "
+                    f"`{cached.folder}` (key {cached.key}: a hash of the factor, parameter, gain "
+                    "and scenario files, the study's code and settings, the pendgen version and "
+                    "the generated manifest)"
                 )
-            assert cached is not None
-            study_data = cached.study
-            study_note = (
-                f"{'reused from' if cached.reused else 'computed into'} the user cache "
-                f"`{cached.folder}` (key {cached.key}: a hash of the factor, parameter, gain "
-                "and scenario files, the study's code and settings, the pendgen version and "
-                "the generated manifest)"
-            )
+    except BaseException:
+        # Interrupted or failed: stop the second process now (a running study would otherwise
+        # hold the exit until it ends; it resumes from its finished tasks the next time).
+        if pool is not None:
+            for proc in list((getattr(pool, "_processes", None) or {}).values()):
+                proc.terminate()
+        raise
     finally:
         if pool is not None:
             pool.shutdown(wait=False, cancel_futures=True)
