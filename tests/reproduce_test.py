@@ -209,3 +209,29 @@ def test_the_quick_study_is_cached_by_its_inputs(tiny_study, monkeypatch):
     ff2.write_text(ff.read_text().replace("high = 5.0", "high = 6.0"))
     assert study_key(st, ff2) != cs.key
     assert study_key(st, ff) == cs.key
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_the_background_study_at_once(tmp_path):
+    """The quick study runs in a second process; SIGINT ends reproduce without waiting for
+    it, with the usual exit code, and no complete study is left in the cache."""
+    import os
+    import signal
+    import time
+
+    env = {**os.environ, "PENDGEN_STUDY_CACHE": str(tmp_path / "cache")}
+    argv = [sys.executable, "-m", "pendgen", "reproduce", "--out", str(tmp_path / "r"),
+            "--no-erratum", "--mc-runs", "0", "--roa-tol", "0", "--duration", "6"]  # fmt: skip
+    p = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True, env=env)
+    assert p.stderr is not None
+    for line in p.stderr:  # wait until the study has started
+        if "claims study" in line and "started" in line:
+            break
+    time.sleep(3.0)
+    t0 = time.perf_counter()
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 130 and "Traceback" not in err
+    assert time.perf_counter() - t0 < 60  # the study alone takes 2 minutes or more
+    assert not list((tmp_path / "cache").glob("*/study.json"))
+    assert not (tmp_path / "r" / "index.md").exists()

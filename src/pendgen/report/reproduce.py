@@ -452,7 +452,7 @@ def reproduce(
         # hold the exit until it ends; it resumes from its finished tasks the next time).
         if pool is not None:
             for proc in list((getattr(pool, "_processes", None) or {}).values()):
-                proc.terminate()
+                proc.kill()  # at once: its task files are written atomically
         raise
     finally:
         if pool is not None:
