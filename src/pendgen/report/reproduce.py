@@ -44,9 +44,11 @@ from pendgen.core.errors import InputError
 from pendgen.core.files import atomic_write, prepare_folder, remove_stale_temporaries, write_json
 from pendgen.core.gains import load_gains
 from pendgen.design.gain_rule import rule_gain_tables
+from pendgen.design.matched import TUNINGS
 from pendgen.paper.section5 import PAPER
 from pendgen.report import offset as offset_mod
 from pendgen.report.claims import ClaimResult, evaluate_claims
+from pendgen.report.claims_study import default_feasibility
 from pendgen.report.context import ReportContext
 from pendgen.report.document import build_report
 from pendgen.report.html_render import render_html
@@ -59,6 +61,22 @@ from pendgen.report.section5 import (
     run_section5,
     section5_figures,
     system_params,
+)
+from pendgen.report.study_cache import (
+    QUICK,
+    CachedStudy,
+    StudySettings,
+    cached_study,
+    lookup_study,
+)
+from pendgen.report.tunings import (
+    ClaimsUnder,
+    bandwidths_of,
+    claims_under_fit,
+    claims_under_tuning,
+    report_margins,
+    summarize,
+    tuning_gains,
 )
 
 __all__ = ["Settings", "ReproduceResult", "reproduce", "erratum_summary", "git_commit"]
@@ -85,6 +103,11 @@ class Settings:
         Basin grid (angles, rates); ``(0, 0)`` skips it.
     erratum : bool
         Run ``pendgen verify`` for the erratum summary (about 20 s, in a second process).
+    study_samples : int
+        Morris trajectories of the quick claims study behind "What decides each claim"
+        (:mod:`pendgen.report.study_cache`, cached between runs); 0 skips it.
+    study_duration : float
+        Seconds per run of that study (> 5).
     """
 
     duration: float | None = None
@@ -95,6 +118,8 @@ class Settings:
     roa_tol: float = 0.1
     basin: tuple[int, int] = (31, 21)
     erratum: bool = True
+    study_samples: int = QUICK.samples
+    study_duration: float = QUICK.duration
 
     def __post_init__(self) -> None:
         """Check every size; :class:`~pendgen.core.errors.InputError` names the bad option."""
@@ -112,6 +137,12 @@ class Settings:
             raise InputError(f"--roa-tol = {roa_tol!r} must be >= 0 (0 skips it)")
         if len(basin) != 2 or min(basin) < 0 or (min(basin) < 2 and max(basin) > 0):
             raise InputError(f"--basin {basin}: need two sizes >= 2 (or 0 0 to skip)")
+        if self.study_samples < 0:
+            raise InputError(f"--study-samples = {self.study_samples} must be >= 0 (0 skips it)")
+        if not (math.isfinite(self.study_duration) and self.study_duration > 5.0):
+            raise InputError(
+                f"--study-duration = {self.study_duration!r} must exceed the 5 s steady-state start"
+            )
         # normalized types (the CLI passes what argparse parsed)
         for name, kind in (
             ("mc_runs", int),
@@ -120,15 +151,24 @@ class Settings:
             ("seed", int),
             ("roa_tol", float),
             ("erratum", bool),
+            ("study_samples", int),
+            ("study_duration", float),
         ):
             object.__setattr__(self, name, kind(getattr(self, name)))
         object.__setattr__(self, "basin", (int(basin[0]), int(basin[1])))
 
     @classmethod
     def quick(cls) -> Settings:
-        """Small sizes for smoke tests: 6 s runs, 64 Monte Carlo runs of 2 s, a coarse ROA."""
+        """Small sizes for smoke tests: 6 s runs, 64 Monte Carlo runs of 2 s, a coarse ROA,
+        no claims study."""
         return cls(
-            duration=6.0, mc_runs=64, mc_duration=2.0, roa_tol=2.0, basin=(8, 8), erratum=False
+            duration=6.0,
+            mc_runs=64,
+            mc_duration=2.0,
+            roa_tol=2.0,
+            basin=(8, 8),
+            erratum=False,
+            study_samples=0,
         )
 
     def as_dict(self) -> dict:
@@ -221,6 +261,8 @@ def reproduce(
     log: Callable[[str], None] = _log,
     scheduler: str | None = None,
     study: str | Path | None = None,
+    tuning: str = "default",
+    fitted: Mapping[str, float] | None = None,
     quiet: bool = True,
 ) -> ReproduceResult:
     """Run everything and write the report into ``out``.
@@ -240,7 +282,14 @@ def reproduce(
         Where the basin and Monte Carlo studies run (:func:`pendgen.sim.study.run_study`);
         the results do not depend on it.
     study : path-like, optional
-        A ``study.json`` of ``pendgen study claims``: adds "What decides each claim".
+        A ``study.json`` of ``pendgen study claims`` for "What decides each claim"; None: the
+        quick study of ``settings`` (cached, :mod:`pendgen.report.study_cache`), if any.
+    tuning : {"default", "matched"}
+        The gains of the report: the documented rule, or the matched tuning
+        (:mod:`pendgen.design.matched`). The claims are also decided under the other one.
+    fitted : mapping, optional
+        A params overlay from a fit (factor or parameter names -> values): the claims are also
+        decided under it, gains re-derived (:func:`pendgen.report.tunings.claims_under_fit`).
     quiet : bool
         No progress bars (or, when stderr is not a terminal, per-minute lines) of the basin
         and Monte Carlo studies; ``log`` still gets one line per stage.
@@ -254,20 +303,41 @@ def reproduce(
     remove_stale_temporaries(out)
     t_start = time.perf_counter()
     phases: dict[str, float] = {}
+    if tuning not in TUNINGS:
+        raise InputError(f"--tuning {tuning!r}: choose one of {', '.join(TUNINGS)}")
+    if tuning != "default" and gains is not None:
+        raise InputError(f"--tuning {tuning} derives the gains; it cannot be used with --gains")
     Ps = {s: system_params(s, per_system(params, s)) for s in ("rotary", "spherical")}
-    # --params without --gains: the rule's gains for those parameters, not the defaults'
-    Gs = {
-        s: load_gains(s, per_system(gains, s))
-        if gains is not None or params is None
-        else rule_gain_tables(s, Ps[s])
+    # the documented rule's gains for Ps: --params without --gains re-derives them
+    base = {
+        s: load_gains(s) if params is None else rule_gain_tables(s, Ps[s])
         for s in ("rotary", "spherical")
     }
+    if gains is not None:
+        Gs = {s: load_gains(s, per_system(gains, s)) for s in ("rotary", "spherical")}
+    else:
+        Gs = tuning_gains(tuning, Ps, base=base)
 
+    # The quick claims study: read from the cache, or computed in a second process while
+    # the stages below run (it only needs the packaged inputs its cache key hashes).
+    ss = StudySettings(samples=st.study_samples, duration=st.study_duration)
+    cached: CachedStudy | None = None
+    if study is None and st.study_samples > 0:
+        cached = lookup_study(ss)
+        if cached is not None:
+            log(f"claims study reused from the cache {cached.folder}")
+    n_bg = int(st.erratum) + int(study is None and st.study_samples > 0 and cached is None)
     pool: ProcessPoolExecutor | None = None
     fut: Future | None = None
-    if st.erratum:
-        pool = ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"))
+    study_fut: Future | None = None
+    if n_bg:
+        pool = ProcessPoolExecutor(max_workers=n_bg, mp_context=mp.get_context("spawn"))
+    if st.erratum and pool is not None:
         fut = pool.submit(erratum_summary)
+    if pool is not None and study is None and st.study_samples > 0 and cached is None:
+        log(f"claims study ({ss.samples} Morris trajectories, {ss.duration:g} s runs) started")
+        study_fut = pool.submit(cached_study, ss, scheduler=scheduler, quiet=True)
+        t_study = time.perf_counter()
     try:
         t0 = time.perf_counter()
         runs = run_section5(gains=Gs, params=Ps, duration=st.duration)
@@ -275,6 +345,24 @@ def reproduce(
         log(f"{len(runs)} Section 5 runs in {phases['section 5 runs']:.1f} s")
         tables = build_tables(runs)
         claims = evaluate_claims(tables)
+        margins = report_margins(tables, duration=st.duration)
+
+        # the claims under the other tuning(s), and under a fit
+        t0 = time.perf_counter()
+        main_label = tuning if gains is None else "given gains"
+        alt: dict[str, ClaimsUnder] = {
+            main_label: summarize(main_label, claims, margins, bandwidths=bandwidths_of(Ps, Gs))
+        }
+        for other in TUNINGS:
+            if other not in alt:
+                alt[other] = claims_under_tuning(other, params=Ps, duration=st.duration, base=base)
+        fit = None if fitted is None else claims_under_fit(fitted, duration=st.duration)
+        phases["claims under other assumptions"] = time.perf_counter() - t0
+        log(
+            f"claims under {', '.join(k for k in alt if k != main_label)}"
+            + (" and the fit" if fit else "")
+            + f" in {phases['claims under other assumptions']:.1f} s"
+        )
 
         t0 = time.perf_counter()
         figs = section5_figures(runs, out)
@@ -332,6 +420,41 @@ def reproduce(
             except Exception as exc:  # a failure of verify must not lose the report
                 erratum = {"error": f"{type(exc).__name__}: {exc}"}
             phases["waiting for verify"] = time.perf_counter() - t0
+
+        study_data, study_note = None, ""
+        if study is not None:
+            study_data = json.loads(Path(study).read_text())
+            study_note = f"read from `{study}`"
+        elif st.study_samples > 0:
+            if study_fut is not None:
+                t0 = time.perf_counter()
+                try:
+                    cached = study_fut.result()
+                except Exception as exc:  # a failed study must not lose the report
+                    cached = None
+                    study_note = f"the claims study failed: {type(exc).__name__}: {exc}"
+                    log(study_note)
+                phases["waiting for the claims study"] = time.perf_counter() - t0
+                if cached is not None:
+                    log(
+                        f"claims study computed in {time.perf_counter() - t_study:.1f} s "
+                        f"(beside the other stages)"
+                    )
+            if cached is not None:
+                study_data = cached.study
+                study_note = (
+                    f"{'reused from' if cached.reused else 'computed into'} the user cache "
+                    f"`{cached.folder}` (key {cached.key}: a hash of the factor, parameter, gain "
+                    "and scenario files, the study's code and settings, the pendgen version and "
+                    "the generated manifest)"
+                )
+    except BaseException:
+        # Interrupted or failed: stop the second process now (a running study would otherwise
+        # hold the exit until it ends; it resumes from its finished tasks the next time).
+        if pool is not None:
+            for proc in list((getattr(pool, "_processes", None) or {}).values()):
+                proc.kill()  # at once: its task files are written atomically
+        raise
     finally:
         if pool is not None:
             pool.shutdown(wait=False, cancel_futures=True)
@@ -345,7 +468,18 @@ def reproduce(
             {"paper": PAPER, "tables": tables, "units": "rad, m, s (paper: deg, m)"},
         )
     )
-    files.append(write_json(out / "claims.json", {"claims": [c.as_dict() for c in claims]}))
+    files.append(
+        write_json(
+            out / "claims.json",
+            {
+                "claims": [c.as_dict() for c in claims],
+                "tuning": main_label,
+                "margins": [m.as_dict() for m in margins],
+                "under": {k: v.as_dict() for k, v in alt.items()}
+                | ({"fitted": fit.as_dict()} if fit else {}),
+            },
+        )
+    )
     if roa is not None:
         files.append(write_json(out / "roa.json", roa))
     if mc is not None:
@@ -367,7 +501,12 @@ def reproduce(
         wall_time=time.perf_counter() - t_start,
         commit=git_commit(),
         n_runs=len(runs),
-        study=None if study is None else json.loads(Path(study).read_text()),
+        study=study_data,
+        study_note=study_note,
+        tuning=main_label,
+        under=alt,
+        fitted=fit,
+        feasibility=default_feasibility() if study_data is None else None,
     )
     report = build_report(ctx)
     files.append(atomic_write(out / "index.md", render_markdown(report)))
