@@ -103,18 +103,24 @@ def test_fit_json_schema(recovered, tmp_path):
     d = json.loads((tmp_path / "fit.json").read_text())
     assert d["format"] == "pendgen-fit-1"
     assert set(d) >= {
-        "loss", "factors", "correlation", "params_overlay", "x0", "entries", "fell_after",
+        "loss", "parameters", "correlation", "params_overlay", "x0", "entries", "fell_after",
         "slices", "slices_at_fit", "duration_check", "settings", "evaluations", "wall_time",
     }  # fmt: skip
     assert d["loss"]["after"] <= d["loss"]["before"]
-    assert set(d["factors"]) == set(TRUTH)
-    for f in d["factors"].values():
-        assert set(f) == {"value", "default", "stderr", "at_bound", "unit"}
-    assert list(d["entries"]) == entry_names(targets)
+    assert set(d["parameters"]) == set(TRUTH)
+    for n, f in d["parameters"].items():
+        assert set(f) == {"value", "uncertainty", "default", "at_bound", "unit"}
+        assert f["value"] == res.values[n] and f["uncertainty"] == res.stderr[n]
+    assert ["/".join((e["table"], e["row"], e["column"])) for e in d["entries"]] == entry_names(
+        targets
+    )
     loss = 0.0
-    for e in d["entries"].values():
-        assert set(e) == {"printed", "before", "after", "residual_before", "residual_after"}
-        assert e["residual_after"] == pytest.approx(math.log(e["after"] / e["printed"]))
+    for e in d["entries"]:
+        assert set(e) == {
+            "table", "row", "column", "paper", "before", "after", "residual_before",
+            "residual_after",
+        }  # fmt: skip
+        assert e["residual_after"] == pytest.approx(math.log(e["after"] / e["paper"]))
         loss += e["residual_after"] ** 2
     assert loss == pytest.approx(d["loss"]["after"])
     assert set(d["slices"]) == set(TRUTH)

@@ -122,6 +122,7 @@ class Bandwidths:
     stsmc: float
 
     def as_dict(self) -> dict[str, float]:
+        """The bandwidths by controller name."""
         return {"lqr": self.lqr, "smc": self.smc, "stsmc": self.stsmc}
 
     @property

@@ -89,7 +89,7 @@ def _bandwidth_text(under: Mapping) -> str:
     return ("Dominant closed-loop bandwidths " + ", and ".join(bits) + ".") if bits else ""
 
 
-def decides_section(
+def decides_section(  # noqa: C901 -- one sentence per assumption, side by side
     study: Mapping | None,
     defaults: Sequence[Mapping] | object,
     *,
@@ -126,7 +126,7 @@ def decides_section(
             "verdicts": {str(c["id"]): c.get("holds") for c in seq},
             "margins": {str(c["id"]): c.get("margin") for c in seq},
         }
-    dd = defaults.as_dict() if hasattr(defaults, "as_dict") else defaults
+    dd: Mapping = defaults.as_dict() if hasattr(defaults, "as_dict") else defaults  # type: ignore[assignment]
     ids = sorted(
         set(dd["verdicts"]) | set((study or {}).get("claims", {})), key=lambda c: int(c)
     )  # fmt: skip

@@ -403,11 +403,13 @@ def offset_sections(ctx: ReportContext) -> list[Section]:
 
 
 def decides_sections(ctx: ReportContext) -> list[Section]:
-    """What decides each claim (:mod:`pendgen.report.decides`): the claims under each tuning,
-    under a fit, and over the plausible space of a claims study."""
+    """The sections "What decides each claim" (:mod:`pendgen.report.decides`).
+
+    The claims under each tuning, under a fit, and over the plausible space of a claims study.
+    """
     if not ctx.under:
         return []
-    defaults = ctx.under.get("default")
+    defaults: object = ctx.under.get("default")
     if defaults is None:  # not computed: the report's own claims, verdicts only
         defaults = [c.as_dict() for c in ctx.claims]
     d = decides_section(

@@ -155,8 +155,11 @@ def entry_names(targets: Mapping, *, ratio: bool = True) -> list[str]:
 
 
 def residuals(tables: Mapping, targets: Mapping, *, ratio: bool = True) -> np.ndarray:
-    """The log-ratio residuals (the order of :func:`entry_names`) of one simulated ``tables``
-    (:func:`simulate_tables`' form) against ``targets`` (:func:`printed_targets`' form)."""
+    """The log-ratio residuals of one simulated ``tables`` against ``targets``.
+
+    In the order of :func:`entry_names`; ``tables`` in :func:`simulate_tables`' form, ``targets``
+    in :func:`printed_targets`' form.
+    """
     out = []
     for key, _ in TABLES:
         if key not in targets:
@@ -173,8 +176,10 @@ def residuals(tables: Mapping, targets: Mapping, *, ratio: bool = True) -> np.nd
 
 
 def round_like_paper(tables: Mapping, digits: int = 2) -> dict:
-    """``tables`` rounded to ``digits`` significant digits, as the paper prints them (4.0,
-    3.9, 88, 0.050, 0.14): the "printed" tables of a fit's self-test."""
+    """``tables`` rounded to ``digits`` significant digits, as the paper prints them.
+
+    As in 4.0, 3.9, 88, 0.050, 0.14: the "printed" tables of a fit's self-test.
+    """
 
     def rnd(v: float) -> float:
         if v == 0 or not math.isfinite(v):
@@ -247,9 +252,12 @@ def simulate_tables(
 
 
 def fit_task(task: dict, seed: np.random.SeedSequence) -> dict:
-    """One task of the sweep: the tables of ``task["values"]`` (a list of factor-value
-    mappings) for ``task["systems"]``, runs of ``task["duration"]`` s. Importable by Dask
-    workers (module level); deterministic (``seed`` is unused)."""
+    """One task of the sweep: the tables of the factor values in ``task["values"]``.
+
+    ``task["values"]`` is a list of factor-value mappings, run for ``task["systems"]`` over
+    ``task["duration"]`` s. Importable by Dask workers (module level); deterministic (``seed``
+    is unused).
+    """
     del seed
     return {
         "tables": simulate_tables(
@@ -270,7 +278,7 @@ def _to_unit(f: Factor, v: float) -> float:
 
 
 def _dvalue_du(f: Factor, u: float) -> float:
-    """d value / d u (the chain rule from the unit cube to the factor's unit)."""
+    """D value / d u (the chain rule from the unit cube to the factor's unit)."""
     if f.log:
         return _to_value(f, u) * (math.log(f.high) - math.log(f.low))
     return f.high - f.low
@@ -415,11 +423,12 @@ class FitResult:
                 "before": self.loss_before,
                 "after": self.loss_after,
             },
-            "factors": {
+            # The contract's schema: parameters by factor name, entries as a list.
+            "parameters": {
                 n: {
                     "value": self.values[n],
+                    "uncertainty": self.stderr[n],
                     "default": self.defaults[n],
-                    "stderr": self.stderr[n],
                     "at_bound": self.at_bound[n],
                     "unit": self.units.get(n, ""),
                 }
@@ -428,16 +437,19 @@ class FitResult:
             "correlation": self.correlation,
             "params_overlay": self.params_overlay,
             "x0": self.x0,
-            "entries": {
-                e: {
-                    "printed": _entry_of(self.printed, e),
+            "entries": [
+                {
+                    "table": e.split("/")[0],
+                    "row": e.split("/")[1],
+                    "column": e.split("/")[2],
+                    "paper": _entry_of(self.printed, e),
                     "before": _entry_of(self.tables_before, e),
                     "after": _entry_of(self.tables_after, e),
                     "residual_before": self.residuals_before[e],
                     "residual_after": self.residuals_after[e],
                 }
                 for e in self.entries
-            },
+            ],
             "fell_after": {
                 f"{k}/{c}": row["fell"]
                 for k, t in self.tables_after.items()
@@ -528,7 +540,7 @@ def _stage(log, text: str) -> None:
         sys.stderr.flush()
 
 
-def fit_paper(
+def fit_paper(  # noqa: C901 -- the search's four stages in order, each a few lines
     *,
     quick: bool = False,
     factors: Sequence[str] = FIT_FACTORS,
@@ -676,7 +688,7 @@ def fit_paper(
     )
     gen = [0]
 
-    def progress(xk, convergence=None) -> None:  # the legacy (xk, convergence) form: scipy 1.10
+    def progress(xk, _convergence=None) -> None:  # the legacy (xk, convergence) form: scipy 1.10
         gen[0] += 1
         if gen[0] % 5 == 0 or gen[0] == generations:
             best = float((obj.batch(xk)[0] ** 2).sum())
@@ -809,8 +821,11 @@ def _overlay(values: Mapping[str, float]) -> tuple[dict, dict]:
 
 
 def write_fit(result: FitResult, folder) -> list:
-    """Write ``fit.json`` (:meth:`FitResult.as_dict`) and ``params.toml``
-    (:meth:`FitResult.params_toml`, a ``--params`` overlay) into ``folder``; their paths."""
+    """Write ``fit.json`` and ``params.toml`` into ``folder``; their paths.
+
+    ``fit.json`` is :meth:`FitResult.as_dict`; ``params.toml`` is
+    :meth:`FitResult.params_toml`, a ``--params`` overlay.
+    """
     from pathlib import Path
 
     from pendgen.core.files import atomic_write, write_json

@@ -159,8 +159,10 @@ class Settings:
 
     @classmethod
     def quick(cls) -> Settings:
-        """Small sizes for smoke tests: 6 s runs, 64 Monte Carlo runs of 2 s, a coarse ROA,
-        no claims study."""
+        """Small sizes for smoke tests.
+
+        6 s runs, 64 Monte Carlo runs of 2 s, a coarse ROA, no claims study.
+        """
         return cls(
             duration=6.0,
             mc_runs=64,
@@ -252,7 +254,7 @@ def _log(msg: str) -> None:
     sys.stderr.flush()
 
 
-def reproduce(
+def reproduce(  # noqa: C901 -- the driver: one block per report stage, read top to bottom
     out: str | Path,
     settings: Settings | None = None,
     *,

@@ -108,8 +108,11 @@ def study_key(settings: StudySettings, factors_file: str | Path | None = None) -
 
 
 def study_cache_dir() -> Path:
-    """The root of the cached studies: ``$PENDGEN_STUDY_CACHE``, else ``<user cache>/studies``
-    (the compile cache's root, :func:`pendgen.runtime.loader.cache_dir`)."""
+    """The root of the cached studies.
+
+    ``$PENDGEN_STUDY_CACHE``, else ``<user cache>/studies`` (the compile cache's root,
+    :func:`pendgen.runtime.loader.cache_dir`).
+    """
     import os
 
     from pendgen.runtime.loader import cache_dir

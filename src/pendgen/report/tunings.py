@@ -68,6 +68,7 @@ class ClaimsUnder:
     values: dict[str, float] = field(default_factory=dict)
 
     def as_dict(self) -> dict:
+        """The content of ``claims.json``'s entry for this assumption."""
         return {
             "label": self.label,
             "verdicts": self.verdicts,
@@ -271,7 +272,9 @@ def claims_under_fit(fitted: Mapping[str, float], *, duration: float | None = No
     from pendgen.report.claims_study import claims_task, load_factors
 
     values = fit_values(fitted, load_factors())
-    line = claims_task({"first": 0, "values": [values], "duration": duration}, None)["lines"][0]
+    task = {"first": 0, "values": [values], "duration": duration}
+    # claims_task is deterministic: the seed a study task gets is unused
+    line = claims_task(task, np.random.SeedSequence(0))["lines"][0]
     holds: dict[str, bool | None] = {k: m > 0 for k, m in line["margins"].items()}
     return ClaimsUnder(
         label="fitted",

@@ -214,7 +214,7 @@ def run_cases(  # noqa: C901 (three routes of one loop: recorded, one by one, ba
     return _run_batched(*calls, rc, n_chunks, fell, label, progress), None
 
 
-def _run_batched(
+def _run_batched(  # noqa: C901 -- the slot refill loop: fill, run, harvest, in one place
     call, single, rc: ResolvedCases, n_chunks: int, fell: int, label: str, progress: bool
 ):
     """The runs through the threaded batch function, its :data:`BATCH` columns as slots.
