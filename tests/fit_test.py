@@ -165,3 +165,43 @@ def test_bad_input_one_line_exit_2(args, message, tmp_path):
     assert "Traceback" not in r.stderr
     assert (notours / "keep").read_text() == "y" and afile.read_text() == "x"
     assert not (tmp_path / "study-fit").exists()
+
+
+def test_the_quick_fit_cache_is_keyed_reused_and_feeds_reproduce(recovered, tmp_path, monkeypatch):
+    """A fit stored under the cache key is what ``reproduce`` decides the claims under; another
+    seed is another key; a damaged file is recomputed, not read."""
+    from pendgen.report import reproduce as rp
+    from pendgen.report import study_cache as sc
+
+    res = recovered[0]
+    monkeypatch.setenv("PENDGEN_STUDY_CACHE", str(tmp_path / "cache"))
+    assert sc.lookup_fit() is None
+    folder = sc.study_cache_dir() / "fits" / sc.fit_key()
+    folder.mkdir(parents=True)
+    write_fit(res, folder)
+    hit = sc.lookup_fit()
+    assert hit is not None and hit.reused and hit.key == sc.fit_key()
+    assert hit.values == pytest.approx(res.values, rel=0, abs=0)
+    assert sc.fit_key(seed=7) != sc.fit_key() and sc.lookup_fit(seed=7) is None
+
+    def no_fit(**_kw):
+        raise AssertionError("a cached fit must not be recomputed")
+
+    monkeypatch.setattr("pendgen.report.fit.fit_paper", no_fit)
+    assert sc.cached_fit().values == hit.values
+
+    st = rp.Settings(
+        duration=6.0, mc_runs=0, roa_tol=0.0, basin=(0, 0), erratum=False, study_samples=0,
+        fit=True,
+    )  # fmt: skip
+    out = tmp_path / "report"
+    r = rp.reproduce(out, st, log=lambda _m: None)
+    claims = json.loads((out / "claims.json").read_text())
+    fitted = claims["under"]["fitted"]
+    assert fitted["values"] == pytest.approx(hit.values)
+    assert set(fitted["verdicts"]) == {str(c.id) for c in r.claims}
+    text = (out / "index.md").read_text()
+    assert "from the quick fit" in text and "reused from the user cache" in text
+
+    (folder / "fit.json").write_text("{not json")
+    assert sc.lookup_fit() is None

@@ -64,6 +64,11 @@ def configure(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--no-erratum", action="store_true", help="skip pendgen verify (~20 s)")
     p.add_argument(
+        "--no-fit",
+        action="store_true",
+        help="skip the quick fit behind 'under the fitted parameters' (cached; ~30 s once)",
+    )
+    p.add_argument(
         "--scheduler",
         help="where the Monte Carlo and basin studies run: sync, local or tcp://HOST:PORT "
         f"(default ${SCHEDULER_ENV}, else by study size)",
@@ -131,6 +136,8 @@ def _settings_from(args: argparse.Namespace) -> Settings:
         v = getattr(args, name, None)
         if v is not None:
             kw[attr] = tuple(v) if name == "basin" else v
+    if args.no_fit or args.fit is not None:
+        kw["fit"] = False
     if args.no_erratum:
         kw["erratum"] = False
     return Settings(**kw)

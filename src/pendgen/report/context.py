@@ -60,6 +60,8 @@ class ReportContext:
         (:class:`pendgen.report.tunings.ClaimsUnder`).
     fitted : ClaimsUnder or None
         The claims under fitted parameters (None: no fit was given).
+    fit_note : str
+        Where the fitted values came from (a ``fit.json``, or the cached quick fit).
     feasibility : mapping or None
         Claim id -> the feasibility bound at the start under the documented parameters.
     generated, python, machine : str
@@ -85,6 +87,7 @@ class ReportContext:
     tuning: str = "default"
     under: Mapping[str, ClaimsUnder] = field(default_factory=dict)
     fitted: ClaimsUnder | None = None
+    fit_note: str = ""
     feasibility: Mapping[str, Mapping] | None = None
     generated: str = field(default_factory=lambda: time.strftime("%Y-%m-%d %H:%M:%S"))
     python: str = field(default_factory=platform.python_version)

@@ -97,6 +97,7 @@ def decides_section(  # noqa: C901 -- one sentence per assumption, side by side
     fitted=None,
     under: Mapping | None = None,
     study_note: str = "",
+    fit_note: str = "",
     feasibility: Mapping[str, Mapping] | None = None,
 ) -> Section:
     """The section from the claims under each assumption and a claims study.
@@ -116,6 +117,8 @@ def decides_section(  # noqa: C901 -- one sentence per assumption, side by side
         All tunings by label (for the bandwidth sentence).
     study_note : str
         Where the study came from.
+    fit_note : str
+        Where the fitted values came from (or why there are none).
     feasibility : mapping, optional
         Claim id -> feasibility bound (``required``, ``available``, ``unit``); the study's
         when None.
@@ -224,12 +227,16 @@ def decides_section(  # noqa: C901 -- one sentence per assumption, side by side
     if bw:
         head.append(bw)
     if fitted is None:
-        head.append("No fit was run (`pendgen study fit`; `pendgen reproduce --fit fit.json`).")
+        why = f" ({fit_note})" if fit_note else ""
+        head.append(
+            f"No fit was run{why} (`pendgen study fit`; `pendgen reproduce --fit fit.json`)."
+        )
     else:
         fd = fitted.as_dict() if hasattr(fitted, "as_dict") else fitted
         vals = ", ".join(f"{k} = {v:.4g}" for k, v in fd.get("values", {}).items())
+        src = f", from {fit_note}" if fit_note else ""
         head.append(
-            f"Fitted parameters: {vals or 'none'}; gains re-derived by the documented rule."
+            f"Fitted parameters{src}: {vals or 'none'}; gains re-derived by the documented rule."
         )
     return Section(
         title="What decides each claim",

@@ -419,6 +419,7 @@ def decides_sections(ctx: ReportContext) -> list[Section]:
         fitted=ctx.fitted,
         under=ctx.under,
         study_note=ctx.study_note,
+        fit_note=ctx.fit_note,
         feasibility=ctx.feasibility,
     )
     return [

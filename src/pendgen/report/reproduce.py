@@ -64,9 +64,12 @@ from pendgen.report.section5 import (
 )
 from pendgen.report.study_cache import (
     QUICK,
+    CachedFit,
     CachedStudy,
     StudySettings,
+    cached_fit,
     cached_study,
+    lookup_fit,
     lookup_study,
 )
 from pendgen.report.tunings import (
@@ -108,6 +111,11 @@ class Settings:
         (:mod:`pendgen.report.study_cache`, cached between runs); 0 skips it.
     study_duration : float
         Seconds per run of that study (> 5).
+    fit : bool
+        Decide the claims also under the quick fit of the unreported values to Tables 1 and 2
+        (:func:`pendgen.report.fit.fit_paper` with ``quick=True``, cached like the study;
+        about 30 s in a second process the first time). Ignored when ``reproduce`` is given
+        ``fitted`` values.
     """
 
     duration: float | None = None
@@ -120,6 +128,7 @@ class Settings:
     erratum: bool = True
     study_samples: int = QUICK.samples
     study_duration: float = QUICK.duration
+    fit: bool = True
 
     def __post_init__(self) -> None:
         """Check every size; :class:`~pendgen.core.errors.InputError` names the bad option."""
@@ -153,6 +162,7 @@ class Settings:
             ("erratum", bool),
             ("study_samples", int),
             ("study_duration", float),
+            ("fit", bool),
         ):
             object.__setattr__(self, name, kind(getattr(self, name)))
         object.__setattr__(self, "basin", (int(basin[0]), int(basin[1])))
@@ -161,7 +171,7 @@ class Settings:
     def quick(cls) -> Settings:
         """Small sizes for smoke tests.
 
-        6 s runs, 64 Monte Carlo runs of 2 s, a coarse ROA, no claims study.
+        6 s runs, 64 Monte Carlo runs of 2 s, a coarse ROA, no claims study, no fit.
         """
         return cls(
             duration=6.0,
@@ -171,6 +181,7 @@ class Settings:
             basin=(8, 8),
             erratum=False,
             study_samples=0,
+            fit=False,
         )
 
     def as_dict(self) -> dict:
@@ -292,6 +303,7 @@ def reproduce(  # noqa: C901 -- the driver: one block per report stage, read top
     fitted : mapping, optional
         A params overlay from a fit (factor or parameter names -> values): the claims are also
         decided under it, gains re-derived (:func:`pendgen.report.tunings.claims_under_fit`).
+        None: the quick fit of ``settings.fit`` (cached, :mod:`pendgen.report.study_cache`).
     quiet : bool
         No progress bars (or, when stderr is not a terminal, per-minute lines) of the basin
         and Monte Carlo studies; ``log`` still gets one line per stage.
@@ -328,14 +340,26 @@ def reproduce(  # noqa: C901 -- the driver: one block per report stage, read top
         cached = lookup_study(ss)
         if cached is not None:
             log(f"claims study reused from the cache {cached.folder}")
+    fit_cached: CachedFit | None = None
+    if fitted is None and st.fit:
+        fit_cached = lookup_fit()
+        if fit_cached is not None:
+            log(f"quick fit reused from the cache {fit_cached.folder}")
+    need_fit = fitted is None and st.fit and fit_cached is None
     n_bg = int(st.erratum) + int(study is None and st.study_samples > 0 and cached is None)
+    n_bg += int(need_fit)
     pool: ProcessPoolExecutor | None = None
     fut: Future | None = None
     study_fut: Future | None = None
+    fit_fut: Future | None = None
     if n_bg:
         pool = ProcessPoolExecutor(max_workers=n_bg, mp_context=mp.get_context("spawn"))
     if st.erratum and pool is not None:
         fut = pool.submit(erratum_summary)
+    if pool is not None and need_fit:
+        log("quick fit of the unreported values to Tables 1 and 2 started")
+        fit_fut = pool.submit(cached_fit)
+        t_fit = time.perf_counter()
     if pool is not None and study is None and st.study_samples > 0 and cached is None:
         log(f"claims study ({ss.samples} Morris trajectories, {ss.duration:g} s runs) started")
         study_fut = pool.submit(cached_study, ss, scheduler=scheduler, quiet=True)
@@ -359,6 +383,7 @@ def reproduce(  # noqa: C901 -- the driver: one block per report stage, read top
             if other not in alt:
                 alt[other] = claims_under_tuning(other, params=Ps, duration=st.duration, base=base)
         fit = None if fitted is None else claims_under_fit(fitted, duration=st.duration)
+        fit_note = "" if fitted is None else "given to `pendgen reproduce --fit`"
         phases["claims under other assumptions"] = time.perf_counter() - t0
         log(
             f"claims under {', '.join(k for k in alt if k != main_label)}"
@@ -422,6 +447,27 @@ def reproduce(  # noqa: C901 -- the driver: one block per report stage, read top
             except Exception as exc:  # a failure of verify must not lose the report
                 erratum = {"error": f"{type(exc).__name__}: {exc}"}
             phases["waiting for verify"] = time.perf_counter() - t0
+
+        if fit_fut is not None:
+            t0 = time.perf_counter()
+            try:
+                fit_cached = fit_fut.result()
+                log(f"quick fit computed in {time.perf_counter() - t_fit:.1f} s (beside)")
+            except Exception as exc:  # a failed fit must not lose the report
+                fit_note = f"the quick fit failed: {type(exc).__name__}: {exc}"
+                log(fit_note)
+            phases["waiting for the quick fit"] = time.perf_counter() - t0
+        if fit_cached is not None:
+            t0 = time.perf_counter()
+            fit = claims_under_fit(fit_cached.values, duration=st.duration)
+            loss = fit_cached.fit["loss"]
+            fit_note = (
+                f"the quick fit (`pendgen study fit --quick`: loss {loss['before']:.4g} under "
+                f"the documented values, {loss['after']:.4g} fitted) "
+                f"{'reused from' if fit_cached.reused else 'computed into'} the user cache "
+                f"`{fit_cached.folder}`; `pendgen study fit` is the full fit"
+            )
+            phases["claims under the fit"] = time.perf_counter() - t0
 
         study_data, study_note = None, ""
         if study is not None:
@@ -508,6 +554,7 @@ def reproduce(  # noqa: C901 -- the driver: one block per report stage, read top
         tuning=main_label,
         under=alt,
         fitted=fit,
+        fit_note=fit_note,
         feasibility=default_feasibility() if study_data is None else None,
     )
     report = build_report(ctx)

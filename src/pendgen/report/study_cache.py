@@ -1,4 +1,4 @@
-"""The quick claims study of ``pendgen reproduce``, cached between runs and keyed by its inputs.
+"""The quick claims study and the quick fit of ``pendgen reproduce``, cached and keyed by inputs.
 
 ``make demo`` (``pendgen reproduce --out report/``) shows "What decides each claim" from a
 small Morris screening (:data:`QUICK`). The study is computed once per set of inputs and kept
@@ -13,6 +13,10 @@ compute it (the gain rule, the study, the claims and their margins); the study s
 (method, trajectories, seed, run length); the pendgen version and the hash of the generated
 ``manifest.json``. Changing any of them computes a new study; an interrupted one resumes from
 its task files (:func:`pendgen.sim.study.run_study`).
+
+The quick fit (:func:`pendgen.report.fit.fit_paper` with ``quick=True``) behind the column
+"under the fitted parameters" is cached the same way in ``<root>/fits/<key>/fit.json``; its key
+adds the fit's module and the printed tables (``paper/section5.py``) to the study's inputs.
 """
 
 from __future__ import annotations
@@ -30,6 +34,10 @@ __all__ = [
     "study_cache_dir",
     "lookup_study",
     "cached_study",
+    "CachedFit",
+    "fit_key",
+    "lookup_fit",
+    "cached_fit",
 ]
 
 
@@ -170,3 +178,73 @@ def cached_study(
         factors=load_factors(factors_file) if factors_file else None,
     )
     return CachedStudy(res.study, folder, key, False)
+
+
+@dataclass(frozen=True)
+class CachedFit:
+    """A quick fit from the cache.
+
+    Attributes
+    ----------
+    fit : dict
+        ``fit.json`` (:meth:`pendgen.report.fit.FitResult.as_dict`).
+    folder : Path
+        Where it is cached (with its ``params.toml``).
+    key : str
+    reused : bool
+        True when it was read from the cache, False when computed by this call.
+    """
+
+    fit: dict
+    folder: Path
+    key: str
+    reused: bool
+
+    @property
+    def values(self) -> dict[str, float]:
+        """The fitted factor values (factor name -> value), as ``reproduce(fitted=...)``."""
+        return {n: float(p["value"]) for n, p in self.fit["parameters"].items()}
+
+
+def fit_key(*, seed: int = 2024) -> str:
+    """The cache key of the quick fit: SHA-256 (hex, 16 digits) of its inputs."""
+    import pendgen
+    from pendgen.paper import section5
+    from pendgen.report import fit
+    from pendgen.report.claims_study import factors_path
+    from pendgen.runtime.loader import generated_dir
+
+    h = hashlib.sha256(b"quick fit\0")
+    for p in [factors_path(), *_sources(), Path(str(fit.__file__)), Path(str(section5.__file__))]:
+        h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
+    h.update((generated_dir() / "manifest.json").read_bytes())
+    h.update(json.dumps({"quick": True, "seed": seed}).encode())
+    h.update(pendgen.__version__.encode())
+    return h.hexdigest()[:16]
+
+
+def lookup_fit(*, seed: int = 2024) -> CachedFit | None:
+    """The cached quick fit if there is one (None: it must be computed)."""
+    key = fit_key(seed=seed)
+    folder = study_cache_dir() / "fits" / key
+    try:
+        fit = json.loads((folder / "fit.json").read_text())
+        fit["parameters"]  # noqa: B018 -- a file of another format is recomputed
+        return CachedFit(fit, folder, key, True)
+    except (OSError, json.JSONDecodeError, KeyError, TypeError):
+        return None
+
+
+def cached_fit(*, seed: int = 2024) -> CachedFit:
+    """The quick fit, from the cache or computed in this process (sync) and cached."""
+    from pendgen.report.fit import fit_paper, write_fit
+
+    hit = lookup_fit(seed=seed)
+    if hit is not None:
+        return hit
+    key = fit_key(seed=seed)
+    folder = study_cache_dir() / "fits" / key
+    folder.mkdir(parents=True, exist_ok=True)
+    res = fit_paper(quick=True, seed=seed, scheduler="sync", quiet=True)
+    write_fit(res, folder)  # each file written atomically: a reader sees all or nothing
+    return CachedFit(res.as_dict(), folder, key, False)
