@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import time
+
 import numpy as np
 
 import pendgen
@@ -16,4 +19,7 @@ def seeded_task(task: dict, seed: np.random.SeedSequence) -> dict:
     beta = np.radians(rng.uniform(-task["spread_deg"], task["spread_deg"], task["runs"]))
     # threads=1: 16 runs would fill a quarter of the 64-run compiled batch
     b = pendgen.simulate_many("rotary", "lqr", {"beta": beta}, duration=1.0, threads=1)
+    # A pause after the work (the result does not change): a test that interrupts the study
+    # between tasks needs tasks slower than the signal's way in (16 runs take ~15 ms).
+    time.sleep(float(os.environ.get("STUDY_TASK_PAUSE", "0")))
     return {"beta": beta, "fell": b.fell, "max_beta": b.metrics["max_abs"]["beta"]}

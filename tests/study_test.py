@@ -239,7 +239,8 @@ def test_ctrl_c_then_resume(reference, tmp_path):
         f"run_study(study_tasks.seeded_task, study_tasks.TASKS, out={str(tmp_path)!r}, seed=7,"
         " scheduler='sync')"
     )
-    p = subprocess.Popen([sys.executable, "-c", code], env=ENV, stderr=subprocess.PIPE, text=True)
+    env = ENV | {"STUDY_TASK_PAUSE": "0.5"}  # 6 tasks left take >= 3 s: the signal lands first
+    p = subprocess.Popen([sys.executable, "-c", code], env=env, stderr=subprocess.PIPE, text=True)
     t_end = time.monotonic() + 120
     while len(list((tmp_path / "tasks").glob("task-*.json"))) < 2 and time.monotonic() < t_end:
         time.sleep(0.02)

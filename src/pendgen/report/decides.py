@@ -234,9 +234,9 @@ def decides_section(  # noqa: C901 -- one sentence per assumption, side by side
     else:
         fd = fitted.as_dict() if hasattr(fitted, "as_dict") else fitted
         vals = ", ".join(f"{k} = {v:.4g}" for k, v in fd.get("values", {}).items())
-        src = f", from {fit_note}" if fit_note else ""
+        src = f" They are {fit_note}." if fit_note else ""
         head.append(
-            f"Fitted parameters{src}: {vals or 'none'}; gains re-derived by the documented rule."
+            f"Fitted parameters: {vals or 'none'}; gains re-derived by the documented rule.{src}"
         )
     return Section(
         title="What decides each claim",

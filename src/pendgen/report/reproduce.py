@@ -383,7 +383,7 @@ def reproduce(  # noqa: C901 -- the driver: one block per report stage, read top
             if other not in alt:
                 alt[other] = claims_under_tuning(other, params=Ps, duration=st.duration, base=base)
         fit = None if fitted is None else claims_under_fit(fitted, duration=st.duration)
-        fit_note = "" if fitted is None else "given to `pendgen reproduce --fit`"
+        fit_note = "" if fitted is None else "the values given to `reproduce` (`--fit`)"
         phases["claims under other assumptions"] = time.perf_counter() - t0
         log(
             f"claims under {', '.join(k for k in alt if k != main_label)}"
@@ -462,8 +462,8 @@ def reproduce(  # noqa: C901 -- the driver: one block per report stage, read top
             fit = claims_under_fit(fit_cached.values, duration=st.duration)
             loss = fit_cached.fit["loss"]
             fit_note = (
-                f"the quick fit (`pendgen study fit --quick`: loss {loss['before']:.4g} under "
-                f"the documented values, {loss['after']:.4g} fitted) "
+                f"from the quick fit (`pendgen study fit --quick`: loss {loss['before']:.4g} "
+                f"under the documented values, {loss['after']:.4g} fitted), "
                 f"{'reused from' if fit_cached.reused else 'computed into'} the user cache "
                 f"`{fit_cached.folder}`; `pendgen study fit` is the full fit"
             )
