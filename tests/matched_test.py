@@ -79,7 +79,7 @@ def test_matched_bandwidths_agree_and_the_default_ones_do_not(system):
 def test_the_three_routes_give_the_same_matched_gains(system):
     """SymPy's linearization and the rule's bandwidth factor; the generated linearization and
     the same; the report's route (gains.toml, the surface moved by match_sliding)."""
-    from pendgen.report.tunings import generated_linearization
+    from pendgen.runtime.gains import generated_linearization
 
     P = load_params(system)
     lin = generated_linearization(system)

@@ -23,6 +23,7 @@ __all__ = [
     "PD",
     "MODELS",
     "SYSTEMS",
+    "PAPER_SYSTEMS",
     "CONTROLLERS",
     "SCENARIOS",
     "SENSORS",
@@ -131,6 +132,9 @@ class System:
         unactuated coordinate of the first axis (the second axis, if any, is its mirror).
     fall_limit_key : str
         Scenario key of the fall limit (the same for every system today).
+    in_paper : bool
+        One of the paper's Section 5 systems (:data:`PAPER_SYSTEMS`): the report's tables,
+        claims, studies and fit cover it.
     """
 
     name: str
@@ -145,6 +149,7 @@ class System:
     printed: tuple[str, str, str, str]
     controllers: tuple[str, ...] = CONTROLLERS
     fall_limit_key: str = "fall_limit"
+    in_paper: bool = True
 
     @property
     def prefix(self) -> str:
@@ -282,10 +287,14 @@ SYSTEMS: Mapping[str, System] = MappingProxyType(
                 lqr_weights=(10, 3),
                 printed=("104", "92", "x", "alpha"),
                 controllers=("stsmc", "smc", "lqr"),
+                in_paper=False,
             ),
         )
     }
 )
+
+#: The systems of the paper's Section 5 (its tables, figures and claims), in its order.
+PAPER_SYSTEMS: tuple[str, ...] = tuple(n for n, s in SYSTEMS.items() if s.in_paper)
 
 
 def _known(kind: str, name: str, known: Iterable[str]) -> InputError:

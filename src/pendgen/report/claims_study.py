@@ -37,6 +37,7 @@ import numpy as np
 from pendgen.core.errors import InputError
 from pendgen.core.files import atomic_write, json_safe, prepare_folder, write_json
 from pendgen.core.params import load_params
+from pendgen.core.registry import PAPER_SYSTEMS
 from pendgen.core.scenarios import load_scenario
 from pendgen.design.feasibility import planar_force_bound, yaw_torque_bound
 from pendgen.design.gain_rule import RuleOptions, rule_gain_tables
@@ -129,7 +130,7 @@ def load_factors(path: str | Path | None = None) -> list[Factor]:
             )  # fmt: skip
         except (KeyError, TypeError, ValueError) as exc:
             raise InputError(f"{p}: factor [{name}] is malformed ({exc})") from None
-        if not f.low < f.high or f.system not in ("rotary", "spherical", "both"):
+        if not f.low < f.high or f.system not in (*PAPER_SYSTEMS, "both"):
             raise InputError(f"{p}: factor [{name}] needs low < high and a known system")
         out.append(f)
     return out
@@ -149,7 +150,7 @@ def sample_setup(values: Mapping[str, float], factors: Sequence[Factor]) -> dict
     """
     by = {f.name: f for f in factors}
     out = {}
-    for system in ("rotary", "spherical"):
+    for system in PAPER_SYSTEMS:
         P0 = load_params(system)
         pv = {k: v for k, v in P0.values.items() if k not in _DERIVED}
         opts = {}

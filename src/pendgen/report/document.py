@@ -15,6 +15,7 @@ import math
 from collections.abc import Callable, Mapping
 
 from pendgen.core.files import ANGLES, fmt_range, fmt_value
+from pendgen.core.registry import PAPER_SYSTEMS
 from pendgen.report.claims import ClaimResult, width
 from pendgen.report.content import (
     Bullets,
@@ -151,7 +152,7 @@ def _printed_table(p: Mapping) -> Table:
 def _printed_summary(p: Mapping) -> str:
     """One sentence per system: whether the printed and derived runs agree, and how closely."""
     out = []
-    for system in ("rotary", "spherical"):
+    for system in PAPER_SYSTEMS:
         cases = [e for e in p.values() if e["system"] == system and e["sensors"] == "ideal"]
         if not cases:
             continue
@@ -380,7 +381,7 @@ def printed_sections(ctx: ReportContext) -> list[Section]:
     if "printed" not in ctx.tables:
         return []
     p = ctx.tables["printed"]
-    tracked = ", ".join(f"{s}: {', '.join(layout(s).tracked)}" for s in ("rotary", "spherical"))
+    tracked = ", ".join(f"{s}: {', '.join(layout(s).tracked)}" for s in PAPER_SYSTEMS)
     sec = Section("The printed super-twisting law in the loop").add(
         Paragraph(
             "`stsmc-printed` is the super-twisting controller built from the paper's "
@@ -391,7 +392,7 @@ def printed_sections(ctx: ReportContext) -> list[Section]:
         _printed_table(p),
         Paragraph(_printed_summary(p)),
     )
-    for s in ("rotary", "spherical"):
+    for s in PAPER_SYSTEMS:
         sec.add(*_fig(ctx, f"printed-{s}"))
     return [sec]
 

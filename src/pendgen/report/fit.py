@@ -71,6 +71,7 @@ import numpy as np
 
 from pendgen.core.errors import InputError
 from pendgen.core.params import load_params
+from pendgen.core.registry import PAPER_SYSTEMS
 from pendgen.core.scenarios import load_scenario
 from pendgen.paper.section5 import PAPER
 from pendgen.report.claims_study import (
@@ -196,7 +197,7 @@ def round_like_paper(tables: Mapping, digits: int = 2) -> dict:
 def simulate_tables(
     values: Sequence[Mapping[str, float]],
     *,
-    systems: Sequence[str] = ("rotary", "spherical"),
+    systems: Sequence[str] = PAPER_SYSTEMS,
     duration: float = DURATION,
     factors: Sequence[Factor] | None = None,
 ) -> list[dict]:
@@ -808,7 +809,7 @@ def _overlay(values: Mapping[str, float]) -> tuple[dict, dict]:
         f = by[name]
         if f.kind != "param":
             continue
-        systems = ("rotary", "spherical") if f.system == "both" else (f.system,)
+        systems = PAPER_SYSTEMS if f.system == "both" else (f.system,)
         table = "robot" if f.system == "both" else f.system
         overlay.setdefault(table, {})[f.target] = float(values[name])
         if f.target in ("l", "m"):
@@ -816,7 +817,7 @@ def _overlay(values: Mapping[str, float]) -> tuple[dict, dict]:
                 for k in ("Ipxx", "Ipyy", "Ipzz"):
                     overlay.setdefault(s, {})[k] = float(setup[s]["params"][k])
     x0 = {s: {q: float(v) for q, v in setup[s]["x0"]["nominal"].items()} for s in setup}
-    order = ["robot", "rotary", "spherical"]
+    order = ["robot", *PAPER_SYSTEMS]
     return {t: overlay[t] for t in order if t in overlay}, x0
 
 

@@ -12,6 +12,7 @@ from pathlib import Path
 from pendgen.core.files import atomic_write, write_json
 from pendgen.core.gains import default_gains_path
 from pendgen.core.params import Parameters, default_path
+from pendgen.core.registry import PAPER_SYSTEMS
 from pendgen.core.scenarios import default_scenarios_path
 from pendgen.report.content import Paragraph, Section, Table
 from pendgen.report.context import ReportContext
@@ -95,7 +96,7 @@ def _gains_table(system: str, G: Mapping, overridden: bool) -> Table:
 def inputs_sections(ctx: ReportContext) -> list[Section]:
     """Parameters and gains with their provenance, and the input files."""
     out = [Section("Parameters, gains and scenarios used")]
-    for s in ("rotary", "spherical"):
+    for s in PAPER_SYSTEMS:
         P, G = ctx.params[s], ctx.gains[s]
         out.append(
             Section(f"{s}: physical parameters (from `{P.source}`)", level=3).add(

@@ -43,6 +43,7 @@ from pathlib import Path
 from pendgen.core.errors import InputError
 from pendgen.core.files import atomic_write, prepare_folder, remove_stale_temporaries, write_json
 from pendgen.core.gains import load_gains
+from pendgen.core.registry import PAPER_SYSTEMS
 from pendgen.design.gain_rule import rule_gain_tables
 from pendgen.design.matched import TUNINGS
 from pendgen.paper.section5 import PAPER
@@ -321,14 +322,13 @@ def reproduce(  # noqa: C901 -- the driver: one block per report stage, read top
         raise InputError(f"--tuning {tuning!r}: choose one of {', '.join(TUNINGS)}")
     if tuning != "default" and gains is not None:
         raise InputError(f"--tuning {tuning} derives the gains; it cannot be used with --gains")
-    Ps = {s: system_params(s, per_system(params, s)) for s in ("rotary", "spherical")}
+    Ps = {s: system_params(s, per_system(params, s)) for s in PAPER_SYSTEMS}
     # the documented rule's gains for Ps: --params without --gains re-derives them
     base = {
-        s: load_gains(s) if params is None else rule_gain_tables(s, Ps[s])
-        for s in ("rotary", "spherical")
+        s: load_gains(s) if params is None else rule_gain_tables(s, Ps[s]) for s in PAPER_SYSTEMS
     }
     if gains is not None:
-        Gs = {s: load_gains(s, per_system(gains, s)) for s in ("rotary", "spherical")}
+        Gs = {s: load_gains(s, per_system(gains, s)) for s in PAPER_SYSTEMS}
     else:
         Gs = tuning_gains(tuning, Ps, base=base)
 
@@ -382,12 +382,9 @@ def reproduce(  # noqa: C901 -- the driver: one block per report stage, read top
         for other in TUNINGS:
             if other not in alt:
                 alt[other] = claims_under_tuning(other, params=Ps, duration=st.duration, base=base)
-        fit = None if fitted is None else claims_under_fit(fitted, duration=st.duration)
-        fit_note = "" if fitted is None else "the values given to `reproduce` (`--fit`)"
         phases["claims under other assumptions"] = time.perf_counter() - t0
         log(
             f"claims under {', '.join(k for k in alt if k != main_label)}"
-            + (" and the fit" if fit else "")
             + f" in {phases['claims under other assumptions']:.1f} s"
         )
 
@@ -448,6 +445,7 @@ def reproduce(  # noqa: C901 -- the driver: one block per report stage, read top
                 erratum = {"error": f"{type(exc).__name__}: {exc}"}
             phases["waiting for verify"] = time.perf_counter() - t0
 
+        fit_note = "" if fitted is None else "the values given to `reproduce` (`--fit`)"
         if fit_fut is not None:
             t0 = time.perf_counter()
             try:
@@ -458,8 +456,7 @@ def reproduce(  # noqa: C901 -- the driver: one block per report stage, read top
                 log(fit_note)
             phases["waiting for the quick fit"] = time.perf_counter() - t0
         if fit_cached is not None:
-            t0 = time.perf_counter()
-            fit = claims_under_fit(fit_cached.values, duration=st.duration)
+            fitted = fit_cached.values
             loss = fit_cached.fit["loss"]
             fit_note = (
                 f"from the quick fit (`pendgen study fit --quick`: loss {loss['before']:.4g} "
@@ -467,7 +464,12 @@ def reproduce(  # noqa: C901 -- the driver: one block per report stage, read top
                 f"{'reused from' if fit_cached.reused else 'computed into'} the user cache "
                 f"`{fit_cached.folder}`; `pendgen study fit` is the full fit"
             )
+        fit = None  # the claims under the given fit or the quick fit, gains re-derived
+        if fitted is not None:
+            t0 = time.perf_counter()
+            fit = claims_under_fit(fitted, duration=st.duration)
             phases["claims under the fit"] = time.perf_counter() - t0
+            log(f"claims under the fit in {phases['claims under the fit']:.1f} s")
 
         study_data, study_note = None, ""
         if study is not None:

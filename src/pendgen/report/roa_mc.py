@@ -15,6 +15,7 @@ import numpy as np
 
 from pendgen.core.files import ANGLES
 from pendgen.core.params import Parameters
+from pendgen.core.registry import PAPER_SYSTEMS
 from pendgen.report.content import Figure, Paragraph, Section, Table
 from pendgen.report.context import ReportContext
 from pendgen.report.figures import LABELS, basin_figure, monte_carlo_figure
@@ -75,7 +76,7 @@ def roa_stage(
         ).to_dict()
     if min(basin) < 2:
         return roa
-    for s in ("rotary", "spherical"):
+    for s in PAPER_SYSTEMS:
         bis = roa["bisection"][f"{s}-beta"]["controllers"]
         top = max(v["boundary_deg"] for v in bis.values())
         # the grid spans well past the widest bisection boundary, within the fall limit
@@ -144,7 +145,7 @@ def monte_carlo_stage(
         ``{system: {... "summary", "figure", "runs"}}``.
     """
     mc: dict = {}
-    for s in ("rotary", "spherical"):
+    for s in PAPER_SYSTEMS:
         r = rb.monte_carlo(
             s,
             CONTROLLERS,

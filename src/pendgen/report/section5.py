@@ -28,6 +28,7 @@ import numpy as np
 from pendgen.core.errors import InputError
 from pendgen.core.gains import load_gains
 from pendgen.core.params import Parameters, load_params
+from pendgen.core.registry import PAPER_SYSTEMS
 from pendgen.paper.section5 import PAPER
 from pendgen.report.figures import (
     angles_figure,
@@ -121,7 +122,7 @@ def per_system(source, system: str):
     if source is None:
         return None
     if isinstance(source, Mapping):
-        unknown = [k for k in source if k not in ("rotary", "spherical")]
+        unknown = [k for k in source if k not in PAPER_SYSTEMS]
         if unknown:
             raise InputError(f"overrides must be keyed by system; unknown {', '.join(unknown)}")
         return source.get(system)
@@ -138,7 +139,7 @@ def run_section5(
     gains: Mapping | str | Path | None = None,
     params: Mapping | str | Path | None = None,
     duration: float | None = None,
-    systems: Sequence[str] = ("rotary", "spherical"),
+    systems: Sequence[str] = PAPER_SYSTEMS,
     printed: bool = True,
 ) -> dict[tuple, SimulationResult]:
     """Every Section 5 run: both systems, all scenarios, ideal and encoder sensors.
@@ -388,7 +389,7 @@ def section5_figures(runs: Mapping[tuple, SimulationResult], out: Path) -> dict[
         name = f"fig{int(num):02d}_{case[0]}_{case[1]}_{case[2]}.png"
         fn(res, out / name, f"Figure {num} analogue: {caption}")
         figs[num] = FigureFile(name, caption)
-    for system in ("rotary", "spherical"):
+    for system in PAPER_SYSTEMS:
         a, b = (runs.get((system, "nominal", "ideal", c)) for c in ("stsmc", PRINTED))
         if a is not None and b is not None:
             name = f"printed_{system}_nominal.png"

@@ -19,24 +19,21 @@ import numpy as np
 
 from pendgen.core.errors import InputError
 from pendgen.core.params import Parameters
-from pendgen.core.registry import get_system, model_function
 from pendgen.core.scenarios import load_scenario
 from pendgen.design.matched import TUNINGS, lqr_bandwidth, match_sliding, tuned_gain_tables
 from pendgen.report.claims import ClaimResult, evaluate_claims
 from pendgen.report.margins import ClaimMargin, claim_margins
 from pendgen.report.section5 import RECOVERY_BAND, build_tables, run_section5
+from pendgen.runtime.gains import generated_linearization
 
 __all__ = [
     "ClaimsUnder",
-    "generated_linearization",
     "tuning_gains",
     "report_margins",
     "claims_under_tuning",
     "fit_values",
     "claims_under_fit",
 ]
-
-SYSTEMS = ("rotary", "spherical")
 
 
 @dataclass(frozen=True)
@@ -77,22 +74,6 @@ class ClaimsUnder:
             "bandwidths": self.bandwidths,
             "values": self.values,
         }
-
-
-def generated_linearization(system: str):
-    """``(params) -> (A, B)``: the generated ``<design>_linearize`` at the upright."""
-    from pendgen.runtime.loader import load, signature
-
-    name = model_function(get_system(system).design_model, "linearize")
-    ports = signature(name)["inputs"]
-    nx, nu = len(ports["x0"]), len(ports["u0"])
-    fn = load(name)
-
-    def lin(P: Parameters):
-        A, B = fn(np.zeros(nx), np.zeros(nu), P.vector(ports["p"]))
-        return np.array(A), np.array(B)
-
-    return lin
 
 
 def tuning_gains(

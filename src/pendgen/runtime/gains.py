@@ -16,7 +16,7 @@ from pendgen.core.params import Parameters, load_params
 from pendgen.core.registry import check_names, function_name, model_function
 from pendgen.runtime.loader import load, signature
 
-__all__ = ["gain_names", "lqr_gain", "gain_vector"]
+__all__ = ["gain_names", "generated_linearization", "lqr_gain", "gain_vector"]
 
 
 def gain_names(system: str, controller: str) -> list[str]:
@@ -29,6 +29,32 @@ def gain_names(system: str, controller: str) -> list[str]:
     """
     check_names(system, [controller])
     return signature(function_name(system, controller, "controller"))["inputs"]["gains"]
+
+
+def generated_linearization(system: str):
+    """``(params) -> (A, B)``: the generated ``<design>_linearize`` of ``system`` at the upright.
+
+    Parameters
+    ----------
+    system : str
+        A registered system.
+
+    Returns
+    -------
+    callable
+        ``lin(params: Parameters) -> (A, B)``, ndarrays of shape (n_states, n_states) and
+        (n_states, n_inputs).
+    """
+    name = model_function(check_names(system).design_model, "linearize")
+    ports = signature(name)["inputs"]
+    nx, nu = len(ports["x0"]), len(ports["u0"])
+    fn = load(name)
+
+    def lin(params: Parameters) -> tuple[np.ndarray, np.ndarray]:
+        A, B = fn(np.zeros(nx), np.zeros(nu), params.vector(ports["p"]))
+        return np.array(A), np.array(B)
+
+    return lin
 
 
 def lqr_gain(
@@ -51,16 +77,14 @@ def lqr_gain(
     """
     import control
 
-    entry = check_names(system, ["lqr"])
-    name = model_function(entry.design_model, "linearize")
-    ports = signature(name)["inputs"]
-    nx, nu = len(ports["x0"]), len(ports["u0"])
+    check_names(system, ["lqr"])
+    A, B = generated_linearization(system)(params)
+    nx, nu = B.shape
     if len(Q) != nx or len(R) != nu:
         raise InputError(
             f"LQR weights of {system}: Q needs {nx} entries and R {nu}, got {len(Q)} and {len(R)}"
         )
-    A, B = load(name)(np.zeros(nx), np.zeros(nu), params.vector(ports["p"]))
-    K, _, _ = control.lqr(np.array(A), np.array(B), np.diag(Q), np.diag(R))
+    K, _, _ = control.lqr(A, B, np.diag(Q), np.diag(R))
     return np.asarray(K)
 
 
