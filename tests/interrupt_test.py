@@ -164,3 +164,26 @@ def test_interrupted_commands_leave_old_or_new(tmp_path, args, complete):
         assert proc.returncode == 0, err
         assert (target / complete).is_file() and (target / MARKER).is_file()
         assert "index.md" not in _snapshot(target) or complete == "index.md"
+
+
+@pytest.mark.slow
+def test_a_signal_after_the_work_is_done_does_not_kill_the_process(tmp_path):
+    """Ctrl-C between the finished output and the interpreter's exit: status 0, not -2.
+
+    The window is short (the interpreter's shutdown), so the signal is sent the moment the
+    complete output appears, a few times at slightly different delays.
+    """
+    for k, delay in enumerate((0.0, 0.02, 0.05, 0.1)):
+        target = tmp_path / f"run{k}"
+        proc = _pendgen(
+            "simulate", "--system", "rotary", "--controller", "lqr", "--duration", "0.5",
+            "--no-figures", "--out", str(target),
+        )  # fmt: skip
+        while proc.poll() is None and not (target / MARKER).is_file():
+            time.sleep(0.002)
+        time.sleep(delay)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+        assert proc.returncode in (0, 130), (delay, proc.returncode, err)
+        assert "Traceback" not in err, err
+        assert (target / MARKER).is_file() and not _leftovers(target)

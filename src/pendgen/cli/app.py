@@ -63,9 +63,26 @@ def build_parser(commands: Iterable[str] | None = None) -> argparse.ArgumentPars
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``pendgen`` console script."""
+    """Entry point of the ``pendgen`` console script.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments; default ``sys.argv[1:]``. Without them (the console script) a
+        SIGINT or SIGTERM that comes after the command has finished is ignored: the output
+        is complete and the exit status is the command's. Python's own handlers would
+        otherwise be back for the interpreter's shutdown, and a late Ctrl-C there kills the
+        process by the signal (status -2) although its work is done. Called with ``argv``
+        (as a library), the previous handlers are restored.
+
+    Returns
+    -------
+    int
+        The exit status: 0, 2 for bad input, 130 after SIGINT, 143 after SIGTERM.
+    """
+    console = argv is None
     argv = sys.argv[1:] if argv is None else list(argv)
-    restore = interrupts.install()
+    restore = interrupts.install(ignore_after=console)
     try:
         chosen = next((a for a in argv if not a.startswith("-")), None)
         with interrupts.deferred():  # not in the middle of an extension's import

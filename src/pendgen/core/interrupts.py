@@ -47,12 +47,24 @@ def deferred() -> Iterator[None]:
             raise exc
 
 
-def install() -> Callable[[], None]:
-    """Install the handlers; return a function that restores the previous ones."""
+def install(*, ignore_after: bool = False) -> Callable[[], None]:
+    """Install the handlers; return a function that undoes them.
+
+    Parameters
+    ----------
+    ignore_after : bool
+        The returned function ignores SIGINT and SIGTERM from then on instead of restoring
+        the previous handlers: for a process whose work is done and which only has to exit.
+
+    Returns
+    -------
+    callable
+        Restores the previous handlers (or ignores the signals, see ``ignore_after``).
+    """
     before = {s: signal.signal(s, _handler) for s in (signal.SIGINT, signal.SIGTERM)}
 
     def restore() -> None:
         for s, h in before.items():
-            signal.signal(s, h)
+            signal.signal(s, signal.SIG_IGN if ignore_after else h)
 
     return restore
