@@ -16,10 +16,10 @@ the loop around them, then ``jit`` / ``vmap`` / ``lax.scan``:
 * inverse voltage map: ``B_w^{-1} (M^{-1} w - A_w P')`` of the omni model (the expression
   ``omni_inverse`` is built from), saturation at ``+-V_max``;
 * the loop: matched disturbance ``amp sin(d_freq t)``, 1 kHz zero-order hold,
-  :data:`~pendgen.core.loop.N_SUB` classical RK4 substeps with the operation order of
-  ``closed_loop._rk4``, the fall check (pendulum beyond ``fall_limit`` or anything
-  non-finite freezes the plant; the controller state freezes from the sample after), ideal
-  sensors.
+  :data:`~pendgen.core.loop.N_SUB` steps of the loop's integrator
+  (:func:`pendgen.core.loop.rk_step`, the same function), the fall check (pendulum beyond
+  ``fall_limit`` or anything non-finite freezes the plant; the controller state freezes
+  from the sample after), ideal sensors.
 
 Every number the loop reads (true and nominal parameters, gains, scenario constants) is an
 argument of the jitted function, not a constant XLA could fold, as in pendgen's step.
@@ -128,7 +128,7 @@ def build(loop, *, solve: str = "ldl") -> JaxLoop:
     import sympy as sp
 
     from pendgen.build.functions import _omni_world_frame
-    from pendgen.core.loop import COMMANDS, N_SUB
+    from pendgen.core.loop import COMMANDS, N_SUB, rk_step
     from pendgen.core.registry import get_system
     from pendgen.symbolic.mechanics import to_plain
     from pendgen.symbolic.models import get_model
@@ -248,11 +248,7 @@ def build(loop, *, solve: str = "ldl") -> JaxLoop:
     pend_idx = [plant.state_names.index(q) for q in entry.pendulum]
 
     def rk4(xa, u, pp, h):
-        k1 = plant_rhs(xa, u, pp)
-        k2 = plant_rhs(xa + h / 2 * k1, u, pp)
-        k3 = plant_rhs(xa + h / 2 * k2, u, pp)
-        k4 = plant_rhs(xa + h * k3, u, pp)
-        return xa + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return rk_step(lambda z: plant_rhs(z, u, pp), xa, h)
 
     def step(carry, P):
         xa, xc, t, fell = carry

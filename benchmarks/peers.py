@@ -9,7 +9,8 @@ Every contender runs the *same* closed loop as ``<system>_<controller>_step`` of
    as ``t + Ts`` per sample (exactly as the loop does);
 4. the inverse voltage map ``u = inv(y, w + d, pn)``, saturated at ``+-V_max``;
 5. ``u`` held (zero-order hold) over the sample while the full plant with the wheel angles
-   (11 states) is integrated with ``N_SUB = 2`` classical RK4 substeps of ``Ts / 2``;
+   (11 states) is integrated with ``N_SUB`` steps of the loop's integrator
+   (:func:`pendgen.core.loop.rk_step`, Ralston's fourth-order Runge-Kutta method);
 6. the fall check (|beta| beyond ``fall_limit`` or a non-finite value freezes the plant; the
    controller state freezes from the sample after the fall).
 
@@ -31,6 +32,7 @@ import pendgen
 from pendgen.build import closed_loop as cl
 from pendgen.core.errors import ArtifactError
 from pendgen.core.gains import load_gains
+from pendgen.core.loop import rk_step
 from pendgen.core.params import load_params
 from pendgen.core.scenarios import load_scenario
 from pendgen.runtime.gains import gain_vector
@@ -206,12 +208,8 @@ def pendgen_simulate(loop: Loop) -> Callable[[], Trajectory]:
 
 
 def _rk4(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, h: float) -> np.ndarray:
-    """One classical RK4 step, with the operation order of ``closed_loop._rk4``."""
-    k1 = f(x)
-    k2 = f(x + h / 2 * k1)
-    k3 = f(x + h / 2 * k2)
-    k4 = f(x + h * k3)
-    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    """One step of the loop's integrator: :func:`pendgen.core.loop.rk_step` itself."""
+    return rk_step(f, x, h)
 
 
 def _fall(loop: Loop, xa_next: np.ndarray, w: np.ndarray) -> bool:
@@ -285,7 +283,7 @@ class PythonControlPeer:
 
     * ``plant``: a discrete-time ``NonlinearIOSystem`` (``dt = Ts``) whose state is the 11
       plant states plus a ``fell`` flag; its update integrates the generated
-      ``<system>_loop_plant`` over one sample with ``N_SUB`` RK4 substeps, the voltages held
+      ``<system>_loop_plant`` over one sample with ``N_SUB`` integrator steps, the voltages held
       (this *is* the zero-order hold), and applies the fall check; outputs: the 8 plant
       states and ``fell``.
     * ``controller``: a discrete-time ``NonlinearIOSystem`` with state ``v1_0``; inputs the

@@ -290,21 +290,21 @@ def step_breakdown(system: str, controller: str) -> dict:
 
     Each part of the sample as a function of its own (SX, CSE on): the encoder model, the
     controller, the inverse map and one evaluation of the plant (``<system>_loop_plant``,
-    called ``4 N_SUB`` times by RK4), with its arithmetic operation count and how often
-    the step evaluates it. ``parts_sum`` is what the step would cost with every part
-    evaluated separately; the step itself (one SX expression) counts ``step``; ``shared``
-    is the difference: subexpressions the step evaluates once for several parts (the
-    parameter-only terms of the plant, the same angle's sine in several stages, ...) and
-    the glue (RK4 combinations, saturation, fall check, metrics) on top of the parts.
-    The plant row also splits into its mass matrix and forcing (the polynomial form the
-    ODE uses; a part of it, the parameter-only coefficients, is shared between the stages
-    in the step) and the ``L D L^T`` solve (of a dense symbolic matrix: the plant's zeros
-    make the real one a little cheaper).
+    called once per Runge-Kutta stage, ``len(RK_A) N_SUB`` times), with its arithmetic
+    operation count and how often the step evaluates it. ``parts_sum`` is what the step
+    would cost with every part evaluated separately; the step itself (one SX expression)
+    counts ``step``; ``shared`` is the difference: subexpressions the step evaluates once
+    for several parts (the parameter-only terms of the plant, the same angle's sine in
+    several stages, ...) and the glue (stage combinations, saturation, fall check, metrics)
+    on top of the parts. The plant row also splits into its mass matrix and forcing (the
+    polynomial form the ODE uses; a part of it, the parameter-only coefficients, is shared
+    between the stages in the step) and the ``L D L^T`` solve (of a dense symbolic matrix:
+    the plant's zeros make the real one a little cheaper).
     """
     from pendgen.build import closed_loop as cl
     from pendgen.build.controllers import controller_function
     from pendgen.build.functions import _context, ldl_solve
-    from pendgen.core.loop import N_SUB, SCENARIO_ENTRIES
+    from pendgen.core.loop import N_SUB, RK_A, SCENARIO_ENTRIES
     from pendgen.core.registry import get_system
 
     lay = cl.layout(system)
@@ -322,7 +322,7 @@ def step_breakdown(system: str, controller: str) -> dict:
     F = ca.SX.sym("F", Fp.shape[0])
     solve = ca.Function("ldl", [M, F], [ldl_solve(M, F)], {"cse": True})
     step = cl.step_function(system, controller)
-    n_plant = 4 * N_SUB
+    n_plant = len(RK_A) * N_SUB
     parts = {
         "loop_plant": (cl.plant_function(system), n_plant),
         "  of which mass matrix and forcing": (mf, n_plant),

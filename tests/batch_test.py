@@ -11,7 +11,7 @@ import pytest
 
 import pendgen
 from pendgen.core.errors import InputError
-from pendgen.core.loop import N_SUB
+from pendgen.core.loop import N_SUB, rk_step
 from pendgen.core.params import load_params
 from pendgen.core.registry import get_system, model_function
 from pendgen.runtime.layout import layout
@@ -152,11 +152,7 @@ def test_signals_every_thins_the_record():
 
 def _rk4(f, x, u, p, h, n):
     for _ in range(n):
-        k1 = f(x, u, p)
-        k2 = f(x + h / 2 * k1, u, p)
-        k3 = f(x + h / 2 * k2, u, p)
-        k4 = f(x + h * k3, u, p)
-        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        x = rk_step(lambda z: f(z, u, p), x, h)
     return x
 
 

@@ -1,8 +1,9 @@
-"""The chosen RK4 substep count against an 8-substep reference (not a timed test).
+"""The chosen integrator step count against an 8-substep reference (not a timed test).
 
 ``N_SUB`` (:mod:`pendgen.core.loop`) is set from this measurement: the loop run with
-``N_SUB`` substeps per 1 ms sample and with 8 stays within :data:`TOL` rad on every angle of
-the plant over 10 s with ideal sensors. Run this file as a script for the whole table (both
+``N_SUB`` steps of its integrator (:func:`pendgen.core.loop.rk_step`) per 1 ms sample and
+with 8 stays within :data:`TOL` rad on every angle of the plant over 10 s with ideal
+sensors. Run this file as a script for the whole table (both
 systems, every controller, ideal and encoder sensors, the disturbance scenario, 1, 2 and 4
 substeps): ``.venv/bin/python tests/step_accuracy_test.py``.
 
@@ -102,7 +103,7 @@ def test_chosen_substeps_match_the_reference(system, controller):
 
 
 def test_deviation_is_the_integration_error():
-    """Halving the substeps multiplies the deviation by about 2^4 (RK4), far above round-off.
+    """Halving the substeps multiplies the deviation by about 2^4 (4th order), far above round-off.
 
     So the comparison measures the integrator, not noise, and would catch a step that
     ignored ``n_sub`` (ratio 1) or too few substeps.
@@ -114,7 +115,7 @@ def test_deviation_is_the_integration_error():
 
 
 def main() -> int:
-    print(f"angle deviation [rad] from {REFERENCE} RK4 substeps, disturbance scenario")
+    print(f"angle deviation [rad] from {REFERENCE} substeps, disturbance scenario")
     print("(ideal: 10 s; encoders: first 1 s; floor: 1e-15 rad initial perturbation)")
     print(f"{'case':36s} " + " ".join(f"{f'n={n}':>9s}" for n in (1, 2, 4)) + "     floor")
     worst = dict.fromkeys((1, 2, 4), 0.0)

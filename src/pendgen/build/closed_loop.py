@@ -10,7 +10,8 @@ One *step* is one controller sample (Ts = 1 ms, the paper's 1 kHz):
    into three motor voltages with the controller's *nominal* parameters and the *measured*
    heading and velocities; the voltages saturate at +-V_max;
 5. the full plant (robot translating and turning, pendulum, motors with back-EMF) is
-   integrated over the sample with ``N_SUB`` fixed-step RK4 substeps, voltages held;
+   integrated over the sample with ``N_SUB`` fixed steps of Ralston's fourth-order
+   Runge-Kutta method (:func:`pendgen.core.loop.rk_step`), voltages held;
 6. the fall check: once ``|pendulum angle| > fall_limit`` or any state is not finite, the
    state freezes, the run is marked fallen and the time recorded -- no NaN propagates.
 
@@ -47,6 +48,7 @@ from pendgen.core.loop import (
     LoopLayout,
     loop_kind,
     loop_layout,
+    rk_step,
 )
 from pendgen.core.registry import (
     SENSORS,
@@ -108,7 +110,7 @@ def plant_function(system: str) -> ca.Function:
     table.update({s: p[i] for i, s in enumerate(plant.params)})
     tr = Translator(table)
     # The same polynomial form as the plant ODE: 1/Rw and the geometry become coefficients
-    # computed once per sample instead of divisions in every RK4 stage.
+    # computed once per sample instead of divisions in every Runge-Kutta stage.
     gens = [f(q) for q in plant.qs for f in (sp.sin, sp.cos)] + list(plant.qds)
     wheels = sp.Matrix([to_plain(w, plant.q) for w in plant.extra["wheel_speeds"]])
     speeds = polynomial_form(wheels, gens, tr)
@@ -318,16 +320,17 @@ def controller_side_function(system: str, controller: str) -> ca.Function:
 def plant_step_function(system: str) -> ca.Function:
     """``<system>_plant_step(x, u, p, Ts) -> x_next``: one sample of the plant, voltages held.
 
-    The same RK4 expression as inside :func:`step_function` (``N_SUB`` substeps of the loop
-    plant), so that a loop closed around it outside pendgen -- the DSP export's software in
-    the loop -- integrates with the loop's own arithmetic, bit for bit.
+    The same integration as inside :func:`step_function` (``N_SUB`` steps of
+    :func:`pendgen.core.loop.rk_step` on the loop plant), so that a loop closed around it
+    outside pendgen -- the DSP export's software in the loop -- integrates with the loop's
+    own arithmetic, bit for bit.
     """
     f = plant_function(system)
     x = ca.SX.sym("x", f.size1_in(0))
     u = ca.SX.sym("u", f.size1_in(1))
     p = ca.SX.sym("p", f.size1_in(2))
     Ts = ca.SX.sym("Ts")
-    x_next = _rk4(f, x, u, p, Ts / N_SUB, N_SUB)
+    x_next = _integrate(f, x, u, p, Ts / N_SUB, N_SUB)
     return ca.Function(
         function_name(system, None, "plant_step"),
         [x, u, p, Ts],
@@ -338,13 +341,10 @@ def plant_step_function(system: str) -> ca.Function:
     )
 
 
-def _rk4(f, x, u, p, h, n):
+def _integrate(f, x, u, p, h, n):
+    """``n`` steps of the loop's integrator (:func:`pendgen.core.loop.rk_step`), ``u`` held."""
     for _ in range(n):
-        k1 = f(x, u, p)
-        k2 = f(x + h / 2 * k1, u, p)
-        k3 = f(x + h / 2 * k2, u, p)
-        k4 = f(x + h * k3, u, p)
-        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        x = rk_step(lambda xi: f(xi, u, p), x, h)
     return x
 
 
@@ -361,7 +361,7 @@ def _step_expressions(system: str, controller: str, n_sub: int, sensors: str):
     lay = layout(system)
     nS = len(lay.S)
     # SX throughout: every callee is an SX function, so calling it on SX symbols inlines it
-    # and the whole sample is one scalar expression; CasADi's CSE then shares what the RK4
+    # and the whole sample is one scalar expression; CasADi's CSE then shares what the
     # stages, the sensors, the controller and the inverse map have in common (parameter
     # products, trigonometry of the same angle, ...).
     S = ca.SX.sym("S", nS)
@@ -399,7 +399,7 @@ def _step_expressions(system: str, controller: str, n_sub: int, sensors: str):
         u_cmd = inverse_map_function(system)(y, w + d, pn_plant)
         u = ca.fmin(Vmax, ca.fmax(-Vmax, u_cmd))
     Ts = c["Ts"]
-    xa_next = _rk4(plant_function(system), xa, u, p_plant, Ts / n_sub, n_sub)
+    xa_next = _integrate(plant_function(system), xa, u, p_plant, Ts / n_sub, n_sub)
 
     # Fall check: pendulum beyond the limit, or anything non-finite. A sum of magnitudes is
     # below inf only if every term is finite (NaN compares false); SX folds x - x to 0, so
@@ -472,11 +472,11 @@ def step_function(
     (plus ``V_max``), ``pn`` the controller's nominal ones, ``c`` the scenario entries
     :data:`SCENARIO_ENTRIES` (its ``sensors`` entry is not read: ``sensors`` chooses the
     function, ``_step`` for ideal sensors, ``_step_encoders`` for the encoders). ``n_sub``
-    RK4 substeps per sample (default :data:`N_SUB`; other values only for the accuracy
+    integrator steps per sample (default :data:`N_SUB`; other values only for the accuracy
     study, the generated step uses the default).
 
     One SX function: the plant's ``L D L^T`` solve, the sensors, the controller, the
-    inverse map and the RK4 stages are one scalar expression with shared subexpressions.
+    inverse map and the Runge-Kutta stages are one scalar expression with shared subexpressions.
     """
     ins, S_next, Y = _step_expressions(system, controller, n_sub, sensors)
     name = function_name(system, controller, loop_kind("step", sensors))

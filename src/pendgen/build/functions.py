@@ -118,7 +118,7 @@ class _Context:
 
         See :func:`polynomial_form`: the same values as :attr:`M`, :attr:`F` to round-off, in a
         form whose parameter-only coefficients the closed-loop step computes once per sample
-        instead of once per RK4 stage.
+        instead of once per Runge-Kutta stage.
         """
         m = self.model
         trig = [f(q) for q in m.qs for f in (sp.sin, sp.cos)]
@@ -166,8 +166,8 @@ def polynomial_form(A: sp.Matrix, gens: list, tr: Translator) -> ca.SX:
     terms of the plants come out as ``c (sin^2 + cos^2)`` otherwise) and the entry is written
     ``sum_k c_k(p) m_k(x, u)``, nested by a greedy multivariate Horner scheme (the atom most
     terms share is factored out first). The coefficients ``c_k`` depend on the parameters
-    only, so in the step, where the plant is evaluated ``4 N_SUB`` times with the same
-    parameters, CSE evaluates them once. An entry that is not polynomial in ``gens`` is
+    only, so in the step, where the plant is evaluated once per Runge-Kutta stage with the
+    same parameters, CSE evaluates them once. An entry that is not polynomial in ``gens`` is
     translated as it is.
 
     Parameters

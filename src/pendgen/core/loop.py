@@ -7,7 +7,7 @@ sliding variables and the measurement. :func:`loop_layout` is the one rule for b
 builder (:mod:`pendgen.build.closed_loop`) calls it with the derived plant's names, the
 runtime (:mod:`pendgen.runtime.layout`) with the names the manifest holds.
 
-Plain data: no SymPy, no CasADi.
+Plain data (and the integrator's formula, :func:`rk_step`): no SymPy, no CasADi.
 """
 
 from __future__ import annotations
@@ -19,6 +19,10 @@ from pendgen.core.registry import SENSORS, check_choice, get_system
 
 __all__ = [
     "N_SUB",
+    "RK_NAME",
+    "RK_A",
+    "RK_B",
+    "rk_step",
     "CHUNK",
     "BLOCK",
     "BATCH",
@@ -31,14 +35,59 @@ __all__ = [
     "loop_kind",
 ]
 
-# RK4 substeps per 1 ms sample, measured against 8 (tests/step_accuracy_test.py, disturbance
-# scenario, every system and controller): largest angle difference over 10 s with ideal
-# sensors 1.1e-10 rad for 1 substep (rotary smc), 7.0e-12 for 2, 4.1e-13 for 4. With encoders
-# over the first 1 s: 8.0e-9, 5.0e-10, 2.9e-11 -- there the loop amplifies any difference
-# (a 1e-15 rad change of the initial angle alone gives 4.5e-13 at 1 s, 1e-2 rad by 5 s), so
-# the 1e-10 rad criterion is applied to the ideal-sensor runs: 2 is the smallest count that
-# meets it.
-N_SUB = 2
+# The integrator of the loop: an explicit Runge-Kutta method, N_SUB steps per 1 ms sample,
+# the voltages held. Ralston's fourth-order method (the 4-stage, 4th-order method of least
+# truncation error bound; A. Ralston, Math. Comp. 16 (1962) 431-437), exact coefficients in
+# sqrt(5). Measured against 8 substeps of the same method (tests/step_accuracy_test.py,
+# disturbance scenario, ideal sensors, 10 s, every system and controller), largest angle
+# difference: one step 9.0e-11 rad (rotary smc, the worst case; the criterion is 1e-10), two
+# 5.6e-12. The classical RK4 misses the criterion with one step (1.1e-10 rad) and needed two
+# (7.0e-12): 8 plant evaluations per sample instead of 4. With encoders the loop is chaotic
+# at round-off level, so the criterion is applied to ideal sensors only; over their first
+# 1 s the largest difference is 9.7e-9 rad with one step (5.0e-10 was the classical RK4's
+# with two), against a quantization step of 3.1e-3 rad of the pendulum encoders. Rotary
+# STSMC metrics-only loop, C harness, one core, min of 6: 525 ns per sample (classical, 2
+# steps) -> 318 ns (this, 1).
+# Dormand-Prince's 5th-order solution in one step was measured too: 2.2e-14 rad, 429 ns.
+_R5 = 5.0**0.5
+RK_NAME = "Ralston's fourth-order method"
+#: Rows of the Butcher matrix below the diagonal: stage i uses ``x + h sum_j A[i][j] k_j``.
+RK_A: tuple[tuple[float, ...], ...] = (
+    (),
+    (2 / 5,),
+    ((-2889 + 1428 * _R5) / 1024, (3785 - 1620 * _R5) / 1024),
+    ((-3365 + 2094 * _R5) / 6040, (-975 - 3046 * _R5) / 2552, (467040 + 203968 * _R5) / 240845),
+)
+#: The weights: ``x_next = x + h sum_i B[i] k_i``.
+RK_B: tuple[float, ...] = (
+    (263 + 24 * _R5) / 1812,
+    (125 - 1000 * _R5) / 3828,
+    (3426304 + 1661952 * _R5) / 5924787,
+    (30 - 4 * _R5) / 123,
+)
+N_SUB = 1
+
+
+def rk_step(f, x, h):
+    """One step of the loop's integrator (:data:`RK_A`, :data:`RK_B`) from ``x``.
+
+    ``f(x) -> x'``; ``x`` and the values of ``f`` may be NumPy arrays, CasADi SX or JAX
+    arrays: the loop (:mod:`pendgen.build.closed_loop`), the benchmarks' peers and the tests
+    call this one function, so all of them integrate with the same operations in the same
+    order.
+    """
+    ks = []
+    for row in RK_A:
+        xi = x
+        for a, k in zip(row, ks, strict=False):
+            xi = xi + (h * a) * k
+        ks.append(f(xi))
+    dx = RK_B[0] * ks[0]
+    for b, k in zip(RK_B[1:], ks[1:], strict=True):
+        dx = dx + b * k
+    return x + h * dx
+
+
 CHUNK = 1000  # samples per generated loop call (1 s at 1 kHz)
 # Samples per inlined block of the chunk's mapaccum (a divisor of CHUNK). Rotary STSMC
 # metrics-only loop, CPU ns per sample in the C harness on the loaded 2-core machine:
