@@ -244,9 +244,18 @@ def test_ctrl_c_then_resume(reference, tmp_path):
     t_end = time.monotonic() + 120
     while len(list((tmp_path / "tasks").glob("task-*.json"))) < 2 and time.monotonic() < t_end:
         time.sleep(0.02)
-    p.send_signal(signal.SIGINT)
-    _, err = p.communicate(timeout=60)
-    assert p.returncode != 0 and "KeyboardInterrupt" in err
+    # A SIGINT that lands while Python runs a finalizer is reported as ignored there and lost
+    # (CPython's rule); a user presses Ctrl-C again, and so does the test.
+    for _ in range(5):
+        p.send_signal(signal.SIGINT)
+        try:
+            _, err = p.communicate(timeout=2)
+            break
+        except subprocess.TimeoutExpired:
+            continue
+    else:
+        _, err = p.communicate(timeout=60)
+    assert p.returncode != 0 and "KeyboardInterrupt" in err, err
     assert "--resume" in err and "interrupted" in err
     left = list((tmp_path / "tasks").iterdir())
     done = len(left)
