@@ -12,15 +12,16 @@ table or key and an invalid value are still errors naming the key and the file.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping
-from functools import cache
+from functools import cache, lru_cache
 from importlib import resources
 from pathlib import Path
 from types import MappingProxyType
 
 from pendgen.core.errors import InputError
 from pendgen.core.registry import SYSTEMS, System, get_system
-from pendgen.core.tomlfiles import read_toml
+from pendgen.core.tomlfiles import file_version, read_toml
 
 __all__ = ["SCHEMA", "load_gains", "gain_origins", "default_gains_path"]
 
@@ -162,7 +163,8 @@ def load_gains(system: str, source: str | Path | Mapping | None = None) -> dict:
     Returns
     -------
     dict
-        ``{table: {key: value}}`` for the system.
+        ``{table: {key: value}}`` for the system: the caller's own copy (from files, the
+        result is kept per process and file version, so an edited file is read again).
 
     Raises
     ------
@@ -175,6 +177,21 @@ def load_gains(system: str, source: str | Path | Mapping | None = None) -> dict:
     >>> load_gains("rotary", {"stsmc": {"W": 50.0}})["stsmc"]["W"]
     50.0
     """
+    if isinstance(source, Mapping):
+        return _validate(system, *_merged(system, source))
+    get_system(system)
+    files = (default_gains_path(),) if source is None else (default_gains_path(), source)
+    versions = tuple(file_version(f, "gain") for f in files)
+    tables = _load_files(system, None if source is None else os.fspath(source), versions)
+    return {
+        t: {k: list(v) if isinstance(v, list) else v for k, v in tab.items()}
+        for t, tab in tables.items()
+    }
+
+
+@lru_cache(maxsize=32)
+def _load_files(system: str, source: str | None, versions: tuple) -> dict:  # noqa: ARG001
+    """The gains of files, once per file version (``versions`` is part of the key only)."""
     return _validate(system, *_merged(system, source))
 
 

@@ -19,9 +19,10 @@ Derived parameters (documented once, here):
 from __future__ import annotations
 
 import math
+import os
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cache, lru_cache
 from importlib import resources
 from pathlib import Path
@@ -31,7 +32,7 @@ import numpy as np
 
 from pendgen.core.errors import InputError
 from pendgen.core.registry import ROBOT_PARAMS, SYSTEMS, get_system
-from pendgen.core.tomlfiles import read_toml
+from pendgen.core.tomlfiles import file_version, read_toml
 
 __all__ = [
     "UNITS",
@@ -240,7 +241,9 @@ def load_params(system: str, source: str | Path | Mapping | None = None) -> Para
     Returns
     -------
     params : Parameters
-        The merged values; :attr:`Parameters.origin` names the file each came from.
+        The merged values; :attr:`Parameters.origin` names the file each came from. The
+        caller's own copy: from files, the result is kept per process and file version
+        (:func:`pendgen.core.tomlfiles.file_version`), so an edited file is read again.
 
     Raises
     ------
@@ -256,6 +259,23 @@ def load_params(system: str, source: str | Path | Mapping | None = None) -> Para
     >>> p.origin["m"], p.origin["M"] == str(default_path())
     ('overrides', True)
     """
+    get_system(system)
+    if isinstance(source, Mapping):
+        return _load(system, source)
+    files = (default_path(),) if source is None else (default_path(), source)
+    versions = tuple(file_version(f, "parameter") for f in files)
+    P = _load_files(system, None if source is None else os.fspath(source), versions)
+    return replace(P, values=dict(P.values), provenance=dict(P.provenance), origin=dict(P.origin))
+
+
+@lru_cache(maxsize=32)
+def _load_files(system: str, source: str | None, versions: tuple) -> Parameters:  # noqa: ARG001
+    """:func:`_load` of files, once per file version (``versions`` is part of the key only)."""
+    return _load(system, source)
+
+
+def _load(system: str, source: str | Path | Mapping | None) -> Parameters:
+    """:func:`load_params` without the cache."""
     entry = get_system(system)
     path = default_path()
     data, prov_all = _read(path)

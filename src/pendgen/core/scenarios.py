@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import math
-from functools import cache
+from functools import cache, lru_cache
 from importlib import resources
 from pathlib import Path
 
 from pendgen.core.errors import InputError
 from pendgen.core.loop import SCENARIO_ENTRIES
 from pendgen.core.registry import get_system
-from pendgen.core.tomlfiles import read_toml
+from pendgen.core.tomlfiles import FileVersion, file_version, read_toml
 
 __all__ = ["default_scenarios_path", "load_scenario"]
 
@@ -19,12 +19,6 @@ __all__ = ["default_scenarios_path", "load_scenario"]
 def default_scenarios_path() -> Path:
     """Path of the packaged scenario file."""
     return Path(str(resources.files("pendgen.data").joinpath("scenarios.toml")))
-
-
-@cache
-def _read(path: Path) -> dict:
-    _, data = read_toml(path, "scenario")
-    return data
 
 
 def load_scenario(system: str, name: str, path: str | Path | None = None) -> dict:
@@ -38,7 +32,15 @@ def load_scenario(system: str, name: str, path: str | Path | None = None) -> dic
     """
     get_system(system)
     p = Path(path) if path else default_scenarios_path()
-    data = _read(p.resolve())
+    sc = _load(system, name, str(p), file_version(p, "scenario"))
+    return {"x0": dict(sc["x0"]), "c": dict(sc["c"]), "duration": sc["duration"], "name": name}
+
+
+@lru_cache(maxsize=64)
+def _load(system: str, name: str, path: str, version: FileVersion) -> dict:  # noqa: ARG001
+    """:func:`load_scenario` once per file version (``version`` is part of the key only)."""
+    p = Path(path)
+    _, data = read_toml(p, "scenario")
     names = [k for k in data if k != "common"]
     if name not in data or name == "common":
         raise InputError(f"unknown scenario {name!r}; known scenarios: {', '.join(names)}")

@@ -1,4 +1,10 @@
-"""Reading the TOML files pendgen takes (parameters, gains, scenarios), with clear errors."""
+"""Reading the TOML files pendgen takes (parameters, gains, scenarios), with clear errors.
+
+Each file is read and parsed once per process and file version: :func:`file_version` is the
+key (absolute path, inode, size, modification and change times), so an edited or replaced
+file is read again. The loaders built on these files (parameters, gains, scenarios) keep
+their validated results under the same key and hand out copies.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +16,39 @@ from typing import Any
 
 from pendgen.core.errors import InputError
 
-__all__ = ["read_toml"]
+__all__ = ["read_toml", "file_version"]
+
+FileVersion = tuple[str, int, int, int, int]
+
+
+def file_version(path: str | Path, kind: str) -> FileVersion:
+    """The key of the current version of a file: a changed file has a new one.
+
+    Parameters
+    ----------
+    path : str or Path
+    kind : str
+        What the file is ("parameter", "gain", "scenario"), for the message.
+
+    Returns
+    -------
+    tuple
+        ``(absolute path, st_ino, st_size, st_mtime_ns, st_ctime_ns)``. A file rewritten in
+        place to the same size within one tick of the file system's clock keeps its key
+        (the limit of any cache keyed by file times).
+
+    Raises
+    ------
+    InputError
+        The file cannot be read; the message names the file.
+    """
+    # the absolute path, not the resolved one: realpath costs a syscall per component
+    where = os.path.abspath(path)
+    try:
+        st = os.stat(where)
+    except OSError as exc:
+        raise InputError(f"{Path(path)}: cannot read {kind} file ({exc.strerror})") from None
+    return where, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns
 
 
 def read_toml(path: str | Path, kind: str) -> tuple[str, dict]:
@@ -22,6 +60,12 @@ def read_toml(path: str | Path, kind: str) -> tuple[str, dict]:
     kind : str
         What the file is ("parameter", "gain", "scenario"), for the message.
 
+    Returns
+    -------
+    text : str
+    data : dict
+        The caller's own copy (editing it changes no later result).
+
     Raises
     ------
     InputError
@@ -29,9 +73,7 @@ def read_toml(path: str | Path, kind: str) -> tuple[str, dict]:
     """
     p = Path(path)
     try:
-        st = p.stat()
-        # the absolute path, not the resolved one: realpath costs a syscall per component
-        text, data = _parse(os.path.abspath(p), st.st_mtime_ns, st.st_size)
+        text, data = _parse(file_version(p, kind))
     except OSError as exc:
         raise InputError(f"{p}: cannot read {kind} file ({exc.strerror})") from None
     except tomllib.TOMLDecodeError as exc:
@@ -52,10 +94,7 @@ def _copy(o: Any) -> Any:
 
 
 @lru_cache(maxsize=64)
-def _parse(path: str, mtime_ns: int, size: int) -> tuple[str, dict]:  # noqa: ARG001
-    """Read and parse once per process and file version (a changed file is read again).
-
-    ``mtime_ns`` and ``size`` are read by nothing but the cache: they are part of its key.
-    """
-    text = Path(path).read_text()
+def _parse(version: FileVersion) -> tuple[str, dict]:
+    """Read and parse once per process and file version (a changed file is read again)."""
+    text = Path(version[0]).read_text()
     return text, tomllib.loads(text)

@@ -164,29 +164,28 @@ def run_cases(  # noqa: C901 (three routes of one loop: recorded, one by one, ba
         S_end = np.empty_like(rc.S0)
         S = np.empty((2, rc.S0.shape[1]))  # this chunk's start and end, swapped per chunk
         Ys = []
-        # Y of a chunk is len(Y) x CHUNK column-major: CHUNK rows of a C-order array, one
-        # buffer for every chunk (it stays in cache), copied at once into the run's
-        # signal-major buffer -- with a spare column on each side, see recorded_signals.
-        Yk = np.empty((CHUNK, len(lay.Y)))
-        call.res(1, Yk)
         for i in range(rc.n):
-            Yc = np.empty((len(lay.Y), n_chunks * CHUNK + 2))
+            # A chunk's Y is len(Y) x CHUNK column-major: CHUNK sample rows of len(Y)
+            # values. Each chunk writes straight into its rows of the run's sample-major
+            # buffer (no copy), with a spare row on each side: see recorded_signals.
+            Yc = np.empty((n_chunks * CHUNK + 2, len(lay.Y)))
             S[0] = rc.S0[i]
             for j, a in enumerate((rc.p[i], rc.pn[i], rc.gains[i], rc.c[i]), start=1):
                 call.arg(j, a)
             for k in range(n_chunks):
                 call.arg(0, S[k % 2])
                 call.res(0, S[(k + 1) % 2])
+                call.res(1, Yc[1 + k * CHUNK : 1 + (k + 1) * CHUNK])
                 call()
-                Yc[:, 1 + k * CHUNK : 1 + (k + 1) * CHUNK] = Yk.T
                 if progress and rc.n == 1 and n_chunks > 1:
                     _progress(label, (k + 1) / n_chunks)
                 if S[(k + 1) % 2, fell] > 0.5:
                     break
             S_end[i] = S[(k + 1) % 2]
-            Ys.append(Yc[:, 1 : 1 + (k + 1) * CHUNK])
+            Ys.append(Yc[1 : 1 + (k + 1) * CHUNK].T)
             if progress and rc.n > 1:
                 _progress(label, (i + 1) / rc.n)
+        call.release(1)  # the last run's buffer is the caller's now
         return S_end, Ys
     if threads is None and rc.n < BATCH // 2:
         # a batch call costs BATCH // 2 runs per thread however few columns hold a run
@@ -338,6 +337,16 @@ class _Call:
         self._held["r", i] = a
         self._buf.set_res(i, self._check(a, self._fun.nnz_out(i)))
 
+    def release(self, i: int) -> None:
+        """Point output ``i`` back at a buffer of this caller's own (made once).
+
+        So that the arrays of a finished call are not kept alive by the cache of callers.
+        """
+        own = self._held.get(("own", i))
+        if own is None:
+            own = self._held["own", i] = np.empty(self._fun.nnz_out(i))
+        self.res(i, own)
+
     def __call__(self) -> None:
         with deferred():  # Ctrl-C between calls, never inside CasADi
             self._trigger()
@@ -352,41 +361,47 @@ def _sensors_of(rc: ResolvedCases) -> str:
     return "encoders" if rc.n and enc[0] else "ideal"
 
 
-def _final_command(system, controller, S_end: np.ndarray, rc: ResolvedCases, i: int):
-    """The per-sample outputs of one more step from the final state (its command)."""
+def _final_command(
+    system, controller, S_end: np.ndarray, rc: ResolvedCases, i: int, out: np.ndarray
+) -> None:
+    """The per-sample outputs of one more step from the final state (its command), in ``out``."""
     kind = loop_kind("step", _sensors_of(rc))
     call = _Call.of(load(function_name(system, controller, kind)))
     S_next = np.empty_like(S_end)
-    Y = np.empty(call.nnz_out(1))
     for j, a in enumerate((np.ascontiguousarray(S_end), rc.p[i], rc.pn[i], rc.gains[i], rc.c[i])):
         call.arg(j, a)
     call.res(0, S_next)
-    call.res(1, Y)
+    call.res(1, out)
     call()
-    return Y
+    call.release(1)
 
 
 def recorded_signals(
     system: str, controller: str, rc: ResolvedCases, S_end: np.ndarray, Ys: Sequence
 ) -> list[tuple[np.ndarray, dict[str, np.ndarray]]]:
-    """Per run ``(t, signals)`` on the zero-order-hold convention of the module docstring."""
+    """Per run ``(t, signals)`` on the zero-order-hold convention of the module docstring.
+
+    ``Ys[i]`` is the run's per-sample outputs, shape (len(Y), samples run). The signals are
+    views into one sample-major buffer per run (a signal is a column of it).
+    """
     lay = layout(system)
     row = {name: i for i, name in enumerate(lay.Y)}
     states = set(lay.plant_states)
     out = []
     for i, Y in enumerate(Ys):
         m = Y.shape[1]
-        # Every signal is a row of one buffer C with C[:, 1 : m + 1] = Y: a state is
-        # C[r, 0 : T] with C[r, 0] its initial value; an input or measurement, held from
-        # t[k], is C[r, 1 : T + 1] with C[r, m + 1] the final command. run_cases hands Y
-        # as that view of such a buffer (no copy then); any other Y is copied.
+        # Every signal is a column of one sample-major buffer C with C[1 : m + 1] = Y.T: a
+        # state is C[0 : T, r] with C[0, r] its initial value; an input or measurement,
+        # held from t[k], is C[1 : T + 1, r] with C[m + 1, r] the final command. run_cases
+        # hands Y as the transposed view of such a buffer (no copy then); any other Y is
+        # copied.
         C = _padded_base(Y)
         if C is None:
-            C = np.empty((len(row), m + 2))
-            C[:, 1 : m + 1] = Y
-        C[row["t"], 0] = 0.0
+            C = np.empty((m + 2, len(row)))
+            C[1 : m + 1] = Y.T
+        C[0, row["t"]] = 0.0
         for q in lay.plant_states:
-            C[row[q], 0] = rc.S0[i, lay.s_index(q)]
+            C[0, row[q]] = rc.S0[i, lay.s_index(q)]
         fell = S_end[i, lay.s_index("fell")] > 0.5
         if fell:
             # the sample whose step detected the fall: its state did not happen (frozen)
@@ -394,34 +409,34 @@ def recorded_signals(
             T = k + 1
         else:
             T = m + 1
-            C[:, m + 1] = _final_command(system, controller, S_end[i], rc, i)
-        t = C[row["t"], :T]
+            _final_command(system, controller, S_end[i], rc, i, C[m + 1])
+        t = C[:T, row["t"]]
         sig = {}
         for name, r in row.items():
             if name == "t":
                 continue
             if name in states:
-                sig[name] = C[r, :T]
+                sig[name] = C[:T, r]
             elif name == "fell":
                 sig[name] = np.zeros(T)
                 if fell:
                     sig[name][-1] = 1.0
             else:
-                sig[name] = C[r, 1 : T + 1]
+                sig[name] = C[1 : T + 1, r]
         out.append((t, sig))
     return out
 
 
 def _padded_base(Y: np.ndarray) -> np.ndarray | None:
-    """The buffer ``B`` with ``Y = B[:, 1 : m + 1]`` and a column to spare after, or None."""
+    """The buffer ``B`` with ``Y = B[1 : m + 1].T`` and a row to spare after, or None."""
     B = Y.base
     if not isinstance(B, np.ndarray) or B.ndim != 2 or not B.flags.c_contiguous:
         return None
     m = Y.shape[1]
-    if B.shape[0] != Y.shape[0] or B.shape[1] < m + 2 or Y.strides != B.strides:
+    if B.shape[1] != Y.shape[0] or B.shape[0] < m + 2 or Y.strides != B.strides[::-1]:
         return None
     offset = Y.__array_interface__["data"][0] - B.__array_interface__["data"][0]
-    return B if offset == B.itemsize else None
+    return B if offset == B.strides[0] else None
 
 
 def simulate_many(
