@@ -54,6 +54,15 @@ SCHEMA: Mapping[str, dict[str, dict[str, object]]] = MappingProxyType(
 )
 
 
+#: system -> the (table, key) of every list-valued gain.
+_LISTS = {
+    system: [
+        (t, k) for t, keys in tabs.items() for k, kind in keys.items() if isinstance(kind, int)
+    ]
+    for system, tabs in SCHEMA.items()
+}
+
+
 @cache  # the packaged location does not move within a process
 def default_gains_path() -> Path:
     """Path of the packaged default gain file."""
@@ -183,10 +192,10 @@ def load_gains(system: str, source: str | Path | Mapping | None = None) -> dict:
     files = (default_gains_path(),) if source is None else (default_gains_path(), source)
     versions = tuple(file_version(f, "gain") for f in files)
     tables = _load_files(system, None if source is None else os.fspath(source), versions)
-    return {
-        t: {k: list(v) if isinstance(v, list) else v for k, v in tab.items()}
-        for t, tab in tables.items()
-    }
+    out = {t: dict(tab) for t, tab in tables.items()}  # the caller's copy: tables and lists
+    for t, k in _LISTS[system]:
+        out[t][k] = list(out[t][k])
+    return out
 
 
 @lru_cache(maxsize=32)

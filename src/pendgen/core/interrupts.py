@@ -10,8 +10,7 @@ signal is remembered and raised when the outermost section ends.
 from __future__ import annotations
 
 import signal
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 
 __all__ = ["Terminated", "deferred", "install"]
 
@@ -33,18 +32,32 @@ def _handler(signum: int, _frame: object) -> None:
     raise exc
 
 
-@contextmanager
-def deferred() -> Iterator[None]:
-    """A section in which SIGINT / SIGTERM wait until it ends (cheap: two integer updates)."""
-    global _depth, _pending
-    _depth += 1
-    try:
-        yield
-    finally:
+class _Deferred:
+    """The section of :func:`deferred` (one object: the state is the module's depth)."""
+
+    __slots__ = ()
+
+    def __enter__(self) -> None:
+        global _depth
+        _depth += 1
+
+    def __exit__(self, *exc: object) -> None:
+        global _depth, _pending
         _depth -= 1
         if _depth == 0 and _pending is not None:
-            exc, _pending = _pending, None
-            raise exc
+            pending, _pending = _pending, None
+            raise pending
+
+
+_SECTION = _Deferred()
+
+
+def deferred() -> _Deferred:
+    """A section in which SIGINT / SIGTERM wait until it ends (cheap: two integer updates).
+
+    ``with deferred(): ...``; sections nest, the signal is raised when the outermost ends.
+    """
+    return _SECTION
 
 
 def install(*, ignore_after: bool = False) -> Callable[[], None]:

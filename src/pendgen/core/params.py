@@ -208,7 +208,12 @@ def check_physical(values: Mapping[str, Any], *, where: str) -> None:
             return None
         return f" (case {int(np.argmin(ok.ravel()))})" if ok.ndim else ""
 
-    for k, v in values.items():
+    try:  # all values at once; the loop below names the first bad one
+        every = np.array(list(values.values()), dtype=float)
+        fine = bool((every > 0).all()) and bool(np.isfinite(every).all())
+    except (TypeError, ValueError):  # values of unequal shapes
+        fine = False
+    for k, v in values.items() if not fine else ():
         bad = first_bad(np.isfinite(v) & (np.asarray(v) > 0))
         if bad is not None:
             raise InputError(f"{where}: {k}{bad} is non-physical: must be finite and > 0")

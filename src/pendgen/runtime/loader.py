@@ -92,6 +92,8 @@ _lock = threading.Lock()
 _functions: dict[tuple, ca.Function] = {}
 _manifests: dict[tuple, dict] = {}
 _dirs: dict[str | None, Path] = {}
+_cache_dirs: dict[tuple, Path] = {}
+_manifest_paths: dict[Path, Path] = {}
 _compilers: dict[tuple, str | None] = {}
 
 
@@ -114,10 +116,16 @@ def generated_dir() -> Path:
 def cache_dir() -> Path:
     """The per-user compile cache (``$PENDGEN_CACHE``, else XDG cache / ``~/.cache``)."""
     env = os.environ.get("PENDGEN_CACHE")
-    if env:
-        return Path(env).expanduser()
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "pendgen"
+    key = (env, os.environ.get("XDG_CACHE_HOME"), os.environ.get("HOME"))
+    found = _cache_dirs.get(key)
+    if found is None:  # Path arithmetic per load() call: once per setting
+        if env:
+            found = Path(env).expanduser()
+        else:
+            base = key[1] or os.path.join(os.path.expanduser("~"), ".cache")
+            found = Path(base) / "pendgen"
+        _cache_dirs[key] = found
+    return found
 
 
 def compiler() -> str | None:
@@ -150,9 +158,11 @@ def read_manifest(directory: Path | None = None) -> dict:
         When it is missing or unreadable.
     """
     directory = directory or generated_dir()
-    path = directory / "manifest.json"
+    path = _manifest_paths.get(directory)
+    if path is None:
+        path = _manifest_paths[directory] = directory / "manifest.json"
     try:
-        st = path.stat()
+        st = os.stat(path)
         key = (str(path), st.st_mtime_ns, st.st_size)
         if key in _manifests:
             return _manifests[key]
@@ -465,4 +475,6 @@ def _clear() -> None:
         _functions.clear()
         _manifests.clear()
         _dirs.clear()
+        _cache_dirs.clear()
+        _manifest_paths.clear()
         _compilers.clear()

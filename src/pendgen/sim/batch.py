@@ -97,22 +97,66 @@ class BatchResult:
     samples: np.ndarray | None = None
 
 
+@dataclass(frozen=True)
+class _Where:
+    """Positions in a layout's ``S`` and ``Y`` that the metrics and signals read."""
+
+    fell: int
+    t_fell: int
+    effort: int
+    metrics: list[int]  # maxabs_<q>, ssmin_<q>, ssmax_<q> of the tracked q, tv_<wheel>
+    state_s: list[int]  # the plant states in S
+    state_y: list[int]  # ... and in Y
+    y_rows: list[tuple[str, int, str]]  # (signal, row in Y, "state" / "held" / "fell")
+
+
+_where_cache: dict[int, tuple[LoopLayout, _Where]] = {}
+_WHEELS = ("Fx", "Fy", "tau")
+
+
+def _where(lay: LoopLayout) -> _Where:
+    """The :class:`_Where` of ``lay``, made once per layout."""
+    hit = _where_cache.get(id(lay))
+    if hit is not None and hit[0] is lay:
+        return hit[1]
+    s = {name: i for i, name in enumerate(lay.S)}
+    y = {name: i for i, name in enumerate(lay.Y)}
+    kinds = ("maxabs", "ssmin", "ssmax")
+    w = _Where(
+        fell=s["fell"],
+        t_fell=s["t_fell"],
+        effort=s["effort"],
+        metrics=[s[f"{k}_{q}"] for k in kinds for q in lay.tracked]
+        + [s[f"tv_{w}"] for w in _WHEELS],
+        state_s=[s[q] for q in lay.plant_states],
+        state_y=[y[q] for q in lay.plant_states],
+        y_rows=[
+            (name, r, "state" if name in lay.plant_states else name if name == "fell" else "held")
+            for name, r in y.items()
+            if name != "t"
+        ],
+    )
+    _where_cache[id(lay)] = (lay, w)
+    return w
+
+
 def metrics_from_S(lay: LoopLayout, S: np.ndarray) -> dict:
     """The metrics accumulated inside the loop, from final loop vectors ``S`` (n x len(S))."""
-    col = {name: S[:, i] for i, name in enumerate(lay.S)}
-    fell = col["fell"] > 0.5
-    ss = {}
-    for q in lay.tracked:
-        lo, hi = col[f"ssmin_{q}"], col[f"ssmax_{q}"]
-        ok = np.isfinite(lo) & np.isfinite(hi)
-        ss[q] = np.where(ok[:, None], np.column_stack([lo, hi]), np.nan)
+    w = _where(lay)
+    nq = len(lay.tracked)
+    # one gather: rows of a (metric, n) copy, each metric its own contiguous array
+    M = S[:, w.metrics].T.copy()
+    lo, hi = M[nq : 2 * nq], M[2 * nq : 3 * nq]
+    ss = np.stack([lo, hi], axis=2)  # (q, n, 2)
+    ss[~(np.isfinite(lo) & np.isfinite(hi))] = np.nan
+    fell = S[:, w.fell] > 0.5
     return {
         "fell": fell,
-        "t_fell": np.where(fell, col["t_fell"], np.nan),
-        "max_abs": {q: col[f"maxabs_{q}"].copy() for q in lay.tracked},
-        "steady_state_range": ss,
-        "control_effort": col["effort"].copy(),
-        "chattering": {w: col[f"tv_{w}"].copy() for w in ("Fx", "Fy", "tau")},
+        "t_fell": np.where(fell, S[:, w.t_fell], np.nan),
+        "max_abs": dict(zip(lay.tracked, M[:nq], strict=True)),
+        "steady_state_range": dict(zip(lay.tracked, ss, strict=True)),
+        "control_effort": S[:, w.effort].copy(),
+        "chattering": dict(zip(_WHEELS, M[3 * nq :], strict=True)),
     }
 
 
@@ -311,6 +355,8 @@ class _Call:
         self._fun = fun
         self._buf, self._trigger = fun.buffer()
         self._held: dict = {}  # keep the arrays alive while CasADi points into them
+        self._nnz_in = [fun.nnz_in(i) for i in range(fun.n_in())]
+        self._nnz_out = [fun.nnz_out(i) for i in range(fun.n_out())]
 
     @classmethod
     def of(cls, fun) -> _Call:
@@ -322,20 +368,20 @@ class _Call:
         return call
 
     def nnz_out(self, i: int) -> int:
-        return self._fun.nnz_out(i)
+        return self._nnz_out[i]
 
     def _check(self, a: np.ndarray, n: int) -> memoryview:
         if a.dtype != np.float64 or not a.flags.c_contiguous or a.size != n:
             raise ValueError(f"{self._fun.name()}: need {n} contiguous float64 values")
-        return a.data.cast("B")
+        return a.data  # CasADi takes the buffer's size in bytes
 
     def arg(self, i: int, a: np.ndarray) -> None:
         self._held["a", i] = a
-        self._buf.set_arg(i, self._check(a, self._fun.nnz_in(i)))
+        self._buf.set_arg(i, self._check(a, self._nnz_in[i]))
 
     def res(self, i: int, a: np.ndarray) -> None:
         self._held["r", i] = a
-        self._buf.set_res(i, self._check(a, self._fun.nnz_out(i)))
+        self._buf.set_res(i, self._check(a, self._nnz_out[i]))
 
     def release(self, i: int) -> None:
         """Point output ``i`` back at a buffer of this caller's own (made once).
@@ -344,7 +390,7 @@ class _Call:
         """
         own = self._held.get(("own", i))
         if own is None:
-            own = self._held["own", i] = np.empty(self._fun.nnz_out(i))
+            own = self._held["own", i] = np.empty(self._nnz_out[i])
         self.res(i, own)
 
     def __call__(self) -> None:
@@ -362,11 +408,9 @@ def _sensors_of(rc: ResolvedCases) -> str:
 
 
 def _final_command(
-    system, controller, S_end: np.ndarray, rc: ResolvedCases, i: int, out: np.ndarray
+    call: _Call, S_end: np.ndarray, rc: ResolvedCases, i: int, out: np.ndarray
 ) -> None:
-    """The per-sample outputs of one more step from the final state (its command), in ``out``."""
-    kind = loop_kind("step", _sensors_of(rc))
-    call = _Call.of(load(function_name(system, controller, kind)))
+    """The per-sample outputs of one more ``step`` (``call``) from the final state, in ``out``."""
     S_next = np.empty_like(S_end)
     for j, a in enumerate((np.ascontiguousarray(S_end), rc.p[i], rc.pn[i], rc.gains[i], rc.c[i])):
         call.arg(j, a)
@@ -385,8 +429,9 @@ def recorded_signals(
     views into one sample-major buffer per run (a signal is a column of it).
     """
     lay = layout(system)
-    row = {name: i for i, name in enumerate(lay.Y)}
-    states = set(lay.plant_states)
+    w = _where(lay)
+    t_row, fell_row = lay.Y.index("t"), lay.Y.index("fell")
+    step = None  # the step function, loaded once when a run needs its final command
     out = []
     for i, Y in enumerate(Ys):
         m = Y.shape[1]
@@ -397,33 +442,32 @@ def recorded_signals(
         # copied.
         C = _padded_base(Y)
         if C is None:
-            C = np.empty((m + 2, len(row)))
+            C = np.empty((m + 2, len(lay.Y)))
             C[1 : m + 1] = Y.T
-        C[0, row["t"]] = 0.0
-        for q in lay.plant_states:
-            C[0, row[q]] = rc.S0[i, lay.s_index(q)]
-        fell = S_end[i, lay.s_index("fell")] > 0.5
+        C[0, t_row] = 0.0
+        C[0, w.state_y] = rc.S0[i, w.state_s]
+        fell = bool(S_end[i, w.fell] > 0.5)
         if fell:
             # the sample whose step detected the fall: its state did not happen (frozen)
-            k = int(np.argmax(Y[row["fell"]] > 0.5))
+            k = int(np.argmax(Y[fell_row] > 0.5))
             T = k + 1
         else:
             T = m + 1
-            _final_command(system, controller, S_end[i], rc, i, C[m + 1])
-        t = C[:T, row["t"]]
+            if step is None:
+                kind = loop_kind("step", _sensors_of(rc))
+                step = _Call.of(load(function_name(system, controller, kind)))
+            _final_command(step, S_end[i], rc, i, C[m + 1])
         sig = {}
-        for name, r in row.items():
-            if name == "t":
-                continue
-            if name in states:
+        for name, r, kind in w.y_rows:
+            if kind == "state":
                 sig[name] = C[:T, r]
-            elif name == "fell":
+            elif kind == "held":
+                sig[name] = C[1 : T + 1, r]
+            else:
                 sig[name] = np.zeros(T)
                 if fell:
                     sig[name][-1] = 1.0
-            else:
-                sig[name] = C[1 : T + 1, r]
-        out.append((t, sig))
+        out.append((C[:T, t_row], sig))
     return out
 
 
@@ -503,6 +547,47 @@ def simulate_many(
     >>> b.n, b.fell.tolist()
     (2, [False, False])
     """
+    return _simulate_many(
+        system,
+        controller,
+        cases,
+        scenario=scenario,
+        duration=duration,
+        sensors=sensors,
+        signals=signals,
+        every=every,
+        threads=threads,
+        x0=x0,
+        params=params,
+        nominal_params=nominal_params,
+        gains=gains,
+        progress=progress,
+    )[0]
+
+
+def _simulate_many(  # noqa: C901 -- the checks of every option, then the run
+    system: str,
+    controller: str,
+    cases: Mapping[str, object],
+    *,
+    scenario: str,
+    duration: float,
+    sensors: str | Mapping[str, object],
+    signals: Sequence[str] | None,
+    every: int,
+    threads: int | None,
+    x0: Mapping[str, float] | None,
+    params: str | Path | Mapping | Parameters | None,
+    nominal_params: str | Path | Mapping | Parameters | None,
+    gains: str | Path | Mapping | None,
+    progress: bool,
+    batch_signals: bool = True,
+) -> tuple[BatchResult, list[tuple[np.ndarray, dict[str, np.ndarray]]] | None]:
+    """:func:`simulate_many`, and the runs' own ``(t, signals)`` when signals were recorded.
+
+    ``batch_signals`` False leaves the result's ``t``, ``signals`` and ``samples`` empty
+    (:func:`pendgen.simulate` takes the run's own arrays instead).
+    """
     entry = check_names(system, [controller])
     check_choice("scenario", scenario, SCENARIOS)
     sensors, constants = sensor_spec(sensors)
@@ -558,8 +643,10 @@ def simulate_many(
         metrics=mets,
         cases=rc.values,
     )
+    runs = None
     if Ys is not None:
         runs = recorded_signals(system, controller, rc, S_end, Ys)
+    if runs is not None and batch_signals:
         t_full = max((t for t, _ in runs), key=len)
         res.t = t_full[::every]
         res.samples = np.array([t.size for t, _ in runs])
@@ -571,7 +658,7 @@ def simulate_many(
             for i, (t, sig) in enumerate(runs):
                 arr[i, : t.size] = sig[name]
             res.signals[name] = arr[:, ::every]
-    return res
+    return res, runs
 
 
 def sensor_spec(sensors: str | Mapping[str, object]) -> tuple[str, dict[str, float]]:

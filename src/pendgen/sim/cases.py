@@ -31,7 +31,7 @@ from pendgen.core.params import Parameters, check_physical, derived
 from pendgen.core.registry import check_names, model_function
 from pendgen.runtime.gains import gain_names, lqr_gain
 from pendgen.runtime.layout import layout
-from pendgen.runtime.loader import signature
+from pendgen.runtime.loader import read_manifest, signature
 
 __all__ = ["ResolvedCases", "resolve_cases", "initial_states", "MAX_RUNS"]
 
@@ -39,6 +39,7 @@ __all__ = ["ResolvedCases", "resolve_cases", "initial_states", "MAX_RUNS"]
 MAX_RUNS = 1_000_000
 _SETTABLE_SCENARIO = tuple(k for k in SCENARIO_ENTRIES if k != "sensors")
 _POSITIVE_SCENARIO = ("fall_limit", "f_cut", "pend_counts", "motor_counts", "Ts")
+_POSITIVE_COLUMNS = [SCENARIO_ENTRIES.index(k) for k in _POSITIVE_SCENARIO]
 
 
 @dataclass(frozen=True)
@@ -114,21 +115,129 @@ def initial_states(
     empty.
     """
     lay = layout(system)
+    col = _columns(lay)
     S = np.zeros((n, len(lay.S)))
-    col = {name: i for i, name in enumerate(lay.S)}
     for k, v in x0.items():
-        S[:, col[k]] = v
-    res = 2 * math.pi / np.asarray(c["pend_counts"], dtype=float)
-    for q in lay.pendulum:
-        S[:, col[f"{q}_prev"]] = res * np.floor(S[:, col[q]] / res + 0.5)
-    for q in ("x", "y", "phi"):
-        S[:, col[f"{q}_hat"]] = S[:, col[q]]
-    S[:, col["t_fell"]] = -1.0
-    for q in lay.tracked:
-        S[:, col[f"maxabs_{q}"]] = np.abs(S[:, col[q]])
-        S[:, col[f"ssmin_{q}"]] = math.inf
-        S[:, col[f"ssmax_{q}"]] = -math.inf
+        S[:, col.index[k]] = v
+    res = (2 * math.pi / np.asarray(c["pend_counts"], dtype=float)).reshape(-1, 1)
+    S[:, col.prev] = res * np.floor(S[:, col.pendulum] / res + 0.5)
+    S[:, col.hat] = S[:, col.pose]
+    S[:, col.index["t_fell"]] = -1.0
+    S[:, col.maxabs] = np.abs(S[:, col.tracked])
+    S[:, col.ssmin] = math.inf
+    S[:, col.ssmax] = -math.inf
     return S
+
+
+@dataclass(frozen=True)
+class _Columns:
+    """Where :func:`initial_states` writes in a layout's ``S``."""
+
+    index: dict[str, int]
+    pendulum: list[int]
+    prev: list[int]  # <q>_prev of the pendulum angles q
+    pose: list[int]
+    hat: list[int]  # the dead reckoning of x, y, phi
+    tracked: list[int]
+    maxabs: list[int]
+    ssmin: list[int]
+    ssmax: list[int]
+
+
+_columns_cache: dict[int, tuple[LoopLayout, _Columns]] = {}
+
+
+def _columns(lay: LoopLayout) -> _Columns:
+    hit = _columns_cache.get(id(lay))
+    if hit is not None and hit[0] is lay:
+        return hit[1]
+    col = {name: i for i, name in enumerate(lay.S)}
+    cols = _Columns(
+        index=col,
+        pendulum=[col[q] for q in lay.pendulum],
+        prev=[col[f"{q}_prev"] for q in lay.pendulum],
+        pose=[col[q] for q in ("x", "y", "phi")],
+        hat=[col[f"{q}_hat"] for q in ("x", "y", "phi")],
+        tracked=[col[q] for q in lay.tracked],
+        maxabs=[col[f"maxabs_{q}"] for q in lay.tracked],
+        ssmin=[col[f"ssmin_{q}"] for q in lay.tracked],
+        ssmax=[col[f"ssmax_{q}"] for q in lay.tracked],
+    )
+    _columns_cache[id(lay)] = (lay, cols)
+    return cols
+
+
+@dataclass(frozen=True)
+class _Names:
+    """The names :func:`resolve_cases` works with for one system and controller."""
+
+    manifest: dict  # the manifest they were read from (a regenerate makes a new one)
+    states: tuple[str, ...]  # plant states, the initial values
+    pkeys: tuple[str, ...]  # parameters, the system entry's order
+    p_order: tuple[str, ...]  # parameters, the generated functions' order
+    gains: tuple[str, ...]  # the controller's gain vector, its order (Ts last)
+    settable: tuple[str, ...]  # gains a case sets directly (not the LQR's K_ entries)
+    qnames: tuple[str, ...]
+    rnames: tuple[str, ...]
+    groups: dict[str, list[str]]  # kind -> names, for the message of an unknown name
+    known: frozenset[str]
+    kinds: dict[str, object]  # gain -> "pos" / "nonneg" (SCHEMA)
+
+
+_names_cache: dict[tuple[str, str], _Names] = {}
+
+
+def _names(system: str, controller: str) -> _Names:
+    """The :class:`_Names` of ``system``/``controller``, made once per manifest."""
+    entry = check_names(system, [controller])
+    manifest = read_manifest()
+    hit = _names_cache.get((system, controller))
+    if hit is not None and hit.manifest is manifest:
+        return hit
+    lay = layout(system)
+    order = tuple(gain_names(system, controller))
+    settable = tuple(g for g in order if g != "Ts" and not g.startswith("K_"))
+    qnames, rnames = _lqr_weights(system) if controller == "lqr" else ([], [])
+    pkeys = tuple(entry.param_keys)
+    groups = {
+        "initial value": list(lay.plant_states),
+        "parameter": list(pkeys),
+        "nominal parameter": [f"nominal.{k}" for k in pkeys],
+        "gain": list(settable) + qnames + rnames,
+        "scenario constant": list(_SETTABLE_SCENARIO),
+    }
+    table = "smc" if controller == "smc" else "stsmc"
+    names = _names_cache[system, controller] = _Names(
+        manifest=manifest,
+        states=tuple(lay.plant_states),
+        pkeys=pkeys,
+        p_order=tuple(lay.p),
+        gains=order,
+        settable=settable,
+        qnames=tuple(qnames),
+        rnames=tuple(rnames),
+        groups=groups,
+        known=frozenset(name for names in groups.values() for name in names),
+        kinds={**SCHEMA[system]["pd"], **SCHEMA[system][table]},
+    )
+    return names
+
+
+def _block(
+    names: tuple[str, ...], base: list, val: Mapping[str, np.ndarray], n: int, prefix: str = ""
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """(n, len(names)) of the ``base`` values, a name's column from ``val`` where given.
+
+    Returns the matrix and its columns by name (views).
+    """
+    M = np.empty((n, len(names)))
+    M[:] = [float(b) for b in base]
+    cols = {}
+    for j, k in enumerate(names):
+        if val and prefix + k in val:
+            M[:, j] = val[prefix + k]
+        cols[k] = M[:, j]
+    return M, cols
 
 
 def resolve_cases(
@@ -157,92 +266,116 @@ def resolve_cases(
     gains : mapping
         The base gain tables (:func:`pendgen.core.gains.load_gains`).
 
+    Returns
+    -------
+    ResolvedCases
+        Its ``values`` are views of columns of its matrices.
+
     Raises
     ------
     InputError
         An unknown name (the known ones listed by kind), arrays of different lengths, a
         value that is not finite, or a non-physical one (the key and the case index named).
     """
-    entry = check_names(system, [controller])
-    lay: LoopLayout = layout(system)
+    nm = _names(system, controller)
     n = _length(cases)
-    gnames = [g for g in gain_names(system, controller) if g != "Ts"]
-    qnames, rnames = _lqr_weights(system) if controller == "lqr" else ([], [])
-    settable_gains = [g for g in gnames if not g.startswith("K_")] + qnames + rnames
-    pkeys = list(entry.param_keys)
-    groups = {
-        "initial value": list(lay.plant_states),
-        "parameter": pkeys,
-        "nominal parameter": [f"nominal.{k}" for k in pkeys],
-        "gain": settable_gains,
-        "scenario constant": list(_SETTABLE_SCENARIO),
-    }
-    known = {name for names in groups.values() for name in names}
     for k in cases:
-        if k not in known:
-            listing = "; ".join(f"{g}s: {', '.join(v)}" for g, v in groups.items())
+        if k not in nm.known:
+            listing = "; ".join(f"{g}s: {', '.join(v)}" for g, v in nm.groups.items())
             raise InputError(f"unknown case name {k!r} for {system}/{controller} ({listing})")
-    unknown = [k for k in x0 if k not in lay.plant_states]
+    unknown = [k for k in x0 if k not in nm.states]
     if unknown:
         raise InputError(
             f"unknown initial state {', '.join(unknown)}; the {system} plant's "
-            f"states are {', '.join(lay.plant_states)}"
+            f"states are {', '.join(nm.states)}"
         )
     for k, x in x0.items():
         if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
             raise InputError(f"initial value {k} = {x!r} is not a finite number")
     val = {k: _numbers(k, v, n) for k, v in cases.items()}
 
-    def pick(name: str, base: float) -> np.ndarray:
-        return val[name] if name in val else np.full(n, float(base))
-
-    X0 = {q: pick(q, x0.get(q, 0.0)) for q in lay.plant_states}
-    C = {k: pick(k, c[k]) for k in SCENARIO_ENTRIES if k != "sensors"}
-    C["sensors"] = np.full(n, float(c["sensors"]))
-    for k in _POSITIVE_SCENARIO:
-        if (C[k] <= 0).any():
-            raise InputError(f"cases[{k!r}][{int(np.argmax(C[k] <= 0))}] must be > 0")
-    P = {k: pick(k, params[k]) for k in pkeys}
+    _, X0 = _block(nm.states, [x0.get(q, 0.0) for q in nm.states], val, n)
+    cm, C = _block(SCENARIO_ENTRIES, [c[k] for k in SCENARIO_ENTRIES], val, n)
+    C["sensors"] = C.pop("sensors")  # a case cannot set it (not a known name); listed last
+    positive = cm[:, _POSITIVE_COLUMNS] <= 0
+    if positive.any():
+        j = int(np.argmax(positive.any(axis=0)))
+        k = _POSITIVE_SCENARIO[j]
+        raise InputError(f"cases[{k!r}][{int(np.argmax(positive[:, j]))}] must be > 0")
+    pm, Pcol = _block(nm.p_order, [params[k] for k in nm.p_order], val, n)
+    P = {k: Pcol[k] for k in nm.pkeys}
     check_physical(P, where=f"{system} plant parameters")
-    Pn = {
-        k: val.get(f"nominal.{k}", P[k] if nominal is None else np.full(n, nominal[k]))
-        for k in pkeys
-    }
+    if nominal is None:
+        pnm = pm.copy()
+        for j, k in enumerate(nm.p_order):
+            if val and f"nominal.{k}" in val:
+                pnm[:, j] = val[f"nominal.{k}"]
+        Pncol = {k: pnm[:, j] for j, k in enumerate(nm.p_order)}
+    else:
+        pnm, Pncol = _block(nm.p_order, [nominal[k] for k in nm.p_order], val, n, "nominal.")
+    Pn = {k: Pncol[k] for k in nm.pkeys}
     check_physical(Pn, where=f"{system} nominal parameters")
     P.update(derived(P))
     Pn.update(derived(Pn))
 
-    table = gains["smc"] if controller == "smc" else gains["stsmc"]
-    base_gain = {**gains["pd"], **(table if controller != "lqr" else {})}
-    kinds = {**SCHEMA[system]["pd"], **SCHEMA[system]["smc" if controller == "smc" else "stsmc"]}
-    G = {g: pick(g, base_gain[g]) for g in gnames if not g.startswith("K_")}
-    for g, arr in G.items():
-        low = arr < 0 if kinds.get(g) == "nonneg" else arr <= 0
-        if low.any():
-            rule = ">= 0" if kinds.get(g) == "nonneg" else "> 0"
-            raise InputError(f"cases[{g!r}][{int(np.argmax(low))}] must be {rule}")
-    if controller == "lqr":
-        W = {w: pick(w, b) for w, b in zip(qnames, gains["lqr"]["Q"], strict=True)}
-        W.update({w: pick(w, b) for w, b in zip(rnames, gains["lqr"]["R"], strict=True)})
-        for w, arr in W.items():
-            if (arr <= 0).any():
-                raise InputError(f"cases[{w!r}][{int(np.argmax(arr <= 0))}] must be > 0")
-        G.update(_lqr_gains(system, gnames, Pn, W, qnames, rnames))
+    gm, G, W = _gain_matrix(system, controller, nm, gains, val, n, Pn)
+    gm[:, nm.gains.index("Ts")] = C["Ts"]
     G["Ts"] = C["Ts"]
 
-    p_names = lay.p
-    values = {**X0, **P, **{f"nominal.{k}": v for k, v in Pn.items()}, **G, **C}
-    if controller == "lqr":
-        values.update(W)
+    values = {**X0, **P, **{f"nominal.{k}": v for k, v in Pn.items()}, **G, **C, **W}
     return ResolvedCases(
         n=n,
         S0=initial_states(system, X0, C, n),
-        p=np.column_stack([P[k] for k in p_names]),
-        pn=np.column_stack([Pn[k] for k in p_names]),
-        gains=np.column_stack([G[g] for g in gain_names(system, controller)]),
-        c=np.column_stack([C[k] for k in SCENARIO_ENTRIES]),
+        p=pm,
+        pn=pnm,
+        gains=gm,
+        c=cm,
         values=values,
     )
+
+
+def _gain_matrix(
+    system: str,
+    controller: str,
+    nm: _Names,
+    gains: Mapping[str, Mapping],
+    val: Mapping[str, np.ndarray],
+    n: int,
+    Pn: Mapping[str, np.ndarray],
+) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """The gain vectors (n, len(gains), ``Ts`` left to the caller), by name, LQR weights."""
+    table = gains["smc"] if controller == "smc" else gains["stsmc"]
+    base_gain = {**gains["pd"], **(table if controller != "lqr" else {})}
+    gm = np.empty((n, len(nm.gains)))
+    col = {g: j for j, g in enumerate(nm.gains)}
+    G = {}
+    for g in nm.settable:
+        j = col[g]
+        gm[:, j] = val[g] if g in val else float(base_gain[g])
+        G[g] = gm[:, j]
+    nonneg = [nm.kinds.get(g) == "nonneg" for g in nm.settable]
+    settable = gm[:, [col[g] for g in nm.settable]]
+    low = np.where(nonneg, settable < 0, settable <= 0)
+    if low.any():
+        j = int(np.argmax(low.any(axis=0)))
+        rule = ">= 0" if nonneg[j] else "> 0"
+        raise InputError(f"cases[{nm.settable[j]!r}][{int(np.argmax(low[:, j]))}] must be {rule}")
+    W: dict[str, np.ndarray] = {}
+    if controller == "lqr":
+        bases = list(gains["lqr"]["Q"]) + list(gains["lqr"]["R"])
+        if len(bases) != len(nm.qnames) + len(nm.rnames):
+            raise InputError(
+                f"the LQR weights of {system} need {len(nm.qnames)} + {len(nm.rnames)} values"
+            )
+        _, W = _block(nm.qnames + nm.rnames, bases, val, n)
+        for w, arr in W.items():
+            if (arr <= 0).any():
+                raise InputError(f"cases[{w!r}][{int(np.argmax(arr <= 0))}] must be > 0")
+        qn, rn = list(nm.qnames), list(nm.rnames)
+        for k, K in _lqr_gains(system, list(nm.gains), Pn, W, qn, rn).items():
+            gm[:, col[k]] = K
+            G[k] = gm[:, col[k]]
+    return gm, G, W
 
 
 def _lqr_gains(system, gnames, Pn, W, qnames, rnames) -> dict[str, np.ndarray]:

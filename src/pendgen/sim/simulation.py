@@ -21,7 +21,7 @@ from pendgen.core.gains import load_gains
 from pendgen.core.params import Parameters, load_params
 from pendgen.core.registry import check_names
 from pendgen.runtime.layout import layout
-from pendgen.sim.batch import _is_gain_tables, simulate_many
+from pendgen.sim.batch import _is_gain_tables, _simulate_many
 from pendgen.sim.cases import initial_states
 
 __all__ = ["SimulationResult", "simulate", "initial_state", "SIGNAL_UNITS"]
@@ -152,7 +152,7 @@ def simulate(
         from pendgen.core.scenarios import load_scenario
 
         duration = load_scenario(system, scenario)["duration"]
-    b = simulate_many(
+    b, runs = _simulate_many(
         system,
         controller,
         {},
@@ -160,26 +160,30 @@ def simulate(
         duration=duration,
         sensors=sensors,
         signals="all",
+        every=1,
+        threads=None,
         x0=x0,
         params=P,
         nominal_params=nominal_params,
         gains=G,
         progress=progress,
+        batch_signals=False,  # the run's own arrays below, the same ones simulate_many keeps
     )
-    assert b.t is not None and b.samples is not None  # signals were recorded
-    k = int(b.samples[0])  # a run that fell ends early
-    t = b.t[:k]
-    signals = {name: v[0, :k] for name, v in b.signals.items()}
+    assert runs is not None  # signals were recorded
+    t, signals = runs[0]  # a run that fell ends early
+    fell = bool(b.fell[0])
+    m = b.metrics
+    ss = {}
+    for q, v in m["steady_state_range"].items():
+        lo, hi = float(v[0, 0]), float(v[0, 1])
+        ss[q] = None if math.isnan(lo) or math.isnan(hi) else [lo, hi]
     metrics: dict[str, Any] = {
-        "fell": bool(b.fell[0]),
-        "t_fell": float(b.t_fall[0]) if b.fell[0] else None,
-        "max_abs": {q: float(v[0]) for q, v in b.metrics["max_abs"].items()},
-        "steady_state_range": {
-            q: None if np.isnan(v[0]).any() else [float(v[0, 0]), float(v[0, 1])]
-            for q, v in b.metrics["steady_state_range"].items()
-        },
-        "control_effort": float(b.metrics["control_effort"][0]),
-        "chattering": {w: float(v[0]) for w, v in b.metrics["chattering"].items()},
+        "fell": fell,
+        "t_fell": float(b.t_fall[0]) if fell else None,
+        "max_abs": {q: float(v[0]) for q, v in m["max_abs"].items()},
+        "steady_state_range": ss,
+        "control_effort": float(m["control_effort"][0]),
+        "chattering": {w: float(v[0]) for w, v in m["chattering"].items()},
     }
     metrics.update(_trajectory_metrics(system, t, signals))
     return SimulationResult(
@@ -190,7 +194,7 @@ def simulate(
         t=t,
         signals=signals,
         metrics=metrics,
-        fell=bool(b.fell[0]),
+        fell=fell,
         params=P,
         gains=G,
         wall_time=time.perf_counter() - t0,
@@ -200,13 +204,13 @@ def simulate(
 def _trajectory_metrics(system: str, t: np.ndarray, sig: dict) -> dict:
     lay = layout(system)
     maxdev: dict[str, float] = {}
+    size = {q: np.abs(sig[q]) for q in lay.tracked}
     for q in lay.tracked:
-        k = int(np.argmax(np.abs(sig[q])))
-        maxdev[q] = float(sig[q][k])
+        maxdev[q] = float(sig[q][int(np.argmax(size[q]))])
     settle: dict[str, float | None] = {}
     band = math.radians(1.0)
     for q in lay.pendulum:
-        outside = np.nonzero(np.abs(sig[q]) > band)[0]
+        outside = np.nonzero((size[q] if q in size else np.abs(sig[q])) > band)[0]
         if sig["fell"][-1] > 0.5:
             settle[q] = None
         elif outside.size == 0:
