@@ -46,7 +46,9 @@ from pendgen.sim.cases import ResolvedCases, resolve_cases
 
 __all__ = [
     "BatchResult",
+    "Job",
     "simulate_many",
+    "prepare",
     "run_cases",
     "metrics_from_S",
     "sensor_spec",
@@ -547,7 +549,7 @@ def simulate_many(
     >>> b.n, b.fell.tolist()
     (2, [False, False])
     """
-    return _simulate_many(
+    job = prepare(
         system,
         controller,
         cases,
@@ -556,16 +558,76 @@ def simulate_many(
         sensors=sensors,
         signals=signals,
         every=every,
-        threads=threads,
         x0=x0,
         params=params,
         nominal_params=nominal_params,
         gains=gains,
+    )
+    rc = job.rc
+    S_end, Ys = run_cases(
+        system,
+        controller,
+        rc,
+        job.n_chunks,
+        record=bool(job.signals),
+        threads=threads,
         progress=progress,
-    )[0]
+    )
+    mets = metrics_from_S(job.layout, S_end)
+    res = BatchResult(
+        system=job.system,
+        controller=controller,
+        scenario=scenario,
+        sensors=job.sensors,
+        n=rc.n,
+        fell=mets["fell"],
+        t_fall=mets["t_fell"],
+        metrics=mets,
+        cases=rc.values,
+    )
+    if Ys is not None:
+        runs = recorded_signals(system, controller, rc, S_end, Ys)
+        t_full = max((t for t, _ in runs), key=len)
+        res.t = t_full[::every]
+        res.samples = np.array([t.size for t, _ in runs])
+        for name in job.signals:
+            if rc.n == 1:  # the run's own array, no padded copy
+                res.signals[name] = runs[0][1][name][None, ::every]
+                continue
+            arr = np.full((rc.n, t_full.size), np.nan)
+            for i, (t, sig) in enumerate(runs):
+                arr[i, : t.size] = sig[name]
+            res.signals[name] = arr[:, ::every]
+    return res
 
 
-def _simulate_many(  # noqa: C901 -- the checks of every option, then the run
+@dataclass(frozen=True)
+class Job:
+    """A checked :func:`simulate_many` call, ready to run (:func:`prepare`).
+
+    Attributes
+    ----------
+    system : str
+        The system's registered name.
+    sensors : str
+        The sensor model.
+    signals : list of str
+        The signals to record.
+    layout : LoopLayout
+    rc : ResolvedCases
+    n_chunks : int
+        1 s chunks per run.
+    """
+
+    system: str
+    sensors: str
+    signals: list[str]
+    layout: LoopLayout
+    rc: ResolvedCases
+    n_chunks: int
+
+
+def prepare(
     system: str,
     controller: str,
     cases: Mapping[str, object],
@@ -575,18 +637,14 @@ def _simulate_many(  # noqa: C901 -- the checks of every option, then the run
     sensors: str | Mapping[str, object],
     signals: Sequence[str] | None,
     every: int,
-    threads: int | None,
     x0: Mapping[str, float] | None,
     params: str | Path | Mapping | Parameters | None,
     nominal_params: str | Path | Mapping | Parameters | None,
     gains: str | Path | Mapping | None,
-    progress: bool,
-    batch_signals: bool = True,
-) -> tuple[BatchResult, list[tuple[np.ndarray, dict[str, np.ndarray]]] | None]:
-    """:func:`simulate_many`, and the runs' own ``(t, signals)`` when signals were recorded.
+) -> Job:
+    """Check every option of :func:`simulate_many` and resolve its cases (nothing runs).
 
-    ``batch_signals`` False leaves the result's ``t``, ``signals`` and ``samples`` empty
-    (:func:`pendgen.simulate` takes the run's own arrays instead).
+    The options are those of :func:`simulate_many`; :class:`InputError` as it raises.
     """
     entry = check_names(system, [controller])
     check_choice("scenario", scenario, SCENARIOS)
@@ -628,37 +686,9 @@ def _simulate_many(  # noqa: C901 -- the checks of every option, then the run
     n_chunks = _n_chunks(float(duration), float(Ts.max()))
     if not np.all(Ts == Ts[0]):
         raise InputError("cases['Ts'] must be one value for all runs of a batch")
-    S_end, Ys = run_cases(
-        system, controller, rc, n_chunks, record=bool(names), threads=threads, progress=progress
+    return Job(
+        system=entry.name, sensors=sensors, signals=names, layout=lay, rc=rc, n_chunks=n_chunks
     )
-    mets = metrics_from_S(lay, S_end)
-    res = BatchResult(
-        system=entry.name,
-        controller=controller,
-        scenario=scenario,
-        sensors=sensors,
-        n=rc.n,
-        fell=mets["fell"],
-        t_fall=mets["t_fell"],
-        metrics=mets,
-        cases=rc.values,
-    )
-    runs = None
-    if Ys is not None:
-        runs = recorded_signals(system, controller, rc, S_end, Ys)
-    if runs is not None and batch_signals:
-        t_full = max((t for t, _ in runs), key=len)
-        res.t = t_full[::every]
-        res.samples = np.array([t.size for t, _ in runs])
-        for name in names:
-            if rc.n == 1:  # the run's own array, no padded copy
-                res.signals[name] = runs[0][1][name][None, ::every]
-                continue
-            arr = np.full((rc.n, t_full.size), np.nan)
-            for i, (t, sig) in enumerate(runs):
-                arr[i, : t.size] = sig[name]
-            res.signals[name] = arr[:, ::every]
-    return res, runs
 
 
 def sensor_spec(sensors: str | Mapping[str, object]) -> tuple[str, dict[str, float]]:

@@ -18,10 +18,11 @@ import numpy as np
 
 from pendgen.core.errors import InputError
 from pendgen.core.gains import load_gains
+from pendgen.core.loop import LoopLayout
 from pendgen.core.params import Parameters, load_params
 from pendgen.core.registry import check_names
 from pendgen.runtime.layout import layout
-from pendgen.sim.batch import _is_gain_tables, _simulate_many
+from pendgen.sim.batch import _is_gain_tables, _where, prepare, recorded_signals, run_cases
 from pendgen.sim.cases import initial_states
 
 __all__ = ["SimulationResult", "simulate", "initial_state", "SIGNAL_UNITS"]
@@ -152,7 +153,7 @@ def simulate(
         from pendgen.core.scenarios import load_scenario
 
         duration = load_scenario(system, scenario)["duration"]
-    b, runs = _simulate_many(
+    job = prepare(
         system,
         controller,
         {},
@@ -161,36 +162,24 @@ def simulate(
         sensors=sensors,
         signals="all",
         every=1,
-        threads=None,
         x0=x0,
         params=P,
         nominal_params=nominal_params,
         gains=G,
-        progress=progress,
-        batch_signals=False,  # the run's own arrays below, the same ones simulate_many keeps
     )
-    assert runs is not None  # signals were recorded
-    t, signals = runs[0]  # a run that fell ends early
-    fell = bool(b.fell[0])
-    m = b.metrics
-    ss = {}
-    for q, v in m["steady_state_range"].items():
-        lo, hi = float(v[0, 0]), float(v[0, 1])
-        ss[q] = None if math.isnan(lo) or math.isnan(hi) else [lo, hi]
-    metrics: dict[str, Any] = {
-        "fell": fell,
-        "t_fell": float(b.t_fall[0]) if fell else None,
-        "max_abs": {q: float(v[0]) for q, v in m["max_abs"].items()},
-        "steady_state_range": ss,
-        "control_effort": float(m["control_effort"][0]),
-        "chattering": {w: float(v[0]) for w, v in m["chattering"].items()},
-    }
+    # the engine of simulate_many, n = 1: its run_cases and recorded_signals, the metrics
+    # of metrics_from_S read from the same final loop vector (as floats)
+    S_end, Ys = run_cases(system, controller, job.rc, job.n_chunks, record=True, progress=progress)
+    assert Ys is not None  # signals were recorded
+    ((t, signals),) = recorded_signals(system, controller, job.rc, S_end, Ys)  # a fall ends early
+    metrics = _loop_metrics(job.layout, S_end[0].tolist())
+    fell = metrics["fell"]
     metrics.update(_trajectory_metrics(system, t, signals))
     return SimulationResult(
         system=system,
         controller=controller,
         scenario=scenario,
-        sensors=b.sensors,
+        sensors=job.sensors,
         t=t,
         signals=signals,
         metrics=metrics,
@@ -199,6 +188,26 @@ def simulate(
         gains=G,
         wall_time=time.perf_counter() - t0,
     )
+
+
+def _loop_metrics(lay: LoopLayout, S: list[float]) -> dict[str, Any]:
+    """The metrics of :func:`pendgen.sim.batch.metrics_from_S` for one final loop vector."""
+    w = _where(lay)
+    nq = len(lay.tracked)
+    v = [S[i] for i in w.metrics]  # maxabs_<q>, ssmin_<q>, ssmax_<q>, tv_<wheel>
+    fell = S[w.fell] > 0.5
+    ss: dict[str, list[float] | None] = {}
+    for j, q in enumerate(lay.tracked):
+        lo, hi = v[nq + j], v[2 * nq + j]
+        ss[q] = [lo, hi] if math.isfinite(lo) and math.isfinite(hi) else None
+    return {
+        "fell": fell,
+        "t_fell": S[w.t_fell] if fell else None,
+        "max_abs": dict(zip(lay.tracked, v[:nq], strict=True)),
+        "steady_state_range": ss,
+        "control_effort": S[w.effort],
+        "chattering": dict(zip(("Fx", "Fy", "tau"), v[3 * nq :], strict=True)),
+    }
 
 
 def _trajectory_metrics(system: str, t: np.ndarray, sig: dict) -> dict:
