@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import os
 import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cache, lru_cache
 from importlib import resources
@@ -40,6 +40,7 @@ __all__ = [
     "load_params",
     "default_path",
     "check_physical",
+    "check_physical_columns",
     "derived",
 ]
 
@@ -229,6 +230,28 @@ def check_physical(values: Mapping[str, Any], *, where: str) -> None:
         raise InputError(
             f"{where}: n{bad} is non-physical: a gear ratio is >= 1 (motor turns per wheel turn)"
         )
+
+
+def check_physical_columns(
+    names: Sequence[str], M: np.ndarray, *, where: str, order: Sequence[str] | None = None
+) -> None:
+    """:func:`check_physical` of the columns of ``M`` (one row per case, a column per name).
+
+    The values are checked at once; only when one fails are they checked one by one, in the
+    order of ``order`` (default ``names``), for :func:`check_physical`'s message.
+    """
+    col = {k: j for j, k in enumerate(names)}
+    if M.shape[0] == 1:  # one case: Python floats, the same comparisons
+        v = M[0].tolist()
+        a, b, c, n = (v[col[k]] for k in ("Ipxx", "Ipyy", "Ipzz", "n"))
+        fine = all(x > 0 and math.isfinite(x) for x in v)
+        fine = fine and a + b >= c and b + c >= a and a + c >= b and n >= 1
+    else:
+        a, b, c, n = (M[:, col[k]] for k in ("Ipxx", "Ipyy", "Ipzz", "n"))
+        fine = bool((M > 0).all() and np.isfinite(M).all() and (n >= 1).all())
+        fine = fine and bool(((a + b >= c) & (b + c >= a) & (a + c >= b)).all())
+    if not fine:
+        check_physical({k: M[:, col[k]] for k in (order or names)}, where=where)
 
 
 def load_params(system: str, source: str | Path | Mapping | None = None) -> Parameters:

@@ -218,14 +218,15 @@ def run_cases(  # noqa: C901 (three routes of one loop: recorded, one by one, ba
             S[0] = rc.S0[i]
             for j, a in enumerate((rc.p[i], rc.pn[i], rc.gains[i], rc.c[i]), start=1):
                 call.arg(j, a)
+            # the two halves of S (input and output by turns) and the chunks' rows of Yc,
+            # checked once
+            ends, rows = call.chunks(S, Yc[1:-1])
             for k in range(n_chunks):
-                call.arg(0, S[k % 2])
-                call.res(0, S[(k + 1) % 2])
-                call.res(1, Yc[1 + k * CHUNK : 1 + (k + 1) * CHUNK])
+                call.bind(ends[k % 2], ends[(k + 1) % 2], rows[k])
                 call()
                 if progress and rc.n == 1 and n_chunks > 1:
                     _progress(label, (k + 1) / n_chunks)
-                if S[(k + 1) % 2, fell] > 0.5:
+                if S.item((k + 1) % 2, fell) > 0.5:
                     break
             S_end[i] = S[(k + 1) % 2]
             Ys.append(Yc[1 : 1 + (k + 1) * CHUNK].T)
@@ -384,6 +385,27 @@ class _Call:
     def res(self, i: int, a: np.ndarray) -> None:
         self._held["r", i] = a
         self._buf.set_res(i, self._check(a, self._nnz_out[i]))
+
+    def chunks(self, S: np.ndarray, Y: np.ndarray) -> tuple[list, list]:
+        """Memory for :meth:`bind`: the rows of ``S`` for port 0, ``Y``'s blocks for output 1.
+
+        ``S`` (2, len(S)) holds a chunk's start and end; ``Y`` (k * CHUNK, len(Y)) the
+        outputs of k chunks, one ``nnz_out(1)`` block each. Both are kept alive here.
+        """
+        n = self._nnz_out[1]
+        if Y.size % n:
+            raise ValueError(f"{self._fun.name()}: need a multiple of {n} values for output 1")
+        self._held["a", 0] = self._held["r", 0] = S
+        self._held["r", 1] = Y
+        ends = [self._check(S[0], self._nnz_in[0]), self._check(S[1], self._nnz_out[0])]
+        flat = self._check(Y, Y.size).cast("B")
+        return ends, [flat[j : j + 8 * n] for j in range(0, 8 * Y.size, 8 * n)]
+
+    def bind(self, s_in: memoryview, s_out: memoryview, y: memoryview) -> None:
+        """Input 0, outputs 0 and 1 from memory of :meth:`chunks`."""
+        self._buf.set_arg(0, s_in)
+        self._buf.set_res(0, s_out)
+        self._buf.set_res(1, y)
 
     def release(self, i: int) -> None:
         """Point output ``i`` back at a buffer of this caller's own (made once).

@@ -21,13 +21,14 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
 from pendgen.core.errors import InputError
 from pendgen.core.gains import SCHEMA
 from pendgen.core.loop import SCENARIO_ENTRIES, LoopLayout
-from pendgen.core.params import Parameters, check_physical, derived
+from pendgen.core.params import Parameters, check_physical_columns, derived
 from pendgen.core.registry import check_names, model_function
 from pendgen.runtime.gains import gain_names, lqr_gain
 from pendgen.runtime.layout import layout
@@ -53,10 +54,14 @@ class ResolvedCases:
     S0, p, pn, gains, c : ndarray, shape (n, ...)
         Initial loop vector, true and nominal parameters (plus ``V_max``), gain vector and
         scenario vector, in the layout's and the generated functions' entry order.
+    x0 : ndarray, shape (n, plant states)
+        The initial plant values, in the plant's state order.
+    weights : ndarray, shape (n, LQR weights)
+        The LQR's ``Q_<state>`` and ``R_<input>`` (no columns for the other controllers).
     values : dict
         Every input by name, fully resolved, each an array of length n: the initial values,
         the true parameters, ``nominal.<name>``, the gains (and LQR weights) and the
-        scenario constants.
+        scenario constants. Columns of the matrices above (views), made when first read.
     """
 
     n: int
@@ -65,7 +70,37 @@ class ResolvedCases:
     pn: np.ndarray
     gains: np.ndarray
     c: np.ndarray
-    values: dict[str, np.ndarray] = field(repr=False)
+    x0: np.ndarray = field(repr=False)
+    weights: np.ndarray = field(repr=False)
+    names: _Names = field(repr=False, compare=False)
+
+    @cached_property
+    def values(self) -> dict[str, np.ndarray]:
+        """Every input by name (see the class docstring)."""
+        nm = self.names
+
+        def cols(M: np.ndarray, names) -> dict[str, np.ndarray]:
+            return {k: M[:, j] for j, k in enumerate(names)}
+
+        P, Pn = cols(self.p, nm.p_order), cols(self.pn, nm.p_order)
+        P = {k: P[k] for k in nm.pkeys}
+        Pn = {k: Pn[k] for k in nm.pkeys}
+        P.update(derived(P))
+        Pn.update(derived(Pn))
+        gain = cols(self.gains, nm.gains)
+        G = {g: gain[g] for g in nm.settable}
+        G.update({g: gain[g] for g in nm.gains if g.startswith("K_")})
+        C = cols(self.c, SCENARIO_ENTRIES)
+        G["Ts"] = C["Ts"]
+        C["sensors"] = C.pop("sensors")  # a case cannot set it (not a known name); last
+        return {
+            **cols(self.x0, nm.states),
+            **P,
+            **{f"nominal.{k}": v for k, v in Pn.items()},
+            **G,
+            **C,
+            **cols(self.weights, nm.qnames + nm.rnames),
+        }
 
 
 def _length(cases: Mapping[str, object]) -> int:
@@ -115,14 +150,21 @@ def initial_states(
     empty.
     """
     lay = layout(system)
-    col = _columns(lay)
-    S = np.zeros((n, len(lay.S)))
+    X0 = np.zeros((n, len(lay.plant_states)))
     for k, v in x0.items():
-        S[:, col.index[k]] = v
-    res = (2 * math.pi / np.asarray(c["pend_counts"], dtype=float)).reshape(-1, 1)
+        X0[:, lay.plant_states.index(k)] = v
+    return _initial_states(lay, X0, c["pend_counts"])
+
+
+def _initial_states(lay: LoopLayout, X0: np.ndarray, pend_counts) -> np.ndarray:
+    """:func:`initial_states` of the initial plant values ``X0`` (n, plant states)."""
+    col = _columns(lay)
+    S = np.zeros((X0.shape[0], len(lay.S)))
+    S[:, col.states] = X0
+    res = (2 * math.pi / np.asarray(pend_counts, dtype=float)).reshape(-1, 1)
     S[:, col.prev] = res * np.floor(S[:, col.pendulum] / res + 0.5)
     S[:, col.hat] = S[:, col.pose]
-    S[:, col.index["t_fell"]] = -1.0
+    S[:, col.t_fell] = -1.0
     S[:, col.maxabs] = np.abs(S[:, col.tracked])
     S[:, col.ssmin] = math.inf
     S[:, col.ssmax] = -math.inf
@@ -133,7 +175,8 @@ def initial_states(
 class _Columns:
     """Where :func:`initial_states` writes in a layout's ``S``."""
 
-    index: dict[str, int]
+    states: list[int]  # the plant states
+    t_fell: int
     pendulum: list[int]
     prev: list[int]  # <q>_prev of the pendulum angles q
     pose: list[int]
@@ -153,7 +196,8 @@ def _columns(lay: LoopLayout) -> _Columns:
         return hit[1]
     col = {name: i for i, name in enumerate(lay.S)}
     cols = _Columns(
-        index=col,
+        states=[col[q] for q in lay.plant_states],
+        t_fell=col["t_fell"],
         pendulum=[col[q] for q in lay.pendulum],
         prev=[col[f"{q}_prev"] for q in lay.pendulum],
         pose=[col[q] for q in ("x", "y", "phi")],
@@ -225,19 +269,14 @@ def _names(system: str, controller: str) -> _Names:
 
 def _block(
     names: tuple[str, ...], base: list, val: Mapping[str, np.ndarray], n: int, prefix: str = ""
-) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """(n, len(names)) of the ``base`` values, a name's column from ``val`` where given.
-
-    Returns the matrix and its columns by name (views).
-    """
+) -> np.ndarray:
+    """(n, len(names)) of the ``base`` values, a name's column from ``val`` where given."""
     M = np.empty((n, len(names)))
     M[:] = [float(b) for b in base]
-    cols = {}
     for j, k in enumerate(names):
         if val and prefix + k in val:
             M[:, j] = val[prefix + k]
-        cols[k] = M[:, j]
-    return M, cols
+    return M
 
 
 def resolve_cases(
@@ -294,43 +333,36 @@ def resolve_cases(
             raise InputError(f"initial value {k} = {x!r} is not a finite number")
     val = {k: _numbers(k, v, n) for k, v in cases.items()}
 
-    _, X0 = _block(nm.states, [x0.get(q, 0.0) for q in nm.states], val, n)
-    cm, C = _block(SCENARIO_ENTRIES, [c[k] for k in SCENARIO_ENTRIES], val, n)
-    C["sensors"] = C.pop("sensors")  # a case cannot set it (not a known name); listed last
+    X0 = _block(nm.states, [x0.get(q, 0.0) for q in nm.states], val, n)
+    cm = _block(SCENARIO_ENTRIES, [c[k] for k in SCENARIO_ENTRIES], val, n)
     positive = cm[:, _POSITIVE_COLUMNS] <= 0
     if positive.any():
         j = int(np.argmax(positive.any(axis=0)))
         k = _POSITIVE_SCENARIO[j]
         raise InputError(f"cases[{k!r}][{int(np.argmax(positive[:, j]))}] must be > 0")
-    pm, Pcol = _block(nm.p_order, [params[k] for k in nm.p_order], val, n)
-    P = {k: Pcol[k] for k in nm.pkeys}
-    check_physical(P, where=f"{system} plant parameters")
+    pm = _block(nm.p_order, [params[k] for k in nm.p_order], val, n)
+    check_physical_columns(nm.p_order, pm, where=f"{system} plant parameters", order=nm.pkeys)
     if nominal is None:
         pnm = pm.copy()
         for j, k in enumerate(nm.p_order):
             if val and f"nominal.{k}" in val:
                 pnm[:, j] = val[f"nominal.{k}"]
-        Pncol = {k: pnm[:, j] for j, k in enumerate(nm.p_order)}
     else:
-        pnm, Pncol = _block(nm.p_order, [nominal[k] for k in nm.p_order], val, n, "nominal.")
-    Pn = {k: Pncol[k] for k in nm.pkeys}
-    check_physical(Pn, where=f"{system} nominal parameters")
-    P.update(derived(P))
-    Pn.update(derived(Pn))
-
-    gm, G, W = _gain_matrix(system, controller, nm, gains, val, n, Pn)
-    gm[:, nm.gains.index("Ts")] = C["Ts"]
-    G["Ts"] = C["Ts"]
-
-    values = {**X0, **P, **{f"nominal.{k}": v for k, v in Pn.items()}, **G, **C, **W}
+        pnm = _block(nm.p_order, [nominal[k] for k in nm.p_order], val, n, "nominal.")
+    check_physical_columns(nm.p_order, pnm, where=f"{system} nominal parameters", order=nm.pkeys)
+    gm, wm = _gain_matrix(system, controller, nm, gains, val, n, pnm)
+    ts = SCENARIO_ENTRIES.index("Ts")
+    gm[:, nm.gains.index("Ts")] = cm[:, ts]
     return ResolvedCases(
         n=n,
-        S0=initial_states(system, X0, C, n),
+        S0=_initial_states(layout(system), X0, cm[:, SCENARIO_ENTRIES.index("pend_counts")]),
         p=pm,
         pn=pnm,
         gains=gm,
         c=cm,
-        values=values,
+        x0=X0,
+        weights=wm,
+        names=nm,
     )
 
 
@@ -341,41 +373,44 @@ def _gain_matrix(
     gains: Mapping[str, Mapping],
     val: Mapping[str, np.ndarray],
     n: int,
-    Pn: Mapping[str, np.ndarray],
-) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, np.ndarray]]:
-    """The gain vectors (n, len(gains), ``Ts`` left to the caller), by name, LQR weights."""
+    pnm: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The gain vectors (n, len(gains); ``Ts`` left to the caller) and the LQR weights."""
     table = gains["smc"] if controller == "smc" else gains["stsmc"]
     base_gain = {**gains["pd"], **(table if controller != "lqr" else {})}
     gm = np.empty((n, len(nm.gains)))
     col = {g: j for j, g in enumerate(nm.gains)}
-    G = {}
+    idx = [col[g] for g in nm.settable]
+    gm[:, idx] = [float(base_gain[g]) for g in nm.settable]
     for g in nm.settable:
-        j = col[g]
-        gm[:, j] = val[g] if g in val else float(base_gain[g])
-        G[g] = gm[:, j]
+        if val and g in val:
+            gm[:, col[g]] = val[g]
     nonneg = [nm.kinds.get(g) == "nonneg" for g in nm.settable]
-    settable = gm[:, [col[g] for g in nm.settable]]
+    settable = gm[:, idx]
     low = np.where(nonneg, settable < 0, settable <= 0)
     if low.any():
         j = int(np.argmax(low.any(axis=0)))
         rule = ">= 0" if nonneg[j] else "> 0"
         raise InputError(f"cases[{nm.settable[j]!r}][{int(np.argmax(low[:, j]))}] must be {rule}")
-    W: dict[str, np.ndarray] = {}
-    if controller == "lqr":
-        bases = list(gains["lqr"]["Q"]) + list(gains["lqr"]["R"])
-        if len(bases) != len(nm.qnames) + len(nm.rnames):
-            raise InputError(
-                f"the LQR weights of {system} need {len(nm.qnames)} + {len(nm.rnames)} values"
-            )
-        _, W = _block(nm.qnames + nm.rnames, bases, val, n)
-        for w, arr in W.items():
-            if (arr <= 0).any():
-                raise InputError(f"cases[{w!r}][{int(np.argmax(arr <= 0))}] must be > 0")
-        qn, rn = list(nm.qnames), list(nm.rnames)
-        for k, K in _lqr_gains(system, list(nm.gains), Pn, W, qn, rn).items():
-            gm[:, col[k]] = K
-            G[k] = gm[:, col[k]]
-    return gm, G, W
+    names = nm.qnames + nm.rnames
+    if controller != "lqr":
+        return gm, np.empty((n, 0))
+    bases = list(gains["lqr"]["Q"]) + list(gains["lqr"]["R"])
+    if len(bases) != len(names):
+        raise InputError(
+            f"the LQR weights of {system} need {len(nm.qnames)} + {len(nm.rnames)} values"
+        )
+    wm = _block(names, bases, val, n)
+    for j, w in enumerate(names):
+        if (wm[:, j] <= 0).any():
+            raise InputError(f"cases[{w!r}][{int(np.argmax(wm[:, j] <= 0))}] must be > 0")
+    W = {w: wm[:, j] for j, w in enumerate(names)}
+    Pn = {k: pnm[:, nm.p_order.index(k)] for k in nm.pkeys}
+    Pn.update(derived(Pn))
+    qn, rn = list(nm.qnames), list(nm.rnames)
+    for k, K in _lqr_gains(system, list(nm.gains), Pn, W, qn, rn).items():
+        gm[:, col[k]] = K
+    return gm, wm
 
 
 def _lqr_gains(system, gnames, Pn, W, qnames, rnames) -> dict[str, np.ndarray]:
