@@ -22,7 +22,7 @@ import math
 import os
 import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from functools import cache, lru_cache
 from importlib import resources
 from pathlib import Path
@@ -288,12 +288,14 @@ def load_params(system: str, source: str | Path | Mapping | None = None) -> Para
     ('overrides', True)
     """
     get_system(system)
-    if isinstance(source, Mapping):
+    if source is None:
+        P = _load_files(system, None, (file_version(default_path(), "parameter"),))
+    elif isinstance(source, Mapping):
         return _load(system, source)
-    files = (default_path(),) if source is None else (default_path(), source)
-    versions = tuple(file_version(f, "parameter") for f in files)
-    P = _load_files(system, None if source is None else os.fspath(source), versions)
-    return replace(P, values=dict(P.values), provenance=dict(P.provenance), origin=dict(P.origin))
+    else:
+        versions = tuple(file_version(f, "parameter") for f in (default_path(), source))
+        P = _load_files(system, os.fspath(source), versions)
+    return Parameters(P.system, dict(P.values), dict(P.provenance), P.source, dict(P.origin))
 
 
 @lru_cache(maxsize=32)

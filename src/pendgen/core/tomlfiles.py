@@ -43,7 +43,9 @@ def file_version(path: str | Path, kind: str) -> FileVersion:
         The file cannot be read; the message names the file.
     """
     # the absolute path, not the resolved one: realpath costs a syscall per component
-    where = os.path.abspath(path)
+    where = os.fspath(path)
+    if not os.path.isabs(where):
+        where = os.path.abspath(where)
     try:
         st = os.stat(where)
     except OSError as exc:

@@ -481,17 +481,18 @@ def recorded_signals(
                 kind = loop_kind("step", _sensors_of(rc))
                 step = _Call.of(load(function_name(system, controller, kind)))
             _final_command(step, S_end[i], rc, i, C[m + 1])
+        states, held = C[:T].T, C[1 : T + 1].T  # a signal is a row of one of these
         sig = {}
         for name, r, kind in w.y_rows:
             if kind == "state":
-                sig[name] = C[:T, r]
+                sig[name] = states[r]
             elif kind == "held":
-                sig[name] = C[1 : T + 1, r]
+                sig[name] = held[r]
             else:
                 sig[name] = np.zeros(T)
                 if fell:
                     sig[name][-1] = 1.0
-        out.append((C[:T, t_row], sig))
+        out.append((states[t_row], sig))
     return out
 
 
@@ -704,7 +705,7 @@ def prepare(
         nominal=Pn,
         gains=G,
     )
-    Ts = rc.values["Ts"]
+    Ts = rc.c[:, SCENARIO_ENTRIES.index("Ts")]  # values["Ts"], without making the values
     n_chunks = _n_chunks(float(duration), float(Ts.max()))
     if not np.all(Ts == Ts[0]):
         raise InputError("cases['Ts'] must be one value for all runs of a batch")
