@@ -393,6 +393,8 @@ class _Call:
         outputs of k chunks, one ``nnz_out(1)`` block each. Both are kept alive here.
         """
         n = self._nnz_out[1]
+        if self._nnz_in[0] != self._nnz_out[0]:
+            raise ValueError(f"{self._fun.name()}: input 0 and output 0 differ in size")
         if Y.size % n:
             raise ValueError(f"{self._fun.name()}: need a multiple of {n} values for output 1")
         self._held["a", 0] = self._held["r", 0] = S
