@@ -93,6 +93,19 @@ _functions: dict[tuple, ca.Function] = {}
 _manifests: dict[tuple, dict] = {}
 _dirs: dict[str | None, Path] = {}
 _cache_dirs: dict[tuple, Path] = {}
+#: What :func:`load` depends on beside its arguments and the manifest: the environment
+#: variables that choose the generated folder, the compiler and the compile cache.
+_SETTINGS = (
+    "PENDGEN_GENERATED",
+    "PENDGEN_NO_COMPILE",
+    "PENDGEN_CC",
+    "PATH",
+    "PENDGEN_CACHE",
+    "XDG_CACHE_HOME",
+    "HOME",
+)
+#: (name, compiled, *settings) -> (generated folder, its manifest, the function).
+_recent: dict[tuple, tuple[Path, dict, ca.Function]] = {}
 _manifest_paths: dict[Path, Path] = {}
 _compilers: dict[tuple, str | None] = {}
 
@@ -421,6 +434,10 @@ def load(name: str, compiled: bool | None = None) -> ca.Function:
     >>> f.name_in()
     ['x', 'u', 'p']
     """
+    setting = (name, compiled, *map(os.environ.get, _SETTINGS))
+    hit = _recent.get(setting)
+    if hit is not None and read_manifest(hit[0]) is hit[1]:
+        return hit[2]  # loaded before under these settings, the manifest unchanged
     directory = generated_dir()
     manifest = read_manifest(directory)
     entry = _entry(name, manifest)
@@ -430,6 +447,7 @@ def load(name: str, compiled: bool | None = None) -> ca.Function:
     key = (str(directory), name, entry["files"]["c"]["sha256"], cc, str(cache_dir()))
     with _lock:
         if key in _functions:
+            _recent[setting] = (directory, manifest, _functions[key])
             return _functions[key]
     _check_sources(name, entry, manifest)
     if cc is None:
@@ -466,6 +484,7 @@ def load(name: str, compiled: bool | None = None) -> ca.Function:
             stats["external"] += 1
     with _lock:
         _functions[key] = f
+    _recent[setting] = (directory, manifest, f)
     return f
 
 
@@ -476,5 +495,6 @@ def _clear() -> None:
         _manifests.clear()
         _dirs.clear()
         _cache_dirs.clear()
+        _recent.clear()
         _manifest_paths.clear()
         _compilers.clear()
