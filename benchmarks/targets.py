@@ -50,8 +50,8 @@ __all__ = [
 BEFORE = {
     "ns_per_sample": "issue: 1,800-2,200 ns (4,116 ops, 0.44 ns/op); simulate_many 1 thread "
     "(lead, idle): 693 ns",
-    "outside_pct": "issue: ~55 % (45-53 ms call, loop ~22 ms); last session: ~3.5 ms of "
-    "10.7-11.2 ms (~30 %)",
+    "outside_pct": "issue: ~55 % (45-53 ms call, loop ~22 ms); make bench before the "
+    "overhead pass (idle): 27 % (2.2 ms of 8.2 ms)",
     "runs_10k_s": "issue: 140.7 s (one gain set); simulate_many (lead, idle, 533 ns/sample "
     "on 2 threads): ~53 s",
     "speedup": "1.30x (lead, idle)",
