@@ -19,8 +19,9 @@ Derived parameters (documented once, here):
 from __future__ import annotations
 
 import math
+import os
 import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cache, lru_cache
 from importlib import resources
@@ -31,7 +32,7 @@ import numpy as np
 
 from pendgen.core.errors import InputError
 from pendgen.core.registry import ROBOT_PARAMS, SYSTEMS, get_system
-from pendgen.core.tomlfiles import read_toml
+from pendgen.core.tomlfiles import file_version, read_toml
 
 __all__ = [
     "UNITS",
@@ -39,6 +40,7 @@ __all__ = [
     "load_params",
     "default_path",
     "check_physical",
+    "check_physical_columns",
     "derived",
 ]
 
@@ -207,7 +209,12 @@ def check_physical(values: Mapping[str, Any], *, where: str) -> None:
             return None
         return f" (case {int(np.argmin(ok.ravel()))})" if ok.ndim else ""
 
-    for k, v in values.items():
+    try:  # all values at once; the loop below names the first bad one
+        every = np.array(list(values.values()), dtype=float)
+        fine = bool((every > 0).all()) and bool(np.isfinite(every).all())
+    except (TypeError, ValueError):  # values of unequal shapes
+        fine = False
+    for k, v in values.items() if not fine else ():
         bad = first_bad(np.isfinite(v) & (np.asarray(v) > 0))
         if bad is not None:
             raise InputError(f"{where}: {k}{bad} is non-physical: must be finite and > 0")
@@ -225,6 +232,28 @@ def check_physical(values: Mapping[str, Any], *, where: str) -> None:
         )
 
 
+def check_physical_columns(
+    names: Sequence[str], M: np.ndarray, *, where: str, order: Sequence[str] | None = None
+) -> None:
+    """:func:`check_physical` of the columns of ``M`` (one row per case, a column per name).
+
+    The values are checked at once; only when one fails are they checked one by one, in the
+    order of ``order`` (default ``names``), for :func:`check_physical`'s message.
+    """
+    col = {k: j for j, k in enumerate(names)}
+    if M.shape[0] == 1:  # one case: Python floats, the same comparisons
+        v = M[0].tolist()
+        a, b, c, n = (v[col[k]] for k in ("Ipxx", "Ipyy", "Ipzz", "n"))
+        fine = all(x > 0 and math.isfinite(x) for x in v)
+        fine = fine and a + b >= c and b + c >= a and a + c >= b and n >= 1
+    else:
+        a, b, c, n = (M[:, col[k]] for k in ("Ipxx", "Ipyy", "Ipzz", "n"))
+        fine = bool((M > 0).all() and np.isfinite(M).all() and (n >= 1).all())
+        fine = fine and bool(((a + b >= c) & (b + c >= a) & (a + c >= b)).all())
+    if not fine:
+        check_physical({k: M[:, col[k]] for k in (order or names)}, where=where)
+
+
 def load_params(system: str, source: str | Path | Mapping | None = None) -> Parameters:
     """Load and validate the parameters of ``system``: the defaults, overlaid by ``source``.
 
@@ -240,7 +269,9 @@ def load_params(system: str, source: str | Path | Mapping | None = None) -> Para
     Returns
     -------
     params : Parameters
-        The merged values; :attr:`Parameters.origin` names the file each came from.
+        The merged values; :attr:`Parameters.origin` names the file each came from. The
+        caller's own copy: from files, the result is kept per process and file version
+        (:func:`pendgen.core.tomlfiles.file_version`), so an edited file is read again.
 
     Raises
     ------
@@ -256,6 +287,25 @@ def load_params(system: str, source: str | Path | Mapping | None = None) -> Para
     >>> p.origin["m"], p.origin["M"] == str(default_path())
     ('overrides', True)
     """
+    get_system(system)
+    if source is None:
+        P = _load_files(system, None, (file_version(default_path(), "parameter"),))
+    elif isinstance(source, Mapping):
+        return _load(system, source)
+    else:
+        versions = tuple(file_version(f, "parameter") for f in (default_path(), source))
+        P = _load_files(system, os.fspath(source), versions)
+    return Parameters(P.system, dict(P.values), dict(P.provenance), P.source, dict(P.origin))
+
+
+@lru_cache(maxsize=32)
+def _load_files(system: str, source: str | None, versions: tuple) -> Parameters:  # noqa: ARG001
+    """:func:`_load` of files, once per file version (``versions`` is part of the key only)."""
+    return _load(system, source)
+
+
+def _load(system: str, source: str | Path | Mapping | None) -> Parameters:
+    """:func:`load_params` without the cache."""
     entry = get_system(system)
     path = default_path()
     data, prov_all = _read(path)

@@ -92,6 +92,21 @@ _lock = threading.Lock()
 _functions: dict[tuple, ca.Function] = {}
 _manifests: dict[tuple, dict] = {}
 _dirs: dict[str | None, Path] = {}
+_cache_dirs: dict[tuple, Path] = {}
+#: What :func:`load` depends on beside its arguments and the manifest: the environment
+#: variables that choose the generated folder, the compiler and the compile cache.
+_SETTINGS = (
+    "PENDGEN_GENERATED",
+    "PENDGEN_NO_COMPILE",
+    "PENDGEN_CC",
+    "PATH",
+    "PENDGEN_CACHE",
+    "XDG_CACHE_HOME",
+    "HOME",
+)
+#: (name, compiled, *settings) -> (generated folder, its manifest, the function).
+_recent: dict[tuple, tuple[Path, dict, ca.Function]] = {}
+_manifest_paths: dict[Path, Path] = {}
 _compilers: dict[tuple, str | None] = {}
 
 
@@ -114,10 +129,16 @@ def generated_dir() -> Path:
 def cache_dir() -> Path:
     """The per-user compile cache (``$PENDGEN_CACHE``, else XDG cache / ``~/.cache``)."""
     env = os.environ.get("PENDGEN_CACHE")
-    if env:
-        return Path(env).expanduser()
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "pendgen"
+    key = (env, os.environ.get("XDG_CACHE_HOME"), os.environ.get("HOME"))
+    found = _cache_dirs.get(key)
+    if found is None:  # Path arithmetic per load() call: once per setting
+        if env:
+            found = Path(env).expanduser()
+        else:
+            base = key[1] or os.path.join(os.path.expanduser("~"), ".cache")
+            found = Path(base) / "pendgen"
+        _cache_dirs[key] = found
+    return found
 
 
 def compiler() -> str | None:
@@ -150,9 +171,11 @@ def read_manifest(directory: Path | None = None) -> dict:
         When it is missing or unreadable.
     """
     directory = directory or generated_dir()
-    path = directory / "manifest.json"
+    path = _manifest_paths.get(directory)
+    if path is None:
+        path = _manifest_paths[directory] = directory / "manifest.json"
     try:
-        st = path.stat()
+        st = os.stat(path)
         key = (str(path), st.st_mtime_ns, st.st_size)
         if key in _manifests:
             return _manifests[key]
@@ -411,6 +434,10 @@ def load(name: str, compiled: bool | None = None) -> ca.Function:
     >>> f.name_in()
     ['x', 'u', 'p']
     """
+    setting = (name, compiled, *map(os.environ.get, _SETTINGS))
+    hit = _recent.get(setting)
+    if hit is not None and read_manifest(hit[0]) is hit[1]:
+        return hit[2]  # loaded before under these settings, the manifest unchanged
     directory = generated_dir()
     manifest = read_manifest(directory)
     entry = _entry(name, manifest)
@@ -420,6 +447,7 @@ def load(name: str, compiled: bool | None = None) -> ca.Function:
     key = (str(directory), name, entry["files"]["c"]["sha256"], cc, str(cache_dir()))
     with _lock:
         if key in _functions:
+            _recent[setting] = (directory, manifest, _functions[key])
             return _functions[key]
     _check_sources(name, entry, manifest)
     if cc is None:
@@ -456,6 +484,7 @@ def load(name: str, compiled: bool | None = None) -> ca.Function:
             stats["external"] += 1
     with _lock:
         _functions[key] = f
+    _recent[setting] = (directory, manifest, f)
     return f
 
 
@@ -465,4 +494,7 @@ def _clear() -> None:
         _functions.clear()
         _manifests.clear()
         _dirs.clear()
+        _cache_dirs.clear()
+        _recent.clear()
+        _manifest_paths.clear()
         _compilers.clear()

@@ -46,7 +46,9 @@ from pendgen.sim.cases import ResolvedCases, resolve_cases
 
 __all__ = [
     "BatchResult",
+    "Job",
     "simulate_many",
+    "prepare",
     "run_cases",
     "metrics_from_S",
     "sensor_spec",
@@ -97,22 +99,66 @@ class BatchResult:
     samples: np.ndarray | None = None
 
 
+@dataclass(frozen=True)
+class _Where:
+    """Positions in a layout's ``S`` and ``Y`` that the metrics and signals read."""
+
+    fell: int
+    t_fell: int
+    effort: int
+    metrics: list[int]  # maxabs_<q>, ssmin_<q>, ssmax_<q> of the tracked q, tv_<wheel>
+    state_s: list[int]  # the plant states in S
+    state_y: list[int]  # ... and in Y
+    y_rows: list[tuple[str, int, str]]  # (signal, row in Y, "state" / "held" / "fell")
+
+
+_where_cache: dict[int, tuple[LoopLayout, _Where]] = {}
+_WHEELS = ("Fx", "Fy", "tau")
+
+
+def _where(lay: LoopLayout) -> _Where:
+    """The :class:`_Where` of ``lay``, made once per layout."""
+    hit = _where_cache.get(id(lay))
+    if hit is not None and hit[0] is lay:
+        return hit[1]
+    s = {name: i for i, name in enumerate(lay.S)}
+    y = {name: i for i, name in enumerate(lay.Y)}
+    kinds = ("maxabs", "ssmin", "ssmax")
+    w = _Where(
+        fell=s["fell"],
+        t_fell=s["t_fell"],
+        effort=s["effort"],
+        metrics=[s[f"{k}_{q}"] for k in kinds for q in lay.tracked]
+        + [s[f"tv_{w}"] for w in _WHEELS],
+        state_s=[s[q] for q in lay.plant_states],
+        state_y=[y[q] for q in lay.plant_states],
+        y_rows=[
+            (name, r, "state" if name in lay.plant_states else name if name == "fell" else "held")
+            for name, r in y.items()
+            if name != "t"
+        ],
+    )
+    _where_cache[id(lay)] = (lay, w)
+    return w
+
+
 def metrics_from_S(lay: LoopLayout, S: np.ndarray) -> dict:
     """The metrics accumulated inside the loop, from final loop vectors ``S`` (n x len(S))."""
-    col = {name: S[:, i] for i, name in enumerate(lay.S)}
-    fell = col["fell"] > 0.5
-    ss = {}
-    for q in lay.tracked:
-        lo, hi = col[f"ssmin_{q}"], col[f"ssmax_{q}"]
-        ok = np.isfinite(lo) & np.isfinite(hi)
-        ss[q] = np.where(ok[:, None], np.column_stack([lo, hi]), np.nan)
+    w = _where(lay)
+    nq = len(lay.tracked)
+    # one gather: rows of a (metric, n) copy, each metric its own contiguous array
+    M = S[:, w.metrics].T.copy()
+    lo, hi = M[nq : 2 * nq], M[2 * nq : 3 * nq]
+    ss = np.stack([lo, hi], axis=2)  # (q, n, 2)
+    ss[~(np.isfinite(lo) & np.isfinite(hi))] = np.nan
+    fell = S[:, w.fell] > 0.5
     return {
         "fell": fell,
-        "t_fell": np.where(fell, col["t_fell"], np.nan),
-        "max_abs": {q: col[f"maxabs_{q}"].copy() for q in lay.tracked},
-        "steady_state_range": ss,
-        "control_effort": col["effort"].copy(),
-        "chattering": {w: col[f"tv_{w}"].copy() for w in ("Fx", "Fy", "tau")},
+        "t_fell": np.where(fell, S[:, w.t_fell], np.nan),
+        "max_abs": dict(zip(lay.tracked, M[:nq], strict=True)),
+        "steady_state_range": dict(zip(lay.tracked, ss, strict=True)),
+        "control_effort": S[:, w.effort].copy(),
+        "chattering": dict(zip(_WHEELS, M[3 * nq :], strict=True)),
     }
 
 
@@ -164,29 +210,29 @@ def run_cases(  # noqa: C901 (three routes of one loop: recorded, one by one, ba
         S_end = np.empty_like(rc.S0)
         S = np.empty((2, rc.S0.shape[1]))  # this chunk's start and end, swapped per chunk
         Ys = []
-        # Y of a chunk is len(Y) x CHUNK column-major: CHUNK rows of a C-order array, one
-        # buffer for every chunk (it stays in cache), copied at once into the run's
-        # signal-major buffer -- with a spare column on each side, see recorded_signals.
-        Yk = np.empty((CHUNK, len(lay.Y)))
-        call.res(1, Yk)
         for i in range(rc.n):
-            Yc = np.empty((len(lay.Y), n_chunks * CHUNK + 2))
+            # A chunk's Y is len(Y) x CHUNK column-major: CHUNK sample rows of len(Y)
+            # values. Each chunk writes straight into its rows of the run's sample-major
+            # buffer (no copy), with a spare row on each side: see recorded_signals.
+            Yc = np.empty((n_chunks * CHUNK + 2, len(lay.Y)))
             S[0] = rc.S0[i]
             for j, a in enumerate((rc.p[i], rc.pn[i], rc.gains[i], rc.c[i]), start=1):
                 call.arg(j, a)
+            # the two halves of S (input and output by turns) and the chunks' rows of Yc,
+            # checked once
+            ends, rows = call.chunks(S, Yc[1:-1])
             for k in range(n_chunks):
-                call.arg(0, S[k % 2])
-                call.res(0, S[(k + 1) % 2])
+                call.bind(ends[k % 2], ends[(k + 1) % 2], rows[k])
                 call()
-                Yc[:, 1 + k * CHUNK : 1 + (k + 1) * CHUNK] = Yk.T
                 if progress and rc.n == 1 and n_chunks > 1:
                     _progress(label, (k + 1) / n_chunks)
-                if S[(k + 1) % 2, fell] > 0.5:
+                if S.item((k + 1) % 2, fell) > 0.5:
                     break
             S_end[i] = S[(k + 1) % 2]
-            Ys.append(Yc[:, 1 : 1 + (k + 1) * CHUNK])
+            Ys.append(Yc[1 : 1 + (k + 1) * CHUNK].T)
             if progress and rc.n > 1:
                 _progress(label, (i + 1) / rc.n)
+        call.release(1)  # the last run's buffer is the caller's now
         return S_end, Ys
     if threads is None and rc.n < BATCH // 2:
         # a batch call costs BATCH // 2 runs per thread however few columns hold a run
@@ -312,6 +358,8 @@ class _Call:
         self._fun = fun
         self._buf, self._trigger = fun.buffer()
         self._held: dict = {}  # keep the arrays alive while CasADi points into them
+        self._nnz_in = [fun.nnz_in(i) for i in range(fun.n_in())]
+        self._nnz_out = [fun.nnz_out(i) for i in range(fun.n_out())]
 
     @classmethod
     def of(cls, fun) -> _Call:
@@ -323,20 +371,53 @@ class _Call:
         return call
 
     def nnz_out(self, i: int) -> int:
-        return self._fun.nnz_out(i)
+        return self._nnz_out[i]
 
     def _check(self, a: np.ndarray, n: int) -> memoryview:
         if a.dtype != np.float64 or not a.flags.c_contiguous or a.size != n:
             raise ValueError(f"{self._fun.name()}: need {n} contiguous float64 values")
-        return a.data.cast("B")
+        return a.data  # CasADi takes the buffer's size in bytes
 
     def arg(self, i: int, a: np.ndarray) -> None:
         self._held["a", i] = a
-        self._buf.set_arg(i, self._check(a, self._fun.nnz_in(i)))
+        self._buf.set_arg(i, self._check(a, self._nnz_in[i]))
 
     def res(self, i: int, a: np.ndarray) -> None:
         self._held["r", i] = a
-        self._buf.set_res(i, self._check(a, self._fun.nnz_out(i)))
+        self._buf.set_res(i, self._check(a, self._nnz_out[i]))
+
+    def chunks(self, S: np.ndarray, Y: np.ndarray) -> tuple[list, list]:
+        """Memory for :meth:`bind`: the rows of ``S`` for port 0, ``Y``'s blocks for output 1.
+
+        ``S`` (2, len(S)) holds a chunk's start and end; ``Y`` (k * CHUNK, len(Y)) the
+        outputs of k chunks, one ``nnz_out(1)`` block each. Both are kept alive here.
+        """
+        n = self._nnz_out[1]
+        if self._nnz_in[0] != self._nnz_out[0]:
+            raise ValueError(f"{self._fun.name()}: input 0 and output 0 differ in size")
+        if Y.size % n:
+            raise ValueError(f"{self._fun.name()}: need a multiple of {n} values for output 1")
+        self._held["a", 0] = self._held["r", 0] = S
+        self._held["r", 1] = Y
+        ends = [self._check(S[0], self._nnz_in[0]), self._check(S[1], self._nnz_out[0])]
+        flat = self._check(Y, Y.size).cast("B")
+        return ends, [flat[j : j + 8 * n] for j in range(0, 8 * Y.size, 8 * n)]
+
+    def bind(self, s_in: memoryview, s_out: memoryview, y: memoryview) -> None:
+        """Input 0, outputs 0 and 1 from memory of :meth:`chunks`."""
+        self._buf.set_arg(0, s_in)
+        self._buf.set_res(0, s_out)
+        self._buf.set_res(1, y)
+
+    def release(self, i: int) -> None:
+        """Point output ``i`` back at a buffer of this caller's own (made once).
+
+        So that the arrays of a finished call are not kept alive by the cache of callers.
+        """
+        own = self._held.get(("own", i))
+        if own is None:
+            own = self._held["own", i] = np.empty(self._nnz_out[i])
+        self.res(i, own)
 
     def __call__(self) -> None:
         with deferred():  # Ctrl-C between calls, never inside CasADi
@@ -352,76 +433,81 @@ def _sensors_of(rc: ResolvedCases) -> str:
     return "encoders" if rc.n and enc[0] else "ideal"
 
 
-def _final_command(system, controller, S_end: np.ndarray, rc: ResolvedCases, i: int):
-    """The per-sample outputs of one more step from the final state (its command)."""
-    kind = loop_kind("step", _sensors_of(rc))
-    call = _Call.of(load(function_name(system, controller, kind)))
+def _final_command(
+    call: _Call, S_end: np.ndarray, rc: ResolvedCases, i: int, out: np.ndarray
+) -> None:
+    """The per-sample outputs of one more ``step`` (``call``) from the final state, in ``out``."""
     S_next = np.empty_like(S_end)
-    Y = np.empty(call.nnz_out(1))
     for j, a in enumerate((np.ascontiguousarray(S_end), rc.p[i], rc.pn[i], rc.gains[i], rc.c[i])):
         call.arg(j, a)
     call.res(0, S_next)
-    call.res(1, Y)
+    call.res(1, out)
     call()
-    return Y
+    call.release(1)
 
 
 def recorded_signals(
     system: str, controller: str, rc: ResolvedCases, S_end: np.ndarray, Ys: Sequence
 ) -> list[tuple[np.ndarray, dict[str, np.ndarray]]]:
-    """Per run ``(t, signals)`` on the zero-order-hold convention of the module docstring."""
+    """Per run ``(t, signals)`` on the zero-order-hold convention of the module docstring.
+
+    ``Ys[i]`` is the run's per-sample outputs, shape (len(Y), samples run). The signals are
+    views into one sample-major buffer per run (a signal is a column of it).
+    """
     lay = layout(system)
-    row = {name: i for i, name in enumerate(lay.Y)}
-    states = set(lay.plant_states)
+    w = _where(lay)
+    t_row, fell_row = lay.Y.index("t"), lay.Y.index("fell")
+    step = None  # the step function, loaded once when a run needs its final command
     out = []
     for i, Y in enumerate(Ys):
         m = Y.shape[1]
-        # Every signal is a row of one buffer C with C[:, 1 : m + 1] = Y: a state is
-        # C[r, 0 : T] with C[r, 0] its initial value; an input or measurement, held from
-        # t[k], is C[r, 1 : T + 1] with C[r, m + 1] the final command. run_cases hands Y
-        # as that view of such a buffer (no copy then); any other Y is copied.
+        # Every signal is a column of one sample-major buffer C with C[1 : m + 1] = Y.T: a
+        # state is C[0 : T, r] with C[0, r] its initial value; an input or measurement,
+        # held from t[k], is C[1 : T + 1, r] with C[m + 1, r] the final command. run_cases
+        # hands Y as the transposed view of such a buffer (no copy then); any other Y is
+        # copied.
         C = _padded_base(Y)
         if C is None:
-            C = np.empty((len(row), m + 2))
-            C[:, 1 : m + 1] = Y
-        C[row["t"], 0] = 0.0
-        for q in lay.plant_states:
-            C[row[q], 0] = rc.S0[i, lay.s_index(q)]
-        fell = S_end[i, lay.s_index("fell")] > 0.5
+            C = np.empty((m + 2, len(lay.Y)))
+            C[1 : m + 1] = Y.T
+        C[0, t_row] = 0.0
+        C[0, w.state_y] = rc.S0[i, w.state_s]
+        fell = bool(S_end[i, w.fell] > 0.5)
         if fell:
             # the sample whose step detected the fall: its state did not happen (frozen)
-            k = int(np.argmax(Y[row["fell"]] > 0.5))
+            k = int(np.argmax(Y[fell_row] > 0.5))
             T = k + 1
         else:
             T = m + 1
-            C[:, m + 1] = _final_command(system, controller, S_end[i], rc, i)
-        t = C[row["t"], :T]
+            if step is None:
+                kind = loop_kind("step", _sensors_of(rc))
+                step = _Call.of(load(function_name(system, controller, kind)))
+            _final_command(step, S_end[i], rc, i, C[m + 1])
+        states, held = C[:T].T, C[1 : T + 1].T  # a signal is a row of one of these
         sig = {}
-        for name, r in row.items():
-            if name == "t":
-                continue
-            if name in states:
-                sig[name] = C[r, :T]
-            elif name == "fell":
+        for name, r, kind in w.y_rows:
+            if kind == "state":
+                sig[name] = states[r]
+            elif kind == "held":
+                sig[name] = held[r]
+            else:
                 sig[name] = np.zeros(T)
                 if fell:
                     sig[name][-1] = 1.0
-            else:
-                sig[name] = C[r, 1 : T + 1]
-        out.append((t, sig))
+        out.append((states[t_row], sig))
     return out
 
 
 def _padded_base(Y: np.ndarray) -> np.ndarray | None:
-    """The buffer ``B`` with ``Y = B[:, 1 : m + 1]`` and a column to spare after, or None."""
+    """The buffer ``B`` with ``Y = B[1 : m + 1].T`` and a row to spare after, or None."""
     B = Y.base
     if not isinstance(B, np.ndarray) or B.ndim != 2 or not B.flags.c_contiguous:
         return None
     m = Y.shape[1]
-    if B.shape[0] != Y.shape[0] or B.shape[1] < m + 2 or Y.strides != B.strides:
+    if B.shape[1] != Y.shape[0] or B.shape[0] < m + 2 or Y.strides != B.strides[::-1]:
         return None
     offset = Y.__array_interface__["data"][0] - B.__array_interface__["data"][0]
-    return B if offset == B.itemsize else None
+    return B if offset == B.strides[0] else None
 
 
 def simulate_many(
@@ -488,6 +574,103 @@ def simulate_many(
     >>> b.n, b.fell.tolist()
     (2, [False, False])
     """
+    job = prepare(
+        system,
+        controller,
+        cases,
+        scenario=scenario,
+        duration=duration,
+        sensors=sensors,
+        signals=signals,
+        every=every,
+        x0=x0,
+        params=params,
+        nominal_params=nominal_params,
+        gains=gains,
+    )
+    rc = job.rc
+    S_end, Ys = run_cases(
+        system,
+        controller,
+        rc,
+        job.n_chunks,
+        record=bool(job.signals),
+        threads=threads,
+        progress=progress,
+    )
+    mets = metrics_from_S(job.layout, S_end)
+    res = BatchResult(
+        system=job.system,
+        controller=controller,
+        scenario=scenario,
+        sensors=job.sensors,
+        n=rc.n,
+        fell=mets["fell"],
+        t_fall=mets["t_fell"],
+        metrics=mets,
+        cases=rc.values,
+    )
+    if Ys is not None:
+        runs = recorded_signals(system, controller, rc, S_end, Ys)
+        t_full = max((t for t, _ in runs), key=len)
+        res.t = t_full[::every]
+        res.samples = np.array([t.size for t, _ in runs])
+        for name in job.signals:
+            if rc.n == 1:  # the run's own array, no padded copy
+                res.signals[name] = runs[0][1][name][None, ::every]
+                continue
+            arr = np.full((rc.n, t_full.size), np.nan)
+            for i, (t, sig) in enumerate(runs):
+                arr[i, : t.size] = sig[name]
+            res.signals[name] = arr[:, ::every]
+    return res
+
+
+@dataclass(frozen=True)
+class Job:
+    """A checked :func:`simulate_many` call, ready to run (:func:`prepare`).
+
+    Attributes
+    ----------
+    system : str
+        The system's registered name.
+    sensors : str
+        The sensor model.
+    signals : list of str
+        The signals to record.
+    layout : LoopLayout
+    rc : ResolvedCases
+    n_chunks : int
+        1 s chunks per run.
+    """
+
+    system: str
+    sensors: str
+    signals: list[str]
+    layout: LoopLayout
+    rc: ResolvedCases
+    n_chunks: int
+
+
+def prepare(
+    system: str,
+    controller: str,
+    cases: Mapping[str, object],
+    *,
+    scenario: str,
+    duration: float,
+    sensors: str | Mapping[str, object],
+    signals: Sequence[str] | None,
+    every: int,
+    x0: Mapping[str, float] | None,
+    params: str | Path | Mapping | Parameters | None,
+    nominal_params: str | Path | Mapping | Parameters | None,
+    gains: str | Path | Mapping | None,
+) -> Job:
+    """Check every option of :func:`simulate_many` and resolve its cases (nothing runs).
+
+    The options are those of :func:`simulate_many`; :class:`InputError` as it raises.
+    """
     entry = check_names(system, [controller])
     check_choice("scenario", scenario, SCENARIOS)
     sensors, constants = sensor_spec(sensors)
@@ -524,39 +707,13 @@ def simulate_many(
         nominal=Pn,
         gains=G,
     )
-    Ts = rc.values["Ts"]
+    Ts = rc.c[:, SCENARIO_ENTRIES.index("Ts")]  # values["Ts"], without making the values
     n_chunks = _n_chunks(float(duration), float(Ts.max()))
     if not np.all(Ts == Ts[0]):
         raise InputError("cases['Ts'] must be one value for all runs of a batch")
-    S_end, Ys = run_cases(
-        system, controller, rc, n_chunks, record=bool(names), threads=threads, progress=progress
+    return Job(
+        system=entry.name, sensors=sensors, signals=names, layout=lay, rc=rc, n_chunks=n_chunks
     )
-    mets = metrics_from_S(lay, S_end)
-    res = BatchResult(
-        system=entry.name,
-        controller=controller,
-        scenario=scenario,
-        sensors=sensors,
-        n=rc.n,
-        fell=mets["fell"],
-        t_fall=mets["t_fell"],
-        metrics=mets,
-        cases=rc.values,
-    )
-    if Ys is not None:
-        runs = recorded_signals(system, controller, rc, S_end, Ys)
-        t_full = max((t for t, _ in runs), key=len)
-        res.t = t_full[::every]
-        res.samples = np.array([t.size for t, _ in runs])
-        for name in names:
-            if rc.n == 1:  # the run's own array, no padded copy
-                res.signals[name] = runs[0][1][name][None, ::every]
-                continue
-            arr = np.full((rc.n, t_full.size), np.nan)
-            for i, (t, sig) in enumerate(runs):
-                arr[i, : t.size] = sig[name]
-            res.signals[name] = arr[:, ::every]
-    return res
 
 
 def sensor_spec(sensors: str | Mapping[str, object]) -> tuple[str, dict[str, float]]:

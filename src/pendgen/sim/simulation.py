@@ -18,10 +18,11 @@ import numpy as np
 
 from pendgen.core.errors import InputError
 from pendgen.core.gains import load_gains
+from pendgen.core.loop import LoopLayout
 from pendgen.core.params import Parameters, load_params
 from pendgen.core.registry import check_names
 from pendgen.runtime.layout import layout
-from pendgen.sim.batch import _is_gain_tables, simulate_many
+from pendgen.sim.batch import _is_gain_tables, _where, prepare, recorded_signals, run_cases
 from pendgen.sim.cases import initial_states
 
 __all__ = ["SimulationResult", "simulate", "initial_state", "SIGNAL_UNITS"]
@@ -152,7 +153,7 @@ def simulate(
         from pendgen.core.scenarios import load_scenario
 
         duration = load_scenario(system, scenario)["duration"]
-    b = simulate_many(
+    job = prepare(
         system,
         controller,
         {},
@@ -160,53 +161,65 @@ def simulate(
         duration=duration,
         sensors=sensors,
         signals="all",
+        every=1,
         x0=x0,
         params=P,
         nominal_params=nominal_params,
         gains=G,
-        progress=progress,
     )
-    assert b.t is not None and b.samples is not None  # signals were recorded
-    k = int(b.samples[0])  # a run that fell ends early
-    t = b.t[:k]
-    signals = {name: v[0, :k] for name, v in b.signals.items()}
-    metrics: dict[str, Any] = {
-        "fell": bool(b.fell[0]),
-        "t_fell": float(b.t_fall[0]) if b.fell[0] else None,
-        "max_abs": {q: float(v[0]) for q, v in b.metrics["max_abs"].items()},
-        "steady_state_range": {
-            q: None if np.isnan(v[0]).any() else [float(v[0, 0]), float(v[0, 1])]
-            for q, v in b.metrics["steady_state_range"].items()
-        },
-        "control_effort": float(b.metrics["control_effort"][0]),
-        "chattering": {w: float(v[0]) for w, v in b.metrics["chattering"].items()},
-    }
+    # the engine of simulate_many, n = 1: its run_cases and recorded_signals, the metrics
+    # of metrics_from_S read from the same final loop vector (as floats)
+    S_end, Ys = run_cases(system, controller, job.rc, job.n_chunks, record=True, progress=progress)
+    assert Ys is not None  # signals were recorded
+    ((t, signals),) = recorded_signals(system, controller, job.rc, S_end, Ys)  # a fall ends early
+    metrics = _loop_metrics(job.layout, S_end[0].tolist())
+    fell = metrics["fell"]
     metrics.update(_trajectory_metrics(system, t, signals))
     return SimulationResult(
         system=system,
         controller=controller,
         scenario=scenario,
-        sensors=b.sensors,
+        sensors=job.sensors,
         t=t,
         signals=signals,
         metrics=metrics,
-        fell=bool(b.fell[0]),
+        fell=fell,
         params=P,
         gains=G,
         wall_time=time.perf_counter() - t0,
     )
 
 
+def _loop_metrics(lay: LoopLayout, S: list[float]) -> dict[str, Any]:
+    """The metrics of :func:`pendgen.sim.batch.metrics_from_S` for one final loop vector."""
+    w = _where(lay)
+    nq = len(lay.tracked)
+    v = [S[i] for i in w.metrics]  # maxabs_<q>, ssmin_<q>, ssmax_<q>, tv_<wheel>
+    fell = S[w.fell] > 0.5
+    ss: dict[str, list[float] | None] = {}
+    for j, q in enumerate(lay.tracked):
+        lo, hi = v[nq + j], v[2 * nq + j]
+        ss[q] = [lo, hi] if math.isfinite(lo) and math.isfinite(hi) else None
+    return {
+        "fell": fell,
+        "t_fell": S[w.t_fell] if fell else None,
+        "max_abs": dict(zip(lay.tracked, v[:nq], strict=True)),
+        "steady_state_range": ss,
+        "control_effort": S[w.effort],
+        "chattering": dict(zip(("Fx", "Fy", "tau"), v[3 * nq :], strict=True)),
+    }
+
+
 def _trajectory_metrics(system: str, t: np.ndarray, sig: dict) -> dict:
     lay = layout(system)
     maxdev: dict[str, float] = {}
+    size = {q: np.abs(sig[q]) for q in lay.tracked}
     for q in lay.tracked:
-        k = int(np.argmax(np.abs(sig[q])))
-        maxdev[q] = float(sig[q][k])
+        maxdev[q] = float(sig[q][int(np.argmax(size[q]))])
     settle: dict[str, float | None] = {}
     band = math.radians(1.0)
     for q in lay.pendulum:
-        outside = np.nonzero(np.abs(sig[q]) > band)[0]
+        outside = np.nonzero((size[q] if q in size else np.abs(sig[q])) > band)[0]
         if sig["fell"][-1] > 0.5:
             settle[q] = None
         elif outside.size == 0:
