@@ -19,6 +19,8 @@ from pendgen.core.outputs import staged_folder
 from pendgen.report.reproduce import Settings, reproduce
 from pendgen.sim.study import SCHEDULER_ENV, check_scheduler
 
+_DEFAULT = Settings()  # the defaults the help states
+
 __all__ = ["configure", "run"]
 
 
@@ -42,7 +44,8 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--mc-runs",
         type=int,
-        help=f"Monte Carlo runs per controller (default 2000; 0 skips; at most {MAX_RUNS:,})",
+        help=f"Monte Carlo runs per controller (default {_DEFAULT.mc_runs:,}; 0 skips; at most "
+        f"{MAX_RUNS:,})",
     )
     p.add_argument(
         "--mc-duration",
@@ -59,7 +62,8 @@ def configure(p: argparse.ArgumentParser) -> None:
         nargs=2,
         type=int,
         metavar=("N_ANGLE", "N_RATE"),
-        help="basin grid (default 31 21: zero angle and rate on the grid; 0 0 skips; at most "
+        help=f"basin grid (default {_DEFAULT.basin[0]} {_DEFAULT.basin[1]}: zero angle and rate "
+        "on the grid; 0 0 skips; at most "
         f"{MAX_RUNS:,} runs over 3 controllers x 2 systems)",
     )
     p.add_argument("--no-erratum", action="store_true", help="skip pendgen verify (~20 s)")

@@ -120,12 +120,12 @@ class Settings:
     """
 
     duration: float | None = None
-    mc_runs: int = 2000
+    mc_runs: int = 10_000
     mc_duration: float = 5.0
     mc_spread: float = 0.2
     seed: int = 2024
     roa_tol: float = 0.1
-    basin: tuple[int, int] = (31, 21)
+    basin: tuple[int, int] = (61, 41)
     erratum: bool = True
     study_samples: int = QUICK.samples
     study_duration: float = QUICK.duration
