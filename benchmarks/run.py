@@ -43,6 +43,8 @@ from pathlib import Path
 
 import numpy as np
 
+from pendgen.core.loop import N_SUB, RK_NAME
+
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
@@ -60,8 +62,8 @@ START, END = "<!-- bench:start -->", "<!-- bench:end -->"
 
 # Agreement tolerances (absolute, on every plant state -- rad, m, rad/s, m/s -- and every
 # motor voltage, at every sample):
-EXACT_TOL = 1e-10  # contenders that do the loop's own arithmetic (same RK4, same functions)
-SCIPY_TOL = 1e-6  # solve_ivp (adaptive RK45, rtol 1e-10, atol 1e-12) vs the fixed-step RK4
+EXACT_TOL = 1e-10  # contenders that do the loop's own arithmetic (same rk_step, same functions)
+SCIPY_TOL = 1e-6  # solve_ivp (adaptive RK45, rtol 1e-10, atol 1e-12) vs the fixed-step method
 
 
 def log(msg: str) -> None:
@@ -352,7 +354,7 @@ def per_call(args: argparse.Namespace, work: Path) -> dict:
     loop_args = [loop.S0, loop.p, loop.pn, loop.gains, loop.c]
     cases = [
         ("rotary_plant_ode", "plant ODE: M(q) q'' = F solved (QR)", [xa[:8], u, pp]),
-        ("rotary_loop_plant", "plant ODE + wheel angles (what RK4 calls)", [xa, u, pp]),
+        ("rotary_loop_plant", "plant ODE + wheel angles (what each stage calls)", [xa, u, pp]),
         (
             "rotary_stsmc_controller",
             "super-twisting controller + PD (42)",
@@ -578,8 +580,9 @@ def markdown(res: dict) -> str:
     if s:
         lines += [
             f"**1. One closed-loop run** (rotary, stsmc, {s['scenario']} scenario, ideal "
-            f"sensors, {s['duration_s']:g} s = {s['samples']} samples of 1 ms, 2 RK4 "
-            "substeps each; every contender checked against pendgen's compiled loop first)",
+            f"sensors, {s['duration_s']:g} s = {s['samples']} samples of 1 ms, {N_SUB} "
+            f"step(s) of {RK_NAME} each; every contender checked against pendgen's compiled "
+            "loop first)",
             "",
             "| contender | time | × pendgen | repeats | max state / voltage error | agrees |",
             "| --- | --- | --- | --- | --- | --- |",
@@ -633,7 +636,8 @@ def markdown(res: dict) -> str:
             top = ", ".join(f"{k} {v}" for k, v in list(bd["by_op"].items())[:6])
             lines += [
                 "",
-                f"Step ({bd['n_sub']} RK4 substeps, one SX expression): {bd['step']} ops; the "
+                f"Step ({bd['n_sub']} step(s) of {RK_NAME}, one SX expression): {bd['step']} "
+                "ops; the "
                 f"parts evaluated separately would be {bd['parts_sum']} ({parts}); by "
                 f"operation: {top}, ...",
                 "",
