@@ -14,6 +14,8 @@ those models.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import sympy as sp
@@ -120,6 +122,32 @@ def regular_form(model: LagrangianModel, unactuated: str | None = None) -> Regul
     >>> rf.unactuated, rf.actuated
     ('alpha', 'x')
     """
+    with _fixed_sympy_random():
+        return _regular_form(model, unactuated)
+
+
+@contextmanager
+def _fixed_sympy_random(seed: int = 0) -> Iterator[None]:
+    """SymPy's random generator seeded for the derivation, its state restored after.
+
+    ``simplify``/``trigsimp`` factor polynomials by Wang's algorithm, which draws evaluation
+    points from ``sympy.core.random``'s process-wide generator, seeded from the system, so
+    each process takes its own path. The rotary's regular form usually takes 2 s; one
+    clean-clone test run spent minutes in that factoring. Seeded, every process takes the
+    same path.
+    """
+    from sympy.core import random as sympy_random
+
+    state = sympy_random.rng.getstate(), sympy_random._assumptions_rng.getstate()
+    sympy_random.seed(seed)
+    try:
+        yield
+    finally:
+        sympy_random.rng.setstate(state[0])
+        sympy_random._assumptions_rng.setstate(state[1])
+
+
+def _regular_form(model: LagrangianModel, unactuated: str | None) -> RegularForm:
     names = model.coordinate_names
     if len(names) != 2 or len(model.inputs) != 1:
         raise InputError(
