@@ -207,11 +207,6 @@ def pendgen_simulate(loop: Loop) -> Callable[[], Trajectory]:
 # -- shared pieces of the hand-written loops -----------------------------------------------
 
 
-def _rk4(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, h: float) -> np.ndarray:
-    """One step of the loop's integrator: :func:`pendgen.core.loop.rk_step` itself."""
-    return rk_step(f, x, h)
-
-
 def _fall(loop: Loop, xa_next: np.ndarray, w: np.ndarray) -> bool:
     """The loop's fall test on the integrated state (and a finite command)."""
     lay = loop.lay
@@ -259,7 +254,7 @@ def python_rk4(loop: Loop) -> Callable[[], Trajectory]:
             u = np.minimum(Vmax, np.maximum(-Vmax, u))
             xn = xa
             for _ in range(cl.N_SUB):
-                xn = _rk4(f, xn, h)
+                xn = rk_step(f, xn, h)
             falls_now = _fall(loop, xn, w)
             if not (fell or falls_now):
                 xa = xn
@@ -318,7 +313,7 @@ class PythonControlPeer:
 
             xn = xa
             for _ in range(cl.N_SUB):
-                xn = _rk4(f, xn, h)
+                xn = rk_step(f, xn, h)
             falls_now = _fall(loop, xn, np.zeros(3))
             out = xa if (fell or falls_now) else xn
             return np.concatenate([out, [1.0 if (fell or falls_now) else 0.0]])

@@ -237,21 +237,12 @@ def check_physical_columns(
 ) -> None:
     """:func:`check_physical` of the columns of ``M`` (one row per case, a column per name).
 
-    The values are checked at once; only when one fails are they checked one by one, in the
-    order of ``order`` (default ``names``), for :func:`check_physical`'s message.
+    The columns are handed to :func:`check_physical` in the order of ``order`` (default
+    ``names``), which decides which bad value its message names first; the rules live there
+    alone.
     """
     col = {k: j for j, k in enumerate(names)}
-    if M.shape[0] == 1:  # one case: Python floats, the same comparisons
-        v = M[0].tolist()
-        a, b, c, n = (v[col[k]] for k in ("Ipxx", "Ipyy", "Ipzz", "n"))
-        fine = all(x > 0 and math.isfinite(x) for x in v)
-        fine = fine and a + b >= c and b + c >= a and a + c >= b and n >= 1
-    else:
-        a, b, c, n = (M[:, col[k]] for k in ("Ipxx", "Ipyy", "Ipzz", "n"))
-        fine = bool((M > 0).all() and np.isfinite(M).all() and (n >= 1).all())
-        fine = fine and bool(((a + b >= c) & (b + c >= a) & (a + c >= b)).all())
-    if not fine:
-        check_physical({k: M[:, col[k]] for k in (order or names)}, where=where)
+    check_physical({k: M[:, col[k]] for k in (order or names)}, where=where)
 
 
 def load_params(system: str, source: str | Path | Mapping | None = None) -> Parameters:

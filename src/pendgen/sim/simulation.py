@@ -22,7 +22,13 @@ from pendgen.core.loop import LoopLayout
 from pendgen.core.params import Parameters, load_params
 from pendgen.core.registry import check_names
 from pendgen.runtime.layout import layout
-from pendgen.sim.batch import _is_gain_tables, _where, prepare, recorded_signals, run_cases
+from pendgen.sim.batch import (
+    _is_gain_tables,
+    metrics_from_S,
+    prepare,
+    recorded_signals,
+    run_cases,
+)
 from pendgen.sim.cases import initial_states
 
 __all__ = ["SimulationResult", "simulate", "initial_state", "SIGNAL_UNITS"]
@@ -172,7 +178,7 @@ def simulate(
     S_end, Ys = run_cases(system, controller, job.rc, job.n_chunks, record=True, progress=progress)
     assert Ys is not None  # signals were recorded
     ((t, signals),) = recorded_signals(system, controller, job.rc, S_end, Ys)  # a fall ends early
-    metrics = _loop_metrics(job.layout, S_end[0].tolist())
+    metrics = _loop_metrics(job.layout, S_end[0])
     fell = metrics["fell"]
     metrics.update(_trajectory_metrics(system, t, signals))
     return SimulationResult(
@@ -190,23 +196,23 @@ def simulate(
     )
 
 
-def _loop_metrics(lay: LoopLayout, S: list[float]) -> dict[str, Any]:
-    """The metrics of :func:`pendgen.sim.batch.metrics_from_S` for one final loop vector."""
-    w = _where(lay)
-    nq = len(lay.tracked)
-    v = [S[i] for i in w.metrics]  # maxabs_<q>, ssmin_<q>, ssmax_<q>, tv_<wheel>
-    fell = S[w.fell] > 0.5
-    ss: dict[str, list[float] | None] = {}
-    for j, q in enumerate(lay.tracked):
-        lo, hi = v[nq + j], v[2 * nq + j]
-        ss[q] = [lo, hi] if math.isfinite(lo) and math.isfinite(hi) else None
+def _loop_metrics(lay: LoopLayout, S: np.ndarray) -> dict[str, Any]:
+    """:func:`pendgen.sim.batch.metrics_from_S` of one final loop vector, as Python numbers.
+
+    ``None`` stands for a fall time or a steady-state range that does not exist.
+    """
+    m = metrics_from_S(lay, S[None, :])
+    fell = bool(m["fell"][0])
     return {
         "fell": fell,
-        "t_fell": S[w.t_fell] if fell else None,
-        "max_abs": dict(zip(lay.tracked, v[:nq], strict=True)),
-        "steady_state_range": ss,
-        "control_effort": S[w.effort],
-        "chattering": dict(zip(("Fx", "Fy", "tau"), v[3 * nq :], strict=True)),
+        "t_fell": float(m["t_fell"][0]) if fell else None,
+        "max_abs": {q: float(v[0]) for q, v in m["max_abs"].items()},
+        "steady_state_range": {
+            q: None if np.isnan(v[0]).any() else [float(v[0, 0]), float(v[0, 1])]
+            for q, v in m["steady_state_range"].items()
+        },
+        "control_effort": float(m["control_effort"][0]),
+        "chattering": {w: float(v[0]) for w, v in m["chattering"].items()},
     }
 
 
