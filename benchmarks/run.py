@@ -215,7 +215,8 @@ def batch_part(args: argparse.Namespace, single: dict | None = None) -> dict:
     outside = targets.outside_share(duration=args.duration, repeats=args.repeats)
     log(
         f"  outside the loop: {outside['outside_pct']:.0f} % wall, "
-        f"{outside['outside_cpu_pct']:.0f} % CPU of {_fmt_t(outside['simulate_s'])}"
+        f"{outside['outside_cpu_pct']:.0f} % CPU of {_fmt_t(outside['simulate_s'])} "
+        f"({outside['outside_pct_vs_reused_buffer']:.0f} % against a reused 1 s buffer)"
     )
     many = targets.many_runs(runs=args.runs, duration=args.duration)
     log(
@@ -281,7 +282,10 @@ def batch_markdown(b: dict) -> list[str]:
             f"({o['duration_s']:g} s, disturbance)",
             before["outside_pct"],
             f"{o['outside_pct']:.0f} % wall, {o['outside_cpu_pct']:.0f} % CPU (call "
-            f"{_fmt_t(o['simulate_s'])}, loop {_fmt_t(o['loop_s'])})",
+            f"{_fmt_t(o['simulate_s'])}, loop {_fmt_t(o['loop_s'])} writing the run's "
+            f"buffer; against the loop writing one reused 1 s buffer "
+            f"({_fmt_t(o['loop_reused_buffer_s'])}): "
+            f"{o['outside_pct_vs_reused_buffer']:.0f} %)",
             target["outside_pct"],
         ),
         (

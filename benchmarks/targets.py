@@ -5,7 +5,7 @@
   CasADi arithmetic operations per sample of that function and CPU ns per operation;
 * :func:`outside_share`: the time of a ``pendgen.simulate`` call spent outside the
   compiled loop -- the call against its ``_chunk`` calls alone, through a
-  ``Function.buffer`` on the same inputs;
+  ``Function.buffer`` on the same inputs and into a run-length output buffer;
 * :func:`many_runs`: n runs x d s through ``simulate_many`` with per-run initial states,
   plant parameters and gains, on 1 and on 2 threads (bit-identity of the two checked);
 * :func:`peak_memory`: the peak resident memory of a metrics-only batch of 100,000 runs,
@@ -141,11 +141,16 @@ def loop_cost(*, runs: int, duration: float, repeats: int) -> dict:
 
 
 def outside_share(*, duration: float, repeats: int) -> dict:
-    """Share of a ``pendgen.simulate`` call spent outside the compiled loop."""
+    """Share of a ``pendgen.simulate`` call spent outside the compiled loop.
+
+    The compiled part alone is the same ``_chunk`` calls on the same inputs through a
+    ``Function.buffer``, writing the per-sample outputs as ``simulate`` must: into a fresh
+    buffer of the whole run (each chunk its rows). The older reference, every chunk
+    writing one reused 1 s buffer (which stays in cache), is measured beside it. The three
+    are timed in turn, ``repeats`` rounds, so that a slower phase of a shared machine
+    falls on all of them; the minimum of each is taken.
+    """
     kw = {"scenario": "disturbance", "duration": duration}
-    pendgen.simulate("rotary", "stsmc", **kw)
-    w_sim, c_sim, _ = _best(lambda: pendgen.simulate("rotary", "stsmc", **kw), repeats)
-    # The compiled part alone: the same _chunk calls on the same inputs, NumPy memory bound.
     sc = load_scenario("rotary", "disturbance")
     rc = resolve_cases(
         "rotary",
@@ -160,30 +165,64 @@ def outside_share(*, duration: float, repeats: int) -> dict:
     f = load("rotary_stsmc_chunk")
     buf, trigger = f.buffer()
     S = [rc.S0[0].copy(), np.empty_like(rc.S0[0])]
-    Y = np.empty(f.nnz_out(1))
+    ny = f.nnz_out(1)
     ins = [rc.p[0].copy(), rc.pn[0].copy(), rc.gains[0].copy(), rc.c[0].copy()]
     for i, a in enumerate(ins, start=1):
         buf.set_arg(i, memoryview(a))
-    buf.set_res(1, memoryview(Y))
     n_chunks = round(duration)
+    kept: list = []  # the last two results stay alive, as a caller's would
 
-    def chunks():
+    def keep(x) -> None:
+        kept.append(x)
+        del kept[:-2]
+
+    def run_buffer() -> None:
+        Y = np.empty(n_chunks * ny)
+        for k in range(n_chunks):
+            buf.set_arg(0, memoryview(S[k % 2]))
+            buf.set_res(0, memoryview(S[(k + 1) % 2]))
+            buf.set_res(1, memoryview(Y[k * ny : (k + 1) * ny]))
+            trigger()
+        keep(Y)
+
+    one = np.empty(ny)
+
+    def reused_buffer() -> None:
+        buf.set_res(1, memoryview(one))
         for k in range(n_chunks):
             buf.set_arg(0, memoryview(S[k % 2]))
             buf.set_res(0, memoryview(S[(k + 1) % 2]))
             trigger()
 
-    w_loop, c_loop, _ = _best(chunks, repeats)
+    def sim() -> None:
+        keep(pendgen.simulate("rotary", "stsmc", **kw))
+
+    fns = {"simulate": sim, "loop": run_buffer, "loop_reused": reused_buffer}
+    wall: dict[str, list[float]] = {k: [] for k in fns}
+    cpu: dict[str, list[float]] = {k: [] for k in fns}
+    for fn in fns.values():
+        fn()  # load and compile outside the timing
+    for _ in range(max(repeats, 30)):
+        for name, fn in fns.items():
+            w0, c0 = time.perf_counter(), time.process_time()
+            fn()
+            wall[name].append(time.perf_counter() - w0)
+            cpu[name].append(time.process_time() - c0)
+    w = {k: min(v) for k, v in wall.items()}
+    c = {k: min(v) for k, v in cpu.items()}
     return {
         "duration_s": duration,
-        "simulate_s": w_sim,
-        "simulate_cpu_s": c_sim,
-        "loop_s": w_loop,
-        "loop_cpu_s": c_loop,
-        "outside_pct": 100 * (1 - w_loop / w_sim),
-        "outside_cpu_pct": 100 * (1 - c_loop / c_sim),
+        "simulate_s": w["simulate"],
+        "simulate_cpu_s": c["simulate"],
+        "loop_s": w["loop"],
+        "loop_cpu_s": c["loop"],
+        "outside_pct": 100 * (1 - w["loop"] / w["simulate"]),
+        "outside_cpu_pct": 100 * (1 - c["loop"] / c["simulate"]),
+        "loop_reused_buffer_s": w["loop_reused"],
+        "outside_pct_vs_reused_buffer": 100 * (1 - w["loop_reused"] / w["simulate"]),
         "how": "pendgen.simulate (disturbance) against its _chunk calls through "
-        "Function.buffer, min of repeats",
+        "Function.buffer into a fresh run-length output buffer (and, beside, into one reused "
+        "1 s buffer), timed in turn, min of rounds",
     }
 
 

@@ -34,7 +34,7 @@ int rotary_lqr_batch_encoders_work_bytes(casadi_int *sz_arg, casadi_int* sz_res,
 #define rotary_lqr_batch_encoders_SZ_ARG 70
 #define rotary_lqr_batch_encoders_SZ_RES 14
 #define rotary_lqr_batch_encoders_SZ_IW 2
-#define rotary_lqr_batch_encoders_SZ_W 74174
+#define rotary_lqr_batch_encoders_SZ_W 78246
 void rotary_lqr_batch_encoders_casadi_version(int* major, int* minor, int* patch);
 int rotary_lqr_batch_encoders_casadi_int_size(void);
 int rotary_lqr_batch_encoders_casadi_real_size(void);

@@ -114,7 +114,7 @@ CASADI_SYMBOL_EXPORT void rotary_lqr_chunk_casadi_version(int* major, int* minor
 CASADI_SYMBOL_EXPORT int rotary_lqr_chunk_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int rotary_lqr_chunk_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {45, 1, 1};
+static const casadi_int casadi_s0[3] = {50, 1, 1};
 static const casadi_int casadi_s1[3] = {15, 1, 1};
 static const casadi_int casadi_s2[3] = {9, 1, 1};
 static const casadi_int casadi_s3[3] = {11, 1, 1};
@@ -123,7 +123,7 @@ static const casadi_int casadi_s4[3] = {25, 1000, 1};
 static const casadi_real casadi_zeros[1500] = 
   {0.};
 
-/* rotary_lqr_step_block:(S[45],p[15],pn[15],gains[9],c[11])->(S_next[45],Y[25x4]) */
+/* rotary_lqr_step_block:(S[50],p[15],pn[15],gains[9],c[11])->(S_next[50],Y[25x4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -213,7 +213,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a051=(a051*a053);
   a054=arg[4]? arg[4][0] : 0;
   a055=arg[4]? arg[4][3] : 0;
-  a056=arg[0]? arg[0][44] : 0;
+  a056=arg[0]? arg[0][49] : 0;
   a057=(a055*a056);
   a057=sin(a057);
   a058=(a054*a057);
@@ -3959,421 +3959,556 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][24]=a113;
   a113=arg[0]? arg[0][25] : 0;
   a003=casadi_fabs(a125);
-  a003=casadi_fmax(a113,a003);
-  a003=(a130?a003:0);
-  a113=(a001?a113:0);
-  a003=(a003+a113);
-  a113=casadi_fabs(a141);
-  a113=casadi_fmax(a003,a113);
-  a113=(a006?a113:0);
-  a003=(a043?a003:0);
-  a113=(a113+a003);
-  a003=casadi_fabs(a101);
-  a003=casadi_fmax(a113,a003);
-  a003=(a040?a003:0);
-  a113=(a036?a113:0);
-  a003=(a003+a113);
-  a113=casadi_fabs(a179);
-  a113=casadi_fmax(a003,a113);
-  a113=(a020?a113:0);
-  a003=(a143?a003:0);
-  a113=(a113+a003);
-  if (res[0]!=0) res[0][25]=a113;
-  a113=arg[0]? arg[0][26] : 0;
-  a003=casadi_fabs(a096);
-  a003=casadi_fmax(a113,a003);
-  a003=(a130?a003:0);
-  a113=(a001?a113:0);
-  a003=(a003+a113);
-  a113=casadi_fabs(a110);
-  a113=casadi_fmax(a003,a113);
-  a113=(a006?a113:0);
-  a003=(a043?a003:0);
-  a113=(a113+a003);
-  a003=casadi_fabs(a185);
-  a003=casadi_fmax(a113,a003);
-  a003=(a040?a003:0);
-  a113=(a036?a113:0);
-  a003=(a003+a113);
-  a113=casadi_fabs(a038);
-  a113=casadi_fmax(a003,a113);
-  a113=(a020?a113:0);
-  a003=(a143?a003:0);
-  a113=(a113+a003);
-  if (res[0]!=0) res[0][26]=a113;
-  a113=arg[0]? arg[0][27] : 0;
-  a003=casadi_fabs(a107);
-  a003=casadi_fmax(a113,a003);
-  a003=(a130?a003:0);
-  a113=(a001?a113:0);
-  a003=(a003+a113);
-  a113=casadi_fabs(a137);
-  a113=casadi_fmax(a003,a113);
-  a113=(a006?a113:0);
-  a003=(a043?a003:0);
-  a113=(a113+a003);
-  a003=casadi_fabs(a112);
-  a003=casadi_fmax(a113,a003);
-  a003=(a040?a003:0);
-  a113=(a036?a113:0);
-  a003=(a003+a113);
-  a113=casadi_fabs(a086);
-  a113=casadi_fmax(a003,a113);
-  a113=(a020?a113:0);
-  a003=(a143?a003:0);
-  a113=(a113+a003);
-  if (res[0]!=0) res[0][27]=a113;
-  a113=arg[0]? arg[0][28] : 0;
-  a003=casadi_fabs(a139);
-  a003=casadi_fmax(a113,a003);
-  a003=(a130?a003:0);
-  a001=(a001?a113:0);
-  a003=(a003+a001);
+  a108=casadi_fmax(a113,a003);
+  a108=(a130?a108:0);
+  a140=(a001?a113:0);
+  a108=(a108+a140);
+  a140=casadi_fabs(a141);
+  a178=casadi_fmax(a108,a140);
+  a178=(a006?a178:0);
+  a095=(a043?a108:0);
+  a178=(a178+a095);
+  a095=casadi_fabs(a101);
+  a100=casadi_fmax(a178,a095);
+  a100=(a040?a100:0);
+  a124=(a036?a178:0);
+  a100=(a100+a124);
+  a124=casadi_fabs(a179);
+  a121=casadi_fmax(a100,a124);
+  a121=(a020?a121:0);
+  a037=(a143?a100:0);
+  a121=(a121+a037);
+  if (res[0]!=0) res[0][25]=a121;
+  a121=arg[0]? arg[0][26] : 0;
+  a037=casadi_fabs(a096);
+  a073=casadi_fmax(a121,a037);
+  a073=(a130?a073:0);
+  a075=(a001?a121:0);
+  a073=(a073+a075);
+  a075=casadi_fabs(a110);
+  a030=casadi_fmax(a073,a075);
+  a030=(a006?a030:0);
+  a068=(a043?a073:0);
+  a030=(a030+a068);
+  a068=casadi_fabs(a185);
+  a021=casadi_fmax(a030,a068);
+  a021=(a040?a021:0);
+  a054=(a036?a030:0);
+  a021=(a021+a054);
+  a054=casadi_fabs(a038);
+  a016=casadi_fmax(a021,a054);
+  a016=(a020?a016:0);
+  a017=(a143?a021:0);
+  a016=(a016+a017);
+  if (res[0]!=0) res[0][26]=a016;
+  a016=arg[0]? arg[0][27] : 0;
+  a017=casadi_fabs(a107);
+  a180=casadi_fmax(a016,a017);
+  a180=(a130?a180:0);
+  a048=(a001?a016:0);
+  a180=(a180+a048);
+  a048=casadi_fabs(a137);
+  a000=casadi_fmax(a180,a048);
+  a000=(a006?a000:0);
+  a028=(a043?a180:0);
+  a000=(a000+a028);
+  a028=casadi_fabs(a112);
+  a009=casadi_fmax(a000,a028);
+  a009=(a040?a009:0);
+  a041=(a036?a000:0);
+  a009=(a009+a041);
+  a041=casadi_fabs(a086);
+  a182=casadi_fmax(a009,a041);
+  a182=(a020?a182:0);
+  a163=(a143?a009:0);
+  a182=(a182+a163);
+  if (res[0]!=0) res[0][27]=a182;
+  a182=arg[0]? arg[0][28] : 0;
+  a163=casadi_fabs(a139);
+  a145=casadi_fmax(a182,a163);
+  a145=(a130?a145:0);
+  a001=(a001?a182:0);
+  a145=(a145+a001);
   a001=casadi_fabs(a085);
-  a001=casadi_fmax(a003,a001);
-  a001=(a006?a001:0);
-  a043=(a043?a003:0);
-  a001=(a001+a043);
+  a076=casadi_fmax(a145,a001);
+  a076=(a006?a076:0);
+  a043=(a043?a145:0);
+  a076=(a076+a043);
   a043=casadi_fabs(a039);
-  a043=casadi_fmax(a001,a043);
-  a043=(a040?a043:0);
-  a036=(a036?a001:0);
-  a043=(a043+a036);
+  a042=casadi_fmax(a076,a043);
+  a042=(a040?a042:0);
+  a036=(a036?a076:0);
+  a042=(a042+a036);
   a036=casadi_fabs(a170);
-  a036=casadi_fmax(a043,a036);
-  a036=(a020?a036:0);
-  a143=(a143?a043:0);
-  a036=(a036+a143);
-  if (res[0]!=0) res[0][28]=a036;
-  a036=arg[4]? arg[4][5] : 0;
-  a143=(a036<=a067);
-  a143=(a020&&a143);
-  a043=(a036<=a166);
-  a043=(a040&&a043);
-  a001=(a036<=a032);
-  a001=(a006&&a001);
-  a036=(a036<=a015);
-  a036=(a130&&a036);
-  a003=arg[0]? arg[0][29] : 0;
-  a113=casadi_fmin(a003,a125);
-  a113=(a036?a113:0);
-  a108=(!a036);
-  a003=(a108?a003:0);
-  a113=(a113+a003);
-  a003=casadi_fmin(a113,a141);
-  a003=(a001?a003:0);
-  a140=(!a001);
-  a113=(a140?a113:0);
-  a003=(a003+a113);
-  a113=casadi_fmin(a003,a101);
-  a113=(a043?a113:0);
-  a178=(!a043);
-  a003=(a178?a003:0);
-  a113=(a113+a003);
-  a003=casadi_fmin(a113,a179);
-  a003=(a143?a003:0);
-  a095=(!a143);
-  a113=(a095?a113:0);
-  a003=(a003+a113);
-  if (res[0]!=0) res[0][29]=a003;
-  a003=arg[0]? arg[0][30] : 0;
-  a113=casadi_fmin(a003,a096);
-  a113=(a036?a113:0);
-  a003=(a108?a003:0);
-  a113=(a113+a003);
-  a003=casadi_fmin(a113,a110);
-  a003=(a001?a003:0);
-  a113=(a140?a113:0);
-  a003=(a003+a113);
-  a113=casadi_fmin(a003,a185);
-  a113=(a043?a113:0);
-  a003=(a178?a003:0);
-  a113=(a113+a003);
-  a003=casadi_fmin(a113,a038);
-  a003=(a143?a003:0);
-  a113=(a095?a113:0);
-  a003=(a003+a113);
-  if (res[0]!=0) res[0][30]=a003;
-  a003=arg[0]? arg[0][31] : 0;
-  a113=casadi_fmin(a003,a107);
-  a113=(a036?a113:0);
-  a003=(a108?a003:0);
-  a113=(a113+a003);
-  a003=casadi_fmin(a113,a137);
-  a003=(a001?a003:0);
-  a113=(a140?a113:0);
-  a003=(a003+a113);
-  a113=casadi_fmin(a003,a112);
-  a113=(a043?a113:0);
-  a003=(a178?a003:0);
-  a113=(a113+a003);
-  a003=casadi_fmin(a113,a086);
-  a003=(a143?a003:0);
-  a113=(a095?a113:0);
-  a003=(a003+a113);
-  if (res[0]!=0) res[0][31]=a003;
-  a003=arg[0]? arg[0][32] : 0;
-  a113=casadi_fmin(a003,a139);
-  a113=(a036?a113:0);
-  a003=(a108?a003:0);
-  a113=(a113+a003);
-  a003=casadi_fmin(a113,a085);
-  a003=(a001?a003:0);
-  a113=(a140?a113:0);
-  a003=(a003+a113);
-  a113=casadi_fmin(a003,a039);
-  a113=(a043?a113:0);
-  a003=(a178?a003:0);
-  a113=(a113+a003);
-  a003=casadi_fmin(a113,a170);
-  a003=(a143?a003:0);
-  a113=(a095?a113:0);
-  a003=(a003+a113);
-  if (res[0]!=0) res[0][32]=a003;
-  a003=arg[0]? arg[0][33] : 0;
-  a113=casadi_fmax(a003,a125);
-  a113=(a036?a113:0);
-  a003=(a108?a003:0);
-  a113=(a113+a003);
-  a003=casadi_fmax(a113,a141);
-  a003=(a001?a003:0);
-  a113=(a140?a113:0);
-  a003=(a003+a113);
-  a113=casadi_fmax(a003,a101);
-  a113=(a043?a113:0);
-  a003=(a178?a003:0);
-  a113=(a113+a003);
-  a003=casadi_fmax(a113,a179);
-  a003=(a143?a003:0);
-  a113=(a095?a113:0);
-  a003=(a003+a113);
-  if (res[0]!=0) res[0][33]=a003;
-  a003=arg[0]? arg[0][34] : 0;
-  a113=casadi_fmax(a003,a096);
-  a113=(a036?a113:0);
-  a003=(a108?a003:0);
-  a113=(a113+a003);
-  a003=casadi_fmax(a113,a110);
-  a003=(a001?a003:0);
-  a113=(a140?a113:0);
-  a003=(a003+a113);
-  a113=casadi_fmax(a003,a185);
-  a113=(a043?a113:0);
-  a003=(a178?a003:0);
-  a113=(a113+a003);
-  a003=casadi_fmax(a113,a038);
-  a003=(a143?a003:0);
-  a113=(a095?a113:0);
-  a003=(a003+a113);
-  if (res[0]!=0) res[0][34]=a003;
-  a003=arg[0]? arg[0][35] : 0;
-  a113=casadi_fmax(a003,a107);
-  a113=(a036?a113:0);
-  a003=(a108?a003:0);
-  a113=(a113+a003);
-  a003=casadi_fmax(a113,a137);
-  a003=(a001?a003:0);
-  a113=(a140?a113:0);
-  a003=(a003+a113);
-  a113=casadi_fmax(a003,a112);
-  a113=(a043?a113:0);
-  a003=(a178?a003:0);
-  a113=(a113+a003);
-  a003=casadi_fmax(a113,a086);
-  a003=(a143?a003:0);
-  a113=(a095?a113:0);
-  a003=(a003+a113);
-  if (res[0]!=0) res[0][35]=a003;
-  a003=arg[0]? arg[0][36] : 0;
-  a113=casadi_fmax(a003,a139);
-  a036=(a036?a113:0);
-  a108=(a108?a003:0);
-  a036=(a036+a108);
-  a108=casadi_fmax(a036,a085);
-  a001=(a001?a108:0);
-  a140=(a140?a036:0);
-  a001=(a001+a140);
-  a140=casadi_fmax(a001,a039);
-  a043=(a043?a140:0);
-  a178=(a178?a001:0);
-  a043=(a043+a178);
-  a178=casadi_fmax(a043,a170);
-  a143=(a143?a178:0);
-  a095=(a095?a043:0);
-  a143=(a143+a095);
-  if (res[0]!=0) res[0][36]=a143;
-  a143=arg[0]? arg[0][37] : 0;
-  a095=casadi_sq(a046);
-  a043=casadi_sq(a065);
-  a095=(a095+a043);
-  a043=casadi_sq(a074);
-  a095=(a095+a043);
-  a095=(a095*a005);
-  a095=(a130?a095:0);
-  a143=(a143+a095);
-  a095=casadi_sq(a050);
-  a043=casadi_sq(a129);
-  a095=(a095+a043);
-  a043=casadi_sq(a120);
-  a095=(a095+a043);
-  a095=(a095*a005);
-  a095=(a006?a095:0);
-  a143=(a143+a095);
-  a095=casadi_sq(a160);
-  a043=casadi_sq(a159);
-  a095=(a095+a043);
-  a043=casadi_sq(a134);
-  a095=(a095+a043);
-  a095=(a095*a005);
-  a095=(a040?a095:0);
-  a143=(a143+a095);
-  a095=casadi_sq(a045);
-  a043=casadi_sq(a062);
-  a095=(a095+a043);
-  a043=casadi_sq(a104);
-  a095=(a095+a043);
-  a095=(a095*a005);
-  a095=(a020?a095:0);
-  a143=(a143+a095);
-  if (res[0]!=0) res[0][37]=a143;
-  a143=arg[0]? arg[0][38] : 0;
-  a130=(a130&&a119);
-  a095=2.;
-  a043=(a005/a095);
-  a056=(a056<a043);
-  a056=(!a056);
-  a043=arg[0]? arg[0][41] : 0;
-  a178=(a061+a043);
-  a178=casadi_fabs(a178);
-  a178=(a056?a178:0);
-  a178=(a130?a178:0);
-  a143=(a143+a178);
-  a006=(a006&&a153);
-  a178=(a005/a095);
-  a178=(a015<a178);
+  a010=casadi_fmax(a042,a036);
+  a010=(a020?a010:0);
+  a143=(a143?a042:0);
+  a010=(a010+a143);
+  if (res[0]!=0) res[0][28]=a010;
+  a100=(a100<a124);
+  a100=(a020&&a100);
+  a124=(a100?a179:0);
+  a100=(!a100);
+  a178=(a178<a095);
+  a178=(a040&&a178);
+  a095=(a178?a101:0);
   a178=(!a178);
+  a108=(a108<a140);
+  a108=(a006&&a108);
+  a140=(a108?a141:0);
+  a108=(!a108);
+  a113=(a113<a003);
+  a113=(a130&&a113);
+  a003=(a113?a125:0);
+  a113=(!a113);
+  a010=arg[0]? arg[0][29] : 0;
+  a113=(a113?a010:0);
+  a003=(a003+a113);
+  a108=(a108?a003:0);
+  a140=(a140+a108);
+  a178=(a178?a140:0);
+  a095=(a095+a178);
+  a100=(a100?a095:0);
+  a124=(a124+a100);
+  if (res[0]!=0) res[0][29]=a124;
+  a021=(a021<a054);
+  a021=(a020&&a021);
+  a054=(a021?a038:0);
+  a021=(!a021);
+  a030=(a030<a068);
+  a030=(a040&&a030);
+  a068=(a030?a185:0);
+  a030=(!a030);
+  a073=(a073<a075);
+  a073=(a006&&a073);
+  a075=(a073?a110:0);
+  a073=(!a073);
+  a121=(a121<a037);
+  a121=(a130&&a121);
+  a037=(a121?a096:0);
+  a121=(!a121);
+  a124=arg[0]? arg[0][30] : 0;
+  a121=(a121?a124:0);
+  a037=(a037+a121);
+  a073=(a073?a037:0);
+  a075=(a075+a073);
+  a030=(a030?a075:0);
+  a068=(a068+a030);
+  a021=(a021?a068:0);
+  a054=(a054+a021);
+  if (res[0]!=0) res[0][30]=a054;
+  a009=(a009<a041);
+  a009=(a020&&a009);
+  a041=(a009?a086:0);
+  a009=(!a009);
+  a000=(a000<a028);
+  a000=(a040&&a000);
+  a028=(a000?a112:0);
+  a000=(!a000);
+  a180=(a180<a048);
+  a180=(a006&&a180);
+  a048=(a180?a137:0);
+  a180=(!a180);
+  a016=(a016<a017);
+  a016=(a130&&a016);
+  a017=(a016?a107:0);
+  a016=(!a016);
+  a054=arg[0]? arg[0][31] : 0;
+  a016=(a016?a054:0);
+  a017=(a017+a016);
+  a180=(a180?a017:0);
+  a048=(a048+a180);
+  a000=(a000?a048:0);
+  a028=(a028+a000);
+  a009=(a009?a028:0);
+  a041=(a041+a009);
+  if (res[0]!=0) res[0][31]=a041;
+  a042=(a042<a036);
+  a042=(a020&&a042);
+  a036=(a042?a170:0);
+  a042=(!a042);
+  a076=(a076<a043);
+  a076=(a040&&a076);
+  a043=(a076?a039:0);
+  a076=(!a076);
+  a145=(a145<a001);
+  a145=(a006&&a145);
+  a001=(a145?a085:0);
+  a145=(!a145);
+  a182=(a182<a163);
+  a182=(a130&&a182);
+  a163=(a182?a139:0);
+  a182=(!a182);
+  a041=arg[0]? arg[0][32] : 0;
+  a182=(a182?a041:0);
+  a163=(a163+a182);
+  a145=(a145?a163:0);
+  a001=(a001+a145);
+  a076=(a076?a001:0);
+  a043=(a043+a076);
+  a042=(a042?a043:0);
+  a036=(a036+a042);
+  if (res[0]!=0) res[0][32]=a036;
+  a036=1.7453292519943295e-02;
+  a042=casadi_fabs(a101);
+  a042=(a036<a042);
+  a042=(a020&&a042);
+  a043=(a042?a067:0);
+  a042=(!a042);
+  a076=casadi_fabs(a141);
+  a076=(a036<a076);
+  a076=(a040&&a076);
+  a001=(a076?a166:0);
+  a076=(!a076);
+  a145=casadi_fabs(a125);
+  a145=(a036<a145);
+  a145=(a006&&a145);
+  a163=(a145?a032:0);
+  a145=(!a145);
+  a182=casadi_fabs(a004);
+  a036=(a036<a182);
+  a036=(a130&&a036);
+  a182=(a036?a015:0);
+  a036=(!a036);
+  a041=arg[0]? arg[0][33] : 0;
+  a036=(a036?a041:0);
+  a182=(a182+a036);
+  a145=(a145?a182:0);
+  a163=(a163+a145);
+  a076=(a076?a163:0);
+  a001=(a001+a076);
+  a042=(a042?a001:0);
+  a043=(a043+a042);
+  if (res[0]!=0) res[0][33]=a043;
+  a043=arg[4]? arg[4][5] : 0;
+  a042=(a043<=a067);
+  a042=(a020&&a042);
+  a001=(a043<=a166);
+  a001=(a040&&a001);
+  a076=(a043<=a032);
+  a076=(a006&&a076);
+  a043=(a043<=a015);
+  a043=(a130&&a043);
+  a163=arg[0]? arg[0][34] : 0;
+  a145=casadi_fmin(a163,a125);
+  a145=(a043?a145:0);
+  a182=(!a043);
+  a163=(a182?a163:0);
+  a145=(a145+a163);
+  a163=casadi_fmin(a145,a141);
+  a163=(a076?a163:0);
+  a036=(!a076);
+  a145=(a036?a145:0);
+  a163=(a163+a145);
+  a145=casadi_fmin(a163,a101);
+  a145=(a001?a145:0);
+  a041=(!a001);
+  a163=(a041?a163:0);
+  a145=(a145+a163);
+  a163=casadi_fmin(a145,a179);
+  a163=(a042?a163:0);
+  a009=(!a042);
+  a145=(a009?a145:0);
+  a163=(a163+a145);
+  if (res[0]!=0) res[0][34]=a163;
+  a163=arg[0]? arg[0][35] : 0;
+  a145=casadi_fmin(a163,a096);
+  a145=(a043?a145:0);
+  a163=(a182?a163:0);
+  a145=(a145+a163);
+  a163=casadi_fmin(a145,a110);
+  a163=(a076?a163:0);
+  a145=(a036?a145:0);
+  a163=(a163+a145);
+  a145=casadi_fmin(a163,a185);
+  a145=(a001?a145:0);
+  a163=(a041?a163:0);
+  a145=(a145+a163);
+  a163=casadi_fmin(a145,a038);
+  a163=(a042?a163:0);
+  a145=(a009?a145:0);
+  a163=(a163+a145);
+  if (res[0]!=0) res[0][35]=a163;
+  a163=arg[0]? arg[0][36] : 0;
+  a145=casadi_fmin(a163,a107);
+  a145=(a043?a145:0);
+  a163=(a182?a163:0);
+  a145=(a145+a163);
+  a163=casadi_fmin(a145,a137);
+  a163=(a076?a163:0);
+  a145=(a036?a145:0);
+  a163=(a163+a145);
+  a145=casadi_fmin(a163,a112);
+  a145=(a001?a145:0);
+  a163=(a041?a163:0);
+  a145=(a145+a163);
+  a163=casadi_fmin(a145,a086);
+  a163=(a042?a163:0);
+  a145=(a009?a145:0);
+  a163=(a163+a145);
+  if (res[0]!=0) res[0][36]=a163;
+  a163=arg[0]? arg[0][37] : 0;
+  a145=casadi_fmin(a163,a139);
+  a145=(a043?a145:0);
+  a163=(a182?a163:0);
+  a145=(a145+a163);
+  a163=casadi_fmin(a145,a085);
+  a163=(a076?a163:0);
+  a145=(a036?a145:0);
+  a163=(a163+a145);
+  a145=casadi_fmin(a163,a039);
+  a145=(a001?a145:0);
+  a163=(a041?a163:0);
+  a145=(a145+a163);
+  a163=casadi_fmin(a145,a170);
+  a163=(a042?a163:0);
+  a145=(a009?a145:0);
+  a163=(a163+a145);
+  if (res[0]!=0) res[0][37]=a163;
+  a163=arg[0]? arg[0][38] : 0;
+  a145=casadi_fmax(a163,a125);
+  a145=(a043?a145:0);
+  a163=(a182?a163:0);
+  a145=(a145+a163);
+  a163=casadi_fmax(a145,a141);
+  a163=(a076?a163:0);
+  a145=(a036?a145:0);
+  a163=(a163+a145);
+  a145=casadi_fmax(a163,a101);
+  a145=(a001?a145:0);
+  a163=(a041?a163:0);
+  a145=(a145+a163);
+  a163=casadi_fmax(a145,a179);
+  a163=(a042?a163:0);
+  a145=(a009?a145:0);
+  a163=(a163+a145);
+  if (res[0]!=0) res[0][38]=a163;
+  a163=arg[0]? arg[0][39] : 0;
+  a145=casadi_fmax(a163,a096);
+  a145=(a043?a145:0);
+  a163=(a182?a163:0);
+  a145=(a145+a163);
+  a163=casadi_fmax(a145,a110);
+  a163=(a076?a163:0);
+  a145=(a036?a145:0);
+  a163=(a163+a145);
+  a145=casadi_fmax(a163,a185);
+  a145=(a001?a145:0);
+  a163=(a041?a163:0);
+  a145=(a145+a163);
+  a163=casadi_fmax(a145,a038);
+  a163=(a042?a163:0);
+  a145=(a009?a145:0);
+  a163=(a163+a145);
+  if (res[0]!=0) res[0][39]=a163;
+  a163=arg[0]? arg[0][40] : 0;
+  a145=casadi_fmax(a163,a107);
+  a145=(a043?a145:0);
+  a163=(a182?a163:0);
+  a145=(a145+a163);
+  a163=casadi_fmax(a145,a137);
+  a163=(a076?a163:0);
+  a145=(a036?a145:0);
+  a163=(a163+a145);
+  a145=casadi_fmax(a163,a112);
+  a145=(a001?a145:0);
+  a163=(a041?a163:0);
+  a145=(a145+a163);
+  a163=casadi_fmax(a145,a086);
+  a163=(a042?a163:0);
+  a145=(a009?a145:0);
+  a163=(a163+a145);
+  if (res[0]!=0) res[0][40]=a163;
+  a163=arg[0]? arg[0][41] : 0;
+  a145=casadi_fmax(a163,a139);
+  a043=(a043?a145:0);
+  a182=(a182?a163:0);
+  a043=(a043+a182);
+  a182=casadi_fmax(a043,a085);
+  a076=(a076?a182:0);
+  a036=(a036?a043:0);
+  a076=(a076+a036);
+  a036=casadi_fmax(a076,a039);
+  a001=(a001?a036:0);
+  a041=(a041?a076:0);
+  a001=(a001+a041);
+  a041=casadi_fmax(a001,a170);
+  a042=(a042?a041:0);
+  a009=(a009?a001:0);
+  a042=(a042+a009);
+  if (res[0]!=0) res[0][41]=a042;
+  a042=arg[0]? arg[0][42] : 0;
+  a009=casadi_sq(a046);
+  a001=casadi_sq(a065);
+  a009=(a009+a001);
+  a001=casadi_sq(a074);
+  a009=(a009+a001);
+  a009=(a009*a005);
+  a009=(a130?a009:0);
+  a042=(a042+a009);
+  a009=casadi_sq(a050);
+  a001=casadi_sq(a129);
+  a009=(a009+a001);
+  a001=casadi_sq(a120);
+  a009=(a009+a001);
+  a009=(a009*a005);
+  a009=(a006?a009:0);
+  a042=(a042+a009);
+  a009=casadi_sq(a160);
+  a001=casadi_sq(a159);
+  a009=(a009+a001);
+  a001=casadi_sq(a134);
+  a009=(a009+a001);
+  a009=(a009*a005);
+  a009=(a040?a009:0);
+  a042=(a042+a009);
+  a009=casadi_sq(a045);
+  a001=casadi_sq(a062);
+  a009=(a009+a001);
+  a001=casadi_sq(a104);
+  a009=(a009+a001);
+  a009=(a009*a005);
+  a009=(a020?a009:0);
+  a042=(a042+a009);
+  if (res[0]!=0) res[0][42]=a042;
+  a042=arg[0]? arg[0][43] : 0;
+  a130=(a130&&a119);
+  a009=2.;
+  a001=(a005/a009);
+  a056=(a056<a001);
+  a056=(!a056);
+  a001=arg[0]? arg[0][46] : 0;
+  a041=(a061+a001);
+  a041=casadi_fabs(a041);
+  a041=(a056?a041:0);
+  a041=(a130?a041:0);
+  a042=(a042+a041);
+  a006=(a006&&a153);
+  a041=(a005/a009);
+  a041=(a015<a041);
+  a041=(!a041);
   a061=(-a061);
   a061=(a119?a061:0);
-  a043=(a115?a043:0);
-  a043=(a061+a043);
-  a001=(a035+a043);
-  a001=casadi_fabs(a001);
-  a001=(a178?a001:0);
-  a001=(a006?a001:0);
-  a143=(a143+a001);
+  a001=(a115?a001:0);
+  a001=(a061+a001);
+  a076=(a035+a001);
+  a076=casadi_fabs(a076);
+  a076=(a041?a076:0);
+  a076=(a006?a076:0);
+  a042=(a042+a076);
   a040=(a040&&a173);
-  a001=(a005/a095);
-  a001=(a032<a001);
-  a001=(!a001);
+  a076=(a005/a009);
+  a076=(a032<a076);
+  a076=(!a076);
   a035=(-a035);
   a035=(a153?a035:0);
-  a043=(a161?a043:0);
-  a043=(a035+a043);
-  a140=(a116+a043);
-  a140=casadi_fabs(a140);
-  a140=(a001?a140:0);
-  a140=(a040?a140:0);
-  a143=(a143+a140);
+  a001=(a161?a001:0);
+  a001=(a035+a001);
+  a036=(a116+a001);
+  a036=casadi_fabs(a036);
+  a036=(a076?a036:0);
+  a036=(a040?a036:0);
+  a042=(a042+a036);
   a020=(a020&&a053);
-  a005=(a005/a095);
+  a005=(a005/a009);
   a005=(a166<a005);
   a005=(!a005);
   a116=(-a116);
   a116=(a173?a116:0);
-  a043=(a181?a043:0);
-  a043=(a116+a043);
-  a095=(a059+a043);
-  a095=casadi_fabs(a095);
-  a095=(a005?a095:0);
-  a095=(a020?a095:0);
-  a143=(a143+a095);
-  if (res[0]!=0) res[0][38]=a143;
-  a143=arg[0]? arg[0][39] : 0;
-  a095=arg[0]? arg[0][42] : 0;
-  a140=(a080+a095);
-  a140=casadi_fabs(a140);
-  a140=(a056?a140:0);
-  a140=(a130?a140:0);
-  a143=(a143+a140);
+  a001=(a181?a001:0);
+  a001=(a116+a001);
+  a009=(a059+a001);
+  a009=casadi_fabs(a009);
+  a009=(a005?a009:0);
+  a009=(a020?a009:0);
+  a042=(a042+a009);
+  if (res[0]!=0) res[0][43]=a042;
+  a042=arg[0]? arg[0][44] : 0;
+  a009=arg[0]? arg[0][47] : 0;
+  a036=(a080+a009);
+  a036=casadi_fabs(a036);
+  a036=(a056?a036:0);
+  a036=(a130?a036:0);
+  a042=(a042+a036);
   a080=(-a080);
   a080=(a119?a080:0);
-  a095=(a115?a095:0);
-  a095=(a080+a095);
-  a140=(a044+a095);
-  a140=casadi_fabs(a140);
-  a140=(a178?a140:0);
-  a140=(a006?a140:0);
-  a143=(a143+a140);
+  a009=(a115?a009:0);
+  a009=(a080+a009);
+  a036=(a044+a009);
+  a036=casadi_fabs(a036);
+  a036=(a041?a036:0);
+  a036=(a006?a036:0);
+  a042=(a042+a036);
   a044=(-a044);
   a044=(a153?a044:0);
-  a095=(a161?a095:0);
-  a095=(a044+a095);
-  a140=(a109+a095);
-  a140=casadi_fabs(a140);
-  a140=(a001?a140:0);
-  a140=(a040?a140:0);
-  a143=(a143+a140);
+  a009=(a161?a009:0);
+  a009=(a044+a009);
+  a036=(a109+a009);
+  a036=casadi_fabs(a036);
+  a036=(a076?a036:0);
+  a036=(a040?a036:0);
+  a042=(a042+a036);
   a109=(-a109);
   a109=(a173?a109:0);
-  a095=(a181?a095:0);
-  a095=(a109+a095);
-  a140=(a078+a095);
-  a140=casadi_fabs(a140);
-  a140=(a005?a140:0);
-  a140=(a020?a140:0);
-  a143=(a143+a140);
-  if (res[0]!=0) res[0][39]=a143;
-  a143=arg[0]? arg[0][40] : 0;
-  a140=arg[0]? arg[0][43] : 0;
-  a036=(a088+a140);
+  a009=(a181?a009:0);
+  a009=(a109+a009);
+  a036=(a078+a009);
   a036=casadi_fabs(a036);
-  a056=(a056?a036:0);
+  a036=(a005?a036:0);
+  a036=(a020?a036:0);
+  a042=(a042+a036);
+  if (res[0]!=0) res[0][44]=a042;
+  a042=arg[0]? arg[0][45] : 0;
+  a036=arg[0]? arg[0][48] : 0;
+  a043=(a088+a036);
+  a043=casadi_fabs(a043);
+  a056=(a056?a043:0);
   a130=(a130?a056:0);
-  a143=(a143+a130);
+  a042=(a042+a130);
   a088=(-a088);
   a088=(a119?a088:0);
-  a140=(a115?a140:0);
-  a140=(a088+a140);
-  a130=(a114+a140);
+  a036=(a115?a036:0);
+  a036=(a088+a036);
+  a130=(a114+a036);
   a130=casadi_fabs(a130);
-  a178=(a178?a130:0);
-  a006=(a006?a178:0);
-  a143=(a143+a006);
+  a041=(a041?a130:0);
+  a006=(a006?a041:0);
+  a042=(a042+a006);
   a114=(-a114);
   a114=(a153?a114:0);
-  a140=(a161?a140:0);
-  a140=(a114+a140);
-  a006=(a148+a140);
+  a036=(a161?a036:0);
+  a036=(a114+a036);
+  a006=(a148+a036);
   a006=casadi_fabs(a006);
-  a001=(a001?a006:0);
-  a040=(a040?a001:0);
-  a143=(a143+a040);
+  a076=(a076?a006:0);
+  a040=(a040?a076:0);
+  a042=(a042+a040);
   a148=(-a148);
   a148=(a173?a148:0);
-  a140=(a181?a140:0);
-  a140=(a148+a140);
-  a040=(a087+a140);
+  a036=(a181?a036:0);
+  a036=(a148+a036);
+  a040=(a087+a036);
   a040=casadi_fabs(a040);
   a005=(a005?a040:0);
   a020=(a020?a005:0);
-  a143=(a143+a020);
-  if (res[0]!=0) res[0][40]=a143;
+  a042=(a042+a020);
+  if (res[0]!=0) res[0][45]=a042;
   a059=(-a059);
   a059=(a053?a059:0);
-  a043=(a131?a043:0);
-  a043=(a059+a043);
-  if (res[0]!=0) res[0][41]=a043;
+  a001=(a131?a001:0);
+  a001=(a059+a001);
+  if (res[0]!=0) res[0][46]=a001;
   a078=(-a078);
   a078=(a053?a078:0);
-  a095=(a131?a095:0);
-  a095=(a078+a095);
-  if (res[0]!=0) res[0][42]=a095;
+  a009=(a131?a009:0);
+  a009=(a078+a009);
+  if (res[0]!=0) res[0][47]=a009;
   a087=(-a087);
   a087=(a053?a087:0);
-  a140=(a131?a140:0);
-  a140=(a087+a140);
-  if (res[0]!=0) res[0][43]=a140;
-  if (res[0]!=0) res[0][44]=a067;
+  a036=(a131?a036:0);
+  a036=(a087+a036);
+  if (res[0]!=0) res[0][48]=a036;
+  if (res[0]!=0) res[0][49]=a067;
   if (res[1]!=0) res[1][0]=a015;
   if (res[1]!=0) res[1][1]=a107;
   if (res[1]!=0) res[1][2]=a139;
@@ -4585,10 +4720,10 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_lqr_step_block_acc10:(S[45],p[15x10],pn[15x10],gains[9x10],c[11x10])->(S_next[45x10],Y[25x40]) */
+/* rotary_lqr_step_block_acc10:(S[50],p[15x10],pn[15x10],gains[9x10],c[11x10])->(S_next[50x10],Y[25x40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+187, *w05=w+232, *w06=w+277, *w07=w+377, *w08=w+477, *w09=w+577, *w10=w+677, *w11=w+777, *w12=w+877, *w13=w+977, *w14=w+1077;
-  casadi_real *w15=w+1177;
+  casadi_real **res1=res+2, *w00=w+187, *w05=w+237, *w06=w+287, *w07=w+387, *w08=w+487, *w09=w+587, *w10=w+687, *w11=w+787, *w12=w+887, *w13=w+987, *w14=w+1087;
+  casadi_real *w15=w+1187;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -4610,7 +4745,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 45, res[0]);
+  casadi_copy(w05, 50, res[0]);
   /* #7: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+15 : casadi_zeros;
   /* #8: @2 = input[2][1] */
@@ -4629,7 +4764,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+45);
+  if (res[0]) casadi_copy(w00, 50, res[0]+50);
   /* #13: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+30 : casadi_zeros;
   /* #14: @2 = input[2][2] */
@@ -4648,7 +4783,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+90);
+  if (res[0]) casadi_copy(w05, 50, res[0]+100);
   /* #19: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+45 : casadi_zeros;
   /* #20: @2 = input[2][3] */
@@ -4667,7 +4802,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+135);
+  if (res[0]) casadi_copy(w00, 50, res[0]+150);
   /* #25: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+60 : casadi_zeros;
   /* #26: @2 = input[2][4] */
@@ -4686,7 +4821,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+180);
+  if (res[0]) casadi_copy(w05, 50, res[0]+200);
   /* #31: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+75 : casadi_zeros;
   /* #32: @2 = input[2][5] */
@@ -4705,7 +4840,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+225);
+  if (res[0]) casadi_copy(w00, 50, res[0]+250);
   /* #37: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+90 : casadi_zeros;
   /* #38: @2 = input[2][6] */
@@ -4724,7 +4859,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+270);
+  if (res[0]) casadi_copy(w05, 50, res[0]+300);
   /* #43: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+105 : casadi_zeros;
   /* #44: @2 = input[2][7] */
@@ -4743,7 +4878,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+315);
+  if (res[0]) casadi_copy(w00, 50, res[0]+350);
   /* #49: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+120 : casadi_zeros;
   /* #50: @2 = input[2][8] */
@@ -4762,7 +4897,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+360);
+  if (res[0]) casadi_copy(w05, 50, res[0]+400);
   /* #55: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+135 : casadi_zeros;
   /* #56: @2 = input[2][9] */
@@ -4781,7 +4916,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #60: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+405);
+  if (res[0]) casadi_copy(w00, 50, res[0]+450);
   /* #61: output[1][0] = @6 */
   casadi_copy(w06, 100, res[1]);
   /* #62: output[1][1] = @7 */
@@ -4805,10 +4940,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_lqr_step_block_acc10_acc10:(S[45],p[15x100],pn[15x100],gains[9x100],c[11x100])->(S_next[45x100],Y[25x400]) */
+/* rotary_lqr_step_block_acc10_acc10:(S[50],p[15x100],pn[15x100],gains[9x100],c[11x100])->(S_next[50x100],Y[25x400]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+1327, *w05=w+1372, *w06=w+1822, *w07=w+2822, *w08=w+3822, *w09=w+4822, *w10=w+5822, *w11=w+6822, *w12=w+7822, *w13=w+8822, *w14=w+9822;
-  casadi_real *w15=w+10822;
+  casadi_real **res1=res+2, *w00=w+1337, *w05=w+1387, *w06=w+1887, *w07=w+2887, *w08=w+3887, *w09=w+4887, *w10=w+5887, *w11=w+6887, *w12=w+7887, *w13=w+8887, *w14=w+9887;
+  casadi_real *w15=w+10887;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -4830,9 +4965,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 450, res[0]);
+  casadi_copy(w05, 500, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -4851,9 +4986,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+450);
+  if (res[0]) casadi_copy(w05, 500, res[0]+500);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -4872,9 +5007,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+900);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1000);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -4893,9 +5028,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1350);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1500);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -4914,9 +5049,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1800);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2000);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #36: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @2 = input[2][5] */
@@ -4935,9 +5070,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+2250);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2500);
   /* #42: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #43: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+900 : casadi_zeros;
   /* #44: @2 = input[2][6] */
@@ -4956,9 +5091,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+2700);
+  if (res[0]) casadi_copy(w05, 500, res[0]+3000);
   /* #49: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #50: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+1050 : casadi_zeros;
   /* #51: @2 = input[2][7] */
@@ -4977,9 +5112,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #55: output[0][7] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+3150);
+  if (res[0]) casadi_copy(w05, 500, res[0]+3500);
   /* #56: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #57: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1200 : casadi_zeros;
   /* #58: @2 = input[2][8] */
@@ -4998,9 +5133,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+3600);
+  if (res[0]) casadi_copy(w05, 500, res[0]+4000);
   /* #63: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #64: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1350 : casadi_zeros;
   /* #65: @2 = input[2][9] */
@@ -5019,7 +5154,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #69: output[0][9] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+4050);
+  if (res[0]) casadi_copy(w05, 500, res[0]+4500);
   /* #70: output[1][0] = @6 */
   casadi_copy(w06, 1000, res[1]);
   /* #71: output[1][1] = @7 */
@@ -5043,9 +5178,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_lqr_acc:(S[45],p[15x250],pn[15x250],gains[9x250],c[11x250])->(S_next[45x250],Y[25x1000]) */
+/* rotary_lqr_acc:(S[50],p[15x250],pn[15x250],gains[9x250],c[11x250])->(S_next[50x250],Y[25x1000]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+12322, *w05=w+12367, *w06=w+12817, *w07=w+13817, *w08=w+14817, *w09=w+15817, *w10=w+16817, *w15=w+17817, *w16=w+22317, *w17=w+32317;
+  casadi_real **res1=res+2, *w00=w+12387, *w05=w+12437, *w06=w+12937, *w07=w+13937, *w08=w+14937, *w09=w+15937, *w10=w+16937, *w15=w+17937, *w16=w+22937, *w17=w+32937;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04, *wr11, *wr12, *wr13, *wr14;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -5067,9 +5202,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 450, res[0]);
+  casadi_copy(w05, 500, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -5088,9 +5223,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+450);
+  if (res[0]) casadi_copy(w05, 500, res[0]+500);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -5109,9 +5244,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+900);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1000);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -5130,9 +5265,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1350);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1500);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -5151,9 +5286,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1800);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2000);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #36: @11 = input[1][5] */
   wr11 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @12 = input[2][5] */
@@ -5172,9 +5307,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w16;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @15 */
-  if (res[0]) casadi_copy(w15, 4500, res[0]+2250);
+  if (res[0]) casadi_copy(w15, 5000, res[0]+2500);
   /* #42: {NULL, @0} = horzsplit(@15) */
-  casadi_copy(w15+4455, 45, w00);
+  casadi_copy(w15+4950, 50, w00);
   /* #43: @11 = input[1][6] */
   wr11 = arg[1] ? arg[1]+2250 : casadi_zeros;
   /* #44: @12 = input[2][6] */
@@ -5193,7 +5328,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w17;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 4500, res[0]+6750);
+  if (res[0]) casadi_copy(w15, 5000, res[0]+7500);
   /* #49: output[1][0] = @6 */
   casadi_copy(w06, 1000, res[1]);
   /* #50: output[1][1] = @7 */
@@ -5211,10 +5346,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_lqr_chunk:(S0[45],p[15],pn[15],gains[9],c[11])->(S_end[45],Y[25x1000]) */
+/* rotary_lqr_chunk:(S0[50],p[15],pn[15],gains[9],c[11])->(S_end[50],Y[25x1000]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w0=w+47817, *w2=w+47862, *w3=w+51612, *w5=w+55362, *w7=w+57612, *w8=w+60362, *w9=w+71612;
+  casadi_real **res1=res+2, *rr, *w0=w+48437, *w2=w+48487, *w3=w+52237, *w5=w+55987, *w7=w+58237, *w8=w+60987, *w9=w+73487;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4, *wr6;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -5251,10 +5386,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w8;
   res1[1]=w9;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @0 = @8[11205:11250] */
-  for (rr=w0, cs=w8+11205; cs!=w8+11250; cs+=1) *rr++ = *cs;
+  /* #10: @0 = @8[12450:12500] */
+  for (rr=w0, cs=w8+12450; cs!=w8+12500; cs+=1) *rr++ = *cs;
   /* #11: output[0][0] = @0 */
-  casadi_copy(w0, 45, res[0]);
+  casadi_copy(w0, 50, res[0]);
   /* #12: output[1][0] = @9 */
   casadi_copy(w9, 25000, res[1]);
   return 0;
@@ -5329,7 +5464,7 @@ CASADI_SYMBOL_EXPORT int rotary_lqr_chunk_work(casadi_int *sz_arg, casadi_int* s
   if (sz_arg) *sz_arg = 25;
   if (sz_res) *sz_res = 10;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 96612;
+  if (sz_w) *sz_w = 98487;
   return 0;
 }
 
@@ -5337,7 +5472,7 @@ CASADI_SYMBOL_EXPORT int rotary_lqr_chunk_work_bytes(casadi_int *sz_arg, casadi_
   if (sz_arg) *sz_arg = 25*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 10*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 96612*sizeof(casadi_real);
+  if (sz_w) *sz_w = 98487*sizeof(casadi_real);
   return 0;
 }
 

@@ -114,7 +114,7 @@ CASADI_SYMBOL_EXPORT void rotary_lqr_chunk_encoders_casadi_version(int* major, i
 CASADI_SYMBOL_EXPORT int rotary_lqr_chunk_encoders_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int rotary_lqr_chunk_encoders_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {45, 1, 1};
+static const casadi_int casadi_s0[3] = {50, 1, 1};
 static const casadi_int casadi_s1[3] = {15, 1, 1};
 static const casadi_int casadi_s2[3] = {9, 1, 1};
 static const casadi_int casadi_s3[3] = {11, 1, 1};
@@ -123,7 +123,7 @@ static const casadi_int casadi_s4[3] = {25, 1000, 1};
 static const casadi_real casadi_zeros[1500] = 
   {0.};
 
-/* rotary_lqr_step_encoders_block:(S[45],p[15],pn[15],gains[9],c[11])->(S_next[45],Y[25x4]) */
+/* rotary_lqr_step_encoders_block:(S[50],p[15],pn[15],gains[9],c[11])->(S_next[50],Y[25x4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -215,7 +215,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a051=(a051*a053);
   a054=arg[4]? arg[4][0] : 0;
   a055=arg[4]? arg[4][3] : 0;
-  a056=arg[0]? arg[0][44] : 0;
+  a056=arg[0]? arg[0][49] : 0;
   a057=(a055*a056);
   a057=sin(a057);
   a058=(a054*a057);
@@ -4650,420 +4650,555 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][24]=a112;
   a112=arg[0]? arg[0][25] : 0;
   a003=casadi_fabs(a149);
-  a003=casadi_fmax(a112,a003);
-  a003=(a066?a003:0);
-  a112=(a001?a112:0);
-  a003=(a003+a112);
-  a112=casadi_fabs(a081);
-  a112=casadi_fmax(a003,a112);
-  a112=(a006?a112:0);
-  a003=(a144?a003:0);
-  a112=(a112+a003);
-  a003=casadi_fabs(a129);
-  a003=casadi_fmax(a112,a003);
-  a003=(a040?a003:0);
-  a112=(a117?a112:0);
-  a003=(a003+a112);
-  a112=casadi_fabs(a184);
-  a112=casadi_fmax(a003,a112);
-  a112=(a076?a112:0);
-  a003=(a167?a003:0);
-  a112=(a112+a003);
-  if (res[0]!=0) res[0][25]=a112;
-  a112=arg[0]? arg[0][26] : 0;
-  a003=casadi_fabs(a113);
-  a003=casadi_fmax(a112,a003);
-  a003=(a066?a003:0);
-  a112=(a001?a112:0);
-  a003=(a003+a112);
-  a112=casadi_fabs(a131);
-  a112=casadi_fmax(a003,a112);
-  a112=(a006?a112:0);
-  a003=(a144?a003:0);
-  a112=(a112+a003);
-  a003=casadi_fabs(a214);
-  a003=casadi_fmax(a112,a003);
-  a003=(a040?a003:0);
-  a112=(a117?a112:0);
-  a003=(a003+a112);
-  a112=casadi_fabs(a209);
-  a112=casadi_fmax(a003,a112);
-  a112=(a076?a112:0);
-  a003=(a167?a003:0);
-  a112=(a112+a003);
-  if (res[0]!=0) res[0][26]=a112;
-  a112=arg[0]? arg[0][27] : 0;
-  a003=casadi_fabs(a180);
-  a003=casadi_fmax(a112,a003);
-  a003=(a066?a003:0);
-  a112=(a001?a112:0);
-  a003=(a003+a112);
-  a112=casadi_fabs(a208);
-  a112=casadi_fmax(a003,a112);
-  a112=(a006?a112:0);
-  a003=(a144?a003:0);
-  a112=(a112+a003);
-  a003=casadi_fabs(a196);
-  a003=casadi_fmax(a112,a003);
-  a003=(a040?a003:0);
-  a112=(a117?a112:0);
-  a003=(a003+a112);
-  a112=casadi_fabs(a091);
-  a112=casadi_fmax(a003,a112);
-  a112=(a076?a112:0);
-  a003=(a167?a003:0);
-  a112=(a112+a003);
-  if (res[0]!=0) res[0][27]=a112;
-  a112=arg[0]? arg[0][28] : 0;
-  a003=casadi_fabs(a169);
-  a003=casadi_fmax(a112,a003);
-  a003=(a066?a003:0);
-  a001=(a001?a112:0);
-  a003=(a003+a001);
+  a166=casadi_fmax(a112,a003);
+  a166=(a066?a166:0);
+  a188=(a001?a112:0);
+  a166=(a166+a188);
+  a188=casadi_fabs(a081);
+  a000=casadi_fmax(a166,a188);
+  a000=(a006?a000:0);
+  a160=(a144?a166:0);
+  a000=(a000+a160);
+  a160=casadi_fabs(a129);
+  a080=casadi_fmax(a000,a160);
+  a080=(a040?a080:0);
+  a143=(a117?a000:0);
+  a080=(a080+a143);
+  a143=casadi_fabs(a184);
+  a033=casadi_fmax(a080,a143);
+  a033=(a076?a033:0);
+  a207=(a167?a080:0);
+  a033=(a033+a207);
+  if (res[0]!=0) res[0][25]=a033;
+  a033=arg[0]? arg[0][26] : 0;
+  a207=casadi_fabs(a113);
+  a119=casadi_fmax(a033,a207);
+  a119=(a066?a119:0);
+  a067=(a001?a033:0);
+  a119=(a119+a067);
+  a067=casadi_fabs(a131);
+  a037=casadi_fmax(a119,a067);
+  a037=(a006?a037:0);
+  a181=(a144?a119:0);
+  a037=(a037+a181);
+  a181=casadi_fabs(a214);
+  a204=casadi_fmax(a037,a181);
+  a204=(a040?a204:0);
+  a073=(a117?a037:0);
+  a204=(a204+a073);
+  a073=casadi_fabs(a209);
+  a078=casadi_fmax(a204,a073);
+  a078=(a076?a078:0);
+  a021=(a167?a204:0);
+  a078=(a078+a021);
+  if (res[0]!=0) res[0][26]=a078;
+  a078=arg[0]? arg[0][27] : 0;
+  a021=casadi_fabs(a180);
+  a054=casadi_fmax(a078,a021);
+  a054=(a066?a054:0);
+  a016=(a001?a078:0);
+  a054=(a054+a016);
+  a016=casadi_fabs(a208);
+  a017=casadi_fmax(a054,a016);
+  a017=(a006?a017:0);
+  a185=(a144?a054:0);
+  a017=(a017+a185);
+  a185=casadi_fabs(a196);
+  a141=casadi_fmax(a017,a185);
+  a141=(a040?a141:0);
+  a101=(a117?a017:0);
+  a141=(a141+a101);
+  a101=casadi_fabs(a091);
+  a028=casadi_fmax(a141,a101);
+  a028=(a076?a028:0);
+  a009=(a167?a141:0);
+  a028=(a028+a009);
+  if (res[0]!=0) res[0][27]=a028;
+  a028=arg[0]? arg[0][28] : 0;
+  a009=casadi_fabs(a169);
+  a041=casadi_fmax(a028,a009);
+  a041=(a066?a041:0);
+  a001=(a001?a028:0);
+  a041=(a041+a001);
   a001=casadi_fabs(a197);
-  a001=casadi_fmax(a003,a001);
-  a001=(a006?a001:0);
-  a144=(a144?a003:0);
-  a001=(a001+a144);
+  a035=casadi_fmax(a041,a001);
+  a035=(a006?a035:0);
+  a144=(a144?a041:0);
+  a035=(a035+a144);
   a144=casadi_fabs(a038);
-  a144=casadi_fmax(a001,a144);
-  a144=(a040?a144:0);
-  a117=(a117?a001:0);
-  a144=(a144+a117);
+  a152=casadi_fmax(a035,a144);
+  a152=(a040?a152:0);
+  a117=(a117?a035:0);
+  a152=(a152+a117);
   a117=casadi_fabs(a153);
-  a117=casadi_fmax(a144,a117);
-  a117=(a076?a117:0);
-  a167=(a167?a144:0);
-  a117=(a117+a167);
-  if (res[0]!=0) res[0][28]=a117;
-  a117=arg[4]? arg[4][5] : 0;
-  a167=(a117<=a077);
-  a167=(a076&&a167);
-  a144=(a117<=a187);
-  a144=(a040&&a144);
-  a001=(a117<=a164);
-  a001=(a006&&a001);
-  a117=(a117<=a120);
-  a117=(a066&&a117);
-  a003=arg[0]? arg[0][29] : 0;
-  a112=casadi_fmin(a003,a149);
-  a112=(a117?a112:0);
-  a166=(!a117);
-  a003=(a166?a003:0);
-  a112=(a112+a003);
-  a003=casadi_fmin(a112,a081);
-  a003=(a001?a003:0);
-  a188=(!a001);
-  a112=(a188?a112:0);
+  a171=casadi_fmax(a152,a117);
+  a171=(a076?a171:0);
+  a167=(a167?a152:0);
+  a171=(a171+a167);
+  if (res[0]!=0) res[0][28]=a171;
+  a080=(a080<a143);
+  a080=(a076&&a080);
+  a143=(a080?a184:0);
+  a080=(!a080);
+  a000=(a000<a160);
+  a000=(a040&&a000);
+  a160=(a000?a129:0);
+  a000=(!a000);
+  a166=(a166<a188);
+  a166=(a006&&a166);
+  a188=(a166?a081:0);
+  a166=(!a166);
+  a112=(a112<a003);
+  a112=(a066&&a112);
+  a003=(a112?a149:0);
+  a112=(!a112);
+  a171=arg[0]? arg[0][29] : 0;
+  a112=(a112?a171:0);
   a003=(a003+a112);
-  a112=casadi_fmin(a003,a129);
-  a112=(a144?a112:0);
-  a000=(!a144);
-  a003=(a000?a003:0);
-  a112=(a112+a003);
-  a003=casadi_fmin(a112,a184);
-  a003=(a167?a003:0);
-  a160=(!a167);
-  a112=(a160?a112:0);
-  a003=(a003+a112);
-  if (res[0]!=0) res[0][29]=a003;
-  a003=arg[0]? arg[0][30] : 0;
-  a112=casadi_fmin(a003,a113);
-  a112=(a117?a112:0);
-  a003=(a166?a003:0);
-  a112=(a112+a003);
-  a003=casadi_fmin(a112,a131);
-  a003=(a001?a003:0);
-  a112=(a188?a112:0);
-  a003=(a003+a112);
-  a112=casadi_fmin(a003,a214);
-  a112=(a144?a112:0);
-  a003=(a000?a003:0);
-  a112=(a112+a003);
-  a003=casadi_fmin(a112,a209);
-  a003=(a167?a003:0);
-  a112=(a160?a112:0);
-  a003=(a003+a112);
-  if (res[0]!=0) res[0][30]=a003;
-  a003=arg[0]? arg[0][31] : 0;
-  a112=casadi_fmin(a003,a180);
-  a112=(a117?a112:0);
-  a003=(a166?a003:0);
-  a112=(a112+a003);
-  a003=casadi_fmin(a112,a208);
-  a003=(a001?a003:0);
-  a112=(a188?a112:0);
-  a003=(a003+a112);
-  a112=casadi_fmin(a003,a196);
-  a112=(a144?a112:0);
-  a003=(a000?a003:0);
-  a112=(a112+a003);
-  a003=casadi_fmin(a112,a091);
-  a003=(a167?a003:0);
-  a112=(a160?a112:0);
-  a003=(a003+a112);
-  if (res[0]!=0) res[0][31]=a003;
-  a003=arg[0]? arg[0][32] : 0;
-  a112=casadi_fmin(a003,a169);
-  a112=(a117?a112:0);
-  a003=(a166?a003:0);
-  a112=(a112+a003);
-  a003=casadi_fmin(a112,a197);
-  a003=(a001?a003:0);
-  a112=(a188?a112:0);
-  a003=(a003+a112);
-  a112=casadi_fmin(a003,a038);
-  a112=(a144?a112:0);
-  a003=(a000?a003:0);
-  a112=(a112+a003);
-  a003=casadi_fmin(a112,a153);
-  a003=(a167?a003:0);
-  a112=(a160?a112:0);
-  a003=(a003+a112);
-  if (res[0]!=0) res[0][32]=a003;
-  a003=arg[0]? arg[0][33] : 0;
-  a112=casadi_fmax(a003,a149);
-  a112=(a117?a112:0);
-  a003=(a166?a003:0);
-  a112=(a112+a003);
-  a003=casadi_fmax(a112,a081);
-  a003=(a001?a003:0);
-  a112=(a188?a112:0);
-  a003=(a003+a112);
-  a112=casadi_fmax(a003,a129);
-  a112=(a144?a112:0);
-  a003=(a000?a003:0);
-  a112=(a112+a003);
-  a003=casadi_fmax(a112,a184);
-  a003=(a167?a003:0);
-  a112=(a160?a112:0);
-  a003=(a003+a112);
-  if (res[0]!=0) res[0][33]=a003;
-  a003=arg[0]? arg[0][34] : 0;
-  a112=casadi_fmax(a003,a113);
-  a112=(a117?a112:0);
-  a003=(a166?a003:0);
-  a112=(a112+a003);
-  a003=casadi_fmax(a112,a131);
-  a003=(a001?a003:0);
-  a112=(a188?a112:0);
-  a003=(a003+a112);
-  a112=casadi_fmax(a003,a214);
-  a112=(a144?a112:0);
-  a003=(a000?a003:0);
-  a112=(a112+a003);
-  a003=casadi_fmax(a112,a209);
-  a003=(a167?a003:0);
-  a112=(a160?a112:0);
-  a003=(a003+a112);
-  if (res[0]!=0) res[0][34]=a003;
-  a003=arg[0]? arg[0][35] : 0;
-  a112=casadi_fmax(a003,a180);
-  a112=(a117?a112:0);
-  a003=(a166?a003:0);
-  a112=(a112+a003);
-  a003=casadi_fmax(a112,a208);
-  a003=(a001?a003:0);
-  a112=(a188?a112:0);
-  a003=(a003+a112);
-  a112=casadi_fmax(a003,a196);
-  a112=(a144?a112:0);
-  a003=(a000?a003:0);
-  a112=(a112+a003);
-  a003=casadi_fmax(a112,a091);
-  a003=(a167?a003:0);
-  a112=(a160?a112:0);
-  a003=(a003+a112);
-  if (res[0]!=0) res[0][35]=a003;
-  a003=arg[0]? arg[0][36] : 0;
-  a112=casadi_fmax(a003,a169);
-  a117=(a117?a112:0);
   a166=(a166?a003:0);
-  a117=(a117+a166);
-  a166=casadi_fmax(a117,a197);
-  a001=(a001?a166:0);
-  a188=(a188?a117:0);
-  a001=(a001+a188);
-  a188=casadi_fmax(a001,a038);
-  a144=(a144?a188:0);
-  a000=(a000?a001:0);
-  a144=(a144+a000);
-  a000=casadi_fmax(a144,a153);
-  a167=(a167?a000:0);
-  a160=(a160?a144:0);
-  a167=(a167+a160);
-  if (res[0]!=0) res[0][36]=a167;
-  a167=arg[0]? arg[0][37] : 0;
-  a160=casadi_sq(a046);
-  a144=casadi_sq(a095);
-  a160=(a160+a144);
-  a144=casadi_sq(a070);
-  a160=(a160+a144);
-  a160=(a160*a005);
-  a160=(a066?a160:0);
-  a167=(a167+a160);
-  a160=casadi_sq(a142);
-  a144=casadi_sq(a159);
-  a160=(a160+a144);
-  a144=casadi_sq(a032);
-  a160=(a160+a144);
-  a160=(a160*a005);
-  a160=(a006?a160:0);
-  a167=(a167+a160);
-  a160=casadi_sq(a011);
-  a144=casadi_sq(a172);
-  a160=(a160+a144);
-  a144=casadi_sq(a123);
-  a160=(a160+a144);
-  a160=(a160*a005);
-  a160=(a040?a160:0);
-  a167=(a167+a160);
-  a160=casadi_sq(a045);
-  a144=casadi_sq(a086);
-  a160=(a160+a144);
-  a144=casadi_sq(a122);
-  a160=(a160+a144);
-  a160=(a160*a005);
-  a160=(a076?a160:0);
-  a167=(a167+a160);
-  if (res[0]!=0) res[0][37]=a167;
-  a167=arg[0]? arg[0][38] : 0;
+  a188=(a188+a166);
+  a000=(a000?a188:0);
+  a160=(a160+a000);
+  a080=(a080?a160:0);
+  a143=(a143+a080);
+  if (res[0]!=0) res[0][29]=a143;
+  a204=(a204<a073);
+  a204=(a076&&a204);
+  a073=(a204?a209:0);
+  a204=(!a204);
+  a037=(a037<a181);
+  a037=(a040&&a037);
+  a181=(a037?a214:0);
+  a037=(!a037);
+  a119=(a119<a067);
+  a119=(a006&&a119);
+  a067=(a119?a131:0);
+  a119=(!a119);
+  a033=(a033<a207);
+  a033=(a066&&a033);
+  a207=(a033?a113:0);
+  a033=(!a033);
+  a143=arg[0]? arg[0][30] : 0;
+  a033=(a033?a143:0);
+  a207=(a207+a033);
+  a119=(a119?a207:0);
+  a067=(a067+a119);
+  a037=(a037?a067:0);
+  a181=(a181+a037);
+  a204=(a204?a181:0);
+  a073=(a073+a204);
+  if (res[0]!=0) res[0][30]=a073;
+  a141=(a141<a101);
+  a141=(a076&&a141);
+  a101=(a141?a091:0);
+  a141=(!a141);
+  a017=(a017<a185);
+  a017=(a040&&a017);
+  a185=(a017?a196:0);
+  a017=(!a017);
+  a054=(a054<a016);
+  a054=(a006&&a054);
+  a016=(a054?a208:0);
+  a054=(!a054);
+  a078=(a078<a021);
+  a078=(a066&&a078);
+  a021=(a078?a180:0);
+  a078=(!a078);
+  a073=arg[0]? arg[0][31] : 0;
+  a078=(a078?a073:0);
+  a021=(a021+a078);
+  a054=(a054?a021:0);
+  a016=(a016+a054);
+  a017=(a017?a016:0);
+  a185=(a185+a017);
+  a141=(a141?a185:0);
+  a101=(a101+a141);
+  if (res[0]!=0) res[0][31]=a101;
+  a152=(a152<a117);
+  a152=(a076&&a152);
+  a117=(a152?a153:0);
+  a152=(!a152);
+  a035=(a035<a144);
+  a035=(a040&&a035);
+  a144=(a035?a038:0);
+  a035=(!a035);
+  a041=(a041<a001);
+  a041=(a006&&a041);
+  a001=(a041?a197:0);
+  a041=(!a041);
+  a028=(a028<a009);
+  a028=(a066&&a028);
+  a009=(a028?a169:0);
+  a028=(!a028);
+  a101=arg[0]? arg[0][32] : 0;
+  a028=(a028?a101:0);
+  a009=(a009+a028);
+  a041=(a041?a009:0);
+  a001=(a001+a041);
+  a035=(a035?a001:0);
+  a144=(a144+a035);
+  a152=(a152?a144:0);
+  a117=(a117+a152);
+  if (res[0]!=0) res[0][32]=a117;
+  a117=1.7453292519943295e-02;
+  a152=casadi_fabs(a129);
+  a152=(a117<a152);
+  a152=(a076&&a152);
+  a144=(a152?a077:0);
+  a152=(!a152);
+  a035=casadi_fabs(a081);
+  a035=(a117<a035);
+  a035=(a040&&a035);
+  a001=(a035?a187:0);
+  a035=(!a035);
+  a041=casadi_fabs(a149);
+  a041=(a117<a041);
+  a041=(a006&&a041);
+  a009=(a041?a164:0);
+  a041=(!a041);
+  a028=casadi_fabs(a004);
+  a117=(a117<a028);
+  a117=(a066&&a117);
+  a028=(a117?a120:0);
+  a117=(!a117);
+  a101=arg[0]? arg[0][33] : 0;
+  a117=(a117?a101:0);
+  a028=(a028+a117);
+  a041=(a041?a028:0);
+  a009=(a009+a041);
+  a035=(a035?a009:0);
+  a001=(a001+a035);
+  a152=(a152?a001:0);
+  a144=(a144+a152);
+  if (res[0]!=0) res[0][33]=a144;
+  a144=arg[4]? arg[4][5] : 0;
+  a152=(a144<=a077);
+  a152=(a076&&a152);
+  a001=(a144<=a187);
+  a001=(a040&&a001);
+  a035=(a144<=a164);
+  a035=(a006&&a035);
+  a144=(a144<=a120);
+  a144=(a066&&a144);
+  a009=arg[0]? arg[0][34] : 0;
+  a041=casadi_fmin(a009,a149);
+  a041=(a144?a041:0);
+  a028=(!a144);
+  a009=(a028?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmin(a041,a081);
+  a009=(a035?a009:0);
+  a117=(!a035);
+  a041=(a117?a041:0);
+  a009=(a009+a041);
+  a041=casadi_fmin(a009,a129);
+  a041=(a001?a041:0);
+  a101=(!a001);
+  a009=(a101?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmin(a041,a184);
+  a009=(a152?a009:0);
+  a141=(!a152);
+  a041=(a141?a041:0);
+  a009=(a009+a041);
+  if (res[0]!=0) res[0][34]=a009;
+  a009=arg[0]? arg[0][35] : 0;
+  a041=casadi_fmin(a009,a113);
+  a041=(a144?a041:0);
+  a009=(a028?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmin(a041,a131);
+  a009=(a035?a009:0);
+  a041=(a117?a041:0);
+  a009=(a009+a041);
+  a041=casadi_fmin(a009,a214);
+  a041=(a001?a041:0);
+  a009=(a101?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmin(a041,a209);
+  a009=(a152?a009:0);
+  a041=(a141?a041:0);
+  a009=(a009+a041);
+  if (res[0]!=0) res[0][35]=a009;
+  a009=arg[0]? arg[0][36] : 0;
+  a041=casadi_fmin(a009,a180);
+  a041=(a144?a041:0);
+  a009=(a028?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmin(a041,a208);
+  a009=(a035?a009:0);
+  a041=(a117?a041:0);
+  a009=(a009+a041);
+  a041=casadi_fmin(a009,a196);
+  a041=(a001?a041:0);
+  a009=(a101?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmin(a041,a091);
+  a009=(a152?a009:0);
+  a041=(a141?a041:0);
+  a009=(a009+a041);
+  if (res[0]!=0) res[0][36]=a009;
+  a009=arg[0]? arg[0][37] : 0;
+  a041=casadi_fmin(a009,a169);
+  a041=(a144?a041:0);
+  a009=(a028?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmin(a041,a197);
+  a009=(a035?a009:0);
+  a041=(a117?a041:0);
+  a009=(a009+a041);
+  a041=casadi_fmin(a009,a038);
+  a041=(a001?a041:0);
+  a009=(a101?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmin(a041,a153);
+  a009=(a152?a009:0);
+  a041=(a141?a041:0);
+  a009=(a009+a041);
+  if (res[0]!=0) res[0][37]=a009;
+  a009=arg[0]? arg[0][38] : 0;
+  a041=casadi_fmax(a009,a149);
+  a041=(a144?a041:0);
+  a009=(a028?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmax(a041,a081);
+  a009=(a035?a009:0);
+  a041=(a117?a041:0);
+  a009=(a009+a041);
+  a041=casadi_fmax(a009,a129);
+  a041=(a001?a041:0);
+  a009=(a101?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmax(a041,a184);
+  a009=(a152?a009:0);
+  a041=(a141?a041:0);
+  a009=(a009+a041);
+  if (res[0]!=0) res[0][38]=a009;
+  a009=arg[0]? arg[0][39] : 0;
+  a041=casadi_fmax(a009,a113);
+  a041=(a144?a041:0);
+  a009=(a028?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmax(a041,a131);
+  a009=(a035?a009:0);
+  a041=(a117?a041:0);
+  a009=(a009+a041);
+  a041=casadi_fmax(a009,a214);
+  a041=(a001?a041:0);
+  a009=(a101?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmax(a041,a209);
+  a009=(a152?a009:0);
+  a041=(a141?a041:0);
+  a009=(a009+a041);
+  if (res[0]!=0) res[0][39]=a009;
+  a009=arg[0]? arg[0][40] : 0;
+  a041=casadi_fmax(a009,a180);
+  a041=(a144?a041:0);
+  a009=(a028?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmax(a041,a208);
+  a009=(a035?a009:0);
+  a041=(a117?a041:0);
+  a009=(a009+a041);
+  a041=casadi_fmax(a009,a196);
+  a041=(a001?a041:0);
+  a009=(a101?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmax(a041,a091);
+  a009=(a152?a009:0);
+  a041=(a141?a041:0);
+  a009=(a009+a041);
+  if (res[0]!=0) res[0][40]=a009;
+  a009=arg[0]? arg[0][41] : 0;
+  a041=casadi_fmax(a009,a169);
+  a144=(a144?a041:0);
+  a028=(a028?a009:0);
+  a144=(a144+a028);
+  a028=casadi_fmax(a144,a197);
+  a035=(a035?a028:0);
+  a117=(a117?a144:0);
+  a035=(a035+a117);
+  a117=casadi_fmax(a035,a038);
+  a001=(a001?a117:0);
+  a101=(a101?a035:0);
+  a001=(a001+a101);
+  a101=casadi_fmax(a001,a153);
+  a152=(a152?a101:0);
+  a141=(a141?a001:0);
+  a152=(a152+a141);
+  if (res[0]!=0) res[0][41]=a152;
+  a152=arg[0]? arg[0][42] : 0;
+  a141=casadi_sq(a046);
+  a001=casadi_sq(a095);
+  a141=(a141+a001);
+  a001=casadi_sq(a070);
+  a141=(a141+a001);
+  a141=(a141*a005);
+  a141=(a066?a141:0);
+  a152=(a152+a141);
+  a141=casadi_sq(a142);
+  a001=casadi_sq(a159);
+  a141=(a141+a001);
+  a001=casadi_sq(a032);
+  a141=(a141+a001);
+  a141=(a141*a005);
+  a141=(a006?a141:0);
+  a152=(a152+a141);
+  a141=casadi_sq(a011);
+  a001=casadi_sq(a172);
+  a141=(a141+a001);
+  a001=casadi_sq(a123);
+  a141=(a141+a001);
+  a141=(a141*a005);
+  a141=(a040?a141:0);
+  a152=(a152+a141);
+  a141=casadi_sq(a045);
+  a001=casadi_sq(a086);
+  a141=(a141+a001);
+  a001=casadi_sq(a122);
+  a141=(a141+a001);
+  a141=(a141*a005);
+  a141=(a076?a141:0);
+  a152=(a152+a141);
+  if (res[0]!=0) res[0][42]=a152;
+  a152=arg[0]? arg[0][43] : 0;
   a066=(a066&&a138);
-  a160=(a005/a065);
-  a056=(a056<a160);
+  a141=(a005/a065);
+  a056=(a056<a141);
   a056=(!a056);
-  a160=arg[0]? arg[0][41] : 0;
-  a144=(a093+a160);
-  a144=casadi_fabs(a144);
-  a144=(a056?a144:0);
-  a144=(a066?a144:0);
-  a167=(a167+a144);
+  a141=arg[0]? arg[0][46] : 0;
+  a001=(a093+a141);
+  a001=casadi_fabs(a001);
+  a001=(a056?a001:0);
+  a001=(a066?a001:0);
+  a152=(a152+a001);
   a006=(a006&&a174);
-  a144=(a005/a065);
-  a144=(a120<a144);
-  a144=(!a144);
+  a001=(a005/a065);
+  a001=(a120<a001);
+  a001=(!a001);
   a093=(-a093);
   a093=(a138?a093:0);
-  a160=(a134?a160:0);
-  a160=(a093+a160);
-  a000=(a057+a160);
-  a000=casadi_fabs(a000);
-  a000=(a144?a000:0);
-  a000=(a006?a000:0);
-  a167=(a167+a000);
+  a141=(a134?a141:0);
+  a141=(a093+a141);
+  a101=(a057+a141);
+  a101=casadi_fabs(a101);
+  a101=(a001?a101:0);
+  a101=(a006?a101:0);
+  a152=(a152+a101);
   a040=(a040&&a202);
-  a000=(a005/a065);
-  a000=(a164<a000);
-  a000=(!a000);
+  a101=(a005/a065);
+  a101=(a164<a101);
+  a101=(!a101);
   a057=(-a057);
   a057=(a174?a057:0);
-  a160=(a182?a160:0);
-  a160=(a057+a160);
-  a001=(a163+a160);
-  a001=casadi_fabs(a001);
-  a001=(a000?a001:0);
-  a001=(a040?a001:0);
-  a167=(a167+a001);
+  a141=(a182?a141:0);
+  a141=(a057+a141);
+  a035=(a163+a141);
+  a035=casadi_fabs(a035);
+  a035=(a101?a035:0);
+  a035=(a040?a035:0);
+  a152=(a152+a035);
   a076=(a076&&a053);
   a005=(a005/a065);
   a005=(a187<a005);
   a005=(!a005);
   a163=(-a163);
   a163=(a202?a163:0);
-  a160=(a210?a160:0);
-  a160=(a163+a160);
-  a065=(a059+a160);
+  a141=(a210?a141:0);
+  a141=(a163+a141);
+  a065=(a059+a141);
   a065=casadi_fabs(a065);
   a065=(a005?a065:0);
   a065=(a076?a065:0);
-  a167=(a167+a065);
-  if (res[0]!=0) res[0][38]=a167;
-  a167=arg[0]? arg[0][39] : 0;
-  a065=arg[0]? arg[0][42] : 0;
-  a001=(a087+a065);
-  a001=casadi_fabs(a001);
-  a001=(a056?a001:0);
-  a001=(a066?a001:0);
-  a167=(a167+a001);
+  a152=(a152+a065);
+  if (res[0]!=0) res[0][43]=a152;
+  a152=arg[0]? arg[0][44] : 0;
+  a065=arg[0]? arg[0][47] : 0;
+  a035=(a087+a065);
+  a035=casadi_fabs(a035);
+  a035=(a056?a035:0);
+  a035=(a066?a035:0);
+  a152=(a152+a035);
   a087=(-a087);
   a087=(a138?a087:0);
   a065=(a134?a065:0);
   a065=(a087+a065);
-  a001=(a079+a065);
-  a001=casadi_fabs(a001);
-  a001=(a144?a001:0);
-  a001=(a006?a001:0);
-  a167=(a167+a001);
+  a035=(a079+a065);
+  a035=casadi_fabs(a035);
+  a035=(a001?a035:0);
+  a035=(a006?a035:0);
+  a152=(a152+a035);
   a079=(-a079);
   a079=(a174?a079:0);
   a065=(a182?a065:0);
   a065=(a079+a065);
-  a001=(a115+a065);
-  a001=casadi_fabs(a001);
-  a001=(a000?a001:0);
-  a001=(a040?a001:0);
-  a167=(a167+a001);
+  a035=(a115+a065);
+  a035=casadi_fabs(a035);
+  a035=(a101?a035:0);
+  a035=(a040?a035:0);
+  a152=(a152+a035);
   a115=(-a115);
   a115=(a202?a115:0);
   a065=(a210?a065:0);
   a065=(a115+a065);
-  a001=(a103+a065);
-  a001=casadi_fabs(a001);
-  a001=(a005?a001:0);
-  a001=(a076?a001:0);
-  a167=(a167+a001);
-  if (res[0]!=0) res[0][39]=a167;
-  a167=arg[0]? arg[0][40] : 0;
-  a001=arg[0]? arg[0][43] : 0;
-  a188=(a106+a001);
-  a188=casadi_fabs(a188);
-  a056=(a056?a188:0);
+  a035=(a103+a065);
+  a035=casadi_fabs(a035);
+  a035=(a005?a035:0);
+  a035=(a076?a035:0);
+  a152=(a152+a035);
+  if (res[0]!=0) res[0][44]=a152;
+  a152=arg[0]? arg[0][45] : 0;
+  a035=arg[0]? arg[0][48] : 0;
+  a117=(a106+a035);
+  a117=casadi_fabs(a117);
+  a056=(a056?a117:0);
   a066=(a066?a056:0);
-  a167=(a167+a066);
+  a152=(a152+a066);
   a106=(-a106);
   a106=(a138?a106:0);
-  a001=(a134?a001:0);
-  a001=(a106+a001);
-  a066=(a162+a001);
+  a035=(a134?a035:0);
+  a035=(a106+a035);
+  a066=(a162+a035);
   a066=casadi_fabs(a066);
-  a144=(a144?a066:0);
-  a006=(a006?a144:0);
-  a167=(a167+a006);
+  a001=(a001?a066:0);
+  a006=(a006?a001:0);
+  a152=(a152+a006);
   a162=(-a162);
   a162=(a174?a162:0);
-  a001=(a182?a001:0);
-  a001=(a162+a001);
-  a006=(a190+a001);
+  a035=(a182?a035:0);
+  a035=(a162+a035);
+  a006=(a190+a035);
   a006=casadi_fabs(a006);
-  a000=(a000?a006:0);
-  a040=(a040?a000:0);
-  a167=(a167+a040);
+  a101=(a101?a006:0);
+  a040=(a040?a101:0);
+  a152=(a152+a040);
   a190=(-a190);
   a190=(a202?a190:0);
-  a001=(a210?a001:0);
-  a001=(a190+a001);
-  a040=(a082+a001);
+  a035=(a210?a035:0);
+  a035=(a190+a035);
+  a040=(a082+a035);
   a040=casadi_fabs(a040);
   a005=(a005?a040:0);
   a076=(a076?a005:0);
-  a167=(a167+a076);
-  if (res[0]!=0) res[0][40]=a167;
+  a152=(a152+a076);
+  if (res[0]!=0) res[0][45]=a152;
   a059=(-a059);
   a059=(a053?a059:0);
-  a160=(a150?a160:0);
-  a160=(a059+a160);
-  if (res[0]!=0) res[0][41]=a160;
+  a141=(a150?a141:0);
+  a141=(a059+a141);
+  if (res[0]!=0) res[0][46]=a141;
   a103=(-a103);
   a103=(a053?a103:0);
   a065=(a150?a065:0);
   a065=(a103+a065);
-  if (res[0]!=0) res[0][42]=a065;
+  if (res[0]!=0) res[0][47]=a065;
   a082=(-a082);
   a082=(a053?a082:0);
-  a001=(a150?a001:0);
-  a001=(a082+a001);
-  if (res[0]!=0) res[0][43]=a001;
-  if (res[0]!=0) res[0][44]=a077;
+  a035=(a150?a035:0);
+  a035=(a082+a035);
+  if (res[0]!=0) res[0][48]=a035;
+  if (res[0]!=0) res[0][49]=a077;
   if (res[1]!=0) res[1][0]=a120;
   if (res[1]!=0) res[1][1]=a180;
   if (res[1]!=0) res[1][2]=a169;
@@ -5275,10 +5410,10 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_lqr_step_encoders_block_acc10:(S[45],p[15x10],pn[15x10],gains[9x10],c[11x10])->(S_next[45x10],Y[25x40]) */
+/* rotary_lqr_step_encoders_block_acc10:(S[50],p[15x10],pn[15x10],gains[9x10],c[11x10])->(S_next[50x10],Y[25x40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+216, *w05=w+261, *w06=w+306, *w07=w+406, *w08=w+506, *w09=w+606, *w10=w+706, *w11=w+806, *w12=w+906, *w13=w+1006, *w14=w+1106;
-  casadi_real *w15=w+1206;
+  casadi_real **res1=res+2, *w00=w+216, *w05=w+266, *w06=w+316, *w07=w+416, *w08=w+516, *w09=w+616, *w10=w+716, *w11=w+816, *w12=w+916, *w13=w+1016, *w14=w+1116;
+  casadi_real *w15=w+1216;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -5300,7 +5435,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 45, res[0]);
+  casadi_copy(w05, 50, res[0]);
   /* #7: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+15 : casadi_zeros;
   /* #8: @2 = input[2][1] */
@@ -5319,7 +5454,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+45);
+  if (res[0]) casadi_copy(w00, 50, res[0]+50);
   /* #13: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+30 : casadi_zeros;
   /* #14: @2 = input[2][2] */
@@ -5338,7 +5473,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+90);
+  if (res[0]) casadi_copy(w05, 50, res[0]+100);
   /* #19: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+45 : casadi_zeros;
   /* #20: @2 = input[2][3] */
@@ -5357,7 +5492,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+135);
+  if (res[0]) casadi_copy(w00, 50, res[0]+150);
   /* #25: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+60 : casadi_zeros;
   /* #26: @2 = input[2][4] */
@@ -5376,7 +5511,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+180);
+  if (res[0]) casadi_copy(w05, 50, res[0]+200);
   /* #31: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+75 : casadi_zeros;
   /* #32: @2 = input[2][5] */
@@ -5395,7 +5530,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+225);
+  if (res[0]) casadi_copy(w00, 50, res[0]+250);
   /* #37: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+90 : casadi_zeros;
   /* #38: @2 = input[2][6] */
@@ -5414,7 +5549,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+270);
+  if (res[0]) casadi_copy(w05, 50, res[0]+300);
   /* #43: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+105 : casadi_zeros;
   /* #44: @2 = input[2][7] */
@@ -5433,7 +5568,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+315);
+  if (res[0]) casadi_copy(w00, 50, res[0]+350);
   /* #49: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+120 : casadi_zeros;
   /* #50: @2 = input[2][8] */
@@ -5452,7 +5587,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+360);
+  if (res[0]) casadi_copy(w05, 50, res[0]+400);
   /* #55: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+135 : casadi_zeros;
   /* #56: @2 = input[2][9] */
@@ -5471,7 +5606,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #60: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+405);
+  if (res[0]) casadi_copy(w00, 50, res[0]+450);
   /* #61: output[1][0] = @6 */
   casadi_copy(w06, 100, res[1]);
   /* #62: output[1][1] = @7 */
@@ -5495,10 +5630,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_lqr_step_encoders_block_acc10_acc10:(S[45],p[15x100],pn[15x100],gains[9x100],c[11x100])->(S_next[45x100],Y[25x400]) */
+/* rotary_lqr_step_encoders_block_acc10_acc10:(S[50],p[15x100],pn[15x100],gains[9x100],c[11x100])->(S_next[50x100],Y[25x400]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+1356, *w05=w+1401, *w06=w+1851, *w07=w+2851, *w08=w+3851, *w09=w+4851, *w10=w+5851, *w11=w+6851, *w12=w+7851, *w13=w+8851, *w14=w+9851;
-  casadi_real *w15=w+10851;
+  casadi_real **res1=res+2, *w00=w+1366, *w05=w+1416, *w06=w+1916, *w07=w+2916, *w08=w+3916, *w09=w+4916, *w10=w+5916, *w11=w+6916, *w12=w+7916, *w13=w+8916, *w14=w+9916;
+  casadi_real *w15=w+10916;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -5520,9 +5655,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 450, res[0]);
+  casadi_copy(w05, 500, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -5541,9 +5676,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+450);
+  if (res[0]) casadi_copy(w05, 500, res[0]+500);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -5562,9 +5697,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+900);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1000);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -5583,9 +5718,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1350);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1500);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -5604,9 +5739,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1800);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2000);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #36: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @2 = input[2][5] */
@@ -5625,9 +5760,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+2250);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2500);
   /* #42: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #43: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+900 : casadi_zeros;
   /* #44: @2 = input[2][6] */
@@ -5646,9 +5781,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+2700);
+  if (res[0]) casadi_copy(w05, 500, res[0]+3000);
   /* #49: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #50: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+1050 : casadi_zeros;
   /* #51: @2 = input[2][7] */
@@ -5667,9 +5802,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #55: output[0][7] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+3150);
+  if (res[0]) casadi_copy(w05, 500, res[0]+3500);
   /* #56: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #57: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1200 : casadi_zeros;
   /* #58: @2 = input[2][8] */
@@ -5688,9 +5823,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+3600);
+  if (res[0]) casadi_copy(w05, 500, res[0]+4000);
   /* #63: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #64: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1350 : casadi_zeros;
   /* #65: @2 = input[2][9] */
@@ -5709,7 +5844,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #69: output[0][9] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+4050);
+  if (res[0]) casadi_copy(w05, 500, res[0]+4500);
   /* #70: output[1][0] = @6 */
   casadi_copy(w06, 1000, res[1]);
   /* #71: output[1][1] = @7 */
@@ -5733,9 +5868,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_lqr_acc_encoders:(S[45],p[15x250],pn[15x250],gains[9x250],c[11x250])->(S_next[45x250],Y[25x1000]) */
+/* rotary_lqr_acc_encoders:(S[50],p[15x250],pn[15x250],gains[9x250],c[11x250])->(S_next[50x250],Y[25x1000]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+12351, *w05=w+12396, *w06=w+12846, *w07=w+13846, *w08=w+14846, *w09=w+15846, *w10=w+16846, *w15=w+17846, *w16=w+22346, *w17=w+32346;
+  casadi_real **res1=res+2, *w00=w+12416, *w05=w+12466, *w06=w+12966, *w07=w+13966, *w08=w+14966, *w09=w+15966, *w10=w+16966, *w15=w+17966, *w16=w+22966, *w17=w+32966;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04, *wr11, *wr12, *wr13, *wr14;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -5757,9 +5892,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 450, res[0]);
+  casadi_copy(w05, 500, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -5778,9 +5913,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+450);
+  if (res[0]) casadi_copy(w05, 500, res[0]+500);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -5799,9 +5934,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+900);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1000);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -5820,9 +5955,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1350);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1500);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -5841,9 +5976,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1800);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2000);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #36: @11 = input[1][5] */
   wr11 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @12 = input[2][5] */
@@ -5862,9 +5997,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w16;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @15 */
-  if (res[0]) casadi_copy(w15, 4500, res[0]+2250);
+  if (res[0]) casadi_copy(w15, 5000, res[0]+2500);
   /* #42: {NULL, @0} = horzsplit(@15) */
-  casadi_copy(w15+4455, 45, w00);
+  casadi_copy(w15+4950, 50, w00);
   /* #43: @11 = input[1][6] */
   wr11 = arg[1] ? arg[1]+2250 : casadi_zeros;
   /* #44: @12 = input[2][6] */
@@ -5883,7 +6018,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w17;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 4500, res[0]+6750);
+  if (res[0]) casadi_copy(w15, 5000, res[0]+7500);
   /* #49: output[1][0] = @6 */
   casadi_copy(w06, 1000, res[1]);
   /* #50: output[1][1] = @7 */
@@ -5901,10 +6036,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_lqr_chunk_encoders:(S0[45],p[15],pn[15],gains[9],c[11])->(S_end[45],Y[25x1000]) */
+/* rotary_lqr_chunk_encoders:(S0[50],p[15],pn[15],gains[9],c[11])->(S_end[50],Y[25x1000]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w0=w+47846, *w2=w+47891, *w3=w+51641, *w5=w+55391, *w7=w+57641, *w8=w+60391, *w9=w+71641;
+  casadi_real **res1=res+2, *rr, *w0=w+48466, *w2=w+48516, *w3=w+52266, *w5=w+56016, *w7=w+58266, *w8=w+61016, *w9=w+73516;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4, *wr6;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -5941,10 +6076,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w8;
   res1[1]=w9;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @0 = @8[11205:11250] */
-  for (rr=w0, cs=w8+11205; cs!=w8+11250; cs+=1) *rr++ = *cs;
+  /* #10: @0 = @8[12450:12500] */
+  for (rr=w0, cs=w8+12450; cs!=w8+12500; cs+=1) *rr++ = *cs;
   /* #11: output[0][0] = @0 */
-  casadi_copy(w0, 45, res[0]);
+  casadi_copy(w0, 50, res[0]);
   /* #12: output[1][0] = @9 */
   casadi_copy(w9, 25000, res[1]);
   return 0;
@@ -6019,7 +6154,7 @@ CASADI_SYMBOL_EXPORT int rotary_lqr_chunk_encoders_work(casadi_int *sz_arg, casa
   if (sz_arg) *sz_arg = 25;
   if (sz_res) *sz_res = 10;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 96641;
+  if (sz_w) *sz_w = 98516;
   return 0;
 }
 
@@ -6027,7 +6162,7 @@ CASADI_SYMBOL_EXPORT int rotary_lqr_chunk_encoders_work_bytes(casadi_int *sz_arg
   if (sz_arg) *sz_arg = 25*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 10*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 96641*sizeof(casadi_real);
+  if (sz_w) *sz_w = 98516*sizeof(casadi_real);
   return 0;
 }
 

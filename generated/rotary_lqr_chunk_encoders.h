@@ -34,7 +34,7 @@ int rotary_lqr_chunk_encoders_work_bytes(casadi_int *sz_arg, casadi_int* sz_res,
 #define rotary_lqr_chunk_encoders_SZ_ARG 25
 #define rotary_lqr_chunk_encoders_SZ_RES 10
 #define rotary_lqr_chunk_encoders_SZ_IW 0
-#define rotary_lqr_chunk_encoders_SZ_W 96641
+#define rotary_lqr_chunk_encoders_SZ_W 98516
 void rotary_lqr_chunk_encoders_casadi_version(int* major, int* minor, int* patch);
 int rotary_lqr_chunk_encoders_casadi_int_size(void);
 int rotary_lqr_chunk_encoders_casadi_real_size(void);

@@ -34,7 +34,7 @@ int rotary_lqr_run_encoders_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, c
 #define rotary_lqr_run_encoders_SZ_ARG 25
 #define rotary_lqr_run_encoders_SZ_RES 5
 #define rotary_lqr_run_encoders_SZ_IW 0
-#define rotary_lqr_run_encoders_SZ_W 35612
+#define rotary_lqr_run_encoders_SZ_W 37488
 void rotary_lqr_run_encoders_casadi_version(int* major, int* minor, int* patch);
 int rotary_lqr_run_encoders_casadi_int_size(void);
 int rotary_lqr_run_encoders_casadi_real_size(void);

@@ -34,7 +34,7 @@ int rotary_smc_batch_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_i
 #define rotary_smc_batch_SZ_ARG 70
 #define rotary_smc_batch_SZ_RES 14
 #define rotary_smc_batch_SZ_IW 2
-#define rotary_smc_batch_SZ_W 75634
+#define rotary_smc_batch_SZ_W 79706
 void rotary_smc_batch_casadi_version(int* major, int* minor, int* patch);
 int rotary_smc_batch_casadi_int_size(void);
 int rotary_smc_batch_casadi_real_size(void);

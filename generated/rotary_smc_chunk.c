@@ -116,7 +116,7 @@ CASADI_SYMBOL_EXPORT void rotary_smc_chunk_casadi_version(int* major, int* minor
 CASADI_SYMBOL_EXPORT int rotary_smc_chunk_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int rotary_smc_chunk_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {45, 1, 1};
+static const casadi_int casadi_s0[3] = {50, 1, 1};
 static const casadi_int casadi_s1[3] = {15, 1, 1};
 static const casadi_int casadi_s2[3] = {11, 1, 1};
 static const casadi_int casadi_s3[3] = {25, 1000, 1};
@@ -124,7 +124,7 @@ static const casadi_int casadi_s3[3] = {25, 1000, 1};
 static const casadi_real casadi_zeros[1500] = 
   {0.};
 
-/* rotary_smc_step_block:(S[45],p[15],pn[15],gains[11],c[11])->(S_next[45],Y[25x4]) */
+/* rotary_smc_step_block:(S[50],p[15],pn[15],gains[11],c[11])->(S_next[50],Y[25x4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -215,7 +215,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a051=(a051*a053);
   a054=arg[4]? arg[4][0] : 0;
   a055=arg[4]? arg[4][3] : 0;
-  a056=arg[0]? arg[0][44] : 0;
+  a056=arg[0]? arg[0][49] : 0;
   a057=(a055*a056);
   a057=sin(a057);
   a058=(a054*a057);
@@ -4935,421 +4935,556 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][24]=a124;
   a124=arg[0]? arg[0][25] : 0;
   a002=casadi_fabs(a136);
-  a002=casadi_fmax(a124,a002);
-  a002=(a141?a002:0);
-  a124=(a001?a124:0);
-  a002=(a002+a124);
-  a124=casadi_fabs(a069);
-  a124=casadi_fmax(a002,a124);
-  a124=(a006?a124:0);
-  a002=(a043?a002:0);
-  a124=(a124+a002);
-  a002=casadi_fabs(a034);
-  a002=casadi_fmax(a124,a002);
-  a002=(a040?a002:0);
-  a124=(a036?a124:0);
-  a002=(a002+a124);
-  a124=casadi_fabs(a047);
-  a124=casadi_fmax(a002,a124);
-  a124=(a020?a124:0);
-  a002=(a160?a002:0);
-  a124=(a124+a002);
-  if (res[0]!=0) res[0][25]=a124;
-  a124=arg[0]? arg[0][26] : 0;
-  a002=casadi_fabs(a100);
-  a002=casadi_fmax(a124,a002);
-  a002=(a141?a002:0);
-  a124=(a001?a124:0);
-  a002=(a002+a124);
-  a124=casadi_fabs(a121);
-  a124=casadi_fmax(a002,a124);
-  a124=(a006?a124:0);
-  a002=(a043?a002:0);
-  a124=(a124+a002);
-  a002=casadi_fabs(a198);
-  a002=casadi_fmax(a124,a002);
-  a002=(a040?a002:0);
-  a124=(a036?a124:0);
-  a002=(a002+a124);
-  a124=casadi_fabs(a038);
-  a124=casadi_fmax(a002,a124);
-  a124=(a020?a124:0);
-  a002=(a160?a002:0);
-  a124=(a124+a002);
-  if (res[0]!=0) res[0][26]=a124;
-  a124=arg[0]? arg[0][27] : 0;
-  a002=casadi_fabs(a120);
-  a002=casadi_fmax(a124,a002);
-  a002=(a141?a002:0);
-  a124=(a001?a124:0);
-  a002=(a002+a124);
-  a124=casadi_fabs(a156);
-  a124=casadi_fmax(a002,a124);
-  a124=(a006?a124:0);
-  a002=(a043?a002:0);
-  a124=(a124+a002);
-  a002=casadi_fabs(a123);
-  a002=casadi_fmax(a124,a002);
-  a002=(a040?a002:0);
-  a124=(a036?a124:0);
-  a002=(a002+a124);
-  a124=casadi_fabs(a048);
-  a124=casadi_fmax(a002,a124);
-  a124=(a020?a124:0);
-  a002=(a160?a002:0);
-  a124=(a124+a002);
-  if (res[0]!=0) res[0][27]=a124;
-  a124=arg[0]? arg[0][28] : 0;
-  a002=casadi_fabs(a150);
-  a002=casadi_fmax(a124,a002);
-  a002=(a141?a002:0);
-  a001=(a001?a124:0);
-  a002=(a002+a001);
+  a108=casadi_fmax(a124,a002);
+  a108=(a141?a108:0);
+  a168=(a001?a124:0);
+  a108=(a108+a168);
+  a168=casadi_fabs(a069);
+  a191=casadi_fmax(a108,a168);
+  a191=(a006?a191:0);
+  a096=(a043?a108:0);
+  a191=(a191+a096);
+  a096=casadi_fabs(a034);
+  a109=casadi_fmax(a191,a096);
+  a109=(a040?a109:0);
+  a135=(a036?a191:0);
+  a109=(a109+a135);
+  a135=casadi_fabs(a047);
+  a132=casadi_fmax(a109,a135);
+  a132=(a020?a132:0);
+  a037=(a160?a109:0);
+  a132=(a132+a037);
+  if (res[0]!=0) res[0][25]=a132;
+  a132=arg[0]? arg[0][26] : 0;
+  a037=casadi_fabs(a100);
+  a067=casadi_fmax(a132,a037);
+  a067=(a141?a067:0);
+  a086=(a001?a132:0);
+  a067=(a067+a086);
+  a086=casadi_fabs(a121);
+  a030=casadi_fmax(a067,a086);
+  a030=(a006?a030:0);
+  a180=(a043?a067:0);
+  a030=(a030+a180);
+  a180=casadi_fabs(a198);
+  a021=casadi_fmax(a030,a180);
+  a021=(a040?a021:0);
+  a195=(a036?a030:0);
+  a021=(a021+a195);
+  a195=casadi_fabs(a038);
+  a185=casadi_fmax(a021,a195);
+  a185=(a020?a185:0);
+  a017=(a160?a021:0);
+  a185=(a185+a017);
+  if (res[0]!=0) res[0][26]=a185;
+  a185=arg[0]? arg[0][27] : 0;
+  a017=casadi_fabs(a120);
+  a111=casadi_fmax(a185,a017);
+  a111=(a141?a111:0);
+  a101=(a001?a185:0);
+  a111=(a111+a101);
+  a101=casadi_fabs(a156);
+  a000=casadi_fmax(a111,a101);
+  a000=(a006?a000:0);
+  a028=(a043?a111:0);
+  a000=(a000+a028);
+  a028=casadi_fabs(a123);
+  a009=casadi_fmax(a000,a028);
+  a009=(a040?a009:0);
+  a041=(a036?a000:0);
+  a009=(a009+a041);
+  a041=casadi_fabs(a048);
+  a051=casadi_fmax(a009,a041);
+  a051=(a020?a051:0);
+  a187=(a160?a009:0);
+  a051=(a051+a187);
+  if (res[0]!=0) res[0][27]=a051;
+  a051=arg[0]? arg[0][28] : 0;
+  a187=casadi_fabs(a150);
+  a033=casadi_fmax(a051,a187);
+  a033=(a141?a033:0);
+  a001=(a001?a051:0);
+  a033=(a033+a001);
   a001=casadi_fabs(a148);
-  a001=casadi_fmax(a002,a001);
-  a001=(a006?a001:0);
-  a043=(a043?a002:0);
-  a001=(a001+a043);
+  a175=casadi_fmax(a033,a001);
+  a175=(a006?a175:0);
+  a043=(a043?a033:0);
+  a175=(a175+a043);
   a043=casadi_fabs(a039);
-  a043=casadi_fmax(a001,a043);
-  a043=(a040?a043:0);
-  a036=(a036?a001:0);
-  a043=(a043+a036);
+  a042=casadi_fmax(a175,a043);
+  a042=(a040?a042:0);
+  a036=(a036?a175:0);
+  a042=(a042+a036);
   a036=casadi_fabs(a003);
-  a036=casadi_fmax(a043,a036);
-  a036=(a020?a036:0);
-  a160=(a160?a043:0);
-  a036=(a036+a160);
-  if (res[0]!=0) res[0][28]=a036;
-  a036=arg[4]? arg[4][5] : 0;
-  a160=(a036<=a052);
-  a160=(a020&&a160);
-  a043=(a036<=a178);
-  a043=(a040&&a043);
-  a001=(a036<=a032);
-  a001=(a006&&a001);
-  a036=(a036<=a015);
-  a036=(a141&&a036);
-  a002=arg[0]? arg[0][29] : 0;
-  a124=casadi_fmin(a002,a136);
-  a124=(a036?a124:0);
-  a108=(!a036);
-  a002=(a108?a002:0);
-  a124=(a124+a002);
-  a002=casadi_fmin(a124,a069);
-  a002=(a001?a002:0);
-  a168=(!a001);
-  a124=(a168?a124:0);
-  a002=(a002+a124);
-  a124=casadi_fmin(a002,a034);
-  a124=(a043?a124:0);
-  a191=(!a043);
-  a002=(a191?a002:0);
-  a124=(a124+a002);
-  a002=casadi_fmin(a124,a047);
-  a002=(a160?a002:0);
-  a096=(!a160);
-  a124=(a096?a124:0);
-  a002=(a002+a124);
-  if (res[0]!=0) res[0][29]=a002;
-  a002=arg[0]? arg[0][30] : 0;
-  a124=casadi_fmin(a002,a100);
-  a124=(a036?a124:0);
-  a002=(a108?a002:0);
-  a124=(a124+a002);
-  a002=casadi_fmin(a124,a121);
-  a002=(a001?a002:0);
-  a124=(a168?a124:0);
-  a002=(a002+a124);
-  a124=casadi_fmin(a002,a198);
-  a124=(a043?a124:0);
-  a002=(a191?a002:0);
-  a124=(a124+a002);
-  a002=casadi_fmin(a124,a038);
-  a002=(a160?a002:0);
-  a124=(a096?a124:0);
-  a002=(a002+a124);
-  if (res[0]!=0) res[0][30]=a002;
-  a002=arg[0]? arg[0][31] : 0;
-  a124=casadi_fmin(a002,a120);
-  a124=(a036?a124:0);
-  a002=(a108?a002:0);
-  a124=(a124+a002);
-  a002=casadi_fmin(a124,a156);
-  a002=(a001?a002:0);
-  a124=(a168?a124:0);
-  a002=(a002+a124);
-  a124=casadi_fmin(a002,a123);
-  a124=(a043?a124:0);
-  a002=(a191?a002:0);
-  a124=(a124+a002);
-  a002=casadi_fmin(a124,a048);
-  a002=(a160?a002:0);
-  a124=(a096?a124:0);
-  a002=(a002+a124);
-  if (res[0]!=0) res[0][31]=a002;
-  a002=arg[0]? arg[0][32] : 0;
-  a124=casadi_fmin(a002,a150);
-  a124=(a036?a124:0);
-  a002=(a108?a002:0);
-  a124=(a124+a002);
-  a002=casadi_fmin(a124,a148);
-  a002=(a001?a002:0);
-  a124=(a168?a124:0);
-  a002=(a002+a124);
-  a124=casadi_fmin(a002,a039);
-  a124=(a043?a124:0);
-  a002=(a191?a002:0);
-  a124=(a124+a002);
-  a002=casadi_fmin(a124,a003);
-  a002=(a160?a002:0);
-  a124=(a096?a124:0);
-  a002=(a002+a124);
-  if (res[0]!=0) res[0][32]=a002;
-  a002=arg[0]? arg[0][33] : 0;
-  a124=casadi_fmax(a002,a136);
-  a124=(a036?a124:0);
-  a002=(a108?a002:0);
-  a124=(a124+a002);
-  a002=casadi_fmax(a124,a069);
-  a002=(a001?a002:0);
-  a124=(a168?a124:0);
-  a002=(a002+a124);
-  a124=casadi_fmax(a002,a034);
-  a124=(a043?a124:0);
-  a002=(a191?a002:0);
-  a124=(a124+a002);
-  a002=casadi_fmax(a124,a047);
-  a002=(a160?a002:0);
-  a124=(a096?a124:0);
-  a002=(a002+a124);
-  if (res[0]!=0) res[0][33]=a002;
-  a002=arg[0]? arg[0][34] : 0;
-  a124=casadi_fmax(a002,a100);
-  a124=(a036?a124:0);
-  a002=(a108?a002:0);
-  a124=(a124+a002);
-  a002=casadi_fmax(a124,a121);
-  a002=(a001?a002:0);
-  a124=(a168?a124:0);
-  a002=(a002+a124);
-  a124=casadi_fmax(a002,a198);
-  a124=(a043?a124:0);
-  a002=(a191?a002:0);
-  a124=(a124+a002);
-  a002=casadi_fmax(a124,a038);
-  a002=(a160?a002:0);
-  a124=(a096?a124:0);
-  a002=(a002+a124);
-  if (res[0]!=0) res[0][34]=a002;
-  a002=arg[0]? arg[0][35] : 0;
-  a124=casadi_fmax(a002,a120);
-  a124=(a036?a124:0);
-  a002=(a108?a002:0);
-  a124=(a124+a002);
-  a002=casadi_fmax(a124,a156);
-  a002=(a001?a002:0);
-  a124=(a168?a124:0);
-  a002=(a002+a124);
-  a124=casadi_fmax(a002,a123);
-  a124=(a043?a124:0);
-  a002=(a191?a002:0);
-  a124=(a124+a002);
-  a002=casadi_fmax(a124,a048);
-  a002=(a160?a002:0);
-  a124=(a096?a124:0);
-  a002=(a002+a124);
-  if (res[0]!=0) res[0][35]=a002;
-  a002=arg[0]? arg[0][36] : 0;
-  a124=casadi_fmax(a002,a150);
-  a036=(a036?a124:0);
-  a108=(a108?a002:0);
-  a036=(a036+a108);
-  a108=casadi_fmax(a036,a148);
-  a001=(a001?a108:0);
-  a168=(a168?a036:0);
-  a001=(a001+a168);
-  a168=casadi_fmax(a001,a039);
-  a043=(a043?a168:0);
-  a191=(a191?a001:0);
-  a043=(a043+a191);
-  a191=casadi_fmax(a043,a003);
-  a160=(a160?a191:0);
-  a096=(a096?a043:0);
-  a160=(a160+a096);
-  if (res[0]!=0) res[0][36]=a160;
-  a160=arg[0]? arg[0][37] : 0;
-  a096=casadi_sq(a046);
-  a043=casadi_sq(a065);
-  a096=(a096+a043);
-  a043=casadi_sq(a074);
-  a096=(a096+a043);
-  a096=(a096*a005);
-  a096=(a141?a096:0);
-  a160=(a160+a096);
-  a096=casadi_sq(a077);
-  a043=casadi_sq(a140);
-  a096=(a096+a043);
-  a043=casadi_sq(a131);
-  a096=(a096+a043);
-  a096=(a096*a005);
-  a096=(a006?a096:0);
-  a160=(a160+a096);
-  a096=casadi_sq(a172);
-  a043=casadi_sq(a171);
-  a096=(a096+a043);
-  a043=casadi_sq(a145);
-  a096=(a096+a043);
-  a096=(a096*a005);
-  a096=(a040?a096:0);
-  a160=(a160+a096);
-  a096=casadi_sq(a045);
-  a043=casadi_sq(a062);
-  a096=(a096+a043);
-  a043=casadi_sq(a094);
-  a096=(a096+a043);
-  a096=(a096*a005);
-  a096=(a020?a096:0);
-  a160=(a160+a096);
-  if (res[0]!=0) res[0][37]=a160;
-  a160=arg[0]? arg[0][38] : 0;
-  a141=(a141&&a130);
-  a096=2.;
-  a043=(a005/a096);
-  a056=(a056<a043);
-  a056=(!a056);
-  a043=arg[0]? arg[0][41] : 0;
-  a191=(a061+a043);
-  a191=casadi_fabs(a191);
-  a191=(a056?a191:0);
-  a191=(a141?a191:0);
-  a160=(a160+a191);
-  a006=(a006&&a151);
-  a191=(a005/a096);
-  a191=(a015<a191);
+  a010=casadi_fmax(a042,a036);
+  a010=(a020?a010:0);
+  a160=(a160?a042:0);
+  a010=(a010+a160);
+  if (res[0]!=0) res[0][28]=a010;
+  a109=(a109<a135);
+  a109=(a020&&a109);
+  a135=(a109?a047:0);
+  a109=(!a109);
+  a191=(a191<a096);
+  a191=(a040&&a191);
+  a096=(a191?a034:0);
   a191=(!a191);
+  a108=(a108<a168);
+  a108=(a006&&a108);
+  a168=(a108?a069:0);
+  a108=(!a108);
+  a124=(a124<a002);
+  a124=(a141&&a124);
+  a002=(a124?a136:0);
+  a124=(!a124);
+  a010=arg[0]? arg[0][29] : 0;
+  a124=(a124?a010:0);
+  a002=(a002+a124);
+  a108=(a108?a002:0);
+  a168=(a168+a108);
+  a191=(a191?a168:0);
+  a096=(a096+a191);
+  a109=(a109?a096:0);
+  a135=(a135+a109);
+  if (res[0]!=0) res[0][29]=a135;
+  a021=(a021<a195);
+  a021=(a020&&a021);
+  a195=(a021?a038:0);
+  a021=(!a021);
+  a030=(a030<a180);
+  a030=(a040&&a030);
+  a180=(a030?a198:0);
+  a030=(!a030);
+  a067=(a067<a086);
+  a067=(a006&&a067);
+  a086=(a067?a121:0);
+  a067=(!a067);
+  a132=(a132<a037);
+  a132=(a141&&a132);
+  a037=(a132?a100:0);
+  a132=(!a132);
+  a135=arg[0]? arg[0][30] : 0;
+  a132=(a132?a135:0);
+  a037=(a037+a132);
+  a067=(a067?a037:0);
+  a086=(a086+a067);
+  a030=(a030?a086:0);
+  a180=(a180+a030);
+  a021=(a021?a180:0);
+  a195=(a195+a021);
+  if (res[0]!=0) res[0][30]=a195;
+  a009=(a009<a041);
+  a009=(a020&&a009);
+  a041=(a009?a048:0);
+  a009=(!a009);
+  a000=(a000<a028);
+  a000=(a040&&a000);
+  a028=(a000?a123:0);
+  a000=(!a000);
+  a111=(a111<a101);
+  a111=(a006&&a111);
+  a101=(a111?a156:0);
+  a111=(!a111);
+  a185=(a185<a017);
+  a185=(a141&&a185);
+  a017=(a185?a120:0);
+  a185=(!a185);
+  a195=arg[0]? arg[0][31] : 0;
+  a185=(a185?a195:0);
+  a017=(a017+a185);
+  a111=(a111?a017:0);
+  a101=(a101+a111);
+  a000=(a000?a101:0);
+  a028=(a028+a000);
+  a009=(a009?a028:0);
+  a041=(a041+a009);
+  if (res[0]!=0) res[0][31]=a041;
+  a042=(a042<a036);
+  a042=(a020&&a042);
+  a036=(a042?a003:0);
+  a042=(!a042);
+  a175=(a175<a043);
+  a175=(a040&&a175);
+  a043=(a175?a039:0);
+  a175=(!a175);
+  a033=(a033<a001);
+  a033=(a006&&a033);
+  a001=(a033?a148:0);
+  a033=(!a033);
+  a051=(a051<a187);
+  a051=(a141&&a051);
+  a187=(a051?a150:0);
+  a051=(!a051);
+  a041=arg[0]? arg[0][32] : 0;
+  a051=(a051?a041:0);
+  a187=(a187+a051);
+  a033=(a033?a187:0);
+  a001=(a001+a033);
+  a175=(a175?a001:0);
+  a043=(a043+a175);
+  a042=(a042?a043:0);
+  a036=(a036+a042);
+  if (res[0]!=0) res[0][32]=a036;
+  a036=1.7453292519943295e-02;
+  a042=casadi_fabs(a034);
+  a042=(a036<a042);
+  a042=(a020&&a042);
+  a043=(a042?a052:0);
+  a042=(!a042);
+  a175=casadi_fabs(a069);
+  a175=(a036<a175);
+  a175=(a040&&a175);
+  a001=(a175?a178:0);
+  a175=(!a175);
+  a033=casadi_fabs(a136);
+  a033=(a036<a033);
+  a033=(a006&&a033);
+  a187=(a033?a032:0);
+  a033=(!a033);
+  a051=casadi_fabs(a004);
+  a036=(a036<a051);
+  a036=(a141&&a036);
+  a051=(a036?a015:0);
+  a036=(!a036);
+  a041=arg[0]? arg[0][33] : 0;
+  a036=(a036?a041:0);
+  a051=(a051+a036);
+  a033=(a033?a051:0);
+  a187=(a187+a033);
+  a175=(a175?a187:0);
+  a001=(a001+a175);
+  a042=(a042?a001:0);
+  a043=(a043+a042);
+  if (res[0]!=0) res[0][33]=a043;
+  a043=arg[4]? arg[4][5] : 0;
+  a042=(a043<=a052);
+  a042=(a020&&a042);
+  a001=(a043<=a178);
+  a001=(a040&&a001);
+  a175=(a043<=a032);
+  a175=(a006&&a175);
+  a043=(a043<=a015);
+  a043=(a141&&a043);
+  a187=arg[0]? arg[0][34] : 0;
+  a033=casadi_fmin(a187,a136);
+  a033=(a043?a033:0);
+  a051=(!a043);
+  a187=(a051?a187:0);
+  a033=(a033+a187);
+  a187=casadi_fmin(a033,a069);
+  a187=(a175?a187:0);
+  a036=(!a175);
+  a033=(a036?a033:0);
+  a187=(a187+a033);
+  a033=casadi_fmin(a187,a034);
+  a033=(a001?a033:0);
+  a041=(!a001);
+  a187=(a041?a187:0);
+  a033=(a033+a187);
+  a187=casadi_fmin(a033,a047);
+  a187=(a042?a187:0);
+  a009=(!a042);
+  a033=(a009?a033:0);
+  a187=(a187+a033);
+  if (res[0]!=0) res[0][34]=a187;
+  a187=arg[0]? arg[0][35] : 0;
+  a033=casadi_fmin(a187,a100);
+  a033=(a043?a033:0);
+  a187=(a051?a187:0);
+  a033=(a033+a187);
+  a187=casadi_fmin(a033,a121);
+  a187=(a175?a187:0);
+  a033=(a036?a033:0);
+  a187=(a187+a033);
+  a033=casadi_fmin(a187,a198);
+  a033=(a001?a033:0);
+  a187=(a041?a187:0);
+  a033=(a033+a187);
+  a187=casadi_fmin(a033,a038);
+  a187=(a042?a187:0);
+  a033=(a009?a033:0);
+  a187=(a187+a033);
+  if (res[0]!=0) res[0][35]=a187;
+  a187=arg[0]? arg[0][36] : 0;
+  a033=casadi_fmin(a187,a120);
+  a033=(a043?a033:0);
+  a187=(a051?a187:0);
+  a033=(a033+a187);
+  a187=casadi_fmin(a033,a156);
+  a187=(a175?a187:0);
+  a033=(a036?a033:0);
+  a187=(a187+a033);
+  a033=casadi_fmin(a187,a123);
+  a033=(a001?a033:0);
+  a187=(a041?a187:0);
+  a033=(a033+a187);
+  a187=casadi_fmin(a033,a048);
+  a187=(a042?a187:0);
+  a033=(a009?a033:0);
+  a187=(a187+a033);
+  if (res[0]!=0) res[0][36]=a187;
+  a187=arg[0]? arg[0][37] : 0;
+  a033=casadi_fmin(a187,a150);
+  a033=(a043?a033:0);
+  a187=(a051?a187:0);
+  a033=(a033+a187);
+  a187=casadi_fmin(a033,a148);
+  a187=(a175?a187:0);
+  a033=(a036?a033:0);
+  a187=(a187+a033);
+  a033=casadi_fmin(a187,a039);
+  a033=(a001?a033:0);
+  a187=(a041?a187:0);
+  a033=(a033+a187);
+  a187=casadi_fmin(a033,a003);
+  a187=(a042?a187:0);
+  a033=(a009?a033:0);
+  a187=(a187+a033);
+  if (res[0]!=0) res[0][37]=a187;
+  a187=arg[0]? arg[0][38] : 0;
+  a033=casadi_fmax(a187,a136);
+  a033=(a043?a033:0);
+  a187=(a051?a187:0);
+  a033=(a033+a187);
+  a187=casadi_fmax(a033,a069);
+  a187=(a175?a187:0);
+  a033=(a036?a033:0);
+  a187=(a187+a033);
+  a033=casadi_fmax(a187,a034);
+  a033=(a001?a033:0);
+  a187=(a041?a187:0);
+  a033=(a033+a187);
+  a187=casadi_fmax(a033,a047);
+  a187=(a042?a187:0);
+  a033=(a009?a033:0);
+  a187=(a187+a033);
+  if (res[0]!=0) res[0][38]=a187;
+  a187=arg[0]? arg[0][39] : 0;
+  a033=casadi_fmax(a187,a100);
+  a033=(a043?a033:0);
+  a187=(a051?a187:0);
+  a033=(a033+a187);
+  a187=casadi_fmax(a033,a121);
+  a187=(a175?a187:0);
+  a033=(a036?a033:0);
+  a187=(a187+a033);
+  a033=casadi_fmax(a187,a198);
+  a033=(a001?a033:0);
+  a187=(a041?a187:0);
+  a033=(a033+a187);
+  a187=casadi_fmax(a033,a038);
+  a187=(a042?a187:0);
+  a033=(a009?a033:0);
+  a187=(a187+a033);
+  if (res[0]!=0) res[0][39]=a187;
+  a187=arg[0]? arg[0][40] : 0;
+  a033=casadi_fmax(a187,a120);
+  a033=(a043?a033:0);
+  a187=(a051?a187:0);
+  a033=(a033+a187);
+  a187=casadi_fmax(a033,a156);
+  a187=(a175?a187:0);
+  a033=(a036?a033:0);
+  a187=(a187+a033);
+  a033=casadi_fmax(a187,a123);
+  a033=(a001?a033:0);
+  a187=(a041?a187:0);
+  a033=(a033+a187);
+  a187=casadi_fmax(a033,a048);
+  a187=(a042?a187:0);
+  a033=(a009?a033:0);
+  a187=(a187+a033);
+  if (res[0]!=0) res[0][40]=a187;
+  a187=arg[0]? arg[0][41] : 0;
+  a033=casadi_fmax(a187,a150);
+  a043=(a043?a033:0);
+  a051=(a051?a187:0);
+  a043=(a043+a051);
+  a051=casadi_fmax(a043,a148);
+  a175=(a175?a051:0);
+  a036=(a036?a043:0);
+  a175=(a175+a036);
+  a036=casadi_fmax(a175,a039);
+  a001=(a001?a036:0);
+  a041=(a041?a175:0);
+  a001=(a001+a041);
+  a041=casadi_fmax(a001,a003);
+  a042=(a042?a041:0);
+  a009=(a009?a001:0);
+  a042=(a042+a009);
+  if (res[0]!=0) res[0][41]=a042;
+  a042=arg[0]? arg[0][42] : 0;
+  a009=casadi_sq(a046);
+  a001=casadi_sq(a065);
+  a009=(a009+a001);
+  a001=casadi_sq(a074);
+  a009=(a009+a001);
+  a009=(a009*a005);
+  a009=(a141?a009:0);
+  a042=(a042+a009);
+  a009=casadi_sq(a077);
+  a001=casadi_sq(a140);
+  a009=(a009+a001);
+  a001=casadi_sq(a131);
+  a009=(a009+a001);
+  a009=(a009*a005);
+  a009=(a006?a009:0);
+  a042=(a042+a009);
+  a009=casadi_sq(a172);
+  a001=casadi_sq(a171);
+  a009=(a009+a001);
+  a001=casadi_sq(a145);
+  a009=(a009+a001);
+  a009=(a009*a005);
+  a009=(a040?a009:0);
+  a042=(a042+a009);
+  a009=casadi_sq(a045);
+  a001=casadi_sq(a062);
+  a009=(a009+a001);
+  a001=casadi_sq(a094);
+  a009=(a009+a001);
+  a009=(a009*a005);
+  a009=(a020?a009:0);
+  a042=(a042+a009);
+  if (res[0]!=0) res[0][42]=a042;
+  a042=arg[0]? arg[0][43] : 0;
+  a141=(a141&&a130);
+  a009=2.;
+  a001=(a005/a009);
+  a056=(a056<a001);
+  a056=(!a056);
+  a001=arg[0]? arg[0][46] : 0;
+  a041=(a061+a001);
+  a041=casadi_fabs(a041);
+  a041=(a056?a041:0);
+  a041=(a141?a041:0);
+  a042=(a042+a041);
+  a006=(a006&&a151);
+  a041=(a005/a009);
+  a041=(a015<a041);
+  a041=(!a041);
   a061=(-a061);
   a061=(a130?a061:0);
-  a043=(a126?a043:0);
-  a043=(a061+a043);
-  a001=(a035+a043);
-  a001=casadi_fabs(a001);
-  a001=(a191?a001:0);
-  a001=(a006?a001:0);
-  a160=(a160+a001);
+  a001=(a126?a001:0);
+  a001=(a061+a001);
+  a175=(a035+a001);
+  a175=casadi_fabs(a175);
+  a175=(a041?a175:0);
+  a175=(a006?a175:0);
+  a042=(a042+a175);
   a040=(a040&&a122);
-  a001=(a005/a096);
-  a001=(a032<a001);
-  a001=(!a001);
+  a175=(a005/a009);
+  a175=(a032<a175);
+  a175=(!a175);
   a035=(-a035);
   a035=(a151?a035:0);
-  a043=(a173?a043:0);
-  a043=(a035+a043);
-  a168=(a127+a043);
-  a168=casadi_fabs(a168);
-  a168=(a001?a168:0);
-  a168=(a040?a168:0);
-  a160=(a160+a168);
+  a001=(a173?a001:0);
+  a001=(a035+a001);
+  a036=(a127+a001);
+  a036=casadi_fabs(a036);
+  a036=(a175?a036:0);
+  a036=(a040?a036:0);
+  a042=(a042+a036);
   a020=(a020&&a095);
-  a005=(a005/a096);
+  a005=(a005/a009);
   a005=(a178<a005);
   a005=(!a005);
   a127=(-a127);
   a127=(a122?a127:0);
-  a043=(a194?a043:0);
-  a043=(a127+a043);
-  a096=(a059+a043);
-  a096=casadi_fabs(a096);
-  a096=(a005?a096:0);
-  a096=(a020?a096:0);
-  a160=(a160+a096);
-  if (res[0]!=0) res[0][38]=a160;
-  a160=arg[0]? arg[0][39] : 0;
-  a096=arg[0]? arg[0][42] : 0;
-  a168=(a080+a096);
-  a168=casadi_fabs(a168);
-  a168=(a056?a168:0);
-  a168=(a141?a168:0);
-  a160=(a160+a168);
+  a001=(a194?a001:0);
+  a001=(a127+a001);
+  a009=(a059+a001);
+  a009=casadi_fabs(a009);
+  a009=(a005?a009:0);
+  a009=(a020?a009:0);
+  a042=(a042+a009);
+  if (res[0]!=0) res[0][43]=a042;
+  a042=arg[0]? arg[0][44] : 0;
+  a009=arg[0]? arg[0][47] : 0;
+  a036=(a080+a009);
+  a036=casadi_fabs(a036);
+  a036=(a056?a036:0);
+  a036=(a141?a036:0);
+  a042=(a042+a036);
   a080=(-a080);
   a080=(a130?a080:0);
-  a096=(a126?a096:0);
-  a096=(a080+a096);
-  a168=(a044+a096);
-  a168=casadi_fabs(a168);
-  a168=(a191?a168:0);
-  a168=(a006?a168:0);
-  a160=(a160+a168);
+  a009=(a126?a009:0);
+  a009=(a080+a009);
+  a036=(a044+a009);
+  a036=casadi_fabs(a036);
+  a036=(a041?a036:0);
+  a036=(a006?a036:0);
+  a042=(a042+a036);
   a044=(-a044);
   a044=(a151?a044:0);
-  a096=(a173?a096:0);
-  a096=(a044+a096);
-  a168=(a110+a096);
-  a168=casadi_fabs(a168);
-  a168=(a001?a168:0);
-  a168=(a040?a168:0);
-  a160=(a160+a168);
+  a009=(a173?a009:0);
+  a009=(a044+a009);
+  a036=(a110+a009);
+  a036=casadi_fabs(a036);
+  a036=(a175?a036:0);
+  a036=(a040?a036:0);
+  a042=(a042+a036);
   a110=(-a110);
   a110=(a122?a110:0);
-  a096=(a194?a096:0);
-  a096=(a110+a096);
-  a168=(a078+a096);
-  a168=casadi_fabs(a168);
-  a168=(a005?a168:0);
-  a168=(a020?a168:0);
-  a160=(a160+a168);
-  if (res[0]!=0) res[0][39]=a160;
-  a160=arg[0]? arg[0][40] : 0;
-  a168=arg[0]? arg[0][43] : 0;
-  a036=(a089+a168);
+  a009=(a194?a009:0);
+  a009=(a110+a009);
+  a036=(a078+a009);
   a036=casadi_fabs(a036);
-  a056=(a056?a036:0);
+  a036=(a005?a036:0);
+  a036=(a020?a036:0);
+  a042=(a042+a036);
+  if (res[0]!=0) res[0][44]=a042;
+  a042=arg[0]? arg[0][45] : 0;
+  a036=arg[0]? arg[0][48] : 0;
+  a043=(a089+a036);
+  a043=casadi_fabs(a043);
+  a056=(a056?a043:0);
   a141=(a141?a056:0);
-  a160=(a160+a141);
+  a042=(a042+a141);
   a089=(-a089);
   a089=(a130?a089:0);
-  a168=(a126?a168:0);
-  a168=(a089+a168);
-  a141=(a058+a168);
+  a036=(a126?a036:0);
+  a036=(a089+a036);
+  a141=(a058+a036);
   a141=casadi_fabs(a141);
-  a191=(a191?a141:0);
-  a006=(a006?a191:0);
-  a160=(a160+a006);
+  a041=(a041?a141:0);
+  a006=(a006?a041:0);
+  a042=(a042+a006);
   a058=(-a058);
   a058=(a151?a058:0);
-  a168=(a173?a168:0);
-  a168=(a058+a168);
-  a006=(a118+a168);
+  a036=(a173?a036:0);
+  a036=(a058+a036);
+  a006=(a118+a036);
   a006=casadi_fabs(a006);
-  a001=(a001?a006:0);
-  a040=(a040?a001:0);
-  a160=(a160+a040);
+  a175=(a175?a006:0);
+  a040=(a040?a175:0);
+  a042=(a042+a040);
   a118=(-a118);
   a118=(a122?a118:0);
-  a168=(a194?a168:0);
-  a168=(a118+a168);
-  a040=(a055+a168);
+  a036=(a194?a036:0);
+  a036=(a118+a036);
+  a040=(a055+a036);
   a040=casadi_fabs(a040);
   a005=(a005?a040:0);
   a020=(a020?a005:0);
-  a160=(a160+a020);
-  if (res[0]!=0) res[0][40]=a160;
+  a042=(a042+a020);
+  if (res[0]!=0) res[0][45]=a042;
   a059=(-a059);
   a059=(a095?a059:0);
-  a043=(a142?a043:0);
-  a043=(a059+a043);
-  if (res[0]!=0) res[0][41]=a043;
+  a001=(a142?a001:0);
+  a001=(a059+a001);
+  if (res[0]!=0) res[0][46]=a001;
   a078=(-a078);
   a078=(a095?a078:0);
-  a096=(a142?a096:0);
-  a096=(a078+a096);
-  if (res[0]!=0) res[0][42]=a096;
+  a009=(a142?a009:0);
+  a009=(a078+a009);
+  if (res[0]!=0) res[0][47]=a009;
   a055=(-a055);
   a055=(a095?a055:0);
-  a168=(a142?a168:0);
-  a168=(a055+a168);
-  if (res[0]!=0) res[0][43]=a168;
-  if (res[0]!=0) res[0][44]=a052;
+  a036=(a142?a036:0);
+  a036=(a055+a036);
+  if (res[0]!=0) res[0][48]=a036;
+  if (res[0]!=0) res[0][49]=a052;
   if (res[1]!=0) res[1][0]=a015;
   if (res[1]!=0) res[1][1]=a120;
   if (res[1]!=0) res[1][2]=a150;
@@ -5565,10 +5700,10 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_smc_step_block_acc10:(S[45],p[15x10],pn[15x10],gains[11x10],c[11x10])->(S_next[45x10],Y[25x40]) */
+/* rotary_smc_step_block_acc10:(S[50],p[15x10],pn[15x10],gains[11x10],c[11x10])->(S_next[50x10],Y[25x40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+200, *w05=w+245, *w06=w+290, *w07=w+390, *w08=w+490, *w09=w+590, *w10=w+690, *w11=w+790, *w12=w+890, *w13=w+990, *w14=w+1090;
-  casadi_real *w15=w+1190;
+  casadi_real **res1=res+2, *w00=w+200, *w05=w+250, *w06=w+300, *w07=w+400, *w08=w+500, *w09=w+600, *w10=w+700, *w11=w+800, *w12=w+900, *w13=w+1000, *w14=w+1100;
+  casadi_real *w15=w+1200;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -5590,7 +5725,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 45, res[0]);
+  casadi_copy(w05, 50, res[0]);
   /* #7: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+15 : casadi_zeros;
   /* #8: @2 = input[2][1] */
@@ -5609,7 +5744,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+45);
+  if (res[0]) casadi_copy(w00, 50, res[0]+50);
   /* #13: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+30 : casadi_zeros;
   /* #14: @2 = input[2][2] */
@@ -5628,7 +5763,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+90);
+  if (res[0]) casadi_copy(w05, 50, res[0]+100);
   /* #19: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+45 : casadi_zeros;
   /* #20: @2 = input[2][3] */
@@ -5647,7 +5782,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+135);
+  if (res[0]) casadi_copy(w00, 50, res[0]+150);
   /* #25: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+60 : casadi_zeros;
   /* #26: @2 = input[2][4] */
@@ -5666,7 +5801,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+180);
+  if (res[0]) casadi_copy(w05, 50, res[0]+200);
   /* #31: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+75 : casadi_zeros;
   /* #32: @2 = input[2][5] */
@@ -5685,7 +5820,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+225);
+  if (res[0]) casadi_copy(w00, 50, res[0]+250);
   /* #37: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+90 : casadi_zeros;
   /* #38: @2 = input[2][6] */
@@ -5704,7 +5839,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+270);
+  if (res[0]) casadi_copy(w05, 50, res[0]+300);
   /* #43: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+105 : casadi_zeros;
   /* #44: @2 = input[2][7] */
@@ -5723,7 +5858,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+315);
+  if (res[0]) casadi_copy(w00, 50, res[0]+350);
   /* #49: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+120 : casadi_zeros;
   /* #50: @2 = input[2][8] */
@@ -5742,7 +5877,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+360);
+  if (res[0]) casadi_copy(w05, 50, res[0]+400);
   /* #55: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+135 : casadi_zeros;
   /* #56: @2 = input[2][9] */
@@ -5761,7 +5896,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #60: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+405);
+  if (res[0]) casadi_copy(w00, 50, res[0]+450);
   /* #61: output[1][0] = @6 */
   casadi_copy(w06, 100, res[1]);
   /* #62: output[1][1] = @7 */
@@ -5785,10 +5920,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_smc_step_block_acc10_acc10:(S[45],p[15x100],pn[15x100],gains[11x100],c[11x100])->(S_next[45x100],Y[25x400]) */
+/* rotary_smc_step_block_acc10_acc10:(S[50],p[15x100],pn[15x100],gains[11x100],c[11x100])->(S_next[50x100],Y[25x400]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+1342, *w05=w+1387, *w06=w+1837, *w07=w+2837, *w08=w+3837, *w09=w+4837, *w10=w+5837, *w11=w+6837, *w12=w+7837, *w13=w+8837, *w14=w+9837;
-  casadi_real *w15=w+10837;
+  casadi_real **res1=res+2, *w00=w+1352, *w05=w+1402, *w06=w+1902, *w07=w+2902, *w08=w+3902, *w09=w+4902, *w10=w+5902, *w11=w+6902, *w12=w+7902, *w13=w+8902, *w14=w+9902;
+  casadi_real *w15=w+10902;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -5810,9 +5945,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 450, res[0]);
+  casadi_copy(w05, 500, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -5831,9 +5966,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+450);
+  if (res[0]) casadi_copy(w05, 500, res[0]+500);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -5852,9 +5987,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+900);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1000);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -5873,9 +6008,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1350);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1500);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -5894,9 +6029,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1800);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2000);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #36: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @2 = input[2][5] */
@@ -5915,9 +6050,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+2250);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2500);
   /* #42: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #43: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+900 : casadi_zeros;
   /* #44: @2 = input[2][6] */
@@ -5936,9 +6071,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+2700);
+  if (res[0]) casadi_copy(w05, 500, res[0]+3000);
   /* #49: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #50: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+1050 : casadi_zeros;
   /* #51: @2 = input[2][7] */
@@ -5957,9 +6092,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #55: output[0][7] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+3150);
+  if (res[0]) casadi_copy(w05, 500, res[0]+3500);
   /* #56: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #57: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1200 : casadi_zeros;
   /* #58: @2 = input[2][8] */
@@ -5978,9 +6113,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+3600);
+  if (res[0]) casadi_copy(w05, 500, res[0]+4000);
   /* #63: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #64: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1350 : casadi_zeros;
   /* #65: @2 = input[2][9] */
@@ -5999,7 +6134,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #69: output[0][9] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+4050);
+  if (res[0]) casadi_copy(w05, 500, res[0]+4500);
   /* #70: output[1][0] = @6 */
   casadi_copy(w06, 1000, res[1]);
   /* #71: output[1][1] = @7 */
@@ -6023,9 +6158,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_smc_acc:(S[45],p[15x250],pn[15x250],gains[11x250],c[11x250])->(S_next[45x250],Y[25x1000]) */
+/* rotary_smc_acc:(S[50],p[15x250],pn[15x250],gains[11x250],c[11x250])->(S_next[50x250],Y[25x1000]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+12357, *w05=w+12402, *w06=w+12852, *w07=w+13852, *w08=w+14852, *w09=w+15852, *w10=w+16852, *w15=w+17852, *w16=w+22352, *w17=w+32352;
+  casadi_real **res1=res+2, *w00=w+12422, *w05=w+12472, *w06=w+12972, *w07=w+13972, *w08=w+14972, *w09=w+15972, *w10=w+16972, *w15=w+17972, *w16=w+22972, *w17=w+32972;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04, *wr11, *wr12, *wr13, *wr14;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -6047,9 +6182,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 450, res[0]);
+  casadi_copy(w05, 500, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -6068,9 +6203,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+450);
+  if (res[0]) casadi_copy(w05, 500, res[0]+500);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -6089,9 +6224,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+900);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1000);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -6110,9 +6245,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1350);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1500);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -6131,9 +6266,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1800);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2000);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #36: @11 = input[1][5] */
   wr11 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @12 = input[2][5] */
@@ -6152,9 +6287,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w16;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @15 */
-  if (res[0]) casadi_copy(w15, 4500, res[0]+2250);
+  if (res[0]) casadi_copy(w15, 5000, res[0]+2500);
   /* #42: {NULL, @0} = horzsplit(@15) */
-  casadi_copy(w15+4455, 45, w00);
+  casadi_copy(w15+4950, 50, w00);
   /* #43: @11 = input[1][6] */
   wr11 = arg[1] ? arg[1]+2250 : casadi_zeros;
   /* #44: @12 = input[2][6] */
@@ -6173,7 +6308,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w17;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 4500, res[0]+6750);
+  if (res[0]) casadi_copy(w15, 5000, res[0]+7500);
   /* #49: output[1][0] = @6 */
   casadi_copy(w06, 1000, res[1]);
   /* #50: output[1][1] = @7 */
@@ -6191,10 +6326,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_smc_chunk:(S0[45],p[15],pn[15],gains[11],c[11])->(S_end[45],Y[25x1000]) */
+/* rotary_smc_chunk:(S0[50],p[15],pn[15],gains[11],c[11])->(S_end[50],Y[25x1000]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w0=w+48072, *w2=w+48117, *w3=w+51867, *w5=w+55617, *w6=w+58367, *w7=w+61117, *w8=w+72367;
+  casadi_real **res1=res+2, *rr, *w0=w+48692, *w2=w+48742, *w3=w+52492, *w5=w+56242, *w6=w+58992, *w7=w+61742, *w8=w+74242;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -6231,10 +6366,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w7;
   res1[1]=w8;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @0 = @7[11205:11250] */
-  for (rr=w0, cs=w7+11205; cs!=w7+11250; cs+=1) *rr++ = *cs;
+  /* #10: @0 = @7[12450:12500] */
+  for (rr=w0, cs=w7+12450; cs!=w7+12500; cs+=1) *rr++ = *cs;
   /* #11: output[0][0] = @0 */
-  casadi_copy(w0, 45, res[0]);
+  casadi_copy(w0, 50, res[0]);
   /* #12: output[1][0] = @8 */
   casadi_copy(w8, 25000, res[1]);
   return 0;
@@ -6309,7 +6444,7 @@ CASADI_SYMBOL_EXPORT int rotary_smc_chunk_work(casadi_int *sz_arg, casadi_int* s
   if (sz_arg) *sz_arg = 25;
   if (sz_res) *sz_res = 10;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 97367;
+  if (sz_w) *sz_w = 99242;
   return 0;
 }
 
@@ -6317,7 +6452,7 @@ CASADI_SYMBOL_EXPORT int rotary_smc_chunk_work_bytes(casadi_int *sz_arg, casadi_
   if (sz_arg) *sz_arg = 25*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 10*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 97367*sizeof(casadi_real);
+  if (sz_w) *sz_w = 99242*sizeof(casadi_real);
   return 0;
 }
 

@@ -34,7 +34,7 @@ int rotary_smc_chunk_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_i
 #define rotary_smc_chunk_SZ_ARG 25
 #define rotary_smc_chunk_SZ_RES 10
 #define rotary_smc_chunk_SZ_IW 0
-#define rotary_smc_chunk_SZ_W 97367
+#define rotary_smc_chunk_SZ_W 99242
 void rotary_smc_chunk_casadi_version(int* major, int* minor, int* patch);
 int rotary_smc_chunk_casadi_int_size(void);
 int rotary_smc_chunk_casadi_real_size(void);

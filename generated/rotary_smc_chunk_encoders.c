@@ -116,7 +116,7 @@ CASADI_SYMBOL_EXPORT void rotary_smc_chunk_encoders_casadi_version(int* major, i
 CASADI_SYMBOL_EXPORT int rotary_smc_chunk_encoders_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int rotary_smc_chunk_encoders_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {45, 1, 1};
+static const casadi_int casadi_s0[3] = {50, 1, 1};
 static const casadi_int casadi_s1[3] = {15, 1, 1};
 static const casadi_int casadi_s2[3] = {11, 1, 1};
 static const casadi_int casadi_s3[3] = {25, 1000, 1};
@@ -124,7 +124,7 @@ static const casadi_int casadi_s3[3] = {25, 1000, 1};
 static const casadi_real casadi_zeros[1500] = 
   {0.};
 
-/* rotary_smc_step_encoders_block:(S[45],p[15],pn[15],gains[11],c[11])->(S_next[45],Y[25x4]) */
+/* rotary_smc_step_encoders_block:(S[50],p[15],pn[15],gains[11],c[11])->(S_next[50],Y[25x4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -218,7 +218,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a051=(a051*a053);
   a054=arg[4]? arg[4][0] : 0;
   a055=arg[4]? arg[4][3] : 0;
-  a056=arg[0]? arg[0][44] : 0;
+  a056=arg[0]? arg[0][49] : 0;
   a057=(a055*a056);
   a057=sin(a057);
   a058=(a054*a057);
@@ -5647,420 +5647,555 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][24]=a120;
   a120=arg[0]? arg[0][25] : 0;
   a002=casadi_fabs(a160);
-  a002=casadi_fmax(a120,a002);
-  a002=(a066?a002:0);
-  a120=(a001?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fabs(a083);
-  a120=casadi_fmax(a002,a120);
-  a120=(a006?a120:0);
-  a002=(a155?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fabs(a134);
-  a002=casadi_fmax(a120,a002);
-  a002=(a040?a002:0);
-  a120=(a129?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fabs(a196);
-  a120=casadi_fmax(a002,a120);
-  a120=(a076?a120:0);
-  a002=(a187?a002:0);
-  a120=(a120+a002);
-  if (res[0]!=0) res[0][25]=a120;
-  a120=arg[0]? arg[0][26] : 0;
-  a002=casadi_fabs(a113);
-  a002=casadi_fmax(a120,a002);
-  a002=(a066?a002:0);
-  a120=(a001?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fabs(a142);
-  a120=casadi_fmax(a002,a120);
-  a120=(a006?a120:0);
-  a002=(a155?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fabs(a227);
-  a002=casadi_fmax(a120,a002);
-  a002=(a040?a002:0);
-  a120=(a129?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fabs(a222);
-  a120=casadi_fmax(a002,a120);
-  a120=(a076?a120:0);
-  a002=(a187?a002:0);
-  a120=(a120+a002);
-  if (res[0]!=0) res[0][26]=a120;
-  a120=arg[0]? arg[0][27] : 0;
-  a002=casadi_fabs(a188);
-  a002=casadi_fmax(a120,a002);
-  a002=(a066?a002:0);
-  a120=(a001?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fabs(a217);
-  a120=casadi_fmax(a002,a120);
-  a120=(a006?a120:0);
-  a002=(a155?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fabs(a003);
-  a002=casadi_fmax(a120,a002);
-  a002=(a040?a002:0);
-  a120=(a129?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fabs(a082);
-  a120=casadi_fmax(a002,a120);
-  a120=(a076?a120:0);
-  a002=(a187?a002:0);
-  a120=(a120+a002);
-  if (res[0]!=0) res[0][27]=a120;
-  a120=arg[0]? arg[0][28] : 0;
-  a002=casadi_fabs(a138);
-  a002=casadi_fmax(a120,a002);
-  a002=(a066?a002:0);
-  a001=(a001?a120:0);
-  a002=(a002+a001);
+  a030=casadi_fmax(a120,a002);
+  a030=(a066?a030:0);
+  a200=(a001?a120:0);
+  a030=(a030+a200);
+  a200=casadi_fabs(a083);
+  a000=casadi_fmax(a030,a200);
+  a000=(a006?a000:0);
+  a171=(a155?a030:0);
+  a000=(a000+a171);
+  a171=casadi_fabs(a134);
+  a080=casadi_fmax(a000,a171);
+  a080=(a040?a080:0);
+  a154=(a129?a000:0);
+  a080=(a080+a154);
+  a154=casadi_fabs(a196);
+  a033=casadi_fmax(a080,a154);
+  a033=(a076?a033:0);
+  a219=(a187?a080:0);
+  a033=(a033+a219);
+  if (res[0]!=0) res[0][25]=a033;
+  a033=arg[0]? arg[0][26] : 0;
+  a219=casadi_fabs(a113);
+  a108=casadi_fmax(a033,a219);
+  a108=(a066?a108:0);
+  a067=(a001?a033:0);
+  a108=(a108+a067);
+  a067=casadi_fabs(a142);
+  a037=casadi_fmax(a108,a067);
+  a037=(a006?a037:0);
+  a193=(a155?a108:0);
+  a037=(a037+a193);
+  a193=casadi_fabs(a227);
+  a210=casadi_fmax(a037,a193);
+  a210=(a040?a210:0);
+  a073=(a129?a037:0);
+  a210=(a210+a073);
+  a073=casadi_fabs(a222);
+  a205=casadi_fmax(a210,a073);
+  a205=(a076?a205:0);
+  a021=(a187?a210:0);
+  a205=(a205+a021);
+  if (res[0]!=0) res[0][26]=a205;
+  a205=arg[0]? arg[0][27] : 0;
+  a021=casadi_fabs(a188);
+  a054=casadi_fmax(a205,a021);
+  a054=(a066?a054:0);
+  a016=(a001?a205:0);
+  a054=(a054+a016);
+  a016=casadi_fabs(a217);
+  a017=casadi_fmax(a054,a016);
+  a017=(a006?a017:0);
+  a197=(a155?a054:0);
+  a017=(a017+a197);
+  a197=casadi_fabs(a003);
+  a152=casadi_fmax(a017,a197);
+  a152=(a040?a152:0);
+  a101=(a129?a017:0);
+  a152=(a152+a101);
+  a101=casadi_fabs(a082);
+  a028=casadi_fmax(a152,a101);
+  a028=(a076?a028:0);
+  a009=(a187?a152:0);
+  a028=(a028+a009);
+  if (res[0]!=0) res[0][27]=a028;
+  a028=arg[0]? arg[0][28] : 0;
+  a009=casadi_fabs(a138);
+  a041=casadi_fmax(a028,a009);
+  a041=(a066?a041:0);
+  a001=(a001?a028:0);
+  a041=(a041+a001);
   a001=casadi_fabs(a044);
-  a001=casadi_fmax(a002,a001);
-  a001=(a006?a001:0);
-  a155=(a155?a002:0);
-  a001=(a001+a155);
+  a035=casadi_fmax(a041,a001);
+  a035=(a006?a035:0);
+  a155=(a155?a041:0);
+  a035=(a035+a155);
   a155=casadi_fabs(a038);
-  a155=casadi_fmax(a001,a155);
-  a155=(a040?a155:0);
-  a129=(a129?a001:0);
-  a155=(a155+a129);
+  a163=casadi_fmax(a035,a155);
+  a163=(a040?a163:0);
+  a129=(a129?a035:0);
+  a163=(a163+a129);
   a129=casadi_fabs(a164);
-  a129=casadi_fmax(a155,a129);
-  a129=(a076?a129:0);
-  a187=(a187?a155:0);
-  a129=(a129+a187);
-  if (res[0]!=0) res[0][28]=a129;
-  a129=arg[4]? arg[4][5] : 0;
-  a187=(a129<=a077);
-  a187=(a076&&a187);
-  a155=(a129<=a199);
-  a155=(a040&&a155);
-  a001=(a129<=a175);
-  a001=(a006&&a001);
-  a129=(a129<=a092);
-  a129=(a066&&a129);
-  a002=arg[0]? arg[0][29] : 0;
-  a120=casadi_fmin(a002,a160);
-  a120=(a129?a120:0);
-  a030=(!a129);
-  a002=(a030?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmin(a120,a083);
-  a002=(a001?a002:0);
-  a200=(!a001);
-  a120=(a200?a120:0);
+  a182=casadi_fmax(a163,a129);
+  a182=(a076?a182:0);
+  a187=(a187?a163:0);
+  a182=(a182+a187);
+  if (res[0]!=0) res[0][28]=a182;
+  a080=(a080<a154);
+  a080=(a076&&a080);
+  a154=(a080?a196:0);
+  a080=(!a080);
+  a000=(a000<a171);
+  a000=(a040&&a000);
+  a171=(a000?a134:0);
+  a000=(!a000);
+  a030=(a030<a200);
+  a030=(a006&&a030);
+  a200=(a030?a083:0);
+  a030=(!a030);
+  a120=(a120<a002);
+  a120=(a066&&a120);
+  a002=(a120?a160:0);
+  a120=(!a120);
+  a182=arg[0]? arg[0][29] : 0;
+  a120=(a120?a182:0);
   a002=(a002+a120);
-  a120=casadi_fmin(a002,a134);
-  a120=(a155?a120:0);
-  a000=(!a155);
-  a002=(a000?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmin(a120,a196);
-  a002=(a187?a002:0);
-  a171=(!a187);
-  a120=(a171?a120:0);
-  a002=(a002+a120);
-  if (res[0]!=0) res[0][29]=a002;
-  a002=arg[0]? arg[0][30] : 0;
-  a120=casadi_fmin(a002,a113);
-  a120=(a129?a120:0);
-  a002=(a030?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmin(a120,a142);
-  a002=(a001?a002:0);
-  a120=(a200?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fmin(a002,a227);
-  a120=(a155?a120:0);
-  a002=(a000?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmin(a120,a222);
-  a002=(a187?a002:0);
-  a120=(a171?a120:0);
-  a002=(a002+a120);
-  if (res[0]!=0) res[0][30]=a002;
-  a002=arg[0]? arg[0][31] : 0;
-  a120=casadi_fmin(a002,a188);
-  a120=(a129?a120:0);
-  a002=(a030?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmin(a120,a217);
-  a002=(a001?a002:0);
-  a120=(a200?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fmin(a002,a003);
-  a120=(a155?a120:0);
-  a002=(a000?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmin(a120,a082);
-  a002=(a187?a002:0);
-  a120=(a171?a120:0);
-  a002=(a002+a120);
-  if (res[0]!=0) res[0][31]=a002;
-  a002=arg[0]? arg[0][32] : 0;
-  a120=casadi_fmin(a002,a138);
-  a120=(a129?a120:0);
-  a002=(a030?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmin(a120,a044);
-  a002=(a001?a002:0);
-  a120=(a200?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fmin(a002,a038);
-  a120=(a155?a120:0);
-  a002=(a000?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmin(a120,a164);
-  a002=(a187?a002:0);
-  a120=(a171?a120:0);
-  a002=(a002+a120);
-  if (res[0]!=0) res[0][32]=a002;
-  a002=arg[0]? arg[0][33] : 0;
-  a120=casadi_fmax(a002,a160);
-  a120=(a129?a120:0);
-  a002=(a030?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmax(a120,a083);
-  a002=(a001?a002:0);
-  a120=(a200?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fmax(a002,a134);
-  a120=(a155?a120:0);
-  a002=(a000?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmax(a120,a196);
-  a002=(a187?a002:0);
-  a120=(a171?a120:0);
-  a002=(a002+a120);
-  if (res[0]!=0) res[0][33]=a002;
-  a002=arg[0]? arg[0][34] : 0;
-  a120=casadi_fmax(a002,a113);
-  a120=(a129?a120:0);
-  a002=(a030?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmax(a120,a142);
-  a002=(a001?a002:0);
-  a120=(a200?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fmax(a002,a227);
-  a120=(a155?a120:0);
-  a002=(a000?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmax(a120,a222);
-  a002=(a187?a002:0);
-  a120=(a171?a120:0);
-  a002=(a002+a120);
-  if (res[0]!=0) res[0][34]=a002;
-  a002=arg[0]? arg[0][35] : 0;
-  a120=casadi_fmax(a002,a188);
-  a120=(a129?a120:0);
-  a002=(a030?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmax(a120,a217);
-  a002=(a001?a002:0);
-  a120=(a200?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fmax(a002,a003);
-  a120=(a155?a120:0);
-  a002=(a000?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmax(a120,a082);
-  a002=(a187?a002:0);
-  a120=(a171?a120:0);
-  a002=(a002+a120);
-  if (res[0]!=0) res[0][35]=a002;
-  a002=arg[0]? arg[0][36] : 0;
-  a120=casadi_fmax(a002,a138);
-  a129=(a129?a120:0);
   a030=(a030?a002:0);
-  a129=(a129+a030);
-  a030=casadi_fmax(a129,a044);
-  a001=(a001?a030:0);
-  a200=(a200?a129:0);
-  a001=(a001+a200);
-  a200=casadi_fmax(a001,a038);
-  a155=(a155?a200:0);
-  a000=(a000?a001:0);
-  a155=(a155+a000);
-  a000=casadi_fmax(a155,a164);
-  a187=(a187?a000:0);
-  a171=(a171?a155:0);
-  a187=(a187+a171);
-  if (res[0]!=0) res[0][36]=a187;
-  a187=arg[0]? arg[0][37] : 0;
-  a171=casadi_sq(a046);
-  a155=casadi_sq(a095);
-  a171=(a171+a155);
-  a155=casadi_sq(a070);
-  a171=(a171+a155);
-  a171=(a171*a005);
-  a171=(a066?a171:0);
-  a187=(a187+a171);
-  a171=casadi_sq(a153);
-  a155=casadi_sq(a170);
-  a171=(a171+a155);
-  a155=casadi_sq(a032);
-  a171=(a171+a155);
-  a171=(a171*a005);
-  a171=(a006?a171:0);
-  a187=(a187+a171);
-  a171=casadi_sq(a011);
-  a155=casadi_sq(a184);
-  a171=(a171+a155);
-  a155=casadi_sq(a106);
-  a171=(a171+a155);
-  a171=(a171*a005);
-  a171=(a040?a171:0);
-  a187=(a187+a171);
-  a171=casadi_sq(a045);
-  a155=casadi_sq(a086);
-  a171=(a171+a155);
-  a155=casadi_sq(a110);
-  a171=(a171+a155);
-  a171=(a171*a005);
-  a171=(a076?a171:0);
-  a187=(a187+a171);
-  if (res[0]!=0) res[0][37]=a187;
-  a187=arg[0]? arg[0][38] : 0;
+  a200=(a200+a030);
+  a000=(a000?a200:0);
+  a171=(a171+a000);
+  a080=(a080?a171:0);
+  a154=(a154+a080);
+  if (res[0]!=0) res[0][29]=a154;
+  a210=(a210<a073);
+  a210=(a076&&a210);
+  a073=(a210?a222:0);
+  a210=(!a210);
+  a037=(a037<a193);
+  a037=(a040&&a037);
+  a193=(a037?a227:0);
+  a037=(!a037);
+  a108=(a108<a067);
+  a108=(a006&&a108);
+  a067=(a108?a142:0);
+  a108=(!a108);
+  a033=(a033<a219);
+  a033=(a066&&a033);
+  a219=(a033?a113:0);
+  a033=(!a033);
+  a154=arg[0]? arg[0][30] : 0;
+  a033=(a033?a154:0);
+  a219=(a219+a033);
+  a108=(a108?a219:0);
+  a067=(a067+a108);
+  a037=(a037?a067:0);
+  a193=(a193+a037);
+  a210=(a210?a193:0);
+  a073=(a073+a210);
+  if (res[0]!=0) res[0][30]=a073;
+  a152=(a152<a101);
+  a152=(a076&&a152);
+  a101=(a152?a082:0);
+  a152=(!a152);
+  a017=(a017<a197);
+  a017=(a040&&a017);
+  a197=(a017?a003:0);
+  a017=(!a017);
+  a054=(a054<a016);
+  a054=(a006&&a054);
+  a016=(a054?a217:0);
+  a054=(!a054);
+  a205=(a205<a021);
+  a205=(a066&&a205);
+  a021=(a205?a188:0);
+  a205=(!a205);
+  a073=arg[0]? arg[0][31] : 0;
+  a205=(a205?a073:0);
+  a021=(a021+a205);
+  a054=(a054?a021:0);
+  a016=(a016+a054);
+  a017=(a017?a016:0);
+  a197=(a197+a017);
+  a152=(a152?a197:0);
+  a101=(a101+a152);
+  if (res[0]!=0) res[0][31]=a101;
+  a163=(a163<a129);
+  a163=(a076&&a163);
+  a129=(a163?a164:0);
+  a163=(!a163);
+  a035=(a035<a155);
+  a035=(a040&&a035);
+  a155=(a035?a038:0);
+  a035=(!a035);
+  a041=(a041<a001);
+  a041=(a006&&a041);
+  a001=(a041?a044:0);
+  a041=(!a041);
+  a028=(a028<a009);
+  a028=(a066&&a028);
+  a009=(a028?a138:0);
+  a028=(!a028);
+  a101=arg[0]? arg[0][32] : 0;
+  a028=(a028?a101:0);
+  a009=(a009+a028);
+  a041=(a041?a009:0);
+  a001=(a001+a041);
+  a035=(a035?a001:0);
+  a155=(a155+a035);
+  a163=(a163?a155:0);
+  a129=(a129+a163);
+  if (res[0]!=0) res[0][32]=a129;
+  a129=1.7453292519943295e-02;
+  a163=casadi_fabs(a134);
+  a163=(a129<a163);
+  a163=(a076&&a163);
+  a155=(a163?a077:0);
+  a163=(!a163);
+  a035=casadi_fabs(a083);
+  a035=(a129<a035);
+  a035=(a040&&a035);
+  a001=(a035?a199:0);
+  a035=(!a035);
+  a041=casadi_fabs(a160);
+  a041=(a129<a041);
+  a041=(a006&&a041);
+  a009=(a041?a175:0);
+  a041=(!a041);
+  a028=casadi_fabs(a004);
+  a129=(a129<a028);
+  a129=(a066&&a129);
+  a028=(a129?a092:0);
+  a129=(!a129);
+  a101=arg[0]? arg[0][33] : 0;
+  a129=(a129?a101:0);
+  a028=(a028+a129);
+  a041=(a041?a028:0);
+  a009=(a009+a041);
+  a035=(a035?a009:0);
+  a001=(a001+a035);
+  a163=(a163?a001:0);
+  a155=(a155+a163);
+  if (res[0]!=0) res[0][33]=a155;
+  a155=arg[4]? arg[4][5] : 0;
+  a163=(a155<=a077);
+  a163=(a076&&a163);
+  a001=(a155<=a199);
+  a001=(a040&&a001);
+  a035=(a155<=a175);
+  a035=(a006&&a035);
+  a155=(a155<=a092);
+  a155=(a066&&a155);
+  a009=arg[0]? arg[0][34] : 0;
+  a041=casadi_fmin(a009,a160);
+  a041=(a155?a041:0);
+  a028=(!a155);
+  a009=(a028?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmin(a041,a083);
+  a009=(a035?a009:0);
+  a129=(!a035);
+  a041=(a129?a041:0);
+  a009=(a009+a041);
+  a041=casadi_fmin(a009,a134);
+  a041=(a001?a041:0);
+  a101=(!a001);
+  a009=(a101?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmin(a041,a196);
+  a009=(a163?a009:0);
+  a152=(!a163);
+  a041=(a152?a041:0);
+  a009=(a009+a041);
+  if (res[0]!=0) res[0][34]=a009;
+  a009=arg[0]? arg[0][35] : 0;
+  a041=casadi_fmin(a009,a113);
+  a041=(a155?a041:0);
+  a009=(a028?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmin(a041,a142);
+  a009=(a035?a009:0);
+  a041=(a129?a041:0);
+  a009=(a009+a041);
+  a041=casadi_fmin(a009,a227);
+  a041=(a001?a041:0);
+  a009=(a101?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmin(a041,a222);
+  a009=(a163?a009:0);
+  a041=(a152?a041:0);
+  a009=(a009+a041);
+  if (res[0]!=0) res[0][35]=a009;
+  a009=arg[0]? arg[0][36] : 0;
+  a041=casadi_fmin(a009,a188);
+  a041=(a155?a041:0);
+  a009=(a028?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmin(a041,a217);
+  a009=(a035?a009:0);
+  a041=(a129?a041:0);
+  a009=(a009+a041);
+  a041=casadi_fmin(a009,a003);
+  a041=(a001?a041:0);
+  a009=(a101?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmin(a041,a082);
+  a009=(a163?a009:0);
+  a041=(a152?a041:0);
+  a009=(a009+a041);
+  if (res[0]!=0) res[0][36]=a009;
+  a009=arg[0]? arg[0][37] : 0;
+  a041=casadi_fmin(a009,a138);
+  a041=(a155?a041:0);
+  a009=(a028?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmin(a041,a044);
+  a009=(a035?a009:0);
+  a041=(a129?a041:0);
+  a009=(a009+a041);
+  a041=casadi_fmin(a009,a038);
+  a041=(a001?a041:0);
+  a009=(a101?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmin(a041,a164);
+  a009=(a163?a009:0);
+  a041=(a152?a041:0);
+  a009=(a009+a041);
+  if (res[0]!=0) res[0][37]=a009;
+  a009=arg[0]? arg[0][38] : 0;
+  a041=casadi_fmax(a009,a160);
+  a041=(a155?a041:0);
+  a009=(a028?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmax(a041,a083);
+  a009=(a035?a009:0);
+  a041=(a129?a041:0);
+  a009=(a009+a041);
+  a041=casadi_fmax(a009,a134);
+  a041=(a001?a041:0);
+  a009=(a101?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmax(a041,a196);
+  a009=(a163?a009:0);
+  a041=(a152?a041:0);
+  a009=(a009+a041);
+  if (res[0]!=0) res[0][38]=a009;
+  a009=arg[0]? arg[0][39] : 0;
+  a041=casadi_fmax(a009,a113);
+  a041=(a155?a041:0);
+  a009=(a028?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmax(a041,a142);
+  a009=(a035?a009:0);
+  a041=(a129?a041:0);
+  a009=(a009+a041);
+  a041=casadi_fmax(a009,a227);
+  a041=(a001?a041:0);
+  a009=(a101?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmax(a041,a222);
+  a009=(a163?a009:0);
+  a041=(a152?a041:0);
+  a009=(a009+a041);
+  if (res[0]!=0) res[0][39]=a009;
+  a009=arg[0]? arg[0][40] : 0;
+  a041=casadi_fmax(a009,a188);
+  a041=(a155?a041:0);
+  a009=(a028?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmax(a041,a217);
+  a009=(a035?a009:0);
+  a041=(a129?a041:0);
+  a009=(a009+a041);
+  a041=casadi_fmax(a009,a003);
+  a041=(a001?a041:0);
+  a009=(a101?a009:0);
+  a041=(a041+a009);
+  a009=casadi_fmax(a041,a082);
+  a009=(a163?a009:0);
+  a041=(a152?a041:0);
+  a009=(a009+a041);
+  if (res[0]!=0) res[0][40]=a009;
+  a009=arg[0]? arg[0][41] : 0;
+  a041=casadi_fmax(a009,a138);
+  a155=(a155?a041:0);
+  a028=(a028?a009:0);
+  a155=(a155+a028);
+  a028=casadi_fmax(a155,a044);
+  a035=(a035?a028:0);
+  a129=(a129?a155:0);
+  a035=(a035+a129);
+  a129=casadi_fmax(a035,a038);
+  a001=(a001?a129:0);
+  a101=(a101?a035:0);
+  a001=(a001+a101);
+  a101=casadi_fmax(a001,a164);
+  a163=(a163?a101:0);
+  a152=(a152?a001:0);
+  a163=(a163+a152);
+  if (res[0]!=0) res[0][41]=a163;
+  a163=arg[0]? arg[0][42] : 0;
+  a152=casadi_sq(a046);
+  a001=casadi_sq(a095);
+  a152=(a152+a001);
+  a001=casadi_sq(a070);
+  a152=(a152+a001);
+  a152=(a152*a005);
+  a152=(a066?a152:0);
+  a163=(a163+a152);
+  a152=casadi_sq(a153);
+  a001=casadi_sq(a170);
+  a152=(a152+a001);
+  a001=casadi_sq(a032);
+  a152=(a152+a001);
+  a152=(a152*a005);
+  a152=(a006?a152:0);
+  a163=(a163+a152);
+  a152=casadi_sq(a011);
+  a001=casadi_sq(a184);
+  a152=(a152+a001);
+  a001=casadi_sq(a106);
+  a152=(a152+a001);
+  a152=(a152*a005);
+  a152=(a040?a152:0);
+  a163=(a163+a152);
+  a152=casadi_sq(a045);
+  a001=casadi_sq(a086);
+  a152=(a152+a001);
+  a001=casadi_sq(a110);
+  a152=(a152+a001);
+  a152=(a152*a005);
+  a152=(a076?a152:0);
+  a163=(a163+a152);
+  if (res[0]!=0) res[0][42]=a163;
+  a163=arg[0]? arg[0][43] : 0;
   a066=(a066&&a149);
-  a171=(a005/a065);
-  a056=(a056<a171);
+  a152=(a005/a065);
+  a056=(a056<a152);
   a056=(!a056);
-  a171=arg[0]? arg[0][41] : 0;
-  a155=(a093+a171);
-  a155=casadi_fabs(a155);
-  a155=(a056?a155:0);
-  a155=(a066?a155:0);
-  a187=(a187+a155);
+  a152=arg[0]? arg[0][46] : 0;
+  a001=(a093+a152);
+  a001=casadi_fabs(a001);
+  a001=(a056?a001:0);
+  a001=(a066?a001:0);
+  a163=(a163+a001);
   a006=(a006&&a034);
-  a155=(a005/a065);
-  a155=(a092<a155);
-  a155=(!a155);
+  a001=(a005/a065);
+  a001=(a092<a001);
+  a001=(!a001);
   a093=(-a093);
   a093=(a149?a093:0);
-  a171=(a145?a171:0);
-  a171=(a093+a171);
-  a000=(a057+a171);
-  a000=casadi_fabs(a000);
-  a000=(a155?a000:0);
-  a000=(a006?a000:0);
-  a187=(a187+a000);
+  a152=(a145?a152:0);
+  a152=(a093+a152);
+  a101=(a057+a152);
+  a101=casadi_fabs(a101);
+  a101=(a001?a101:0);
+  a101=(a006?a101:0);
+  a163=(a163+a101);
   a040=(a040&&a141);
-  a000=(a005/a065);
-  a000=(a175<a000);
-  a000=(!a000);
+  a101=(a005/a065);
+  a101=(a175<a101);
+  a101=(!a101);
   a057=(-a057);
   a057=(a034?a057:0);
-  a171=(a194?a171:0);
-  a171=(a057+a171);
-  a001=(a174+a171);
-  a001=casadi_fabs(a001);
-  a001=(a000?a001:0);
-  a001=(a040?a001:0);
-  a187=(a187+a001);
+  a152=(a194?a152:0);
+  a152=(a057+a152);
+  a035=(a174+a152);
+  a035=casadi_fabs(a035);
+  a035=(a101?a035:0);
+  a035=(a040?a035:0);
+  a163=(a163+a035);
   a076=(a076&&a053);
   a005=(a005/a065);
   a005=(a199<a005);
   a005=(!a005);
   a174=(-a174);
   a174=(a141?a174:0);
-  a171=(a223?a171:0);
-  a171=(a174+a171);
-  a065=(a059+a171);
+  a152=(a223?a152:0);
+  a152=(a174+a152);
+  a065=(a059+a152);
   a065=casadi_fabs(a065);
   a065=(a005?a065:0);
   a065=(a076?a065:0);
-  a187=(a187+a065);
-  if (res[0]!=0) res[0][38]=a187;
-  a187=arg[0]? arg[0][39] : 0;
-  a065=arg[0]? arg[0][42] : 0;
-  a001=(a087+a065);
-  a001=casadi_fabs(a001);
-  a001=(a056?a001:0);
-  a001=(a066?a001:0);
-  a187=(a187+a001);
+  a163=(a163+a065);
+  if (res[0]!=0) res[0][43]=a163;
+  a163=arg[0]? arg[0][44] : 0;
+  a065=arg[0]? arg[0][47] : 0;
+  a035=(a087+a065);
+  a035=casadi_fabs(a035);
+  a035=(a056?a035:0);
+  a035=(a066?a035:0);
+  a163=(a163+a035);
   a087=(-a087);
   a087=(a149?a087:0);
   a065=(a145?a065:0);
   a065=(a087+a065);
-  a001=(a079+a065);
-  a001=casadi_fabs(a001);
-  a001=(a155?a001:0);
-  a001=(a006?a001:0);
-  a187=(a187+a001);
+  a035=(a079+a065);
+  a035=casadi_fabs(a035);
+  a035=(a001?a035:0);
+  a035=(a006?a035:0);
+  a163=(a163+a035);
   a079=(-a079);
   a079=(a034?a079:0);
   a065=(a194?a065:0);
   a065=(a079+a065);
-  a001=(a115+a065);
-  a001=casadi_fabs(a001);
-  a001=(a000?a001:0);
-  a001=(a040?a001:0);
-  a187=(a187+a001);
+  a035=(a115+a065);
+  a035=casadi_fabs(a035);
+  a035=(a101?a035:0);
+  a035=(a040?a035:0);
+  a163=(a163+a035);
   a115=(-a115);
   a115=(a141?a115:0);
   a065=(a223?a065:0);
   a065=(a115+a065);
-  a001=(a103+a065);
-  a001=casadi_fabs(a001);
-  a001=(a005?a001:0);
-  a001=(a076?a001:0);
-  a187=(a187+a001);
-  if (res[0]!=0) res[0][39]=a187;
-  a187=arg[0]? arg[0][40] : 0;
-  a001=arg[0]? arg[0][43] : 0;
-  a200=(a105+a001);
-  a200=casadi_fabs(a200);
-  a056=(a056?a200:0);
+  a035=(a103+a065);
+  a035=casadi_fabs(a035);
+  a035=(a005?a035:0);
+  a035=(a076?a035:0);
+  a163=(a163+a035);
+  if (res[0]!=0) res[0][44]=a163;
+  a163=arg[0]? arg[0][45] : 0;
+  a035=arg[0]? arg[0][48] : 0;
+  a129=(a105+a035);
+  a129=casadi_fabs(a129);
+  a056=(a056?a129:0);
   a066=(a066?a056:0);
-  a187=(a187+a066);
+  a163=(a163+a066);
   a105=(-a105);
   a105=(a149?a105:0);
-  a001=(a145?a001:0);
-  a001=(a105+a001);
-  a066=(a173+a001);
+  a035=(a145?a035:0);
+  a035=(a105+a035);
+  a066=(a173+a035);
   a066=casadi_fabs(a066);
-  a155=(a155?a066:0);
-  a006=(a006?a155:0);
-  a187=(a187+a006);
+  a001=(a001?a066:0);
+  a006=(a006?a001:0);
+  a163=(a163+a006);
   a173=(-a173);
   a173=(a034?a173:0);
-  a001=(a194?a001:0);
-  a001=(a173+a001);
-  a006=(a202+a001);
+  a035=(a194?a035:0);
+  a035=(a173+a035);
+  a006=(a202+a035);
   a006=casadi_fabs(a006);
-  a000=(a000?a006:0);
-  a040=(a040?a000:0);
-  a187=(a187+a040);
+  a101=(a101?a006:0);
+  a040=(a040?a101:0);
+  a163=(a163+a040);
   a202=(-a202);
   a202=(a141?a202:0);
-  a001=(a223?a001:0);
-  a001=(a202+a001);
-  a040=(a055+a001);
+  a035=(a223?a035:0);
+  a035=(a202+a035);
+  a040=(a055+a035);
   a040=casadi_fabs(a040);
   a005=(a005?a040:0);
   a076=(a076?a005:0);
-  a187=(a187+a076);
-  if (res[0]!=0) res[0][40]=a187;
+  a163=(a163+a076);
+  if (res[0]!=0) res[0][45]=a163;
   a059=(-a059);
   a059=(a053?a059:0);
-  a171=(a161?a171:0);
-  a171=(a059+a171);
-  if (res[0]!=0) res[0][41]=a171;
+  a152=(a161?a152:0);
+  a152=(a059+a152);
+  if (res[0]!=0) res[0][46]=a152;
   a103=(-a103);
   a103=(a053?a103:0);
   a065=(a161?a065:0);
   a065=(a103+a065);
-  if (res[0]!=0) res[0][42]=a065;
+  if (res[0]!=0) res[0][47]=a065;
   a055=(-a055);
   a055=(a053?a055:0);
-  a001=(a161?a001:0);
-  a001=(a055+a001);
-  if (res[0]!=0) res[0][43]=a001;
-  if (res[0]!=0) res[0][44]=a077;
+  a035=(a161?a035:0);
+  a035=(a055+a035);
+  if (res[0]!=0) res[0][48]=a035;
+  if (res[0]!=0) res[0][49]=a077;
   if (res[1]!=0) res[1][0]=a092;
   if (res[1]!=0) res[1][1]=a188;
   if (res[1]!=0) res[1][2]=a138;
@@ -6276,10 +6411,10 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_smc_step_encoders_block_acc10:(S[45],p[15x10],pn[15x10],gains[11x10],c[11x10])->(S_next[45x10],Y[25x40]) */
+/* rotary_smc_step_encoders_block_acc10:(S[50],p[15x10],pn[15x10],gains[11x10],c[11x10])->(S_next[50x10],Y[25x40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+229, *w05=w+274, *w06=w+319, *w07=w+419, *w08=w+519, *w09=w+619, *w10=w+719, *w11=w+819, *w12=w+919, *w13=w+1019, *w14=w+1119;
-  casadi_real *w15=w+1219;
+  casadi_real **res1=res+2, *w00=w+229, *w05=w+279, *w06=w+329, *w07=w+429, *w08=w+529, *w09=w+629, *w10=w+729, *w11=w+829, *w12=w+929, *w13=w+1029, *w14=w+1129;
+  casadi_real *w15=w+1229;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -6301,7 +6436,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 45, res[0]);
+  casadi_copy(w05, 50, res[0]);
   /* #7: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+15 : casadi_zeros;
   /* #8: @2 = input[2][1] */
@@ -6320,7 +6455,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+45);
+  if (res[0]) casadi_copy(w00, 50, res[0]+50);
   /* #13: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+30 : casadi_zeros;
   /* #14: @2 = input[2][2] */
@@ -6339,7 +6474,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+90);
+  if (res[0]) casadi_copy(w05, 50, res[0]+100);
   /* #19: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+45 : casadi_zeros;
   /* #20: @2 = input[2][3] */
@@ -6358,7 +6493,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+135);
+  if (res[0]) casadi_copy(w00, 50, res[0]+150);
   /* #25: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+60 : casadi_zeros;
   /* #26: @2 = input[2][4] */
@@ -6377,7 +6512,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+180);
+  if (res[0]) casadi_copy(w05, 50, res[0]+200);
   /* #31: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+75 : casadi_zeros;
   /* #32: @2 = input[2][5] */
@@ -6396,7 +6531,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+225);
+  if (res[0]) casadi_copy(w00, 50, res[0]+250);
   /* #37: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+90 : casadi_zeros;
   /* #38: @2 = input[2][6] */
@@ -6415,7 +6550,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+270);
+  if (res[0]) casadi_copy(w05, 50, res[0]+300);
   /* #43: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+105 : casadi_zeros;
   /* #44: @2 = input[2][7] */
@@ -6434,7 +6569,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+315);
+  if (res[0]) casadi_copy(w00, 50, res[0]+350);
   /* #49: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+120 : casadi_zeros;
   /* #50: @2 = input[2][8] */
@@ -6453,7 +6588,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+360);
+  if (res[0]) casadi_copy(w05, 50, res[0]+400);
   /* #55: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+135 : casadi_zeros;
   /* #56: @2 = input[2][9] */
@@ -6472,7 +6607,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #60: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+405);
+  if (res[0]) casadi_copy(w00, 50, res[0]+450);
   /* #61: output[1][0] = @6 */
   casadi_copy(w06, 100, res[1]);
   /* #62: output[1][1] = @7 */
@@ -6496,10 +6631,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_smc_step_encoders_block_acc10_acc10:(S[45],p[15x100],pn[15x100],gains[11x100],c[11x100])->(S_next[45x100],Y[25x400]) */
+/* rotary_smc_step_encoders_block_acc10_acc10:(S[50],p[15x100],pn[15x100],gains[11x100],c[11x100])->(S_next[50x100],Y[25x400]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+1371, *w05=w+1416, *w06=w+1866, *w07=w+2866, *w08=w+3866, *w09=w+4866, *w10=w+5866, *w11=w+6866, *w12=w+7866, *w13=w+8866, *w14=w+9866;
-  casadi_real *w15=w+10866;
+  casadi_real **res1=res+2, *w00=w+1381, *w05=w+1431, *w06=w+1931, *w07=w+2931, *w08=w+3931, *w09=w+4931, *w10=w+5931, *w11=w+6931, *w12=w+7931, *w13=w+8931, *w14=w+9931;
+  casadi_real *w15=w+10931;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -6521,9 +6656,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 450, res[0]);
+  casadi_copy(w05, 500, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -6542,9 +6677,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+450);
+  if (res[0]) casadi_copy(w05, 500, res[0]+500);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -6563,9 +6698,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+900);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1000);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -6584,9 +6719,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1350);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1500);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -6605,9 +6740,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1800);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2000);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #36: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @2 = input[2][5] */
@@ -6626,9 +6761,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+2250);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2500);
   /* #42: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #43: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+900 : casadi_zeros;
   /* #44: @2 = input[2][6] */
@@ -6647,9 +6782,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+2700);
+  if (res[0]) casadi_copy(w05, 500, res[0]+3000);
   /* #49: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #50: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+1050 : casadi_zeros;
   /* #51: @2 = input[2][7] */
@@ -6668,9 +6803,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #55: output[0][7] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+3150);
+  if (res[0]) casadi_copy(w05, 500, res[0]+3500);
   /* #56: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #57: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1200 : casadi_zeros;
   /* #58: @2 = input[2][8] */
@@ -6689,9 +6824,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+3600);
+  if (res[0]) casadi_copy(w05, 500, res[0]+4000);
   /* #63: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #64: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1350 : casadi_zeros;
   /* #65: @2 = input[2][9] */
@@ -6710,7 +6845,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #69: output[0][9] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+4050);
+  if (res[0]) casadi_copy(w05, 500, res[0]+4500);
   /* #70: output[1][0] = @6 */
   casadi_copy(w06, 1000, res[1]);
   /* #71: output[1][1] = @7 */
@@ -6734,9 +6869,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_smc_acc_encoders:(S[45],p[15x250],pn[15x250],gains[11x250],c[11x250])->(S_next[45x250],Y[25x1000]) */
+/* rotary_smc_acc_encoders:(S[50],p[15x250],pn[15x250],gains[11x250],c[11x250])->(S_next[50x250],Y[25x1000]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+12386, *w05=w+12431, *w06=w+12881, *w07=w+13881, *w08=w+14881, *w09=w+15881, *w10=w+16881, *w15=w+17881, *w16=w+22381, *w17=w+32381;
+  casadi_real **res1=res+2, *w00=w+12451, *w05=w+12501, *w06=w+13001, *w07=w+14001, *w08=w+15001, *w09=w+16001, *w10=w+17001, *w15=w+18001, *w16=w+23001, *w17=w+33001;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04, *wr11, *wr12, *wr13, *wr14;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -6758,9 +6893,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 450, res[0]);
+  casadi_copy(w05, 500, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -6779,9 +6914,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+450);
+  if (res[0]) casadi_copy(w05, 500, res[0]+500);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -6800,9 +6935,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+900);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1000);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -6821,9 +6956,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1350);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1500);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -6842,9 +6977,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1800);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2000);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #36: @11 = input[1][5] */
   wr11 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @12 = input[2][5] */
@@ -6863,9 +6998,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w16;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @15 */
-  if (res[0]) casadi_copy(w15, 4500, res[0]+2250);
+  if (res[0]) casadi_copy(w15, 5000, res[0]+2500);
   /* #42: {NULL, @0} = horzsplit(@15) */
-  casadi_copy(w15+4455, 45, w00);
+  casadi_copy(w15+4950, 50, w00);
   /* #43: @11 = input[1][6] */
   wr11 = arg[1] ? arg[1]+2250 : casadi_zeros;
   /* #44: @12 = input[2][6] */
@@ -6884,7 +7019,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w17;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 4500, res[0]+6750);
+  if (res[0]) casadi_copy(w15, 5000, res[0]+7500);
   /* #49: output[1][0] = @6 */
   casadi_copy(w06, 1000, res[1]);
   /* #50: output[1][1] = @7 */
@@ -6902,10 +7037,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_smc_chunk_encoders:(S0[45],p[15],pn[15],gains[11],c[11])->(S_end[45],Y[25x1000]) */
+/* rotary_smc_chunk_encoders:(S0[50],p[15],pn[15],gains[11],c[11])->(S_end[50],Y[25x1000]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w0=w+48101, *w2=w+48146, *w3=w+51896, *w5=w+55646, *w6=w+58396, *w7=w+61146, *w8=w+72396;
+  casadi_real **res1=res+2, *rr, *w0=w+48721, *w2=w+48771, *w3=w+52521, *w5=w+56271, *w6=w+59021, *w7=w+61771, *w8=w+74271;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -6942,10 +7077,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w7;
   res1[1]=w8;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @0 = @7[11205:11250] */
-  for (rr=w0, cs=w7+11205; cs!=w7+11250; cs+=1) *rr++ = *cs;
+  /* #10: @0 = @7[12450:12500] */
+  for (rr=w0, cs=w7+12450; cs!=w7+12500; cs+=1) *rr++ = *cs;
   /* #11: output[0][0] = @0 */
-  casadi_copy(w0, 45, res[0]);
+  casadi_copy(w0, 50, res[0]);
   /* #12: output[1][0] = @8 */
   casadi_copy(w8, 25000, res[1]);
   return 0;
@@ -7020,7 +7155,7 @@ CASADI_SYMBOL_EXPORT int rotary_smc_chunk_encoders_work(casadi_int *sz_arg, casa
   if (sz_arg) *sz_arg = 25;
   if (sz_res) *sz_res = 10;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 97396;
+  if (sz_w) *sz_w = 99271;
   return 0;
 }
 
@@ -7028,7 +7163,7 @@ CASADI_SYMBOL_EXPORT int rotary_smc_chunk_encoders_work_bytes(casadi_int *sz_arg
   if (sz_arg) *sz_arg = 25*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 10*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 97396*sizeof(casadi_real);
+  if (sz_w) *sz_w = 99271*sizeof(casadi_real);
   return 0;
 }
 

@@ -34,7 +34,7 @@ int rotary_smc_chunk_encoders_work_bytes(casadi_int *sz_arg, casadi_int* sz_res,
 #define rotary_smc_chunk_encoders_SZ_ARG 25
 #define rotary_smc_chunk_encoders_SZ_RES 10
 #define rotary_smc_chunk_encoders_SZ_IW 0
-#define rotary_smc_chunk_encoders_SZ_W 97396
+#define rotary_smc_chunk_encoders_SZ_W 99271
 void rotary_smc_chunk_encoders_casadi_version(int* major, int* minor, int* patch);
 int rotary_smc_chunk_encoders_casadi_int_size(void);
 int rotary_smc_chunk_encoders_casadi_real_size(void);

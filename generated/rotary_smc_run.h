@@ -34,7 +34,7 @@ int rotary_smc_run_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int
 #define rotary_smc_run_SZ_ARG 25
 #define rotary_smc_run_SZ_RES 5
 #define rotary_smc_run_SZ_IW 0
-#define rotary_smc_run_SZ_W 36351
+#define rotary_smc_run_SZ_W 38227
 void rotary_smc_run_casadi_version(int* major, int* minor, int* patch);
 int rotary_smc_run_casadi_int_size(void);
 int rotary_smc_run_casadi_real_size(void);

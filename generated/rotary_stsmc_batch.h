@@ -34,7 +34,7 @@ int rotary_stsmc_batch_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi
 #define rotary_stsmc_batch_SZ_ARG 70
 #define rotary_stsmc_batch_SZ_RES 14
 #define rotary_stsmc_batch_SZ_IW 2
-#define rotary_stsmc_batch_SZ_W 74914
+#define rotary_stsmc_batch_SZ_W 78986
 void rotary_stsmc_batch_casadi_version(int* major, int* minor, int* patch);
 int rotary_stsmc_batch_casadi_int_size(void);
 int rotary_stsmc_batch_casadi_real_size(void);

@@ -34,7 +34,7 @@ int rotary_stsmc_batch_encoders_work_bytes(casadi_int *sz_arg, casadi_int* sz_re
 #define rotary_stsmc_batch_encoders_SZ_ARG 70
 #define rotary_stsmc_batch_encoders_SZ_RES 14
 #define rotary_stsmc_batch_encoders_SZ_IW 2
-#define rotary_stsmc_batch_encoders_SZ_W 74940
+#define rotary_stsmc_batch_encoders_SZ_W 79012
 void rotary_stsmc_batch_encoders_casadi_version(int* major, int* minor, int* patch);
 int rotary_stsmc_batch_encoders_casadi_int_size(void);
 int rotary_stsmc_batch_encoders_casadi_real_size(void);

@@ -117,7 +117,7 @@ CASADI_SYMBOL_EXPORT void rotary_stsmc_chunk_casadi_version(int* major, int* min
 CASADI_SYMBOL_EXPORT int rotary_stsmc_chunk_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int rotary_stsmc_chunk_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {45, 1, 1};
+static const casadi_int casadi_s0[3] = {50, 1, 1};
 static const casadi_int casadi_s1[3] = {15, 1, 1};
 static const casadi_int casadi_s2[3] = {10, 1, 1};
 static const casadi_int casadi_s3[3] = {11, 1, 1};
@@ -126,7 +126,7 @@ static const casadi_int casadi_s4[3] = {25, 1000, 1};
 static const casadi_real casadi_zeros[1500] = 
   {0.};
 
-/* rotary_stsmc_step_block:(S[45],p[15],pn[15],gains[10],c[11])->(S_next[45],Y[25x4]) */
+/* rotary_stsmc_step_block:(S[50],p[15],pn[15],gains[10],c[11])->(S_next[50],Y[25x4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -217,7 +217,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a051=(a051*a053);
   a054=arg[4]? arg[4][0] : 0;
   a055=arg[4]? arg[4][3] : 0;
-  a056=arg[0]? arg[0][44] : 0;
+  a056=arg[0]? arg[0][49] : 0;
   a057=(a055*a056);
   a057=sin(a057);
   a058=(a054*a057);
@@ -4918,421 +4918,556 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][24]=a186;
   a186=arg[0]? arg[0][25] : 0;
   a002=casadi_fabs(a133);
-  a002=casadi_fmax(a186,a002);
-  a002=(a153?a002:0);
-  a186=(a001?a186:0);
-  a002=(a002+a186);
-  a186=casadi_fabs(a069);
-  a186=casadi_fmax(a002,a186);
-  a186=(a155?a186:0);
-  a002=(a043?a002:0);
-  a186=(a186+a002);
-  a002=casadi_fabs(a034);
-  a002=casadi_fmax(a186,a002);
-  a002=(a188?a002:0);
-  a186=(a036?a186:0);
-  a002=(a002+a186);
-  a186=casadi_fabs(a047);
-  a186=casadi_fmax(a002,a186);
-  a186=(a020?a186:0);
-  a002=(a160?a002:0);
-  a186=(a186+a002);
-  if (res[0]!=0) res[0][25]=a186;
-  a186=arg[0]? arg[0][26] : 0;
-  a002=casadi_fabs(a100);
-  a002=casadi_fmax(a186,a002);
-  a002=(a153?a002:0);
-  a186=(a001?a186:0);
-  a002=(a002+a186);
-  a186=casadi_fabs(a118);
-  a186=casadi_fmax(a002,a186);
-  a186=(a155?a186:0);
-  a002=(a043?a002:0);
-  a186=(a186+a002);
-  a002=casadi_fabs(a199);
-  a002=casadi_fmax(a186,a002);
-  a002=(a188?a002:0);
-  a186=(a036?a186:0);
-  a002=(a002+a186);
-  a186=casadi_fabs(a038);
-  a186=casadi_fmax(a002,a186);
-  a186=(a020?a186:0);
-  a002=(a160?a002:0);
-  a186=(a186+a002);
-  if (res[0]!=0) res[0][26]=a186;
-  a186=arg[0]? arg[0][27] : 0;
-  a002=casadi_fabs(a115);
-  a002=casadi_fmax(a186,a002);
-  a002=(a153?a002:0);
-  a186=(a001?a186:0);
-  a002=(a002+a186);
-  a186=casadi_fabs(a166);
-  a186=casadi_fmax(a002,a186);
-  a186=(a155?a186:0);
-  a002=(a043?a002:0);
-  a186=(a186+a002);
-  a002=casadi_fabs(a120);
-  a002=casadi_fmax(a186,a002);
-  a002=(a188?a002:0);
-  a186=(a036?a186:0);
-  a002=(a002+a186);
-  a186=casadi_fabs(a048);
-  a186=casadi_fmax(a002,a186);
-  a186=(a020?a186:0);
-  a002=(a160?a002:0);
-  a186=(a186+a002);
-  if (res[0]!=0) res[0][27]=a186;
-  a186=arg[0]? arg[0][28] : 0;
-  a002=casadi_fabs(a147);
-  a002=casadi_fmax(a186,a002);
-  a002=(a153?a002:0);
-  a001=(a001?a186:0);
-  a002=(a002+a001);
+  a156=casadi_fmax(a186,a002);
+  a156=(a153?a156:0);
+  a164=(a001?a186:0);
+  a156=(a156+a164);
+  a164=casadi_fabs(a069);
+  a158=casadi_fmax(a156,a164);
+  a158=(a155?a158:0);
+  a096=(a043?a156:0);
+  a158=(a158+a096);
+  a096=casadi_fabs(a034);
+  a040=casadi_fmax(a158,a096);
+  a040=(a188?a040:0);
+  a132=(a036?a158:0);
+  a040=(a040+a132);
+  a132=casadi_fabs(a047);
+  a006=casadi_fmax(a040,a132);
+  a006=(a020?a006:0);
+  a138=(a160?a040:0);
+  a006=(a006+a138);
+  if (res[0]!=0) res[0][25]=a006;
+  a006=arg[0]? arg[0][26] : 0;
+  a138=casadi_fabs(a100);
+  a052=casadi_fmax(a006,a138);
+  a052=(a153?a052:0);
+  a121=(a001?a006:0);
+  a052=(a052+a121);
+  a121=casadi_fabs(a118);
+  a108=casadi_fmax(a052,a121);
+  a108=(a155?a108:0);
+  a192=(a043?a052:0);
+  a108=(a108+a192);
+  a192=casadi_fabs(a199);
+  a106=casadi_fmax(a108,a192);
+  a106=(a188?a106:0);
+  a129=(a036?a108:0);
+  a106=(a106+a129);
+  a129=casadi_fabs(a038);
+  a037=casadi_fmax(a106,a129);
+  a037=(a020?a037:0);
+  a067=(a160?a106:0);
+  a037=(a037+a067);
+  if (res[0]!=0) res[0][26]=a037;
+  a037=arg[0]? arg[0][27] : 0;
+  a067=casadi_fabs(a115);
+  a086=casadi_fmax(a037,a067);
+  a086=(a153?a086:0);
+  a030=(a001?a037:0);
+  a086=(a086+a030);
+  a030=casadi_fabs(a166);
+  a180=casadi_fmax(a086,a030);
+  a180=(a155?a180:0);
+  a021=(a043?a086:0);
+  a180=(a180+a021);
+  a021=casadi_fabs(a120);
+  a196=casadi_fmax(a180,a021);
+  a196=(a188?a196:0);
+  a163=(a036?a180:0);
+  a196=(a196+a163);
+  a163=casadi_fabs(a048);
+  a017=casadi_fmax(a196,a163);
+  a017=(a020?a017:0);
+  a109=(a160?a196:0);
+  a017=(a017+a109);
+  if (res[0]!=0) res[0][27]=a017;
+  a017=arg[0]? arg[0][28] : 0;
+  a109=casadi_fabs(a147);
+  a107=casadi_fmax(a017,a109);
+  a107=(a153?a107:0);
+  a001=(a001?a017:0);
+  a107=(a107+a001);
   a001=casadi_fabs(a145);
-  a001=casadi_fmax(a002,a001);
-  a001=(a155?a001:0);
-  a043=(a043?a002:0);
-  a001=(a001+a043);
+  a000=casadi_fmax(a107,a001);
+  a000=(a155?a000:0);
+  a043=(a043?a107:0);
+  a000=(a000+a043);
   a043=casadi_fabs(a039);
-  a043=casadi_fmax(a001,a043);
-  a043=(a188?a043:0);
-  a036=(a036?a001:0);
-  a043=(a043+a036);
+  a028=casadi_fmax(a000,a043);
+  a028=(a188?a028:0);
+  a036=(a036?a000:0);
+  a028=(a028+a036);
   a036=casadi_fabs(a003);
-  a036=casadi_fmax(a043,a036);
-  a036=(a020?a036:0);
-  a160=(a160?a043:0);
-  a036=(a036+a160);
-  if (res[0]!=0) res[0][28]=a036;
-  a036=arg[4]? arg[4][5] : 0;
-  a160=(a036<=a157);
-  a160=(a020&&a160);
-  a043=(a036<=a178);
-  a043=(a188&&a043);
-  a001=(a036<=a032);
-  a001=(a155&&a001);
-  a036=(a036<=a015);
-  a036=(a153&&a036);
-  a002=arg[0]? arg[0][29] : 0;
-  a186=casadi_fmin(a002,a133);
-  a186=(a036?a186:0);
-  a156=(!a036);
-  a002=(a156?a002:0);
-  a186=(a186+a002);
-  a002=casadi_fmin(a186,a069);
-  a002=(a001?a002:0);
-  a164=(!a001);
-  a186=(a164?a186:0);
-  a002=(a002+a186);
-  a186=casadi_fmin(a002,a034);
-  a186=(a043?a186:0);
-  a158=(!a043);
-  a002=(a158?a002:0);
-  a186=(a186+a002);
-  a002=casadi_fmin(a186,a047);
-  a002=(a160?a002:0);
-  a096=(!a160);
-  a186=(a096?a186:0);
-  a002=(a002+a186);
-  if (res[0]!=0) res[0][29]=a002;
-  a002=arg[0]? arg[0][30] : 0;
-  a186=casadi_fmin(a002,a100);
-  a186=(a036?a186:0);
-  a002=(a156?a002:0);
-  a186=(a186+a002);
-  a002=casadi_fmin(a186,a118);
-  a002=(a001?a002:0);
-  a186=(a164?a186:0);
-  a002=(a002+a186);
-  a186=casadi_fmin(a002,a199);
-  a186=(a043?a186:0);
-  a002=(a158?a002:0);
-  a186=(a186+a002);
-  a002=casadi_fmin(a186,a038);
-  a002=(a160?a002:0);
-  a186=(a096?a186:0);
-  a002=(a002+a186);
-  if (res[0]!=0) res[0][30]=a002;
-  a002=arg[0]? arg[0][31] : 0;
-  a186=casadi_fmin(a002,a115);
-  a186=(a036?a186:0);
-  a002=(a156?a002:0);
-  a186=(a186+a002);
-  a002=casadi_fmin(a186,a166);
-  a002=(a001?a002:0);
-  a186=(a164?a186:0);
-  a002=(a002+a186);
-  a186=casadi_fmin(a002,a120);
-  a186=(a043?a186:0);
-  a002=(a158?a002:0);
-  a186=(a186+a002);
-  a002=casadi_fmin(a186,a048);
-  a002=(a160?a002:0);
-  a186=(a096?a186:0);
-  a002=(a002+a186);
-  if (res[0]!=0) res[0][31]=a002;
-  a002=arg[0]? arg[0][32] : 0;
-  a186=casadi_fmin(a002,a147);
-  a186=(a036?a186:0);
-  a002=(a156?a002:0);
-  a186=(a186+a002);
-  a002=casadi_fmin(a186,a145);
-  a002=(a001?a002:0);
-  a186=(a164?a186:0);
-  a002=(a002+a186);
-  a186=casadi_fmin(a002,a039);
-  a186=(a043?a186:0);
-  a002=(a158?a002:0);
-  a186=(a186+a002);
-  a002=casadi_fmin(a186,a003);
-  a002=(a160?a002:0);
-  a186=(a096?a186:0);
-  a002=(a002+a186);
-  if (res[0]!=0) res[0][32]=a002;
-  a002=arg[0]? arg[0][33] : 0;
-  a186=casadi_fmax(a002,a133);
-  a186=(a036?a186:0);
-  a002=(a156?a002:0);
-  a186=(a186+a002);
-  a002=casadi_fmax(a186,a069);
-  a002=(a001?a002:0);
-  a186=(a164?a186:0);
-  a002=(a002+a186);
-  a186=casadi_fmax(a002,a034);
-  a186=(a043?a186:0);
-  a002=(a158?a002:0);
-  a186=(a186+a002);
-  a002=casadi_fmax(a186,a047);
-  a002=(a160?a002:0);
-  a186=(a096?a186:0);
-  a002=(a002+a186);
-  if (res[0]!=0) res[0][33]=a002;
-  a002=arg[0]? arg[0][34] : 0;
-  a186=casadi_fmax(a002,a100);
-  a186=(a036?a186:0);
-  a002=(a156?a002:0);
-  a186=(a186+a002);
-  a002=casadi_fmax(a186,a118);
-  a002=(a001?a002:0);
-  a186=(a164?a186:0);
-  a002=(a002+a186);
-  a186=casadi_fmax(a002,a199);
-  a186=(a043?a186:0);
-  a002=(a158?a002:0);
-  a186=(a186+a002);
-  a002=casadi_fmax(a186,a038);
-  a002=(a160?a002:0);
-  a186=(a096?a186:0);
-  a002=(a002+a186);
-  if (res[0]!=0) res[0][34]=a002;
-  a002=arg[0]? arg[0][35] : 0;
-  a186=casadi_fmax(a002,a115);
-  a186=(a036?a186:0);
-  a002=(a156?a002:0);
-  a186=(a186+a002);
-  a002=casadi_fmax(a186,a166);
-  a002=(a001?a002:0);
-  a186=(a164?a186:0);
-  a002=(a002+a186);
-  a186=casadi_fmax(a002,a120);
-  a186=(a043?a186:0);
-  a002=(a158?a002:0);
-  a186=(a186+a002);
-  a002=casadi_fmax(a186,a048);
-  a002=(a160?a002:0);
-  a186=(a096?a186:0);
-  a002=(a002+a186);
-  if (res[0]!=0) res[0][35]=a002;
-  a002=arg[0]? arg[0][36] : 0;
-  a186=casadi_fmax(a002,a147);
-  a036=(a036?a186:0);
-  a156=(a156?a002:0);
-  a036=(a036+a156);
-  a156=casadi_fmax(a036,a145);
-  a001=(a001?a156:0);
-  a164=(a164?a036:0);
-  a001=(a001+a164);
-  a164=casadi_fmax(a001,a039);
-  a043=(a043?a164:0);
-  a158=(a158?a001:0);
-  a043=(a043+a158);
-  a158=casadi_fmax(a043,a003);
-  a160=(a160?a158:0);
-  a096=(a096?a043:0);
-  a160=(a160+a096);
-  if (res[0]!=0) res[0][36]=a160;
-  a160=arg[0]? arg[0][37] : 0;
-  a096=casadi_sq(a046);
-  a043=casadi_sq(a065);
-  a096=(a096+a043);
-  a043=casadi_sq(a074);
-  a096=(a096+a043);
-  a096=(a096*a005);
-  a096=(a153?a096:0);
-  a160=(a160+a096);
-  a096=casadi_sq(a077);
-  a043=casadi_sq(a137);
-  a096=(a096+a043);
-  a043=casadi_sq(a128);
-  a096=(a096+a043);
-  a096=(a096*a005);
-  a096=(a155?a096:0);
-  a160=(a160+a096);
-  a096=casadi_sq(a172);
-  a043=casadi_sq(a171);
-  a096=(a096+a043);
-  a043=casadi_sq(a142);
-  a096=(a096+a043);
-  a096=(a096*a005);
-  a096=(a188?a096:0);
-  a160=(a160+a096);
-  a096=casadi_sq(a045);
-  a043=casadi_sq(a062);
-  a096=(a096+a043);
-  a043=casadi_sq(a094);
-  a096=(a096+a043);
-  a096=(a096*a005);
-  a096=(a020?a096:0);
-  a160=(a160+a096);
-  if (res[0]!=0) res[0][37]=a160;
-  a160=arg[0]? arg[0][38] : 0;
-  a153=(a153&&a127);
-  a096=2.;
-  a043=(a005/a096);
-  a056=(a056<a043);
-  a056=(!a056);
-  a043=arg[0]? arg[0][41] : 0;
-  a158=(a061+a043);
-  a158=casadi_fabs(a158);
-  a158=(a056?a158:0);
-  a158=(a153?a158:0);
-  a160=(a160+a158);
-  a155=(a155&&a148);
-  a158=(a005/a096);
-  a158=(a015<a158);
+  a009=casadi_fmax(a028,a036);
+  a009=(a020?a009:0);
+  a160=(a160?a028:0);
+  a009=(a009+a160);
+  if (res[0]!=0) res[0][28]=a009;
+  a040=(a040<a132);
+  a040=(a020&&a040);
+  a132=(a040?a047:0);
+  a040=(!a040);
+  a158=(a158<a096);
+  a158=(a188&&a158);
+  a096=(a158?a034:0);
   a158=(!a158);
+  a156=(a156<a164);
+  a156=(a155&&a156);
+  a164=(a156?a069:0);
+  a156=(!a156);
+  a186=(a186<a002);
+  a186=(a153&&a186);
+  a002=(a186?a133:0);
+  a186=(!a186);
+  a009=arg[0]? arg[0][29] : 0;
+  a186=(a186?a009:0);
+  a002=(a002+a186);
+  a156=(a156?a002:0);
+  a164=(a164+a156);
+  a158=(a158?a164:0);
+  a096=(a096+a158);
+  a040=(a040?a096:0);
+  a132=(a132+a040);
+  if (res[0]!=0) res[0][29]=a132;
+  a106=(a106<a129);
+  a106=(a020&&a106);
+  a129=(a106?a038:0);
+  a106=(!a106);
+  a108=(a108<a192);
+  a108=(a188&&a108);
+  a192=(a108?a199:0);
+  a108=(!a108);
+  a052=(a052<a121);
+  a052=(a155&&a052);
+  a121=(a052?a118:0);
+  a052=(!a052);
+  a006=(a006<a138);
+  a006=(a153&&a006);
+  a138=(a006?a100:0);
+  a006=(!a006);
+  a132=arg[0]? arg[0][30] : 0;
+  a006=(a006?a132:0);
+  a138=(a138+a006);
+  a052=(a052?a138:0);
+  a121=(a121+a052);
+  a108=(a108?a121:0);
+  a192=(a192+a108);
+  a106=(a106?a192:0);
+  a129=(a129+a106);
+  if (res[0]!=0) res[0][30]=a129;
+  a196=(a196<a163);
+  a196=(a020&&a196);
+  a163=(a196?a048:0);
+  a196=(!a196);
+  a180=(a180<a021);
+  a180=(a188&&a180);
+  a021=(a180?a120:0);
+  a180=(!a180);
+  a086=(a086<a030);
+  a086=(a155&&a086);
+  a030=(a086?a166:0);
+  a086=(!a086);
+  a037=(a037<a067);
+  a037=(a153&&a037);
+  a067=(a037?a115:0);
+  a037=(!a037);
+  a129=arg[0]? arg[0][31] : 0;
+  a037=(a037?a129:0);
+  a067=(a067+a037);
+  a086=(a086?a067:0);
+  a030=(a030+a086);
+  a180=(a180?a030:0);
+  a021=(a021+a180);
+  a196=(a196?a021:0);
+  a163=(a163+a196);
+  if (res[0]!=0) res[0][31]=a163;
+  a028=(a028<a036);
+  a028=(a020&&a028);
+  a036=(a028?a003:0);
+  a028=(!a028);
+  a000=(a000<a043);
+  a000=(a188&&a000);
+  a043=(a000?a039:0);
+  a000=(!a000);
+  a107=(a107<a001);
+  a107=(a155&&a107);
+  a001=(a107?a145:0);
+  a107=(!a107);
+  a017=(a017<a109);
+  a017=(a153&&a017);
+  a109=(a017?a147:0);
+  a017=(!a017);
+  a163=arg[0]? arg[0][32] : 0;
+  a017=(a017?a163:0);
+  a109=(a109+a017);
+  a107=(a107?a109:0);
+  a001=(a001+a107);
+  a000=(a000?a001:0);
+  a043=(a043+a000);
+  a028=(a028?a043:0);
+  a036=(a036+a028);
+  if (res[0]!=0) res[0][32]=a036;
+  a036=1.7453292519943295e-02;
+  a028=casadi_fabs(a034);
+  a028=(a036<a028);
+  a028=(a020&&a028);
+  a043=(a028?a157:0);
+  a028=(!a028);
+  a000=casadi_fabs(a069);
+  a000=(a036<a000);
+  a000=(a188&&a000);
+  a001=(a000?a178:0);
+  a000=(!a000);
+  a107=casadi_fabs(a133);
+  a107=(a036<a107);
+  a107=(a155&&a107);
+  a109=(a107?a032:0);
+  a107=(!a107);
+  a017=casadi_fabs(a004);
+  a036=(a036<a017);
+  a036=(a153&&a036);
+  a017=(a036?a015:0);
+  a036=(!a036);
+  a163=arg[0]? arg[0][33] : 0;
+  a036=(a036?a163:0);
+  a017=(a017+a036);
+  a107=(a107?a017:0);
+  a109=(a109+a107);
+  a000=(a000?a109:0);
+  a001=(a001+a000);
+  a028=(a028?a001:0);
+  a043=(a043+a028);
+  if (res[0]!=0) res[0][33]=a043;
+  a043=arg[4]? arg[4][5] : 0;
+  a028=(a043<=a157);
+  a028=(a020&&a028);
+  a001=(a043<=a178);
+  a001=(a188&&a001);
+  a000=(a043<=a032);
+  a000=(a155&&a000);
+  a043=(a043<=a015);
+  a043=(a153&&a043);
+  a109=arg[0]? arg[0][34] : 0;
+  a107=casadi_fmin(a109,a133);
+  a107=(a043?a107:0);
+  a017=(!a043);
+  a109=(a017?a109:0);
+  a107=(a107+a109);
+  a109=casadi_fmin(a107,a069);
+  a109=(a000?a109:0);
+  a036=(!a000);
+  a107=(a036?a107:0);
+  a109=(a109+a107);
+  a107=casadi_fmin(a109,a034);
+  a107=(a001?a107:0);
+  a163=(!a001);
+  a109=(a163?a109:0);
+  a107=(a107+a109);
+  a109=casadi_fmin(a107,a047);
+  a109=(a028?a109:0);
+  a196=(!a028);
+  a107=(a196?a107:0);
+  a109=(a109+a107);
+  if (res[0]!=0) res[0][34]=a109;
+  a109=arg[0]? arg[0][35] : 0;
+  a107=casadi_fmin(a109,a100);
+  a107=(a043?a107:0);
+  a109=(a017?a109:0);
+  a107=(a107+a109);
+  a109=casadi_fmin(a107,a118);
+  a109=(a000?a109:0);
+  a107=(a036?a107:0);
+  a109=(a109+a107);
+  a107=casadi_fmin(a109,a199);
+  a107=(a001?a107:0);
+  a109=(a163?a109:0);
+  a107=(a107+a109);
+  a109=casadi_fmin(a107,a038);
+  a109=(a028?a109:0);
+  a107=(a196?a107:0);
+  a109=(a109+a107);
+  if (res[0]!=0) res[0][35]=a109;
+  a109=arg[0]? arg[0][36] : 0;
+  a107=casadi_fmin(a109,a115);
+  a107=(a043?a107:0);
+  a109=(a017?a109:0);
+  a107=(a107+a109);
+  a109=casadi_fmin(a107,a166);
+  a109=(a000?a109:0);
+  a107=(a036?a107:0);
+  a109=(a109+a107);
+  a107=casadi_fmin(a109,a120);
+  a107=(a001?a107:0);
+  a109=(a163?a109:0);
+  a107=(a107+a109);
+  a109=casadi_fmin(a107,a048);
+  a109=(a028?a109:0);
+  a107=(a196?a107:0);
+  a109=(a109+a107);
+  if (res[0]!=0) res[0][36]=a109;
+  a109=arg[0]? arg[0][37] : 0;
+  a107=casadi_fmin(a109,a147);
+  a107=(a043?a107:0);
+  a109=(a017?a109:0);
+  a107=(a107+a109);
+  a109=casadi_fmin(a107,a145);
+  a109=(a000?a109:0);
+  a107=(a036?a107:0);
+  a109=(a109+a107);
+  a107=casadi_fmin(a109,a039);
+  a107=(a001?a107:0);
+  a109=(a163?a109:0);
+  a107=(a107+a109);
+  a109=casadi_fmin(a107,a003);
+  a109=(a028?a109:0);
+  a107=(a196?a107:0);
+  a109=(a109+a107);
+  if (res[0]!=0) res[0][37]=a109;
+  a109=arg[0]? arg[0][38] : 0;
+  a107=casadi_fmax(a109,a133);
+  a107=(a043?a107:0);
+  a109=(a017?a109:0);
+  a107=(a107+a109);
+  a109=casadi_fmax(a107,a069);
+  a109=(a000?a109:0);
+  a107=(a036?a107:0);
+  a109=(a109+a107);
+  a107=casadi_fmax(a109,a034);
+  a107=(a001?a107:0);
+  a109=(a163?a109:0);
+  a107=(a107+a109);
+  a109=casadi_fmax(a107,a047);
+  a109=(a028?a109:0);
+  a107=(a196?a107:0);
+  a109=(a109+a107);
+  if (res[0]!=0) res[0][38]=a109;
+  a109=arg[0]? arg[0][39] : 0;
+  a107=casadi_fmax(a109,a100);
+  a107=(a043?a107:0);
+  a109=(a017?a109:0);
+  a107=(a107+a109);
+  a109=casadi_fmax(a107,a118);
+  a109=(a000?a109:0);
+  a107=(a036?a107:0);
+  a109=(a109+a107);
+  a107=casadi_fmax(a109,a199);
+  a107=(a001?a107:0);
+  a109=(a163?a109:0);
+  a107=(a107+a109);
+  a109=casadi_fmax(a107,a038);
+  a109=(a028?a109:0);
+  a107=(a196?a107:0);
+  a109=(a109+a107);
+  if (res[0]!=0) res[0][39]=a109;
+  a109=arg[0]? arg[0][40] : 0;
+  a107=casadi_fmax(a109,a115);
+  a107=(a043?a107:0);
+  a109=(a017?a109:0);
+  a107=(a107+a109);
+  a109=casadi_fmax(a107,a166);
+  a109=(a000?a109:0);
+  a107=(a036?a107:0);
+  a109=(a109+a107);
+  a107=casadi_fmax(a109,a120);
+  a107=(a001?a107:0);
+  a109=(a163?a109:0);
+  a107=(a107+a109);
+  a109=casadi_fmax(a107,a048);
+  a109=(a028?a109:0);
+  a107=(a196?a107:0);
+  a109=(a109+a107);
+  if (res[0]!=0) res[0][40]=a109;
+  a109=arg[0]? arg[0][41] : 0;
+  a107=casadi_fmax(a109,a147);
+  a043=(a043?a107:0);
+  a017=(a017?a109:0);
+  a043=(a043+a017);
+  a017=casadi_fmax(a043,a145);
+  a000=(a000?a017:0);
+  a036=(a036?a043:0);
+  a000=(a000+a036);
+  a036=casadi_fmax(a000,a039);
+  a001=(a001?a036:0);
+  a163=(a163?a000:0);
+  a001=(a001+a163);
+  a163=casadi_fmax(a001,a003);
+  a028=(a028?a163:0);
+  a196=(a196?a001:0);
+  a028=(a028+a196);
+  if (res[0]!=0) res[0][41]=a028;
+  a028=arg[0]? arg[0][42] : 0;
+  a196=casadi_sq(a046);
+  a001=casadi_sq(a065);
+  a196=(a196+a001);
+  a001=casadi_sq(a074);
+  a196=(a196+a001);
+  a196=(a196*a005);
+  a196=(a153?a196:0);
+  a028=(a028+a196);
+  a196=casadi_sq(a077);
+  a001=casadi_sq(a137);
+  a196=(a196+a001);
+  a001=casadi_sq(a128);
+  a196=(a196+a001);
+  a196=(a196*a005);
+  a196=(a155?a196:0);
+  a028=(a028+a196);
+  a196=casadi_sq(a172);
+  a001=casadi_sq(a171);
+  a196=(a196+a001);
+  a001=casadi_sq(a142);
+  a196=(a196+a001);
+  a196=(a196*a005);
+  a196=(a188?a196:0);
+  a028=(a028+a196);
+  a196=casadi_sq(a045);
+  a001=casadi_sq(a062);
+  a196=(a196+a001);
+  a001=casadi_sq(a094);
+  a196=(a196+a001);
+  a196=(a196*a005);
+  a196=(a020?a196:0);
+  a028=(a028+a196);
+  if (res[0]!=0) res[0][42]=a028;
+  a028=arg[0]? arg[0][43] : 0;
+  a153=(a153&&a127);
+  a196=2.;
+  a001=(a005/a196);
+  a056=(a056<a001);
+  a056=(!a056);
+  a001=arg[0]? arg[0][46] : 0;
+  a163=(a061+a001);
+  a163=casadi_fabs(a163);
+  a163=(a056?a163:0);
+  a163=(a153?a163:0);
+  a028=(a028+a163);
+  a155=(a155&&a148);
+  a163=(a005/a196);
+  a163=(a015<a163);
+  a163=(!a163);
   a061=(-a061);
   a061=(a127?a061:0);
-  a043=(a123?a043:0);
-  a043=(a061+a043);
-  a001=(a035+a043);
-  a001=casadi_fabs(a001);
-  a001=(a158?a001:0);
-  a001=(a155?a001:0);
-  a160=(a160+a001);
+  a001=(a123?a001:0);
+  a001=(a061+a001);
+  a000=(a035+a001);
+  a000=casadi_fabs(a000);
+  a000=(a163?a000:0);
+  a000=(a155?a000:0);
+  a028=(a028+a000);
   a188=(a188&&a119);
-  a001=(a005/a096);
-  a001=(a032<a001);
-  a001=(!a001);
+  a000=(a005/a196);
+  a000=(a032<a000);
+  a000=(!a000);
   a035=(-a035);
   a035=(a148?a035:0);
-  a043=(a173?a043:0);
-  a043=(a035+a043);
-  a164=(a124+a043);
-  a164=casadi_fabs(a164);
-  a164=(a001?a164:0);
-  a164=(a188?a164:0);
-  a160=(a160+a164);
+  a001=(a173?a001:0);
+  a001=(a035+a001);
+  a036=(a124+a001);
+  a036=casadi_fabs(a036);
+  a036=(a000?a036:0);
+  a036=(a188?a036:0);
+  a028=(a028+a036);
   a020=(a020&&a095);
-  a005=(a005/a096);
+  a005=(a005/a196);
   a005=(a178<a005);
   a005=(!a005);
   a124=(-a124);
   a124=(a119?a124:0);
-  a043=(a195?a043:0);
-  a043=(a124+a043);
-  a096=(a059+a043);
-  a096=casadi_fabs(a096);
-  a096=(a005?a096:0);
-  a096=(a020?a096:0);
-  a160=(a160+a096);
-  if (res[0]!=0) res[0][38]=a160;
-  a160=arg[0]? arg[0][39] : 0;
-  a096=arg[0]? arg[0][42] : 0;
-  a164=(a080+a096);
-  a164=casadi_fabs(a164);
-  a164=(a056?a164:0);
-  a164=(a153?a164:0);
-  a160=(a160+a164);
+  a001=(a195?a001:0);
+  a001=(a124+a001);
+  a196=(a059+a001);
+  a196=casadi_fabs(a196);
+  a196=(a005?a196:0);
+  a196=(a020?a196:0);
+  a028=(a028+a196);
+  if (res[0]!=0) res[0][43]=a028;
+  a028=arg[0]? arg[0][44] : 0;
+  a196=arg[0]? arg[0][47] : 0;
+  a036=(a080+a196);
+  a036=casadi_fabs(a036);
+  a036=(a056?a036:0);
+  a036=(a153?a036:0);
+  a028=(a028+a036);
   a080=(-a080);
   a080=(a127?a080:0);
-  a096=(a123?a096:0);
-  a096=(a080+a096);
-  a164=(a044+a096);
-  a164=casadi_fabs(a164);
-  a164=(a158?a164:0);
-  a164=(a155?a164:0);
-  a160=(a160+a164);
+  a196=(a123?a196:0);
+  a196=(a080+a196);
+  a036=(a044+a196);
+  a036=casadi_fabs(a036);
+  a036=(a163?a036:0);
+  a036=(a155?a036:0);
+  a028=(a028+a036);
   a044=(-a044);
   a044=(a148?a044:0);
-  a096=(a173?a096:0);
-  a096=(a044+a096);
-  a164=(a117+a096);
-  a164=casadi_fabs(a164);
-  a164=(a001?a164:0);
-  a164=(a188?a164:0);
-  a160=(a160+a164);
+  a196=(a173?a196:0);
+  a196=(a044+a196);
+  a036=(a117+a196);
+  a036=casadi_fabs(a036);
+  a036=(a000?a036:0);
+  a036=(a188?a036:0);
+  a028=(a028+a036);
   a117=(-a117);
   a117=(a119?a117:0);
-  a096=(a195?a096:0);
-  a096=(a117+a096);
-  a164=(a078+a096);
-  a164=casadi_fabs(a164);
-  a164=(a005?a164:0);
-  a164=(a020?a164:0);
-  a160=(a160+a164);
-  if (res[0]!=0) res[0][39]=a160;
-  a160=arg[0]? arg[0][40] : 0;
-  a164=arg[0]? arg[0][43] : 0;
-  a036=(a089+a164);
+  a196=(a195?a196:0);
+  a196=(a117+a196);
+  a036=(a078+a196);
   a036=casadi_fabs(a036);
-  a056=(a056?a036:0);
+  a036=(a005?a036:0);
+  a036=(a020?a036:0);
+  a028=(a028+a036);
+  if (res[0]!=0) res[0][44]=a028;
+  a028=arg[0]? arg[0][45] : 0;
+  a036=arg[0]? arg[0][48] : 0;
+  a043=(a089+a036);
+  a043=casadi_fabs(a043);
+  a056=(a056?a043:0);
   a153=(a153?a056:0);
-  a160=(a160+a153);
+  a028=(a028+a153);
   a089=(-a089);
   a089=(a127?a089:0);
-  a164=(a123?a164:0);
-  a164=(a089+a164);
-  a153=(a058+a164);
+  a036=(a123?a036:0);
+  a036=(a089+a036);
+  a153=(a058+a036);
   a153=casadi_fabs(a153);
-  a158=(a158?a153:0);
-  a155=(a155?a158:0);
-  a160=(a160+a155);
+  a163=(a163?a153:0);
+  a155=(a155?a163:0);
+  a028=(a028+a155);
   a058=(-a058);
   a058=(a148?a058:0);
-  a164=(a173?a164:0);
-  a164=(a058+a164);
-  a155=(a111+a164);
+  a036=(a173?a036:0);
+  a036=(a058+a036);
+  a155=(a111+a036);
   a155=casadi_fabs(a155);
-  a001=(a001?a155:0);
-  a188=(a188?a001:0);
-  a160=(a160+a188);
+  a000=(a000?a155:0);
+  a188=(a188?a000:0);
+  a028=(a028+a188);
   a111=(-a111);
   a111=(a119?a111:0);
-  a164=(a195?a164:0);
-  a164=(a111+a164);
-  a188=(a055+a164);
+  a036=(a195?a036:0);
+  a036=(a111+a036);
+  a188=(a055+a036);
   a188=casadi_fabs(a188);
   a005=(a005?a188:0);
   a020=(a020?a005:0);
-  a160=(a160+a020);
-  if (res[0]!=0) res[0][40]=a160;
+  a028=(a028+a020);
+  if (res[0]!=0) res[0][45]=a028;
   a059=(-a059);
   a059=(a095?a059:0);
-  a043=(a139?a043:0);
-  a043=(a059+a043);
-  if (res[0]!=0) res[0][41]=a043;
+  a001=(a139?a001:0);
+  a001=(a059+a001);
+  if (res[0]!=0) res[0][46]=a001;
   a078=(-a078);
   a078=(a095?a078:0);
-  a096=(a139?a096:0);
-  a096=(a078+a096);
-  if (res[0]!=0) res[0][42]=a096;
+  a196=(a139?a196:0);
+  a196=(a078+a196);
+  if (res[0]!=0) res[0][47]=a196;
   a055=(-a055);
   a055=(a095?a055:0);
-  a164=(a139?a164:0);
-  a164=(a055+a164);
-  if (res[0]!=0) res[0][43]=a164;
-  if (res[0]!=0) res[0][44]=a157;
+  a036=(a139?a036:0);
+  a036=(a055+a036);
+  if (res[0]!=0) res[0][48]=a036;
+  if (res[0]!=0) res[0][49]=a157;
   if (res[1]!=0) res[1][0]=a015;
   if (res[1]!=0) res[1][1]=a115;
   if (res[1]!=0) res[1][2]=a147;
@@ -5548,10 +5683,10 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_stsmc_step_block_acc10:(S[45],p[15x10],pn[15x10],gains[10x10],c[11x10])->(S_next[45x10],Y[25x40]) */
+/* rotary_stsmc_step_block_acc10:(S[50],p[15x10],pn[15x10],gains[10x10],c[11x10])->(S_next[50x10],Y[25x40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+201, *w05=w+246, *w06=w+291, *w07=w+391, *w08=w+491, *w09=w+591, *w10=w+691, *w11=w+791, *w12=w+891, *w13=w+991, *w14=w+1091;
-  casadi_real *w15=w+1191;
+  casadi_real **res1=res+2, *w00=w+201, *w05=w+251, *w06=w+301, *w07=w+401, *w08=w+501, *w09=w+601, *w10=w+701, *w11=w+801, *w12=w+901, *w13=w+1001, *w14=w+1101;
+  casadi_real *w15=w+1201;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -5573,7 +5708,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 45, res[0]);
+  casadi_copy(w05, 50, res[0]);
   /* #7: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+15 : casadi_zeros;
   /* #8: @2 = input[2][1] */
@@ -5592,7 +5727,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+45);
+  if (res[0]) casadi_copy(w00, 50, res[0]+50);
   /* #13: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+30 : casadi_zeros;
   /* #14: @2 = input[2][2] */
@@ -5611,7 +5746,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+90);
+  if (res[0]) casadi_copy(w05, 50, res[0]+100);
   /* #19: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+45 : casadi_zeros;
   /* #20: @2 = input[2][3] */
@@ -5630,7 +5765,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+135);
+  if (res[0]) casadi_copy(w00, 50, res[0]+150);
   /* #25: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+60 : casadi_zeros;
   /* #26: @2 = input[2][4] */
@@ -5649,7 +5784,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+180);
+  if (res[0]) casadi_copy(w05, 50, res[0]+200);
   /* #31: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+75 : casadi_zeros;
   /* #32: @2 = input[2][5] */
@@ -5668,7 +5803,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+225);
+  if (res[0]) casadi_copy(w00, 50, res[0]+250);
   /* #37: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+90 : casadi_zeros;
   /* #38: @2 = input[2][6] */
@@ -5687,7 +5822,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+270);
+  if (res[0]) casadi_copy(w05, 50, res[0]+300);
   /* #43: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+105 : casadi_zeros;
   /* #44: @2 = input[2][7] */
@@ -5706,7 +5841,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+315);
+  if (res[0]) casadi_copy(w00, 50, res[0]+350);
   /* #49: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+120 : casadi_zeros;
   /* #50: @2 = input[2][8] */
@@ -5725,7 +5860,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+360);
+  if (res[0]) casadi_copy(w05, 50, res[0]+400);
   /* #55: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+135 : casadi_zeros;
   /* #56: @2 = input[2][9] */
@@ -5744,7 +5879,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #60: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+405);
+  if (res[0]) casadi_copy(w00, 50, res[0]+450);
   /* #61: output[1][0] = @6 */
   casadi_copy(w06, 100, res[1]);
   /* #62: output[1][1] = @7 */
@@ -5768,10 +5903,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_stsmc_step_block_acc10_acc10:(S[45],p[15x100],pn[15x100],gains[10x100],c[11x100])->(S_next[45x100],Y[25x400]) */
+/* rotary_stsmc_step_block_acc10_acc10:(S[50],p[15x100],pn[15x100],gains[10x100],c[11x100])->(S_next[50x100],Y[25x400]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+1342, *w05=w+1387, *w06=w+1837, *w07=w+2837, *w08=w+3837, *w09=w+4837, *w10=w+5837, *w11=w+6837, *w12=w+7837, *w13=w+8837, *w14=w+9837;
-  casadi_real *w15=w+10837;
+  casadi_real **res1=res+2, *w00=w+1352, *w05=w+1402, *w06=w+1902, *w07=w+2902, *w08=w+3902, *w09=w+4902, *w10=w+5902, *w11=w+6902, *w12=w+7902, *w13=w+8902, *w14=w+9902;
+  casadi_real *w15=w+10902;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -5793,9 +5928,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 450, res[0]);
+  casadi_copy(w05, 500, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -5814,9 +5949,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+450);
+  if (res[0]) casadi_copy(w05, 500, res[0]+500);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -5835,9 +5970,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+900);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1000);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -5856,9 +5991,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1350);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1500);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -5877,9 +6012,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1800);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2000);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #36: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @2 = input[2][5] */
@@ -5898,9 +6033,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+2250);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2500);
   /* #42: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #43: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+900 : casadi_zeros;
   /* #44: @2 = input[2][6] */
@@ -5919,9 +6054,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+2700);
+  if (res[0]) casadi_copy(w05, 500, res[0]+3000);
   /* #49: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #50: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+1050 : casadi_zeros;
   /* #51: @2 = input[2][7] */
@@ -5940,9 +6075,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #55: output[0][7] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+3150);
+  if (res[0]) casadi_copy(w05, 500, res[0]+3500);
   /* #56: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #57: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1200 : casadi_zeros;
   /* #58: @2 = input[2][8] */
@@ -5961,9 +6096,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+3600);
+  if (res[0]) casadi_copy(w05, 500, res[0]+4000);
   /* #63: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #64: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1350 : casadi_zeros;
   /* #65: @2 = input[2][9] */
@@ -5982,7 +6117,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #69: output[0][9] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+4050);
+  if (res[0]) casadi_copy(w05, 500, res[0]+4500);
   /* #70: output[1][0] = @6 */
   casadi_copy(w06, 1000, res[1]);
   /* #71: output[1][1] = @7 */
@@ -6006,9 +6141,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_stsmc_acc:(S[45],p[15x250],pn[15x250],gains[10x250],c[11x250])->(S_next[45x250],Y[25x1000]) */
+/* rotary_stsmc_acc:(S[50],p[15x250],pn[15x250],gains[10x250],c[11x250])->(S_next[50x250],Y[25x1000]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+12347, *w05=w+12392, *w06=w+12842, *w07=w+13842, *w08=w+14842, *w09=w+15842, *w10=w+16842, *w15=w+17842, *w16=w+22342, *w17=w+32342;
+  casadi_real **res1=res+2, *w00=w+12412, *w05=w+12462, *w06=w+12962, *w07=w+13962, *w08=w+14962, *w09=w+15962, *w10=w+16962, *w15=w+17962, *w16=w+22962, *w17=w+32962;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04, *wr11, *wr12, *wr13, *wr14;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -6030,9 +6165,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 450, res[0]);
+  casadi_copy(w05, 500, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -6051,9 +6186,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+450);
+  if (res[0]) casadi_copy(w05, 500, res[0]+500);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -6072,9 +6207,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+900);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1000);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -6093,9 +6228,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1350);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1500);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -6114,9 +6249,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1800);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2000);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #36: @11 = input[1][5] */
   wr11 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @12 = input[2][5] */
@@ -6135,9 +6270,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w16;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @15 */
-  if (res[0]) casadi_copy(w15, 4500, res[0]+2250);
+  if (res[0]) casadi_copy(w15, 5000, res[0]+2500);
   /* #42: {NULL, @0} = horzsplit(@15) */
-  casadi_copy(w15+4455, 45, w00);
+  casadi_copy(w15+4950, 50, w00);
   /* #43: @11 = input[1][6] */
   wr11 = arg[1] ? arg[1]+2250 : casadi_zeros;
   /* #44: @12 = input[2][6] */
@@ -6156,7 +6291,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w17;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 4500, res[0]+6750);
+  if (res[0]) casadi_copy(w15, 5000, res[0]+7500);
   /* #49: output[1][0] = @6 */
   casadi_copy(w06, 1000, res[1]);
   /* #50: output[1][1] = @7 */
@@ -6174,10 +6309,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_stsmc_chunk:(S0[45],p[15],pn[15],gains[10],c[11])->(S_end[45],Y[25x1000]) */
+/* rotary_stsmc_chunk:(S0[50],p[15],pn[15],gains[10],c[11])->(S_end[50],Y[25x1000]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w0=w+47952, *w2=w+47997, *w3=w+51747, *w5=w+55497, *w7=w+57997, *w8=w+60747, *w9=w+71997;
+  casadi_real **res1=res+2, *rr, *w0=w+48572, *w2=w+48622, *w3=w+52372, *w5=w+56122, *w7=w+58622, *w8=w+61372, *w9=w+73872;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4, *wr6;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -6214,10 +6349,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w8;
   res1[1]=w9;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @0 = @8[11205:11250] */
-  for (rr=w0, cs=w8+11205; cs!=w8+11250; cs+=1) *rr++ = *cs;
+  /* #10: @0 = @8[12450:12500] */
+  for (rr=w0, cs=w8+12450; cs!=w8+12500; cs+=1) *rr++ = *cs;
   /* #11: output[0][0] = @0 */
-  casadi_copy(w0, 45, res[0]);
+  casadi_copy(w0, 50, res[0]);
   /* #12: output[1][0] = @9 */
   casadi_copy(w9, 25000, res[1]);
   return 0;
@@ -6292,7 +6427,7 @@ CASADI_SYMBOL_EXPORT int rotary_stsmc_chunk_work(casadi_int *sz_arg, casadi_int*
   if (sz_arg) *sz_arg = 25;
   if (sz_res) *sz_res = 10;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 96997;
+  if (sz_w) *sz_w = 98872;
   return 0;
 }
 
@@ -6300,7 +6435,7 @@ CASADI_SYMBOL_EXPORT int rotary_stsmc_chunk_work_bytes(casadi_int *sz_arg, casad
   if (sz_arg) *sz_arg = 25*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 10*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 96997*sizeof(casadi_real);
+  if (sz_w) *sz_w = 98872*sizeof(casadi_real);
   return 0;
 }
 

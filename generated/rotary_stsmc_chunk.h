@@ -34,7 +34,7 @@ int rotary_stsmc_chunk_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi
 #define rotary_stsmc_chunk_SZ_ARG 25
 #define rotary_stsmc_chunk_SZ_RES 10
 #define rotary_stsmc_chunk_SZ_IW 0
-#define rotary_stsmc_chunk_SZ_W 96997
+#define rotary_stsmc_chunk_SZ_W 98872
 void rotary_stsmc_chunk_casadi_version(int* major, int* minor, int* patch);
 int rotary_stsmc_chunk_casadi_int_size(void);
 int rotary_stsmc_chunk_casadi_real_size(void);

@@ -117,7 +117,7 @@ CASADI_SYMBOL_EXPORT void rotary_stsmc_chunk_encoders_casadi_version(int* major,
 CASADI_SYMBOL_EXPORT int rotary_stsmc_chunk_encoders_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int rotary_stsmc_chunk_encoders_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {45, 1, 1};
+static const casadi_int casadi_s0[3] = {50, 1, 1};
 static const casadi_int casadi_s1[3] = {15, 1, 1};
 static const casadi_int casadi_s2[3] = {10, 1, 1};
 static const casadi_int casadi_s3[3] = {11, 1, 1};
@@ -126,7 +126,7 @@ static const casadi_int casadi_s4[3] = {25, 1000, 1};
 static const casadi_real casadi_zeros[1500] = 
   {0.};
 
-/* rotary_stsmc_step_encoders_block:(S[45],p[15],pn[15],gains[10],c[11])->(S_next[45],Y[25x4]) */
+/* rotary_stsmc_step_encoders_block:(S[50],p[15],pn[15],gains[10],c[11])->(S_next[50],Y[25x4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -220,7 +220,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a051=(a051*a053);
   a054=arg[4]? arg[4][0] : 0;
   a055=arg[4]? arg[4][3] : 0;
-  a056=arg[0]? arg[0][44] : 0;
+  a056=arg[0]? arg[0][49] : 0;
   a057=(a055*a056);
   a057=sin(a057);
   a058=(a054*a057);
@@ -5630,420 +5630,555 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][24]=a120;
   a120=arg[0]? arg[0][25] : 0;
   a002=casadi_fabs(a157);
-  a002=casadi_fmax(a120,a002);
-  a002=(a176?a002:0);
-  a120=(a001?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fabs(a083);
-  a120=casadi_fmax(a002,a120);
-  a120=(a208?a120:0);
-  a002=(a152?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fabs(a136);
-  a002=casadi_fmax(a120,a002);
-  a002=(a173?a002:0);
-  a120=(a092?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fabs(a196);
-  a120=casadi_fmax(a002,a120);
-  a120=(a076?a120:0);
-  a002=(a165?a002:0);
-  a120=(a120+a002);
-  if (res[0]!=0) res[0][25]=a120;
-  a120=arg[0]? arg[0][26] : 0;
-  a002=casadi_fabs(a113);
-  a002=casadi_fmax(a120,a002);
-  a002=(a176?a002:0);
-  a120=(a001?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fabs(a139);
-  a120=casadi_fmax(a002,a120);
-  a120=(a208?a120:0);
-  a002=(a152?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fabs(a228);
-  a002=casadi_fmax(a120,a002);
-  a002=(a173?a002:0);
-  a120=(a092?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fabs(a223);
-  a120=casadi_fmax(a002,a120);
-  a120=(a076?a120:0);
-  a002=(a165?a002:0);
-  a120=(a120+a002);
-  if (res[0]!=0) res[0][26]=a120;
-  a120=arg[0]? arg[0][27] : 0;
-  a002=casadi_fabs(a192);
-  a002=casadi_fmax(a120,a002);
-  a002=(a176?a002:0);
-  a120=(a001?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fabs(a222);
-  a120=casadi_fmax(a002,a120);
-  a120=(a208?a120:0);
-  a002=(a152?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fabs(a003);
-  a002=casadi_fmax(a120,a002);
-  a002=(a173?a002:0);
-  a120=(a092?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fabs(a082);
-  a120=casadi_fmax(a002,a120);
-  a120=(a076?a120:0);
-  a002=(a165?a002:0);
-  a120=(a120+a002);
-  if (res[0]!=0) res[0][27]=a120;
-  a120=arg[0]? arg[0][28] : 0;
-  a002=casadi_fabs(a131);
-  a002=casadi_fmax(a120,a002);
-  a002=(a176?a002:0);
-  a001=(a001?a120:0);
-  a002=(a002+a001);
+  a030=casadi_fmax(a120,a002);
+  a030=(a176?a030:0);
+  a200=(a001?a120:0);
+  a030=(a030+a200);
+  a200=casadi_fabs(a083);
+  a180=casadi_fmax(a030,a200);
+  a180=(a208?a180:0);
+  a168=(a152?a030:0);
+  a180=(a180+a168);
+  a168=casadi_fabs(a136);
+  a184=casadi_fmax(a180,a168);
+  a184=(a173?a184:0);
+  a151=(a092?a180:0);
+  a184=(a184+a151);
+  a151=casadi_fabs(a196);
+  a174=casadi_fmax(a184,a151);
+  a174=(a076?a174:0);
+  a181=(a165?a184:0);
+  a174=(a174+a181);
+  if (res[0]!=0) res[0][25]=a174;
+  a174=arg[0]? arg[0][26] : 0;
+  a181=casadi_fabs(a113);
+  a040=casadi_fmax(a174,a181);
+  a040=(a176?a040:0);
+  a006=(a001?a174:0);
+  a040=(a040+a006);
+  a006=casadi_fabs(a139);
+  a066=casadi_fmax(a040,a006);
+  a066=(a208?a066:0);
+  a000=(a152?a040:0);
+  a066=(a066+a000);
+  a000=casadi_fabs(a228);
+  a080=casadi_fmax(a066,a000);
+  a080=(a173?a080:0);
+  a033=(a092?a066:0);
+  a080=(a080+a033);
+  a033=casadi_fabs(a223);
+  a221=casadi_fmax(a080,a033);
+  a221=(a076?a221:0);
+  a108=(a165?a080:0);
+  a221=(a221+a108);
+  if (res[0]!=0) res[0][26]=a221;
+  a221=arg[0]? arg[0][27] : 0;
+  a108=casadi_fabs(a192);
+  a067=casadi_fmax(a221,a108);
+  a067=(a176?a067:0);
+  a037=(a001?a221:0);
+  a067=(a067+a037);
+  a037=casadi_fabs(a222);
+  a193=casadi_fmax(a067,a037);
+  a193=(a208?a193:0);
+  a210=(a152?a067:0);
+  a193=(a193+a210);
+  a210=casadi_fabs(a003);
+  a073=casadi_fmax(a193,a210);
+  a073=(a173?a073:0);
+  a205=(a092?a193:0);
+  a073=(a073+a205);
+  a205=casadi_fabs(a082);
+  a021=casadi_fmax(a073,a205);
+  a021=(a076?a021:0);
+  a054=(a165?a073:0);
+  a021=(a021+a054);
+  if (res[0]!=0) res[0][27]=a021;
+  a021=arg[0]? arg[0][28] : 0;
+  a054=casadi_fabs(a131);
+  a016=casadi_fmax(a021,a054);
+  a016=(a176?a016:0);
+  a001=(a001?a021:0);
+  a016=(a016+a001);
   a001=casadi_fabs(a044);
-  a001=casadi_fmax(a002,a001);
-  a001=(a208?a001:0);
-  a152=(a152?a002:0);
-  a001=(a001+a152);
+  a017=casadi_fmax(a016,a001);
+  a017=(a208?a017:0);
+  a152=(a152?a016:0);
+  a017=(a017+a152);
   a152=casadi_fabs(a038);
-  a152=casadi_fmax(a001,a152);
-  a152=(a173?a152:0);
-  a092=(a092?a001:0);
-  a152=(a152+a092);
+  a197=casadi_fmax(a017,a152);
+  a197=(a173?a197:0);
+  a092=(a092?a017:0);
+  a197=(a197+a092);
   a092=casadi_fabs(a161);
-  a092=casadi_fmax(a152,a092);
-  a092=(a076?a092:0);
-  a165=(a165?a152:0);
-  a092=(a092+a165);
-  if (res[0]!=0) res[0][28]=a092;
-  a092=arg[4]? arg[4][5] : 0;
-  a165=(a092<=a077);
-  a165=(a076&&a165);
-  a152=(a092<=a199);
-  a152=(a173&&a152);
-  a001=(a092<=a172);
-  a001=(a208&&a001);
-  a092=(a092<=a133);
-  a092=(a176&&a092);
-  a002=arg[0]? arg[0][29] : 0;
-  a120=casadi_fmin(a002,a157);
-  a120=(a092?a120:0);
-  a030=(!a092);
-  a002=(a030?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmin(a120,a083);
-  a002=(a001?a002:0);
-  a200=(!a001);
-  a120=(a200?a120:0);
+  a149=casadi_fmax(a197,a092);
+  a149=(a076?a149:0);
+  a165=(a165?a197:0);
+  a149=(a149+a165);
+  if (res[0]!=0) res[0][28]=a149;
+  a184=(a184<a151);
+  a184=(a076&&a184);
+  a151=(a184?a196:0);
+  a184=(!a184);
+  a180=(a180<a168);
+  a180=(a173&&a180);
+  a168=(a180?a136:0);
+  a180=(!a180);
+  a030=(a030<a200);
+  a030=(a208&&a030);
+  a200=(a030?a083:0);
+  a030=(!a030);
+  a120=(a120<a002);
+  a120=(a176&&a120);
+  a002=(a120?a157:0);
+  a120=(!a120);
+  a149=arg[0]? arg[0][29] : 0;
+  a120=(a120?a149:0);
   a002=(a002+a120);
-  a120=casadi_fmin(a002,a136);
-  a120=(a152?a120:0);
-  a180=(!a152);
-  a002=(a180?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmin(a120,a196);
-  a002=(a165?a002:0);
-  a168=(!a165);
-  a120=(a168?a120:0);
-  a002=(a002+a120);
-  if (res[0]!=0) res[0][29]=a002;
-  a002=arg[0]? arg[0][30] : 0;
-  a120=casadi_fmin(a002,a113);
-  a120=(a092?a120:0);
-  a002=(a030?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmin(a120,a139);
-  a002=(a001?a002:0);
-  a120=(a200?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fmin(a002,a228);
-  a120=(a152?a120:0);
-  a002=(a180?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmin(a120,a223);
-  a002=(a165?a002:0);
-  a120=(a168?a120:0);
-  a002=(a002+a120);
-  if (res[0]!=0) res[0][30]=a002;
-  a002=arg[0]? arg[0][31] : 0;
-  a120=casadi_fmin(a002,a192);
-  a120=(a092?a120:0);
-  a002=(a030?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmin(a120,a222);
-  a002=(a001?a002:0);
-  a120=(a200?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fmin(a002,a003);
-  a120=(a152?a120:0);
-  a002=(a180?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmin(a120,a082);
-  a002=(a165?a002:0);
-  a120=(a168?a120:0);
-  a002=(a002+a120);
-  if (res[0]!=0) res[0][31]=a002;
-  a002=arg[0]? arg[0][32] : 0;
-  a120=casadi_fmin(a002,a131);
-  a120=(a092?a120:0);
-  a002=(a030?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmin(a120,a044);
-  a002=(a001?a002:0);
-  a120=(a200?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fmin(a002,a038);
-  a120=(a152?a120:0);
-  a002=(a180?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmin(a120,a161);
-  a002=(a165?a002:0);
-  a120=(a168?a120:0);
-  a002=(a002+a120);
-  if (res[0]!=0) res[0][32]=a002;
-  a002=arg[0]? arg[0][33] : 0;
-  a120=casadi_fmax(a002,a157);
-  a120=(a092?a120:0);
-  a002=(a030?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmax(a120,a083);
-  a002=(a001?a002:0);
-  a120=(a200?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fmax(a002,a136);
-  a120=(a152?a120:0);
-  a002=(a180?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmax(a120,a196);
-  a002=(a165?a002:0);
-  a120=(a168?a120:0);
-  a002=(a002+a120);
-  if (res[0]!=0) res[0][33]=a002;
-  a002=arg[0]? arg[0][34] : 0;
-  a120=casadi_fmax(a002,a113);
-  a120=(a092?a120:0);
-  a002=(a030?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmax(a120,a139);
-  a002=(a001?a002:0);
-  a120=(a200?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fmax(a002,a228);
-  a120=(a152?a120:0);
-  a002=(a180?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmax(a120,a223);
-  a002=(a165?a002:0);
-  a120=(a168?a120:0);
-  a002=(a002+a120);
-  if (res[0]!=0) res[0][34]=a002;
-  a002=arg[0]? arg[0][35] : 0;
-  a120=casadi_fmax(a002,a192);
-  a120=(a092?a120:0);
-  a002=(a030?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmax(a120,a222);
-  a002=(a001?a002:0);
-  a120=(a200?a120:0);
-  a002=(a002+a120);
-  a120=casadi_fmax(a002,a003);
-  a120=(a152?a120:0);
-  a002=(a180?a002:0);
-  a120=(a120+a002);
-  a002=casadi_fmax(a120,a082);
-  a002=(a165?a002:0);
-  a120=(a168?a120:0);
-  a002=(a002+a120);
-  if (res[0]!=0) res[0][35]=a002;
-  a002=arg[0]? arg[0][36] : 0;
-  a120=casadi_fmax(a002,a131);
-  a092=(a092?a120:0);
   a030=(a030?a002:0);
-  a092=(a092+a030);
-  a030=casadi_fmax(a092,a044);
-  a001=(a001?a030:0);
-  a200=(a200?a092:0);
-  a001=(a001+a200);
-  a200=casadi_fmax(a001,a038);
-  a152=(a152?a200:0);
-  a180=(a180?a001:0);
-  a152=(a152+a180);
-  a180=casadi_fmax(a152,a161);
-  a165=(a165?a180:0);
-  a168=(a168?a152:0);
-  a165=(a165+a168);
-  if (res[0]!=0) res[0][36]=a165;
-  a165=arg[0]? arg[0][37] : 0;
-  a168=casadi_sq(a046);
-  a152=casadi_sq(a095);
-  a168=(a168+a152);
-  a152=casadi_sq(a070);
-  a168=(a168+a152);
-  a168=(a168*a005);
-  a168=(a176?a168:0);
-  a165=(a165+a168);
-  a168=casadi_sq(a150);
-  a152=casadi_sq(a167);
-  a168=(a168+a152);
-  a152=casadi_sq(a032);
-  a168=(a168+a152);
-  a168=(a168*a005);
-  a168=(a208?a168:0);
-  a165=(a165+a168);
-  a168=casadi_sq(a011);
-  a152=casadi_sq(a188);
-  a168=(a168+a152);
-  a152=casadi_sq(a106);
-  a168=(a168+a152);
-  a168=(a168*a005);
-  a168=(a173?a168:0);
-  a165=(a165+a168);
-  a168=casadi_sq(a045);
-  a152=casadi_sq(a086);
-  a168=(a168+a152);
-  a152=casadi_sq(a110);
-  a168=(a168+a152);
-  a168=(a168*a005);
-  a168=(a076?a168:0);
-  a165=(a165+a168);
-  if (res[0]!=0) res[0][37]=a165;
-  a165=arg[0]? arg[0][38] : 0;
+  a200=(a200+a030);
+  a180=(a180?a200:0);
+  a168=(a168+a180);
+  a184=(a184?a168:0);
+  a151=(a151+a184);
+  if (res[0]!=0) res[0][29]=a151;
+  a080=(a080<a033);
+  a080=(a076&&a080);
+  a033=(a080?a223:0);
+  a080=(!a080);
+  a066=(a066<a000);
+  a066=(a173&&a066);
+  a000=(a066?a228:0);
+  a066=(!a066);
+  a040=(a040<a006);
+  a040=(a208&&a040);
+  a006=(a040?a139:0);
+  a040=(!a040);
+  a174=(a174<a181);
+  a174=(a176&&a174);
+  a181=(a174?a113:0);
+  a174=(!a174);
+  a151=arg[0]? arg[0][30] : 0;
+  a174=(a174?a151:0);
+  a181=(a181+a174);
+  a040=(a040?a181:0);
+  a006=(a006+a040);
+  a066=(a066?a006:0);
+  a000=(a000+a066);
+  a080=(a080?a000:0);
+  a033=(a033+a080);
+  if (res[0]!=0) res[0][30]=a033;
+  a073=(a073<a205);
+  a073=(a076&&a073);
+  a205=(a073?a082:0);
+  a073=(!a073);
+  a193=(a193<a210);
+  a193=(a173&&a193);
+  a210=(a193?a003:0);
+  a193=(!a193);
+  a067=(a067<a037);
+  a067=(a208&&a067);
+  a037=(a067?a222:0);
+  a067=(!a067);
+  a221=(a221<a108);
+  a221=(a176&&a221);
+  a108=(a221?a192:0);
+  a221=(!a221);
+  a033=arg[0]? arg[0][31] : 0;
+  a221=(a221?a033:0);
+  a108=(a108+a221);
+  a067=(a067?a108:0);
+  a037=(a037+a067);
+  a193=(a193?a037:0);
+  a210=(a210+a193);
+  a073=(a073?a210:0);
+  a205=(a205+a073);
+  if (res[0]!=0) res[0][31]=a205;
+  a197=(a197<a092);
+  a197=(a076&&a197);
+  a092=(a197?a161:0);
+  a197=(!a197);
+  a017=(a017<a152);
+  a017=(a173&&a017);
+  a152=(a017?a038:0);
+  a017=(!a017);
+  a016=(a016<a001);
+  a016=(a208&&a016);
+  a001=(a016?a044:0);
+  a016=(!a016);
+  a021=(a021<a054);
+  a021=(a176&&a021);
+  a054=(a021?a131:0);
+  a021=(!a021);
+  a205=arg[0]? arg[0][32] : 0;
+  a021=(a021?a205:0);
+  a054=(a054+a021);
+  a016=(a016?a054:0);
+  a001=(a001+a016);
+  a017=(a017?a001:0);
+  a152=(a152+a017);
+  a197=(a197?a152:0);
+  a092=(a092+a197);
+  if (res[0]!=0) res[0][32]=a092;
+  a092=1.7453292519943295e-02;
+  a197=casadi_fabs(a136);
+  a197=(a092<a197);
+  a197=(a076&&a197);
+  a152=(a197?a077:0);
+  a197=(!a197);
+  a017=casadi_fabs(a083);
+  a017=(a092<a017);
+  a017=(a173&&a017);
+  a001=(a017?a199:0);
+  a017=(!a017);
+  a016=casadi_fabs(a157);
+  a016=(a092<a016);
+  a016=(a208&&a016);
+  a054=(a016?a172:0);
+  a016=(!a016);
+  a021=casadi_fabs(a004);
+  a092=(a092<a021);
+  a092=(a176&&a092);
+  a021=(a092?a133:0);
+  a092=(!a092);
+  a205=arg[0]? arg[0][33] : 0;
+  a092=(a092?a205:0);
+  a021=(a021+a092);
+  a016=(a016?a021:0);
+  a054=(a054+a016);
+  a017=(a017?a054:0);
+  a001=(a001+a017);
+  a197=(a197?a001:0);
+  a152=(a152+a197);
+  if (res[0]!=0) res[0][33]=a152;
+  a152=arg[4]? arg[4][5] : 0;
+  a197=(a152<=a077);
+  a197=(a076&&a197);
+  a001=(a152<=a199);
+  a001=(a173&&a001);
+  a017=(a152<=a172);
+  a017=(a208&&a017);
+  a152=(a152<=a133);
+  a152=(a176&&a152);
+  a054=arg[0]? arg[0][34] : 0;
+  a016=casadi_fmin(a054,a157);
+  a016=(a152?a016:0);
+  a021=(!a152);
+  a054=(a021?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmin(a016,a083);
+  a054=(a017?a054:0);
+  a092=(!a017);
+  a016=(a092?a016:0);
+  a054=(a054+a016);
+  a016=casadi_fmin(a054,a136);
+  a016=(a001?a016:0);
+  a205=(!a001);
+  a054=(a205?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmin(a016,a196);
+  a054=(a197?a054:0);
+  a073=(!a197);
+  a016=(a073?a016:0);
+  a054=(a054+a016);
+  if (res[0]!=0) res[0][34]=a054;
+  a054=arg[0]? arg[0][35] : 0;
+  a016=casadi_fmin(a054,a113);
+  a016=(a152?a016:0);
+  a054=(a021?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmin(a016,a139);
+  a054=(a017?a054:0);
+  a016=(a092?a016:0);
+  a054=(a054+a016);
+  a016=casadi_fmin(a054,a228);
+  a016=(a001?a016:0);
+  a054=(a205?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmin(a016,a223);
+  a054=(a197?a054:0);
+  a016=(a073?a016:0);
+  a054=(a054+a016);
+  if (res[0]!=0) res[0][35]=a054;
+  a054=arg[0]? arg[0][36] : 0;
+  a016=casadi_fmin(a054,a192);
+  a016=(a152?a016:0);
+  a054=(a021?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmin(a016,a222);
+  a054=(a017?a054:0);
+  a016=(a092?a016:0);
+  a054=(a054+a016);
+  a016=casadi_fmin(a054,a003);
+  a016=(a001?a016:0);
+  a054=(a205?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmin(a016,a082);
+  a054=(a197?a054:0);
+  a016=(a073?a016:0);
+  a054=(a054+a016);
+  if (res[0]!=0) res[0][36]=a054;
+  a054=arg[0]? arg[0][37] : 0;
+  a016=casadi_fmin(a054,a131);
+  a016=(a152?a016:0);
+  a054=(a021?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmin(a016,a044);
+  a054=(a017?a054:0);
+  a016=(a092?a016:0);
+  a054=(a054+a016);
+  a016=casadi_fmin(a054,a038);
+  a016=(a001?a016:0);
+  a054=(a205?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmin(a016,a161);
+  a054=(a197?a054:0);
+  a016=(a073?a016:0);
+  a054=(a054+a016);
+  if (res[0]!=0) res[0][37]=a054;
+  a054=arg[0]? arg[0][38] : 0;
+  a016=casadi_fmax(a054,a157);
+  a016=(a152?a016:0);
+  a054=(a021?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmax(a016,a083);
+  a054=(a017?a054:0);
+  a016=(a092?a016:0);
+  a054=(a054+a016);
+  a016=casadi_fmax(a054,a136);
+  a016=(a001?a016:0);
+  a054=(a205?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmax(a016,a196);
+  a054=(a197?a054:0);
+  a016=(a073?a016:0);
+  a054=(a054+a016);
+  if (res[0]!=0) res[0][38]=a054;
+  a054=arg[0]? arg[0][39] : 0;
+  a016=casadi_fmax(a054,a113);
+  a016=(a152?a016:0);
+  a054=(a021?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmax(a016,a139);
+  a054=(a017?a054:0);
+  a016=(a092?a016:0);
+  a054=(a054+a016);
+  a016=casadi_fmax(a054,a228);
+  a016=(a001?a016:0);
+  a054=(a205?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmax(a016,a223);
+  a054=(a197?a054:0);
+  a016=(a073?a016:0);
+  a054=(a054+a016);
+  if (res[0]!=0) res[0][39]=a054;
+  a054=arg[0]? arg[0][40] : 0;
+  a016=casadi_fmax(a054,a192);
+  a016=(a152?a016:0);
+  a054=(a021?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmax(a016,a222);
+  a054=(a017?a054:0);
+  a016=(a092?a016:0);
+  a054=(a054+a016);
+  a016=casadi_fmax(a054,a003);
+  a016=(a001?a016:0);
+  a054=(a205?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmax(a016,a082);
+  a054=(a197?a054:0);
+  a016=(a073?a016:0);
+  a054=(a054+a016);
+  if (res[0]!=0) res[0][40]=a054;
+  a054=arg[0]? arg[0][41] : 0;
+  a016=casadi_fmax(a054,a131);
+  a152=(a152?a016:0);
+  a021=(a021?a054:0);
+  a152=(a152+a021);
+  a021=casadi_fmax(a152,a044);
+  a017=(a017?a021:0);
+  a092=(a092?a152:0);
+  a017=(a017+a092);
+  a092=casadi_fmax(a017,a038);
+  a001=(a001?a092:0);
+  a205=(a205?a017:0);
+  a001=(a001+a205);
+  a205=casadi_fmax(a001,a161);
+  a197=(a197?a205:0);
+  a073=(a073?a001:0);
+  a197=(a197+a073);
+  if (res[0]!=0) res[0][41]=a197;
+  a197=arg[0]? arg[0][42] : 0;
+  a073=casadi_sq(a046);
+  a001=casadi_sq(a095);
+  a073=(a073+a001);
+  a001=casadi_sq(a070);
+  a073=(a073+a001);
+  a073=(a073*a005);
+  a073=(a176?a073:0);
+  a197=(a197+a073);
+  a073=casadi_sq(a150);
+  a001=casadi_sq(a167);
+  a073=(a073+a001);
+  a001=casadi_sq(a032);
+  a073=(a073+a001);
+  a073=(a073*a005);
+  a073=(a208?a073:0);
+  a197=(a197+a073);
+  a073=casadi_sq(a011);
+  a001=casadi_sq(a188);
+  a073=(a073+a001);
+  a001=casadi_sq(a106);
+  a073=(a073+a001);
+  a073=(a073*a005);
+  a073=(a173?a073:0);
+  a197=(a197+a073);
+  a073=casadi_sq(a045);
+  a001=casadi_sq(a086);
+  a073=(a073+a001);
+  a001=casadi_sq(a110);
+  a073=(a073+a001);
+  a073=(a073*a005);
+  a073=(a076?a073:0);
+  a197=(a197+a073);
+  if (res[0]!=0) res[0][42]=a197;
+  a197=arg[0]? arg[0][43] : 0;
   a176=(a176&&a146);
-  a168=(a005/a065);
-  a056=(a056<a168);
+  a073=(a005/a065);
+  a056=(a056<a073);
   a056=(!a056);
-  a168=arg[0]? arg[0][41] : 0;
-  a152=(a093+a168);
-  a152=casadi_fabs(a152);
-  a152=(a056?a152:0);
-  a152=(a176?a152:0);
-  a165=(a165+a152);
+  a073=arg[0]? arg[0][46] : 0;
+  a001=(a093+a073);
+  a001=casadi_fabs(a001);
+  a001=(a056?a001:0);
+  a001=(a176?a001:0);
+  a197=(a197+a001);
   a208=(a208&&a034);
-  a152=(a005/a065);
-  a152=(a133<a152);
-  a152=(!a152);
+  a001=(a005/a065);
+  a001=(a133<a001);
+  a001=(!a001);
   a093=(-a093);
   a093=(a146?a093:0);
-  a168=(a142?a168:0);
-  a168=(a093+a168);
-  a180=(a057+a168);
-  a180=casadi_fabs(a180);
-  a180=(a152?a180:0);
-  a180=(a208?a180:0);
-  a165=(a165+a180);
+  a073=(a142?a073:0);
+  a073=(a093+a073);
+  a205=(a057+a073);
+  a205=casadi_fabs(a205);
+  a205=(a001?a205:0);
+  a205=(a208?a205:0);
+  a197=(a197+a205);
   a173=(a173&&a138);
-  a180=(a005/a065);
-  a180=(a172<a180);
-  a180=(!a180);
+  a205=(a005/a065);
+  a205=(a172<a205);
+  a205=(!a205);
   a057=(-a057);
   a057=(a034?a057:0);
-  a168=(a194?a168:0);
-  a168=(a057+a168);
-  a001=(a171+a168);
-  a001=casadi_fabs(a001);
-  a001=(a180?a001:0);
-  a001=(a173?a001:0);
-  a165=(a165+a001);
+  a073=(a194?a073:0);
+  a073=(a057+a073);
+  a017=(a171+a073);
+  a017=casadi_fabs(a017);
+  a017=(a205?a017:0);
+  a017=(a173?a017:0);
+  a197=(a197+a017);
   a076=(a076&&a053);
   a005=(a005/a065);
   a005=(a199<a005);
   a005=(!a005);
   a171=(-a171);
   a171=(a138?a171:0);
-  a168=(a224?a168:0);
-  a168=(a171+a168);
-  a065=(a059+a168);
+  a073=(a224?a073:0);
+  a073=(a171+a073);
+  a065=(a059+a073);
   a065=casadi_fabs(a065);
   a065=(a005?a065:0);
   a065=(a076?a065:0);
-  a165=(a165+a065);
-  if (res[0]!=0) res[0][38]=a165;
-  a165=arg[0]? arg[0][39] : 0;
-  a065=arg[0]? arg[0][42] : 0;
-  a001=(a087+a065);
-  a001=casadi_fabs(a001);
-  a001=(a056?a001:0);
-  a001=(a176?a001:0);
-  a165=(a165+a001);
+  a197=(a197+a065);
+  if (res[0]!=0) res[0][43]=a197;
+  a197=arg[0]? arg[0][44] : 0;
+  a065=arg[0]? arg[0][47] : 0;
+  a017=(a087+a065);
+  a017=casadi_fabs(a017);
+  a017=(a056?a017:0);
+  a017=(a176?a017:0);
+  a197=(a197+a017);
   a087=(-a087);
   a087=(a146?a087:0);
   a065=(a142?a065:0);
   a065=(a087+a065);
-  a001=(a079+a065);
-  a001=casadi_fabs(a001);
-  a001=(a152?a001:0);
-  a001=(a208?a001:0);
-  a165=(a165+a001);
+  a017=(a079+a065);
+  a017=casadi_fabs(a017);
+  a017=(a001?a017:0);
+  a017=(a208?a017:0);
+  a197=(a197+a017);
   a079=(-a079);
   a079=(a034?a079:0);
   a065=(a194?a065:0);
   a065=(a079+a065);
-  a001=(a115+a065);
-  a001=casadi_fabs(a001);
-  a001=(a180?a001:0);
-  a001=(a173?a001:0);
-  a165=(a165+a001);
+  a017=(a115+a065);
+  a017=casadi_fabs(a017);
+  a017=(a205?a017:0);
+  a017=(a173?a017:0);
+  a197=(a197+a017);
   a115=(-a115);
   a115=(a138?a115:0);
   a065=(a224?a065:0);
   a065=(a115+a065);
-  a001=(a103+a065);
-  a001=casadi_fabs(a001);
-  a001=(a005?a001:0);
-  a001=(a076?a001:0);
-  a165=(a165+a001);
-  if (res[0]!=0) res[0][39]=a165;
-  a165=arg[0]? arg[0][40] : 0;
-  a001=arg[0]? arg[0][43] : 0;
-  a200=(a105+a001);
-  a200=casadi_fabs(a200);
-  a056=(a056?a200:0);
+  a017=(a103+a065);
+  a017=casadi_fabs(a017);
+  a017=(a005?a017:0);
+  a017=(a076?a017:0);
+  a197=(a197+a017);
+  if (res[0]!=0) res[0][44]=a197;
+  a197=arg[0]? arg[0][45] : 0;
+  a017=arg[0]? arg[0][48] : 0;
+  a092=(a105+a017);
+  a092=casadi_fabs(a092);
+  a056=(a056?a092:0);
   a176=(a176?a056:0);
-  a165=(a165+a176);
+  a197=(a197+a176);
   a105=(-a105);
   a105=(a146?a105:0);
-  a001=(a142?a001:0);
-  a001=(a105+a001);
-  a176=(a170+a001);
+  a017=(a142?a017:0);
+  a017=(a105+a017);
+  a176=(a170+a017);
   a176=casadi_fabs(a176);
-  a152=(a152?a176:0);
-  a208=(a208?a152:0);
-  a165=(a165+a208);
+  a001=(a001?a176:0);
+  a208=(a208?a001:0);
+  a197=(a197+a208);
   a170=(-a170);
   a170=(a034?a170:0);
-  a001=(a194?a001:0);
-  a001=(a170+a001);
-  a208=(a202+a001);
+  a017=(a194?a017:0);
+  a017=(a170+a017);
+  a208=(a202+a017);
   a208=casadi_fabs(a208);
-  a180=(a180?a208:0);
-  a173=(a173?a180:0);
-  a165=(a165+a173);
+  a205=(a205?a208:0);
+  a173=(a173?a205:0);
+  a197=(a197+a173);
   a202=(-a202);
   a202=(a138?a202:0);
-  a001=(a224?a001:0);
-  a001=(a202+a001);
-  a173=(a055+a001);
+  a017=(a224?a017:0);
+  a017=(a202+a017);
+  a173=(a055+a017);
   a173=casadi_fabs(a173);
   a005=(a005?a173:0);
   a076=(a076?a005:0);
-  a165=(a165+a076);
-  if (res[0]!=0) res[0][40]=a165;
+  a197=(a197+a076);
+  if (res[0]!=0) res[0][45]=a197;
   a059=(-a059);
   a059=(a053?a059:0);
-  a168=(a158?a168:0);
-  a168=(a059+a168);
-  if (res[0]!=0) res[0][41]=a168;
+  a073=(a158?a073:0);
+  a073=(a059+a073);
+  if (res[0]!=0) res[0][46]=a073;
   a103=(-a103);
   a103=(a053?a103:0);
   a065=(a158?a065:0);
   a065=(a103+a065);
-  if (res[0]!=0) res[0][42]=a065;
+  if (res[0]!=0) res[0][47]=a065;
   a055=(-a055);
   a055=(a053?a055:0);
-  a001=(a158?a001:0);
-  a001=(a055+a001);
-  if (res[0]!=0) res[0][43]=a001;
-  if (res[0]!=0) res[0][44]=a077;
+  a017=(a158?a017:0);
+  a017=(a055+a017);
+  if (res[0]!=0) res[0][48]=a017;
+  if (res[0]!=0) res[0][49]=a077;
   if (res[1]!=0) res[1][0]=a133;
   if (res[1]!=0) res[1][1]=a192;
   if (res[1]!=0) res[1][2]=a131;
@@ -6259,10 +6394,10 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_stsmc_step_encoders_block_acc10:(S[45],p[15x10],pn[15x10],gains[10x10],c[11x10])->(S_next[45x10],Y[25x40]) */
+/* rotary_stsmc_step_encoders_block_acc10:(S[50],p[15x10],pn[15x10],gains[10x10],c[11x10])->(S_next[50x10],Y[25x40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+230, *w05=w+275, *w06=w+320, *w07=w+420, *w08=w+520, *w09=w+620, *w10=w+720, *w11=w+820, *w12=w+920, *w13=w+1020, *w14=w+1120;
-  casadi_real *w15=w+1220;
+  casadi_real **res1=res+2, *w00=w+230, *w05=w+280, *w06=w+330, *w07=w+430, *w08=w+530, *w09=w+630, *w10=w+730, *w11=w+830, *w12=w+930, *w13=w+1030, *w14=w+1130;
+  casadi_real *w15=w+1230;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -6284,7 +6419,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 45, res[0]);
+  casadi_copy(w05, 50, res[0]);
   /* #7: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+15 : casadi_zeros;
   /* #8: @2 = input[2][1] */
@@ -6303,7 +6438,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+45);
+  if (res[0]) casadi_copy(w00, 50, res[0]+50);
   /* #13: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+30 : casadi_zeros;
   /* #14: @2 = input[2][2] */
@@ -6322,7 +6457,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+90);
+  if (res[0]) casadi_copy(w05, 50, res[0]+100);
   /* #19: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+45 : casadi_zeros;
   /* #20: @2 = input[2][3] */
@@ -6341,7 +6476,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+135);
+  if (res[0]) casadi_copy(w00, 50, res[0]+150);
   /* #25: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+60 : casadi_zeros;
   /* #26: @2 = input[2][4] */
@@ -6360,7 +6495,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+180);
+  if (res[0]) casadi_copy(w05, 50, res[0]+200);
   /* #31: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+75 : casadi_zeros;
   /* #32: @2 = input[2][5] */
@@ -6379,7 +6514,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+225);
+  if (res[0]) casadi_copy(w00, 50, res[0]+250);
   /* #37: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+90 : casadi_zeros;
   /* #38: @2 = input[2][6] */
@@ -6398,7 +6533,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+270);
+  if (res[0]) casadi_copy(w05, 50, res[0]+300);
   /* #43: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+105 : casadi_zeros;
   /* #44: @2 = input[2][7] */
@@ -6417,7 +6552,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+315);
+  if (res[0]) casadi_copy(w00, 50, res[0]+350);
   /* #49: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+120 : casadi_zeros;
   /* #50: @2 = input[2][8] */
@@ -6436,7 +6571,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+360);
+  if (res[0]) casadi_copy(w05, 50, res[0]+400);
   /* #55: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+135 : casadi_zeros;
   /* #56: @2 = input[2][9] */
@@ -6455,7 +6590,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #60: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+405);
+  if (res[0]) casadi_copy(w00, 50, res[0]+450);
   /* #61: output[1][0] = @6 */
   casadi_copy(w06, 100, res[1]);
   /* #62: output[1][1] = @7 */
@@ -6479,10 +6614,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_stsmc_step_encoders_block_acc10_acc10:(S[45],p[15x100],pn[15x100],gains[10x100],c[11x100])->(S_next[45x100],Y[25x400]) */
+/* rotary_stsmc_step_encoders_block_acc10_acc10:(S[50],p[15x100],pn[15x100],gains[10x100],c[11x100])->(S_next[50x100],Y[25x400]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+1371, *w05=w+1416, *w06=w+1866, *w07=w+2866, *w08=w+3866, *w09=w+4866, *w10=w+5866, *w11=w+6866, *w12=w+7866, *w13=w+8866, *w14=w+9866;
-  casadi_real *w15=w+10866;
+  casadi_real **res1=res+2, *w00=w+1381, *w05=w+1431, *w06=w+1931, *w07=w+2931, *w08=w+3931, *w09=w+4931, *w10=w+5931, *w11=w+6931, *w12=w+7931, *w13=w+8931, *w14=w+9931;
+  casadi_real *w15=w+10931;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -6504,9 +6639,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 450, res[0]);
+  casadi_copy(w05, 500, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -6525,9 +6660,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+450);
+  if (res[0]) casadi_copy(w05, 500, res[0]+500);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -6546,9 +6681,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+900);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1000);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -6567,9 +6702,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1350);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1500);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -6588,9 +6723,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1800);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2000);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #36: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @2 = input[2][5] */
@@ -6609,9 +6744,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+2250);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2500);
   /* #42: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #43: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+900 : casadi_zeros;
   /* #44: @2 = input[2][6] */
@@ -6630,9 +6765,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+2700);
+  if (res[0]) casadi_copy(w05, 500, res[0]+3000);
   /* #49: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #50: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+1050 : casadi_zeros;
   /* #51: @2 = input[2][7] */
@@ -6651,9 +6786,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #55: output[0][7] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+3150);
+  if (res[0]) casadi_copy(w05, 500, res[0]+3500);
   /* #56: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #57: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1200 : casadi_zeros;
   /* #58: @2 = input[2][8] */
@@ -6672,9 +6807,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+3600);
+  if (res[0]) casadi_copy(w05, 500, res[0]+4000);
   /* #63: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #64: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1350 : casadi_zeros;
   /* #65: @2 = input[2][9] */
@@ -6693,7 +6828,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #69: output[0][9] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+4050);
+  if (res[0]) casadi_copy(w05, 500, res[0]+4500);
   /* #70: output[1][0] = @6 */
   casadi_copy(w06, 1000, res[1]);
   /* #71: output[1][1] = @7 */
@@ -6717,9 +6852,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_stsmc_acc_encoders:(S[45],p[15x250],pn[15x250],gains[10x250],c[11x250])->(S_next[45x250],Y[25x1000]) */
+/* rotary_stsmc_acc_encoders:(S[50],p[15x250],pn[15x250],gains[10x250],c[11x250])->(S_next[50x250],Y[25x1000]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+12376, *w05=w+12421, *w06=w+12871, *w07=w+13871, *w08=w+14871, *w09=w+15871, *w10=w+16871, *w15=w+17871, *w16=w+22371, *w17=w+32371;
+  casadi_real **res1=res+2, *w00=w+12441, *w05=w+12491, *w06=w+12991, *w07=w+13991, *w08=w+14991, *w09=w+15991, *w10=w+16991, *w15=w+17991, *w16=w+22991, *w17=w+32991;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04, *wr11, *wr12, *wr13, *wr14;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -6741,9 +6876,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 450, res[0]);
+  casadi_copy(w05, 500, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -6762,9 +6897,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+450);
+  if (res[0]) casadi_copy(w05, 500, res[0]+500);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -6783,9 +6918,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+900);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1000);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -6804,9 +6939,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1350);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1500);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -6825,9 +6960,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1800);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2000);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #36: @11 = input[1][5] */
   wr11 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @12 = input[2][5] */
@@ -6846,9 +6981,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w16;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @15 */
-  if (res[0]) casadi_copy(w15, 4500, res[0]+2250);
+  if (res[0]) casadi_copy(w15, 5000, res[0]+2500);
   /* #42: {NULL, @0} = horzsplit(@15) */
-  casadi_copy(w15+4455, 45, w00);
+  casadi_copy(w15+4950, 50, w00);
   /* #43: @11 = input[1][6] */
   wr11 = arg[1] ? arg[1]+2250 : casadi_zeros;
   /* #44: @12 = input[2][6] */
@@ -6867,7 +7002,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w17;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 4500, res[0]+6750);
+  if (res[0]) casadi_copy(w15, 5000, res[0]+7500);
   /* #49: output[1][0] = @6 */
   casadi_copy(w06, 1000, res[1]);
   /* #50: output[1][1] = @7 */
@@ -6885,10 +7020,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_stsmc_chunk_encoders:(S0[45],p[15],pn[15],gains[10],c[11])->(S_end[45],Y[25x1000]) */
+/* rotary_stsmc_chunk_encoders:(S0[50],p[15],pn[15],gains[10],c[11])->(S_end[50],Y[25x1000]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w0=w+47981, *w2=w+48026, *w3=w+51776, *w5=w+55526, *w7=w+58026, *w8=w+60776, *w9=w+72026;
+  casadi_real **res1=res+2, *rr, *w0=w+48601, *w2=w+48651, *w3=w+52401, *w5=w+56151, *w7=w+58651, *w8=w+61401, *w9=w+73901;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4, *wr6;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -6925,10 +7060,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w8;
   res1[1]=w9;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @0 = @8[11205:11250] */
-  for (rr=w0, cs=w8+11205; cs!=w8+11250; cs+=1) *rr++ = *cs;
+  /* #10: @0 = @8[12450:12500] */
+  for (rr=w0, cs=w8+12450; cs!=w8+12500; cs+=1) *rr++ = *cs;
   /* #11: output[0][0] = @0 */
-  casadi_copy(w0, 45, res[0]);
+  casadi_copy(w0, 50, res[0]);
   /* #12: output[1][0] = @9 */
   casadi_copy(w9, 25000, res[1]);
   return 0;
@@ -7003,7 +7138,7 @@ CASADI_SYMBOL_EXPORT int rotary_stsmc_chunk_encoders_work(casadi_int *sz_arg, ca
   if (sz_arg) *sz_arg = 25;
   if (sz_res) *sz_res = 10;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 97026;
+  if (sz_w) *sz_w = 98901;
   return 0;
 }
 
@@ -7011,7 +7146,7 @@ CASADI_SYMBOL_EXPORT int rotary_stsmc_chunk_encoders_work_bytes(casadi_int *sz_a
   if (sz_arg) *sz_arg = 25*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 10*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 97026*sizeof(casadi_real);
+  if (sz_w) *sz_w = 98901*sizeof(casadi_real);
   return 0;
 }
 

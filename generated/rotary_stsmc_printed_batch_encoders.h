@@ -34,7 +34,7 @@ int rotary_stsmc_printed_batch_encoders_work_bytes(casadi_int *sz_arg, casadi_in
 #define rotary_stsmc_printed_batch_encoders_SZ_ARG 70
 #define rotary_stsmc_printed_batch_encoders_SZ_RES 14
 #define rotary_stsmc_printed_batch_encoders_SZ_IW 2
-#define rotary_stsmc_printed_batch_encoders_SZ_W 74942
+#define rotary_stsmc_printed_batch_encoders_SZ_W 79014
 void rotary_stsmc_printed_batch_encoders_casadi_version(int* major, int* minor, int* patch);
 int rotary_stsmc_printed_batch_encoders_casadi_int_size(void);
 int rotary_stsmc_printed_batch_encoders_casadi_real_size(void);

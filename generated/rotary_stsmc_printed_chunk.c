@@ -117,7 +117,7 @@ CASADI_SYMBOL_EXPORT void rotary_stsmc_printed_chunk_casadi_version(int* major, 
 CASADI_SYMBOL_EXPORT int rotary_stsmc_printed_chunk_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int rotary_stsmc_printed_chunk_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {45, 1, 1};
+static const casadi_int casadi_s0[3] = {50, 1, 1};
 static const casadi_int casadi_s1[3] = {15, 1, 1};
 static const casadi_int casadi_s2[3] = {10, 1, 1};
 static const casadi_int casadi_s3[3] = {11, 1, 1};
@@ -126,7 +126,7 @@ static const casadi_int casadi_s4[3] = {25, 1000, 1};
 static const casadi_real casadi_zeros[1500] = 
   {0.};
 
-/* rotary_stsmc_printed_step_block:(S[45],p[15],pn[15],gains[10],c[11])->(S_next[45],Y[25x4]) */
+/* rotary_stsmc_printed_step_block:(S[50],p[15],pn[15],gains[10],c[11])->(S_next[50],Y[25x4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -217,7 +217,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a051=(a051*a053);
   a054=arg[4]? arg[4][0] : 0;
   a055=arg[4]? arg[4][3] : 0;
-  a056=arg[0]? arg[0][44] : 0;
+  a056=arg[0]? arg[0][49] : 0;
   a057=(a055*a056);
   a057=sin(a057);
   a058=(a054*a057);
@@ -4423,421 +4423,556 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][24]=a170;
   a170=arg[0]? arg[0][25] : 0;
   a002=casadi_fabs(a134);
-  a002=casadi_fmax(a170,a002);
-  a002=(a156?a002:0);
-  a170=(a001?a170:0);
-  a002=(a002+a170);
-  a170=casadi_fabs(a114);
-  a170=casadi_fmax(a002,a170);
-  a170=(a180?a170:0);
-  a002=(a043?a002:0);
-  a170=(a170+a002);
-  a002=casadi_fabs(a096);
-  a002=casadi_fmax(a170,a002);
-  a002=(a090?a002:0);
-  a170=(a036?a170:0);
-  a002=(a002+a170);
-  a170=casadi_fabs(a132);
-  a170=casadi_fmax(a002,a170);
-  a170=(a020?a170:0);
-  a002=(a107?a002:0);
-  a170=(a170+a002);
-  if (res[0]!=0) res[0][25]=a170;
-  a170=arg[0]? arg[0][26] : 0;
-  a002=casadi_fabs(a095);
-  a002=casadi_fmax(a170,a002);
-  a002=(a156?a002:0);
-  a170=(a001?a170:0);
-  a002=(a002+a170);
-  a170=casadi_fabs(a119);
-  a170=casadi_fmax(a002,a170);
-  a170=(a180?a170:0);
-  a002=(a043?a002:0);
-  a170=(a170+a002);
-  a002=casadi_fabs(a200);
-  a002=casadi_fmax(a170,a002);
-  a002=(a090?a002:0);
-  a170=(a036?a170:0);
-  a002=(a002+a170);
-  a170=casadi_fabs(a038);
-  a170=casadi_fmax(a002,a170);
-  a170=(a020?a170:0);
-  a002=(a107?a002:0);
-  a170=(a170+a002);
-  if (res[0]!=0) res[0][26]=a170;
-  a170=arg[0]? arg[0][27] : 0;
-  a002=casadi_fabs(a116);
-  a002=casadi_fmax(a170,a002);
-  a002=(a156?a002:0);
-  a170=(a001?a170:0);
-  a002=(a002+a170);
-  a170=casadi_fabs(a164);
-  a170=casadi_fmax(a002,a170);
-  a170=(a180?a170:0);
-  a002=(a043?a002:0);
-  a170=(a170+a002);
-  a002=casadi_fabs(a121);
-  a002=casadi_fmax(a170,a002);
-  a002=(a090?a002:0);
-  a170=(a036?a170:0);
-  a002=(a002+a170);
-  a170=casadi_fabs(a068);
-  a170=casadi_fmax(a002,a170);
-  a170=(a020?a170:0);
-  a002=(a107?a002:0);
-  a170=(a170+a002);
-  if (res[0]!=0) res[0][27]=a170;
-  a170=arg[0]? arg[0][28] : 0;
-  a002=casadi_fabs(a148);
-  a002=casadi_fmax(a170,a002);
-  a002=(a156?a002:0);
-  a001=(a001?a170:0);
-  a002=(a002+a001);
+  a057=casadi_fmax(a170,a002);
+  a057=(a156?a057:0);
+  a137=(a001?a170:0);
+  a057=(a057+a137);
+  a137=casadi_fabs(a114);
+  a158=casadi_fmax(a057,a137);
+  a158=(a180?a158:0);
+  a034=(a043?a057:0);
+  a158=(a158+a034);
+  a034=casadi_fabs(a096);
+  a040=casadi_fmax(a158,a034);
+  a040=(a090?a040:0);
+  a133=(a036?a158:0);
+  a040=(a040+a133);
+  a133=casadi_fabs(a132);
+  a006=casadi_fmax(a040,a133);
+  a006=(a020?a006:0);
+  a139=(a107?a040:0);
+  a006=(a006+a139);
+  if (res[0]!=0) res[0][25]=a006;
+  a006=arg[0]? arg[0][26] : 0;
+  a139=casadi_fabs(a095);
+  a048=casadi_fmax(a006,a139);
+  a048=(a156?a048:0);
+  a122=(a001?a006:0);
+  a048=(a048+a122);
+  a122=casadi_fabs(a119);
+  a117=casadi_fmax(a048,a122);
+  a117=(a180?a117:0);
+  a193=(a043?a048:0);
+  a117=(a117+a193);
+  a193=casadi_fabs(a200);
+  a093=casadi_fmax(a117,a193);
+  a093=(a090?a093:0);
+  a130=(a036?a117:0);
+  a093=(a093+a130);
+  a130=casadi_fabs(a038);
+  a037=casadi_fmax(a093,a130);
+  a037=(a020?a037:0);
+  a088=(a107?a093:0);
+  a037=(a037+a088);
+  if (res[0]!=0) res[0][26]=a037;
+  a037=arg[0]? arg[0][27] : 0;
+  a088=casadi_fabs(a116);
+  a077=casadi_fmax(a037,a088);
+  a077=(a156?a077:0);
+  a030=(a001?a037:0);
+  a077=(a077+a030);
+  a030=casadi_fabs(a164);
+  a165=casadi_fmax(a077,a030);
+  a165=(a180?a165:0);
+  a021=(a043?a077:0);
+  a165=(a165+a021);
+  a021=casadi_fabs(a121);
+  a071=casadi_fmax(a165,a021);
+  a071=(a090?a071:0);
+  a186=(a036?a165:0);
+  a071=(a071+a186);
+  a186=casadi_fabs(a068);
+  a017=casadi_fmax(a071,a186);
+  a017=(a020?a017:0);
+  a047=(a107?a071:0);
+  a017=(a017+a047);
+  if (res[0]!=0) res[0][27]=a017;
+  a017=arg[0]? arg[0][28] : 0;
+  a047=casadi_fabs(a148);
+  a053=casadi_fmax(a017,a047);
+  a053=(a156?a053:0);
+  a001=(a001?a017:0);
+  a053=(a053+a001);
   a001=casadi_fabs(a126);
-  a001=casadi_fmax(a002,a001);
-  a001=(a180?a001:0);
-  a043=(a043?a002:0);
-  a001=(a001+a043);
+  a000=casadi_fmax(a053,a001);
+  a000=(a180?a000:0);
+  a043=(a043?a053:0);
+  a000=(a000+a043);
   a043=casadi_fabs(a039);
-  a043=casadi_fmax(a001,a043);
-  a043=(a090?a043:0);
-  a036=(a036?a001:0);
-  a043=(a043+a036);
+  a028=casadi_fmax(a000,a043);
+  a028=(a090?a028:0);
+  a036=(a036?a000:0);
+  a028=(a028+a036);
   a036=casadi_fabs(a003);
-  a036=casadi_fmax(a043,a036);
-  a036=(a020?a036:0);
-  a107=(a107?a043:0);
-  a036=(a036+a107);
-  if (res[0]!=0) res[0][28]=a036;
-  a036=arg[4]? arg[4][5] : 0;
-  a107=(a036<=a157);
-  a107=(a020&&a107);
-  a043=(a036<=a179);
-  a043=(a090&&a043);
-  a001=(a036<=a032);
-  a001=(a180&&a001);
-  a036=(a036<=a015);
-  a036=(a156&&a036);
-  a002=arg[0]? arg[0][29] : 0;
-  a170=casadi_fmin(a002,a134);
-  a170=(a036?a170:0);
-  a057=(!a036);
-  a002=(a057?a002:0);
-  a170=(a170+a002);
-  a002=casadi_fmin(a170,a114);
-  a002=(a001?a002:0);
-  a137=(!a001);
-  a170=(a137?a170:0);
-  a002=(a002+a170);
-  a170=casadi_fmin(a002,a096);
-  a170=(a043?a170:0);
-  a158=(!a043);
-  a002=(a158?a002:0);
-  a170=(a170+a002);
-  a002=casadi_fmin(a170,a132);
-  a002=(a107?a002:0);
-  a034=(!a107);
-  a170=(a034?a170:0);
-  a002=(a002+a170);
-  if (res[0]!=0) res[0][29]=a002;
-  a002=arg[0]? arg[0][30] : 0;
-  a170=casadi_fmin(a002,a095);
-  a170=(a036?a170:0);
-  a002=(a057?a002:0);
-  a170=(a170+a002);
-  a002=casadi_fmin(a170,a119);
-  a002=(a001?a002:0);
-  a170=(a137?a170:0);
-  a002=(a002+a170);
-  a170=casadi_fmin(a002,a200);
-  a170=(a043?a170:0);
-  a002=(a158?a002:0);
-  a170=(a170+a002);
-  a002=casadi_fmin(a170,a038);
-  a002=(a107?a002:0);
-  a170=(a034?a170:0);
-  a002=(a002+a170);
-  if (res[0]!=0) res[0][30]=a002;
-  a002=arg[0]? arg[0][31] : 0;
-  a170=casadi_fmin(a002,a116);
-  a170=(a036?a170:0);
-  a002=(a057?a002:0);
-  a170=(a170+a002);
-  a002=casadi_fmin(a170,a164);
-  a002=(a001?a002:0);
-  a170=(a137?a170:0);
-  a002=(a002+a170);
-  a170=casadi_fmin(a002,a121);
-  a170=(a043?a170:0);
-  a002=(a158?a002:0);
-  a170=(a170+a002);
-  a002=casadi_fmin(a170,a068);
-  a002=(a107?a002:0);
-  a170=(a034?a170:0);
-  a002=(a002+a170);
-  if (res[0]!=0) res[0][31]=a002;
-  a002=arg[0]? arg[0][32] : 0;
-  a170=casadi_fmin(a002,a148);
-  a170=(a036?a170:0);
-  a002=(a057?a002:0);
-  a170=(a170+a002);
-  a002=casadi_fmin(a170,a126);
-  a002=(a001?a002:0);
-  a170=(a137?a170:0);
-  a002=(a002+a170);
-  a170=casadi_fmin(a002,a039);
-  a170=(a043?a170:0);
-  a002=(a158?a002:0);
-  a170=(a170+a002);
-  a002=casadi_fmin(a170,a003);
-  a002=(a107?a002:0);
-  a170=(a034?a170:0);
-  a002=(a002+a170);
-  if (res[0]!=0) res[0][32]=a002;
-  a002=arg[0]? arg[0][33] : 0;
-  a170=casadi_fmax(a002,a134);
-  a170=(a036?a170:0);
-  a002=(a057?a002:0);
-  a170=(a170+a002);
-  a002=casadi_fmax(a170,a114);
-  a002=(a001?a002:0);
-  a170=(a137?a170:0);
-  a002=(a002+a170);
-  a170=casadi_fmax(a002,a096);
-  a170=(a043?a170:0);
-  a002=(a158?a002:0);
-  a170=(a170+a002);
-  a002=casadi_fmax(a170,a132);
-  a002=(a107?a002:0);
-  a170=(a034?a170:0);
-  a002=(a002+a170);
-  if (res[0]!=0) res[0][33]=a002;
-  a002=arg[0]? arg[0][34] : 0;
-  a170=casadi_fmax(a002,a095);
-  a170=(a036?a170:0);
-  a002=(a057?a002:0);
-  a170=(a170+a002);
-  a002=casadi_fmax(a170,a119);
-  a002=(a001?a002:0);
-  a170=(a137?a170:0);
-  a002=(a002+a170);
-  a170=casadi_fmax(a002,a200);
-  a170=(a043?a170:0);
-  a002=(a158?a002:0);
-  a170=(a170+a002);
-  a002=casadi_fmax(a170,a038);
-  a002=(a107?a002:0);
-  a170=(a034?a170:0);
-  a002=(a002+a170);
-  if (res[0]!=0) res[0][34]=a002;
-  a002=arg[0]? arg[0][35] : 0;
-  a170=casadi_fmax(a002,a116);
-  a170=(a036?a170:0);
-  a002=(a057?a002:0);
-  a170=(a170+a002);
-  a002=casadi_fmax(a170,a164);
-  a002=(a001?a002:0);
-  a170=(a137?a170:0);
-  a002=(a002+a170);
-  a170=casadi_fmax(a002,a121);
-  a170=(a043?a170:0);
-  a002=(a158?a002:0);
-  a170=(a170+a002);
-  a002=casadi_fmax(a170,a068);
-  a002=(a107?a002:0);
-  a170=(a034?a170:0);
-  a002=(a002+a170);
-  if (res[0]!=0) res[0][35]=a002;
-  a002=arg[0]? arg[0][36] : 0;
-  a170=casadi_fmax(a002,a148);
-  a036=(a036?a170:0);
-  a057=(a057?a002:0);
-  a036=(a036+a057);
-  a057=casadi_fmax(a036,a126);
-  a001=(a001?a057:0);
-  a137=(a137?a036:0);
-  a001=(a001+a137);
-  a137=casadi_fmax(a001,a039);
-  a043=(a043?a137:0);
-  a158=(a158?a001:0);
-  a043=(a043+a158);
-  a158=casadi_fmax(a043,a003);
-  a107=(a107?a158:0);
-  a034=(a034?a043:0);
-  a107=(a107+a034);
-  if (res[0]!=0) res[0][36]=a107;
-  a107=arg[0]? arg[0][37] : 0;
-  a034=casadi_sq(a046);
-  a043=casadi_sq(a065);
-  a034=(a034+a043);
-  a043=casadi_sq(a074);
-  a034=(a034+a043);
-  a034=(a034*a005);
-  a034=(a156?a034:0);
-  a107=(a107+a034);
-  a034=casadi_sq(a075);
-  a043=casadi_sq(a138);
-  a034=(a034+a043);
-  a043=casadi_sq(a129);
-  a034=(a034+a043);
-  a034=(a034*a005);
-  a034=(a180?a034:0);
-  a107=(a107+a034);
-  a034=casadi_sq(a173);
-  a043=casadi_sq(a172);
-  a034=(a034+a043);
-  a043=casadi_sq(a143);
-  a034=(a034+a043);
-  a034=(a034*a005);
-  a034=(a090?a034:0);
-  a107=(a107+a034);
-  a034=casadi_sq(a045);
-  a043=casadi_sq(a062);
-  a034=(a034+a043);
-  a043=casadi_sq(a113);
-  a034=(a034+a043);
-  a034=(a034*a005);
-  a034=(a020?a034:0);
-  a107=(a107+a034);
-  if (res[0]!=0) res[0][37]=a107;
-  a107=arg[0]? arg[0][38] : 0;
-  a156=(a156&&a128);
-  a034=2.;
-  a043=(a005/a034);
-  a056=(a056<a043);
-  a056=(!a056);
-  a043=arg[0]? arg[0][41] : 0;
-  a158=(a061+a043);
-  a158=casadi_fabs(a158);
-  a158=(a056?a158:0);
-  a158=(a156?a158:0);
-  a107=(a107+a158);
-  a180=(a180&&a166);
-  a158=(a005/a034);
-  a158=(a015<a158);
+  a009=casadi_fmax(a028,a036);
+  a009=(a020?a009:0);
+  a107=(a107?a028:0);
+  a009=(a009+a107);
+  if (res[0]!=0) res[0][28]=a009;
+  a040=(a040<a133);
+  a040=(a020&&a040);
+  a133=(a040?a132:0);
+  a040=(!a040);
+  a158=(a158<a034);
+  a158=(a090&&a158);
+  a034=(a158?a096:0);
   a158=(!a158);
+  a057=(a057<a137);
+  a057=(a180&&a057);
+  a137=(a057?a114:0);
+  a057=(!a057);
+  a170=(a170<a002);
+  a170=(a156&&a170);
+  a002=(a170?a134:0);
+  a170=(!a170);
+  a009=arg[0]? arg[0][29] : 0;
+  a170=(a170?a009:0);
+  a002=(a002+a170);
+  a057=(a057?a002:0);
+  a137=(a137+a057);
+  a158=(a158?a137:0);
+  a034=(a034+a158);
+  a040=(a040?a034:0);
+  a133=(a133+a040);
+  if (res[0]!=0) res[0][29]=a133;
+  a093=(a093<a130);
+  a093=(a020&&a093);
+  a130=(a093?a038:0);
+  a093=(!a093);
+  a117=(a117<a193);
+  a117=(a090&&a117);
+  a193=(a117?a200:0);
+  a117=(!a117);
+  a048=(a048<a122);
+  a048=(a180&&a048);
+  a122=(a048?a119:0);
+  a048=(!a048);
+  a006=(a006<a139);
+  a006=(a156&&a006);
+  a139=(a006?a095:0);
+  a006=(!a006);
+  a133=arg[0]? arg[0][30] : 0;
+  a006=(a006?a133:0);
+  a139=(a139+a006);
+  a048=(a048?a139:0);
+  a122=(a122+a048);
+  a117=(a117?a122:0);
+  a193=(a193+a117);
+  a093=(a093?a193:0);
+  a130=(a130+a093);
+  if (res[0]!=0) res[0][30]=a130;
+  a071=(a071<a186);
+  a071=(a020&&a071);
+  a186=(a071?a068:0);
+  a071=(!a071);
+  a165=(a165<a021);
+  a165=(a090&&a165);
+  a021=(a165?a121:0);
+  a165=(!a165);
+  a077=(a077<a030);
+  a077=(a180&&a077);
+  a030=(a077?a164:0);
+  a077=(!a077);
+  a037=(a037<a088);
+  a037=(a156&&a037);
+  a088=(a037?a116:0);
+  a037=(!a037);
+  a130=arg[0]? arg[0][31] : 0;
+  a037=(a037?a130:0);
+  a088=(a088+a037);
+  a077=(a077?a088:0);
+  a030=(a030+a077);
+  a165=(a165?a030:0);
+  a021=(a021+a165);
+  a071=(a071?a021:0);
+  a186=(a186+a071);
+  if (res[0]!=0) res[0][31]=a186;
+  a028=(a028<a036);
+  a028=(a020&&a028);
+  a036=(a028?a003:0);
+  a028=(!a028);
+  a000=(a000<a043);
+  a000=(a090&&a000);
+  a043=(a000?a039:0);
+  a000=(!a000);
+  a053=(a053<a001);
+  a053=(a180&&a053);
+  a001=(a053?a126:0);
+  a053=(!a053);
+  a017=(a017<a047);
+  a017=(a156&&a017);
+  a047=(a017?a148:0);
+  a017=(!a017);
+  a186=arg[0]? arg[0][32] : 0;
+  a017=(a017?a186:0);
+  a047=(a047+a017);
+  a053=(a053?a047:0);
+  a001=(a001+a053);
+  a000=(a000?a001:0);
+  a043=(a043+a000);
+  a028=(a028?a043:0);
+  a036=(a036+a028);
+  if (res[0]!=0) res[0][32]=a036;
+  a036=1.7453292519943295e-02;
+  a028=casadi_fabs(a096);
+  a028=(a036<a028);
+  a028=(a020&&a028);
+  a043=(a028?a157:0);
+  a028=(!a028);
+  a000=casadi_fabs(a114);
+  a000=(a036<a000);
+  a000=(a090&&a000);
+  a001=(a000?a179:0);
+  a000=(!a000);
+  a053=casadi_fabs(a134);
+  a053=(a036<a053);
+  a053=(a180&&a053);
+  a047=(a053?a032:0);
+  a053=(!a053);
+  a017=casadi_fabs(a004);
+  a036=(a036<a017);
+  a036=(a156&&a036);
+  a017=(a036?a015:0);
+  a036=(!a036);
+  a186=arg[0]? arg[0][33] : 0;
+  a036=(a036?a186:0);
+  a017=(a017+a036);
+  a053=(a053?a017:0);
+  a047=(a047+a053);
+  a000=(a000?a047:0);
+  a001=(a001+a000);
+  a028=(a028?a001:0);
+  a043=(a043+a028);
+  if (res[0]!=0) res[0][33]=a043;
+  a043=arg[4]? arg[4][5] : 0;
+  a028=(a043<=a157);
+  a028=(a020&&a028);
+  a001=(a043<=a179);
+  a001=(a090&&a001);
+  a000=(a043<=a032);
+  a000=(a180&&a000);
+  a043=(a043<=a015);
+  a043=(a156&&a043);
+  a047=arg[0]? arg[0][34] : 0;
+  a053=casadi_fmin(a047,a134);
+  a053=(a043?a053:0);
+  a017=(!a043);
+  a047=(a017?a047:0);
+  a053=(a053+a047);
+  a047=casadi_fmin(a053,a114);
+  a047=(a000?a047:0);
+  a036=(!a000);
+  a053=(a036?a053:0);
+  a047=(a047+a053);
+  a053=casadi_fmin(a047,a096);
+  a053=(a001?a053:0);
+  a186=(!a001);
+  a047=(a186?a047:0);
+  a053=(a053+a047);
+  a047=casadi_fmin(a053,a132);
+  a047=(a028?a047:0);
+  a071=(!a028);
+  a053=(a071?a053:0);
+  a047=(a047+a053);
+  if (res[0]!=0) res[0][34]=a047;
+  a047=arg[0]? arg[0][35] : 0;
+  a053=casadi_fmin(a047,a095);
+  a053=(a043?a053:0);
+  a047=(a017?a047:0);
+  a053=(a053+a047);
+  a047=casadi_fmin(a053,a119);
+  a047=(a000?a047:0);
+  a053=(a036?a053:0);
+  a047=(a047+a053);
+  a053=casadi_fmin(a047,a200);
+  a053=(a001?a053:0);
+  a047=(a186?a047:0);
+  a053=(a053+a047);
+  a047=casadi_fmin(a053,a038);
+  a047=(a028?a047:0);
+  a053=(a071?a053:0);
+  a047=(a047+a053);
+  if (res[0]!=0) res[0][35]=a047;
+  a047=arg[0]? arg[0][36] : 0;
+  a053=casadi_fmin(a047,a116);
+  a053=(a043?a053:0);
+  a047=(a017?a047:0);
+  a053=(a053+a047);
+  a047=casadi_fmin(a053,a164);
+  a047=(a000?a047:0);
+  a053=(a036?a053:0);
+  a047=(a047+a053);
+  a053=casadi_fmin(a047,a121);
+  a053=(a001?a053:0);
+  a047=(a186?a047:0);
+  a053=(a053+a047);
+  a047=casadi_fmin(a053,a068);
+  a047=(a028?a047:0);
+  a053=(a071?a053:0);
+  a047=(a047+a053);
+  if (res[0]!=0) res[0][36]=a047;
+  a047=arg[0]? arg[0][37] : 0;
+  a053=casadi_fmin(a047,a148);
+  a053=(a043?a053:0);
+  a047=(a017?a047:0);
+  a053=(a053+a047);
+  a047=casadi_fmin(a053,a126);
+  a047=(a000?a047:0);
+  a053=(a036?a053:0);
+  a047=(a047+a053);
+  a053=casadi_fmin(a047,a039);
+  a053=(a001?a053:0);
+  a047=(a186?a047:0);
+  a053=(a053+a047);
+  a047=casadi_fmin(a053,a003);
+  a047=(a028?a047:0);
+  a053=(a071?a053:0);
+  a047=(a047+a053);
+  if (res[0]!=0) res[0][37]=a047;
+  a047=arg[0]? arg[0][38] : 0;
+  a053=casadi_fmax(a047,a134);
+  a053=(a043?a053:0);
+  a047=(a017?a047:0);
+  a053=(a053+a047);
+  a047=casadi_fmax(a053,a114);
+  a047=(a000?a047:0);
+  a053=(a036?a053:0);
+  a047=(a047+a053);
+  a053=casadi_fmax(a047,a096);
+  a053=(a001?a053:0);
+  a047=(a186?a047:0);
+  a053=(a053+a047);
+  a047=casadi_fmax(a053,a132);
+  a047=(a028?a047:0);
+  a053=(a071?a053:0);
+  a047=(a047+a053);
+  if (res[0]!=0) res[0][38]=a047;
+  a047=arg[0]? arg[0][39] : 0;
+  a053=casadi_fmax(a047,a095);
+  a053=(a043?a053:0);
+  a047=(a017?a047:0);
+  a053=(a053+a047);
+  a047=casadi_fmax(a053,a119);
+  a047=(a000?a047:0);
+  a053=(a036?a053:0);
+  a047=(a047+a053);
+  a053=casadi_fmax(a047,a200);
+  a053=(a001?a053:0);
+  a047=(a186?a047:0);
+  a053=(a053+a047);
+  a047=casadi_fmax(a053,a038);
+  a047=(a028?a047:0);
+  a053=(a071?a053:0);
+  a047=(a047+a053);
+  if (res[0]!=0) res[0][39]=a047;
+  a047=arg[0]? arg[0][40] : 0;
+  a053=casadi_fmax(a047,a116);
+  a053=(a043?a053:0);
+  a047=(a017?a047:0);
+  a053=(a053+a047);
+  a047=casadi_fmax(a053,a164);
+  a047=(a000?a047:0);
+  a053=(a036?a053:0);
+  a047=(a047+a053);
+  a053=casadi_fmax(a047,a121);
+  a053=(a001?a053:0);
+  a047=(a186?a047:0);
+  a053=(a053+a047);
+  a047=casadi_fmax(a053,a068);
+  a047=(a028?a047:0);
+  a053=(a071?a053:0);
+  a047=(a047+a053);
+  if (res[0]!=0) res[0][40]=a047;
+  a047=arg[0]? arg[0][41] : 0;
+  a053=casadi_fmax(a047,a148);
+  a043=(a043?a053:0);
+  a017=(a017?a047:0);
+  a043=(a043+a017);
+  a017=casadi_fmax(a043,a126);
+  a000=(a000?a017:0);
+  a036=(a036?a043:0);
+  a000=(a000+a036);
+  a036=casadi_fmax(a000,a039);
+  a001=(a001?a036:0);
+  a186=(a186?a000:0);
+  a001=(a001+a186);
+  a186=casadi_fmax(a001,a003);
+  a028=(a028?a186:0);
+  a071=(a071?a001:0);
+  a028=(a028+a071);
+  if (res[0]!=0) res[0][41]=a028;
+  a028=arg[0]? arg[0][42] : 0;
+  a071=casadi_sq(a046);
+  a001=casadi_sq(a065);
+  a071=(a071+a001);
+  a001=casadi_sq(a074);
+  a071=(a071+a001);
+  a071=(a071*a005);
+  a071=(a156?a071:0);
+  a028=(a028+a071);
+  a071=casadi_sq(a075);
+  a001=casadi_sq(a138);
+  a071=(a071+a001);
+  a001=casadi_sq(a129);
+  a071=(a071+a001);
+  a071=(a071*a005);
+  a071=(a180?a071:0);
+  a028=(a028+a071);
+  a071=casadi_sq(a173);
+  a001=casadi_sq(a172);
+  a071=(a071+a001);
+  a001=casadi_sq(a143);
+  a071=(a071+a001);
+  a071=(a071*a005);
+  a071=(a090?a071:0);
+  a028=(a028+a071);
+  a071=casadi_sq(a045);
+  a001=casadi_sq(a062);
+  a071=(a071+a001);
+  a001=casadi_sq(a113);
+  a071=(a071+a001);
+  a071=(a071*a005);
+  a071=(a020?a071:0);
+  a028=(a028+a071);
+  if (res[0]!=0) res[0][42]=a028;
+  a028=arg[0]? arg[0][43] : 0;
+  a156=(a156&&a128);
+  a071=2.;
+  a001=(a005/a071);
+  a056=(a056<a001);
+  a056=(!a056);
+  a001=arg[0]? arg[0][46] : 0;
+  a186=(a061+a001);
+  a186=casadi_fabs(a186);
+  a186=(a056?a186:0);
+  a186=(a156?a186:0);
+  a028=(a028+a186);
+  a180=(a180&&a166);
+  a186=(a005/a071);
+  a186=(a015<a186);
+  a186=(!a186);
   a061=(-a061);
   a061=(a128?a061:0);
-  a043=(a124?a043:0);
-  a043=(a061+a043);
-  a001=(a035+a043);
-  a001=casadi_fabs(a001);
-  a001=(a158?a001:0);
-  a001=(a180?a001:0);
-  a107=(a107+a001);
+  a001=(a124?a001:0);
+  a001=(a061+a001);
+  a000=(a035+a001);
+  a000=casadi_fabs(a000);
+  a000=(a186?a000:0);
+  a000=(a180?a000:0);
+  a028=(a028+a000);
   a090=(a090&&a188);
-  a001=(a005/a034);
-  a001=(a032<a001);
-  a001=(!a001);
+  a000=(a005/a071);
+  a000=(a032<a000);
+  a000=(!a000);
   a035=(-a035);
   a035=(a166?a035:0);
-  a043=(a174?a043:0);
-  a043=(a035+a043);
-  a137=(a125+a043);
-  a137=casadi_fabs(a137);
-  a137=(a001?a137:0);
-  a137=(a090?a137:0);
-  a107=(a107+a137);
+  a001=(a174?a001:0);
+  a001=(a035+a001);
+  a036=(a125+a001);
+  a036=casadi_fabs(a036);
+  a036=(a000?a036:0);
+  a036=(a090?a036:0);
+  a028=(a028+a036);
   a020=(a020&&a155);
-  a005=(a005/a034);
+  a005=(a005/a071);
   a005=(a179<a005);
   a005=(!a005);
   a125=(-a125);
   a125=(a188?a125:0);
-  a043=(a196?a043:0);
-  a043=(a125+a043);
-  a034=(a059+a043);
-  a034=casadi_fabs(a034);
-  a034=(a005?a034:0);
-  a034=(a020?a034:0);
-  a107=(a107+a034);
-  if (res[0]!=0) res[0][38]=a107;
-  a107=arg[0]? arg[0][39] : 0;
-  a034=arg[0]? arg[0][42] : 0;
-  a137=(a080+a034);
-  a137=casadi_fabs(a137);
-  a137=(a056?a137:0);
-  a137=(a156?a137:0);
-  a107=(a107+a137);
+  a001=(a196?a001:0);
+  a001=(a125+a001);
+  a071=(a059+a001);
+  a071=casadi_fabs(a071);
+  a071=(a005?a071:0);
+  a071=(a020?a071:0);
+  a028=(a028+a071);
+  if (res[0]!=0) res[0][43]=a028;
+  a028=arg[0]? arg[0][44] : 0;
+  a071=arg[0]? arg[0][47] : 0;
+  a036=(a080+a071);
+  a036=casadi_fabs(a036);
+  a036=(a056?a036:0);
+  a036=(a156?a036:0);
+  a028=(a028+a036);
   a080=(-a080);
   a080=(a128?a080:0);
-  a034=(a124?a034:0);
-  a034=(a080+a034);
-  a137=(a044+a034);
-  a137=casadi_fabs(a137);
-  a137=(a158?a137:0);
-  a137=(a180?a137:0);
-  a107=(a107+a137);
+  a071=(a124?a071:0);
+  a071=(a080+a071);
+  a036=(a044+a071);
+  a036=casadi_fabs(a036);
+  a036=(a186?a036:0);
+  a036=(a180?a036:0);
+  a028=(a028+a036);
   a044=(-a044);
   a044=(a166?a044:0);
-  a034=(a174?a034:0);
-  a034=(a044+a034);
-  a137=(a118+a034);
-  a137=casadi_fabs(a137);
-  a137=(a001?a137:0);
-  a137=(a090?a137:0);
-  a107=(a107+a137);
+  a071=(a174?a071:0);
+  a071=(a044+a071);
+  a036=(a118+a071);
+  a036=casadi_fabs(a036);
+  a036=(a000?a036:0);
+  a036=(a090?a036:0);
+  a028=(a028+a036);
   a118=(-a118);
   a118=(a188?a118:0);
-  a034=(a196?a034:0);
-  a034=(a118+a034);
-  a137=(a078+a034);
-  a137=casadi_fabs(a137);
-  a137=(a005?a137:0);
-  a137=(a020?a137:0);
-  a107=(a107+a137);
-  if (res[0]!=0) res[0][39]=a107;
-  a107=arg[0]? arg[0][40] : 0;
-  a137=arg[0]? arg[0][43] : 0;
-  a036=(a089+a137);
+  a071=(a196?a071:0);
+  a071=(a118+a071);
+  a036=(a078+a071);
   a036=casadi_fabs(a036);
-  a056=(a056?a036:0);
+  a036=(a005?a036:0);
+  a036=(a020?a036:0);
+  a028=(a028+a036);
+  if (res[0]!=0) res[0][44]=a028;
+  a028=arg[0]? arg[0][45] : 0;
+  a036=arg[0]? arg[0][48] : 0;
+  a043=(a089+a036);
+  a043=casadi_fabs(a043);
+  a056=(a056?a043:0);
   a156=(a156?a056:0);
-  a107=(a107+a156);
+  a028=(a028+a156);
   a089=(-a089);
   a089=(a128?a089:0);
-  a137=(a124?a137:0);
-  a137=(a089+a137);
-  a156=(a149+a137);
+  a036=(a124?a036:0);
+  a036=(a089+a036);
+  a156=(a149+a036);
   a156=casadi_fabs(a156);
-  a158=(a158?a156:0);
-  a180=(a180?a158:0);
-  a107=(a107+a180);
+  a186=(a186?a156:0);
+  a180=(a180?a186:0);
+  a028=(a028+a180);
   a149=(-a149);
   a149=(a166?a149:0);
-  a137=(a174?a137:0);
-  a137=(a149+a137);
-  a180=(a120+a137);
+  a036=(a174?a036:0);
+  a036=(a149+a036);
+  a180=(a120+a036);
   a180=casadi_fabs(a180);
-  a001=(a001?a180:0);
-  a090=(a090?a001:0);
-  a107=(a107+a090);
+  a000=(a000?a180:0);
+  a090=(a090?a000:0);
+  a028=(a028+a090);
   a120=(-a120);
   a120=(a188?a120:0);
-  a137=(a196?a137:0);
-  a137=(a120+a137);
-  a090=(a055+a137);
+  a036=(a196?a036:0);
+  a036=(a120+a036);
+  a090=(a055+a036);
   a090=casadi_fabs(a090);
   a005=(a005?a090:0);
   a020=(a020?a005:0);
-  a107=(a107+a020);
-  if (res[0]!=0) res[0][40]=a107;
+  a028=(a028+a020);
+  if (res[0]!=0) res[0][45]=a028;
   a059=(-a059);
   a059=(a155?a059:0);
-  a043=(a140?a043:0);
-  a043=(a059+a043);
-  if (res[0]!=0) res[0][41]=a043;
+  a001=(a140?a001:0);
+  a001=(a059+a001);
+  if (res[0]!=0) res[0][46]=a001;
   a078=(-a078);
   a078=(a155?a078:0);
-  a034=(a140?a034:0);
-  a034=(a078+a034);
-  if (res[0]!=0) res[0][42]=a034;
+  a071=(a140?a071:0);
+  a071=(a078+a071);
+  if (res[0]!=0) res[0][47]=a071;
   a055=(-a055);
   a055=(a155?a055:0);
-  a137=(a140?a137:0);
-  a137=(a055+a137);
-  if (res[0]!=0) res[0][43]=a137;
-  if (res[0]!=0) res[0][44]=a157;
+  a036=(a140?a036:0);
+  a036=(a055+a036);
+  if (res[0]!=0) res[0][48]=a036;
+  if (res[0]!=0) res[0][49]=a157;
   if (res[1]!=0) res[1][0]=a015;
   if (res[1]!=0) res[1][1]=a116;
   if (res[1]!=0) res[1][2]=a148;
@@ -5053,10 +5188,10 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_stsmc_printed_step_block_acc10:(S[45],p[15x10],pn[15x10],gains[10x10],c[11x10])->(S_next[45x10],Y[25x40]) */
+/* rotary_stsmc_printed_step_block_acc10:(S[50],p[15x10],pn[15x10],gains[10x10],c[11x10])->(S_next[50x10],Y[25x40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+202, *w05=w+247, *w06=w+292, *w07=w+392, *w08=w+492, *w09=w+592, *w10=w+692, *w11=w+792, *w12=w+892, *w13=w+992, *w14=w+1092;
-  casadi_real *w15=w+1192;
+  casadi_real **res1=res+2, *w00=w+202, *w05=w+252, *w06=w+302, *w07=w+402, *w08=w+502, *w09=w+602, *w10=w+702, *w11=w+802, *w12=w+902, *w13=w+1002, *w14=w+1102;
+  casadi_real *w15=w+1202;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -5078,7 +5213,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 45, res[0]);
+  casadi_copy(w05, 50, res[0]);
   /* #7: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+15 : casadi_zeros;
   /* #8: @2 = input[2][1] */
@@ -5097,7 +5232,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+45);
+  if (res[0]) casadi_copy(w00, 50, res[0]+50);
   /* #13: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+30 : casadi_zeros;
   /* #14: @2 = input[2][2] */
@@ -5116,7 +5251,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+90);
+  if (res[0]) casadi_copy(w05, 50, res[0]+100);
   /* #19: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+45 : casadi_zeros;
   /* #20: @2 = input[2][3] */
@@ -5135,7 +5270,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+135);
+  if (res[0]) casadi_copy(w00, 50, res[0]+150);
   /* #25: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+60 : casadi_zeros;
   /* #26: @2 = input[2][4] */
@@ -5154,7 +5289,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+180);
+  if (res[0]) casadi_copy(w05, 50, res[0]+200);
   /* #31: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+75 : casadi_zeros;
   /* #32: @2 = input[2][5] */
@@ -5173,7 +5308,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+225);
+  if (res[0]) casadi_copy(w00, 50, res[0]+250);
   /* #37: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+90 : casadi_zeros;
   /* #38: @2 = input[2][6] */
@@ -5192,7 +5327,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+270);
+  if (res[0]) casadi_copy(w05, 50, res[0]+300);
   /* #43: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+105 : casadi_zeros;
   /* #44: @2 = input[2][7] */
@@ -5211,7 +5346,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+315);
+  if (res[0]) casadi_copy(w00, 50, res[0]+350);
   /* #49: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+120 : casadi_zeros;
   /* #50: @2 = input[2][8] */
@@ -5230,7 +5365,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+360);
+  if (res[0]) casadi_copy(w05, 50, res[0]+400);
   /* #55: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+135 : casadi_zeros;
   /* #56: @2 = input[2][9] */
@@ -5249,7 +5384,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #60: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+405);
+  if (res[0]) casadi_copy(w00, 50, res[0]+450);
   /* #61: output[1][0] = @6 */
   casadi_copy(w06, 100, res[1]);
   /* #62: output[1][1] = @7 */
@@ -5273,10 +5408,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_stsmc_printed_step_block_acc10_acc10:(S[45],p[15x100],pn[15x100],gains[10x100],c[11x100])->(S_next[45x100],Y[25x400]) */
+/* rotary_stsmc_printed_step_block_acc10_acc10:(S[50],p[15x100],pn[15x100],gains[10x100],c[11x100])->(S_next[50x100],Y[25x400]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+1343, *w05=w+1388, *w06=w+1838, *w07=w+2838, *w08=w+3838, *w09=w+4838, *w10=w+5838, *w11=w+6838, *w12=w+7838, *w13=w+8838, *w14=w+9838;
-  casadi_real *w15=w+10838;
+  casadi_real **res1=res+2, *w00=w+1353, *w05=w+1403, *w06=w+1903, *w07=w+2903, *w08=w+3903, *w09=w+4903, *w10=w+5903, *w11=w+6903, *w12=w+7903, *w13=w+8903, *w14=w+9903;
+  casadi_real *w15=w+10903;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -5298,9 +5433,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 450, res[0]);
+  casadi_copy(w05, 500, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -5319,9 +5454,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+450);
+  if (res[0]) casadi_copy(w05, 500, res[0]+500);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -5340,9 +5475,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+900);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1000);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -5361,9 +5496,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1350);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1500);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -5382,9 +5517,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1800);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2000);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #36: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @2 = input[2][5] */
@@ -5403,9 +5538,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+2250);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2500);
   /* #42: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #43: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+900 : casadi_zeros;
   /* #44: @2 = input[2][6] */
@@ -5424,9 +5559,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+2700);
+  if (res[0]) casadi_copy(w05, 500, res[0]+3000);
   /* #49: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #50: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+1050 : casadi_zeros;
   /* #51: @2 = input[2][7] */
@@ -5445,9 +5580,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #55: output[0][7] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+3150);
+  if (res[0]) casadi_copy(w05, 500, res[0]+3500);
   /* #56: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #57: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1200 : casadi_zeros;
   /* #58: @2 = input[2][8] */
@@ -5466,9 +5601,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+3600);
+  if (res[0]) casadi_copy(w05, 500, res[0]+4000);
   /* #63: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #64: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1350 : casadi_zeros;
   /* #65: @2 = input[2][9] */
@@ -5487,7 +5622,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #69: output[0][9] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+4050);
+  if (res[0]) casadi_copy(w05, 500, res[0]+4500);
   /* #70: output[1][0] = @6 */
   casadi_copy(w06, 1000, res[1]);
   /* #71: output[1][1] = @7 */
@@ -5511,9 +5646,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_stsmc_printed_acc:(S[45],p[15x250],pn[15x250],gains[10x250],c[11x250])->(S_next[45x250],Y[25x1000]) */
+/* rotary_stsmc_printed_acc:(S[50],p[15x250],pn[15x250],gains[10x250],c[11x250])->(S_next[50x250],Y[25x1000]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+12348, *w05=w+12393, *w06=w+12843, *w07=w+13843, *w08=w+14843, *w09=w+15843, *w10=w+16843, *w15=w+17843, *w16=w+22343, *w17=w+32343;
+  casadi_real **res1=res+2, *w00=w+12413, *w05=w+12463, *w06=w+12963, *w07=w+13963, *w08=w+14963, *w09=w+15963, *w10=w+16963, *w15=w+17963, *w16=w+22963, *w17=w+32963;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04, *wr11, *wr12, *wr13, *wr14;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -5535,9 +5670,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 450, res[0]);
+  casadi_copy(w05, 500, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -5556,9 +5691,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+450);
+  if (res[0]) casadi_copy(w05, 500, res[0]+500);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -5577,9 +5712,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+900);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1000);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -5598,9 +5733,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1350);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1500);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -5619,9 +5754,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1800);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2000);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #36: @11 = input[1][5] */
   wr11 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @12 = input[2][5] */
@@ -5640,9 +5775,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w16;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @15 */
-  if (res[0]) casadi_copy(w15, 4500, res[0]+2250);
+  if (res[0]) casadi_copy(w15, 5000, res[0]+2500);
   /* #42: {NULL, @0} = horzsplit(@15) */
-  casadi_copy(w15+4455, 45, w00);
+  casadi_copy(w15+4950, 50, w00);
   /* #43: @11 = input[1][6] */
   wr11 = arg[1] ? arg[1]+2250 : casadi_zeros;
   /* #44: @12 = input[2][6] */
@@ -5661,7 +5796,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w17;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 4500, res[0]+6750);
+  if (res[0]) casadi_copy(w15, 5000, res[0]+7500);
   /* #49: output[1][0] = @6 */
   casadi_copy(w06, 1000, res[1]);
   /* #50: output[1][1] = @7 */
@@ -5679,10 +5814,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_stsmc_printed_chunk:(S0[45],p[15],pn[15],gains[10],c[11])->(S_end[45],Y[25x1000]) */
+/* rotary_stsmc_printed_chunk:(S0[50],p[15],pn[15],gains[10],c[11])->(S_end[50],Y[25x1000]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w0=w+47953, *w2=w+47998, *w3=w+51748, *w5=w+55498, *w7=w+57998, *w8=w+60748, *w9=w+71998;
+  casadi_real **res1=res+2, *rr, *w0=w+48573, *w2=w+48623, *w3=w+52373, *w5=w+56123, *w7=w+58623, *w8=w+61373, *w9=w+73873;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4, *wr6;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -5719,10 +5854,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w8;
   res1[1]=w9;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @0 = @8[11205:11250] */
-  for (rr=w0, cs=w8+11205; cs!=w8+11250; cs+=1) *rr++ = *cs;
+  /* #10: @0 = @8[12450:12500] */
+  for (rr=w0, cs=w8+12450; cs!=w8+12500; cs+=1) *rr++ = *cs;
   /* #11: output[0][0] = @0 */
-  casadi_copy(w0, 45, res[0]);
+  casadi_copy(w0, 50, res[0]);
   /* #12: output[1][0] = @9 */
   casadi_copy(w9, 25000, res[1]);
   return 0;
@@ -5797,7 +5932,7 @@ CASADI_SYMBOL_EXPORT int rotary_stsmc_printed_chunk_work(casadi_int *sz_arg, cas
   if (sz_arg) *sz_arg = 25;
   if (sz_res) *sz_res = 10;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 96998;
+  if (sz_w) *sz_w = 98873;
   return 0;
 }
 
@@ -5805,7 +5940,7 @@ CASADI_SYMBOL_EXPORT int rotary_stsmc_printed_chunk_work_bytes(casadi_int *sz_ar
   if (sz_arg) *sz_arg = 25*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 10*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 96998*sizeof(casadi_real);
+  if (sz_w) *sz_w = 98873*sizeof(casadi_real);
   return 0;
 }
 

@@ -34,7 +34,7 @@ int rotary_stsmc_printed_chunk_work_bytes(casadi_int *sz_arg, casadi_int* sz_res
 #define rotary_stsmc_printed_chunk_SZ_ARG 25
 #define rotary_stsmc_printed_chunk_SZ_RES 10
 #define rotary_stsmc_printed_chunk_SZ_IW 0
-#define rotary_stsmc_printed_chunk_SZ_W 96998
+#define rotary_stsmc_printed_chunk_SZ_W 98873
 void rotary_stsmc_printed_chunk_casadi_version(int* major, int* minor, int* patch);
 int rotary_stsmc_printed_chunk_casadi_int_size(void);
 int rotary_stsmc_printed_chunk_casadi_real_size(void);

@@ -117,7 +117,7 @@ CASADI_SYMBOL_EXPORT void rotary_stsmc_printed_chunk_encoders_casadi_version(int
 CASADI_SYMBOL_EXPORT int rotary_stsmc_printed_chunk_encoders_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int rotary_stsmc_printed_chunk_encoders_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {45, 1, 1};
+static const casadi_int casadi_s0[3] = {50, 1, 1};
 static const casadi_int casadi_s1[3] = {15, 1, 1};
 static const casadi_int casadi_s2[3] = {10, 1, 1};
 static const casadi_int casadi_s3[3] = {11, 1, 1};
@@ -126,7 +126,7 @@ static const casadi_int casadi_s4[3] = {25, 1000, 1};
 static const casadi_real casadi_zeros[1500] = 
   {0.};
 
-/* rotary_stsmc_printed_step_encoders_block:(S[45],p[15],pn[15],gains[10],c[11])->(S_next[45],Y[25x4]) */
+/* rotary_stsmc_printed_step_encoders_block:(S[50],p[15],pn[15],gains[10],c[11])->(S_next[50],Y[25x4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -220,7 +220,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a051=(a051*a053);
   a054=arg[4]? arg[4][0] : 0;
   a055=arg[4]? arg[4][3] : 0;
-  a056=arg[0]? arg[0][44] : 0;
+  a056=arg[0]? arg[0][49] : 0;
   a057=(a055*a056);
   a057=sin(a057);
   a058=(a054*a057);
@@ -5131,420 +5131,555 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][24]=a115;
   a115=arg[0]? arg[0][25] : 0;
   a002=casadi_fabs(a158);
-  a002=casadi_fmax(a115,a002);
-  a002=(a179?a002:0);
-  a115=(a001?a115:0);
-  a002=(a002+a115);
-  a115=casadi_fabs(a166);
-  a115=casadi_fmax(a002,a115);
-  a115=(a211?a115:0);
-  a002=(a153?a002:0);
-  a115=(a115+a002);
-  a002=casadi_fabs(a050);
-  a002=casadi_fmax(a115,a002);
-  a002=(a189?a002:0);
-  a115=(a126?a115:0);
-  a002=(a002+a115);
-  a115=casadi_fabs(a197);
-  a115=casadi_fmax(a002,a115);
-  a115=(a076?a115:0);
-  a002=(a117?a002:0);
-  a115=(a115+a002);
-  if (res[0]!=0) res[0][25]=a115;
-  a115=arg[0]? arg[0][26] : 0;
-  a002=casadi_fabs(a128);
-  a002=casadi_fmax(a115,a002);
-  a002=(a179?a002:0);
-  a115=(a001?a115:0);
-  a002=(a002+a115);
-  a115=casadi_fabs(a140);
-  a115=casadi_fmax(a002,a115);
-  a115=(a211?a115:0);
-  a002=(a153?a002:0);
-  a115=(a115+a002);
-  a002=casadi_fabs(a229);
-  a002=casadi_fmax(a115,a002);
-  a002=(a189?a002:0);
-  a115=(a126?a115:0);
-  a002=(a002+a115);
-  a115=casadi_fabs(a224);
-  a115=casadi_fmax(a002,a115);
-  a115=(a076?a115:0);
-  a002=(a117?a002:0);
-  a115=(a115+a002);
-  if (res[0]!=0) res[0][26]=a115;
-  a115=arg[0]? arg[0][27] : 0;
-  a002=casadi_fabs(a193);
-  a002=casadi_fmax(a115,a002);
-  a002=(a179?a002:0);
-  a115=(a001?a115:0);
-  a002=(a002+a115);
-  a115=casadi_fabs(a223);
-  a115=casadi_fmax(a002,a115);
-  a115=(a211?a115:0);
-  a002=(a153?a002:0);
-  a115=(a115+a002);
-  a002=casadi_fabs(a003);
-  a002=casadi_fmax(a115,a002);
-  a002=(a189?a002:0);
-  a115=(a126?a115:0);
-  a002=(a002+a115);
-  a115=casadi_fabs(a084);
-  a115=casadi_fmax(a002,a115);
-  a115=(a076?a115:0);
-  a002=(a117?a002:0);
-  a115=(a115+a002);
-  if (res[0]!=0) res[0][27]=a115;
-  a115=arg[0]? arg[0][28] : 0;
-  a002=casadi_fabs(a188);
-  a002=casadi_fmax(a115,a002);
-  a002=(a179?a002:0);
-  a001=(a001?a115:0);
-  a002=(a002+a001);
+  a208=casadi_fmax(a115,a002);
+  a208=(a179?a208:0);
+  a201=(a001?a115:0);
+  a208=(a208+a201);
+  a201=casadi_fabs(a166);
+  a180=casadi_fmax(a208,a201);
+  a180=(a211?a180:0);
+  a169=(a153?a208:0);
+  a180=(a180+a169);
+  a169=casadi_fabs(a050);
+  a176=casadi_fmax(a180,a169);
+  a176=(a189?a176:0);
+  a152=(a126?a180:0);
+  a176=(a176+a152);
+  a152=casadi_fabs(a197);
+  a191=casadi_fmax(a176,a152);
+  a191=(a076?a191:0);
+  a181=(a117?a176:0);
+  a191=(a191+a181);
+  if (res[0]!=0) res[0][25]=a191;
+  a191=arg[0]? arg[0][26] : 0;
+  a181=casadi_fabs(a128);
+  a040=casadi_fmax(a191,a181);
+  a040=(a179?a040:0);
+  a006=(a001?a191:0);
+  a040=(a040+a006);
+  a006=casadi_fabs(a140);
+  a066=casadi_fmax(a040,a006);
+  a066=(a211?a066:0);
+  a000=(a153?a040:0);
+  a066=(a066+a000);
+  a000=casadi_fabs(a229);
+  a080=casadi_fmax(a066,a000);
+  a080=(a189?a080:0);
+  a033=(a126?a066:0);
+  a080=(a080+a033);
+  a033=casadi_fabs(a224);
+  a222=casadi_fmax(a080,a033);
+  a222=(a076?a222:0);
+  a109=(a117?a080:0);
+  a222=(a222+a109);
+  if (res[0]!=0) res[0][26]=a222;
+  a222=arg[0]? arg[0][27] : 0;
+  a109=casadi_fabs(a193);
+  a067=casadi_fmax(a222,a109);
+  a067=(a179?a067:0);
+  a037=(a001?a222:0);
+  a067=(a067+a037);
+  a037=casadi_fabs(a223);
+  a194=casadi_fmax(a067,a037);
+  a194=(a211?a194:0);
+  a219=(a153?a067:0);
+  a194=(a194+a219);
+  a219=casadi_fabs(a003);
+  a073=casadi_fmax(a194,a219);
+  a073=(a189?a073:0);
+  a217=(a126?a194:0);
+  a073=(a073+a217);
+  a217=casadi_fabs(a084);
+  a021=casadi_fmax(a073,a217);
+  a021=(a076?a021:0);
+  a054=(a117?a073:0);
+  a021=(a021+a054);
+  if (res[0]!=0) res[0][27]=a021;
+  a021=arg[0]? arg[0][28] : 0;
+  a054=casadi_fabs(a188);
+  a016=casadi_fmax(a021,a054);
+  a016=(a179?a016:0);
+  a001=(a001?a021:0);
+  a016=(a016+a001);
   a001=casadi_fabs(a218);
-  a001=casadi_fmax(a002,a001);
-  a001=(a211?a001:0);
-  a153=(a153?a002:0);
-  a001=(a001+a153);
+  a017=casadi_fmax(a016,a001);
+  a017=(a211?a017:0);
+  a153=(a153?a016:0);
+  a017=(a017+a153);
   a153=casadi_fabs(a038);
-  a153=casadi_fmax(a001,a153);
-  a153=(a189?a153:0);
-  a126=(a126?a001:0);
-  a153=(a153+a126);
+  a198=casadi_fmax(a017,a153);
+  a198=(a189?a198:0);
+  a126=(a126?a017:0);
+  a198=(a198+a126);
   a126=casadi_fabs(a162);
-  a126=casadi_fmax(a153,a126);
-  a126=(a076?a126:0);
-  a117=(a117?a153:0);
-  a126=(a126+a117);
-  if (res[0]!=0) res[0][28]=a126;
-  a126=arg[4]? arg[4][5] : 0;
-  a117=(a126<=a077);
-  a117=(a076&&a117);
-  a153=(a126<=a200);
-  a153=(a189&&a153);
-  a001=(a126<=a173);
-  a001=(a211&&a001);
-  a126=(a126<=a091);
-  a126=(a179&&a126);
-  a002=arg[0]? arg[0][29] : 0;
-  a115=casadi_fmin(a002,a158);
-  a115=(a126?a115:0);
-  a208=(!a126);
-  a002=(a208?a002:0);
-  a115=(a115+a002);
-  a002=casadi_fmin(a115,a166);
-  a002=(a001?a002:0);
-  a201=(!a001);
-  a115=(a201?a115:0);
+  a150=casadi_fmax(a198,a126);
+  a150=(a076?a150:0);
+  a117=(a117?a198:0);
+  a150=(a150+a117);
+  if (res[0]!=0) res[0][28]=a150;
+  a176=(a176<a152);
+  a176=(a076&&a176);
+  a152=(a176?a197:0);
+  a176=(!a176);
+  a180=(a180<a169);
+  a180=(a189&&a180);
+  a169=(a180?a050:0);
+  a180=(!a180);
+  a208=(a208<a201);
+  a208=(a211&&a208);
+  a201=(a208?a166:0);
+  a208=(!a208);
+  a115=(a115<a002);
+  a115=(a179&&a115);
+  a002=(a115?a158:0);
+  a115=(!a115);
+  a150=arg[0]? arg[0][29] : 0;
+  a115=(a115?a150:0);
   a002=(a002+a115);
-  a115=casadi_fmin(a002,a050);
-  a115=(a153?a115:0);
-  a180=(!a153);
-  a002=(a180?a002:0);
-  a115=(a115+a002);
-  a002=casadi_fmin(a115,a197);
-  a002=(a117?a002:0);
-  a169=(!a117);
-  a115=(a169?a115:0);
-  a002=(a002+a115);
-  if (res[0]!=0) res[0][29]=a002;
-  a002=arg[0]? arg[0][30] : 0;
-  a115=casadi_fmin(a002,a128);
-  a115=(a126?a115:0);
-  a002=(a208?a002:0);
-  a115=(a115+a002);
-  a002=casadi_fmin(a115,a140);
-  a002=(a001?a002:0);
-  a115=(a201?a115:0);
-  a002=(a002+a115);
-  a115=casadi_fmin(a002,a229);
-  a115=(a153?a115:0);
-  a002=(a180?a002:0);
-  a115=(a115+a002);
-  a002=casadi_fmin(a115,a224);
-  a002=(a117?a002:0);
-  a115=(a169?a115:0);
-  a002=(a002+a115);
-  if (res[0]!=0) res[0][30]=a002;
-  a002=arg[0]? arg[0][31] : 0;
-  a115=casadi_fmin(a002,a193);
-  a115=(a126?a115:0);
-  a002=(a208?a002:0);
-  a115=(a115+a002);
-  a002=casadi_fmin(a115,a223);
-  a002=(a001?a002:0);
-  a115=(a201?a115:0);
-  a002=(a002+a115);
-  a115=casadi_fmin(a002,a003);
-  a115=(a153?a115:0);
-  a002=(a180?a002:0);
-  a115=(a115+a002);
-  a002=casadi_fmin(a115,a084);
-  a002=(a117?a002:0);
-  a115=(a169?a115:0);
-  a002=(a002+a115);
-  if (res[0]!=0) res[0][31]=a002;
-  a002=arg[0]? arg[0][32] : 0;
-  a115=casadi_fmin(a002,a188);
-  a115=(a126?a115:0);
-  a002=(a208?a002:0);
-  a115=(a115+a002);
-  a002=casadi_fmin(a115,a218);
-  a002=(a001?a002:0);
-  a115=(a201?a115:0);
-  a002=(a002+a115);
-  a115=casadi_fmin(a002,a038);
-  a115=(a153?a115:0);
-  a002=(a180?a002:0);
-  a115=(a115+a002);
-  a002=casadi_fmin(a115,a162);
-  a002=(a117?a002:0);
-  a115=(a169?a115:0);
-  a002=(a002+a115);
-  if (res[0]!=0) res[0][32]=a002;
-  a002=arg[0]? arg[0][33] : 0;
-  a115=casadi_fmax(a002,a158);
-  a115=(a126?a115:0);
-  a002=(a208?a002:0);
-  a115=(a115+a002);
-  a002=casadi_fmax(a115,a166);
-  a002=(a001?a002:0);
-  a115=(a201?a115:0);
-  a002=(a002+a115);
-  a115=casadi_fmax(a002,a050);
-  a115=(a153?a115:0);
-  a002=(a180?a002:0);
-  a115=(a115+a002);
-  a002=casadi_fmax(a115,a197);
-  a002=(a117?a002:0);
-  a115=(a169?a115:0);
-  a002=(a002+a115);
-  if (res[0]!=0) res[0][33]=a002;
-  a002=arg[0]? arg[0][34] : 0;
-  a115=casadi_fmax(a002,a128);
-  a115=(a126?a115:0);
-  a002=(a208?a002:0);
-  a115=(a115+a002);
-  a002=casadi_fmax(a115,a140);
-  a002=(a001?a002:0);
-  a115=(a201?a115:0);
-  a002=(a002+a115);
-  a115=casadi_fmax(a002,a229);
-  a115=(a153?a115:0);
-  a002=(a180?a002:0);
-  a115=(a115+a002);
-  a002=casadi_fmax(a115,a224);
-  a002=(a117?a002:0);
-  a115=(a169?a115:0);
-  a002=(a002+a115);
-  if (res[0]!=0) res[0][34]=a002;
-  a002=arg[0]? arg[0][35] : 0;
-  a115=casadi_fmax(a002,a193);
-  a115=(a126?a115:0);
-  a002=(a208?a002:0);
-  a115=(a115+a002);
-  a002=casadi_fmax(a115,a223);
-  a002=(a001?a002:0);
-  a115=(a201?a115:0);
-  a002=(a002+a115);
-  a115=casadi_fmax(a002,a003);
-  a115=(a153?a115:0);
-  a002=(a180?a002:0);
-  a115=(a115+a002);
-  a002=casadi_fmax(a115,a084);
-  a002=(a117?a002:0);
-  a115=(a169?a115:0);
-  a002=(a002+a115);
-  if (res[0]!=0) res[0][35]=a002;
-  a002=arg[0]? arg[0][36] : 0;
-  a115=casadi_fmax(a002,a188);
-  a126=(a126?a115:0);
   a208=(a208?a002:0);
-  a126=(a126+a208);
-  a208=casadi_fmax(a126,a218);
-  a001=(a001?a208:0);
-  a201=(a201?a126:0);
-  a001=(a001+a201);
-  a201=casadi_fmax(a001,a038);
-  a153=(a153?a201:0);
-  a180=(a180?a001:0);
-  a153=(a153+a180);
-  a180=casadi_fmax(a153,a162);
-  a117=(a117?a180:0);
-  a169=(a169?a153:0);
-  a117=(a117+a169);
-  if (res[0]!=0) res[0][36]=a117;
-  a117=arg[0]? arg[0][37] : 0;
-  a169=casadi_sq(a046);
-  a153=casadi_sq(a095);
-  a169=(a169+a153);
-  a153=casadi_sq(a070);
-  a169=(a169+a153);
-  a169=(a169*a005);
-  a169=(a179?a169:0);
-  a117=(a117+a169);
-  a169=casadi_sq(a151);
-  a153=casadi_sq(a168);
-  a169=(a169+a153);
-  a153=casadi_sq(a032);
-  a169=(a169+a153);
-  a169=(a169*a005);
-  a169=(a211?a169:0);
-  a117=(a117+a169);
-  a169=casadi_sq(a011);
-  a153=casadi_sq(a081);
-  a169=(a169+a153);
-  a153=casadi_sq(a133);
-  a169=(a169+a153);
-  a169=(a169*a005);
-  a169=(a189?a169:0);
-  a117=(a117+a169);
-  a169=casadi_sq(a045);
-  a153=casadi_sq(a086);
-  a169=(a169+a153);
-  a153=casadi_sq(a129);
-  a169=(a169+a153);
-  a169=(a169*a005);
-  a169=(a076?a169:0);
-  a117=(a117+a169);
-  if (res[0]!=0) res[0][37]=a117;
-  a117=arg[0]? arg[0][38] : 0;
+  a201=(a201+a208);
+  a180=(a180?a201:0);
+  a169=(a169+a180);
+  a176=(a176?a169:0);
+  a152=(a152+a176);
+  if (res[0]!=0) res[0][29]=a152;
+  a080=(a080<a033);
+  a080=(a076&&a080);
+  a033=(a080?a224:0);
+  a080=(!a080);
+  a066=(a066<a000);
+  a066=(a189&&a066);
+  a000=(a066?a229:0);
+  a066=(!a066);
+  a040=(a040<a006);
+  a040=(a211&&a040);
+  a006=(a040?a140:0);
+  a040=(!a040);
+  a191=(a191<a181);
+  a191=(a179&&a191);
+  a181=(a191?a128:0);
+  a191=(!a191);
+  a152=arg[0]? arg[0][30] : 0;
+  a191=(a191?a152:0);
+  a181=(a181+a191);
+  a040=(a040?a181:0);
+  a006=(a006+a040);
+  a066=(a066?a006:0);
+  a000=(a000+a066);
+  a080=(a080?a000:0);
+  a033=(a033+a080);
+  if (res[0]!=0) res[0][30]=a033;
+  a073=(a073<a217);
+  a073=(a076&&a073);
+  a217=(a073?a084:0);
+  a073=(!a073);
+  a194=(a194<a219);
+  a194=(a189&&a194);
+  a219=(a194?a003:0);
+  a194=(!a194);
+  a067=(a067<a037);
+  a067=(a211&&a067);
+  a037=(a067?a223:0);
+  a067=(!a067);
+  a222=(a222<a109);
+  a222=(a179&&a222);
+  a109=(a222?a193:0);
+  a222=(!a222);
+  a033=arg[0]? arg[0][31] : 0;
+  a222=(a222?a033:0);
+  a109=(a109+a222);
+  a067=(a067?a109:0);
+  a037=(a037+a067);
+  a194=(a194?a037:0);
+  a219=(a219+a194);
+  a073=(a073?a219:0);
+  a217=(a217+a073);
+  if (res[0]!=0) res[0][31]=a217;
+  a198=(a198<a126);
+  a198=(a076&&a198);
+  a126=(a198?a162:0);
+  a198=(!a198);
+  a017=(a017<a153);
+  a017=(a189&&a017);
+  a153=(a017?a038:0);
+  a017=(!a017);
+  a016=(a016<a001);
+  a016=(a211&&a016);
+  a001=(a016?a218:0);
+  a016=(!a016);
+  a021=(a021<a054);
+  a021=(a179&&a021);
+  a054=(a021?a188:0);
+  a021=(!a021);
+  a217=arg[0]? arg[0][32] : 0;
+  a021=(a021?a217:0);
+  a054=(a054+a021);
+  a016=(a016?a054:0);
+  a001=(a001+a016);
+  a017=(a017?a001:0);
+  a153=(a153+a017);
+  a198=(a198?a153:0);
+  a126=(a126+a198);
+  if (res[0]!=0) res[0][32]=a126;
+  a126=1.7453292519943295e-02;
+  a198=casadi_fabs(a050);
+  a198=(a126<a198);
+  a198=(a076&&a198);
+  a153=(a198?a077:0);
+  a198=(!a198);
+  a017=casadi_fabs(a166);
+  a017=(a126<a017);
+  a017=(a189&&a017);
+  a001=(a017?a200:0);
+  a017=(!a017);
+  a016=casadi_fabs(a158);
+  a016=(a126<a016);
+  a016=(a211&&a016);
+  a054=(a016?a173:0);
+  a016=(!a016);
+  a021=casadi_fabs(a004);
+  a126=(a126<a021);
+  a126=(a179&&a126);
+  a021=(a126?a091:0);
+  a126=(!a126);
+  a217=arg[0]? arg[0][33] : 0;
+  a126=(a126?a217:0);
+  a021=(a021+a126);
+  a016=(a016?a021:0);
+  a054=(a054+a016);
+  a017=(a017?a054:0);
+  a001=(a001+a017);
+  a198=(a198?a001:0);
+  a153=(a153+a198);
+  if (res[0]!=0) res[0][33]=a153;
+  a153=arg[4]? arg[4][5] : 0;
+  a198=(a153<=a077);
+  a198=(a076&&a198);
+  a001=(a153<=a200);
+  a001=(a189&&a001);
+  a017=(a153<=a173);
+  a017=(a211&&a017);
+  a153=(a153<=a091);
+  a153=(a179&&a153);
+  a054=arg[0]? arg[0][34] : 0;
+  a016=casadi_fmin(a054,a158);
+  a016=(a153?a016:0);
+  a021=(!a153);
+  a054=(a021?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmin(a016,a166);
+  a054=(a017?a054:0);
+  a126=(!a017);
+  a016=(a126?a016:0);
+  a054=(a054+a016);
+  a016=casadi_fmin(a054,a050);
+  a016=(a001?a016:0);
+  a217=(!a001);
+  a054=(a217?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmin(a016,a197);
+  a054=(a198?a054:0);
+  a073=(!a198);
+  a016=(a073?a016:0);
+  a054=(a054+a016);
+  if (res[0]!=0) res[0][34]=a054;
+  a054=arg[0]? arg[0][35] : 0;
+  a016=casadi_fmin(a054,a128);
+  a016=(a153?a016:0);
+  a054=(a021?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmin(a016,a140);
+  a054=(a017?a054:0);
+  a016=(a126?a016:0);
+  a054=(a054+a016);
+  a016=casadi_fmin(a054,a229);
+  a016=(a001?a016:0);
+  a054=(a217?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmin(a016,a224);
+  a054=(a198?a054:0);
+  a016=(a073?a016:0);
+  a054=(a054+a016);
+  if (res[0]!=0) res[0][35]=a054;
+  a054=arg[0]? arg[0][36] : 0;
+  a016=casadi_fmin(a054,a193);
+  a016=(a153?a016:0);
+  a054=(a021?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmin(a016,a223);
+  a054=(a017?a054:0);
+  a016=(a126?a016:0);
+  a054=(a054+a016);
+  a016=casadi_fmin(a054,a003);
+  a016=(a001?a016:0);
+  a054=(a217?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmin(a016,a084);
+  a054=(a198?a054:0);
+  a016=(a073?a016:0);
+  a054=(a054+a016);
+  if (res[0]!=0) res[0][36]=a054;
+  a054=arg[0]? arg[0][37] : 0;
+  a016=casadi_fmin(a054,a188);
+  a016=(a153?a016:0);
+  a054=(a021?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmin(a016,a218);
+  a054=(a017?a054:0);
+  a016=(a126?a016:0);
+  a054=(a054+a016);
+  a016=casadi_fmin(a054,a038);
+  a016=(a001?a016:0);
+  a054=(a217?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmin(a016,a162);
+  a054=(a198?a054:0);
+  a016=(a073?a016:0);
+  a054=(a054+a016);
+  if (res[0]!=0) res[0][37]=a054;
+  a054=arg[0]? arg[0][38] : 0;
+  a016=casadi_fmax(a054,a158);
+  a016=(a153?a016:0);
+  a054=(a021?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmax(a016,a166);
+  a054=(a017?a054:0);
+  a016=(a126?a016:0);
+  a054=(a054+a016);
+  a016=casadi_fmax(a054,a050);
+  a016=(a001?a016:0);
+  a054=(a217?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmax(a016,a197);
+  a054=(a198?a054:0);
+  a016=(a073?a016:0);
+  a054=(a054+a016);
+  if (res[0]!=0) res[0][38]=a054;
+  a054=arg[0]? arg[0][39] : 0;
+  a016=casadi_fmax(a054,a128);
+  a016=(a153?a016:0);
+  a054=(a021?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmax(a016,a140);
+  a054=(a017?a054:0);
+  a016=(a126?a016:0);
+  a054=(a054+a016);
+  a016=casadi_fmax(a054,a229);
+  a016=(a001?a016:0);
+  a054=(a217?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmax(a016,a224);
+  a054=(a198?a054:0);
+  a016=(a073?a016:0);
+  a054=(a054+a016);
+  if (res[0]!=0) res[0][39]=a054;
+  a054=arg[0]? arg[0][40] : 0;
+  a016=casadi_fmax(a054,a193);
+  a016=(a153?a016:0);
+  a054=(a021?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmax(a016,a223);
+  a054=(a017?a054:0);
+  a016=(a126?a016:0);
+  a054=(a054+a016);
+  a016=casadi_fmax(a054,a003);
+  a016=(a001?a016:0);
+  a054=(a217?a054:0);
+  a016=(a016+a054);
+  a054=casadi_fmax(a016,a084);
+  a054=(a198?a054:0);
+  a016=(a073?a016:0);
+  a054=(a054+a016);
+  if (res[0]!=0) res[0][40]=a054;
+  a054=arg[0]? arg[0][41] : 0;
+  a016=casadi_fmax(a054,a188);
+  a153=(a153?a016:0);
+  a021=(a021?a054:0);
+  a153=(a153+a021);
+  a021=casadi_fmax(a153,a218);
+  a017=(a017?a021:0);
+  a126=(a126?a153:0);
+  a017=(a017+a126);
+  a126=casadi_fmax(a017,a038);
+  a001=(a001?a126:0);
+  a217=(a217?a017:0);
+  a001=(a001+a217);
+  a217=casadi_fmax(a001,a162);
+  a198=(a198?a217:0);
+  a073=(a073?a001:0);
+  a198=(a198+a073);
+  if (res[0]!=0) res[0][41]=a198;
+  a198=arg[0]? arg[0][42] : 0;
+  a073=casadi_sq(a046);
+  a001=casadi_sq(a095);
+  a073=(a073+a001);
+  a001=casadi_sq(a070);
+  a073=(a073+a001);
+  a073=(a073*a005);
+  a073=(a179?a073:0);
+  a198=(a198+a073);
+  a073=casadi_sq(a151);
+  a001=casadi_sq(a168);
+  a073=(a073+a001);
+  a001=casadi_sq(a032);
+  a073=(a073+a001);
+  a073=(a073*a005);
+  a073=(a211?a073:0);
+  a198=(a198+a073);
+  a073=casadi_sq(a011);
+  a001=casadi_sq(a081);
+  a073=(a073+a001);
+  a001=casadi_sq(a133);
+  a073=(a073+a001);
+  a073=(a073*a005);
+  a073=(a189?a073:0);
+  a198=(a198+a073);
+  a073=casadi_sq(a045);
+  a001=casadi_sq(a086);
+  a073=(a073+a001);
+  a001=casadi_sq(a129);
+  a073=(a073+a001);
+  a073=(a073*a005);
+  a073=(a076?a073:0);
+  a198=(a198+a073);
+  if (res[0]!=0) res[0][42]=a198;
+  a198=arg[0]? arg[0][43] : 0;
   a179=(a179&&a147);
-  a169=(a005/a065);
-  a056=(a056<a169);
+  a073=(a005/a065);
+  a056=(a056<a073);
   a056=(!a056);
-  a169=arg[0]? arg[0][41] : 0;
-  a153=(a093+a169);
-  a153=casadi_fabs(a153);
-  a153=(a056?a153:0);
-  a153=(a179?a153:0);
-  a117=(a117+a153);
+  a073=arg[0]? arg[0][46] : 0;
+  a001=(a093+a073);
+  a001=casadi_fabs(a001);
+  a001=(a056?a001:0);
+  a001=(a179?a001:0);
+  a198=(a198+a001);
   a211=(a211&&a184);
-  a153=(a005/a065);
-  a153=(a091<a153);
-  a153=(!a153);
+  a001=(a005/a065);
+  a001=(a091<a001);
+  a001=(!a001);
   a093=(-a093);
   a093=(a147?a093:0);
-  a169=(a143?a169:0);
-  a169=(a093+a169);
-  a180=(a057+a169);
-  a180=casadi_fabs(a180);
-  a180=(a153?a180:0);
-  a180=(a211?a180:0);
-  a117=(a117+a180);
+  a073=(a143?a073:0);
+  a073=(a093+a073);
+  a217=(a057+a073);
+  a217=casadi_fabs(a217);
+  a217=(a001?a217:0);
+  a217=(a211?a217:0);
+  a198=(a198+a217);
   a189=(a189&&a214);
-  a180=(a005/a065);
-  a180=(a173<a180);
-  a180=(!a180);
+  a217=(a005/a065);
+  a217=(a173<a217);
+  a217=(!a217);
   a057=(-a057);
   a057=(a184?a057:0);
-  a169=(a195?a169:0);
-  a169=(a057+a169);
-  a001=(a172+a169);
-  a001=casadi_fabs(a001);
-  a001=(a180?a001:0);
-  a001=(a189?a001:0);
-  a117=(a117+a001);
+  a073=(a195?a073:0);
+  a073=(a057+a073);
+  a017=(a172+a073);
+  a017=casadi_fabs(a017);
+  a017=(a217?a017:0);
+  a017=(a189?a017:0);
+  a198=(a198+a017);
   a076=(a076&&a053);
   a005=(a005/a065);
   a005=(a200<a005);
   a005=(!a005);
   a172=(-a172);
   a172=(a214?a172:0);
-  a169=(a225?a169:0);
-  a169=(a172+a169);
-  a065=(a059+a169);
+  a073=(a225?a073:0);
+  a073=(a172+a073);
+  a065=(a059+a073);
   a065=casadi_fabs(a065);
   a065=(a005?a065:0);
   a065=(a076?a065:0);
-  a117=(a117+a065);
-  if (res[0]!=0) res[0][38]=a117;
-  a117=arg[0]? arg[0][39] : 0;
-  a065=arg[0]? arg[0][42] : 0;
-  a001=(a087+a065);
-  a001=casadi_fabs(a001);
-  a001=(a056?a001:0);
-  a001=(a179?a001:0);
-  a117=(a117+a001);
+  a198=(a198+a065);
+  if (res[0]!=0) res[0][43]=a198;
+  a198=arg[0]? arg[0][44] : 0;
+  a065=arg[0]? arg[0][47] : 0;
+  a017=(a087+a065);
+  a017=casadi_fabs(a017);
+  a017=(a056?a017:0);
+  a017=(a179?a017:0);
+  a198=(a198+a017);
   a087=(-a087);
   a087=(a147?a087:0);
   a065=(a143?a065:0);
   a065=(a087+a065);
-  a001=(a079+a065);
-  a001=casadi_fabs(a001);
-  a001=(a153?a001:0);
-  a001=(a211?a001:0);
-  a117=(a117+a001);
+  a017=(a079+a065);
+  a017=casadi_fabs(a017);
+  a017=(a001?a017:0);
+  a017=(a211?a017:0);
+  a198=(a198+a017);
   a079=(-a079);
   a079=(a184?a079:0);
   a065=(a195?a065:0);
   a065=(a079+a065);
-  a001=(a116+a065);
-  a001=casadi_fabs(a001);
-  a001=(a180?a001:0);
-  a001=(a189?a001:0);
-  a117=(a117+a001);
+  a017=(a116+a065);
+  a017=casadi_fabs(a017);
+  a017=(a217?a017:0);
+  a017=(a189?a017:0);
+  a198=(a198+a017);
   a116=(-a116);
   a116=(a214?a116:0);
   a065=(a225?a065:0);
   a065=(a116+a065);
-  a001=(a103+a065);
-  a001=casadi_fabs(a001);
-  a001=(a005?a001:0);
-  a001=(a076?a001:0);
-  a117=(a117+a001);
-  if (res[0]!=0) res[0][39]=a117;
-  a117=arg[0]? arg[0][40] : 0;
-  a001=arg[0]? arg[0][43] : 0;
-  a201=(a105+a001);
-  a201=casadi_fabs(a201);
-  a056=(a056?a201:0);
+  a017=(a103+a065);
+  a017=casadi_fabs(a017);
+  a017=(a005?a017:0);
+  a017=(a076?a017:0);
+  a198=(a198+a017);
+  if (res[0]!=0) res[0][44]=a198;
+  a198=arg[0]? arg[0][45] : 0;
+  a017=arg[0]? arg[0][48] : 0;
+  a126=(a105+a017);
+  a126=casadi_fabs(a126);
+  a056=(a056?a126:0);
   a179=(a179?a056:0);
-  a117=(a117+a179);
+  a198=(a198+a179);
   a105=(-a105);
   a105=(a147?a105:0);
-  a001=(a143?a001:0);
-  a001=(a105+a001);
-  a179=(a034+a001);
+  a017=(a143?a017:0);
+  a017=(a105+a017);
+  a179=(a034+a017);
   a179=casadi_fabs(a179);
-  a153=(a153?a179:0);
-  a211=(a211?a153:0);
-  a117=(a117+a211);
+  a001=(a001?a179:0);
+  a211=(a211?a001:0);
+  a198=(a198+a211);
   a034=(-a034);
   a034=(a184?a034:0);
-  a001=(a195?a001:0);
-  a001=(a034+a001);
-  a211=(a139+a001);
+  a017=(a195?a017:0);
+  a017=(a034+a017);
+  a211=(a139+a017);
   a211=casadi_fabs(a211);
-  a180=(a180?a211:0);
-  a189=(a189?a180:0);
-  a117=(a117+a189);
+  a217=(a217?a211:0);
+  a189=(a189?a217:0);
+  a198=(a198+a189);
   a139=(-a139);
   a139=(a214?a139:0);
-  a001=(a225?a001:0);
-  a001=(a139+a001);
-  a189=(a055+a001);
+  a017=(a225?a017:0);
+  a017=(a139+a017);
+  a189=(a055+a017);
   a189=casadi_fabs(a189);
   a005=(a005?a189:0);
   a076=(a076?a005:0);
-  a117=(a117+a076);
-  if (res[0]!=0) res[0][40]=a117;
+  a198=(a198+a076);
+  if (res[0]!=0) res[0][45]=a198;
   a059=(-a059);
   a059=(a053?a059:0);
-  a169=(a159?a169:0);
-  a169=(a059+a169);
-  if (res[0]!=0) res[0][41]=a169;
+  a073=(a159?a073:0);
+  a073=(a059+a073);
+  if (res[0]!=0) res[0][46]=a073;
   a103=(-a103);
   a103=(a053?a103:0);
   a065=(a159?a065:0);
   a065=(a103+a065);
-  if (res[0]!=0) res[0][42]=a065;
+  if (res[0]!=0) res[0][47]=a065;
   a055=(-a055);
   a055=(a053?a055:0);
-  a001=(a159?a001:0);
-  a001=(a055+a001);
-  if (res[0]!=0) res[0][43]=a001;
-  if (res[0]!=0) res[0][44]=a077;
+  a017=(a159?a017:0);
+  a017=(a055+a017);
+  if (res[0]!=0) res[0][48]=a017;
+  if (res[0]!=0) res[0][49]=a077;
   if (res[1]!=0) res[1][0]=a091;
   if (res[1]!=0) res[1][1]=a193;
   if (res[1]!=0) res[1][2]=a188;
@@ -5760,10 +5895,10 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_stsmc_printed_step_encoders_block_acc10:(S[45],p[15x10],pn[15x10],gains[10x10],c[11x10])->(S_next[45x10],Y[25x40]) */
+/* rotary_stsmc_printed_step_encoders_block_acc10:(S[50],p[15x10],pn[15x10],gains[10x10],c[11x10])->(S_next[50x10],Y[25x40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+231, *w05=w+276, *w06=w+321, *w07=w+421, *w08=w+521, *w09=w+621, *w10=w+721, *w11=w+821, *w12=w+921, *w13=w+1021, *w14=w+1121;
-  casadi_real *w15=w+1221;
+  casadi_real **res1=res+2, *w00=w+231, *w05=w+281, *w06=w+331, *w07=w+431, *w08=w+531, *w09=w+631, *w10=w+731, *w11=w+831, *w12=w+931, *w13=w+1031, *w14=w+1131;
+  casadi_real *w15=w+1231;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -5785,7 +5920,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 45, res[0]);
+  casadi_copy(w05, 50, res[0]);
   /* #7: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+15 : casadi_zeros;
   /* #8: @2 = input[2][1] */
@@ -5804,7 +5939,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+45);
+  if (res[0]) casadi_copy(w00, 50, res[0]+50);
   /* #13: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+30 : casadi_zeros;
   /* #14: @2 = input[2][2] */
@@ -5823,7 +5958,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+90);
+  if (res[0]) casadi_copy(w05, 50, res[0]+100);
   /* #19: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+45 : casadi_zeros;
   /* #20: @2 = input[2][3] */
@@ -5842,7 +5977,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+135);
+  if (res[0]) casadi_copy(w00, 50, res[0]+150);
   /* #25: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+60 : casadi_zeros;
   /* #26: @2 = input[2][4] */
@@ -5861,7 +5996,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+180);
+  if (res[0]) casadi_copy(w05, 50, res[0]+200);
   /* #31: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+75 : casadi_zeros;
   /* #32: @2 = input[2][5] */
@@ -5880,7 +6015,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+225);
+  if (res[0]) casadi_copy(w00, 50, res[0]+250);
   /* #37: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+90 : casadi_zeros;
   /* #38: @2 = input[2][6] */
@@ -5899,7 +6034,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+270);
+  if (res[0]) casadi_copy(w05, 50, res[0]+300);
   /* #43: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+105 : casadi_zeros;
   /* #44: @2 = input[2][7] */
@@ -5918,7 +6053,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+315);
+  if (res[0]) casadi_copy(w00, 50, res[0]+350);
   /* #49: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+120 : casadi_zeros;
   /* #50: @2 = input[2][8] */
@@ -5937,7 +6072,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 45, res[0]+360);
+  if (res[0]) casadi_copy(w05, 50, res[0]+400);
   /* #55: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+135 : casadi_zeros;
   /* #56: @2 = input[2][9] */
@@ -5956,7 +6091,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #60: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 45, res[0]+405);
+  if (res[0]) casadi_copy(w00, 50, res[0]+450);
   /* #61: output[1][0] = @6 */
   casadi_copy(w06, 100, res[1]);
   /* #62: output[1][1] = @7 */
@@ -5980,10 +6115,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_stsmc_printed_step_encoders_block_acc10_acc10:(S[45],p[15x100],pn[15x100],gains[10x100],c[11x100])->(S_next[45x100],Y[25x400]) */
+/* rotary_stsmc_printed_step_encoders_block_acc10_acc10:(S[50],p[15x100],pn[15x100],gains[10x100],c[11x100])->(S_next[50x100],Y[25x400]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+1372, *w05=w+1417, *w06=w+1867, *w07=w+2867, *w08=w+3867, *w09=w+4867, *w10=w+5867, *w11=w+6867, *w12=w+7867, *w13=w+8867, *w14=w+9867;
-  casadi_real *w15=w+10867;
+  casadi_real **res1=res+2, *w00=w+1382, *w05=w+1432, *w06=w+1932, *w07=w+2932, *w08=w+3932, *w09=w+4932, *w10=w+5932, *w11=w+6932, *w12=w+7932, *w13=w+8932, *w14=w+9932;
+  casadi_real *w15=w+10932;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -6005,9 +6140,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 450, res[0]);
+  casadi_copy(w05, 500, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -6026,9 +6161,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+450);
+  if (res[0]) casadi_copy(w05, 500, res[0]+500);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -6047,9 +6182,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+900);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1000);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -6068,9 +6203,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1350);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1500);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -6089,9 +6224,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1800);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2000);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #36: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @2 = input[2][5] */
@@ -6110,9 +6245,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+2250);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2500);
   /* #42: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #43: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+900 : casadi_zeros;
   /* #44: @2 = input[2][6] */
@@ -6131,9 +6266,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+2700);
+  if (res[0]) casadi_copy(w05, 500, res[0]+3000);
   /* #49: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #50: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+1050 : casadi_zeros;
   /* #51: @2 = input[2][7] */
@@ -6152,9 +6287,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #55: output[0][7] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+3150);
+  if (res[0]) casadi_copy(w05, 500, res[0]+3500);
   /* #56: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #57: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1200 : casadi_zeros;
   /* #58: @2 = input[2][8] */
@@ -6173,9 +6308,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+3600);
+  if (res[0]) casadi_copy(w05, 500, res[0]+4000);
   /* #63: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #64: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1350 : casadi_zeros;
   /* #65: @2 = input[2][9] */
@@ -6194,7 +6329,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #69: output[0][9] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+4050);
+  if (res[0]) casadi_copy(w05, 500, res[0]+4500);
   /* #70: output[1][0] = @6 */
   casadi_copy(w06, 1000, res[1]);
   /* #71: output[1][1] = @7 */
@@ -6218,9 +6353,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_stsmc_printed_acc_encoders:(S[45],p[15x250],pn[15x250],gains[10x250],c[11x250])->(S_next[45x250],Y[25x1000]) */
+/* rotary_stsmc_printed_acc_encoders:(S[50],p[15x250],pn[15x250],gains[10x250],c[11x250])->(S_next[50x250],Y[25x1000]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+12377, *w05=w+12422, *w06=w+12872, *w07=w+13872, *w08=w+14872, *w09=w+15872, *w10=w+16872, *w15=w+17872, *w16=w+22372, *w17=w+32372;
+  casadi_real **res1=res+2, *w00=w+12442, *w05=w+12492, *w06=w+12992, *w07=w+13992, *w08=w+14992, *w09=w+15992, *w10=w+16992, *w15=w+17992, *w16=w+22992, *w17=w+32992;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04, *wr11, *wr12, *wr13, *wr14;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -6242,9 +6377,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 450, res[0]);
+  casadi_copy(w05, 500, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -6263,9 +6398,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+450);
+  if (res[0]) casadi_copy(w05, 500, res[0]+500);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -6284,9 +6419,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+900);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1000);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -6305,9 +6440,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1350);
+  if (res[0]) casadi_copy(w05, 500, res[0]+1500);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -6326,9 +6461,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 450, res[0]+1800);
+  if (res[0]) casadi_copy(w05, 500, res[0]+2000);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+405, 45, w00);
+  casadi_copy(w05+450, 50, w00);
   /* #36: @11 = input[1][5] */
   wr11 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @12 = input[2][5] */
@@ -6347,9 +6482,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w16;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @15 */
-  if (res[0]) casadi_copy(w15, 4500, res[0]+2250);
+  if (res[0]) casadi_copy(w15, 5000, res[0]+2500);
   /* #42: {NULL, @0} = horzsplit(@15) */
-  casadi_copy(w15+4455, 45, w00);
+  casadi_copy(w15+4950, 50, w00);
   /* #43: @11 = input[1][6] */
   wr11 = arg[1] ? arg[1]+2250 : casadi_zeros;
   /* #44: @12 = input[2][6] */
@@ -6368,7 +6503,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w17;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 4500, res[0]+6750);
+  if (res[0]) casadi_copy(w15, 5000, res[0]+7500);
   /* #49: output[1][0] = @6 */
   casadi_copy(w06, 1000, res[1]);
   /* #50: output[1][1] = @7 */
@@ -6386,10 +6521,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* rotary_stsmc_printed_chunk_encoders:(S0[45],p[15],pn[15],gains[10],c[11])->(S_end[45],Y[25x1000]) */
+/* rotary_stsmc_printed_chunk_encoders:(S0[50],p[15],pn[15],gains[10],c[11])->(S_end[50],Y[25x1000]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w0=w+47982, *w2=w+48027, *w3=w+51777, *w5=w+55527, *w7=w+58027, *w8=w+60777, *w9=w+72027;
+  casadi_real **res1=res+2, *rr, *w0=w+48602, *w2=w+48652, *w3=w+52402, *w5=w+56152, *w7=w+58652, *w8=w+61402, *w9=w+73902;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4, *wr6;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -6426,10 +6561,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w8;
   res1[1]=w9;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @0 = @8[11205:11250] */
-  for (rr=w0, cs=w8+11205; cs!=w8+11250; cs+=1) *rr++ = *cs;
+  /* #10: @0 = @8[12450:12500] */
+  for (rr=w0, cs=w8+12450; cs!=w8+12500; cs+=1) *rr++ = *cs;
   /* #11: output[0][0] = @0 */
-  casadi_copy(w0, 45, res[0]);
+  casadi_copy(w0, 50, res[0]);
   /* #12: output[1][0] = @9 */
   casadi_copy(w9, 25000, res[1]);
   return 0;
@@ -6504,7 +6639,7 @@ CASADI_SYMBOL_EXPORT int rotary_stsmc_printed_chunk_encoders_work(casadi_int *sz
   if (sz_arg) *sz_arg = 25;
   if (sz_res) *sz_res = 10;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 97027;
+  if (sz_w) *sz_w = 98902;
   return 0;
 }
 
@@ -6512,7 +6647,7 @@ CASADI_SYMBOL_EXPORT int rotary_stsmc_printed_chunk_encoders_work_bytes(casadi_i
   if (sz_arg) *sz_arg = 25*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 10*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 97027*sizeof(casadi_real);
+  if (sz_w) *sz_w = 98902*sizeof(casadi_real);
   return 0;
 }
 

@@ -34,7 +34,7 @@ int rotary_stsmc_printed_run_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, 
 #define rotary_stsmc_printed_run_SZ_ARG 25
 #define rotary_stsmc_printed_run_SZ_RES 5
 #define rotary_stsmc_printed_run_SZ_IW 0
-#define rotary_stsmc_printed_run_SZ_W 35982
+#define rotary_stsmc_printed_run_SZ_W 37858
 void rotary_stsmc_printed_run_casadi_version(int* major, int* minor, int* patch);
 int rotary_stsmc_printed_run_casadi_int_size(void);
 int rotary_stsmc_printed_run_casadi_real_size(void);

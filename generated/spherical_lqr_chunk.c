@@ -114,7 +114,7 @@ CASADI_SYMBOL_EXPORT void spherical_lqr_chunk_casadi_version(int* major, int* mi
 CASADI_SYMBOL_EXPORT int spherical_lqr_chunk_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int spherical_lqr_chunk_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {53, 1, 1};
+static const casadi_int casadi_s0[3] = {60, 1, 1};
 static const casadi_int casadi_s1[3] = {14, 1, 1};
 static const casadi_int casadi_s2[3] = {19, 1, 1};
 static const casadi_int casadi_s3[3] = {11, 1, 1};
@@ -123,7 +123,7 @@ static const casadi_int casadi_s4[3] = {30, 1000, 1};
 static const casadi_real casadi_zeros[1900] = 
   {0.};
 
-/* spherical_lqr_step_block:(S[53],p[14],pn[14],gains[19],c[11])->(S_next[53],Y[30x4]) */
+/* spherical_lqr_step_block:(S[60],p[14],pn[14],gains[19],c[11])->(S_next[60],Y[30x4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -251,7 +251,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a063=(a063*a065);
   a066=arg[4]? arg[4][0] : 0;
   a067=arg[4]? arg[4][3] : 0;
-  a068=arg[0]? arg[0][52] : 0;
+  a068=arg[0]? arg[0][59] : 0;
   a069=(a067*a068);
   a069=sin(a069);
   a070=(a066*a069);
@@ -6525,479 +6525,670 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][29]=a162;
   a162=arg[0]? arg[0][30] : 0;
   a012=casadi_fabs(a166);
-  a012=casadi_fmax(a162,a012);
-  a012=(a168?a012:0);
-  a162=(a001?a162:0);
-  a012=(a012+a162);
-  a162=casadi_fabs(a137);
-  a162=casadi_fmax(a012,a162);
-  a162=(a006?a162:0);
-  a012=(a014?a012:0);
-  a162=(a162+a012);
-  a012=casadi_fabs(a201);
-  a012=casadi_fmax(a162,a012);
-  a012=(a050?a012:0);
-  a162=(a160?a162:0);
-  a012=(a012+a162);
-  a162=casadi_fabs(a065);
-  a162=casadi_fmax(a012,a162);
-  a162=(a141?a162:0);
-  a012=(a186?a012:0);
-  a162=(a162+a012);
-  if (res[0]!=0) res[0][30]=a162;
-  a162=arg[0]? arg[0][31] : 0;
-  a012=casadi_fabs(a126);
-  a012=casadi_fmax(a162,a012);
-  a012=(a168?a012:0);
-  a162=(a001?a162:0);
-  a012=(a012+a162);
-  a162=casadi_fabs(a038);
-  a162=casadi_fmax(a012,a162);
-  a162=(a006?a162:0);
-  a012=(a014?a012:0);
-  a162=(a162+a012);
-  a012=casadi_fabs(a173);
-  a012=casadi_fmax(a162,a012);
-  a012=(a050?a012:0);
-  a162=(a160?a162:0);
-  a012=(a012+a162);
-  a162=casadi_fabs(a174);
-  a162=casadi_fmax(a012,a162);
-  a162=(a141?a162:0);
-  a012=(a186?a012:0);
-  a162=(a162+a012);
-  if (res[0]!=0) res[0][31]=a162;
-  a162=arg[0]? arg[0][32] : 0;
-  a012=casadi_fabs(a148);
-  a012=casadi_fmax(a162,a012);
-  a012=(a168?a012:0);
-  a162=(a001?a162:0);
-  a012=(a012+a162);
-  a162=casadi_fabs(a194);
-  a162=casadi_fmax(a012,a162);
-  a162=(a006?a162:0);
-  a012=(a014?a012:0);
-  a162=(a162+a012);
-  a012=casadi_fabs(a115);
-  a012=casadi_fmax(a162,a012);
-  a012=(a050?a012:0);
-  a162=(a160?a162:0);
-  a012=(a012+a162);
-  a162=casadi_fabs(a106);
-  a162=casadi_fmax(a012,a162);
-  a162=(a141?a162:0);
-  a012=(a186?a012:0);
-  a162=(a162+a012);
-  if (res[0]!=0) res[0][32]=a162;
-  a162=arg[0]? arg[0][33] : 0;
-  a012=casadi_fabs(a139);
-  a012=casadi_fmax(a162,a012);
-  a012=(a168?a012:0);
-  a162=(a001?a162:0);
-  a012=(a012+a162);
-  a162=casadi_fabs(a034);
-  a162=casadi_fmax(a012,a162);
-  a162=(a006?a162:0);
-  a012=(a014?a012:0);
-  a162=(a162+a012);
-  a012=casadi_fabs(a123);
-  a012=casadi_fmax(a162,a012);
-  a012=(a050?a012:0);
-  a162=(a160?a162:0);
-  a012=(a012+a162);
-  a162=casadi_fabs(a078);
-  a162=casadi_fmax(a012,a162);
-  a162=(a141?a162:0);
-  a012=(a186?a012:0);
-  a162=(a162+a012);
-  if (res[0]!=0) res[0][33]=a162;
-  a162=arg[0]? arg[0][34] : 0;
-  a012=casadi_fabs(a154);
-  a012=casadi_fmax(a162,a012);
-  a012=(a168?a012:0);
-  a001=(a001?a162:0);
-  a012=(a012+a001);
+  a092=casadi_fmax(a162,a012);
+  a092=(a168?a092:0);
+  a200=(a001?a162:0);
+  a092=(a092+a200);
+  a200=casadi_fabs(a137);
+  a189=casadi_fmax(a092,a200);
+  a189=(a006?a189:0);
+  a163=(a014?a092:0);
+  a189=(a189+a163);
+  a163=casadi_fabs(a201);
+  a131=casadi_fmax(a189,a163);
+  a131=(a050?a131:0);
+  a029=(a160?a189:0);
+  a131=(a131+a029);
+  a029=casadi_fabs(a065);
+  a151=casadi_fmax(a131,a029);
+  a151=(a141?a151:0);
+  a049=(a186?a131:0);
+  a151=(a151+a049);
+  if (res[0]!=0) res[0][30]=a151;
+  a151=arg[0]? arg[0][31] : 0;
+  a049=casadi_fabs(a126);
+  a223=casadi_fmax(a151,a049);
+  a223=(a168?a223:0);
+  a109=(a001?a151:0);
+  a223=(a223+a109);
+  a109=casadi_fabs(a038);
+  a027=casadi_fmax(a223,a109);
+  a027=(a006?a027:0);
+  a064=(a014?a223:0);
+  a027=(a027+a064);
+  a064=casadi_fabs(a173);
+  a119=casadi_fmax(a027,a064);
+  a119=(a050?a119:0);
+  a060=(a160?a027:0);
+  a119=(a119+a060);
+  a060=casadi_fabs(a174);
+  a066=casadi_fmax(a119,a060);
+  a066=(a141?a066:0);
+  a021=(a186?a119:0);
+  a066=(a066+a021);
+  if (res[0]!=0) res[0][31]=a066;
+  a066=arg[0]? arg[0][32] : 0;
+  a021=casadi_fabs(a148);
+  a125=casadi_fmax(a066,a021);
+  a125=(a168?a125:0);
+  a112=(a001?a066:0);
+  a125=(a125+a112);
+  a112=casadi_fabs(a194);
+  a133=casadi_fmax(a125,a112);
+  a133=(a006?a133:0);
+  a102=(a014?a125:0);
+  a133=(a133+a102);
+  a102=casadi_fabs(a115);
+  a009=casadi_fmax(a133,a102);
+  a009=(a050?a009:0);
+  a018=(a160?a133:0);
+  a009=(a009+a018);
+  a018=casadi_fabs(a106);
+  a022=casadi_fmax(a009,a018);
+  a022=(a141?a022:0);
+  a222=(a186?a009:0);
+  a022=(a022+a222);
+  if (res[0]!=0) res[0][32]=a022;
+  a022=arg[0]? arg[0][33] : 0;
+  a222=casadi_fabs(a139);
+  a010=casadi_fmax(a022,a222);
+  a010=(a168?a010:0);
+  a105=(a001?a022:0);
+  a010=(a010+a105);
+  a105=casadi_fabs(a034);
+  a054=casadi_fmax(a010,a105);
+  a054=(a006?a054:0);
+  a216=(a014?a010:0);
+  a054=(a054+a216);
+  a216=casadi_fabs(a123);
+  a091=casadi_fmax(a054,a216);
+  a091=(a050?a091:0);
+  a213=(a160?a054:0);
+  a091=(a091+a213);
+  a213=casadi_fabs(a078);
+  a208=casadi_fmax(a091,a213);
+  a208=(a141?a208:0);
+  a214=(a186?a091:0);
+  a208=(a208+a214);
+  if (res[0]!=0) res[0][33]=a208;
+  a208=arg[0]? arg[0][34] : 0;
+  a214=casadi_fabs(a154);
+  a081=casadi_fmax(a208,a214);
+  a081=(a168?a081:0);
+  a001=(a001?a208:0);
+  a081=(a081+a001);
   a001=casadi_fabs(a149);
-  a001=casadi_fmax(a012,a001);
-  a001=(a006?a001:0);
-  a014=(a014?a012:0);
-  a001=(a001+a014);
+  a192=casadi_fmax(a081,a001);
+  a192=(a006?a192:0);
+  a014=(a014?a081:0);
+  a192=(a192+a014);
   a014=casadi_fabs(a074);
-  a014=casadi_fmax(a001,a014);
-  a014=(a050?a014:0);
-  a160=(a160?a001:0);
-  a014=(a014+a160);
+  a040=casadi_fmax(a192,a014);
+  a040=(a050?a040:0);
+  a160=(a160?a192:0);
+  a040=(a040+a160);
   a160=casadi_fabs(a003);
-  a160=casadi_fmax(a014,a160);
-  a160=(a141?a160:0);
-  a186=(a186?a014:0);
-  a160=(a160+a186);
-  if (res[0]!=0) res[0][34]=a160;
-  a160=arg[4]? arg[4][5] : 0;
-  a186=(a160<=a103);
-  a186=(a141&&a186);
-  a014=(a160<=a061);
-  a014=(a050&&a014);
-  a001=(a160<=a180);
-  a001=(a006&&a001);
-  a160=(a160<=a167);
-  a160=(a168&&a160);
-  a012=arg[0]? arg[0][35] : 0;
-  a162=casadi_fmin(a012,a166);
-  a162=(a160?a162:0);
-  a092=(!a160);
-  a012=(a092?a012:0);
-  a162=(a162+a012);
-  a012=casadi_fmin(a162,a137);
-  a012=(a001?a012:0);
-  a200=(!a001);
-  a162=(a200?a162:0);
-  a012=(a012+a162);
-  a162=casadi_fmin(a012,a201);
-  a162=(a014?a162:0);
-  a189=(!a014);
-  a012=(a189?a012:0);
-  a162=(a162+a012);
-  a012=casadi_fmin(a162,a065);
-  a012=(a186?a012:0);
-  a163=(!a186);
-  a162=(a163?a162:0);
-  a012=(a012+a162);
-  if (res[0]!=0) res[0][35]=a012;
-  a012=arg[0]? arg[0][36] : 0;
-  a162=casadi_fmin(a012,a126);
-  a162=(a160?a162:0);
-  a012=(a092?a012:0);
-  a162=(a162+a012);
-  a012=casadi_fmin(a162,a038);
-  a012=(a001?a012:0);
-  a162=(a200?a162:0);
-  a012=(a012+a162);
-  a162=casadi_fmin(a012,a173);
-  a162=(a014?a162:0);
-  a012=(a189?a012:0);
-  a162=(a162+a012);
-  a012=casadi_fmin(a162,a174);
-  a012=(a186?a012:0);
-  a162=(a163?a162:0);
-  a012=(a012+a162);
-  if (res[0]!=0) res[0][36]=a012;
-  a012=arg[0]? arg[0][37] : 0;
-  a162=casadi_fmin(a012,a148);
-  a162=(a160?a162:0);
-  a012=(a092?a012:0);
-  a162=(a162+a012);
-  a012=casadi_fmin(a162,a194);
-  a012=(a001?a012:0);
-  a162=(a200?a162:0);
-  a012=(a012+a162);
-  a162=casadi_fmin(a012,a115);
-  a162=(a014?a162:0);
-  a012=(a189?a012:0);
-  a162=(a162+a012);
-  a012=casadi_fmin(a162,a106);
-  a012=(a186?a012:0);
-  a162=(a163?a162:0);
-  a012=(a012+a162);
-  if (res[0]!=0) res[0][37]=a012;
-  a012=arg[0]? arg[0][38] : 0;
-  a162=casadi_fmin(a012,a139);
-  a162=(a160?a162:0);
-  a012=(a092?a012:0);
-  a162=(a162+a012);
-  a012=casadi_fmin(a162,a034);
-  a012=(a001?a012:0);
-  a162=(a200?a162:0);
-  a012=(a012+a162);
-  a162=casadi_fmin(a012,a123);
-  a162=(a014?a162:0);
-  a012=(a189?a012:0);
-  a162=(a162+a012);
-  a012=casadi_fmin(a162,a078);
-  a012=(a186?a012:0);
-  a162=(a163?a162:0);
-  a012=(a012+a162);
-  if (res[0]!=0) res[0][38]=a012;
-  a012=arg[0]? arg[0][39] : 0;
-  a162=casadi_fmin(a012,a154);
-  a162=(a160?a162:0);
-  a012=(a092?a012:0);
-  a162=(a162+a012);
-  a012=casadi_fmin(a162,a149);
-  a012=(a001?a012:0);
-  a162=(a200?a162:0);
-  a012=(a012+a162);
-  a162=casadi_fmin(a012,a074);
-  a162=(a014?a162:0);
-  a012=(a189?a012:0);
-  a162=(a162+a012);
-  a012=casadi_fmin(a162,a003);
-  a012=(a186?a012:0);
-  a162=(a163?a162:0);
-  a012=(a012+a162);
-  if (res[0]!=0) res[0][39]=a012;
-  a012=arg[0]? arg[0][40] : 0;
-  a162=casadi_fmax(a012,a166);
-  a162=(a160?a162:0);
-  a012=(a092?a012:0);
-  a162=(a162+a012);
-  a012=casadi_fmax(a162,a137);
-  a012=(a001?a012:0);
-  a162=(a200?a162:0);
-  a012=(a012+a162);
-  a162=casadi_fmax(a012,a201);
-  a162=(a014?a162:0);
-  a012=(a189?a012:0);
-  a162=(a162+a012);
-  a012=casadi_fmax(a162,a065);
-  a012=(a186?a012:0);
-  a162=(a163?a162:0);
-  a012=(a012+a162);
-  if (res[0]!=0) res[0][40]=a012;
-  a012=arg[0]? arg[0][41] : 0;
-  a162=casadi_fmax(a012,a126);
-  a162=(a160?a162:0);
-  a012=(a092?a012:0);
-  a162=(a162+a012);
-  a012=casadi_fmax(a162,a038);
-  a012=(a001?a012:0);
-  a162=(a200?a162:0);
-  a012=(a012+a162);
-  a162=casadi_fmax(a012,a173);
-  a162=(a014?a162:0);
-  a012=(a189?a012:0);
-  a162=(a162+a012);
-  a012=casadi_fmax(a162,a174);
-  a012=(a186?a012:0);
-  a162=(a163?a162:0);
-  a012=(a012+a162);
-  if (res[0]!=0) res[0][41]=a012;
-  a012=arg[0]? arg[0][42] : 0;
-  a162=casadi_fmax(a012,a148);
-  a162=(a160?a162:0);
-  a012=(a092?a012:0);
-  a162=(a162+a012);
-  a012=casadi_fmax(a162,a194);
-  a012=(a001?a012:0);
-  a162=(a200?a162:0);
-  a012=(a012+a162);
-  a162=casadi_fmax(a012,a115);
-  a162=(a014?a162:0);
-  a012=(a189?a012:0);
-  a162=(a162+a012);
-  a012=casadi_fmax(a162,a106);
-  a012=(a186?a012:0);
-  a162=(a163?a162:0);
-  a012=(a012+a162);
-  if (res[0]!=0) res[0][42]=a012;
-  a012=arg[0]? arg[0][43] : 0;
-  a162=casadi_fmax(a012,a139);
-  a162=(a160?a162:0);
-  a012=(a092?a012:0);
-  a162=(a162+a012);
-  a012=casadi_fmax(a162,a034);
-  a012=(a001?a012:0);
-  a162=(a200?a162:0);
-  a012=(a012+a162);
-  a162=casadi_fmax(a012,a123);
-  a162=(a014?a162:0);
-  a012=(a189?a012:0);
-  a162=(a162+a012);
-  a012=casadi_fmax(a162,a078);
-  a012=(a186?a012:0);
-  a162=(a163?a162:0);
-  a012=(a012+a162);
-  if (res[0]!=0) res[0][43]=a012;
-  a012=arg[0]? arg[0][44] : 0;
-  a162=casadi_fmax(a012,a154);
-  a160=(a160?a162:0);
-  a092=(a092?a012:0);
-  a160=(a160+a092);
-  a092=casadi_fmax(a160,a149);
-  a001=(a001?a092:0);
-  a200=(a200?a160:0);
-  a001=(a001+a200);
-  a200=casadi_fmax(a001,a074);
-  a014=(a014?a200:0);
-  a189=(a189?a001:0);
-  a014=(a014+a189);
-  a189=casadi_fmax(a014,a003);
-  a186=(a186?a189:0);
-  a163=(a163?a014:0);
-  a186=(a186+a163);
-  if (res[0]!=0) res[0][44]=a186;
-  a186=arg[0]? arg[0][45] : 0;
-  a163=casadi_sq(a058);
-  a014=casadi_sq(a085);
-  a163=(a163+a014);
-  a014=casadi_sq(a094);
-  a163=(a163+a014);
-  a163=(a163*a005);
-  a163=(a168?a163:0);
-  a186=(a186+a163);
-  a163=casadi_sq(a118);
-  a014=casadi_sq(a047);
-  a163=(a163+a014);
-  a014=casadi_sq(a090);
-  a163=(a163+a014);
-  a163=(a163*a005);
-  a163=(a006?a163:0);
-  a186=(a186+a163);
-  a163=casadi_sq(a032);
-  a014=casadi_sq(a017);
-  a163=(a163+a014);
-  a014=casadi_sq(a199);
-  a163=(a163+a014);
-  a163=(a163*a005);
-  a163=(a050?a163:0);
-  a186=(a186+a163);
-  a163=casadi_sq(a057);
-  a014=casadi_sq(a083);
-  a163=(a163+a014);
-  a014=casadi_sq(a075);
-  a163=(a163+a014);
-  a163=(a163*a005);
-  a163=(a141?a163:0);
-  a186=(a186+a163);
-  if (res[0]!=0) res[0][45]=a186;
-  a186=arg[0]? arg[0][46] : 0;
-  a168=(a168&&a158);
-  a163=2.;
-  a014=(a005/a163);
-  a068=(a068<a014);
-  a068=(!a068);
-  a014=arg[0]? arg[0][49] : 0;
-  a189=(a073+a014);
-  a189=casadi_fabs(a189);
-  a189=(a068?a189:0);
-  a189=(a168?a189:0);
-  a186=(a186+a189);
-  a006=(a006&&a190);
-  a189=(a005/a163);
-  a189=(a167<a189);
+  a113=casadi_fmax(a040,a160);
+  a113=(a141?a113:0);
+  a186=(a186?a040:0);
+  a113=(a113+a186);
+  if (res[0]!=0) res[0][34]=a113;
+  a131=(a131<a029);
+  a131=(a141&&a131);
+  a029=(a131?a065:0);
+  a131=(!a131);
+  a189=(a189<a163);
+  a189=(a050&&a189);
+  a163=(a189?a201:0);
   a189=(!a189);
+  a092=(a092<a200);
+  a092=(a006&&a092);
+  a200=(a092?a137:0);
+  a092=(!a092);
+  a162=(a162<a012);
+  a162=(a168&&a162);
+  a012=(a162?a166:0);
+  a162=(!a162);
+  a113=arg[0]? arg[0][35] : 0;
+  a162=(a162?a113:0);
+  a012=(a012+a162);
+  a092=(a092?a012:0);
+  a200=(a200+a092);
+  a189=(a189?a200:0);
+  a163=(a163+a189);
+  a131=(a131?a163:0);
+  a029=(a029+a131);
+  if (res[0]!=0) res[0][35]=a029;
+  a119=(a119<a060);
+  a119=(a141&&a119);
+  a060=(a119?a174:0);
+  a119=(!a119);
+  a027=(a027<a064);
+  a027=(a050&&a027);
+  a064=(a027?a173:0);
+  a027=(!a027);
+  a223=(a223<a109);
+  a223=(a006&&a223);
+  a109=(a223?a038:0);
+  a223=(!a223);
+  a151=(a151<a049);
+  a151=(a168&&a151);
+  a049=(a151?a126:0);
+  a151=(!a151);
+  a029=arg[0]? arg[0][36] : 0;
+  a151=(a151?a029:0);
+  a049=(a049+a151);
+  a223=(a223?a049:0);
+  a109=(a109+a223);
+  a027=(a027?a109:0);
+  a064=(a064+a027);
+  a119=(a119?a064:0);
+  a060=(a060+a119);
+  if (res[0]!=0) res[0][36]=a060;
+  a009=(a009<a018);
+  a009=(a141&&a009);
+  a018=(a009?a106:0);
+  a009=(!a009);
+  a133=(a133<a102);
+  a133=(a050&&a133);
+  a102=(a133?a115:0);
+  a133=(!a133);
+  a125=(a125<a112);
+  a125=(a006&&a125);
+  a112=(a125?a194:0);
+  a125=(!a125);
+  a066=(a066<a021);
+  a066=(a168&&a066);
+  a021=(a066?a148:0);
+  a066=(!a066);
+  a060=arg[0]? arg[0][37] : 0;
+  a066=(a066?a060:0);
+  a021=(a021+a066);
+  a125=(a125?a021:0);
+  a112=(a112+a125);
+  a133=(a133?a112:0);
+  a102=(a102+a133);
+  a009=(a009?a102:0);
+  a018=(a018+a009);
+  if (res[0]!=0) res[0][37]=a018;
+  a091=(a091<a213);
+  a091=(a141&&a091);
+  a213=(a091?a078:0);
+  a091=(!a091);
+  a054=(a054<a216);
+  a054=(a050&&a054);
+  a216=(a054?a123:0);
+  a054=(!a054);
+  a010=(a010<a105);
+  a010=(a006&&a010);
+  a105=(a010?a034:0);
+  a010=(!a010);
+  a022=(a022<a222);
+  a022=(a168&&a022);
+  a222=(a022?a139:0);
+  a022=(!a022);
+  a018=arg[0]? arg[0][38] : 0;
+  a022=(a022?a018:0);
+  a222=(a222+a022);
+  a010=(a010?a222:0);
+  a105=(a105+a010);
+  a054=(a054?a105:0);
+  a216=(a216+a054);
+  a091=(a091?a216:0);
+  a213=(a213+a091);
+  if (res[0]!=0) res[0][38]=a213;
+  a040=(a040<a160);
+  a040=(a141&&a040);
+  a160=(a040?a003:0);
+  a040=(!a040);
+  a192=(a192<a014);
+  a192=(a050&&a192);
+  a014=(a192?a074:0);
+  a192=(!a192);
+  a081=(a081<a001);
+  a081=(a006&&a081);
+  a001=(a081?a149:0);
+  a081=(!a081);
+  a208=(a208<a214);
+  a208=(a168&&a208);
+  a214=(a208?a154:0);
+  a208=(!a208);
+  a213=arg[0]? arg[0][39] : 0;
+  a208=(a208?a213:0);
+  a214=(a214+a208);
+  a081=(a081?a214:0);
+  a001=(a001+a081);
+  a192=(a192?a001:0);
+  a014=(a014+a192);
+  a040=(a040?a014:0);
+  a160=(a160+a040);
+  if (res[0]!=0) res[0][39]=a160;
+  a160=1.7453292519943295e-02;
+  a040=casadi_fabs(a201);
+  a040=(a160<a040);
+  a040=(a141&&a040);
+  a014=(a040?a103:0);
+  a040=(!a040);
+  a192=casadi_fabs(a137);
+  a192=(a160<a192);
+  a192=(a050&&a192);
+  a001=(a192?a061:0);
+  a192=(!a192);
+  a081=casadi_fabs(a166);
+  a081=(a160<a081);
+  a081=(a006&&a081);
+  a214=(a081?a180:0);
+  a081=(!a081);
+  a208=casadi_fabs(a004);
+  a208=(a160<a208);
+  a208=(a168&&a208);
+  a213=(a208?a167:0);
+  a208=(!a208);
+  a091=arg[0]? arg[0][40] : 0;
+  a208=(a208?a091:0);
+  a213=(a213+a208);
+  a081=(a081?a213:0);
+  a214=(a214+a081);
+  a192=(a192?a214:0);
+  a001=(a001+a192);
+  a040=(a040?a001:0);
+  a014=(a014+a040);
+  if (res[0]!=0) res[0][40]=a014;
+  a014=casadi_fabs(a173);
+  a014=(a160<a014);
+  a014=(a141&&a014);
+  a040=(a014?a103:0);
+  a014=(!a014);
+  a001=casadi_fabs(a038);
+  a001=(a160<a001);
+  a001=(a050&&a001);
+  a192=(a001?a061:0);
+  a001=(!a001);
+  a214=casadi_fabs(a126);
+  a214=(a160<a214);
+  a214=(a006&&a214);
+  a081=(a214?a180:0);
+  a214=(!a214);
+  a213=casadi_fabs(a024);
+  a160=(a160<a213);
+  a160=(a168&&a160);
+  a213=(a160?a167:0);
+  a160=(!a160);
+  a208=arg[0]? arg[0][41] : 0;
+  a160=(a160?a208:0);
+  a213=(a213+a160);
+  a214=(a214?a213:0);
+  a081=(a081+a214);
+  a001=(a001?a081:0);
+  a192=(a192+a001);
+  a014=(a014?a192:0);
+  a040=(a040+a014);
+  if (res[0]!=0) res[0][41]=a040;
+  a040=arg[4]? arg[4][5] : 0;
+  a014=(a040<=a103);
+  a014=(a141&&a014);
+  a192=(a040<=a061);
+  a192=(a050&&a192);
+  a001=(a040<=a180);
+  a001=(a006&&a001);
+  a040=(a040<=a167);
+  a040=(a168&&a040);
+  a081=arg[0]? arg[0][42] : 0;
+  a214=casadi_fmin(a081,a166);
+  a214=(a040?a214:0);
+  a213=(!a040);
+  a081=(a213?a081:0);
+  a214=(a214+a081);
+  a081=casadi_fmin(a214,a137);
+  a081=(a001?a081:0);
+  a160=(!a001);
+  a214=(a160?a214:0);
+  a081=(a081+a214);
+  a214=casadi_fmin(a081,a201);
+  a214=(a192?a214:0);
+  a208=(!a192);
+  a081=(a208?a081:0);
+  a214=(a214+a081);
+  a081=casadi_fmin(a214,a065);
+  a081=(a014?a081:0);
+  a091=(!a014);
+  a214=(a091?a214:0);
+  a081=(a081+a214);
+  if (res[0]!=0) res[0][42]=a081;
+  a081=arg[0]? arg[0][43] : 0;
+  a214=casadi_fmin(a081,a126);
+  a214=(a040?a214:0);
+  a081=(a213?a081:0);
+  a214=(a214+a081);
+  a081=casadi_fmin(a214,a038);
+  a081=(a001?a081:0);
+  a214=(a160?a214:0);
+  a081=(a081+a214);
+  a214=casadi_fmin(a081,a173);
+  a214=(a192?a214:0);
+  a081=(a208?a081:0);
+  a214=(a214+a081);
+  a081=casadi_fmin(a214,a174);
+  a081=(a014?a081:0);
+  a214=(a091?a214:0);
+  a081=(a081+a214);
+  if (res[0]!=0) res[0][43]=a081;
+  a081=arg[0]? arg[0][44] : 0;
+  a214=casadi_fmin(a081,a148);
+  a214=(a040?a214:0);
+  a081=(a213?a081:0);
+  a214=(a214+a081);
+  a081=casadi_fmin(a214,a194);
+  a081=(a001?a081:0);
+  a214=(a160?a214:0);
+  a081=(a081+a214);
+  a214=casadi_fmin(a081,a115);
+  a214=(a192?a214:0);
+  a081=(a208?a081:0);
+  a214=(a214+a081);
+  a081=casadi_fmin(a214,a106);
+  a081=(a014?a081:0);
+  a214=(a091?a214:0);
+  a081=(a081+a214);
+  if (res[0]!=0) res[0][44]=a081;
+  a081=arg[0]? arg[0][45] : 0;
+  a214=casadi_fmin(a081,a139);
+  a214=(a040?a214:0);
+  a081=(a213?a081:0);
+  a214=(a214+a081);
+  a081=casadi_fmin(a214,a034);
+  a081=(a001?a081:0);
+  a214=(a160?a214:0);
+  a081=(a081+a214);
+  a214=casadi_fmin(a081,a123);
+  a214=(a192?a214:0);
+  a081=(a208?a081:0);
+  a214=(a214+a081);
+  a081=casadi_fmin(a214,a078);
+  a081=(a014?a081:0);
+  a214=(a091?a214:0);
+  a081=(a081+a214);
+  if (res[0]!=0) res[0][45]=a081;
+  a081=arg[0]? arg[0][46] : 0;
+  a214=casadi_fmin(a081,a154);
+  a214=(a040?a214:0);
+  a081=(a213?a081:0);
+  a214=(a214+a081);
+  a081=casadi_fmin(a214,a149);
+  a081=(a001?a081:0);
+  a214=(a160?a214:0);
+  a081=(a081+a214);
+  a214=casadi_fmin(a081,a074);
+  a214=(a192?a214:0);
+  a081=(a208?a081:0);
+  a214=(a214+a081);
+  a081=casadi_fmin(a214,a003);
+  a081=(a014?a081:0);
+  a214=(a091?a214:0);
+  a081=(a081+a214);
+  if (res[0]!=0) res[0][46]=a081;
+  a081=arg[0]? arg[0][47] : 0;
+  a214=casadi_fmax(a081,a166);
+  a214=(a040?a214:0);
+  a081=(a213?a081:0);
+  a214=(a214+a081);
+  a081=casadi_fmax(a214,a137);
+  a081=(a001?a081:0);
+  a214=(a160?a214:0);
+  a081=(a081+a214);
+  a214=casadi_fmax(a081,a201);
+  a214=(a192?a214:0);
+  a081=(a208?a081:0);
+  a214=(a214+a081);
+  a081=casadi_fmax(a214,a065);
+  a081=(a014?a081:0);
+  a214=(a091?a214:0);
+  a081=(a081+a214);
+  if (res[0]!=0) res[0][47]=a081;
+  a081=arg[0]? arg[0][48] : 0;
+  a214=casadi_fmax(a081,a126);
+  a214=(a040?a214:0);
+  a081=(a213?a081:0);
+  a214=(a214+a081);
+  a081=casadi_fmax(a214,a038);
+  a081=(a001?a081:0);
+  a214=(a160?a214:0);
+  a081=(a081+a214);
+  a214=casadi_fmax(a081,a173);
+  a214=(a192?a214:0);
+  a081=(a208?a081:0);
+  a214=(a214+a081);
+  a081=casadi_fmax(a214,a174);
+  a081=(a014?a081:0);
+  a214=(a091?a214:0);
+  a081=(a081+a214);
+  if (res[0]!=0) res[0][48]=a081;
+  a081=arg[0]? arg[0][49] : 0;
+  a214=casadi_fmax(a081,a148);
+  a214=(a040?a214:0);
+  a081=(a213?a081:0);
+  a214=(a214+a081);
+  a081=casadi_fmax(a214,a194);
+  a081=(a001?a081:0);
+  a214=(a160?a214:0);
+  a081=(a081+a214);
+  a214=casadi_fmax(a081,a115);
+  a214=(a192?a214:0);
+  a081=(a208?a081:0);
+  a214=(a214+a081);
+  a081=casadi_fmax(a214,a106);
+  a081=(a014?a081:0);
+  a214=(a091?a214:0);
+  a081=(a081+a214);
+  if (res[0]!=0) res[0][49]=a081;
+  a081=arg[0]? arg[0][50] : 0;
+  a214=casadi_fmax(a081,a139);
+  a214=(a040?a214:0);
+  a081=(a213?a081:0);
+  a214=(a214+a081);
+  a081=casadi_fmax(a214,a034);
+  a081=(a001?a081:0);
+  a214=(a160?a214:0);
+  a081=(a081+a214);
+  a214=casadi_fmax(a081,a123);
+  a214=(a192?a214:0);
+  a081=(a208?a081:0);
+  a214=(a214+a081);
+  a081=casadi_fmax(a214,a078);
+  a081=(a014?a081:0);
+  a214=(a091?a214:0);
+  a081=(a081+a214);
+  if (res[0]!=0) res[0][50]=a081;
+  a081=arg[0]? arg[0][51] : 0;
+  a214=casadi_fmax(a081,a154);
+  a040=(a040?a214:0);
+  a213=(a213?a081:0);
+  a040=(a040+a213);
+  a213=casadi_fmax(a040,a149);
+  a001=(a001?a213:0);
+  a160=(a160?a040:0);
+  a001=(a001+a160);
+  a160=casadi_fmax(a001,a074);
+  a192=(a192?a160:0);
+  a208=(a208?a001:0);
+  a192=(a192+a208);
+  a208=casadi_fmax(a192,a003);
+  a014=(a014?a208:0);
+  a091=(a091?a192:0);
+  a014=(a014+a091);
+  if (res[0]!=0) res[0][51]=a014;
+  a014=arg[0]? arg[0][52] : 0;
+  a091=casadi_sq(a058);
+  a192=casadi_sq(a085);
+  a091=(a091+a192);
+  a192=casadi_sq(a094);
+  a091=(a091+a192);
+  a091=(a091*a005);
+  a091=(a168?a091:0);
+  a014=(a014+a091);
+  a091=casadi_sq(a118);
+  a192=casadi_sq(a047);
+  a091=(a091+a192);
+  a192=casadi_sq(a090);
+  a091=(a091+a192);
+  a091=(a091*a005);
+  a091=(a006?a091:0);
+  a014=(a014+a091);
+  a091=casadi_sq(a032);
+  a192=casadi_sq(a017);
+  a091=(a091+a192);
+  a192=casadi_sq(a199);
+  a091=(a091+a192);
+  a091=(a091*a005);
+  a091=(a050?a091:0);
+  a014=(a014+a091);
+  a091=casadi_sq(a057);
+  a192=casadi_sq(a083);
+  a091=(a091+a192);
+  a192=casadi_sq(a075);
+  a091=(a091+a192);
+  a091=(a091*a005);
+  a091=(a141?a091:0);
+  a014=(a014+a091);
+  if (res[0]!=0) res[0][52]=a014;
+  a014=arg[0]? arg[0][53] : 0;
+  a168=(a168&&a158);
+  a091=2.;
+  a192=(a005/a091);
+  a068=(a068<a192);
+  a068=(!a068);
+  a192=arg[0]? arg[0][56] : 0;
+  a208=(a073+a192);
+  a208=casadi_fabs(a208);
+  a208=(a068?a208:0);
+  a208=(a168?a208:0);
+  a014=(a014+a208);
+  a006=(a006&&a190);
+  a208=(a005/a091);
+  a208=(a167<a208);
+  a208=(!a208);
   a073=(-a073);
   a073=(a158?a073:0);
-  a014=(a146?a014:0);
-  a014=(a073+a014);
-  a001=(a142+a014);
+  a192=(a146?a192:0);
+  a192=(a073+a192);
+  a001=(a142+a192);
   a001=casadi_fabs(a001);
-  a001=(a189?a001:0);
+  a001=(a208?a001:0);
   a001=(a006?a001:0);
-  a186=(a186+a001);
+  a014=(a014+a001);
   a050=(a050&&a212);
-  a001=(a005/a163);
+  a001=(a005/a091);
   a001=(a180<a001);
   a001=(!a001);
   a142=(-a142);
   a142=(a190?a142:0);
-  a014=(a196?a014:0);
-  a014=(a142+a014);
-  a200=(a070+a014);
-  a200=casadi_fabs(a200);
-  a200=(a001?a200:0);
-  a200=(a050?a200:0);
-  a186=(a186+a200);
+  a192=(a196?a192:0);
+  a192=(a142+a192);
+  a160=(a070+a192);
+  a160=casadi_fabs(a160);
+  a160=(a001?a160:0);
+  a160=(a050?a160:0);
+  a014=(a014+a160);
   a141=(a141&&a087);
-  a005=(a005/a163);
+  a005=(a005/a091);
   a005=(a061<a005);
   a005=(!a005);
   a070=(-a070);
   a070=(a212?a070:0);
-  a014=(a218?a014:0);
-  a014=(a070+a014);
-  a163=(a071+a014);
-  a163=casadi_fabs(a163);
-  a163=(a005?a163:0);
-  a163=(a141?a163:0);
-  a186=(a186+a163);
-  if (res[0]!=0) res[0][46]=a186;
-  a186=arg[0]? arg[0][47] : 0;
-  a163=arg[0]? arg[0][50] : 0;
-  a200=(a099+a163);
-  a200=casadi_fabs(a200);
-  a200=(a068?a200:0);
-  a200=(a168?a200:0);
-  a186=(a186+a200);
+  a192=(a218?a192:0);
+  a192=(a070+a192);
+  a091=(a071+a192);
+  a091=casadi_fabs(a091);
+  a091=(a005?a091:0);
+  a091=(a141?a091:0);
+  a014=(a014+a091);
+  if (res[0]!=0) res[0][53]=a014;
+  a014=arg[0]? arg[0][54] : 0;
+  a091=arg[0]? arg[0][57] : 0;
+  a160=(a099+a091);
+  a160=casadi_fabs(a160);
+  a160=(a068?a160:0);
+  a160=(a168?a160:0);
+  a014=(a014+a160);
   a099=(-a099);
   a099=(a158?a099:0);
-  a163=(a146?a163:0);
-  a163=(a099+a163);
-  a200=(a056+a163);
-  a200=casadi_fabs(a200);
-  a200=(a189?a200:0);
-  a200=(a006?a200:0);
-  a186=(a186+a200);
+  a091=(a146?a091:0);
+  a091=(a099+a091);
+  a160=(a056+a091);
+  a160=casadi_fabs(a160);
+  a160=(a208?a160:0);
+  a160=(a006?a160:0);
+  a014=(a014+a160);
   a056=(-a056);
   a056=(a190?a056:0);
-  a163=(a196?a163:0);
-  a163=(a056+a163);
-  a200=(a171+a163);
-  a200=casadi_fabs(a200);
-  a200=(a001?a200:0);
-  a200=(a050?a200:0);
-  a186=(a186+a200);
+  a091=(a196?a091:0);
+  a091=(a056+a091);
+  a160=(a171+a091);
+  a160=casadi_fabs(a160);
+  a160=(a001?a160:0);
+  a160=(a050?a160:0);
+  a014=(a014+a160);
   a171=(-a171);
   a171=(a212?a171:0);
-  a163=(a218?a163:0);
-  a163=(a171+a163);
-  a200=(a098+a163);
-  a200=casadi_fabs(a200);
-  a200=(a005?a200:0);
-  a200=(a141?a200:0);
-  a186=(a186+a200);
-  if (res[0]!=0) res[0][47]=a186;
-  a186=arg[0]? arg[0][48] : 0;
-  a200=arg[0]? arg[0][51] : 0;
-  a160=(a111+a200);
+  a091=(a218?a091:0);
+  a091=(a171+a091);
+  a160=(a098+a091);
   a160=casadi_fabs(a160);
-  a068=(a068?a160:0);
+  a160=(a005?a160:0);
+  a160=(a141?a160:0);
+  a014=(a014+a160);
+  if (res[0]!=0) res[0][54]=a014;
+  a014=arg[0]? arg[0][55] : 0;
+  a160=arg[0]? arg[0][58] : 0;
+  a040=(a111+a160);
+  a040=casadi_fabs(a040);
+  a068=(a068?a040:0);
   a168=(a168?a068:0);
-  a186=(a186+a168);
+  a014=(a014+a168);
   a111=(-a111);
   a111=(a158?a111:0);
-  a200=(a146?a200:0);
-  a200=(a111+a200);
-  a168=(a055+a200);
+  a160=(a146?a160:0);
+  a160=(a111+a160);
+  a168=(a055+a160);
   a168=casadi_fabs(a168);
-  a189=(a189?a168:0);
-  a006=(a006?a189:0);
-  a186=(a186+a006);
+  a208=(a208?a168:0);
+  a006=(a006?a208:0);
+  a014=(a014+a006);
   a055=(-a055);
   a055=(a190?a055:0);
-  a200=(a196?a200:0);
-  a200=(a055+a200);
-  a006=(a185+a200);
+  a160=(a196?a160:0);
+  a160=(a055+a160);
+  a006=(a185+a160);
   a006=casadi_fabs(a006);
   a001=(a001?a006:0);
   a050=(a050?a001:0);
-  a186=(a186+a050);
+  a014=(a014+a050);
   a185=(-a185);
   a185=(a212?a185:0);
-  a200=(a218?a200:0);
-  a200=(a185+a200);
-  a050=(a110+a200);
+  a160=(a218?a160:0);
+  a160=(a185+a160);
+  a050=(a110+a160);
   a050=casadi_fabs(a050);
   a005=(a005?a050:0);
   a141=(a141?a005:0);
-  a186=(a186+a141);
-  if (res[0]!=0) res[0][48]=a186;
+  a014=(a014+a141);
+  if (res[0]!=0) res[0][55]=a014;
   a071=(-a071);
   a071=(a087?a071:0);
-  a014=(a164?a014:0);
-  a014=(a071+a014);
-  if (res[0]!=0) res[0][49]=a014;
+  a192=(a164?a192:0);
+  a192=(a071+a192);
+  if (res[0]!=0) res[0][56]=a192;
   a098=(-a098);
   a098=(a087?a098:0);
-  a163=(a164?a163:0);
-  a163=(a098+a163);
-  if (res[0]!=0) res[0][50]=a163;
+  a091=(a164?a091:0);
+  a091=(a098+a091);
+  if (res[0]!=0) res[0][57]=a091;
   a110=(-a110);
   a110=(a087?a110:0);
-  a200=(a164?a200:0);
-  a200=(a110+a200);
-  if (res[0]!=0) res[0][51]=a200;
-  if (res[0]!=0) res[0][52]=a103;
+  a160=(a164?a160:0);
+  a160=(a110+a160);
+  if (res[0]!=0) res[0][58]=a160;
+  if (res[0]!=0) res[0][59]=a103;
   if (res[1]!=0) res[1][0]=a167;
   if (res[1]!=0) res[1][1]=a139;
   if (res[1]!=0) res[1][2]=a154;
@@ -7253,10 +7444,10 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_lqr_step_block_acc10:(S[53],p[14x10],pn[14x10],gains[19x10],c[11x10])->(S_next[53x10],Y[30x40]) */
+/* spherical_lqr_step_block_acc10:(S[60],p[14x10],pn[14x10],gains[19x10],c[11x10])->(S_next[60x10],Y[30x40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+224, *w05=w+277, *w06=w+330, *w07=w+450, *w08=w+570, *w09=w+690, *w10=w+810, *w11=w+930, *w12=w+1050, *w13=w+1170, *w14=w+1290;
-  casadi_real *w15=w+1410;
+  casadi_real **res1=res+2, *w00=w+224, *w05=w+284, *w06=w+344, *w07=w+464, *w08=w+584, *w09=w+704, *w10=w+824, *w11=w+944, *w12=w+1064, *w13=w+1184, *w14=w+1304;
+  casadi_real *w15=w+1424;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -7278,7 +7469,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 53, res[0]);
+  casadi_copy(w05, 60, res[0]);
   /* #7: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+14 : casadi_zeros;
   /* #8: @2 = input[2][1] */
@@ -7297,7 +7488,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+53);
+  if (res[0]) casadi_copy(w00, 60, res[0]+60);
   /* #13: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+28 : casadi_zeros;
   /* #14: @2 = input[2][2] */
@@ -7316,7 +7507,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+106);
+  if (res[0]) casadi_copy(w05, 60, res[0]+120);
   /* #19: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+42 : casadi_zeros;
   /* #20: @2 = input[2][3] */
@@ -7335,7 +7526,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+159);
+  if (res[0]) casadi_copy(w00, 60, res[0]+180);
   /* #25: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+56 : casadi_zeros;
   /* #26: @2 = input[2][4] */
@@ -7354,7 +7545,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+212);
+  if (res[0]) casadi_copy(w05, 60, res[0]+240);
   /* #31: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+70 : casadi_zeros;
   /* #32: @2 = input[2][5] */
@@ -7373,7 +7564,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+265);
+  if (res[0]) casadi_copy(w00, 60, res[0]+300);
   /* #37: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+84 : casadi_zeros;
   /* #38: @2 = input[2][6] */
@@ -7392,7 +7583,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+318);
+  if (res[0]) casadi_copy(w05, 60, res[0]+360);
   /* #43: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+98 : casadi_zeros;
   /* #44: @2 = input[2][7] */
@@ -7411,7 +7602,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+371);
+  if (res[0]) casadi_copy(w00, 60, res[0]+420);
   /* #49: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+112 : casadi_zeros;
   /* #50: @2 = input[2][8] */
@@ -7430,7 +7621,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+424);
+  if (res[0]) casadi_copy(w05, 60, res[0]+480);
   /* #55: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+126 : casadi_zeros;
   /* #56: @2 = input[2][9] */
@@ -7449,7 +7640,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #60: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+477);
+  if (res[0]) casadi_copy(w00, 60, res[0]+540);
   /* #61: output[1][0] = @6 */
   casadi_copy(w06, 120, res[1]);
   /* #62: output[1][1] = @7 */
@@ -7473,10 +7664,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_lqr_step_block_acc10_acc10:(S[53],p[14x100],pn[14x100],gains[19x100],c[11x100])->(S_next[53x100],Y[30x400]) */
+/* spherical_lqr_step_block_acc10_acc10:(S[60],p[14x100],pn[14x100],gains[19x100],c[11x100])->(S_next[60x100],Y[30x400]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+1588, *w05=w+1641, *w06=w+2171, *w07=w+3371, *w08=w+4571, *w09=w+5771, *w10=w+6971, *w11=w+8171, *w12=w+9371, *w13=w+10571, *w14=w+11771;
-  casadi_real *w15=w+12971;
+  casadi_real **res1=res+2, *w00=w+1602, *w05=w+1662, *w06=w+2262, *w07=w+3462, *w08=w+4662, *w09=w+5862, *w10=w+7062, *w11=w+8262, *w12=w+9462, *w13=w+10662, *w14=w+11862;
+  casadi_real *w15=w+13062;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -7498,9 +7689,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+140 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -7519,9 +7710,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+280 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -7540,9 +7731,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+420 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -7561,9 +7752,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+560 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -7582,9 +7773,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+700 : casadi_zeros;
   /* #37: @2 = input[2][5] */
@@ -7603,9 +7794,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2650);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #43: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+840 : casadi_zeros;
   /* #44: @2 = input[2][6] */
@@ -7624,9 +7815,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3180);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3600);
   /* #49: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #50: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+980 : casadi_zeros;
   /* #51: @2 = input[2][7] */
@@ -7645,9 +7836,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #55: output[0][7] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3710);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4200);
   /* #56: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #57: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1120 : casadi_zeros;
   /* #58: @2 = input[2][8] */
@@ -7666,9 +7857,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4240);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4800);
   /* #63: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #64: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1260 : casadi_zeros;
   /* #65: @2 = input[2][9] */
@@ -7687,7 +7878,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #69: output[0][9] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4770);
+  if (res[0]) casadi_copy(w05, 600, res[0]+5400);
   /* #70: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #71: output[1][1] = @7 */
@@ -7711,9 +7902,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_lqr_acc:(S[53],p[14x250],pn[14x250],gains[19x250],c[11x250])->(S_next[53x250],Y[30x1000]) */
+/* spherical_lqr_acc:(S[60],p[14x250],pn[14x250],gains[19x250],c[11x250])->(S_next[60x250],Y[30x1000]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+14751, *w05=w+14804, *w06=w+15334, *w07=w+16534, *w08=w+17734, *w09=w+18934, *w10=w+20134, *w15=w+21334, *w16=w+26634, *w17=w+38634;
+  casadi_real **res1=res+2, *w00=w+14842, *w05=w+14902, *w06=w+15502, *w07=w+16702, *w08=w+17902, *w09=w+19102, *w10=w+20302, *w15=w+21502, *w16=w+27502, *w17=w+39502;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04, *wr11, *wr12, *wr13, *wr14;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -7735,9 +7926,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+140 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -7756,9 +7947,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+280 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -7777,9 +7968,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+420 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -7798,9 +7989,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+560 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -7819,9 +8010,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @11 = input[1][5] */
   wr11 = arg[1] ? arg[1]+700 : casadi_zeros;
   /* #37: @12 = input[2][5] */
@@ -7840,9 +8031,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w16;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+2650);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@15) */
-  casadi_copy(w15+5247, 53, w00);
+  casadi_copy(w15+5940, 60, w00);
   /* #43: @11 = input[1][6] */
   wr11 = arg[1] ? arg[1]+2100 : casadi_zeros;
   /* #44: @12 = input[2][6] */
@@ -7861,7 +8052,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w17;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+7950);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+9000);
   /* #49: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #50: output[1][1] = @7 */
@@ -7879,10 +8070,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_lqr_chunk:(S0[53],p[14],pn[14],gains[19],c[11])->(S_end[53],Y[30x1000]) */
+/* spherical_lqr_chunk:(S0[60],p[14],pn[14],gains[19],c[11])->(S_end[60],Y[30x1000]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w0=w+57014, *w2=w+57067, *w3=w+60567, *w5=w+64067, *w7=w+68817, *w8=w+71567, *w9=w+84817;
+  casadi_real **res1=res+2, *rr, *w0=w+57882, *w2=w+57942, *w3=w+61442, *w5=w+64942, *w7=w+69692, *w8=w+72442, *w9=w+87442;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4, *wr6;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -7919,10 +8110,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w8;
   res1[1]=w9;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @0 = @8[13197:13250] */
-  for (rr=w0, cs=w8+13197; cs!=w8+13250; cs+=1) *rr++ = *cs;
+  /* #10: @0 = @8[14940:15000] */
+  for (rr=w0, cs=w8+14940; cs!=w8+15000; cs+=1) *rr++ = *cs;
   /* #11: output[0][0] = @0 */
-  casadi_copy(w0, 53, res[0]);
+  casadi_copy(w0, 60, res[0]);
   /* #12: output[1][0] = @9 */
   casadi_copy(w9, 30000, res[1]);
   return 0;
@@ -7997,7 +8188,7 @@ CASADI_SYMBOL_EXPORT int spherical_lqr_chunk_work(casadi_int *sz_arg, casadi_int
   if (sz_arg) *sz_arg = 25;
   if (sz_res) *sz_res = 10;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 114817;
+  if (sz_w) *sz_w = 117442;
   return 0;
 }
 
@@ -8005,7 +8196,7 @@ CASADI_SYMBOL_EXPORT int spherical_lqr_chunk_work_bytes(casadi_int *sz_arg, casa
   if (sz_arg) *sz_arg = 25*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 10*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 114817*sizeof(casadi_real);
+  if (sz_w) *sz_w = 117442*sizeof(casadi_real);
   return 0;
 }
 

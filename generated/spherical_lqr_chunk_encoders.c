@@ -114,7 +114,7 @@ CASADI_SYMBOL_EXPORT void spherical_lqr_chunk_encoders_casadi_version(int* major
 CASADI_SYMBOL_EXPORT int spherical_lqr_chunk_encoders_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int spherical_lqr_chunk_encoders_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {53, 1, 1};
+static const casadi_int casadi_s0[3] = {60, 1, 1};
 static const casadi_int casadi_s1[3] = {14, 1, 1};
 static const casadi_int casadi_s2[3] = {19, 1, 1};
 static const casadi_int casadi_s3[3] = {11, 1, 1};
@@ -123,7 +123,7 @@ static const casadi_int casadi_s4[3] = {30, 1000, 1};
 static const casadi_real casadi_zeros[1900] = 
   {0.};
 
-/* spherical_lqr_step_encoders_block:(S[53],p[14],pn[14],gains[19],c[11])->(S_next[53],Y[30x4]) */
+/* spherical_lqr_step_encoders_block:(S[60],p[14],pn[14],gains[19],c[11])->(S_next[60],Y[30x4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -254,7 +254,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a063=(a063*a065);
   a066=arg[4]? arg[4][0] : 0;
   a067=arg[4]? arg[4][3] : 0;
-  a068=arg[0]? arg[0][52] : 0;
+  a068=arg[0]? arg[0][59] : 0;
   a069=(a067*a068);
   a069=sin(a069);
   a070=(a066*a069);
@@ -7253,417 +7253,608 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][29]=a241;
   a241=arg[0]? arg[0][30] : 0;
   a012=casadi_fabs(a189);
-  a012=casadi_fmax(a241,a012);
-  a012=(a075?a012:0);
-  a241=(a001?a241:0);
-  a012=(a012+a241);
-  a241=casadi_fabs(a223);
-  a241=casadi_fmax(a012,a241);
-  a241=(a006?a241:0);
-  a012=(a187?a012:0);
-  a241=(a241+a012);
-  a012=casadi_fabs(a255);
-  a012=casadi_fmax(a241,a012);
-  a012=(a050?a012:0);
-  a241=(a219?a241:0);
-  a012=(a012+a241);
-  a241=casadi_fabs(a065);
-  a241=casadi_fmax(a012,a241);
-  a241=(a085?a241:0);
-  a012=(a251?a012:0);
-  a241=(a241+a012);
-  if (res[0]!=0) res[0][30]=a241;
-  a241=arg[0]? arg[0][31] : 0;
-  a012=casadi_fabs(a043);
-  a012=casadi_fmax(a241,a012);
-  a012=(a075?a012:0);
-  a241=(a001?a241:0);
-  a012=(a012+a241);
-  a241=casadi_fabs(a047);
-  a241=casadi_fmax(a012,a241);
-  a241=(a006?a241:0);
-  a012=(a187?a012:0);
-  a241=(a241+a012);
-  a012=casadi_fabs(a198);
-  a012=casadi_fmax(a241,a012);
-  a012=(a050?a012:0);
-  a241=(a219?a241:0);
-  a012=(a012+a241);
-  a241=casadi_fabs(a034);
-  a241=casadi_fmax(a012,a241);
-  a241=(a085?a241:0);
-  a012=(a251?a012:0);
-  a241=(a241+a012);
-  if (res[0]!=0) res[0][31]=a241;
-  a241=arg[0]? arg[0][32] : 0;
-  a012=casadi_fabs(a168);
-  a012=casadi_fmax(a241,a012);
-  a012=(a075?a012:0);
-  a241=(a001?a241:0);
-  a012=(a012+a241);
-  a241=casadi_fabs(a211);
-  a241=casadi_fmax(a012,a241);
-  a241=(a006?a241:0);
-  a012=(a187?a012:0);
-  a241=(a241+a012);
-  a012=casadi_fabs(a208);
-  a012=casadi_fmax(a241,a012);
-  a012=(a050?a012:0);
-  a241=(a219?a241:0);
-  a012=(a012+a241);
-  a241=casadi_fabs(a257);
-  a241=casadi_fmax(a012,a241);
-  a241=(a085?a241:0);
-  a012=(a251?a012:0);
-  a241=(a241+a012);
-  if (res[0]!=0) res[0][32]=a241;
-  a241=arg[0]? arg[0][33] : 0;
-  a012=casadi_fabs(a172);
-  a012=casadi_fmax(a241,a012);
-  a012=(a075?a012:0);
-  a241=(a001?a241:0);
-  a012=(a012+a241);
-  a241=casadi_fabs(a120);
-  a241=casadi_fmax(a012,a241);
-  a241=(a006?a241:0);
-  a012=(a187?a012:0);
-  a241=(a241+a012);
-  a012=casadi_fabs(a003);
-  a012=casadi_fmax(a241,a012);
-  a012=(a050?a012:0);
-  a241=(a219?a241:0);
-  a012=(a012+a241);
-  a241=casadi_fabs(a116);
-  a241=casadi_fmax(a012,a241);
-  a241=(a085?a241:0);
-  a012=(a251?a012:0);
-  a241=(a241+a012);
-  if (res[0]!=0) res[0][33]=a241;
-  a241=arg[0]? arg[0][34] : 0;
-  a012=casadi_fabs(a222);
-  a012=casadi_fmax(a241,a012);
-  a012=(a075?a012:0);
-  a001=(a001?a241:0);
-  a012=(a012+a001);
+  a226=casadi_fmax(a241,a012);
+  a226=(a075?a226:0);
+  a205=(a001?a241:0);
+  a226=(a226+a205);
+  a205=casadi_fabs(a223);
+  a190=casadi_fmax(a226,a205);
+  a190=(a006?a190:0);
+  a173=(a187?a226:0);
+  a190=(a190+a173);
+  a173=casadi_fabs(a255);
+  a090=casadi_fmax(a190,a173);
+  a090=(a050?a090:0);
+  a029=(a219?a190:0);
+  a090=(a090+a029);
+  a029=casadi_fabs(a065);
+  a095=casadi_fmax(a090,a029);
+  a095=(a085?a095:0);
+  a233=(a251?a090:0);
+  a095=(a095+a233);
+  if (res[0]!=0) res[0][30]=a095;
+  a095=arg[0]? arg[0][31] : 0;
+  a233=casadi_fabs(a043);
+  a152=casadi_fmax(a095,a233);
+  a152=(a075?a152:0);
+  a076=(a001?a095:0);
+  a152=(a152+a076);
+  a076=casadi_fabs(a047);
+  a049=casadi_fmax(a152,a076);
+  a049=(a006?a049:0);
+  a225=(a187?a152:0);
+  a049=(a049+a225);
+  a225=casadi_fabs(a198);
+  a133=casadi_fmax(a049,a225);
+  a133=(a050?a133:0);
+  a082=(a219?a049:0);
+  a133=(a133+a082);
+  a082=casadi_fabs(a034);
+  a064=casadi_fmax(a133,a082);
+  a064=(a085?a064:0);
+  a136=(a251?a133:0);
+  a064=(a064+a136);
+  if (res[0]!=0) res[0][31]=a064;
+  a064=arg[0]? arg[0][32] : 0;
+  a136=casadi_fabs(a168);
+  a014=casadi_fmax(a064,a136);
+  a014=(a075?a014:0);
+  a066=(a001?a064:0);
+  a014=(a014+a066);
+  a066=casadi_fabs(a211);
+  a227=casadi_fmax(a014,a066);
+  a227=(a006?a227:0);
+  a145=(a187?a014:0);
+  a227=(a227+a145);
+  a145=casadi_fabs(a208);
+  a249=casadi_fmax(a227,a145);
+  a249=(a050?a249:0);
+  a127=(a219?a227:0);
+  a249=(a249+a127);
+  a127=casadi_fabs(a257);
+  a124=casadi_fmax(a249,a127);
+  a124=(a085?a124:0);
+  a009=(a251?a249:0);
+  a124=(a124+a009);
+  if (res[0]!=0) res[0][32]=a124;
+  a124=arg[0]? arg[0][33] : 0;
+  a009=casadi_fabs(a172);
+  a018=casadi_fmax(a124,a009);
+  a018=(a075?a018:0);
+  a022=(a001?a124:0);
+  a018=(a018+a022);
+  a022=casadi_fabs(a120);
+  a237=casadi_fmax(a018,a022);
+  a237=(a006?a237:0);
+  a010=(a187?a018:0);
+  a237=(a237+a010);
+  a010=casadi_fabs(a003);
+  a102=casadi_fmax(a237,a010);
+  a102=(a050?a102:0);
+  a054=(a219?a237:0);
+  a102=(a102+a054);
+  a054=casadi_fabs(a116);
+  a243=casadi_fmax(a102,a054);
+  a243=(a085?a243:0);
+  a100=(a251?a102:0);
+  a243=(a243+a100);
+  if (res[0]!=0) res[0][33]=a243;
+  a243=arg[0]? arg[0][34] : 0;
+  a100=casadi_fabs(a222);
+  a248=casadi_fmax(a243,a100);
+  a248=(a075?a248:0);
+  a001=(a001?a243:0);
+  a248=(a248+a001);
   a001=casadi_fabs(a254);
-  a001=casadi_fmax(a012,a001);
-  a001=(a006?a001:0);
-  a187=(a187?a012:0);
-  a001=(a001+a187);
+  a059=casadi_fmax(a248,a001);
+  a059=(a006?a059:0);
+  a187=(a187?a248:0);
+  a059=(a059+a187);
   a187=casadi_fabs(a109);
-  a187=casadi_fmax(a001,a187);
-  a187=(a050?a187:0);
-  a219=(a219?a001:0);
-  a187=(a187+a219);
+  a125=casadi_fmax(a059,a187);
+  a125=(a050?a125:0);
+  a219=(a219?a059:0);
+  a125=(a125+a219);
   a219=casadi_fabs(a174);
-  a219=casadi_fmax(a187,a219);
-  a219=(a085?a219:0);
-  a251=(a251?a187:0);
-  a219=(a219+a251);
-  if (res[0]!=0) res[0][34]=a219;
-  a219=arg[4]? arg[4][5] : 0;
-  a251=(a219<=a087);
-  a251=(a085&&a251);
-  a187=(a219<=a061);
-  a187=(a050&&a187);
-  a001=(a219<=a170);
-  a001=(a006&&a001);
-  a219=(a219<=a141);
-  a219=(a075&&a219);
-  a012=arg[0]? arg[0][35] : 0;
-  a241=casadi_fmin(a012,a189);
-  a241=(a219?a241:0);
-  a226=(!a219);
-  a012=(a226?a012:0);
-  a241=(a241+a012);
-  a012=casadi_fmin(a241,a223);
-  a012=(a001?a012:0);
-  a205=(!a001);
-  a241=(a205?a241:0);
+  a088=casadi_fmax(a125,a219);
+  a088=(a085?a088:0);
+  a251=(a251?a125:0);
+  a088=(a088+a251);
+  if (res[0]!=0) res[0][34]=a088;
+  a090=(a090<a029);
+  a090=(a085&&a090);
+  a029=(a090?a065:0);
+  a090=(!a090);
+  a190=(a190<a173);
+  a190=(a050&&a190);
+  a173=(a190?a255:0);
+  a190=(!a190);
+  a226=(a226<a205);
+  a226=(a006&&a226);
+  a205=(a226?a223:0);
+  a226=(!a226);
+  a241=(a241<a012);
+  a241=(a075&&a241);
+  a012=(a241?a189:0);
+  a241=(!a241);
+  a088=arg[0]? arg[0][35] : 0;
+  a241=(a241?a088:0);
   a012=(a012+a241);
-  a241=casadi_fmin(a012,a255);
-  a241=(a187?a241:0);
-  a190=(!a187);
-  a012=(a190?a012:0);
-  a241=(a241+a012);
-  a012=casadi_fmin(a241,a065);
-  a012=(a251?a012:0);
-  a173=(!a251);
-  a241=(a173?a241:0);
-  a012=(a012+a241);
-  if (res[0]!=0) res[0][35]=a012;
-  a012=arg[0]? arg[0][36] : 0;
-  a241=casadi_fmin(a012,a043);
-  a241=(a219?a241:0);
-  a012=(a226?a012:0);
-  a241=(a241+a012);
-  a012=casadi_fmin(a241,a047);
-  a012=(a001?a012:0);
-  a241=(a205?a241:0);
-  a012=(a012+a241);
-  a241=casadi_fmin(a012,a198);
-  a241=(a187?a241:0);
-  a012=(a190?a012:0);
-  a241=(a241+a012);
-  a012=casadi_fmin(a241,a034);
-  a012=(a251?a012:0);
-  a241=(a173?a241:0);
-  a012=(a012+a241);
-  if (res[0]!=0) res[0][36]=a012;
-  a012=arg[0]? arg[0][37] : 0;
-  a241=casadi_fmin(a012,a168);
-  a241=(a219?a241:0);
-  a012=(a226?a012:0);
-  a241=(a241+a012);
-  a012=casadi_fmin(a241,a211);
-  a012=(a001?a012:0);
-  a241=(a205?a241:0);
-  a012=(a012+a241);
-  a241=casadi_fmin(a012,a208);
-  a241=(a187?a241:0);
-  a012=(a190?a012:0);
-  a241=(a241+a012);
-  a012=casadi_fmin(a241,a257);
-  a012=(a251?a012:0);
-  a241=(a173?a241:0);
-  a012=(a012+a241);
-  if (res[0]!=0) res[0][37]=a012;
-  a012=arg[0]? arg[0][38] : 0;
-  a241=casadi_fmin(a012,a172);
-  a241=(a219?a241:0);
-  a012=(a226?a012:0);
-  a241=(a241+a012);
-  a012=casadi_fmin(a241,a120);
-  a012=(a001?a012:0);
-  a241=(a205?a241:0);
-  a012=(a012+a241);
-  a241=casadi_fmin(a012,a003);
-  a241=(a187?a241:0);
-  a012=(a190?a012:0);
-  a241=(a241+a012);
-  a012=casadi_fmin(a241,a116);
-  a012=(a251?a012:0);
-  a241=(a173?a241:0);
-  a012=(a012+a241);
-  if (res[0]!=0) res[0][38]=a012;
-  a012=arg[0]? arg[0][39] : 0;
-  a241=casadi_fmin(a012,a222);
-  a241=(a219?a241:0);
-  a012=(a226?a012:0);
-  a241=(a241+a012);
-  a012=casadi_fmin(a241,a254);
-  a012=(a001?a012:0);
-  a241=(a205?a241:0);
-  a012=(a012+a241);
-  a241=casadi_fmin(a012,a109);
-  a241=(a187?a241:0);
-  a012=(a190?a012:0);
-  a241=(a241+a012);
-  a012=casadi_fmin(a241,a174);
-  a012=(a251?a012:0);
-  a241=(a173?a241:0);
-  a012=(a012+a241);
-  if (res[0]!=0) res[0][39]=a012;
-  a012=arg[0]? arg[0][40] : 0;
-  a241=casadi_fmax(a012,a189);
-  a241=(a219?a241:0);
-  a012=(a226?a012:0);
-  a241=(a241+a012);
-  a012=casadi_fmax(a241,a223);
-  a012=(a001?a012:0);
-  a241=(a205?a241:0);
-  a012=(a012+a241);
-  a241=casadi_fmax(a012,a255);
-  a241=(a187?a241:0);
-  a012=(a190?a012:0);
-  a241=(a241+a012);
-  a012=casadi_fmax(a241,a065);
-  a012=(a251?a012:0);
-  a241=(a173?a241:0);
-  a012=(a012+a241);
-  if (res[0]!=0) res[0][40]=a012;
-  a012=arg[0]? arg[0][41] : 0;
-  a241=casadi_fmax(a012,a043);
-  a241=(a219?a241:0);
-  a012=(a226?a012:0);
-  a241=(a241+a012);
-  a012=casadi_fmax(a241,a047);
-  a012=(a001?a012:0);
-  a241=(a205?a241:0);
-  a012=(a012+a241);
-  a241=casadi_fmax(a012,a198);
-  a241=(a187?a241:0);
-  a012=(a190?a012:0);
-  a241=(a241+a012);
-  a012=casadi_fmax(a241,a034);
-  a012=(a251?a012:0);
-  a241=(a173?a241:0);
-  a012=(a012+a241);
-  if (res[0]!=0) res[0][41]=a012;
-  a012=arg[0]? arg[0][42] : 0;
-  a241=casadi_fmax(a012,a168);
-  a241=(a219?a241:0);
-  a012=(a226?a012:0);
-  a241=(a241+a012);
-  a012=casadi_fmax(a241,a211);
-  a012=(a001?a012:0);
-  a241=(a205?a241:0);
-  a012=(a012+a241);
-  a241=casadi_fmax(a012,a208);
-  a241=(a187?a241:0);
-  a012=(a190?a012:0);
-  a241=(a241+a012);
-  a012=casadi_fmax(a241,a257);
-  a012=(a251?a012:0);
-  a241=(a173?a241:0);
-  a012=(a012+a241);
-  if (res[0]!=0) res[0][42]=a012;
-  a012=arg[0]? arg[0][43] : 0;
-  a241=casadi_fmax(a012,a172);
-  a241=(a219?a241:0);
-  a012=(a226?a012:0);
-  a241=(a241+a012);
-  a012=casadi_fmax(a241,a120);
-  a012=(a001?a012:0);
-  a241=(a205?a241:0);
-  a012=(a012+a241);
-  a241=casadi_fmax(a012,a003);
-  a241=(a187?a241:0);
-  a012=(a190?a012:0);
-  a241=(a241+a012);
-  a012=casadi_fmax(a241,a116);
-  a012=(a251?a012:0);
-  a241=(a173?a241:0);
-  a012=(a012+a241);
-  if (res[0]!=0) res[0][43]=a012;
-  a012=arg[0]? arg[0][44] : 0;
-  a241=casadi_fmax(a012,a222);
-  a219=(a219?a241:0);
   a226=(a226?a012:0);
-  a219=(a219+a226);
-  a226=casadi_fmax(a219,a254);
-  a001=(a001?a226:0);
-  a205=(a205?a219:0);
-  a001=(a001+a205);
-  a205=casadi_fmax(a001,a109);
-  a187=(a187?a205:0);
-  a190=(a190?a001:0);
-  a187=(a187+a190);
-  a190=casadi_fmax(a187,a174);
-  a251=(a251?a190:0);
-  a173=(a173?a187:0);
-  a251=(a251+a173);
-  if (res[0]!=0) res[0][44]=a251;
-  a251=arg[0]? arg[0][45] : 0;
-  a173=casadi_sq(a058);
-  a187=casadi_sq(a117);
-  a173=(a173+a187);
-  a187=casadi_sq(a098);
-  a173=(a173+a187);
-  a173=(a173*a005);
-  a173=(a075?a173:0);
-  a251=(a251+a173);
-  a173=casadi_sq(a017);
-  a187=casadi_sq(a155);
-  a173=(a173+a187);
-  a187=casadi_sq(a160);
-  a173=(a173+a187);
-  a173=(a173*a005);
-  a173=(a006?a173:0);
-  a251=(a251+a173);
-  a173=casadi_sq(a027);
-  a187=casadi_sq(a157);
-  a173=(a173+a187);
-  a187=casadi_sq(a143);
-  a173=(a173+a187);
-  a173=(a173*a005);
-  a173=(a050?a173:0);
-  a251=(a251+a173);
-  a173=casadi_sq(a057);
-  a187=casadi_sq(a078);
-  a173=(a173+a187);
-  a187=casadi_sq(a044);
-  a173=(a173+a187);
-  a173=(a173*a005);
-  a173=(a085?a173:0);
-  a251=(a251+a173);
-  if (res[0]!=0) res[0][45]=a251;
-  a251=arg[0]? arg[0][46] : 0;
-  a075=(a075&&a179);
-  a173=(a005/a074);
-  a068=(a068<a173);
-  a068=(!a068);
-  a173=arg[0]? arg[0][49] : 0;
-  a187=(a103+a173);
-  a187=casadi_fabs(a187);
-  a187=(a068?a187:0);
-  a187=(a075?a187:0);
-  a251=(a251+a187);
-  a006=(a006&&a215);
-  a187=(a005/a074);
-  a187=(a141<a187);
+  a205=(a205+a226);
+  a190=(a190?a205:0);
+  a173=(a173+a190);
+  a090=(a090?a173:0);
+  a029=(a029+a090);
+  if (res[0]!=0) res[0][35]=a029;
+  a133=(a133<a082);
+  a133=(a085&&a133);
+  a082=(a133?a034:0);
+  a133=(!a133);
+  a049=(a049<a225);
+  a049=(a050&&a049);
+  a225=(a049?a198:0);
+  a049=(!a049);
+  a152=(a152<a076);
+  a152=(a006&&a152);
+  a076=(a152?a047:0);
+  a152=(!a152);
+  a095=(a095<a233);
+  a095=(a075&&a095);
+  a233=(a095?a043:0);
+  a095=(!a095);
+  a029=arg[0]? arg[0][36] : 0;
+  a095=(a095?a029:0);
+  a233=(a233+a095);
+  a152=(a152?a233:0);
+  a076=(a076+a152);
+  a049=(a049?a076:0);
+  a225=(a225+a049);
+  a133=(a133?a225:0);
+  a082=(a082+a133);
+  if (res[0]!=0) res[0][36]=a082;
+  a249=(a249<a127);
+  a249=(a085&&a249);
+  a127=(a249?a257:0);
+  a249=(!a249);
+  a227=(a227<a145);
+  a227=(a050&&a227);
+  a145=(a227?a208:0);
+  a227=(!a227);
+  a014=(a014<a066);
+  a014=(a006&&a014);
+  a066=(a014?a211:0);
+  a014=(!a014);
+  a064=(a064<a136);
+  a064=(a075&&a064);
+  a136=(a064?a168:0);
+  a064=(!a064);
+  a082=arg[0]? arg[0][37] : 0;
+  a064=(a064?a082:0);
+  a136=(a136+a064);
+  a014=(a014?a136:0);
+  a066=(a066+a014);
+  a227=(a227?a066:0);
+  a145=(a145+a227);
+  a249=(a249?a145:0);
+  a127=(a127+a249);
+  if (res[0]!=0) res[0][37]=a127;
+  a102=(a102<a054);
+  a102=(a085&&a102);
+  a054=(a102?a116:0);
+  a102=(!a102);
+  a237=(a237<a010);
+  a237=(a050&&a237);
+  a010=(a237?a003:0);
+  a237=(!a237);
+  a018=(a018<a022);
+  a018=(a006&&a018);
+  a022=(a018?a120:0);
+  a018=(!a018);
+  a124=(a124<a009);
+  a124=(a075&&a124);
+  a009=(a124?a172:0);
+  a124=(!a124);
+  a127=arg[0]? arg[0][38] : 0;
+  a124=(a124?a127:0);
+  a009=(a009+a124);
+  a018=(a018?a009:0);
+  a022=(a022+a018);
+  a237=(a237?a022:0);
+  a010=(a010+a237);
+  a102=(a102?a010:0);
+  a054=(a054+a102);
+  if (res[0]!=0) res[0][38]=a054;
+  a125=(a125<a219);
+  a125=(a085&&a125);
+  a219=(a125?a174:0);
+  a125=(!a125);
+  a059=(a059<a187);
+  a059=(a050&&a059);
+  a187=(a059?a109:0);
+  a059=(!a059);
+  a248=(a248<a001);
+  a248=(a006&&a248);
+  a001=(a248?a254:0);
+  a248=(!a248);
+  a243=(a243<a100);
+  a243=(a075&&a243);
+  a100=(a243?a222:0);
+  a243=(!a243);
+  a054=arg[0]? arg[0][39] : 0;
+  a243=(a243?a054:0);
+  a100=(a100+a243);
+  a248=(a248?a100:0);
+  a001=(a001+a248);
+  a059=(a059?a001:0);
+  a187=(a187+a059);
+  a125=(a125?a187:0);
+  a219=(a219+a125);
+  if (res[0]!=0) res[0][39]=a219;
+  a219=1.7453292519943295e-02;
+  a125=casadi_fabs(a255);
+  a125=(a219<a125);
+  a125=(a085&&a125);
+  a187=(a125?a087:0);
+  a125=(!a125);
+  a059=casadi_fabs(a223);
+  a059=(a219<a059);
+  a059=(a050&&a059);
+  a001=(a059?a061:0);
+  a059=(!a059);
+  a248=casadi_fabs(a189);
+  a248=(a219<a248);
+  a248=(a006&&a248);
+  a100=(a248?a170:0);
+  a248=(!a248);
+  a243=casadi_fabs(a004);
+  a243=(a219<a243);
+  a243=(a075&&a243);
+  a054=(a243?a141:0);
+  a243=(!a243);
+  a102=arg[0]? arg[0][40] : 0;
+  a243=(a243?a102:0);
+  a054=(a054+a243);
+  a248=(a248?a054:0);
+  a100=(a100+a248);
+  a059=(a059?a100:0);
+  a001=(a001+a059);
+  a125=(a125?a001:0);
+  a187=(a187+a125);
+  if (res[0]!=0) res[0][40]=a187;
+  a187=casadi_fabs(a198);
+  a187=(a219<a187);
+  a187=(a085&&a187);
+  a125=(a187?a087:0);
   a187=(!a187);
+  a001=casadi_fabs(a047);
+  a001=(a219<a001);
+  a001=(a050&&a001);
+  a059=(a001?a061:0);
+  a001=(!a001);
+  a100=casadi_fabs(a043);
+  a100=(a219<a100);
+  a100=(a006&&a100);
+  a248=(a100?a170:0);
+  a100=(!a100);
+  a054=casadi_fabs(a024);
+  a219=(a219<a054);
+  a219=(a075&&a219);
+  a054=(a219?a141:0);
+  a219=(!a219);
+  a243=arg[0]? arg[0][41] : 0;
+  a219=(a219?a243:0);
+  a054=(a054+a219);
+  a100=(a100?a054:0);
+  a248=(a248+a100);
+  a001=(a001?a248:0);
+  a059=(a059+a001);
+  a187=(a187?a059:0);
+  a125=(a125+a187);
+  if (res[0]!=0) res[0][41]=a125;
+  a125=arg[4]? arg[4][5] : 0;
+  a187=(a125<=a087);
+  a187=(a085&&a187);
+  a059=(a125<=a061);
+  a059=(a050&&a059);
+  a001=(a125<=a170);
+  a001=(a006&&a001);
+  a125=(a125<=a141);
+  a125=(a075&&a125);
+  a248=arg[0]? arg[0][42] : 0;
+  a100=casadi_fmin(a248,a189);
+  a100=(a125?a100:0);
+  a054=(!a125);
+  a248=(a054?a248:0);
+  a100=(a100+a248);
+  a248=casadi_fmin(a100,a223);
+  a248=(a001?a248:0);
+  a219=(!a001);
+  a100=(a219?a100:0);
+  a248=(a248+a100);
+  a100=casadi_fmin(a248,a255);
+  a100=(a059?a100:0);
+  a243=(!a059);
+  a248=(a243?a248:0);
+  a100=(a100+a248);
+  a248=casadi_fmin(a100,a065);
+  a248=(a187?a248:0);
+  a102=(!a187);
+  a100=(a102?a100:0);
+  a248=(a248+a100);
+  if (res[0]!=0) res[0][42]=a248;
+  a248=arg[0]? arg[0][43] : 0;
+  a100=casadi_fmin(a248,a043);
+  a100=(a125?a100:0);
+  a248=(a054?a248:0);
+  a100=(a100+a248);
+  a248=casadi_fmin(a100,a047);
+  a248=(a001?a248:0);
+  a100=(a219?a100:0);
+  a248=(a248+a100);
+  a100=casadi_fmin(a248,a198);
+  a100=(a059?a100:0);
+  a248=(a243?a248:0);
+  a100=(a100+a248);
+  a248=casadi_fmin(a100,a034);
+  a248=(a187?a248:0);
+  a100=(a102?a100:0);
+  a248=(a248+a100);
+  if (res[0]!=0) res[0][43]=a248;
+  a248=arg[0]? arg[0][44] : 0;
+  a100=casadi_fmin(a248,a168);
+  a100=(a125?a100:0);
+  a248=(a054?a248:0);
+  a100=(a100+a248);
+  a248=casadi_fmin(a100,a211);
+  a248=(a001?a248:0);
+  a100=(a219?a100:0);
+  a248=(a248+a100);
+  a100=casadi_fmin(a248,a208);
+  a100=(a059?a100:0);
+  a248=(a243?a248:0);
+  a100=(a100+a248);
+  a248=casadi_fmin(a100,a257);
+  a248=(a187?a248:0);
+  a100=(a102?a100:0);
+  a248=(a248+a100);
+  if (res[0]!=0) res[0][44]=a248;
+  a248=arg[0]? arg[0][45] : 0;
+  a100=casadi_fmin(a248,a172);
+  a100=(a125?a100:0);
+  a248=(a054?a248:0);
+  a100=(a100+a248);
+  a248=casadi_fmin(a100,a120);
+  a248=(a001?a248:0);
+  a100=(a219?a100:0);
+  a248=(a248+a100);
+  a100=casadi_fmin(a248,a003);
+  a100=(a059?a100:0);
+  a248=(a243?a248:0);
+  a100=(a100+a248);
+  a248=casadi_fmin(a100,a116);
+  a248=(a187?a248:0);
+  a100=(a102?a100:0);
+  a248=(a248+a100);
+  if (res[0]!=0) res[0][45]=a248;
+  a248=arg[0]? arg[0][46] : 0;
+  a100=casadi_fmin(a248,a222);
+  a100=(a125?a100:0);
+  a248=(a054?a248:0);
+  a100=(a100+a248);
+  a248=casadi_fmin(a100,a254);
+  a248=(a001?a248:0);
+  a100=(a219?a100:0);
+  a248=(a248+a100);
+  a100=casadi_fmin(a248,a109);
+  a100=(a059?a100:0);
+  a248=(a243?a248:0);
+  a100=(a100+a248);
+  a248=casadi_fmin(a100,a174);
+  a248=(a187?a248:0);
+  a100=(a102?a100:0);
+  a248=(a248+a100);
+  if (res[0]!=0) res[0][46]=a248;
+  a248=arg[0]? arg[0][47] : 0;
+  a100=casadi_fmax(a248,a189);
+  a100=(a125?a100:0);
+  a248=(a054?a248:0);
+  a100=(a100+a248);
+  a248=casadi_fmax(a100,a223);
+  a248=(a001?a248:0);
+  a100=(a219?a100:0);
+  a248=(a248+a100);
+  a100=casadi_fmax(a248,a255);
+  a100=(a059?a100:0);
+  a248=(a243?a248:0);
+  a100=(a100+a248);
+  a248=casadi_fmax(a100,a065);
+  a248=(a187?a248:0);
+  a100=(a102?a100:0);
+  a248=(a248+a100);
+  if (res[0]!=0) res[0][47]=a248;
+  a248=arg[0]? arg[0][48] : 0;
+  a100=casadi_fmax(a248,a043);
+  a100=(a125?a100:0);
+  a248=(a054?a248:0);
+  a100=(a100+a248);
+  a248=casadi_fmax(a100,a047);
+  a248=(a001?a248:0);
+  a100=(a219?a100:0);
+  a248=(a248+a100);
+  a100=casadi_fmax(a248,a198);
+  a100=(a059?a100:0);
+  a248=(a243?a248:0);
+  a100=(a100+a248);
+  a248=casadi_fmax(a100,a034);
+  a248=(a187?a248:0);
+  a100=(a102?a100:0);
+  a248=(a248+a100);
+  if (res[0]!=0) res[0][48]=a248;
+  a248=arg[0]? arg[0][49] : 0;
+  a100=casadi_fmax(a248,a168);
+  a100=(a125?a100:0);
+  a248=(a054?a248:0);
+  a100=(a100+a248);
+  a248=casadi_fmax(a100,a211);
+  a248=(a001?a248:0);
+  a100=(a219?a100:0);
+  a248=(a248+a100);
+  a100=casadi_fmax(a248,a208);
+  a100=(a059?a100:0);
+  a248=(a243?a248:0);
+  a100=(a100+a248);
+  a248=casadi_fmax(a100,a257);
+  a248=(a187?a248:0);
+  a100=(a102?a100:0);
+  a248=(a248+a100);
+  if (res[0]!=0) res[0][49]=a248;
+  a248=arg[0]? arg[0][50] : 0;
+  a100=casadi_fmax(a248,a172);
+  a100=(a125?a100:0);
+  a248=(a054?a248:0);
+  a100=(a100+a248);
+  a248=casadi_fmax(a100,a120);
+  a248=(a001?a248:0);
+  a100=(a219?a100:0);
+  a248=(a248+a100);
+  a100=casadi_fmax(a248,a003);
+  a100=(a059?a100:0);
+  a248=(a243?a248:0);
+  a100=(a100+a248);
+  a248=casadi_fmax(a100,a116);
+  a248=(a187?a248:0);
+  a100=(a102?a100:0);
+  a248=(a248+a100);
+  if (res[0]!=0) res[0][50]=a248;
+  a248=arg[0]? arg[0][51] : 0;
+  a100=casadi_fmax(a248,a222);
+  a125=(a125?a100:0);
+  a054=(a054?a248:0);
+  a125=(a125+a054);
+  a054=casadi_fmax(a125,a254);
+  a001=(a001?a054:0);
+  a219=(a219?a125:0);
+  a001=(a001+a219);
+  a219=casadi_fmax(a001,a109);
+  a059=(a059?a219:0);
+  a243=(a243?a001:0);
+  a059=(a059+a243);
+  a243=casadi_fmax(a059,a174);
+  a187=(a187?a243:0);
+  a102=(a102?a059:0);
+  a187=(a187+a102);
+  if (res[0]!=0) res[0][51]=a187;
+  a187=arg[0]? arg[0][52] : 0;
+  a102=casadi_sq(a058);
+  a059=casadi_sq(a117);
+  a102=(a102+a059);
+  a059=casadi_sq(a098);
+  a102=(a102+a059);
+  a102=(a102*a005);
+  a102=(a075?a102:0);
+  a187=(a187+a102);
+  a102=casadi_sq(a017);
+  a059=casadi_sq(a155);
+  a102=(a102+a059);
+  a059=casadi_sq(a160);
+  a102=(a102+a059);
+  a102=(a102*a005);
+  a102=(a006?a102:0);
+  a187=(a187+a102);
+  a102=casadi_sq(a027);
+  a059=casadi_sq(a157);
+  a102=(a102+a059);
+  a059=casadi_sq(a143);
+  a102=(a102+a059);
+  a102=(a102*a005);
+  a102=(a050?a102:0);
+  a187=(a187+a102);
+  a102=casadi_sq(a057);
+  a059=casadi_sq(a078);
+  a102=(a102+a059);
+  a059=casadi_sq(a044);
+  a102=(a102+a059);
+  a102=(a102*a005);
+  a102=(a085?a102:0);
+  a187=(a187+a102);
+  if (res[0]!=0) res[0][52]=a187;
+  a187=arg[0]? arg[0][53] : 0;
+  a075=(a075&&a179);
+  a102=(a005/a074);
+  a068=(a068<a102);
+  a068=(!a068);
+  a102=arg[0]? arg[0][56] : 0;
+  a059=(a103+a102);
+  a059=casadi_fabs(a059);
+  a059=(a068?a059:0);
+  a059=(a075?a059:0);
+  a187=(a187+a059);
+  a006=(a006&&a215);
+  a059=(a005/a074);
+  a059=(a141<a059);
+  a059=(!a059);
   a103=(-a103);
   a103=(a179?a103:0);
-  a173=(a167?a173:0);
-  a173=(a103+a173);
-  a190=(a069+a173);
-  a190=casadi_fabs(a190);
-  a190=(a187?a190:0);
-  a190=(a006?a190:0);
-  a251=(a251+a190);
+  a102=(a167?a102:0);
+  a102=(a103+a102);
+  a243=(a069+a102);
+  a243=casadi_fabs(a243);
+  a243=(a059?a243:0);
+  a243=(a006?a243:0);
+  a187=(a187+a243);
   a050=(a050&&a247);
-  a190=(a005/a074);
-  a190=(a170<a190);
-  a190=(!a190);
+  a243=(a005/a074);
+  a243=(a170<a243);
+  a243=(!a243);
   a069=(-a069);
   a069=(a215?a069:0);
-  a173=(a221?a173:0);
-  a173=(a069+a173);
-  a001=(a217+a173);
+  a102=(a221?a102:0);
+  a102=(a069+a102);
+  a001=(a217+a102);
   a001=casadi_fabs(a001);
-  a001=(a190?a001:0);
+  a001=(a243?a001:0);
   a001=(a050?a001:0);
-  a251=(a251+a001);
+  a187=(a187+a001);
   a085=(a085&&a083);
   a005=(a005/a074);
   a005=(a061<a005);
   a005=(!a005);
   a217=(-a217);
   a217=(a247?a217:0);
-  a173=(a253?a173:0);
-  a173=(a217+a173);
-  a074=(a071+a173);
+  a102=(a253?a102:0);
+  a102=(a217+a102);
+  a074=(a071+a102);
   a074=casadi_fabs(a074);
   a074=(a005?a074:0);
   a074=(a085?a074:0);
-  a251=(a251+a074);
-  if (res[0]!=0) res[0][46]=a251;
-  a251=arg[0]? arg[0][47] : 0;
-  a074=arg[0]? arg[0][50] : 0;
+  a187=(a187+a074);
+  if (res[0]!=0) res[0][53]=a187;
+  a187=arg[0]? arg[0][54] : 0;
+  a074=arg[0]? arg[0][57] : 0;
   a001=(a094+a074);
   a001=casadi_fabs(a001);
   a001=(a068?a001:0);
   a001=(a075?a001:0);
-  a251=(a251+a001);
+  a187=(a187+a001);
   a094=(-a094);
   a094=(a179?a094:0);
   a074=(a167?a074:0);
   a074=(a094+a074);
   a001=(a035+a074);
   a001=casadi_fabs(a001);
-  a001=(a187?a001:0);
+  a001=(a059?a001:0);
   a001=(a006?a001:0);
-  a251=(a251+a001);
+  a187=(a187+a001);
   a035=(-a035);
   a035=(a215?a035:0);
   a074=(a221?a074:0);
   a074=(a035+a074);
   a001=(a171+a074);
   a001=casadi_fabs(a001);
-  a001=(a190?a001:0);
+  a001=(a243?a001:0);
   a001=(a050?a001:0);
-  a251=(a251+a001);
+  a187=(a187+a001);
   a171=(-a171);
   a171=(a247?a171:0);
   a074=(a253?a074:0);
@@ -7672,33 +7863,33 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a001=casadi_fabs(a001);
   a001=(a005?a001:0);
   a001=(a085?a001:0);
-  a251=(a251+a001);
-  if (res[0]!=0) res[0][47]=a251;
-  a251=arg[0]? arg[0][48] : 0;
-  a001=arg[0]? arg[0][51] : 0;
-  a205=(a111+a001);
-  a205=casadi_fabs(a205);
-  a068=(a068?a205:0);
+  a187=(a187+a001);
+  if (res[0]!=0) res[0][54]=a187;
+  a187=arg[0]? arg[0][55] : 0;
+  a001=arg[0]? arg[0][58] : 0;
+  a219=(a111+a001);
+  a219=casadi_fabs(a219);
+  a068=(a068?a219:0);
   a075=(a075?a068:0);
-  a251=(a251+a075);
+  a187=(a187+a075);
   a111=(-a111);
   a111=(a179?a111:0);
   a001=(a167?a001:0);
   a001=(a111+a001);
   a075=(a147+a001);
   a075=casadi_fabs(a075);
-  a187=(a187?a075:0);
-  a006=(a006?a187:0);
-  a251=(a251+a006);
+  a059=(a059?a075:0);
+  a006=(a006?a059:0);
+  a187=(a187+a006);
   a147=(-a147);
   a147=(a215?a147:0);
   a001=(a221?a001:0);
   a001=(a147+a001);
   a006=(a041+a001);
   a006=casadi_fabs(a006);
-  a190=(a190?a006:0);
-  a050=(a050?a190:0);
-  a251=(a251+a050);
+  a243=(a243?a006:0);
+  a050=(a050?a243:0);
+  a187=(a187+a050);
   a041=(-a041);
   a041=(a247?a041:0);
   a001=(a253?a001:0);
@@ -7707,24 +7898,24 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a050=casadi_fabs(a050);
   a005=(a005?a050:0);
   a085=(a085?a005:0);
-  a251=(a251+a085);
-  if (res[0]!=0) res[0][48]=a251;
+  a187=(a187+a085);
+  if (res[0]!=0) res[0][55]=a187;
   a071=(-a071);
   a071=(a083?a071:0);
-  a173=(a185?a173:0);
-  a173=(a071+a173);
-  if (res[0]!=0) res[0][49]=a173;
+  a102=(a185?a102:0);
+  a102=(a071+a102);
+  if (res[0]!=0) res[0][56]=a102;
   a079=(-a079);
   a079=(a083?a079:0);
   a074=(a185?a074:0);
   a074=(a079+a074);
-  if (res[0]!=0) res[0][50]=a074;
+  if (res[0]!=0) res[0][57]=a074;
   a131=(-a131);
   a131=(a083?a131:0);
   a001=(a185?a001:0);
   a001=(a131+a001);
-  if (res[0]!=0) res[0][51]=a001;
-  if (res[0]!=0) res[0][52]=a087;
+  if (res[0]!=0) res[0][58]=a001;
+  if (res[0]!=0) res[0][59]=a087;
   if (res[1]!=0) res[1][0]=a141;
   if (res[1]!=0) res[1][1]=a172;
   if (res[1]!=0) res[1][2]=a222;
@@ -7980,10 +8171,10 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_lqr_step_encoders_block_acc10:(S[53],p[14x10],pn[14x10],gains[19x10],c[11x10])->(S_next[53x10],Y[30x40]) */
+/* spherical_lqr_step_encoders_block_acc10:(S[60],p[14x10],pn[14x10],gains[19x10],c[11x10])->(S_next[60x10],Y[30x40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+259, *w05=w+312, *w06=w+365, *w07=w+485, *w08=w+605, *w09=w+725, *w10=w+845, *w11=w+965, *w12=w+1085, *w13=w+1205, *w14=w+1325;
-  casadi_real *w15=w+1445;
+  casadi_real **res1=res+2, *w00=w+259, *w05=w+319, *w06=w+379, *w07=w+499, *w08=w+619, *w09=w+739, *w10=w+859, *w11=w+979, *w12=w+1099, *w13=w+1219, *w14=w+1339;
+  casadi_real *w15=w+1459;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8005,7 +8196,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 53, res[0]);
+  casadi_copy(w05, 60, res[0]);
   /* #7: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+14 : casadi_zeros;
   /* #8: @2 = input[2][1] */
@@ -8024,7 +8215,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+53);
+  if (res[0]) casadi_copy(w00, 60, res[0]+60);
   /* #13: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+28 : casadi_zeros;
   /* #14: @2 = input[2][2] */
@@ -8043,7 +8234,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+106);
+  if (res[0]) casadi_copy(w05, 60, res[0]+120);
   /* #19: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+42 : casadi_zeros;
   /* #20: @2 = input[2][3] */
@@ -8062,7 +8253,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+159);
+  if (res[0]) casadi_copy(w00, 60, res[0]+180);
   /* #25: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+56 : casadi_zeros;
   /* #26: @2 = input[2][4] */
@@ -8081,7 +8272,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+212);
+  if (res[0]) casadi_copy(w05, 60, res[0]+240);
   /* #31: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+70 : casadi_zeros;
   /* #32: @2 = input[2][5] */
@@ -8100,7 +8291,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+265);
+  if (res[0]) casadi_copy(w00, 60, res[0]+300);
   /* #37: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+84 : casadi_zeros;
   /* #38: @2 = input[2][6] */
@@ -8119,7 +8310,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+318);
+  if (res[0]) casadi_copy(w05, 60, res[0]+360);
   /* #43: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+98 : casadi_zeros;
   /* #44: @2 = input[2][7] */
@@ -8138,7 +8329,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+371);
+  if (res[0]) casadi_copy(w00, 60, res[0]+420);
   /* #49: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+112 : casadi_zeros;
   /* #50: @2 = input[2][8] */
@@ -8157,7 +8348,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+424);
+  if (res[0]) casadi_copy(w05, 60, res[0]+480);
   /* #55: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+126 : casadi_zeros;
   /* #56: @2 = input[2][9] */
@@ -8176,7 +8367,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #60: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+477);
+  if (res[0]) casadi_copy(w00, 60, res[0]+540);
   /* #61: output[1][0] = @6 */
   casadi_copy(w06, 120, res[1]);
   /* #62: output[1][1] = @7 */
@@ -8200,10 +8391,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_lqr_step_encoders_block_acc10_acc10:(S[53],p[14x100],pn[14x100],gains[19x100],c[11x100])->(S_next[53x100],Y[30x400]) */
+/* spherical_lqr_step_encoders_block_acc10_acc10:(S[60],p[14x100],pn[14x100],gains[19x100],c[11x100])->(S_next[60x100],Y[30x400]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+1623, *w05=w+1676, *w06=w+2206, *w07=w+3406, *w08=w+4606, *w09=w+5806, *w10=w+7006, *w11=w+8206, *w12=w+9406, *w13=w+10606, *w14=w+11806;
-  casadi_real *w15=w+13006;
+  casadi_real **res1=res+2, *w00=w+1637, *w05=w+1697, *w06=w+2297, *w07=w+3497, *w08=w+4697, *w09=w+5897, *w10=w+7097, *w11=w+8297, *w12=w+9497, *w13=w+10697, *w14=w+11897;
+  casadi_real *w15=w+13097;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8225,9 +8416,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+140 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -8246,9 +8437,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+280 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -8267,9 +8458,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+420 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -8288,9 +8479,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+560 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -8309,9 +8500,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+700 : casadi_zeros;
   /* #37: @2 = input[2][5] */
@@ -8330,9 +8521,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2650);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #43: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+840 : casadi_zeros;
   /* #44: @2 = input[2][6] */
@@ -8351,9 +8542,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3180);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3600);
   /* #49: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #50: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+980 : casadi_zeros;
   /* #51: @2 = input[2][7] */
@@ -8372,9 +8563,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #55: output[0][7] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3710);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4200);
   /* #56: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #57: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1120 : casadi_zeros;
   /* #58: @2 = input[2][8] */
@@ -8393,9 +8584,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4240);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4800);
   /* #63: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #64: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1260 : casadi_zeros;
   /* #65: @2 = input[2][9] */
@@ -8414,7 +8605,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #69: output[0][9] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4770);
+  if (res[0]) casadi_copy(w05, 600, res[0]+5400);
   /* #70: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #71: output[1][1] = @7 */
@@ -8438,9 +8629,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_lqr_acc_encoders:(S[53],p[14x250],pn[14x250],gains[19x250],c[11x250])->(S_next[53x250],Y[30x1000]) */
+/* spherical_lqr_acc_encoders:(S[60],p[14x250],pn[14x250],gains[19x250],c[11x250])->(S_next[60x250],Y[30x1000]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+14786, *w05=w+14839, *w06=w+15369, *w07=w+16569, *w08=w+17769, *w09=w+18969, *w10=w+20169, *w15=w+21369, *w16=w+26669, *w17=w+38669;
+  casadi_real **res1=res+2, *w00=w+14877, *w05=w+14937, *w06=w+15537, *w07=w+16737, *w08=w+17937, *w09=w+19137, *w10=w+20337, *w15=w+21537, *w16=w+27537, *w17=w+39537;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04, *wr11, *wr12, *wr13, *wr14;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8462,9 +8653,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+140 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -8483,9 +8674,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+280 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -8504,9 +8695,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+420 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -8525,9 +8716,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+560 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -8546,9 +8737,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @11 = input[1][5] */
   wr11 = arg[1] ? arg[1]+700 : casadi_zeros;
   /* #37: @12 = input[2][5] */
@@ -8567,9 +8758,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w16;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+2650);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@15) */
-  casadi_copy(w15+5247, 53, w00);
+  casadi_copy(w15+5940, 60, w00);
   /* #43: @11 = input[1][6] */
   wr11 = arg[1] ? arg[1]+2100 : casadi_zeros;
   /* #44: @12 = input[2][6] */
@@ -8588,7 +8779,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w17;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+7950);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+9000);
   /* #49: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #50: output[1][1] = @7 */
@@ -8606,10 +8797,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_lqr_chunk_encoders:(S0[53],p[14],pn[14],gains[19],c[11])->(S_end[53],Y[30x1000]) */
+/* spherical_lqr_chunk_encoders:(S0[60],p[14],pn[14],gains[19],c[11])->(S_end[60],Y[30x1000]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w0=w+57049, *w2=w+57102, *w3=w+60602, *w5=w+64102, *w7=w+68852, *w8=w+71602, *w9=w+84852;
+  casadi_real **res1=res+2, *rr, *w0=w+57917, *w2=w+57977, *w3=w+61477, *w5=w+64977, *w7=w+69727, *w8=w+72477, *w9=w+87477;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4, *wr6;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -8646,10 +8837,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w8;
   res1[1]=w9;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @0 = @8[13197:13250] */
-  for (rr=w0, cs=w8+13197; cs!=w8+13250; cs+=1) *rr++ = *cs;
+  /* #10: @0 = @8[14940:15000] */
+  for (rr=w0, cs=w8+14940; cs!=w8+15000; cs+=1) *rr++ = *cs;
   /* #11: output[0][0] = @0 */
-  casadi_copy(w0, 53, res[0]);
+  casadi_copy(w0, 60, res[0]);
   /* #12: output[1][0] = @9 */
   casadi_copy(w9, 30000, res[1]);
   return 0;
@@ -8724,7 +8915,7 @@ CASADI_SYMBOL_EXPORT int spherical_lqr_chunk_encoders_work(casadi_int *sz_arg, c
   if (sz_arg) *sz_arg = 25;
   if (sz_res) *sz_res = 10;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 114852;
+  if (sz_w) *sz_w = 117477;
   return 0;
 }
 
@@ -8732,7 +8923,7 @@ CASADI_SYMBOL_EXPORT int spherical_lqr_chunk_encoders_work_bytes(casadi_int *sz_
   if (sz_arg) *sz_arg = 25*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 10*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 114852*sizeof(casadi_real);
+  if (sz_w) *sz_w = 117477*sizeof(casadi_real);
   return 0;
 }
 

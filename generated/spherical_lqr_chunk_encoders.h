@@ -34,7 +34,7 @@ int spherical_lqr_chunk_encoders_work_bytes(casadi_int *sz_arg, casadi_int* sz_r
 #define spherical_lqr_chunk_encoders_SZ_ARG 25
 #define spherical_lqr_chunk_encoders_SZ_RES 10
 #define spherical_lqr_chunk_encoders_SZ_IW 0
-#define spherical_lqr_chunk_encoders_SZ_W 114852
+#define spherical_lqr_chunk_encoders_SZ_W 117477
 void spherical_lqr_chunk_encoders_casadi_version(int* major, int* minor, int* patch);
 int spherical_lqr_chunk_encoders_casadi_int_size(void);
 int spherical_lqr_chunk_encoders_casadi_real_size(void);

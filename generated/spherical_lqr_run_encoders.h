@@ -34,7 +34,7 @@ int spherical_lqr_run_encoders_work_bytes(casadi_int *sz_arg, casadi_int* sz_res
 #define spherical_lqr_run_encoders_SZ_ARG 25
 #define spherical_lqr_run_encoders_SZ_RES 5
 #define spherical_lqr_run_encoders_SZ_IW 0
-#define spherical_lqr_run_encoders_SZ_W 41616
+#define spherical_lqr_run_encoders_SZ_W 44243
 void spherical_lqr_run_encoders_casadi_version(int* major, int* minor, int* patch);
 int spherical_lqr_run_encoders_casadi_int_size(void);
 int spherical_lqr_run_encoders_casadi_real_size(void);

@@ -34,7 +34,7 @@ int spherical_offset_lqr_batch_work_bytes(casadi_int *sz_arg, casadi_int* sz_res
 #define spherical_offset_lqr_batch_SZ_ARG 70
 #define spherical_offset_lqr_batch_SZ_RES 14
 #define spherical_offset_lqr_batch_SZ_IW 2
-#define spherical_offset_lqr_batch_SZ_W 98624
+#define spherical_offset_lqr_batch_SZ_W 104326
 void spherical_offset_lqr_batch_casadi_version(int* major, int* minor, int* patch);
 int spherical_offset_lqr_batch_casadi_int_size(void);
 int spherical_offset_lqr_batch_casadi_real_size(void);

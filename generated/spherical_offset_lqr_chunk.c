@@ -114,7 +114,7 @@ CASADI_SYMBOL_EXPORT void spherical_offset_lqr_chunk_casadi_version(int* major, 
 CASADI_SYMBOL_EXPORT int spherical_offset_lqr_chunk_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int spherical_offset_lqr_chunk_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {53, 1, 1};
+static const casadi_int casadi_s0[3] = {60, 1, 1};
 static const casadi_int casadi_s1[3] = {15, 1, 1};
 static const casadi_int casadi_s2[3] = {33, 1, 1};
 static const casadi_int casadi_s3[3] = {11, 1, 1};
@@ -123,7 +123,7 @@ static const casadi_int casadi_s4[3] = {30, 1000, 1};
 static const casadi_real casadi_zeros[3300] = 
   {0.};
 
-/* spherical_offset_lqr_step_block:(S[53],p[15],pn[15],gains[33],c[11])->(S_next[53],Y[30x4]) */
+/* spherical_offset_lqr_step_block:(S[60],p[15],pn[15],gains[33],c[11])->(S_next[60],Y[30x4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -258,7 +258,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a066=(a066*a068);
   a069=arg[4]? arg[4][0] : 0;
   a070=arg[4]? arg[4][3] : 0;
-  a071=arg[0]? arg[0][52] : 0;
+  a071=arg[0]? arg[0][59] : 0;
   a072=(a070*a071);
   a072=sin(a072);
   a073=(a069*a072);
@@ -6905,479 +6905,670 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][29]=a148;
   a148=arg[0]? arg[0][30] : 0;
   a062=casadi_fabs(a184);
-  a062=casadi_fmax(a148,a062);
-  a062=(a181?a062:0);
-  a148=(a001?a148:0);
-  a062=(a062+a148);
-  a148=casadi_fabs(a044);
-  a148=casadi_fmax(a062,a148);
-  a148=(a006?a148:0);
-  a062=(a178?a062:0);
-  a148=(a148+a062);
-  a062=casadi_fabs(a219);
-  a062=casadi_fmax(a148,a062);
-  a062=(a130?a062:0);
-  a148=(a183?a148:0);
-  a062=(a062+a148);
-  a148=casadi_fabs(a115);
-  a148=casadi_fmax(a062,a148);
-  a148=(a172?a148:0);
-  a062=(a142?a062:0);
-  a148=(a148+a062);
-  if (res[0]!=0) res[0][30]=a148;
-  a148=arg[0]? arg[0][31] : 0;
-  a062=casadi_fabs(a167);
-  a062=casadi_fmax(a148,a062);
-  a062=(a181?a062:0);
-  a148=(a001?a148:0);
-  a062=(a062+a148);
-  a148=casadi_fabs(a194);
-  a148=casadi_fmax(a062,a148);
-  a148=(a006?a148:0);
-  a062=(a178?a062:0);
-  a148=(a148+a062);
-  a062=casadi_fabs(a176);
-  a062=casadi_fmax(a148,a062);
-  a062=(a130?a062:0);
-  a148=(a183?a148:0);
-  a062=(a062+a148);
-  a148=casadi_fabs(a135);
-  a148=casadi_fmax(a062,a148);
-  a148=(a172?a148:0);
-  a062=(a142?a062:0);
-  a148=(a148+a062);
-  if (res[0]!=0) res[0][31]=a148;
-  a148=arg[0]? arg[0][32] : 0;
-  a062=casadi_fabs(a039);
-  a062=casadi_fmax(a148,a062);
-  a062=(a181?a062:0);
-  a148=(a001?a148:0);
-  a062=(a062+a148);
-  a148=casadi_fabs(a014);
-  a148=casadi_fmax(a062,a148);
-  a148=(a006?a148:0);
-  a062=(a178?a062:0);
-  a148=(a148+a062);
-  a062=casadi_fabs(a179);
-  a062=casadi_fmax(a148,a062);
-  a062=(a130?a062:0);
-  a148=(a183?a148:0);
-  a062=(a062+a148);
-  a148=casadi_fabs(a097);
-  a148=casadi_fmax(a062,a148);
-  a148=(a172?a148:0);
-  a062=(a142?a062:0);
-  a148=(a148+a062);
-  if (res[0]!=0) res[0][32]=a148;
-  a148=arg[0]? arg[0][33] : 0;
-  a062=casadi_fabs(a023);
-  a062=casadi_fmax(a148,a062);
-  a062=(a181?a062:0);
-  a148=(a001?a148:0);
-  a062=(a062+a148);
-  a148=casadi_fabs(a182);
-  a148=casadi_fmax(a062,a148);
-  a148=(a006?a148:0);
-  a062=(a178?a062:0);
-  a148=(a148+a062);
-  a062=casadi_fabs(a161);
-  a062=casadi_fmax(a148,a062);
-  a062=(a130?a062:0);
-  a148=(a183?a148:0);
-  a062=(a062+a148);
-  a148=casadi_fabs(a123);
-  a148=casadi_fmax(a062,a148);
-  a148=(a172?a148:0);
-  a062=(a142?a062:0);
-  a148=(a148+a062);
-  if (res[0]!=0) res[0][33]=a148;
-  a148=arg[0]? arg[0][34] : 0;
-  a062=casadi_fabs(a041);
-  a062=casadi_fmax(a148,a062);
-  a062=(a181?a062:0);
-  a001=(a001?a148:0);
-  a062=(a062+a001);
+  a056=casadi_fmax(a148,a062);
+  a056=(a181?a056:0);
+  a242=(a001?a148:0);
+  a056=(a056+a242);
+  a242=casadi_fabs(a044);
+  a031=casadi_fmax(a056,a242);
+  a031=(a006?a031:0);
+  a220=(a178?a056:0);
+  a031=(a031+a220);
+  a220=casadi_fabs(a219);
+  a153=casadi_fmax(a031,a220);
+  a153=(a130?a153:0);
+  a188=(a183?a031:0);
+  a153=(a153+a188);
+  a188=casadi_fabs(a115);
+  a095=casadi_fmax(a153,a188);
+  a095=(a172?a095:0);
+  a052=(a142?a153:0);
+  a095=(a095+a052);
+  if (res[0]!=0) res[0][30]=a095;
+  a095=arg[0]? arg[0][31] : 0;
+  a052=casadi_fabs(a167);
+  a046=casadi_fmax(a095,a052);
+  a046=(a181?a046:0);
+  a125=(a001?a095:0);
+  a046=(a046+a125);
+  a125=casadi_fabs(a194);
+  a020=casadi_fmax(a046,a125);
+  a020=(a006?a020:0);
+  a053=(a178?a046:0);
+  a020=(a020+a053);
+  a053=casadi_fabs(a176);
+  a155=casadi_fmax(a020,a053);
+  a155=(a130?a155:0);
+  a225=(a183?a020:0);
+  a155=(a155+a225);
+  a225=casadi_fabs(a135);
+  a000=casadi_fmax(a155,a225);
+  a000=(a172?a000:0);
+  a100=(a142?a155:0);
+  a000=(a000+a100);
+  if (res[0]!=0) res[0][31]=a000;
+  a000=arg[0]? arg[0][32] : 0;
+  a100=casadi_fabs(a039);
+  a141=casadi_fmax(a000,a100);
+  a141=(a181?a141:0);
+  a080=(a001?a000:0);
+  a141=(a141+a080);
+  a080=casadi_fabs(a014);
+  a232=casadi_fmax(a141,a080);
+  a232=(a006?a232:0);
+  a114=(a178?a141:0);
+  a232=(a232+a114);
+  a114=casadi_fabs(a179);
+  a009=casadi_fmax(a232,a114);
+  a009=(a130?a009:0);
+  a022=(a183?a232:0);
+  a009=(a009+a022);
+  a022=casadi_fabs(a097);
+  a038=casadi_fmax(a009,a022);
+  a038=(a172?a038:0);
+  a117=(a142?a009:0);
+  a038=(a038+a117);
+  if (res[0]!=0) res[0][32]=a038;
+  a038=arg[0]? arg[0][33] : 0;
+  a117=casadi_fabs(a023);
+  a010=casadi_fmax(a038,a117);
+  a010=(a181?a010:0);
+  a070=(a001?a038:0);
+  a010=(a010+a070);
+  a070=casadi_fabs(a182);
+  a057=casadi_fmax(a010,a070);
+  a057=(a006?a057:0);
+  a133=(a178?a010:0);
+  a057=(a057+a133);
+  a133=casadi_fabs(a161);
+  a096=casadi_fmax(a057,a133);
+  a096=(a130?a096:0);
+  a240=(a183?a057:0);
+  a096=(a096+a240);
+  a240=casadi_fabs(a123);
+  a145=casadi_fmax(a096,a240);
+  a145=(a172?a145:0);
+  a237=(a142?a096:0);
+  a145=(a145+a237);
+  if (res[0]!=0) res[0][33]=a145;
+  a145=arg[0]? arg[0][34] : 0;
+  a237=casadi_fabs(a041);
+  a063=casadi_fmax(a145,a237);
+  a063=(a181?a063:0);
+  a001=(a001?a145:0);
+  a063=(a063+a001);
   a001=casadi_fabs(a011);
-  a001=casadi_fmax(a062,a001);
-  a001=(a006?a001:0);
-  a178=(a178?a062:0);
-  a001=(a001+a178);
+  a215=casadi_fmax(a063,a001);
+  a215=(a006?a215:0);
+  a178=(a178?a063:0);
+  a215=(a215+a178);
   a178=casadi_fabs(a201);
-  a178=casadi_fmax(a001,a178);
-  a178=(a130?a178:0);
-  a183=(a183?a001:0);
-  a178=(a178+a183);
+  a206=casadi_fmax(a215,a178);
+  a206=(a130?a206:0);
+  a183=(a183?a215:0);
+  a206=(a206+a183);
   a183=casadi_fabs(a003);
-  a183=casadi_fmax(a178,a183);
-  a183=(a172?a183:0);
-  a142=(a142?a178:0);
-  a183=(a183+a142);
-  if (res[0]!=0) res[0][34]=a183;
-  a183=arg[4]? arg[4][5] : 0;
-  a142=(a183<=a122);
-  a142=(a172&&a142);
-  a178=(a183<=a227);
-  a178=(a130&&a178);
-  a001=(a183<=a174);
-  a001=(a006&&a001);
-  a183=(a183<=a156);
-  a183=(a181&&a183);
-  a062=arg[0]? arg[0][35] : 0;
-  a148=casadi_fmin(a062,a184);
-  a148=(a183?a148:0);
-  a056=(!a183);
-  a062=(a056?a062:0);
-  a148=(a148+a062);
-  a062=casadi_fmin(a148,a044);
-  a062=(a001?a062:0);
-  a242=(!a001);
-  a148=(a242?a148:0);
-  a062=(a062+a148);
-  a148=casadi_fmin(a062,a219);
-  a148=(a178?a148:0);
-  a031=(!a178);
-  a062=(a031?a062:0);
-  a148=(a148+a062);
-  a062=casadi_fmin(a148,a115);
-  a062=(a142?a062:0);
-  a220=(!a142);
-  a148=(a220?a148:0);
-  a062=(a062+a148);
-  if (res[0]!=0) res[0][35]=a062;
-  a062=arg[0]? arg[0][36] : 0;
-  a148=casadi_fmin(a062,a167);
-  a148=(a183?a148:0);
-  a062=(a056?a062:0);
-  a148=(a148+a062);
-  a062=casadi_fmin(a148,a194);
-  a062=(a001?a062:0);
-  a148=(a242?a148:0);
-  a062=(a062+a148);
-  a148=casadi_fmin(a062,a176);
-  a148=(a178?a148:0);
-  a062=(a031?a062:0);
-  a148=(a148+a062);
-  a062=casadi_fmin(a148,a135);
-  a062=(a142?a062:0);
-  a148=(a220?a148:0);
-  a062=(a062+a148);
-  if (res[0]!=0) res[0][36]=a062;
-  a062=arg[0]? arg[0][37] : 0;
-  a148=casadi_fmin(a062,a039);
-  a148=(a183?a148:0);
-  a062=(a056?a062:0);
-  a148=(a148+a062);
-  a062=casadi_fmin(a148,a014);
-  a062=(a001?a062:0);
-  a148=(a242?a148:0);
-  a062=(a062+a148);
-  a148=casadi_fmin(a062,a179);
-  a148=(a178?a148:0);
-  a062=(a031?a062:0);
-  a148=(a148+a062);
-  a062=casadi_fmin(a148,a097);
-  a062=(a142?a062:0);
-  a148=(a220?a148:0);
-  a062=(a062+a148);
-  if (res[0]!=0) res[0][37]=a062;
-  a062=arg[0]? arg[0][38] : 0;
-  a148=casadi_fmin(a062,a023);
-  a148=(a183?a148:0);
-  a062=(a056?a062:0);
-  a148=(a148+a062);
-  a062=casadi_fmin(a148,a182);
-  a062=(a001?a062:0);
-  a148=(a242?a148:0);
-  a062=(a062+a148);
-  a148=casadi_fmin(a062,a161);
-  a148=(a178?a148:0);
-  a062=(a031?a062:0);
-  a148=(a148+a062);
-  a062=casadi_fmin(a148,a123);
-  a062=(a142?a062:0);
-  a148=(a220?a148:0);
-  a062=(a062+a148);
-  if (res[0]!=0) res[0][38]=a062;
-  a062=arg[0]? arg[0][39] : 0;
-  a148=casadi_fmin(a062,a041);
-  a148=(a183?a148:0);
-  a062=(a056?a062:0);
-  a148=(a148+a062);
-  a062=casadi_fmin(a148,a011);
-  a062=(a001?a062:0);
-  a148=(a242?a148:0);
-  a062=(a062+a148);
-  a148=casadi_fmin(a062,a201);
-  a148=(a178?a148:0);
-  a062=(a031?a062:0);
-  a148=(a148+a062);
-  a062=casadi_fmin(a148,a003);
-  a062=(a142?a062:0);
-  a148=(a220?a148:0);
-  a062=(a062+a148);
-  if (res[0]!=0) res[0][39]=a062;
-  a062=arg[0]? arg[0][40] : 0;
-  a148=casadi_fmax(a062,a184);
-  a148=(a183?a148:0);
-  a062=(a056?a062:0);
-  a148=(a148+a062);
-  a062=casadi_fmax(a148,a044);
-  a062=(a001?a062:0);
-  a148=(a242?a148:0);
-  a062=(a062+a148);
-  a148=casadi_fmax(a062,a219);
-  a148=(a178?a148:0);
-  a062=(a031?a062:0);
-  a148=(a148+a062);
-  a062=casadi_fmax(a148,a115);
-  a062=(a142?a062:0);
-  a148=(a220?a148:0);
-  a062=(a062+a148);
-  if (res[0]!=0) res[0][40]=a062;
-  a062=arg[0]? arg[0][41] : 0;
-  a148=casadi_fmax(a062,a167);
-  a148=(a183?a148:0);
-  a062=(a056?a062:0);
-  a148=(a148+a062);
-  a062=casadi_fmax(a148,a194);
-  a062=(a001?a062:0);
-  a148=(a242?a148:0);
-  a062=(a062+a148);
-  a148=casadi_fmax(a062,a176);
-  a148=(a178?a148:0);
-  a062=(a031?a062:0);
-  a148=(a148+a062);
-  a062=casadi_fmax(a148,a135);
-  a062=(a142?a062:0);
-  a148=(a220?a148:0);
-  a062=(a062+a148);
-  if (res[0]!=0) res[0][41]=a062;
-  a062=arg[0]? arg[0][42] : 0;
-  a148=casadi_fmax(a062,a039);
-  a148=(a183?a148:0);
-  a062=(a056?a062:0);
-  a148=(a148+a062);
-  a062=casadi_fmax(a148,a014);
-  a062=(a001?a062:0);
-  a148=(a242?a148:0);
-  a062=(a062+a148);
-  a148=casadi_fmax(a062,a179);
-  a148=(a178?a148:0);
-  a062=(a031?a062:0);
-  a148=(a148+a062);
-  a062=casadi_fmax(a148,a097);
-  a062=(a142?a062:0);
-  a148=(a220?a148:0);
-  a062=(a062+a148);
-  if (res[0]!=0) res[0][42]=a062;
-  a062=arg[0]? arg[0][43] : 0;
-  a148=casadi_fmax(a062,a023);
-  a148=(a183?a148:0);
-  a062=(a056?a062:0);
-  a148=(a148+a062);
-  a062=casadi_fmax(a148,a182);
-  a062=(a001?a062:0);
-  a148=(a242?a148:0);
-  a062=(a062+a148);
-  a148=casadi_fmax(a062,a161);
-  a148=(a178?a148:0);
-  a062=(a031?a062:0);
-  a148=(a148+a062);
-  a062=casadi_fmax(a148,a123);
-  a062=(a142?a062:0);
-  a148=(a220?a148:0);
-  a062=(a062+a148);
-  if (res[0]!=0) res[0][43]=a062;
-  a062=arg[0]? arg[0][44] : 0;
-  a148=casadi_fmax(a062,a041);
-  a183=(a183?a148:0);
-  a056=(a056?a062:0);
-  a183=(a183+a056);
-  a056=casadi_fmax(a183,a011);
-  a001=(a001?a056:0);
-  a242=(a242?a183:0);
-  a001=(a001+a242);
-  a242=casadi_fmax(a001,a201);
-  a178=(a178?a242:0);
-  a031=(a031?a001:0);
-  a178=(a178+a031);
-  a031=casadi_fmax(a178,a003);
-  a142=(a142?a031:0);
-  a220=(a220?a178:0);
-  a142=(a142+a220);
-  if (res[0]!=0) res[0][44]=a142;
-  a142=arg[0]? arg[0][45] : 0;
-  a220=casadi_sq(a061);
-  a178=casadi_sq(a090);
-  a220=(a220+a178);
-  a178=casadi_sq(a099);
-  a220=(a220+a178);
-  a220=(a220*a005);
-  a220=(a181?a220:0);
-  a142=(a142+a220);
-  a220=casadi_sq(a150);
-  a178=casadi_sq(a049);
-  a220=(a220+a178);
-  a178=casadi_sq(a138);
-  a220=(a220+a178);
-  a220=(a220*a005);
-  a220=(a006?a220:0);
-  a142=(a142+a220);
-  a220=casadi_sq(a140);
-  a178=casadi_sq(a094);
-  a220=(a220+a178);
-  a178=casadi_sq(a147);
-  a220=(a220+a178);
-  a220=(a220*a005);
-  a220=(a130?a220:0);
-  a142=(a142+a220);
-  a220=casadi_sq(a060);
-  a178=casadi_sq(a088);
-  a220=(a220+a178);
-  a178=casadi_sq(a211);
-  a220=(a220+a178);
-  a220=(a220*a005);
-  a220=(a172?a220:0);
-  a142=(a142+a220);
-  if (res[0]!=0) res[0][45]=a142;
-  a142=arg[0]? arg[0][46] : 0;
-  a181=(a181&&a177);
-  a220=2.;
-  a178=(a005/a220);
-  a071=(a071<a178);
-  a071=(!a071);
-  a178=arg[0]? arg[0][49] : 0;
-  a031=(a076+a178);
-  a031=casadi_fabs(a031);
-  a031=(a071?a031:0);
-  a031=(a181?a031:0);
-  a142=(a142+a031);
-  a006=(a006&&a209);
-  a031=(a005/a220);
-  a031=(a156<a031);
+  a055=casadi_fmax(a206,a183);
+  a055=(a172?a055:0);
+  a142=(a142?a206:0);
+  a055=(a055+a142);
+  if (res[0]!=0) res[0][34]=a055;
+  a153=(a153<a188);
+  a153=(a172&&a153);
+  a188=(a153?a115:0);
+  a153=(!a153);
+  a031=(a031<a220);
+  a031=(a130&&a031);
+  a220=(a031?a219:0);
   a031=(!a031);
+  a056=(a056<a242);
+  a056=(a006&&a056);
+  a242=(a056?a044:0);
+  a056=(!a056);
+  a148=(a148<a062);
+  a148=(a181&&a148);
+  a062=(a148?a184:0);
+  a148=(!a148);
+  a055=arg[0]? arg[0][35] : 0;
+  a148=(a148?a055:0);
+  a062=(a062+a148);
+  a056=(a056?a062:0);
+  a242=(a242+a056);
+  a031=(a031?a242:0);
+  a220=(a220+a031);
+  a153=(a153?a220:0);
+  a188=(a188+a153);
+  if (res[0]!=0) res[0][35]=a188;
+  a155=(a155<a225);
+  a155=(a172&&a155);
+  a225=(a155?a135:0);
+  a155=(!a155);
+  a020=(a020<a053);
+  a020=(a130&&a020);
+  a053=(a020?a176:0);
+  a020=(!a020);
+  a046=(a046<a125);
+  a046=(a006&&a046);
+  a125=(a046?a194:0);
+  a046=(!a046);
+  a095=(a095<a052);
+  a095=(a181&&a095);
+  a052=(a095?a167:0);
+  a095=(!a095);
+  a188=arg[0]? arg[0][36] : 0;
+  a095=(a095?a188:0);
+  a052=(a052+a095);
+  a046=(a046?a052:0);
+  a125=(a125+a046);
+  a020=(a020?a125:0);
+  a053=(a053+a020);
+  a155=(a155?a053:0);
+  a225=(a225+a155);
+  if (res[0]!=0) res[0][36]=a225;
+  a009=(a009<a022);
+  a009=(a172&&a009);
+  a022=(a009?a097:0);
+  a009=(!a009);
+  a232=(a232<a114);
+  a232=(a130&&a232);
+  a114=(a232?a179:0);
+  a232=(!a232);
+  a141=(a141<a080);
+  a141=(a006&&a141);
+  a080=(a141?a014:0);
+  a141=(!a141);
+  a000=(a000<a100);
+  a000=(a181&&a000);
+  a100=(a000?a039:0);
+  a000=(!a000);
+  a225=arg[0]? arg[0][37] : 0;
+  a000=(a000?a225:0);
+  a100=(a100+a000);
+  a141=(a141?a100:0);
+  a080=(a080+a141);
+  a232=(a232?a080:0);
+  a114=(a114+a232);
+  a009=(a009?a114:0);
+  a022=(a022+a009);
+  if (res[0]!=0) res[0][37]=a022;
+  a096=(a096<a240);
+  a096=(a172&&a096);
+  a240=(a096?a123:0);
+  a096=(!a096);
+  a057=(a057<a133);
+  a057=(a130&&a057);
+  a133=(a057?a161:0);
+  a057=(!a057);
+  a010=(a010<a070);
+  a010=(a006&&a010);
+  a070=(a010?a182:0);
+  a010=(!a010);
+  a038=(a038<a117);
+  a038=(a181&&a038);
+  a117=(a038?a023:0);
+  a038=(!a038);
+  a022=arg[0]? arg[0][38] : 0;
+  a038=(a038?a022:0);
+  a117=(a117+a038);
+  a010=(a010?a117:0);
+  a070=(a070+a010);
+  a057=(a057?a070:0);
+  a133=(a133+a057);
+  a096=(a096?a133:0);
+  a240=(a240+a096);
+  if (res[0]!=0) res[0][38]=a240;
+  a206=(a206<a183);
+  a206=(a172&&a206);
+  a183=(a206?a003:0);
+  a206=(!a206);
+  a215=(a215<a178);
+  a215=(a130&&a215);
+  a178=(a215?a201:0);
+  a215=(!a215);
+  a063=(a063<a001);
+  a063=(a006&&a063);
+  a001=(a063?a011:0);
+  a063=(!a063);
+  a145=(a145<a237);
+  a145=(a181&&a145);
+  a237=(a145?a041:0);
+  a145=(!a145);
+  a240=arg[0]? arg[0][39] : 0;
+  a145=(a145?a240:0);
+  a237=(a237+a145);
+  a063=(a063?a237:0);
+  a001=(a001+a063);
+  a215=(a215?a001:0);
+  a178=(a178+a215);
+  a206=(a206?a178:0);
+  a183=(a183+a206);
+  if (res[0]!=0) res[0][39]=a183;
+  a183=1.7453292519943295e-02;
+  a206=casadi_fabs(a219);
+  a206=(a183<a206);
+  a206=(a172&&a206);
+  a178=(a206?a122:0);
+  a206=(!a206);
+  a215=casadi_fabs(a044);
+  a215=(a183<a215);
+  a215=(a130&&a215);
+  a001=(a215?a227:0);
+  a215=(!a215);
+  a063=casadi_fabs(a184);
+  a063=(a183<a063);
+  a063=(a006&&a063);
+  a237=(a063?a174:0);
+  a063=(!a063);
+  a145=casadi_fabs(a004);
+  a145=(a183<a145);
+  a145=(a181&&a145);
+  a240=(a145?a156:0);
+  a145=(!a145);
+  a096=arg[0]? arg[0][40] : 0;
+  a145=(a145?a096:0);
+  a240=(a240+a145);
+  a063=(a063?a240:0);
+  a237=(a237+a063);
+  a215=(a215?a237:0);
+  a001=(a001+a215);
+  a206=(a206?a001:0);
+  a178=(a178+a206);
+  if (res[0]!=0) res[0][40]=a178;
+  a178=casadi_fabs(a176);
+  a178=(a183<a178);
+  a178=(a172&&a178);
+  a206=(a178?a122:0);
+  a178=(!a178);
+  a001=casadi_fabs(a194);
+  a001=(a183<a001);
+  a001=(a130&&a001);
+  a215=(a001?a227:0);
+  a001=(!a001);
+  a237=casadi_fabs(a167);
+  a237=(a183<a237);
+  a237=(a006&&a237);
+  a063=(a237?a174:0);
+  a237=(!a237);
+  a240=casadi_fabs(a024);
+  a183=(a183<a240);
+  a183=(a181&&a183);
+  a240=(a183?a156:0);
+  a183=(!a183);
+  a145=arg[0]? arg[0][41] : 0;
+  a183=(a183?a145:0);
+  a240=(a240+a183);
+  a237=(a237?a240:0);
+  a063=(a063+a237);
+  a001=(a001?a063:0);
+  a215=(a215+a001);
+  a178=(a178?a215:0);
+  a206=(a206+a178);
+  if (res[0]!=0) res[0][41]=a206;
+  a206=arg[4]? arg[4][5] : 0;
+  a178=(a206<=a122);
+  a178=(a172&&a178);
+  a215=(a206<=a227);
+  a215=(a130&&a215);
+  a001=(a206<=a174);
+  a001=(a006&&a001);
+  a206=(a206<=a156);
+  a206=(a181&&a206);
+  a063=arg[0]? arg[0][42] : 0;
+  a237=casadi_fmin(a063,a184);
+  a237=(a206?a237:0);
+  a240=(!a206);
+  a063=(a240?a063:0);
+  a237=(a237+a063);
+  a063=casadi_fmin(a237,a044);
+  a063=(a001?a063:0);
+  a183=(!a001);
+  a237=(a183?a237:0);
+  a063=(a063+a237);
+  a237=casadi_fmin(a063,a219);
+  a237=(a215?a237:0);
+  a145=(!a215);
+  a063=(a145?a063:0);
+  a237=(a237+a063);
+  a063=casadi_fmin(a237,a115);
+  a063=(a178?a063:0);
+  a096=(!a178);
+  a237=(a096?a237:0);
+  a063=(a063+a237);
+  if (res[0]!=0) res[0][42]=a063;
+  a063=arg[0]? arg[0][43] : 0;
+  a237=casadi_fmin(a063,a167);
+  a237=(a206?a237:0);
+  a063=(a240?a063:0);
+  a237=(a237+a063);
+  a063=casadi_fmin(a237,a194);
+  a063=(a001?a063:0);
+  a237=(a183?a237:0);
+  a063=(a063+a237);
+  a237=casadi_fmin(a063,a176);
+  a237=(a215?a237:0);
+  a063=(a145?a063:0);
+  a237=(a237+a063);
+  a063=casadi_fmin(a237,a135);
+  a063=(a178?a063:0);
+  a237=(a096?a237:0);
+  a063=(a063+a237);
+  if (res[0]!=0) res[0][43]=a063;
+  a063=arg[0]? arg[0][44] : 0;
+  a237=casadi_fmin(a063,a039);
+  a237=(a206?a237:0);
+  a063=(a240?a063:0);
+  a237=(a237+a063);
+  a063=casadi_fmin(a237,a014);
+  a063=(a001?a063:0);
+  a237=(a183?a237:0);
+  a063=(a063+a237);
+  a237=casadi_fmin(a063,a179);
+  a237=(a215?a237:0);
+  a063=(a145?a063:0);
+  a237=(a237+a063);
+  a063=casadi_fmin(a237,a097);
+  a063=(a178?a063:0);
+  a237=(a096?a237:0);
+  a063=(a063+a237);
+  if (res[0]!=0) res[0][44]=a063;
+  a063=arg[0]? arg[0][45] : 0;
+  a237=casadi_fmin(a063,a023);
+  a237=(a206?a237:0);
+  a063=(a240?a063:0);
+  a237=(a237+a063);
+  a063=casadi_fmin(a237,a182);
+  a063=(a001?a063:0);
+  a237=(a183?a237:0);
+  a063=(a063+a237);
+  a237=casadi_fmin(a063,a161);
+  a237=(a215?a237:0);
+  a063=(a145?a063:0);
+  a237=(a237+a063);
+  a063=casadi_fmin(a237,a123);
+  a063=(a178?a063:0);
+  a237=(a096?a237:0);
+  a063=(a063+a237);
+  if (res[0]!=0) res[0][45]=a063;
+  a063=arg[0]? arg[0][46] : 0;
+  a237=casadi_fmin(a063,a041);
+  a237=(a206?a237:0);
+  a063=(a240?a063:0);
+  a237=(a237+a063);
+  a063=casadi_fmin(a237,a011);
+  a063=(a001?a063:0);
+  a237=(a183?a237:0);
+  a063=(a063+a237);
+  a237=casadi_fmin(a063,a201);
+  a237=(a215?a237:0);
+  a063=(a145?a063:0);
+  a237=(a237+a063);
+  a063=casadi_fmin(a237,a003);
+  a063=(a178?a063:0);
+  a237=(a096?a237:0);
+  a063=(a063+a237);
+  if (res[0]!=0) res[0][46]=a063;
+  a063=arg[0]? arg[0][47] : 0;
+  a237=casadi_fmax(a063,a184);
+  a237=(a206?a237:0);
+  a063=(a240?a063:0);
+  a237=(a237+a063);
+  a063=casadi_fmax(a237,a044);
+  a063=(a001?a063:0);
+  a237=(a183?a237:0);
+  a063=(a063+a237);
+  a237=casadi_fmax(a063,a219);
+  a237=(a215?a237:0);
+  a063=(a145?a063:0);
+  a237=(a237+a063);
+  a063=casadi_fmax(a237,a115);
+  a063=(a178?a063:0);
+  a237=(a096?a237:0);
+  a063=(a063+a237);
+  if (res[0]!=0) res[0][47]=a063;
+  a063=arg[0]? arg[0][48] : 0;
+  a237=casadi_fmax(a063,a167);
+  a237=(a206?a237:0);
+  a063=(a240?a063:0);
+  a237=(a237+a063);
+  a063=casadi_fmax(a237,a194);
+  a063=(a001?a063:0);
+  a237=(a183?a237:0);
+  a063=(a063+a237);
+  a237=casadi_fmax(a063,a176);
+  a237=(a215?a237:0);
+  a063=(a145?a063:0);
+  a237=(a237+a063);
+  a063=casadi_fmax(a237,a135);
+  a063=(a178?a063:0);
+  a237=(a096?a237:0);
+  a063=(a063+a237);
+  if (res[0]!=0) res[0][48]=a063;
+  a063=arg[0]? arg[0][49] : 0;
+  a237=casadi_fmax(a063,a039);
+  a237=(a206?a237:0);
+  a063=(a240?a063:0);
+  a237=(a237+a063);
+  a063=casadi_fmax(a237,a014);
+  a063=(a001?a063:0);
+  a237=(a183?a237:0);
+  a063=(a063+a237);
+  a237=casadi_fmax(a063,a179);
+  a237=(a215?a237:0);
+  a063=(a145?a063:0);
+  a237=(a237+a063);
+  a063=casadi_fmax(a237,a097);
+  a063=(a178?a063:0);
+  a237=(a096?a237:0);
+  a063=(a063+a237);
+  if (res[0]!=0) res[0][49]=a063;
+  a063=arg[0]? arg[0][50] : 0;
+  a237=casadi_fmax(a063,a023);
+  a237=(a206?a237:0);
+  a063=(a240?a063:0);
+  a237=(a237+a063);
+  a063=casadi_fmax(a237,a182);
+  a063=(a001?a063:0);
+  a237=(a183?a237:0);
+  a063=(a063+a237);
+  a237=casadi_fmax(a063,a161);
+  a237=(a215?a237:0);
+  a063=(a145?a063:0);
+  a237=(a237+a063);
+  a063=casadi_fmax(a237,a123);
+  a063=(a178?a063:0);
+  a237=(a096?a237:0);
+  a063=(a063+a237);
+  if (res[0]!=0) res[0][50]=a063;
+  a063=arg[0]? arg[0][51] : 0;
+  a237=casadi_fmax(a063,a041);
+  a206=(a206?a237:0);
+  a240=(a240?a063:0);
+  a206=(a206+a240);
+  a240=casadi_fmax(a206,a011);
+  a001=(a001?a240:0);
+  a183=(a183?a206:0);
+  a001=(a001+a183);
+  a183=casadi_fmax(a001,a201);
+  a215=(a215?a183:0);
+  a145=(a145?a001:0);
+  a215=(a215+a145);
+  a145=casadi_fmax(a215,a003);
+  a178=(a178?a145:0);
+  a096=(a096?a215:0);
+  a178=(a178+a096);
+  if (res[0]!=0) res[0][51]=a178;
+  a178=arg[0]? arg[0][52] : 0;
+  a096=casadi_sq(a061);
+  a215=casadi_sq(a090);
+  a096=(a096+a215);
+  a215=casadi_sq(a099);
+  a096=(a096+a215);
+  a096=(a096*a005);
+  a096=(a181?a096:0);
+  a178=(a178+a096);
+  a096=casadi_sq(a150);
+  a215=casadi_sq(a049);
+  a096=(a096+a215);
+  a215=casadi_sq(a138);
+  a096=(a096+a215);
+  a096=(a096*a005);
+  a096=(a006?a096:0);
+  a178=(a178+a096);
+  a096=casadi_sq(a140);
+  a215=casadi_sq(a094);
+  a096=(a096+a215);
+  a215=casadi_sq(a147);
+  a096=(a096+a215);
+  a096=(a096*a005);
+  a096=(a130?a096:0);
+  a178=(a178+a096);
+  a096=casadi_sq(a060);
+  a215=casadi_sq(a088);
+  a096=(a096+a215);
+  a215=casadi_sq(a211);
+  a096=(a096+a215);
+  a096=(a096*a005);
+  a096=(a172?a096:0);
+  a178=(a178+a096);
+  if (res[0]!=0) res[0][52]=a178;
+  a178=arg[0]? arg[0][53] : 0;
+  a181=(a181&&a177);
+  a096=2.;
+  a215=(a005/a096);
+  a071=(a071<a215);
+  a071=(!a071);
+  a215=arg[0]? arg[0][56] : 0;
+  a145=(a076+a215);
+  a145=casadi_fabs(a145);
+  a145=(a071?a145:0);
+  a145=(a181?a145:0);
+  a178=(a178+a145);
+  a006=(a006&&a209);
+  a145=(a005/a096);
+  a145=(a156<a145);
+  a145=(!a145);
   a076=(-a076);
   a076=(a177?a076:0);
-  a178=(a162?a178:0);
-  a178=(a076+a178);
-  a001=(a164+a178);
+  a215=(a162?a215:0);
+  a215=(a076+a215);
+  a001=(a164+a215);
   a001=casadi_fabs(a001);
-  a001=(a031?a001:0);
+  a001=(a145?a001:0);
   a001=(a006?a001:0);
-  a142=(a142+a001);
+  a178=(a178+a001);
   a130=(a130&&a231);
-  a001=(a005/a220);
+  a001=(a005/a096);
   a001=(a174<a001);
   a001=(!a001);
   a164=(-a164);
   a164=(a209?a164:0);
-  a178=(a212?a178:0);
-  a178=(a164+a178);
-  a242=(a073+a178);
-  a242=casadi_fabs(a242);
-  a242=(a001?a242:0);
-  a242=(a130?a242:0);
-  a142=(a142+a242);
+  a215=(a212?a215:0);
+  a215=(a164+a215);
+  a183=(a073+a215);
+  a183=casadi_fabs(a183);
+  a183=(a001?a183:0);
+  a183=(a130?a183:0);
+  a178=(a178+a183);
   a172=(a172&&a016);
-  a005=(a005/a220);
+  a005=(a005/a096);
   a005=(a227<a005);
   a005=(!a005);
   a073=(-a073);
   a073=(a231?a073:0);
-  a178=(a234?a178:0);
-  a178=(a073+a178);
-  a220=(a074+a178);
-  a220=casadi_fabs(a220);
-  a220=(a005?a220:0);
-  a220=(a172?a220:0);
-  a142=(a142+a220);
-  if (res[0]!=0) res[0][46]=a142;
-  a142=arg[0]? arg[0][47] : 0;
-  a220=arg[0]? arg[0][50] : 0;
-  a242=(a104+a220);
-  a242=casadi_fabs(a242);
-  a242=(a071?a242:0);
-  a242=(a181?a242:0);
-  a142=(a142+a242);
+  a215=(a234?a215:0);
+  a215=(a073+a215);
+  a096=(a074+a215);
+  a096=casadi_fabs(a096);
+  a096=(a005?a096:0);
+  a096=(a172?a096:0);
+  a178=(a178+a096);
+  if (res[0]!=0) res[0][53]=a178;
+  a178=arg[0]? arg[0][54] : 0;
+  a096=arg[0]? arg[0][57] : 0;
+  a183=(a104+a096);
+  a183=casadi_fabs(a183);
+  a183=(a071?a183:0);
+  a183=(a181?a183:0);
+  a178=(a178+a183);
   a104=(-a104);
   a104=(a177?a104:0);
-  a220=(a162?a220:0);
-  a220=(a104+a220);
-  a242=(a054+a220);
-  a242=casadi_fabs(a242);
-  a242=(a031?a242:0);
-  a242=(a006?a242:0);
-  a142=(a142+a242);
+  a096=(a162?a096:0);
+  a096=(a104+a096);
+  a183=(a054+a096);
+  a183=casadi_fabs(a183);
+  a183=(a145?a183:0);
+  a183=(a006?a183:0);
+  a178=(a178+a183);
   a054=(-a054);
   a054=(a209?a054:0);
-  a220=(a212?a220:0);
-  a220=(a054+a220);
-  a242=(a032+a220);
-  a242=casadi_fabs(a242);
-  a242=(a001?a242:0);
-  a242=(a130?a242:0);
-  a142=(a142+a242);
+  a096=(a212?a096:0);
+  a096=(a054+a096);
+  a183=(a032+a096);
+  a183=casadi_fabs(a183);
+  a183=(a001?a183:0);
+  a183=(a130?a183:0);
+  a178=(a178+a183);
   a032=(-a032);
   a032=(a231?a032:0);
-  a220=(a234?a220:0);
-  a220=(a032+a220);
-  a242=(a103+a220);
-  a242=casadi_fabs(a242);
-  a242=(a005?a242:0);
-  a242=(a172?a242:0);
-  a142=(a142+a242);
-  if (res[0]!=0) res[0][47]=a142;
-  a142=arg[0]? arg[0][48] : 0;
-  a242=arg[0]? arg[0][51] : 0;
-  a183=(a119+a242);
+  a096=(a234?a096:0);
+  a096=(a032+a096);
+  a183=(a103+a096);
   a183=casadi_fabs(a183);
-  a071=(a071?a183:0);
+  a183=(a005?a183:0);
+  a183=(a172?a183:0);
+  a178=(a178+a183);
+  if (res[0]!=0) res[0][54]=a178;
+  a178=arg[0]? arg[0][55] : 0;
+  a183=arg[0]? arg[0][58] : 0;
+  a206=(a119+a183);
+  a206=casadi_fabs(a206);
+  a071=(a071?a206:0);
   a181=(a181?a071:0);
-  a142=(a142+a181);
+  a178=(a178+a181);
   a119=(-a119);
   a119=(a177?a119:0);
-  a242=(a162?a242:0);
-  a242=(a119+a242);
-  a181=(a134+a242);
+  a183=(a162?a183:0);
+  a183=(a119+a183);
+  a181=(a134+a183);
   a181=casadi_fabs(a181);
-  a031=(a031?a181:0);
-  a006=(a006?a031:0);
-  a142=(a142+a006);
+  a145=(a145?a181:0);
+  a006=(a006?a145:0);
+  a178=(a178+a006);
   a134=(-a134);
   a134=(a209?a134:0);
-  a242=(a212?a242:0);
-  a242=(a134+a242);
-  a006=(a185+a242);
+  a183=(a212?a183:0);
+  a183=(a134+a183);
+  a006=(a185+a183);
   a006=casadi_fabs(a006);
   a001=(a001?a006:0);
   a130=(a130?a001:0);
-  a142=(a142+a130);
+  a178=(a178+a130);
   a185=(-a185);
   a185=(a231?a185:0);
-  a242=(a234?a242:0);
-  a242=(a185+a242);
-  a130=(a118+a242);
+  a183=(a234?a183:0);
+  a183=(a185+a183);
+  a130=(a118+a183);
   a130=casadi_fabs(a130);
   a005=(a005?a130:0);
   a172=(a172?a005:0);
-  a142=(a142+a172);
-  if (res[0]!=0) res[0][48]=a142;
+  a178=(a178+a172);
+  if (res[0]!=0) res[0][55]=a178;
   a074=(-a074);
   a074=(a016?a074:0);
-  a178=(a180?a178:0);
-  a178=(a074+a178);
-  if (res[0]!=0) res[0][49]=a178;
+  a215=(a180?a215:0);
+  a215=(a074+a215);
+  if (res[0]!=0) res[0][56]=a215;
   a103=(-a103);
   a103=(a016?a103:0);
-  a220=(a180?a220:0);
-  a220=(a103+a220);
-  if (res[0]!=0) res[0][50]=a220;
+  a096=(a180?a096:0);
+  a096=(a103+a096);
+  if (res[0]!=0) res[0][57]=a096;
   a118=(-a118);
   a118=(a016?a118:0);
-  a242=(a180?a242:0);
-  a242=(a118+a242);
-  if (res[0]!=0) res[0][51]=a242;
-  if (res[0]!=0) res[0][52]=a122;
+  a183=(a180?a183:0);
+  a183=(a118+a183);
+  if (res[0]!=0) res[0][58]=a183;
+  if (res[0]!=0) res[0][59]=a122;
   if (res[1]!=0) res[1][0]=a156;
   if (res[1]!=0) res[1][1]=a023;
   if (res[1]!=0) res[1][2]=a041;
@@ -7633,10 +7824,10 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_lqr_step_block_acc10:(S[53],p[15x10],pn[15x10],gains[33x10],c[11x10])->(S_next[53x10],Y[30x40]) */
+/* spherical_offset_lqr_step_block_acc10:(S[60],p[15x10],pn[15x10],gains[33x10],c[11x10])->(S_next[60x10],Y[30x40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+244, *w05=w+297, *w06=w+350, *w07=w+470, *w08=w+590, *w09=w+710, *w10=w+830, *w11=w+950, *w12=w+1070, *w13=w+1190, *w14=w+1310;
-  casadi_real *w15=w+1430;
+  casadi_real **res1=res+2, *w00=w+244, *w05=w+304, *w06=w+364, *w07=w+484, *w08=w+604, *w09=w+724, *w10=w+844, *w11=w+964, *w12=w+1084, *w13=w+1204, *w14=w+1324;
+  casadi_real *w15=w+1444;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -7658,7 +7849,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 53, res[0]);
+  casadi_copy(w05, 60, res[0]);
   /* #7: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+15 : casadi_zeros;
   /* #8: @2 = input[2][1] */
@@ -7677,7 +7868,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+53);
+  if (res[0]) casadi_copy(w00, 60, res[0]+60);
   /* #13: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+30 : casadi_zeros;
   /* #14: @2 = input[2][2] */
@@ -7696,7 +7887,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+106);
+  if (res[0]) casadi_copy(w05, 60, res[0]+120);
   /* #19: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+45 : casadi_zeros;
   /* #20: @2 = input[2][3] */
@@ -7715,7 +7906,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+159);
+  if (res[0]) casadi_copy(w00, 60, res[0]+180);
   /* #25: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+60 : casadi_zeros;
   /* #26: @2 = input[2][4] */
@@ -7734,7 +7925,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+212);
+  if (res[0]) casadi_copy(w05, 60, res[0]+240);
   /* #31: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+75 : casadi_zeros;
   /* #32: @2 = input[2][5] */
@@ -7753,7 +7944,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+265);
+  if (res[0]) casadi_copy(w00, 60, res[0]+300);
   /* #37: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+90 : casadi_zeros;
   /* #38: @2 = input[2][6] */
@@ -7772,7 +7963,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+318);
+  if (res[0]) casadi_copy(w05, 60, res[0]+360);
   /* #43: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+105 : casadi_zeros;
   /* #44: @2 = input[2][7] */
@@ -7791,7 +7982,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+371);
+  if (res[0]) casadi_copy(w00, 60, res[0]+420);
   /* #49: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+120 : casadi_zeros;
   /* #50: @2 = input[2][8] */
@@ -7810,7 +8001,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+424);
+  if (res[0]) casadi_copy(w05, 60, res[0]+480);
   /* #55: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+135 : casadi_zeros;
   /* #56: @2 = input[2][9] */
@@ -7829,7 +8020,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #60: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+477);
+  if (res[0]) casadi_copy(w00, 60, res[0]+540);
   /* #61: output[1][0] = @6 */
   casadi_copy(w06, 120, res[1]);
   /* #62: output[1][1] = @7 */
@@ -7853,10 +8044,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_lqr_step_block_acc10_acc10:(S[53],p[15x100],pn[15x100],gains[33x100],c[11x100])->(S_next[53x100],Y[30x400]) */
+/* spherical_offset_lqr_step_block_acc10_acc10:(S[60],p[15x100],pn[15x100],gains[33x100],c[11x100])->(S_next[60x100],Y[30x400]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+1624, *w05=w+1677, *w06=w+2207, *w07=w+3407, *w08=w+4607, *w09=w+5807, *w10=w+7007, *w11=w+8207, *w12=w+9407, *w13=w+10607, *w14=w+11807;
-  casadi_real *w15=w+13007;
+  casadi_real **res1=res+2, *w00=w+1638, *w05=w+1698, *w06=w+2298, *w07=w+3498, *w08=w+4698, *w09=w+5898, *w10=w+7098, *w11=w+8298, *w12=w+9498, *w13=w+10698, *w14=w+11898;
+  casadi_real *w15=w+13098;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -7878,9 +8069,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -7899,9 +8090,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -7920,9 +8111,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -7941,9 +8132,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -7962,9 +8153,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @2 = input[2][5] */
@@ -7983,9 +8174,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2650);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #43: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+900 : casadi_zeros;
   /* #44: @2 = input[2][6] */
@@ -8004,9 +8195,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3180);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3600);
   /* #49: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #50: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+1050 : casadi_zeros;
   /* #51: @2 = input[2][7] */
@@ -8025,9 +8216,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #55: output[0][7] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3710);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4200);
   /* #56: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #57: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1200 : casadi_zeros;
   /* #58: @2 = input[2][8] */
@@ -8046,9 +8237,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4240);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4800);
   /* #63: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #64: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1350 : casadi_zeros;
   /* #65: @2 = input[2][9] */
@@ -8067,7 +8258,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #69: output[0][9] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4770);
+  if (res[0]) casadi_copy(w05, 600, res[0]+5400);
   /* #70: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #71: output[1][1] = @7 */
@@ -8091,9 +8282,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_lqr_acc:(S[53],p[15x250],pn[15x250],gains[33x250],c[11x250])->(S_next[53x250],Y[30x1000]) */
+/* spherical_offset_lqr_acc:(S[60],p[15x250],pn[15x250],gains[33x250],c[11x250])->(S_next[60x250],Y[30x1000]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+14947, *w05=w+15000, *w06=w+15530, *w07=w+16730, *w08=w+17930, *w09=w+19130, *w10=w+20330, *w15=w+21530, *w16=w+26830, *w17=w+38830;
+  casadi_real **res1=res+2, *w00=w+15038, *w05=w+15098, *w06=w+15698, *w07=w+16898, *w08=w+18098, *w09=w+19298, *w10=w+20498, *w15=w+21698, *w16=w+27698, *w17=w+39698;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04, *wr11, *wr12, *wr13, *wr14;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8115,9 +8306,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -8136,9 +8327,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -8157,9 +8348,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -8178,9 +8369,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -8199,9 +8390,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @11 = input[1][5] */
   wr11 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @12 = input[2][5] */
@@ -8220,9 +8411,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w16;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+2650);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@15) */
-  casadi_copy(w15+5247, 53, w00);
+  casadi_copy(w15+5940, 60, w00);
   /* #43: @11 = input[1][6] */
   wr11 = arg[1] ? arg[1]+2250 : casadi_zeros;
   /* #44: @12 = input[2][6] */
@@ -8241,7 +8432,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w17;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+7950);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+9000);
   /* #49: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #50: output[1][1] = @7 */
@@ -8259,10 +8450,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_lqr_chunk:(S0[53],p[15],pn[15],gains[33],c[11])->(S_end[53],Y[30x1000]) */
+/* spherical_offset_lqr_chunk:(S0[60],p[15],pn[15],gains[33],c[11])->(S_end[60],Y[30x1000]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w0=w+58970, *w2=w+59023, *w3=w+62773, *w5=w+66523, *w7=w+74773, *w8=w+77523, *w9=w+90773;
+  casadi_real **res1=res+2, *rr, *w0=w+59838, *w2=w+59898, *w3=w+63648, *w5=w+67398, *w7=w+75648, *w8=w+78398, *w9=w+93398;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4, *wr6;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -8299,10 +8490,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w8;
   res1[1]=w9;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @0 = @8[13197:13250] */
-  for (rr=w0, cs=w8+13197; cs!=w8+13250; cs+=1) *rr++ = *cs;
+  /* #10: @0 = @8[14940:15000] */
+  for (rr=w0, cs=w8+14940; cs!=w8+15000; cs+=1) *rr++ = *cs;
   /* #11: output[0][0] = @0 */
-  casadi_copy(w0, 53, res[0]);
+  casadi_copy(w0, 60, res[0]);
   /* #12: output[1][0] = @9 */
   casadi_copy(w9, 30000, res[1]);
   return 0;
@@ -8377,7 +8568,7 @@ CASADI_SYMBOL_EXPORT int spherical_offset_lqr_chunk_work(casadi_int *sz_arg, cas
   if (sz_arg) *sz_arg = 25;
   if (sz_res) *sz_res = 10;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 120773;
+  if (sz_w) *sz_w = 123398;
   return 0;
 }
 
@@ -8385,7 +8576,7 @@ CASADI_SYMBOL_EXPORT int spherical_offset_lqr_chunk_work_bytes(casadi_int *sz_ar
   if (sz_arg) *sz_arg = 25*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 10*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 120773*sizeof(casadi_real);
+  if (sz_w) *sz_w = 123398*sizeof(casadi_real);
   return 0;
 }
 

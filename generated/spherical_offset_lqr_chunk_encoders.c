@@ -114,7 +114,7 @@ CASADI_SYMBOL_EXPORT void spherical_offset_lqr_chunk_encoders_casadi_version(int
 CASADI_SYMBOL_EXPORT int spherical_offset_lqr_chunk_encoders_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int spherical_offset_lqr_chunk_encoders_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {53, 1, 1};
+static const casadi_int casadi_s0[3] = {60, 1, 1};
 static const casadi_int casadi_s1[3] = {15, 1, 1};
 static const casadi_int casadi_s2[3] = {33, 1, 1};
 static const casadi_int casadi_s3[3] = {11, 1, 1};
@@ -123,7 +123,7 @@ static const casadi_int casadi_s4[3] = {30, 1000, 1};
 static const casadi_real casadi_zeros[3300] = 
   {0.};
 
-/* spherical_offset_lqr_step_encoders_block:(S[53],p[15],pn[15],gains[33],c[11])->(S_next[53],Y[30x4]) */
+/* spherical_offset_lqr_step_encoders_block:(S[60],p[15],pn[15],gains[33],c[11])->(S_next[60],Y[30x4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -261,7 +261,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a066=(a066*a068);
   a069=arg[4]? arg[4][0] : 0;
   a070=arg[4]? arg[4][3] : 0;
-  a071=arg[0]? arg[0][52] : 0;
+  a071=arg[0]? arg[0][59] : 0;
   a072=(a070*a071);
   a072=sin(a072);
   a073=(a069*a072);
@@ -7633,417 +7633,608 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][29]=a259;
   a259=arg[0]? arg[0][30] : 0;
   a062=casadi_fabs(a202);
-  a062=casadi_fmax(a259,a062);
-  a062=(a078?a062:0);
-  a259=(a001?a259:0);
-  a062=(a062+a259);
-  a259=casadi_fabs(a241);
-  a259=casadi_fmax(a062,a259);
-  a259=(a006?a259:0);
-  a062=(a205?a062:0);
-  a259=(a259+a062);
-  a062=casadi_fabs(a273);
-  a062=casadi_fmax(a259,a062);
-  a062=(a150?a062:0);
-  a259=(a170?a259:0);
-  a062=(a062+a259);
-  a259=casadi_fabs(a135);
-  a259=casadi_fmax(a062,a259);
-  a259=(a088?a259:0);
-  a062=(a073?a062:0);
-  a259=(a259+a062);
-  if (res[0]!=0) res[0][30]=a259;
-  a259=arg[0]? arg[0][31] : 0;
-  a062=casadi_fabs(a046);
-  a062=casadi_fmax(a259,a062);
-  a062=(a078?a062:0);
-  a259=(a001?a259:0);
-  a062=(a062+a259);
-  a259=casadi_fabs(a219);
-  a259=casadi_fmax(a062,a259);
-  a259=(a006?a259:0);
-  a062=(a205?a062:0);
-  a259=(a259+a062);
-  a062=casadi_fabs(a059);
-  a062=casadi_fmax(a259,a062);
-  a062=(a150?a062:0);
-  a259=(a170?a259:0);
-  a062=(a062+a259);
-  a259=casadi_fabs(a186);
-  a259=casadi_fmax(a062,a259);
-  a259=(a088?a259:0);
-  a062=(a073?a062:0);
-  a259=(a259+a062);
-  if (res[0]!=0) res[0][31]=a259;
-  a259=arg[0]? arg[0][32] : 0;
-  a062=casadi_fabs(a197);
-  a062=casadi_fmax(a259,a062);
-  a062=(a078?a062:0);
-  a259=(a001?a259:0);
-  a062=(a062+a259);
-  a259=casadi_fabs(a226);
-  a259=casadi_fmax(a062,a259);
-  a259=(a006?a259:0);
-  a062=(a205?a062:0);
-  a259=(a259+a062);
-  a062=casadi_fabs(a217);
-  a062=casadi_fmax(a259,a062);
-  a062=(a150?a062:0);
-  a259=(a170?a259:0);
-  a062=(a062+a259);
-  a259=casadi_fabs(a270);
-  a259=casadi_fmax(a062,a259);
-  a259=(a088?a259:0);
-  a062=(a073?a062:0);
-  a259=(a259+a062);
-  if (res[0]!=0) res[0][32]=a259;
-  a259=arg[0]? arg[0][33] : 0;
-  a062=casadi_fabs(a163);
-  a062=casadi_fmax(a259,a062);
-  a062=(a078?a062:0);
-  a259=(a001?a259:0);
-  a062=(a062+a259);
-  a259=casadi_fabs(a058);
-  a259=casadi_fmax(a062,a259);
-  a259=(a006?a259:0);
-  a062=(a205?a062:0);
-  a259=(a259+a062);
-  a062=casadi_fabs(a003);
-  a062=casadi_fmax(a259,a062);
-  a062=(a150?a062:0);
-  a259=(a170?a259:0);
-  a062=(a062+a259);
-  a259=casadi_fabs(a143);
-  a259=casadi_fmax(a062,a259);
-  a259=(a088?a259:0);
-  a062=(a073?a062:0);
-  a259=(a259+a062);
-  if (res[0]!=0) res[0][33]=a259;
-  a259=arg[0]? arg[0][34] : 0;
-  a062=casadi_fabs(a246);
-  a062=casadi_fmax(a259,a062);
-  a062=(a078?a062:0);
-  a001=(a001?a259:0);
-  a062=(a062+a001);
+  a244=casadi_fmax(a259,a062);
+  a244=(a078?a244:0);
+  a277=(a001?a259:0);
+  a244=(a244+a277);
+  a277=casadi_fabs(a241);
+  a252=casadi_fmax(a244,a277);
+  a252=(a006?a252:0);
+  a245=(a205?a244:0);
+  a252=(a252+a245);
+  a245=casadi_fabs(a273);
+  a093=casadi_fmax(a252,a245);
+  a093=(a150?a093:0);
+  a209=(a170?a252:0);
+  a093=(a093+a209);
+  a209=casadi_fabs(a135);
+  a063=casadi_fmax(a093,a209);
+  a063=(a088?a063:0);
+  a011=(a073?a093:0);
+  a063=(a063+a011);
+  if (res[0]!=0) res[0][30]=a063;
+  a063=arg[0]? arg[0][31] : 0;
+  a011=casadi_fabs(a046);
+  a174=casadi_fmax(a063,a011);
+  a174=(a078?a174:0);
+  a079=(a001?a063:0);
+  a174=(a174+a079);
+  a079=casadi_fabs(a219);
+  a052=casadi_fmax(a174,a079);
+  a052=(a006?a052:0);
+  a238=(a205?a174:0);
+  a052=(a052+a238);
+  a238=casadi_fabs(a059);
+  a055=casadi_fmax(a052,a238);
+  a055=(a150?a055:0);
+  a085=(a170?a052:0);
+  a055=(a055+a085);
+  a085=casadi_fabs(a186);
+  a053=casadi_fmax(a055,a085);
+  a053=(a088?a053:0);
+  a176=(a073?a055:0);
+  a053=(a053+a176);
+  if (res[0]!=0) res[0][31]=a053;
+  a053=arg[0]? arg[0][32] : 0;
+  a176=casadi_fabs(a197);
+  a260=casadi_fmax(a053,a176);
+  a260=(a078?a260:0);
+  a000=(a001?a053:0);
+  a260=(a260+a000);
+  a000=casadi_fabs(a226);
+  a065=casadi_fmax(a260,a000);
+  a065=(a006?a065:0);
+  a161=(a205?a260:0);
+  a065=(a065+a161);
+  a161=casadi_fabs(a217);
+  a263=casadi_fmax(a065,a161);
+  a263=(a150?a263:0);
+  a070=(a170?a065:0);
+  a263=(a263+a070);
+  a070=casadi_fabs(a270);
+  a134=casadi_fmax(a263,a070);
+  a134=(a088?a134:0);
+  a009=(a073?a263:0);
+  a134=(a134+a009);
+  if (res[0]!=0) res[0][32]=a134;
+  a134=arg[0]? arg[0][33] : 0;
+  a009=casadi_fabs(a163);
+  a022=casadi_fmax(a134,a009);
+  a022=(a078?a022:0);
+  a224=(a001?a134:0);
+  a022=(a022+a224);
+  a224=casadi_fabs(a058);
+  a137=casadi_fmax(a022,a224);
+  a137=(a006?a137:0);
+  a010=(a205?a022:0);
+  a137=(a137+a010);
+  a010=casadi_fabs(a003);
+  a116=casadi_fmax(a137,a010);
+  a116=(a150?a116:0);
+  a057=(a170?a137:0);
+  a116=(a116+a057);
+  a057=casadi_fabs(a143);
+  a258=casadi_fmax(a116,a057);
+  a258=(a088?a258:0);
+  a121=(a073?a116:0);
+  a258=(a258+a121);
+  if (res[0]!=0) res[0][33]=a258;
+  a258=arg[0]? arg[0][34] : 0;
+  a121=casadi_fabs(a246);
+  a275=casadi_fmax(a258,a121);
+  a275=(a078?a275:0);
+  a001=(a001?a258:0);
+  a275=(a275+a001);
   a001=casadi_fabs(a278);
-  a001=casadi_fmax(a062,a001);
-  a001=(a006?a001:0);
-  a205=(a205?a062:0);
-  a001=(a001+a205);
+  a056=casadi_fmax(a275,a001);
+  a056=(a006?a056:0);
+  a205=(a205?a275:0);
+  a056=(a056+a205);
   a205=casadi_fabs(a117);
-  a205=casadi_fmax(a001,a205);
-  a205=(a150?a205:0);
-  a170=(a170?a001:0);
-  a205=(a205+a170);
+  a142=casadi_fmax(a056,a205);
+  a142=(a150?a142:0);
+  a170=(a170?a056:0);
+  a142=(a142+a170);
   a170=casadi_fabs(a179);
-  a170=casadi_fmax(a205,a170);
-  a170=(a088?a170:0);
-  a073=(a073?a205:0);
-  a170=(a170+a073);
-  if (res[0]!=0) res[0][34]=a170;
-  a170=arg[4]? arg[4][5] : 0;
-  a073=(a170<=a090);
-  a073=(a088&&a073);
-  a205=(a170<=a195);
-  a205=(a150&&a205);
-  a001=(a170<=a229);
-  a001=(a006&&a001);
-  a170=(a170<=a033);
-  a170=(a078&&a170);
-  a062=arg[0]? arg[0][35] : 0;
-  a259=casadi_fmin(a062,a202);
-  a259=(a170?a259:0);
-  a244=(!a170);
-  a062=(a244?a062:0);
-  a259=(a259+a062);
-  a062=casadi_fmin(a259,a241);
-  a062=(a001?a062:0);
-  a277=(!a001);
-  a259=(a277?a259:0);
+  a189=casadi_fmax(a142,a170);
+  a189=(a088?a189:0);
+  a073=(a073?a142:0);
+  a189=(a189+a073);
+  if (res[0]!=0) res[0][34]=a189;
+  a093=(a093<a209);
+  a093=(a088&&a093);
+  a209=(a093?a135:0);
+  a093=(!a093);
+  a252=(a252<a245);
+  a252=(a150&&a252);
+  a245=(a252?a273:0);
+  a252=(!a252);
+  a244=(a244<a277);
+  a244=(a006&&a244);
+  a277=(a244?a241:0);
+  a244=(!a244);
+  a259=(a259<a062);
+  a259=(a078&&a259);
+  a062=(a259?a202:0);
+  a259=(!a259);
+  a189=arg[0]? arg[0][35] : 0;
+  a259=(a259?a189:0);
   a062=(a062+a259);
-  a259=casadi_fmin(a062,a273);
-  a259=(a205?a259:0);
-  a252=(!a205);
-  a062=(a252?a062:0);
-  a259=(a259+a062);
-  a062=casadi_fmin(a259,a135);
-  a062=(a073?a062:0);
-  a245=(!a073);
-  a259=(a245?a259:0);
-  a062=(a062+a259);
-  if (res[0]!=0) res[0][35]=a062;
-  a062=arg[0]? arg[0][36] : 0;
-  a259=casadi_fmin(a062,a046);
-  a259=(a170?a259:0);
-  a062=(a244?a062:0);
-  a259=(a259+a062);
-  a062=casadi_fmin(a259,a219);
-  a062=(a001?a062:0);
-  a259=(a277?a259:0);
-  a062=(a062+a259);
-  a259=casadi_fmin(a062,a059);
-  a259=(a205?a259:0);
-  a062=(a252?a062:0);
-  a259=(a259+a062);
-  a062=casadi_fmin(a259,a186);
-  a062=(a073?a062:0);
-  a259=(a245?a259:0);
-  a062=(a062+a259);
-  if (res[0]!=0) res[0][36]=a062;
-  a062=arg[0]? arg[0][37] : 0;
-  a259=casadi_fmin(a062,a197);
-  a259=(a170?a259:0);
-  a062=(a244?a062:0);
-  a259=(a259+a062);
-  a062=casadi_fmin(a259,a226);
-  a062=(a001?a062:0);
-  a259=(a277?a259:0);
-  a062=(a062+a259);
-  a259=casadi_fmin(a062,a217);
-  a259=(a205?a259:0);
-  a062=(a252?a062:0);
-  a259=(a259+a062);
-  a062=casadi_fmin(a259,a270);
-  a062=(a073?a062:0);
-  a259=(a245?a259:0);
-  a062=(a062+a259);
-  if (res[0]!=0) res[0][37]=a062;
-  a062=arg[0]? arg[0][38] : 0;
-  a259=casadi_fmin(a062,a163);
-  a259=(a170?a259:0);
-  a062=(a244?a062:0);
-  a259=(a259+a062);
-  a062=casadi_fmin(a259,a058);
-  a062=(a001?a062:0);
-  a259=(a277?a259:0);
-  a062=(a062+a259);
-  a259=casadi_fmin(a062,a003);
-  a259=(a205?a259:0);
-  a062=(a252?a062:0);
-  a259=(a259+a062);
-  a062=casadi_fmin(a259,a143);
-  a062=(a073?a062:0);
-  a259=(a245?a259:0);
-  a062=(a062+a259);
-  if (res[0]!=0) res[0][38]=a062;
-  a062=arg[0]? arg[0][39] : 0;
-  a259=casadi_fmin(a062,a246);
-  a259=(a170?a259:0);
-  a062=(a244?a062:0);
-  a259=(a259+a062);
-  a062=casadi_fmin(a259,a278);
-  a062=(a001?a062:0);
-  a259=(a277?a259:0);
-  a062=(a062+a259);
-  a259=casadi_fmin(a062,a117);
-  a259=(a205?a259:0);
-  a062=(a252?a062:0);
-  a259=(a259+a062);
-  a062=casadi_fmin(a259,a179);
-  a062=(a073?a062:0);
-  a259=(a245?a259:0);
-  a062=(a062+a259);
-  if (res[0]!=0) res[0][39]=a062;
-  a062=arg[0]? arg[0][40] : 0;
-  a259=casadi_fmax(a062,a202);
-  a259=(a170?a259:0);
-  a062=(a244?a062:0);
-  a259=(a259+a062);
-  a062=casadi_fmax(a259,a241);
-  a062=(a001?a062:0);
-  a259=(a277?a259:0);
-  a062=(a062+a259);
-  a259=casadi_fmax(a062,a273);
-  a259=(a205?a259:0);
-  a062=(a252?a062:0);
-  a259=(a259+a062);
-  a062=casadi_fmax(a259,a135);
-  a062=(a073?a062:0);
-  a259=(a245?a259:0);
-  a062=(a062+a259);
-  if (res[0]!=0) res[0][40]=a062;
-  a062=arg[0]? arg[0][41] : 0;
-  a259=casadi_fmax(a062,a046);
-  a259=(a170?a259:0);
-  a062=(a244?a062:0);
-  a259=(a259+a062);
-  a062=casadi_fmax(a259,a219);
-  a062=(a001?a062:0);
-  a259=(a277?a259:0);
-  a062=(a062+a259);
-  a259=casadi_fmax(a062,a059);
-  a259=(a205?a259:0);
-  a062=(a252?a062:0);
-  a259=(a259+a062);
-  a062=casadi_fmax(a259,a186);
-  a062=(a073?a062:0);
-  a259=(a245?a259:0);
-  a062=(a062+a259);
-  if (res[0]!=0) res[0][41]=a062;
-  a062=arg[0]? arg[0][42] : 0;
-  a259=casadi_fmax(a062,a197);
-  a259=(a170?a259:0);
-  a062=(a244?a062:0);
-  a259=(a259+a062);
-  a062=casadi_fmax(a259,a226);
-  a062=(a001?a062:0);
-  a259=(a277?a259:0);
-  a062=(a062+a259);
-  a259=casadi_fmax(a062,a217);
-  a259=(a205?a259:0);
-  a062=(a252?a062:0);
-  a259=(a259+a062);
-  a062=casadi_fmax(a259,a270);
-  a062=(a073?a062:0);
-  a259=(a245?a259:0);
-  a062=(a062+a259);
-  if (res[0]!=0) res[0][42]=a062;
-  a062=arg[0]? arg[0][43] : 0;
-  a259=casadi_fmax(a062,a163);
-  a259=(a170?a259:0);
-  a062=(a244?a062:0);
-  a259=(a259+a062);
-  a062=casadi_fmax(a259,a058);
-  a062=(a001?a062:0);
-  a259=(a277?a259:0);
-  a062=(a062+a259);
-  a259=casadi_fmax(a062,a003);
-  a259=(a205?a259:0);
-  a062=(a252?a062:0);
-  a259=(a259+a062);
-  a062=casadi_fmax(a259,a143);
-  a062=(a073?a062:0);
-  a259=(a245?a259:0);
-  a062=(a062+a259);
-  if (res[0]!=0) res[0][43]=a062;
-  a062=arg[0]? arg[0][44] : 0;
-  a259=casadi_fmax(a062,a246);
-  a170=(a170?a259:0);
   a244=(a244?a062:0);
-  a170=(a170+a244);
-  a244=casadi_fmax(a170,a278);
-  a001=(a001?a244:0);
-  a277=(a277?a170:0);
-  a001=(a001+a277);
-  a277=casadi_fmax(a001,a117);
-  a205=(a205?a277:0);
-  a252=(a252?a001:0);
-  a205=(a205+a252);
-  a252=casadi_fmax(a205,a179);
-  a073=(a073?a252:0);
-  a245=(a245?a205:0);
-  a073=(a073+a245);
-  if (res[0]!=0) res[0][44]=a073;
-  a073=arg[0]? arg[0][45] : 0;
-  a245=casadi_sq(a061);
-  a205=casadi_sq(a111);
-  a245=(a245+a205);
-  a205=casadi_sq(a119);
-  a245=(a245+a205);
-  a245=(a245*a005);
-  a245=(a078?a245:0);
-  a073=(a073+a245);
-  a245=casadi_sq(a021);
-  a205=casadi_sq(a038);
-  a245=(a245+a205);
-  a205=casadi_sq(a194);
-  a245=(a245+a205);
-  a245=(a245*a005);
-  a245=(a006?a245:0);
-  a073=(a073+a245);
-  a245=casadi_sq(a041);
-  a205=casadi_sq(a020);
-  a245=(a245+a205);
-  a205=casadi_sq(a043);
-  a245=(a245+a205);
-  a245=(a245*a005);
-  a245=(a150?a245:0);
-  a073=(a073+a245);
-  a245=casadi_sq(a060);
-  a205=casadi_sq(a109);
-  a245=(a245+a205);
-  a205=casadi_sq(a103);
-  a245=(a245+a205);
-  a245=(a245*a005);
-  a245=(a088?a245:0);
-  a073=(a073+a245);
-  if (res[0]!=0) res[0][45]=a073;
-  a073=arg[0]? arg[0][46] : 0;
-  a078=(a078&&a198);
-  a245=(a005/a077);
-  a071=(a071<a245);
-  a071=(!a071);
-  a245=arg[0]? arg[0][49] : 0;
-  a205=(a106+a245);
-  a205=casadi_fabs(a205);
-  a205=(a071?a205:0);
-  a205=(a078?a205:0);
-  a073=(a073+a205);
-  a006=(a006&&a234);
-  a205=(a005/a077);
-  a205=(a033<a205);
+  a277=(a277+a244);
+  a252=(a252?a277:0);
+  a245=(a245+a252);
+  a093=(a093?a245:0);
+  a209=(a209+a093);
+  if (res[0]!=0) res[0][35]=a209;
+  a055=(a055<a085);
+  a055=(a088&&a055);
+  a085=(a055?a186:0);
+  a055=(!a055);
+  a052=(a052<a238);
+  a052=(a150&&a052);
+  a238=(a052?a059:0);
+  a052=(!a052);
+  a174=(a174<a079);
+  a174=(a006&&a174);
+  a079=(a174?a219:0);
+  a174=(!a174);
+  a063=(a063<a011);
+  a063=(a078&&a063);
+  a011=(a063?a046:0);
+  a063=(!a063);
+  a209=arg[0]? arg[0][36] : 0;
+  a063=(a063?a209:0);
+  a011=(a011+a063);
+  a174=(a174?a011:0);
+  a079=(a079+a174);
+  a052=(a052?a079:0);
+  a238=(a238+a052);
+  a055=(a055?a238:0);
+  a085=(a085+a055);
+  if (res[0]!=0) res[0][36]=a085;
+  a263=(a263<a070);
+  a263=(a088&&a263);
+  a070=(a263?a270:0);
+  a263=(!a263);
+  a065=(a065<a161);
+  a065=(a150&&a065);
+  a161=(a065?a217:0);
+  a065=(!a065);
+  a260=(a260<a000);
+  a260=(a006&&a260);
+  a000=(a260?a226:0);
+  a260=(!a260);
+  a053=(a053<a176);
+  a053=(a078&&a053);
+  a176=(a053?a197:0);
+  a053=(!a053);
+  a085=arg[0]? arg[0][37] : 0;
+  a053=(a053?a085:0);
+  a176=(a176+a053);
+  a260=(a260?a176:0);
+  a000=(a000+a260);
+  a065=(a065?a000:0);
+  a161=(a161+a065);
+  a263=(a263?a161:0);
+  a070=(a070+a263);
+  if (res[0]!=0) res[0][37]=a070;
+  a116=(a116<a057);
+  a116=(a088&&a116);
+  a057=(a116?a143:0);
+  a116=(!a116);
+  a137=(a137<a010);
+  a137=(a150&&a137);
+  a010=(a137?a003:0);
+  a137=(!a137);
+  a022=(a022<a224);
+  a022=(a006&&a022);
+  a224=(a022?a058:0);
+  a022=(!a022);
+  a134=(a134<a009);
+  a134=(a078&&a134);
+  a009=(a134?a163:0);
+  a134=(!a134);
+  a070=arg[0]? arg[0][38] : 0;
+  a134=(a134?a070:0);
+  a009=(a009+a134);
+  a022=(a022?a009:0);
+  a224=(a224+a022);
+  a137=(a137?a224:0);
+  a010=(a010+a137);
+  a116=(a116?a010:0);
+  a057=(a057+a116);
+  if (res[0]!=0) res[0][38]=a057;
+  a142=(a142<a170);
+  a142=(a088&&a142);
+  a170=(a142?a179:0);
+  a142=(!a142);
+  a056=(a056<a205);
+  a056=(a150&&a056);
+  a205=(a056?a117:0);
+  a056=(!a056);
+  a275=(a275<a001);
+  a275=(a006&&a275);
+  a001=(a275?a278:0);
+  a275=(!a275);
+  a258=(a258<a121);
+  a258=(a078&&a258);
+  a121=(a258?a246:0);
+  a258=(!a258);
+  a057=arg[0]? arg[0][39] : 0;
+  a258=(a258?a057:0);
+  a121=(a121+a258);
+  a275=(a275?a121:0);
+  a001=(a001+a275);
+  a056=(a056?a001:0);
+  a205=(a205+a056);
+  a142=(a142?a205:0);
+  a170=(a170+a142);
+  if (res[0]!=0) res[0][39]=a170;
+  a170=1.7453292519943295e-02;
+  a142=casadi_fabs(a273);
+  a142=(a170<a142);
+  a142=(a088&&a142);
+  a205=(a142?a090:0);
+  a142=(!a142);
+  a056=casadi_fabs(a241);
+  a056=(a170<a056);
+  a056=(a150&&a056);
+  a001=(a056?a195:0);
+  a056=(!a056);
+  a275=casadi_fabs(a202);
+  a275=(a170<a275);
+  a275=(a006&&a275);
+  a121=(a275?a229:0);
+  a275=(!a275);
+  a258=casadi_fabs(a004);
+  a258=(a170<a258);
+  a258=(a078&&a258);
+  a057=(a258?a033:0);
+  a258=(!a258);
+  a116=arg[0]? arg[0][40] : 0;
+  a258=(a258?a116:0);
+  a057=(a057+a258);
+  a275=(a275?a057:0);
+  a121=(a121+a275);
+  a056=(a056?a121:0);
+  a001=(a001+a056);
+  a142=(a142?a001:0);
+  a205=(a205+a142);
+  if (res[0]!=0) res[0][40]=a205;
+  a205=casadi_fabs(a059);
+  a205=(a170<a205);
+  a205=(a088&&a205);
+  a142=(a205?a090:0);
   a205=(!a205);
+  a001=casadi_fabs(a219);
+  a001=(a170<a001);
+  a001=(a150&&a001);
+  a056=(a001?a195:0);
+  a001=(!a001);
+  a121=casadi_fabs(a046);
+  a121=(a170<a121);
+  a121=(a006&&a121);
+  a275=(a121?a229:0);
+  a121=(!a121);
+  a057=casadi_fabs(a024);
+  a170=(a170<a057);
+  a170=(a078&&a170);
+  a057=(a170?a033:0);
+  a170=(!a170);
+  a258=arg[0]? arg[0][41] : 0;
+  a170=(a170?a258:0);
+  a057=(a057+a170);
+  a121=(a121?a057:0);
+  a275=(a275+a121);
+  a001=(a001?a275:0);
+  a056=(a056+a001);
+  a205=(a205?a056:0);
+  a142=(a142+a205);
+  if (res[0]!=0) res[0][41]=a142;
+  a142=arg[4]? arg[4][5] : 0;
+  a205=(a142<=a090);
+  a205=(a088&&a205);
+  a056=(a142<=a195);
+  a056=(a150&&a056);
+  a001=(a142<=a229);
+  a001=(a006&&a001);
+  a142=(a142<=a033);
+  a142=(a078&&a142);
+  a275=arg[0]? arg[0][42] : 0;
+  a121=casadi_fmin(a275,a202);
+  a121=(a142?a121:0);
+  a057=(!a142);
+  a275=(a057?a275:0);
+  a121=(a121+a275);
+  a275=casadi_fmin(a121,a241);
+  a275=(a001?a275:0);
+  a170=(!a001);
+  a121=(a170?a121:0);
+  a275=(a275+a121);
+  a121=casadi_fmin(a275,a273);
+  a121=(a056?a121:0);
+  a258=(!a056);
+  a275=(a258?a275:0);
+  a121=(a121+a275);
+  a275=casadi_fmin(a121,a135);
+  a275=(a205?a275:0);
+  a116=(!a205);
+  a121=(a116?a121:0);
+  a275=(a275+a121);
+  if (res[0]!=0) res[0][42]=a275;
+  a275=arg[0]? arg[0][43] : 0;
+  a121=casadi_fmin(a275,a046);
+  a121=(a142?a121:0);
+  a275=(a057?a275:0);
+  a121=(a121+a275);
+  a275=casadi_fmin(a121,a219);
+  a275=(a001?a275:0);
+  a121=(a170?a121:0);
+  a275=(a275+a121);
+  a121=casadi_fmin(a275,a059);
+  a121=(a056?a121:0);
+  a275=(a258?a275:0);
+  a121=(a121+a275);
+  a275=casadi_fmin(a121,a186);
+  a275=(a205?a275:0);
+  a121=(a116?a121:0);
+  a275=(a275+a121);
+  if (res[0]!=0) res[0][43]=a275;
+  a275=arg[0]? arg[0][44] : 0;
+  a121=casadi_fmin(a275,a197);
+  a121=(a142?a121:0);
+  a275=(a057?a275:0);
+  a121=(a121+a275);
+  a275=casadi_fmin(a121,a226);
+  a275=(a001?a275:0);
+  a121=(a170?a121:0);
+  a275=(a275+a121);
+  a121=casadi_fmin(a275,a217);
+  a121=(a056?a121:0);
+  a275=(a258?a275:0);
+  a121=(a121+a275);
+  a275=casadi_fmin(a121,a270);
+  a275=(a205?a275:0);
+  a121=(a116?a121:0);
+  a275=(a275+a121);
+  if (res[0]!=0) res[0][44]=a275;
+  a275=arg[0]? arg[0][45] : 0;
+  a121=casadi_fmin(a275,a163);
+  a121=(a142?a121:0);
+  a275=(a057?a275:0);
+  a121=(a121+a275);
+  a275=casadi_fmin(a121,a058);
+  a275=(a001?a275:0);
+  a121=(a170?a121:0);
+  a275=(a275+a121);
+  a121=casadi_fmin(a275,a003);
+  a121=(a056?a121:0);
+  a275=(a258?a275:0);
+  a121=(a121+a275);
+  a275=casadi_fmin(a121,a143);
+  a275=(a205?a275:0);
+  a121=(a116?a121:0);
+  a275=(a275+a121);
+  if (res[0]!=0) res[0][45]=a275;
+  a275=arg[0]? arg[0][46] : 0;
+  a121=casadi_fmin(a275,a246);
+  a121=(a142?a121:0);
+  a275=(a057?a275:0);
+  a121=(a121+a275);
+  a275=casadi_fmin(a121,a278);
+  a275=(a001?a275:0);
+  a121=(a170?a121:0);
+  a275=(a275+a121);
+  a121=casadi_fmin(a275,a117);
+  a121=(a056?a121:0);
+  a275=(a258?a275:0);
+  a121=(a121+a275);
+  a275=casadi_fmin(a121,a179);
+  a275=(a205?a275:0);
+  a121=(a116?a121:0);
+  a275=(a275+a121);
+  if (res[0]!=0) res[0][46]=a275;
+  a275=arg[0]? arg[0][47] : 0;
+  a121=casadi_fmax(a275,a202);
+  a121=(a142?a121:0);
+  a275=(a057?a275:0);
+  a121=(a121+a275);
+  a275=casadi_fmax(a121,a241);
+  a275=(a001?a275:0);
+  a121=(a170?a121:0);
+  a275=(a275+a121);
+  a121=casadi_fmax(a275,a273);
+  a121=(a056?a121:0);
+  a275=(a258?a275:0);
+  a121=(a121+a275);
+  a275=casadi_fmax(a121,a135);
+  a275=(a205?a275:0);
+  a121=(a116?a121:0);
+  a275=(a275+a121);
+  if (res[0]!=0) res[0][47]=a275;
+  a275=arg[0]? arg[0][48] : 0;
+  a121=casadi_fmax(a275,a046);
+  a121=(a142?a121:0);
+  a275=(a057?a275:0);
+  a121=(a121+a275);
+  a275=casadi_fmax(a121,a219);
+  a275=(a001?a275:0);
+  a121=(a170?a121:0);
+  a275=(a275+a121);
+  a121=casadi_fmax(a275,a059);
+  a121=(a056?a121:0);
+  a275=(a258?a275:0);
+  a121=(a121+a275);
+  a275=casadi_fmax(a121,a186);
+  a275=(a205?a275:0);
+  a121=(a116?a121:0);
+  a275=(a275+a121);
+  if (res[0]!=0) res[0][48]=a275;
+  a275=arg[0]? arg[0][49] : 0;
+  a121=casadi_fmax(a275,a197);
+  a121=(a142?a121:0);
+  a275=(a057?a275:0);
+  a121=(a121+a275);
+  a275=casadi_fmax(a121,a226);
+  a275=(a001?a275:0);
+  a121=(a170?a121:0);
+  a275=(a275+a121);
+  a121=casadi_fmax(a275,a217);
+  a121=(a056?a121:0);
+  a275=(a258?a275:0);
+  a121=(a121+a275);
+  a275=casadi_fmax(a121,a270);
+  a275=(a205?a275:0);
+  a121=(a116?a121:0);
+  a275=(a275+a121);
+  if (res[0]!=0) res[0][49]=a275;
+  a275=arg[0]? arg[0][50] : 0;
+  a121=casadi_fmax(a275,a163);
+  a121=(a142?a121:0);
+  a275=(a057?a275:0);
+  a121=(a121+a275);
+  a275=casadi_fmax(a121,a058);
+  a275=(a001?a275:0);
+  a121=(a170?a121:0);
+  a275=(a275+a121);
+  a121=casadi_fmax(a275,a003);
+  a121=(a056?a121:0);
+  a275=(a258?a275:0);
+  a121=(a121+a275);
+  a275=casadi_fmax(a121,a143);
+  a275=(a205?a275:0);
+  a121=(a116?a121:0);
+  a275=(a275+a121);
+  if (res[0]!=0) res[0][50]=a275;
+  a275=arg[0]? arg[0][51] : 0;
+  a121=casadi_fmax(a275,a246);
+  a142=(a142?a121:0);
+  a057=(a057?a275:0);
+  a142=(a142+a057);
+  a057=casadi_fmax(a142,a278);
+  a001=(a001?a057:0);
+  a170=(a170?a142:0);
+  a001=(a001+a170);
+  a170=casadi_fmax(a001,a117);
+  a056=(a056?a170:0);
+  a258=(a258?a001:0);
+  a056=(a056+a258);
+  a258=casadi_fmax(a056,a179);
+  a205=(a205?a258:0);
+  a116=(a116?a056:0);
+  a205=(a205+a116);
+  if (res[0]!=0) res[0][51]=a205;
+  a205=arg[0]? arg[0][52] : 0;
+  a116=casadi_sq(a061);
+  a056=casadi_sq(a111);
+  a116=(a116+a056);
+  a056=casadi_sq(a119);
+  a116=(a116+a056);
+  a116=(a116*a005);
+  a116=(a078?a116:0);
+  a205=(a205+a116);
+  a116=casadi_sq(a021);
+  a056=casadi_sq(a038);
+  a116=(a116+a056);
+  a056=casadi_sq(a194);
+  a116=(a116+a056);
+  a116=(a116*a005);
+  a116=(a006?a116:0);
+  a205=(a205+a116);
+  a116=casadi_sq(a041);
+  a056=casadi_sq(a020);
+  a116=(a116+a056);
+  a056=casadi_sq(a043);
+  a116=(a116+a056);
+  a116=(a116*a005);
+  a116=(a150?a116:0);
+  a205=(a205+a116);
+  a116=casadi_sq(a060);
+  a056=casadi_sq(a109);
+  a116=(a116+a056);
+  a056=casadi_sq(a103);
+  a116=(a116+a056);
+  a116=(a116*a005);
+  a116=(a088?a116:0);
+  a205=(a205+a116);
+  if (res[0]!=0) res[0][52]=a205;
+  a205=arg[0]? arg[0][53] : 0;
+  a078=(a078&&a198);
+  a116=(a005/a077);
+  a071=(a071<a116);
+  a071=(!a071);
+  a116=arg[0]? arg[0][56] : 0;
+  a056=(a106+a116);
+  a056=casadi_fabs(a056);
+  a056=(a071?a056:0);
+  a056=(a078?a056:0);
+  a205=(a205+a056);
+  a006=(a006&&a234);
+  a056=(a005/a077);
+  a056=(a033<a056);
+  a056=(!a056);
   a106=(-a106);
   a106=(a198?a106:0);
-  a245=(a183?a245:0);
-  a245=(a106+a245);
-  a252=(a152+a245);
-  a252=casadi_fabs(a252);
-  a252=(a205?a252:0);
-  a252=(a006?a252:0);
-  a073=(a073+a252);
+  a116=(a183?a116:0);
+  a116=(a106+a116);
+  a258=(a152+a116);
+  a258=casadi_fabs(a258);
+  a258=(a056?a258:0);
+  a258=(a006?a258:0);
+  a205=(a205+a258);
   a150=(a150&&a266);
-  a252=(a005/a077);
-  a252=(a229<a252);
-  a252=(!a252);
+  a258=(a005/a077);
+  a258=(a229<a258);
+  a258=(!a258);
   a152=(-a152);
   a152=(a234?a152:0);
-  a245=(a237?a245:0);
-  a245=(a152+a245);
-  a001=(a168+a245);
+  a116=(a237?a116:0);
+  a116=(a152+a116);
+  a001=(a168+a116);
   a001=casadi_fabs(a001);
-  a001=(a252?a001:0);
+  a001=(a258?a001:0);
   a001=(a150?a001:0);
-  a073=(a073+a001);
+  a205=(a205+a001);
   a088=(a088&&a016);
   a005=(a005/a077);
   a005=(a195<a005);
   a005=(!a005);
   a168=(-a168);
   a168=(a266?a168:0);
-  a245=(a269?a245:0);
-  a245=(a168+a245);
-  a077=(a074+a245);
+  a116=(a269?a116:0);
+  a116=(a168+a116);
+  a077=(a074+a116);
   a077=casadi_fabs(a077);
   a077=(a005?a077:0);
   a077=(a088?a077:0);
-  a073=(a073+a077);
-  if (res[0]!=0) res[0][46]=a073;
-  a073=arg[0]? arg[0][47] : 0;
-  a077=arg[0]? arg[0][50] : 0;
+  a205=(a205+a077);
+  if (res[0]!=0) res[0][53]=a205;
+  a205=arg[0]? arg[0][54] : 0;
+  a077=arg[0]? arg[0][57] : 0;
   a001=(a124+a077);
   a001=casadi_fabs(a001);
   a001=(a071?a001:0);
   a001=(a078?a001:0);
-  a073=(a073+a001);
+  a205=(a205+a001);
   a124=(-a124);
   a124=(a198?a124:0);
   a077=(a183?a077:0);
   a077=(a124+a077);
   a001=(a156+a077);
   a001=casadi_fabs(a001);
-  a001=(a205?a001:0);
+  a001=(a056?a001:0);
   a001=(a006?a001:0);
-  a073=(a073+a001);
+  a205=(a205+a001);
   a156=(-a156);
   a156=(a234?a156:0);
   a077=(a237?a077:0);
   a077=(a156+a077);
   a001=(a096+a077);
   a001=casadi_fabs(a001);
-  a001=(a252?a001:0);
+  a001=(a258?a001:0);
   a001=(a150?a001:0);
-  a073=(a073+a001);
+  a205=(a205+a001);
   a096=(-a096);
   a096=(a266?a096:0);
   a077=(a269?a077:0);
@@ -8052,33 +8243,33 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a001=casadi_fabs(a001);
   a001=(a005?a001:0);
   a001=(a088?a001:0);
-  a073=(a073+a001);
-  if (res[0]!=0) res[0][47]=a073;
-  a073=arg[0]? arg[0][48] : 0;
-  a001=arg[0]? arg[0][51] : 0;
-  a277=(a139+a001);
-  a277=casadi_fabs(a277);
-  a071=(a071?a277:0);
+  a205=(a205+a001);
+  if (res[0]!=0) res[0][54]=a205;
+  a205=arg[0]? arg[0][55] : 0;
+  a001=arg[0]? arg[0][58] : 0;
+  a170=(a139+a001);
+  a170=casadi_fabs(a170);
+  a071=(a071?a170:0);
   a078=(a078?a071:0);
-  a073=(a073+a078);
+  a205=(a205+a078);
   a139=(-a139);
   a139=(a198?a139:0);
   a001=(a183?a001:0);
   a001=(a139+a001);
   a078=(a173+a001);
   a078=casadi_fabs(a078);
-  a205=(a205?a078:0);
-  a006=(a006?a205:0);
-  a073=(a073+a006);
+  a056=(a056?a078:0);
+  a006=(a006?a056:0);
+  a205=(a205+a006);
   a173=(-a173);
   a173=(a234?a173:0);
   a001=(a237?a001:0);
   a001=(a173+a001);
   a006=(a162+a001);
   a006=casadi_fabs(a006);
-  a252=(a252?a006:0);
-  a150=(a150?a252:0);
-  a073=(a073+a150);
+  a258=(a258?a006:0);
+  a150=(a150?a258:0);
+  a205=(a205+a150);
   a162=(-a162);
   a162=(a266?a162:0);
   a001=(a269?a001:0);
@@ -8087,24 +8278,24 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a150=casadi_fabs(a150);
   a005=(a005?a150:0);
   a088=(a088?a005:0);
-  a073=(a073+a088);
-  if (res[0]!=0) res[0][48]=a073;
+  a205=(a205+a088);
+  if (res[0]!=0) res[0][55]=a205;
   a074=(-a074);
   a074=(a016?a074:0);
-  a245=(a201?a245:0);
-  a245=(a074+a245);
-  if (res[0]!=0) res[0][49]=a245;
+  a116=(a201?a116:0);
+  a116=(a074+a116);
+  if (res[0]!=0) res[0][56]=a116;
   a123=(-a123);
   a123=(a016?a123:0);
   a077=(a201?a077:0);
   a077=(a123+a077);
-  if (res[0]!=0) res[0][50]=a077;
+  if (res[0]!=0) res[0][57]=a077;
   a138=(-a138);
   a138=(a016?a138:0);
   a001=(a201?a001:0);
   a001=(a138+a001);
-  if (res[0]!=0) res[0][51]=a001;
-  if (res[0]!=0) res[0][52]=a090;
+  if (res[0]!=0) res[0][58]=a001;
+  if (res[0]!=0) res[0][59]=a090;
   if (res[1]!=0) res[1][0]=a033;
   if (res[1]!=0) res[1][1]=a163;
   if (res[1]!=0) res[1][2]=a246;
@@ -8360,10 +8551,10 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_lqr_step_encoders_block_acc10:(S[53],p[15x10],pn[15x10],gains[33x10],c[11x10])->(S_next[53x10],Y[30x40]) */
+/* spherical_offset_lqr_step_encoders_block_acc10:(S[60],p[15x10],pn[15x10],gains[33x10],c[11x10])->(S_next[60x10],Y[30x40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+279, *w05=w+332, *w06=w+385, *w07=w+505, *w08=w+625, *w09=w+745, *w10=w+865, *w11=w+985, *w12=w+1105, *w13=w+1225, *w14=w+1345;
-  casadi_real *w15=w+1465;
+  casadi_real **res1=res+2, *w00=w+279, *w05=w+339, *w06=w+399, *w07=w+519, *w08=w+639, *w09=w+759, *w10=w+879, *w11=w+999, *w12=w+1119, *w13=w+1239, *w14=w+1359;
+  casadi_real *w15=w+1479;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8385,7 +8576,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 53, res[0]);
+  casadi_copy(w05, 60, res[0]);
   /* #7: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+15 : casadi_zeros;
   /* #8: @2 = input[2][1] */
@@ -8404,7 +8595,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+53);
+  if (res[0]) casadi_copy(w00, 60, res[0]+60);
   /* #13: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+30 : casadi_zeros;
   /* #14: @2 = input[2][2] */
@@ -8423,7 +8614,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+106);
+  if (res[0]) casadi_copy(w05, 60, res[0]+120);
   /* #19: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+45 : casadi_zeros;
   /* #20: @2 = input[2][3] */
@@ -8442,7 +8633,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+159);
+  if (res[0]) casadi_copy(w00, 60, res[0]+180);
   /* #25: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+60 : casadi_zeros;
   /* #26: @2 = input[2][4] */
@@ -8461,7 +8652,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+212);
+  if (res[0]) casadi_copy(w05, 60, res[0]+240);
   /* #31: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+75 : casadi_zeros;
   /* #32: @2 = input[2][5] */
@@ -8480,7 +8671,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+265);
+  if (res[0]) casadi_copy(w00, 60, res[0]+300);
   /* #37: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+90 : casadi_zeros;
   /* #38: @2 = input[2][6] */
@@ -8499,7 +8690,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+318);
+  if (res[0]) casadi_copy(w05, 60, res[0]+360);
   /* #43: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+105 : casadi_zeros;
   /* #44: @2 = input[2][7] */
@@ -8518,7 +8709,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+371);
+  if (res[0]) casadi_copy(w00, 60, res[0]+420);
   /* #49: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+120 : casadi_zeros;
   /* #50: @2 = input[2][8] */
@@ -8537,7 +8728,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+424);
+  if (res[0]) casadi_copy(w05, 60, res[0]+480);
   /* #55: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+135 : casadi_zeros;
   /* #56: @2 = input[2][9] */
@@ -8556,7 +8747,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #60: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+477);
+  if (res[0]) casadi_copy(w00, 60, res[0]+540);
   /* #61: output[1][0] = @6 */
   casadi_copy(w06, 120, res[1]);
   /* #62: output[1][1] = @7 */
@@ -8580,10 +8771,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_lqr_step_encoders_block_acc10_acc10:(S[53],p[15x100],pn[15x100],gains[33x100],c[11x100])->(S_next[53x100],Y[30x400]) */
+/* spherical_offset_lqr_step_encoders_block_acc10_acc10:(S[60],p[15x100],pn[15x100],gains[33x100],c[11x100])->(S_next[60x100],Y[30x400]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+1659, *w05=w+1712, *w06=w+2242, *w07=w+3442, *w08=w+4642, *w09=w+5842, *w10=w+7042, *w11=w+8242, *w12=w+9442, *w13=w+10642, *w14=w+11842;
-  casadi_real *w15=w+13042;
+  casadi_real **res1=res+2, *w00=w+1673, *w05=w+1733, *w06=w+2333, *w07=w+3533, *w08=w+4733, *w09=w+5933, *w10=w+7133, *w11=w+8333, *w12=w+9533, *w13=w+10733, *w14=w+11933;
+  casadi_real *w15=w+13133;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8605,9 +8796,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -8626,9 +8817,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -8647,9 +8838,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -8668,9 +8859,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -8689,9 +8880,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @2 = input[2][5] */
@@ -8710,9 +8901,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2650);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #43: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+900 : casadi_zeros;
   /* #44: @2 = input[2][6] */
@@ -8731,9 +8922,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3180);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3600);
   /* #49: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #50: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+1050 : casadi_zeros;
   /* #51: @2 = input[2][7] */
@@ -8752,9 +8943,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #55: output[0][7] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3710);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4200);
   /* #56: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #57: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1200 : casadi_zeros;
   /* #58: @2 = input[2][8] */
@@ -8773,9 +8964,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4240);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4800);
   /* #63: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #64: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1350 : casadi_zeros;
   /* #65: @2 = input[2][9] */
@@ -8794,7 +8985,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #69: output[0][9] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4770);
+  if (res[0]) casadi_copy(w05, 600, res[0]+5400);
   /* #70: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #71: output[1][1] = @7 */
@@ -8818,9 +9009,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_lqr_acc_encoders:(S[53],p[15x250],pn[15x250],gains[33x250],c[11x250])->(S_next[53x250],Y[30x1000]) */
+/* spherical_offset_lqr_acc_encoders:(S[60],p[15x250],pn[15x250],gains[33x250],c[11x250])->(S_next[60x250],Y[30x1000]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+14982, *w05=w+15035, *w06=w+15565, *w07=w+16765, *w08=w+17965, *w09=w+19165, *w10=w+20365, *w15=w+21565, *w16=w+26865, *w17=w+38865;
+  casadi_real **res1=res+2, *w00=w+15073, *w05=w+15133, *w06=w+15733, *w07=w+16933, *w08=w+18133, *w09=w+19333, *w10=w+20533, *w15=w+21733, *w16=w+27733, *w17=w+39733;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04, *wr11, *wr12, *wr13, *wr14;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8842,9 +9033,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -8863,9 +9054,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -8884,9 +9075,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -8905,9 +9096,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -8926,9 +9117,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @11 = input[1][5] */
   wr11 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @12 = input[2][5] */
@@ -8947,9 +9138,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w16;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+2650);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@15) */
-  casadi_copy(w15+5247, 53, w00);
+  casadi_copy(w15+5940, 60, w00);
   /* #43: @11 = input[1][6] */
   wr11 = arg[1] ? arg[1]+2250 : casadi_zeros;
   /* #44: @12 = input[2][6] */
@@ -8968,7 +9159,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w17;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+7950);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+9000);
   /* #49: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #50: output[1][1] = @7 */
@@ -8986,10 +9177,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_lqr_chunk_encoders:(S0[53],p[15],pn[15],gains[33],c[11])->(S_end[53],Y[30x1000]) */
+/* spherical_offset_lqr_chunk_encoders:(S0[60],p[15],pn[15],gains[33],c[11])->(S_end[60],Y[30x1000]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w0=w+59005, *w2=w+59058, *w3=w+62808, *w5=w+66558, *w7=w+74808, *w8=w+77558, *w9=w+90808;
+  casadi_real **res1=res+2, *rr, *w0=w+59873, *w2=w+59933, *w3=w+63683, *w5=w+67433, *w7=w+75683, *w8=w+78433, *w9=w+93433;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4, *wr6;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -9026,10 +9217,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w8;
   res1[1]=w9;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @0 = @8[13197:13250] */
-  for (rr=w0, cs=w8+13197; cs!=w8+13250; cs+=1) *rr++ = *cs;
+  /* #10: @0 = @8[14940:15000] */
+  for (rr=w0, cs=w8+14940; cs!=w8+15000; cs+=1) *rr++ = *cs;
   /* #11: output[0][0] = @0 */
-  casadi_copy(w0, 53, res[0]);
+  casadi_copy(w0, 60, res[0]);
   /* #12: output[1][0] = @9 */
   casadi_copy(w9, 30000, res[1]);
   return 0;
@@ -9104,7 +9295,7 @@ CASADI_SYMBOL_EXPORT int spherical_offset_lqr_chunk_encoders_work(casadi_int *sz
   if (sz_arg) *sz_arg = 25;
   if (sz_res) *sz_res = 10;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 120808;
+  if (sz_w) *sz_w = 123433;
   return 0;
 }
 
@@ -9112,7 +9303,7 @@ CASADI_SYMBOL_EXPORT int spherical_offset_lqr_chunk_encoders_work_bytes(casadi_i
   if (sz_arg) *sz_arg = 25*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 10*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 120808*sizeof(casadi_real);
+  if (sz_w) *sz_w = 123433*sizeof(casadi_real);
   return 0;
 }
 

@@ -34,7 +34,7 @@ int spherical_offset_lqr_run_encoders_work_bytes(casadi_int *sz_arg, casadi_int*
 #define spherical_offset_lqr_run_encoders_SZ_ARG 25
 #define spherical_offset_lqr_run_encoders_SZ_RES 5
 #define spherical_offset_lqr_run_encoders_SZ_IW 0
-#define spherical_offset_lqr_run_encoders_SZ_W 47572
+#define spherical_offset_lqr_run_encoders_SZ_W 50199
 void spherical_offset_lqr_run_encoders_casadi_version(int* major, int* minor, int* patch);
 int spherical_offset_lqr_run_encoders_casadi_int_size(void);
 int spherical_offset_lqr_run_encoders_casadi_real_size(void);

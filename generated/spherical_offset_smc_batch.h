@@ -34,7 +34,7 @@ int spherical_offset_smc_batch_work_bytes(casadi_int *sz_arg, casadi_int* sz_res
 #define spherical_offset_smc_batch_SZ_ARG 70
 #define spherical_offset_smc_batch_SZ_RES 14
 #define spherical_offset_smc_batch_SZ_IW 2
-#define spherical_offset_smc_batch_SZ_W 80738
+#define spherical_offset_smc_batch_SZ_W 86440
 void spherical_offset_smc_batch_casadi_version(int* major, int* minor, int* patch);
 int spherical_offset_smc_batch_casadi_int_size(void);
 int spherical_offset_smc_batch_casadi_real_size(void);

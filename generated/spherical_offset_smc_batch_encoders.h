@@ -34,7 +34,7 @@ int spherical_offset_smc_batch_encoders_work_bytes(casadi_int *sz_arg, casadi_in
 #define spherical_offset_smc_batch_encoders_SZ_ARG 70
 #define spherical_offset_smc_batch_encoders_SZ_RES 14
 #define spherical_offset_smc_batch_encoders_SZ_IW 2
-#define spherical_offset_smc_batch_encoders_SZ_W 80768
+#define spherical_offset_smc_batch_encoders_SZ_W 86470
 void spherical_offset_smc_batch_encoders_casadi_version(int* major, int* minor, int* patch);
 int spherical_offset_smc_batch_encoders_casadi_int_size(void);
 int spherical_offset_smc_batch_encoders_casadi_real_size(void);

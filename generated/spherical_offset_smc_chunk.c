@@ -117,7 +117,7 @@ CASADI_SYMBOL_EXPORT void spherical_offset_smc_chunk_casadi_version(int* major, 
 CASADI_SYMBOL_EXPORT int spherical_offset_smc_chunk_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int spherical_offset_smc_chunk_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {53, 1, 1};
+static const casadi_int casadi_s0[3] = {60, 1, 1};
 static const casadi_int casadi_s1[3] = {15, 1, 1};
 static const casadi_int casadi_s2[3] = {9, 1, 1};
 static const casadi_int casadi_s3[3] = {11, 1, 1};
@@ -126,7 +126,7 @@ static const casadi_int casadi_s4[3] = {30, 1000, 1};
 static const casadi_real casadi_zeros[1500] = 
   {0.};
 
-/* spherical_offset_smc_step_block:(S[53],p[15],pn[15],gains[9],c[11])->(S_next[53],Y[30x4]) */
+/* spherical_offset_smc_step_block:(S[60],p[15],pn[15],gains[9],c[11])->(S_next[60],Y[30x4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -260,7 +260,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a068=(a068*a070);
   a071=arg[4]? arg[4][0] : 0;
   a072=arg[4]? arg[4][3] : 0;
-  a073=arg[0]? arg[0][52] : 0;
+  a073=arg[0]? arg[0][59] : 0;
   a074=(a072*a073);
   a074=sin(a074);
   a075=(a071*a074);
@@ -7296,479 +7296,670 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][29]=a135;
   a135=arg[0]? arg[0][30] : 0;
   a002=casadi_fabs(a171);
-  a002=casadi_fmax(a135,a002);
-  a002=(a168?a002:0);
-  a135=(a001?a135:0);
-  a002=(a002+a135);
-  a135=casadi_fabs(a044);
-  a135=casadi_fmax(a002,a135);
-  a135=(a006?a135:0);
-  a002=(a165?a002:0);
-  a135=(a135+a002);
-  a002=casadi_fabs(a208);
-  a002=casadi_fmax(a135,a002);
-  a002=(a096?a002:0);
-  a135=(a170?a135:0);
-  a002=(a002+a135);
-  a135=casadi_fabs(a050);
-  a135=casadi_fmax(a002,a135);
-  a135=(a159?a135:0);
-  a002=(a178?a002:0);
-  a135=(a135+a002);
-  if (res[0]!=0) res[0][30]=a135;
-  a135=arg[0]? arg[0][31] : 0;
-  a002=casadi_fabs(a154);
-  a002=casadi_fmax(a135,a002);
-  a002=(a168?a002:0);
-  a135=(a001?a135:0);
-  a002=(a002+a135);
-  a135=casadi_fabs(a183);
-  a135=casadi_fmax(a002,a135);
-  a135=(a006?a135:0);
-  a002=(a165?a002:0);
-  a135=(a135+a002);
-  a002=casadi_fabs(a182);
-  a002=casadi_fmax(a135,a002);
-  a002=(a096?a002:0);
-  a135=(a170?a135:0);
-  a002=(a002+a135);
-  a135=casadi_fabs(a017);
-  a135=casadi_fmax(a002,a135);
-  a135=(a159?a135:0);
-  a002=(a178?a002:0);
-  a135=(a135+a002);
-  if (res[0]!=0) res[0][31]=a135;
-  a135=arg[0]? arg[0][32] : 0;
-  a002=casadi_fabs(a039);
-  a002=casadi_fmax(a135,a002);
-  a002=(a168?a002:0);
-  a135=(a001?a135:0);
-  a002=(a002+a135);
-  a135=casadi_fabs(a041);
-  a135=casadi_fmax(a002,a135);
-  a135=(a006?a135:0);
-  a002=(a165?a002:0);
-  a135=(a135+a002);
-  a002=casadi_fabs(a166);
-  a002=casadi_fmax(a135,a002);
-  a002=(a096?a002:0);
-  a135=(a170?a135:0);
-  a002=(a002+a135);
-  a135=casadi_fabs(a180);
-  a135=casadi_fmax(a002,a135);
-  a135=(a159?a135:0);
-  a002=(a178?a002:0);
-  a135=(a135+a002);
-  if (res[0]!=0) res[0][32]=a135;
-  a135=arg[0]? arg[0][33] : 0;
-  a002=casadi_fabs(a052);
-  a002=casadi_fmax(a135,a002);
-  a002=(a168?a002:0);
-  a135=(a001?a135:0);
-  a002=(a002+a135);
-  a135=casadi_fabs(a033);
-  a135=casadi_fmax(a002,a135);
-  a135=(a006?a135:0);
-  a002=(a165?a002:0);
-  a135=(a135+a002);
-  a002=casadi_fabs(a197);
-  a002=casadi_fmax(a135,a002);
-  a002=(a096?a002:0);
-  a135=(a170?a135:0);
-  a002=(a002+a135);
-  a135=casadi_fabs(a064);
-  a135=casadi_fmax(a002,a135);
-  a135=(a159?a135:0);
-  a002=(a178?a002:0);
-  a135=(a135+a002);
-  if (res[0]!=0) res[0][33]=a135;
-  a135=arg[0]? arg[0][34] : 0;
-  a002=casadi_fabs(a051);
-  a002=casadi_fmax(a135,a002);
-  a002=(a168?a002:0);
-  a001=(a001?a135:0);
-  a002=(a002+a001);
+  a058=casadi_fmax(a135,a002);
+  a058=(a168?a058:0);
+  a233=(a001?a135:0);
+  a058=(a058+a233);
+  a233=casadi_fabs(a044);
+  a031=casadi_fmax(a058,a233);
+  a031=(a006?a031:0);
+  a209=(a165?a058:0);
+  a031=(a031+a209);
+  a209=casadi_fabs(a208);
+  a140=casadi_fmax(a031,a209);
+  a140=(a096?a140:0);
+  a175=(a170?a031:0);
+  a140=(a140+a175);
+  a175=casadi_fabs(a050);
+  a109=casadi_fmax(a140,a175);
+  a109=(a159?a109:0);
+  a054=(a178?a140:0);
+  a109=(a109+a054);
+  if (res[0]!=0) res[0][30]=a109;
+  a109=arg[0]? arg[0][31] : 0;
+  a054=casadi_fabs(a154);
+  a132=casadi_fmax(a109,a054);
+  a132=(a168?a132:0);
+  a105=(a001?a109:0);
+  a132=(a132+a105);
+  a105=casadi_fabs(a183);
+  a020=casadi_fmax(a132,a105);
+  a020=(a006?a020:0);
+  a003=(a165?a132:0);
+  a020=(a020+a003);
+  a003=casadi_fabs(a182);
+  a142=casadi_fmax(a020,a003);
+  a142=(a096?a142:0);
+  a216=(a170?a020:0);
+  a142=(a142+a216);
+  a216=casadi_fabs(a017);
+  a000=casadi_fmax(a142,a216);
+  a000=(a159?a000:0);
+  a114=(a178?a142:0);
+  a000=(a000+a114);
+  if (res[0]!=0) res[0][31]=a000;
+  a000=arg[0]? arg[0][32] : 0;
+  a114=casadi_fabs(a039);
+  a128=casadi_fmax(a000,a114);
+  a128=(a168?a128:0);
+  a076=(a001?a000:0);
+  a128=(a128+a076);
+  a076=casadi_fabs(a041);
+  a223=casadi_fmax(a128,a076);
+  a223=(a006?a223:0);
+  a065=(a165?a128:0);
+  a223=(a223+a065);
+  a065=casadi_fabs(a166);
+  a009=casadi_fmax(a223,a065);
+  a009=(a096?a009:0);
+  a022=(a170?a223:0);
+  a009=(a009+a022);
+  a022=casadi_fabs(a180);
+  a035=casadi_fmax(a009,a022);
+  a035=(a159?a035:0);
+  a118=(a178?a009:0);
+  a035=(a035+a118);
+  if (res[0]!=0) res[0][32]=a035;
+  a035=arg[0]? arg[0][33] : 0;
+  a118=casadi_fabs(a052);
+  a010=casadi_fmax(a035,a118);
+  a010=(a168?a010:0);
+  a173=(a001?a035:0);
+  a010=(a010+a173);
+  a173=casadi_fabs(a033);
+  a059=casadi_fmax(a010,a173);
+  a059=(a006?a059:0);
+  a011=(a165?a010:0);
+  a059=(a059+a011);
+  a011=casadi_fabs(a197);
+  a110=casadi_fmax(a059,a011);
+  a110=(a096?a110:0);
+  a231=(a170?a059:0);
+  a110=(a110+a231);
+  a231=casadi_fabs(a064);
+  a189=casadi_fmax(a110,a231);
+  a189=(a159?a189:0);
+  a228=(a178?a110:0);
+  a189=(a189+a228);
+  if (res[0]!=0) res[0][33]=a189;
+  a189=arg[0]? arg[0][34] : 0;
+  a228=casadi_fabs(a051);
+  a038=casadi_fmax(a189,a228);
+  a038=(a168?a038:0);
+  a001=(a001?a189:0);
+  a038=(a038+a001);
   a001=casadi_fabs(a060);
-  a001=casadi_fmax(a002,a001);
-  a001=(a006?a001:0);
-  a165=(a165?a002:0);
-  a001=(a001+a165);
+  a204=casadi_fmax(a038,a001);
+  a204=(a006?a204:0);
+  a165=(a165?a038:0);
+  a204=(a204+a165);
   a165=casadi_fabs(a186);
-  a165=casadi_fmax(a001,a165);
-  a165=(a096?a165:0);
-  a170=(a170?a001:0);
-  a165=(a165+a170);
+  a161=casadi_fmax(a204,a165);
+  a161=(a096?a161:0);
+  a170=(a170?a204:0);
+  a161=(a161+a170);
   a170=casadi_fabs(a086);
-  a170=casadi_fmax(a165,a170);
-  a170=(a159?a170:0);
-  a178=(a178?a165:0);
-  a170=(a170+a178);
-  if (res[0]!=0) res[0][34]=a170;
-  a170=arg[4]? arg[4][5] : 0;
-  a178=(a170<=a111);
-  a178=(a159&&a178);
-  a165=(a170<=a219);
-  a165=(a096&&a165);
-  a001=(a170<=a048);
-  a001=(a006&&a001);
-  a170=(a170<=a014);
-  a170=(a168&&a170);
-  a002=arg[0]? arg[0][35] : 0;
-  a135=casadi_fmin(a002,a171);
-  a135=(a170?a135:0);
-  a058=(!a170);
-  a002=(a058?a002:0);
-  a135=(a135+a002);
-  a002=casadi_fmin(a135,a044);
-  a002=(a001?a002:0);
-  a233=(!a001);
-  a135=(a233?a135:0);
-  a002=(a002+a135);
-  a135=casadi_fmin(a002,a208);
-  a135=(a165?a135:0);
-  a031=(!a165);
-  a002=(a031?a002:0);
-  a135=(a135+a002);
-  a002=casadi_fmin(a135,a050);
-  a002=(a178?a002:0);
-  a209=(!a178);
-  a135=(a209?a135:0);
-  a002=(a002+a135);
-  if (res[0]!=0) res[0][35]=a002;
-  a002=arg[0]? arg[0][36] : 0;
-  a135=casadi_fmin(a002,a154);
-  a135=(a170?a135:0);
-  a002=(a058?a002:0);
-  a135=(a135+a002);
-  a002=casadi_fmin(a135,a183);
-  a002=(a001?a002:0);
-  a135=(a233?a135:0);
-  a002=(a002+a135);
-  a135=casadi_fmin(a002,a182);
-  a135=(a165?a135:0);
-  a002=(a031?a002:0);
-  a135=(a135+a002);
-  a002=casadi_fmin(a135,a017);
-  a002=(a178?a002:0);
-  a135=(a209?a135:0);
-  a002=(a002+a135);
-  if (res[0]!=0) res[0][36]=a002;
-  a002=arg[0]? arg[0][37] : 0;
-  a135=casadi_fmin(a002,a039);
-  a135=(a170?a135:0);
-  a002=(a058?a002:0);
-  a135=(a135+a002);
-  a002=casadi_fmin(a135,a041);
-  a002=(a001?a002:0);
-  a135=(a233?a135:0);
-  a002=(a002+a135);
-  a135=casadi_fmin(a002,a166);
-  a135=(a165?a135:0);
-  a002=(a031?a002:0);
-  a135=(a135+a002);
-  a002=casadi_fmin(a135,a180);
-  a002=(a178?a002:0);
-  a135=(a209?a135:0);
-  a002=(a002+a135);
-  if (res[0]!=0) res[0][37]=a002;
-  a002=arg[0]? arg[0][38] : 0;
-  a135=casadi_fmin(a002,a052);
-  a135=(a170?a135:0);
-  a002=(a058?a002:0);
-  a135=(a135+a002);
-  a002=casadi_fmin(a135,a033);
-  a002=(a001?a002:0);
-  a135=(a233?a135:0);
-  a002=(a002+a135);
-  a135=casadi_fmin(a002,a197);
-  a135=(a165?a135:0);
-  a002=(a031?a002:0);
-  a135=(a135+a002);
-  a002=casadi_fmin(a135,a064);
-  a002=(a178?a002:0);
-  a135=(a209?a135:0);
-  a002=(a002+a135);
-  if (res[0]!=0) res[0][38]=a002;
-  a002=arg[0]? arg[0][39] : 0;
-  a135=casadi_fmin(a002,a051);
-  a135=(a170?a135:0);
-  a002=(a058?a002:0);
-  a135=(a135+a002);
-  a002=casadi_fmin(a135,a060);
-  a002=(a001?a002:0);
-  a135=(a233?a135:0);
-  a002=(a002+a135);
-  a135=casadi_fmin(a002,a186);
-  a135=(a165?a135:0);
-  a002=(a031?a002:0);
-  a135=(a135+a002);
-  a002=casadi_fmin(a135,a086);
-  a002=(a178?a002:0);
-  a135=(a209?a135:0);
-  a002=(a002+a135);
-  if (res[0]!=0) res[0][39]=a002;
-  a002=arg[0]? arg[0][40] : 0;
-  a135=casadi_fmax(a002,a171);
-  a135=(a170?a135:0);
-  a002=(a058?a002:0);
-  a135=(a135+a002);
-  a002=casadi_fmax(a135,a044);
-  a002=(a001?a002:0);
-  a135=(a233?a135:0);
-  a002=(a002+a135);
-  a135=casadi_fmax(a002,a208);
-  a135=(a165?a135:0);
-  a002=(a031?a002:0);
-  a135=(a135+a002);
-  a002=casadi_fmax(a135,a050);
-  a002=(a178?a002:0);
-  a135=(a209?a135:0);
-  a002=(a002+a135);
-  if (res[0]!=0) res[0][40]=a002;
-  a002=arg[0]? arg[0][41] : 0;
-  a135=casadi_fmax(a002,a154);
-  a135=(a170?a135:0);
-  a002=(a058?a002:0);
-  a135=(a135+a002);
-  a002=casadi_fmax(a135,a183);
-  a002=(a001?a002:0);
-  a135=(a233?a135:0);
-  a002=(a002+a135);
-  a135=casadi_fmax(a002,a182);
-  a135=(a165?a135:0);
-  a002=(a031?a002:0);
-  a135=(a135+a002);
-  a002=casadi_fmax(a135,a017);
-  a002=(a178?a002:0);
-  a135=(a209?a135:0);
-  a002=(a002+a135);
-  if (res[0]!=0) res[0][41]=a002;
-  a002=arg[0]? arg[0][42] : 0;
-  a135=casadi_fmax(a002,a039);
-  a135=(a170?a135:0);
-  a002=(a058?a002:0);
-  a135=(a135+a002);
-  a002=casadi_fmax(a135,a041);
-  a002=(a001?a002:0);
-  a135=(a233?a135:0);
-  a002=(a002+a135);
-  a135=casadi_fmax(a002,a166);
-  a135=(a165?a135:0);
-  a002=(a031?a002:0);
-  a135=(a135+a002);
-  a002=casadi_fmax(a135,a180);
-  a002=(a178?a002:0);
-  a135=(a209?a135:0);
-  a002=(a002+a135);
-  if (res[0]!=0) res[0][42]=a002;
-  a002=arg[0]? arg[0][43] : 0;
-  a135=casadi_fmax(a002,a052);
-  a135=(a170?a135:0);
-  a002=(a058?a002:0);
-  a135=(a135+a002);
-  a002=casadi_fmax(a135,a033);
-  a002=(a001?a002:0);
-  a135=(a233?a135:0);
-  a002=(a002+a135);
-  a135=casadi_fmax(a002,a197);
-  a135=(a165?a135:0);
-  a002=(a031?a002:0);
-  a135=(a135+a002);
-  a002=casadi_fmax(a135,a064);
-  a002=(a178?a002:0);
-  a135=(a209?a135:0);
-  a002=(a002+a135);
-  if (res[0]!=0) res[0][43]=a002;
-  a002=arg[0]? arg[0][44] : 0;
-  a135=casadi_fmax(a002,a051);
-  a170=(a170?a135:0);
-  a058=(a058?a002:0);
-  a170=(a170+a058);
-  a058=casadi_fmax(a170,a060);
-  a001=(a001?a058:0);
-  a233=(a233?a170:0);
-  a001=(a001+a233);
-  a233=casadi_fmax(a001,a186);
-  a165=(a165?a233:0);
-  a031=(a031?a001:0);
-  a165=(a165+a031);
-  a031=casadi_fmax(a165,a086);
-  a178=(a178?a031:0);
-  a209=(a209?a165:0);
-  a178=(a178+a209);
-  if (res[0]!=0) res[0][44]=a178;
-  a178=arg[0]? arg[0][45] : 0;
-  a209=casadi_sq(a063);
-  a165=casadi_sq(a084);
-  a209=(a209+a165);
-  a165=casadi_sq(a113);
-  a209=(a209+a165);
-  a209=(a209*a005);
-  a209=(a168?a209:0);
-  a178=(a178+a209);
-  a209=casadi_sq(a074);
-  a165=casadi_sq(a138);
-  a209=(a209+a165);
-  a165=casadi_sq(a150);
-  a209=(a209+a165);
-  a209=(a209*a005);
-  a209=(a006?a209:0);
-  a178=(a178+a209);
-  a209=casadi_sq(a155);
-  a165=casadi_sq(a043);
-  a209=(a209+a165);
-  a165=casadi_sq(a124);
-  a209=(a209+a165);
-  a209=(a209*a005);
-  a209=(a096?a209:0);
-  a178=(a178+a209);
-  a209=casadi_sq(a062);
-  a165=casadi_sq(a206);
-  a209=(a209+a165);
-  a165=casadi_sq(a137);
-  a209=(a209+a165);
-  a209=(a209*a005);
-  a209=(a159?a209:0);
-  a178=(a178+a209);
-  if (res[0]!=0) res[0][45]=a178;
-  a178=arg[0]? arg[0][46] : 0;
-  a168=(a168&&a164);
-  a209=2.;
-  a165=(a005/a209);
-  a073=(a073<a165);
-  a073=(!a073);
-  a165=arg[0]? arg[0][49] : 0;
-  a031=(a081+a165);
-  a031=casadi_fabs(a031);
-  a031=(a073?a031:0);
-  a031=(a168?a031:0);
-  a178=(a178+a031);
-  a006=(a006&&a198);
-  a031=(a005/a209);
-  a031=(a014<a031);
+  a057=casadi_fmax(a161,a170);
+  a057=(a159?a057:0);
+  a178=(a178?a161:0);
+  a057=(a057+a178);
+  if (res[0]!=0) res[0][34]=a057;
+  a140=(a140<a175);
+  a140=(a159&&a140);
+  a175=(a140?a050:0);
+  a140=(!a140);
+  a031=(a031<a209);
+  a031=(a096&&a031);
+  a209=(a031?a208:0);
   a031=(!a031);
+  a058=(a058<a233);
+  a058=(a006&&a058);
+  a233=(a058?a044:0);
+  a058=(!a058);
+  a135=(a135<a002);
+  a135=(a168&&a135);
+  a002=(a135?a171:0);
+  a135=(!a135);
+  a057=arg[0]? arg[0][35] : 0;
+  a135=(a135?a057:0);
+  a002=(a002+a135);
+  a058=(a058?a002:0);
+  a233=(a233+a058);
+  a031=(a031?a233:0);
+  a209=(a209+a031);
+  a140=(a140?a209:0);
+  a175=(a175+a140);
+  if (res[0]!=0) res[0][35]=a175;
+  a142=(a142<a216);
+  a142=(a159&&a142);
+  a216=(a142?a017:0);
+  a142=(!a142);
+  a020=(a020<a003);
+  a020=(a096&&a020);
+  a003=(a020?a182:0);
+  a020=(!a020);
+  a132=(a132<a105);
+  a132=(a006&&a132);
+  a105=(a132?a183:0);
+  a132=(!a132);
+  a109=(a109<a054);
+  a109=(a168&&a109);
+  a054=(a109?a154:0);
+  a109=(!a109);
+  a175=arg[0]? arg[0][36] : 0;
+  a109=(a109?a175:0);
+  a054=(a054+a109);
+  a132=(a132?a054:0);
+  a105=(a105+a132);
+  a020=(a020?a105:0);
+  a003=(a003+a020);
+  a142=(a142?a003:0);
+  a216=(a216+a142);
+  if (res[0]!=0) res[0][36]=a216;
+  a009=(a009<a022);
+  a009=(a159&&a009);
+  a022=(a009?a180:0);
+  a009=(!a009);
+  a223=(a223<a065);
+  a223=(a096&&a223);
+  a065=(a223?a166:0);
+  a223=(!a223);
+  a128=(a128<a076);
+  a128=(a006&&a128);
+  a076=(a128?a041:0);
+  a128=(!a128);
+  a000=(a000<a114);
+  a000=(a168&&a000);
+  a114=(a000?a039:0);
+  a000=(!a000);
+  a216=arg[0]? arg[0][37] : 0;
+  a000=(a000?a216:0);
+  a114=(a114+a000);
+  a128=(a128?a114:0);
+  a076=(a076+a128);
+  a223=(a223?a076:0);
+  a065=(a065+a223);
+  a009=(a009?a065:0);
+  a022=(a022+a009);
+  if (res[0]!=0) res[0][37]=a022;
+  a110=(a110<a231);
+  a110=(a159&&a110);
+  a231=(a110?a064:0);
+  a110=(!a110);
+  a059=(a059<a011);
+  a059=(a096&&a059);
+  a011=(a059?a197:0);
+  a059=(!a059);
+  a010=(a010<a173);
+  a010=(a006&&a010);
+  a173=(a010?a033:0);
+  a010=(!a010);
+  a035=(a035<a118);
+  a035=(a168&&a035);
+  a118=(a035?a052:0);
+  a035=(!a035);
+  a022=arg[0]? arg[0][38] : 0;
+  a035=(a035?a022:0);
+  a118=(a118+a035);
+  a010=(a010?a118:0);
+  a173=(a173+a010);
+  a059=(a059?a173:0);
+  a011=(a011+a059);
+  a110=(a110?a011:0);
+  a231=(a231+a110);
+  if (res[0]!=0) res[0][38]=a231;
+  a161=(a161<a170);
+  a161=(a159&&a161);
+  a170=(a161?a086:0);
+  a161=(!a161);
+  a204=(a204<a165);
+  a204=(a096&&a204);
+  a165=(a204?a186:0);
+  a204=(!a204);
+  a038=(a038<a001);
+  a038=(a006&&a038);
+  a001=(a038?a060:0);
+  a038=(!a038);
+  a189=(a189<a228);
+  a189=(a168&&a189);
+  a228=(a189?a051:0);
+  a189=(!a189);
+  a231=arg[0]? arg[0][39] : 0;
+  a189=(a189?a231:0);
+  a228=(a228+a189);
+  a038=(a038?a228:0);
+  a001=(a001+a038);
+  a204=(a204?a001:0);
+  a165=(a165+a204);
+  a161=(a161?a165:0);
+  a170=(a170+a161);
+  if (res[0]!=0) res[0][39]=a170;
+  a170=1.7453292519943295e-02;
+  a161=casadi_fabs(a208);
+  a161=(a170<a161);
+  a161=(a159&&a161);
+  a165=(a161?a111:0);
+  a161=(!a161);
+  a204=casadi_fabs(a044);
+  a204=(a170<a204);
+  a204=(a096&&a204);
+  a001=(a204?a219:0);
+  a204=(!a204);
+  a038=casadi_fabs(a171);
+  a038=(a170<a038);
+  a038=(a006&&a038);
+  a228=(a038?a048:0);
+  a038=(!a038);
+  a189=casadi_fabs(a004);
+  a189=(a170<a189);
+  a189=(a168&&a189);
+  a231=(a189?a014:0);
+  a189=(!a189);
+  a110=arg[0]? arg[0][40] : 0;
+  a189=(a189?a110:0);
+  a231=(a231+a189);
+  a038=(a038?a231:0);
+  a228=(a228+a038);
+  a204=(a204?a228:0);
+  a001=(a001+a204);
+  a161=(a161?a001:0);
+  a165=(a165+a161);
+  if (res[0]!=0) res[0][40]=a165;
+  a165=casadi_fabs(a182);
+  a165=(a170<a165);
+  a165=(a159&&a165);
+  a161=(a165?a111:0);
+  a165=(!a165);
+  a001=casadi_fabs(a183);
+  a001=(a170<a001);
+  a001=(a096&&a001);
+  a204=(a001?a219:0);
+  a001=(!a001);
+  a228=casadi_fabs(a154);
+  a228=(a170<a228);
+  a228=(a006&&a228);
+  a038=(a228?a048:0);
+  a228=(!a228);
+  a231=casadi_fabs(a024);
+  a170=(a170<a231);
+  a170=(a168&&a170);
+  a231=(a170?a014:0);
+  a170=(!a170);
+  a189=arg[0]? arg[0][41] : 0;
+  a170=(a170?a189:0);
+  a231=(a231+a170);
+  a228=(a228?a231:0);
+  a038=(a038+a228);
+  a001=(a001?a038:0);
+  a204=(a204+a001);
+  a165=(a165?a204:0);
+  a161=(a161+a165);
+  if (res[0]!=0) res[0][41]=a161;
+  a161=arg[4]? arg[4][5] : 0;
+  a165=(a161<=a111);
+  a165=(a159&&a165);
+  a204=(a161<=a219);
+  a204=(a096&&a204);
+  a001=(a161<=a048);
+  a001=(a006&&a001);
+  a161=(a161<=a014);
+  a161=(a168&&a161);
+  a038=arg[0]? arg[0][42] : 0;
+  a228=casadi_fmin(a038,a171);
+  a228=(a161?a228:0);
+  a231=(!a161);
+  a038=(a231?a038:0);
+  a228=(a228+a038);
+  a038=casadi_fmin(a228,a044);
+  a038=(a001?a038:0);
+  a170=(!a001);
+  a228=(a170?a228:0);
+  a038=(a038+a228);
+  a228=casadi_fmin(a038,a208);
+  a228=(a204?a228:0);
+  a189=(!a204);
+  a038=(a189?a038:0);
+  a228=(a228+a038);
+  a038=casadi_fmin(a228,a050);
+  a038=(a165?a038:0);
+  a110=(!a165);
+  a228=(a110?a228:0);
+  a038=(a038+a228);
+  if (res[0]!=0) res[0][42]=a038;
+  a038=arg[0]? arg[0][43] : 0;
+  a228=casadi_fmin(a038,a154);
+  a228=(a161?a228:0);
+  a038=(a231?a038:0);
+  a228=(a228+a038);
+  a038=casadi_fmin(a228,a183);
+  a038=(a001?a038:0);
+  a228=(a170?a228:0);
+  a038=(a038+a228);
+  a228=casadi_fmin(a038,a182);
+  a228=(a204?a228:0);
+  a038=(a189?a038:0);
+  a228=(a228+a038);
+  a038=casadi_fmin(a228,a017);
+  a038=(a165?a038:0);
+  a228=(a110?a228:0);
+  a038=(a038+a228);
+  if (res[0]!=0) res[0][43]=a038;
+  a038=arg[0]? arg[0][44] : 0;
+  a228=casadi_fmin(a038,a039);
+  a228=(a161?a228:0);
+  a038=(a231?a038:0);
+  a228=(a228+a038);
+  a038=casadi_fmin(a228,a041);
+  a038=(a001?a038:0);
+  a228=(a170?a228:0);
+  a038=(a038+a228);
+  a228=casadi_fmin(a038,a166);
+  a228=(a204?a228:0);
+  a038=(a189?a038:0);
+  a228=(a228+a038);
+  a038=casadi_fmin(a228,a180);
+  a038=(a165?a038:0);
+  a228=(a110?a228:0);
+  a038=(a038+a228);
+  if (res[0]!=0) res[0][44]=a038;
+  a038=arg[0]? arg[0][45] : 0;
+  a228=casadi_fmin(a038,a052);
+  a228=(a161?a228:0);
+  a038=(a231?a038:0);
+  a228=(a228+a038);
+  a038=casadi_fmin(a228,a033);
+  a038=(a001?a038:0);
+  a228=(a170?a228:0);
+  a038=(a038+a228);
+  a228=casadi_fmin(a038,a197);
+  a228=(a204?a228:0);
+  a038=(a189?a038:0);
+  a228=(a228+a038);
+  a038=casadi_fmin(a228,a064);
+  a038=(a165?a038:0);
+  a228=(a110?a228:0);
+  a038=(a038+a228);
+  if (res[0]!=0) res[0][45]=a038;
+  a038=arg[0]? arg[0][46] : 0;
+  a228=casadi_fmin(a038,a051);
+  a228=(a161?a228:0);
+  a038=(a231?a038:0);
+  a228=(a228+a038);
+  a038=casadi_fmin(a228,a060);
+  a038=(a001?a038:0);
+  a228=(a170?a228:0);
+  a038=(a038+a228);
+  a228=casadi_fmin(a038,a186);
+  a228=(a204?a228:0);
+  a038=(a189?a038:0);
+  a228=(a228+a038);
+  a038=casadi_fmin(a228,a086);
+  a038=(a165?a038:0);
+  a228=(a110?a228:0);
+  a038=(a038+a228);
+  if (res[0]!=0) res[0][46]=a038;
+  a038=arg[0]? arg[0][47] : 0;
+  a228=casadi_fmax(a038,a171);
+  a228=(a161?a228:0);
+  a038=(a231?a038:0);
+  a228=(a228+a038);
+  a038=casadi_fmax(a228,a044);
+  a038=(a001?a038:0);
+  a228=(a170?a228:0);
+  a038=(a038+a228);
+  a228=casadi_fmax(a038,a208);
+  a228=(a204?a228:0);
+  a038=(a189?a038:0);
+  a228=(a228+a038);
+  a038=casadi_fmax(a228,a050);
+  a038=(a165?a038:0);
+  a228=(a110?a228:0);
+  a038=(a038+a228);
+  if (res[0]!=0) res[0][47]=a038;
+  a038=arg[0]? arg[0][48] : 0;
+  a228=casadi_fmax(a038,a154);
+  a228=(a161?a228:0);
+  a038=(a231?a038:0);
+  a228=(a228+a038);
+  a038=casadi_fmax(a228,a183);
+  a038=(a001?a038:0);
+  a228=(a170?a228:0);
+  a038=(a038+a228);
+  a228=casadi_fmax(a038,a182);
+  a228=(a204?a228:0);
+  a038=(a189?a038:0);
+  a228=(a228+a038);
+  a038=casadi_fmax(a228,a017);
+  a038=(a165?a038:0);
+  a228=(a110?a228:0);
+  a038=(a038+a228);
+  if (res[0]!=0) res[0][48]=a038;
+  a038=arg[0]? arg[0][49] : 0;
+  a228=casadi_fmax(a038,a039);
+  a228=(a161?a228:0);
+  a038=(a231?a038:0);
+  a228=(a228+a038);
+  a038=casadi_fmax(a228,a041);
+  a038=(a001?a038:0);
+  a228=(a170?a228:0);
+  a038=(a038+a228);
+  a228=casadi_fmax(a038,a166);
+  a228=(a204?a228:0);
+  a038=(a189?a038:0);
+  a228=(a228+a038);
+  a038=casadi_fmax(a228,a180);
+  a038=(a165?a038:0);
+  a228=(a110?a228:0);
+  a038=(a038+a228);
+  if (res[0]!=0) res[0][49]=a038;
+  a038=arg[0]? arg[0][50] : 0;
+  a228=casadi_fmax(a038,a052);
+  a228=(a161?a228:0);
+  a038=(a231?a038:0);
+  a228=(a228+a038);
+  a038=casadi_fmax(a228,a033);
+  a038=(a001?a038:0);
+  a228=(a170?a228:0);
+  a038=(a038+a228);
+  a228=casadi_fmax(a038,a197);
+  a228=(a204?a228:0);
+  a038=(a189?a038:0);
+  a228=(a228+a038);
+  a038=casadi_fmax(a228,a064);
+  a038=(a165?a038:0);
+  a228=(a110?a228:0);
+  a038=(a038+a228);
+  if (res[0]!=0) res[0][50]=a038;
+  a038=arg[0]? arg[0][51] : 0;
+  a228=casadi_fmax(a038,a051);
+  a161=(a161?a228:0);
+  a231=(a231?a038:0);
+  a161=(a161+a231);
+  a231=casadi_fmax(a161,a060);
+  a001=(a001?a231:0);
+  a170=(a170?a161:0);
+  a001=(a001+a170);
+  a170=casadi_fmax(a001,a186);
+  a204=(a204?a170:0);
+  a189=(a189?a001:0);
+  a204=(a204+a189);
+  a189=casadi_fmax(a204,a086);
+  a165=(a165?a189:0);
+  a110=(a110?a204:0);
+  a165=(a165+a110);
+  if (res[0]!=0) res[0][51]=a165;
+  a165=arg[0]? arg[0][52] : 0;
+  a110=casadi_sq(a063);
+  a204=casadi_sq(a084);
+  a110=(a110+a204);
+  a204=casadi_sq(a113);
+  a110=(a110+a204);
+  a110=(a110*a005);
+  a110=(a168?a110:0);
+  a165=(a165+a110);
+  a110=casadi_sq(a074);
+  a204=casadi_sq(a138);
+  a110=(a110+a204);
+  a204=casadi_sq(a150);
+  a110=(a110+a204);
+  a110=(a110*a005);
+  a110=(a006?a110:0);
+  a165=(a165+a110);
+  a110=casadi_sq(a155);
+  a204=casadi_sq(a043);
+  a110=(a110+a204);
+  a204=casadi_sq(a124);
+  a110=(a110+a204);
+  a110=(a110*a005);
+  a110=(a096?a110:0);
+  a165=(a165+a110);
+  a110=casadi_sq(a062);
+  a204=casadi_sq(a206);
+  a110=(a110+a204);
+  a204=casadi_sq(a137);
+  a110=(a110+a204);
+  a110=(a110*a005);
+  a110=(a159?a110:0);
+  a165=(a165+a110);
+  if (res[0]!=0) res[0][52]=a165;
+  a165=arg[0]? arg[0][53] : 0;
+  a168=(a168&&a164);
+  a110=2.;
+  a204=(a005/a110);
+  a073=(a073<a204);
+  a073=(!a073);
+  a204=arg[0]? arg[0][56] : 0;
+  a189=(a081+a204);
+  a189=casadi_fabs(a189);
+  a189=(a073?a189:0);
+  a189=(a168?a189:0);
+  a165=(a165+a189);
+  a006=(a006&&a198);
+  a189=(a005/a110);
+  a189=(a014<a189);
+  a189=(!a189);
   a081=(-a081);
   a081=(a164?a081:0);
-  a165=(a149?a165:0);
-  a165=(a081+a165);
-  a001=(a037+a165);
+  a204=(a149?a204:0);
+  a204=(a081+a204);
+  a001=(a037+a204);
   a001=casadi_fabs(a001);
-  a001=(a031?a001:0);
+  a001=(a189?a001:0);
   a001=(a006?a001:0);
-  a178=(a178+a001);
+  a165=(a165+a001);
   a096=(a096&&a222);
-  a001=(a005/a209);
+  a001=(a005/a110);
   a001=(a048<a001);
   a001=(!a001);
   a037=(-a037);
   a037=(a198?a037:0);
-  a165=(a201?a165:0);
-  a165=(a037+a165);
-  a233=(a193+a165);
-  a233=casadi_fabs(a233);
-  a233=(a001?a233:0);
-  a233=(a096?a233:0);
-  a178=(a178+a233);
+  a204=(a201?a204:0);
+  a204=(a037+a204);
+  a170=(a193+a204);
+  a170=casadi_fabs(a170);
+  a170=(a001?a170:0);
+  a170=(a096?a170:0);
+  a165=(a165+a170);
   a159=(a159&&a016);
-  a005=(a005/a209);
+  a005=(a005/a110);
   a005=(a219<a005);
   a005=(!a005);
   a193=(-a193);
   a193=(a222?a193:0);
-  a165=(a225?a165:0);
-  a165=(a193+a165);
-  a209=(a151+a165);
-  a209=casadi_fabs(a209);
-  a209=(a005?a209:0);
-  a209=(a159?a209:0);
-  a178=(a178+a209);
-  if (res[0]!=0) res[0][46]=a178;
-  a178=arg[0]? arg[0][47] : 0;
-  a209=arg[0]? arg[0][50] : 0;
-  a233=(a119+a209);
-  a233=casadi_fabs(a233);
-  a233=(a073?a233:0);
-  a233=(a168?a233:0);
-  a178=(a178+a233);
+  a204=(a225?a204:0);
+  a204=(a193+a204);
+  a110=(a151+a204);
+  a110=casadi_fabs(a110);
+  a110=(a005?a110:0);
+  a110=(a159?a110:0);
+  a165=(a165+a110);
+  if (res[0]!=0) res[0][53]=a165;
+  a165=arg[0]? arg[0][54] : 0;
+  a110=arg[0]? arg[0][57] : 0;
+  a170=(a119+a110);
+  a170=casadi_fabs(a170);
+  a170=(a073?a170:0);
+  a170=(a168?a170:0);
+  a165=(a165+a170);
   a119=(-a119);
   a119=(a164?a119:0);
-  a209=(a149?a209:0);
-  a209=(a119+a209);
-  a233=(a179+a209);
-  a233=casadi_fabs(a233);
-  a233=(a031?a233:0);
-  a233=(a006?a233:0);
-  a178=(a178+a233);
+  a110=(a149?a110:0);
+  a110=(a119+a110);
+  a170=(a179+a110);
+  a170=casadi_fabs(a170);
+  a170=(a189?a170:0);
+  a170=(a006?a170:0);
+  a165=(a165+a170);
   a179=(-a179);
   a179=(a198?a179:0);
-  a209=(a201?a209:0);
-  a209=(a179+a209);
-  a233=(a027+a209);
-  a233=casadi_fabs(a233);
-  a233=(a001?a233:0);
-  a233=(a096?a233:0);
-  a178=(a178+a233);
+  a110=(a201?a110:0);
+  a110=(a179+a110);
+  a170=(a027+a110);
+  a170=casadi_fabs(a170);
+  a170=(a001?a170:0);
+  a170=(a096?a170:0);
+  a165=(a165+a170);
   a027=(-a027);
   a027=(a222?a027:0);
-  a209=(a225?a209:0);
-  a209=(a027+a209);
-  a233=(a146+a209);
-  a233=casadi_fabs(a233);
-  a233=(a005?a233:0);
-  a233=(a159?a233:0);
-  a178=(a178+a233);
-  if (res[0]!=0) res[0][47]=a178;
-  a178=arg[0]? arg[0][48] : 0;
-  a233=arg[0]? arg[0][51] : 0;
-  a170=(a107+a233);
+  a110=(a225?a110:0);
+  a110=(a027+a110);
+  a170=(a146+a110);
   a170=casadi_fabs(a170);
-  a073=(a073?a170:0);
+  a170=(a005?a170:0);
+  a170=(a159?a170:0);
+  a165=(a165+a170);
+  if (res[0]!=0) res[0][54]=a165;
+  a165=arg[0]? arg[0][55] : 0;
+  a170=arg[0]? arg[0][58] : 0;
+  a161=(a107+a170);
+  a161=casadi_fabs(a161);
+  a073=(a073?a161:0);
   a168=(a168?a073:0);
-  a178=(a178+a168);
+  a165=(a165+a168);
   a107=(-a107);
   a107=(a164?a107:0);
-  a233=(a149?a233:0);
-  a233=(a107+a233);
-  a168=(a181+a233);
+  a170=(a149?a170:0);
+  a170=(a107+a170);
+  a168=(a181+a170);
   a168=casadi_fabs(a168);
-  a031=(a031?a168:0);
-  a006=(a006?a031:0);
-  a178=(a178+a006);
+  a189=(a189?a168:0);
+  a006=(a006?a189:0);
+  a165=(a165+a006);
   a181=(-a181);
   a181=(a198?a181:0);
-  a233=(a201?a233:0);
-  a233=(a181+a233);
-  a006=(a174+a233);
+  a170=(a201?a170:0);
+  a170=(a181+a170);
+  a006=(a174+a170);
   a006=casadi_fabs(a006);
   a001=(a001?a006:0);
   a096=(a096?a001:0);
-  a178=(a178+a096);
+  a165=(a165+a096);
   a174=(-a174);
   a174=(a222?a174:0);
-  a233=(a225?a233:0);
-  a233=(a174+a233);
-  a096=(a122+a233);
+  a170=(a225?a170:0);
+  a170=(a174+a170);
+  a096=(a122+a170);
   a096=casadi_fabs(a096);
   a005=(a005?a096:0);
   a159=(a159?a005:0);
-  a178=(a178+a159);
-  if (res[0]!=0) res[0][48]=a178;
+  a165=(a165+a159);
+  if (res[0]!=0) res[0][55]=a165;
   a151=(-a151);
   a151=(a016?a151:0);
-  a165=(a167?a165:0);
-  a165=(a151+a165);
-  if (res[0]!=0) res[0][49]=a165;
+  a204=(a167?a204:0);
+  a204=(a151+a204);
+  if (res[0]!=0) res[0][56]=a204;
   a146=(-a146);
   a146=(a016?a146:0);
-  a209=(a167?a209:0);
-  a209=(a146+a209);
-  if (res[0]!=0) res[0][50]=a209;
+  a110=(a167?a110:0);
+  a110=(a146+a110);
+  if (res[0]!=0) res[0][57]=a110;
   a122=(-a122);
   a122=(a016?a122:0);
-  a233=(a167?a233:0);
-  a233=(a122+a233);
-  if (res[0]!=0) res[0][51]=a233;
-  if (res[0]!=0) res[0][52]=a111;
+  a170=(a167?a170:0);
+  a170=(a122+a170);
+  if (res[0]!=0) res[0][58]=a170;
+  if (res[0]!=0) res[0][59]=a111;
   if (res[1]!=0) res[1][0]=a014;
   if (res[1]!=0) res[1][1]=a052;
   if (res[1]!=0) res[1][2]=a051;
@@ -8032,10 +8223,10 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_smc_step_block_acc10:(S[53],p[15x10],pn[15x10],gains[9x10],c[11x10])->(S_next[53x10],Y[30x40]) */
+/* spherical_offset_smc_step_block_acc10:(S[60],p[15x10],pn[15x10],gains[9x10],c[11x10])->(S_next[60x10],Y[30x40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+235, *w05=w+288, *w06=w+341, *w07=w+461, *w08=w+581, *w09=w+701, *w10=w+821, *w11=w+941, *w12=w+1061, *w13=w+1181, *w14=w+1301;
-  casadi_real *w15=w+1421;
+  casadi_real **res1=res+2, *w00=w+235, *w05=w+295, *w06=w+355, *w07=w+475, *w08=w+595, *w09=w+715, *w10=w+835, *w11=w+955, *w12=w+1075, *w13=w+1195, *w14=w+1315;
+  casadi_real *w15=w+1435;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8057,7 +8248,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 53, res[0]);
+  casadi_copy(w05, 60, res[0]);
   /* #7: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+15 : casadi_zeros;
   /* #8: @2 = input[2][1] */
@@ -8076,7 +8267,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+53);
+  if (res[0]) casadi_copy(w00, 60, res[0]+60);
   /* #13: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+30 : casadi_zeros;
   /* #14: @2 = input[2][2] */
@@ -8095,7 +8286,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+106);
+  if (res[0]) casadi_copy(w05, 60, res[0]+120);
   /* #19: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+45 : casadi_zeros;
   /* #20: @2 = input[2][3] */
@@ -8114,7 +8305,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+159);
+  if (res[0]) casadi_copy(w00, 60, res[0]+180);
   /* #25: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+60 : casadi_zeros;
   /* #26: @2 = input[2][4] */
@@ -8133,7 +8324,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+212);
+  if (res[0]) casadi_copy(w05, 60, res[0]+240);
   /* #31: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+75 : casadi_zeros;
   /* #32: @2 = input[2][5] */
@@ -8152,7 +8343,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+265);
+  if (res[0]) casadi_copy(w00, 60, res[0]+300);
   /* #37: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+90 : casadi_zeros;
   /* #38: @2 = input[2][6] */
@@ -8171,7 +8362,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+318);
+  if (res[0]) casadi_copy(w05, 60, res[0]+360);
   /* #43: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+105 : casadi_zeros;
   /* #44: @2 = input[2][7] */
@@ -8190,7 +8381,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+371);
+  if (res[0]) casadi_copy(w00, 60, res[0]+420);
   /* #49: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+120 : casadi_zeros;
   /* #50: @2 = input[2][8] */
@@ -8209,7 +8400,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+424);
+  if (res[0]) casadi_copy(w05, 60, res[0]+480);
   /* #55: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+135 : casadi_zeros;
   /* #56: @2 = input[2][9] */
@@ -8228,7 +8419,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #60: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+477);
+  if (res[0]) casadi_copy(w00, 60, res[0]+540);
   /* #61: output[1][0] = @6 */
   casadi_copy(w06, 120, res[1]);
   /* #62: output[1][1] = @7 */
@@ -8252,10 +8443,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_smc_step_block_acc10_acc10:(S[53],p[15x100],pn[15x100],gains[9x100],c[11x100])->(S_next[53x100],Y[30x400]) */
+/* spherical_offset_smc_step_block_acc10_acc10:(S[60],p[15x100],pn[15x100],gains[9x100],c[11x100])->(S_next[60x100],Y[30x400]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+1591, *w05=w+1644, *w06=w+2174, *w07=w+3374, *w08=w+4574, *w09=w+5774, *w10=w+6974, *w11=w+8174, *w12=w+9374, *w13=w+10574, *w14=w+11774;
-  casadi_real *w15=w+12974;
+  casadi_real **res1=res+2, *w00=w+1605, *w05=w+1665, *w06=w+2265, *w07=w+3465, *w08=w+4665, *w09=w+5865, *w10=w+7065, *w11=w+8265, *w12=w+9465, *w13=w+10665, *w14=w+11865;
+  casadi_real *w15=w+13065;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8277,9 +8468,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -8298,9 +8489,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -8319,9 +8510,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -8340,9 +8531,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -8361,9 +8552,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @2 = input[2][5] */
@@ -8382,9 +8573,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2650);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #43: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+900 : casadi_zeros;
   /* #44: @2 = input[2][6] */
@@ -8403,9 +8594,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3180);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3600);
   /* #49: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #50: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+1050 : casadi_zeros;
   /* #51: @2 = input[2][7] */
@@ -8424,9 +8615,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #55: output[0][7] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3710);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4200);
   /* #56: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #57: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1200 : casadi_zeros;
   /* #58: @2 = input[2][8] */
@@ -8445,9 +8636,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4240);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4800);
   /* #63: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #64: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1350 : casadi_zeros;
   /* #65: @2 = input[2][9] */
@@ -8466,7 +8657,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #69: output[0][9] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4770);
+  if (res[0]) casadi_copy(w05, 600, res[0]+5400);
   /* #70: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #71: output[1][1] = @7 */
@@ -8490,9 +8681,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_smc_acc:(S[53],p[15x250],pn[15x250],gains[9x250],c[11x250])->(S_next[53x250],Y[30x1000]) */
+/* spherical_offset_smc_acc:(S[60],p[15x250],pn[15x250],gains[9x250],c[11x250])->(S_next[60x250],Y[30x1000]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+14674, *w05=w+14727, *w06=w+15257, *w07=w+16457, *w08=w+17657, *w09=w+18857, *w10=w+20057, *w15=w+21257, *w16=w+26557, *w17=w+38557;
+  casadi_real **res1=res+2, *w00=w+14765, *w05=w+14825, *w06=w+15425, *w07=w+16625, *w08=w+17825, *w09=w+19025, *w10=w+20225, *w15=w+21425, *w16=w+27425, *w17=w+39425;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04, *wr11, *wr12, *wr13, *wr14;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8514,9 +8705,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -8535,9 +8726,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -8556,9 +8747,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -8577,9 +8768,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -8598,9 +8789,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @11 = input[1][5] */
   wr11 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @12 = input[2][5] */
@@ -8619,9 +8810,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w16;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+2650);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@15) */
-  casadi_copy(w15+5247, 53, w00);
+  casadi_copy(w15+5940, 60, w00);
   /* #43: @11 = input[1][6] */
   wr11 = arg[1] ? arg[1]+2250 : casadi_zeros;
   /* #44: @12 = input[2][6] */
@@ -8640,7 +8831,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w17;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+7950);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+9000);
   /* #49: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #50: output[1][1] = @7 */
@@ -8658,10 +8849,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_smc_chunk:(S0[53],p[15],pn[15],gains[9],c[11])->(S_end[53],Y[30x1000]) */
+/* spherical_offset_smc_chunk:(S0[60],p[15],pn[15],gains[9],c[11])->(S_end[60],Y[30x1000]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w0=w+56057, *w2=w+56110, *w3=w+59860, *w5=w+63610, *w7=w+65860, *w8=w+68610, *w9=w+81860;
+  casadi_real **res1=res+2, *rr, *w0=w+56925, *w2=w+56985, *w3=w+60735, *w5=w+64485, *w7=w+66735, *w8=w+69485, *w9=w+84485;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4, *wr6;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -8698,10 +8889,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w8;
   res1[1]=w9;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @0 = @8[13197:13250] */
-  for (rr=w0, cs=w8+13197; cs!=w8+13250; cs+=1) *rr++ = *cs;
+  /* #10: @0 = @8[14940:15000] */
+  for (rr=w0, cs=w8+14940; cs!=w8+15000; cs+=1) *rr++ = *cs;
   /* #11: output[0][0] = @0 */
-  casadi_copy(w0, 53, res[0]);
+  casadi_copy(w0, 60, res[0]);
   /* #12: output[1][0] = @9 */
   casadi_copy(w9, 30000, res[1]);
   return 0;
@@ -8776,7 +8967,7 @@ CASADI_SYMBOL_EXPORT int spherical_offset_smc_chunk_work(casadi_int *sz_arg, cas
   if (sz_arg) *sz_arg = 25;
   if (sz_res) *sz_res = 10;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 111860;
+  if (sz_w) *sz_w = 114485;
   return 0;
 }
 
@@ -8784,7 +8975,7 @@ CASADI_SYMBOL_EXPORT int spherical_offset_smc_chunk_work_bytes(casadi_int *sz_ar
   if (sz_arg) *sz_arg = 25*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 10*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 111860*sizeof(casadi_real);
+  if (sz_w) *sz_w = 114485*sizeof(casadi_real);
   return 0;
 }
 

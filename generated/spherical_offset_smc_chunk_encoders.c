@@ -117,7 +117,7 @@ CASADI_SYMBOL_EXPORT void spherical_offset_smc_chunk_encoders_casadi_version(int
 CASADI_SYMBOL_EXPORT int spherical_offset_smc_chunk_encoders_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int spherical_offset_smc_chunk_encoders_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {53, 1, 1};
+static const casadi_int casadi_s0[3] = {60, 1, 1};
 static const casadi_int casadi_s1[3] = {15, 1, 1};
 static const casadi_int casadi_s2[3] = {9, 1, 1};
 static const casadi_int casadi_s3[3] = {11, 1, 1};
@@ -126,7 +126,7 @@ static const casadi_int casadi_s4[3] = {30, 1000, 1};
 static const casadi_real casadi_zeros[1500] = 
   {0.};
 
-/* spherical_offset_smc_step_encoders_block:(S[53],p[15],pn[15],gains[9],c[11])->(S_next[53],Y[30x4]) */
+/* spherical_offset_smc_step_encoders_block:(S[60],p[15],pn[15],gains[9],c[11])->(S_next[60],Y[30x4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -263,7 +263,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a066=(a066*a068);
   a069=arg[4]? arg[4][0] : 0;
   a070=arg[4]? arg[4][3] : 0;
-  a071=arg[0]? arg[0][52] : 0;
+  a071=arg[0]? arg[0][59] : 0;
   a072=(a070*a071);
   a072=sin(a072);
   a073=(a069*a072);
@@ -8052,417 +8052,608 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][29]=a250;
   a250=arg[0]? arg[0][30] : 0;
   a002=casadi_fabs(a189);
-  a002=casadi_fmax(a250,a002);
-  a002=(a101?a002:0);
-  a250=(a001?a250:0);
-  a002=(a002+a250);
-  a250=casadi_fabs(a230);
-  a250=casadi_fmax(a002,a250);
-  a250=(a006?a250:0);
-  a002=(a192?a002:0);
-  a250=(a250+a002);
-  a002=casadi_fabs(a264);
-  a002=casadi_fmax(a250,a002);
-  a002=(a120?a002:0);
-  a250=(a157?a250:0);
-  a002=(a002+a250);
-  a250=casadi_fabs(a208);
-  a250=casadi_fmax(a002,a250);
-  a250=(a111?a250:0);
-  a002=(a073?a002:0);
-  a250=(a250+a002);
-  if (res[0]!=0) res[0][30]=a250;
-  a250=arg[0]? arg[0][31] : 0;
-  a002=casadi_fabs(a046);
-  a002=casadi_fmax(a250,a002);
-  a002=(a101?a002:0);
-  a250=(a001?a250:0);
-  a002=(a002+a250);
-  a250=casadi_fabs(a209);
-  a250=casadi_fmax(a002,a250);
-  a250=(a006?a250:0);
-  a002=(a192?a002:0);
-  a250=(a250+a002);
-  a002=casadi_fabs(a242);
-  a002=casadi_fmax(a250,a002);
-  a002=(a120?a002:0);
-  a250=(a157?a250:0);
-  a002=(a002+a250);
-  a250=casadi_fabs(a038);
-  a250=casadi_fmax(a002,a250);
-  a250=(a111?a250:0);
-  a002=(a073?a002:0);
-  a250=(a250+a002);
-  if (res[0]!=0) res[0][31]=a250;
-  a250=arg[0]? arg[0][32] : 0;
-  a002=casadi_fabs(a184);
-  a002=casadi_fmax(a250,a002);
-  a002=(a101?a002:0);
-  a250=(a001?a250:0);
-  a002=(a002+a250);
-  a250=casadi_fabs(a215);
-  a250=casadi_fmax(a002,a250);
-  a250=(a006?a250:0);
-  a002=(a192?a002:0);
-  a250=(a250+a002);
-  a002=casadi_fabs(a237);
-  a002=casadi_fmax(a250,a002);
-  a002=(a120?a002:0);
-  a250=(a157?a250:0);
-  a002=(a002+a250);
-  a250=casadi_fabs(a261);
-  a250=casadi_fmax(a002,a250);
-  a250=(a111?a250:0);
-  a002=(a073?a002:0);
-  a250=(a250+a002);
-  if (res[0]!=0) res[0][32]=a250;
-  a250=arg[0]? arg[0][33] : 0;
-  a002=casadi_fabs(a126);
-  a002=casadi_fmax(a250,a002);
-  a002=(a101?a002:0);
-  a250=(a001?a250:0);
-  a002=(a002+a250);
-  a250=casadi_fabs(a058);
-  a250=casadi_fmax(a002,a250);
-  a250=(a006?a250:0);
-  a002=(a192?a002:0);
-  a250=(a250+a002);
-  a002=casadi_fabs(a063);
-  a002=casadi_fmax(a250,a002);
-  a002=(a120?a002:0);
-  a250=(a157?a250:0);
-  a002=(a002+a250);
-  a250=casadi_fabs(a103);
-  a250=casadi_fmax(a002,a250);
-  a250=(a111?a250:0);
-  a002=(a073?a002:0);
-  a250=(a250+a002);
-  if (res[0]!=0) res[0][33]=a250;
-  a250=arg[0]? arg[0][34] : 0;
-  a002=casadi_fabs(a235);
-  a002=casadi_fmax(a250,a002);
-  a002=(a101?a002:0);
-  a001=(a001?a250:0);
-  a002=(a002+a001);
+  a233=casadi_fmax(a250,a002);
+  a233=(a101?a233:0);
+  a268=(a001?a250:0);
+  a233=(a233+a268);
+  a268=casadi_fabs(a230);
+  a241=casadi_fmax(a233,a268);
+  a241=(a006?a241:0);
+  a234=(a192?a233:0);
+  a241=(a241+a234);
+  a234=casadi_fabs(a264);
+  a115=casadi_fmax(a241,a234);
+  a115=(a120?a115:0);
+  a196=(a157?a241:0);
+  a115=(a115+a196);
+  a196=casadi_fabs(a208);
+  a182=casadi_fmax(a115,a196);
+  a182=(a111?a182:0);
+  a011=(a073?a115:0);
+  a182=(a182+a011);
+  if (res[0]!=0) res[0][30]=a182;
+  a182=arg[0]? arg[0][31] : 0;
+  a011=casadi_fabs(a046);
+  a161=casadi_fmax(a182,a011);
+  a161=(a101?a161:0);
+  a102=(a001?a182:0);
+  a161=(a161+a102);
+  a102=casadi_fabs(a209);
+  a052=casadi_fmax(a161,a102);
+  a052=(a006?a052:0);
+  a227=(a192?a161:0);
+  a052=(a052+a227);
+  a227=casadi_fabs(a242);
+  a055=casadi_fmax(a052,a227);
+  a055=(a120?a055:0);
+  a108=(a157?a052:0);
+  a055=(a055+a108);
+  a108=casadi_fabs(a038);
+  a003=casadi_fmax(a055,a108);
+  a003=(a111?a003:0);
+  a163=(a073?a055:0);
+  a003=(a003+a163);
+  if (res[0]!=0) res[0][31]=a003;
+  a003=arg[0]? arg[0][32] : 0;
+  a163=casadi_fabs(a184);
+  a251=casadi_fmax(a003,a163);
+  a251=(a101?a251:0);
+  a000=(a001?a003:0);
+  a251=(a251+a000);
+  a000=casadi_fabs(a215);
+  a065=casadi_fmax(a251,a000);
+  a065=(a006?a065:0);
+  a110=(a192?a251:0);
+  a065=(a065+a110);
+  a110=casadi_fabs(a237);
+  a254=casadi_fmax(a065,a110);
+  a254=(a120?a254:0);
+  a213=(a157?a065:0);
+  a254=(a254+a213);
+  a213=casadi_fabs(a261);
+  a090=casadi_fmax(a254,a213);
+  a090=(a111?a090:0);
+  a009=(a073?a254:0);
+  a090=(a090+a009);
+  if (res[0]!=0) res[0][32]=a090;
+  a090=arg[0]? arg[0][33] : 0;
+  a009=casadi_fabs(a126);
+  a022=casadi_fmax(a090,a009);
+  a022=(a101?a022:0);
+  a238=(a001?a090:0);
+  a022=(a022+a238);
+  a238=casadi_fabs(a058);
+  a146=casadi_fmax(a022,a238);
+  a146=(a006?a146:0);
+  a010=(a192?a022:0);
+  a146=(a146+a010);
+  a010=casadi_fabs(a063);
+  a093=casadi_fmax(a146,a010);
+  a093=(a120?a093:0);
+  a057=(a157?a146:0);
+  a093=(a093+a057);
+  a057=casadi_fabs(a103);
+  a249=casadi_fmax(a093,a057);
+  a249=(a111?a249:0);
+  a092=(a073?a093:0);
+  a249=(a249+a092);
+  if (res[0]!=0) res[0][33]=a249;
+  a249=arg[0]? arg[0][34] : 0;
+  a092=casadi_fabs(a235);
+  a266=casadi_fmax(a249,a092);
+  a266=(a101?a266:0);
+  a001=(a001?a249:0);
+  a266=(a266+a001);
   a001=casadi_fabs(a269);
-  a001=casadi_fmax(a002,a001);
-  a001=(a006?a001:0);
-  a192=(a192?a002:0);
-  a001=(a001+a192);
+  a056=casadi_fmax(a266,a001);
+  a056=(a006?a056:0);
+  a192=(a192?a266:0);
+  a056=(a056+a192);
   a192=casadi_fabs(a247);
-  a192=casadi_fmax(a001,a192);
-  a192=(a120?a192:0);
-  a157=(a157?a001:0);
-  a192=(a192+a157);
+  a062=casadi_fmax(a056,a192);
+  a062=(a120?a062:0);
+  a157=(a157?a056:0);
+  a062=(a062+a157);
   a157=casadi_fabs(a166);
-  a157=casadi_fmax(a192,a157);
-  a157=(a111?a157:0);
-  a073=(a073?a192:0);
-  a157=(a157+a073);
-  if (res[0]!=0) res[0][34]=a157;
-  a157=arg[4]? arg[4][5] : 0;
-  a073=(a157<=a082);
-  a073=(a111&&a073);
-  a192=(a157<=a202);
-  a192=(a120&&a192);
-  a001=(a157<=a218);
-  a001=(a006&&a001);
-  a157=(a157<=a033);
-  a157=(a101&&a157);
-  a002=arg[0]? arg[0][35] : 0;
-  a250=casadi_fmin(a002,a189);
-  a250=(a157?a250:0);
-  a233=(!a157);
-  a002=(a233?a002:0);
-  a250=(a250+a002);
-  a002=casadi_fmin(a250,a230);
-  a002=(a001?a002:0);
-  a268=(!a001);
-  a250=(a268?a250:0);
+  a053=casadi_fmax(a062,a157);
+  a053=(a111?a053:0);
+  a073=(a073?a062:0);
+  a053=(a053+a073);
+  if (res[0]!=0) res[0][34]=a053;
+  a115=(a115<a196);
+  a115=(a111&&a115);
+  a196=(a115?a208:0);
+  a115=(!a115);
+  a241=(a241<a234);
+  a241=(a120&&a241);
+  a234=(a241?a264:0);
+  a241=(!a241);
+  a233=(a233<a268);
+  a233=(a006&&a233);
+  a268=(a233?a230:0);
+  a233=(!a233);
+  a250=(a250<a002);
+  a250=(a101&&a250);
+  a002=(a250?a189:0);
+  a250=(!a250);
+  a053=arg[0]? arg[0][35] : 0;
+  a250=(a250?a053:0);
   a002=(a002+a250);
-  a250=casadi_fmin(a002,a264);
-  a250=(a192?a250:0);
-  a241=(!a192);
-  a002=(a241?a002:0);
-  a250=(a250+a002);
-  a002=casadi_fmin(a250,a208);
-  a002=(a073?a002:0);
-  a234=(!a073);
-  a250=(a234?a250:0);
-  a002=(a002+a250);
-  if (res[0]!=0) res[0][35]=a002;
-  a002=arg[0]? arg[0][36] : 0;
-  a250=casadi_fmin(a002,a046);
-  a250=(a157?a250:0);
-  a002=(a233?a002:0);
-  a250=(a250+a002);
-  a002=casadi_fmin(a250,a209);
-  a002=(a001?a002:0);
-  a250=(a268?a250:0);
-  a002=(a002+a250);
-  a250=casadi_fmin(a002,a242);
-  a250=(a192?a250:0);
-  a002=(a241?a002:0);
-  a250=(a250+a002);
-  a002=casadi_fmin(a250,a038);
-  a002=(a073?a002:0);
-  a250=(a234?a250:0);
-  a002=(a002+a250);
-  if (res[0]!=0) res[0][36]=a002;
-  a002=arg[0]? arg[0][37] : 0;
-  a250=casadi_fmin(a002,a184);
-  a250=(a157?a250:0);
-  a002=(a233?a002:0);
-  a250=(a250+a002);
-  a002=casadi_fmin(a250,a215);
-  a002=(a001?a002:0);
-  a250=(a268?a250:0);
-  a002=(a002+a250);
-  a250=casadi_fmin(a002,a237);
-  a250=(a192?a250:0);
-  a002=(a241?a002:0);
-  a250=(a250+a002);
-  a002=casadi_fmin(a250,a261);
-  a002=(a073?a002:0);
-  a250=(a234?a250:0);
-  a002=(a002+a250);
-  if (res[0]!=0) res[0][37]=a002;
-  a002=arg[0]? arg[0][38] : 0;
-  a250=casadi_fmin(a002,a126);
-  a250=(a157?a250:0);
-  a002=(a233?a002:0);
-  a250=(a250+a002);
-  a002=casadi_fmin(a250,a058);
-  a002=(a001?a002:0);
-  a250=(a268?a250:0);
-  a002=(a002+a250);
-  a250=casadi_fmin(a002,a063);
-  a250=(a192?a250:0);
-  a002=(a241?a002:0);
-  a250=(a250+a002);
-  a002=casadi_fmin(a250,a103);
-  a002=(a073?a002:0);
-  a250=(a234?a250:0);
-  a002=(a002+a250);
-  if (res[0]!=0) res[0][38]=a002;
-  a002=arg[0]? arg[0][39] : 0;
-  a250=casadi_fmin(a002,a235);
-  a250=(a157?a250:0);
-  a002=(a233?a002:0);
-  a250=(a250+a002);
-  a002=casadi_fmin(a250,a269);
-  a002=(a001?a002:0);
-  a250=(a268?a250:0);
-  a002=(a002+a250);
-  a250=casadi_fmin(a002,a247);
-  a250=(a192?a250:0);
-  a002=(a241?a002:0);
-  a250=(a250+a002);
-  a002=casadi_fmin(a250,a166);
-  a002=(a073?a002:0);
-  a250=(a234?a250:0);
-  a002=(a002+a250);
-  if (res[0]!=0) res[0][39]=a002;
-  a002=arg[0]? arg[0][40] : 0;
-  a250=casadi_fmax(a002,a189);
-  a250=(a157?a250:0);
-  a002=(a233?a002:0);
-  a250=(a250+a002);
-  a002=casadi_fmax(a250,a230);
-  a002=(a001?a002:0);
-  a250=(a268?a250:0);
-  a002=(a002+a250);
-  a250=casadi_fmax(a002,a264);
-  a250=(a192?a250:0);
-  a002=(a241?a002:0);
-  a250=(a250+a002);
-  a002=casadi_fmax(a250,a208);
-  a002=(a073?a002:0);
-  a250=(a234?a250:0);
-  a002=(a002+a250);
-  if (res[0]!=0) res[0][40]=a002;
-  a002=arg[0]? arg[0][41] : 0;
-  a250=casadi_fmax(a002,a046);
-  a250=(a157?a250:0);
-  a002=(a233?a002:0);
-  a250=(a250+a002);
-  a002=casadi_fmax(a250,a209);
-  a002=(a001?a002:0);
-  a250=(a268?a250:0);
-  a002=(a002+a250);
-  a250=casadi_fmax(a002,a242);
-  a250=(a192?a250:0);
-  a002=(a241?a002:0);
-  a250=(a250+a002);
-  a002=casadi_fmax(a250,a038);
-  a002=(a073?a002:0);
-  a250=(a234?a250:0);
-  a002=(a002+a250);
-  if (res[0]!=0) res[0][41]=a002;
-  a002=arg[0]? arg[0][42] : 0;
-  a250=casadi_fmax(a002,a184);
-  a250=(a157?a250:0);
-  a002=(a233?a002:0);
-  a250=(a250+a002);
-  a002=casadi_fmax(a250,a215);
-  a002=(a001?a002:0);
-  a250=(a268?a250:0);
-  a002=(a002+a250);
-  a250=casadi_fmax(a002,a237);
-  a250=(a192?a250:0);
-  a002=(a241?a002:0);
-  a250=(a250+a002);
-  a002=casadi_fmax(a250,a261);
-  a002=(a073?a002:0);
-  a250=(a234?a250:0);
-  a002=(a002+a250);
-  if (res[0]!=0) res[0][42]=a002;
-  a002=arg[0]? arg[0][43] : 0;
-  a250=casadi_fmax(a002,a126);
-  a250=(a157?a250:0);
-  a002=(a233?a002:0);
-  a250=(a250+a002);
-  a002=casadi_fmax(a250,a058);
-  a002=(a001?a002:0);
-  a250=(a268?a250:0);
-  a002=(a002+a250);
-  a250=casadi_fmax(a002,a063);
-  a250=(a192?a250:0);
-  a002=(a241?a002:0);
-  a250=(a250+a002);
-  a002=casadi_fmax(a250,a103);
-  a002=(a073?a002:0);
-  a250=(a234?a250:0);
-  a002=(a002+a250);
-  if (res[0]!=0) res[0][43]=a002;
-  a002=arg[0]? arg[0][44] : 0;
-  a250=casadi_fmax(a002,a235);
-  a157=(a157?a250:0);
   a233=(a233?a002:0);
-  a157=(a157+a233);
-  a233=casadi_fmax(a157,a269);
-  a001=(a001?a233:0);
-  a268=(a268?a157:0);
-  a001=(a001+a268);
-  a268=casadi_fmax(a001,a247);
-  a192=(a192?a268:0);
-  a241=(a241?a001:0);
-  a192=(a192+a241);
-  a241=casadi_fmax(a192,a166);
-  a073=(a073?a241:0);
-  a234=(a234?a192:0);
-  a073=(a073+a234);
-  if (res[0]!=0) res[0][44]=a073;
-  a073=arg[0]? arg[0][45] : 0;
-  a234=casadi_sq(a061);
-  a192=casadi_sq(a091);
-  a234=(a234+a192);
-  a192=casadi_sq(a105);
-  a234=(a234+a192);
-  a234=(a234*a005);
-  a234=(a101?a234:0);
-  a073=(a073+a234);
-  a234=casadi_sq(a021);
-  a192=casadi_sq(a205);
-  a234=(a234+a192);
-  a192=casadi_sq(a107);
-  a234=(a234+a192);
-  a234=(a234*a005);
-  a234=(a006?a234:0);
-  a073=(a073+a234);
-  a234=casadi_sq(a036);
-  a192=casadi_sq(a239);
-  a234=(a234+a192);
-  a192=casadi_sq(a027);
-  a234=(a234+a192);
-  a234=(a234*a005);
-  a234=(a120?a234:0);
-  a073=(a073+a234);
-  a234=casadi_sq(a060);
-  a192=casadi_sq(a207);
-  a234=(a234+a192);
-  a192=casadi_sq(a194);
-  a234=(a234+a192);
-  a234=(a234*a005);
-  a234=(a111?a234:0);
-  a073=(a073+a234);
-  if (res[0]!=0) res[0][45]=a073;
-  a073=arg[0]? arg[0][46] : 0;
-  a101=(a101&&a185);
-  a234=(a005/a100);
-  a071=(a071<a234);
-  a071=(!a071);
-  a234=arg[0]? arg[0][49] : 0;
-  a192=(a079+a234);
-  a192=casadi_fabs(a192);
-  a192=(a071?a192:0);
-  a192=(a101?a192:0);
-  a073=(a073+a192);
-  a006=(a006&&a223);
-  a192=(a005/a100);
-  a192=(a033<a192);
+  a268=(a268+a233);
+  a241=(a241?a268:0);
+  a234=(a234+a241);
+  a115=(a115?a234:0);
+  a196=(a196+a115);
+  if (res[0]!=0) res[0][35]=a196;
+  a055=(a055<a108);
+  a055=(a111&&a055);
+  a108=(a055?a038:0);
+  a055=(!a055);
+  a052=(a052<a227);
+  a052=(a120&&a052);
+  a227=(a052?a242:0);
+  a052=(!a052);
+  a161=(a161<a102);
+  a161=(a006&&a161);
+  a102=(a161?a209:0);
+  a161=(!a161);
+  a182=(a182<a011);
+  a182=(a101&&a182);
+  a011=(a182?a046:0);
+  a182=(!a182);
+  a196=arg[0]? arg[0][36] : 0;
+  a182=(a182?a196:0);
+  a011=(a011+a182);
+  a161=(a161?a011:0);
+  a102=(a102+a161);
+  a052=(a052?a102:0);
+  a227=(a227+a052);
+  a055=(a055?a227:0);
+  a108=(a108+a055);
+  if (res[0]!=0) res[0][36]=a108;
+  a254=(a254<a213);
+  a254=(a111&&a254);
+  a213=(a254?a261:0);
+  a254=(!a254);
+  a065=(a065<a110);
+  a065=(a120&&a065);
+  a110=(a065?a237:0);
+  a065=(!a065);
+  a251=(a251<a000);
+  a251=(a006&&a251);
+  a000=(a251?a215:0);
+  a251=(!a251);
+  a003=(a003<a163);
+  a003=(a101&&a003);
+  a163=(a003?a184:0);
+  a003=(!a003);
+  a108=arg[0]? arg[0][37] : 0;
+  a003=(a003?a108:0);
+  a163=(a163+a003);
+  a251=(a251?a163:0);
+  a000=(a000+a251);
+  a065=(a065?a000:0);
+  a110=(a110+a065);
+  a254=(a254?a110:0);
+  a213=(a213+a254);
+  if (res[0]!=0) res[0][37]=a213;
+  a093=(a093<a057);
+  a093=(a111&&a093);
+  a057=(a093?a103:0);
+  a093=(!a093);
+  a146=(a146<a010);
+  a146=(a120&&a146);
+  a010=(a146?a063:0);
+  a146=(!a146);
+  a022=(a022<a238);
+  a022=(a006&&a022);
+  a238=(a022?a058:0);
+  a022=(!a022);
+  a090=(a090<a009);
+  a090=(a101&&a090);
+  a009=(a090?a126:0);
+  a090=(!a090);
+  a213=arg[0]? arg[0][38] : 0;
+  a090=(a090?a213:0);
+  a009=(a009+a090);
+  a022=(a022?a009:0);
+  a238=(a238+a022);
+  a146=(a146?a238:0);
+  a010=(a010+a146);
+  a093=(a093?a010:0);
+  a057=(a057+a093);
+  if (res[0]!=0) res[0][38]=a057;
+  a062=(a062<a157);
+  a062=(a111&&a062);
+  a157=(a062?a166:0);
+  a062=(!a062);
+  a056=(a056<a192);
+  a056=(a120&&a056);
+  a192=(a056?a247:0);
+  a056=(!a056);
+  a266=(a266<a001);
+  a266=(a006&&a266);
+  a001=(a266?a269:0);
+  a266=(!a266);
+  a249=(a249<a092);
+  a249=(a101&&a249);
+  a092=(a249?a235:0);
+  a249=(!a249);
+  a057=arg[0]? arg[0][39] : 0;
+  a249=(a249?a057:0);
+  a092=(a092+a249);
+  a266=(a266?a092:0);
+  a001=(a001+a266);
+  a056=(a056?a001:0);
+  a192=(a192+a056);
+  a062=(a062?a192:0);
+  a157=(a157+a062);
+  if (res[0]!=0) res[0][39]=a157;
+  a157=1.7453292519943295e-02;
+  a062=casadi_fabs(a264);
+  a062=(a157<a062);
+  a062=(a111&&a062);
+  a192=(a062?a082:0);
+  a062=(!a062);
+  a056=casadi_fabs(a230);
+  a056=(a157<a056);
+  a056=(a120&&a056);
+  a001=(a056?a202:0);
+  a056=(!a056);
+  a266=casadi_fabs(a189);
+  a266=(a157<a266);
+  a266=(a006&&a266);
+  a092=(a266?a218:0);
+  a266=(!a266);
+  a249=casadi_fabs(a004);
+  a249=(a157<a249);
+  a249=(a101&&a249);
+  a057=(a249?a033:0);
+  a249=(!a249);
+  a093=arg[0]? arg[0][40] : 0;
+  a249=(a249?a093:0);
+  a057=(a057+a249);
+  a266=(a266?a057:0);
+  a092=(a092+a266);
+  a056=(a056?a092:0);
+  a001=(a001+a056);
+  a062=(a062?a001:0);
+  a192=(a192+a062);
+  if (res[0]!=0) res[0][40]=a192;
+  a192=casadi_fabs(a242);
+  a192=(a157<a192);
+  a192=(a111&&a192);
+  a062=(a192?a082:0);
   a192=(!a192);
+  a001=casadi_fabs(a209);
+  a001=(a157<a001);
+  a001=(a120&&a001);
+  a056=(a001?a202:0);
+  a001=(!a001);
+  a092=casadi_fabs(a046);
+  a092=(a157<a092);
+  a092=(a006&&a092);
+  a266=(a092?a218:0);
+  a092=(!a092);
+  a057=casadi_fabs(a024);
+  a157=(a157<a057);
+  a157=(a101&&a157);
+  a057=(a157?a033:0);
+  a157=(!a157);
+  a249=arg[0]? arg[0][41] : 0;
+  a157=(a157?a249:0);
+  a057=(a057+a157);
+  a092=(a092?a057:0);
+  a266=(a266+a092);
+  a001=(a001?a266:0);
+  a056=(a056+a001);
+  a192=(a192?a056:0);
+  a062=(a062+a192);
+  if (res[0]!=0) res[0][41]=a062;
+  a062=arg[4]? arg[4][5] : 0;
+  a192=(a062<=a082);
+  a192=(a111&&a192);
+  a056=(a062<=a202);
+  a056=(a120&&a056);
+  a001=(a062<=a218);
+  a001=(a006&&a001);
+  a062=(a062<=a033);
+  a062=(a101&&a062);
+  a266=arg[0]? arg[0][42] : 0;
+  a092=casadi_fmin(a266,a189);
+  a092=(a062?a092:0);
+  a057=(!a062);
+  a266=(a057?a266:0);
+  a092=(a092+a266);
+  a266=casadi_fmin(a092,a230);
+  a266=(a001?a266:0);
+  a157=(!a001);
+  a092=(a157?a092:0);
+  a266=(a266+a092);
+  a092=casadi_fmin(a266,a264);
+  a092=(a056?a092:0);
+  a249=(!a056);
+  a266=(a249?a266:0);
+  a092=(a092+a266);
+  a266=casadi_fmin(a092,a208);
+  a266=(a192?a266:0);
+  a093=(!a192);
+  a092=(a093?a092:0);
+  a266=(a266+a092);
+  if (res[0]!=0) res[0][42]=a266;
+  a266=arg[0]? arg[0][43] : 0;
+  a092=casadi_fmin(a266,a046);
+  a092=(a062?a092:0);
+  a266=(a057?a266:0);
+  a092=(a092+a266);
+  a266=casadi_fmin(a092,a209);
+  a266=(a001?a266:0);
+  a092=(a157?a092:0);
+  a266=(a266+a092);
+  a092=casadi_fmin(a266,a242);
+  a092=(a056?a092:0);
+  a266=(a249?a266:0);
+  a092=(a092+a266);
+  a266=casadi_fmin(a092,a038);
+  a266=(a192?a266:0);
+  a092=(a093?a092:0);
+  a266=(a266+a092);
+  if (res[0]!=0) res[0][43]=a266;
+  a266=arg[0]? arg[0][44] : 0;
+  a092=casadi_fmin(a266,a184);
+  a092=(a062?a092:0);
+  a266=(a057?a266:0);
+  a092=(a092+a266);
+  a266=casadi_fmin(a092,a215);
+  a266=(a001?a266:0);
+  a092=(a157?a092:0);
+  a266=(a266+a092);
+  a092=casadi_fmin(a266,a237);
+  a092=(a056?a092:0);
+  a266=(a249?a266:0);
+  a092=(a092+a266);
+  a266=casadi_fmin(a092,a261);
+  a266=(a192?a266:0);
+  a092=(a093?a092:0);
+  a266=(a266+a092);
+  if (res[0]!=0) res[0][44]=a266;
+  a266=arg[0]? arg[0][45] : 0;
+  a092=casadi_fmin(a266,a126);
+  a092=(a062?a092:0);
+  a266=(a057?a266:0);
+  a092=(a092+a266);
+  a266=casadi_fmin(a092,a058);
+  a266=(a001?a266:0);
+  a092=(a157?a092:0);
+  a266=(a266+a092);
+  a092=casadi_fmin(a266,a063);
+  a092=(a056?a092:0);
+  a266=(a249?a266:0);
+  a092=(a092+a266);
+  a266=casadi_fmin(a092,a103);
+  a266=(a192?a266:0);
+  a092=(a093?a092:0);
+  a266=(a266+a092);
+  if (res[0]!=0) res[0][45]=a266;
+  a266=arg[0]? arg[0][46] : 0;
+  a092=casadi_fmin(a266,a235);
+  a092=(a062?a092:0);
+  a266=(a057?a266:0);
+  a092=(a092+a266);
+  a266=casadi_fmin(a092,a269);
+  a266=(a001?a266:0);
+  a092=(a157?a092:0);
+  a266=(a266+a092);
+  a092=casadi_fmin(a266,a247);
+  a092=(a056?a092:0);
+  a266=(a249?a266:0);
+  a092=(a092+a266);
+  a266=casadi_fmin(a092,a166);
+  a266=(a192?a266:0);
+  a092=(a093?a092:0);
+  a266=(a266+a092);
+  if (res[0]!=0) res[0][46]=a266;
+  a266=arg[0]? arg[0][47] : 0;
+  a092=casadi_fmax(a266,a189);
+  a092=(a062?a092:0);
+  a266=(a057?a266:0);
+  a092=(a092+a266);
+  a266=casadi_fmax(a092,a230);
+  a266=(a001?a266:0);
+  a092=(a157?a092:0);
+  a266=(a266+a092);
+  a092=casadi_fmax(a266,a264);
+  a092=(a056?a092:0);
+  a266=(a249?a266:0);
+  a092=(a092+a266);
+  a266=casadi_fmax(a092,a208);
+  a266=(a192?a266:0);
+  a092=(a093?a092:0);
+  a266=(a266+a092);
+  if (res[0]!=0) res[0][47]=a266;
+  a266=arg[0]? arg[0][48] : 0;
+  a092=casadi_fmax(a266,a046);
+  a092=(a062?a092:0);
+  a266=(a057?a266:0);
+  a092=(a092+a266);
+  a266=casadi_fmax(a092,a209);
+  a266=(a001?a266:0);
+  a092=(a157?a092:0);
+  a266=(a266+a092);
+  a092=casadi_fmax(a266,a242);
+  a092=(a056?a092:0);
+  a266=(a249?a266:0);
+  a092=(a092+a266);
+  a266=casadi_fmax(a092,a038);
+  a266=(a192?a266:0);
+  a092=(a093?a092:0);
+  a266=(a266+a092);
+  if (res[0]!=0) res[0][48]=a266;
+  a266=arg[0]? arg[0][49] : 0;
+  a092=casadi_fmax(a266,a184);
+  a092=(a062?a092:0);
+  a266=(a057?a266:0);
+  a092=(a092+a266);
+  a266=casadi_fmax(a092,a215);
+  a266=(a001?a266:0);
+  a092=(a157?a092:0);
+  a266=(a266+a092);
+  a092=casadi_fmax(a266,a237);
+  a092=(a056?a092:0);
+  a266=(a249?a266:0);
+  a092=(a092+a266);
+  a266=casadi_fmax(a092,a261);
+  a266=(a192?a266:0);
+  a092=(a093?a092:0);
+  a266=(a266+a092);
+  if (res[0]!=0) res[0][49]=a266;
+  a266=arg[0]? arg[0][50] : 0;
+  a092=casadi_fmax(a266,a126);
+  a092=(a062?a092:0);
+  a266=(a057?a266:0);
+  a092=(a092+a266);
+  a266=casadi_fmax(a092,a058);
+  a266=(a001?a266:0);
+  a092=(a157?a092:0);
+  a266=(a266+a092);
+  a092=casadi_fmax(a266,a063);
+  a092=(a056?a092:0);
+  a266=(a249?a266:0);
+  a092=(a092+a266);
+  a266=casadi_fmax(a092,a103);
+  a266=(a192?a266:0);
+  a092=(a093?a092:0);
+  a266=(a266+a092);
+  if (res[0]!=0) res[0][50]=a266;
+  a266=arg[0]? arg[0][51] : 0;
+  a092=casadi_fmax(a266,a235);
+  a062=(a062?a092:0);
+  a057=(a057?a266:0);
+  a062=(a062+a057);
+  a057=casadi_fmax(a062,a269);
+  a001=(a001?a057:0);
+  a157=(a157?a062:0);
+  a001=(a001+a157);
+  a157=casadi_fmax(a001,a247);
+  a056=(a056?a157:0);
+  a249=(a249?a001:0);
+  a056=(a056+a249);
+  a249=casadi_fmax(a056,a166);
+  a192=(a192?a249:0);
+  a093=(a093?a056:0);
+  a192=(a192+a093);
+  if (res[0]!=0) res[0][51]=a192;
+  a192=arg[0]? arg[0][52] : 0;
+  a093=casadi_sq(a061);
+  a056=casadi_sq(a091);
+  a093=(a093+a056);
+  a056=casadi_sq(a105);
+  a093=(a093+a056);
+  a093=(a093*a005);
+  a093=(a101?a093:0);
+  a192=(a192+a093);
+  a093=casadi_sq(a021);
+  a056=casadi_sq(a205);
+  a093=(a093+a056);
+  a056=casadi_sq(a107);
+  a093=(a093+a056);
+  a093=(a093*a005);
+  a093=(a006?a093:0);
+  a192=(a192+a093);
+  a093=casadi_sq(a036);
+  a056=casadi_sq(a239);
+  a093=(a093+a056);
+  a056=casadi_sq(a027);
+  a093=(a093+a056);
+  a093=(a093*a005);
+  a093=(a120?a093:0);
+  a192=(a192+a093);
+  a093=casadi_sq(a060);
+  a056=casadi_sq(a207);
+  a093=(a093+a056);
+  a056=casadi_sq(a194);
+  a093=(a093+a056);
+  a093=(a093*a005);
+  a093=(a111?a093:0);
+  a192=(a192+a093);
+  if (res[0]!=0) res[0][52]=a192;
+  a192=arg[0]? arg[0][53] : 0;
+  a101=(a101&&a185);
+  a093=(a005/a100);
+  a071=(a071<a093);
+  a071=(!a071);
+  a093=arg[0]? arg[0][56] : 0;
+  a056=(a079+a093);
+  a056=casadi_fabs(a056);
+  a056=(a071?a056:0);
+  a056=(a101?a056:0);
+  a192=(a192+a056);
+  a006=(a006&&a223);
+  a056=(a005/a100);
+  a056=(a033<a056);
+  a056=(!a056);
   a079=(-a079);
   a079=(a185?a079:0);
-  a234=(a170?a234:0);
-  a234=(a079+a234);
-  a241=(a131+a234);
-  a241=casadi_fabs(a241);
-  a241=(a192?a241:0);
-  a241=(a006?a241:0);
-  a073=(a073+a241);
+  a093=(a170?a093:0);
+  a093=(a079+a093);
+  a249=(a131+a093);
+  a249=casadi_fabs(a249);
+  a249=(a056?a249:0);
+  a249=(a006?a249:0);
+  a192=(a192+a249);
   a120=(a120&&a257);
-  a241=(a005/a100);
-  a241=(a218<a241);
-  a241=(!a241);
+  a249=(a005/a100);
+  a249=(a218<a249);
+  a249=(!a249);
   a131=(-a131);
   a131=(a223?a131:0);
-  a234=(a226?a234:0);
-  a234=(a131+a234);
-  a001=(a155+a234);
+  a093=(a226?a093:0);
+  a093=(a131+a093);
+  a001=(a155+a093);
   a001=casadi_fabs(a001);
-  a001=(a241?a001:0);
+  a001=(a249?a001:0);
   a001=(a120?a001:0);
-  a073=(a073+a001);
+  a192=(a192+a001);
   a111=(a111&&a016);
   a005=(a005/a100);
   a005=(a202<a005);
   a005=(!a005);
   a155=(-a155);
   a155=(a257?a155:0);
-  a234=(a260?a234:0);
-  a234=(a155+a234);
-  a100=(a252+a234);
+  a093=(a260?a093:0);
+  a093=(a155+a093);
+  a100=(a252+a093);
   a100=casadi_fabs(a100);
   a100=(a005?a100:0);
   a100=(a111?a100:0);
-  a073=(a073+a100);
-  if (res[0]!=0) res[0][46]=a073;
-  a073=arg[0]? arg[0][47] : 0;
-  a100=arg[0]? arg[0][50] : 0;
+  a192=(a192+a100);
+  if (res[0]!=0) res[0][53]=a192;
+  a192=arg[0]? arg[0][54] : 0;
+  a100=arg[0]? arg[0][57] : 0;
   a001=(a147+a100);
   a001=casadi_fabs(a001);
   a001=(a071?a001:0);
   a001=(a101?a001:0);
-  a073=(a073+a001);
+  a192=(a192+a001);
   a147=(-a147);
   a147=(a185?a147:0);
   a100=(a170?a100:0);
   a100=(a147+a100);
   a001=(a030+a100);
   a001=casadi_fabs(a001);
-  a001=(a192?a001:0);
+  a001=(a056?a001:0);
   a001=(a006?a001:0);
-  a073=(a073+a001);
+  a192=(a192+a001);
   a030=(-a030);
   a030=(a223?a030:0);
   a100=(a226?a100:0);
   a100=(a030+a100);
   a001=(a214+a100);
   a001=casadi_fabs(a001);
-  a001=(a241?a001:0);
+  a001=(a249?a001:0);
   a001=(a120?a001:0);
-  a073=(a073+a001);
+  a192=(a192+a001);
   a214=(-a214);
   a214=(a257?a214:0);
   a100=(a260?a100:0);
@@ -8471,33 +8662,33 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a001=casadi_fabs(a001);
   a001=(a005?a001:0);
   a001=(a111?a001:0);
-  a073=(a073+a001);
-  if (res[0]!=0) res[0][47]=a073;
-  a073=arg[0]? arg[0][48] : 0;
-  a001=arg[0]? arg[0][51] : 0;
-  a268=(a089+a001);
-  a268=casadi_fabs(a268);
-  a071=(a071?a268:0);
+  a192=(a192+a001);
+  if (res[0]!=0) res[0][54]=a192;
+  a192=arg[0]? arg[0][55] : 0;
+  a001=arg[0]? arg[0][58] : 0;
+  a157=(a089+a001);
+  a157=casadi_fabs(a157);
+  a071=(a071?a157:0);
   a101=(a101?a071:0);
-  a073=(a073+a101);
+  a192=(a192+a101);
   a089=(-a089);
   a089=(a185?a089:0);
   a001=(a170?a001:0);
   a001=(a089+a001);
   a101=(a200+a001);
   a101=casadi_fabs(a101);
-  a192=(a192?a101:0);
-  a006=(a006?a192:0);
-  a073=(a073+a006);
+  a056=(a056?a101:0);
+  a006=(a006?a056:0);
+  a192=(a192+a006);
   a200=(-a200);
   a200=(a223?a200:0);
   a001=(a226?a001:0);
   a001=(a200+a001);
   a006=(a116+a001);
   a006=casadi_fabs(a006);
-  a241=(a241?a006:0);
-  a120=(a120?a241:0);
-  a073=(a073+a120);
+  a249=(a249?a006:0);
+  a120=(a120?a249:0);
+  a192=(a192+a120);
   a116=(-a116);
   a116=(a257?a116:0);
   a001=(a260?a001:0);
@@ -8506,24 +8697,24 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a120=casadi_fabs(a120);
   a005=(a005?a120:0);
   a111=(a111?a005:0);
-  a073=(a073+a111);
-  if (res[0]!=0) res[0][48]=a073;
+  a192=(a192+a111);
+  if (res[0]!=0) res[0][55]=a192;
   a252=(-a252);
   a252=(a016?a252:0);
-  a234=(a188?a234:0);
-  a234=(a252+a234);
-  if (res[0]!=0) res[0][49]=a234;
+  a093=(a188?a093:0);
+  a093=(a252+a093);
+  if (res[0]!=0) res[0][56]=a093;
   a049=(-a049);
   a049=(a016?a049:0);
   a100=(a188?a100:0);
   a100=(a049+a100);
-  if (res[0]!=0) res[0][50]=a100;
+  if (res[0]!=0) res[0][57]=a100;
   a148=(-a148);
   a148=(a016?a148:0);
   a001=(a188?a001:0);
   a001=(a148+a001);
-  if (res[0]!=0) res[0][51]=a001;
-  if (res[0]!=0) res[0][52]=a082;
+  if (res[0]!=0) res[0][58]=a001;
+  if (res[0]!=0) res[0][59]=a082;
   if (res[1]!=0) res[1][0]=a033;
   if (res[1]!=0) res[1][1]=a126;
   if (res[1]!=0) res[1][2]=a235;
@@ -8787,10 +8978,10 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_smc_step_encoders_block_acc10:(S[53],p[15x10],pn[15x10],gains[9x10],c[11x10])->(S_next[53x10],Y[30x40]) */
+/* spherical_offset_smc_step_encoders_block_acc10:(S[60],p[15x10],pn[15x10],gains[9x10],c[11x10])->(S_next[60x10],Y[30x40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+270, *w05=w+323, *w06=w+376, *w07=w+496, *w08=w+616, *w09=w+736, *w10=w+856, *w11=w+976, *w12=w+1096, *w13=w+1216, *w14=w+1336;
-  casadi_real *w15=w+1456;
+  casadi_real **res1=res+2, *w00=w+270, *w05=w+330, *w06=w+390, *w07=w+510, *w08=w+630, *w09=w+750, *w10=w+870, *w11=w+990, *w12=w+1110, *w13=w+1230, *w14=w+1350;
+  casadi_real *w15=w+1470;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8812,7 +9003,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 53, res[0]);
+  casadi_copy(w05, 60, res[0]);
   /* #7: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+15 : casadi_zeros;
   /* #8: @2 = input[2][1] */
@@ -8831,7 +9022,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+53);
+  if (res[0]) casadi_copy(w00, 60, res[0]+60);
   /* #13: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+30 : casadi_zeros;
   /* #14: @2 = input[2][2] */
@@ -8850,7 +9041,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+106);
+  if (res[0]) casadi_copy(w05, 60, res[0]+120);
   /* #19: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+45 : casadi_zeros;
   /* #20: @2 = input[2][3] */
@@ -8869,7 +9060,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+159);
+  if (res[0]) casadi_copy(w00, 60, res[0]+180);
   /* #25: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+60 : casadi_zeros;
   /* #26: @2 = input[2][4] */
@@ -8888,7 +9079,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+212);
+  if (res[0]) casadi_copy(w05, 60, res[0]+240);
   /* #31: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+75 : casadi_zeros;
   /* #32: @2 = input[2][5] */
@@ -8907,7 +9098,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+265);
+  if (res[0]) casadi_copy(w00, 60, res[0]+300);
   /* #37: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+90 : casadi_zeros;
   /* #38: @2 = input[2][6] */
@@ -8926,7 +9117,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+318);
+  if (res[0]) casadi_copy(w05, 60, res[0]+360);
   /* #43: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+105 : casadi_zeros;
   /* #44: @2 = input[2][7] */
@@ -8945,7 +9136,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+371);
+  if (res[0]) casadi_copy(w00, 60, res[0]+420);
   /* #49: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+120 : casadi_zeros;
   /* #50: @2 = input[2][8] */
@@ -8964,7 +9155,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+424);
+  if (res[0]) casadi_copy(w05, 60, res[0]+480);
   /* #55: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+135 : casadi_zeros;
   /* #56: @2 = input[2][9] */
@@ -8983,7 +9174,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #60: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+477);
+  if (res[0]) casadi_copy(w00, 60, res[0]+540);
   /* #61: output[1][0] = @6 */
   casadi_copy(w06, 120, res[1]);
   /* #62: output[1][1] = @7 */
@@ -9007,10 +9198,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_smc_step_encoders_block_acc10_acc10:(S[53],p[15x100],pn[15x100],gains[9x100],c[11x100])->(S_next[53x100],Y[30x400]) */
+/* spherical_offset_smc_step_encoders_block_acc10_acc10:(S[60],p[15x100],pn[15x100],gains[9x100],c[11x100])->(S_next[60x100],Y[30x400]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+1626, *w05=w+1679, *w06=w+2209, *w07=w+3409, *w08=w+4609, *w09=w+5809, *w10=w+7009, *w11=w+8209, *w12=w+9409, *w13=w+10609, *w14=w+11809;
-  casadi_real *w15=w+13009;
+  casadi_real **res1=res+2, *w00=w+1640, *w05=w+1700, *w06=w+2300, *w07=w+3500, *w08=w+4700, *w09=w+5900, *w10=w+7100, *w11=w+8300, *w12=w+9500, *w13=w+10700, *w14=w+11900;
+  casadi_real *w15=w+13100;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -9032,9 +9223,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -9053,9 +9244,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -9074,9 +9265,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -9095,9 +9286,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -9116,9 +9307,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @2 = input[2][5] */
@@ -9137,9 +9328,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2650);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #43: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+900 : casadi_zeros;
   /* #44: @2 = input[2][6] */
@@ -9158,9 +9349,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3180);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3600);
   /* #49: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #50: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+1050 : casadi_zeros;
   /* #51: @2 = input[2][7] */
@@ -9179,9 +9370,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #55: output[0][7] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3710);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4200);
   /* #56: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #57: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1200 : casadi_zeros;
   /* #58: @2 = input[2][8] */
@@ -9200,9 +9391,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4240);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4800);
   /* #63: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #64: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1350 : casadi_zeros;
   /* #65: @2 = input[2][9] */
@@ -9221,7 +9412,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #69: output[0][9] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4770);
+  if (res[0]) casadi_copy(w05, 600, res[0]+5400);
   /* #70: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #71: output[1][1] = @7 */
@@ -9245,9 +9436,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_smc_acc_encoders:(S[53],p[15x250],pn[15x250],gains[9x250],c[11x250])->(S_next[53x250],Y[30x1000]) */
+/* spherical_offset_smc_acc_encoders:(S[60],p[15x250],pn[15x250],gains[9x250],c[11x250])->(S_next[60x250],Y[30x1000]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+14709, *w05=w+14762, *w06=w+15292, *w07=w+16492, *w08=w+17692, *w09=w+18892, *w10=w+20092, *w15=w+21292, *w16=w+26592, *w17=w+38592;
+  casadi_real **res1=res+2, *w00=w+14800, *w05=w+14860, *w06=w+15460, *w07=w+16660, *w08=w+17860, *w09=w+19060, *w10=w+20260, *w15=w+21460, *w16=w+27460, *w17=w+39460;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04, *wr11, *wr12, *wr13, *wr14;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -9269,9 +9460,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -9290,9 +9481,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -9311,9 +9502,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -9332,9 +9523,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -9353,9 +9544,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @11 = input[1][5] */
   wr11 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @12 = input[2][5] */
@@ -9374,9 +9565,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w16;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+2650);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@15) */
-  casadi_copy(w15+5247, 53, w00);
+  casadi_copy(w15+5940, 60, w00);
   /* #43: @11 = input[1][6] */
   wr11 = arg[1] ? arg[1]+2250 : casadi_zeros;
   /* #44: @12 = input[2][6] */
@@ -9395,7 +9586,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w17;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+7950);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+9000);
   /* #49: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #50: output[1][1] = @7 */
@@ -9413,10 +9604,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_smc_chunk_encoders:(S0[53],p[15],pn[15],gains[9],c[11])->(S_end[53],Y[30x1000]) */
+/* spherical_offset_smc_chunk_encoders:(S0[60],p[15],pn[15],gains[9],c[11])->(S_end[60],Y[30x1000]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w0=w+56092, *w2=w+56145, *w3=w+59895, *w5=w+63645, *w7=w+65895, *w8=w+68645, *w9=w+81895;
+  casadi_real **res1=res+2, *rr, *w0=w+56960, *w2=w+57020, *w3=w+60770, *w5=w+64520, *w7=w+66770, *w8=w+69520, *w9=w+84520;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4, *wr6;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -9453,10 +9644,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w8;
   res1[1]=w9;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @0 = @8[13197:13250] */
-  for (rr=w0, cs=w8+13197; cs!=w8+13250; cs+=1) *rr++ = *cs;
+  /* #10: @0 = @8[14940:15000] */
+  for (rr=w0, cs=w8+14940; cs!=w8+15000; cs+=1) *rr++ = *cs;
   /* #11: output[0][0] = @0 */
-  casadi_copy(w0, 53, res[0]);
+  casadi_copy(w0, 60, res[0]);
   /* #12: output[1][0] = @9 */
   casadi_copy(w9, 30000, res[1]);
   return 0;
@@ -9531,7 +9722,7 @@ CASADI_SYMBOL_EXPORT int spherical_offset_smc_chunk_encoders_work(casadi_int *sz
   if (sz_arg) *sz_arg = 25;
   if (sz_res) *sz_res = 10;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 111895;
+  if (sz_w) *sz_w = 114520;
   return 0;
 }
 
@@ -9539,7 +9730,7 @@ CASADI_SYMBOL_EXPORT int spherical_offset_smc_chunk_encoders_work_bytes(casadi_i
   if (sz_arg) *sz_arg = 25*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 10*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 111895*sizeof(casadi_real);
+  if (sz_w) *sz_w = 114520*sizeof(casadi_real);
   return 0;
 }
 

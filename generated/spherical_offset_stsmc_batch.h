@@ -34,7 +34,7 @@ int spherical_offset_stsmc_batch_work_bytes(casadi_int *sz_arg, casadi_int* sz_r
 #define spherical_offset_stsmc_batch_SZ_ARG 70
 #define spherical_offset_stsmc_batch_SZ_RES 14
 #define spherical_offset_stsmc_batch_SZ_IW 2
-#define spherical_offset_stsmc_batch_SZ_W 80000
+#define spherical_offset_stsmc_batch_SZ_W 85702
 void spherical_offset_stsmc_batch_casadi_version(int* major, int* minor, int* patch);
 int spherical_offset_stsmc_batch_casadi_int_size(void);
 int spherical_offset_stsmc_batch_casadi_real_size(void);

@@ -117,7 +117,7 @@ CASADI_SYMBOL_EXPORT void spherical_offset_stsmc_chunk_casadi_version(int* major
 CASADI_SYMBOL_EXPORT int spherical_offset_stsmc_chunk_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int spherical_offset_stsmc_chunk_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {53, 1, 1};
+static const casadi_int casadi_s0[3] = {60, 1, 1};
 static const casadi_int casadi_s1[3] = {15, 1, 1};
 static const casadi_int casadi_s2[3] = {8, 1, 1};
 static const casadi_int casadi_s3[3] = {11, 1, 1};
@@ -126,7 +126,7 @@ static const casadi_int casadi_s4[3] = {30, 1000, 1};
 static const casadi_real casadi_zeros[1500] = 
   {0.};
 
-/* spherical_offset_stsmc_step_block:(S[53],p[15],pn[15],gains[8],c[11])->(S_next[53],Y[30x4]) */
+/* spherical_offset_stsmc_step_block:(S[60],p[15],pn[15],gains[8],c[11])->(S_next[60],Y[30x4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -260,7 +260,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a068=(a068*a070);
   a071=arg[4]? arg[4][0] : 0;
   a072=arg[4]? arg[4][3] : 0;
-  a073=arg[0]? arg[0][52] : 0;
+  a073=arg[0]? arg[0][59] : 0;
   a074=(a072*a073);
   a074=sin(a074);
   a075=(a071*a074);
@@ -7269,479 +7269,670 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][29]=a145;
   a145=arg[0]? arg[0][30] : 0;
   a002=casadi_fabs(a170);
-  a002=casadi_fmax(a145,a002);
-  a002=(a030?a002:0);
-  a145=(a001?a145:0);
-  a002=(a002+a145);
-  a145=casadi_fabs(a044);
-  a145=casadi_fmax(a002,a145);
-  a145=(a198?a145:0);
-  a002=(a164?a002:0);
-  a145=(a145+a002);
-  a002=casadi_fabs(a210);
-  a002=casadi_fmax(a145,a002);
-  a002=(a230?a002:0);
-  a145=(a169?a145:0);
-  a002=(a002+a145);
-  a145=casadi_fabs(a099);
-  a145=casadi_fmax(a002,a145);
-  a145=(a158?a145:0);
-  a002=(a178?a002:0);
-  a145=(a145+a002);
-  if (res[0]!=0) res[0][30]=a145;
-  a145=arg[0]? arg[0][31] : 0;
-  a002=casadi_fabs(a153);
-  a002=casadi_fmax(a145,a002);
-  a002=(a030?a002:0);
-  a145=(a001?a145:0);
-  a002=(a002+a145);
-  a145=casadi_fabs(a185);
-  a145=casadi_fmax(a002,a145);
-  a145=(a198?a145:0);
-  a002=(a164?a002:0);
-  a145=(a145+a002);
-  a002=casadi_fabs(a175);
-  a002=casadi_fmax(a145,a002);
-  a002=(a230?a002:0);
-  a145=(a169?a145:0);
-  a002=(a002+a145);
-  a145=casadi_fabs(a132);
-  a145=casadi_fmax(a002,a145);
-  a145=(a158?a145:0);
-  a002=(a178?a002:0);
-  a145=(a145+a002);
-  if (res[0]!=0) res[0][31]=a145;
-  a145=arg[0]? arg[0][32] : 0;
-  a002=casadi_fabs(a039);
-  a002=casadi_fmax(a145,a002);
-  a002=(a030?a002:0);
-  a145=(a001?a145:0);
-  a002=(a002+a145);
-  a145=casadi_fabs(a041);
-  a145=casadi_fmax(a002,a145);
-  a145=(a198?a145:0);
-  a002=(a164?a002:0);
-  a145=(a145+a002);
-  a002=casadi_fabs(a165);
-  a002=casadi_fmax(a145,a002);
-  a002=(a230?a002:0);
-  a145=(a169?a145:0);
-  a002=(a002+a145);
-  a145=casadi_fabs(a053);
-  a145=casadi_fmax(a002,a145);
-  a145=(a158?a145:0);
-  a002=(a178?a002:0);
-  a145=(a145+a002);
-  if (res[0]!=0) res[0][32]=a145;
-  a145=arg[0]? arg[0][33] : 0;
-  a002=casadi_fabs(a052);
-  a002=casadi_fmax(a145,a002);
-  a002=(a030?a002:0);
-  a145=(a001?a145:0);
-  a002=(a002+a145);
-  a145=casadi_fabs(a033);
-  a145=casadi_fmax(a002,a145);
-  a145=(a198?a145:0);
-  a002=(a164?a002:0);
-  a145=(a145+a002);
-  a002=casadi_fabs(a199);
-  a002=casadi_fmax(a145,a002);
-  a002=(a230?a002:0);
-  a145=(a169?a145:0);
-  a002=(a002+a145);
-  a145=casadi_fabs(a064);
-  a145=casadi_fmax(a002,a145);
-  a145=(a158?a145:0);
-  a002=(a178?a002:0);
-  a145=(a145+a002);
-  if (res[0]!=0) res[0][33]=a145;
-  a145=arg[0]? arg[0][34] : 0;
-  a002=casadi_fabs(a051);
-  a002=casadi_fmax(a145,a002);
-  a002=(a030?a002:0);
-  a001=(a001?a145:0);
-  a002=(a002+a001);
+  a237=casadi_fmax(a145,a002);
+  a237=(a030?a237:0);
+  a236=(a001?a145:0);
+  a237=(a237+a236);
+  a236=casadi_fabs(a044);
+  a075=casadi_fmax(a237,a236);
+  a075=(a198?a075:0);
+  a211=(a164?a237:0);
+  a075=(a075+a211);
+  a211=casadi_fabs(a210);
+  a043=casadi_fmax(a075,a211);
+  a043=(a230?a043:0);
+  a174=(a169?a075:0);
+  a043=(a043+a174);
+  a174=casadi_fabs(a099);
+  a056=casadi_fmax(a043,a174);
+  a056=(a158?a056:0);
+  a083=(a178?a043:0);
+  a056=(a056+a083);
+  if (res[0]!=0) res[0][30]=a056;
+  a056=arg[0]? arg[0][31] : 0;
+  a083=casadi_fabs(a153);
+  a006=casadi_fmax(a056,a083);
+  a006=(a030?a006:0);
+  a167=(a001?a056:0);
+  a006=(a006+a167);
+  a167=casadi_fabs(a185);
+  a105=casadi_fmax(a006,a167);
+  a105=(a198?a105:0);
+  a134=(a164?a006:0);
+  a105=(a105+a134);
+  a134=casadi_fabs(a175);
+  a058=casadi_fmax(a105,a134);
+  a058=(a230?a058:0);
+  a031=(a169?a105:0);
+  a058=(a058+a031);
+  a031=casadi_fabs(a132);
+  a139=casadi_fmax(a058,a031);
+  a139=(a158?a139:0);
+  a103=(a178?a058:0);
+  a139=(a139+a103);
+  if (res[0]!=0) res[0][31]=a139;
+  a139=arg[0]? arg[0][32] : 0;
+  a103=casadi_fabs(a039);
+  a054=casadi_fmax(a139,a103);
+  a054=(a030?a054:0);
+  a133=(a001?a139:0);
+  a054=(a054+a133);
+  a133=casadi_fabs(a041);
+  a102=casadi_fmax(a054,a133);
+  a102=(a198?a102:0);
+  a020=(a164?a054:0);
+  a102=(a102+a020);
+  a020=casadi_fabs(a165);
+  a003=casadi_fmax(a102,a020);
+  a003=(a230?a003:0);
+  a141=(a169?a102:0);
+  a003=(a003+a141);
+  a141=casadi_fabs(a053);
+  a219=casadi_fmax(a003,a141);
+  a219=(a158?a219:0);
+  a000=(a178?a003:0);
+  a219=(a219+a000);
+  if (res[0]!=0) res[0][32]=a219;
+  a219=arg[0]? arg[0][33] : 0;
+  a000=casadi_fabs(a052);
+  a108=casadi_fmax(a219,a000);
+  a108=(a030?a108:0);
+  a127=(a001?a219:0);
+  a108=(a108+a127);
+  a127=casadi_fabs(a033);
+  a098=casadi_fmax(a108,a127);
+  a098=(a198?a098:0);
+  a226=(a164?a108:0);
+  a098=(a098+a226);
+  a226=casadi_fabs(a199);
+  a065=casadi_fmax(a098,a226);
+  a065=(a230?a065:0);
+  a009=(a169?a098:0);
+  a065=(a065+a009);
+  a009=casadi_fabs(a064);
+  a022=casadi_fmax(a065,a009);
+  a022=(a158?a022:0);
+  a025=(a178?a065:0);
+  a022=(a022+a025);
+  if (res[0]!=0) res[0][33]=a022;
+  a022=arg[0]? arg[0][34] : 0;
+  a025=casadi_fabs(a051);
+  a112=casadi_fmax(a022,a025);
+  a112=(a030?a112:0);
+  a001=(a001?a022:0);
+  a112=(a112+a001);
   a001=casadi_fabs(a060);
-  a001=casadi_fmax(a002,a001);
-  a001=(a198?a001:0);
-  a164=(a164?a002:0);
-  a001=(a001+a164);
+  a010=casadi_fmax(a112,a001);
+  a010=(a198?a010:0);
+  a164=(a164?a112:0);
+  a010=(a010+a164);
   a164=casadi_fabs(a188);
-  a164=casadi_fmax(a001,a164);
-  a164=(a230?a164:0);
-  a169=(a169?a001:0);
-  a164=(a164+a169);
+  a172=casadi_fmax(a010,a164);
+  a172=(a230?a172:0);
+  a169=(a169?a010:0);
+  a172=(a172+a169);
   a169=casadi_fabs(a151);
-  a169=casadi_fmax(a164,a169);
-  a169=(a158?a169:0);
-  a178=(a178?a164:0);
-  a169=(a169+a178);
-  if (res[0]!=0) res[0][34]=a169;
-  a169=arg[4]? arg[4][5] : 0;
-  a178=(a169<=a026);
-  a178=(a158&&a178);
-  a164=(a169<=a222);
-  a164=(a230&&a164);
-  a001=(a169<=a092);
-  a001=(a198&&a001);
-  a169=(a169<=a014);
-  a169=(a030&&a169);
-  a002=arg[0]? arg[0][35] : 0;
-  a145=casadi_fmin(a002,a170);
-  a145=(a169?a145:0);
-  a237=(!a169);
-  a002=(a237?a002:0);
-  a145=(a145+a002);
-  a002=casadi_fmin(a145,a044);
-  a002=(a001?a002:0);
-  a236=(!a001);
-  a145=(a236?a145:0);
-  a002=(a002+a145);
-  a145=casadi_fmin(a002,a210);
-  a145=(a164?a145:0);
-  a075=(!a164);
-  a002=(a075?a002:0);
-  a145=(a145+a002);
-  a002=casadi_fmin(a145,a099);
-  a002=(a178?a002:0);
-  a211=(!a178);
-  a145=(a211?a145:0);
-  a002=(a002+a145);
-  if (res[0]!=0) res[0][35]=a002;
-  a002=arg[0]? arg[0][36] : 0;
-  a145=casadi_fmin(a002,a153);
-  a145=(a169?a145:0);
-  a002=(a237?a002:0);
-  a145=(a145+a002);
-  a002=casadi_fmin(a145,a185);
-  a002=(a001?a002:0);
-  a145=(a236?a145:0);
-  a002=(a002+a145);
-  a145=casadi_fmin(a002,a175);
-  a145=(a164?a145:0);
-  a002=(a075?a002:0);
-  a145=(a145+a002);
-  a002=casadi_fmin(a145,a132);
-  a002=(a178?a002:0);
-  a145=(a211?a145:0);
-  a002=(a002+a145);
-  if (res[0]!=0) res[0][36]=a002;
-  a002=arg[0]? arg[0][37] : 0;
-  a145=casadi_fmin(a002,a039);
-  a145=(a169?a145:0);
-  a002=(a237?a002:0);
-  a145=(a145+a002);
-  a002=casadi_fmin(a145,a041);
-  a002=(a001?a002:0);
-  a145=(a236?a145:0);
-  a002=(a002+a145);
-  a145=casadi_fmin(a002,a165);
-  a145=(a164?a145:0);
-  a002=(a075?a002:0);
-  a145=(a145+a002);
-  a002=casadi_fmin(a145,a053);
-  a002=(a178?a002:0);
-  a145=(a211?a145:0);
-  a002=(a002+a145);
-  if (res[0]!=0) res[0][37]=a002;
-  a002=arg[0]? arg[0][38] : 0;
-  a145=casadi_fmin(a002,a052);
-  a145=(a169?a145:0);
-  a002=(a237?a002:0);
-  a145=(a145+a002);
-  a002=casadi_fmin(a145,a033);
-  a002=(a001?a002:0);
-  a145=(a236?a145:0);
-  a002=(a002+a145);
-  a145=casadi_fmin(a002,a199);
-  a145=(a164?a145:0);
-  a002=(a075?a002:0);
-  a145=(a145+a002);
-  a002=casadi_fmin(a145,a064);
-  a002=(a178?a002:0);
-  a145=(a211?a145:0);
-  a002=(a002+a145);
-  if (res[0]!=0) res[0][38]=a002;
-  a002=arg[0]? arg[0][39] : 0;
-  a145=casadi_fmin(a002,a051);
-  a145=(a169?a145:0);
-  a002=(a237?a002:0);
-  a145=(a145+a002);
-  a002=casadi_fmin(a145,a060);
-  a002=(a001?a002:0);
-  a145=(a236?a145:0);
-  a002=(a002+a145);
-  a145=casadi_fmin(a002,a188);
-  a145=(a164?a145:0);
-  a002=(a075?a002:0);
-  a145=(a145+a002);
-  a002=casadi_fmin(a145,a151);
-  a002=(a178?a002:0);
-  a145=(a211?a145:0);
-  a002=(a002+a145);
-  if (res[0]!=0) res[0][39]=a002;
-  a002=arg[0]? arg[0][40] : 0;
-  a145=casadi_fmax(a002,a170);
-  a145=(a169?a145:0);
-  a002=(a237?a002:0);
-  a145=(a145+a002);
-  a002=casadi_fmax(a145,a044);
-  a002=(a001?a002:0);
-  a145=(a236?a145:0);
-  a002=(a002+a145);
-  a145=casadi_fmax(a002,a210);
-  a145=(a164?a145:0);
-  a002=(a075?a002:0);
-  a145=(a145+a002);
-  a002=casadi_fmax(a145,a099);
-  a002=(a178?a002:0);
-  a145=(a211?a145:0);
-  a002=(a002+a145);
-  if (res[0]!=0) res[0][40]=a002;
-  a002=arg[0]? arg[0][41] : 0;
-  a145=casadi_fmax(a002,a153);
-  a145=(a169?a145:0);
-  a002=(a237?a002:0);
-  a145=(a145+a002);
-  a002=casadi_fmax(a145,a185);
-  a002=(a001?a002:0);
-  a145=(a236?a145:0);
-  a002=(a002+a145);
-  a145=casadi_fmax(a002,a175);
-  a145=(a164?a145:0);
-  a002=(a075?a002:0);
-  a145=(a145+a002);
-  a002=casadi_fmax(a145,a132);
-  a002=(a178?a002:0);
-  a145=(a211?a145:0);
-  a002=(a002+a145);
-  if (res[0]!=0) res[0][41]=a002;
-  a002=arg[0]? arg[0][42] : 0;
-  a145=casadi_fmax(a002,a039);
-  a145=(a169?a145:0);
-  a002=(a237?a002:0);
-  a145=(a145+a002);
-  a002=casadi_fmax(a145,a041);
-  a002=(a001?a002:0);
-  a145=(a236?a145:0);
-  a002=(a002+a145);
-  a145=casadi_fmax(a002,a165);
-  a145=(a164?a145:0);
-  a002=(a075?a002:0);
-  a145=(a145+a002);
-  a002=casadi_fmax(a145,a053);
-  a002=(a178?a002:0);
-  a145=(a211?a145:0);
-  a002=(a002+a145);
-  if (res[0]!=0) res[0][42]=a002;
-  a002=arg[0]? arg[0][43] : 0;
-  a145=casadi_fmax(a002,a052);
-  a145=(a169?a145:0);
-  a002=(a237?a002:0);
-  a145=(a145+a002);
-  a002=casadi_fmax(a145,a033);
-  a002=(a001?a002:0);
-  a145=(a236?a145:0);
-  a002=(a002+a145);
-  a145=casadi_fmax(a002,a199);
-  a145=(a164?a145:0);
-  a002=(a075?a002:0);
-  a145=(a145+a002);
-  a002=casadi_fmax(a145,a064);
-  a002=(a178?a002:0);
-  a145=(a211?a145:0);
-  a002=(a002+a145);
-  if (res[0]!=0) res[0][43]=a002;
-  a002=arg[0]? arg[0][44] : 0;
-  a145=casadi_fmax(a002,a051);
-  a169=(a169?a145:0);
-  a237=(a237?a002:0);
-  a169=(a169+a237);
-  a237=casadi_fmax(a169,a060);
-  a001=(a001?a237:0);
-  a236=(a236?a169:0);
-  a001=(a001+a236);
-  a236=casadi_fmax(a001,a188);
-  a164=(a164?a236:0);
-  a075=(a075?a001:0);
-  a164=(a164+a075);
-  a075=casadi_fmax(a164,a151);
-  a178=(a178?a075:0);
-  a211=(a211?a164:0);
-  a178=(a178+a211);
-  if (res[0]!=0) res[0][44]=a178;
-  a178=arg[0]? arg[0][45] : 0;
-  a211=casadi_sq(a063);
-  a164=casadi_sq(a094);
-  a211=(a211+a164);
-  a164=casadi_sq(a107);
-  a211=(a211+a164);
-  a211=(a211*a005);
-  a211=(a030?a211:0);
-  a178=(a178+a211);
-  a211=casadi_sq(a074);
-  a164=casadi_sq(a036);
-  a211=(a211+a164);
-  a164=casadi_sq(a162);
-  a211=(a211+a164);
-  a211=(a211*a005);
-  a211=(a198?a211:0);
-  a178=(a178+a211);
-  a211=casadi_sq(a154);
-  a164=casadi_sq(a131);
-  a211=(a211+a164);
-  a164=casadi_sq(a035);
-  a211=(a211+a164);
-  a211=(a211*a005);
-  a211=(a230?a211:0);
-  a178=(a178+a211);
-  a211=casadi_sq(a062);
-  a164=casadi_sq(a223);
-  a211=(a211+a164);
-  a164=casadi_sq(a220);
-  a211=(a211+a164);
-  a211=(a211*a005);
-  a211=(a158?a211:0);
-  a178=(a178+a211);
-  if (res[0]!=0) res[0][45]=a178;
-  a178=arg[0]? arg[0][46] : 0;
-  a030=(a030&&a163);
-  a211=2.;
-  a164=(a005/a211);
-  a073=(a073<a164);
-  a073=(!a073);
-  a164=arg[0]? arg[0][49] : 0;
-  a075=(a081+a164);
-  a075=casadi_fabs(a075);
-  a075=(a073?a075:0);
-  a075=(a030?a075:0);
-  a178=(a178+a075);
-  a198=(a198&&a200);
-  a075=(a005/a211);
-  a075=(a014<a075);
+  a059=casadi_fmax(a172,a169);
+  a059=(a158?a059:0);
+  a178=(a178?a172:0);
+  a059=(a059+a178);
+  if (res[0]!=0) res[0][34]=a059;
+  a043=(a043<a174);
+  a043=(a158&&a043);
+  a174=(a043?a099:0);
+  a043=(!a043);
+  a075=(a075<a211);
+  a075=(a230&&a075);
+  a211=(a075?a210:0);
   a075=(!a075);
+  a237=(a237<a236);
+  a237=(a198&&a237);
+  a236=(a237?a044:0);
+  a237=(!a237);
+  a145=(a145<a002);
+  a145=(a030&&a145);
+  a002=(a145?a170:0);
+  a145=(!a145);
+  a059=arg[0]? arg[0][35] : 0;
+  a145=(a145?a059:0);
+  a002=(a002+a145);
+  a237=(a237?a002:0);
+  a236=(a236+a237);
+  a075=(a075?a236:0);
+  a211=(a211+a075);
+  a043=(a043?a211:0);
+  a174=(a174+a043);
+  if (res[0]!=0) res[0][35]=a174;
+  a058=(a058<a031);
+  a058=(a158&&a058);
+  a031=(a058?a132:0);
+  a058=(!a058);
+  a105=(a105<a134);
+  a105=(a230&&a105);
+  a134=(a105?a175:0);
+  a105=(!a105);
+  a006=(a006<a167);
+  a006=(a198&&a006);
+  a167=(a006?a185:0);
+  a006=(!a006);
+  a056=(a056<a083);
+  a056=(a030&&a056);
+  a083=(a056?a153:0);
+  a056=(!a056);
+  a174=arg[0]? arg[0][36] : 0;
+  a056=(a056?a174:0);
+  a083=(a083+a056);
+  a006=(a006?a083:0);
+  a167=(a167+a006);
+  a105=(a105?a167:0);
+  a134=(a134+a105);
+  a058=(a058?a134:0);
+  a031=(a031+a058);
+  if (res[0]!=0) res[0][36]=a031;
+  a003=(a003<a141);
+  a003=(a158&&a003);
+  a141=(a003?a053:0);
+  a003=(!a003);
+  a102=(a102<a020);
+  a102=(a230&&a102);
+  a020=(a102?a165:0);
+  a102=(!a102);
+  a054=(a054<a133);
+  a054=(a198&&a054);
+  a133=(a054?a041:0);
+  a054=(!a054);
+  a139=(a139<a103);
+  a139=(a030&&a139);
+  a103=(a139?a039:0);
+  a139=(!a139);
+  a031=arg[0]? arg[0][37] : 0;
+  a139=(a139?a031:0);
+  a103=(a103+a139);
+  a054=(a054?a103:0);
+  a133=(a133+a054);
+  a102=(a102?a133:0);
+  a020=(a020+a102);
+  a003=(a003?a020:0);
+  a141=(a141+a003);
+  if (res[0]!=0) res[0][37]=a141;
+  a065=(a065<a009);
+  a065=(a158&&a065);
+  a009=(a065?a064:0);
+  a065=(!a065);
+  a098=(a098<a226);
+  a098=(a230&&a098);
+  a226=(a098?a199:0);
+  a098=(!a098);
+  a108=(a108<a127);
+  a108=(a198&&a108);
+  a127=(a108?a033:0);
+  a108=(!a108);
+  a219=(a219<a000);
+  a219=(a030&&a219);
+  a000=(a219?a052:0);
+  a219=(!a219);
+  a141=arg[0]? arg[0][38] : 0;
+  a219=(a219?a141:0);
+  a000=(a000+a219);
+  a108=(a108?a000:0);
+  a127=(a127+a108);
+  a098=(a098?a127:0);
+  a226=(a226+a098);
+  a065=(a065?a226:0);
+  a009=(a009+a065);
+  if (res[0]!=0) res[0][38]=a009;
+  a172=(a172<a169);
+  a172=(a158&&a172);
+  a169=(a172?a151:0);
+  a172=(!a172);
+  a010=(a010<a164);
+  a010=(a230&&a010);
+  a164=(a010?a188:0);
+  a010=(!a010);
+  a112=(a112<a001);
+  a112=(a198&&a112);
+  a001=(a112?a060:0);
+  a112=(!a112);
+  a022=(a022<a025);
+  a022=(a030&&a022);
+  a025=(a022?a051:0);
+  a022=(!a022);
+  a009=arg[0]? arg[0][39] : 0;
+  a022=(a022?a009:0);
+  a025=(a025+a022);
+  a112=(a112?a025:0);
+  a001=(a001+a112);
+  a010=(a010?a001:0);
+  a164=(a164+a010);
+  a172=(a172?a164:0);
+  a169=(a169+a172);
+  if (res[0]!=0) res[0][39]=a169;
+  a169=1.7453292519943295e-02;
+  a172=casadi_fabs(a210);
+  a172=(a169<a172);
+  a172=(a158&&a172);
+  a164=(a172?a026:0);
+  a172=(!a172);
+  a010=casadi_fabs(a044);
+  a010=(a169<a010);
+  a010=(a230&&a010);
+  a001=(a010?a222:0);
+  a010=(!a010);
+  a112=casadi_fabs(a170);
+  a112=(a169<a112);
+  a112=(a198&&a112);
+  a025=(a112?a092:0);
+  a112=(!a112);
+  a022=casadi_fabs(a004);
+  a022=(a169<a022);
+  a022=(a030&&a022);
+  a009=(a022?a014:0);
+  a022=(!a022);
+  a065=arg[0]? arg[0][40] : 0;
+  a022=(a022?a065:0);
+  a009=(a009+a022);
+  a112=(a112?a009:0);
+  a025=(a025+a112);
+  a010=(a010?a025:0);
+  a001=(a001+a010);
+  a172=(a172?a001:0);
+  a164=(a164+a172);
+  if (res[0]!=0) res[0][40]=a164;
+  a164=casadi_fabs(a175);
+  a164=(a169<a164);
+  a164=(a158&&a164);
+  a172=(a164?a026:0);
+  a164=(!a164);
+  a001=casadi_fabs(a185);
+  a001=(a169<a001);
+  a001=(a230&&a001);
+  a010=(a001?a222:0);
+  a001=(!a001);
+  a025=casadi_fabs(a153);
+  a025=(a169<a025);
+  a025=(a198&&a025);
+  a112=(a025?a092:0);
+  a025=(!a025);
+  a009=casadi_fabs(a024);
+  a169=(a169<a009);
+  a169=(a030&&a169);
+  a009=(a169?a014:0);
+  a169=(!a169);
+  a022=arg[0]? arg[0][41] : 0;
+  a169=(a169?a022:0);
+  a009=(a009+a169);
+  a025=(a025?a009:0);
+  a112=(a112+a025);
+  a001=(a001?a112:0);
+  a010=(a010+a001);
+  a164=(a164?a010:0);
+  a172=(a172+a164);
+  if (res[0]!=0) res[0][41]=a172;
+  a172=arg[4]? arg[4][5] : 0;
+  a164=(a172<=a026);
+  a164=(a158&&a164);
+  a010=(a172<=a222);
+  a010=(a230&&a010);
+  a001=(a172<=a092);
+  a001=(a198&&a001);
+  a172=(a172<=a014);
+  a172=(a030&&a172);
+  a112=arg[0]? arg[0][42] : 0;
+  a025=casadi_fmin(a112,a170);
+  a025=(a172?a025:0);
+  a009=(!a172);
+  a112=(a009?a112:0);
+  a025=(a025+a112);
+  a112=casadi_fmin(a025,a044);
+  a112=(a001?a112:0);
+  a169=(!a001);
+  a025=(a169?a025:0);
+  a112=(a112+a025);
+  a025=casadi_fmin(a112,a210);
+  a025=(a010?a025:0);
+  a022=(!a010);
+  a112=(a022?a112:0);
+  a025=(a025+a112);
+  a112=casadi_fmin(a025,a099);
+  a112=(a164?a112:0);
+  a065=(!a164);
+  a025=(a065?a025:0);
+  a112=(a112+a025);
+  if (res[0]!=0) res[0][42]=a112;
+  a112=arg[0]? arg[0][43] : 0;
+  a025=casadi_fmin(a112,a153);
+  a025=(a172?a025:0);
+  a112=(a009?a112:0);
+  a025=(a025+a112);
+  a112=casadi_fmin(a025,a185);
+  a112=(a001?a112:0);
+  a025=(a169?a025:0);
+  a112=(a112+a025);
+  a025=casadi_fmin(a112,a175);
+  a025=(a010?a025:0);
+  a112=(a022?a112:0);
+  a025=(a025+a112);
+  a112=casadi_fmin(a025,a132);
+  a112=(a164?a112:0);
+  a025=(a065?a025:0);
+  a112=(a112+a025);
+  if (res[0]!=0) res[0][43]=a112;
+  a112=arg[0]? arg[0][44] : 0;
+  a025=casadi_fmin(a112,a039);
+  a025=(a172?a025:0);
+  a112=(a009?a112:0);
+  a025=(a025+a112);
+  a112=casadi_fmin(a025,a041);
+  a112=(a001?a112:0);
+  a025=(a169?a025:0);
+  a112=(a112+a025);
+  a025=casadi_fmin(a112,a165);
+  a025=(a010?a025:0);
+  a112=(a022?a112:0);
+  a025=(a025+a112);
+  a112=casadi_fmin(a025,a053);
+  a112=(a164?a112:0);
+  a025=(a065?a025:0);
+  a112=(a112+a025);
+  if (res[0]!=0) res[0][44]=a112;
+  a112=arg[0]? arg[0][45] : 0;
+  a025=casadi_fmin(a112,a052);
+  a025=(a172?a025:0);
+  a112=(a009?a112:0);
+  a025=(a025+a112);
+  a112=casadi_fmin(a025,a033);
+  a112=(a001?a112:0);
+  a025=(a169?a025:0);
+  a112=(a112+a025);
+  a025=casadi_fmin(a112,a199);
+  a025=(a010?a025:0);
+  a112=(a022?a112:0);
+  a025=(a025+a112);
+  a112=casadi_fmin(a025,a064);
+  a112=(a164?a112:0);
+  a025=(a065?a025:0);
+  a112=(a112+a025);
+  if (res[0]!=0) res[0][45]=a112;
+  a112=arg[0]? arg[0][46] : 0;
+  a025=casadi_fmin(a112,a051);
+  a025=(a172?a025:0);
+  a112=(a009?a112:0);
+  a025=(a025+a112);
+  a112=casadi_fmin(a025,a060);
+  a112=(a001?a112:0);
+  a025=(a169?a025:0);
+  a112=(a112+a025);
+  a025=casadi_fmin(a112,a188);
+  a025=(a010?a025:0);
+  a112=(a022?a112:0);
+  a025=(a025+a112);
+  a112=casadi_fmin(a025,a151);
+  a112=(a164?a112:0);
+  a025=(a065?a025:0);
+  a112=(a112+a025);
+  if (res[0]!=0) res[0][46]=a112;
+  a112=arg[0]? arg[0][47] : 0;
+  a025=casadi_fmax(a112,a170);
+  a025=(a172?a025:0);
+  a112=(a009?a112:0);
+  a025=(a025+a112);
+  a112=casadi_fmax(a025,a044);
+  a112=(a001?a112:0);
+  a025=(a169?a025:0);
+  a112=(a112+a025);
+  a025=casadi_fmax(a112,a210);
+  a025=(a010?a025:0);
+  a112=(a022?a112:0);
+  a025=(a025+a112);
+  a112=casadi_fmax(a025,a099);
+  a112=(a164?a112:0);
+  a025=(a065?a025:0);
+  a112=(a112+a025);
+  if (res[0]!=0) res[0][47]=a112;
+  a112=arg[0]? arg[0][48] : 0;
+  a025=casadi_fmax(a112,a153);
+  a025=(a172?a025:0);
+  a112=(a009?a112:0);
+  a025=(a025+a112);
+  a112=casadi_fmax(a025,a185);
+  a112=(a001?a112:0);
+  a025=(a169?a025:0);
+  a112=(a112+a025);
+  a025=casadi_fmax(a112,a175);
+  a025=(a010?a025:0);
+  a112=(a022?a112:0);
+  a025=(a025+a112);
+  a112=casadi_fmax(a025,a132);
+  a112=(a164?a112:0);
+  a025=(a065?a025:0);
+  a112=(a112+a025);
+  if (res[0]!=0) res[0][48]=a112;
+  a112=arg[0]? arg[0][49] : 0;
+  a025=casadi_fmax(a112,a039);
+  a025=(a172?a025:0);
+  a112=(a009?a112:0);
+  a025=(a025+a112);
+  a112=casadi_fmax(a025,a041);
+  a112=(a001?a112:0);
+  a025=(a169?a025:0);
+  a112=(a112+a025);
+  a025=casadi_fmax(a112,a165);
+  a025=(a010?a025:0);
+  a112=(a022?a112:0);
+  a025=(a025+a112);
+  a112=casadi_fmax(a025,a053);
+  a112=(a164?a112:0);
+  a025=(a065?a025:0);
+  a112=(a112+a025);
+  if (res[0]!=0) res[0][49]=a112;
+  a112=arg[0]? arg[0][50] : 0;
+  a025=casadi_fmax(a112,a052);
+  a025=(a172?a025:0);
+  a112=(a009?a112:0);
+  a025=(a025+a112);
+  a112=casadi_fmax(a025,a033);
+  a112=(a001?a112:0);
+  a025=(a169?a025:0);
+  a112=(a112+a025);
+  a025=casadi_fmax(a112,a199);
+  a025=(a010?a025:0);
+  a112=(a022?a112:0);
+  a025=(a025+a112);
+  a112=casadi_fmax(a025,a064);
+  a112=(a164?a112:0);
+  a025=(a065?a025:0);
+  a112=(a112+a025);
+  if (res[0]!=0) res[0][50]=a112;
+  a112=arg[0]? arg[0][51] : 0;
+  a025=casadi_fmax(a112,a051);
+  a172=(a172?a025:0);
+  a009=(a009?a112:0);
+  a172=(a172+a009);
+  a009=casadi_fmax(a172,a060);
+  a001=(a001?a009:0);
+  a169=(a169?a172:0);
+  a001=(a001+a169);
+  a169=casadi_fmax(a001,a188);
+  a010=(a010?a169:0);
+  a022=(a022?a001:0);
+  a010=(a010+a022);
+  a022=casadi_fmax(a010,a151);
+  a164=(a164?a022:0);
+  a065=(a065?a010:0);
+  a164=(a164+a065);
+  if (res[0]!=0) res[0][51]=a164;
+  a164=arg[0]? arg[0][52] : 0;
+  a065=casadi_sq(a063);
+  a010=casadi_sq(a094);
+  a065=(a065+a010);
+  a010=casadi_sq(a107);
+  a065=(a065+a010);
+  a065=(a065*a005);
+  a065=(a030?a065:0);
+  a164=(a164+a065);
+  a065=casadi_sq(a074);
+  a010=casadi_sq(a036);
+  a065=(a065+a010);
+  a010=casadi_sq(a162);
+  a065=(a065+a010);
+  a065=(a065*a005);
+  a065=(a198?a065:0);
+  a164=(a164+a065);
+  a065=casadi_sq(a154);
+  a010=casadi_sq(a131);
+  a065=(a065+a010);
+  a010=casadi_sq(a035);
+  a065=(a065+a010);
+  a065=(a065*a005);
+  a065=(a230?a065:0);
+  a164=(a164+a065);
+  a065=casadi_sq(a062);
+  a010=casadi_sq(a223);
+  a065=(a065+a010);
+  a010=casadi_sq(a220);
+  a065=(a065+a010);
+  a065=(a065*a005);
+  a065=(a158?a065:0);
+  a164=(a164+a065);
+  if (res[0]!=0) res[0][52]=a164;
+  a164=arg[0]? arg[0][53] : 0;
+  a030=(a030&&a163);
+  a065=2.;
+  a010=(a005/a065);
+  a073=(a073<a010);
+  a073=(!a073);
+  a010=arg[0]? arg[0][56] : 0;
+  a022=(a081+a010);
+  a022=casadi_fabs(a022);
+  a022=(a073?a022:0);
+  a022=(a030?a022:0);
+  a164=(a164+a022);
+  a198=(a198&&a200);
+  a022=(a005/a065);
+  a022=(a014<a022);
+  a022=(!a022);
   a081=(-a081);
   a081=(a163?a081:0);
-  a164=(a148?a164:0);
-  a164=(a081+a164);
-  a001=(a037+a164);
+  a010=(a148?a010:0);
+  a010=(a081+a010);
+  a001=(a037+a010);
   a001=casadi_fabs(a001);
-  a001=(a075?a001:0);
+  a001=(a022?a001:0);
   a001=(a198?a001:0);
-  a178=(a178+a001);
+  a164=(a164+a001);
   a230=(a230&&a225);
-  a001=(a005/a211);
+  a001=(a005/a065);
   a001=(a092<a001);
   a001=(!a001);
   a037=(-a037);
   a037=(a200?a037:0);
-  a164=(a203?a164:0);
-  a164=(a037+a164);
-  a236=(a195+a164);
-  a236=casadi_fabs(a236);
-  a236=(a001?a236:0);
-  a236=(a230?a236:0);
-  a178=(a178+a236);
+  a010=(a203?a010:0);
+  a010=(a037+a010);
+  a169=(a195+a010);
+  a169=casadi_fabs(a169);
+  a169=(a001?a169:0);
+  a169=(a230?a169:0);
+  a164=(a164+a169);
   a158=(a158&&a016);
-  a005=(a005/a211);
+  a005=(a005/a065);
   a005=(a222<a005);
   a005=(!a005);
   a195=(-a195);
   a195=(a225?a195:0);
-  a164=(a228?a164:0);
-  a164=(a195+a164);
-  a211=(a049+a164);
-  a211=casadi_fabs(a211);
-  a211=(a005?a211:0);
-  a211=(a158?a211:0);
-  a178=(a178+a211);
-  if (res[0]!=0) res[0][46]=a178;
-  a178=arg[0]? arg[0][47] : 0;
-  a211=arg[0]? arg[0][50] : 0;
-  a236=(a113+a211);
-  a236=casadi_fabs(a236);
-  a236=(a073?a236:0);
-  a236=(a030?a236:0);
-  a178=(a178+a236);
+  a010=(a228?a010:0);
+  a010=(a195+a010);
+  a065=(a049+a010);
+  a065=casadi_fabs(a065);
+  a065=(a005?a065:0);
+  a065=(a158?a065:0);
+  a164=(a164+a065);
+  if (res[0]!=0) res[0][53]=a164;
+  a164=arg[0]? arg[0][54] : 0;
+  a065=arg[0]? arg[0][57] : 0;
+  a169=(a113+a065);
+  a169=casadi_fabs(a169);
+  a169=(a073?a169:0);
+  a169=(a030?a169:0);
+  a164=(a164+a169);
   a113=(-a113);
   a113=(a163?a113:0);
-  a211=(a148?a211:0);
-  a211=(a113+a211);
-  a236=(a179+a211);
-  a236=casadi_fabs(a236);
-  a236=(a075?a236:0);
-  a236=(a198?a236:0);
-  a178=(a178+a236);
+  a065=(a148?a065:0);
+  a065=(a113+a065);
+  a169=(a179+a065);
+  a169=casadi_fabs(a169);
+  a169=(a022?a169:0);
+  a169=(a198?a169:0);
+  a164=(a164+a169);
   a179=(-a179);
   a179=(a200?a179:0);
-  a211=(a203?a211:0);
-  a211=(a179+a211);
-  a236=(a191+a211);
-  a236=casadi_fabs(a236);
-  a236=(a001?a236:0);
-  a236=(a230?a236:0);
-  a178=(a178+a236);
+  a065=(a203?a065:0);
+  a065=(a179+a065);
+  a169=(a191+a065);
+  a169=casadi_fabs(a169);
+  a169=(a001?a169:0);
+  a169=(a230?a169:0);
+  a164=(a164+a169);
   a191=(-a191);
   a191=(a225?a191:0);
-  a211=(a228?a211:0);
-  a211=(a191+a211);
-  a236=(a076+a211);
-  a236=casadi_fabs(a236);
-  a236=(a005?a236:0);
-  a236=(a158?a236:0);
-  a178=(a178+a236);
-  if (res[0]!=0) res[0][47]=a178;
-  a178=arg[0]? arg[0][48] : 0;
-  a236=arg[0]? arg[0][51] : 0;
-  a169=(a082+a236);
+  a065=(a228?a065:0);
+  a065=(a191+a065);
+  a169=(a076+a065);
   a169=casadi_fabs(a169);
-  a073=(a073?a169:0);
+  a169=(a005?a169:0);
+  a169=(a158?a169:0);
+  a164=(a164+a169);
+  if (res[0]!=0) res[0][54]=a164;
+  a164=arg[0]? arg[0][55] : 0;
+  a169=arg[0]? arg[0][58] : 0;
+  a172=(a082+a169);
+  a172=casadi_fabs(a172);
+  a073=(a073?a172:0);
   a030=(a030?a073:0);
-  a178=(a178+a030);
+  a164=(a164+a030);
   a082=(-a082);
   a082=(a163?a082:0);
-  a236=(a148?a236:0);
-  a236=(a082+a236);
-  a030=(a180+a236);
+  a169=(a148?a169:0);
+  a169=(a082+a169);
+  a030=(a180+a169);
   a030=casadi_fabs(a030);
-  a075=(a075?a030:0);
-  a198=(a198?a075:0);
-  a178=(a178+a198);
+  a022=(a022?a030:0);
+  a198=(a198?a022:0);
+  a164=(a164+a198);
   a180=(-a180);
   a180=(a200?a180:0);
-  a236=(a203?a236:0);
-  a236=(a180+a236);
-  a198=(a183+a236);
+  a169=(a203?a169:0);
+  a169=(a180+a169);
+  a198=(a183+a169);
   a198=casadi_fabs(a198);
   a001=(a001?a198:0);
   a230=(a230?a001:0);
-  a178=(a178+a230);
+  a164=(a164+a230);
   a183=(-a183);
   a183=(a225?a183:0);
-  a236=(a228?a236:0);
-  a236=(a183+a236);
-  a230=(a048+a236);
+  a169=(a228?a169:0);
+  a169=(a183+a169);
+  a230=(a048+a169);
   a230=casadi_fabs(a230);
   a005=(a005?a230:0);
   a158=(a158?a005:0);
-  a178=(a178+a158);
-  if (res[0]!=0) res[0][48]=a178;
+  a164=(a164+a158);
+  if (res[0]!=0) res[0][55]=a164;
   a049=(-a049);
   a049=(a016?a049:0);
-  a164=(a166?a164:0);
-  a164=(a049+a164);
-  if (res[0]!=0) res[0][49]=a164;
+  a010=(a166?a010:0);
+  a010=(a049+a010);
+  if (res[0]!=0) res[0][56]=a010;
   a076=(-a076);
   a076=(a016?a076:0);
-  a211=(a166?a211:0);
-  a211=(a076+a211);
-  if (res[0]!=0) res[0][50]=a211;
+  a065=(a166?a065:0);
+  a065=(a076+a065);
+  if (res[0]!=0) res[0][57]=a065;
   a048=(-a048);
   a048=(a016?a048:0);
-  a236=(a166?a236:0);
-  a236=(a048+a236);
-  if (res[0]!=0) res[0][51]=a236;
-  if (res[0]!=0) res[0][52]=a026;
+  a169=(a166?a169:0);
+  a169=(a048+a169);
+  if (res[0]!=0) res[0][58]=a169;
+  if (res[0]!=0) res[0][59]=a026;
   if (res[1]!=0) res[1][0]=a014;
   if (res[1]!=0) res[1][1]=a052;
   if (res[1]!=0) res[1][2]=a051;
@@ -8005,10 +8196,10 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_stsmc_step_block_acc10:(S[53],p[15x10],pn[15x10],gains[8x10],c[11x10])->(S_next[53x10],Y[30x40]) */
+/* spherical_offset_stsmc_step_block_acc10:(S[60],p[15x10],pn[15x10],gains[8x10],c[11x10])->(S_next[60x10],Y[30x40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+238, *w05=w+291, *w06=w+344, *w07=w+464, *w08=w+584, *w09=w+704, *w10=w+824, *w11=w+944, *w12=w+1064, *w13=w+1184, *w14=w+1304;
-  casadi_real *w15=w+1424;
+  casadi_real **res1=res+2, *w00=w+238, *w05=w+298, *w06=w+358, *w07=w+478, *w08=w+598, *w09=w+718, *w10=w+838, *w11=w+958, *w12=w+1078, *w13=w+1198, *w14=w+1318;
+  casadi_real *w15=w+1438;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8030,7 +8221,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 53, res[0]);
+  casadi_copy(w05, 60, res[0]);
   /* #7: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+15 : casadi_zeros;
   /* #8: @2 = input[2][1] */
@@ -8049,7 +8240,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+53);
+  if (res[0]) casadi_copy(w00, 60, res[0]+60);
   /* #13: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+30 : casadi_zeros;
   /* #14: @2 = input[2][2] */
@@ -8068,7 +8259,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+106);
+  if (res[0]) casadi_copy(w05, 60, res[0]+120);
   /* #19: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+45 : casadi_zeros;
   /* #20: @2 = input[2][3] */
@@ -8087,7 +8278,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+159);
+  if (res[0]) casadi_copy(w00, 60, res[0]+180);
   /* #25: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+60 : casadi_zeros;
   /* #26: @2 = input[2][4] */
@@ -8106,7 +8297,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+212);
+  if (res[0]) casadi_copy(w05, 60, res[0]+240);
   /* #31: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+75 : casadi_zeros;
   /* #32: @2 = input[2][5] */
@@ -8125,7 +8316,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+265);
+  if (res[0]) casadi_copy(w00, 60, res[0]+300);
   /* #37: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+90 : casadi_zeros;
   /* #38: @2 = input[2][6] */
@@ -8144,7 +8335,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+318);
+  if (res[0]) casadi_copy(w05, 60, res[0]+360);
   /* #43: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+105 : casadi_zeros;
   /* #44: @2 = input[2][7] */
@@ -8163,7 +8354,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+371);
+  if (res[0]) casadi_copy(w00, 60, res[0]+420);
   /* #49: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+120 : casadi_zeros;
   /* #50: @2 = input[2][8] */
@@ -8182,7 +8373,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+424);
+  if (res[0]) casadi_copy(w05, 60, res[0]+480);
   /* #55: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+135 : casadi_zeros;
   /* #56: @2 = input[2][9] */
@@ -8201,7 +8392,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #60: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+477);
+  if (res[0]) casadi_copy(w00, 60, res[0]+540);
   /* #61: output[1][0] = @6 */
   casadi_copy(w06, 120, res[1]);
   /* #62: output[1][1] = @7 */
@@ -8225,10 +8416,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_stsmc_step_block_acc10_acc10:(S[53],p[15x100],pn[15x100],gains[8x100],c[11x100])->(S_next[53x100],Y[30x400]) */
+/* spherical_offset_stsmc_step_block_acc10_acc10:(S[60],p[15x100],pn[15x100],gains[8x100],c[11x100])->(S_next[60x100],Y[30x400]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+1593, *w05=w+1646, *w06=w+2176, *w07=w+3376, *w08=w+4576, *w09=w+5776, *w10=w+6976, *w11=w+8176, *w12=w+9376, *w13=w+10576, *w14=w+11776;
-  casadi_real *w15=w+12976;
+  casadi_real **res1=res+2, *w00=w+1607, *w05=w+1667, *w06=w+2267, *w07=w+3467, *w08=w+4667, *w09=w+5867, *w10=w+7067, *w11=w+8267, *w12=w+9467, *w13=w+10667, *w14=w+11867;
+  casadi_real *w15=w+13067;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8250,9 +8441,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -8271,9 +8462,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -8292,9 +8483,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -8313,9 +8504,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -8334,9 +8525,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @2 = input[2][5] */
@@ -8355,9 +8546,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2650);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #43: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+900 : casadi_zeros;
   /* #44: @2 = input[2][6] */
@@ -8376,9 +8567,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3180);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3600);
   /* #49: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #50: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+1050 : casadi_zeros;
   /* #51: @2 = input[2][7] */
@@ -8397,9 +8588,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #55: output[0][7] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3710);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4200);
   /* #56: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #57: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1200 : casadi_zeros;
   /* #58: @2 = input[2][8] */
@@ -8418,9 +8609,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4240);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4800);
   /* #63: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #64: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1350 : casadi_zeros;
   /* #65: @2 = input[2][9] */
@@ -8439,7 +8630,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #69: output[0][9] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4770);
+  if (res[0]) casadi_copy(w05, 600, res[0]+5400);
   /* #70: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #71: output[1][1] = @7 */
@@ -8463,9 +8654,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_stsmc_acc:(S[53],p[15x250],pn[15x250],gains[8x250],c[11x250])->(S_next[53x250],Y[30x1000]) */
+/* spherical_offset_stsmc_acc:(S[60],p[15x250],pn[15x250],gains[8x250],c[11x250])->(S_next[60x250],Y[30x1000]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+14666, *w05=w+14719, *w06=w+15249, *w07=w+16449, *w08=w+17649, *w09=w+18849, *w10=w+20049, *w15=w+21249, *w16=w+26549, *w17=w+38549;
+  casadi_real **res1=res+2, *w00=w+14757, *w05=w+14817, *w06=w+15417, *w07=w+16617, *w08=w+17817, *w09=w+19017, *w10=w+20217, *w15=w+21417, *w16=w+27417, *w17=w+39417;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04, *wr11, *wr12, *wr13, *wr14;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8487,9 +8678,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -8508,9 +8699,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -8529,9 +8720,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -8550,9 +8741,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -8571,9 +8762,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @11 = input[1][5] */
   wr11 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @12 = input[2][5] */
@@ -8592,9 +8783,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w16;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+2650);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@15) */
-  casadi_copy(w15+5247, 53, w00);
+  casadi_copy(w15+5940, 60, w00);
   /* #43: @11 = input[1][6] */
   wr11 = arg[1] ? arg[1]+2250 : casadi_zeros;
   /* #44: @12 = input[2][6] */
@@ -8613,7 +8804,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w17;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+7950);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+9000);
   /* #49: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #50: output[1][1] = @7 */
@@ -8631,10 +8822,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_stsmc_chunk:(S0[53],p[15],pn[15],gains[8],c[11])->(S_end[53],Y[30x1000]) */
+/* spherical_offset_stsmc_chunk:(S0[60],p[15],pn[15],gains[8],c[11])->(S_end[60],Y[30x1000]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w0=w+55939, *w2=w+55992, *w3=w+59742, *w5=w+63492, *w7=w+65492, *w8=w+68242, *w9=w+81492;
+  casadi_real **res1=res+2, *rr, *w0=w+56807, *w2=w+56867, *w3=w+60617, *w5=w+64367, *w7=w+66367, *w8=w+69117, *w9=w+84117;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4, *wr6;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -8671,10 +8862,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w8;
   res1[1]=w9;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @0 = @8[13197:13250] */
-  for (rr=w0, cs=w8+13197; cs!=w8+13250; cs+=1) *rr++ = *cs;
+  /* #10: @0 = @8[14940:15000] */
+  for (rr=w0, cs=w8+14940; cs!=w8+15000; cs+=1) *rr++ = *cs;
   /* #11: output[0][0] = @0 */
-  casadi_copy(w0, 53, res[0]);
+  casadi_copy(w0, 60, res[0]);
   /* #12: output[1][0] = @9 */
   casadi_copy(w9, 30000, res[1]);
   return 0;
@@ -8749,7 +8940,7 @@ CASADI_SYMBOL_EXPORT int spherical_offset_stsmc_chunk_work(casadi_int *sz_arg, c
   if (sz_arg) *sz_arg = 25;
   if (sz_res) *sz_res = 10;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 111492;
+  if (sz_w) *sz_w = 114117;
   return 0;
 }
 
@@ -8757,7 +8948,7 @@ CASADI_SYMBOL_EXPORT int spherical_offset_stsmc_chunk_work_bytes(casadi_int *sz_
   if (sz_arg) *sz_arg = 25*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 10*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 111492*sizeof(casadi_real);
+  if (sz_w) *sz_w = 114117*sizeof(casadi_real);
   return 0;
 }
 

@@ -34,7 +34,7 @@ int spherical_offset_stsmc_chunk_work_bytes(casadi_int *sz_arg, casadi_int* sz_r
 #define spherical_offset_stsmc_chunk_SZ_ARG 25
 #define spherical_offset_stsmc_chunk_SZ_RES 10
 #define spherical_offset_stsmc_chunk_SZ_IW 0
-#define spherical_offset_stsmc_chunk_SZ_W 111492
+#define spherical_offset_stsmc_chunk_SZ_W 114117
 void spherical_offset_stsmc_chunk_casadi_version(int* major, int* minor, int* patch);
 int spherical_offset_stsmc_chunk_casadi_int_size(void);
 int spherical_offset_stsmc_chunk_casadi_real_size(void);

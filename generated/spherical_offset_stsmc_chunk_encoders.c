@@ -117,7 +117,7 @@ CASADI_SYMBOL_EXPORT void spherical_offset_stsmc_chunk_encoders_casadi_version(i
 CASADI_SYMBOL_EXPORT int spherical_offset_stsmc_chunk_encoders_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int spherical_offset_stsmc_chunk_encoders_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {53, 1, 1};
+static const casadi_int casadi_s0[3] = {60, 1, 1};
 static const casadi_int casadi_s1[3] = {15, 1, 1};
 static const casadi_int casadi_s2[3] = {8, 1, 1};
 static const casadi_int casadi_s3[3] = {11, 1, 1};
@@ -126,7 +126,7 @@ static const casadi_int casadi_s4[3] = {30, 1000, 1};
 static const casadi_real casadi_zeros[1500] = 
   {0.};
 
-/* spherical_offset_stsmc_step_encoders_block:(S[53],p[15],pn[15],gains[8],c[11])->(S_next[53],Y[30x4]) */
+/* spherical_offset_stsmc_step_encoders_block:(S[60],p[15],pn[15],gains[8],c[11])->(S_next[60],Y[30x4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -263,7 +263,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a066=(a066*a068);
   a069=arg[4]? arg[4][0] : 0;
   a070=arg[4]? arg[4][3] : 0;
-  a071=arg[0]? arg[0][52] : 0;
+  a071=arg[0]? arg[0][59] : 0;
   a072=(a070*a071);
   a072=sin(a072);
   a073=(a069*a072);
@@ -8025,417 +8025,608 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][29]=a253;
   a253=arg[0]? arg[0][30] : 0;
   a002=casadi_fabs(a188);
-  a002=casadi_fmax(a253,a002);
-  a002=(a126?a002:0);
-  a253=(a001?a253:0);
-  a002=(a002+a253);
-  a253=casadi_fabs(a232);
-  a253=casadi_fmax(a002,a253);
-  a253=(a129?a253:0);
-  a002=(a191?a002:0);
-  a253=(a253+a002);
-  a002=casadi_fabs(a267);
-  a002=casadi_fmax(a253,a002);
-  a002=(a231?a002:0);
-  a253=(a156?a253:0);
-  a002=(a002+a253);
-  a253=casadi_fabs(a088);
-  a253=casadi_fmax(a002,a253);
-  a253=(a108?a253:0);
-  a002=(a073?a002:0);
-  a253=(a253+a002);
-  if (res[0]!=0) res[0][30]=a253;
-  a253=arg[0]? arg[0][31] : 0;
-  a002=casadi_fabs(a046);
-  a002=casadi_fmax(a253,a002);
-  a002=(a126?a002:0);
-  a253=(a001?a253:0);
-  a002=(a002+a253);
-  a253=casadi_fabs(a203);
-  a253=casadi_fmax(a002,a253);
-  a253=(a129?a253:0);
-  a002=(a191?a002:0);
-  a253=(a253+a002);
-  a002=casadi_fabs(a233);
-  a002=casadi_fmax(a253,a002);
-  a002=(a231?a002:0);
-  a253=(a156?a253:0);
-  a002=(a002+a253);
-  a253=casadi_fabs(a164);
-  a253=casadi_fmax(a002,a253);
-  a253=(a108?a253:0);
-  a002=(a073?a002:0);
-  a253=(a253+a002);
-  if (res[0]!=0) res[0][31]=a253;
-  a253=arg[0]? arg[0][32] : 0;
-  a002=casadi_fabs(a183);
-  a002=casadi_fmax(a253,a002);
-  a002=(a126?a002:0);
-  a253=(a001?a253:0);
-  a002=(a002+a253);
-  a253=casadi_fabs(a217);
-  a253=casadi_fmax(a002,a253);
-  a253=(a129?a253:0);
-  a002=(a191?a002:0);
-  a253=(a253+a002);
-  a002=casadi_fabs(a241);
-  a002=casadi_fmax(a253,a002);
-  a002=(a231?a002:0);
-  a253=(a156?a253:0);
-  a002=(a002+a253);
-  a253=casadi_fabs(a264);
-  a253=casadi_fmax(a002,a253);
-  a253=(a108?a253:0);
-  a002=(a073?a002:0);
-  a253=(a253+a002);
-  if (res[0]!=0) res[0][32]=a253;
-  a253=arg[0]? arg[0][33] : 0;
-  a002=casadi_fabs(a149);
-  a002=casadi_fmax(a253,a002);
-  a002=(a126?a002:0);
-  a253=(a001?a253:0);
-  a002=(a002+a253);
-  a253=casadi_fabs(a058);
-  a253=casadi_fmax(a002,a253);
-  a253=(a129?a253:0);
-  a002=(a191?a002:0);
-  a253=(a253+a002);
-  a002=casadi_fabs(a063);
-  a002=casadi_fmax(a253,a002);
-  a002=(a231?a002:0);
-  a253=(a156?a253:0);
-  a002=(a002+a253);
-  a253=casadi_fabs(a120);
-  a253=casadi_fmax(a002,a253);
-  a253=(a108?a253:0);
-  a002=(a073?a002:0);
-  a253=(a253+a002);
-  if (res[0]!=0) res[0][33]=a253;
-  a253=arg[0]? arg[0][34] : 0;
-  a002=casadi_fabs(a237);
-  a002=casadi_fmax(a253,a002);
-  a002=(a126?a002:0);
-  a001=(a001?a253:0);
-  a002=(a002+a001);
+  a235=casadi_fmax(a253,a002);
+  a235=(a126?a235:0);
+  a271=(a001?a253:0);
+  a235=(a235+a271);
+  a271=casadi_fabs(a232);
+  a037=casadi_fmax(a235,a271);
+  a037=(a129?a037:0);
+  a236=(a191?a235:0);
+  a037=(a037+a236);
+  a236=casadi_fabs(a267);
+  a208=casadi_fmax(a037,a236);
+  a208=(a231?a208:0);
+  a195=(a156?a037:0);
+  a208=(a208+a195);
+  a195=casadi_fabs(a088);
+  a170=casadi_fmax(a208,a195);
+  a170=(a108?a170:0);
+  a226=(a073?a208:0);
+  a170=(a170+a226);
+  if (res[0]!=0) res[0][30]=a170;
+  a170=arg[0]? arg[0][31] : 0;
+  a226=casadi_fabs(a046);
+  a240=casadi_fmax(a170,a226);
+  a240=(a126?a240:0);
+  a180=(a001?a170:0);
+  a240=(a240+a180);
+  a180=casadi_fabs(a203);
+  a080=casadi_fmax(a240,a180);
+  a080=(a129?a080:0);
+  a006=(a191?a240:0);
+  a080=(a080+a006);
+  a006=casadi_fabs(a233);
+  a098=casadi_fmax(a080,a006);
+  a098=(a231?a098:0);
+  a173=(a156?a080:0);
+  a098=(a098+a173);
+  a173=casadi_fabs(a164);
+  a112=casadi_fmax(a098,a173);
+  a112=(a108?a112:0);
+  a181=(a073?a098:0);
+  a112=(a112+a181);
+  if (res[0]!=0) res[0][31]=a112;
+  a112=arg[0]? arg[0][32] : 0;
+  a181=casadi_fabs(a183);
+  a011=casadi_fmax(a112,a181);
+  a011=(a126?a011:0);
+  a160=(a001?a112:0);
+  a011=(a011+a160);
+  a160=casadi_fabs(a217);
+  a099=casadi_fmax(a011,a160);
+  a099=(a129?a099:0);
+  a052=(a191?a011:0);
+  a099=(a099+a052);
+  a052=casadi_fabs(a241);
+  a229=casadi_fmax(a099,a052);
+  a229=(a231?a229:0);
+  a055=(a156?a099:0);
+  a229=(a229+a055);
+  a055=casadi_fabs(a264);
+  a105=casadi_fmax(a229,a055);
+  a105=(a108?a105:0);
+  a003=(a073?a229:0);
+  a105=(a105+a003);
+  if (res[0]!=0) res[0][32]=a105;
+  a105=arg[0]? arg[0][33] : 0;
+  a003=casadi_fabs(a149);
+  a162=casadi_fmax(a105,a003);
+  a162=(a126?a162:0);
+  a254=(a001?a105:0);
+  a162=(a162+a254);
+  a254=casadi_fabs(a058);
+  a000=casadi_fmax(a162,a254);
+  a000=(a129?a000:0);
+  a065=(a191?a162:0);
+  a000=(a000+a065);
+  a065=casadi_fabs(a063);
+  a147=casadi_fmax(a000,a065);
+  a147=(a231?a147:0);
+  a257=(a156?a000:0);
+  a147=(a147+a257);
+  a257=casadi_fabs(a120);
+  a216=casadi_fmax(a147,a257);
+  a216=(a108?a216:0);
+  a134=(a073?a147:0);
+  a216=(a216+a134);
+  if (res[0]!=0) res[0][33]=a216;
+  a216=arg[0]? arg[0][34] : 0;
+  a134=casadi_fabs(a237);
+  a009=casadi_fmax(a216,a134);
+  a009=(a126?a009:0);
+  a001=(a001?a216:0);
+  a009=(a009+a001);
   a001=casadi_fabs(a272);
-  a001=casadi_fmax(a002,a001);
-  a001=(a129?a001:0);
-  a191=(a191?a002:0);
-  a001=(a001+a191);
+  a022=casadi_fmax(a009,a001);
+  a022=(a129?a022:0);
+  a191=(a191?a009:0);
+  a022=(a022+a191);
   a191=casadi_fabs(a115);
-  a191=casadi_fmax(a001,a191);
-  a191=(a231?a191:0);
-  a156=(a156?a001:0);
-  a191=(a191+a156);
+  a243=casadi_fmax(a022,a191);
+  a243=(a231?a243:0);
+  a156=(a156?a022:0);
+  a243=(a243+a156);
   a156=casadi_fabs(a165);
-  a156=casadi_fmax(a191,a156);
-  a156=(a108?a156:0);
-  a073=(a073?a191:0);
-  a156=(a156+a073);
-  if (res[0]!=0) res[0][34]=a156;
-  a156=arg[4]? arg[4][5] : 0;
-  a073=(a156<=a082);
-  a073=(a108&&a073);
-  a191=(a156<=a201);
-  a191=(a231&&a191);
-  a001=(a156<=a220);
-  a001=(a129&&a001);
-  a156=(a156<=a033);
-  a156=(a126&&a156);
-  a002=arg[0]? arg[0][35] : 0;
-  a253=casadi_fmin(a002,a188);
-  a253=(a156?a253:0);
-  a235=(!a156);
-  a002=(a235?a002:0);
-  a253=(a253+a002);
-  a002=casadi_fmin(a253,a232);
-  a002=(a001?a002:0);
-  a271=(!a001);
-  a253=(a271?a253:0);
+  a140=casadi_fmax(a243,a156);
+  a140=(a108?a140:0);
+  a073=(a073?a243:0);
+  a140=(a140+a073);
+  if (res[0]!=0) res[0][34]=a140;
+  a208=(a208<a195);
+  a208=(a108&&a208);
+  a195=(a208?a088:0);
+  a208=(!a208);
+  a037=(a037<a236);
+  a037=(a231&&a037);
+  a236=(a037?a267:0);
+  a037=(!a037);
+  a235=(a235<a271);
+  a235=(a129&&a235);
+  a271=(a235?a232:0);
+  a235=(!a235);
+  a253=(a253<a002);
+  a253=(a126&&a253);
+  a002=(a253?a188:0);
+  a253=(!a253);
+  a140=arg[0]? arg[0][35] : 0;
+  a253=(a253?a140:0);
   a002=(a002+a253);
-  a253=casadi_fmin(a002,a267);
-  a253=(a191?a253:0);
-  a037=(!a191);
-  a002=(a037?a002:0);
-  a253=(a253+a002);
-  a002=casadi_fmin(a253,a088);
-  a002=(a073?a002:0);
-  a236=(!a073);
-  a253=(a236?a253:0);
-  a002=(a002+a253);
-  if (res[0]!=0) res[0][35]=a002;
-  a002=arg[0]? arg[0][36] : 0;
-  a253=casadi_fmin(a002,a046);
-  a253=(a156?a253:0);
-  a002=(a235?a002:0);
-  a253=(a253+a002);
-  a002=casadi_fmin(a253,a203);
-  a002=(a001?a002:0);
-  a253=(a271?a253:0);
-  a002=(a002+a253);
-  a253=casadi_fmin(a002,a233);
-  a253=(a191?a253:0);
-  a002=(a037?a002:0);
-  a253=(a253+a002);
-  a002=casadi_fmin(a253,a164);
-  a002=(a073?a002:0);
-  a253=(a236?a253:0);
-  a002=(a002+a253);
-  if (res[0]!=0) res[0][36]=a002;
-  a002=arg[0]? arg[0][37] : 0;
-  a253=casadi_fmin(a002,a183);
-  a253=(a156?a253:0);
-  a002=(a235?a002:0);
-  a253=(a253+a002);
-  a002=casadi_fmin(a253,a217);
-  a002=(a001?a002:0);
-  a253=(a271?a253:0);
-  a002=(a002+a253);
-  a253=casadi_fmin(a002,a241);
-  a253=(a191?a253:0);
-  a002=(a037?a002:0);
-  a253=(a253+a002);
-  a002=casadi_fmin(a253,a264);
-  a002=(a073?a002:0);
-  a253=(a236?a253:0);
-  a002=(a002+a253);
-  if (res[0]!=0) res[0][37]=a002;
-  a002=arg[0]? arg[0][38] : 0;
-  a253=casadi_fmin(a002,a149);
-  a253=(a156?a253:0);
-  a002=(a235?a002:0);
-  a253=(a253+a002);
-  a002=casadi_fmin(a253,a058);
-  a002=(a001?a002:0);
-  a253=(a271?a253:0);
-  a002=(a002+a253);
-  a253=casadi_fmin(a002,a063);
-  a253=(a191?a253:0);
-  a002=(a037?a002:0);
-  a253=(a253+a002);
-  a002=casadi_fmin(a253,a120);
-  a002=(a073?a002:0);
-  a253=(a236?a253:0);
-  a002=(a002+a253);
-  if (res[0]!=0) res[0][38]=a002;
-  a002=arg[0]? arg[0][39] : 0;
-  a253=casadi_fmin(a002,a237);
-  a253=(a156?a253:0);
-  a002=(a235?a002:0);
-  a253=(a253+a002);
-  a002=casadi_fmin(a253,a272);
-  a002=(a001?a002:0);
-  a253=(a271?a253:0);
-  a002=(a002+a253);
-  a253=casadi_fmin(a002,a115);
-  a253=(a191?a253:0);
-  a002=(a037?a002:0);
-  a253=(a253+a002);
-  a002=casadi_fmin(a253,a165);
-  a002=(a073?a002:0);
-  a253=(a236?a253:0);
-  a002=(a002+a253);
-  if (res[0]!=0) res[0][39]=a002;
-  a002=arg[0]? arg[0][40] : 0;
-  a253=casadi_fmax(a002,a188);
-  a253=(a156?a253:0);
-  a002=(a235?a002:0);
-  a253=(a253+a002);
-  a002=casadi_fmax(a253,a232);
-  a002=(a001?a002:0);
-  a253=(a271?a253:0);
-  a002=(a002+a253);
-  a253=casadi_fmax(a002,a267);
-  a253=(a191?a253:0);
-  a002=(a037?a002:0);
-  a253=(a253+a002);
-  a002=casadi_fmax(a253,a088);
-  a002=(a073?a002:0);
-  a253=(a236?a253:0);
-  a002=(a002+a253);
-  if (res[0]!=0) res[0][40]=a002;
-  a002=arg[0]? arg[0][41] : 0;
-  a253=casadi_fmax(a002,a046);
-  a253=(a156?a253:0);
-  a002=(a235?a002:0);
-  a253=(a253+a002);
-  a002=casadi_fmax(a253,a203);
-  a002=(a001?a002:0);
-  a253=(a271?a253:0);
-  a002=(a002+a253);
-  a253=casadi_fmax(a002,a233);
-  a253=(a191?a253:0);
-  a002=(a037?a002:0);
-  a253=(a253+a002);
-  a002=casadi_fmax(a253,a164);
-  a002=(a073?a002:0);
-  a253=(a236?a253:0);
-  a002=(a002+a253);
-  if (res[0]!=0) res[0][41]=a002;
-  a002=arg[0]? arg[0][42] : 0;
-  a253=casadi_fmax(a002,a183);
-  a253=(a156?a253:0);
-  a002=(a235?a002:0);
-  a253=(a253+a002);
-  a002=casadi_fmax(a253,a217);
-  a002=(a001?a002:0);
-  a253=(a271?a253:0);
-  a002=(a002+a253);
-  a253=casadi_fmax(a002,a241);
-  a253=(a191?a253:0);
-  a002=(a037?a002:0);
-  a253=(a253+a002);
-  a002=casadi_fmax(a253,a264);
-  a002=(a073?a002:0);
-  a253=(a236?a253:0);
-  a002=(a002+a253);
-  if (res[0]!=0) res[0][42]=a002;
-  a002=arg[0]? arg[0][43] : 0;
-  a253=casadi_fmax(a002,a149);
-  a253=(a156?a253:0);
-  a002=(a235?a002:0);
-  a253=(a253+a002);
-  a002=casadi_fmax(a253,a058);
-  a002=(a001?a002:0);
-  a253=(a271?a253:0);
-  a002=(a002+a253);
-  a253=casadi_fmax(a002,a063);
-  a253=(a191?a253:0);
-  a002=(a037?a002:0);
-  a253=(a253+a002);
-  a002=casadi_fmax(a253,a120);
-  a002=(a073?a002:0);
-  a253=(a236?a253:0);
-  a002=(a002+a253);
-  if (res[0]!=0) res[0][43]=a002;
-  a002=arg[0]? arg[0][44] : 0;
-  a253=casadi_fmax(a002,a237);
-  a156=(a156?a253:0);
   a235=(a235?a002:0);
-  a156=(a156+a235);
-  a235=casadi_fmax(a156,a272);
-  a001=(a001?a235:0);
-  a271=(a271?a156:0);
-  a001=(a001+a271);
-  a271=casadi_fmax(a001,a115);
-  a191=(a191?a271:0);
-  a037=(a037?a001:0);
-  a191=(a191+a037);
-  a037=casadi_fmax(a191,a165);
-  a073=(a073?a037:0);
-  a236=(a236?a191:0);
-  a073=(a073+a236);
-  if (res[0]!=0) res[0][44]=a073;
-  a073=arg[0]? arg[0][45] : 0;
-  a236=casadi_sq(a061);
-  a191=casadi_sq(a128);
-  a236=(a236+a191);
-  a191=casadi_sq(a102);
-  a236=(a236+a191);
-  a236=(a236*a005);
-  a236=(a126?a236:0);
-  a073=(a073+a236);
-  a236=casadi_sq(a021);
-  a191=casadi_sq(a204);
-  a236=(a236+a191);
-  a191=casadi_sq(a104);
-  a236=(a236+a191);
-  a236=(a236*a005);
-  a236=(a129?a236:0);
-  a073=(a073+a236);
-  a236=casadi_sq(a027);
-  a191=casadi_sq(a239);
-  a236=(a236+a191);
-  a191=casadi_sq(a036);
-  a236=(a236+a191);
-  a236=(a236*a005);
-  a236=(a231?a236:0);
-  a073=(a073+a236);
-  a236=casadi_sq(a060);
-  a191=casadi_sq(a059);
-  a236=(a236+a191);
-  a191=casadi_sq(a200);
-  a236=(a236+a191);
-  a236=(a236*a005);
-  a236=(a108?a236:0);
-  a073=(a073+a236);
-  if (res[0]!=0) res[0][45]=a073;
-  a073=arg[0]? arg[0][46] : 0;
-  a126=(a126&&a184);
-  a236=(a005/a097);
-  a071=(a071<a236);
-  a071=(!a071);
-  a236=arg[0]? arg[0][49] : 0;
-  a191=(a079+a236);
-  a191=casadi_fabs(a191);
-  a191=(a071?a191:0);
-  a191=(a126?a191:0);
-  a073=(a073+a191);
-  a129=(a129&&a225);
-  a191=(a005/a097);
-  a191=(a033<a191);
+  a271=(a271+a235);
+  a037=(a037?a271:0);
+  a236=(a236+a037);
+  a208=(a208?a236:0);
+  a195=(a195+a208);
+  if (res[0]!=0) res[0][35]=a195;
+  a098=(a098<a173);
+  a098=(a108&&a098);
+  a173=(a098?a164:0);
+  a098=(!a098);
+  a080=(a080<a006);
+  a080=(a231&&a080);
+  a006=(a080?a233:0);
+  a080=(!a080);
+  a240=(a240<a180);
+  a240=(a129&&a240);
+  a180=(a240?a203:0);
+  a240=(!a240);
+  a170=(a170<a226);
+  a170=(a126&&a170);
+  a226=(a170?a046:0);
+  a170=(!a170);
+  a195=arg[0]? arg[0][36] : 0;
+  a170=(a170?a195:0);
+  a226=(a226+a170);
+  a240=(a240?a226:0);
+  a180=(a180+a240);
+  a080=(a080?a180:0);
+  a006=(a006+a080);
+  a098=(a098?a006:0);
+  a173=(a173+a098);
+  if (res[0]!=0) res[0][36]=a173;
+  a229=(a229<a055);
+  a229=(a108&&a229);
+  a055=(a229?a264:0);
+  a229=(!a229);
+  a099=(a099<a052);
+  a099=(a231&&a099);
+  a052=(a099?a241:0);
+  a099=(!a099);
+  a011=(a011<a160);
+  a011=(a129&&a011);
+  a160=(a011?a217:0);
+  a011=(!a011);
+  a112=(a112<a181);
+  a112=(a126&&a112);
+  a181=(a112?a183:0);
+  a112=(!a112);
+  a173=arg[0]? arg[0][37] : 0;
+  a112=(a112?a173:0);
+  a181=(a181+a112);
+  a011=(a011?a181:0);
+  a160=(a160+a011);
+  a099=(a099?a160:0);
+  a052=(a052+a099);
+  a229=(a229?a052:0);
+  a055=(a055+a229);
+  if (res[0]!=0) res[0][37]=a055;
+  a147=(a147<a257);
+  a147=(a108&&a147);
+  a257=(a147?a120:0);
+  a147=(!a147);
+  a000=(a000<a065);
+  a000=(a231&&a000);
+  a065=(a000?a063:0);
+  a000=(!a000);
+  a162=(a162<a254);
+  a162=(a129&&a162);
+  a254=(a162?a058:0);
+  a162=(!a162);
+  a105=(a105<a003);
+  a105=(a126&&a105);
+  a003=(a105?a149:0);
+  a105=(!a105);
+  a055=arg[0]? arg[0][38] : 0;
+  a105=(a105?a055:0);
+  a003=(a003+a105);
+  a162=(a162?a003:0);
+  a254=(a254+a162);
+  a000=(a000?a254:0);
+  a065=(a065+a000);
+  a147=(a147?a065:0);
+  a257=(a257+a147);
+  if (res[0]!=0) res[0][38]=a257;
+  a243=(a243<a156);
+  a243=(a108&&a243);
+  a156=(a243?a165:0);
+  a243=(!a243);
+  a022=(a022<a191);
+  a022=(a231&&a022);
+  a191=(a022?a115:0);
+  a022=(!a022);
+  a009=(a009<a001);
+  a009=(a129&&a009);
+  a001=(a009?a272:0);
+  a009=(!a009);
+  a216=(a216<a134);
+  a216=(a126&&a216);
+  a134=(a216?a237:0);
+  a216=(!a216);
+  a257=arg[0]? arg[0][39] : 0;
+  a216=(a216?a257:0);
+  a134=(a134+a216);
+  a009=(a009?a134:0);
+  a001=(a001+a009);
+  a022=(a022?a001:0);
+  a191=(a191+a022);
+  a243=(a243?a191:0);
+  a156=(a156+a243);
+  if (res[0]!=0) res[0][39]=a156;
+  a156=1.7453292519943295e-02;
+  a243=casadi_fabs(a267);
+  a243=(a156<a243);
+  a243=(a108&&a243);
+  a191=(a243?a082:0);
+  a243=(!a243);
+  a022=casadi_fabs(a232);
+  a022=(a156<a022);
+  a022=(a231&&a022);
+  a001=(a022?a201:0);
+  a022=(!a022);
+  a009=casadi_fabs(a188);
+  a009=(a156<a009);
+  a009=(a129&&a009);
+  a134=(a009?a220:0);
+  a009=(!a009);
+  a216=casadi_fabs(a004);
+  a216=(a156<a216);
+  a216=(a126&&a216);
+  a257=(a216?a033:0);
+  a216=(!a216);
+  a147=arg[0]? arg[0][40] : 0;
+  a216=(a216?a147:0);
+  a257=(a257+a216);
+  a009=(a009?a257:0);
+  a134=(a134+a009);
+  a022=(a022?a134:0);
+  a001=(a001+a022);
+  a243=(a243?a001:0);
+  a191=(a191+a243);
+  if (res[0]!=0) res[0][40]=a191;
+  a191=casadi_fabs(a233);
+  a191=(a156<a191);
+  a191=(a108&&a191);
+  a243=(a191?a082:0);
   a191=(!a191);
+  a001=casadi_fabs(a203);
+  a001=(a156<a001);
+  a001=(a231&&a001);
+  a022=(a001?a201:0);
+  a001=(!a001);
+  a134=casadi_fabs(a046);
+  a134=(a156<a134);
+  a134=(a129&&a134);
+  a009=(a134?a220:0);
+  a134=(!a134);
+  a257=casadi_fabs(a024);
+  a156=(a156<a257);
+  a156=(a126&&a156);
+  a257=(a156?a033:0);
+  a156=(!a156);
+  a216=arg[0]? arg[0][41] : 0;
+  a156=(a156?a216:0);
+  a257=(a257+a156);
+  a134=(a134?a257:0);
+  a009=(a009+a134);
+  a001=(a001?a009:0);
+  a022=(a022+a001);
+  a191=(a191?a022:0);
+  a243=(a243+a191);
+  if (res[0]!=0) res[0][41]=a243;
+  a243=arg[4]? arg[4][5] : 0;
+  a191=(a243<=a082);
+  a191=(a108&&a191);
+  a022=(a243<=a201);
+  a022=(a231&&a022);
+  a001=(a243<=a220);
+  a001=(a129&&a001);
+  a243=(a243<=a033);
+  a243=(a126&&a243);
+  a009=arg[0]? arg[0][42] : 0;
+  a134=casadi_fmin(a009,a188);
+  a134=(a243?a134:0);
+  a257=(!a243);
+  a009=(a257?a009:0);
+  a134=(a134+a009);
+  a009=casadi_fmin(a134,a232);
+  a009=(a001?a009:0);
+  a156=(!a001);
+  a134=(a156?a134:0);
+  a009=(a009+a134);
+  a134=casadi_fmin(a009,a267);
+  a134=(a022?a134:0);
+  a216=(!a022);
+  a009=(a216?a009:0);
+  a134=(a134+a009);
+  a009=casadi_fmin(a134,a088);
+  a009=(a191?a009:0);
+  a147=(!a191);
+  a134=(a147?a134:0);
+  a009=(a009+a134);
+  if (res[0]!=0) res[0][42]=a009;
+  a009=arg[0]? arg[0][43] : 0;
+  a134=casadi_fmin(a009,a046);
+  a134=(a243?a134:0);
+  a009=(a257?a009:0);
+  a134=(a134+a009);
+  a009=casadi_fmin(a134,a203);
+  a009=(a001?a009:0);
+  a134=(a156?a134:0);
+  a009=(a009+a134);
+  a134=casadi_fmin(a009,a233);
+  a134=(a022?a134:0);
+  a009=(a216?a009:0);
+  a134=(a134+a009);
+  a009=casadi_fmin(a134,a164);
+  a009=(a191?a009:0);
+  a134=(a147?a134:0);
+  a009=(a009+a134);
+  if (res[0]!=0) res[0][43]=a009;
+  a009=arg[0]? arg[0][44] : 0;
+  a134=casadi_fmin(a009,a183);
+  a134=(a243?a134:0);
+  a009=(a257?a009:0);
+  a134=(a134+a009);
+  a009=casadi_fmin(a134,a217);
+  a009=(a001?a009:0);
+  a134=(a156?a134:0);
+  a009=(a009+a134);
+  a134=casadi_fmin(a009,a241);
+  a134=(a022?a134:0);
+  a009=(a216?a009:0);
+  a134=(a134+a009);
+  a009=casadi_fmin(a134,a264);
+  a009=(a191?a009:0);
+  a134=(a147?a134:0);
+  a009=(a009+a134);
+  if (res[0]!=0) res[0][44]=a009;
+  a009=arg[0]? arg[0][45] : 0;
+  a134=casadi_fmin(a009,a149);
+  a134=(a243?a134:0);
+  a009=(a257?a009:0);
+  a134=(a134+a009);
+  a009=casadi_fmin(a134,a058);
+  a009=(a001?a009:0);
+  a134=(a156?a134:0);
+  a009=(a009+a134);
+  a134=casadi_fmin(a009,a063);
+  a134=(a022?a134:0);
+  a009=(a216?a009:0);
+  a134=(a134+a009);
+  a009=casadi_fmin(a134,a120);
+  a009=(a191?a009:0);
+  a134=(a147?a134:0);
+  a009=(a009+a134);
+  if (res[0]!=0) res[0][45]=a009;
+  a009=arg[0]? arg[0][46] : 0;
+  a134=casadi_fmin(a009,a237);
+  a134=(a243?a134:0);
+  a009=(a257?a009:0);
+  a134=(a134+a009);
+  a009=casadi_fmin(a134,a272);
+  a009=(a001?a009:0);
+  a134=(a156?a134:0);
+  a009=(a009+a134);
+  a134=casadi_fmin(a009,a115);
+  a134=(a022?a134:0);
+  a009=(a216?a009:0);
+  a134=(a134+a009);
+  a009=casadi_fmin(a134,a165);
+  a009=(a191?a009:0);
+  a134=(a147?a134:0);
+  a009=(a009+a134);
+  if (res[0]!=0) res[0][46]=a009;
+  a009=arg[0]? arg[0][47] : 0;
+  a134=casadi_fmax(a009,a188);
+  a134=(a243?a134:0);
+  a009=(a257?a009:0);
+  a134=(a134+a009);
+  a009=casadi_fmax(a134,a232);
+  a009=(a001?a009:0);
+  a134=(a156?a134:0);
+  a009=(a009+a134);
+  a134=casadi_fmax(a009,a267);
+  a134=(a022?a134:0);
+  a009=(a216?a009:0);
+  a134=(a134+a009);
+  a009=casadi_fmax(a134,a088);
+  a009=(a191?a009:0);
+  a134=(a147?a134:0);
+  a009=(a009+a134);
+  if (res[0]!=0) res[0][47]=a009;
+  a009=arg[0]? arg[0][48] : 0;
+  a134=casadi_fmax(a009,a046);
+  a134=(a243?a134:0);
+  a009=(a257?a009:0);
+  a134=(a134+a009);
+  a009=casadi_fmax(a134,a203);
+  a009=(a001?a009:0);
+  a134=(a156?a134:0);
+  a009=(a009+a134);
+  a134=casadi_fmax(a009,a233);
+  a134=(a022?a134:0);
+  a009=(a216?a009:0);
+  a134=(a134+a009);
+  a009=casadi_fmax(a134,a164);
+  a009=(a191?a009:0);
+  a134=(a147?a134:0);
+  a009=(a009+a134);
+  if (res[0]!=0) res[0][48]=a009;
+  a009=arg[0]? arg[0][49] : 0;
+  a134=casadi_fmax(a009,a183);
+  a134=(a243?a134:0);
+  a009=(a257?a009:0);
+  a134=(a134+a009);
+  a009=casadi_fmax(a134,a217);
+  a009=(a001?a009:0);
+  a134=(a156?a134:0);
+  a009=(a009+a134);
+  a134=casadi_fmax(a009,a241);
+  a134=(a022?a134:0);
+  a009=(a216?a009:0);
+  a134=(a134+a009);
+  a009=casadi_fmax(a134,a264);
+  a009=(a191?a009:0);
+  a134=(a147?a134:0);
+  a009=(a009+a134);
+  if (res[0]!=0) res[0][49]=a009;
+  a009=arg[0]? arg[0][50] : 0;
+  a134=casadi_fmax(a009,a149);
+  a134=(a243?a134:0);
+  a009=(a257?a009:0);
+  a134=(a134+a009);
+  a009=casadi_fmax(a134,a058);
+  a009=(a001?a009:0);
+  a134=(a156?a134:0);
+  a009=(a009+a134);
+  a134=casadi_fmax(a009,a063);
+  a134=(a022?a134:0);
+  a009=(a216?a009:0);
+  a134=(a134+a009);
+  a009=casadi_fmax(a134,a120);
+  a009=(a191?a009:0);
+  a134=(a147?a134:0);
+  a009=(a009+a134);
+  if (res[0]!=0) res[0][50]=a009;
+  a009=arg[0]? arg[0][51] : 0;
+  a134=casadi_fmax(a009,a237);
+  a243=(a243?a134:0);
+  a257=(a257?a009:0);
+  a243=(a243+a257);
+  a257=casadi_fmax(a243,a272);
+  a001=(a001?a257:0);
+  a156=(a156?a243:0);
+  a001=(a001+a156);
+  a156=casadi_fmax(a001,a115);
+  a022=(a022?a156:0);
+  a216=(a216?a001:0);
+  a022=(a022+a216);
+  a216=casadi_fmax(a022,a165);
+  a191=(a191?a216:0);
+  a147=(a147?a022:0);
+  a191=(a191+a147);
+  if (res[0]!=0) res[0][51]=a191;
+  a191=arg[0]? arg[0][52] : 0;
+  a147=casadi_sq(a061);
+  a022=casadi_sq(a128);
+  a147=(a147+a022);
+  a022=casadi_sq(a102);
+  a147=(a147+a022);
+  a147=(a147*a005);
+  a147=(a126?a147:0);
+  a191=(a191+a147);
+  a147=casadi_sq(a021);
+  a022=casadi_sq(a204);
+  a147=(a147+a022);
+  a022=casadi_sq(a104);
+  a147=(a147+a022);
+  a147=(a147*a005);
+  a147=(a129?a147:0);
+  a191=(a191+a147);
+  a147=casadi_sq(a027);
+  a022=casadi_sq(a239);
+  a147=(a147+a022);
+  a022=casadi_sq(a036);
+  a147=(a147+a022);
+  a147=(a147*a005);
+  a147=(a231?a147:0);
+  a191=(a191+a147);
+  a147=casadi_sq(a060);
+  a022=casadi_sq(a059);
+  a147=(a147+a022);
+  a022=casadi_sq(a200);
+  a147=(a147+a022);
+  a147=(a147*a005);
+  a147=(a108?a147:0);
+  a191=(a191+a147);
+  if (res[0]!=0) res[0][52]=a191;
+  a191=arg[0]? arg[0][53] : 0;
+  a126=(a126&&a184);
+  a147=(a005/a097);
+  a071=(a071<a147);
+  a071=(!a071);
+  a147=arg[0]? arg[0][56] : 0;
+  a022=(a079+a147);
+  a022=casadi_fabs(a022);
+  a022=(a071?a022:0);
+  a022=(a126?a022:0);
+  a191=(a191+a022);
+  a129=(a129&&a225);
+  a022=(a005/a097);
+  a022=(a033<a022);
+  a022=(!a022);
   a079=(-a079);
   a079=(a184?a079:0);
-  a236=(a169?a236:0);
-  a236=(a079+a236);
-  a037=(a135+a236);
-  a037=casadi_fabs(a037);
-  a037=(a191?a037:0);
-  a037=(a129?a037:0);
-  a073=(a073+a037);
+  a147=(a169?a147:0);
+  a147=(a079+a147);
+  a216=(a135+a147);
+  a216=casadi_fabs(a216);
+  a216=(a022?a216:0);
+  a216=(a129?a216:0);
+  a191=(a191+a216);
   a231=(a231&&a260);
-  a037=(a005/a097);
-  a037=(a220<a037);
-  a037=(!a037);
+  a216=(a005/a097);
+  a216=(a220<a216);
+  a216=(!a216);
   a135=(-a135);
   a135=(a225?a135:0);
-  a236=(a228?a236:0);
-  a236=(a135+a236);
-  a001=(a154+a236);
+  a147=(a228?a147:0);
+  a147=(a135+a147);
+  a001=(a154+a147);
   a001=casadi_fabs(a001);
-  a001=(a037?a001:0);
+  a001=(a216?a001:0);
   a001=(a231?a001:0);
-  a073=(a073+a001);
+  a191=(a191+a001);
   a108=(a108&&a016);
   a005=(a005/a097);
   a005=(a201<a005);
   a005=(!a005);
   a154=(-a154);
   a154=(a260?a154:0);
-  a236=(a263?a236:0);
-  a236=(a154+a236);
-  a097=(a255+a236);
+  a147=(a263?a147:0);
+  a147=(a154+a147);
+  a097=(a255+a147);
   a097=casadi_fabs(a097);
   a097=(a005?a097:0);
   a097=(a108?a097:0);
-  a073=(a073+a097);
-  if (res[0]!=0) res[0][46]=a073;
-  a073=arg[0]? arg[0][47] : 0;
-  a097=arg[0]? arg[0][50] : 0;
+  a191=(a191+a097);
+  if (res[0]!=0) res[0][53]=a191;
+  a191=arg[0]? arg[0][54] : 0;
+  a097=arg[0]? arg[0][57] : 0;
   a001=(a141+a097);
   a001=casadi_fabs(a001);
   a001=(a071?a001:0);
   a001=(a126?a001:0);
-  a073=(a073+a001);
+  a191=(a191+a001);
   a141=(-a141);
   a141=(a184?a141:0);
   a097=(a169?a097:0);
   a097=(a141+a097);
   a001=(a207+a097);
   a001=casadi_fabs(a001);
-  a001=(a191?a001:0);
+  a001=(a022?a001:0);
   a001=(a129?a001:0);
-  a073=(a073+a001);
+  a191=(a191+a001);
   a207=(-a207);
   a207=(a225?a207:0);
   a097=(a228?a097:0);
   a097=(a207+a097);
   a001=(a242+a097);
   a001=casadi_fabs(a001);
-  a001=(a037?a001:0);
+  a001=(a216?a001:0);
   a001=(a231?a001:0);
-  a073=(a073+a001);
+  a191=(a191+a001);
   a242=(-a242);
   a242=(a260?a242:0);
   a097=(a263?a097:0);
@@ -8444,33 +8635,33 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a001=casadi_fabs(a001);
   a001=(a005?a001:0);
   a001=(a108?a001:0);
-  a073=(a073+a001);
-  if (res[0]!=0) res[0][47]=a073;
-  a073=arg[0]? arg[0][48] : 0;
-  a001=arg[0]? arg[0][51] : 0;
-  a271=(a091+a001);
-  a271=casadi_fabs(a271);
-  a071=(a071?a271:0);
+  a191=(a191+a001);
+  if (res[0]!=0) res[0][54]=a191;
+  a191=arg[0]? arg[0][55] : 0;
+  a001=arg[0]? arg[0][58] : 0;
+  a156=(a091+a001);
+  a156=casadi_fabs(a156);
+  a071=(a071?a156:0);
   a126=(a126?a071:0);
-  a073=(a073+a126);
+  a191=(a191+a126);
   a091=(-a091);
   a091=(a184?a091:0);
   a001=(a169?a001:0);
   a001=(a091+a001);
   a126=(a198+a001);
   a126=casadi_fabs(a126);
-  a191=(a191?a126:0);
-  a129=(a129?a191:0);
-  a073=(a073+a129);
+  a022=(a022?a126:0);
+  a129=(a129?a022:0);
+  a191=(a191+a129);
   a198=(-a198);
   a198=(a225?a198:0);
   a001=(a228?a001:0);
   a001=(a198+a001);
   a129=(a189+a001);
   a129=casadi_fabs(a129);
-  a037=(a037?a129:0);
-  a231=(a231?a037:0);
-  a073=(a073+a231);
+  a216=(a216?a129:0);
+  a231=(a231?a216:0);
+  a191=(a191+a231);
   a189=(-a189);
   a189=(a260?a189:0);
   a001=(a263?a001:0);
@@ -8479,24 +8670,24 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a231=casadi_fabs(a231);
   a005=(a005?a231:0);
   a108=(a108?a005:0);
-  a073=(a073+a108);
-  if (res[0]!=0) res[0][48]=a073;
+  a191=(a191+a108);
+  if (res[0]!=0) res[0][55]=a191;
   a255=(-a255);
   a255=(a016?a255:0);
-  a236=(a187?a236:0);
-  a236=(a255+a236);
-  if (res[0]!=0) res[0][49]=a236;
+  a147=(a187?a147:0);
+  a147=(a255+a147);
+  if (res[0]!=0) res[0][56]=a147;
   a179=(-a179);
   a179=(a016?a179:0);
   a097=(a187?a097:0);
   a097=(a179+a097);
-  if (res[0]!=0) res[0][50]=a097;
+  if (res[0]!=0) res[0][57]=a097;
   a142=(-a142);
   a142=(a016?a142:0);
   a001=(a187?a001:0);
   a001=(a142+a001);
-  if (res[0]!=0) res[0][51]=a001;
-  if (res[0]!=0) res[0][52]=a082;
+  if (res[0]!=0) res[0][58]=a001;
+  if (res[0]!=0) res[0][59]=a082;
   if (res[1]!=0) res[1][0]=a033;
   if (res[1]!=0) res[1][1]=a149;
   if (res[1]!=0) res[1][2]=a237;
@@ -8760,10 +8951,10 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_stsmc_step_encoders_block_acc10:(S[53],p[15x10],pn[15x10],gains[8x10],c[11x10])->(S_next[53x10],Y[30x40]) */
+/* spherical_offset_stsmc_step_encoders_block_acc10:(S[60],p[15x10],pn[15x10],gains[8x10],c[11x10])->(S_next[60x10],Y[30x40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+273, *w05=w+326, *w06=w+379, *w07=w+499, *w08=w+619, *w09=w+739, *w10=w+859, *w11=w+979, *w12=w+1099, *w13=w+1219, *w14=w+1339;
-  casadi_real *w15=w+1459;
+  casadi_real **res1=res+2, *w00=w+273, *w05=w+333, *w06=w+393, *w07=w+513, *w08=w+633, *w09=w+753, *w10=w+873, *w11=w+993, *w12=w+1113, *w13=w+1233, *w14=w+1353;
+  casadi_real *w15=w+1473;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8785,7 +8976,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 53, res[0]);
+  casadi_copy(w05, 60, res[0]);
   /* #7: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+15 : casadi_zeros;
   /* #8: @2 = input[2][1] */
@@ -8804,7 +8995,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+53);
+  if (res[0]) casadi_copy(w00, 60, res[0]+60);
   /* #13: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+30 : casadi_zeros;
   /* #14: @2 = input[2][2] */
@@ -8823,7 +9014,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+106);
+  if (res[0]) casadi_copy(w05, 60, res[0]+120);
   /* #19: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+45 : casadi_zeros;
   /* #20: @2 = input[2][3] */
@@ -8842,7 +9033,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+159);
+  if (res[0]) casadi_copy(w00, 60, res[0]+180);
   /* #25: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+60 : casadi_zeros;
   /* #26: @2 = input[2][4] */
@@ -8861,7 +9052,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+212);
+  if (res[0]) casadi_copy(w05, 60, res[0]+240);
   /* #31: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+75 : casadi_zeros;
   /* #32: @2 = input[2][5] */
@@ -8880,7 +9071,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+265);
+  if (res[0]) casadi_copy(w00, 60, res[0]+300);
   /* #37: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+90 : casadi_zeros;
   /* #38: @2 = input[2][6] */
@@ -8899,7 +9090,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+318);
+  if (res[0]) casadi_copy(w05, 60, res[0]+360);
   /* #43: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+105 : casadi_zeros;
   /* #44: @2 = input[2][7] */
@@ -8918,7 +9109,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+371);
+  if (res[0]) casadi_copy(w00, 60, res[0]+420);
   /* #49: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+120 : casadi_zeros;
   /* #50: @2 = input[2][8] */
@@ -8937,7 +9128,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+424);
+  if (res[0]) casadi_copy(w05, 60, res[0]+480);
   /* #55: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+135 : casadi_zeros;
   /* #56: @2 = input[2][9] */
@@ -8956,7 +9147,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #60: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+477);
+  if (res[0]) casadi_copy(w00, 60, res[0]+540);
   /* #61: output[1][0] = @6 */
   casadi_copy(w06, 120, res[1]);
   /* #62: output[1][1] = @7 */
@@ -8980,10 +9171,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_stsmc_step_encoders_block_acc10_acc10:(S[53],p[15x100],pn[15x100],gains[8x100],c[11x100])->(S_next[53x100],Y[30x400]) */
+/* spherical_offset_stsmc_step_encoders_block_acc10_acc10:(S[60],p[15x100],pn[15x100],gains[8x100],c[11x100])->(S_next[60x100],Y[30x400]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+1628, *w05=w+1681, *w06=w+2211, *w07=w+3411, *w08=w+4611, *w09=w+5811, *w10=w+7011, *w11=w+8211, *w12=w+9411, *w13=w+10611, *w14=w+11811;
-  casadi_real *w15=w+13011;
+  casadi_real **res1=res+2, *w00=w+1642, *w05=w+1702, *w06=w+2302, *w07=w+3502, *w08=w+4702, *w09=w+5902, *w10=w+7102, *w11=w+8302, *w12=w+9502, *w13=w+10702, *w14=w+11902;
+  casadi_real *w15=w+13102;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -9005,9 +9196,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -9026,9 +9217,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -9047,9 +9238,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -9068,9 +9259,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -9089,9 +9280,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @2 = input[2][5] */
@@ -9110,9 +9301,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2650);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #43: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+900 : casadi_zeros;
   /* #44: @2 = input[2][6] */
@@ -9131,9 +9322,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3180);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3600);
   /* #49: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #50: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+1050 : casadi_zeros;
   /* #51: @2 = input[2][7] */
@@ -9152,9 +9343,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #55: output[0][7] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3710);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4200);
   /* #56: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #57: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1200 : casadi_zeros;
   /* #58: @2 = input[2][8] */
@@ -9173,9 +9364,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4240);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4800);
   /* #63: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #64: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1350 : casadi_zeros;
   /* #65: @2 = input[2][9] */
@@ -9194,7 +9385,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #69: output[0][9] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4770);
+  if (res[0]) casadi_copy(w05, 600, res[0]+5400);
   /* #70: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #71: output[1][1] = @7 */
@@ -9218,9 +9409,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_stsmc_acc_encoders:(S[53],p[15x250],pn[15x250],gains[8x250],c[11x250])->(S_next[53x250],Y[30x1000]) */
+/* spherical_offset_stsmc_acc_encoders:(S[60],p[15x250],pn[15x250],gains[8x250],c[11x250])->(S_next[60x250],Y[30x1000]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+14701, *w05=w+14754, *w06=w+15284, *w07=w+16484, *w08=w+17684, *w09=w+18884, *w10=w+20084, *w15=w+21284, *w16=w+26584, *w17=w+38584;
+  casadi_real **res1=res+2, *w00=w+14792, *w05=w+14852, *w06=w+15452, *w07=w+16652, *w08=w+17852, *w09=w+19052, *w10=w+20252, *w15=w+21452, *w16=w+27452, *w17=w+39452;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04, *wr11, *wr12, *wr13, *wr14;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -9242,9 +9433,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+150 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -9263,9 +9454,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+300 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -9284,9 +9475,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+450 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -9305,9 +9496,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+600 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -9326,9 +9517,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @11 = input[1][5] */
   wr11 = arg[1] ? arg[1]+750 : casadi_zeros;
   /* #37: @12 = input[2][5] */
@@ -9347,9 +9538,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w16;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+2650);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@15) */
-  casadi_copy(w15+5247, 53, w00);
+  casadi_copy(w15+5940, 60, w00);
   /* #43: @11 = input[1][6] */
   wr11 = arg[1] ? arg[1]+2250 : casadi_zeros;
   /* #44: @12 = input[2][6] */
@@ -9368,7 +9559,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w17;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+7950);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+9000);
   /* #49: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #50: output[1][1] = @7 */
@@ -9386,10 +9577,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_offset_stsmc_chunk_encoders:(S0[53],p[15],pn[15],gains[8],c[11])->(S_end[53],Y[30x1000]) */
+/* spherical_offset_stsmc_chunk_encoders:(S0[60],p[15],pn[15],gains[8],c[11])->(S_end[60],Y[30x1000]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w0=w+55974, *w2=w+56027, *w3=w+59777, *w5=w+63527, *w7=w+65527, *w8=w+68277, *w9=w+81527;
+  casadi_real **res1=res+2, *rr, *w0=w+56842, *w2=w+56902, *w3=w+60652, *w5=w+64402, *w7=w+66402, *w8=w+69152, *w9=w+84152;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4, *wr6;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -9426,10 +9617,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w8;
   res1[1]=w9;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @0 = @8[13197:13250] */
-  for (rr=w0, cs=w8+13197; cs!=w8+13250; cs+=1) *rr++ = *cs;
+  /* #10: @0 = @8[14940:15000] */
+  for (rr=w0, cs=w8+14940; cs!=w8+15000; cs+=1) *rr++ = *cs;
   /* #11: output[0][0] = @0 */
-  casadi_copy(w0, 53, res[0]);
+  casadi_copy(w0, 60, res[0]);
   /* #12: output[1][0] = @9 */
   casadi_copy(w9, 30000, res[1]);
   return 0;
@@ -9504,7 +9695,7 @@ CASADI_SYMBOL_EXPORT int spherical_offset_stsmc_chunk_encoders_work(casadi_int *
   if (sz_arg) *sz_arg = 25;
   if (sz_res) *sz_res = 10;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 111527;
+  if (sz_w) *sz_w = 114152;
   return 0;
 }
 
@@ -9512,7 +9703,7 @@ CASADI_SYMBOL_EXPORT int spherical_offset_stsmc_chunk_encoders_work_bytes(casadi
   if (sz_arg) *sz_arg = 25*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 10*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 111527*sizeof(casadi_real);
+  if (sz_w) *sz_w = 114152*sizeof(casadi_real);
   return 0;
 }
 

@@ -34,7 +34,7 @@ int spherical_offset_stsmc_run_work_bytes(casadi_int *sz_arg, casadi_int* sz_res
 #define spherical_offset_stsmc_run_SZ_ARG 25
 #define spherical_offset_stsmc_run_SZ_RES 5
 #define spherical_offset_stsmc_run_SZ_IW 0
-#define spherical_offset_stsmc_run_SZ_W 38270
+#define spherical_offset_stsmc_run_SZ_W 40897
 void spherical_offset_stsmc_run_casadi_version(int* major, int* minor, int* patch);
 int spherical_offset_stsmc_run_casadi_int_size(void);
 int spherical_offset_stsmc_run_casadi_real_size(void);

@@ -117,7 +117,7 @@ CASADI_SYMBOL_EXPORT void spherical_smc_chunk_casadi_version(int* major, int* mi
 CASADI_SYMBOL_EXPORT int spherical_smc_chunk_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int spherical_smc_chunk_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {53, 1, 1};
+static const casadi_int casadi_s0[3] = {60, 1, 1};
 static const casadi_int casadi_s1[3] = {14, 1, 1};
 static const casadi_int casadi_s2[3] = {9, 1, 1};
 static const casadi_int casadi_s3[3] = {11, 1, 1};
@@ -126,7 +126,7 @@ static const casadi_int casadi_s4[3] = {30, 1000, 1};
 static const casadi_real casadi_zeros[1400] = 
   {0.};
 
-/* spherical_smc_step_block:(S[53],p[14],pn[14],gains[9],c[11])->(S_next[53],Y[30x4]) */
+/* spherical_smc_step_block:(S[60],p[14],pn[14],gains[9],c[11])->(S_next[60],Y[30x4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -254,7 +254,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a064=(a064*a066);
   a067=arg[4]? arg[4][0] : 0;
   a068=arg[4]? arg[4][3] : 0;
-  a069=arg[0]? arg[0][52] : 0;
+  a069=arg[0]? arg[0][59] : 0;
   a070=(a068*a069);
   a070=sin(a070);
   a071=(a067*a070);
@@ -7021,479 +7021,670 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][29]=a161;
   a161=arg[0]? arg[0][30] : 0;
   a002=casadi_fabs(a165);
-  a002=casadi_fmax(a161,a002);
-  a002=(a167?a002:0);
-  a161=(a001?a161:0);
-  a002=(a002+a161);
-  a161=casadi_fabs(a136);
-  a161=casadi_fmax(a002,a161);
-  a161=(a006?a161:0);
-  a002=(a080?a002:0);
-  a161=(a161+a002);
-  a002=casadi_fabs(a202);
-  a002=casadi_fmax(a161,a002);
-  a002=(a066?a002:0);
-  a161=(a159?a161:0);
-  a002=(a002+a161);
-  a161=casadi_fabs(a192);
-  a161=casadi_fmax(a002,a161);
-  a161=(a140?a161:0);
-  a002=(a187?a002:0);
-  a161=(a161+a002);
-  if (res[0]!=0) res[0][30]=a161;
-  a161=arg[0]? arg[0][31] : 0;
-  a002=casadi_fabs(a126);
-  a002=casadi_fmax(a161,a002);
-  a002=(a167?a002:0);
-  a161=(a001?a161:0);
-  a002=(a002+a161);
-  a161=casadi_fabs(a026);
-  a161=casadi_fmax(a002,a161);
-  a161=(a006?a161:0);
-  a002=(a080?a002:0);
-  a161=(a161+a002);
-  a002=casadi_fabs(a200);
-  a002=casadi_fmax(a161,a002);
-  a002=(a066?a002:0);
-  a161=(a159?a161:0);
-  a002=(a002+a161);
-  a161=casadi_fabs(a142);
-  a161=casadi_fmax(a002,a161);
-  a161=(a140?a161:0);
-  a002=(a187?a002:0);
-  a161=(a161+a002);
-  if (res[0]!=0) res[0][31]=a161;
-  a161=arg[0]? arg[0][32] : 0;
-  a002=casadi_fabs(a147);
-  a002=casadi_fmax(a161,a002);
-  a002=(a167?a002:0);
-  a161=(a001?a161:0);
-  a002=(a002+a161);
-  a161=casadi_fabs(a195);
-  a161=casadi_fmax(a002,a161);
-  a161=(a006?a161:0);
-  a002=(a080?a002:0);
-  a161=(a161+a002);
-  a002=casadi_fabs(a093);
-  a002=casadi_fmax(a161,a002);
-  a002=(a066?a002:0);
-  a161=(a159?a161:0);
-  a002=(a002+a161);
-  a161=casadi_fabs(a128);
-  a161=casadi_fmax(a002,a161);
-  a161=(a140?a161:0);
-  a002=(a187?a002:0);
-  a161=(a161+a002);
-  if (res[0]!=0) res[0][32]=a161;
-  a161=arg[0]? arg[0][33] : 0;
-  a002=casadi_fabs(a114);
-  a002=casadi_fmax(a161,a002);
-  a002=(a167?a002:0);
-  a161=(a001?a161:0);
-  a002=(a002+a161);
-  a161=casadi_fabs(a174);
-  a161=casadi_fmax(a002,a161);
-  a161=(a006?a161:0);
-  a002=(a080?a002:0);
-  a161=(a161+a002);
-  a002=casadi_fabs(a021);
-  a002=casadi_fmax(a161,a002);
-  a002=(a066?a002:0);
-  a161=(a159?a161:0);
-  a002=(a002+a161);
-  a161=casadi_fabs(a094);
-  a161=casadi_fmax(a002,a161);
-  a161=(a140?a161:0);
-  a002=(a187?a002:0);
-  a161=(a161+a002);
-  if (res[0]!=0) res[0][33]=a161;
-  a161=arg[0]? arg[0][34] : 0;
-  a002=casadi_fabs(a048);
-  a002=casadi_fmax(a161,a002);
-  a002=(a167?a002:0);
-  a001=(a001?a161:0);
-  a002=(a002+a001);
+  a060=casadi_fmax(a161,a002);
+  a060=(a167?a060:0);
+  a033=(a001?a161:0);
+  a060=(a060+a033);
+  a033=casadi_fabs(a136);
+  a146=casadi_fmax(a060,a033);
+  a146=(a006?a146:0);
+  a132=(a080?a060:0);
+  a146=(a146+a132);
+  a132=casadi_fabs(a202);
+  a131=casadi_fmax(a146,a132);
+  a131=(a066?a131:0);
+  a029=(a159?a146:0);
+  a131=(a131+a029);
+  a029=casadi_fabs(a192);
+  a150=casadi_fmax(a131,a029);
+  a150=(a140?a150:0);
+  a050=(a187?a131:0);
+  a150=(a150+a050);
+  if (res[0]!=0) res[0][30]=a150;
+  a150=arg[0]? arg[0][31] : 0;
+  a050=casadi_fabs(a126);
+  a226=casadi_fmax(a150,a050);
+  a226=(a167?a226:0);
+  a102=(a001?a150:0);
+  a226=(a226+a102);
+  a102=casadi_fabs(a026);
+  a027=casadi_fmax(a226,a102);
+  a027=(a006?a027:0);
+  a003=(a080?a226:0);
+  a027=(a027+a003);
+  a003=casadi_fabs(a200);
+  a076=casadi_fmax(a027,a003);
+  a076=(a066?a076:0);
+  a162=(a159?a027:0);
+  a076=(a076+a162);
+  a162=casadi_fabs(a142);
+  a067=casadi_fmax(a076,a162);
+  a067=(a140?a067:0);
+  a124=(a187?a076:0);
+  a067=(a067+a124);
+  if (res[0]!=0) res[0][31]=a067;
+  a067=arg[0]? arg[0][32] : 0;
+  a124=casadi_fabs(a147);
+  a125=casadi_fmax(a067,a124);
+  a125=(a167?a125:0);
+  a044=(a001?a067:0);
+  a125=(a125+a044);
+  a044=casadi_fabs(a195);
+  a166=casadi_fmax(a125,a044);
+  a166=(a006?a166:0);
+  a061=(a080?a125:0);
+  a166=(a166+a061);
+  a061=casadi_fabs(a093);
+  a009=casadi_fmax(a166,a061);
+  a009=(a066?a009:0);
+  a018=(a159?a166:0);
+  a009=(a009+a018);
+  a018=casadi_fabs(a128);
+  a022=casadi_fmax(a009,a018);
+  a022=(a140?a022:0);
+  a212=(a187?a009:0);
+  a022=(a022+a212);
+  if (res[0]!=0) res[0][32]=a022;
+  a022=arg[0]? arg[0][33] : 0;
+  a212=casadi_fabs(a114);
+  a010=casadi_fmax(a022,a212);
+  a010=(a167?a010:0);
+  a168=(a001?a022:0);
+  a010=(a010+a168);
+  a168=casadi_fabs(a174);
+  a055=casadi_fmax(a010,a168);
+  a055=(a006?a055:0);
+  a219=(a080?a010:0);
+  a055=(a055+a219);
+  a219=casadi_fabs(a021);
+  a108=casadi_fmax(a055,a219);
+  a108=(a066?a108:0);
+  a216=(a159?a055:0);
+  a108=(a108+a216);
+  a216=casadi_fabs(a094);
+  a211=casadi_fmax(a108,a216);
+  a211=(a140?a211:0);
+  a217=(a187?a108:0);
+  a211=(a211+a217);
+  if (res[0]!=0) res[0][33]=a211;
+  a211=arg[0]? arg[0][34] : 0;
+  a217=casadi_fabs(a048);
+  a075=casadi_fmax(a211,a217);
+  a075=(a167?a075:0);
+  a001=(a001?a211:0);
+  a075=(a075+a001);
   a001=casadi_fabs(a082);
-  a001=casadi_fmax(a002,a001);
-  a001=(a006?a001:0);
-  a080=(a080?a002:0);
-  a001=(a001+a080);
+  a193=casadi_fmax(a075,a001);
+  a193=(a006?a193:0);
+  a080=(a080?a075:0);
+  a193=(a193+a080);
   a080=casadi_fabs(a036);
-  a080=casadi_fmax(a001,a080);
-  a080=(a066?a080:0);
-  a159=(a159?a001:0);
-  a080=(a080+a159);
+  a144=casadi_fmax(a193,a080);
+  a144=(a066?a144:0);
+  a159=(a159?a193:0);
+  a144=(a144+a159);
   a159=casadi_fabs(a012);
-  a159=casadi_fmax(a080,a159);
-  a159=(a140?a159:0);
-  a187=(a187?a080:0);
-  a159=(a159+a187);
-  if (res[0]!=0) res[0][34]=a159;
-  a159=arg[4]? arg[4][5] : 0;
-  a187=(a159<=a104);
-  a187=(a140&&a187);
-  a080=(a159<=a071);
-  a080=(a066&&a080);
-  a001=(a159<=a164);
-  a001=(a006&&a001);
-  a159=(a159<=a070);
-  a159=(a167&&a159);
-  a002=arg[0]? arg[0][35] : 0;
-  a161=casadi_fmin(a002,a165);
-  a161=(a159?a161:0);
-  a060=(!a159);
-  a002=(a060?a002:0);
-  a161=(a161+a002);
-  a002=casadi_fmin(a161,a136);
-  a002=(a001?a002:0);
-  a033=(!a001);
-  a161=(a033?a161:0);
-  a002=(a002+a161);
-  a161=casadi_fmin(a002,a202);
-  a161=(a080?a161:0);
-  a146=(!a080);
-  a002=(a146?a002:0);
-  a161=(a161+a002);
-  a002=casadi_fmin(a161,a192);
-  a002=(a187?a002:0);
-  a132=(!a187);
-  a161=(a132?a161:0);
-  a002=(a002+a161);
-  if (res[0]!=0) res[0][35]=a002;
-  a002=arg[0]? arg[0][36] : 0;
-  a161=casadi_fmin(a002,a126);
-  a161=(a159?a161:0);
-  a002=(a060?a002:0);
-  a161=(a161+a002);
-  a002=casadi_fmin(a161,a026);
-  a002=(a001?a002:0);
-  a161=(a033?a161:0);
-  a002=(a002+a161);
-  a161=casadi_fmin(a002,a200);
-  a161=(a080?a161:0);
-  a002=(a146?a002:0);
-  a161=(a161+a002);
-  a002=casadi_fmin(a161,a142);
-  a002=(a187?a002:0);
-  a161=(a132?a161:0);
-  a002=(a002+a161);
-  if (res[0]!=0) res[0][36]=a002;
-  a002=arg[0]? arg[0][37] : 0;
-  a161=casadi_fmin(a002,a147);
-  a161=(a159?a161:0);
-  a002=(a060?a002:0);
-  a161=(a161+a002);
-  a002=casadi_fmin(a161,a195);
-  a002=(a001?a002:0);
-  a161=(a033?a161:0);
-  a002=(a002+a161);
-  a161=casadi_fmin(a002,a093);
-  a161=(a080?a161:0);
-  a002=(a146?a002:0);
-  a161=(a161+a002);
-  a002=casadi_fmin(a161,a128);
-  a002=(a187?a002:0);
-  a161=(a132?a161:0);
-  a002=(a002+a161);
-  if (res[0]!=0) res[0][37]=a002;
-  a002=arg[0]? arg[0][38] : 0;
-  a161=casadi_fmin(a002,a114);
-  a161=(a159?a161:0);
-  a002=(a060?a002:0);
-  a161=(a161+a002);
-  a002=casadi_fmin(a161,a174);
-  a002=(a001?a002:0);
-  a161=(a033?a161:0);
-  a002=(a002+a161);
-  a161=casadi_fmin(a002,a021);
-  a161=(a080?a161:0);
-  a002=(a146?a002:0);
-  a161=(a161+a002);
-  a002=casadi_fmin(a161,a094);
-  a002=(a187?a002:0);
-  a161=(a132?a161:0);
-  a002=(a002+a161);
-  if (res[0]!=0) res[0][38]=a002;
-  a002=arg[0]? arg[0][39] : 0;
-  a161=casadi_fmin(a002,a048);
-  a161=(a159?a161:0);
-  a002=(a060?a002:0);
-  a161=(a161+a002);
-  a002=casadi_fmin(a161,a082);
-  a002=(a001?a002:0);
-  a161=(a033?a161:0);
-  a002=(a002+a161);
-  a161=casadi_fmin(a002,a036);
-  a161=(a080?a161:0);
-  a002=(a146?a002:0);
-  a161=(a161+a002);
-  a002=casadi_fmin(a161,a012);
-  a002=(a187?a002:0);
-  a161=(a132?a161:0);
-  a002=(a002+a161);
-  if (res[0]!=0) res[0][39]=a002;
-  a002=arg[0]? arg[0][40] : 0;
-  a161=casadi_fmax(a002,a165);
-  a161=(a159?a161:0);
-  a002=(a060?a002:0);
-  a161=(a161+a002);
-  a002=casadi_fmax(a161,a136);
-  a002=(a001?a002:0);
-  a161=(a033?a161:0);
-  a002=(a002+a161);
-  a161=casadi_fmax(a002,a202);
-  a161=(a080?a161:0);
-  a002=(a146?a002:0);
-  a161=(a161+a002);
-  a002=casadi_fmax(a161,a192);
-  a002=(a187?a002:0);
-  a161=(a132?a161:0);
-  a002=(a002+a161);
-  if (res[0]!=0) res[0][40]=a002;
-  a002=arg[0]? arg[0][41] : 0;
-  a161=casadi_fmax(a002,a126);
-  a161=(a159?a161:0);
-  a002=(a060?a002:0);
-  a161=(a161+a002);
-  a002=casadi_fmax(a161,a026);
-  a002=(a001?a002:0);
-  a161=(a033?a161:0);
-  a002=(a002+a161);
-  a161=casadi_fmax(a002,a200);
-  a161=(a080?a161:0);
-  a002=(a146?a002:0);
-  a161=(a161+a002);
-  a002=casadi_fmax(a161,a142);
-  a002=(a187?a002:0);
-  a161=(a132?a161:0);
-  a002=(a002+a161);
-  if (res[0]!=0) res[0][41]=a002;
-  a002=arg[0]? arg[0][42] : 0;
-  a161=casadi_fmax(a002,a147);
-  a161=(a159?a161:0);
-  a002=(a060?a002:0);
-  a161=(a161+a002);
-  a002=casadi_fmax(a161,a195);
-  a002=(a001?a002:0);
-  a161=(a033?a161:0);
-  a002=(a002+a161);
-  a161=casadi_fmax(a002,a093);
-  a161=(a080?a161:0);
-  a002=(a146?a002:0);
-  a161=(a161+a002);
-  a002=casadi_fmax(a161,a128);
-  a002=(a187?a002:0);
-  a161=(a132?a161:0);
-  a002=(a002+a161);
-  if (res[0]!=0) res[0][42]=a002;
-  a002=arg[0]? arg[0][43] : 0;
-  a161=casadi_fmax(a002,a114);
-  a161=(a159?a161:0);
-  a002=(a060?a002:0);
-  a161=(a161+a002);
-  a002=casadi_fmax(a161,a174);
-  a002=(a001?a002:0);
-  a161=(a033?a161:0);
-  a002=(a002+a161);
-  a161=casadi_fmax(a002,a021);
-  a161=(a080?a161:0);
-  a002=(a146?a002:0);
-  a161=(a161+a002);
-  a002=casadi_fmax(a161,a094);
-  a002=(a187?a002:0);
-  a161=(a132?a161:0);
-  a002=(a002+a161);
-  if (res[0]!=0) res[0][43]=a002;
-  a002=arg[0]? arg[0][44] : 0;
-  a161=casadi_fmax(a002,a048);
-  a159=(a159?a161:0);
-  a060=(a060?a002:0);
-  a159=(a159+a060);
-  a060=casadi_fmax(a159,a082);
-  a001=(a001?a060:0);
-  a033=(a033?a159:0);
-  a001=(a001+a033);
-  a033=casadi_fmax(a001,a036);
-  a080=(a080?a033:0);
-  a146=(a146?a001:0);
-  a080=(a080+a146);
-  a146=casadi_fmax(a080,a012);
-  a187=(a187?a146:0);
-  a132=(a132?a080:0);
-  a187=(a187+a132);
-  if (res[0]!=0) res[0][44]=a187;
-  a187=arg[0]? arg[0][45] : 0;
-  a132=casadi_sq(a059);
-  a080=casadi_sq(a081);
-  a132=(a132+a080);
-  a080=casadi_sq(a111);
-  a132=(a132+a080);
-  a132=(a132*a005);
-  a132=(a167?a132:0);
-  a187=(a187+a132);
-  a132=casadi_sq(a031);
-  a080=casadi_sq(a156);
-  a132=(a132+a080);
-  a080=casadi_sq(a172);
-  a132=(a132+a080);
-  a132=(a132*a005);
-  a132=(a006?a132:0);
-  a187=(a187+a132);
-  a132=casadi_sq(a040);
-  a080=casadi_sq(a175);
-  a132=(a132+a080);
-  a080=casadi_sq(a177);
-  a132=(a132+a080);
-  a132=(a132*a005);
-  a132=(a066?a132:0);
-  a187=(a187+a132);
-  a132=casadi_sq(a058);
-  a080=casadi_sq(a160);
-  a132=(a132+a080);
-  a080=casadi_sq(a184);
-  a132=(a132+a080);
-  a132=(a132*a005);
-  a132=(a140?a132:0);
-  a187=(a187+a132);
-  if (res[0]!=0) res[0][45]=a187;
-  a187=arg[0]? arg[0][46] : 0;
-  a167=(a167&&a157);
-  a132=2.;
-  a080=(a005/a132);
-  a069=(a069<a080);
-  a069=(!a069);
-  a080=arg[0]? arg[0][49] : 0;
-  a146=(a077+a080);
-  a146=casadi_fabs(a146);
-  a146=(a069?a146:0);
-  a146=(a167?a146:0);
-  a187=(a187+a146);
-  a006=(a006&&a191);
-  a146=(a005/a132);
-  a146=(a070<a146);
+  a053=casadi_fmax(a144,a159);
+  a053=(a140?a053:0);
+  a187=(a187?a144:0);
+  a053=(a053+a187);
+  if (res[0]!=0) res[0][34]=a053;
+  a131=(a131<a029);
+  a131=(a140&&a131);
+  a029=(a131?a192:0);
+  a131=(!a131);
+  a146=(a146<a132);
+  a146=(a066&&a146);
+  a132=(a146?a202:0);
   a146=(!a146);
+  a060=(a060<a033);
+  a060=(a006&&a060);
+  a033=(a060?a136:0);
+  a060=(!a060);
+  a161=(a161<a002);
+  a161=(a167&&a161);
+  a002=(a161?a165:0);
+  a161=(!a161);
+  a053=arg[0]? arg[0][35] : 0;
+  a161=(a161?a053:0);
+  a002=(a002+a161);
+  a060=(a060?a002:0);
+  a033=(a033+a060);
+  a146=(a146?a033:0);
+  a132=(a132+a146);
+  a131=(a131?a132:0);
+  a029=(a029+a131);
+  if (res[0]!=0) res[0][35]=a029;
+  a076=(a076<a162);
+  a076=(a140&&a076);
+  a162=(a076?a142:0);
+  a076=(!a076);
+  a027=(a027<a003);
+  a027=(a066&&a027);
+  a003=(a027?a200:0);
+  a027=(!a027);
+  a226=(a226<a102);
+  a226=(a006&&a226);
+  a102=(a226?a026:0);
+  a226=(!a226);
+  a150=(a150<a050);
+  a150=(a167&&a150);
+  a050=(a150?a126:0);
+  a150=(!a150);
+  a029=arg[0]? arg[0][36] : 0;
+  a150=(a150?a029:0);
+  a050=(a050+a150);
+  a226=(a226?a050:0);
+  a102=(a102+a226);
+  a027=(a027?a102:0);
+  a003=(a003+a027);
+  a076=(a076?a003:0);
+  a162=(a162+a076);
+  if (res[0]!=0) res[0][36]=a162;
+  a009=(a009<a018);
+  a009=(a140&&a009);
+  a018=(a009?a128:0);
+  a009=(!a009);
+  a166=(a166<a061);
+  a166=(a066&&a166);
+  a061=(a166?a093:0);
+  a166=(!a166);
+  a125=(a125<a044);
+  a125=(a006&&a125);
+  a044=(a125?a195:0);
+  a125=(!a125);
+  a067=(a067<a124);
+  a067=(a167&&a067);
+  a124=(a067?a147:0);
+  a067=(!a067);
+  a162=arg[0]? arg[0][37] : 0;
+  a067=(a067?a162:0);
+  a124=(a124+a067);
+  a125=(a125?a124:0);
+  a044=(a044+a125);
+  a166=(a166?a044:0);
+  a061=(a061+a166);
+  a009=(a009?a061:0);
+  a018=(a018+a009);
+  if (res[0]!=0) res[0][37]=a018;
+  a108=(a108<a216);
+  a108=(a140&&a108);
+  a216=(a108?a094:0);
+  a108=(!a108);
+  a055=(a055<a219);
+  a055=(a066&&a055);
+  a219=(a055?a021:0);
+  a055=(!a055);
+  a010=(a010<a168);
+  a010=(a006&&a010);
+  a168=(a010?a174:0);
+  a010=(!a010);
+  a022=(a022<a212);
+  a022=(a167&&a022);
+  a212=(a022?a114:0);
+  a022=(!a022);
+  a018=arg[0]? arg[0][38] : 0;
+  a022=(a022?a018:0);
+  a212=(a212+a022);
+  a010=(a010?a212:0);
+  a168=(a168+a010);
+  a055=(a055?a168:0);
+  a219=(a219+a055);
+  a108=(a108?a219:0);
+  a216=(a216+a108);
+  if (res[0]!=0) res[0][38]=a216;
+  a144=(a144<a159);
+  a144=(a140&&a144);
+  a159=(a144?a012:0);
+  a144=(!a144);
+  a193=(a193<a080);
+  a193=(a066&&a193);
+  a080=(a193?a036:0);
+  a193=(!a193);
+  a075=(a075<a001);
+  a075=(a006&&a075);
+  a001=(a075?a082:0);
+  a075=(!a075);
+  a211=(a211<a217);
+  a211=(a167&&a211);
+  a217=(a211?a048:0);
+  a211=(!a211);
+  a216=arg[0]? arg[0][39] : 0;
+  a211=(a211?a216:0);
+  a217=(a217+a211);
+  a075=(a075?a217:0);
+  a001=(a001+a075);
+  a193=(a193?a001:0);
+  a080=(a080+a193);
+  a144=(a144?a080:0);
+  a159=(a159+a144);
+  if (res[0]!=0) res[0][39]=a159;
+  a159=1.7453292519943295e-02;
+  a144=casadi_fabs(a202);
+  a144=(a159<a144);
+  a144=(a140&&a144);
+  a080=(a144?a104:0);
+  a144=(!a144);
+  a193=casadi_fabs(a136);
+  a193=(a159<a193);
+  a193=(a066&&a193);
+  a001=(a193?a071:0);
+  a193=(!a193);
+  a075=casadi_fabs(a165);
+  a075=(a159<a075);
+  a075=(a006&&a075);
+  a217=(a075?a164:0);
+  a075=(!a075);
+  a211=casadi_fabs(a004);
+  a211=(a159<a211);
+  a211=(a167&&a211);
+  a216=(a211?a070:0);
+  a211=(!a211);
+  a108=arg[0]? arg[0][40] : 0;
+  a211=(a211?a108:0);
+  a216=(a216+a211);
+  a075=(a075?a216:0);
+  a217=(a217+a075);
+  a193=(a193?a217:0);
+  a001=(a001+a193);
+  a144=(a144?a001:0);
+  a080=(a080+a144);
+  if (res[0]!=0) res[0][40]=a080;
+  a080=casadi_fabs(a200);
+  a080=(a159<a080);
+  a080=(a140&&a080);
+  a144=(a080?a104:0);
+  a080=(!a080);
+  a001=casadi_fabs(a026);
+  a001=(a159<a001);
+  a001=(a066&&a001);
+  a193=(a001?a071:0);
+  a001=(!a001);
+  a217=casadi_fabs(a126);
+  a217=(a159<a217);
+  a217=(a006&&a217);
+  a075=(a217?a164:0);
+  a217=(!a217);
+  a216=casadi_fabs(a024);
+  a159=(a159<a216);
+  a159=(a167&&a159);
+  a216=(a159?a070:0);
+  a159=(!a159);
+  a211=arg[0]? arg[0][41] : 0;
+  a159=(a159?a211:0);
+  a216=(a216+a159);
+  a217=(a217?a216:0);
+  a075=(a075+a217);
+  a001=(a001?a075:0);
+  a193=(a193+a001);
+  a080=(a080?a193:0);
+  a144=(a144+a080);
+  if (res[0]!=0) res[0][41]=a144;
+  a144=arg[4]? arg[4][5] : 0;
+  a080=(a144<=a104);
+  a080=(a140&&a080);
+  a193=(a144<=a071);
+  a193=(a066&&a193);
+  a001=(a144<=a164);
+  a001=(a006&&a001);
+  a144=(a144<=a070);
+  a144=(a167&&a144);
+  a075=arg[0]? arg[0][42] : 0;
+  a217=casadi_fmin(a075,a165);
+  a217=(a144?a217:0);
+  a216=(!a144);
+  a075=(a216?a075:0);
+  a217=(a217+a075);
+  a075=casadi_fmin(a217,a136);
+  a075=(a001?a075:0);
+  a159=(!a001);
+  a217=(a159?a217:0);
+  a075=(a075+a217);
+  a217=casadi_fmin(a075,a202);
+  a217=(a193?a217:0);
+  a211=(!a193);
+  a075=(a211?a075:0);
+  a217=(a217+a075);
+  a075=casadi_fmin(a217,a192);
+  a075=(a080?a075:0);
+  a108=(!a080);
+  a217=(a108?a217:0);
+  a075=(a075+a217);
+  if (res[0]!=0) res[0][42]=a075;
+  a075=arg[0]? arg[0][43] : 0;
+  a217=casadi_fmin(a075,a126);
+  a217=(a144?a217:0);
+  a075=(a216?a075:0);
+  a217=(a217+a075);
+  a075=casadi_fmin(a217,a026);
+  a075=(a001?a075:0);
+  a217=(a159?a217:0);
+  a075=(a075+a217);
+  a217=casadi_fmin(a075,a200);
+  a217=(a193?a217:0);
+  a075=(a211?a075:0);
+  a217=(a217+a075);
+  a075=casadi_fmin(a217,a142);
+  a075=(a080?a075:0);
+  a217=(a108?a217:0);
+  a075=(a075+a217);
+  if (res[0]!=0) res[0][43]=a075;
+  a075=arg[0]? arg[0][44] : 0;
+  a217=casadi_fmin(a075,a147);
+  a217=(a144?a217:0);
+  a075=(a216?a075:0);
+  a217=(a217+a075);
+  a075=casadi_fmin(a217,a195);
+  a075=(a001?a075:0);
+  a217=(a159?a217:0);
+  a075=(a075+a217);
+  a217=casadi_fmin(a075,a093);
+  a217=(a193?a217:0);
+  a075=(a211?a075:0);
+  a217=(a217+a075);
+  a075=casadi_fmin(a217,a128);
+  a075=(a080?a075:0);
+  a217=(a108?a217:0);
+  a075=(a075+a217);
+  if (res[0]!=0) res[0][44]=a075;
+  a075=arg[0]? arg[0][45] : 0;
+  a217=casadi_fmin(a075,a114);
+  a217=(a144?a217:0);
+  a075=(a216?a075:0);
+  a217=(a217+a075);
+  a075=casadi_fmin(a217,a174);
+  a075=(a001?a075:0);
+  a217=(a159?a217:0);
+  a075=(a075+a217);
+  a217=casadi_fmin(a075,a021);
+  a217=(a193?a217:0);
+  a075=(a211?a075:0);
+  a217=(a217+a075);
+  a075=casadi_fmin(a217,a094);
+  a075=(a080?a075:0);
+  a217=(a108?a217:0);
+  a075=(a075+a217);
+  if (res[0]!=0) res[0][45]=a075;
+  a075=arg[0]? arg[0][46] : 0;
+  a217=casadi_fmin(a075,a048);
+  a217=(a144?a217:0);
+  a075=(a216?a075:0);
+  a217=(a217+a075);
+  a075=casadi_fmin(a217,a082);
+  a075=(a001?a075:0);
+  a217=(a159?a217:0);
+  a075=(a075+a217);
+  a217=casadi_fmin(a075,a036);
+  a217=(a193?a217:0);
+  a075=(a211?a075:0);
+  a217=(a217+a075);
+  a075=casadi_fmin(a217,a012);
+  a075=(a080?a075:0);
+  a217=(a108?a217:0);
+  a075=(a075+a217);
+  if (res[0]!=0) res[0][46]=a075;
+  a075=arg[0]? arg[0][47] : 0;
+  a217=casadi_fmax(a075,a165);
+  a217=(a144?a217:0);
+  a075=(a216?a075:0);
+  a217=(a217+a075);
+  a075=casadi_fmax(a217,a136);
+  a075=(a001?a075:0);
+  a217=(a159?a217:0);
+  a075=(a075+a217);
+  a217=casadi_fmax(a075,a202);
+  a217=(a193?a217:0);
+  a075=(a211?a075:0);
+  a217=(a217+a075);
+  a075=casadi_fmax(a217,a192);
+  a075=(a080?a075:0);
+  a217=(a108?a217:0);
+  a075=(a075+a217);
+  if (res[0]!=0) res[0][47]=a075;
+  a075=arg[0]? arg[0][48] : 0;
+  a217=casadi_fmax(a075,a126);
+  a217=(a144?a217:0);
+  a075=(a216?a075:0);
+  a217=(a217+a075);
+  a075=casadi_fmax(a217,a026);
+  a075=(a001?a075:0);
+  a217=(a159?a217:0);
+  a075=(a075+a217);
+  a217=casadi_fmax(a075,a200);
+  a217=(a193?a217:0);
+  a075=(a211?a075:0);
+  a217=(a217+a075);
+  a075=casadi_fmax(a217,a142);
+  a075=(a080?a075:0);
+  a217=(a108?a217:0);
+  a075=(a075+a217);
+  if (res[0]!=0) res[0][48]=a075;
+  a075=arg[0]? arg[0][49] : 0;
+  a217=casadi_fmax(a075,a147);
+  a217=(a144?a217:0);
+  a075=(a216?a075:0);
+  a217=(a217+a075);
+  a075=casadi_fmax(a217,a195);
+  a075=(a001?a075:0);
+  a217=(a159?a217:0);
+  a075=(a075+a217);
+  a217=casadi_fmax(a075,a093);
+  a217=(a193?a217:0);
+  a075=(a211?a075:0);
+  a217=(a217+a075);
+  a075=casadi_fmax(a217,a128);
+  a075=(a080?a075:0);
+  a217=(a108?a217:0);
+  a075=(a075+a217);
+  if (res[0]!=0) res[0][49]=a075;
+  a075=arg[0]? arg[0][50] : 0;
+  a217=casadi_fmax(a075,a114);
+  a217=(a144?a217:0);
+  a075=(a216?a075:0);
+  a217=(a217+a075);
+  a075=casadi_fmax(a217,a174);
+  a075=(a001?a075:0);
+  a217=(a159?a217:0);
+  a075=(a075+a217);
+  a217=casadi_fmax(a075,a021);
+  a217=(a193?a217:0);
+  a075=(a211?a075:0);
+  a217=(a217+a075);
+  a075=casadi_fmax(a217,a094);
+  a075=(a080?a075:0);
+  a217=(a108?a217:0);
+  a075=(a075+a217);
+  if (res[0]!=0) res[0][50]=a075;
+  a075=arg[0]? arg[0][51] : 0;
+  a217=casadi_fmax(a075,a048);
+  a144=(a144?a217:0);
+  a216=(a216?a075:0);
+  a144=(a144+a216);
+  a216=casadi_fmax(a144,a082);
+  a001=(a001?a216:0);
+  a159=(a159?a144:0);
+  a001=(a001+a159);
+  a159=casadi_fmax(a001,a036);
+  a193=(a193?a159:0);
+  a211=(a211?a001:0);
+  a193=(a193+a211);
+  a211=casadi_fmax(a193,a012);
+  a080=(a080?a211:0);
+  a108=(a108?a193:0);
+  a080=(a080+a108);
+  if (res[0]!=0) res[0][51]=a080;
+  a080=arg[0]? arg[0][52] : 0;
+  a108=casadi_sq(a059);
+  a193=casadi_sq(a081);
+  a108=(a108+a193);
+  a193=casadi_sq(a111);
+  a108=(a108+a193);
+  a108=(a108*a005);
+  a108=(a167?a108:0);
+  a080=(a080+a108);
+  a108=casadi_sq(a031);
+  a193=casadi_sq(a156);
+  a108=(a108+a193);
+  a193=casadi_sq(a172);
+  a108=(a108+a193);
+  a108=(a108*a005);
+  a108=(a006?a108:0);
+  a080=(a080+a108);
+  a108=casadi_sq(a040);
+  a193=casadi_sq(a175);
+  a108=(a108+a193);
+  a193=casadi_sq(a177);
+  a108=(a108+a193);
+  a108=(a108*a005);
+  a108=(a066?a108:0);
+  a080=(a080+a108);
+  a108=casadi_sq(a058);
+  a193=casadi_sq(a160);
+  a108=(a108+a193);
+  a193=casadi_sq(a184);
+  a108=(a108+a193);
+  a108=(a108*a005);
+  a108=(a140?a108:0);
+  a080=(a080+a108);
+  if (res[0]!=0) res[0][52]=a080;
+  a080=arg[0]? arg[0][53] : 0;
+  a167=(a167&&a157);
+  a108=2.;
+  a193=(a005/a108);
+  a069=(a069<a193);
+  a069=(!a069);
+  a193=arg[0]? arg[0][56] : 0;
+  a211=(a077+a193);
+  a211=casadi_fabs(a211);
+  a211=(a069?a211:0);
+  a211=(a167?a211:0);
+  a080=(a080+a211);
+  a006=(a006&&a191);
+  a211=(a005/a108);
+  a211=(a070<a211);
+  a211=(!a211);
   a077=(-a077);
   a077=(a157?a077:0);
-  a080=(a145?a080:0);
-  a080=(a077+a080);
-  a001=(a034+a080);
+  a193=(a145?a193:0);
+  a193=(a077+a193);
+  a001=(a034+a193);
   a001=casadi_fabs(a001);
-  a001=(a146?a001:0);
+  a001=(a211?a001:0);
   a001=(a006?a001:0);
-  a187=(a187+a001);
+  a080=(a080+a001);
   a066=(a066&&a215);
-  a001=(a005/a132);
+  a001=(a005/a108);
   a001=(a164<a001);
   a001=(!a001);
   a034=(-a034);
   a034=(a191?a034:0);
-  a080=(a197?a080:0);
-  a080=(a034+a080);
-  a033=(a101+a080);
-  a033=casadi_fabs(a033);
-  a033=(a001?a033:0);
-  a033=(a066?a033:0);
-  a187=(a187+a033);
+  a193=(a197?a193:0);
+  a193=(a034+a193);
+  a159=(a101+a193);
+  a159=casadi_fabs(a159);
+  a159=(a001?a159:0);
+  a159=(a066?a159:0);
+  a080=(a080+a159);
   a140=(a140&&a073);
-  a005=(a005/a132);
+  a005=(a005/a108);
   a005=(a071<a005);
   a005=(!a005);
   a101=(-a101);
   a101=(a215?a101:0);
-  a080=(a221?a080:0);
-  a080=(a101+a080);
-  a132=(a198+a080);
-  a132=casadi_fabs(a132);
-  a132=(a005?a132:0);
-  a132=(a140?a132:0);
-  a187=(a187+a132);
-  if (res[0]!=0) res[0][46]=a187;
-  a187=arg[0]? arg[0][47] : 0;
-  a132=arg[0]? arg[0][50] : 0;
-  a033=(a117+a132);
-  a033=casadi_fabs(a033);
-  a033=(a069?a033:0);
-  a033=(a167?a033:0);
-  a187=(a187+a033);
+  a193=(a221?a193:0);
+  a193=(a101+a193);
+  a108=(a198+a193);
+  a108=casadi_fabs(a108);
+  a108=(a005?a108:0);
+  a108=(a140?a108:0);
+  a080=(a080+a108);
+  if (res[0]!=0) res[0][53]=a080;
+  a080=arg[0]? arg[0][54] : 0;
+  a108=arg[0]? arg[0][57] : 0;
+  a159=(a117+a108);
+  a159=casadi_fabs(a159);
+  a159=(a069?a159:0);
+  a159=(a167?a159:0);
+  a080=(a080+a159);
   a117=(-a117);
   a117=(a157?a117:0);
-  a132=(a145?a132:0);
-  a132=(a117+a132);
-  a033=(a176+a132);
-  a033=casadi_fabs(a033);
-  a033=(a146?a033:0);
-  a033=(a006?a033:0);
-  a187=(a187+a033);
+  a108=(a145?a108:0);
+  a108=(a117+a108);
+  a159=(a176+a108);
+  a159=casadi_fabs(a159);
+  a159=(a211?a159:0);
+  a159=(a006?a159:0);
+  a080=(a080+a159);
   a176=(-a176);
   a176=(a191?a176:0);
-  a132=(a197?a132:0);
-  a132=(a176+a132);
-  a033=(a017+a132);
-  a033=casadi_fabs(a033);
-  a033=(a001?a033:0);
-  a033=(a066?a033:0);
-  a187=(a187+a033);
+  a108=(a197?a108:0);
+  a108=(a176+a108);
+  a159=(a017+a108);
+  a159=casadi_fabs(a159);
+  a159=(a001?a159:0);
+  a159=(a066?a159:0);
+  a080=(a080+a159);
   a017=(-a017);
   a017=(a215?a017:0);
-  a132=(a221?a132:0);
-  a132=(a017+a132);
-  a033=(a208+a132);
-  a033=casadi_fabs(a033);
-  a033=(a005?a033:0);
-  a033=(a140?a033:0);
-  a187=(a187+a033);
-  if (res[0]!=0) res[0][47]=a187;
-  a187=arg[0]? arg[0][48] : 0;
-  a033=arg[0]? arg[0][51] : 0;
-  a159=(a120+a033);
+  a108=(a221?a108:0);
+  a108=(a017+a108);
+  a159=(a208+a108);
   a159=casadi_fabs(a159);
-  a069=(a069?a159:0);
+  a159=(a005?a159:0);
+  a159=(a140?a159:0);
+  a080=(a080+a159);
+  if (res[0]!=0) res[0][54]=a080;
+  a080=arg[0]? arg[0][55] : 0;
+  a159=arg[0]? arg[0][58] : 0;
+  a144=(a120+a159);
+  a144=casadi_fabs(a144);
+  a069=(a069?a144:0);
   a167=(a167?a069:0);
-  a187=(a187+a167);
+  a080=(a080+a167);
   a120=(-a120);
   a120=(a157?a120:0);
-  a033=(a145?a033:0);
-  a033=(a120+a033);
-  a167=(a178+a033);
+  a159=(a145?a159:0);
+  a159=(a120+a159);
+  a167=(a178+a159);
   a167=casadi_fabs(a167);
-  a146=(a146?a167:0);
-  a006=(a006?a146:0);
-  a187=(a187+a006);
+  a211=(a211?a167:0);
+  a006=(a006?a211:0);
+  a080=(a080+a006);
   a178=(-a178);
   a178=(a191?a178:0);
-  a033=(a197?a033:0);
-  a033=(a178+a033);
-  a006=(a138+a033);
+  a159=(a197?a159:0);
+  a159=(a178+a159);
+  a006=(a138+a159);
   a006=casadi_fabs(a006);
   a001=(a001?a006:0);
   a066=(a066?a001:0);
-  a187=(a187+a066);
+  a080=(a080+a066);
   a138=(-a138);
   a138=(a215?a138:0);
-  a033=(a221?a033:0);
-  a033=(a138+a033);
-  a066=(a116+a033);
+  a159=(a221?a159:0);
+  a159=(a138+a159);
+  a066=(a116+a159);
   a066=casadi_fabs(a066);
   a005=(a005?a066:0);
   a140=(a140?a005:0);
-  a187=(a187+a140);
-  if (res[0]!=0) res[0][48]=a187;
+  a080=(a080+a140);
+  if (res[0]!=0) res[0][55]=a080;
   a198=(-a198);
   a198=(a073?a198:0);
-  a080=(a163?a080:0);
-  a080=(a198+a080);
-  if (res[0]!=0) res[0][49]=a080;
+  a193=(a163?a193:0);
+  a193=(a198+a193);
+  if (res[0]!=0) res[0][56]=a193;
   a208=(-a208);
   a208=(a073?a208:0);
-  a132=(a163?a132:0);
-  a132=(a208+a132);
-  if (res[0]!=0) res[0][50]=a132;
+  a108=(a163?a108:0);
+  a108=(a208+a108);
+  if (res[0]!=0) res[0][57]=a108;
   a116=(-a116);
   a116=(a073?a116:0);
-  a033=(a163?a033:0);
-  a033=(a116+a033);
-  if (res[0]!=0) res[0][51]=a033;
-  if (res[0]!=0) res[0][52]=a104;
+  a159=(a163?a159:0);
+  a159=(a116+a159);
+  if (res[0]!=0) res[0][58]=a159;
+  if (res[0]!=0) res[0][59]=a104;
   if (res[1]!=0) res[1][0]=a070;
   if (res[1]!=0) res[1][1]=a114;
   if (res[1]!=0) res[1][2]=a048;
@@ -7757,10 +7948,10 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_smc_step_block_acc10:(S[53],p[14x10],pn[14x10],gains[9x10],c[11x10])->(S_next[53x10],Y[30x40]) */
+/* spherical_smc_step_block_acc10:(S[60],p[14x10],pn[14x10],gains[9x10],c[11x10])->(S_next[60x10],Y[30x40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+227, *w05=w+280, *w06=w+333, *w07=w+453, *w08=w+573, *w09=w+693, *w10=w+813, *w11=w+933, *w12=w+1053, *w13=w+1173, *w14=w+1293;
-  casadi_real *w15=w+1413;
+  casadi_real **res1=res+2, *w00=w+227, *w05=w+287, *w06=w+347, *w07=w+467, *w08=w+587, *w09=w+707, *w10=w+827, *w11=w+947, *w12=w+1067, *w13=w+1187, *w14=w+1307;
+  casadi_real *w15=w+1427;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -7782,7 +7973,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 53, res[0]);
+  casadi_copy(w05, 60, res[0]);
   /* #7: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+14 : casadi_zeros;
   /* #8: @2 = input[2][1] */
@@ -7801,7 +7992,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+53);
+  if (res[0]) casadi_copy(w00, 60, res[0]+60);
   /* #13: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+28 : casadi_zeros;
   /* #14: @2 = input[2][2] */
@@ -7820,7 +8011,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+106);
+  if (res[0]) casadi_copy(w05, 60, res[0]+120);
   /* #19: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+42 : casadi_zeros;
   /* #20: @2 = input[2][3] */
@@ -7839,7 +8030,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+159);
+  if (res[0]) casadi_copy(w00, 60, res[0]+180);
   /* #25: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+56 : casadi_zeros;
   /* #26: @2 = input[2][4] */
@@ -7858,7 +8049,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+212);
+  if (res[0]) casadi_copy(w05, 60, res[0]+240);
   /* #31: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+70 : casadi_zeros;
   /* #32: @2 = input[2][5] */
@@ -7877,7 +8068,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+265);
+  if (res[0]) casadi_copy(w00, 60, res[0]+300);
   /* #37: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+84 : casadi_zeros;
   /* #38: @2 = input[2][6] */
@@ -7896,7 +8087,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+318);
+  if (res[0]) casadi_copy(w05, 60, res[0]+360);
   /* #43: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+98 : casadi_zeros;
   /* #44: @2 = input[2][7] */
@@ -7915,7 +8106,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+371);
+  if (res[0]) casadi_copy(w00, 60, res[0]+420);
   /* #49: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+112 : casadi_zeros;
   /* #50: @2 = input[2][8] */
@@ -7934,7 +8125,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+424);
+  if (res[0]) casadi_copy(w05, 60, res[0]+480);
   /* #55: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+126 : casadi_zeros;
   /* #56: @2 = input[2][9] */
@@ -7953,7 +8144,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #60: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+477);
+  if (res[0]) casadi_copy(w00, 60, res[0]+540);
   /* #61: output[1][0] = @6 */
   casadi_copy(w06, 120, res[1]);
   /* #62: output[1][1] = @7 */
@@ -7977,10 +8168,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_smc_step_block_acc10_acc10:(S[53],p[14x100],pn[14x100],gains[9x100],c[11x100])->(S_next[53x100],Y[30x400]) */
+/* spherical_smc_step_block_acc10_acc10:(S[60],p[14x100],pn[14x100],gains[9x100],c[11x100])->(S_next[60x100],Y[30x400]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+1581, *w05=w+1634, *w06=w+2164, *w07=w+3364, *w08=w+4564, *w09=w+5764, *w10=w+6964, *w11=w+8164, *w12=w+9364, *w13=w+10564, *w14=w+11764;
-  casadi_real *w15=w+12964;
+  casadi_real **res1=res+2, *w00=w+1595, *w05=w+1655, *w06=w+2255, *w07=w+3455, *w08=w+4655, *w09=w+5855, *w10=w+7055, *w11=w+8255, *w12=w+9455, *w13=w+10655, *w14=w+11855;
+  casadi_real *w15=w+13055;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8002,9 +8193,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+140 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -8023,9 +8214,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+280 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -8044,9 +8235,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+420 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -8065,9 +8256,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+560 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -8086,9 +8277,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+700 : casadi_zeros;
   /* #37: @2 = input[2][5] */
@@ -8107,9 +8298,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2650);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #43: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+840 : casadi_zeros;
   /* #44: @2 = input[2][6] */
@@ -8128,9 +8319,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3180);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3600);
   /* #49: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #50: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+980 : casadi_zeros;
   /* #51: @2 = input[2][7] */
@@ -8149,9 +8340,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #55: output[0][7] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3710);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4200);
   /* #56: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #57: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1120 : casadi_zeros;
   /* #58: @2 = input[2][8] */
@@ -8170,9 +8361,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4240);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4800);
   /* #63: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #64: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1260 : casadi_zeros;
   /* #65: @2 = input[2][9] */
@@ -8191,7 +8382,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #69: output[0][9] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4770);
+  if (res[0]) casadi_copy(w05, 600, res[0]+5400);
   /* #70: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #71: output[1][1] = @7 */
@@ -8215,9 +8406,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_smc_acc:(S[53],p[14x250],pn[14x250],gains[9x250],c[11x250])->(S_next[53x250],Y[30x1000]) */
+/* spherical_smc_acc:(S[60],p[14x250],pn[14x250],gains[9x250],c[11x250])->(S_next[60x250],Y[30x1000]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+14644, *w05=w+14697, *w06=w+15227, *w07=w+16427, *w08=w+17627, *w09=w+18827, *w10=w+20027, *w15=w+21227, *w16=w+26527, *w17=w+38527;
+  casadi_real **res1=res+2, *w00=w+14735, *w05=w+14795, *w06=w+15395, *w07=w+16595, *w08=w+17795, *w09=w+18995, *w10=w+20195, *w15=w+21395, *w16=w+27395, *w17=w+39395;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04, *wr11, *wr12, *wr13, *wr14;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8239,9 +8430,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+140 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -8260,9 +8451,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+280 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -8281,9 +8472,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+420 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -8302,9 +8493,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+560 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -8323,9 +8514,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @11 = input[1][5] */
   wr11 = arg[1] ? arg[1]+700 : casadi_zeros;
   /* #37: @12 = input[2][5] */
@@ -8344,9 +8535,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w16;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+2650);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@15) */
-  casadi_copy(w15+5247, 53, w00);
+  casadi_copy(w15+5940, 60, w00);
   /* #43: @11 = input[1][6] */
   wr11 = arg[1] ? arg[1]+2100 : casadi_zeros;
   /* #44: @12 = input[2][6] */
@@ -8365,7 +8556,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w17;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+7950);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+9000);
   /* #49: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #50: output[1][1] = @7 */
@@ -8383,10 +8574,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_smc_chunk:(S0[53],p[14],pn[14],gains[9],c[11])->(S_end[53],Y[30x1000]) */
+/* spherical_smc_chunk:(S0[60],p[14],pn[14],gains[9],c[11])->(S_end[60],Y[30x1000]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w0=w+55807, *w2=w+55860, *w3=w+59360, *w5=w+62860, *w7=w+65110, *w8=w+67860, *w9=w+81110;
+  casadi_real **res1=res+2, *rr, *w0=w+56675, *w2=w+56735, *w3=w+60235, *w5=w+63735, *w7=w+65985, *w8=w+68735, *w9=w+83735;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4, *wr6;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -8423,10 +8614,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w8;
   res1[1]=w9;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @0 = @8[13197:13250] */
-  for (rr=w0, cs=w8+13197; cs!=w8+13250; cs+=1) *rr++ = *cs;
+  /* #10: @0 = @8[14940:15000] */
+  for (rr=w0, cs=w8+14940; cs!=w8+15000; cs+=1) *rr++ = *cs;
   /* #11: output[0][0] = @0 */
-  casadi_copy(w0, 53, res[0]);
+  casadi_copy(w0, 60, res[0]);
   /* #12: output[1][0] = @9 */
   casadi_copy(w9, 30000, res[1]);
   return 0;
@@ -8501,7 +8692,7 @@ CASADI_SYMBOL_EXPORT int spherical_smc_chunk_work(casadi_int *sz_arg, casadi_int
   if (sz_arg) *sz_arg = 25;
   if (sz_res) *sz_res = 10;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 111110;
+  if (sz_w) *sz_w = 113735;
   return 0;
 }
 
@@ -8509,7 +8700,7 @@ CASADI_SYMBOL_EXPORT int spherical_smc_chunk_work_bytes(casadi_int *sz_arg, casa
   if (sz_arg) *sz_arg = 25*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 10*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 111110*sizeof(casadi_real);
+  if (sz_w) *sz_w = 113735*sizeof(casadi_real);
   return 0;
 }
 

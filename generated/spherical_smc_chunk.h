@@ -34,7 +34,7 @@ int spherical_smc_chunk_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casad
 #define spherical_smc_chunk_SZ_ARG 25
 #define spherical_smc_chunk_SZ_RES 10
 #define spherical_smc_chunk_SZ_IW 0
-#define spherical_smc_chunk_SZ_W 111110
+#define spherical_smc_chunk_SZ_W 113735
 void spherical_smc_chunk_casadi_version(int* major, int* minor, int* patch);
 int spherical_smc_chunk_casadi_int_size(void);
 int spherical_smc_chunk_casadi_real_size(void);

@@ -117,7 +117,7 @@ CASADI_SYMBOL_EXPORT void spherical_smc_chunk_encoders_casadi_version(int* major
 CASADI_SYMBOL_EXPORT int spherical_smc_chunk_encoders_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int spherical_smc_chunk_encoders_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {53, 1, 1};
+static const casadi_int casadi_s0[3] = {60, 1, 1};
 static const casadi_int casadi_s1[3] = {14, 1, 1};
 static const casadi_int casadi_s2[3] = {9, 1, 1};
 static const casadi_int casadi_s3[3] = {11, 1, 1};
@@ -126,7 +126,7 @@ static const casadi_int casadi_s4[3] = {30, 1000, 1};
 static const casadi_real casadi_zeros[1400] = 
   {0.};
 
-/* spherical_smc_step_encoders_block:(S[53],p[14],pn[14],gains[9],c[11])->(S_next[53],Y[30x4]) */
+/* spherical_smc_step_encoders_block:(S[60],p[14],pn[14],gains[9],c[11])->(S_next[60],Y[30x4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -257,7 +257,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a063=(a063*a065);
   a066=arg[4]? arg[4][0] : 0;
   a067=arg[4]? arg[4][3] : 0;
-  a068=arg[0]? arg[0][52] : 0;
+  a068=arg[0]? arg[0][59] : 0;
   a069=(a067*a068);
   a069=sin(a069);
   a070=(a066*a069);
@@ -7781,417 +7781,608 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][29]=a168;
   a168=arg[0]? arg[0][30] : 0;
   a002=casadi_fabs(a188);
-  a002=casadi_fmax(a168,a002);
-  a002=(a098?a002:0);
-  a168=(a001?a168:0);
-  a002=(a002+a168);
-  a168=casadi_fabs(a224);
-  a168=casadi_fmax(a002,a168);
-  a168=(a006?a168:0);
-  a002=(a186?a002:0);
-  a168=(a168+a002);
-  a002=casadi_fabs(a258);
-  a002=casadi_fmax(a168,a002);
-  a002=(a050?a002:0);
-  a168=(a220?a168:0);
-  a002=(a002+a168);
-  a168=casadi_fabs(a065);
-  a168=casadi_fmax(a002,a168);
-  a168=(a108?a168:0);
-  a002=(a254?a002:0);
-  a168=(a168+a002);
-  if (res[0]!=0) res[0][30]=a168;
-  a168=arg[0]? arg[0][31] : 0;
-  a002=casadi_fabs(a043);
-  a002=casadi_fmax(a168,a002);
-  a002=(a098?a002:0);
-  a168=(a001?a168:0);
-  a002=(a002+a168);
-  a168=casadi_fabs(a047);
-  a168=casadi_fmax(a002,a168);
-  a168=(a006?a168:0);
-  a002=(a186?a002:0);
-  a168=(a168+a002);
-  a002=casadi_fabs(a153);
-  a002=casadi_fmax(a168,a002);
-  a002=(a050?a002:0);
-  a168=(a220?a168:0);
-  a002=(a002+a168);
-  a168=casadi_fabs(a187);
-  a168=casadi_fmax(a002,a168);
-  a168=(a108?a168:0);
-  a002=(a254?a002:0);
-  a168=(a168+a002);
-  if (res[0]!=0) res[0][31]=a168;
-  a168=arg[0]? arg[0][32] : 0;
-  a002=casadi_fabs(a167);
-  a002=casadi_fmax(a168,a002);
-  a002=(a098?a002:0);
-  a168=(a001?a168:0);
-  a002=(a002+a168);
-  a168=casadi_fabs(a212);
-  a168=casadi_fmax(a002,a168);
-  a168=(a006?a168:0);
-  a002=(a186?a002:0);
-  a168=(a168+a002);
-  a002=casadi_fabs(a113);
-  a002=casadi_fmax(a168,a002);
-  a002=(a050?a002:0);
-  a168=(a220?a168:0);
-  a002=(a002+a168);
-  a168=casadi_fabs(a260);
-  a168=casadi_fmax(a002,a168);
-  a168=(a108?a168:0);
-  a002=(a254?a002:0);
-  a168=(a168+a002);
-  if (res[0]!=0) res[0][32]=a168;
-  a168=arg[0]? arg[0][33] : 0;
-  a002=casadi_fabs(a171);
-  a002=casadi_fmax(a168,a002);
-  a002=(a098?a002:0);
-  a168=(a001?a168:0);
-  a002=(a002+a168);
-  a168=casadi_fabs(a126);
-  a168=casadi_fmax(a002,a168);
-  a168=(a006?a168:0);
-  a002=(a186?a002:0);
-  a168=(a168+a002);
-  a002=casadi_fabs(a012);
-  a002=casadi_fmax(a168,a002);
-  a002=(a050?a002:0);
-  a168=(a220?a168:0);
-  a002=(a002+a168);
-  a168=casadi_fabs(a129);
-  a168=casadi_fmax(a002,a168);
-  a168=(a108?a168:0);
-  a002=(a254?a002:0);
-  a168=(a168+a002);
-  if (res[0]!=0) res[0][33]=a168;
-  a168=arg[0]? arg[0][34] : 0;
-  a002=casadi_fabs(a223);
-  a002=casadi_fmax(a168,a002);
-  a002=(a098?a002:0);
-  a001=(a001?a168:0);
-  a002=(a002+a001);
+  a227=casadi_fmax(a168,a002);
+  a227=(a098?a227:0);
+  a123=(a001?a168:0);
+  a227=(a227+a123);
+  a123=casadi_fabs(a224);
+  a189=casadi_fmax(a227,a123);
+  a189=(a006?a189:0);
+  a172=(a186?a227:0);
+  a189=(a189+a172);
+  a172=casadi_fabs(a258);
+  a112=casadi_fmax(a189,a172);
+  a112=(a050?a112:0);
+  a029=(a220?a189:0);
+  a112=(a112+a029);
+  a029=casadi_fabs(a065);
+  a210=casadi_fmax(a112,a029);
+  a210=(a108?a210:0);
+  a243=(a254?a112:0);
+  a210=(a210+a243);
+  if (res[0]!=0) res[0][30]=a210;
+  a210=arg[0]? arg[0][31] : 0;
+  a243=casadi_fabs(a043);
+  a151=casadi_fmax(a210,a243);
+  a151=(a098?a151:0);
+  a099=(a001?a210:0);
+  a151=(a151+a099);
+  a099=casadi_fabs(a047);
+  a049=casadi_fmax(a151,a099);
+  a049=(a006?a049:0);
+  a226=(a186?a151:0);
+  a049=(a049+a226);
+  a226=casadi_fabs(a153);
+  a101=casadi_fmax(a049,a226);
+  a101=(a050?a101:0);
+  a105=(a220?a049:0);
+  a101=(a101+a105);
+  a105=casadi_fabs(a187);
+  a003=casadi_fmax(a101,a105);
+  a003=(a108?a003:0);
+  a132=(a254?a101:0);
+  a003=(a003+a132);
+  if (res[0]!=0) res[0][31]=a003;
+  a003=arg[0]? arg[0][32] : 0;
+  a132=casadi_fabs(a167);
+  a238=casadi_fmax(a003,a132);
+  a238=(a098?a238:0);
+  a066=(a001?a003:0);
+  a238=(a238+a066);
+  a066=casadi_fabs(a212);
+  a075=casadi_fmax(a238,a066);
+  a075=(a006?a075:0);
+  a120=(a186?a238:0);
+  a075=(a075+a120);
+  a120=casadi_fabs(a113);
+  a035=casadi_fmax(a075,a120);
+  a035=(a050?a035:0);
+  a234=(a220?a075:0);
+  a035=(a035+a234);
+  a234=casadi_fabs(a260);
+  a060=casadi_fmax(a035,a234);
+  a060=(a108?a060:0);
+  a009=(a254?a035:0);
+  a060=(a060+a009);
+  if (res[0]!=0) res[0][32]=a060;
+  a060=arg[0]? arg[0][33] : 0;
+  a009=casadi_fabs(a171);
+  a018=casadi_fmax(a060,a009);
+  a018=(a098?a018:0);
+  a022=(a001?a060:0);
+  a018=(a018+a022);
+  a022=casadi_fabs(a126);
+  a011=casadi_fmax(a018,a022);
+  a011=(a006?a011:0);
+  a010=(a186?a018:0);
+  a011=(a011+a010);
+  a010=casadi_fabs(a012);
+  a124=casadi_fmax(a011,a010);
+  a124=(a050?a124:0);
+  a054=(a220?a011:0);
+  a124=(a124+a054);
+  a054=casadi_fabs(a129);
+  a246=casadi_fmax(a124,a054);
+  a246=(a108?a246:0);
+  a089=(a254?a124:0);
+  a246=(a246+a089);
+  if (res[0]!=0) res[0][33]=a246;
+  a246=arg[0]? arg[0][34] : 0;
+  a089=casadi_fabs(a223);
+  a251=casadi_fmax(a246,a089);
+  a251=(a098?a251:0);
+  a001=(a001?a246:0);
+  a251=(a251+a001);
   a001=casadi_fabs(a257);
-  a001=casadi_fmax(a002,a001);
-  a001=(a006?a001:0);
-  a186=(a186?a002:0);
-  a001=(a001+a186);
+  a059=casadi_fmax(a251,a001);
+  a059=(a006?a059:0);
+  a186=(a186?a251:0);
+  a059=(a059+a186);
   a186=casadi_fabs(a191);
-  a186=casadi_fmax(a001,a186);
-  a186=(a050?a186:0);
-  a220=(a220?a001:0);
-  a186=(a186+a220);
+  a087=casadi_fmax(a059,a186);
+  a087=(a050?a087:0);
+  a220=(a220?a059:0);
+  a087=(a087+a220);
   a220=casadi_fabs(a173);
-  a220=casadi_fmax(a186,a220);
-  a220=(a108?a220:0);
-  a254=(a254?a186:0);
-  a220=(a220+a254);
-  if (res[0]!=0) res[0][34]=a220;
-  a220=arg[4]? arg[4][5] : 0;
-  a254=(a220<=a079);
-  a254=(a108&&a254);
-  a186=(a220<=a193);
-  a186=(a050&&a186);
-  a001=(a220<=a169);
-  a001=(a006&&a001);
-  a220=(a220<=a147);
-  a220=(a098&&a220);
-  a002=arg[0]? arg[0][35] : 0;
-  a168=casadi_fmin(a002,a188);
-  a168=(a220?a168:0);
-  a227=(!a220);
-  a002=(a227?a002:0);
-  a168=(a168+a002);
-  a002=casadi_fmin(a168,a224);
-  a002=(a001?a002:0);
-  a123=(!a001);
-  a168=(a123?a168:0);
+  a062=casadi_fmax(a087,a220);
+  a062=(a108?a062:0);
+  a254=(a254?a087:0);
+  a062=(a062+a254);
+  if (res[0]!=0) res[0][34]=a062;
+  a112=(a112<a029);
+  a112=(a108&&a112);
+  a029=(a112?a065:0);
+  a112=(!a112);
+  a189=(a189<a172);
+  a189=(a050&&a189);
+  a172=(a189?a258:0);
+  a189=(!a189);
+  a227=(a227<a123);
+  a227=(a006&&a227);
+  a123=(a227?a224:0);
+  a227=(!a227);
+  a168=(a168<a002);
+  a168=(a098&&a168);
+  a002=(a168?a188:0);
+  a168=(!a168);
+  a062=arg[0]? arg[0][35] : 0;
+  a168=(a168?a062:0);
   a002=(a002+a168);
-  a168=casadi_fmin(a002,a258);
-  a168=(a186?a168:0);
-  a189=(!a186);
-  a002=(a189?a002:0);
-  a168=(a168+a002);
-  a002=casadi_fmin(a168,a065);
-  a002=(a254?a002:0);
-  a172=(!a254);
-  a168=(a172?a168:0);
-  a002=(a002+a168);
-  if (res[0]!=0) res[0][35]=a002;
-  a002=arg[0]? arg[0][36] : 0;
-  a168=casadi_fmin(a002,a043);
-  a168=(a220?a168:0);
-  a002=(a227?a002:0);
-  a168=(a168+a002);
-  a002=casadi_fmin(a168,a047);
-  a002=(a001?a002:0);
-  a168=(a123?a168:0);
-  a002=(a002+a168);
-  a168=casadi_fmin(a002,a153);
-  a168=(a186?a168:0);
-  a002=(a189?a002:0);
-  a168=(a168+a002);
-  a002=casadi_fmin(a168,a187);
-  a002=(a254?a002:0);
-  a168=(a172?a168:0);
-  a002=(a002+a168);
-  if (res[0]!=0) res[0][36]=a002;
-  a002=arg[0]? arg[0][37] : 0;
-  a168=casadi_fmin(a002,a167);
-  a168=(a220?a168:0);
-  a002=(a227?a002:0);
-  a168=(a168+a002);
-  a002=casadi_fmin(a168,a212);
-  a002=(a001?a002:0);
-  a168=(a123?a168:0);
-  a002=(a002+a168);
-  a168=casadi_fmin(a002,a113);
-  a168=(a186?a168:0);
-  a002=(a189?a002:0);
-  a168=(a168+a002);
-  a002=casadi_fmin(a168,a260);
-  a002=(a254?a002:0);
-  a168=(a172?a168:0);
-  a002=(a002+a168);
-  if (res[0]!=0) res[0][37]=a002;
-  a002=arg[0]? arg[0][38] : 0;
-  a168=casadi_fmin(a002,a171);
-  a168=(a220?a168:0);
-  a002=(a227?a002:0);
-  a168=(a168+a002);
-  a002=casadi_fmin(a168,a126);
-  a002=(a001?a002:0);
-  a168=(a123?a168:0);
-  a002=(a002+a168);
-  a168=casadi_fmin(a002,a012);
-  a168=(a186?a168:0);
-  a002=(a189?a002:0);
-  a168=(a168+a002);
-  a002=casadi_fmin(a168,a129);
-  a002=(a254?a002:0);
-  a168=(a172?a168:0);
-  a002=(a002+a168);
-  if (res[0]!=0) res[0][38]=a002;
-  a002=arg[0]? arg[0][39] : 0;
-  a168=casadi_fmin(a002,a223);
-  a168=(a220?a168:0);
-  a002=(a227?a002:0);
-  a168=(a168+a002);
-  a002=casadi_fmin(a168,a257);
-  a002=(a001?a002:0);
-  a168=(a123?a168:0);
-  a002=(a002+a168);
-  a168=casadi_fmin(a002,a191);
-  a168=(a186?a168:0);
-  a002=(a189?a002:0);
-  a168=(a168+a002);
-  a002=casadi_fmin(a168,a173);
-  a002=(a254?a002:0);
-  a168=(a172?a168:0);
-  a002=(a002+a168);
-  if (res[0]!=0) res[0][39]=a002;
-  a002=arg[0]? arg[0][40] : 0;
-  a168=casadi_fmax(a002,a188);
-  a168=(a220?a168:0);
-  a002=(a227?a002:0);
-  a168=(a168+a002);
-  a002=casadi_fmax(a168,a224);
-  a002=(a001?a002:0);
-  a168=(a123?a168:0);
-  a002=(a002+a168);
-  a168=casadi_fmax(a002,a258);
-  a168=(a186?a168:0);
-  a002=(a189?a002:0);
-  a168=(a168+a002);
-  a002=casadi_fmax(a168,a065);
-  a002=(a254?a002:0);
-  a168=(a172?a168:0);
-  a002=(a002+a168);
-  if (res[0]!=0) res[0][40]=a002;
-  a002=arg[0]? arg[0][41] : 0;
-  a168=casadi_fmax(a002,a043);
-  a168=(a220?a168:0);
-  a002=(a227?a002:0);
-  a168=(a168+a002);
-  a002=casadi_fmax(a168,a047);
-  a002=(a001?a002:0);
-  a168=(a123?a168:0);
-  a002=(a002+a168);
-  a168=casadi_fmax(a002,a153);
-  a168=(a186?a168:0);
-  a002=(a189?a002:0);
-  a168=(a168+a002);
-  a002=casadi_fmax(a168,a187);
-  a002=(a254?a002:0);
-  a168=(a172?a168:0);
-  a002=(a002+a168);
-  if (res[0]!=0) res[0][41]=a002;
-  a002=arg[0]? arg[0][42] : 0;
-  a168=casadi_fmax(a002,a167);
-  a168=(a220?a168:0);
-  a002=(a227?a002:0);
-  a168=(a168+a002);
-  a002=casadi_fmax(a168,a212);
-  a002=(a001?a002:0);
-  a168=(a123?a168:0);
-  a002=(a002+a168);
-  a168=casadi_fmax(a002,a113);
-  a168=(a186?a168:0);
-  a002=(a189?a002:0);
-  a168=(a168+a002);
-  a002=casadi_fmax(a168,a260);
-  a002=(a254?a002:0);
-  a168=(a172?a168:0);
-  a002=(a002+a168);
-  if (res[0]!=0) res[0][42]=a002;
-  a002=arg[0]? arg[0][43] : 0;
-  a168=casadi_fmax(a002,a171);
-  a168=(a220?a168:0);
-  a002=(a227?a002:0);
-  a168=(a168+a002);
-  a002=casadi_fmax(a168,a126);
-  a002=(a001?a002:0);
-  a168=(a123?a168:0);
-  a002=(a002+a168);
-  a168=casadi_fmax(a002,a012);
-  a168=(a186?a168:0);
-  a002=(a189?a002:0);
-  a168=(a168+a002);
-  a002=casadi_fmax(a168,a129);
-  a002=(a254?a002:0);
-  a168=(a172?a168:0);
-  a002=(a002+a168);
-  if (res[0]!=0) res[0][43]=a002;
-  a002=arg[0]? arg[0][44] : 0;
-  a168=casadi_fmax(a002,a223);
-  a220=(a220?a168:0);
   a227=(a227?a002:0);
-  a220=(a220+a227);
-  a227=casadi_fmax(a220,a257);
-  a001=(a001?a227:0);
-  a123=(a123?a220:0);
-  a001=(a001+a123);
-  a123=casadi_fmax(a001,a191);
-  a186=(a186?a123:0);
-  a189=(a189?a001:0);
-  a186=(a186+a189);
-  a189=casadi_fmax(a186,a173);
-  a254=(a254?a189:0);
-  a172=(a172?a186:0);
-  a254=(a254+a172);
-  if (res[0]!=0) res[0][44]=a254;
-  a254=arg[0]? arg[0][45] : 0;
-  a172=casadi_sq(a058);
-  a186=casadi_sq(a088);
-  a172=(a172+a186);
-  a186=casadi_sq(a102);
-  a172=(a172+a186);
-  a172=(a172*a005);
-  a172=(a098?a172:0);
-  a254=(a254+a172);
-  a172=casadi_sq(a017);
-  a186=casadi_sq(a201);
-  a172=(a172+a186);
-  a186=casadi_sq(a104);
-  a172=(a172+a186);
-  a172=(a172*a005);
-  a172=(a006?a172:0);
-  a254=(a254+a172);
-  a172=casadi_sq(a027);
-  a186=casadi_sq(a235);
-  a172=(a172+a186);
-  a186=casadi_sq(a032);
-  a172=(a172+a186);
-  a172=(a172*a005);
-  a172=(a050?a172:0);
-  a254=(a254+a172);
-  a172=casadi_sq(a057);
-  a186=casadi_sq(a048);
-  a172=(a172+a186);
-  a186=casadi_sq(a158);
-  a172=(a172+a186);
-  a172=(a172*a005);
-  a172=(a108?a172:0);
-  a254=(a254+a172);
-  if (res[0]!=0) res[0][45]=a254;
-  a254=arg[0]? arg[0][46] : 0;
-  a098=(a098&&a178);
-  a172=(a005/a097);
-  a068=(a068<a172);
-  a068=(!a068);
-  a172=arg[0]? arg[0][49] : 0;
-  a186=(a076+a172);
-  a186=casadi_fabs(a186);
-  a186=(a068?a186:0);
-  a186=(a098?a186:0);
-  a254=(a254+a186);
-  a006=(a006&&a216);
-  a186=(a005/a097);
-  a186=(a147<a186);
+  a123=(a123+a227);
+  a189=(a189?a123:0);
+  a172=(a172+a189);
+  a112=(a112?a172:0);
+  a029=(a029+a112);
+  if (res[0]!=0) res[0][35]=a029;
+  a101=(a101<a105);
+  a101=(a108&&a101);
+  a105=(a101?a187:0);
+  a101=(!a101);
+  a049=(a049<a226);
+  a049=(a050&&a049);
+  a226=(a049?a153:0);
+  a049=(!a049);
+  a151=(a151<a099);
+  a151=(a006&&a151);
+  a099=(a151?a047:0);
+  a151=(!a151);
+  a210=(a210<a243);
+  a210=(a098&&a210);
+  a243=(a210?a043:0);
+  a210=(!a210);
+  a029=arg[0]? arg[0][36] : 0;
+  a210=(a210?a029:0);
+  a243=(a243+a210);
+  a151=(a151?a243:0);
+  a099=(a099+a151);
+  a049=(a049?a099:0);
+  a226=(a226+a049);
+  a101=(a101?a226:0);
+  a105=(a105+a101);
+  if (res[0]!=0) res[0][36]=a105;
+  a035=(a035<a234);
+  a035=(a108&&a035);
+  a234=(a035?a260:0);
+  a035=(!a035);
+  a075=(a075<a120);
+  a075=(a050&&a075);
+  a120=(a075?a113:0);
+  a075=(!a075);
+  a238=(a238<a066);
+  a238=(a006&&a238);
+  a066=(a238?a212:0);
+  a238=(!a238);
+  a003=(a003<a132);
+  a003=(a098&&a003);
+  a132=(a003?a167:0);
+  a003=(!a003);
+  a105=arg[0]? arg[0][37] : 0;
+  a003=(a003?a105:0);
+  a132=(a132+a003);
+  a238=(a238?a132:0);
+  a066=(a066+a238);
+  a075=(a075?a066:0);
+  a120=(a120+a075);
+  a035=(a035?a120:0);
+  a234=(a234+a035);
+  if (res[0]!=0) res[0][37]=a234;
+  a124=(a124<a054);
+  a124=(a108&&a124);
+  a054=(a124?a129:0);
+  a124=(!a124);
+  a011=(a011<a010);
+  a011=(a050&&a011);
+  a010=(a011?a012:0);
+  a011=(!a011);
+  a018=(a018<a022);
+  a018=(a006&&a018);
+  a022=(a018?a126:0);
+  a018=(!a018);
+  a060=(a060<a009);
+  a060=(a098&&a060);
+  a009=(a060?a171:0);
+  a060=(!a060);
+  a234=arg[0]? arg[0][38] : 0;
+  a060=(a060?a234:0);
+  a009=(a009+a060);
+  a018=(a018?a009:0);
+  a022=(a022+a018);
+  a011=(a011?a022:0);
+  a010=(a010+a011);
+  a124=(a124?a010:0);
+  a054=(a054+a124);
+  if (res[0]!=0) res[0][38]=a054;
+  a087=(a087<a220);
+  a087=(a108&&a087);
+  a220=(a087?a173:0);
+  a087=(!a087);
+  a059=(a059<a186);
+  a059=(a050&&a059);
+  a186=(a059?a191:0);
+  a059=(!a059);
+  a251=(a251<a001);
+  a251=(a006&&a251);
+  a001=(a251?a257:0);
+  a251=(!a251);
+  a246=(a246<a089);
+  a246=(a098&&a246);
+  a089=(a246?a223:0);
+  a246=(!a246);
+  a054=arg[0]? arg[0][39] : 0;
+  a246=(a246?a054:0);
+  a089=(a089+a246);
+  a251=(a251?a089:0);
+  a001=(a001+a251);
+  a059=(a059?a001:0);
+  a186=(a186+a059);
+  a087=(a087?a186:0);
+  a220=(a220+a087);
+  if (res[0]!=0) res[0][39]=a220;
+  a220=1.7453292519943295e-02;
+  a087=casadi_fabs(a258);
+  a087=(a220<a087);
+  a087=(a108&&a087);
+  a186=(a087?a079:0);
+  a087=(!a087);
+  a059=casadi_fabs(a224);
+  a059=(a220<a059);
+  a059=(a050&&a059);
+  a001=(a059?a193:0);
+  a059=(!a059);
+  a251=casadi_fabs(a188);
+  a251=(a220<a251);
+  a251=(a006&&a251);
+  a089=(a251?a169:0);
+  a251=(!a251);
+  a246=casadi_fabs(a004);
+  a246=(a220<a246);
+  a246=(a098&&a246);
+  a054=(a246?a147:0);
+  a246=(!a246);
+  a124=arg[0]? arg[0][40] : 0;
+  a246=(a246?a124:0);
+  a054=(a054+a246);
+  a251=(a251?a054:0);
+  a089=(a089+a251);
+  a059=(a059?a089:0);
+  a001=(a001+a059);
+  a087=(a087?a001:0);
+  a186=(a186+a087);
+  if (res[0]!=0) res[0][40]=a186;
+  a186=casadi_fabs(a153);
+  a186=(a220<a186);
+  a186=(a108&&a186);
+  a087=(a186?a079:0);
   a186=(!a186);
+  a001=casadi_fabs(a047);
+  a001=(a220<a001);
+  a001=(a050&&a001);
+  a059=(a001?a193:0);
+  a001=(!a001);
+  a089=casadi_fabs(a043);
+  a089=(a220<a089);
+  a089=(a006&&a089);
+  a251=(a089?a169:0);
+  a089=(!a089);
+  a054=casadi_fabs(a024);
+  a220=(a220<a054);
+  a220=(a098&&a220);
+  a054=(a220?a147:0);
+  a220=(!a220);
+  a246=arg[0]? arg[0][41] : 0;
+  a220=(a220?a246:0);
+  a054=(a054+a220);
+  a089=(a089?a054:0);
+  a251=(a251+a089);
+  a001=(a001?a251:0);
+  a059=(a059+a001);
+  a186=(a186?a059:0);
+  a087=(a087+a186);
+  if (res[0]!=0) res[0][41]=a087;
+  a087=arg[4]? arg[4][5] : 0;
+  a186=(a087<=a079);
+  a186=(a108&&a186);
+  a059=(a087<=a193);
+  a059=(a050&&a059);
+  a001=(a087<=a169);
+  a001=(a006&&a001);
+  a087=(a087<=a147);
+  a087=(a098&&a087);
+  a251=arg[0]? arg[0][42] : 0;
+  a089=casadi_fmin(a251,a188);
+  a089=(a087?a089:0);
+  a054=(!a087);
+  a251=(a054?a251:0);
+  a089=(a089+a251);
+  a251=casadi_fmin(a089,a224);
+  a251=(a001?a251:0);
+  a220=(!a001);
+  a089=(a220?a089:0);
+  a251=(a251+a089);
+  a089=casadi_fmin(a251,a258);
+  a089=(a059?a089:0);
+  a246=(!a059);
+  a251=(a246?a251:0);
+  a089=(a089+a251);
+  a251=casadi_fmin(a089,a065);
+  a251=(a186?a251:0);
+  a124=(!a186);
+  a089=(a124?a089:0);
+  a251=(a251+a089);
+  if (res[0]!=0) res[0][42]=a251;
+  a251=arg[0]? arg[0][43] : 0;
+  a089=casadi_fmin(a251,a043);
+  a089=(a087?a089:0);
+  a251=(a054?a251:0);
+  a089=(a089+a251);
+  a251=casadi_fmin(a089,a047);
+  a251=(a001?a251:0);
+  a089=(a220?a089:0);
+  a251=(a251+a089);
+  a089=casadi_fmin(a251,a153);
+  a089=(a059?a089:0);
+  a251=(a246?a251:0);
+  a089=(a089+a251);
+  a251=casadi_fmin(a089,a187);
+  a251=(a186?a251:0);
+  a089=(a124?a089:0);
+  a251=(a251+a089);
+  if (res[0]!=0) res[0][43]=a251;
+  a251=arg[0]? arg[0][44] : 0;
+  a089=casadi_fmin(a251,a167);
+  a089=(a087?a089:0);
+  a251=(a054?a251:0);
+  a089=(a089+a251);
+  a251=casadi_fmin(a089,a212);
+  a251=(a001?a251:0);
+  a089=(a220?a089:0);
+  a251=(a251+a089);
+  a089=casadi_fmin(a251,a113);
+  a089=(a059?a089:0);
+  a251=(a246?a251:0);
+  a089=(a089+a251);
+  a251=casadi_fmin(a089,a260);
+  a251=(a186?a251:0);
+  a089=(a124?a089:0);
+  a251=(a251+a089);
+  if (res[0]!=0) res[0][44]=a251;
+  a251=arg[0]? arg[0][45] : 0;
+  a089=casadi_fmin(a251,a171);
+  a089=(a087?a089:0);
+  a251=(a054?a251:0);
+  a089=(a089+a251);
+  a251=casadi_fmin(a089,a126);
+  a251=(a001?a251:0);
+  a089=(a220?a089:0);
+  a251=(a251+a089);
+  a089=casadi_fmin(a251,a012);
+  a089=(a059?a089:0);
+  a251=(a246?a251:0);
+  a089=(a089+a251);
+  a251=casadi_fmin(a089,a129);
+  a251=(a186?a251:0);
+  a089=(a124?a089:0);
+  a251=(a251+a089);
+  if (res[0]!=0) res[0][45]=a251;
+  a251=arg[0]? arg[0][46] : 0;
+  a089=casadi_fmin(a251,a223);
+  a089=(a087?a089:0);
+  a251=(a054?a251:0);
+  a089=(a089+a251);
+  a251=casadi_fmin(a089,a257);
+  a251=(a001?a251:0);
+  a089=(a220?a089:0);
+  a251=(a251+a089);
+  a089=casadi_fmin(a251,a191);
+  a089=(a059?a089:0);
+  a251=(a246?a251:0);
+  a089=(a089+a251);
+  a251=casadi_fmin(a089,a173);
+  a251=(a186?a251:0);
+  a089=(a124?a089:0);
+  a251=(a251+a089);
+  if (res[0]!=0) res[0][46]=a251;
+  a251=arg[0]? arg[0][47] : 0;
+  a089=casadi_fmax(a251,a188);
+  a089=(a087?a089:0);
+  a251=(a054?a251:0);
+  a089=(a089+a251);
+  a251=casadi_fmax(a089,a224);
+  a251=(a001?a251:0);
+  a089=(a220?a089:0);
+  a251=(a251+a089);
+  a089=casadi_fmax(a251,a258);
+  a089=(a059?a089:0);
+  a251=(a246?a251:0);
+  a089=(a089+a251);
+  a251=casadi_fmax(a089,a065);
+  a251=(a186?a251:0);
+  a089=(a124?a089:0);
+  a251=(a251+a089);
+  if (res[0]!=0) res[0][47]=a251;
+  a251=arg[0]? arg[0][48] : 0;
+  a089=casadi_fmax(a251,a043);
+  a089=(a087?a089:0);
+  a251=(a054?a251:0);
+  a089=(a089+a251);
+  a251=casadi_fmax(a089,a047);
+  a251=(a001?a251:0);
+  a089=(a220?a089:0);
+  a251=(a251+a089);
+  a089=casadi_fmax(a251,a153);
+  a089=(a059?a089:0);
+  a251=(a246?a251:0);
+  a089=(a089+a251);
+  a251=casadi_fmax(a089,a187);
+  a251=(a186?a251:0);
+  a089=(a124?a089:0);
+  a251=(a251+a089);
+  if (res[0]!=0) res[0][48]=a251;
+  a251=arg[0]? arg[0][49] : 0;
+  a089=casadi_fmax(a251,a167);
+  a089=(a087?a089:0);
+  a251=(a054?a251:0);
+  a089=(a089+a251);
+  a251=casadi_fmax(a089,a212);
+  a251=(a001?a251:0);
+  a089=(a220?a089:0);
+  a251=(a251+a089);
+  a089=casadi_fmax(a251,a113);
+  a089=(a059?a089:0);
+  a251=(a246?a251:0);
+  a089=(a089+a251);
+  a251=casadi_fmax(a089,a260);
+  a251=(a186?a251:0);
+  a089=(a124?a089:0);
+  a251=(a251+a089);
+  if (res[0]!=0) res[0][49]=a251;
+  a251=arg[0]? arg[0][50] : 0;
+  a089=casadi_fmax(a251,a171);
+  a089=(a087?a089:0);
+  a251=(a054?a251:0);
+  a089=(a089+a251);
+  a251=casadi_fmax(a089,a126);
+  a251=(a001?a251:0);
+  a089=(a220?a089:0);
+  a251=(a251+a089);
+  a089=casadi_fmax(a251,a012);
+  a089=(a059?a089:0);
+  a251=(a246?a251:0);
+  a089=(a089+a251);
+  a251=casadi_fmax(a089,a129);
+  a251=(a186?a251:0);
+  a089=(a124?a089:0);
+  a251=(a251+a089);
+  if (res[0]!=0) res[0][50]=a251;
+  a251=arg[0]? arg[0][51] : 0;
+  a089=casadi_fmax(a251,a223);
+  a087=(a087?a089:0);
+  a054=(a054?a251:0);
+  a087=(a087+a054);
+  a054=casadi_fmax(a087,a257);
+  a001=(a001?a054:0);
+  a220=(a220?a087:0);
+  a001=(a001+a220);
+  a220=casadi_fmax(a001,a191);
+  a059=(a059?a220:0);
+  a246=(a246?a001:0);
+  a059=(a059+a246);
+  a246=casadi_fmax(a059,a173);
+  a186=(a186?a246:0);
+  a124=(a124?a059:0);
+  a186=(a186+a124);
+  if (res[0]!=0) res[0][51]=a186;
+  a186=arg[0]? arg[0][52] : 0;
+  a124=casadi_sq(a058);
+  a059=casadi_sq(a088);
+  a124=(a124+a059);
+  a059=casadi_sq(a102);
+  a124=(a124+a059);
+  a124=(a124*a005);
+  a124=(a098?a124:0);
+  a186=(a186+a124);
+  a124=casadi_sq(a017);
+  a059=casadi_sq(a201);
+  a124=(a124+a059);
+  a059=casadi_sq(a104);
+  a124=(a124+a059);
+  a124=(a124*a005);
+  a124=(a006?a124:0);
+  a186=(a186+a124);
+  a124=casadi_sq(a027);
+  a059=casadi_sq(a235);
+  a124=(a124+a059);
+  a059=casadi_sq(a032);
+  a124=(a124+a059);
+  a124=(a124*a005);
+  a124=(a050?a124:0);
+  a186=(a186+a124);
+  a124=casadi_sq(a057);
+  a059=casadi_sq(a048);
+  a124=(a124+a059);
+  a059=casadi_sq(a158);
+  a124=(a124+a059);
+  a124=(a124*a005);
+  a124=(a108?a124:0);
+  a186=(a186+a124);
+  if (res[0]!=0) res[0][52]=a186;
+  a186=arg[0]? arg[0][53] : 0;
+  a098=(a098&&a178);
+  a124=(a005/a097);
+  a068=(a068<a124);
+  a068=(!a068);
+  a124=arg[0]? arg[0][56] : 0;
+  a059=(a076+a124);
+  a059=casadi_fabs(a059);
+  a059=(a068?a059:0);
+  a059=(a098?a059:0);
+  a186=(a186+a059);
+  a006=(a006&&a216);
+  a059=(a005/a097);
+  a059=(a147<a059);
+  a059=(!a059);
   a076=(-a076);
   a076=(a178?a076:0);
-  a172=(a166?a172:0);
-  a172=(a076+a172);
-  a189=(a069+a172);
-  a189=casadi_fabs(a189);
-  a189=(a186?a189:0);
-  a189=(a006?a189:0);
-  a254=(a254+a189);
+  a124=(a166?a124:0);
+  a124=(a076+a124);
+  a246=(a069+a124);
+  a246=casadi_fabs(a246);
+  a246=(a059?a246:0);
+  a246=(a006?a246:0);
+  a186=(a186+a246);
   a050=(a050&&a250);
-  a189=(a005/a097);
-  a189=(a169<a189);
-  a189=(!a189);
+  a246=(a005/a097);
+  a246=(a169<a246);
+  a246=(!a246);
   a069=(-a069);
   a069=(a216?a069:0);
-  a172=(a222?a172:0);
-  a172=(a069+a172);
-  a001=(a218+a172);
+  a124=(a222?a124:0);
+  a124=(a069+a124);
+  a001=(a218+a124);
   a001=casadi_fabs(a001);
-  a001=(a189?a001:0);
+  a001=(a246?a001:0);
   a001=(a050?a001:0);
-  a254=(a254+a001);
+  a186=(a186+a001);
   a108=(a108&&a106);
   a005=(a005/a097);
   a005=(a193<a005);
   a005=(!a005);
   a218=(-a218);
   a218=(a250?a218:0);
-  a172=(a256?a172:0);
-  a172=(a218+a172);
-  a097=(a194+a172);
+  a124=(a256?a124:0);
+  a124=(a218+a124);
+  a097=(a194+a124);
   a097=casadi_fabs(a097);
   a097=(a005?a097:0);
   a097=(a108?a097:0);
-  a254=(a254+a097);
-  if (res[0]!=0) res[0][46]=a254;
-  a254=arg[0]? arg[0][47] : 0;
-  a097=arg[0]? arg[0][50] : 0;
+  a186=(a186+a097);
+  if (res[0]!=0) res[0][53]=a186;
+  a186=arg[0]? arg[0][54] : 0;
+  a097=arg[0]? arg[0][57] : 0;
   a001=(a144+a097);
   a001=casadi_fabs(a001);
   a001=(a068?a001:0);
   a001=(a098?a001:0);
-  a254=(a254+a001);
+  a186=(a186+a001);
   a144=(-a144);
   a144=(a178?a144:0);
   a097=(a166?a097:0);
   a097=(a144+a097);
   a001=(a165+a097);
   a001=casadi_fabs(a001);
-  a001=(a186?a001:0);
+  a001=(a059?a001:0);
   a001=(a006?a001:0);
-  a254=(a254+a001);
+  a186=(a186+a001);
   a165=(-a165);
   a165=(a216?a165:0);
   a097=(a222?a097:0);
   a097=(a165+a097);
   a001=(a200+a097);
   a001=casadi_fabs(a001);
-  a001=(a189?a001:0);
+  a001=(a246?a001:0);
   a001=(a050?a001:0);
-  a254=(a254+a001);
+  a186=(a186+a001);
   a200=(-a200);
   a200=(a250?a200:0);
   a097=(a256?a097:0);
@@ -8200,33 +8391,33 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a001=casadi_fabs(a001);
   a001=(a005?a001:0);
   a001=(a108?a001:0);
-  a254=(a254+a001);
-  if (res[0]!=0) res[0][47]=a254;
-  a254=arg[0]? arg[0][48] : 0;
-  a001=arg[0]? arg[0][51] : 0;
-  a123=(a086+a001);
-  a123=casadi_fabs(a123);
-  a068=(a068?a123:0);
+  a186=(a186+a001);
+  if (res[0]!=0) res[0][54]=a186;
+  a186=arg[0]? arg[0][55] : 0;
+  a001=arg[0]? arg[0][58] : 0;
+  a220=(a086+a001);
+  a220=casadi_fabs(a220);
+  a068=(a068?a220:0);
   a098=(a098?a068:0);
-  a254=(a254+a098);
+  a186=(a186+a098);
   a086=(-a086);
   a086=(a178?a086:0);
   a001=(a166?a001:0);
   a001=(a086+a001);
   a098=(a196+a001);
   a098=casadi_fabs(a098);
-  a186=(a186?a098:0);
-  a006=(a006?a186:0);
-  a254=(a254+a006);
+  a059=(a059?a098:0);
+  a006=(a006?a059:0);
+  a186=(a186+a006);
   a196=(-a196);
   a196=(a216?a196:0);
   a001=(a222?a001:0);
   a001=(a196+a001);
   a006=(a230+a001);
   a006=casadi_fabs(a006);
-  a189=(a189?a006:0);
-  a050=(a050?a189:0);
-  a254=(a254+a050);
+  a246=(a246?a006:0);
+  a050=(a050?a246:0);
+  a186=(a186+a050);
   a230=(-a230);
   a230=(a250?a230:0);
   a001=(a256?a001:0);
@@ -8235,24 +8426,24 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a050=casadi_fabs(a050);
   a005=(a005?a050:0);
   a108=(a108?a005:0);
-  a254=(a254+a108);
-  if (res[0]!=0) res[0][48]=a254;
+  a186=(a186+a108);
+  if (res[0]!=0) res[0][55]=a186;
   a194=(-a194);
   a194=(a106?a194:0);
-  a172=(a184?a172:0);
-  a172=(a194+a172);
-  if (res[0]!=0) res[0][49]=a172;
+  a124=(a184?a124:0);
+  a124=(a194+a124);
+  if (res[0]!=0) res[0][56]=a124;
   a206=(-a206);
   a206=(a106?a206:0);
   a097=(a184?a097:0);
   a097=(a206+a097);
-  if (res[0]!=0) res[0][50]=a097;
+  if (res[0]!=0) res[0][57]=a097;
   a143=(-a143);
   a143=(a106?a143:0);
   a001=(a184?a001:0);
   a001=(a143+a001);
-  if (res[0]!=0) res[0][51]=a001;
-  if (res[0]!=0) res[0][52]=a079;
+  if (res[0]!=0) res[0][58]=a001;
+  if (res[0]!=0) res[0][59]=a079;
   if (res[1]!=0) res[1][0]=a147;
   if (res[1]!=0) res[1][1]=a171;
   if (res[1]!=0) res[1][2]=a223;
@@ -8516,10 +8707,10 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_smc_step_encoders_block_acc10:(S[53],p[14x10],pn[14x10],gains[9x10],c[11x10])->(S_next[53x10],Y[30x40]) */
+/* spherical_smc_step_encoders_block_acc10:(S[60],p[14x10],pn[14x10],gains[9x10],c[11x10])->(S_next[60x10],Y[30x40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+263, *w05=w+316, *w06=w+369, *w07=w+489, *w08=w+609, *w09=w+729, *w10=w+849, *w11=w+969, *w12=w+1089, *w13=w+1209, *w14=w+1329;
-  casadi_real *w15=w+1449;
+  casadi_real **res1=res+2, *w00=w+263, *w05=w+323, *w06=w+383, *w07=w+503, *w08=w+623, *w09=w+743, *w10=w+863, *w11=w+983, *w12=w+1103, *w13=w+1223, *w14=w+1343;
+  casadi_real *w15=w+1463;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8541,7 +8732,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 53, res[0]);
+  casadi_copy(w05, 60, res[0]);
   /* #7: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+14 : casadi_zeros;
   /* #8: @2 = input[2][1] */
@@ -8560,7 +8751,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+53);
+  if (res[0]) casadi_copy(w00, 60, res[0]+60);
   /* #13: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+28 : casadi_zeros;
   /* #14: @2 = input[2][2] */
@@ -8579,7 +8770,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+106);
+  if (res[0]) casadi_copy(w05, 60, res[0]+120);
   /* #19: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+42 : casadi_zeros;
   /* #20: @2 = input[2][3] */
@@ -8598,7 +8789,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+159);
+  if (res[0]) casadi_copy(w00, 60, res[0]+180);
   /* #25: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+56 : casadi_zeros;
   /* #26: @2 = input[2][4] */
@@ -8617,7 +8808,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+212);
+  if (res[0]) casadi_copy(w05, 60, res[0]+240);
   /* #31: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+70 : casadi_zeros;
   /* #32: @2 = input[2][5] */
@@ -8636,7 +8827,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+265);
+  if (res[0]) casadi_copy(w00, 60, res[0]+300);
   /* #37: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+84 : casadi_zeros;
   /* #38: @2 = input[2][6] */
@@ -8655,7 +8846,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+318);
+  if (res[0]) casadi_copy(w05, 60, res[0]+360);
   /* #43: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+98 : casadi_zeros;
   /* #44: @2 = input[2][7] */
@@ -8674,7 +8865,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+371);
+  if (res[0]) casadi_copy(w00, 60, res[0]+420);
   /* #49: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+112 : casadi_zeros;
   /* #50: @2 = input[2][8] */
@@ -8693,7 +8884,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+424);
+  if (res[0]) casadi_copy(w05, 60, res[0]+480);
   /* #55: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+126 : casadi_zeros;
   /* #56: @2 = input[2][9] */
@@ -8712,7 +8903,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #60: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+477);
+  if (res[0]) casadi_copy(w00, 60, res[0]+540);
   /* #61: output[1][0] = @6 */
   casadi_copy(w06, 120, res[1]);
   /* #62: output[1][1] = @7 */
@@ -8736,10 +8927,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_smc_step_encoders_block_acc10_acc10:(S[53],p[14x100],pn[14x100],gains[9x100],c[11x100])->(S_next[53x100],Y[30x400]) */
+/* spherical_smc_step_encoders_block_acc10_acc10:(S[60],p[14x100],pn[14x100],gains[9x100],c[11x100])->(S_next[60x100],Y[30x400]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+1617, *w05=w+1670, *w06=w+2200, *w07=w+3400, *w08=w+4600, *w09=w+5800, *w10=w+7000, *w11=w+8200, *w12=w+9400, *w13=w+10600, *w14=w+11800;
-  casadi_real *w15=w+13000;
+  casadi_real **res1=res+2, *w00=w+1631, *w05=w+1691, *w06=w+2291, *w07=w+3491, *w08=w+4691, *w09=w+5891, *w10=w+7091, *w11=w+8291, *w12=w+9491, *w13=w+10691, *w14=w+11891;
+  casadi_real *w15=w+13091;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8761,9 +8952,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+140 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -8782,9 +8973,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+280 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -8803,9 +8994,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+420 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -8824,9 +9015,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+560 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -8845,9 +9036,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+700 : casadi_zeros;
   /* #37: @2 = input[2][5] */
@@ -8866,9 +9057,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2650);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #43: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+840 : casadi_zeros;
   /* #44: @2 = input[2][6] */
@@ -8887,9 +9078,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3180);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3600);
   /* #49: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #50: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+980 : casadi_zeros;
   /* #51: @2 = input[2][7] */
@@ -8908,9 +9099,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #55: output[0][7] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3710);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4200);
   /* #56: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #57: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1120 : casadi_zeros;
   /* #58: @2 = input[2][8] */
@@ -8929,9 +9120,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4240);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4800);
   /* #63: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #64: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1260 : casadi_zeros;
   /* #65: @2 = input[2][9] */
@@ -8950,7 +9141,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #69: output[0][9] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4770);
+  if (res[0]) casadi_copy(w05, 600, res[0]+5400);
   /* #70: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #71: output[1][1] = @7 */
@@ -8974,9 +9165,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_smc_acc_encoders:(S[53],p[14x250],pn[14x250],gains[9x250],c[11x250])->(S_next[53x250],Y[30x1000]) */
+/* spherical_smc_acc_encoders:(S[60],p[14x250],pn[14x250],gains[9x250],c[11x250])->(S_next[60x250],Y[30x1000]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+14680, *w05=w+14733, *w06=w+15263, *w07=w+16463, *w08=w+17663, *w09=w+18863, *w10=w+20063, *w15=w+21263, *w16=w+26563, *w17=w+38563;
+  casadi_real **res1=res+2, *w00=w+14771, *w05=w+14831, *w06=w+15431, *w07=w+16631, *w08=w+17831, *w09=w+19031, *w10=w+20231, *w15=w+21431, *w16=w+27431, *w17=w+39431;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04, *wr11, *wr12, *wr13, *wr14;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8998,9 +9189,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+140 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -9019,9 +9210,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+280 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -9040,9 +9231,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+420 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -9061,9 +9252,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+560 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -9082,9 +9273,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @11 = input[1][5] */
   wr11 = arg[1] ? arg[1]+700 : casadi_zeros;
   /* #37: @12 = input[2][5] */
@@ -9103,9 +9294,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w16;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+2650);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@15) */
-  casadi_copy(w15+5247, 53, w00);
+  casadi_copy(w15+5940, 60, w00);
   /* #43: @11 = input[1][6] */
   wr11 = arg[1] ? arg[1]+2100 : casadi_zeros;
   /* #44: @12 = input[2][6] */
@@ -9124,7 +9315,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w17;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+7950);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+9000);
   /* #49: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #50: output[1][1] = @7 */
@@ -9142,10 +9333,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_smc_chunk_encoders:(S0[53],p[14],pn[14],gains[9],c[11])->(S_end[53],Y[30x1000]) */
+/* spherical_smc_chunk_encoders:(S0[60],p[14],pn[14],gains[9],c[11])->(S_end[60],Y[30x1000]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w0=w+55843, *w2=w+55896, *w3=w+59396, *w5=w+62896, *w7=w+65146, *w8=w+67896, *w9=w+81146;
+  casadi_real **res1=res+2, *rr, *w0=w+56711, *w2=w+56771, *w3=w+60271, *w5=w+63771, *w7=w+66021, *w8=w+68771, *w9=w+83771;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4, *wr6;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -9182,10 +9373,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w8;
   res1[1]=w9;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @0 = @8[13197:13250] */
-  for (rr=w0, cs=w8+13197; cs!=w8+13250; cs+=1) *rr++ = *cs;
+  /* #10: @0 = @8[14940:15000] */
+  for (rr=w0, cs=w8+14940; cs!=w8+15000; cs+=1) *rr++ = *cs;
   /* #11: output[0][0] = @0 */
-  casadi_copy(w0, 53, res[0]);
+  casadi_copy(w0, 60, res[0]);
   /* #12: output[1][0] = @9 */
   casadi_copy(w9, 30000, res[1]);
   return 0;
@@ -9260,7 +9451,7 @@ CASADI_SYMBOL_EXPORT int spherical_smc_chunk_encoders_work(casadi_int *sz_arg, c
   if (sz_arg) *sz_arg = 25;
   if (sz_res) *sz_res = 10;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 111146;
+  if (sz_w) *sz_w = 113771;
   return 0;
 }
 
@@ -9268,7 +9459,7 @@ CASADI_SYMBOL_EXPORT int spherical_smc_chunk_encoders_work_bytes(casadi_int *sz_
   if (sz_arg) *sz_arg = 25*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 10*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 111146*sizeof(casadi_real);
+  if (sz_w) *sz_w = 113771*sizeof(casadi_real);
   return 0;
 }
 

@@ -34,7 +34,7 @@ int spherical_smc_chunk_encoders_work_bytes(casadi_int *sz_arg, casadi_int* sz_r
 #define spherical_smc_chunk_encoders_SZ_ARG 25
 #define spherical_smc_chunk_encoders_SZ_RES 10
 #define spherical_smc_chunk_encoders_SZ_IW 0
-#define spherical_smc_chunk_encoders_SZ_W 111146
+#define spherical_smc_chunk_encoders_SZ_W 113771
 void spherical_smc_chunk_encoders_casadi_version(int* major, int* minor, int* patch);
 int spherical_smc_chunk_encoders_casadi_int_size(void);
 int spherical_smc_chunk_encoders_casadi_real_size(void);

@@ -117,7 +117,7 @@ CASADI_SYMBOL_EXPORT void spherical_stsmc_chunk_casadi_version(int* major, int* 
 CASADI_SYMBOL_EXPORT int spherical_stsmc_chunk_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int spherical_stsmc_chunk_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {53, 1, 1};
+static const casadi_int casadi_s0[3] = {60, 1, 1};
 static const casadi_int casadi_s1[3] = {14, 1, 1};
 static const casadi_int casadi_s2[3] = {8, 1, 1};
 static const casadi_int casadi_s3[3] = {11, 1, 1};
@@ -126,7 +126,7 @@ static const casadi_int casadi_s4[3] = {30, 1000, 1};
 static const casadi_real casadi_zeros[1400] = 
   {0.};
 
-/* spherical_stsmc_step_block:(S[53],p[14],pn[14],gains[8],c[11])->(S_next[53],Y[30x4]) */
+/* spherical_stsmc_step_block:(S[60],p[14],pn[14],gains[8],c[11])->(S_next[60],Y[30x4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -255,7 +255,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a064=(a064*a066);
   a067=arg[4]? arg[4][0] : 0;
   a068=arg[4]? arg[4][3] : 0;
-  a069=arg[0]? arg[0][52] : 0;
+  a069=arg[0]? arg[0][59] : 0;
   a070=(a068*a069);
   a070=sin(a070);
   a071=(a067*a070);
@@ -6995,479 +6995,670 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][29]=a211;
   a211=arg[0]? arg[0][30] : 0;
   a002=casadi_fabs(a164);
-  a002=casadi_fmax(a211,a002);
-  a002=(a026?a002:0);
-  a211=(a001?a211:0);
-  a002=(a002+a211);
-  a211=casadi_fabs(a135);
-  a211=casadi_fmax(a002,a211);
-  a211=(a122?a211:0);
-  a002=(a080?a002:0);
-  a211=(a211+a002);
-  a002=casadi_fabs(a204);
-  a002=casadi_fmax(a211,a002);
-  a002=(a188?a002:0);
-  a211=(a158?a211:0);
-  a002=(a002+a211);
-  a211=casadi_fabs(a194);
-  a211=casadi_fmax(a002,a211);
-  a211=(a139?a211:0);
-  a002=(a189?a002:0);
-  a211=(a211+a002);
-  if (res[0]!=0) res[0][30]=a211;
-  a211=arg[0]? arg[0][31] : 0;
-  a002=casadi_fabs(a125);
-  a002=casadi_fmax(a211,a002);
-  a002=(a026?a002:0);
-  a211=(a001?a211:0);
-  a002=(a002+a211);
-  a211=casadi_fabs(a049);
-  a211=casadi_fmax(a002,a211);
-  a211=(a122?a211:0);
-  a002=(a080?a002:0);
-  a211=(a211+a002);
-  a002=casadi_fabs(a202);
-  a002=casadi_fmax(a211,a002);
-  a002=(a188?a002:0);
-  a211=(a158?a211:0);
-  a002=(a002+a211);
-  a211=casadi_fabs(a089);
-  a211=casadi_fmax(a002,a211);
-  a211=(a139?a211:0);
-  a002=(a189?a002:0);
-  a211=(a211+a002);
-  if (res[0]!=0) res[0][31]=a211;
-  a211=arg[0]? arg[0][32] : 0;
-  a002=casadi_fabs(a146);
-  a002=casadi_fmax(a211,a002);
-  a002=(a026?a002:0);
-  a211=(a001?a211:0);
-  a002=(a002+a211);
-  a211=casadi_fabs(a197);
-  a211=casadi_fmax(a002,a211);
-  a211=(a122?a211:0);
-  a002=(a080?a002:0);
-  a211=(a211+a002);
-  a002=casadi_fabs(a079);
-  a002=casadi_fmax(a211,a002);
-  a002=(a188?a002:0);
-  a211=(a158?a211:0);
-  a002=(a002+a211);
-  a211=casadi_fabs(a127);
-  a211=casadi_fmax(a002,a211);
-  a211=(a139?a211:0);
-  a002=(a189?a002:0);
-  a211=(a211+a002);
-  if (res[0]!=0) res[0][32]=a211;
-  a211=arg[0]? arg[0][33] : 0;
-  a002=casadi_fabs(a108);
-  a002=casadi_fmax(a211,a002);
-  a002=(a026?a002:0);
-  a211=(a001?a211:0);
-  a002=(a002+a211);
-  a211=casadi_fabs(a174);
-  a211=casadi_fmax(a002,a211);
-  a211=(a122?a211:0);
-  a002=(a080?a002:0);
-  a211=(a211+a002);
-  a002=casadi_fabs(a155);
-  a002=casadi_fmax(a211,a002);
-  a002=(a188?a002:0);
-  a211=(a158?a211:0);
-  a002=(a002+a211);
-  a211=casadi_fabs(a093);
-  a211=casadi_fmax(a002,a211);
-  a211=(a139?a211:0);
-  a002=(a189?a002:0);
-  a211=(a211+a002);
-  if (res[0]!=0) res[0][33]=a211;
-  a211=arg[0]? arg[0][34] : 0;
-  a002=casadi_fabs(a048);
-  a002=casadi_fmax(a211,a002);
-  a002=(a026?a002:0);
-  a001=(a001?a211:0);
-  a002=(a002+a001);
+  a225=casadi_fmax(a211,a002);
+  a225=(a026?a225:0);
+  a140=(a001?a211:0);
+  a225=(a225+a140);
+  a140=casadi_fabs(a135);
+  a159=casadi_fmax(a225,a140);
+  a159=(a122?a159:0);
+  a131=(a080?a225:0);
+  a159=(a159+a131);
+  a131=casadi_fabs(a204);
+  a175=casadi_fmax(a159,a131);
+  a175=(a188?a175:0);
+  a029=(a158?a159:0);
+  a175=(a175+a029);
+  a029=casadi_fabs(a194);
+  a057=casadi_fmax(a175,a029);
+  a057=(a139?a057:0);
+  a066=(a189?a175:0);
+  a057=(a057+a066);
+  if (res[0]!=0) res[0][30]=a057;
+  a057=arg[0]? arg[0][31] : 0;
+  a066=casadi_fabs(a125);
+  a006=casadi_fmax(a057,a066);
+  a006=(a026?a006:0);
+  a166=(a001?a057:0);
+  a006=(a006+a166);
+  a166=casadi_fabs(a049);
+  a096=casadi_fmax(a006,a166);
+  a096=(a122?a096:0);
+  a160=(a080?a006:0);
+  a096=(a096+a160);
+  a160=casadi_fabs(a202);
+  a060=casadi_fmax(a096,a160);
+  a060=(a188?a060:0);
+  a133=(a158?a096:0);
+  a060=(a060+a133);
+  a133=casadi_fabs(a089);
+  a130=casadi_fmax(a060,a133);
+  a130=(a139?a130:0);
+  a149=(a189?a060:0);
+  a130=(a130+a149);
+  if (res[0]!=0) res[0][31]=a130;
+  a130=arg[0]? arg[0][32] : 0;
+  a149=casadi_fabs(a146);
+  a050=casadi_fmax(a130,a149);
+  a050=(a026?a050:0);
+  a229=(a001?a130:0);
+  a050=(a050+a229);
+  a229=casadi_fabs(a197);
+  a095=casadi_fmax(a050,a229);
+  a095=(a122?a095:0);
+  a027=(a080?a050:0);
+  a095=(a095+a027);
+  a027=casadi_fabs(a079);
+  a003=casadi_fmax(a095,a027);
+  a003=(a188?a003:0);
+  a119=(a158?a095:0);
+  a003=(a003+a119);
+  a119=casadi_fabs(a127);
+  a205=casadi_fmax(a003,a119);
+  a205=(a139?a205:0);
+  a067=(a189?a003:0);
+  a205=(a205+a067);
+  if (res[0]!=0) res[0][32]=a205;
+  a205=arg[0]? arg[0][33] : 0;
+  a067=casadi_fabs(a108);
+  a179=casadi_fmax(a205,a067);
+  a179=(a026?a179:0);
+  a124=(a001?a205:0);
+  a179=(a179+a124);
+  a124=casadi_fabs(a174);
+  a137=casadi_fmax(a179,a124);
+  a137=(a122?a137:0);
+  a165=(a080?a179:0);
+  a137=(a137+a165);
+  a165=casadi_fabs(a155);
+  a061=casadi_fmax(a137,a165);
+  a061=(a188?a061:0);
+  a009=(a158?a137:0);
+  a061=(a061+a009);
+  a009=casadi_fabs(a093);
+  a018=casadi_fmax(a061,a009);
+  a018=(a139?a018:0);
+  a022=(a189?a061:0);
+  a018=(a018+a022);
+  if (res[0]!=0) res[0][33]=a018;
+  a018=arg[0]? arg[0][34] : 0;
+  a022=casadi_fabs(a048);
+  a215=casadi_fmax(a018,a022);
+  a215=(a026?a215:0);
+  a001=(a001?a018:0);
+  a215=(a215+a001);
   a001=casadi_fabs(a100);
-  a001=casadi_fmax(a002,a001);
-  a001=(a122?a001:0);
-  a080=(a080?a002:0);
-  a001=(a001+a080);
+  a010=casadi_fmax(a215,a001);
+  a010=(a122?a010:0);
+  a080=(a080?a215:0);
+  a010=(a010+a080);
   a080=casadi_fabs(a036);
-  a080=casadi_fmax(a001,a080);
-  a080=(a188?a080:0);
-  a158=(a158?a001:0);
-  a080=(a080+a158);
+  a167=casadi_fmax(a010,a080);
+  a167=(a188?a167:0);
+  a158=(a158?a010:0);
+  a167=(a167+a158);
   a158=casadi_fabs(a012);
-  a158=casadi_fmax(a080,a158);
-  a158=(a139?a158:0);
-  a189=(a189?a080:0);
-  a158=(a158+a189);
-  if (res[0]!=0) res[0][34]=a158;
-  a158=arg[4]? arg[4][5] : 0;
-  a189=(a158<=a052);
-  a189=(a139&&a189);
-  a080=(a158<=a186);
-  a080=(a188&&a080);
-  a001=(a158<=a033);
-  a001=(a122&&a001);
-  a158=(a158<=a070);
-  a158=(a026&&a158);
-  a002=arg[0]? arg[0][35] : 0;
-  a211=casadi_fmin(a002,a164);
-  a211=(a158?a211:0);
-  a225=(!a158);
-  a002=(a225?a002:0);
-  a211=(a211+a002);
-  a002=casadi_fmin(a211,a135);
-  a002=(a001?a002:0);
-  a140=(!a001);
-  a211=(a140?a211:0);
-  a002=(a002+a211);
-  a211=casadi_fmin(a002,a204);
-  a211=(a080?a211:0);
-  a159=(!a080);
-  a002=(a159?a002:0);
-  a211=(a211+a002);
-  a002=casadi_fmin(a211,a194);
-  a002=(a189?a002:0);
-  a131=(!a189);
-  a211=(a131?a211:0);
-  a002=(a002+a211);
-  if (res[0]!=0) res[0][35]=a002;
-  a002=arg[0]? arg[0][36] : 0;
-  a211=casadi_fmin(a002,a125);
-  a211=(a158?a211:0);
-  a002=(a225?a002:0);
-  a211=(a211+a002);
-  a002=casadi_fmin(a211,a049);
-  a002=(a001?a002:0);
-  a211=(a140?a211:0);
-  a002=(a002+a211);
-  a211=casadi_fmin(a002,a202);
-  a211=(a080?a211:0);
-  a002=(a159?a002:0);
-  a211=(a211+a002);
-  a002=casadi_fmin(a211,a089);
-  a002=(a189?a002:0);
-  a211=(a131?a211:0);
-  a002=(a002+a211);
-  if (res[0]!=0) res[0][36]=a002;
-  a002=arg[0]? arg[0][37] : 0;
-  a211=casadi_fmin(a002,a146);
-  a211=(a158?a211:0);
-  a002=(a225?a002:0);
-  a211=(a211+a002);
-  a002=casadi_fmin(a211,a197);
-  a002=(a001?a002:0);
-  a211=(a140?a211:0);
-  a002=(a002+a211);
-  a211=casadi_fmin(a002,a079);
-  a211=(a080?a211:0);
-  a002=(a159?a002:0);
-  a211=(a211+a002);
-  a002=casadi_fmin(a211,a127);
-  a002=(a189?a002:0);
-  a211=(a131?a211:0);
-  a002=(a002+a211);
-  if (res[0]!=0) res[0][37]=a002;
-  a002=arg[0]? arg[0][38] : 0;
-  a211=casadi_fmin(a002,a108);
-  a211=(a158?a211:0);
-  a002=(a225?a002:0);
-  a211=(a211+a002);
-  a002=casadi_fmin(a211,a174);
-  a002=(a001?a002:0);
-  a211=(a140?a211:0);
-  a002=(a002+a211);
-  a211=casadi_fmin(a002,a155);
-  a211=(a080?a211:0);
-  a002=(a159?a002:0);
-  a211=(a211+a002);
-  a002=casadi_fmin(a211,a093);
-  a002=(a189?a002:0);
-  a211=(a131?a211:0);
-  a002=(a002+a211);
-  if (res[0]!=0) res[0][38]=a002;
-  a002=arg[0]? arg[0][39] : 0;
-  a211=casadi_fmin(a002,a048);
-  a211=(a158?a211:0);
-  a002=(a225?a002:0);
-  a211=(a211+a002);
-  a002=casadi_fmin(a211,a100);
-  a002=(a001?a002:0);
-  a211=(a140?a211:0);
-  a002=(a002+a211);
-  a211=casadi_fmin(a002,a036);
-  a211=(a080?a211:0);
-  a002=(a159?a002:0);
-  a211=(a211+a002);
-  a002=casadi_fmin(a211,a012);
-  a002=(a189?a002:0);
-  a211=(a131?a211:0);
-  a002=(a002+a211);
-  if (res[0]!=0) res[0][39]=a002;
-  a002=arg[0]? arg[0][40] : 0;
-  a211=casadi_fmax(a002,a164);
-  a211=(a158?a211:0);
-  a002=(a225?a002:0);
-  a211=(a211+a002);
-  a002=casadi_fmax(a211,a135);
-  a002=(a001?a002:0);
-  a211=(a140?a211:0);
-  a002=(a002+a211);
-  a211=casadi_fmax(a002,a204);
-  a211=(a080?a211:0);
-  a002=(a159?a002:0);
-  a211=(a211+a002);
-  a002=casadi_fmax(a211,a194);
-  a002=(a189?a002:0);
-  a211=(a131?a211:0);
-  a002=(a002+a211);
-  if (res[0]!=0) res[0][40]=a002;
-  a002=arg[0]? arg[0][41] : 0;
-  a211=casadi_fmax(a002,a125);
-  a211=(a158?a211:0);
-  a002=(a225?a002:0);
-  a211=(a211+a002);
-  a002=casadi_fmax(a211,a049);
-  a002=(a001?a002:0);
-  a211=(a140?a211:0);
-  a002=(a002+a211);
-  a211=casadi_fmax(a002,a202);
-  a211=(a080?a211:0);
-  a002=(a159?a002:0);
-  a211=(a211+a002);
-  a002=casadi_fmax(a211,a089);
-  a002=(a189?a002:0);
-  a211=(a131?a211:0);
-  a002=(a002+a211);
-  if (res[0]!=0) res[0][41]=a002;
-  a002=arg[0]? arg[0][42] : 0;
-  a211=casadi_fmax(a002,a146);
-  a211=(a158?a211:0);
-  a002=(a225?a002:0);
-  a211=(a211+a002);
-  a002=casadi_fmax(a211,a197);
-  a002=(a001?a002:0);
-  a211=(a140?a211:0);
-  a002=(a002+a211);
-  a211=casadi_fmax(a002,a079);
-  a211=(a080?a211:0);
-  a002=(a159?a002:0);
-  a211=(a211+a002);
-  a002=casadi_fmax(a211,a127);
-  a002=(a189?a002:0);
-  a211=(a131?a211:0);
-  a002=(a002+a211);
-  if (res[0]!=0) res[0][42]=a002;
-  a002=arg[0]? arg[0][43] : 0;
-  a211=casadi_fmax(a002,a108);
-  a211=(a158?a211:0);
-  a002=(a225?a002:0);
-  a211=(a211+a002);
-  a002=casadi_fmax(a211,a174);
-  a002=(a001?a002:0);
-  a211=(a140?a211:0);
-  a002=(a002+a211);
-  a211=casadi_fmax(a002,a155);
-  a211=(a080?a211:0);
-  a002=(a159?a002:0);
-  a211=(a211+a002);
-  a002=casadi_fmax(a211,a093);
-  a002=(a189?a002:0);
-  a211=(a131?a211:0);
-  a002=(a002+a211);
-  if (res[0]!=0) res[0][43]=a002;
-  a002=arg[0]? arg[0][44] : 0;
-  a211=casadi_fmax(a002,a048);
-  a158=(a158?a211:0);
-  a225=(a225?a002:0);
-  a158=(a158+a225);
-  a225=casadi_fmax(a158,a100);
-  a001=(a001?a225:0);
-  a140=(a140?a158:0);
-  a001=(a001+a140);
-  a140=casadi_fmax(a001,a036);
-  a080=(a080?a140:0);
-  a159=(a159?a001:0);
-  a080=(a080+a159);
-  a159=casadi_fmax(a080,a012);
-  a189=(a189?a159:0);
-  a131=(a131?a080:0);
-  a189=(a189+a131);
-  if (res[0]!=0) res[0][44]=a189;
-  a189=arg[0]? arg[0][45] : 0;
-  a131=casadi_sq(a059);
-  a080=casadi_sq(a091);
-  a131=(a131+a080);
-  a080=casadi_sq(a105);
-  a131=(a131+a080);
-  a131=(a131*a005);
-  a131=(a026?a131:0);
-  a189=(a189+a131);
-  a131=casadi_sq(a031);
-  a080=casadi_sq(a041);
-  a131=(a131+a080);
-  a080=casadi_sq(a172);
-  a131=(a131+a080);
-  a131=(a131*a005);
-  a131=(a122?a131:0);
-  a189=(a189+a131);
-  a131=casadi_sq(a040);
-  a080=casadi_sq(a123);
-  a131=(a131+a080);
-  a080=casadi_sq(a145);
-  a131=(a131+a080);
-  a131=(a131*a005);
-  a131=(a188?a131:0);
-  a189=(a189+a131);
-  a131=casadi_sq(a058);
-  a080=casadi_sq(a153);
-  a131=(a131+a080);
-  a080=casadi_sq(a157);
-  a131=(a131+a080);
-  a131=(a131*a005);
-  a131=(a139?a131:0);
-  a189=(a189+a131);
-  if (res[0]!=0) res[0][45]=a189;
-  a189=arg[0]? arg[0][46] : 0;
-  a026=(a026&&a156);
-  a131=2.;
-  a080=(a005/a131);
-  a069=(a069<a080);
-  a069=(!a069);
-  a080=arg[0]? arg[0][49] : 0;
-  a159=(a077+a080);
-  a159=casadi_fabs(a159);
-  a159=(a069?a159:0);
-  a159=(a026?a159:0);
-  a189=(a189+a159);
-  a122=(a122&&a193);
-  a159=(a005/a131);
-  a159=(a070<a159);
+  a055=casadi_fmax(a167,a158);
+  a055=(a139?a055:0);
+  a189=(a189?a167:0);
+  a055=(a055+a189);
+  if (res[0]!=0) res[0][34]=a055;
+  a175=(a175<a029);
+  a175=(a139&&a175);
+  a029=(a175?a194:0);
+  a175=(!a175);
+  a159=(a159<a131);
+  a159=(a188&&a159);
+  a131=(a159?a204:0);
   a159=(!a159);
+  a225=(a225<a140);
+  a225=(a122&&a225);
+  a140=(a225?a135:0);
+  a225=(!a225);
+  a211=(a211<a002);
+  a211=(a026&&a211);
+  a002=(a211?a164:0);
+  a211=(!a211);
+  a055=arg[0]? arg[0][35] : 0;
+  a211=(a211?a055:0);
+  a002=(a002+a211);
+  a225=(a225?a002:0);
+  a140=(a140+a225);
+  a159=(a159?a140:0);
+  a131=(a131+a159);
+  a175=(a175?a131:0);
+  a029=(a029+a175);
+  if (res[0]!=0) res[0][35]=a029;
+  a060=(a060<a133);
+  a060=(a139&&a060);
+  a133=(a060?a089:0);
+  a060=(!a060);
+  a096=(a096<a160);
+  a096=(a188&&a096);
+  a160=(a096?a202:0);
+  a096=(!a096);
+  a006=(a006<a166);
+  a006=(a122&&a006);
+  a166=(a006?a049:0);
+  a006=(!a006);
+  a057=(a057<a066);
+  a057=(a026&&a057);
+  a066=(a057?a125:0);
+  a057=(!a057);
+  a029=arg[0]? arg[0][36] : 0;
+  a057=(a057?a029:0);
+  a066=(a066+a057);
+  a006=(a006?a066:0);
+  a166=(a166+a006);
+  a096=(a096?a166:0);
+  a160=(a160+a096);
+  a060=(a060?a160:0);
+  a133=(a133+a060);
+  if (res[0]!=0) res[0][36]=a133;
+  a003=(a003<a119);
+  a003=(a139&&a003);
+  a119=(a003?a127:0);
+  a003=(!a003);
+  a095=(a095<a027);
+  a095=(a188&&a095);
+  a027=(a095?a079:0);
+  a095=(!a095);
+  a050=(a050<a229);
+  a050=(a122&&a050);
+  a229=(a050?a197:0);
+  a050=(!a050);
+  a130=(a130<a149);
+  a130=(a026&&a130);
+  a149=(a130?a146:0);
+  a130=(!a130);
+  a133=arg[0]? arg[0][37] : 0;
+  a130=(a130?a133:0);
+  a149=(a149+a130);
+  a050=(a050?a149:0);
+  a229=(a229+a050);
+  a095=(a095?a229:0);
+  a027=(a027+a095);
+  a003=(a003?a027:0);
+  a119=(a119+a003);
+  if (res[0]!=0) res[0][37]=a119;
+  a061=(a061<a009);
+  a061=(a139&&a061);
+  a009=(a061?a093:0);
+  a061=(!a061);
+  a137=(a137<a165);
+  a137=(a188&&a137);
+  a165=(a137?a155:0);
+  a137=(!a137);
+  a179=(a179<a124);
+  a179=(a122&&a179);
+  a124=(a179?a174:0);
+  a179=(!a179);
+  a205=(a205<a067);
+  a205=(a026&&a205);
+  a067=(a205?a108:0);
+  a205=(!a205);
+  a119=arg[0]? arg[0][38] : 0;
+  a205=(a205?a119:0);
+  a067=(a067+a205);
+  a179=(a179?a067:0);
+  a124=(a124+a179);
+  a137=(a137?a124:0);
+  a165=(a165+a137);
+  a061=(a061?a165:0);
+  a009=(a009+a061);
+  if (res[0]!=0) res[0][38]=a009;
+  a167=(a167<a158);
+  a167=(a139&&a167);
+  a158=(a167?a012:0);
+  a167=(!a167);
+  a010=(a010<a080);
+  a010=(a188&&a010);
+  a080=(a010?a036:0);
+  a010=(!a010);
+  a215=(a215<a001);
+  a215=(a122&&a215);
+  a001=(a215?a100:0);
+  a215=(!a215);
+  a018=(a018<a022);
+  a018=(a026&&a018);
+  a022=(a018?a048:0);
+  a018=(!a018);
+  a009=arg[0]? arg[0][39] : 0;
+  a018=(a018?a009:0);
+  a022=(a022+a018);
+  a215=(a215?a022:0);
+  a001=(a001+a215);
+  a010=(a010?a001:0);
+  a080=(a080+a010);
+  a167=(a167?a080:0);
+  a158=(a158+a167);
+  if (res[0]!=0) res[0][39]=a158;
+  a158=1.7453292519943295e-02;
+  a167=casadi_fabs(a204);
+  a167=(a158<a167);
+  a167=(a139&&a167);
+  a080=(a167?a052:0);
+  a167=(!a167);
+  a010=casadi_fabs(a135);
+  a010=(a158<a010);
+  a010=(a188&&a010);
+  a001=(a010?a186:0);
+  a010=(!a010);
+  a215=casadi_fabs(a164);
+  a215=(a158<a215);
+  a215=(a122&&a215);
+  a022=(a215?a033:0);
+  a215=(!a215);
+  a018=casadi_fabs(a004);
+  a018=(a158<a018);
+  a018=(a026&&a018);
+  a009=(a018?a070:0);
+  a018=(!a018);
+  a061=arg[0]? arg[0][40] : 0;
+  a018=(a018?a061:0);
+  a009=(a009+a018);
+  a215=(a215?a009:0);
+  a022=(a022+a215);
+  a010=(a010?a022:0);
+  a001=(a001+a010);
+  a167=(a167?a001:0);
+  a080=(a080+a167);
+  if (res[0]!=0) res[0][40]=a080;
+  a080=casadi_fabs(a202);
+  a080=(a158<a080);
+  a080=(a139&&a080);
+  a167=(a080?a052:0);
+  a080=(!a080);
+  a001=casadi_fabs(a049);
+  a001=(a158<a001);
+  a001=(a188&&a001);
+  a010=(a001?a186:0);
+  a001=(!a001);
+  a022=casadi_fabs(a125);
+  a022=(a158<a022);
+  a022=(a122&&a022);
+  a215=(a022?a033:0);
+  a022=(!a022);
+  a009=casadi_fabs(a024);
+  a158=(a158<a009);
+  a158=(a026&&a158);
+  a009=(a158?a070:0);
+  a158=(!a158);
+  a018=arg[0]? arg[0][41] : 0;
+  a158=(a158?a018:0);
+  a009=(a009+a158);
+  a022=(a022?a009:0);
+  a215=(a215+a022);
+  a001=(a001?a215:0);
+  a010=(a010+a001);
+  a080=(a080?a010:0);
+  a167=(a167+a080);
+  if (res[0]!=0) res[0][41]=a167;
+  a167=arg[4]? arg[4][5] : 0;
+  a080=(a167<=a052);
+  a080=(a139&&a080);
+  a010=(a167<=a186);
+  a010=(a188&&a010);
+  a001=(a167<=a033);
+  a001=(a122&&a001);
+  a167=(a167<=a070);
+  a167=(a026&&a167);
+  a215=arg[0]? arg[0][42] : 0;
+  a022=casadi_fmin(a215,a164);
+  a022=(a167?a022:0);
+  a009=(!a167);
+  a215=(a009?a215:0);
+  a022=(a022+a215);
+  a215=casadi_fmin(a022,a135);
+  a215=(a001?a215:0);
+  a158=(!a001);
+  a022=(a158?a022:0);
+  a215=(a215+a022);
+  a022=casadi_fmin(a215,a204);
+  a022=(a010?a022:0);
+  a018=(!a010);
+  a215=(a018?a215:0);
+  a022=(a022+a215);
+  a215=casadi_fmin(a022,a194);
+  a215=(a080?a215:0);
+  a061=(!a080);
+  a022=(a061?a022:0);
+  a215=(a215+a022);
+  if (res[0]!=0) res[0][42]=a215;
+  a215=arg[0]? arg[0][43] : 0;
+  a022=casadi_fmin(a215,a125);
+  a022=(a167?a022:0);
+  a215=(a009?a215:0);
+  a022=(a022+a215);
+  a215=casadi_fmin(a022,a049);
+  a215=(a001?a215:0);
+  a022=(a158?a022:0);
+  a215=(a215+a022);
+  a022=casadi_fmin(a215,a202);
+  a022=(a010?a022:0);
+  a215=(a018?a215:0);
+  a022=(a022+a215);
+  a215=casadi_fmin(a022,a089);
+  a215=(a080?a215:0);
+  a022=(a061?a022:0);
+  a215=(a215+a022);
+  if (res[0]!=0) res[0][43]=a215;
+  a215=arg[0]? arg[0][44] : 0;
+  a022=casadi_fmin(a215,a146);
+  a022=(a167?a022:0);
+  a215=(a009?a215:0);
+  a022=(a022+a215);
+  a215=casadi_fmin(a022,a197);
+  a215=(a001?a215:0);
+  a022=(a158?a022:0);
+  a215=(a215+a022);
+  a022=casadi_fmin(a215,a079);
+  a022=(a010?a022:0);
+  a215=(a018?a215:0);
+  a022=(a022+a215);
+  a215=casadi_fmin(a022,a127);
+  a215=(a080?a215:0);
+  a022=(a061?a022:0);
+  a215=(a215+a022);
+  if (res[0]!=0) res[0][44]=a215;
+  a215=arg[0]? arg[0][45] : 0;
+  a022=casadi_fmin(a215,a108);
+  a022=(a167?a022:0);
+  a215=(a009?a215:0);
+  a022=(a022+a215);
+  a215=casadi_fmin(a022,a174);
+  a215=(a001?a215:0);
+  a022=(a158?a022:0);
+  a215=(a215+a022);
+  a022=casadi_fmin(a215,a155);
+  a022=(a010?a022:0);
+  a215=(a018?a215:0);
+  a022=(a022+a215);
+  a215=casadi_fmin(a022,a093);
+  a215=(a080?a215:0);
+  a022=(a061?a022:0);
+  a215=(a215+a022);
+  if (res[0]!=0) res[0][45]=a215;
+  a215=arg[0]? arg[0][46] : 0;
+  a022=casadi_fmin(a215,a048);
+  a022=(a167?a022:0);
+  a215=(a009?a215:0);
+  a022=(a022+a215);
+  a215=casadi_fmin(a022,a100);
+  a215=(a001?a215:0);
+  a022=(a158?a022:0);
+  a215=(a215+a022);
+  a022=casadi_fmin(a215,a036);
+  a022=(a010?a022:0);
+  a215=(a018?a215:0);
+  a022=(a022+a215);
+  a215=casadi_fmin(a022,a012);
+  a215=(a080?a215:0);
+  a022=(a061?a022:0);
+  a215=(a215+a022);
+  if (res[0]!=0) res[0][46]=a215;
+  a215=arg[0]? arg[0][47] : 0;
+  a022=casadi_fmax(a215,a164);
+  a022=(a167?a022:0);
+  a215=(a009?a215:0);
+  a022=(a022+a215);
+  a215=casadi_fmax(a022,a135);
+  a215=(a001?a215:0);
+  a022=(a158?a022:0);
+  a215=(a215+a022);
+  a022=casadi_fmax(a215,a204);
+  a022=(a010?a022:0);
+  a215=(a018?a215:0);
+  a022=(a022+a215);
+  a215=casadi_fmax(a022,a194);
+  a215=(a080?a215:0);
+  a022=(a061?a022:0);
+  a215=(a215+a022);
+  if (res[0]!=0) res[0][47]=a215;
+  a215=arg[0]? arg[0][48] : 0;
+  a022=casadi_fmax(a215,a125);
+  a022=(a167?a022:0);
+  a215=(a009?a215:0);
+  a022=(a022+a215);
+  a215=casadi_fmax(a022,a049);
+  a215=(a001?a215:0);
+  a022=(a158?a022:0);
+  a215=(a215+a022);
+  a022=casadi_fmax(a215,a202);
+  a022=(a010?a022:0);
+  a215=(a018?a215:0);
+  a022=(a022+a215);
+  a215=casadi_fmax(a022,a089);
+  a215=(a080?a215:0);
+  a022=(a061?a022:0);
+  a215=(a215+a022);
+  if (res[0]!=0) res[0][48]=a215;
+  a215=arg[0]? arg[0][49] : 0;
+  a022=casadi_fmax(a215,a146);
+  a022=(a167?a022:0);
+  a215=(a009?a215:0);
+  a022=(a022+a215);
+  a215=casadi_fmax(a022,a197);
+  a215=(a001?a215:0);
+  a022=(a158?a022:0);
+  a215=(a215+a022);
+  a022=casadi_fmax(a215,a079);
+  a022=(a010?a022:0);
+  a215=(a018?a215:0);
+  a022=(a022+a215);
+  a215=casadi_fmax(a022,a127);
+  a215=(a080?a215:0);
+  a022=(a061?a022:0);
+  a215=(a215+a022);
+  if (res[0]!=0) res[0][49]=a215;
+  a215=arg[0]? arg[0][50] : 0;
+  a022=casadi_fmax(a215,a108);
+  a022=(a167?a022:0);
+  a215=(a009?a215:0);
+  a022=(a022+a215);
+  a215=casadi_fmax(a022,a174);
+  a215=(a001?a215:0);
+  a022=(a158?a022:0);
+  a215=(a215+a022);
+  a022=casadi_fmax(a215,a155);
+  a022=(a010?a022:0);
+  a215=(a018?a215:0);
+  a022=(a022+a215);
+  a215=casadi_fmax(a022,a093);
+  a215=(a080?a215:0);
+  a022=(a061?a022:0);
+  a215=(a215+a022);
+  if (res[0]!=0) res[0][50]=a215;
+  a215=arg[0]? arg[0][51] : 0;
+  a022=casadi_fmax(a215,a048);
+  a167=(a167?a022:0);
+  a009=(a009?a215:0);
+  a167=(a167+a009);
+  a009=casadi_fmax(a167,a100);
+  a001=(a001?a009:0);
+  a158=(a158?a167:0);
+  a001=(a001+a158);
+  a158=casadi_fmax(a001,a036);
+  a010=(a010?a158:0);
+  a018=(a018?a001:0);
+  a010=(a010+a018);
+  a018=casadi_fmax(a010,a012);
+  a080=(a080?a018:0);
+  a061=(a061?a010:0);
+  a080=(a080+a061);
+  if (res[0]!=0) res[0][51]=a080;
+  a080=arg[0]? arg[0][52] : 0;
+  a061=casadi_sq(a059);
+  a010=casadi_sq(a091);
+  a061=(a061+a010);
+  a010=casadi_sq(a105);
+  a061=(a061+a010);
+  a061=(a061*a005);
+  a061=(a026?a061:0);
+  a080=(a080+a061);
+  a061=casadi_sq(a031);
+  a010=casadi_sq(a041);
+  a061=(a061+a010);
+  a010=casadi_sq(a172);
+  a061=(a061+a010);
+  a061=(a061*a005);
+  a061=(a122?a061:0);
+  a080=(a080+a061);
+  a061=casadi_sq(a040);
+  a010=casadi_sq(a123);
+  a061=(a061+a010);
+  a010=casadi_sq(a145);
+  a061=(a061+a010);
+  a061=(a061*a005);
+  a061=(a188?a061:0);
+  a080=(a080+a061);
+  a061=casadi_sq(a058);
+  a010=casadi_sq(a153);
+  a061=(a061+a010);
+  a010=casadi_sq(a157);
+  a061=(a061+a010);
+  a061=(a061*a005);
+  a061=(a139?a061:0);
+  a080=(a080+a061);
+  if (res[0]!=0) res[0][52]=a080;
+  a080=arg[0]? arg[0][53] : 0;
+  a026=(a026&&a156);
+  a061=2.;
+  a010=(a005/a061);
+  a069=(a069<a010);
+  a069=(!a069);
+  a010=arg[0]? arg[0][56] : 0;
+  a018=(a077+a010);
+  a018=casadi_fabs(a018);
+  a018=(a069?a018:0);
+  a018=(a026?a018:0);
+  a080=(a080+a018);
+  a122=(a122&&a193);
+  a018=(a005/a061);
+  a018=(a070<a018);
+  a018=(!a018);
   a077=(-a077);
   a077=(a156?a077:0);
-  a080=(a144?a080:0);
-  a080=(a077+a080);
-  a001=(a034+a080);
+  a010=(a144?a010:0);
+  a010=(a077+a010);
+  a001=(a034+a010);
   a001=casadi_fabs(a001);
-  a001=(a159?a001:0);
+  a001=(a018?a001:0);
   a001=(a122?a001:0);
-  a189=(a189+a001);
+  a080=(a080+a001);
   a188=(a188&&a218);
-  a001=(a005/a131);
+  a001=(a005/a061);
   a001=(a033<a001);
   a001=(!a001);
   a034=(-a034);
   a034=(a193?a034:0);
-  a080=(a199?a080:0);
-  a080=(a034+a080);
-  a140=(a170+a080);
-  a140=casadi_fabs(a140);
-  a140=(a001?a140:0);
-  a140=(a188?a140:0);
-  a189=(a189+a140);
+  a010=(a199?a010:0);
+  a010=(a034+a010);
+  a158=(a170+a010);
+  a158=casadi_fabs(a158);
+  a158=(a001?a158:0);
+  a158=(a188?a158:0);
+  a080=(a080+a158);
   a139=(a139&&a073);
-  a005=(a005/a131);
+  a005=(a005/a061);
   a005=(a186<a005);
   a005=(!a005);
   a170=(-a170);
   a170=(a218?a170:0);
-  a080=(a224?a080:0);
-  a080=(a170+a080);
-  a131=(a063+a080);
-  a131=casadi_fabs(a131);
-  a131=(a005?a131:0);
-  a131=(a139?a131:0);
-  a189=(a189+a131);
-  if (res[0]!=0) res[0][46]=a189;
-  a189=arg[0]? arg[0][47] : 0;
-  a131=arg[0]? arg[0][50] : 0;
-  a140=(a111+a131);
-  a140=casadi_fabs(a140);
-  a140=(a069?a140:0);
-  a140=(a026?a140:0);
-  a189=(a189+a140);
+  a010=(a224?a010:0);
+  a010=(a170+a010);
+  a061=(a063+a010);
+  a061=casadi_fabs(a061);
+  a061=(a005?a061:0);
+  a061=(a139?a061:0);
+  a080=(a080+a061);
+  if (res[0]!=0) res[0][53]=a080;
+  a080=arg[0]? arg[0][54] : 0;
+  a061=arg[0]? arg[0][57] : 0;
+  a158=(a111+a061);
+  a158=casadi_fabs(a158);
+  a158=(a069?a158:0);
+  a158=(a026?a158:0);
+  a080=(a080+a158);
   a111=(-a111);
   a111=(a156?a111:0);
-  a131=(a144?a131:0);
-  a131=(a111+a131);
-  a140=(a176+a131);
-  a140=casadi_fabs(a140);
-  a140=(a159?a140:0);
-  a140=(a122?a140:0);
-  a189=(a189+a140);
+  a061=(a144?a061:0);
+  a061=(a111+a061);
+  a158=(a176+a061);
+  a158=casadi_fabs(a158);
+  a158=(a018?a158:0);
+  a158=(a122?a158:0);
+  a080=(a080+a158);
   a176=(-a176);
   a176=(a193?a176:0);
-  a131=(a199?a131:0);
-  a131=(a176+a131);
-  a140=(a192+a131);
-  a140=casadi_fabs(a140);
-  a140=(a001?a140:0);
-  a140=(a188?a140:0);
-  a189=(a189+a140);
+  a061=(a199?a061:0);
+  a061=(a176+a061);
+  a158=(a192+a061);
+  a158=casadi_fabs(a158);
+  a158=(a001?a158:0);
+  a158=(a188?a158:0);
+  a080=(a080+a158);
   a192=(-a192);
   a192=(a218?a192:0);
-  a131=(a224?a131:0);
-  a131=(a192+a131);
-  a140=(a187+a131);
-  a140=casadi_fabs(a140);
-  a140=(a005?a140:0);
-  a140=(a139?a140:0);
-  a189=(a189+a140);
-  if (res[0]!=0) res[0][47]=a189;
-  a189=arg[0]? arg[0][48] : 0;
-  a140=arg[0]? arg[0][51] : 0;
-  a158=(a045+a140);
+  a061=(a224?a061:0);
+  a061=(a192+a061);
+  a158=(a187+a061);
   a158=casadi_fabs(a158);
-  a069=(a069?a158:0);
+  a158=(a005?a158:0);
+  a158=(a139?a158:0);
+  a080=(a080+a158);
+  if (res[0]!=0) res[0][54]=a080;
+  a080=arg[0]? arg[0][55] : 0;
+  a158=arg[0]? arg[0][58] : 0;
+  a167=(a045+a158);
+  a167=casadi_fabs(a167);
+  a069=(a069?a167:0);
   a026=(a026?a069:0);
-  a189=(a189+a026);
+  a080=(a080+a026);
   a045=(-a045);
   a045=(a156?a045:0);
-  a140=(a144?a140:0);
-  a140=(a045+a140);
-  a026=(a177+a140);
+  a158=(a144?a158:0);
+  a158=(a045+a158);
+  a026=(a177+a158);
   a026=casadi_fabs(a026);
-  a159=(a159?a026:0);
-  a122=(a122?a159:0);
-  a189=(a189+a122);
+  a018=(a018?a026:0);
+  a122=(a122?a018:0);
+  a080=(a080+a122);
   a177=(-a177);
   a177=(a193?a177:0);
-  a140=(a199?a140:0);
-  a140=(a177+a140);
-  a122=(a017+a140);
+  a158=(a199?a158:0);
+  a158=(a177+a158);
+  a122=(a017+a158);
   a122=casadi_fabs(a122);
   a001=(a001?a122:0);
   a188=(a188?a001:0);
-  a189=(a189+a188);
+  a080=(a080+a188);
   a017=(-a017);
   a017=(a218?a017:0);
-  a140=(a224?a140:0);
-  a140=(a017+a140);
-  a188=(a110+a140);
+  a158=(a224?a158:0);
+  a158=(a017+a158);
+  a188=(a110+a158);
   a188=casadi_fabs(a188);
   a005=(a005?a188:0);
   a139=(a139?a005:0);
-  a189=(a189+a139);
-  if (res[0]!=0) res[0][48]=a189;
+  a080=(a080+a139);
+  if (res[0]!=0) res[0][55]=a080;
   a063=(-a063);
   a063=(a073?a063:0);
-  a080=(a162?a080:0);
-  a080=(a063+a080);
-  if (res[0]!=0) res[0][49]=a080;
+  a010=(a162?a010:0);
+  a010=(a063+a010);
+  if (res[0]!=0) res[0][56]=a010;
   a187=(-a187);
   a187=(a073?a187:0);
-  a131=(a162?a131:0);
-  a131=(a187+a131);
-  if (res[0]!=0) res[0][50]=a131;
+  a061=(a162?a061:0);
+  a061=(a187+a061);
+  if (res[0]!=0) res[0][57]=a061;
   a110=(-a110);
   a110=(a073?a110:0);
-  a140=(a162?a140:0);
-  a140=(a110+a140);
-  if (res[0]!=0) res[0][51]=a140;
-  if (res[0]!=0) res[0][52]=a052;
+  a158=(a162?a158:0);
+  a158=(a110+a158);
+  if (res[0]!=0) res[0][58]=a158;
+  if (res[0]!=0) res[0][59]=a052;
   if (res[1]!=0) res[1][0]=a070;
   if (res[1]!=0) res[1][1]=a108;
   if (res[1]!=0) res[1][2]=a048;
@@ -7731,10 +7922,10 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_stsmc_step_block_acc10:(S[53],p[14x10],pn[14x10],gains[8x10],c[11x10])->(S_next[53x10],Y[30x40]) */
+/* spherical_stsmc_step_block_acc10:(S[60],p[14x10],pn[14x10],gains[8x10],c[11x10])->(S_next[60x10],Y[30x40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+230, *w05=w+283, *w06=w+336, *w07=w+456, *w08=w+576, *w09=w+696, *w10=w+816, *w11=w+936, *w12=w+1056, *w13=w+1176, *w14=w+1296;
-  casadi_real *w15=w+1416;
+  casadi_real **res1=res+2, *w00=w+230, *w05=w+290, *w06=w+350, *w07=w+470, *w08=w+590, *w09=w+710, *w10=w+830, *w11=w+950, *w12=w+1070, *w13=w+1190, *w14=w+1310;
+  casadi_real *w15=w+1430;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -7756,7 +7947,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 53, res[0]);
+  casadi_copy(w05, 60, res[0]);
   /* #7: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+14 : casadi_zeros;
   /* #8: @2 = input[2][1] */
@@ -7775,7 +7966,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+53);
+  if (res[0]) casadi_copy(w00, 60, res[0]+60);
   /* #13: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+28 : casadi_zeros;
   /* #14: @2 = input[2][2] */
@@ -7794,7 +7985,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+106);
+  if (res[0]) casadi_copy(w05, 60, res[0]+120);
   /* #19: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+42 : casadi_zeros;
   /* #20: @2 = input[2][3] */
@@ -7813,7 +8004,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+159);
+  if (res[0]) casadi_copy(w00, 60, res[0]+180);
   /* #25: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+56 : casadi_zeros;
   /* #26: @2 = input[2][4] */
@@ -7832,7 +8023,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+212);
+  if (res[0]) casadi_copy(w05, 60, res[0]+240);
   /* #31: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+70 : casadi_zeros;
   /* #32: @2 = input[2][5] */
@@ -7851,7 +8042,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+265);
+  if (res[0]) casadi_copy(w00, 60, res[0]+300);
   /* #37: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+84 : casadi_zeros;
   /* #38: @2 = input[2][6] */
@@ -7870,7 +8061,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+318);
+  if (res[0]) casadi_copy(w05, 60, res[0]+360);
   /* #43: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+98 : casadi_zeros;
   /* #44: @2 = input[2][7] */
@@ -7889,7 +8080,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+371);
+  if (res[0]) casadi_copy(w00, 60, res[0]+420);
   /* #49: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+112 : casadi_zeros;
   /* #50: @2 = input[2][8] */
@@ -7908,7 +8099,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+424);
+  if (res[0]) casadi_copy(w05, 60, res[0]+480);
   /* #55: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+126 : casadi_zeros;
   /* #56: @2 = input[2][9] */
@@ -7927,7 +8118,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #60: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+477);
+  if (res[0]) casadi_copy(w00, 60, res[0]+540);
   /* #61: output[1][0] = @6 */
   casadi_copy(w06, 120, res[1]);
   /* #62: output[1][1] = @7 */
@@ -7951,10 +8142,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_stsmc_step_block_acc10_acc10:(S[53],p[14x100],pn[14x100],gains[8x100],c[11x100])->(S_next[53x100],Y[30x400]) */
+/* spherical_stsmc_step_block_acc10_acc10:(S[60],p[14x100],pn[14x100],gains[8x100],c[11x100])->(S_next[60x100],Y[30x400]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+1583, *w05=w+1636, *w06=w+2166, *w07=w+3366, *w08=w+4566, *w09=w+5766, *w10=w+6966, *w11=w+8166, *w12=w+9366, *w13=w+10566, *w14=w+11766;
-  casadi_real *w15=w+12966;
+  casadi_real **res1=res+2, *w00=w+1597, *w05=w+1657, *w06=w+2257, *w07=w+3457, *w08=w+4657, *w09=w+5857, *w10=w+7057, *w11=w+8257, *w12=w+9457, *w13=w+10657, *w14=w+11857;
+  casadi_real *w15=w+13057;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -7976,9 +8167,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+140 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -7997,9 +8188,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+280 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -8018,9 +8209,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+420 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -8039,9 +8230,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+560 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -8060,9 +8251,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+700 : casadi_zeros;
   /* #37: @2 = input[2][5] */
@@ -8081,9 +8272,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2650);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #43: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+840 : casadi_zeros;
   /* #44: @2 = input[2][6] */
@@ -8102,9 +8293,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3180);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3600);
   /* #49: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #50: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+980 : casadi_zeros;
   /* #51: @2 = input[2][7] */
@@ -8123,9 +8314,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #55: output[0][7] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3710);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4200);
   /* #56: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #57: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1120 : casadi_zeros;
   /* #58: @2 = input[2][8] */
@@ -8144,9 +8335,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4240);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4800);
   /* #63: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #64: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1260 : casadi_zeros;
   /* #65: @2 = input[2][9] */
@@ -8165,7 +8356,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #69: output[0][9] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4770);
+  if (res[0]) casadi_copy(w05, 600, res[0]+5400);
   /* #70: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #71: output[1][1] = @7 */
@@ -8189,9 +8380,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_stsmc_acc:(S[53],p[14x250],pn[14x250],gains[8x250],c[11x250])->(S_next[53x250],Y[30x1000]) */
+/* spherical_stsmc_acc:(S[60],p[14x250],pn[14x250],gains[8x250],c[11x250])->(S_next[60x250],Y[30x1000]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+14636, *w05=w+14689, *w06=w+15219, *w07=w+16419, *w08=w+17619, *w09=w+18819, *w10=w+20019, *w15=w+21219, *w16=w+26519, *w17=w+38519;
+  casadi_real **res1=res+2, *w00=w+14727, *w05=w+14787, *w06=w+15387, *w07=w+16587, *w08=w+17787, *w09=w+18987, *w10=w+20187, *w15=w+21387, *w16=w+27387, *w17=w+39387;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04, *wr11, *wr12, *wr13, *wr14;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8213,9 +8404,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+140 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -8234,9 +8425,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+280 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -8255,9 +8446,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+420 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -8276,9 +8467,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+560 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -8297,9 +8488,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @11 = input[1][5] */
   wr11 = arg[1] ? arg[1]+700 : casadi_zeros;
   /* #37: @12 = input[2][5] */
@@ -8318,9 +8509,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w16;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+2650);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@15) */
-  casadi_copy(w15+5247, 53, w00);
+  casadi_copy(w15+5940, 60, w00);
   /* #43: @11 = input[1][6] */
   wr11 = arg[1] ? arg[1]+2100 : casadi_zeros;
   /* #44: @12 = input[2][6] */
@@ -8339,7 +8530,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w17;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+7950);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+9000);
   /* #49: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #50: output[1][1] = @7 */
@@ -8357,10 +8548,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_stsmc_chunk:(S0[53],p[14],pn[14],gains[8],c[11])->(S_end[53],Y[30x1000]) */
+/* spherical_stsmc_chunk:(S0[60],p[14],pn[14],gains[8],c[11])->(S_end[60],Y[30x1000]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w0=w+55689, *w2=w+55742, *w3=w+59242, *w5=w+62742, *w7=w+64742, *w8=w+67492, *w9=w+80742;
+  casadi_real **res1=res+2, *rr, *w0=w+56557, *w2=w+56617, *w3=w+60117, *w5=w+63617, *w7=w+65617, *w8=w+68367, *w9=w+83367;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4, *wr6;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -8397,10 +8588,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w8;
   res1[1]=w9;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @0 = @8[13197:13250] */
-  for (rr=w0, cs=w8+13197; cs!=w8+13250; cs+=1) *rr++ = *cs;
+  /* #10: @0 = @8[14940:15000] */
+  for (rr=w0, cs=w8+14940; cs!=w8+15000; cs+=1) *rr++ = *cs;
   /* #11: output[0][0] = @0 */
-  casadi_copy(w0, 53, res[0]);
+  casadi_copy(w0, 60, res[0]);
   /* #12: output[1][0] = @9 */
   casadi_copy(w9, 30000, res[1]);
   return 0;
@@ -8475,7 +8666,7 @@ CASADI_SYMBOL_EXPORT int spherical_stsmc_chunk_work(casadi_int *sz_arg, casadi_i
   if (sz_arg) *sz_arg = 25;
   if (sz_res) *sz_res = 10;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 110742;
+  if (sz_w) *sz_w = 113367;
   return 0;
 }
 
@@ -8483,7 +8674,7 @@ CASADI_SYMBOL_EXPORT int spherical_stsmc_chunk_work_bytes(casadi_int *sz_arg, ca
   if (sz_arg) *sz_arg = 25*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 10*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 110742*sizeof(casadi_real);
+  if (sz_w) *sz_w = 113367*sizeof(casadi_real);
   return 0;
 }
 

@@ -117,7 +117,7 @@ CASADI_SYMBOL_EXPORT void spherical_stsmc_chunk_encoders_casadi_version(int* maj
 CASADI_SYMBOL_EXPORT int spherical_stsmc_chunk_encoders_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int spherical_stsmc_chunk_encoders_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {53, 1, 1};
+static const casadi_int casadi_s0[3] = {60, 1, 1};
 static const casadi_int casadi_s1[3] = {14, 1, 1};
 static const casadi_int casadi_s2[3] = {8, 1, 1};
 static const casadi_int casadi_s3[3] = {11, 1, 1};
@@ -126,7 +126,7 @@ static const casadi_int casadi_s4[3] = {30, 1000, 1};
 static const casadi_real casadi_zeros[1400] = 
   {0.};
 
-/* spherical_stsmc_step_encoders_block:(S[53],p[14],pn[14],gains[8],c[11])->(S_next[53],Y[30x4]) */
+/* spherical_stsmc_step_encoders_block:(S[60],p[14],pn[14],gains[8],c[11])->(S_next[60],Y[30x4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -258,7 +258,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a063=(a063*a065);
   a066=arg[4]? arg[4][0] : 0;
   a067=arg[4]? arg[4][3] : 0;
-  a068=arg[0]? arg[0][52] : 0;
+  a068=arg[0]? arg[0][59] : 0;
   a069=(a067*a068);
   a069=sin(a069);
   a070=(a066*a069);
@@ -7755,417 +7755,608 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][29]=a247;
   a247=arg[0]? arg[0][30] : 0;
   a002=casadi_fabs(a187);
-  a002=casadi_fmax(a247,a002);
-  a002=(a034?a002:0);
-  a247=(a001?a247:0);
-  a002=(a002+a247);
-  a247=casadi_fabs(a226);
-  a247=casadi_fmax(a002,a247);
-  a247=(a044?a247:0);
-  a002=(a185?a002:0);
-  a247=(a247+a002);
-  a002=casadi_fabs(a261);
-  a002=casadi_fmax(a247,a002);
-  a002=(a240?a002:0);
-  a247=(a222?a247:0);
-  a002=(a002+a247);
-  a247=casadi_fabs(a065);
-  a247=casadi_fmax(a002,a247);
-  a247=(a105?a247:0);
-  a002=(a257?a002:0);
-  a247=(a247+a002);
-  if (res[0]!=0) res[0][30]=a247;
-  a247=arg[0]? arg[0][31] : 0;
-  a002=casadi_fabs(a043);
-  a002=casadi_fmax(a247,a002);
-  a002=(a034?a002:0);
-  a247=(a001?a247:0);
-  a002=(a002+a247);
-  a247=casadi_fabs(a047);
-  a247=casadi_fmax(a002,a247);
-  a247=(a044?a247:0);
-  a002=(a185?a002:0);
-  a247=(a247+a002);
-  a002=casadi_fabs(a158);
-  a002=casadi_fmax(a247,a002);
-  a002=(a240?a002:0);
-  a247=(a222?a247:0);
-  a002=(a002+a247);
-  a247=casadi_fabs(a110);
-  a247=casadi_fmax(a002,a247);
-  a247=(a105?a247:0);
-  a002=(a257?a002:0);
-  a247=(a247+a002);
-  if (res[0]!=0) res[0][31]=a247;
-  a247=arg[0]? arg[0][32] : 0;
-  a002=casadi_fabs(a166);
-  a002=casadi_fmax(a247,a002);
-  a002=(a034?a002:0);
-  a247=(a001?a247:0);
-  a002=(a002+a247);
-  a247=casadi_fabs(a214);
-  a247=casadi_fmax(a002,a247);
-  a247=(a044?a247:0);
-  a002=(a185?a002:0);
-  a247=(a247+a002);
-  a002=casadi_fabs(a211);
-  a002=casadi_fmax(a247,a002);
-  a002=(a240?a002:0);
-  a247=(a222?a247:0);
-  a002=(a002+a247);
-  a247=casadi_fabs(a263);
-  a247=casadi_fmax(a002,a247);
-  a247=(a105?a247:0);
-  a002=(a257?a002:0);
-  a247=(a247+a002);
-  if (res[0]!=0) res[0][32]=a247;
-  a247=arg[0]? arg[0][33] : 0;
-  a002=casadi_fabs(a170);
-  a002=casadi_fmax(a247,a002);
-  a002=(a034?a002:0);
-  a247=(a001?a247:0);
-  a002=(a002+a247);
-  a247=casadi_fabs(a124);
-  a247=casadi_fmax(a002,a247);
-  a247=(a044?a247:0);
-  a002=(a185?a002:0);
-  a247=(a247+a002);
-  a002=casadi_fabs(a012);
-  a002=casadi_fmax(a247,a002);
-  a002=(a240?a002:0);
-  a247=(a222?a247:0);
-  a002=(a002+a247);
-  a247=casadi_fabs(a127);
-  a247=casadi_fmax(a002,a247);
-  a247=(a105?a247:0);
-  a002=(a257?a002:0);
-  a247=(a247+a002);
-  if (res[0]!=0) res[0][33]=a247;
-  a247=arg[0]? arg[0][34] : 0;
-  a002=casadi_fabs(a225);
-  a002=casadi_fmax(a247,a002);
-  a002=(a034?a002:0);
-  a001=(a001?a247:0);
-  a002=(a002+a001);
+  a229=casadi_fmax(a247,a002);
+  a229=(a034?a229:0);
+  a208=(a001?a247:0);
+  a229=(a229+a208);
+  a208=casadi_fabs(a226);
+  a020=casadi_fmax(a229,a208);
+  a020=(a044?a020:0);
+  a171=(a185?a229:0);
+  a020=(a020+a171);
+  a171=casadi_fabs(a261);
+  a255=casadi_fmax(a020,a171);
+  a255=(a240?a255:0);
+  a029=(a222?a020:0);
+  a255=(a255+a029);
+  a029=casadi_fabs(a065);
+  a135=casadi_fmax(a255,a029);
+  a135=(a105?a135:0);
+  a112=(a257?a255:0);
+  a135=(a135+a112);
+  if (res[0]!=0) res[0][30]=a135;
+  a135=arg[0]? arg[0][31] : 0;
+  a112=casadi_fabs(a043);
+  a236=casadi_fmax(a135,a112);
+  a236=(a034?a236:0);
+  a023=(a001?a135:0);
+  a236=(a236+a023);
+  a023=casadi_fabs(a047);
+  a050=casadi_fmax(a236,a023);
+  a050=(a044?a050:0);
+  a006=(a185?a236:0);
+  a050=(a050+a006);
+  a006=casadi_fabs(a158);
+  a095=casadi_fmax(a050,a006);
+  a095=(a240?a095:0);
+  a188=(a222?a050:0);
+  a095=(a095+a188);
+  a188=casadi_fabs(a110);
+  a109=casadi_fmax(a095,a188);
+  a109=(a105?a109:0);
+  a025=(a257?a095:0);
+  a109=(a109+a025);
+  if (res[0]!=0) res[0][31]=a109;
+  a109=arg[0]? arg[0][32] : 0;
+  a025=casadi_fabs(a166);
+  a033=casadi_fmax(a109,a025);
+  a033=(a034?a033:0);
+  a150=(a001?a109:0);
+  a033=(a033+a150);
+  a150=casadi_fabs(a214);
+  a096=casadi_fmax(a033,a150);
+  a096=(a044?a096:0);
+  a049=(a185?a033:0);
+  a096=(a096+a049);
+  a049=casadi_fabs(a211);
+  a228=casadi_fmax(a096,a049);
+  a228=(a240?a228:0);
+  a119=(a222?a096:0);
+  a228=(a228+a119);
+  a119=casadi_fabs(a263);
+  a102=casadi_fmax(a228,a119);
+  a102=(a105?a102:0);
+  a003=(a257?a228:0);
+  a102=(a102+a003);
+  if (res[0]!=0) res[0][32]=a102;
+  a102=arg[0]? arg[0][33] : 0;
+  a003=casadi_fabs(a170);
+  a075=casadi_fmax(a102,a003);
+  a075=(a034?a075:0);
+  a231=(a001?a102:0);
+  a075=(a075+a231);
+  a231=casadi_fabs(a124);
+  a066=casadi_fmax(a075,a231);
+  a066=(a044?a066:0);
+  a189=(a185?a075:0);
+  a066=(a066+a189);
+  a189=casadi_fabs(a012);
+  a113=casadi_fmax(a066,a189);
+  a113=(a240?a113:0);
+  a040=(a222?a066:0);
+  a113=(a113+a040);
+  a040=casadi_fabs(a127);
+  a151=casadi_fmax(a113,a040);
+  a151=(a105?a151:0);
+  a060=(a257?a113:0);
+  a151=(a151+a060);
+  if (res[0]!=0) res[0][33]=a151;
+  a151=arg[0]? arg[0][34] : 0;
+  a060=casadi_fabs(a225);
+  a009=casadi_fmax(a151,a060);
+  a009=(a034?a009:0);
+  a001=(a001?a151:0);
+  a009=(a009+a001);
   a001=casadi_fabs(a260);
-  a001=casadi_fmax(a002,a001);
-  a001=(a044?a001:0);
-  a185=(a185?a002:0);
-  a001=(a001+a185);
+  a018=casadi_fmax(a009,a001);
+  a018=(a044?a018:0);
+  a185=(a185?a009:0);
+  a018=(a018+a185);
   a185=casadi_fabs(a190);
-  a185=casadi_fmax(a001,a185);
-  a185=(a240?a185:0);
-  a222=(a222?a001:0);
-  a185=(a185+a222);
+  a022=casadi_fmax(a018,a185);
+  a022=(a240?a022:0);
+  a222=(a222?a018:0);
+  a022=(a022+a222);
   a222=casadi_fabs(a172);
-  a222=casadi_fmax(a185,a222);
-  a222=(a105?a222:0);
-  a257=(a257?a185:0);
-  a222=(a222+a257);
-  if (res[0]!=0) res[0][34]=a222;
-  a222=arg[4]? arg[4][5] : 0;
-  a257=(a222<=a079);
-  a257=(a105&&a257);
-  a185=(a222<=a132);
-  a185=(a240&&a185);
-  a001=(a222<=a168);
-  a001=(a044&&a001);
-  a222=(a222<=a114);
-  a222=(a034&&a222);
-  a002=arg[0]? arg[0][35] : 0;
-  a247=casadi_fmin(a002,a187);
-  a247=(a222?a247:0);
-  a229=(!a222);
-  a002=(a229?a002:0);
-  a247=(a247+a002);
-  a002=casadi_fmin(a247,a226);
-  a002=(a001?a002:0);
-  a208=(!a001);
-  a247=(a208?a247:0);
+  a243=casadi_fmax(a022,a222);
+  a243=(a105?a243:0);
+  a257=(a257?a022:0);
+  a243=(a243+a257);
+  if (res[0]!=0) res[0][34]=a243;
+  a255=(a255<a029);
+  a255=(a105&&a255);
+  a029=(a255?a065:0);
+  a255=(!a255);
+  a020=(a020<a171);
+  a020=(a240&&a020);
+  a171=(a020?a261:0);
+  a020=(!a020);
+  a229=(a229<a208);
+  a229=(a044&&a229);
+  a208=(a229?a226:0);
+  a229=(!a229);
+  a247=(a247<a002);
+  a247=(a034&&a247);
+  a002=(a247?a187:0);
+  a247=(!a247);
+  a243=arg[0]? arg[0][35] : 0;
+  a247=(a247?a243:0);
   a002=(a002+a247);
-  a247=casadi_fmin(a002,a261);
-  a247=(a185?a247:0);
-  a020=(!a185);
-  a002=(a020?a002:0);
-  a247=(a247+a002);
-  a002=casadi_fmin(a247,a065);
-  a002=(a257?a002:0);
-  a171=(!a257);
-  a247=(a171?a247:0);
-  a002=(a002+a247);
-  if (res[0]!=0) res[0][35]=a002;
-  a002=arg[0]? arg[0][36] : 0;
-  a247=casadi_fmin(a002,a043);
-  a247=(a222?a247:0);
-  a002=(a229?a002:0);
-  a247=(a247+a002);
-  a002=casadi_fmin(a247,a047);
-  a002=(a001?a002:0);
-  a247=(a208?a247:0);
-  a002=(a002+a247);
-  a247=casadi_fmin(a002,a158);
-  a247=(a185?a247:0);
-  a002=(a020?a002:0);
-  a247=(a247+a002);
-  a002=casadi_fmin(a247,a110);
-  a002=(a257?a002:0);
-  a247=(a171?a247:0);
-  a002=(a002+a247);
-  if (res[0]!=0) res[0][36]=a002;
-  a002=arg[0]? arg[0][37] : 0;
-  a247=casadi_fmin(a002,a166);
-  a247=(a222?a247:0);
-  a002=(a229?a002:0);
-  a247=(a247+a002);
-  a002=casadi_fmin(a247,a214);
-  a002=(a001?a002:0);
-  a247=(a208?a247:0);
-  a002=(a002+a247);
-  a247=casadi_fmin(a002,a211);
-  a247=(a185?a247:0);
-  a002=(a020?a002:0);
-  a247=(a247+a002);
-  a002=casadi_fmin(a247,a263);
-  a002=(a257?a002:0);
-  a247=(a171?a247:0);
-  a002=(a002+a247);
-  if (res[0]!=0) res[0][37]=a002;
-  a002=arg[0]? arg[0][38] : 0;
-  a247=casadi_fmin(a002,a170);
-  a247=(a222?a247:0);
-  a002=(a229?a002:0);
-  a247=(a247+a002);
-  a002=casadi_fmin(a247,a124);
-  a002=(a001?a002:0);
-  a247=(a208?a247:0);
-  a002=(a002+a247);
-  a247=casadi_fmin(a002,a012);
-  a247=(a185?a247:0);
-  a002=(a020?a002:0);
-  a247=(a247+a002);
-  a002=casadi_fmin(a247,a127);
-  a002=(a257?a002:0);
-  a247=(a171?a247:0);
-  a002=(a002+a247);
-  if (res[0]!=0) res[0][38]=a002;
-  a002=arg[0]? arg[0][39] : 0;
-  a247=casadi_fmin(a002,a225);
-  a247=(a222?a247:0);
-  a002=(a229?a002:0);
-  a247=(a247+a002);
-  a002=casadi_fmin(a247,a260);
-  a002=(a001?a002:0);
-  a247=(a208?a247:0);
-  a002=(a002+a247);
-  a247=casadi_fmin(a002,a190);
-  a247=(a185?a247:0);
-  a002=(a020?a002:0);
-  a247=(a247+a002);
-  a002=casadi_fmin(a247,a172);
-  a002=(a257?a002:0);
-  a247=(a171?a247:0);
-  a002=(a002+a247);
-  if (res[0]!=0) res[0][39]=a002;
-  a002=arg[0]? arg[0][40] : 0;
-  a247=casadi_fmax(a002,a187);
-  a247=(a222?a247:0);
-  a002=(a229?a002:0);
-  a247=(a247+a002);
-  a002=casadi_fmax(a247,a226);
-  a002=(a001?a002:0);
-  a247=(a208?a247:0);
-  a002=(a002+a247);
-  a247=casadi_fmax(a002,a261);
-  a247=(a185?a247:0);
-  a002=(a020?a002:0);
-  a247=(a247+a002);
-  a002=casadi_fmax(a247,a065);
-  a002=(a257?a002:0);
-  a247=(a171?a247:0);
-  a002=(a002+a247);
-  if (res[0]!=0) res[0][40]=a002;
-  a002=arg[0]? arg[0][41] : 0;
-  a247=casadi_fmax(a002,a043);
-  a247=(a222?a247:0);
-  a002=(a229?a002:0);
-  a247=(a247+a002);
-  a002=casadi_fmax(a247,a047);
-  a002=(a001?a002:0);
-  a247=(a208?a247:0);
-  a002=(a002+a247);
-  a247=casadi_fmax(a002,a158);
-  a247=(a185?a247:0);
-  a002=(a020?a002:0);
-  a247=(a247+a002);
-  a002=casadi_fmax(a247,a110);
-  a002=(a257?a002:0);
-  a247=(a171?a247:0);
-  a002=(a002+a247);
-  if (res[0]!=0) res[0][41]=a002;
-  a002=arg[0]? arg[0][42] : 0;
-  a247=casadi_fmax(a002,a166);
-  a247=(a222?a247:0);
-  a002=(a229?a002:0);
-  a247=(a247+a002);
-  a002=casadi_fmax(a247,a214);
-  a002=(a001?a002:0);
-  a247=(a208?a247:0);
-  a002=(a002+a247);
-  a247=casadi_fmax(a002,a211);
-  a247=(a185?a247:0);
-  a002=(a020?a002:0);
-  a247=(a247+a002);
-  a002=casadi_fmax(a247,a263);
-  a002=(a257?a002:0);
-  a247=(a171?a247:0);
-  a002=(a002+a247);
-  if (res[0]!=0) res[0][42]=a002;
-  a002=arg[0]? arg[0][43] : 0;
-  a247=casadi_fmax(a002,a170);
-  a247=(a222?a247:0);
-  a002=(a229?a002:0);
-  a247=(a247+a002);
-  a002=casadi_fmax(a247,a124);
-  a002=(a001?a002:0);
-  a247=(a208?a247:0);
-  a002=(a002+a247);
-  a247=casadi_fmax(a002,a012);
-  a247=(a185?a247:0);
-  a002=(a020?a002:0);
-  a247=(a247+a002);
-  a002=casadi_fmax(a247,a127);
-  a002=(a257?a002:0);
-  a247=(a171?a247:0);
-  a002=(a002+a247);
-  if (res[0]!=0) res[0][43]=a002;
-  a002=arg[0]? arg[0][44] : 0;
-  a247=casadi_fmax(a002,a225);
-  a222=(a222?a247:0);
   a229=(a229?a002:0);
-  a222=(a222+a229);
-  a229=casadi_fmax(a222,a260);
-  a001=(a001?a229:0);
-  a208=(a208?a222:0);
-  a001=(a001+a208);
-  a208=casadi_fmax(a001,a190);
-  a185=(a185?a208:0);
-  a020=(a020?a001:0);
-  a185=(a185+a020);
-  a020=casadi_fmax(a185,a172);
-  a257=(a257?a020:0);
-  a171=(a171?a185:0);
-  a257=(a257+a171);
-  if (res[0]!=0) res[0][44]=a257;
-  a257=arg[0]? arg[0][45] : 0;
-  a171=casadi_sq(a058);
-  a185=casadi_sq(a125);
-  a171=(a171+a185);
-  a185=casadi_sq(a099);
-  a171=(a171+a185);
-  a171=(a171*a005);
-  a171=(a034?a171:0);
-  a257=(a257+a171);
-  a171=casadi_sq(a017);
-  a185=casadi_sq(a200);
-  a171=(a171+a185);
-  a185=casadi_sq(a101);
-  a171=(a171+a185);
-  a171=(a171*a005);
-  a171=(a044?a171:0);
-  a257=(a257+a171);
-  a171=casadi_sq(a027);
-  a185=casadi_sq(a235);
-  a171=(a171+a185);
-  a185=casadi_sq(a155);
-  a171=(a171+a185);
-  a171=(a171*a005);
-  a171=(a240?a171:0);
-  a257=(a257+a171);
-  a171=casadi_sq(a057);
-  a185=casadi_sq(a252);
-  a171=(a171+a185);
-  a185=casadi_sq(a205);
-  a171=(a171+a185);
-  a171=(a171*a005);
-  a171=(a105?a171:0);
-  a257=(a257+a171);
-  if (res[0]!=0) res[0][45]=a257;
-  a257=arg[0]? arg[0][46] : 0;
-  a034=(a034&&a177);
-  a171=(a005/a094);
-  a068=(a068<a171);
-  a068=(!a068);
-  a171=arg[0]? arg[0][49] : 0;
-  a185=(a076+a171);
-  a185=casadi_fabs(a185);
-  a185=(a068?a185:0);
-  a185=(a034?a185:0);
-  a257=(a257+a185);
-  a044=(a044&&a218);
-  a185=(a005/a094);
-  a185=(a114<a185);
+  a208=(a208+a229);
+  a020=(a020?a208:0);
+  a171=(a171+a020);
+  a255=(a255?a171:0);
+  a029=(a029+a255);
+  if (res[0]!=0) res[0][35]=a029;
+  a095=(a095<a188);
+  a095=(a105&&a095);
+  a188=(a095?a110:0);
+  a095=(!a095);
+  a050=(a050<a006);
+  a050=(a240&&a050);
+  a006=(a050?a158:0);
+  a050=(!a050);
+  a236=(a236<a023);
+  a236=(a044&&a236);
+  a023=(a236?a047:0);
+  a236=(!a236);
+  a135=(a135<a112);
+  a135=(a034&&a135);
+  a112=(a135?a043:0);
+  a135=(!a135);
+  a029=arg[0]? arg[0][36] : 0;
+  a135=(a135?a029:0);
+  a112=(a112+a135);
+  a236=(a236?a112:0);
+  a023=(a023+a236);
+  a050=(a050?a023:0);
+  a006=(a006+a050);
+  a095=(a095?a006:0);
+  a188=(a188+a095);
+  if (res[0]!=0) res[0][36]=a188;
+  a228=(a228<a119);
+  a228=(a105&&a228);
+  a119=(a228?a263:0);
+  a228=(!a228);
+  a096=(a096<a049);
+  a096=(a240&&a096);
+  a049=(a096?a211:0);
+  a096=(!a096);
+  a033=(a033<a150);
+  a033=(a044&&a033);
+  a150=(a033?a214:0);
+  a033=(!a033);
+  a109=(a109<a025);
+  a109=(a034&&a109);
+  a025=(a109?a166:0);
+  a109=(!a109);
+  a188=arg[0]? arg[0][37] : 0;
+  a109=(a109?a188:0);
+  a025=(a025+a109);
+  a033=(a033?a025:0);
+  a150=(a150+a033);
+  a096=(a096?a150:0);
+  a049=(a049+a096);
+  a228=(a228?a049:0);
+  a119=(a119+a228);
+  if (res[0]!=0) res[0][37]=a119;
+  a113=(a113<a040);
+  a113=(a105&&a113);
+  a040=(a113?a127:0);
+  a113=(!a113);
+  a066=(a066<a189);
+  a066=(a240&&a066);
+  a189=(a066?a012:0);
+  a066=(!a066);
+  a075=(a075<a231);
+  a075=(a044&&a075);
+  a231=(a075?a124:0);
+  a075=(!a075);
+  a102=(a102<a003);
+  a102=(a034&&a102);
+  a003=(a102?a170:0);
+  a102=(!a102);
+  a119=arg[0]? arg[0][38] : 0;
+  a102=(a102?a119:0);
+  a003=(a003+a102);
+  a075=(a075?a003:0);
+  a231=(a231+a075);
+  a066=(a066?a231:0);
+  a189=(a189+a066);
+  a113=(a113?a189:0);
+  a040=(a040+a113);
+  if (res[0]!=0) res[0][38]=a040;
+  a022=(a022<a222);
+  a022=(a105&&a022);
+  a222=(a022?a172:0);
+  a022=(!a022);
+  a018=(a018<a185);
+  a018=(a240&&a018);
+  a185=(a018?a190:0);
+  a018=(!a018);
+  a009=(a009<a001);
+  a009=(a044&&a009);
+  a001=(a009?a260:0);
+  a009=(!a009);
+  a151=(a151<a060);
+  a151=(a034&&a151);
+  a060=(a151?a225:0);
+  a151=(!a151);
+  a040=arg[0]? arg[0][39] : 0;
+  a151=(a151?a040:0);
+  a060=(a060+a151);
+  a009=(a009?a060:0);
+  a001=(a001+a009);
+  a018=(a018?a001:0);
+  a185=(a185+a018);
+  a022=(a022?a185:0);
+  a222=(a222+a022);
+  if (res[0]!=0) res[0][39]=a222;
+  a222=1.7453292519943295e-02;
+  a022=casadi_fabs(a261);
+  a022=(a222<a022);
+  a022=(a105&&a022);
+  a185=(a022?a079:0);
+  a022=(!a022);
+  a018=casadi_fabs(a226);
+  a018=(a222<a018);
+  a018=(a240&&a018);
+  a001=(a018?a132:0);
+  a018=(!a018);
+  a009=casadi_fabs(a187);
+  a009=(a222<a009);
+  a009=(a044&&a009);
+  a060=(a009?a168:0);
+  a009=(!a009);
+  a151=casadi_fabs(a004);
+  a151=(a222<a151);
+  a151=(a034&&a151);
+  a040=(a151?a114:0);
+  a151=(!a151);
+  a113=arg[0]? arg[0][40] : 0;
+  a151=(a151?a113:0);
+  a040=(a040+a151);
+  a009=(a009?a040:0);
+  a060=(a060+a009);
+  a018=(a018?a060:0);
+  a001=(a001+a018);
+  a022=(a022?a001:0);
+  a185=(a185+a022);
+  if (res[0]!=0) res[0][40]=a185;
+  a185=casadi_fabs(a158);
+  a185=(a222<a185);
+  a185=(a105&&a185);
+  a022=(a185?a079:0);
   a185=(!a185);
+  a001=casadi_fabs(a047);
+  a001=(a222<a001);
+  a001=(a240&&a001);
+  a018=(a001?a132:0);
+  a001=(!a001);
+  a060=casadi_fabs(a043);
+  a060=(a222<a060);
+  a060=(a044&&a060);
+  a009=(a060?a168:0);
+  a060=(!a060);
+  a040=casadi_fabs(a024);
+  a222=(a222<a040);
+  a222=(a034&&a222);
+  a040=(a222?a114:0);
+  a222=(!a222);
+  a151=arg[0]? arg[0][41] : 0;
+  a222=(a222?a151:0);
+  a040=(a040+a222);
+  a060=(a060?a040:0);
+  a009=(a009+a060);
+  a001=(a001?a009:0);
+  a018=(a018+a001);
+  a185=(a185?a018:0);
+  a022=(a022+a185);
+  if (res[0]!=0) res[0][41]=a022;
+  a022=arg[4]? arg[4][5] : 0;
+  a185=(a022<=a079);
+  a185=(a105&&a185);
+  a018=(a022<=a132);
+  a018=(a240&&a018);
+  a001=(a022<=a168);
+  a001=(a044&&a001);
+  a022=(a022<=a114);
+  a022=(a034&&a022);
+  a009=arg[0]? arg[0][42] : 0;
+  a060=casadi_fmin(a009,a187);
+  a060=(a022?a060:0);
+  a040=(!a022);
+  a009=(a040?a009:0);
+  a060=(a060+a009);
+  a009=casadi_fmin(a060,a226);
+  a009=(a001?a009:0);
+  a222=(!a001);
+  a060=(a222?a060:0);
+  a009=(a009+a060);
+  a060=casadi_fmin(a009,a261);
+  a060=(a018?a060:0);
+  a151=(!a018);
+  a009=(a151?a009:0);
+  a060=(a060+a009);
+  a009=casadi_fmin(a060,a065);
+  a009=(a185?a009:0);
+  a113=(!a185);
+  a060=(a113?a060:0);
+  a009=(a009+a060);
+  if (res[0]!=0) res[0][42]=a009;
+  a009=arg[0]? arg[0][43] : 0;
+  a060=casadi_fmin(a009,a043);
+  a060=(a022?a060:0);
+  a009=(a040?a009:0);
+  a060=(a060+a009);
+  a009=casadi_fmin(a060,a047);
+  a009=(a001?a009:0);
+  a060=(a222?a060:0);
+  a009=(a009+a060);
+  a060=casadi_fmin(a009,a158);
+  a060=(a018?a060:0);
+  a009=(a151?a009:0);
+  a060=(a060+a009);
+  a009=casadi_fmin(a060,a110);
+  a009=(a185?a009:0);
+  a060=(a113?a060:0);
+  a009=(a009+a060);
+  if (res[0]!=0) res[0][43]=a009;
+  a009=arg[0]? arg[0][44] : 0;
+  a060=casadi_fmin(a009,a166);
+  a060=(a022?a060:0);
+  a009=(a040?a009:0);
+  a060=(a060+a009);
+  a009=casadi_fmin(a060,a214);
+  a009=(a001?a009:0);
+  a060=(a222?a060:0);
+  a009=(a009+a060);
+  a060=casadi_fmin(a009,a211);
+  a060=(a018?a060:0);
+  a009=(a151?a009:0);
+  a060=(a060+a009);
+  a009=casadi_fmin(a060,a263);
+  a009=(a185?a009:0);
+  a060=(a113?a060:0);
+  a009=(a009+a060);
+  if (res[0]!=0) res[0][44]=a009;
+  a009=arg[0]? arg[0][45] : 0;
+  a060=casadi_fmin(a009,a170);
+  a060=(a022?a060:0);
+  a009=(a040?a009:0);
+  a060=(a060+a009);
+  a009=casadi_fmin(a060,a124);
+  a009=(a001?a009:0);
+  a060=(a222?a060:0);
+  a009=(a009+a060);
+  a060=casadi_fmin(a009,a012);
+  a060=(a018?a060:0);
+  a009=(a151?a009:0);
+  a060=(a060+a009);
+  a009=casadi_fmin(a060,a127);
+  a009=(a185?a009:0);
+  a060=(a113?a060:0);
+  a009=(a009+a060);
+  if (res[0]!=0) res[0][45]=a009;
+  a009=arg[0]? arg[0][46] : 0;
+  a060=casadi_fmin(a009,a225);
+  a060=(a022?a060:0);
+  a009=(a040?a009:0);
+  a060=(a060+a009);
+  a009=casadi_fmin(a060,a260);
+  a009=(a001?a009:0);
+  a060=(a222?a060:0);
+  a009=(a009+a060);
+  a060=casadi_fmin(a009,a190);
+  a060=(a018?a060:0);
+  a009=(a151?a009:0);
+  a060=(a060+a009);
+  a009=casadi_fmin(a060,a172);
+  a009=(a185?a009:0);
+  a060=(a113?a060:0);
+  a009=(a009+a060);
+  if (res[0]!=0) res[0][46]=a009;
+  a009=arg[0]? arg[0][47] : 0;
+  a060=casadi_fmax(a009,a187);
+  a060=(a022?a060:0);
+  a009=(a040?a009:0);
+  a060=(a060+a009);
+  a009=casadi_fmax(a060,a226);
+  a009=(a001?a009:0);
+  a060=(a222?a060:0);
+  a009=(a009+a060);
+  a060=casadi_fmax(a009,a261);
+  a060=(a018?a060:0);
+  a009=(a151?a009:0);
+  a060=(a060+a009);
+  a009=casadi_fmax(a060,a065);
+  a009=(a185?a009:0);
+  a060=(a113?a060:0);
+  a009=(a009+a060);
+  if (res[0]!=0) res[0][47]=a009;
+  a009=arg[0]? arg[0][48] : 0;
+  a060=casadi_fmax(a009,a043);
+  a060=(a022?a060:0);
+  a009=(a040?a009:0);
+  a060=(a060+a009);
+  a009=casadi_fmax(a060,a047);
+  a009=(a001?a009:0);
+  a060=(a222?a060:0);
+  a009=(a009+a060);
+  a060=casadi_fmax(a009,a158);
+  a060=(a018?a060:0);
+  a009=(a151?a009:0);
+  a060=(a060+a009);
+  a009=casadi_fmax(a060,a110);
+  a009=(a185?a009:0);
+  a060=(a113?a060:0);
+  a009=(a009+a060);
+  if (res[0]!=0) res[0][48]=a009;
+  a009=arg[0]? arg[0][49] : 0;
+  a060=casadi_fmax(a009,a166);
+  a060=(a022?a060:0);
+  a009=(a040?a009:0);
+  a060=(a060+a009);
+  a009=casadi_fmax(a060,a214);
+  a009=(a001?a009:0);
+  a060=(a222?a060:0);
+  a009=(a009+a060);
+  a060=casadi_fmax(a009,a211);
+  a060=(a018?a060:0);
+  a009=(a151?a009:0);
+  a060=(a060+a009);
+  a009=casadi_fmax(a060,a263);
+  a009=(a185?a009:0);
+  a060=(a113?a060:0);
+  a009=(a009+a060);
+  if (res[0]!=0) res[0][49]=a009;
+  a009=arg[0]? arg[0][50] : 0;
+  a060=casadi_fmax(a009,a170);
+  a060=(a022?a060:0);
+  a009=(a040?a009:0);
+  a060=(a060+a009);
+  a009=casadi_fmax(a060,a124);
+  a009=(a001?a009:0);
+  a060=(a222?a060:0);
+  a009=(a009+a060);
+  a060=casadi_fmax(a009,a012);
+  a060=(a018?a060:0);
+  a009=(a151?a009:0);
+  a060=(a060+a009);
+  a009=casadi_fmax(a060,a127);
+  a009=(a185?a009:0);
+  a060=(a113?a060:0);
+  a009=(a009+a060);
+  if (res[0]!=0) res[0][50]=a009;
+  a009=arg[0]? arg[0][51] : 0;
+  a060=casadi_fmax(a009,a225);
+  a022=(a022?a060:0);
+  a040=(a040?a009:0);
+  a022=(a022+a040);
+  a040=casadi_fmax(a022,a260);
+  a001=(a001?a040:0);
+  a222=(a222?a022:0);
+  a001=(a001+a222);
+  a222=casadi_fmax(a001,a190);
+  a018=(a018?a222:0);
+  a151=(a151?a001:0);
+  a018=(a018+a151);
+  a151=casadi_fmax(a018,a172);
+  a185=(a185?a151:0);
+  a113=(a113?a018:0);
+  a185=(a185+a113);
+  if (res[0]!=0) res[0][51]=a185;
+  a185=arg[0]? arg[0][52] : 0;
+  a113=casadi_sq(a058);
+  a018=casadi_sq(a125);
+  a113=(a113+a018);
+  a018=casadi_sq(a099);
+  a113=(a113+a018);
+  a113=(a113*a005);
+  a113=(a034?a113:0);
+  a185=(a185+a113);
+  a113=casadi_sq(a017);
+  a018=casadi_sq(a200);
+  a113=(a113+a018);
+  a018=casadi_sq(a101);
+  a113=(a113+a018);
+  a113=(a113*a005);
+  a113=(a044?a113:0);
+  a185=(a185+a113);
+  a113=casadi_sq(a027);
+  a018=casadi_sq(a235);
+  a113=(a113+a018);
+  a018=casadi_sq(a155);
+  a113=(a113+a018);
+  a113=(a113*a005);
+  a113=(a240?a113:0);
+  a185=(a185+a113);
+  a113=casadi_sq(a057);
+  a018=casadi_sq(a252);
+  a113=(a113+a018);
+  a018=casadi_sq(a205);
+  a113=(a113+a018);
+  a113=(a113*a005);
+  a113=(a105?a113:0);
+  a185=(a185+a113);
+  if (res[0]!=0) res[0][52]=a185;
+  a185=arg[0]? arg[0][53] : 0;
+  a034=(a034&&a177);
+  a113=(a005/a094);
+  a068=(a068<a113);
+  a068=(!a068);
+  a113=arg[0]? arg[0][56] : 0;
+  a018=(a076+a113);
+  a018=casadi_fabs(a018);
+  a018=(a068?a018:0);
+  a018=(a034?a018:0);
+  a185=(a185+a018);
+  a044=(a044&&a218);
+  a018=(a005/a094);
+  a018=(a114<a018);
+  a018=(!a018);
   a076=(-a076);
   a076=(a177?a076:0);
-  a171=(a165?a171:0);
-  a171=(a076+a171);
-  a020=(a069+a171);
-  a020=casadi_fabs(a020);
-  a020=(a185?a020:0);
-  a020=(a044?a020:0);
-  a257=(a257+a020);
+  a113=(a165?a113:0);
+  a113=(a076+a113);
+  a151=(a069+a113);
+  a151=casadi_fabs(a151);
+  a151=(a018?a151:0);
+  a151=(a044?a151:0);
+  a185=(a185+a151);
   a240=(a240&&a253);
-  a020=(a005/a094);
-  a020=(a168<a020);
-  a020=(!a020);
+  a151=(a005/a094);
+  a151=(a168<a151);
+  a151=(!a151);
   a069=(-a069);
   a069=(a218?a069:0);
-  a171=(a224?a171:0);
-  a171=(a069+a171);
-  a001=(a220+a171);
+  a113=(a224?a113:0);
+  a113=(a069+a113);
+  a001=(a220+a113);
   a001=casadi_fabs(a001);
-  a001=(a020?a001:0);
+  a001=(a151?a001:0);
   a001=(a240?a001:0);
-  a257=(a257+a001);
+  a185=(a185+a001);
   a105=(a105&&a103);
   a005=(a005/a094);
   a005=(a132<a005);
   a005=(!a005);
   a220=(-a220);
   a220=(a253?a220:0);
-  a171=(a259?a171:0);
-  a171=(a220+a171);
-  a094=(a209+a171);
+  a113=(a259?a113:0);
+  a113=(a220+a113);
+  a094=(a209+a113);
   a094=casadi_fabs(a094);
   a094=(a005?a094:0);
   a094=(a105?a094:0);
-  a257=(a257+a094);
-  if (res[0]!=0) res[0][46]=a257;
-  a257=arg[0]? arg[0][47] : 0;
-  a094=arg[0]? arg[0][50] : 0;
+  a185=(a185+a094);
+  if (res[0]!=0) res[0][53]=a185;
+  a185=arg[0]? arg[0][54] : 0;
+  a094=arg[0]? arg[0][57] : 0;
   a001=(a138+a094);
   a001=casadi_fabs(a001);
   a001=(a068?a001:0);
   a001=(a034?a001:0);
-  a257=(a257+a001);
+  a185=(a185+a001);
   a138=(-a138);
   a138=(a177?a138:0);
   a094=(a165?a094:0);
   a094=(a138+a094);
   a001=(a203+a094);
   a001=casadi_fabs(a001);
-  a001=(a185?a001:0);
+  a001=(a018?a001:0);
   a001=(a044?a001:0);
-  a257=(a257+a001);
+  a185=(a185+a001);
   a203=(-a203);
   a203=(a218?a203:0);
   a094=(a224?a094:0);
   a094=(a203+a094);
   a001=(a238+a094);
   a001=casadi_fabs(a001);
-  a001=(a020?a001:0);
+  a001=(a151?a001:0);
   a001=(a240?a001:0);
-  a257=(a257+a001);
+  a185=(a185+a001);
   a238=(-a238);
   a238=(a253?a238:0);
   a094=(a259?a094:0);
@@ -8174,33 +8365,33 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a001=casadi_fabs(a001);
   a001=(a005?a001:0);
   a001=(a105?a001:0);
-  a257=(a257+a001);
-  if (res[0]!=0) res[0][47]=a257;
-  a257=arg[0]? arg[0][48] : 0;
-  a001=arg[0]? arg[0][51] : 0;
-  a208=(a088+a001);
-  a208=casadi_fabs(a208);
-  a068=(a068?a208:0);
+  a185=(a185+a001);
+  if (res[0]!=0) res[0][54]=a185;
+  a185=arg[0]? arg[0][55] : 0;
+  a001=arg[0]? arg[0][58] : 0;
+  a222=(a088+a001);
+  a222=casadi_fabs(a222);
+  a068=(a068?a222:0);
   a034=(a034?a068:0);
-  a257=(a257+a034);
+  a185=(a185+a034);
   a088=(-a088);
   a088=(a177?a088:0);
   a001=(a165?a001:0);
   a001=(a088+a001);
   a034=(a194+a001);
   a034=casadi_fabs(a034);
-  a185=(a185?a034:0);
-  a044=(a044?a185:0);
-  a257=(a257+a044);
+  a018=(a018?a034:0);
+  a044=(a044?a018:0);
+  a185=(a185+a044);
   a194=(-a194);
   a194=(a218?a194:0);
   a001=(a224?a001:0);
   a001=(a194+a001);
   a044=(a223+a001);
   a044=casadi_fabs(a044);
-  a020=(a020?a044:0);
-  a240=(a240?a020:0);
-  a257=(a257+a240);
+  a151=(a151?a044:0);
+  a240=(a240?a151:0);
+  a185=(a185+a240);
   a223=(-a223);
   a223=(a253?a223:0);
   a001=(a259?a001:0);
@@ -8209,24 +8400,24 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a240=casadi_fabs(a240);
   a005=(a005?a240:0);
   a105=(a105?a005:0);
-  a257=(a257+a105);
-  if (res[0]!=0) res[0][48]=a257;
+  a185=(a185+a105);
+  if (res[0]!=0) res[0][55]=a185;
   a209=(-a209);
   a209=(a103?a209:0);
-  a171=(a183?a171:0);
-  a171=(a209+a171);
-  if (res[0]!=0) res[0][49]=a171;
+  a113=(a183?a113:0);
+  a113=(a209+a113);
+  if (res[0]!=0) res[0][56]=a113;
   a237=(-a237);
   a237=(a103?a237:0);
   a094=(a183?a094:0);
   a094=(a237+a094);
-  if (res[0]!=0) res[0][50]=a094;
+  if (res[0]!=0) res[0][57]=a094;
   a137=(-a137);
   a137=(a103?a137:0);
   a001=(a183?a001:0);
   a001=(a137+a001);
-  if (res[0]!=0) res[0][51]=a001;
-  if (res[0]!=0) res[0][52]=a079;
+  if (res[0]!=0) res[0][58]=a001;
+  if (res[0]!=0) res[0][59]=a079;
   if (res[1]!=0) res[1][0]=a114;
   if (res[1]!=0) res[1][1]=a170;
   if (res[1]!=0) res[1][2]=a225;
@@ -8490,10 +8681,10 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_stsmc_step_encoders_block_acc10:(S[53],p[14x10],pn[14x10],gains[8x10],c[11x10])->(S_next[53x10],Y[30x40]) */
+/* spherical_stsmc_step_encoders_block_acc10:(S[60],p[14x10],pn[14x10],gains[8x10],c[11x10])->(S_next[60x10],Y[30x40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+267, *w05=w+320, *w06=w+373, *w07=w+493, *w08=w+613, *w09=w+733, *w10=w+853, *w11=w+973, *w12=w+1093, *w13=w+1213, *w14=w+1333;
-  casadi_real *w15=w+1453;
+  casadi_real **res1=res+2, *w00=w+267, *w05=w+327, *w06=w+387, *w07=w+507, *w08=w+627, *w09=w+747, *w10=w+867, *w11=w+987, *w12=w+1107, *w13=w+1227, *w14=w+1347;
+  casadi_real *w15=w+1467;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8515,7 +8706,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 53, res[0]);
+  casadi_copy(w05, 60, res[0]);
   /* #7: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+14 : casadi_zeros;
   /* #8: @2 = input[2][1] */
@@ -8534,7 +8725,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+53);
+  if (res[0]) casadi_copy(w00, 60, res[0]+60);
   /* #13: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+28 : casadi_zeros;
   /* #14: @2 = input[2][2] */
@@ -8553,7 +8744,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+106);
+  if (res[0]) casadi_copy(w05, 60, res[0]+120);
   /* #19: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+42 : casadi_zeros;
   /* #20: @2 = input[2][3] */
@@ -8572,7 +8763,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+159);
+  if (res[0]) casadi_copy(w00, 60, res[0]+180);
   /* #25: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+56 : casadi_zeros;
   /* #26: @2 = input[2][4] */
@@ -8591,7 +8782,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+212);
+  if (res[0]) casadi_copy(w05, 60, res[0]+240);
   /* #31: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+70 : casadi_zeros;
   /* #32: @2 = input[2][5] */
@@ -8610,7 +8801,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+265);
+  if (res[0]) casadi_copy(w00, 60, res[0]+300);
   /* #37: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+84 : casadi_zeros;
   /* #38: @2 = input[2][6] */
@@ -8629,7 +8820,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+318);
+  if (res[0]) casadi_copy(w05, 60, res[0]+360);
   /* #43: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+98 : casadi_zeros;
   /* #44: @2 = input[2][7] */
@@ -8648,7 +8839,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+371);
+  if (res[0]) casadi_copy(w00, 60, res[0]+420);
   /* #49: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+112 : casadi_zeros;
   /* #50: @2 = input[2][8] */
@@ -8667,7 +8858,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+424);
+  if (res[0]) casadi_copy(w05, 60, res[0]+480);
   /* #55: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+126 : casadi_zeros;
   /* #56: @2 = input[2][9] */
@@ -8686,7 +8877,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #60: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+477);
+  if (res[0]) casadi_copy(w00, 60, res[0]+540);
   /* #61: output[1][0] = @6 */
   casadi_copy(w06, 120, res[1]);
   /* #62: output[1][1] = @7 */
@@ -8710,10 +8901,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_stsmc_step_encoders_block_acc10_acc10:(S[53],p[14x100],pn[14x100],gains[8x100],c[11x100])->(S_next[53x100],Y[30x400]) */
+/* spherical_stsmc_step_encoders_block_acc10_acc10:(S[60],p[14x100],pn[14x100],gains[8x100],c[11x100])->(S_next[60x100],Y[30x400]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+1620, *w05=w+1673, *w06=w+2203, *w07=w+3403, *w08=w+4603, *w09=w+5803, *w10=w+7003, *w11=w+8203, *w12=w+9403, *w13=w+10603, *w14=w+11803;
-  casadi_real *w15=w+13003;
+  casadi_real **res1=res+2, *w00=w+1634, *w05=w+1694, *w06=w+2294, *w07=w+3494, *w08=w+4694, *w09=w+5894, *w10=w+7094, *w11=w+8294, *w12=w+9494, *w13=w+10694, *w14=w+11894;
+  casadi_real *w15=w+13094;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8735,9 +8926,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+140 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -8756,9 +8947,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+280 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -8777,9 +8968,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+420 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -8798,9 +8989,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+560 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -8819,9 +9010,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+700 : casadi_zeros;
   /* #37: @2 = input[2][5] */
@@ -8840,9 +9031,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2650);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #43: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+840 : casadi_zeros;
   /* #44: @2 = input[2][6] */
@@ -8861,9 +9052,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3180);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3600);
   /* #49: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #50: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+980 : casadi_zeros;
   /* #51: @2 = input[2][7] */
@@ -8882,9 +9073,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #55: output[0][7] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3710);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4200);
   /* #56: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #57: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1120 : casadi_zeros;
   /* #58: @2 = input[2][8] */
@@ -8903,9 +9094,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4240);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4800);
   /* #63: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #64: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1260 : casadi_zeros;
   /* #65: @2 = input[2][9] */
@@ -8924,7 +9115,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #69: output[0][9] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4770);
+  if (res[0]) casadi_copy(w05, 600, res[0]+5400);
   /* #70: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #71: output[1][1] = @7 */
@@ -8948,9 +9139,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_stsmc_acc_encoders:(S[53],p[14x250],pn[14x250],gains[8x250],c[11x250])->(S_next[53x250],Y[30x1000]) */
+/* spherical_stsmc_acc_encoders:(S[60],p[14x250],pn[14x250],gains[8x250],c[11x250])->(S_next[60x250],Y[30x1000]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+14673, *w05=w+14726, *w06=w+15256, *w07=w+16456, *w08=w+17656, *w09=w+18856, *w10=w+20056, *w15=w+21256, *w16=w+26556, *w17=w+38556;
+  casadi_real **res1=res+2, *w00=w+14764, *w05=w+14824, *w06=w+15424, *w07=w+16624, *w08=w+17824, *w09=w+19024, *w10=w+20224, *w15=w+21424, *w16=w+27424, *w17=w+39424;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04, *wr11, *wr12, *wr13, *wr14;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8972,9 +9163,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+140 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -8993,9 +9184,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+280 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -9014,9 +9205,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+420 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -9035,9 +9226,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+560 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -9056,9 +9247,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @11 = input[1][5] */
   wr11 = arg[1] ? arg[1]+700 : casadi_zeros;
   /* #37: @12 = input[2][5] */
@@ -9077,9 +9268,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w16;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+2650);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@15) */
-  casadi_copy(w15+5247, 53, w00);
+  casadi_copy(w15+5940, 60, w00);
   /* #43: @11 = input[1][6] */
   wr11 = arg[1] ? arg[1]+2100 : casadi_zeros;
   /* #44: @12 = input[2][6] */
@@ -9098,7 +9289,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w17;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+7950);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+9000);
   /* #49: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #50: output[1][1] = @7 */
@@ -9116,10 +9307,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_stsmc_chunk_encoders:(S0[53],p[14],pn[14],gains[8],c[11])->(S_end[53],Y[30x1000]) */
+/* spherical_stsmc_chunk_encoders:(S0[60],p[14],pn[14],gains[8],c[11])->(S_end[60],Y[30x1000]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w0=w+55726, *w2=w+55779, *w3=w+59279, *w5=w+62779, *w7=w+64779, *w8=w+67529, *w9=w+80779;
+  casadi_real **res1=res+2, *rr, *w0=w+56594, *w2=w+56654, *w3=w+60154, *w5=w+63654, *w7=w+65654, *w8=w+68404, *w9=w+83404;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4, *wr6;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -9156,10 +9347,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w8;
   res1[1]=w9;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @0 = @8[13197:13250] */
-  for (rr=w0, cs=w8+13197; cs!=w8+13250; cs+=1) *rr++ = *cs;
+  /* #10: @0 = @8[14940:15000] */
+  for (rr=w0, cs=w8+14940; cs!=w8+15000; cs+=1) *rr++ = *cs;
   /* #11: output[0][0] = @0 */
-  casadi_copy(w0, 53, res[0]);
+  casadi_copy(w0, 60, res[0]);
   /* #12: output[1][0] = @9 */
   casadi_copy(w9, 30000, res[1]);
   return 0;
@@ -9234,7 +9425,7 @@ CASADI_SYMBOL_EXPORT int spherical_stsmc_chunk_encoders_work(casadi_int *sz_arg,
   if (sz_arg) *sz_arg = 25;
   if (sz_res) *sz_res = 10;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 110779;
+  if (sz_w) *sz_w = 113404;
   return 0;
 }
 
@@ -9242,7 +9433,7 @@ CASADI_SYMBOL_EXPORT int spherical_stsmc_chunk_encoders_work_bytes(casadi_int *s
   if (sz_arg) *sz_arg = 25*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 10*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 110779*sizeof(casadi_real);
+  if (sz_w) *sz_w = 113404*sizeof(casadi_real);
   return 0;
 }
 

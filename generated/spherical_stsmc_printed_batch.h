@@ -34,7 +34,7 @@ int spherical_stsmc_printed_batch_work_bytes(casadi_int *sz_arg, casadi_int* sz_
 #define spherical_stsmc_printed_batch_SZ_ARG 70
 #define spherical_stsmc_printed_batch_SZ_RES 14
 #define spherical_stsmc_printed_batch_SZ_IW 2
-#define spherical_stsmc_printed_batch_SZ_W 78500
+#define spherical_stsmc_printed_batch_SZ_W 84202
 void spherical_stsmc_printed_batch_casadi_version(int* major, int* minor, int* patch);
 int spherical_stsmc_printed_batch_casadi_int_size(void);
 int spherical_stsmc_printed_batch_casadi_real_size(void);

@@ -117,7 +117,7 @@ CASADI_SYMBOL_EXPORT void spherical_stsmc_printed_chunk_casadi_version(int* majo
 CASADI_SYMBOL_EXPORT int spherical_stsmc_printed_chunk_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int spherical_stsmc_printed_chunk_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {53, 1, 1};
+static const casadi_int casadi_s0[3] = {60, 1, 1};
 static const casadi_int casadi_s1[3] = {14, 1, 1};
 static const casadi_int casadi_s2[3] = {8, 1, 1};
 static const casadi_int casadi_s3[3] = {11, 1, 1};
@@ -126,7 +126,7 @@ static const casadi_int casadi_s4[3] = {30, 1000, 1};
 static const casadi_real casadi_zeros[1400] = 
   {0.};
 
-/* spherical_stsmc_printed_step_block:(S[53],p[14],pn[14],gains[8],c[11])->(S_next[53],Y[30x4]) */
+/* spherical_stsmc_printed_step_block:(S[60],p[14],pn[14],gains[8],c[11])->(S_next[60],Y[30x4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -255,7 +255,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a064=(a064*a066);
   a067=arg[4]? arg[4][0] : 0;
   a068=arg[4]? arg[4][3] : 0;
-  a069=arg[0]? arg[0][52] : 0;
+  a069=arg[0]? arg[0][59] : 0;
   a070=(a068*a069);
   a070=sin(a070);
   a071=(a067*a070);
@@ -6956,479 +6956,670 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][29]=a189;
   a189=arg[0]? arg[0][30] : 0;
   a002=casadi_fabs(a165);
-  a002=casadi_fmax(a189,a002);
-  a002=(a099?a002:0);
-  a189=(a001?a189:0);
-  a002=(a002+a189);
-  a189=casadi_fabs(a136);
-  a189=casadi_fmax(a002,a189);
-  a189=(a203?a189:0);
-  a002=(a014?a002:0);
-  a189=(a189+a002);
-  a002=casadi_fabs(a205);
-  a002=casadi_fmax(a189,a002);
-  a002=(a182?a002:0);
-  a189=(a159?a189:0);
-  a002=(a002+a189);
-  a189=casadi_fabs(a066);
-  a189=casadi_fmax(a002,a189);
-  a189=(a140?a189:0);
-  a002=(a190?a002:0);
-  a189=(a189+a002);
-  if (res[0]!=0) res[0][30]=a189;
-  a189=arg[0]? arg[0][31] : 0;
-  a002=casadi_fabs(a125);
-  a002=casadi_fmax(a189,a002);
-  a002=(a099?a002:0);
-  a189=(a001?a189:0);
-  a002=(a002+a189);
-  a189=casadi_fabs(a035);
-  a189=casadi_fmax(a002,a189);
-  a189=(a203?a189:0);
-  a002=(a014?a002:0);
-  a189=(a189+a002);
-  a002=casadi_fabs(a174);
-  a002=casadi_fmax(a189,a002);
-  a002=(a182?a002:0);
-  a189=(a159?a189:0);
-  a002=(a002+a189);
-  a189=casadi_fabs(a164);
-  a189=casadi_fmax(a002,a189);
-  a189=(a140?a189:0);
-  a002=(a190?a002:0);
-  a189=(a189+a002);
-  if (res[0]!=0) res[0][31]=a189;
-  a189=arg[0]? arg[0][32] : 0;
-  a002=casadi_fabs(a147);
-  a002=casadi_fmax(a189,a002);
-  a002=(a099?a002:0);
-  a189=(a001?a189:0);
-  a002=(a002+a189);
-  a189=casadi_fabs(a198);
-  a189=casadi_fmax(a002,a189);
-  a189=(a203?a189:0);
-  a002=(a014?a002:0);
-  a189=(a189+a002);
-  a002=casadi_fabs(a116);
-  a002=casadi_fmax(a189,a002);
-  a002=(a182?a002:0);
-  a189=(a159?a189:0);
-  a002=(a002+a189);
-  a189=casadi_fabs(a139);
-  a189=casadi_fmax(a002,a189);
-  a189=(a140?a189:0);
-  a002=(a190?a002:0);
-  a189=(a189+a002);
-  if (res[0]!=0) res[0][32]=a189;
-  a189=arg[0]? arg[0][33] : 0;
-  a002=casadi_fabs(a106);
-  a002=casadi_fmax(a189,a002);
-  a002=(a099?a002:0);
-  a189=(a001?a189:0);
-  a002=(a002+a189);
-  a189=casadi_fabs(a172);
-  a189=casadi_fmax(a002,a189);
-  a189=(a203?a189:0);
-  a002=(a014?a002:0);
-  a189=(a189+a002);
-  a002=casadi_fabs(a114);
-  a002=casadi_fmax(a189,a002);
-  a002=(a182?a002:0);
-  a189=(a159?a189:0);
-  a002=(a002+a189);
-  a189=casadi_fabs(a072);
-  a189=casadi_fmax(a002,a189);
-  a189=(a140?a189:0);
-  a002=(a190?a002:0);
-  a189=(a189+a002);
-  if (res[0]!=0) res[0][33]=a189;
-  a189=arg[0]? arg[0][34] : 0;
-  a002=casadi_fabs(a048);
-  a002=casadi_fmax(a189,a002);
-  a002=(a099?a002:0);
-  a001=(a001?a189:0);
-  a002=(a002+a001);
+  a086=casadi_fmax(a189,a002);
+  a086=(a099?a086:0);
+  a204=(a001?a189:0);
+  a086=(a086+a204);
+  a204=casadi_fabs(a136);
+  a063=casadi_fmax(a086,a204);
+  a063=(a203?a063:0);
+  a162=(a014?a086:0);
+  a063=(a063+a162);
+  a162=casadi_fabs(a205);
+  a177=casadi_fmax(a063,a162);
+  a177=(a182?a177:0);
+  a029=(a159?a063:0);
+  a177=(a177+a029);
+  a029=casadi_fabs(a066);
+  a052=casadi_fmax(a177,a029);
+  a052=(a140?a052:0);
+  a051=(a190?a177:0);
+  a052=(a052+a051);
+  if (res[0]!=0) res[0][30]=a052;
+  a052=arg[0]? arg[0][31] : 0;
+  a051=casadi_fabs(a125);
+  a006=casadi_fmax(a052,a051);
+  a006=(a099?a006:0);
+  a167=(a001?a052:0);
+  a006=(a006+a167);
+  a167=casadi_fabs(a035);
+  a209=casadi_fmax(a006,a167);
+  a209=(a203?a209:0);
+  a161=(a014?a006:0);
+  a209=(a209+a161);
+  a161=casadi_fabs(a174);
+  a101=casadi_fmax(a209,a161);
+  a101=(a182?a101:0);
+  a138=(a159?a209:0);
+  a101=(a101+a138);
+  a138=casadi_fabs(a164);
+  a130=casadi_fmax(a101,a138);
+  a130=(a140?a130:0);
+  a150=(a190?a101:0);
+  a130=(a130+a150);
+  if (res[0]!=0) res[0][31]=a130;
+  a130=arg[0]? arg[0][32] : 0;
+  a150=casadi_fabs(a147);
+  a050=casadi_fmax(a130,a150);
+  a050=(a099?a050:0);
+  a230=(a001?a130:0);
+  a050=(a050+a230);
+  a230=casadi_fabs(a198);
+  a097=casadi_fmax(a050,a230);
+  a097=(a203?a097:0);
+  a027=(a014?a050:0);
+  a097=(a097+a027);
+  a027=casadi_fabs(a116);
+  a003=casadi_fmax(a097,a027);
+  a003=(a182?a003:0);
+  a118=(a159?a097:0);
+  a003=(a003+a118);
+  a118=casadi_fabs(a139);
+  a061=casadi_fmax(a003,a118);
+  a061=(a140?a061:0);
+  a067=(a190?a003:0);
+  a061=(a061+a067);
+  if (res[0]!=0) res[0][32]=a061;
+  a061=arg[0]? arg[0][33] : 0;
+  a067=casadi_fabs(a106);
+  a021=casadi_fmax(a061,a067);
+  a021=(a099?a021:0);
+  a124=(a001?a061:0);
+  a021=(a021+a124);
+  a124=casadi_fabs(a172);
+  a115=casadi_fmax(a021,a124);
+  a115=(a203?a115:0);
+  a166=(a014?a021:0);
+  a115=(a115+a166);
+  a166=casadi_fabs(a114);
+  a033=casadi_fmax(a115,a166);
+  a033=(a182?a033:0);
+  a009=(a159?a115:0);
+  a033=(a033+a009);
+  a009=casadi_fabs(a072);
+  a018=casadi_fmax(a033,a009);
+  a018=(a140?a018:0);
+  a022=(a190?a033:0);
+  a018=(a018+a022);
+  if (res[0]!=0) res[0][33]=a018;
+  a018=arg[0]? arg[0][34] : 0;
+  a022=casadi_fabs(a048);
+  a216=casadi_fmax(a018,a022);
+  a216=(a099?a216:0);
+  a001=(a001?a018:0);
+  a216=(a216+a001);
   a001=casadi_fabs(a098);
-  a001=casadi_fmax(a002,a001);
-  a001=(a203?a001:0);
-  a014=(a014?a002:0);
-  a001=(a001+a014);
+  a010=casadi_fmax(a216,a001);
+  a010=(a203?a010:0);
+  a014=(a014?a216:0);
+  a010=(a010+a014);
   a014=casadi_fabs(a036);
-  a014=casadi_fmax(a001,a014);
-  a014=(a182?a014:0);
-  a159=(a159?a001:0);
-  a014=(a014+a159);
+  a073=casadi_fmax(a010,a014);
+  a073=(a182?a073:0);
+  a159=(a159?a010:0);
+  a073=(a073+a159);
   a159=casadi_fabs(a012);
-  a159=casadi_fmax(a014,a159);
-  a159=(a140?a159:0);
-  a190=(a190?a014:0);
-  a159=(a159+a190);
-  if (res[0]!=0) res[0][34]=a159;
-  a159=arg[4]? arg[4][5] : 0;
-  a190=(a159<=a026);
-  a190=(a140&&a190);
-  a014=(a159<=a206);
-  a014=(a182&&a014);
-  a001=(a159<=a153);
-  a001=(a203&&a001);
-  a159=(a159<=a070);
-  a159=(a099&&a159);
-  a002=arg[0]? arg[0][35] : 0;
-  a189=casadi_fmin(a002,a165);
-  a189=(a159?a189:0);
-  a086=(!a159);
-  a002=(a086?a002:0);
-  a189=(a189+a002);
-  a002=casadi_fmin(a189,a136);
-  a002=(a001?a002:0);
-  a204=(!a001);
-  a189=(a204?a189:0);
-  a002=(a002+a189);
-  a189=casadi_fmin(a002,a205);
-  a189=(a014?a189:0);
-  a063=(!a014);
-  a002=(a063?a002:0);
-  a189=(a189+a002);
-  a002=casadi_fmin(a189,a066);
-  a002=(a190?a002:0);
-  a162=(!a190);
-  a189=(a162?a189:0);
-  a002=(a002+a189);
-  if (res[0]!=0) res[0][35]=a002;
-  a002=arg[0]? arg[0][36] : 0;
-  a189=casadi_fmin(a002,a125);
-  a189=(a159?a189:0);
-  a002=(a086?a002:0);
-  a189=(a189+a002);
-  a002=casadi_fmin(a189,a035);
-  a002=(a001?a002:0);
-  a189=(a204?a189:0);
-  a002=(a002+a189);
-  a189=casadi_fmin(a002,a174);
-  a189=(a014?a189:0);
-  a002=(a063?a002:0);
-  a189=(a189+a002);
-  a002=casadi_fmin(a189,a164);
-  a002=(a190?a002:0);
-  a189=(a162?a189:0);
-  a002=(a002+a189);
-  if (res[0]!=0) res[0][36]=a002;
-  a002=arg[0]? arg[0][37] : 0;
-  a189=casadi_fmin(a002,a147);
-  a189=(a159?a189:0);
-  a002=(a086?a002:0);
-  a189=(a189+a002);
-  a002=casadi_fmin(a189,a198);
-  a002=(a001?a002:0);
-  a189=(a204?a189:0);
-  a002=(a002+a189);
-  a189=casadi_fmin(a002,a116);
-  a189=(a014?a189:0);
-  a002=(a063?a002:0);
-  a189=(a189+a002);
-  a002=casadi_fmin(a189,a139);
-  a002=(a190?a002:0);
-  a189=(a162?a189:0);
-  a002=(a002+a189);
-  if (res[0]!=0) res[0][37]=a002;
-  a002=arg[0]? arg[0][38] : 0;
-  a189=casadi_fmin(a002,a106);
-  a189=(a159?a189:0);
-  a002=(a086?a002:0);
-  a189=(a189+a002);
-  a002=casadi_fmin(a189,a172);
-  a002=(a001?a002:0);
-  a189=(a204?a189:0);
-  a002=(a002+a189);
-  a189=casadi_fmin(a002,a114);
-  a189=(a014?a189:0);
-  a002=(a063?a002:0);
-  a189=(a189+a002);
-  a002=casadi_fmin(a189,a072);
-  a002=(a190?a002:0);
-  a189=(a162?a189:0);
-  a002=(a002+a189);
-  if (res[0]!=0) res[0][38]=a002;
-  a002=arg[0]? arg[0][39] : 0;
-  a189=casadi_fmin(a002,a048);
-  a189=(a159?a189:0);
-  a002=(a086?a002:0);
-  a189=(a189+a002);
-  a002=casadi_fmin(a189,a098);
-  a002=(a001?a002:0);
-  a189=(a204?a189:0);
-  a002=(a002+a189);
-  a189=casadi_fmin(a002,a036);
-  a189=(a014?a189:0);
-  a002=(a063?a002:0);
-  a189=(a189+a002);
-  a002=casadi_fmin(a189,a012);
-  a002=(a190?a002:0);
-  a189=(a162?a189:0);
-  a002=(a002+a189);
-  if (res[0]!=0) res[0][39]=a002;
-  a002=arg[0]? arg[0][40] : 0;
-  a189=casadi_fmax(a002,a165);
-  a189=(a159?a189:0);
-  a002=(a086?a002:0);
-  a189=(a189+a002);
-  a002=casadi_fmax(a189,a136);
-  a002=(a001?a002:0);
-  a189=(a204?a189:0);
-  a002=(a002+a189);
-  a189=casadi_fmax(a002,a205);
-  a189=(a014?a189:0);
-  a002=(a063?a002:0);
-  a189=(a189+a002);
-  a002=casadi_fmax(a189,a066);
-  a002=(a190?a002:0);
-  a189=(a162?a189:0);
-  a002=(a002+a189);
-  if (res[0]!=0) res[0][40]=a002;
-  a002=arg[0]? arg[0][41] : 0;
-  a189=casadi_fmax(a002,a125);
-  a189=(a159?a189:0);
-  a002=(a086?a002:0);
-  a189=(a189+a002);
-  a002=casadi_fmax(a189,a035);
-  a002=(a001?a002:0);
-  a189=(a204?a189:0);
-  a002=(a002+a189);
-  a189=casadi_fmax(a002,a174);
-  a189=(a014?a189:0);
-  a002=(a063?a002:0);
-  a189=(a189+a002);
-  a002=casadi_fmax(a189,a164);
-  a002=(a190?a002:0);
-  a189=(a162?a189:0);
-  a002=(a002+a189);
-  if (res[0]!=0) res[0][41]=a002;
-  a002=arg[0]? arg[0][42] : 0;
-  a189=casadi_fmax(a002,a147);
-  a189=(a159?a189:0);
-  a002=(a086?a002:0);
-  a189=(a189+a002);
-  a002=casadi_fmax(a189,a198);
-  a002=(a001?a002:0);
-  a189=(a204?a189:0);
-  a002=(a002+a189);
-  a189=casadi_fmax(a002,a116);
-  a189=(a014?a189:0);
-  a002=(a063?a002:0);
-  a189=(a189+a002);
-  a002=casadi_fmax(a189,a139);
-  a002=(a190?a002:0);
-  a189=(a162?a189:0);
-  a002=(a002+a189);
-  if (res[0]!=0) res[0][42]=a002;
-  a002=arg[0]? arg[0][43] : 0;
-  a189=casadi_fmax(a002,a106);
-  a189=(a159?a189:0);
-  a002=(a086?a002:0);
-  a189=(a189+a002);
-  a002=casadi_fmax(a189,a172);
-  a002=(a001?a002:0);
-  a189=(a204?a189:0);
-  a002=(a002+a189);
-  a189=casadi_fmax(a002,a114);
-  a189=(a014?a189:0);
-  a002=(a063?a002:0);
-  a189=(a189+a002);
-  a002=casadi_fmax(a189,a072);
-  a002=(a190?a002:0);
-  a189=(a162?a189:0);
-  a002=(a002+a189);
-  if (res[0]!=0) res[0][43]=a002;
-  a002=arg[0]? arg[0][44] : 0;
-  a189=casadi_fmax(a002,a048);
-  a159=(a159?a189:0);
-  a086=(a086?a002:0);
-  a159=(a159+a086);
-  a086=casadi_fmax(a159,a098);
-  a001=(a001?a086:0);
-  a204=(a204?a159:0);
-  a001=(a001+a204);
-  a204=casadi_fmax(a001,a036);
-  a014=(a014?a204:0);
-  a063=(a063?a001:0);
-  a014=(a014+a063);
-  a063=casadi_fmax(a014,a012);
-  a190=(a190?a063:0);
-  a162=(a162?a014:0);
-  a190=(a190+a162);
-  if (res[0]!=0) res[0][44]=a190;
-  a190=arg[0]? arg[0][45] : 0;
-  a162=casadi_sq(a059);
-  a014=casadi_sq(a076);
-  a162=(a162+a014);
-  a014=casadi_sq(a103);
-  a162=(a162+a014);
-  a162=(a162*a005);
-  a162=(a099?a162:0);
-  a190=(a190+a162);
-  a162=casadi_sq(a031);
-  a014=casadi_sq(a135);
-  a162=(a162+a014);
-  a014=casadi_sq(a170);
-  a162=(a162+a014);
-  a162=(a162*a005);
-  a162=(a203?a162:0);
-  a190=(a190+a162);
-  a162=casadi_sq(a040);
-  a014=casadi_sq(a123);
-  a162=(a162+a014);
-  a014=casadi_sq(a043);
-  a162=(a162+a014);
-  a162=(a162*a005);
-  a162=(a182?a162:0);
-  a190=(a190+a162);
-  a162=casadi_sq(a058);
-  a014=casadi_sq(a017);
-  a162=(a162+a014);
-  a014=casadi_sq(a212);
-  a162=(a162+a014);
-  a162=(a162*a005);
-  a162=(a140?a162:0);
-  a190=(a190+a162);
-  if (res[0]!=0) res[0][45]=a190;
-  a190=arg[0]? arg[0][46] : 0;
-  a099=(a099&&a157);
-  a162=2.;
-  a014=(a005/a162);
-  a069=(a069<a014);
-  a069=(!a069);
-  a014=arg[0]? arg[0][49] : 0;
-  a063=(a077+a014);
-  a063=casadi_fabs(a063);
-  a063=(a069?a063:0);
-  a063=(a099?a063:0);
-  a190=(a190+a063);
-  a203=(a203&&a194);
-  a063=(a005/a162);
-  a063=(a070<a063);
+  a055=casadi_fmax(a073,a159);
+  a055=(a140?a055:0);
+  a190=(a190?a073:0);
+  a055=(a055+a190);
+  if (res[0]!=0) res[0][34]=a055;
+  a177=(a177<a029);
+  a177=(a140&&a177);
+  a029=(a177?a066:0);
+  a177=(!a177);
+  a063=(a063<a162);
+  a063=(a182&&a063);
+  a162=(a063?a205:0);
   a063=(!a063);
+  a086=(a086<a204);
+  a086=(a203&&a086);
+  a204=(a086?a136:0);
+  a086=(!a086);
+  a189=(a189<a002);
+  a189=(a099&&a189);
+  a002=(a189?a165:0);
+  a189=(!a189);
+  a055=arg[0]? arg[0][35] : 0;
+  a189=(a189?a055:0);
+  a002=(a002+a189);
+  a086=(a086?a002:0);
+  a204=(a204+a086);
+  a063=(a063?a204:0);
+  a162=(a162+a063);
+  a177=(a177?a162:0);
+  a029=(a029+a177);
+  if (res[0]!=0) res[0][35]=a029;
+  a101=(a101<a138);
+  a101=(a140&&a101);
+  a138=(a101?a164:0);
+  a101=(!a101);
+  a209=(a209<a161);
+  a209=(a182&&a209);
+  a161=(a209?a174:0);
+  a209=(!a209);
+  a006=(a006<a167);
+  a006=(a203&&a006);
+  a167=(a006?a035:0);
+  a006=(!a006);
+  a052=(a052<a051);
+  a052=(a099&&a052);
+  a051=(a052?a125:0);
+  a052=(!a052);
+  a029=arg[0]? arg[0][36] : 0;
+  a052=(a052?a029:0);
+  a051=(a051+a052);
+  a006=(a006?a051:0);
+  a167=(a167+a006);
+  a209=(a209?a167:0);
+  a161=(a161+a209);
+  a101=(a101?a161:0);
+  a138=(a138+a101);
+  if (res[0]!=0) res[0][36]=a138;
+  a003=(a003<a118);
+  a003=(a140&&a003);
+  a118=(a003?a139:0);
+  a003=(!a003);
+  a097=(a097<a027);
+  a097=(a182&&a097);
+  a027=(a097?a116:0);
+  a097=(!a097);
+  a050=(a050<a230);
+  a050=(a203&&a050);
+  a230=(a050?a198:0);
+  a050=(!a050);
+  a130=(a130<a150);
+  a130=(a099&&a130);
+  a150=(a130?a147:0);
+  a130=(!a130);
+  a138=arg[0]? arg[0][37] : 0;
+  a130=(a130?a138:0);
+  a150=(a150+a130);
+  a050=(a050?a150:0);
+  a230=(a230+a050);
+  a097=(a097?a230:0);
+  a027=(a027+a097);
+  a003=(a003?a027:0);
+  a118=(a118+a003);
+  if (res[0]!=0) res[0][37]=a118;
+  a033=(a033<a009);
+  a033=(a140&&a033);
+  a009=(a033?a072:0);
+  a033=(!a033);
+  a115=(a115<a166);
+  a115=(a182&&a115);
+  a166=(a115?a114:0);
+  a115=(!a115);
+  a021=(a021<a124);
+  a021=(a203&&a021);
+  a124=(a021?a172:0);
+  a021=(!a021);
+  a061=(a061<a067);
+  a061=(a099&&a061);
+  a067=(a061?a106:0);
+  a061=(!a061);
+  a118=arg[0]? arg[0][38] : 0;
+  a061=(a061?a118:0);
+  a067=(a067+a061);
+  a021=(a021?a067:0);
+  a124=(a124+a021);
+  a115=(a115?a124:0);
+  a166=(a166+a115);
+  a033=(a033?a166:0);
+  a009=(a009+a033);
+  if (res[0]!=0) res[0][38]=a009;
+  a073=(a073<a159);
+  a073=(a140&&a073);
+  a159=(a073?a012:0);
+  a073=(!a073);
+  a010=(a010<a014);
+  a010=(a182&&a010);
+  a014=(a010?a036:0);
+  a010=(!a010);
+  a216=(a216<a001);
+  a216=(a203&&a216);
+  a001=(a216?a098:0);
+  a216=(!a216);
+  a018=(a018<a022);
+  a018=(a099&&a018);
+  a022=(a018?a048:0);
+  a018=(!a018);
+  a009=arg[0]? arg[0][39] : 0;
+  a018=(a018?a009:0);
+  a022=(a022+a018);
+  a216=(a216?a022:0);
+  a001=(a001+a216);
+  a010=(a010?a001:0);
+  a014=(a014+a010);
+  a073=(a073?a014:0);
+  a159=(a159+a073);
+  if (res[0]!=0) res[0][39]=a159;
+  a159=1.7453292519943295e-02;
+  a073=casadi_fabs(a205);
+  a073=(a159<a073);
+  a073=(a140&&a073);
+  a014=(a073?a026:0);
+  a073=(!a073);
+  a010=casadi_fabs(a136);
+  a010=(a159<a010);
+  a010=(a182&&a010);
+  a001=(a010?a206:0);
+  a010=(!a010);
+  a216=casadi_fabs(a165);
+  a216=(a159<a216);
+  a216=(a203&&a216);
+  a022=(a216?a153:0);
+  a216=(!a216);
+  a018=casadi_fabs(a004);
+  a018=(a159<a018);
+  a018=(a099&&a018);
+  a009=(a018?a070:0);
+  a018=(!a018);
+  a033=arg[0]? arg[0][40] : 0;
+  a018=(a018?a033:0);
+  a009=(a009+a018);
+  a216=(a216?a009:0);
+  a022=(a022+a216);
+  a010=(a010?a022:0);
+  a001=(a001+a010);
+  a073=(a073?a001:0);
+  a014=(a014+a073);
+  if (res[0]!=0) res[0][40]=a014;
+  a014=casadi_fabs(a174);
+  a014=(a159<a014);
+  a014=(a140&&a014);
+  a073=(a014?a026:0);
+  a014=(!a014);
+  a001=casadi_fabs(a035);
+  a001=(a159<a001);
+  a001=(a182&&a001);
+  a010=(a001?a206:0);
+  a001=(!a001);
+  a022=casadi_fabs(a125);
+  a022=(a159<a022);
+  a022=(a203&&a022);
+  a216=(a022?a153:0);
+  a022=(!a022);
+  a009=casadi_fabs(a024);
+  a159=(a159<a009);
+  a159=(a099&&a159);
+  a009=(a159?a070:0);
+  a159=(!a159);
+  a018=arg[0]? arg[0][41] : 0;
+  a159=(a159?a018:0);
+  a009=(a009+a159);
+  a022=(a022?a009:0);
+  a216=(a216+a022);
+  a001=(a001?a216:0);
+  a010=(a010+a001);
+  a014=(a014?a010:0);
+  a073=(a073+a014);
+  if (res[0]!=0) res[0][41]=a073;
+  a073=arg[4]? arg[4][5] : 0;
+  a014=(a073<=a026);
+  a014=(a140&&a014);
+  a010=(a073<=a206);
+  a010=(a182&&a010);
+  a001=(a073<=a153);
+  a001=(a203&&a001);
+  a073=(a073<=a070);
+  a073=(a099&&a073);
+  a216=arg[0]? arg[0][42] : 0;
+  a022=casadi_fmin(a216,a165);
+  a022=(a073?a022:0);
+  a009=(!a073);
+  a216=(a009?a216:0);
+  a022=(a022+a216);
+  a216=casadi_fmin(a022,a136);
+  a216=(a001?a216:0);
+  a159=(!a001);
+  a022=(a159?a022:0);
+  a216=(a216+a022);
+  a022=casadi_fmin(a216,a205);
+  a022=(a010?a022:0);
+  a018=(!a010);
+  a216=(a018?a216:0);
+  a022=(a022+a216);
+  a216=casadi_fmin(a022,a066);
+  a216=(a014?a216:0);
+  a033=(!a014);
+  a022=(a033?a022:0);
+  a216=(a216+a022);
+  if (res[0]!=0) res[0][42]=a216;
+  a216=arg[0]? arg[0][43] : 0;
+  a022=casadi_fmin(a216,a125);
+  a022=(a073?a022:0);
+  a216=(a009?a216:0);
+  a022=(a022+a216);
+  a216=casadi_fmin(a022,a035);
+  a216=(a001?a216:0);
+  a022=(a159?a022:0);
+  a216=(a216+a022);
+  a022=casadi_fmin(a216,a174);
+  a022=(a010?a022:0);
+  a216=(a018?a216:0);
+  a022=(a022+a216);
+  a216=casadi_fmin(a022,a164);
+  a216=(a014?a216:0);
+  a022=(a033?a022:0);
+  a216=(a216+a022);
+  if (res[0]!=0) res[0][43]=a216;
+  a216=arg[0]? arg[0][44] : 0;
+  a022=casadi_fmin(a216,a147);
+  a022=(a073?a022:0);
+  a216=(a009?a216:0);
+  a022=(a022+a216);
+  a216=casadi_fmin(a022,a198);
+  a216=(a001?a216:0);
+  a022=(a159?a022:0);
+  a216=(a216+a022);
+  a022=casadi_fmin(a216,a116);
+  a022=(a010?a022:0);
+  a216=(a018?a216:0);
+  a022=(a022+a216);
+  a216=casadi_fmin(a022,a139);
+  a216=(a014?a216:0);
+  a022=(a033?a022:0);
+  a216=(a216+a022);
+  if (res[0]!=0) res[0][44]=a216;
+  a216=arg[0]? arg[0][45] : 0;
+  a022=casadi_fmin(a216,a106);
+  a022=(a073?a022:0);
+  a216=(a009?a216:0);
+  a022=(a022+a216);
+  a216=casadi_fmin(a022,a172);
+  a216=(a001?a216:0);
+  a022=(a159?a022:0);
+  a216=(a216+a022);
+  a022=casadi_fmin(a216,a114);
+  a022=(a010?a022:0);
+  a216=(a018?a216:0);
+  a022=(a022+a216);
+  a216=casadi_fmin(a022,a072);
+  a216=(a014?a216:0);
+  a022=(a033?a022:0);
+  a216=(a216+a022);
+  if (res[0]!=0) res[0][45]=a216;
+  a216=arg[0]? arg[0][46] : 0;
+  a022=casadi_fmin(a216,a048);
+  a022=(a073?a022:0);
+  a216=(a009?a216:0);
+  a022=(a022+a216);
+  a216=casadi_fmin(a022,a098);
+  a216=(a001?a216:0);
+  a022=(a159?a022:0);
+  a216=(a216+a022);
+  a022=casadi_fmin(a216,a036);
+  a022=(a010?a022:0);
+  a216=(a018?a216:0);
+  a022=(a022+a216);
+  a216=casadi_fmin(a022,a012);
+  a216=(a014?a216:0);
+  a022=(a033?a022:0);
+  a216=(a216+a022);
+  if (res[0]!=0) res[0][46]=a216;
+  a216=arg[0]? arg[0][47] : 0;
+  a022=casadi_fmax(a216,a165);
+  a022=(a073?a022:0);
+  a216=(a009?a216:0);
+  a022=(a022+a216);
+  a216=casadi_fmax(a022,a136);
+  a216=(a001?a216:0);
+  a022=(a159?a022:0);
+  a216=(a216+a022);
+  a022=casadi_fmax(a216,a205);
+  a022=(a010?a022:0);
+  a216=(a018?a216:0);
+  a022=(a022+a216);
+  a216=casadi_fmax(a022,a066);
+  a216=(a014?a216:0);
+  a022=(a033?a022:0);
+  a216=(a216+a022);
+  if (res[0]!=0) res[0][47]=a216;
+  a216=arg[0]? arg[0][48] : 0;
+  a022=casadi_fmax(a216,a125);
+  a022=(a073?a022:0);
+  a216=(a009?a216:0);
+  a022=(a022+a216);
+  a216=casadi_fmax(a022,a035);
+  a216=(a001?a216:0);
+  a022=(a159?a022:0);
+  a216=(a216+a022);
+  a022=casadi_fmax(a216,a174);
+  a022=(a010?a022:0);
+  a216=(a018?a216:0);
+  a022=(a022+a216);
+  a216=casadi_fmax(a022,a164);
+  a216=(a014?a216:0);
+  a022=(a033?a022:0);
+  a216=(a216+a022);
+  if (res[0]!=0) res[0][48]=a216;
+  a216=arg[0]? arg[0][49] : 0;
+  a022=casadi_fmax(a216,a147);
+  a022=(a073?a022:0);
+  a216=(a009?a216:0);
+  a022=(a022+a216);
+  a216=casadi_fmax(a022,a198);
+  a216=(a001?a216:0);
+  a022=(a159?a022:0);
+  a216=(a216+a022);
+  a022=casadi_fmax(a216,a116);
+  a022=(a010?a022:0);
+  a216=(a018?a216:0);
+  a022=(a022+a216);
+  a216=casadi_fmax(a022,a139);
+  a216=(a014?a216:0);
+  a022=(a033?a022:0);
+  a216=(a216+a022);
+  if (res[0]!=0) res[0][49]=a216;
+  a216=arg[0]? arg[0][50] : 0;
+  a022=casadi_fmax(a216,a106);
+  a022=(a073?a022:0);
+  a216=(a009?a216:0);
+  a022=(a022+a216);
+  a216=casadi_fmax(a022,a172);
+  a216=(a001?a216:0);
+  a022=(a159?a022:0);
+  a216=(a216+a022);
+  a022=casadi_fmax(a216,a114);
+  a022=(a010?a022:0);
+  a216=(a018?a216:0);
+  a022=(a022+a216);
+  a216=casadi_fmax(a022,a072);
+  a216=(a014?a216:0);
+  a022=(a033?a022:0);
+  a216=(a216+a022);
+  if (res[0]!=0) res[0][50]=a216;
+  a216=arg[0]? arg[0][51] : 0;
+  a022=casadi_fmax(a216,a048);
+  a073=(a073?a022:0);
+  a009=(a009?a216:0);
+  a073=(a073+a009);
+  a009=casadi_fmax(a073,a098);
+  a001=(a001?a009:0);
+  a159=(a159?a073:0);
+  a001=(a001+a159);
+  a159=casadi_fmax(a001,a036);
+  a010=(a010?a159:0);
+  a018=(a018?a001:0);
+  a010=(a010+a018);
+  a018=casadi_fmax(a010,a012);
+  a014=(a014?a018:0);
+  a033=(a033?a010:0);
+  a014=(a014+a033);
+  if (res[0]!=0) res[0][51]=a014;
+  a014=arg[0]? arg[0][52] : 0;
+  a033=casadi_sq(a059);
+  a010=casadi_sq(a076);
+  a033=(a033+a010);
+  a010=casadi_sq(a103);
+  a033=(a033+a010);
+  a033=(a033*a005);
+  a033=(a099?a033:0);
+  a014=(a014+a033);
+  a033=casadi_sq(a031);
+  a010=casadi_sq(a135);
+  a033=(a033+a010);
+  a010=casadi_sq(a170);
+  a033=(a033+a010);
+  a033=(a033*a005);
+  a033=(a203?a033:0);
+  a014=(a014+a033);
+  a033=casadi_sq(a040);
+  a010=casadi_sq(a123);
+  a033=(a033+a010);
+  a010=casadi_sq(a043);
+  a033=(a033+a010);
+  a033=(a033*a005);
+  a033=(a182?a033:0);
+  a014=(a014+a033);
+  a033=casadi_sq(a058);
+  a010=casadi_sq(a017);
+  a033=(a033+a010);
+  a010=casadi_sq(a212);
+  a033=(a033+a010);
+  a033=(a033*a005);
+  a033=(a140?a033:0);
+  a014=(a014+a033);
+  if (res[0]!=0) res[0][52]=a014;
+  a014=arg[0]? arg[0][53] : 0;
+  a099=(a099&&a157);
+  a033=2.;
+  a010=(a005/a033);
+  a069=(a069<a010);
+  a069=(!a069);
+  a010=arg[0]? arg[0][56] : 0;
+  a018=(a077+a010);
+  a018=casadi_fabs(a018);
+  a018=(a069?a018:0);
+  a018=(a099?a018:0);
+  a014=(a014+a018);
+  a203=(a203&&a194);
+  a018=(a005/a033);
+  a018=(a070<a018);
+  a018=(!a018);
   a077=(-a077);
   a077=(a157?a077:0);
-  a014=(a145?a014:0);
-  a014=(a077+a014);
-  a001=(a034+a014);
+  a010=(a145?a010:0);
+  a010=(a077+a010);
+  a001=(a034+a010);
   a001=casadi_fabs(a001);
-  a001=(a063?a001:0);
+  a001=(a018?a001:0);
   a001=(a203?a001:0);
-  a190=(a190+a001);
+  a014=(a014+a001);
   a182=(a182&&a219);
-  a001=(a005/a162);
+  a001=(a005/a033);
   a001=(a153<a001);
   a001=(!a001);
   a034=(-a034);
   a034=(a194?a034:0);
-  a014=(a200?a014:0);
-  a014=(a034+a014);
-  a204=(a141+a014);
-  a204=casadi_fabs(a204);
-  a204=(a001?a204:0);
-  a204=(a182?a204:0);
-  a190=(a190+a204);
+  a010=(a200?a010:0);
+  a010=(a034+a010);
+  a159=(a141+a010);
+  a159=casadi_fabs(a159);
+  a159=(a001?a159:0);
+  a159=(a182?a159:0);
+  a014=(a014+a159);
   a140=(a140&&a096);
-  a005=(a005/a162);
+  a005=(a005/a033);
   a005=(a206<a005);
   a005=(!a005);
   a141=(-a141);
   a141=(a219?a141:0);
-  a014=(a225?a014:0);
-  a014=(a141+a014);
-  a162=(a171+a014);
-  a162=casadi_fabs(a162);
-  a162=(a005?a162:0);
-  a162=(a140?a162:0);
-  a190=(a190+a162);
-  if (res[0]!=0) res[0][46]=a190;
-  a190=arg[0]? arg[0][47] : 0;
-  a162=arg[0]? arg[0][50] : 0;
-  a204=(a108+a162);
-  a204=casadi_fabs(a204);
-  a204=(a069?a204:0);
-  a204=(a099?a204:0);
-  a190=(a190+a204);
+  a010=(a225?a010:0);
+  a010=(a141+a010);
+  a033=(a171+a010);
+  a033=casadi_fabs(a033);
+  a033=(a005?a033:0);
+  a033=(a140?a033:0);
+  a014=(a014+a033);
+  if (res[0]!=0) res[0][53]=a014;
+  a014=arg[0]? arg[0][54] : 0;
+  a033=arg[0]? arg[0][57] : 0;
+  a159=(a108+a033);
+  a159=casadi_fabs(a159);
+  a159=(a069?a159:0);
+  a159=(a099?a159:0);
+  a014=(a014+a159);
   a108=(-a108);
   a108=(a157?a108:0);
-  a162=(a145?a162:0);
-  a162=(a108+a162);
-  a204=(a173+a162);
-  a204=casadi_fabs(a204);
-  a204=(a063?a204:0);
-  a204=(a203?a204:0);
-  a190=(a190+a204);
+  a033=(a145?a033:0);
+  a033=(a108+a033);
+  a159=(a173+a033);
+  a159=casadi_fabs(a159);
+  a159=(a018?a159:0);
+  a159=(a203?a159:0);
+  a014=(a014+a159);
   a173=(-a173);
   a173=(a194?a173:0);
-  a162=(a200?a162:0);
-  a162=(a173+a162);
-  a204=(a146+a162);
-  a204=casadi_fabs(a204);
-  a204=(a001?a204:0);
-  a204=(a182?a204:0);
-  a190=(a190+a204);
+  a033=(a200?a033:0);
+  a033=(a173+a033);
+  a159=(a146+a033);
+  a159=casadi_fabs(a159);
+  a159=(a001?a159:0);
+  a159=(a182?a159:0);
+  a014=(a014+a159);
   a146=(-a146);
   a146=(a219?a146:0);
-  a162=(a225?a162:0);
-  a162=(a146+a162);
-  a204=(a127+a162);
-  a204=casadi_fabs(a204);
-  a204=(a005?a204:0);
-  a204=(a140?a204:0);
-  a190=(a190+a204);
-  if (res[0]!=0) res[0][47]=a190;
-  a190=arg[0]? arg[0][48] : 0;
-  a204=arg[0]? arg[0][51] : 0;
-  a159=(a074+a204);
+  a033=(a225?a033:0);
+  a033=(a146+a033);
+  a159=(a127+a033);
   a159=casadi_fabs(a159);
-  a069=(a069?a159:0);
+  a159=(a005?a159:0);
+  a159=(a140?a159:0);
+  a014=(a014+a159);
+  if (res[0]!=0) res[0][54]=a014;
+  a014=arg[0]? arg[0][55] : 0;
+  a159=arg[0]? arg[0][58] : 0;
+  a073=(a074+a159);
+  a073=casadi_fabs(a073);
+  a069=(a069?a073:0);
   a099=(a099?a069:0);
-  a190=(a190+a099);
+  a014=(a014+a099);
   a074=(-a074);
   a074=(a157?a074:0);
-  a204=(a145?a204:0);
-  a204=(a074+a204);
-  a099=(a156+a204);
+  a159=(a145?a159:0);
+  a159=(a074+a159);
+  a099=(a156+a159);
   a099=casadi_fabs(a099);
-  a063=(a063?a099:0);
-  a203=(a203?a063:0);
-  a190=(a190+a203);
+  a018=(a018?a099:0);
+  a203=(a203?a018:0);
+  a014=(a014+a203);
   a156=(-a156);
   a156=(a194?a156:0);
-  a204=(a200?a204:0);
-  a204=(a156+a204);
-  a203=(a044+a204);
+  a159=(a200?a159:0);
+  a159=(a156+a159);
+  a203=(a044+a159);
   a203=casadi_fabs(a203);
   a001=(a001?a203:0);
   a182=(a182?a001:0);
-  a190=(a190+a182);
+  a014=(a014+a182);
   a044=(-a044);
   a044=(a219?a044:0);
-  a204=(a225?a204:0);
-  a204=(a044+a204);
-  a182=(a078+a204);
+  a159=(a225?a159:0);
+  a159=(a044+a159);
+  a182=(a078+a159);
   a182=casadi_fabs(a182);
   a005=(a005?a182:0);
   a140=(a140?a005:0);
-  a190=(a190+a140);
-  if (res[0]!=0) res[0][48]=a190;
+  a014=(a014+a140);
+  if (res[0]!=0) res[0][55]=a014;
   a171=(-a171);
   a171=(a096?a171:0);
-  a014=(a163?a014:0);
-  a014=(a171+a014);
-  if (res[0]!=0) res[0][49]=a014;
+  a010=(a163?a010:0);
+  a010=(a171+a010);
+  if (res[0]!=0) res[0][56]=a010;
   a127=(-a127);
   a127=(a096?a127:0);
-  a162=(a163?a162:0);
-  a162=(a127+a162);
-  if (res[0]!=0) res[0][50]=a162;
+  a033=(a163?a033:0);
+  a033=(a127+a033);
+  if (res[0]!=0) res[0][57]=a033;
   a078=(-a078);
   a078=(a096?a078:0);
-  a204=(a163?a204:0);
-  a204=(a078+a204);
-  if (res[0]!=0) res[0][51]=a204;
-  if (res[0]!=0) res[0][52]=a026;
+  a159=(a163?a159:0);
+  a159=(a078+a159);
+  if (res[0]!=0) res[0][58]=a159;
+  if (res[0]!=0) res[0][59]=a026;
   if (res[1]!=0) res[1][0]=a070;
   if (res[1]!=0) res[1][1]=a106;
   if (res[1]!=0) res[1][2]=a048;
@@ -7692,10 +7883,10 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_stsmc_printed_step_block_acc10:(S[53],p[14x10],pn[14x10],gains[8x10],c[11x10])->(S_next[53x10],Y[30x40]) */
+/* spherical_stsmc_printed_step_block_acc10:(S[60],p[14x10],pn[14x10],gains[8x10],c[11x10])->(S_next[60x10],Y[30x40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+231, *w05=w+284, *w06=w+337, *w07=w+457, *w08=w+577, *w09=w+697, *w10=w+817, *w11=w+937, *w12=w+1057, *w13=w+1177, *w14=w+1297;
-  casadi_real *w15=w+1417;
+  casadi_real **res1=res+2, *w00=w+231, *w05=w+291, *w06=w+351, *w07=w+471, *w08=w+591, *w09=w+711, *w10=w+831, *w11=w+951, *w12=w+1071, *w13=w+1191, *w14=w+1311;
+  casadi_real *w15=w+1431;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -7717,7 +7908,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 53, res[0]);
+  casadi_copy(w05, 60, res[0]);
   /* #7: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+14 : casadi_zeros;
   /* #8: @2 = input[2][1] */
@@ -7736,7 +7927,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+53);
+  if (res[0]) casadi_copy(w00, 60, res[0]+60);
   /* #13: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+28 : casadi_zeros;
   /* #14: @2 = input[2][2] */
@@ -7755,7 +7946,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+106);
+  if (res[0]) casadi_copy(w05, 60, res[0]+120);
   /* #19: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+42 : casadi_zeros;
   /* #20: @2 = input[2][3] */
@@ -7774,7 +7965,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+159);
+  if (res[0]) casadi_copy(w00, 60, res[0]+180);
   /* #25: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+56 : casadi_zeros;
   /* #26: @2 = input[2][4] */
@@ -7793,7 +7984,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+212);
+  if (res[0]) casadi_copy(w05, 60, res[0]+240);
   /* #31: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+70 : casadi_zeros;
   /* #32: @2 = input[2][5] */
@@ -7812,7 +8003,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+265);
+  if (res[0]) casadi_copy(w00, 60, res[0]+300);
   /* #37: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+84 : casadi_zeros;
   /* #38: @2 = input[2][6] */
@@ -7831,7 +8022,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+318);
+  if (res[0]) casadi_copy(w05, 60, res[0]+360);
   /* #43: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+98 : casadi_zeros;
   /* #44: @2 = input[2][7] */
@@ -7850,7 +8041,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+371);
+  if (res[0]) casadi_copy(w00, 60, res[0]+420);
   /* #49: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+112 : casadi_zeros;
   /* #50: @2 = input[2][8] */
@@ -7869,7 +8060,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+424);
+  if (res[0]) casadi_copy(w05, 60, res[0]+480);
   /* #55: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+126 : casadi_zeros;
   /* #56: @2 = input[2][9] */
@@ -7888,7 +8079,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #60: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+477);
+  if (res[0]) casadi_copy(w00, 60, res[0]+540);
   /* #61: output[1][0] = @6 */
   casadi_copy(w06, 120, res[1]);
   /* #62: output[1][1] = @7 */
@@ -7912,10 +8103,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_stsmc_printed_step_block_acc10_acc10:(S[53],p[14x100],pn[14x100],gains[8x100],c[11x100])->(S_next[53x100],Y[30x400]) */
+/* spherical_stsmc_printed_step_block_acc10_acc10:(S[60],p[14x100],pn[14x100],gains[8x100],c[11x100])->(S_next[60x100],Y[30x400]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+1584, *w05=w+1637, *w06=w+2167, *w07=w+3367, *w08=w+4567, *w09=w+5767, *w10=w+6967, *w11=w+8167, *w12=w+9367, *w13=w+10567, *w14=w+11767;
-  casadi_real *w15=w+12967;
+  casadi_real **res1=res+2, *w00=w+1598, *w05=w+1658, *w06=w+2258, *w07=w+3458, *w08=w+4658, *w09=w+5858, *w10=w+7058, *w11=w+8258, *w12=w+9458, *w13=w+10658, *w14=w+11858;
+  casadi_real *w15=w+13058;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -7937,9 +8128,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+140 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -7958,9 +8149,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+280 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -7979,9 +8170,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+420 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -8000,9 +8191,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+560 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -8021,9 +8212,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+700 : casadi_zeros;
   /* #37: @2 = input[2][5] */
@@ -8042,9 +8233,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2650);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #43: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+840 : casadi_zeros;
   /* #44: @2 = input[2][6] */
@@ -8063,9 +8254,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3180);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3600);
   /* #49: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #50: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+980 : casadi_zeros;
   /* #51: @2 = input[2][7] */
@@ -8084,9 +8275,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #55: output[0][7] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3710);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4200);
   /* #56: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #57: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1120 : casadi_zeros;
   /* #58: @2 = input[2][8] */
@@ -8105,9 +8296,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4240);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4800);
   /* #63: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #64: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1260 : casadi_zeros;
   /* #65: @2 = input[2][9] */
@@ -8126,7 +8317,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #69: output[0][9] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4770);
+  if (res[0]) casadi_copy(w05, 600, res[0]+5400);
   /* #70: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #71: output[1][1] = @7 */
@@ -8150,9 +8341,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_stsmc_printed_acc:(S[53],p[14x250],pn[14x250],gains[8x250],c[11x250])->(S_next[53x250],Y[30x1000]) */
+/* spherical_stsmc_printed_acc:(S[60],p[14x250],pn[14x250],gains[8x250],c[11x250])->(S_next[60x250],Y[30x1000]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+14637, *w05=w+14690, *w06=w+15220, *w07=w+16420, *w08=w+17620, *w09=w+18820, *w10=w+20020, *w15=w+21220, *w16=w+26520, *w17=w+38520;
+  casadi_real **res1=res+2, *w00=w+14728, *w05=w+14788, *w06=w+15388, *w07=w+16588, *w08=w+17788, *w09=w+18988, *w10=w+20188, *w15=w+21388, *w16=w+27388, *w17=w+39388;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04, *wr11, *wr12, *wr13, *wr14;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8174,9 +8365,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+140 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -8195,9 +8386,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+280 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -8216,9 +8407,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+420 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -8237,9 +8428,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+560 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -8258,9 +8449,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @11 = input[1][5] */
   wr11 = arg[1] ? arg[1]+700 : casadi_zeros;
   /* #37: @12 = input[2][5] */
@@ -8279,9 +8470,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w16;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+2650);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@15) */
-  casadi_copy(w15+5247, 53, w00);
+  casadi_copy(w15+5940, 60, w00);
   /* #43: @11 = input[1][6] */
   wr11 = arg[1] ? arg[1]+2100 : casadi_zeros;
   /* #44: @12 = input[2][6] */
@@ -8300,7 +8491,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w17;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+7950);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+9000);
   /* #49: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #50: output[1][1] = @7 */
@@ -8318,10 +8509,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_stsmc_printed_chunk:(S0[53],p[14],pn[14],gains[8],c[11])->(S_end[53],Y[30x1000]) */
+/* spherical_stsmc_printed_chunk:(S0[60],p[14],pn[14],gains[8],c[11])->(S_end[60],Y[30x1000]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w0=w+55690, *w2=w+55743, *w3=w+59243, *w5=w+62743, *w7=w+64743, *w8=w+67493, *w9=w+80743;
+  casadi_real **res1=res+2, *rr, *w0=w+56558, *w2=w+56618, *w3=w+60118, *w5=w+63618, *w7=w+65618, *w8=w+68368, *w9=w+83368;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4, *wr6;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -8358,10 +8549,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w8;
   res1[1]=w9;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @0 = @8[13197:13250] */
-  for (rr=w0, cs=w8+13197; cs!=w8+13250; cs+=1) *rr++ = *cs;
+  /* #10: @0 = @8[14940:15000] */
+  for (rr=w0, cs=w8+14940; cs!=w8+15000; cs+=1) *rr++ = *cs;
   /* #11: output[0][0] = @0 */
-  casadi_copy(w0, 53, res[0]);
+  casadi_copy(w0, 60, res[0]);
   /* #12: output[1][0] = @9 */
   casadi_copy(w9, 30000, res[1]);
   return 0;
@@ -8436,7 +8627,7 @@ CASADI_SYMBOL_EXPORT int spherical_stsmc_printed_chunk_work(casadi_int *sz_arg, 
   if (sz_arg) *sz_arg = 25;
   if (sz_res) *sz_res = 10;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 110743;
+  if (sz_w) *sz_w = 113368;
   return 0;
 }
 
@@ -8444,7 +8635,7 @@ CASADI_SYMBOL_EXPORT int spherical_stsmc_printed_chunk_work_bytes(casadi_int *sz
   if (sz_arg) *sz_arg = 25*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 10*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 110743*sizeof(casadi_real);
+  if (sz_w) *sz_w = 113368*sizeof(casadi_real);
   return 0;
 }
 

@@ -117,7 +117,7 @@ CASADI_SYMBOL_EXPORT void spherical_stsmc_printed_chunk_encoders_casadi_version(
 CASADI_SYMBOL_EXPORT int spherical_stsmc_printed_chunk_encoders_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int spherical_stsmc_printed_chunk_encoders_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[3] = {53, 1, 1};
+static const casadi_int casadi_s0[3] = {60, 1, 1};
 static const casadi_int casadi_s1[3] = {14, 1, 1};
 static const casadi_int casadi_s2[3] = {8, 1, 1};
 static const casadi_int casadi_s3[3] = {11, 1, 1};
@@ -126,7 +126,7 @@ static const casadi_int casadi_s4[3] = {30, 1000, 1};
 static const casadi_real casadi_zeros[1400] = 
   {0.};
 
-/* spherical_stsmc_printed_step_encoders_block:(S[53],p[14],pn[14],gains[8],c[11])->(S_next[53],Y[30x4]) */
+/* spherical_stsmc_printed_step_encoders_block:(S[60],p[14],pn[14],gains[8],c[11])->(S_next[60],Y[30x4]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -258,7 +258,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a063=(a063*a065);
   a066=arg[4]? arg[4][0] : 0;
   a067=arg[4]? arg[4][3] : 0;
-  a068=arg[0]? arg[0][52] : 0;
+  a068=arg[0]? arg[0][59] : 0;
   a069=(a067*a068);
   a069=sin(a069);
   a070=(a066*a069);
@@ -7708,417 +7708,608 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][29]=a248;
   a248=arg[0]? arg[0][30] : 0;
   a002=casadi_fabs(a188);
-  a002=casadi_fmax(a248,a002);
-  a002=(a034?a002:0);
-  a248=(a001?a248:0);
-  a002=(a002+a248);
-  a248=casadi_fabs(a227);
-  a248=casadi_fmax(a002,a248);
-  a248=(a044?a248:0);
-  a002=(a186?a002:0);
-  a248=(a248+a002);
-  a002=casadi_fabs(a262);
-  a002=casadi_fmax(a248,a002);
-  a002=(a234?a002:0);
-  a248=(a223?a248:0);
-  a002=(a002+a248);
-  a248=casadi_fabs(a065);
-  a248=casadi_fmax(a002,a248);
-  a248=(a105?a248:0);
-  a002=(a258?a002:0);
-  a248=(a248+a002);
-  if (res[0]!=0) res[0][30]=a248;
-  a248=arg[0]? arg[0][31] : 0;
-  a002=casadi_fabs(a043);
-  a002=casadi_fmax(a248,a002);
-  a002=(a034?a002:0);
-  a248=(a001?a248:0);
-  a002=(a002+a248);
-  a248=casadi_fabs(a047);
-  a248=casadi_fmax(a002,a248);
-  a248=(a044?a248:0);
-  a002=(a186?a002:0);
-  a248=(a248+a002);
-  a002=casadi_fabs(a108);
-  a002=casadi_fmax(a248,a002);
-  a002=(a234?a002:0);
-  a248=(a223?a248:0);
-  a002=(a002+a248);
-  a248=casadi_fabs(a206);
-  a248=casadi_fmax(a002,a248);
-  a248=(a105?a248:0);
-  a002=(a258?a002:0);
-  a248=(a248+a002);
-  if (res[0]!=0) res[0][31]=a248;
-  a248=arg[0]? arg[0][32] : 0;
-  a002=casadi_fabs(a167);
-  a002=casadi_fmax(a248,a002);
-  a002=(a034?a002:0);
-  a248=(a001?a248:0);
-  a002=(a002+a248);
-  a248=casadi_fabs(a215);
-  a248=casadi_fmax(a002,a248);
-  a248=(a044?a248:0);
-  a002=(a186?a002:0);
-  a248=(a248+a002);
-  a002=casadi_fabs(a212);
-  a002=casadi_fmax(a248,a002);
-  a002=(a234?a002:0);
-  a248=(a223?a248:0);
-  a002=(a002+a248);
-  a248=casadi_fabs(a264);
-  a248=casadi_fmax(a002,a248);
-  a248=(a105?a248:0);
-  a002=(a258?a002:0);
-  a248=(a248+a002);
-  if (res[0]!=0) res[0][32]=a248;
-  a248=arg[0]? arg[0][33] : 0;
-  a002=casadi_fabs(a171);
-  a002=casadi_fmax(a248,a002);
-  a002=(a034?a002:0);
-  a248=(a001?a248:0);
-  a002=(a002+a248);
-  a248=casadi_fabs(a130);
-  a248=casadi_fmax(a002,a248);
-  a248=(a044?a248:0);
-  a002=(a186?a002:0);
-  a248=(a248+a002);
-  a002=casadi_fabs(a012);
-  a002=casadi_fmax(a248,a002);
-  a002=(a234?a002:0);
-  a248=(a223?a248:0);
-  a002=(a002+a248);
-  a248=casadi_fabs(a125);
-  a248=casadi_fmax(a002,a248);
-  a248=(a105?a248:0);
-  a002=(a258?a002:0);
-  a248=(a248+a002);
-  if (res[0]!=0) res[0][33]=a248;
-  a248=arg[0]? arg[0][34] : 0;
-  a002=casadi_fabs(a226);
-  a002=casadi_fmax(a248,a002);
-  a002=(a034?a002:0);
-  a001=(a001?a248:0);
-  a002=(a002+a001);
+  a230=casadi_fmax(a248,a002);
+  a230=(a034?a230:0);
+  a209=(a001?a248:0);
+  a230=(a230+a209);
+  a209=casadi_fabs(a227);
+  a020=casadi_fmax(a230,a209);
+  a020=(a044?a020:0);
+  a172=(a186?a230:0);
+  a020=(a020+a172);
+  a172=casadi_fabs(a262);
+  a160=casadi_fmax(a020,a172);
+  a160=(a234?a160:0);
+  a029=(a223?a020:0);
+  a160=(a160+a029);
+  a029=casadi_fabs(a065);
+  a122=casadi_fmax(a160,a029);
+  a122=(a105?a122:0);
+  a040=(a258?a160:0);
+  a122=(a122+a040);
+  if (res[0]!=0) res[0][30]=a122;
+  a122=arg[0]? arg[0][31] : 0;
+  a040=casadi_fabs(a043);
+  a232=casadi_fmax(a122,a040);
+  a232=(a034?a232:0);
+  a023=(a001?a122:0);
+  a232=(a232+a023);
+  a023=casadi_fabs(a047);
+  a050=casadi_fmax(a232,a023);
+  a050=(a044?a050:0);
+  a006=(a186?a232:0);
+  a050=(a050+a006);
+  a006=casadi_fabs(a108);
+  a095=casadi_fmax(a050,a006);
+  a095=(a234?a095:0);
+  a189=(a223?a050:0);
+  a095=(a095+a189);
+  a189=casadi_fabs(a206);
+  a109=casadi_fmax(a095,a189);
+  a109=(a105?a109:0);
+  a263=(a258?a095:0);
+  a109=(a109+a263);
+  if (res[0]!=0) res[0][31]=a109;
+  a109=arg[0]? arg[0][32] : 0;
+  a263=casadi_fabs(a167);
+  a142=casadi_fmax(a109,a263);
+  a142=(a034?a142:0);
+  a151=(a001?a109:0);
+  a142=(a142+a151);
+  a151=casadi_fabs(a215);
+  a096=casadi_fmax(a142,a151);
+  a096=(a044?a096:0);
+  a049=(a186?a142:0);
+  a096=(a096+a049);
+  a049=casadi_fabs(a212);
+  a229=casadi_fmax(a096,a049);
+  a229=(a234?a229:0);
+  a073=(a223?a096:0);
+  a229=(a229+a073);
+  a073=casadi_fabs(a264);
+  a102=casadi_fmax(a229,a073);
+  a102=(a105?a102:0);
+  a003=(a258?a229:0);
+  a102=(a102+a003);
+  if (res[0]!=0) res[0][32]=a102;
+  a102=arg[0]? arg[0][33] : 0;
+  a003=casadi_fabs(a171);
+  a119=casadi_fmax(a102,a003);
+  a119=(a034?a119:0);
+  a238=(a001?a102:0);
+  a119=(a119+a238);
+  a238=casadi_fabs(a130);
+  a066=casadi_fmax(a119,a238);
+  a066=(a044?a066:0);
+  a025=(a186?a119:0);
+  a066=(a066+a025);
+  a025=casadi_fabs(a012);
+  a144=casadi_fmax(a066,a025);
+  a144=(a234?a144:0);
+  a028=(a223?a066:0);
+  a144=(a144+a028);
+  a028=casadi_fabs(a125);
+  a032=casadi_fmax(a144,a028);
+  a032=(a105?a032:0);
+  a202=(a258?a144:0);
+  a032=(a032+a202);
+  if (res[0]!=0) res[0][33]=a032;
+  a032=arg[0]? arg[0][34] : 0;
+  a202=casadi_fabs(a226);
+  a009=casadi_fmax(a032,a202);
+  a009=(a034?a009:0);
+  a001=(a001?a032:0);
+  a009=(a009+a001);
   a001=casadi_fabs(a261);
-  a001=casadi_fmax(a002,a001);
-  a001=(a044?a001:0);
-  a186=(a186?a002:0);
-  a001=(a001+a186);
+  a018=casadi_fmax(a009,a001);
+  a018=(a044?a018:0);
+  a186=(a186?a009:0);
+  a018=(a018+a186);
   a186=casadi_fabs(a168);
-  a186=casadi_fmax(a001,a186);
-  a186=(a234?a186:0);
-  a223=(a223?a001:0);
-  a186=(a186+a223);
+  a022=casadi_fmax(a018,a186);
+  a022=(a234?a022:0);
+  a223=(a223?a018:0);
+  a022=(a022+a223);
   a223=casadi_fabs(a173);
-  a223=casadi_fmax(a186,a223);
-  a223=(a105?a223:0);
-  a258=(a258?a186:0);
-  a223=(a223+a258);
-  if (res[0]!=0) res[0][34]=a223;
-  a223=arg[4]? arg[4][5] : 0;
-  a258=(a223<=a079);
-  a258=(a105&&a258);
-  a186=(a223<=a222);
-  a186=(a234&&a186);
-  a001=(a223<=a169);
-  a001=(a044&&a001);
-  a223=(a223<=a113);
-  a223=(a034&&a223);
-  a002=arg[0]? arg[0][35] : 0;
-  a248=casadi_fmin(a002,a188);
-  a248=(a223?a248:0);
-  a230=(!a223);
-  a002=(a230?a002:0);
-  a248=(a248+a002);
-  a002=casadi_fmin(a248,a227);
-  a002=(a001?a002:0);
-  a209=(!a001);
-  a248=(a209?a248:0);
+  a244=casadi_fmax(a022,a223);
+  a244=(a105?a244:0);
+  a258=(a258?a022:0);
+  a244=(a244+a258);
+  if (res[0]!=0) res[0][34]=a244;
+  a160=(a160<a029);
+  a160=(a105&&a160);
+  a029=(a160?a065:0);
+  a160=(!a160);
+  a020=(a020<a172);
+  a020=(a234&&a020);
+  a172=(a020?a262:0);
+  a020=(!a020);
+  a230=(a230<a209);
+  a230=(a044&&a230);
+  a209=(a230?a227:0);
+  a230=(!a230);
+  a248=(a248<a002);
+  a248=(a034&&a248);
+  a002=(a248?a188:0);
+  a248=(!a248);
+  a244=arg[0]? arg[0][35] : 0;
+  a248=(a248?a244:0);
   a002=(a002+a248);
-  a248=casadi_fmin(a002,a262);
-  a248=(a186?a248:0);
-  a020=(!a186);
-  a002=(a020?a002:0);
-  a248=(a248+a002);
-  a002=casadi_fmin(a248,a065);
-  a002=(a258?a002:0);
-  a172=(!a258);
-  a248=(a172?a248:0);
-  a002=(a002+a248);
-  if (res[0]!=0) res[0][35]=a002;
-  a002=arg[0]? arg[0][36] : 0;
-  a248=casadi_fmin(a002,a043);
-  a248=(a223?a248:0);
-  a002=(a230?a002:0);
-  a248=(a248+a002);
-  a002=casadi_fmin(a248,a047);
-  a002=(a001?a002:0);
-  a248=(a209?a248:0);
-  a002=(a002+a248);
-  a248=casadi_fmin(a002,a108);
-  a248=(a186?a248:0);
-  a002=(a020?a002:0);
-  a248=(a248+a002);
-  a002=casadi_fmin(a248,a206);
-  a002=(a258?a002:0);
-  a248=(a172?a248:0);
-  a002=(a002+a248);
-  if (res[0]!=0) res[0][36]=a002;
-  a002=arg[0]? arg[0][37] : 0;
-  a248=casadi_fmin(a002,a167);
-  a248=(a223?a248:0);
-  a002=(a230?a002:0);
-  a248=(a248+a002);
-  a002=casadi_fmin(a248,a215);
-  a002=(a001?a002:0);
-  a248=(a209?a248:0);
-  a002=(a002+a248);
-  a248=casadi_fmin(a002,a212);
-  a248=(a186?a248:0);
-  a002=(a020?a002:0);
-  a248=(a248+a002);
-  a002=casadi_fmin(a248,a264);
-  a002=(a258?a002:0);
-  a248=(a172?a248:0);
-  a002=(a002+a248);
-  if (res[0]!=0) res[0][37]=a002;
-  a002=arg[0]? arg[0][38] : 0;
-  a248=casadi_fmin(a002,a171);
-  a248=(a223?a248:0);
-  a002=(a230?a002:0);
-  a248=(a248+a002);
-  a002=casadi_fmin(a248,a130);
-  a002=(a001?a002:0);
-  a248=(a209?a248:0);
-  a002=(a002+a248);
-  a248=casadi_fmin(a002,a012);
-  a248=(a186?a248:0);
-  a002=(a020?a002:0);
-  a248=(a248+a002);
-  a002=casadi_fmin(a248,a125);
-  a002=(a258?a002:0);
-  a248=(a172?a248:0);
-  a002=(a002+a248);
-  if (res[0]!=0) res[0][38]=a002;
-  a002=arg[0]? arg[0][39] : 0;
-  a248=casadi_fmin(a002,a226);
-  a248=(a223?a248:0);
-  a002=(a230?a002:0);
-  a248=(a248+a002);
-  a002=casadi_fmin(a248,a261);
-  a002=(a001?a002:0);
-  a248=(a209?a248:0);
-  a002=(a002+a248);
-  a248=casadi_fmin(a002,a168);
-  a248=(a186?a248:0);
-  a002=(a020?a002:0);
-  a248=(a248+a002);
-  a002=casadi_fmin(a248,a173);
-  a002=(a258?a002:0);
-  a248=(a172?a248:0);
-  a002=(a002+a248);
-  if (res[0]!=0) res[0][39]=a002;
-  a002=arg[0]? arg[0][40] : 0;
-  a248=casadi_fmax(a002,a188);
-  a248=(a223?a248:0);
-  a002=(a230?a002:0);
-  a248=(a248+a002);
-  a002=casadi_fmax(a248,a227);
-  a002=(a001?a002:0);
-  a248=(a209?a248:0);
-  a002=(a002+a248);
-  a248=casadi_fmax(a002,a262);
-  a248=(a186?a248:0);
-  a002=(a020?a002:0);
-  a248=(a248+a002);
-  a002=casadi_fmax(a248,a065);
-  a002=(a258?a002:0);
-  a248=(a172?a248:0);
-  a002=(a002+a248);
-  if (res[0]!=0) res[0][40]=a002;
-  a002=arg[0]? arg[0][41] : 0;
-  a248=casadi_fmax(a002,a043);
-  a248=(a223?a248:0);
-  a002=(a230?a002:0);
-  a248=(a248+a002);
-  a002=casadi_fmax(a248,a047);
-  a002=(a001?a002:0);
-  a248=(a209?a248:0);
-  a002=(a002+a248);
-  a248=casadi_fmax(a002,a108);
-  a248=(a186?a248:0);
-  a002=(a020?a002:0);
-  a248=(a248+a002);
-  a002=casadi_fmax(a248,a206);
-  a002=(a258?a002:0);
-  a248=(a172?a248:0);
-  a002=(a002+a248);
-  if (res[0]!=0) res[0][41]=a002;
-  a002=arg[0]? arg[0][42] : 0;
-  a248=casadi_fmax(a002,a167);
-  a248=(a223?a248:0);
-  a002=(a230?a002:0);
-  a248=(a248+a002);
-  a002=casadi_fmax(a248,a215);
-  a002=(a001?a002:0);
-  a248=(a209?a248:0);
-  a002=(a002+a248);
-  a248=casadi_fmax(a002,a212);
-  a248=(a186?a248:0);
-  a002=(a020?a002:0);
-  a248=(a248+a002);
-  a002=casadi_fmax(a248,a264);
-  a002=(a258?a002:0);
-  a248=(a172?a248:0);
-  a002=(a002+a248);
-  if (res[0]!=0) res[0][42]=a002;
-  a002=arg[0]? arg[0][43] : 0;
-  a248=casadi_fmax(a002,a171);
-  a248=(a223?a248:0);
-  a002=(a230?a002:0);
-  a248=(a248+a002);
-  a002=casadi_fmax(a248,a130);
-  a002=(a001?a002:0);
-  a248=(a209?a248:0);
-  a002=(a002+a248);
-  a248=casadi_fmax(a002,a012);
-  a248=(a186?a248:0);
-  a002=(a020?a002:0);
-  a248=(a248+a002);
-  a002=casadi_fmax(a248,a125);
-  a002=(a258?a002:0);
-  a248=(a172?a248:0);
-  a002=(a002+a248);
-  if (res[0]!=0) res[0][43]=a002;
-  a002=arg[0]? arg[0][44] : 0;
-  a248=casadi_fmax(a002,a226);
-  a223=(a223?a248:0);
   a230=(a230?a002:0);
-  a223=(a223+a230);
-  a230=casadi_fmax(a223,a261);
-  a001=(a001?a230:0);
-  a209=(a209?a223:0);
-  a001=(a001+a209);
-  a209=casadi_fmax(a001,a168);
-  a186=(a186?a209:0);
-  a020=(a020?a001:0);
-  a186=(a186+a020);
-  a020=casadi_fmax(a186,a173);
-  a258=(a258?a020:0);
-  a172=(a172?a186:0);
-  a258=(a258+a172);
-  if (res[0]!=0) res[0][44]=a258;
-  a258=arg[0]? arg[0][45] : 0;
-  a172=casadi_sq(a058);
-  a186=casadi_sq(a083);
-  a172=(a172+a186);
-  a186=casadi_sq(a099);
-  a172=(a172+a186);
-  a172=(a172*a005);
-  a172=(a034?a172:0);
-  a258=(a258+a172);
-  a172=casadi_sq(a017);
-  a186=casadi_sq(a154);
-  a172=(a172+a186);
-  a186=casadi_sq(a101);
-  a172=(a172+a186);
-  a172=(a172*a005);
-  a172=(a044?a172:0);
-  a258=(a258+a172);
-  a172=casadi_sq(a027);
-  a186=casadi_sq(a033);
-  a172=(a172+a186);
-  a186=casadi_sq(a156);
-  a172=(a172+a186);
-  a172=(a172*a005);
-  a172=(a234?a172:0);
-  a258=(a258+a172);
-  a172=casadi_sq(a057);
-  a186=casadi_sq(a120);
-  a172=(a172+a186);
-  a186=casadi_sq(a201);
-  a172=(a172+a186);
-  a172=(a172*a005);
-  a172=(a105?a172:0);
-  a258=(a258+a172);
-  if (res[0]!=0) res[0][45]=a258;
-  a258=arg[0]? arg[0][46] : 0;
-  a034=(a034&&a178);
-  a172=(a005/a094);
-  a068=(a068<a172);
-  a068=(!a068);
-  a172=arg[0]? arg[0][49] : 0;
-  a186=(a076+a172);
-  a186=casadi_fabs(a186);
-  a186=(a068?a186:0);
-  a186=(a034?a186:0);
-  a258=(a258+a186);
-  a044=(a044&&a219);
-  a186=(a005/a094);
-  a186=(a113<a186);
+  a209=(a209+a230);
+  a020=(a020?a209:0);
+  a172=(a172+a020);
+  a160=(a160?a172:0);
+  a029=(a029+a160);
+  if (res[0]!=0) res[0][35]=a029;
+  a095=(a095<a189);
+  a095=(a105&&a095);
+  a189=(a095?a206:0);
+  a095=(!a095);
+  a050=(a050<a006);
+  a050=(a234&&a050);
+  a006=(a050?a108:0);
+  a050=(!a050);
+  a232=(a232<a023);
+  a232=(a044&&a232);
+  a023=(a232?a047:0);
+  a232=(!a232);
+  a122=(a122<a040);
+  a122=(a034&&a122);
+  a040=(a122?a043:0);
+  a122=(!a122);
+  a029=arg[0]? arg[0][36] : 0;
+  a122=(a122?a029:0);
+  a040=(a040+a122);
+  a232=(a232?a040:0);
+  a023=(a023+a232);
+  a050=(a050?a023:0);
+  a006=(a006+a050);
+  a095=(a095?a006:0);
+  a189=(a189+a095);
+  if (res[0]!=0) res[0][36]=a189;
+  a229=(a229<a073);
+  a229=(a105&&a229);
+  a073=(a229?a264:0);
+  a229=(!a229);
+  a096=(a096<a049);
+  a096=(a234&&a096);
+  a049=(a096?a212:0);
+  a096=(!a096);
+  a142=(a142<a151);
+  a142=(a044&&a142);
+  a151=(a142?a215:0);
+  a142=(!a142);
+  a109=(a109<a263);
+  a109=(a034&&a109);
+  a263=(a109?a167:0);
+  a109=(!a109);
+  a189=arg[0]? arg[0][37] : 0;
+  a109=(a109?a189:0);
+  a263=(a263+a109);
+  a142=(a142?a263:0);
+  a151=(a151+a142);
+  a096=(a096?a151:0);
+  a049=(a049+a096);
+  a229=(a229?a049:0);
+  a073=(a073+a229);
+  if (res[0]!=0) res[0][37]=a073;
+  a144=(a144<a028);
+  a144=(a105&&a144);
+  a028=(a144?a125:0);
+  a144=(!a144);
+  a066=(a066<a025);
+  a066=(a234&&a066);
+  a025=(a066?a012:0);
+  a066=(!a066);
+  a119=(a119<a238);
+  a119=(a044&&a119);
+  a238=(a119?a130:0);
+  a119=(!a119);
+  a102=(a102<a003);
+  a102=(a034&&a102);
+  a003=(a102?a171:0);
+  a102=(!a102);
+  a073=arg[0]? arg[0][38] : 0;
+  a102=(a102?a073:0);
+  a003=(a003+a102);
+  a119=(a119?a003:0);
+  a238=(a238+a119);
+  a066=(a066?a238:0);
+  a025=(a025+a066);
+  a144=(a144?a025:0);
+  a028=(a028+a144);
+  if (res[0]!=0) res[0][38]=a028;
+  a022=(a022<a223);
+  a022=(a105&&a022);
+  a223=(a022?a173:0);
+  a022=(!a022);
+  a018=(a018<a186);
+  a018=(a234&&a018);
+  a186=(a018?a168:0);
+  a018=(!a018);
+  a009=(a009<a001);
+  a009=(a044&&a009);
+  a001=(a009?a261:0);
+  a009=(!a009);
+  a032=(a032<a202);
+  a032=(a034&&a032);
+  a202=(a032?a226:0);
+  a032=(!a032);
+  a028=arg[0]? arg[0][39] : 0;
+  a032=(a032?a028:0);
+  a202=(a202+a032);
+  a009=(a009?a202:0);
+  a001=(a001+a009);
+  a018=(a018?a001:0);
+  a186=(a186+a018);
+  a022=(a022?a186:0);
+  a223=(a223+a022);
+  if (res[0]!=0) res[0][39]=a223;
+  a223=1.7453292519943295e-02;
+  a022=casadi_fabs(a262);
+  a022=(a223<a022);
+  a022=(a105&&a022);
+  a186=(a022?a079:0);
+  a022=(!a022);
+  a018=casadi_fabs(a227);
+  a018=(a223<a018);
+  a018=(a234&&a018);
+  a001=(a018?a222:0);
+  a018=(!a018);
+  a009=casadi_fabs(a188);
+  a009=(a223<a009);
+  a009=(a044&&a009);
+  a202=(a009?a169:0);
+  a009=(!a009);
+  a032=casadi_fabs(a004);
+  a032=(a223<a032);
+  a032=(a034&&a032);
+  a028=(a032?a113:0);
+  a032=(!a032);
+  a144=arg[0]? arg[0][40] : 0;
+  a032=(a032?a144:0);
+  a028=(a028+a032);
+  a009=(a009?a028:0);
+  a202=(a202+a009);
+  a018=(a018?a202:0);
+  a001=(a001+a018);
+  a022=(a022?a001:0);
+  a186=(a186+a022);
+  if (res[0]!=0) res[0][40]=a186;
+  a186=casadi_fabs(a108);
+  a186=(a223<a186);
+  a186=(a105&&a186);
+  a022=(a186?a079:0);
   a186=(!a186);
+  a001=casadi_fabs(a047);
+  a001=(a223<a001);
+  a001=(a234&&a001);
+  a018=(a001?a222:0);
+  a001=(!a001);
+  a202=casadi_fabs(a043);
+  a202=(a223<a202);
+  a202=(a044&&a202);
+  a009=(a202?a169:0);
+  a202=(!a202);
+  a028=casadi_fabs(a024);
+  a223=(a223<a028);
+  a223=(a034&&a223);
+  a028=(a223?a113:0);
+  a223=(!a223);
+  a032=arg[0]? arg[0][41] : 0;
+  a223=(a223?a032:0);
+  a028=(a028+a223);
+  a202=(a202?a028:0);
+  a009=(a009+a202);
+  a001=(a001?a009:0);
+  a018=(a018+a001);
+  a186=(a186?a018:0);
+  a022=(a022+a186);
+  if (res[0]!=0) res[0][41]=a022;
+  a022=arg[4]? arg[4][5] : 0;
+  a186=(a022<=a079);
+  a186=(a105&&a186);
+  a018=(a022<=a222);
+  a018=(a234&&a018);
+  a001=(a022<=a169);
+  a001=(a044&&a001);
+  a022=(a022<=a113);
+  a022=(a034&&a022);
+  a009=arg[0]? arg[0][42] : 0;
+  a202=casadi_fmin(a009,a188);
+  a202=(a022?a202:0);
+  a028=(!a022);
+  a009=(a028?a009:0);
+  a202=(a202+a009);
+  a009=casadi_fmin(a202,a227);
+  a009=(a001?a009:0);
+  a223=(!a001);
+  a202=(a223?a202:0);
+  a009=(a009+a202);
+  a202=casadi_fmin(a009,a262);
+  a202=(a018?a202:0);
+  a032=(!a018);
+  a009=(a032?a009:0);
+  a202=(a202+a009);
+  a009=casadi_fmin(a202,a065);
+  a009=(a186?a009:0);
+  a144=(!a186);
+  a202=(a144?a202:0);
+  a009=(a009+a202);
+  if (res[0]!=0) res[0][42]=a009;
+  a009=arg[0]? arg[0][43] : 0;
+  a202=casadi_fmin(a009,a043);
+  a202=(a022?a202:0);
+  a009=(a028?a009:0);
+  a202=(a202+a009);
+  a009=casadi_fmin(a202,a047);
+  a009=(a001?a009:0);
+  a202=(a223?a202:0);
+  a009=(a009+a202);
+  a202=casadi_fmin(a009,a108);
+  a202=(a018?a202:0);
+  a009=(a032?a009:0);
+  a202=(a202+a009);
+  a009=casadi_fmin(a202,a206);
+  a009=(a186?a009:0);
+  a202=(a144?a202:0);
+  a009=(a009+a202);
+  if (res[0]!=0) res[0][43]=a009;
+  a009=arg[0]? arg[0][44] : 0;
+  a202=casadi_fmin(a009,a167);
+  a202=(a022?a202:0);
+  a009=(a028?a009:0);
+  a202=(a202+a009);
+  a009=casadi_fmin(a202,a215);
+  a009=(a001?a009:0);
+  a202=(a223?a202:0);
+  a009=(a009+a202);
+  a202=casadi_fmin(a009,a212);
+  a202=(a018?a202:0);
+  a009=(a032?a009:0);
+  a202=(a202+a009);
+  a009=casadi_fmin(a202,a264);
+  a009=(a186?a009:0);
+  a202=(a144?a202:0);
+  a009=(a009+a202);
+  if (res[0]!=0) res[0][44]=a009;
+  a009=arg[0]? arg[0][45] : 0;
+  a202=casadi_fmin(a009,a171);
+  a202=(a022?a202:0);
+  a009=(a028?a009:0);
+  a202=(a202+a009);
+  a009=casadi_fmin(a202,a130);
+  a009=(a001?a009:0);
+  a202=(a223?a202:0);
+  a009=(a009+a202);
+  a202=casadi_fmin(a009,a012);
+  a202=(a018?a202:0);
+  a009=(a032?a009:0);
+  a202=(a202+a009);
+  a009=casadi_fmin(a202,a125);
+  a009=(a186?a009:0);
+  a202=(a144?a202:0);
+  a009=(a009+a202);
+  if (res[0]!=0) res[0][45]=a009;
+  a009=arg[0]? arg[0][46] : 0;
+  a202=casadi_fmin(a009,a226);
+  a202=(a022?a202:0);
+  a009=(a028?a009:0);
+  a202=(a202+a009);
+  a009=casadi_fmin(a202,a261);
+  a009=(a001?a009:0);
+  a202=(a223?a202:0);
+  a009=(a009+a202);
+  a202=casadi_fmin(a009,a168);
+  a202=(a018?a202:0);
+  a009=(a032?a009:0);
+  a202=(a202+a009);
+  a009=casadi_fmin(a202,a173);
+  a009=(a186?a009:0);
+  a202=(a144?a202:0);
+  a009=(a009+a202);
+  if (res[0]!=0) res[0][46]=a009;
+  a009=arg[0]? arg[0][47] : 0;
+  a202=casadi_fmax(a009,a188);
+  a202=(a022?a202:0);
+  a009=(a028?a009:0);
+  a202=(a202+a009);
+  a009=casadi_fmax(a202,a227);
+  a009=(a001?a009:0);
+  a202=(a223?a202:0);
+  a009=(a009+a202);
+  a202=casadi_fmax(a009,a262);
+  a202=(a018?a202:0);
+  a009=(a032?a009:0);
+  a202=(a202+a009);
+  a009=casadi_fmax(a202,a065);
+  a009=(a186?a009:0);
+  a202=(a144?a202:0);
+  a009=(a009+a202);
+  if (res[0]!=0) res[0][47]=a009;
+  a009=arg[0]? arg[0][48] : 0;
+  a202=casadi_fmax(a009,a043);
+  a202=(a022?a202:0);
+  a009=(a028?a009:0);
+  a202=(a202+a009);
+  a009=casadi_fmax(a202,a047);
+  a009=(a001?a009:0);
+  a202=(a223?a202:0);
+  a009=(a009+a202);
+  a202=casadi_fmax(a009,a108);
+  a202=(a018?a202:0);
+  a009=(a032?a009:0);
+  a202=(a202+a009);
+  a009=casadi_fmax(a202,a206);
+  a009=(a186?a009:0);
+  a202=(a144?a202:0);
+  a009=(a009+a202);
+  if (res[0]!=0) res[0][48]=a009;
+  a009=arg[0]? arg[0][49] : 0;
+  a202=casadi_fmax(a009,a167);
+  a202=(a022?a202:0);
+  a009=(a028?a009:0);
+  a202=(a202+a009);
+  a009=casadi_fmax(a202,a215);
+  a009=(a001?a009:0);
+  a202=(a223?a202:0);
+  a009=(a009+a202);
+  a202=casadi_fmax(a009,a212);
+  a202=(a018?a202:0);
+  a009=(a032?a009:0);
+  a202=(a202+a009);
+  a009=casadi_fmax(a202,a264);
+  a009=(a186?a009:0);
+  a202=(a144?a202:0);
+  a009=(a009+a202);
+  if (res[0]!=0) res[0][49]=a009;
+  a009=arg[0]? arg[0][50] : 0;
+  a202=casadi_fmax(a009,a171);
+  a202=(a022?a202:0);
+  a009=(a028?a009:0);
+  a202=(a202+a009);
+  a009=casadi_fmax(a202,a130);
+  a009=(a001?a009:0);
+  a202=(a223?a202:0);
+  a009=(a009+a202);
+  a202=casadi_fmax(a009,a012);
+  a202=(a018?a202:0);
+  a009=(a032?a009:0);
+  a202=(a202+a009);
+  a009=casadi_fmax(a202,a125);
+  a009=(a186?a009:0);
+  a202=(a144?a202:0);
+  a009=(a009+a202);
+  if (res[0]!=0) res[0][50]=a009;
+  a009=arg[0]? arg[0][51] : 0;
+  a202=casadi_fmax(a009,a226);
+  a022=(a022?a202:0);
+  a028=(a028?a009:0);
+  a022=(a022+a028);
+  a028=casadi_fmax(a022,a261);
+  a001=(a001?a028:0);
+  a223=(a223?a022:0);
+  a001=(a001+a223);
+  a223=casadi_fmax(a001,a168);
+  a018=(a018?a223:0);
+  a032=(a032?a001:0);
+  a018=(a018+a032);
+  a032=casadi_fmax(a018,a173);
+  a186=(a186?a032:0);
+  a144=(a144?a018:0);
+  a186=(a186+a144);
+  if (res[0]!=0) res[0][51]=a186;
+  a186=arg[0]? arg[0][52] : 0;
+  a144=casadi_sq(a058);
+  a018=casadi_sq(a083);
+  a144=(a144+a018);
+  a018=casadi_sq(a099);
+  a144=(a144+a018);
+  a144=(a144*a005);
+  a144=(a034?a144:0);
+  a186=(a186+a144);
+  a144=casadi_sq(a017);
+  a018=casadi_sq(a154);
+  a144=(a144+a018);
+  a018=casadi_sq(a101);
+  a144=(a144+a018);
+  a144=(a144*a005);
+  a144=(a044?a144:0);
+  a186=(a186+a144);
+  a144=casadi_sq(a027);
+  a018=casadi_sq(a033);
+  a144=(a144+a018);
+  a018=casadi_sq(a156);
+  a144=(a144+a018);
+  a144=(a144*a005);
+  a144=(a234?a144:0);
+  a186=(a186+a144);
+  a144=casadi_sq(a057);
+  a018=casadi_sq(a120);
+  a144=(a144+a018);
+  a018=casadi_sq(a201);
+  a144=(a144+a018);
+  a144=(a144*a005);
+  a144=(a105?a144:0);
+  a186=(a186+a144);
+  if (res[0]!=0) res[0][52]=a186;
+  a186=arg[0]? arg[0][53] : 0;
+  a034=(a034&&a178);
+  a144=(a005/a094);
+  a068=(a068<a144);
+  a068=(!a068);
+  a144=arg[0]? arg[0][56] : 0;
+  a018=(a076+a144);
+  a018=casadi_fabs(a018);
+  a018=(a068?a018:0);
+  a018=(a034?a018:0);
+  a186=(a186+a018);
+  a044=(a044&&a219);
+  a018=(a005/a094);
+  a018=(a113<a018);
+  a018=(!a018);
   a076=(-a076);
   a076=(a178?a076:0);
-  a172=(a166?a172:0);
-  a172=(a076+a172);
-  a020=(a069+a172);
-  a020=casadi_fabs(a020);
-  a020=(a186?a020:0);
-  a020=(a044?a020:0);
-  a258=(a258+a020);
+  a144=(a166?a144:0);
+  a144=(a076+a144);
+  a032=(a069+a144);
+  a032=casadi_fabs(a032);
+  a032=(a018?a032:0);
+  a032=(a044?a032:0);
+  a186=(a186+a032);
   a234=(a234&&a254);
-  a020=(a005/a094);
-  a020=(a169<a020);
-  a020=(!a020);
+  a032=(a005/a094);
+  a032=(a169<a032);
+  a032=(!a032);
   a069=(-a069);
   a069=(a219?a069:0);
-  a172=(a225?a172:0);
-  a172=(a069+a172);
-  a001=(a221+a172);
+  a144=(a225?a144:0);
+  a144=(a069+a144);
+  a001=(a221+a144);
   a001=casadi_fabs(a001);
-  a001=(a020?a001:0);
+  a001=(a032?a001:0);
   a001=(a234?a001:0);
-  a258=(a258+a001);
+  a186=(a186+a001);
   a105=(a105&&a103);
   a005=(a005/a094);
   a005=(a222<a005);
   a005=(!a005);
   a221=(-a221);
   a221=(a254?a221:0);
-  a172=(a260?a172:0);
-  a172=(a221+a172);
-  a094=(a207+a172);
+  a144=(a260?a144:0);
+  a144=(a221+a144);
+  a094=(a207+a144);
   a094=casadi_fabs(a094);
   a094=(a005?a094:0);
   a094=(a105?a094:0);
-  a258=(a258+a094);
-  if (res[0]!=0) res[0][46]=a258;
-  a258=arg[0]? arg[0][47] : 0;
-  a094=arg[0]? arg[0][50] : 0;
+  a186=(a186+a094);
+  if (res[0]!=0) res[0][53]=a186;
+  a186=arg[0]? arg[0][54] : 0;
+  a094=arg[0]? arg[0][57] : 0;
   a001=(a136+a094);
   a001=casadi_fabs(a001);
   a001=(a068?a001:0);
   a001=(a034?a001:0);
-  a258=(a258+a001);
+  a186=(a186+a001);
   a136=(-a136);
   a136=(a178?a136:0);
   a094=(a166?a094:0);
   a094=(a136+a094);
   a001=(a204+a094);
   a001=casadi_fabs(a001);
-  a001=(a186?a001:0);
+  a001=(a018?a001:0);
   a001=(a044?a001:0);
-  a258=(a258+a001);
+  a186=(a186+a001);
   a204=(-a204);
   a204=(a219?a204:0);
   a094=(a225?a094:0);
   a094=(a204+a094);
   a001=(a239+a094);
   a001=casadi_fabs(a001);
-  a001=(a020?a001:0);
+  a001=(a032?a001:0);
   a001=(a234?a001:0);
-  a258=(a258+a001);
+  a186=(a186+a001);
   a239=(-a239);
   a239=(a254?a239:0);
   a094=(a260?a094:0);
@@ -8127,33 +8318,33 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a001=casadi_fabs(a001);
   a001=(a005?a001:0);
   a001=(a105?a001:0);
-  a258=(a258+a001);
-  if (res[0]!=0) res[0][47]=a258;
-  a258=arg[0]? arg[0][48] : 0;
-  a001=arg[0]? arg[0][51] : 0;
-  a209=(a088+a001);
-  a209=casadi_fabs(a209);
-  a068=(a068?a209:0);
+  a186=(a186+a001);
+  if (res[0]!=0) res[0][54]=a186;
+  a186=arg[0]? arg[0][55] : 0;
+  a001=arg[0]? arg[0][58] : 0;
+  a223=(a088+a001);
+  a223=casadi_fabs(a223);
+  a068=(a068?a223:0);
   a034=(a034?a068:0);
-  a258=(a258+a034);
+  a186=(a186+a034);
   a088=(-a088);
   a088=(a178?a088:0);
   a001=(a166?a001:0);
   a001=(a088+a001);
   a034=(a195+a001);
   a034=casadi_fabs(a034);
-  a186=(a186?a034:0);
-  a044=(a044?a186:0);
-  a258=(a258+a044);
+  a018=(a018?a034:0);
+  a044=(a044?a018:0);
+  a186=(a186+a044);
   a195=(-a195);
   a195=(a219?a195:0);
   a001=(a225?a001:0);
   a001=(a195+a001);
   a044=(a224+a001);
   a044=casadi_fabs(a044);
-  a020=(a020?a044:0);
-  a234=(a234?a020:0);
-  a258=(a258+a234);
+  a032=(a032?a044:0);
+  a234=(a234?a032:0);
+  a186=(a186+a234);
   a224=(-a224);
   a224=(a254?a224:0);
   a001=(a260?a001:0);
@@ -8162,24 +8353,24 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a234=casadi_fabs(a234);
   a005=(a005?a234:0);
   a105=(a105?a005:0);
-  a258=(a258+a105);
-  if (res[0]!=0) res[0][48]=a258;
+  a186=(a186+a105);
+  if (res[0]!=0) res[0][55]=a186;
   a207=(-a207);
   a207=(a103?a207:0);
-  a172=(a184?a172:0);
-  a172=(a207+a172);
-  if (res[0]!=0) res[0][49]=a172;
+  a144=(a184?a144:0);
+  a144=(a207+a144);
+  if (res[0]!=0) res[0][56]=a144;
   a191=(-a191);
   a191=(a103?a191:0);
   a094=(a184?a094:0);
   a094=(a191+a094);
-  if (res[0]!=0) res[0][50]=a094;
+  if (res[0]!=0) res[0][57]=a094;
   a129=(-a129);
   a129=(a103?a129:0);
   a001=(a184?a001:0);
   a001=(a129+a001);
-  if (res[0]!=0) res[0][51]=a001;
-  if (res[0]!=0) res[0][52]=a079;
+  if (res[0]!=0) res[0][58]=a001;
+  if (res[0]!=0) res[0][59]=a079;
   if (res[1]!=0) res[1][0]=a113;
   if (res[1]!=0) res[1][1]=a171;
   if (res[1]!=0) res[1][2]=a226;
@@ -8443,10 +8634,10 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_stsmc_printed_step_encoders_block_acc10:(S[53],p[14x10],pn[14x10],gains[8x10],c[11x10])->(S_next[53x10],Y[30x40]) */
+/* spherical_stsmc_printed_step_encoders_block_acc10:(S[60],p[14x10],pn[14x10],gains[8x10],c[11x10])->(S_next[60x10],Y[30x40]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+266, *w05=w+319, *w06=w+372, *w07=w+492, *w08=w+612, *w09=w+732, *w10=w+852, *w11=w+972, *w12=w+1092, *w13=w+1212, *w14=w+1332;
-  casadi_real *w15=w+1452;
+  casadi_real **res1=res+2, *w00=w+266, *w05=w+326, *w06=w+386, *w07=w+506, *w08=w+626, *w09=w+746, *w10=w+866, *w11=w+986, *w12=w+1106, *w13=w+1226, *w14=w+1346;
+  casadi_real *w15=w+1466;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8468,7 +8659,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 53, res[0]);
+  casadi_copy(w05, 60, res[0]);
   /* #7: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+14 : casadi_zeros;
   /* #8: @2 = input[2][1] */
@@ -8487,7 +8678,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #12: output[0][1] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+53);
+  if (res[0]) casadi_copy(w00, 60, res[0]+60);
   /* #13: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+28 : casadi_zeros;
   /* #14: @2 = input[2][2] */
@@ -8506,7 +8697,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #18: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+106);
+  if (res[0]) casadi_copy(w05, 60, res[0]+120);
   /* #19: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+42 : casadi_zeros;
   /* #20: @2 = input[2][3] */
@@ -8525,7 +8716,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #24: output[0][3] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+159);
+  if (res[0]) casadi_copy(w00, 60, res[0]+180);
   /* #25: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+56 : casadi_zeros;
   /* #26: @2 = input[2][4] */
@@ -8544,7 +8735,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #30: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+212);
+  if (res[0]) casadi_copy(w05, 60, res[0]+240);
   /* #31: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+70 : casadi_zeros;
   /* #32: @2 = input[2][5] */
@@ -8563,7 +8754,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #36: output[0][5] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+265);
+  if (res[0]) casadi_copy(w00, 60, res[0]+300);
   /* #37: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+84 : casadi_zeros;
   /* #38: @2 = input[2][6] */
@@ -8582,7 +8773,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #42: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+318);
+  if (res[0]) casadi_copy(w05, 60, res[0]+360);
   /* #43: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+98 : casadi_zeros;
   /* #44: @2 = input[2][7] */
@@ -8601,7 +8792,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][7] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+371);
+  if (res[0]) casadi_copy(w00, 60, res[0]+420);
   /* #49: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+112 : casadi_zeros;
   /* #50: @2 = input[2][8] */
@@ -8620,7 +8811,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #54: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 53, res[0]+424);
+  if (res[0]) casadi_copy(w05, 60, res[0]+480);
   /* #55: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+126 : casadi_zeros;
   /* #56: @2 = input[2][9] */
@@ -8639,7 +8830,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   /* #60: output[0][9] = @0 */
-  if (res[0]) casadi_copy(w00, 53, res[0]+477);
+  if (res[0]) casadi_copy(w00, 60, res[0]+540);
   /* #61: output[1][0] = @6 */
   casadi_copy(w06, 120, res[1]);
   /* #62: output[1][1] = @7 */
@@ -8663,10 +8854,10 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_stsmc_printed_step_encoders_block_acc10_acc10:(S[53],p[14x100],pn[14x100],gains[8x100],c[11x100])->(S_next[53x100],Y[30x400]) */
+/* spherical_stsmc_printed_step_encoders_block_acc10_acc10:(S[60],p[14x100],pn[14x100],gains[8x100],c[11x100])->(S_next[60x100],Y[30x400]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+1619, *w05=w+1672, *w06=w+2202, *w07=w+3402, *w08=w+4602, *w09=w+5802, *w10=w+7002, *w11=w+8202, *w12=w+9402, *w13=w+10602, *w14=w+11802;
-  casadi_real *w15=w+13002;
+  casadi_real **res1=res+2, *w00=w+1633, *w05=w+1693, *w06=w+2293, *w07=w+3493, *w08=w+4693, *w09=w+5893, *w10=w+7093, *w11=w+8293, *w12=w+9493, *w13=w+10693, *w14=w+11893;
+  casadi_real *w15=w+13093;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8688,9 +8879,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+140 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -8709,9 +8900,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+280 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -8730,9 +8921,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+420 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -8751,9 +8942,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+560 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -8772,9 +8963,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @1 = input[1][5] */
   wr01 = arg[1] ? arg[1]+700 : casadi_zeros;
   /* #37: @2 = input[2][5] */
@@ -8793,9 +8984,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w11;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2650);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #43: @1 = input[1][6] */
   wr01 = arg[1] ? arg[1]+840 : casadi_zeros;
   /* #44: @2 = input[2][6] */
@@ -8814,9 +9005,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w12;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3180);
+  if (res[0]) casadi_copy(w05, 600, res[0]+3600);
   /* #49: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #50: @1 = input[1][7] */
   wr01 = arg[1] ? arg[1]+980 : casadi_zeros;
   /* #51: @2 = input[2][7] */
@@ -8835,9 +9026,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #55: output[0][7] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+3710);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4200);
   /* #56: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #57: @1 = input[1][8] */
   wr01 = arg[1] ? arg[1]+1120 : casadi_zeros;
   /* #58: @2 = input[2][8] */
@@ -8856,9 +9047,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w14;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #62: output[0][8] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4240);
+  if (res[0]) casadi_copy(w05, 600, res[0]+4800);
   /* #63: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #64: @1 = input[1][9] */
   wr01 = arg[1] ? arg[1]+1260 : casadi_zeros;
   /* #65: @2 = input[2][9] */
@@ -8877,7 +9068,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w15;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #69: output[0][9] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+4770);
+  if (res[0]) casadi_copy(w05, 600, res[0]+5400);
   /* #70: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #71: output[1][1] = @7 */
@@ -8901,9 +9092,9 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_stsmc_printed_acc_encoders:(S[53],p[14x250],pn[14x250],gains[8x250],c[11x250])->(S_next[53x250],Y[30x1000]) */
+/* spherical_stsmc_printed_acc_encoders:(S[60],p[14x250],pn[14x250],gains[8x250],c[11x250])->(S_next[60x250],Y[30x1000]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real **res1=res+2, *w00=w+14672, *w05=w+14725, *w06=w+15255, *w07=w+16455, *w08=w+17655, *w09=w+18855, *w10=w+20055, *w15=w+21255, *w16=w+26555, *w17=w+38555;
+  casadi_real **res1=res+2, *w00=w+14763, *w05=w+14823, *w06=w+15423, *w07=w+16623, *w08=w+17823, *w09=w+19023, *w10=w+20223, *w15=w+21423, *w16=w+27423, *w17=w+39423;
   const casadi_real **arg1=arg+5, *wr00, *wr01, *wr02, *wr03, *wr04, *wr11, *wr12, *wr13, *wr14;
   /* #0: @0 = input[0][0] */
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -8925,9 +9116,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #6: output[0][0] = @5 */
-  casadi_copy(w05, 530, res[0]);
+  casadi_copy(w05, 600, res[0]);
   /* #7: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #8: @1 = input[1][1] */
   wr01 = arg[1] ? arg[1]+140 : casadi_zeros;
   /* #9: @2 = input[2][1] */
@@ -8946,9 +9137,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w07;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #13: output[0][1] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+530);
+  if (res[0]) casadi_copy(w05, 600, res[0]+600);
   /* #14: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #15: @1 = input[1][2] */
   wr01 = arg[1] ? arg[1]+280 : casadi_zeros;
   /* #16: @2 = input[2][2] */
@@ -8967,9 +9158,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w08;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #20: output[0][2] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1060);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1200);
   /* #21: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #22: @1 = input[1][3] */
   wr01 = arg[1] ? arg[1]+420 : casadi_zeros;
   /* #23: @2 = input[2][3] */
@@ -8988,9 +9179,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w09;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #27: output[0][3] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+1590);
+  if (res[0]) casadi_copy(w05, 600, res[0]+1800);
   /* #28: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #29: @1 = input[1][4] */
   wr01 = arg[1] ? arg[1]+560 : casadi_zeros;
   /* #30: @2 = input[2][4] */
@@ -9009,9 +9200,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   /* #34: output[0][4] = @5 */
-  if (res[0]) casadi_copy(w05, 530, res[0]+2120);
+  if (res[0]) casadi_copy(w05, 600, res[0]+2400);
   /* #35: {NULL, @0} = horzsplit(@5) */
-  casadi_copy(w05+477, 53, w00);
+  casadi_copy(w05+540, 60, w00);
   /* #36: @11 = input[1][5] */
   wr11 = arg[1] ? arg[1]+700 : casadi_zeros;
   /* #37: @12 = input[2][5] */
@@ -9030,9 +9221,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w16;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #41: output[0][5] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+2650);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+3000);
   /* #42: {NULL, @0} = horzsplit(@15) */
-  casadi_copy(w15+5247, 53, w00);
+  casadi_copy(w15+5940, 60, w00);
   /* #43: @11 = input[1][6] */
   wr11 = arg[1] ? arg[1]+2100 : casadi_zeros;
   /* #44: @12 = input[2][6] */
@@ -9051,7 +9242,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[1]=w17;
   if (casadi_f4(arg1, res1, iw, w, 0)) return 1;
   /* #48: output[0][6] = @15 */
-  if (res[0]) casadi_copy(w15, 5300, res[0]+7950);
+  if (res[0]) casadi_copy(w15, 6000, res[0]+9000);
   /* #49: output[1][0] = @6 */
   casadi_copy(w06, 1200, res[1]);
   /* #50: output[1][1] = @7 */
@@ -9069,10 +9260,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
-/* spherical_stsmc_printed_chunk_encoders:(S0[53],p[14],pn[14],gains[8],c[11])->(S_end[53],Y[30x1000]) */
+/* spherical_stsmc_printed_chunk_encoders:(S0[60],p[14],pn[14],gains[8],c[11])->(S_end[60],Y[30x1000]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+2, *rr, *w0=w+55725, *w2=w+55778, *w3=w+59278, *w5=w+62778, *w7=w+64778, *w8=w+67528, *w9=w+80778;
+  casadi_real **res1=res+2, *rr, *w0=w+56593, *w2=w+56653, *w3=w+60153, *w5=w+63653, *w7=w+65653, *w8=w+68403, *w9=w+83403;
   const casadi_real **arg1=arg+5, *cs, *wr0, *wr1, *wr4, *wr6;
   /* #0: @0 = input[0][0] */
   wr0 = arg[0] ? arg[0] : casadi_zeros;
@@ -9109,10 +9300,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[0]=w8;
   res1[1]=w9;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  /* #10: @0 = @8[13197:13250] */
-  for (rr=w0, cs=w8+13197; cs!=w8+13250; cs+=1) *rr++ = *cs;
+  /* #10: @0 = @8[14940:15000] */
+  for (rr=w0, cs=w8+14940; cs!=w8+15000; cs+=1) *rr++ = *cs;
   /* #11: output[0][0] = @0 */
-  casadi_copy(w0, 53, res[0]);
+  casadi_copy(w0, 60, res[0]);
   /* #12: output[1][0] = @9 */
   casadi_copy(w9, 30000, res[1]);
   return 0;
@@ -9187,7 +9378,7 @@ CASADI_SYMBOL_EXPORT int spherical_stsmc_printed_chunk_encoders_work(casadi_int 
   if (sz_arg) *sz_arg = 25;
   if (sz_res) *sz_res = 10;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 110778;
+  if (sz_w) *sz_w = 113403;
   return 0;
 }
 
@@ -9195,7 +9386,7 @@ CASADI_SYMBOL_EXPORT int spherical_stsmc_printed_chunk_encoders_work_bytes(casad
   if (sz_arg) *sz_arg = 25*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 10*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 110778*sizeof(casadi_real);
+  if (sz_w) *sz_w = 113403*sizeof(casadi_real);
   return 0;
 }
 

@@ -34,7 +34,7 @@ int spherical_stsmc_printed_run_work_bytes(casadi_int *sz_arg, casadi_int* sz_re
 #define spherical_stsmc_printed_run_SZ_ARG 25
 #define spherical_stsmc_printed_run_SZ_RES 5
 #define spherical_stsmc_printed_run_SZ_IW 0
-#define spherical_stsmc_printed_run_SZ_W 37521
+#define spherical_stsmc_printed_run_SZ_W 40148
 void spherical_stsmc_printed_run_casadi_version(int* major, int* minor, int* patch);
 int spherical_stsmc_printed_run_casadi_int_size(void);
 int spherical_stsmc_printed_run_casadi_real_size(void);

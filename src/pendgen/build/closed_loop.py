@@ -44,6 +44,7 @@ from pendgen.core.loop import (
     CHUNK,
     N_SUB,
     SCENARIO_ENTRIES,
+    SETTLING_BAND,
     WHEELS,
     LoopLayout,
     loop_kind,
@@ -423,8 +424,11 @@ def _step_expressions(system: str, controller: str, n_sub: int, sensors: str):
     acc = {}
     in_ss = t_next >= c["t_ss"]
     for q in lay.tracked:
-        acc[f"maxabs_{q}"] = ca.if_else(
-            live, ca.fmax(S[idx[f"maxabs_{q}"]], ca.fabs(val[q])), S[idx[f"maxabs_{q}"]]
+        top = S[idx[f"maxabs_{q}"]]
+        acc[f"maxabs_{q}"] = ca.if_else(live, ca.fmax(top, ca.fabs(val[q])), top)
+        # strictly larger: the first sample of the largest magnitude, as NumPy's argmax
+        acc[f"maxdev_{q}"] = ca.if_else(
+            ca.logic_and(live, ca.fabs(val[q]) > top), val[q], S[idx[f"maxdev_{q}"]]
         )
         acc[f"ssmin_{q}"] = ca.if_else(
             ca.logic_and(live, in_ss), ca.fmin(S[idx[f"ssmin_{q}"]], val[q]), S[idx[f"ssmin_{q}"]]
@@ -432,6 +436,11 @@ def _step_expressions(system: str, controller: str, n_sub: int, sensors: str):
         acc[f"ssmax_{q}"] = ca.if_else(
             ca.logic_and(live, in_ss), ca.fmax(S[idx[f"ssmax_{q}"]], val[q]), S[idx[f"ssmax_{q}"]]
         )
+    for q in lay.pendulum:
+        # this sample's state outside the band: the settling time is the next sample's at
+        # least (the final state is checked from S_end, pendgen.sim.batch.metrics_from_S)
+        outside = ca.logic_and(live, ca.fabs(S[idx[q]]) > SETTLING_BAND)
+        acc[f"settle_{q}"] = ca.if_else(outside, t_next, S[idx[f"settle_{q}"]])
     acc["effort"] = S[idx["effort"]] + ca.if_else(live, ca.sumsqr(u) * Ts, 0)
     w_names = ["Fx", "Fy", "tau"]
     first = t < Ts / 2  # no previous command at the first sample

@@ -12,6 +12,7 @@ Plain data (and the integrator's formula, :func:`rk_step`): no SymPy, no CasADi.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -30,6 +31,7 @@ __all__ = [
     "WHEELS",
     "COMMANDS",
     "VOLTAGES",
+    "SETTLING_BAND",
     "LoopLayout",
     "loop_layout",
     "loop_kind",
@@ -111,6 +113,9 @@ SCENARIO_ENTRIES: tuple[str, ...] = (
 WHEELS: tuple[str, ...] = ("theta1", "theta2", "theta3")
 COMMANDS: tuple[str, ...] = ("Fx", "Fy", "tau")
 VOLTAGES: tuple[str, ...] = ("u1", "u2", "u3")
+#: rad: a pendulum angle has settled once it stays within this band (the settling time,
+#: kept in the loop as ``settle_<q>``; not from the paper, which gives no settling metric).
+SETTLING_BAND = math.radians(1.0)
 
 
 @dataclass(frozen=True)
@@ -178,6 +183,8 @@ def loop_layout(
     acc = (
         ["fell", "t_fell"]
         + [f"maxabs_{s}" for s in tracked]
+        + [f"maxdev_{s}" for s in tracked]  # the signed value where |s| was largest
+        + [f"settle_{q}" for q in pend]  # the sample after the last outside SETTLING_BAND
         + [f"ssmin_{s}" for s in tracked]
         + [f"ssmax_{s}" for s in tracked]
         + ["effort"]

@@ -280,7 +280,9 @@ def claims_task(task: dict, seed: np.random.SeedSequence) -> dict:
                 row = {
                     "fell": fell,
                     "t_fell": float(b.t_fall[i]) if fell else None,
-                    "max_deviation": {q: float(v[i]) for q, v in b.metrics["max_abs"].items()},
+                    "max_deviation": {
+                        q: float(v[i]) for q, v in b.metrics["max_deviation"].items()
+                    },
                     "steady_state_range": ss,
                     "duration": duration,
                 }
@@ -298,7 +300,7 @@ def claims_task(task: dict, seed: np.random.SeedSequence) -> dict:
                     "fell": fell,
                     "recovered": row["recovered"],
                     "t_fell": row["t_fell"],
-                    "max_abs": row["max_deviation"],
+                    "max_abs": {q: float(v[i]) for q, v in b.metrics["max_abs"].items()},
                     "steady_state_range": ss,
                     "control_effort": float(b.metrics["control_effort"][i]),
                 }

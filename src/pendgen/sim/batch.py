@@ -36,13 +36,20 @@ import numpy as np
 from pendgen.core.errors import InputError
 from pendgen.core.gains import load_gains
 from pendgen.core.interrupts import deferred
-from pendgen.core.loop import BATCH, CHUNK, SCENARIO_ENTRIES, LoopLayout, loop_kind
+from pendgen.core.loop import (
+    BATCH,
+    CHUNK,
+    SCENARIO_ENTRIES,
+    SETTLING_BAND,
+    LoopLayout,
+    loop_kind,
+)
 from pendgen.core.params import Parameters, load_params
 from pendgen.core.registry import SCENARIOS, SENSORS, check_choice, check_names, function_name
 from pendgen.core.scenarios import load_scenario
 from pendgen.runtime.layout import layout
 from pendgen.runtime.loader import load
-from pendgen.sim.cases import ResolvedCases, resolve_cases
+from pendgen.sim.cases import ResolvedCases, index_of, resolve_cases
 
 __all__ = [
     "BatchResult",
@@ -72,8 +79,10 @@ class BatchResult:
     t_fall : ndarray, shape (n,)
         When the fall was detected [s]; NaN for runs that balanced.
     metrics : dict
-        The metrics of :func:`pendgen.simulate`, each value an array of length n
-        (``steady_state_range[q]`` of shape (n, 2), NaN where the window is empty).
+        The metrics the loop keeps (:func:`metrics_from_S`), those of
+        :func:`pendgen.simulate` bit for bit, each value an array of length n
+        (``steady_state_range[q]`` of shape (n, 2), NaN where the window is empty;
+        ``settling_time[q]`` NaN where :func:`pendgen.simulate` has None).
     cases : dict
         Every input of every run, fully resolved (name -> array of length n).
     t : ndarray or None
@@ -104,11 +113,13 @@ class _Where:
     """Positions in a layout's ``S`` and ``Y`` that the metrics and signals read."""
 
     fell: int
-    t_fell: int
-    effort: int
-    metrics: list[int]  # maxabs_<q>, ssmin_<q>, ssmax_<q> of the tracked q, tv_<wheel>
-    state_s: list[int]  # the plant states in S
-    state_y: list[int]  # ... and in Y
+    # maxabs_, ssmin_, ssmax_, maxdev_<q> of the tracked q, tv_<wheel>, settle_<q> and the
+    # angles q of the pendulum, fell, t_fell, effort: the rows of metrics_from_S's gather
+    metrics: list[int]
+    state_s: list[int] | slice  # the plant states in S
+    state_y: list[int] | slice  # ... and in Y
+    t_row: int  # t in Y
+    fell_row: int  # fell in Y
     y_rows: list[tuple[str, int, str]]  # (signal, row in Y, "state" / "held" / "fell")
 
 
@@ -123,15 +134,18 @@ def _where(lay: LoopLayout) -> _Where:
         return hit[1]
     s = {name: i for i, name in enumerate(lay.S)}
     y = {name: i for i, name in enumerate(lay.Y)}
-    kinds = ("maxabs", "ssmin", "ssmax")
+    kinds = ("maxabs", "ssmin", "ssmax", "maxdev")
     w = _Where(
         fell=s["fell"],
-        t_fell=s["t_fell"],
-        effort=s["effort"],
         metrics=[s[f"{k}_{q}"] for k in kinds for q in lay.tracked]
-        + [s[f"tv_{w}"] for w in _WHEELS],
-        state_s=[s[q] for q in lay.plant_states],
-        state_y=[y[q] for q in lay.plant_states],
+        + [s[f"tv_{w}"] for w in _WHEELS]
+        + [s[f"settle_{q}"] for q in lay.pendulum]
+        + [s[q] for q in lay.pendulum]
+        + [s["fell"], s["t_fell"], s["effort"]],
+        state_s=index_of([s[q] for q in lay.plant_states]),
+        state_y=index_of([y[q] for q in lay.plant_states]),
+        t_row=y["t"],
+        fell_row=y["fell"],
         y_rows=[
             (name, r, "state" if name in lay.plant_states else name if name == "fell" else "held")
             for name, r in y.items()
@@ -143,22 +157,35 @@ def _where(lay: LoopLayout) -> _Where:
 
 
 def metrics_from_S(lay: LoopLayout, S: np.ndarray) -> dict:
-    """The metrics accumulated inside the loop, from final loop vectors ``S`` (n x len(S))."""
+    """The metrics accumulated inside the loop, from final loop vectors ``S`` (n x len(S)).
+
+    ``max_deviation[q]`` is the signed value of ``q`` where ``|q|`` was largest (its first
+    such sample); ``settling_time[q]`` of a pendulum angle the time of the sample after the
+    last one outside :data:`~pendgen.core.loop.SETTLING_BAND` (0 if none was), NaN for a
+    run that fell or whose final state is outside the band.
+    """
     w = _where(lay)
-    nq = len(lay.tracked)
+    nq, npend, n = len(lay.tracked), len(lay.pendulum), S.shape[0]
     # one gather: rows of a (metric, n) copy, each metric its own contiguous array
     M = S[:, w.metrics].T.copy()
-    lo, hi = M[nq : 2 * nq], M[2 * nq : 3 * nq]
-    ss = np.stack([lo, hi], axis=2)  # (q, n, 2)
-    ss[~(np.isfinite(lo) & np.isfinite(hi))] = np.nan
-    fell = S[:, w.fell] > 0.5
+    tv = 4 * nq
+    settle, angles = M[tv + 3 : tv + 3 + npend], M[tv + 3 + npend : tv + 3 + 2 * npend]
+    fell_r, t_fell, effort = M[-3:]
+    ss = M[nq : 3 * nq].reshape(2, nq, n).transpose(1, 2, 0).copy()  # (q, n, [min, max])
+    ok = np.isfinite(M[nq : 3 * nq])
+    ss[~(ok[:nq] & ok[nq:])] = np.nan
+    fell = fell_r > 0.5
+    settle[(np.abs(angles) > SETTLING_BAND) | fell] = np.nan
+    t_fell[~fell] = np.nan
     return {
         "fell": fell,
-        "t_fell": np.where(fell, S[:, w.t_fell], np.nan),
+        "t_fell": t_fell,
         "max_abs": dict(zip(lay.tracked, M[:nq], strict=True)),
+        "max_deviation": dict(zip(lay.tracked, M[3 * nq : tv], strict=True)),
         "steady_state_range": dict(zip(lay.tracked, ss, strict=True)),
-        "control_effort": S[:, w.effort].copy(),
-        "chattering": dict(zip(_WHEELS, M[3 * nq :], strict=True)),
+        "settling_time": dict(zip(lay.pendulum, settle, strict=True)),
+        "control_effort": effort,
+        "chattering": dict(zip(_WHEELS, M[tv : tv + 3], strict=True)),
     }
 
 
@@ -456,7 +483,6 @@ def recorded_signals(
     """
     lay = layout(system)
     w = _where(lay)
-    t_row, fell_row = lay.Y.index("t"), lay.Y.index("fell")
     step = None  # the step function, loaded once when a run needs its final command
     out = []
     for i, Y in enumerate(Ys):
@@ -470,12 +496,12 @@ def recorded_signals(
         if C is None:
             C = np.empty((m + 2, len(lay.Y)))
             C[1 : m + 1] = Y.T
-        C[0, t_row] = 0.0
+        C[0, w.t_row] = 0.0
         C[0, w.state_y] = rc.S0[i, w.state_s]
         fell = bool(S_end[i, w.fell] > 0.5)
         if fell:
             # the sample whose step detected the fall: its state did not happen (frozen)
-            k = int(np.argmax(Y[fell_row] > 0.5))
+            k = int(np.argmax(Y[w.fell_row] > 0.5))
             T = k + 1
         else:
             T = m + 1
@@ -494,7 +520,7 @@ def recorded_signals(
                 sig[name] = np.zeros(T)
                 if fell:
                     sig[name][-1] = 1.0
-        out.append((states[t_row], sig))
+        out.append((states[w.t_row], sig))
     return out
 
 

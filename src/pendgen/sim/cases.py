@@ -146,8 +146,8 @@ def initial_states(
     """The loop vector ``S`` at t = 0 for each run, shape (n, len(S)).
 
     The encoders start at the true angle quantized (zeroed at rest upright), the dead
-    reckoning at the true pose; the maxima at the initial values; the steady-state ranges
-    empty.
+    reckoning at the true pose; the maxima (and the signed values there) at the initial
+    values; the settling times at 0; the steady-state ranges empty.
     """
     lay = layout(system)
     X0 = np.zeros((n, len(lay.plant_states)))
@@ -166,25 +166,46 @@ def _initial_states(lay: LoopLayout, X0: np.ndarray, pend_counts) -> np.ndarray:
     S[:, col.hat] = S[:, col.pose]
     S[:, col.t_fell] = -1.0
     S[:, col.maxabs] = np.abs(S[:, col.tracked])
+    S[:, col.maxdev] = S[:, col.tracked]
+    S[:, col.settle] = 0.0  # never outside the band yet
     S[:, col.ssmin] = math.inf
     S[:, col.ssmax] = -math.inf
     return S
+
+
+_Index = list[int] | slice
+
+
+def index_of(positions: list[int]) -> list[int] | slice:
+    """``positions`` as an index: a slice if they are consecutive and ascending, else the list.
+
+    NumPy indexes with a slice faster than with a list, and a slice gives a view.
+
+    >>> index_of([3, 4, 5]), index_of([3, 5])
+    (slice(3, 6, None), [3, 5])
+    """
+    if positions and positions == list(range(positions[0], positions[0] + len(positions))):
+        return slice(positions[0], positions[0] + len(positions))
+    return positions
 
 
 @dataclass(frozen=True)
 class _Columns:
     """Where :func:`initial_states` writes in a layout's ``S``."""
 
-    states: list[int]  # the plant states
+    # index lists, or slices where they are contiguous (index_of)
+    states: _Index  # the plant states
     t_fell: int
-    pendulum: list[int]
-    prev: list[int]  # <q>_prev of the pendulum angles q
-    pose: list[int]
-    hat: list[int]  # the dead reckoning of x, y, phi
-    tracked: list[int]
-    maxabs: list[int]
-    ssmin: list[int]
-    ssmax: list[int]
+    pendulum: _Index
+    prev: _Index  # <q>_prev of the pendulum angles q
+    pose: _Index
+    hat: _Index  # the dead reckoning of x, y, phi
+    tracked: _Index
+    maxabs: _Index
+    maxdev: _Index
+    settle: _Index
+    ssmin: _Index
+    ssmax: _Index
 
 
 _columns_cache: dict[int, tuple[LoopLayout, _Columns]] = {}
@@ -195,17 +216,23 @@ def _columns(lay: LoopLayout) -> _Columns:
     if hit is not None and hit[0] is lay:
         return hit[1]
     col = {name: i for i, name in enumerate(lay.S)}
+
+    def at(names) -> _Index:
+        return index_of([col[q] for q in names])
+
     cols = _Columns(
-        states=[col[q] for q in lay.plant_states],
+        states=at(lay.plant_states),
         t_fell=col["t_fell"],
-        pendulum=[col[q] for q in lay.pendulum],
-        prev=[col[f"{q}_prev"] for q in lay.pendulum],
-        pose=[col[q] for q in ("x", "y", "phi")],
-        hat=[col[f"{q}_hat"] for q in ("x", "y", "phi")],
-        tracked=[col[q] for q in lay.tracked],
-        maxabs=[col[f"maxabs_{q}"] for q in lay.tracked],
-        ssmin=[col[f"ssmin_{q}"] for q in lay.tracked],
-        ssmax=[col[f"ssmax_{q}"] for q in lay.tracked],
+        pendulum=at(lay.pendulum),
+        prev=at(f"{q}_prev" for q in lay.pendulum),
+        pose=at(("x", "y", "phi")),
+        hat=at(f"{q}_hat" for q in ("x", "y", "phi")),
+        tracked=at(lay.tracked),
+        maxabs=at(f"maxabs_{q}" for q in lay.tracked),
+        maxdev=at(f"maxdev_{q}" for q in lay.tracked),
+        settle=at(f"settle_{q}" for q in lay.pendulum),
+        ssmin=at(f"ssmin_{q}" for q in lay.tracked),
+        ssmax=at(f"ssmax_{q}" for q in lay.tracked),
     )
     _columns_cache[id(lay)] = (lay, cols)
     return cols
@@ -225,7 +252,9 @@ class _Names:
     rnames: tuple[str, ...]
     groups: dict[str, list[str]]  # kind -> names, for the message of an unknown name
     known: frozenset[str]
-    kinds: dict[str, object]  # gain -> "pos" / "nonneg" (SCHEMA)
+    gain_col: dict[str, int]  # gain -> its column
+    settable_idx: list[int]  # the columns of the settable gains
+    nonneg: np.ndarray  # of the settable gains: may be 0 (SCHEMA's "nonneg"), bool
 
 
 _names_cache: dict[tuple[str, str], _Names] = {}
@@ -251,6 +280,7 @@ def _names(system: str, controller: str) -> _Names:
         "scenario constant": list(_SETTABLE_SCENARIO),
     }
     table = "smc" if controller == "smc" else "stsmc"
+    kinds = {**SCHEMA[system]["pd"], **SCHEMA[system][table]}
     names = _names_cache[system, controller] = _Names(
         manifest=manifest,
         states=tuple(lay.plant_states),
@@ -262,7 +292,9 @@ def _names(system: str, controller: str) -> _Names:
         rnames=tuple(rnames),
         groups=groups,
         known=frozenset(name for names in groups.values() for name in names),
-        kinds={**SCHEMA[system]["pd"], **SCHEMA[system][table]},
+        gain_col={g: j for j, g in enumerate(order)},
+        settable_idx=[order.index(g) for g in settable],
+        nonneg=np.array([kinds.get(g) == "nonneg" for g in settable], dtype=bool),
     )
     return names
 
@@ -344,12 +376,17 @@ def resolve_cases(
     check_physical_columns(nm.p_order, pm, where=f"{system} plant parameters", order=nm.pkeys)
     if nominal is None:
         pnm = pm.copy()
-        for j, k in enumerate(nm.p_order):
-            if val and f"nominal.{k}" in val:
-                pnm[:, j] = val[f"nominal.{k}"]
+        given = [j for j, k in enumerate(nm.p_order) if val and f"nominal.{k}" in val]
+        for j in given:
+            pnm[:, j] = val[f"nominal.{nm.p_order[j]}"]
+        unchecked = bool(given)  # else a copy of the true parameters, checked above
     else:
         pnm = _block(nm.p_order, [nominal[k] for k in nm.p_order], val, n, "nominal.")
-    check_physical_columns(nm.p_order, pnm, where=f"{system} nominal parameters", order=nm.pkeys)
+        unchecked = True
+    if unchecked:
+        check_physical_columns(
+            nm.p_order, pnm, where=f"{system} nominal parameters", order=nm.pkeys
+        )
     gm, wm = _gain_matrix(system, controller, nm, gains, val, n, pnm)
     ts = SCENARIO_ENTRIES.index("Ts")
     gm[:, nm.gains.index("Ts")] = cm[:, ts]
@@ -379,14 +416,13 @@ def _gain_matrix(
     table = gains["smc"] if controller == "smc" else gains["stsmc"]
     base_gain = {**gains["pd"], **(table if controller != "lqr" else {})}
     gm = np.empty((n, len(nm.gains)))
-    col = {g: j for j, g in enumerate(nm.gains)}
-    idx = [col[g] for g in nm.settable]
-    gm[:, idx] = [float(base_gain[g]) for g in nm.settable]
-    for g in nm.settable:
+    col, idx, nonneg = nm.gain_col, nm.settable_idx, nm.nonneg
+    settable = np.empty((n, len(idx)))
+    settable[:] = [float(base_gain[g]) for g in nm.settable]
+    for j, g in enumerate(nm.settable):
         if val and g in val:
-            gm[:, col[g]] = val[g]
-    nonneg = [nm.kinds.get(g) == "nonneg" for g in nm.settable]
-    settable = gm[:, idx]
+            settable[:, j] = val[g]
+    gm[:, idx] = settable
     low = np.where(nonneg, settable < 0, settable <= 0)
     if low.any():
         j = int(np.argmax(low.any(axis=0)))

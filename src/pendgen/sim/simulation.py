@@ -18,7 +18,7 @@ import numpy as np
 
 from pendgen.core.errors import InputError
 from pendgen.core.gains import load_gains
-from pendgen.core.loop import LoopLayout
+from pendgen.core.loop import SETTLING_BAND, LoopLayout
 from pendgen.core.params import Parameters, load_params
 from pendgen.core.registry import check_names
 from pendgen.runtime.layout import layout
@@ -178,9 +178,8 @@ def simulate(
     S_end, Ys = run_cases(system, controller, job.rc, job.n_chunks, record=True, progress=progress)
     assert Ys is not None  # signals were recorded
     ((t, signals),) = recorded_signals(system, controller, job.rc, S_end, Ys)  # a fall ends early
-    metrics = _loop_metrics(job.layout, S_end[0])
+    metrics = _loop_metrics(job.layout, S_end[0], float(t[-1]))
     fell = metrics["fell"]
-    metrics.update(_trajectory_metrics(system, t, signals))
     return SimulationResult(
         system=system,
         controller=controller,
@@ -196,48 +195,34 @@ def simulate(
     )
 
 
-def _loop_metrics(lay: LoopLayout, S: np.ndarray) -> dict[str, Any]:
+def _loop_metrics(lay: LoopLayout, S: np.ndarray, t_end: float) -> dict[str, Any]:
     """:func:`pendgen.sim.batch.metrics_from_S` of one final loop vector, as Python numbers.
 
-    ``None`` stands for a fall time or a steady-state range that does not exist.
+    ``None`` stands for a fall time, a settling time or a steady-state range that does not
+    exist. ``t_end`` is the time of the last recorded sample.
     """
     m = metrics_from_S(lay, S[None, :])
+
+    def one(arrays: dict) -> dict[str, float]:
+        return {k: v.item(0) for k, v in arrays.items()}
+
     fell = bool(m["fell"][0])
     return {
         "fell": fell,
-        "t_fell": float(m["t_fell"][0]) if fell else None,
-        "max_abs": {q: float(v[0]) for q, v in m["max_abs"].items()},
+        "t_fell": m["t_fell"].item(0) if fell else None,
+        "max_abs": one(m["max_abs"]),
         "steady_state_range": {
-            q: None if np.isnan(v[0]).any() else [float(v[0, 0]), float(v[0, 1])]
+            q: None if (w := v[0].tolist())[0] != w[0] or w[1] != w[1] else w  # NaN: empty
             for q, v in m["steady_state_range"].items()
         },
-        "control_effort": float(m["control_effort"][0]),
-        "chattering": {w: float(v[0]) for w, v in m["chattering"].items()},
-    }
-
-
-def _trajectory_metrics(system: str, t: np.ndarray, sig: dict) -> dict:
-    lay = layout(system)
-    maxdev: dict[str, float] = {}
-    size = {q: np.abs(sig[q]) for q in lay.tracked}
-    for q in lay.tracked:
-        maxdev[q] = float(sig[q][int(np.argmax(size[q]))])
-    settle: dict[str, float | None] = {}
-    band = math.radians(1.0)
-    for q in lay.pendulum:
-        outside = np.nonzero((size[q] if q in size else np.abs(sig[q])) > band)[0]
-        if sig["fell"][-1] > 0.5:
-            settle[q] = None
-        elif outside.size == 0:
-            settle[q] = 0.0
-        else:
-            last = outside[-1]
-            settle[q] = float(t[last + 1]) if last + 1 < t.size else None
-    return {
-        "max_deviation": maxdev,
-        "settling_time": settle,
-        "settling_band_rad": band,
-        "duration": float(t[-1]),
+        "control_effort": m["control_effort"].item(0),
+        "chattering": one(m["chattering"]),
+        "max_deviation": one(m["max_deviation"]),
+        "settling_time": {
+            q: None if math.isnan(t) else t for q, t in one(m["settling_time"]).items()
+        },
+        "settling_band_rad": SETTLING_BAND,
+        "duration": t_end,
         "units": {q: SIGNAL_UNITS[q] for q in lay.tracked}
         | {
             "control_effort": "V^2 s",
