@@ -66,7 +66,11 @@ def configure(p: argparse.ArgumentParser) -> None:
         "on the grid; 0 0 skips; at most "
         f"{MAX_RUNS:,} runs over 3 controllers x 2 systems)",
     )
-    p.add_argument("--no-erratum", action="store_true", help="skip pendgen verify (~20 s)")
+    p.add_argument(
+        "--no-erratum",
+        action="store_true",
+        help="skip pendgen verify (~20 s once, then cached by its sources)",
+    )
     p.add_argument(
         "--no-fit",
         action="store_true",

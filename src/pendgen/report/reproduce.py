@@ -29,6 +29,7 @@ The definitions the tables and claims use are in :mod:`pendgen.report.section5`.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import multiprocessing as mp
@@ -72,6 +73,7 @@ from pendgen.report.study_cache import (
     cached_study,
     lookup_fit,
     lookup_study,
+    study_cache_dir,
 )
 from pendgen.report.tunings import (
     ClaimsUnder,
@@ -83,7 +85,16 @@ from pendgen.report.tunings import (
     tuning_gains,
 )
 
-__all__ = ["Settings", "ReproduceResult", "reproduce", "erratum_summary", "git_commit"]
+__all__ = [
+    "Settings",
+    "ReproduceResult",
+    "reproduce",
+    "erratum_summary",
+    "erratum_key",
+    "lookup_erratum",
+    "cached_erratum",
+    "git_commit",
+]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -106,7 +117,8 @@ class Settings:
     basin : tuple of int
         Basin grid (angles, rates); ``(0, 0)`` skips it.
     erratum : bool
-        Run ``pendgen verify`` for the erratum summary (about 20 s, in a second process).
+        Run ``pendgen verify`` for the erratum summary (about 20 s in a second process, once:
+        cached by its sources, :func:`erratum_key`).
     study_samples : int
         Morris trajectories of the quick claims study behind "What decides each claim"
         (:mod:`pendgen.report.study_cache`, cached between runs); 0 skips it.
@@ -218,7 +230,7 @@ class ReproduceResult:
     files: list[Path]
 
 
-# -- erratum (in a second process: it is pure SymPy work, ~20 s) --------------------------------
+# -- erratum (in a second process: it is pure SymPy work, ~20 s; cached by its sources) ------
 def erratum_summary() -> dict:
     """``pendgen verify`` over every transcribed equation: counts, mismatches, Markdown."""
     from pendgen.paper.verify import render, summary, verify
@@ -233,6 +245,58 @@ def erratum_summary() -> dict:
         ],
         "markdown": render(res, "markdown"),
     }
+
+
+def erratum_key() -> str:
+    """The cache key of the erratum: SHA-256 (hex, 16 digits) of what ``verify`` reads.
+
+    Every source file of the packages the derivation and the comparison live in
+    (``pendgen.core``, ``.symbolic``, ``.paper``, ``.design`` and ``derivations``), with the
+    SymPy, NumPy and pendgen versions: any change there verifies again.
+    """
+    import numpy as np
+    import sympy
+
+    import pendgen
+    from pendgen.core.sources import module_file
+
+    pkg = Path(str(pendgen.__file__)).parent
+    roots = [pkg / d for d in ("core", "symbolic", "paper", "design")]
+    init = module_file("derivations")  # found, not imported
+    if init is not None:
+        roots.append(init.parent)
+    h = hashlib.sha256(b"erratum\0")
+    for root in roots:
+        for f in sorted(root.rglob("*.py")):
+            h.update(f"{f.relative_to(root.parent)}".encode() + b"\0" + f.read_bytes() + b"\0")
+    h.update(f"{sympy.__version__} {np.__version__} {pendgen.__version__}".encode())
+    return h.hexdigest()[:16]
+
+
+def _erratum_file() -> Path:
+    return study_cache_dir() / "errata" / erratum_key() / "erratum.json"
+
+
+def lookup_erratum() -> dict | None:
+    """The cached erratum summary of these sources, or None (it must be computed)."""
+    try:
+        data = json.loads(_erratum_file().read_text())
+        data["summary"], data["markdown"]  # noqa: B018 -- another format is recomputed
+        return data
+    except (OSError, json.JSONDecodeError, KeyError, TypeError):
+        return None
+
+
+def cached_erratum() -> dict:
+    """:func:`erratum_summary`, from the cache or computed here and cached (atomically)."""
+    hit = lookup_erratum()
+    if hit is not None:
+        return hit
+    data = erratum_summary()
+    path = _erratum_file()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(path, json.dumps(data, sort_keys=True))
+    return data
 
 
 def git_commit() -> str:
@@ -346,7 +410,11 @@ def reproduce(  # noqa: C901 -- the driver: one block per report stage, read top
         if fit_cached is not None:
             log(f"quick fit reused from the cache {fit_cached.folder}")
     need_fit = fitted is None and st.fit and fit_cached is None
-    n_bg = int(st.erratum) + int(study is None and st.study_samples > 0 and cached is None)
+    erratum_hit = lookup_erratum() if st.erratum else None
+    if erratum_hit is not None:
+        log(f"erratum reused from the cache {_erratum_file().parent}")
+    need_erratum = st.erratum and erratum_hit is None
+    n_bg = int(need_erratum) + int(study is None and st.study_samples > 0 and cached is None)
     n_bg += int(need_fit)
     pool: ProcessPoolExecutor | None = None
     fut: Future | None = None
@@ -354,8 +422,8 @@ def reproduce(  # noqa: C901 -- the driver: one block per report stage, read top
     fit_fut: Future | None = None
     if n_bg:
         pool = ProcessPoolExecutor(max_workers=n_bg, mp_context=mp.get_context("spawn"))
-    if st.erratum and pool is not None:
-        fut = pool.submit(erratum_summary)
+    if need_erratum and pool is not None:
+        fut = pool.submit(cached_erratum)
     if pool is not None and need_fit:
         log("quick fit of the unreported values to Tables 1 and 2 started")
         fit_fut = pool.submit(cached_fit)
@@ -436,7 +504,7 @@ def reproduce(  # noqa: C901 -- the driver: one block per report stage, read top
                 f"{phases['Monte Carlo']:.1f} s"
             )
 
-        erratum = None
+        erratum = erratum_hit
         if fut is not None:
             t0 = time.perf_counter()
             try:
