@@ -214,3 +214,18 @@ def test_the_decides_section_states_the_numbers():
     assert "Under the matched tuning it does not hold (margin -0.4, -0.8 from the defaults)" in md
     assert "The tuning decides this verdict" in md
     assert sec.rows[8][1:4] == ["holds (+0.4)", "does not hold (-0.4)", "holds (+0.4)"]
+
+
+def test_one_morris_trajectory_analyses_without_numpy_warnings():
+    """The quick study's single trajectory: SALib's sigma is undefined, mu_star is not."""
+    import warnings
+
+    from pendgen.report import claims_study as cs
+
+    fs = cs.load_factors()
+    X = cs._sample(fs, "morris", 1, 0)
+    Y = np.random.default_rng(0).normal(size=X.shape[0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        idx = cs._indices(fs, "morris", X, Y)
+    assert set(idx) == {f.name for f in fs} and max(idx.values()) > 0

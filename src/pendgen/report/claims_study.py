@@ -27,6 +27,7 @@ import json
 import math
 import time
 import tomllib
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from importlib import resources
@@ -351,7 +352,11 @@ def _indices(factors, method: str, X: np.ndarray, Y: np.ndarray) -> dict[str, fl
     if method == "morris":
         from SALib.analyze import morris
 
-        r = morris.analyze(problem, X, Y, num_levels=MORRIS_LEVELS)
+        with np.errstate(invalid="ignore", divide="ignore"), warnings.catch_warnings():
+            # one trajectory gives one elementary effect per factor: SALib's sigma (ddof=1)
+            # is then undefined and NumPy warns; only mu_star is used
+            warnings.filterwarnings("ignore", "Degrees of freedom", RuntimeWarning)
+            r = morris.analyze(problem, X, Y, num_levels=MORRIS_LEVELS)
         vals = r["mu_star"]
     else:
         from SALib.analyze import sobol
