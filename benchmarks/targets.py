@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import os
+import random
 import subprocess
 import sys
 import time
@@ -147,8 +148,9 @@ def outside_share(*, duration: float, repeats: int) -> dict:
     ``Function.buffer``, writing the per-sample outputs as ``simulate`` must: into a fresh
     buffer of the whole run (each chunk its rows). The older reference, every chunk
     writing one reused 1 s buffer (which stays in cache), is measured beside it. The three
-    are timed in turn, ``repeats`` rounds, so that a slower phase of a shared machine
-    falls on all of them; the minimum of each is taken.
+    are timed in turn, in a shuffled order each round (``repeats`` rounds, at least 30), so
+    that a slower phase of a shared machine falls on all of them and none always follows
+    the same one; the minimum of each is taken.
     """
     kw = {"scenario": "disturbance", "duration": duration}
     sc = load_scenario("rotary", "disturbance")
@@ -170,11 +172,12 @@ def outside_share(*, duration: float, repeats: int) -> dict:
     for i, a in enumerate(ins, start=1):
         buf.set_arg(i, memoryview(a))
     n_chunks = round(duration)
-    kept: list = []  # the last two results stay alive, as a caller's would
+    kept: dict[str, list] = {"loop": [], "simulate": []}
 
-    def keep(x) -> None:
-        kept.append(x)
-        del kept[:-2]
+    def keep(name: str, x) -> None:
+        """The last two results of each stay alive, as a caller's would (each its own)."""
+        kept[name].append(x)
+        del kept[name][:-2]
 
     def run_buffer() -> None:
         Y = np.empty(n_chunks * ny)
@@ -183,7 +186,7 @@ def outside_share(*, duration: float, repeats: int) -> dict:
             buf.set_res(0, memoryview(S[(k + 1) % 2]))
             buf.set_res(1, memoryview(Y[k * ny : (k + 1) * ny]))
             trigger()
-        keep(Y)
+        keep("loop", Y)
 
     one = np.empty(ny)
 
@@ -195,15 +198,18 @@ def outside_share(*, duration: float, repeats: int) -> dict:
             trigger()
 
     def sim() -> None:
-        keep(pendgen.simulate("rotary", "stsmc", **kw))
+        keep("simulate", pendgen.simulate("rotary", "stsmc", **kw))
 
     fns = {"simulate": sim, "loop": run_buffer, "loop_reused": reused_buffer}
     wall: dict[str, list[float]] = {k: [] for k in fns}
     cpu: dict[str, list[float]] = {k: [] for k in fns}
     for fn in fns.values():
         fn()  # load and compile outside the timing
+    order = list(fns.items())
+    rng = random.Random(0)
     for _ in range(max(repeats, 30)):
-        for name, fn in fns.items():
+        rng.shuffle(order)  # a call after another of them finds the caches that one left
+        for name, fn in order:
             w0, c0 = time.perf_counter(), time.process_time()
             fn()
             wall[name].append(time.perf_counter() - w0)
@@ -222,7 +228,7 @@ def outside_share(*, duration: float, repeats: int) -> dict:
         "outside_pct_vs_reused_buffer": 100 * (1 - w["loop_reused"] / w["simulate"]),
         "how": "pendgen.simulate (disturbance) against its _chunk calls through "
         "Function.buffer into a fresh run-length output buffer (and, beside, into one reused "
-        "1 s buffer), timed in turn, min of rounds",
+        "1 s buffer), timed in turn in shuffled order, min of rounds",
     }
 
 

@@ -227,7 +227,7 @@ def run_cases(  # noqa: C901 (three routes of one loop: recorded, one by one, ba
     lay = layout(system)
     fell = lay.s_index("fell")
     label = f"{system}/{controller}"
-    sensors = _sensors_of(rc)
+    sensors = rc.sensors
 
     def loop(kind: str):
         return load(function_name(system, controller, loop_kind(kind, sensors)))
@@ -451,15 +451,6 @@ class _Call:
             self._trigger()
 
 
-def _sensors_of(rc: ResolvedCases) -> str:
-    """The sensors of a batch (one choice for all its runs: ``sensors`` is not a case)."""
-    col = SCENARIO_ENTRIES.index("sensors")
-    enc = rc.c[:, col] > 0.5
-    if enc.any() != enc.all():
-        raise InputError("the runs of one batch must share their sensors")
-    return "encoders" if rc.n and enc[0] else "ideal"
-
-
 def _final_command(
     call: _Call, S_end: np.ndarray, rc: ResolvedCases, i: int, out: np.ndarray
 ) -> None:
@@ -506,7 +497,7 @@ def recorded_signals(
         else:
             T = m + 1
             if step is None:
-                kind = loop_kind("step", _sensors_of(rc))
+                kind = loop_kind("step", rc.sensors)
                 step = _Call.of(load(function_name(system, controller, kind)))
             _final_command(step, S_end[i], rc, i, C[m + 1])
         states, held = C[:T].T, C[1 : T + 1].T  # a signal is a row of one of these

@@ -75,6 +75,20 @@ class ResolvedCases:
     names: _Names = field(repr=False, compare=False)
 
     @cached_property
+    def sensors(self) -> str:
+        """The sensor model of the runs, ``"ideal"`` or ``"encoders"`` (one for all of them).
+
+        Raises
+        ------
+        InputError
+            When the runs differ in it (``sensors`` is not a case).
+        """
+        enc = self.c[:, SCENARIO_ENTRIES.index("sensors")] > 0.5
+        if enc.any() != enc.all():
+            raise InputError("the runs of one batch must share their sensors")
+        return "encoders" if self.n and enc[0] else "ideal"
+
+    @cached_property
     def values(self) -> dict[str, np.ndarray]:
         """Every input by name (see the class docstring)."""
         nm = self.names
