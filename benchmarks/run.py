@@ -92,8 +92,10 @@ def single_run(args: argparse.Namespace) -> dict:
     fast, slow = args.repeats, args.slow_repeats
     contenders = [
         (
-            "pendgen compiled loop",
-            "`rotary_stsmc_chunk` via `pendgen.load` (C), 1000 samples per call",
+            "pendgen compiled loop, DM calls",
+            "`rotary_stsmc_chunk` via `pendgen.load` (C), 1000 samples per call, called as a "
+            "plain `casadi.Function` (NumPy in, DM out, converted): the reference trajectory; "
+            "`pendgen.simulate` calls the same C through `Function.buffer` instead",
             peers.pendgen_chunk,
             fast,
             EXACT_TOL,

@@ -255,7 +255,7 @@ def many_runs(*, runs: int, duration: float, repeats: int = 1) -> dict:
         out[f"threads_{threads}"] = {"time_s": wall, "cpu_s": cpu}
     one, two = res[1], res[2]
     identical = _same(one.fell, two.fell) and _same(one.t_fall, two.t_fall)
-    for group in ("max_abs", "steady_state_range", "chattering"):
+    for group in ("max_abs", "max_deviation", "steady_state_range", "settling_time", "chattering"):
         for k in one.metrics[group]:
             identical &= _same(one.metrics[group][k], two.metrics[group][k])
     identical &= _same(one.metrics["control_effort"], two.metrics["control_effort"])

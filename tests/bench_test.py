@@ -34,7 +34,7 @@ def test_bench_quick_runs_and_agrees(tmp_path):
     assert res["meta"]["quick"] is True
     assert res["agreement"]["passed"] is True
     names = [c["name"] for c in res["single_run"]["contenders"]]
-    assert names[0] == "pendgen compiled loop" and len(names) == 6
+    assert names[0] == "pendgen compiled loop, DM calls" and len(names) == 6
     assert any("python-control" in n for n in names) and any("SciPy" in n for n in names)
     assert res["single_run"]["negative_control"]["detected"] is True
     for c in res["single_run"]["contenders"]:
@@ -46,7 +46,7 @@ def test_bench_quick_runs_and_agrees(tmp_path):
     }
     assert res["regeneration"]["derive_s"] > 0
     md = out.with_suffix(".md").read_text()
-    assert "| pendgen compiled loop |" in md and "QUICK" in md
+    assert "| pendgen compiled loop, DM calls |" in md and "QUICK" in md
     # JAX is an optional extra: its rows are there and agree, or skipped with the reason.
     if importlib.util.find_spec("jax") is None:
         assert "skipped" in res["jax"] and "JAX rows skipped" in r.stderr
