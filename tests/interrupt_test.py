@@ -187,3 +187,33 @@ def test_a_signal_after_the_work_is_done_does_not_kill_the_process(tmp_path):
         assert proc.returncode in (0, 130), (delay, proc.returncode, err)
         assert "Traceback" not in err, err
         assert (target / MARKER).is_file() and not _leftovers(target)
+
+
+_AFTER_DONE = r"""
+import os, signal, sys, time
+from pendgen.core import interrupts
+restore = interrupts.install(ignore_after={ignore})
+interrupts.done()
+try:
+    os.kill(os.getpid(), signal.SIGINT)
+    time.sleep(0.2)  # the handler runs here
+    print("ignored")
+except KeyboardInterrupt:
+    print("raised")
+finally:
+    restore()
+"""
+
+
+@pytest.mark.parametrize(("ignore", "expect"), [(True, "ignored"), (False, "raised")])
+def test_done_ignores_a_later_signal_only_for_the_console_script(ignore, expect):
+    """After done(), a signal changes nothing when installed with ignore_after (the console
+    script's end, where a raise could no longer be caught); as a library it still raises."""
+    out = subprocess.run(
+        [sys.executable, "-c", _AFTER_DONE.format(ignore=ignore)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == expect

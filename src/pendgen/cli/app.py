@@ -84,6 +84,22 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     restore = interrupts.install(ignore_after=console)
     try:
+        status = _command(argv)
+        interrupts.done()  # the console script ignores a signal from here on
+    except KeyboardInterrupt:  # came after the command ended, before done()
+        sys.stderr.write("pendgen: interrupted\n")
+        status = 130
+    except interrupts.Terminated:
+        sys.stderr.write("pendgen: terminated\n")
+        status = 143
+    finally:
+        restore()
+    return status
+
+
+def _command(argv: list[str]) -> int:
+    """Parse and run one command; its exit status (errors and interruptions reported)."""
+    try:
         chosen = next((a for a in argv if not a.startswith("-")), None)
         with interrupts.deferred():  # not in the middle of an extension's import
             parser = build_parser([chosen] if chosen in COMMANDS else [])
@@ -98,8 +114,6 @@ def main(argv: list[str] | None = None) -> int:
     except interrupts.Terminated:
         sys.stderr.write("pendgen: terminated\n")
         return 143
-    finally:
-        restore()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -12,7 +12,7 @@ from __future__ import annotations
 import signal
 from collections.abc import Callable
 
-__all__ = ["Terminated", "deferred", "install"]
+__all__ = ["Terminated", "deferred", "install", "done"]
 
 
 class Terminated(BaseException):
@@ -21,10 +21,14 @@ class Terminated(BaseException):
 
 _depth = 0
 _pending: type[BaseException] | None = None
+_ignore_when_done = False  # set by install(ignore_after=True)
+_done = False  # set by done(): the work is finished
 
 
 def _handler(signum: int, _frame: object) -> None:
     global _pending
+    if _done:
+        return  # the work is finished and its output complete: the status stays the command's
     exc = KeyboardInterrupt if signum == signal.SIGINT else Terminated
     if _depth:
         _pending = exc
@@ -74,6 +78,8 @@ def install(*, ignore_after: bool = False) -> Callable[[], None]:
     callable
         Restores the previous handlers (or ignores the signals, see ``ignore_after``).
     """
+    global _ignore_when_done, _done
+    _ignore_when_done, _done = ignore_after, False
     before = {s: signal.signal(s, _handler) for s in (signal.SIGINT, signal.SIGTERM)}
 
     def restore() -> None:
@@ -81,3 +87,14 @@ def install(*, ignore_after: bool = False) -> Callable[[], None]:
             signal.signal(s, signal.SIG_IGN if ignore_after else h)
 
     return restore
+
+
+def done() -> None:
+    """The work is finished: with ``install(ignore_after=True)``, ignore the signals from now.
+
+    One assignment, so that no signal can fall between the end of the work and the change:
+    one that comes before it raises inside the caller's ``try`` (and is reported as an
+    interruption), one after it is ignored. Without ``ignore_after`` this does nothing.
+    """
+    global _done
+    _done = _ignore_when_done
