@@ -109,9 +109,10 @@ def test_one_and_two_threads_are_bit_identical():
     two = simulate_many("rotary", "stsmc", cases, duration=2.0, threads=2)
     assert 0 < one.fell.sum() < n  # some fall, some balance
     assert np.array_equal(one.fell, two.fell)
-    for q in one.metrics["max_abs"]:
-        assert _same(one.metrics["max_abs"][q], two.metrics["max_abs"][q])
-        assert _same(one.metrics["steady_state_range"][q], two.metrics["steady_state_range"][q])
+    for group in ("max_abs", "max_deviation", "steady_state_range", "settling_time", "chattering"):
+        for q, v in one.metrics[group].items():
+            assert _same(v, two.metrics[group][q]), (group, q)
+    assert _same(one.metrics["control_effort"], two.metrics["control_effort"])
     assert _same(one.t_fall, two.t_fall)
 
 
