@@ -214,11 +214,15 @@ def batch_part(args: argparse.Namespace, single: dict | None = None) -> dict:
         f"  loop: {cost['ns_per_sample']:.0f} ns/sample wall, {cost['cpu_ns_per_sample']:.0f} "
         f"CPU, {cost['ops']} ops, {cost['cpu_ns_per_op']:.2f} ns/op"
     )
-    outside = targets.outside_share(duration=args.duration, repeats=args.repeats)
+    outside = targets.outside_share_in_child(duration=args.duration, repeats=args.repeats)
+    outside["in_bench_process"] = targets.outside_share(
+        duration=args.duration, repeats=args.repeats
+    )
     log(
         f"  outside the loop: {outside['outside_pct']:.0f} % wall, "
         f"{outside['outside_cpu_pct']:.0f} % CPU of {_fmt_t(outside['simulate_s'])} "
-        f"({outside['outside_pct_vs_reused_buffer']:.0f} % against a reused 1 s buffer)"
+        f"({outside['outside_pct_vs_reused_buffer']:.0f} % against a reused 1 s buffer; "
+        f"{outside['in_bench_process']['outside_pct']:.0f} % inside the bench process)"
     )
     many = targets.many_runs(runs=args.runs, duration=args.duration)
     log(
@@ -285,9 +289,10 @@ def batch_markdown(b: dict) -> list[str]:
             before["outside_pct"],
             f"{o['outside_pct']:.0f} % wall, {o['outside_cpu_pct']:.0f} % CPU (call "
             f"{_fmt_t(o['simulate_s'])}, loop {_fmt_t(o['loop_s'])} writing the run's "
-            f"buffer; against the loop writing one reused 1 s buffer "
-            f"({_fmt_t(o['loop_reused_buffer_s'])}): "
-            f"{o['outside_pct_vs_reused_buffer']:.0f} %)",
+            f"buffer, in a process of its own; against the loop writing one reused 1 s "
+            f"buffer ({_fmt_t(o['loop_reused_buffer_s'])}): "
+            f"{o['outside_pct_vs_reused_buffer']:.0f} %; inside the bench process, which "
+            f"holds every peer's modules: {o['in_bench_process']['outside_pct']:.0f} %)",
             target["outside_pct"],
         ),
         (
@@ -298,7 +303,8 @@ def batch_markdown(b: dict) -> list[str]:
             target["runs_10k_s"] + " (for 10,000 x 10 s)",
         ),
         (
-            "the same, 1 thread -> 2 threads",
+            f"the same, 1 thread -> 2 threads ({m.get('pieces', 1)} slices, each on 1 and on "
+            "2 threads in turn, times summed)",
             before["speedup"],
             f"{_fmt_t(t1)} -> {_fmt_t(t2)}: {m['speedup']:.2f}x (CPU time "
             f"{m['threads_1']['cpu_s']:.2f} s -> {m['threads_2']['cpu_s']:.2f} s: the work "

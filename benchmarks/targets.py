@@ -26,6 +26,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -42,6 +43,7 @@ __all__ = [
     "per_run_cases",
     "loop_cost",
     "outside_share",
+    "outside_share_in_child",
     "many_runs",
     "peak_memory",
 ]
@@ -232,27 +234,74 @@ def outside_share(*, duration: float, repeats: int) -> dict:
     }
 
 
+def outside_share_in_child(*, duration: float, repeats: int) -> dict:
+    """:func:`outside_share` measured in a fresh process, as a user's script would call.
+
+    The bench's own process holds the peers' modules and data (SymPy, SciPy,
+    python-control; ~240 MB), which a ``simulate`` call of a user does not share its
+    caches with; the figure of this process is measured beside it by the caller.
+    """
+    from pathlib import Path
+
+    here = str(Path(__file__).resolve().parent)
+    code = (
+        f"import json, sys; sys.path.insert(0, {here!r}); import targets; "
+        f"print(json.dumps(targets.outside_share(duration={duration!r}, repeats={repeats!r})))"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"outside-share child failed:\n{r.stderr[-3000:]}")
+    return json.loads(r.stdout.splitlines()[-1]) | {"process": "a fresh child process"}
+
+
 def _same(a, b) -> bool:
     a, b = np.asarray(a), np.asarray(b)
     return bool(np.array_equal(a, b, equal_nan=True))
 
 
-def many_runs(*, runs: int, duration: float, repeats: int = 1) -> dict:
-    """``runs`` runs x ``duration`` s with per-run everything, 1 and 2 threads."""
+def many_runs(*, runs: int, duration: float, repeats: int = 1, pieces: int = 4) -> dict:
+    """``runs`` runs x ``duration`` s with per-run everything, 1 and 2 threads.
+
+    The runs go in ``pieces`` consecutive slices, each run on 1 thread and then on 2 (the
+    order alternating from slice to slice), and the times are summed: the speed of this
+    shared machine drifts by tens of percent over a minute, and a 1-thread run in a slow
+    minute against a 2-thread run in a fast one (or the reverse) measured 1.24x and 2.01x
+    for the same code. Each slice pays its own drain of the batch at the end, so the
+    2-thread figure is, if anything, pessimistic. ``repeats`` is unused (one pass of each).
+    """
     cases = per_run_cases(runs)
-    out = {}
-    res = {}
-    for threads in (1, 2):
-
-        def go(threads=threads):
-            return pendgen.simulate_many(
-                "rotary", "stsmc", cases, scenario="nominal", duration=duration, threads=threads
+    bounds = np.linspace(0, runs, pieces + 1).round().astype(int)
+    wall = {1: 0.0, 2: 0.0}
+    cpu = {1: 0.0, 2: 0.0}
+    parts: dict[int, list] = {1: [], 2: []}
+    pendgen.simulate_many("rotary", "stsmc", {"beta": [0.0] * 64}, duration=1.0)
+    for k in range(pieces):
+        piece = {name: v[bounds[k] : bounds[k + 1]] for name, v in cases.items()}
+        for threads in (1, 2) if k % 2 == 0 else (2, 1):
+            w0, c0 = time.perf_counter(), time.process_time()
+            r = pendgen.simulate_many(
+                "rotary", "stsmc", piece, scenario="nominal", duration=duration, threads=threads
             )
+            wall[threads] += time.perf_counter() - w0
+            cpu[threads] += time.process_time() - c0
+            parts[threads].append(r)
+    out = {f"threads_{t}": {"time_s": wall[t], "cpu_s": cpu[t]} for t in (1, 2)}
 
-        pendgen.simulate_many("rotary", "stsmc", {"beta": [0.0] * 64}, duration=1.0)
-        wall, cpu, r = _best(go, repeats)
-        res[threads] = r
-        out[f"threads_{threads}"] = {"time_s": wall, "cpu_s": cpu}
+    def joined(rs: list) -> SimpleNamespace:
+        def cat(get):
+            return np.concatenate([get(r) for r in rs])
+
+        metrics = {
+            g: {q: cat(lambda r, g=g, q=q: r.metrics[g][q]) for q in rs[0].metrics[g]}
+            for g in ("max_abs", "max_deviation", "steady_state_range", "settling_time",
+                      "chattering")
+        }  # fmt: skip
+        metrics["control_effort"] = cat(lambda r: r.metrics["control_effort"])
+        return SimpleNamespace(
+            fell=cat(lambda r: r.fell), t_fall=cat(lambda r: r.t_fall), metrics=metrics
+        )
+
+    res = {t: joined(parts[t]) for t in (1, 2)}
     one, two = res[1], res[2]
     identical = _same(one.fell, two.fell) and _same(one.t_fall, two.t_fall)
     for group in ("max_abs", "max_deviation", "steady_state_range", "settling_time", "chattering"):
@@ -265,6 +314,7 @@ def many_runs(*, runs: int, duration: float, repeats: int = 1) -> dict:
         "runs": runs,
         "duration_s": duration,
         "per_run": sorted(cases),
+        "pieces": pieces,
         "fell": int(one.fell.sum()),
         **out,
         "speedup": t1 / t2,
