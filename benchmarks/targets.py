@@ -150,7 +150,7 @@ def outside_share(*, duration: float, repeats: int) -> dict:
     ``Function.buffer``, writing the per-sample outputs as ``simulate`` must: into a fresh
     buffer of the whole run (each chunk its rows). The older reference, every chunk
     writing one reused 1 s buffer (which stays in cache), is measured beside it. The three
-    are timed in turn, in a shuffled order each round (``repeats`` rounds, at least 30), so
+    are timed in turn, in a shuffled order each round (``repeats`` rounds, at least 200: ~3 s), so
     that a slower phase of a shared machine falls on all of them and none always follows
     the same one; the minimum of each is taken.
     """
@@ -209,7 +209,7 @@ def outside_share(*, duration: float, repeats: int) -> dict:
         fn()  # load and compile outside the timing
     order = list(fns.items())
     rng = random.Random(0)
-    for _ in range(max(repeats, 30)):
+    for _ in range(max(repeats, 200)):
         rng.shuffle(order)  # a call after another of them finds the caches that one left
         for name, fn in order:
             w0, c0 = time.perf_counter(), time.process_time()
