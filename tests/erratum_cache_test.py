@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sympy
 
-from pendgen.report import reproduce as rp
+from pendgen.report import study_cache as sc
 
 
 def test_the_erratum_is_computed_once_per_key(tmp_path, monkeypatch):
@@ -15,15 +15,15 @@ def test_the_erratum_is_computed_once_per_key(tmp_path, monkeypatch):
         calls.append(1)
         return {"summary": {"match": 1, "mismatch": 0}, "mismatches": [], "markdown": "# x\n"}
 
-    monkeypatch.setattr(rp, "erratum_summary", fake)
-    assert rp.lookup_erratum() is None
-    first = rp.cached_erratum()
-    assert rp.cached_erratum() == first == rp.lookup_erratum()
+    monkeypatch.setattr(sc, "erratum_summary", fake)
+    assert sc.lookup_erratum() is None
+    first = sc.cached_erratum()
+    assert sc.cached_erratum() == first == sc.lookup_erratum()
     assert len(calls) == 1
     # another SymPy is another key: verified again
     monkeypatch.setattr(sympy, "__version__", sympy.__version__ + ".other")
-    assert rp.lookup_erratum() is None
-    rp.cached_erratum()
+    assert sc.lookup_erratum() is None
+    sc.cached_erratum()
     assert len(calls) == 2
 
 
@@ -43,6 +43,6 @@ def test_the_key_covers_the_derivation_sources(tmp_path, monkeypatch):
         return copy / "__init__.py" if module == "derivations" else real(module)
 
     monkeypatch.setattr(sources, "module_file", moved)
-    before = rp.erratum_key()
+    before = sc.erratum_key()
     (copy / "rotary.py").write_text((copy / "rotary.py").read_text() + "\n# changed\n")
-    assert rp.erratum_key() != before
+    assert sc.erratum_key() != before

@@ -29,7 +29,6 @@ The definitions the tables and claims use are in :mod:`pendgen.report.section5`.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import multiprocessing as mp
@@ -69,11 +68,14 @@ from pendgen.report.study_cache import (
     CachedFit,
     CachedStudy,
     StudySettings,
+    cached_erratum,
     cached_fit,
     cached_study,
+    erratum_dir,
+    erratum_summary,
+    lookup_erratum,
     lookup_fit,
     lookup_study,
-    study_cache_dir,
 )
 from pendgen.report.tunings import (
     ClaimsUnder,
@@ -89,10 +91,7 @@ __all__ = [
     "Settings",
     "ReproduceResult",
     "reproduce",
-    "erratum_summary",
-    "erratum_key",
-    "lookup_erratum",
-    "cached_erratum",
+    "erratum_summary",  # kept here by name: it lives in pendgen.report.study_cache
     "git_commit",
 ]
 
@@ -118,7 +117,7 @@ class Settings:
         Basin grid (angles, rates); ``(0, 0)`` skips it.
     erratum : bool
         Run ``pendgen verify`` for the erratum summary (about 20 s in a second process, once:
-        cached by its sources, :func:`erratum_key`).
+        cached by its sources, :func:`pendgen.report.study_cache.erratum_key`).
     study_samples : int
         Morris trajectories of the quick claims study behind "What decides each claim"
         (:mod:`pendgen.report.study_cache`, cached between runs); 0 skips it.
@@ -228,75 +227,6 @@ class ReproduceResult:
     wall_time: float
     phases: dict[str, float]
     files: list[Path]
-
-
-# -- erratum (in a second process: it is pure SymPy work, ~20 s; cached by its sources) ------
-def erratum_summary() -> dict:
-    """``pendgen verify`` over every transcribed equation: counts, mismatches, Markdown."""
-    from pendgen.paper.verify import render, summary, verify
-
-    res = verify()
-    return {
-        "summary": summary(res),
-        "mismatches": [
-            {"id": r.id, "section": r.entry.section, "title": r.entry.title, "note": r.short}
-            for r in res
-            if r.status == "mismatch"
-        ],
-        "markdown": render(res, "markdown"),
-    }
-
-
-def erratum_key() -> str:
-    """The cache key of the erratum: SHA-256 (hex, 16 digits) of what ``verify`` reads.
-
-    Every source file of the packages the derivation and the comparison live in
-    (``pendgen.core``, ``.symbolic``, ``.paper``, ``.design`` and ``derivations``), with the
-    SymPy, NumPy and pendgen versions: any change there verifies again.
-    """
-    import numpy as np
-    import sympy
-
-    import pendgen
-    from pendgen.core.sources import module_file
-
-    pkg = Path(str(pendgen.__file__)).parent
-    roots = [pkg / d for d in ("core", "symbolic", "paper", "design")]
-    init = module_file("derivations")  # found, not imported
-    if init is not None:
-        roots.append(init.parent)
-    h = hashlib.sha256(b"erratum\0")
-    for root in roots:
-        for f in sorted(root.rglob("*.py")):
-            h.update(f"{f.relative_to(root.parent)}".encode() + b"\0" + f.read_bytes() + b"\0")
-    h.update(f"{sympy.__version__} {np.__version__} {pendgen.__version__}".encode())
-    return h.hexdigest()[:16]
-
-
-def _erratum_file() -> Path:
-    return study_cache_dir() / "errata" / erratum_key() / "erratum.json"
-
-
-def lookup_erratum() -> dict | None:
-    """The cached erratum summary of these sources, or None (it must be computed)."""
-    try:
-        data = json.loads(_erratum_file().read_text())
-        data["summary"], data["markdown"]  # noqa: B018 -- another format is recomputed
-        return data
-    except (OSError, json.JSONDecodeError, KeyError, TypeError):
-        return None
-
-
-def cached_erratum() -> dict:
-    """:func:`erratum_summary`, from the cache or computed here and cached (atomically)."""
-    hit = lookup_erratum()
-    if hit is not None:
-        return hit
-    data = erratum_summary()
-    path = _erratum_file()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write(path, json.dumps(data, sort_keys=True))
-    return data
 
 
 def git_commit() -> str:
@@ -412,7 +342,7 @@ def reproduce(  # noqa: C901 -- the driver: one block per report stage, read top
     need_fit = fitted is None and st.fit and fit_cached is None
     erratum_hit = lookup_erratum() if st.erratum else None
     if erratum_hit is not None:
-        log(f"erratum reused from the cache {_erratum_file().parent}")
+        log(f"erratum reused from the cache {erratum_dir()}")
     need_erratum = st.erratum and erratum_hit is None
     n_bg = int(need_erratum) + int(study is None and st.study_samples > 0 and cached is None)
     n_bg += int(need_fit)

@@ -1,4 +1,4 @@
-"""The quick claims study and the quick fit of ``pendgen reproduce``, cached and keyed by inputs.
+"""The quick claims study, the quick fit and the erratum of ``pendgen reproduce``, cached by inputs.
 
 ``make demo`` (``pendgen reproduce --out report/``) shows "What decides each claim" from a
 small Morris screening (:data:`QUICK`). The study is computed once per set of inputs and kept
@@ -17,6 +17,9 @@ its task files (:func:`pendgen.sim.study.run_study`).
 The quick fit (:func:`pendgen.report.fit.fit_paper` with ``quick=True``) behind the column
 "under the fitted parameters" is cached the same way in ``<root>/fits/<key>/fit.json``; its key
 adds the fit's module and the printed tables (``paper/section5.py``) to the study's inputs.
+
+The erratum of ``pendgen verify`` is cached in ``<root>/errata/<key>/erratum.json``, keyed by
+every source file it reads (:func:`erratum_key`).
 """
 
 from __future__ import annotations
@@ -38,6 +41,11 @@ __all__ = [
     "fit_key",
     "lookup_fit",
     "cached_fit",
+    "erratum_summary",
+    "erratum_key",
+    "erratum_dir",
+    "lookup_erratum",
+    "cached_erratum",
 ]
 
 
@@ -99,6 +107,11 @@ def _sources() -> list[Path]:
     return data + [Path(str(m.__file__)) for m in mods]
 
 
+def _hash_file(h, label: str, path: Path) -> None:
+    """Feed ``label`` and the bytes of ``path`` into the hash ``h`` (one rule for every key)."""
+    h.update(label.encode() + b"\0" + path.read_bytes() + b"\0")
+
+
 def study_key(settings: StudySettings, factors_file: str | Path | None = None) -> str:
     """The cache key of a study: SHA-256 (hex, 16 digits) of its inputs."""
     import pendgen
@@ -108,7 +121,7 @@ def study_key(settings: StudySettings, factors_file: str | Path | None = None) -
     h = hashlib.sha256()
     files = [Path(factors_file) if factors_file else factors_path(), *_sources()]
     for p in files:
-        h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
+        _hash_file(h, p.name, p)
     h.update((generated_dir() / "manifest.json").read_bytes())
     h.update(json.dumps(asdict(settings), sort_keys=True).encode())
     h.update(pendgen.__version__.encode())
@@ -216,7 +229,7 @@ def fit_key(*, seed: int = 2024) -> str:
 
     h = hashlib.sha256(b"quick fit\0")
     for p in [factors_path(), *_sources(), Path(str(fit.__file__)), Path(str(section5.__file__))]:
-        h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
+        _hash_file(h, p.name, p)
     h.update((generated_dir() / "manifest.json").read_bytes())
     h.update(json.dumps({"quick": True, "seed": seed}).encode())
     h.update(pendgen.__version__.encode())
@@ -248,3 +261,81 @@ def cached_fit(*, seed: int = 2024) -> CachedFit:
     res = fit_paper(quick=True, seed=seed, scheduler="sync", quiet=True)
     write_fit(res, folder)  # each file written atomically: a reader sees all or nothing
     return CachedFit(res.as_dict(), folder, key, False)
+
+
+def erratum_summary() -> dict:
+    """``pendgen verify`` over every transcribed equation: counts, mismatches, Markdown.
+
+    Pure SymPy work (~20 s): ``pendgen reproduce`` runs it in a second process.
+    """
+    from pendgen.paper.verify import render, summary, verify
+
+    res = verify()
+    return {
+        "summary": summary(res),
+        "mismatches": [
+            {"id": r.id, "section": r.entry.section, "title": r.entry.title, "note": r.short}
+            for r in res
+            if r.status == "mismatch"
+        ],
+        "markdown": render(res, "markdown"),
+    }
+
+
+def erratum_key() -> str:
+    """The cache key of the erratum: SHA-256 (hex, 16 digits) of what ``verify`` reads.
+
+    Every source file of the packages the derivation and the comparison live in
+    (``pendgen.core``, ``.symbolic``, ``.paper``, ``.design`` and ``derivations``), with the
+    SymPy, NumPy and pendgen versions: any change there verifies again.
+    """
+    import numpy as np
+    import sympy
+
+    import pendgen
+    from pendgen.core.sources import module_file
+
+    pkg = Path(str(pendgen.__file__)).parent
+    roots = [pkg / d for d in ("core", "symbolic", "paper", "design")]
+    init = module_file("derivations")  # found, not imported
+    if init is not None:
+        roots.append(init.parent)
+    h = hashlib.sha256(b"erratum\0")
+    for root in roots:
+        for f in sorted(root.rglob("*.py")):
+            _hash_file(h, str(f.relative_to(root.parent)), f)
+    h.update(f"{sympy.__version__} {np.__version__} {pendgen.__version__}".encode())
+    return h.hexdigest()[:16]
+
+
+def erratum_dir() -> Path:
+    """The folder of the cached erratum of these sources (it may not exist yet)."""
+    return study_cache_dir() / "errata" / erratum_key()
+
+
+def _erratum_file() -> Path:
+    return erratum_dir() / "erratum.json"
+
+
+def lookup_erratum() -> dict | None:
+    """The cached erratum summary of these sources, or None (it must be computed)."""
+    try:
+        data = json.loads(_erratum_file().read_text())
+        data["summary"], data["markdown"]  # noqa: B018 -- another format is recomputed
+        return data
+    except (OSError, json.JSONDecodeError, KeyError, TypeError):
+        return None
+
+
+def cached_erratum() -> dict:
+    """:func:`erratum_summary`, from the cache or computed here and cached (atomically)."""
+    from pendgen.core.files import atomic_write
+
+    hit = lookup_erratum()
+    if hit is not None:
+        return hit
+    data = erratum_summary()
+    path = _erratum_file()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(path, json.dumps(data, sort_keys=True))
+    return data
