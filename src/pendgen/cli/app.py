@@ -86,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         status = _command(argv)
         interrupts.done()  # the console script ignores a signal from here on
-    except KeyboardInterrupt:  # came after the command ended, before done()
+    except KeyboardInterrupt:  # during the command, or after it and before done()
         sys.stderr.write("pendgen: interrupted\n")
         status = 130
     except interrupts.Terminated:
@@ -98,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _command(argv: list[str]) -> int:
-    """Parse and run one command; its exit status (errors and interruptions reported)."""
+    """Parse and run one command: its exit status, a pendgen error reported."""
     try:
         chosen = next((a for a in argv if not a.startswith("-")), None)
         with interrupts.deferred():  # not in the middle of an extension's import
@@ -108,12 +108,6 @@ def _command(argv: list[str]) -> int:
     except PendgenError as exc:
         sys.stderr.write(f"pendgen: error: {exc}\n")
         return exc.exit_code
-    except KeyboardInterrupt:
-        sys.stderr.write("pendgen: interrupted\n")
-        return 130
-    except interrupts.Terminated:
-        sys.stderr.write("pendgen: terminated\n")
-        return 143
 
 
 if __name__ == "__main__":  # pragma: no cover
