@@ -217,3 +217,46 @@ def test_done_ignores_a_later_signal_only_for_the_console_script(ignore, expect)
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == expect
+
+
+_IN_A_CALLBACK = r"""
+import os, signal, sys, time, weakref
+from pendgen.core import interrupts
+if {install}:
+    restore = interrupts.install()
+class Thing: pass
+def callback(_ref):
+    os.kill(os.getpid(), {signum})  # the handler runs inside this callback, which drops it
+    for _ in range(3):
+        pass
+thing = Thing()
+ref = weakref.ref(thing, callback)
+try:
+    del thing
+    for _ in range(200):
+        time.sleep(0.001)
+    print("lost")
+except (KeyboardInterrupt, interrupts.Terminated) as exc:
+    print(type(exc).__name__)
+"""
+
+
+@pytest.mark.parametrize(
+    ("signum", "name"), [(signal.SIGINT, "KeyboardInterrupt"), (signal.SIGTERM, "Terminated")]
+)
+def test_a_signal_that_lands_in_a_weakref_callback_is_delivered_again(signum, name):
+    """Python drops an exception raised in a weakref callback ("Exception ignored in"): the
+    handler's interruption must still reach the program (a lost Ctrl-C let a whole report
+    finish with status 0). Without install() the same script shows the loss."""
+
+    def run(install: bool) -> subprocess.CompletedProcess:
+        code = _IN_A_CALLBACK.format(install=install, signum=int(signum))
+        return subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, timeout=60
+        )
+
+    ours = run(True)
+    assert ours.stdout.strip() == name and "Exception ignored" not in ours.stderr, ours.stderr
+    if signum == signal.SIGINT:  # Python's own handler loses it: the test can fail
+        plain = run(False)
+        assert plain.stdout.strip() == "lost" and "Exception ignored" in plain.stderr

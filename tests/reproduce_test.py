@@ -232,6 +232,6 @@ def test_ctrl_c_stops_the_background_study_at_once(tmp_path):
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=120)
     assert p.returncode == 130 and "Traceback" not in err
-    assert time.perf_counter() - t0 < 60  # the study alone takes 2 minutes or more
+    assert time.perf_counter() - t0 < 10  # the study alone takes 17 s or more
     assert not list((tmp_path / "cache").glob("*/study.json"))
     assert not (tmp_path / "r" / "index.md").exists()

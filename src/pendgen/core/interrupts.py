@@ -5,11 +5,20 @@ CasADi call (its SWIG layer then reports a ``SystemError``) or of an extension's
 :func:`install` replaces the handlers of SIGINT and SIGTERM: outside :func:`deferred`
 sections they raise at once (``KeyboardInterrupt``, :class:`Terminated`); inside one the
 signal is remembered and raised when the outermost section ends.
+
+Python runs a signal handler at whatever bytecode comes next, which may be inside a weakref
+callback or a ``__del__`` (the garbage collector's), where an exception is printed as
+"Exception ignored in ..." and dropped. :func:`install` also hooks ``sys.unraisablehook``:
+an interruption dropped there is delivered again, at the next bytecode.
 """
 
 from __future__ import annotations
 
+import functools
 import signal
+import sys
+import threading
+import time
 from collections.abc import Callable
 
 __all__ = ["Terminated", "deferred", "install", "done"]
@@ -33,6 +42,9 @@ def _handler(signum: int, _frame: object) -> None:
     if _depth:
         _pending = exc
         return
+    if _in_hook:  # a raise here would be dropped too
+        _deliver_later(signum)
+        return
     raise exc
 
 
@@ -54,6 +66,44 @@ class _Deferred:
 
 
 _SECTION = _Deferred()
+
+_SIGNAL_OF = {KeyboardInterrupt: signal.SIGINT, Terminated: signal.SIGTERM}
+_in_hook = False  # inside _unraisable
+_REDELIVERY_DELAY = 0.005  # s: long enough for the context that dropped the raise to end
+
+
+def _deliver_later(signum: int) -> None:
+    """Run the handler for ``signum`` again, shortly, from outside the current context."""
+    main = threading.main_thread().ident or 0
+
+    def send() -> None:
+        time.sleep(_REDELIVERY_DELAY)
+        # a real signal to the main thread: it also wakes a wait there (a lock, a sleep)
+        signal.pthread_kill(main, signum)
+
+    threading.Thread(target=send, name="pendgen-redeliver", daemon=True).start()
+
+
+def _unraisable(
+    unraisable: sys.UnraisableHookArgs, *, chained: Callable[[sys.UnraisableHookArgs], object]
+) -> None:
+    """``sys.unraisablehook``: deliver again an interruption that Python dropped.
+
+    Only the exceptions the handler raises (exactly ``KeyboardInterrupt`` or
+    :class:`Terminated`) are taken, and nothing is printed for them; anything else goes to
+    the previous hook. Should the second delivery land in such a context again, it comes
+    back here and is sent once more.
+    """
+    global _in_hook
+    signum = _SIGNAL_OF.get(unraisable.exc_type)  # type: ignore[call-overload]
+    if signum is None or _done:
+        chained(unraisable)
+        return
+    _in_hook = True
+    try:
+        _deliver_later(signum)
+    finally:
+        _in_hook = False
 
 
 def deferred() -> _Deferred:
@@ -81,10 +131,13 @@ def install(*, ignore_after: bool = False) -> Callable[[], None]:
     global _ignore_when_done, _done
     _ignore_when_done, _done = ignore_after, False
     before = {s: signal.signal(s, _handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    hook_before = sys.unraisablehook
+    sys.unraisablehook = functools.partial(_unraisable, chained=hook_before)
 
     def restore() -> None:
         for s, h in before.items():
             signal.signal(s, signal.SIG_IGN if ignore_after else h)
+        sys.unraisablehook = hook_before
 
     return restore
 
