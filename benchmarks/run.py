@@ -313,6 +313,17 @@ def batch_markdown(b: dict) -> list[str]:
             target["speedup"],
         ),
         (
+            "the same, each slice's own ratio (1 and 2 threads seconds apart): median, "
+            "and the slices",
+            before["speedup"],
+            f"{m['speedup_median_of_slices']:.2f}x (slices "
+            + ", ".join(f"{x['speedup']:.2f}" for x in m["slices"])
+            + f"; CPU time 2 threads / 1 thread, median {m['cpu_ratio_median_of_slices']:.2f}: "
+            + ", ".join(f"{x['cpu_ratio']:.2f}" for x in m["slices"])
+            + ")",
+            target["speedup"],
+        ),
+        (
             f"peak memory, {mem['runs']:,} runs metrics only (child process)",
             before["memory_100k"],
             f"{mem['peak_mib']:.0f} MiB (of which {mem['before_batch_mib']:.0f} MiB "

@@ -259,7 +259,7 @@ def _same(a, b) -> bool:
     return bool(np.array_equal(a, b, equal_nan=True))
 
 
-def many_runs(*, runs: int, duration: float, repeats: int = 1, pieces: int = 4) -> dict:
+def many_runs(*, runs: int, duration: float, repeats: int = 1, pieces: int = 8) -> dict:
     """``runs`` runs x ``duration`` s with per-run everything, 1 and 2 threads.
 
     The runs go in ``pieces`` consecutive slices, each run on 1 thread and then on 2 (the
@@ -268,23 +268,35 @@ def many_runs(*, runs: int, duration: float, repeats: int = 1, pieces: int = 4) 
     minute against a 2-thread run in a fast one (or the reverse) measured 1.24x and 2.01x
     for the same code. Each slice pays its own drain of the batch at the end, so the
     2-thread figure is, if anything, pessimistic. ``repeats`` is unused (one pass of each).
+
+    Beside the ratio of the sums, each slice's own ratio (its 1-thread and 2-thread runs
+    seconds apart) and their median, and the CPU time per slice: a slice whose 2-thread
+    CPU time jumps for the same work ran while the host slowed both cores, which the
+    ratio of sums carries in full and the median of pairs does not.
     """
     cases = per_run_cases(runs)
     bounds = np.linspace(0, runs, pieces + 1).round().astype(int)
     wall = {1: 0.0, 2: 0.0}
     cpu = {1: 0.0, 2: 0.0}
     parts: dict[int, list] = {1: [], 2: []}
+    slices: list[dict] = []
     pendgen.simulate_many("rotary", "stsmc", {"beta": [0.0] * 64}, duration=1.0)
     for k in range(pieces):
         piece = {name: v[bounds[k] : bounds[k + 1]] for name, v in cases.items()}
+        this: dict = {}
         for threads in (1, 2) if k % 2 == 0 else (2, 1):
             w0, c0 = time.perf_counter(), time.process_time()
             r = pendgen.simulate_many(
                 "rotary", "stsmc", piece, scenario="nominal", duration=duration, threads=threads
             )
-            wall[threads] += time.perf_counter() - w0
-            cpu[threads] += time.process_time() - c0
+            dw, dc = time.perf_counter() - w0, time.process_time() - c0
+            wall[threads] += dw
+            cpu[threads] += dc
+            this[f"time_{threads}_s"], this[f"cpu_{threads}_s"] = dw, dc
             parts[threads].append(r)
+        this["speedup"] = this["time_1_s"] / this["time_2_s"]
+        this["cpu_ratio"] = this["cpu_2_s"] / this["cpu_1_s"]
+        slices.append(this)
     out = {f"threads_{t}": {"time_s": wall[t], "cpu_s": cpu[t]} for t in (1, 2)}
 
     def joined(rs: list) -> SimpleNamespace:
@@ -318,6 +330,9 @@ def many_runs(*, runs: int, duration: float, repeats: int = 1, pieces: int = 4) 
         "fell": int(one.fell.sum()),
         **out,
         "speedup": t1 / t2,
+        "slices": slices,
+        "speedup_median_of_slices": float(np.median([x["speedup"] for x in slices])),
+        "cpu_ratio_median_of_slices": float(np.median([x["cpu_ratio"] for x in slices])),
         "ns_per_sample_2_threads": 1e9 * t2 / samples,
         "bit_identical_1_vs_2_threads": bool(identical),
         "cpus": os.cpu_count(),

@@ -96,24 +96,65 @@ def test_lqr_weights_per_case_rederive_the_gain():
     assert b.metrics["max_abs"]["phi"][0] != b.metrics["max_abs"]["phi"][1]
 
 
-def test_one_and_two_threads_are_bit_identical():
+def _spread_cases(n: int) -> dict:
     rng = np.random.default_rng(1)
-    n = 70  # more than one block of 64, the last one padded
-    cases = {
+    return {
         "beta": rng.uniform(-0.3, 0.3, n),
         "beta_dot": rng.uniform(-1, 1, n),
         "l": rng.uniform(0.15, 0.25, n),
         "lambda": rng.uniform(5, 20, n),
     }
-    one = simulate_many("rotary", "stsmc", cases, duration=2.0, threads=1)
-    two = simulate_many("rotary", "stsmc", cases, duration=2.0, threads=2)
-    assert 0 < one.fell.sum() < n  # some fall, some balance
+
+
+def _assert_same_runs(one, two) -> None:
     assert np.array_equal(one.fell, two.fell)
     for group in ("max_abs", "max_deviation", "steady_state_range", "settling_time", "chattering"):
         for q, v in one.metrics[group].items():
             assert _same(v, two.metrics[group][q]), (group, q)
     assert _same(one.metrics["control_effort"], two.metrics["control_effort"])
     assert _same(one.t_fall, two.t_fall)
+
+
+def test_any_thread_count_is_bit_identical():
+    """1 thread (CasADi's call, in this thread) and 2, 3 or the default count of worker
+    threads (the same compiled _run through ctypes, each taking the next run)."""
+    from pendgen.runtime.loader import load
+    from pendgen.runtime.native import native
+
+    assert native(load("rotary_stsmc_run")) is not None  # the worker-thread route runs
+    n = 70
+    cases = _spread_cases(n)
+    one = simulate_many("rotary", "stsmc", cases, duration=2.0, threads=1)
+    assert 0 < one.fell.sum() < n  # some fall, some balance
+    for threads in (2, 3, None):
+        _assert_same_runs(one, simulate_many("rotary", "stsmc", cases, duration=2.0,
+                                             threads=threads))  # fmt: skip
+
+
+def test_without_compiled_c_the_two_thread_map_is_bit_identical(monkeypatch):
+    """CasADi's virtual machine has no library to call: threads > 1 is the generated
+    two-thread batch (its columns refilled as runs end), the same bits as run after run."""
+    import warnings
+
+    from pendgen.runtime.loader import load
+    from pendgen.runtime.native import native
+
+    monkeypatch.setenv("PENDGEN_NO_COMPILE", "1")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        assert native(load("rotary_stsmc_run")) is None
+        n = 70  # more than one batch of 64: a refill, then the drain
+        cases = _spread_cases(n)
+        one = simulate_many("rotary", "stsmc", cases, duration=1.0, threads=1)
+        two = simulate_many("rotary", "stsmc", cases, duration=1.0, threads=2)
+    assert 0 < one.fell.sum() < n
+    _assert_same_runs(one, two)
+
+
+@pytest.mark.parametrize("threads", [0, -1, 1.5, True, "2"])
+def test_a_bad_thread_count_is_one_clear_error(threads):
+    with pytest.raises(InputError, match="a whole number of at least 1"):
+        simulate_many("rotary", "lqr", {"beta": [0.1, 0.2]}, duration=1.0, threads=threads)
 
 
 @pytest.mark.parametrize(

@@ -17,7 +17,7 @@ def seeded_task(task: dict, seed: np.random.SeedSequence) -> dict:
     """Random initial leans drawn from the task's seed; which of them fall."""
     rng = np.random.default_rng(seed)
     beta = np.radians(rng.uniform(-task["spread_deg"], task["spread_deg"], task["runs"]))
-    # threads=1: 16 runs would fill a quarter of the 64-run compiled batch
+    # threads=1: a small task; the study runs its tasks side by side already
     b = pendgen.simulate_many("rotary", "lqr", {"beta": beta}, duration=1.0, threads=1)
     # A pause after the work (the result does not change): a test that interrupts the study
     # between tasks needs tasks slower than the signal's way in (16 runs take ~15 ms).

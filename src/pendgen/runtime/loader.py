@@ -46,6 +46,7 @@ __all__ = [
     "CFLAGS",
     "OPTIONAL_CFLAGS",
     "load",
+    "library_of",
     "list_functions",
     "signature",
     "expand_entries",
@@ -89,6 +90,7 @@ class CompileError(ArtifactError):
 stats: dict[str, int] = {"compiled": 0, "external": 0, "vm": 0}
 
 _lock = threading.Lock()
+_libraries: dict[int, tuple[ca.Function, Path]] = {}  # id(f) -> (f, its library)
 _functions: dict[tuple, ca.Function] = {}
 _manifests: dict[tuple, dict] = {}
 _dirs: dict[str | None, Path] = {}
@@ -482,15 +484,26 @@ def load(name: str, compiled: bool | None = None) -> ca.Function:
                     f"delete it or {_REGENERATE}"
                 ) from None
             stats["external"] += 1
+            _libraries[id(f)] = (f, so)  # f kept alive: its id cannot pass to another
     with _lock:
         _functions[key] = f
     _recent[setting] = (directory, manifest, f)
     return f
 
 
+def library_of(fun: ca.Function) -> Path | None:
+    """The shared library a function returned by :func:`load` was loaded from.
+
+    None for a function running in CasADi's virtual machine (or not from :func:`load`).
+    """
+    hit = _libraries.get(id(fun))
+    return hit[1] if hit is not None and hit[0] is fun else None
+
+
 def _clear() -> None:
     """Forget loaded functions and manifests (tests)."""
     with _lock:
+        _libraries.clear()
         _functions.clear()
         _manifests.clear()
         _dirs.clear()

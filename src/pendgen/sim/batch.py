@@ -2,11 +2,13 @@
 
 The runs go through the compiled loop functions of ``generated/``:
 
-* metrics only: ``<system>_<controller>_batch`` (:data:`~pendgen.core.loop.BATCH` runs
-  of one 1 s chunk per call, a thread map of two threads; its columns are slots that take
-  the next run as soon as theirs falls or ends), or with ``threads=1`` (and by default
-  below ``BATCH // 2`` runs) the single-run ``_run`` function called run after run -- the
-  same arithmetic, bit for bit;
+* metrics only: the single-run ``<system>_<controller>_run`` (one 1 s chunk per call),
+  run after run with ``threads=1``; with more threads, the same compiled function on
+  worker threads through :mod:`pendgen.runtime.native` (the GIL let go in each call),
+  each thread taking the next run as soon as its last falls or ends -- the same machine
+  code, bit for bit. Without compiled C (CasADi's virtual machine) the threaded form is
+  ``_batch`` (:data:`~pendgen.core.loop.BATCH` runs per call, a two-thread map whose
+  columns are slots refilled as runs end), again the same arithmetic;
 * with trajectories: ``_chunk`` (1 s of samples with the per-sample outputs) run by run.
 
 Each exists once per sensor choice (``_batch``, ``_batch_encoders``, ...: see
@@ -23,7 +25,9 @@ whose input is the one under which it left.
 
 from __future__ import annotations
 
+import itertools
 import math
+import os
 import sys
 import threading
 from collections.abc import Mapping, Sequence
@@ -49,6 +53,7 @@ from pendgen.core.registry import SCENARIOS, SENSORS, check_choice, check_names,
 from pendgen.core.scenarios import load_scenario
 from pendgen.runtime.layout import layout
 from pendgen.runtime.loader import load
+from pendgen.runtime.native import NativeFunction, native
 from pendgen.sim.cases import ResolvedCases, index_of, resolve_cases
 
 __all__ = [
@@ -232,6 +237,7 @@ def run_cases(  # noqa: C901 (three routes of one loop: recorded, one by one, ba
     def loop(kind: str):
         return load(function_name(system, controller, loop_kind(kind, sensors)))
 
+    threads = _check_threads(threads, rc.n)
     if record:
         call = _Call.of(loop("chunk"))
         S_end = np.empty_like(rc.S0)
@@ -261,9 +267,10 @@ def run_cases(  # noqa: C901 (three routes of one loop: recorded, one by one, ba
                 _progress(label, (i + 1) / rc.n)
         call.release(1)  # the last run's buffer is the caller's now
         return S_end, Ys
-    if threads is None and rc.n < BATCH // 2:
-        # a batch call costs BATCH // 2 runs per thread however few columns hold a run
-        threads = 1
+    run_fn = loop("run")
+    nat = native(run_fn) if threads > 1 else None
+    if nat is not None:  # the compiled _run on worker threads, the GIL let go in each call
+        return _run_threads(nat, rc, n_chunks, fell, threads, label, progress), None
     if threads == 1:  # one run after the other, the same function the thread map calls
         call = _Call.of(loop("run"))
         S_end = rc.S0.copy()
@@ -281,10 +288,87 @@ def run_cases(  # noqa: C901 (three routes of one loop: recorded, one by one, ba
             if progress:
                 _progress(label, (i + 1) / rc.n)
         return S_end, None
-    if threads not in (None, 2):
-        raise InputError(f"threads = {threads!r}: the generated batch runs 1 or 2 threads")
-    calls = _Call.of(loop("batch")), _Call.of(loop("run"))
+    # no compiled library (CasADi's virtual machine): its own two-thread map
+    calls = _Call.of(loop("batch")), _Call.of(run_fn)
     return _run_batched(*calls, rc, n_chunks, fell, label, progress), None
+
+
+def _check_threads(threads: object, n: int) -> int:
+    """The thread count to use: ``threads``, or by default one per CPU (at most ``n``)."""
+    if threads is None:
+        return max(1, min(n, len(os.sched_getaffinity(0))))
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+        raise InputError(f"threads = {threads!r}: a whole number of at least 1")
+    return int(threads)
+
+
+def _run_threads(
+    fn: NativeFunction,
+    rc: ResolvedCases,
+    n_chunks: int,
+    fell: int,
+    threads: int,
+    label: str,
+    progress: bool,
+) -> np.ndarray:
+    """The runs on ``threads`` worker threads, each taking the next run when its last ends.
+
+    Each run goes through the ``_run`` function chunk after chunk, as with ``threads=1``
+    (the same machine code: the same bits), its result in its own row. No barrier between
+    threads: one slowed down (a shared host) does not hold the other up. The main thread
+    only waits, shows the progress and, on Ctrl-C, stops the workers after their current
+    chunk (a fraction of a millisecond) before the interruption goes on.
+    """
+    S_end = rc.S0.copy()
+    width = rc.S0.shape[1]
+    counter = itertools.count()  # next(counter) is atomic: each run is taken once
+    stop = threading.Event()
+    finished = [0] * threads
+    errors: list[BaseException] = []
+
+    def work(k: int) -> None:
+        try:
+            call = fn.caller()
+            S1 = np.empty(width)
+            call.arg(0, S1)
+            while not stop.is_set():
+                i = next(counter)
+                if i >= rc.n:
+                    return
+                for j, a in enumerate((rc.p[i], rc.pn[i], rc.gains[i], rc.c[i]), start=1):
+                    call.arg(j, a)
+                out = S_end[i]
+                call.res(0, out)
+                for _ in range(n_chunks):
+                    S1[:] = out
+                    call()
+                    if out[fell] > 0.5:
+                        break
+                finished[k] += 1
+        except BaseException as exc:  # reported by the main thread
+            errors.append(exc)
+            stop.set()
+
+    pool = [
+        threading.Thread(target=work, args=(k,), name=f"pendgen-run-{k}", daemon=True)
+        for k in range(threads)
+    ]
+    try:
+        for t in pool:
+            t.start()
+        for t in pool:
+            while t.is_alive():
+                t.join(0.1)
+                if progress:
+                    _progress(label, sum(finished) / rc.n)
+    except BaseException:
+        stop.set()
+        for t in pool:
+            t.join()
+        raise
+    if errors:
+        raise errors[0]
+    return S_end
 
 
 def _run_batched(  # noqa: C901 -- the slot refill loop: fill, run, harvest, in one place
@@ -568,10 +652,12 @@ def simulate_many(
         ``"all"`` for every one).
     every : int
         Keep every ``every``-th sample of the recorded signals.
-    threads : {None, 1, 2}
-        2: the generated two-thread batch; 1: run after run; None: the batch from
-        ``BATCH // 2`` = 32 runs on, run after run below (a batch call computes all its
-        columns however few hold a run). The results are bit-identical.
+    threads : int, optional
+        Worker threads, each taking the next run as soon as its last ends (the compiled
+        loop lets Python's lock go); 1: run after run in the calling thread; None: one per
+        CPU this process may use, at most n. Without compiled C (CasADi's virtual
+        machine) any count above 1 is the generated two-thread batch. The results are
+        bit-identical whatever the count.
     x0 : mapping, optional
         Base initial values (the rest zero) instead of the scenario's.
     params, nominal_params, gains : optional

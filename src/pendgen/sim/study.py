@@ -130,8 +130,8 @@ def task_seed(seed: int, index: int) -> np.random.SeedSequence:
 def study_threads() -> int | None:
     """Threads a task should give :func:`pendgen.simulate_many`.
 
-    1 inside a Dask worker (one process per core), None (the two-thread batch) in this process. The
-    results are bit-identical either way.
+    1 inside a Dask worker (one process per core), None (a worker thread per CPU) in this
+    process. The results are bit-identical either way.
     """
     if "distributed" not in sys.modules:
         return None
