@@ -230,6 +230,8 @@ def batch_part(args: argparse.Namespace, single: dict | None = None) -> dict:
         f"{_fmt_t(many['threads_2']['time_s'])} ({many['speedup']:.2f}x), bit-identical "
         f"{many['bit_identical_1_vs_2_threads']}"
     )
+    ceiling = targets.two_process_ceiling(runs=max(args.runs // 10, 16), duration=args.duration)
+    log(f"  two processes side by side: {ceiling['ceiling']:.2f}x of one")
     mem = targets.peak_memory(runs=args.memory_runs, duration=1.0)
     log(f"  memory, {args.memory_runs} runs: peak {mem['peak_mib']:.0f} MiB")
     ratios = {}
@@ -251,6 +253,7 @@ def batch_part(args: argparse.Namespace, single: dict | None = None) -> dict:
         "loop": cost,
         "outside": outside,
         "many": many,
+        "ceiling": ceiling,
         "memory": mem,
         "peer_ratios_to_simulate": ratios,
         "before": targets.BEFORE,
@@ -274,6 +277,7 @@ def batch_markdown(b: dict) -> list[str]:
     L, o, m, mem = b["loop"], b["outside"], b["many"], b["memory"]
     before, target = b["before"], b["targets"]
     t1, t2 = m["threads_1"]["time_s"], m["threads_2"]["time_s"]
+    c = b.get("ceiling")
     runs = f"{m['runs']:,} runs x {m['duration_s']:g} s"
     rows = [
         (
@@ -331,6 +335,20 @@ def batch_markdown(b: dict) -> list[str]:
             target["memory_100k"],
         ),
     ]
+    if c is not None:
+        rows.insert(
+            5,
+            (
+                "what this machine's two cores give at best: the same 1-thread batch "
+                f"({c['runs']:,} runs) in two processes at once against one alone "
+                "(`2 x alone / together`, median of rounds)",
+                "not measured",
+                f"{c['ceiling']:.2f}x (rounds "
+                + ", ".join(f"{x:.2f}" for x in c["ceilings"])
+                + f"; the 2-thread batch reaches {m['speedup'] / c['ceiling']:.0%} of it)",
+                "(reference)",
+            ),
+        )
     r = b["peer_ratios_to_simulate"]
     for key, name in (("python_control", "python-control"), ("scipy", "SciPy")):
         if key in r:

@@ -339,6 +339,64 @@ def many_runs(*, runs: int, duration: float, repeats: int = 1, pieces: int = 8) 
     }
 
 
+_CEILING_CHILD = r"""
+import sys, time
+sys.path.insert(0, {here!r})
+import pendgen, targets
+cases = targets.per_run_cases({runs})
+pendgen.simulate_many("rotary", "stsmc", {{"beta": [0.0]}}, duration=1.0, threads=1)
+sys.stdout.write("ready\n"); sys.stdout.flush(); sys.stdin.readline()  # start together
+t = time.perf_counter()
+pendgen.simulate_many("rotary", "stsmc", cases, duration={duration!r}, threads=1)
+print(time.perf_counter() - t)
+"""
+
+
+def two_process_ceiling(*, runs: int, duration: float, rounds: int = 3) -> dict:
+    """What two cores of this machine give at best: the same 1-thread batch in one process
+    alone, then in two processes at once (started together), in turn ``rounds`` times.
+
+    Two processes share nothing but the hardware, so ``2 x alone / together`` is the
+    speedup no threading of the same work can pass here; the 2-thread figure of
+    :func:`many_runs` is read against it.
+    """
+    from pathlib import Path
+
+    code = _CEILING_CHILD.format(
+        here=str(Path(__file__).resolve().parent), runs=runs, duration=duration
+    )
+
+    def together(k: int) -> list[float]:
+        ps = [
+            subprocess.Popen(
+                [sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                text=True,
+            )
+            for _ in range(k)
+        ]  # fmt: skip
+        for p in ps:  # all imported and compiled before any starts
+            assert p.stdout is not None and p.stdout.readline().strip() == "ready"
+        for p in ps:
+            assert p.stdin is not None
+            p.stdin.write("go\n")
+            p.stdin.flush()
+        return [float(p.communicate()[0].split()[-1]) for p in ps]
+
+    alone, pair = [], []
+    for _ in range(rounds):
+        alone += together(1)
+        pair.append(max(together(2)))
+    ratios = [2 * a / b for a, b in zip(alone, pair, strict=True)]
+    return {
+        "runs": runs,
+        "duration_s": duration,
+        "alone_s": alone,
+        "two_at_once_s": pair,
+        "ceiling": float(np.median(ratios)),
+        "ceilings": ratios,
+    }
+
+
 _CHILD = r"""
 import json, resource, sys, time
 sys.path.insert(0, {here!r})
