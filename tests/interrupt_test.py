@@ -260,3 +260,36 @@ def test_a_signal_that_lands_in_a_weakref_callback_is_delivered_again(signum, na
     if signum == signal.SIGINT:  # Python's own handler loses it: the test can fail
         plain = run(False)
         assert plain.stdout.strip() == "lost" and "Exception ignored" in plain.stderr
+
+
+_DURING_THREADS = r"""
+import os, signal, threading, time
+import numpy as np
+import pendgen
+from pendgen.core import interrupts
+interrupts.install()
+beta = np.linspace(-0.2, 0.2, 4000)
+pendgen.simulate_many("rotary", "lqr", {"beta": beta[:4]}, duration=1.0, threads=2)  # loaded
+threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
+t = time.perf_counter()
+try:
+    pendgen.simulate_many("rotary", "lqr", {"beta": beta}, duration=10.0, threads=2)
+    print("finished")
+except KeyboardInterrupt:
+    late = time.perf_counter() - t - 0.5
+    workers = [th.name for th in threading.enumerate() if th.name.startswith("pendgen-run")]
+    print("interrupted", round(late, 3), workers)
+"""
+
+
+def test_ctrl_c_stops_the_worker_threads_of_a_batch():
+    """SIGINT during simulate_many's worker threads: KeyboardInterrupt at once, and no
+    worker left running (one interrupted Thread.join() would otherwise let the next return
+    while its thread still runs)."""
+    out = subprocess.run(
+        [sys.executable, "-c", _DURING_THREADS], capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 0, out.stderr
+    word, late, workers = out.stdout.split(maxsplit=2)
+    assert word == "interrupted" and workers.strip() == "[]", out.stdout
+    assert float(late) < 1.0  # the batch alone takes several seconds

@@ -326,6 +326,11 @@ def _run_threads(
     finished = [0] * threads
     errors: list[BaseException] = []
 
+    # Each worker says it ended through its own Event: Thread.join() interrupted by Ctrl-C
+    # can mark a running thread as stopped (CPython's _wait_for_tstate_lock), after which
+    # a second join() returns at once and the worker would still write into S_end.
+    ended = [threading.Event() for _ in range(threads)]
+
     def work(k: int) -> None:
         try:
             call = fn.caller()
@@ -342,30 +347,36 @@ def _run_threads(
                 for _ in range(n_chunks):
                     S1[:] = out
                     call()
-                    if out[fell] > 0.5:
+                    if out[fell] > 0.5 or stop.is_set():
                         break
                 finished[k] += 1
         except BaseException as exc:  # reported by the main thread
             errors.append(exc)
             stop.set()
+        finally:
+            ended[k].set()
 
     pool = [
         threading.Thread(target=work, args=(k,), name=f"pendgen-run-{k}", daemon=True)
         for k in range(threads)
     ]
+    started = 0
     try:
         for t in pool:
             t.start()
-        for t in pool:
-            while t.is_alive():
-                t.join(0.1)
+            started += 1
+        for e in ended:
+            while not e.wait(0.1):
                 if progress:
                     _progress(label, sum(finished) / rc.n)
     except BaseException:
-        stop.set()
-        for t in pool:
-            t.join()
+        stop.set()  # the workers end after their current chunk (under a millisecond)
+        for e in ended[:started]:
+            e.wait()
         raise
+    finally:
+        for t in pool[:started]:
+            t.join()  # their work is over (ended): only the threads' own exit is left
     if errors:
         raise errors[0]
     return S_end
