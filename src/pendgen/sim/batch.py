@@ -30,7 +30,7 @@ import math
 import os
 import sys
 import threading
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TypeGuard
@@ -302,6 +302,38 @@ def _check_threads(threads: object, n: int) -> int:
     return int(threads)
 
 
+def _runs_of_worker(
+    fn: NativeFunction,
+    rc: ResolvedCases,
+    S_end: np.ndarray,
+    n_chunks: int,
+    fell: int,
+    counter: Iterator[int],
+    stop: threading.Event,
+) -> Iterator[int]:
+    """One worker's loop: take the next run, run it into its row of ``S_end``, yield it.
+
+    ``S_end`` starts as the initial loop vectors; ``stop`` ends the loop after a chunk.
+    """
+    call = fn.caller()
+    S1 = np.empty(S_end.shape[1])
+    call.arg(0, S1)
+    while not stop.is_set():
+        i = next(counter)
+        if i >= rc.n:
+            return
+        for j, a in enumerate((rc.p[i], rc.pn[i], rc.gains[i], rc.c[i]), start=1):
+            call.arg(j, a)
+        out = S_end[i]
+        call.res(0, out)
+        for _ in range(n_chunks):
+            S1[:] = out
+            call()
+            if out[fell] > 0.5 or stop.is_set():
+                break
+        yield i
+
+
 def _run_threads(
     fn: NativeFunction,
     rc: ResolvedCases,
@@ -320,7 +352,6 @@ def _run_threads(
     chunk (a fraction of a millisecond) before the interruption goes on.
     """
     S_end = rc.S0.copy()
-    width = rc.S0.shape[1]
     counter = itertools.count()  # next(counter) is atomic: each run is taken once
     stop = threading.Event()
     finished = [0] * threads
@@ -333,22 +364,7 @@ def _run_threads(
 
     def work(k: int) -> None:
         try:
-            call = fn.caller()
-            S1 = np.empty(width)
-            call.arg(0, S1)
-            while not stop.is_set():
-                i = next(counter)
-                if i >= rc.n:
-                    return
-                for j, a in enumerate((rc.p[i], rc.pn[i], rc.gains[i], rc.c[i]), start=1):
-                    call.arg(j, a)
-                out = S_end[i]
-                call.res(0, out)
-                for _ in range(n_chunks):
-                    S1[:] = out
-                    call()
-                    if out[fell] > 0.5 or stop.is_set():
-                        break
+            for _ in _runs_of_worker(fn, rc, S_end, n_chunks, fell, counter, stop):
                 finished[k] += 1
         except BaseException as exc:  # reported by the main thread
             errors.append(exc)
