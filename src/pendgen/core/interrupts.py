@@ -9,7 +9,7 @@ signal is remembered and raised when the outermost section ends.
 Python runs a signal handler at whatever bytecode comes next, which may be inside a weakref
 callback or a ``__del__`` (the garbage collector's), where an exception is printed as
 "Exception ignored in ..." and dropped. :func:`install` also hooks ``sys.unraisablehook``:
-an interruption dropped there is delivered again, at the next bytecode.
+an interruption dropped there is sent again to the main thread 5 ms later.
 """
 
 from __future__ import annotations

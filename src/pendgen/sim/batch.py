@@ -237,6 +237,7 @@ def run_cases(  # noqa: C901 (three routes of one loop: recorded, one by one, ba
     def loop(kind: str):
         return load(function_name(system, controller, loop_kind(kind, sensors)))
 
+    chosen = threads is not None
     threads = _check_threads(threads, rc.n)
     if record:
         call = _Call.of(loop("chunk"))
@@ -271,6 +272,9 @@ def run_cases(  # noqa: C901 (three routes of one loop: recorded, one by one, ba
     nat = native(run_fn) if threads > 1 else None
     if nat is not None:  # the compiled _run on worker threads, the GIL let go in each call
         return _run_threads(nat, rc, n_chunks, fell, threads, label, progress), None
+    if not chosen and rc.n < BATCH // 2:
+        # the virtual machine's batch costs BATCH // 2 runs per thread however few it holds
+        threads = 1
     if threads == 1:  # one run after the other, the same function the thread map calls
         call = _Call.of(loop("run"))
         S_end = rc.S0.copy()
@@ -683,8 +687,9 @@ def simulate_many(
         Worker threads, each taking the next run as soon as its last ends (the compiled
         loop lets Python's lock go); 1: run after run in the calling thread; None: one per
         CPU this process may use, at most n. Without compiled C (CasADi's virtual
-        machine) any count above 1 is the generated two-thread batch. The results are
-        bit-identical whatever the count.
+        machine) any count above 1 is the generated two-thread batch, and None is 1 below
+        ``BATCH // 2`` = 32 runs (a batch call computes all its columns however few hold a
+        run). The results are bit-identical whatever the count.
     x0 : mapping, optional
         Base initial values (the rest zero) instead of the scenario's.
     params, nominal_params, gains : optional
