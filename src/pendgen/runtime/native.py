@@ -22,10 +22,20 @@ import numpy as np
 
 from pendgen.runtime.loader import library_of
 
-__all__ = ["Caller", "NativeFunction", "native"]
+__all__ = ["Caller", "NativeFunction", "check_port", "native"]
 
 _REAL_P = ctypes.POINTER(ctypes.c_double)
 _INT = ctypes.c_longlong  # casadi_int of the generated C (``long long int``)
+
+
+def check_port(name: str, a: np.ndarray, n: int) -> None:
+    """Raise ``ValueError`` unless ``a`` can be the memory of a port of ``n`` values.
+
+    C-contiguous float64, exactly ``n`` values: what the generated C reads or writes
+    through a bare pointer (here and through CasADi's ``Function.buffer``).
+    """
+    if a.dtype != np.float64 or not a.flags.c_contiguous or a.size != n:
+        raise ValueError(f"{name}: need {n} contiguous float64 values")
 
 
 class NativeFunction:
@@ -91,8 +101,7 @@ class Caller:
             raise RuntimeError(f"{fn.name}_checkout failed")
 
     def _ptr(self, a: np.ndarray, n: int) -> ctypes._Pointer:
-        if a.dtype != np.float64 or not a.flags.c_contiguous or a.size != n:
-            raise ValueError(f"{self._fn.name}: need {n} contiguous float64 values")
+        check_port(self._fn.name, a, n)
         return a.ctypes.data_as(_REAL_P)
 
     def arg(self, i: int, a: np.ndarray) -> None:

@@ -53,7 +53,7 @@ from pendgen.core.registry import SCENARIOS, SENSORS, check_choice, check_names,
 from pendgen.core.scenarios import load_scenario
 from pendgen.runtime.layout import layout
 from pendgen.runtime.loader import load
-from pendgen.runtime.native import NativeFunction, native
+from pendgen.runtime.native import Caller, NativeFunction, check_port, native
 from pendgen.sim.cases import ResolvedCases, index_of, resolve_cases
 
 __all__ = [
@@ -276,19 +276,9 @@ def run_cases(  # noqa: C901 (three routes of one loop: recorded, one by one, ba
         # the virtual machine's batch costs BATCH // 2 runs per thread however few it holds
         threads = 1
     if threads == 1:  # one run after the other, the same function the thread map calls
-        call = _Call.of(loop("run"))
         S_end = rc.S0.copy()
-        S1 = np.empty(rc.S0.shape[1])
-        for i in range(rc.n):
-            for j, a in enumerate((rc.p[i], rc.pn[i], rc.gains[i], rc.c[i]), start=1):
-                call.arg(j, a)
-            call.arg(0, S1)
-            call.res(0, S_end[i])
-            for _ in range(n_chunks):
-                S1[:] = S_end[i]
-                call()
-                if S_end[i, fell] > 0.5:
-                    break
+        runs = _runs(_Call.of(run_fn), rc, S_end, n_chunks, fell, itertools.count())
+        for i in runs:
             if progress:
                 _progress(label, (i + 1) / rc.n)
         return S_end, None
@@ -306,20 +296,23 @@ def _check_threads(threads: object, n: int) -> int:
     return int(threads)
 
 
-def _runs_of_worker(
-    fn: NativeFunction,
+def _runs(
+    call: _Call | Caller,
     rc: ResolvedCases,
     S_end: np.ndarray,
     n_chunks: int,
     fell: int,
     counter: Iterator[int],
-    stop: threading.Event,
+    stop: threading.Event | None = None,
 ) -> Iterator[int]:
-    """One worker's loop: take the next run, run it into its row of ``S_end``, yield it.
+    """Run after run of ``counter`` through ``call`` (a ``_run`` function), each yielded.
 
-    ``S_end`` starts as the initial loop vectors; ``stop`` ends the loop after a chunk.
+    Each run goes into its row of ``S_end``; the loop ends when no run is left or ``stop``
+    is set (checked after every chunk). ``S_end`` starts as the initial loop vectors. The
+    one loop of ``threads=1`` (CasADi's call, in this thread) and of each worker thread
+    (a :class:`~pendgen.runtime.native.Caller`).
     """
-    call = fn.caller()
+    stop = stop or threading.Event()
     S1 = np.empty(S_end.shape[1])
     call.arg(0, S1)
     while not stop.is_set():
@@ -368,7 +361,7 @@ def _run_threads(
 
     def work(k: int) -> None:
         try:
-            for _ in _runs_of_worker(fn, rc, S_end, n_chunks, fell, counter, stop):
+            for _ in _runs(fn.caller(), rc, S_end, n_chunks, fell, counter, stop):
                 finished[k] += 1
         except BaseException as exc:  # reported by the main thread
             errors.append(exc)
@@ -516,8 +509,7 @@ class _Call:
         return self._nnz_out[i]
 
     def _check(self, a: np.ndarray, n: int) -> memoryview:
-        if a.dtype != np.float64 or not a.flags.c_contiguous or a.size != n:
-            raise ValueError(f"{self._fun.name()}: need {n} contiguous float64 values")
+        check_port(self._fun.name(), a, n)
         return a.data  # CasADi takes the buffer's size in bytes
 
     def arg(self, i: int, a: np.ndarray) -> None:
