@@ -66,6 +66,8 @@ def test_concurrent_first_use(fresh_cache):
         f = pendgen.load("rotary_plant_ode")
         x = np.linspace(-0.5, 0.5, 8); u = [1.0, -0.5, 0.25]; p = np.linspace(0.5, 1.5, 14)
         print(f.class_name(), repr(np.array(f(x, u, p)).ravel().tolist()))
+        from pendgen.runtime.loader import stats
+        print(stats["compiled"])
         """
     )
     env = {**os.environ, "PENDGEN_CACHE": str(fresh_cache)}
@@ -78,8 +80,10 @@ def test_concurrent_first_use(fresh_cache):
     outs = [p.communicate(timeout=120) for p in procs]
     for p, (_out, err) in zip(procs, outs, strict=True):
         assert p.returncode == 0, err.decode()
-    lines = {out.decode().strip() for out, _ in outs}
+    lines = {out.decode().splitlines()[0] for out, _ in outs}
     assert len(lines) == 1 and lines.pop().startswith("External ")
+    # one process compiled; the others waited on its lock and loaded its library
+    assert sum(int(out.decode().splitlines()[1]) for out, _ in outs) == 1
     assert len(_so_files(fresh_cache)) == 1
     assert [p.name for p in fresh_cache.iterdir() if p.name.startswith(".")] == []
 
@@ -108,7 +112,8 @@ def test_failing_compiler_falls_back_with_a_warning(fresh_cache, monkeypatch):
         f = pendgen.load("cartpole_ode")
     assert f.class_name() != "External"
     assert _so_files(fresh_cache) == []
-    assert [p.name for p in fresh_cache.iterdir()] == []  # no temp files left behind
+    # no temporary files left behind (the folder of the compile locks stays)
+    assert [p.name for p in fresh_cache.iterdir() if p.name != "locks"] == []
 
 
 @pytest.fixture

@@ -6,10 +6,12 @@ Every file is written to a temporary name in the same folder and moved into plac
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +21,7 @@ from pendgen.core.errors import InputError
 __all__ = [
     "ANGLES",
     "atomic_write",
+    "locked",
     "write_json",
     "save_figure",
     "md_table",
@@ -64,6 +67,22 @@ def atomic_write(path: str | Path, data: str | bytes) -> Path:
         if tmp.exists():
             tmp.unlink()
     return path
+
+
+@contextlib.contextmanager
+def locked(path: str | Path) -> Iterator[None]:
+    """Hold an exclusive advisory lock on ``path`` (created if absent) for the ``with`` body.
+
+    For work that several processes may start at once (a compile, a derivation): the second
+    waits for the first and then finds its result. The kernel releases the lock of a process
+    that dies.
+    """
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
 
 
 def json_safe(obj):

@@ -11,7 +11,7 @@ import importlib.util
 from collections.abc import Sequence
 from pathlib import Path
 
-__all__ = ["module_file", "source_hashes", "derivation_hash"]
+__all__ = ["module_file", "source_hashes", "derivation_hash", "source_roots", "hash_tree"]
 
 
 def module_file(module: str) -> Path | None:
@@ -41,3 +41,27 @@ def derivation_hash(hashes: dict[str, str]) -> str:
     """One hash over ``module -> sha256`` pairs (order-independent)."""
     text = "".join(f"{m} {h}\n" for m, h in sorted(hashes.items()))
     return hashlib.sha256(text.encode()).hexdigest()
+
+
+def source_roots(*packages: str) -> list[Path]:
+    """The folders of pendgen's subpackages ``packages`` and of ``derivations``.
+
+    ``derivations`` is found, not imported. For :func:`hash_tree`.
+    """
+    pkg = Path(__file__).resolve().parents[1]
+    roots = [pkg / p for p in packages]
+    init = module_file("derivations")
+    if init is not None:
+        roots.append(init.parent)
+    return roots
+
+
+def hash_tree(h, roots: Sequence[Path]) -> None:
+    """Feed every ``*.py`` below ``roots`` into the hash ``h``, in sorted order.
+
+    Each file is labelled by its path below its root's parent, so a renamed or moved file
+    changes the hash too.
+    """
+    for root in roots:
+        for f in sorted(root.rglob("*.py")):
+            h.update(str(f.relative_to(root.parent)).encode() + b"\0" + f.read_bytes() + b"\0")

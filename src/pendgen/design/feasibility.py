@@ -20,13 +20,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import cache
 from itertools import product
 
 import numpy as np
 import sympy as sp
 
 from pendgen.symbolic.models import get_model
+from pendgen.symbolic.stored import stored
 
 __all__ = ["FeasibilityBound", "yaw_torque_bound", "planar_force_bound", "bound_expressions"]
 
@@ -73,12 +73,13 @@ def _at_rest(model) -> dict:
     return {qd: 0 for qd in model.qds}
 
 
-@cache
+@stored
 def bound_expressions() -> dict:
     """The symbolic bounds of claim 4.
 
     ``{"tau": expr in beta and the rotary parameters, "F": (Fx, Fy) exprs in alpha, beta and the
-    spherical parameters, "tau_max", "B_xy"}``.
+    spherical parameters, "tau_max", "B_xy"}``; derived once per machine and source version
+    (:func:`pendgen.symbolic.stored.stored`).
     """
     rot = get_model("rotary")
     tau = sp.Symbol("tau", real=True)

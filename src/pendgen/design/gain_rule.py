@@ -41,6 +41,7 @@ from pendgen.design.stability.supertwisting import smallest_W
 from pendgen.symbolic.models import get_model
 from pendgen.symbolic.regular_form import regular_form
 from pendgen.symbolic.sliding import sliding_design
+from pendgen.symbolic.stored import stored
 
 __all__ = [
     "RuleOptions",
@@ -104,6 +105,18 @@ class RuleOptions:
     disturbance: float | None = None
 
 
+@stored
+def _design_expressions(axis: str) -> tuple:
+    """``(g1, A, s_dot_gain)`` of the rule on design model ``axis`` at the upright (SymPy).
+
+    Derived once per machine and source version (:func:`pendgen.symbolic.stored.stored`).
+    """
+    d = sliding_design(regular_form(get_model(axis)))
+    A, _ = get_model(axis).linearize()
+    gain0 = d.s_dot_gain.subs({s: 0 for s in d.s_dot_gain.free_symbols if not s.is_positive})
+    return d.g1, A, gain0
+
+
 @cache
 def _design_functions(axis: str):
     """The symbolic parts of the rule on design model ``axis``, lambdified once.
@@ -111,9 +124,6 @@ def _design_functions(axis: str):
     ``g1(P)``, ``A(P)``, ``s_dot_gain(P)`` at the upright (each a function of the parameters, by
     name).
     """
-    d = sliding_design(regular_form(get_model(axis)))
-    A, _ = get_model(axis).linearize()
-    gain0 = d.s_dot_gain.subs({s: 0 for s in d.s_dot_gain.free_symbols if not s.is_positive})
 
     def fn(expr):
         syms = sorted(expr.free_symbols, key=str)
@@ -121,7 +131,7 @@ def _design_functions(axis: str):
         names = [str(s) for s in syms]
         return lambda P: f(*(P[k] for k in names))
 
-    return fn(d.g1), fn(A), fn(gain0)
+    return tuple(fn(e) for e in _design_expressions(axis))
 
 
 def _design_bounds(system: str) -> dict:

@@ -52,6 +52,7 @@ from pendgen.design.gain_rule import (
     rule_gain_tables,
 )
 from pendgen.symbolic.models import get_model
+from pendgen.symbolic.stored import stored
 
 __all__ = [
     "TUNINGS",
@@ -73,10 +74,16 @@ TUNINGS = ("default", "matched")
 Linearization = Callable[[Parameters], tuple[np.ndarray, np.ndarray]]
 
 
+@stored
+def _linearized(model: str) -> tuple:
+    """``(A, B)`` of the design model at the upright (SymPy; stored, as the rule's terms)."""
+    return tuple(get_model(model).linearize())
+
+
 @cache
 def _linearization(model: str):
     """``A(P), B(P)`` of the design model at the upright, lambdified once."""
-    A, B = get_model(model).linearize()
+    A, B = _linearized(model)
     syms = sorted((A.free_symbols | B.free_symbols), key=str)
     f = sp.lambdify(syms, [A, B], "numpy")
     names = [str(s) for s in syms]

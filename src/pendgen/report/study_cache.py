@@ -132,11 +132,11 @@ def study_cache_dir() -> Path:
     """The root of the cached studies.
 
     ``$PENDGEN_STUDY_CACHE``, else ``<user cache>/studies`` (the compile cache's root,
-    :func:`pendgen.runtime.loader.cache_dir`).
+    :func:`pendgen.core.cache_dir.cache_dir`).
     """
     import os
 
-    from pendgen.runtime.loader import cache_dir
+    from pendgen.core.cache_dir import cache_dir
 
     env = os.environ.get("PENDGEN_STUDY_CACHE")
     return Path(env).expanduser() if env else cache_dir() / "studies"
@@ -293,17 +293,10 @@ def erratum_key() -> str:
     import sympy
 
     import pendgen
-    from pendgen.core.sources import module_file
+    from pendgen.core.sources import hash_tree, source_roots
 
-    pkg = Path(str(pendgen.__file__)).parent
-    roots = [pkg / d for d in ("core", "symbolic", "paper", "design")]
-    init = module_file("derivations")  # found, not imported
-    if init is not None:
-        roots.append(init.parent)
     h = hashlib.sha256(b"erratum\0")
-    for root in roots:
-        for f in sorted(root.rglob("*.py")):
-            _hash_file(h, str(f.relative_to(root.parent)), f)
+    hash_tree(h, source_roots("core", "symbolic", "paper", "design"))
     h.update(f"{sympy.__version__} {np.__version__} {pendgen.__version__}".encode())
     return h.hexdigest()[:16]
 

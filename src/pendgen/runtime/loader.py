@@ -22,6 +22,7 @@ Environment
 
 from __future__ import annotations
 
+import contextlib
 import difflib
 import gzip
 import hashlib
@@ -38,7 +39,9 @@ from pathlib import Path
 
 import casadi as ca
 
+from pendgen.core.cache_dir import cache_dir
 from pendgen.core.errors import ArtifactError, InputError
+from pendgen.core.files import locked
 from pendgen.core.interrupts import deferred
 from pendgen.core.sources import derivation_hash, module_file, source_hashes
 
@@ -94,7 +97,6 @@ _libraries: dict[int, tuple[ca.Function, Path]] = {}  # id(f) -> (f, its library
 _functions: dict[tuple, ca.Function] = {}
 _manifests: dict[tuple, dict] = {}
 _dirs: dict[str | None, Path] = {}
-_cache_dirs: dict[tuple, Path] = {}
 #: What :func:`load` depends on beside its arguments and the manifest: the environment
 #: variables that choose the generated folder, the compiler and the compile cache.
 _SETTINGS = (
@@ -125,21 +127,6 @@ def generated_dir() -> Path:
         else:
             found = Path(str(resources.files("pendgen.generated"))).resolve()
         _dirs[env] = found
-    return found
-
-
-def cache_dir() -> Path:
-    """The per-user compile cache (``$PENDGEN_CACHE``, else XDG cache / ``~/.cache``)."""
-    env = os.environ.get("PENDGEN_CACHE")
-    key = (env, os.environ.get("XDG_CACHE_HOME"), os.environ.get("HOME"))
-    found = _cache_dirs.get(key)
-    if found is None:  # Path arithmetic per load() call: once per setting
-        if env:
-            found = Path(env).expanduser()
-        else:
-            base = key[1] or os.path.join(os.path.expanduser("~"), ".cache")
-            found = Path(base) / "pendgen"
-        _cache_dirs[key] = found
     return found
 
 
@@ -335,9 +322,9 @@ def artifact(name: str, kind: str) -> Artifact:
 def compile_function(name: str, cc: str | None = None) -> Path:
     """Compile ``name``'s committed C into the cache (once) and return the shared library.
 
-    Safe when several processes do it at once: each compiles into its own temporary file
-    in the cache folder and moves it into place with ``os.replace`` (atomic); the loser of
-    the race simply replaces an identical file.
+    Safe when several processes do it at once: one compiles (a lock per library) while the
+    others wait for its file; it compiles into a temporary file in the cache folder and moves
+    it into place with ``os.replace`` (atomic), so no reader sees half a library.
 
     Raises
     ------
@@ -359,8 +346,22 @@ def compile_function(name: str, cc: str | None = None) -> Path:
     so = cache / f"{name}-{key[:20]}.so"
     if so.is_file():
         return so
+    with contextlib.ExitStack() as held:
+        try:
+            (cache / "locks").mkdir(parents=True, exist_ok=True)
+            # another process compiling the same library: wait for it, then use its file
+            held.enter_context(locked(cache / "locks" / f"{so.stem}.lock"))
+        except OSError as exc:
+            raise CompileError(f"cannot write the compile cache {cache}: {exc.strerror}") from None
+        if so.is_file():
+            return so
+        return _compile(name, cc, c_path, c_data, so)
+
+
+def _compile(name: str, cc: str, c_path: Path, c_data: bytes, so: Path) -> Path:
+    """:func:`compile_function`'s compile, under its lock."""
+    cache = so.parent
     try:
-        cache.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{name}-", suffix=".so", dir=cache)
         os.close(fd)
     except OSError as exc:
@@ -507,7 +508,6 @@ def _clear() -> None:
         _functions.clear()
         _manifests.clear()
         _dirs.clear()
-        _cache_dirs.clear()
         _recent.clear()
         _manifest_paths.clear()
         _compilers.clear()
