@@ -44,8 +44,16 @@ def test_simulate_is_the_one_run_case_bit_for_bit(system, controller, scenario, 
     assert _same(b.t[:k], r.t)
     for name, v in r.signals.items():
         assert _same(b.signals[name][0, :k], v), name
-    for q, v in r.metrics["max_abs"].items():
-        assert v == b.metrics["max_abs"][q][0] == m.metrics["max_abs"][q][0]
+    # every metric: simulate's numbers (None where there is none) are the batch's (NaN)
+    def nan(v, pair=False):
+        return v if v is not None else [np.nan, np.nan] if pair else np.nan
+
+    for key in ("max_abs", "max_deviation", "chattering", "settling_time", "steady_state_range"):
+        assert r.metrics[key].keys() == m.metrics[key].keys() == b.metrics[key].keys()
+        for q, v in r.metrics[key].items():
+            assert _same(nan(v, key == "steady_state_range"), m.metrics[key][q][0]), (key, q)
+            assert _same(m.metrics[key][q][0], b.metrics[key][q][0]), (key, q)
+    assert _same(nan(r.metrics["t_fell"]), m.metrics["t_fell"][0])
     assert r.metrics["control_effort"] == m.metrics["control_effort"][0]
 
 

@@ -204,16 +204,22 @@ def check_physical(values: Mapping[str, Any], *, where: str) -> None:
     """
 
     def first_bad(ok) -> str | None:
+        if ok is True:  # plain numbers: no array to look into
+            return None
         ok = np.asarray(ok)
         if ok.all():
             return None
         return f" (case {int(np.argmin(ok.ravel()))})" if ok.ndim else ""
 
-    try:  # all values at once; the loop below names the first bad one
-        every = np.array(list(values.values()), dtype=float)
-        fine = bool((every > 0).all()) and bool(np.isfinite(every).all())
-    except (TypeError, ValueError):  # values of unequal shapes
-        fine = False
+    every = list(values.values())
+    if all(type(v) is float for v in every):  # one set of plain numbers (a file, one run)
+        fine = all(0.0 < v < math.inf for v in every)  # NaN fails both comparisons
+    else:
+        try:  # all values at once; the loop below names the first bad one
+            arr = np.array(every, dtype=float)
+            fine = bool((arr > 0).all()) and bool(np.isfinite(arr).all())
+        except (TypeError, ValueError):  # values of unequal shapes
+            fine = False
     for k, v in values.items() if not fine else ():
         bad = first_bad(np.isfinite(v) & (np.asarray(v) > 0))
         if bad is not None:
@@ -225,7 +231,8 @@ def check_physical(values: Mapping[str, Any], *, where: str) -> None:
             f"{where}: Ipxx, Ipyy, Ipzz{bad} break the triangle inequality of principal "
             "inertias (non-physical)"
         )
-    bad = first_bad(np.asarray(values["n"]) >= 1)
+    n = values["n"]
+    bad = first_bad(n >= 1 if type(n) is float else np.asarray(n) >= 1)
     if bad is not None:
         raise InputError(
             f"{where}: n{bad} is non-physical: a gear ratio is >= 1 (motor turns per wheel turn)"

@@ -63,6 +63,7 @@ __all__ = [
     "prepare",
     "run_cases",
     "metrics_from_S",
+    "metrics_of_run",
     "sensor_spec",
     "MAX_DURATION",
 ]
@@ -161,36 +162,86 @@ def _where(lay: LoopLayout) -> _Where:
     return w
 
 
+def _parts(lay: LoopLayout, M):
+    """The rows of the metrics gather ``S[..., w.metrics]`` by part, in its order.
+
+    ``M`` is the gather of many runs (an array, a row per metric) or of one run (a list of
+    numbers): slicing is the same for both.
+    """
+    nq, npend = len(lay.tracked), len(lay.pendulum)
+    tv, st = 4 * nq, 4 * nq + 3
+    return (
+        M[:nq],  # max |q|
+        M[nq : 2 * nq],  # steady-state minimum
+        M[2 * nq : 3 * nq],  # ... and maximum
+        M[3 * nq : tv],  # signed q at the max |q|
+        M[tv:st],  # total variation of the wheel commands
+        M[st : st + npend],  # settling times of the pendulum angles
+        M[st + npend : st + 2 * npend],  # the final angles
+        M[-3],  # fell
+        M[-2],  # t_fell
+        M[-1],  # effort
+    )
+
+
 def metrics_from_S(lay: LoopLayout, S: np.ndarray) -> dict:
     """The metrics accumulated inside the loop, from final loop vectors ``S`` (n x len(S)).
 
     ``max_deviation[q]`` is the signed value of ``q`` where ``|q|`` was largest (its first
     such sample); ``settling_time[q]`` of a pendulum angle the time of the sample after the
     last one outside :data:`~pendgen.core.loop.SETTLING_BAND` (0 if none was), NaN for a
-    run that fell or whose final state is outside the band.
+    run that fell or whose final state is outside the band; ``steady_state_range[q]`` NaN
+    where the window held no sample; ``t_fell`` NaN for a run that balanced.
+    :func:`metrics_of_run` is the same for one run, as Python numbers.
     """
     w = _where(lay)
-    nq, npend, n = len(lay.tracked), len(lay.pendulum), S.shape[0]
     # one gather: rows of a (metric, n) copy, each metric its own contiguous array
     M = S[:, w.metrics].T.copy()
-    tv = 4 * nq
-    settle, angles = M[tv + 3 : tv + 3 + npend], M[tv + 3 + npend : tv + 3 + 2 * npend]
-    fell_r, t_fell, effort = M[-3:]
-    ss = M[nq : 3 * nq].reshape(2, nq, n).transpose(1, 2, 0).copy()  # (q, n, [min, max])
-    ok = np.isfinite(M[nq : 3 * nq])
-    ss[~(ok[:nq] & ok[nq:])] = np.nan
+    maxabs, lo, hi, maxdev, tv, settle, angles, fell_r, t_fell, effort = _parts(lay, M)
+    ss = np.stack([lo, hi], axis=-1)  # (q, n, [min, max])
+    ss[~(np.isfinite(lo) & np.isfinite(hi))] = np.nan
     fell = fell_r > 0.5
     settle[(np.abs(angles) > SETTLING_BAND) | fell] = np.nan
     t_fell[~fell] = np.nan
     return {
         "fell": fell,
         "t_fell": t_fell,
-        "max_abs": dict(zip(lay.tracked, M[:nq], strict=True)),
-        "max_deviation": dict(zip(lay.tracked, M[3 * nq : tv], strict=True)),
+        "max_abs": dict(zip(lay.tracked, maxabs, strict=True)),
+        "max_deviation": dict(zip(lay.tracked, maxdev, strict=True)),
         "steady_state_range": dict(zip(lay.tracked, ss, strict=True)),
         "settling_time": dict(zip(lay.pendulum, settle, strict=True)),
         "control_effort": effort,
-        "chattering": dict(zip(_WHEELS, M[tv : tv + 3], strict=True)),
+        "chattering": dict(zip(_WHEELS, tv, strict=True)),
+    }
+
+
+def metrics_of_run(lay: LoopLayout, S: np.ndarray) -> dict:
+    """:func:`metrics_from_S` of one final loop vector ``S`` (1-D), as Python numbers.
+
+    The same gather and rules, on plain numbers (a one-run call, :func:`pendgen.simulate`,
+    spends a few microseconds here instead of ~50 NumPy calls); None where
+    :func:`metrics_from_S` has NaN. ``tests/batch_test.py`` holds the two equal.
+    """
+    r = S[_where(lay).metrics].tolist()
+    maxabs, lo, hi, maxdev, tv, settle, angles, fell_r, t_fell, effort = _parts(lay, r)
+    fell = fell_r > 0.5
+    finite = [-math.inf < v < math.inf for v in lo + hi]  # NaN fails both comparisons
+    nq = len(lay.tracked)
+    return {
+        "fell": fell,
+        "t_fell": t_fell if fell else None,
+        "max_abs": dict(zip(lay.tracked, maxabs, strict=True)),
+        "max_deviation": dict(zip(lay.tracked, maxdev, strict=True)),
+        "steady_state_range": {
+            q: [lo[j], hi[j]] if finite[j] and finite[nq + j] else None
+            for j, q in enumerate(lay.tracked)
+        },
+        "settling_time": {
+            q: None if fell or abs(a) > SETTLING_BAND else t
+            for q, t, a in zip(lay.pendulum, settle, angles, strict=True)
+        },
+        "control_effort": effort,
+        "chattering": dict(zip(_WHEELS, tv, strict=True)),
     }
 
 
@@ -491,6 +542,7 @@ class _Call:
 
     def __init__(self, fun) -> None:
         self._fun = fun
+        self._name = fun.name()  # for the port check's message (a SWIG call each time else)
         self._buf, self._trigger = fun.buffer()
         self._held: dict = {}  # keep the arrays alive while CasADi points into them
         self._nnz_in = [fun.nnz_in(i) for i in range(fun.n_in())]
@@ -509,7 +561,7 @@ class _Call:
         return self._nnz_out[i]
 
     def _check(self, a: np.ndarray, n: int) -> memoryview:
-        check_port(self._fun.name(), a, n)
+        check_port(self._name, a, n)
         return a.data  # CasADi takes the buffer's size in bytes
 
     def arg(self, i: int, a: np.ndarray) -> None:
@@ -528,9 +580,9 @@ class _Call:
         """
         n = self._nnz_out[1]
         if self._nnz_in[0] != self._nnz_out[0]:
-            raise ValueError(f"{self._fun.name()}: input 0 and output 0 differ in size")
+            raise ValueError(f"{self._name}: input 0 and output 0 differ in size")
         if Y.size % n:
-            raise ValueError(f"{self._fun.name()}: need a multiple of {n} values for output 1")
+            raise ValueError(f"{self._name}: need a multiple of {n} values for output 1")
         self._held["a", 0] = self._held["r", 0] = S
         self._held["r", 1] = Y
         ends = [self._check(S[0], self._nnz_in[0]), self._check(S[1], self._nnz_out[0])]
@@ -562,10 +614,9 @@ def _final_command(
     call: _Call, S_end: np.ndarray, rc: ResolvedCases, i: int, out: np.ndarray
 ) -> None:
     """The per-sample outputs of one more ``step`` (``call``) from the final state, in ``out``."""
-    S_next = np.empty_like(S_end)
     for j, a in enumerate((np.ascontiguousarray(S_end), rc.p[i], rc.pn[i], rc.gains[i], rc.c[i])):
         call.arg(j, a)
-    call.res(0, S_next)
+    call.res(0, np.empty_like(S_end))
     call.res(1, out)
     call()
     call.release(1)

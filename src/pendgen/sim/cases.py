@@ -28,7 +28,7 @@ import numpy as np
 from pendgen.core.errors import InputError
 from pendgen.core.gains import SCHEMA
 from pendgen.core.loop import SCENARIO_ENTRIES, LoopLayout
-from pendgen.core.params import Parameters, check_physical_columns, derived
+from pendgen.core.params import Parameters, check_physical, check_physical_columns, derived
 from pendgen.core.registry import check_names, model_function
 from pendgen.runtime.gains import gain_names, lqr_gain
 from pendgen.runtime.layout import layout
@@ -83,7 +83,10 @@ class ResolvedCases:
         InputError
             When the runs differ in it (``sensors`` is not a case).
         """
-        enc = self.c[:, SCENARIO_ENTRIES.index("sensors")] > 0.5
+        j = SCENARIO_ENTRIES.index("sensors")
+        if self.n == 1:  # most calls: one run (a few NumPy calls fewer)
+            return "encoders" if self.c.item(0, j) > 0.5 else "ideal"
+        enc = self.c[:, j] > 0.5
         if enc.any() != enc.all():
             raise InputError("the runs of one batch must share their sensors")
         return "encoders" if self.n and enc[0] else "ideal"
@@ -317,6 +320,8 @@ def _block(
     names: tuple[str, ...], base: list, val: Mapping[str, np.ndarray], n: int, prefix: str = ""
 ) -> np.ndarray:
     """(n, len(names)) of the ``base`` values, a name's column from ``val`` where given."""
+    if not val:  # the base row alone (one NumPy call: most calls are one run, no cases)
+        return np.array([base] * n, dtype=float).reshape(n, len(names))
     M = np.empty((n, len(names)))
     M[:] = [float(b) for b in base]
     for j, k in enumerate(names):
@@ -387,7 +392,7 @@ def resolve_cases(
         k = _POSITIVE_SCENARIO[j]
         raise InputError(f"cases[{k!r}][{int(np.argmax(positive[:, j]))}] must be > 0")
     pm = _block(nm.p_order, [params[k] for k in nm.p_order], val, n)
-    check_physical_columns(nm.p_order, pm, where=f"{system} plant parameters", order=nm.pkeys)
+    _check_parameters(nm, pm, val, where=f"{system} plant parameters")
     if nominal is None:
         pnm = pm.copy()
         given = [j for j, k in enumerate(nm.p_order) if val and f"nominal.{k}" in val]
@@ -398,9 +403,7 @@ def resolve_cases(
         pnm = _block(nm.p_order, [nominal[k] for k in nm.p_order], val, n, "nominal.")
         unchecked = True
     if unchecked:
-        check_physical_columns(
-            nm.p_order, pnm, where=f"{system} nominal parameters", order=nm.pkeys
-        )
+        _check_parameters(nm, pnm, val, where=f"{system} nominal parameters")
     gm, wm = _gain_matrix(system, controller, nm, gains, val, n, pnm)
     ts = SCENARIO_ENTRIES.index("Ts")
     gm[:, nm.gains.index("Ts")] = cm[:, ts]
@@ -415,6 +418,19 @@ def resolve_cases(
         weights=wm,
         names=nm,
     )
+
+
+def _check_parameters(nm: _Names, M: np.ndarray, val: Mapping, *, where: str) -> None:
+    """:func:`~pendgen.core.params.check_physical` of parameter rows ``M`` (p_order columns).
+
+    Without cases (one run of base values) on that row's numbers, as for a parameter file
+    (there is no case index to name); else on the columns, naming the first bad case.
+    """
+    if val:
+        check_physical_columns(nm.p_order, M, where=where, order=nm.pkeys)
+    else:
+        row = dict(zip(nm.p_order, M[0].tolist(), strict=True))
+        check_physical({k: row[k] for k in nm.pkeys}, where=where)
 
 
 def _gain_matrix(

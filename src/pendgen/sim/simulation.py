@@ -7,7 +7,7 @@ states at ``t[k]``; inputs and measurements computed at ``t[k]`` and held over
 
 from __future__ import annotations
 
-import math
+import functools
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -24,7 +24,7 @@ from pendgen.core.registry import check_names
 from pendgen.runtime.layout import layout
 from pendgen.sim.batch import (
     _is_gain_tables,
-    metrics_from_S,
+    metrics_of_run,
     prepare,
     recorded_signals,
     run_cases,
@@ -196,37 +196,31 @@ def simulate(
 
 
 def _loop_metrics(lay: LoopLayout, S: np.ndarray, t_end: float) -> dict[str, Any]:
-    """:func:`pendgen.sim.batch.metrics_from_S` of one final loop vector, as Python numbers.
+    """:func:`pendgen.sim.batch.metrics_of_run` of the final loop vector, with the units.
 
     ``None`` stands for a fall time, a settling time or a steady-state range that does not
     exist. ``t_end`` is the time of the last recorded sample.
     """
-    m = metrics_from_S(lay, S[None, :])
-
-    def one(arrays: dict) -> dict[str, float]:
-        return {k: v.item(0) for k, v in arrays.items()}
-
-    fell = bool(m["fell"][0])
+    m = metrics_of_run(lay, S)
     return {
-        "fell": fell,
-        "t_fell": m["t_fell"].item(0) if fell else None,
-        "max_abs": one(m["max_abs"]),
-        "steady_state_range": {
-            q: None if (w := v[0].tolist())[0] != w[0] or w[1] != w[1] else w  # NaN: empty
-            for q, v in m["steady_state_range"].items()
-        },
-        "control_effort": m["control_effort"].item(0),
-        "chattering": one(m["chattering"]),
-        "max_deviation": one(m["max_deviation"]),
-        "settling_time": {
-            q: None if math.isnan(t) else t for q, t in one(m["settling_time"]).items()
-        },
+        "fell": m["fell"],
+        "t_fell": m["t_fell"],
+        "max_abs": m["max_abs"],
+        "steady_state_range": m["steady_state_range"],
+        "control_effort": m["control_effort"],
+        "chattering": m["chattering"],
+        "max_deviation": m["max_deviation"],
+        "settling_time": m["settling_time"],
         "settling_band_rad": SETTLING_BAND,
         "duration": t_end,
-        "units": {q: SIGNAL_UNITS[q] for q in lay.tracked}
-        | {
-            "control_effort": "V^2 s",
-            "chattering": "N or N m (total variation)",
-            "settling_time": "s",
-        },
+        "units": dict(_units(tuple(lay.tracked))),  # the caller's own copy
+    }
+
+
+@functools.cache
+def _units(tracked: tuple[str, ...]) -> dict[str, str]:
+    return {q: SIGNAL_UNITS[q] for q in tracked} | {
+        "control_effort": "V^2 s",
+        "chattering": "N or N m (total variation)",
+        "settling_time": "s",
     }
