@@ -259,3 +259,33 @@ def test_sensor_choice_picks_its_own_loop_function(system):
     counts = enc[f"meas_{q}"][0] / res
     assert np.allclose(counts, np.round(counts), atol=1e-6)
     assert not _same(enc[f"meas_{q}"], enc[q])
+
+
+def test_one_run_resolutions_are_kept_by_content_and_never_shared_writable():
+    """simulate's cases are resolved once per distinct content; a change is never missed."""
+    from pendgen.sim import cases as cs
+
+    cs._one_run.clear()
+    a = simulate_many("rotary", "stsmc", {}, duration=1.0)
+    b = simulate_many("rotary", "stsmc", {}, duration=1.0)
+    assert len(cs._one_run) == 1  # the second call found the first one's resolution
+    assert a.cases["m"] is not b.cases["m"] and a.cases["m"].flags.writeable
+    a.cases["m"][0] = 99.0  # the caller's own copy: the kept one is untouched
+    ((_nm, kept),) = cs._one_run.values()
+    assert not any(M.flags.writeable for M in kept)
+    m = pendgen.simulate("rotary", "stsmc", duration=1.0)
+    assert m.metrics["max_abs"]["beta"] == b.metrics["max_abs"]["beta"][0]
+    # any other number is another resolution: a parameter, a gain, a scenario constant,
+    # each with its own inputs (and the runs those inputs give, as the general path does)
+    kw = {"scenario": "disturbance", "duration": 1.0}
+    changed = {
+        "m": simulate_many("rotary", "stsmc", {}, params={"m": 0.3}, **kw),
+        "W": simulate_many("rotary", "stsmc", {}, gains={"stsmc": {"W": 30.0}}, **kw),
+        "d_tau": simulate_many("rotary", "stsmc", {}, sensors={"d_tau": 0.2}, **kw),
+    }
+    assert len(cs._one_run) == 4
+    for (name, r), value in zip(changed.items(), (0.3, 30.0, 0.2), strict=True):
+        assert r.cases[name][0] == value
+        general = simulate_many("rotary", "stsmc", {name: [value]}, **kw)
+        assert _same(r.metrics["max_abs"]["beta"], general.metrics["max_abs"]["beta"]), name
+        assert r.metrics["control_effort"][0] == general.metrics["control_effort"][0], name

@@ -885,10 +885,11 @@ def prepare(
         nominal=Pn,
         gains=G,
     )
-    Ts = rc.c[:, SCENARIO_ENTRIES.index("Ts")]  # values["Ts"], without making the values
-    n_chunks = _n_chunks(float(duration), float(Ts.max()))
-    if not np.all(Ts == Ts[0]):
+    j = SCENARIO_ENTRIES.index("Ts")  # values["Ts"], without making the values
+    Ts = rc.c.item(0, j)
+    if rc.n > 1 and not np.all(rc.c[:, j] == Ts):
         raise InputError("cases['Ts'] must be one value for all runs of a batch")
+    n_chunks = _n_chunks(float(duration), Ts)
     return Job(
         system=entry.name, sensors=sensors, signals=names, layout=lay, rc=rc, n_chunks=n_chunks
     )

@@ -97,6 +97,8 @@ class ResolvedCases:
         nm = self.names
 
         def cols(M: np.ndarray, names) -> dict[str, np.ndarray]:
+            if not M.flags.writeable:  # kept for later one-run calls: the caller's own copy
+                M = M.copy()
             return {k: M[:, j] for j, k in enumerate(names)}
 
         P, Pn = cols(self.p, nm.p_order), cols(self.pn, nm.p_order)
@@ -383,8 +385,72 @@ def resolve_cases(
         if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
             raise InputError(f"initial value {k} = {x!r} is not a finite number")
     val = {k: _numbers(k, v, n) for k, v in cases.items()}
-
     X0 = _block(nm.states, [x0.get(q, 0.0) for q in nm.states], val, n)
+    if val:
+        cm, pm, pnm, gm, wm = _resolve_rest(
+            system, controller, nm, val, n, c, params, nominal, gains
+        )
+    else:
+        cm, pm, pnm, gm, wm = _rest_of_one_run(system, controller, nm, c, params, nominal, gains)
+    return ResolvedCases(
+        n=n,
+        S0=_initial_states(layout(system), X0, cm[:, SCENARIO_ENTRIES.index("pend_counts")]),
+        p=pm,
+        pn=pnm,
+        gains=gm,
+        c=cm,
+        x0=X0,
+        weights=wm,
+        names=nm,
+    )
+
+
+#: One-run resolutions by content (:func:`_rest_of_one_run`), the oldest dropped first.
+_one_run: dict[tuple, tuple] = {}
+_ONE_RUN_KEEP = 32
+
+
+def _rest_of_one_run(system, controller, nm, c, params, nominal, gains) -> tuple:
+    """:func:`_resolve_rest` of one run without cases, kept by the content of its inputs.
+
+    A script calling :func:`pendgen.simulate` in a loop (over initial states, say) resolves
+    the same parameters, gains and scenario every time: ~0.1-0.2 ms of small NumPy calls
+    that run with cold caches after the previous run's loop. The key is every number they
+    are made from (a pure function of them and of the manifest's names ``nm``); the arrays
+    kept are read-only, so no caller can change a later run's inputs.
+    """
+    try:
+        key = (
+            id(nm),
+            system,
+            controller,
+            tuple(c.items()),
+            tuple(params.values.items()),
+            None if nominal is None else tuple(nominal.values.items()),
+            tuple(
+                (t, tuple((k, tuple(v) if type(v) is list else v) for k, v in tab.items()))
+                for t, tab in gains.items()
+            ),  # the LQR's Q and R are lists
+        )
+        hit = _one_run.get(key)
+    except TypeError:  # a value that is not a plain number (no key): resolve it fresh
+        return _resolve_rest(system, controller, nm, {}, 1, c, params, nominal, gains)
+    if hit is not None and hit[0] is nm:  # nm alive in the entry: its id is not reused
+        return hit[1]
+    rest = _resolve_rest(system, controller, nm, {}, 1, c, params, nominal, gains)
+    for a in rest:
+        a.flags.writeable = False
+    while len(_one_run) >= _ONE_RUN_KEEP:
+        _one_run.pop(next(iter(_one_run)))
+    _one_run[key] = (nm, rest)
+    return rest
+
+
+def _resolve_rest(system, controller, nm, val, n, c, params, nominal, gains) -> tuple:
+    """The scenario, parameter, nominal and gain matrices of :func:`resolve_cases`, checked.
+
+    Returns ``(c, p, pn, gains, weights)`` matrices, one row per run.
+    """
     cm = _block(SCENARIO_ENTRIES, [c[k] for k in SCENARIO_ENTRIES], val, n)
     positive = cm[:, _POSITIVE_COLUMNS] <= 0
     if positive.any():
@@ -405,19 +471,8 @@ def resolve_cases(
     if unchecked:
         _check_parameters(nm, pnm, val, where=f"{system} nominal parameters")
     gm, wm = _gain_matrix(system, controller, nm, gains, val, n, pnm)
-    ts = SCENARIO_ENTRIES.index("Ts")
-    gm[:, nm.gains.index("Ts")] = cm[:, ts]
-    return ResolvedCases(
-        n=n,
-        S0=_initial_states(layout(system), X0, cm[:, SCENARIO_ENTRIES.index("pend_counts")]),
-        p=pm,
-        pn=pnm,
-        gains=gm,
-        c=cm,
-        x0=X0,
-        weights=wm,
-        names=nm,
-    )
+    gm[:, nm.gains.index("Ts")] = cm[:, SCENARIO_ENTRIES.index("Ts")]
+    return cm, pm, pnm, gm, wm
 
 
 def _check_parameters(nm: _Names, M: np.ndarray, val: Mapping, *, where: str) -> None:
