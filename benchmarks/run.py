@@ -219,7 +219,8 @@ def batch_part(args: argparse.Namespace, single: dict | None = None) -> dict:
         duration=args.duration, repeats=args.repeats
     )
     log(
-        f"  outside the loop: {outside['outside_pct']:.0f} % wall, "
+        f"  outside the loop: {outside['outside_pct']:.0f} % wall "
+        f"(typical call {outside['outside_pct_typical']:.0f} %), "
         f"{outside['outside_cpu_pct']:.0f} % CPU of {_fmt_t(outside['simulate_s'])} "
         f"({outside['outside_pct_vs_reused_buffer']:.0f} % against a reused 1 s buffer; "
         f"{outside['in_bench_process']['outside_pct']:.0f} % inside the bench process)"
@@ -291,7 +292,8 @@ def batch_markdown(b: dict) -> list[str]:
             "time outside the compiled loop, % of a `pendgen.simulate` call "
             f"({o['duration_s']:g} s, disturbance)",
             before["outside_pct"],
-            f"{o['outside_pct']:.0f} % wall, {o['outside_cpu_pct']:.0f} % CPU (call "
+            f"{o['outside_pct']:.0f} % wall (fastest calls), typical call "
+            f"{o['outside_pct_typical']:.0f} %, {o['outside_cpu_pct']:.0f} % CPU (call "
             f"{_fmt_t(o['simulate_s'])}, loop {_fmt_t(o['loop_s'])} writing the run's "
             f"buffer, in a process of its own; against the loop writing one reused 1 s "
             f"buffer ({_fmt_t(o['loop_reused_buffer_s'])}): "

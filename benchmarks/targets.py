@@ -152,7 +152,9 @@ def outside_share(*, duration: float, repeats: int) -> dict:
     writing one reused 1 s buffer (which stays in cache), is measured beside it. The three
     are timed in turn, in a shuffled order each round (``repeats`` rounds, at least 200: ~3 s), so
     that a slower phase of a shared machine falls on all of them and none always follows
-    the same one; the minimum of each is taken.
+    the same one; the minimum of each is taken (``outside_pct``). Beside it the typical
+    call: the median over the rounds of ``1 - loop / simulate``, the two timed within the
+    same round (``outside_pct_typical``).
     """
     kw = {"scenario": "disturbance", "duration": duration}
     sc = load_scenario("rotary", "disturbance")
@@ -225,12 +227,15 @@ def outside_share(*, duration: float, repeats: int) -> dict:
         "loop_s": w["loop"],
         "loop_cpu_s": c["loop"],
         "outside_pct": 100 * (1 - w["loop"] / w["simulate"]),
+        "outside_pct_typical": 100
+        * float(np.median(1 - np.array(wall["loop"]) / np.array(wall["simulate"]))),
         "outside_cpu_pct": 100 * (1 - c["loop"] / c["simulate"]),
         "loop_reused_buffer_s": w["loop_reused"],
         "outside_pct_vs_reused_buffer": 100 * (1 - w["loop_reused"] / w["simulate"]),
         "how": "pendgen.simulate (disturbance) against its _chunk calls through "
         "Function.buffer into a fresh run-length output buffer (and, beside, into one reused "
-        "1 s buffer), timed in turn in shuffled order, min of rounds",
+        "1 s buffer), timed in turn in shuffled order, min of rounds (typical: median of "
+        "the per-round shares)",
     }
 
 

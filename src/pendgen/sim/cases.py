@@ -19,6 +19,7 @@ takes, one row per run, after checking every name and value. The names a case ma
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -408,6 +409,7 @@ def resolve_cases(
 #: One-run resolutions by content (:func:`_rest_of_one_run`), the oldest dropped first.
 _one_run: dict[tuple, tuple] = {}
 _ONE_RUN_KEEP = 32
+_one_run_lock = threading.Lock()
 
 
 def _rest_of_one_run(system, controller, nm, c, params, nominal, gains) -> tuple:
@@ -440,9 +442,10 @@ def _rest_of_one_run(system, controller, nm, c, params, nominal, gains) -> tuple
     rest = _resolve_rest(system, controller, nm, {}, 1, c, params, nominal, gains)
     for a in rest:
         a.flags.writeable = False
-    while len(_one_run) >= _ONE_RUN_KEEP:
-        _one_run.pop(next(iter(_one_run)))
-    _one_run[key] = (nm, rest)
+    with _one_run_lock:  # threads may call simulate at once
+        while len(_one_run) >= _ONE_RUN_KEEP:
+            _one_run.pop(next(iter(_one_run)))
+        _one_run[key] = (nm, rest)
     return rest
 
 
