@@ -165,7 +165,7 @@ def _chunks(loop: Loop, fun: ca.Function) -> Trajectory:
     S = loop.S0
     Ys = []
     for _ in range(loop.n_steps // cl.CHUNK):
-        S_end, Y = fun(S, loop.p, loop.pn, loop.gains, loop.c)
+        S_end, Y, _ = fun(S, loop.p, loop.pn, loop.gains, loop.c)
         S = np.asarray(S_end).ravel()
         Ys.append(np.asarray(Y))
     Y = np.hstack(Ys)

@@ -32,9 +32,9 @@ const casadi_int* rotary_lqr_chunk_encoders_sparsity_out(casadi_int i);
 int rotary_lqr_chunk_encoders_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int rotary_lqr_chunk_encoders_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 #define rotary_lqr_chunk_encoders_SZ_ARG 25
-#define rotary_lqr_chunk_encoders_SZ_RES 10
+#define rotary_lqr_chunk_encoders_SZ_RES 11
 #define rotary_lqr_chunk_encoders_SZ_IW 0
-#define rotary_lqr_chunk_encoders_SZ_W 98516
+#define rotary_lqr_chunk_encoders_SZ_W 98541
 void rotary_lqr_chunk_encoders_casadi_version(int* major, int* minor, int* patch);
 int rotary_lqr_chunk_encoders_casadi_int_size(void);
 int rotary_lqr_chunk_encoders_casadi_real_size(void);

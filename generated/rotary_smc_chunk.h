@@ -32,9 +32,9 @@ const casadi_int* rotary_smc_chunk_sparsity_out(casadi_int i);
 int rotary_smc_chunk_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int rotary_smc_chunk_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 #define rotary_smc_chunk_SZ_ARG 25
-#define rotary_smc_chunk_SZ_RES 10
+#define rotary_smc_chunk_SZ_RES 11
 #define rotary_smc_chunk_SZ_IW 0
-#define rotary_smc_chunk_SZ_W 99242
+#define rotary_smc_chunk_SZ_W 99267
 void rotary_smc_chunk_casadi_version(int* major, int* minor, int* patch);
 int rotary_smc_chunk_casadi_int_size(void);
 int rotary_smc_chunk_casadi_real_size(void);

@@ -32,9 +32,9 @@ const casadi_int* rotary_stsmc_chunk_encoders_sparsity_out(casadi_int i);
 int rotary_stsmc_chunk_encoders_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int rotary_stsmc_chunk_encoders_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 #define rotary_stsmc_chunk_encoders_SZ_ARG 25
-#define rotary_stsmc_chunk_encoders_SZ_RES 10
+#define rotary_stsmc_chunk_encoders_SZ_RES 11
 #define rotary_stsmc_chunk_encoders_SZ_IW 0
-#define rotary_stsmc_chunk_encoders_SZ_W 98901
+#define rotary_stsmc_chunk_encoders_SZ_W 98926
 void rotary_stsmc_chunk_encoders_casadi_version(int* major, int* minor, int* patch);
 int rotary_stsmc_chunk_encoders_casadi_int_size(void);
 int rotary_stsmc_chunk_encoders_casadi_real_size(void);

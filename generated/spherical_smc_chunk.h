@@ -32,9 +32,9 @@ const casadi_int* spherical_smc_chunk_sparsity_out(casadi_int i);
 int spherical_smc_chunk_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int spherical_smc_chunk_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 #define spherical_smc_chunk_SZ_ARG 25
-#define spherical_smc_chunk_SZ_RES 10
+#define spherical_smc_chunk_SZ_RES 11
 #define spherical_smc_chunk_SZ_IW 0
-#define spherical_smc_chunk_SZ_W 113735
+#define spherical_smc_chunk_SZ_W 113765
 void spherical_smc_chunk_casadi_version(int* major, int* minor, int* patch);
 int spherical_smc_chunk_casadi_int_size(void);
 int spherical_smc_chunk_casadi_real_size(void);

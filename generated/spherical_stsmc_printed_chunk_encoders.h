@@ -32,9 +32,9 @@ const casadi_int* spherical_stsmc_printed_chunk_encoders_sparsity_out(casadi_int
 int spherical_stsmc_printed_chunk_encoders_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int spherical_stsmc_printed_chunk_encoders_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 #define spherical_stsmc_printed_chunk_encoders_SZ_ARG 25
-#define spherical_stsmc_printed_chunk_encoders_SZ_RES 10
+#define spherical_stsmc_printed_chunk_encoders_SZ_RES 11
 #define spherical_stsmc_printed_chunk_encoders_SZ_IW 0
-#define spherical_stsmc_printed_chunk_encoders_SZ_W 113403
+#define spherical_stsmc_printed_chunk_encoders_SZ_W 113433
 void spherical_stsmc_printed_chunk_encoders_casadi_version(int* major, int* minor, int* patch);
 int spherical_stsmc_printed_chunk_encoders_casadi_int_size(void);
 int spherical_stsmc_printed_chunk_encoders_casadi_real_size(void);

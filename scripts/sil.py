@@ -251,7 +251,7 @@ def reference(system: str, controller: str, scenario: str, duration: float) -> d
     n = max(1, math.ceil(duration / (cl.CHUNK * c["Ts"]) - 1e-9))
     Ys = []
     for _ in range(n):
-        S_end, Y = fun(S, p, p, gvec, cvec)
+        S_end, Y, _ = fun(S, p, p, gvec, cvec)
         S = np.array(S_end).ravel()
         Ys.append(np.array(Y))
     return {"Y": np.hstack(Ys), "layout": lay}

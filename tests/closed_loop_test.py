@@ -96,7 +96,7 @@ def test_compiled_loop_equals_python_loop(system):
     p = np.array(P.vector(cl.layout(system).p))
     g = gain_vector(system, "stsmc")
     S0 = initial_state(system, sc["x0"], sc["c"])
-    S_end, Y = chunk(S0, p, p, g, c)
+    S_end, Y, Y_next = chunk(S0, p, p, g, c)
     S = S0
     rows = []
     for _ in range(CHUNK):
@@ -106,6 +106,9 @@ def test_compiled_loop_equals_python_loop(system):
     assert np.max(np.abs(np.array(Y) - Yp)) < 1e-9
     # S holds +-inf in the steady-state accumulators before the window opens.
     np.testing.assert_allclose(np.array(S_end).ravel(), np.array(S).ravel(), rtol=0, atol=1e-9)
+    # Y_next: the step's outputs from the chunk's own final state, the same machine code
+    _, y_after = step(S_end, p, p, g, c)
+    assert np.array_equal(np.array(Y_next), np.array(y_after))
 
 
 @pytest.mark.parametrize("system", ["rotary", "spherical"])

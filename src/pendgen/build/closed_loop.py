@@ -532,12 +532,15 @@ def _block(step: ca.Function, with_output: bool) -> ca.Function:
 def chunk_function(
     system: str, controller: str, with_output: bool = True, *, sensors: str = "ideal"
 ) -> ca.Function:
-    """:data:`CHUNK` samples in one call: ``(S0, p, pn, gains, c) -> (S_end[, Y])``.
+    """:data:`CHUNK` samples in one call: ``(S0, p, pn, gains, c) -> (S_end[, Y, Y_next])``.
 
     ``mapaccum`` on MX symbols over blocks of :data:`BLOCK` samples (:func:`_block`), so
     that the step is called, not unrolled over the whole chunk. With ``with_output`` the
     ``_chunk`` function (``_chunk_encoders`` for the encoders), else ``_run``
     (``_run_encoders``), built on :func:`step_state_function` (no per-sample output).
+    ``Y_next`` is the step's ``Y`` from ``S_end``: the outputs of the sample after the
+    chunk, whose held command ends a recorded run (one step more per chunk, ~0.1 %, instead
+    of a separate ``_step`` call from Python).
     """
     if with_output:
         step = step_function(system, controller, sensors=sensors)
@@ -554,7 +557,11 @@ def chunk_function(
     ins = ["S0", *_LOOP_IN[1:]]
     if with_output:
         Sall, Y = outs
-        return ca.Function(name("chunk"), [S0, *args], [Sall[:, -1], Y], ins, ["S_end", "Y"])
+        S_end = Sall[:, -1]
+        _, Y_next = step(S_end, *args)
+        return ca.Function(
+            name("chunk"), [S0, *args], [S_end, Y, Y_next], ins, ["S_end", "Y", "Y_next"]
+        )
     return ca.Function(name("run"), [S0, *args], [outs[:, -1]], ins, ["S_end"])
 
 

@@ -6,7 +6,8 @@ Registers, for every system ``S`` in (rotary, spherical) and controller ``C`` (`
 =====================================  ======================================================
 ``S_C_controller(y, xc, p, gains)``    -> ``w, xc_next, s`` (:mod:`pendgen.build.controllers`)
 ``S_C_step(S, p, pn, gains, c)``       -> ``S_next, Y``: one 1 ms sample of the whole loop
-``S_C_chunk(S0, p, pn, gains, c)``     -> ``S_end, Y``: 1000 samples (``mapaccum`` of blocks)
+``S_C_chunk(S0, p, pn, gains, c)``     -> ``S_end, Y, Y_next``: 1000 samples (``mapaccum``
+                                       of blocks), and the outputs of the next sample
 ``S_C_run(S0, p, pn, gains, c)``       -> ``S_end``: the same without the trajectory
 ``S_C_batch(S0, p, pn, gains, c)``     -> ``S_end``: 64 runs (a column each), two threads
 ``S_loop_plant(x, u, p)``              -> ``xdot``: the full plant with the wheel angles
@@ -97,7 +98,11 @@ def _register(system: str, controller: str) -> None:
         return Built(
             function=cl.chunk_function(system, controller, True, sensors=sensors),
             inputs=_loop_ports(system, controller),
-            outputs=[Port("S_end", lay.S), Port.matrix("Y", lay.Y, samples)],
+            outputs=[
+                Port("S_end", lay.S),
+                Port.matrix("Y", lay.Y, samples),
+                Port("Y_next", lay.Y),
+            ],
         )
 
     def run_fn(sensors: str) -> Built:

@@ -304,10 +304,10 @@ def run_cases(  # noqa: C901 (three routes of one loop: recorded, one by one, ba
             for j, a in enumerate((rc.p[i], rc.pn[i], rc.gains[i], rc.c[i]), start=1):
                 call.arg(j, a)
             # the two halves of S (input and output by turns) and the chunks' rows of Yc,
-            # checked once
-            ends, rows = call.chunks(S, Yc[1:-1])
+            # checked once; each chunk's Y_next lands in the row after its block
+            ends, rows, nexts = call.chunks(S, Yc)
             for k in range(n_chunks):
-                call.bind(ends[k % 2], ends[(k + 1) % 2], rows[k])
+                call.bind(ends[k % 2], ends[(k + 1) % 2], rows[k], nexts[k])
                 call()
                 if progress and rc.n == 1 and n_chunks > 1:
                     _progress(label, (k + 1) / n_chunks)
@@ -318,6 +318,7 @@ def run_cases(  # noqa: C901 (three routes of one loop: recorded, one by one, ba
             if progress and rc.n > 1:
                 _progress(label, (i + 1) / rc.n)
         call.release(1)  # the last run's buffer is the caller's now
+        call.release(2)
         return S_end, Ys
     run_fn = loop("run")
     nat = native(run_fn) if threads > 1 else None
@@ -572,28 +573,35 @@ class _Call:
         self._held["r", i] = a
         self._buf.set_res(i, self._check(a, self._nnz_out[i]))
 
-    def chunks(self, S: np.ndarray, Y: np.ndarray) -> tuple[list, list]:
-        """Memory for :meth:`bind`: the rows of ``S`` for port 0, ``Y``'s blocks for output 1.
+    def chunks(self, S: np.ndarray, Y: np.ndarray) -> tuple[list, list, list]:
+        """Memory for :meth:`bind`: rows of ``S`` for port 0, of ``Y`` for outputs 1 and 2.
 
-        ``S`` (2, len(S)) holds a chunk's start and end; ``Y`` (k * CHUNK, len(Y)) the
-        outputs of k chunks, one ``nnz_out(1)`` block each. Both are kept alive here.
+        ``S`` (2, len(S)) holds a chunk's start and end; ``Y`` (k * CHUNK + 2, len(Y)) a
+        spare row, the outputs of k chunks (one ``nnz_out(1)`` block each) and a spare row.
+        Chunk j writes its block and, into the row after it, output 2 (``Y_next``: the
+        next sample's outputs), which the next chunk overwrites with its first sample: so
+        the row after the last chunk that ran holds the outputs from its final state. Both
+        arrays are kept alive here.
         """
-        n = self._nnz_out[1]
+        n, one = self._nnz_out[1], self._nnz_out[2]
         if self._nnz_in[0] != self._nnz_out[0]:
             raise ValueError(f"{self._name}: input 0 and output 0 differ in size")
-        if Y.size % n:
-            raise ValueError(f"{self._name}: need a multiple of {n} values for output 1")
+        if Y.ndim != 2 or Y.shape[1] != one or (Y.size - 2 * one) % n:
+            raise ValueError(f"{self._name}: need rows of {one} values, a multiple of {n} inside")
         self._held["a", 0] = self._held["r", 0] = S
-        self._held["r", 1] = Y
+        self._held["r", 1] = self._held["r", 2] = Y
         ends = [self._check(S[0], self._nnz_in[0]), self._check(S[1], self._nnz_out[0])]
         flat = self._check(Y, Y.size).cast("B")
-        return ends, [flat[j : j + 8 * n] for j in range(0, 8 * Y.size, 8 * n)]
+        starts = range(8 * one, 8 * (Y.size - one), 8 * n)
+        blocks = [flat[j : j + 8 * n] for j in starts]
+        return ends, blocks, [flat[j + 8 * n : j + 8 * (n + one)] for j in starts]
 
-    def bind(self, s_in: memoryview, s_out: memoryview, y: memoryview) -> None:
-        """Input 0, outputs 0 and 1 from memory of :meth:`chunks`."""
+    def bind(self, s_in: memoryview, s_out: memoryview, y: memoryview, y_next: memoryview) -> None:
+        """Input 0 and outputs 0, 1, 2 from memory of :meth:`chunks`."""
         self._buf.set_arg(0, s_in)
         self._buf.set_res(0, s_out)
         self._buf.set_res(1, y)
+        self._buf.set_res(2, y_next)
 
     def release(self, i: int) -> None:
         """Point output ``i`` back at a buffer of this caller's own (made once).
@@ -610,41 +618,27 @@ class _Call:
             self._trigger()
 
 
-def _final_command(
-    call: _Call, S_end: np.ndarray, rc: ResolvedCases, i: int, out: np.ndarray
-) -> None:
-    """The per-sample outputs of one more ``step`` (``call``) from the final state, in ``out``."""
-    for j, a in enumerate((np.ascontiguousarray(S_end), rc.p[i], rc.pn[i], rc.gains[i], rc.c[i])):
-        call.arg(j, a)
-    call.res(0, np.empty_like(S_end))
-    call.res(1, out)
-    call()
-    call.release(1)
-
-
 def recorded_signals(
-    system: str, controller: str, rc: ResolvedCases, S_end: np.ndarray, Ys: Sequence
+    system: str, rc: ResolvedCases, S_end: np.ndarray, Ys: Sequence
 ) -> list[tuple[np.ndarray, dict[str, np.ndarray]]]:
     """Per run ``(t, signals)`` on the zero-order-hold convention of the module docstring.
 
-    ``Ys[i]`` is the run's per-sample outputs, shape (len(Y), samples run). The signals are
-    views into one sample-major buffer per run (a signal is a column of it).
+    ``Ys[i]`` is the run's per-sample outputs, shape (len(Y), samples run), as
+    :func:`run_cases` hands them: the transposed view of a sample-major buffer ``C`` with
+    ``C[1 : m + 1] = Y.T`` and, in ``C[m + 1]``, the outputs of the sample after the last
+    (the last chunk's ``Y_next``). The signals are views into that buffer (a signal is a
+    column of it).
     """
     lay = layout(system)
     w = _where(lay)
-    step = None  # the step function, loaded once when a run needs its final command
     out = []
     for i, Y in enumerate(Ys):
         m = Y.shape[1]
-        # Every signal is a column of one sample-major buffer C with C[1 : m + 1] = Y.T: a
-        # state is C[0 : T, r] with C[0, r] its initial value; an input or measurement,
-        # held from t[k], is C[1 : T + 1, r] with C[m + 1, r] the final command. run_cases
-        # hands Y as the transposed view of such a buffer (no copy then); any other Y is
-        # copied.
+        # A state is C[0 : T, r] with C[0, r] its initial value; an input or measurement,
+        # held from t[k], is C[1 : T + 1, r], with C[m + 1, r] the final command.
         C = _padded_base(Y)
         if C is None:
-            C = np.empty((m + 2, len(lay.Y)))
-            C[1 : m + 1] = Y.T
+            raise ValueError("recorded_signals takes the recorded outputs of run_cases")
         C[0, w.t_row] = 0.0
         C[0, w.state_y] = rc.S0[i, w.state_s]
         fell = bool(S_end[i, w.fell] > 0.5)
@@ -653,11 +647,7 @@ def recorded_signals(
             k = int(np.argmax(Y[w.fell_row] > 0.5))
             T = k + 1
         else:
-            T = m + 1
-            if step is None:
-                kind = loop_kind("step", rc.sensors)
-                step = _Call.of(load(function_name(system, controller, kind)))
-            _final_command(step, S_end[i], rc, i, C[m + 1])
+            T = m + 1  # its final command: computed by the chunk from the final state
         states, held = C[:T].T, C[1 : T + 1].T  # a signal is a row of one of these
         sig = {}
         for name, r, kind in w.y_rows:
@@ -789,7 +779,7 @@ def simulate_many(
         cases=rc.values,
     )
     if Ys is not None:
-        runs = recorded_signals(system, controller, rc, S_end, Ys)
+        runs = recorded_signals(system, rc, S_end, Ys)
         t_full = max((t for t, _ in runs), key=len)
         res.t = t_full[::every]
         res.samples = np.array([t.size for t, _ in runs])

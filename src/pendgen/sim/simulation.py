@@ -177,7 +177,7 @@ def simulate(
     # of metrics_from_S read from the same final loop vector (as floats)
     S_end, Ys = run_cases(system, controller, job.rc, job.n_chunks, record=True, progress=progress)
     assert Ys is not None  # signals were recorded
-    ((t, signals),) = recorded_signals(system, controller, job.rc, S_end, Ys)  # a fall ends early
+    ((t, signals),) = recorded_signals(system, job.rc, S_end, Ys)  # a fall ends early
     metrics = _loop_metrics(job.layout, S_end[0], float(t[-1]))
     fell = metrics["fell"]
     return SimulationResult(
