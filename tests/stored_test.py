@@ -113,3 +113,12 @@ def test_processes_that_start_together_derive_once(tmp_path):
     assert [p.returncode for p in procs] == [0, 0]
     assert len(log.read_text().splitlines()) == 1  # one derivation for both
     assert outs[0] == outs[1] == sp.srepr(sp.Symbol("z", positive=True) ** 2 + sp.Rational(1, 7))
+
+
+def test_without_a_writable_cache_it_derives_in_the_process(tmp_path, monkeypatch):
+    blocked = tmp_path / "a-file"
+    blocked.write_text("not a folder")
+    monkeypatch.setenv("PENDGEN_CACHE", str(blocked))  # derived/ cannot be made below it
+    _sample.cache_clear()
+    assert _same(_sample(6), _sample.derive(6))
+    assert blocked.read_text() == "not a folder"

@@ -16,11 +16,13 @@ there derives again.
   ``tests/stored_test.py`` checks the round trip against a fresh derivation.
 * Processes that start together wait for the first one (an advisory lock per entry) instead
   of each deriving the same result.
-* The file is written atomically; an unreadable entry is derived and written again.
+* The file is written atomically; an unreadable entry is derived and written again; without
+  a writable cache the result is derived in the process, as without a store.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 from collections.abc import Callable
@@ -84,14 +86,20 @@ def stored(fn: F) -> F:
         hit = _read(path)
         if hit is not None:
             return hit
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with locked(path.with_suffix(".lock")):  # a process deriving it now: wait for it
+        with contextlib.ExitStack() as held:
+            try:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                # a process deriving it now: wait for it, then read its result
+                held.enter_context(locked(path.with_suffix(".lock")))
+            except OSError:  # no writable cache: derive it here, as without a store
+                return fn(*args)
             hit = _read(path)
             if hit is not None:
                 return hit
             value = fn(*args)
-            atomic_write(path, sp.srepr(value))
-        return value
+            with contextlib.suppress(OSError):  # a full disk: the next process derives it
+                atomic_write(path, sp.srepr(value))
+            return value
 
     wrapper.derive = fn  # type: ignore[attr-defined]
     return wrapper  # type: ignore[return-value]
