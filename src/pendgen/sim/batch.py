@@ -227,21 +227,21 @@ def metrics_of_run(lay: LoopLayout, S: np.ndarray) -> dict:
     fell = fell_r > 0.5
     finite = [-math.inf < v < math.inf for v in lo + hi]  # NaN fails both comparisons
     nq = len(lay.tracked)
-    return {
+    return {  # in the order of pendgen.simulate's metrics.json
         "fell": fell,
         "t_fell": t_fell if fell else None,
         "max_abs": dict(zip(lay.tracked, maxabs, strict=True)),
-        "max_deviation": dict(zip(lay.tracked, maxdev, strict=True)),
         "steady_state_range": {
             q: [lo[j], hi[j]] if finite[j] and finite[nq + j] else None
             for j, q in enumerate(lay.tracked)
         },
+        "control_effort": effort,
+        "chattering": dict(zip(_WHEELS, tv, strict=True)),
+        "max_deviation": dict(zip(lay.tracked, maxdev, strict=True)),
         "settling_time": {
             q: None if fell or abs(a) > SETTLING_BAND else t
             for q, t, a in zip(lay.pendulum, settle, angles, strict=True)
         },
-        "control_effort": effort,
-        "chattering": dict(zip(_WHEELS, tv, strict=True)),
     }
 
 

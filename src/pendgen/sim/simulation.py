@@ -201,16 +201,8 @@ def _loop_metrics(lay: LoopLayout, S: np.ndarray, t_end: float) -> dict[str, Any
     ``None`` stands for a fall time, a settling time or a steady-state range that does not
     exist. ``t_end`` is the time of the last recorded sample.
     """
-    m = metrics_of_run(lay, S)
     return {
-        "fell": m["fell"],
-        "t_fell": m["t_fell"],
-        "max_abs": m["max_abs"],
-        "steady_state_range": m["steady_state_range"],
-        "control_effort": m["control_effort"],
-        "chattering": m["chattering"],
-        "max_deviation": m["max_deviation"],
-        "settling_time": m["settling_time"],
+        **metrics_of_run(lay, S),
         "settling_band_rad": SETTLING_BAND,
         "duration": t_end,
         "units": dict(_units(tuple(lay.tracked))),  # the caller's own copy
