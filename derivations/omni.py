@@ -106,6 +106,8 @@ def model(drive: str = "voltages") -> dict:
     """The omni robot as a Lagrangian model (see the module docstring for conventions)."""
     N, B, O, chassis, q = rigid_body_robot("chassis", Mt, ICzz)
     forcelist, inputs, speeds = wheel_forces(N, B, O, drive)
+    # each wheel's rim force along its drive direction (5), a quantity of its own for `verify`
+    rims = [F.dot(d) for (_, F), (_, d) in zip(forcelist, wheel_geometry(B), strict=True)]
     return {
         "name": "omni",
         "frame": N,
@@ -115,6 +117,6 @@ def model(drive: str = "voltages") -> dict:
         "forcelist": forcelist,
         "inputs": inputs,
         "params": [Mt, ICzz, Lc, Rw, Kt, Ra, n],
-        "extra": {"wheel_speeds": speeds},
+        "extra": {"wheel_speeds": speeds, "rim_forces": rims},
         "doc": __doc__,
     }

@@ -120,8 +120,8 @@ def test_one_sign_changed_turns_exactly_that_entry_into_a_mismatch(eid, tmp_path
         ),
         (
             "58",
-            lambda t: t.replace('derived = "rotary.G0"', 'derived = "rotary.G7"', 1),
-            ["58", "rotary.G7", "not a derived quantity", "rotary.G0"],
+            lambda t: t.replace('"rotary.sliding.G0"', '"rotary.sliding.G7"', 1),
+            ["58", "rotary.sliding.G7", "not a derived quantity", "rotary.sliding.G0"],
         ),
     ],
 )

@@ -43,7 +43,7 @@ def _verify(capsys, project, *extra) -> tuple[int, dict, str]:
 def _copy(tmp_path: Path, text: str | None = None) -> Path:
     """The Furuta project without its generated code (verify does not need it)."""
     dst = tmp_path / "furuta"
-    dst.mkdir()
+    dst.mkdir(parents=True)
     for name in ("pendgen.toml", "derivations", "data"):
         src = FURUTA / name
         (shutil.copytree if src.is_dir() else shutil.copy)(src, dst / name)
@@ -163,7 +163,14 @@ def test_generic_names_are_the_models_own():
         assert "furuta.mass_matrix.theta.alpha" in listed and len(listed) == len(set(listed))
         for name in listed:  # every listed name is accepted and resolves
             assert name in names
-            generic.counterpart(name)
+            if ".claim." in name:  # a claim is checked on the model's sliding design
+                assert name.split(".claim.")[1] in generic.CLAIMS
+                with pytest.raises(KeyError, match="is a claim"):
+                    generic.counterpart(name)
+            else:
+                generic.counterpart(name)
+        assert "furuta.inverse_dynamics" not in names  # one input, two coordinates
+        assert generic.sliding_of("furuta").rf is not None
 
 
 _ONE = """
@@ -218,3 +225,98 @@ def test_a_model_expression_is_arithmetic_of_model_symbols_only(text, tmp_path):
     with using(load_project(FURUTA)):
         (err,) = P.load(f, models=["furuta"]).errors
     assert "does not exist" in str(err)
+
+
+# -- entries that follow from others, and references without a printed closed form ----------
+def _printed_entry(eid: str, lhs_of: str, expr: sp.Expr, extra: str) -> str:
+    """A ``[[equation]]`` printing ``expr`` in symbols of its own, and their map to the model's."""
+    syms = sorted(expr.free_symbols, key=str)
+    names = {s: f"S_{{{i}}}" for i, s in enumerate(syms, start=1)}
+    latex = f"S_{{0}} = {sp.latex(expr, symbol_names=names)}"
+    out = [
+        f"\n[[equation]]\nid = \"{eid}\"\nkind = \"expression\"\nlatex = '''{latex}'''\n{extra}\n"
+    ]
+    for s, name in [(lhs_of, "S_{0}"), *names.items()]:
+        out.append(f'\n[[symbol]]\nlatex = "{name}"\nmodel = "{s}"\nentries = ["{eid}"]\n')
+    return "".join(out)
+
+
+def _furuta(name: str) -> sp.Expr:
+    """The Furuta example's derived ``name`` for a slender rod (``J_a = 0``, as its paper)."""
+    with using(load_project(FURUTA)):
+        val = generic.counterpart(name)
+    return val.subs({s: 0 for s in val.free_symbols if s.name == "J_a"})
+
+
+def test_an_entry_that_follows_from_the_printed_equations_of_motion(tmp_path, capsys):
+    # the arm's and the pendulum's accelerations, printed as the derivation solves them; the
+    # paper would say "solving (eom.arm), (eom.pendulum) gives ...": `follows` does the same
+    # with the printed equations, which tells a slip made here from one inherited
+    acc = _furuta("furuta.acceleration.alpha")
+    extra = (
+        'derived = "furuta.acceleration.alpha"\ngiven = { J_a = 0 }\n'
+        'sources = ["eom.arm", "eom.pendulum"]\n'
+        'follows = { how = "accelerations", pick = "alpha_ddot" }'
+    )
+    text = TEXT + _printed_entry("acc.alpha", "alpha_ddot", acc, extra)
+    code, doc, err = _verify(capsys, _copy(tmp_path / "a", text), "--equation", "acc.alpha")
+    assert code == 0, err
+    (e,) = doc["equations"]
+    assert e["status"] == "match"
+    assert "consistent with the printed (eom.arm) + (eom.pendulum)" in e["note"]
+    # a slip in a source: the entry still matches the derivation, but no longer follows
+    start = text.index('id = "eom.pendulum"\n')
+    i = text.index("latex = '''", start) + len("latex = '''")
+    j = text.index("'''", i)
+    slipped = text[:i] + _flip_first_plus(text[i:j]) + text[j:]
+    code, doc, err = _verify(capsys, _copy(tmp_path / "b", slipped), "--equation", "acc.alpha")
+    assert code == 0, err
+    (e,) = doc["equations"]
+    assert e["status"] == "match"
+    assert "inconsistent with the printed (eom.arm) + (eom.pendulum)" in e["note"]
+
+
+def test_a_reference_to_a_derived_quantity_the_paper_does_not_print(tmp_path, capsys):
+    # theta'' printed over the determinant, which the paper names but does not print: the
+    # reference is the derivation's own det M, for the verdict and for the printed check alike
+    acc = _furuta("furuta.acceleration.theta")
+    det = _furuta("furuta.determinant")
+    num = sp.factor(sp.cancel(acc * det))
+    delta = sp.Symbol("Delta")
+    for wrong, status in ((1, "match"), (-1, "mismatch")):
+        extra = (
+            'derived = "furuta.acceleration.theta"\ngiven = { J_a = 0 }\n'
+            'refs = { Delta = { derived = "furuta.determinant" } }'
+        )
+        entry = _printed_entry("acc.theta", "theta_ddot", wrong * num / delta, extra)
+        # Delta is a reference: a symbol of the paper's own, not of the model
+        entry = entry.replace('model = "Delta"\n', 'model = "Delta"\nassume = "real"\n')
+        proj = _copy(tmp_path / status, TEXT + entry)
+        code, doc, err = _verify(capsys, proj, "--equation", "acc.theta")
+        assert code == 0, err
+        assert [e["status"] for e in doc["equations"]] == [status]
+
+
+@pytest.mark.parametrize(
+    ("follows", "words"),
+    [
+        ('{ how = "magic" }', ["follows", "accelerations", "determinant"]),
+        ('{ how = "accelerations" }', ["follows (accelerations)", "missing pick"]),
+        ('{ how = "accelerations", pick = "zeta_ddot" }', ["pick", "zeta_ddot"]),
+        ('{ how = "same" }', ["follows (same) needs 1 sources"]),
+    ],
+)
+def test_a_bad_follows_is_one_line_exit_2(follows, words, tmp_path, capsys):
+    acc = _furuta("furuta.acceleration.alpha")
+    extra = (
+        'derived = "furuta.acceleration.alpha"\ngiven = { J_a = 0 }\n'
+        f'sources = ["eom.arm", "eom.pendulum"]\nfollows = {follows}'
+    )
+    proj = _copy(tmp_path, TEXT + _printed_entry("acc.alpha", "alpha_ddot", acc, extra))
+    code, doc, err = _verify(capsys, proj)
+    assert code == 2
+    assert {e["id"] for e in doc["equations"]} == set(EXPECTED)  # the others are reported
+    (line,) = [ln for ln in err.strip().splitlines() if ln.startswith("pendgen: error:")]
+    assert f"{proj / 'printed.toml'}: equation acc.alpha: " in line, line
+    for w in words:
+        assert w in line, (w, line)

@@ -362,6 +362,12 @@ BROKEN = {
         lambda d: _replace(d / "pendgen.toml", 'base = "fixed"', 'bas = "fixed"'),
         "[systems.furuta] bas: unknown key",
     ),
+    "a key of the omni base on a fixed one": (
+        lambda d: _replace(
+            d / "pendgen.toml", 'base = "fixed"', 'base = "fixed"\nprinted_mirror = { x = "y" }'
+        ),
+        "[systems.furuta] printed_mirror: a key of the omni base",
+    ),
     "two systems of one name": (
         lambda d: _replace(d / "pendgen.toml", "[systems.furuta.limits]", "[systems.furuta]\n"),
         "pendgen.toml",

@@ -115,14 +115,14 @@ def _resolve_refs(entry, z_rate, equations) -> sp.Expr:
 def _printed_laws(system: str) -> list[tuple[sp.Expr, sp.Expr]]:
     """``[(control law, sliding variable)]`` per axis from the paper's *printed* equations.
 
-    Rotary: the torque (41) with the printed H (30), Delta and varphi (27); the sliding
-    variable (33) with ``z = phi - varphi(beta)`` from the printed (27). Spherical: the force
-    (104) with the printed H (95) and varphi (92) for the X axis, and the same design for the
-    Y axis ("in the same way", Section 3.2: x -> y, alpha -> beta, Ipyy -> Ipxx).
+    The system's ``printed`` names the entries (of the active project's printed file, else
+    the built-in paper's). The built-in rotary, for example: the torque (41) with the printed
+    H (30), Delta and varphi (27); the sliding variable (33) with ``z = phi - varphi(beta)``
+    from the printed (27). A second sliding axis is the first one under ``printed_mirror``
+    (the spherical's Y axis "in the same way", Section 3.2: x -> y, alpha -> beta, Ipyy ->
+    Ipxx).
     """
-    from pendgen.paper.printed import builtin
-
-    E = builtin()  # the printed entries by id (.get, .printed, .refs)
+    E = _printed_entries()  # the printed entries by id (.get, .printed, .refs)
 
     def sym(name: str) -> sp.Symbol:
         return sp.Symbol(name, real=True)
@@ -148,10 +148,27 @@ def _printed_laws(system: str) -> list[tuple[sp.Expr, sp.Expr]]:
             if isinstance(v, sp.Symbol) and v.name in mirror
         }
         laws.append((law.xreplace(swap), s.xreplace(swap)))
+    # a reference of the file left in the law: an entry that uses it without naming it
+    refs = {sym for e in E.values() for sym in e.refs}
     for law_i, _ in laws:
-        if law_i.free_symbols & {sp.Symbol(n, real=True) for n in ("H", "Delta", "v_s")}:
-            raise InputError(f"printed law of {system} still has unresolved references")
+        left = sorted(str(v) for v in law_i.free_symbols & refs)
+        if left:
+            raise InputError(
+                f"system {system}: the printed law {law_id} still has the references "
+                f"{', '.join(left)}; name their entries in its refs"
+            )
     return laws
+
+
+def _printed_entries() -> dict:
+    """The printed equations of the active project (its paper's), else the built-in paper's."""
+    from pendgen.core.project import active
+    from pendgen.paper.printed import builtin, load_strict
+
+    proj = active()
+    if proj is not None and proj.printed is not None:
+        return load_strict(proj.printed, models=list(proj.models))
+    return builtin()
 
 
 def _reaching(controller: str, s, G: dict, xc_i):

@@ -324,12 +324,15 @@ _FIXED_CONTROLLERS = ("lqr", "smc", "stsmc")
 
 # -- parsing -----------------------------------------------------------------------------
 
-_SYSTEM_KEYS = (
-    "derivation", "options", "base", "pendulum", "controllers", "actuators", "limits",
-    "params", "gains", "scenarios", "nonnegative", "units", "doc", "in_paper",
-    # the omni base, as the built-in systems declare it
+#: The keys of an omni-base system alone, as the built-in systems declare it (a fixed base
+#: derives its plant, design and sliding models, limits and weights from its actuators).
+_OMNI_KEYS = (
     "plant_model", "design_model", "sliding_models", "outer_loop", "param_keys",
     "design_limits", "lqr_weights", "printed", "printed_mirror",
+)  # fmt: skip
+_SYSTEM_KEYS = (
+    "derivation", "options", "base", "pendulum", "controllers", "actuators", "limits",
+    "params", "gains", "scenarios", "nonnegative", "units", "doc", "in_paper", *_OMNI_KEYS,
 )  # fmt: skip
 _MODEL_KEYS = (
     "derivation", "module", "emit", "options", "prefix", "params_of", "numeric_solve",
@@ -630,6 +633,13 @@ def parse(
                 f"{_where(file, table, 'base')} = {base!r}; expected one of {', '.join(BASES)}"
             )
         if base == "fixed":
+            omni_only = [k for k in _OMNI_KEYS if k in tab]
+            if omni_only:  # read by the omni base alone: never silently ignored
+                raise InputError(
+                    f"{_where(file, table, omni_only[0])}: a key of the omni base; a fixed "
+                    "base takes its models from the derivation and its limits from [limits] "
+                    '(drop it, or declare base = "omni")'
+                )
             systems[sname] = _fixed_system(root, file, sname, tab, derivations, models)
         else:
             systems[sname] = _omni_system(root, file, sname, tab, builtin)

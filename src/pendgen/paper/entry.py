@@ -40,7 +40,12 @@ class PrintedEquation:
         For an ``equation``: the acceleration whose coefficient normalizes the row.
     refs : dict
         Reference symbol -> id of the printed entry that defines it, or ``None`` where the
-        paper gives no closed form (e.g. ``z_phi_dot``).
+        paper gives no closed form (e.g. ``z_phi_dot``): then :attr:`free` names the derived
+        quantity it stands for.
+    free : dict
+        Reference symbol -> the derived quantity a reference with no printed closed form
+        stands for, on both sides of the comparison (``z_phi_dot`` ->
+        ``"rotary.regular_form.z_dot"``).
     sources : tuple of str
         The printed equations this one is derived from in the paper, if any.
     paper_symbols : str
@@ -48,8 +53,8 @@ class PrintedEquation:
     note : str
         Reading of the printed text: ambiguities, literal readings (part of the verdict).
     derived : str
-        The name of the derived counterpart it is compared with
-        (:data:`pendgen.paper.derived.COUNTERPARTS`); empty: the id names it.
+        The name of the derived counterpart it is compared with (a generic name,
+        :mod:`pendgen.paper.generic`); empty: the id names it.
     latex : str
         The block as printed.
     reading : str
@@ -57,6 +62,14 @@ class PrintedEquation:
     given : dict
         Model symbol -> value: the paper's simplifying assumptions (``J_a = 0``), applied to
         the derived counterpart before the comparison.
+    derived_times : Expr or None
+        A factor the derived counterpart is multiplied by before the comparison (a printed
+        coefficient that is a fraction of a derived entry: ``b_1`` is half of ``B_w[1, 1]``).
+    follows : dict
+        How the entry follows from its printed ``sources`` (the consistency check):
+        ``how`` (a key of :data:`pendgen.paper.derived.FOLLOWS`) and that recipe's
+        arguments, symbols and expressions already read (``pick``, ``target``, ``input``,
+        ``rates``, ``accelerations``, ``inputs``, ``given``); empty: it is not checked.
     """
 
     id: str
@@ -74,3 +87,6 @@ class PrintedEquation:
     latex: str = ""
     reading: str = ""
     given: dict = field(default_factory=dict)
+    free: dict = field(default_factory=dict)
+    derived_times: sp.Expr | None = None
+    follows: dict = field(default_factory=dict)

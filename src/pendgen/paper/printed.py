@@ -56,7 +56,7 @@ BUILTIN = "pendgen/data/printed.toml"
 ENTRY_KEYS = {
     "id", "section", "title", "kind", "latex", "derived", "quantity", "pivot", "refs",
     "sources", "paper_symbols", "note", "reading", "statement", "member", "row", "combine",
-    "part", "where", "stack", "column", "given",
+    "part", "where", "stack", "column", "given", "derived_times", "follows",
 }  # fmt: skip
 #: Every key a ``[[symbol]]`` table may have.
 SYMBOL_KEYS = {"latex", "model", "reason", "entries", "applied", "assume"}
@@ -359,6 +359,99 @@ def _given(reader: _Reader, e: dict) -> dict:
     return out
 
 
+def _expression(reader: _Reader, v, key: str = "") -> sp.Expr:
+    """A number or an expression of model symbols (``"1/2"``, ``"tau + d_phi1"``)."""
+    if isinstance(v, bool) or not isinstance(v, (str, int, float)):
+        raise reader.fail(f"{key}{v!r} is not a number or an expression of model symbols")
+    if not isinstance(v, str):
+        return sp.sympify(v)
+    if key and v not in reader.symbols and _model_expression(v, reader.symbols) is None:
+        raise reader.fail(f"{key}{v!r} is not a model symbol or an expression of them")
+    return reader.symbol(v)
+
+
+def _refs(reader: _Reader, e: dict, derived_names) -> tuple[dict, dict]:
+    """``refs``: symbol -> entry id, or ``{ derived = NAME }`` (no printed closed form)."""
+    refs, free = {}, {}
+    for sym, rid in (e.get("refs") or {}).items():
+        if sym not in reader.symbols:
+            raise reader.fail(f"refs: {sym!r} is not a model symbol")
+        key = reader.symbols[sym]
+        if isinstance(rid, dict):
+            name = rid.get("derived")
+            if set(rid) != {"derived"} or not isinstance(name, str):
+                raise reader.fail(f'refs: {sym} = {rid!r}; use {{ derived = "<a quantity>" }}')
+            if derived_names is not None and name not in derived_names:
+                raise reader.fail(
+                    f"refs: {sym}: derived = {name!r} is not a derived quantity; use one of "
+                    f"{derived_names.text(name)}"
+                )
+            refs[key], free[key] = None, name
+        elif isinstance(rid, str) and rid:
+            refs[key] = rid
+        else:
+            raise reader.fail(
+                f"refs: {sym} = {rid!r}; give the id of the entry that defines it, or "
+                '{ derived = "<a derived quantity>" } where the paper gives no closed form'
+            )
+    return refs, free
+
+
+#: The arguments each ``follows`` recipe takes: (required, optional); the kind of each.
+_FOLLOWS_ARGS = {
+    "accelerations": ({"pick": "symbol"}, {}),
+    "determinant": ({}, {}),
+    "same": ({}, {}),
+    "input": ({"target": "expression", "input": "symbol"}, {}),
+    "world_frame_input": (
+        {"rates": "symbols", "accelerations": "expressions", "inputs": "symbols", "pick": "symbol"},
+        {},
+    ),
+}
+
+
+def _follows(reader: _Reader, e: dict) -> dict:
+    """``follows``: how the entry follows from its printed ``sources`` (read, not run)."""
+    f = e.get("follows")
+    if f is None:
+        return {}
+    from pendgen.paper.derived import FOLLOWS
+
+    if not isinstance(f, dict) or f.get("how") not in FOLLOWS:
+        raise reader.fail(f"follows = {f!r}; its how is one of {', '.join(FOLLOWS)}")
+    how = f["how"]
+    required, optional = _FOLLOWS_ARGS[how]
+    allowed = {"how", "given", *required, *optional}
+    bad, missing = set(f) - allowed, set(required) - set(f)
+    if bad or missing:
+        what = f"unknown {', '.join(sorted(bad))}" if bad else ""
+        what = what or f"missing {', '.join(sorted(missing))}"
+        raise reader.fail(f"follows ({how}): {what}; it takes {', '.join(sorted(allowed))}")
+    n = FOLLOWS[how][1]
+    srcs = e.get("sources") or []
+    if not srcs or (n is not None and len(srcs) != n):
+        raise reader.fail(f"follows ({how}) needs {n or 'at least one'} sources, not {srcs!r}")
+    out: dict = {"how": how}
+    for key, kind in {**required, **optional}.items():
+        if key not in f:
+            continue
+        v = f[key]
+        if kind.endswith("s"):
+            if not isinstance(v, list) or not v:
+                raise reader.fail(f"follows: {key} must be a list")
+            out[key] = [_expression(reader, x, f"follows: {key}: ") for x in v]
+        else:
+            out[key] = _expression(reader, v, f"follows: {key}: ")
+        for x in out[key] if kind.endswith("s") else [out[key]]:
+            if kind.startswith("symbol") and not isinstance(x, sp.Symbol):
+                raise reader.fail(f"follows: {key}: {x} is not a model symbol")
+    if "given" in f:
+        out["given"] = _given(reader, {"given": f["given"]})
+    if "pick" in out and "inputs" in out and out["pick"] not in out["inputs"]:
+        raise reader.fail(f"follows: pick = {out['pick']} is not among its inputs")
+    return out
+
+
 def _claim(reader: _Reader, sts: list[Statement]) -> tuple:
     rels = []
     for st in sts:
@@ -384,7 +477,8 @@ def _entry(name: str, e: dict, syms: list[dict], derived_names, symbols) -> Prin
         raise InputError(f"{name}: equation {eid}: kind = {e['kind']!r}; use one of {KINDS}")
     derived = e.get("derived", eid)
     if derived_names is not None and derived not in derived_names:
-        known = getattr(derived_names, "text", lambda: ", ".join(derived_names))()
+        text = getattr(derived_names, "text", None)
+        known = text(str(derived)) if text else ", ".join(derived_names)
         raise InputError(
             f"{name}: equation {eid}: derived = {derived!r} is not a derived quantity; use one "
             f"of {known}"
@@ -408,11 +502,7 @@ def _entry(name: str, e: dict, syms: list[dict], derived_names, symbols) -> Prin
         raise reader.fail(f"pivot = {pivot!r} is not a model symbol")
     if e["kind"] == "equation" and pivot is None:
         raise reader.fail('an equation needs pivot = "<the acceleration of its row>"')
-    refs = {}
-    for sym, rid in (e.get("refs") or {}).items():
-        if sym not in reader.symbols:
-            raise reader.fail(f"refs: {sym!r} is not a model symbol")
-        refs[reader.symbols[sym]] = rid or None
+    refs, free = _refs(reader, e, derived_names)
     return PrintedEquation(
         id=eid,
         section=str(e.get("section", "")),
@@ -429,6 +519,13 @@ def _entry(name: str, e: dict, syms: list[dict], derived_names, symbols) -> Prin
         latex=e["latex"],
         reading=str(e.get("reading", "")),
         given=_given(reader, e),
+        free=free,
+        derived_times=(
+            _expression(reader, e["derived_times"], "derived_times: ")
+            if "derived_times" in e
+            else None
+        ),
+        follows=_follows(reader, e),
     )
 
 
@@ -442,9 +539,8 @@ def load(
     path : str or Path, optional
         The file; default the built-in paper's (:data:`BUILTIN`).
     derived_names : collection of str, optional
-        The derived quantities an entry may name (``derived``); default those of
-        :data:`pendgen.paper.derived.COUNTERPARTS` and the claim checks, and the generic names
-        of the built-in models (:mod:`pendgen.paper.generic`).
+        The derived quantities an entry may name (``derived``); default the generic names of
+        the built-in models (:mod:`pendgen.paper.generic`).
     symbols : dict, optional
         The model symbols the symbol map may point to, by name, with their assumptions;
         default :data:`pendgen.paper.symbols.SYMBOLS` (a project's:
@@ -474,10 +570,9 @@ def load(
             symbols = model_symbols(models)
     if derived_names is None:
         from pendgen.core.registry import MODELS
-        from pendgen.paper.derived import CLAIM_CHECKS, COUNTERPARTS
         from pendgen.paper.generic import DerivedNames
 
-        derived_names = DerivedNames(list(MODELS), [*COUNTERPARTS, *CLAIM_CHECKS])
+        derived_names = DerivedNames(list(MODELS))
     name, data = _read(path)
     eqs, syms = _tables(name, data)
     symbols = _declared(name, syms, SYMBOLS if symbols is None else symbols)
@@ -495,9 +590,12 @@ def load(
     return out
 
 
-def load_strict(path: str | Path | None = None) -> dict[str, PrintedEquation]:
-    """The entries of ``path`` (default built-in); the first entry's error is raised."""
-    p = load(path)
+def load_strict(path: str | Path | None = None, *, models=None) -> dict[str, PrintedEquation]:
+    """The entries of ``path`` (default built-in); the first entry's error is raised.
+
+    ``models``: a project's paper, as for :func:`load`.
+    """
+    p = load(path, models=models)
     if p.errors:
         raise p.errors[0]
     return p.entries

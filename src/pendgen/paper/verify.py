@@ -42,6 +42,7 @@ from pendgen.paper import claim_checks as _claims
 from pendgen.paper.compare import coefficients, generators, is_zero, max_error, tidy
 from pendgen.paper.derived import ENGINE, Engine, from_printed
 from pendgen.paper.entry import PrintedEquation
+from pendgen.paper.generic import sliding_of
 from pendgen.paper.printed import builtin
 
 # the records and the renderers are re-exported: ``from pendgen.paper.verify import render,
@@ -57,6 +58,7 @@ from pendgen.paper.verdict import (
     Term,
     summary,
 )
+from pendgen.symbolic.sliding import SlidingDesign
 
 __all__ = [
     "Term",
@@ -94,22 +96,39 @@ def _resolve(entry: PrintedEquation, mode: str, entries: dict, engine: Engine, _
 def _ref_values(entry, mode, entries, engine, _depth=0) -> dict:
     rep = {}
     for sym, rid in entry.refs.items():
-        if mode == "derived" or rid is None or rid not in entries:
-            rep[sym] = engine.ref(sym, _derived_name(rid, entries))
+        if rid is None:  # no printed closed form: the derived quantity on both sides,
+            val = engine.counterpart(entry.free[sym])  # under the entry's own assumptions
+            rep[sym] = _pick(sym, val.xreplace(entry.given) if entry.given else val)
+        elif mode == "derived" or rid not in entries:
+            rep[sym] = _pick(sym, _derived(_referenced(rid, entries), engine))
         else:
             val = _resolve(entries[rid], "printed", entries, engine, _depth + 1)
             rep[sym] = val[int(sym.name[-1]) - 1] if isinstance(val, sp.MatrixBase) else val
     return rep
 
 
-def _derived_name(rid: str | None, entries: dict) -> str | None:
-    """The derived quantity that entry ``rid`` is compared with (``None``: a free reference)."""
-    if rid is None:
-        return None
+def _referenced(rid: str, entries: dict) -> PrintedEquation:
+    """The entry ``rid`` a reference names."""
     e = entries.get(rid)
     if e is None:
         raise InputError(f"a reference names entry {rid!r}, which is not in the printed file")
-    return e.derived or e.id
+    return e
+
+
+def _pick(sym: sp.Symbol, val):
+    """A reference's value: a vector's entry numbered by the symbol's last digit."""
+    return val[int(sym.name[-1]) - 1] if isinstance(val, sp.MatrixBase) else val
+
+
+def _derived(entry: PrintedEquation, engine: Engine):
+    """The derived counterpart of ``entry``, with its ``derived_times`` and its ``given``."""
+    d = engine.counterpart(entry.derived or entry.id)
+    if entry.derived_times is not None:
+        d = d * entry.derived_times
+    if entry.given:
+        d = d.xreplace(entry.given)
+        d = d.applyfunc(sp.expand) if isinstance(d, sp.MatrixBase) else sp.expand(d)
+    return d
 
 
 # -- comparing values -------------------------------------------------------------------------
@@ -323,8 +342,8 @@ def _rel_goal(rel) -> _claims.Goal:
     return _claims.Goal(f"{rel.lhs} > {rel.rhs}", rel.lhs - rel.rhs)
 
 
-def _hurwitz_goals(engine: Engine) -> list[_claims.Goal]:
-    G1 = _to_claim_symbols(engine.rot_design.G1)
+def _hurwitz_goals(sd: SlidingDesign) -> list[_claims.Goal]:
+    G1 = _to_claim_symbols(sd.G1)
     den = sp.fraction(sp.cancel(G1))[1]
     s = sp.Symbol("s")
     coeffs = sp.Poly(sp.expand(den), s).all_coeffs()
@@ -339,8 +358,8 @@ def _hurwitz_goals(engine: Engine) -> list[_claims.Goal]:
     ]
 
 
-def _re_goal(engine: Engine) -> _claims.Goal:
-    num = _to_claim_symbols(engine.rot_design.re_G1_numerator.as_expr())
+def _re_goal(sd: SlidingDesign) -> _claims.Goal:
+    num = _to_claim_symbols(sd.re_G1_numerator.as_expr())
     return _claims.Goal(f"derived numerator of Re G1(j omega): {num} > 0 for all omega", num)
 
 
@@ -387,22 +406,31 @@ def _sources(entry: PrintedEquation, entries: dict) -> list[PrintedEquation]:
     return [entries[s] for s in entry.sources]
 
 
-def _claim_goals(entry: PrintedEquation, engine: Engine, entries: dict):
+def _check_of(entry: PrintedEquation) -> tuple[str | None, str]:
+    """``(model, check)`` of a claim's ``derived`` (``rotary.claim.routh-hurwitz``)."""
+    model, sep, check = entry.derived.rpartition(".claim.")
+    return (model, check) if sep else (None, entry.derived.removeprefix("claim."))
+
+
+def _claim_goals(entry: PrintedEquation, engine: Engine, entries: dict):  # noqa: ARG001
     """(goals, standing assumptions, reverse implications) of a claim, by its check's name."""
     K2, g1 = CLAIM_SYMBOLS["K2"], CLAIM_SYMBOLS["g1"]
     standing = [K2 - g1]
-    check = entry.derived
-    if check == "claim.super-twisting":
-        return _sta_goals(), [], []
-    if check == "claim.routh-hurwitz":
-        return _hurwitz_goals(engine), standing, []
-    if check == "claim.re-G1-positive":
-        return [_re_goal(engine)], standing, []
+    model, check = _check_of(entry)
+    if model is None:
+        if check == "super-twisting":
+            return _sta_goals(), [], []
+        raise InputError(f"claim {entry.id}: no check named {entry.derived!r}")
+    sd = sliding_of(model)
+    if check == "routh-hurwitz":
+        return _hurwitz_goals(sd), standing, []
+    if check == "re-G1-positive":
+        return [_re_goal(sd)], standing, []
     srcs = _sources(entry, entries)
-    if check == "claim.gain-choice":
-        return [_rel_goal(r) for e in srcs for r in e.printed] + [_re_goal(engine)], standing, []
-    if check == "claim.strictly-positive-real":
-        goals = _hurwitz_goals(engine) + [_re_goal(engine)]
+    if check == "gain-choice":
+        return [_rel_goal(r) for e in srcs for r in e.printed] + [_re_goal(sd)], standing, []
+    if check == "strictly-positive-real":
+        goals = _hurwitz_goals(sd) + [_re_goal(sd)]
         goals += [_rel_goal(r) for e in srcs for r in e.printed]
         hyps = tuple(r for e in srcs for r in e.printed)
         return goals, standing, [(hyps, [_rel_goal(r) for r in entry.printed])]
@@ -412,17 +440,16 @@ def _claim_goals(entry: PrintedEquation, engine: Engine, entries: dict):
 def _claim_text(entry: PrintedEquation) -> str:
     srcs = " and ".join(f"({s})" for s in entry.sources)
     return {
-        "claim.super-twisting": "with the Moreno-Osorio Lyapunov function V = zeta^T P zeta, "
+        "super-twisting": "with the Moreno-Osorio Lyapunov function V = zeta^T P zeta, "
         "P = [[4W + lam^2, -lam], [-lam, 2]], the derivative matrix is negative definite for "
         "every perturbation |r| <= delta",
-        "claim.routh-hurwitz": "the Routh array of the derived G1 denominator has a positive "
+        "routh-hurwitz": "the Routh array of the derived G1 denominator has a positive "
         "first column",
-        "claim.re-G1-positive": "the derived numerator of Re G1(j omega) is positive for all omega",
-        "claim.gain-choice": f"{srcs} holds and the derived numerator of Re G1(j omega) is "
-        "positive",
-        "claim.strictly-positive-real": "G1 Hurwitz and Re G1(j omega) > 0 (SPR), and "
+        "re-G1-positive": "the derived numerator of Re G1(j omega) is positive for all omega",
+        "gain-choice": f"{srcs} holds and the derived numerator of Re G1(j omega) is positive",
+        "strictly-positive-real": "G1 Hurwitz and Re G1(j omega) > 0 (SPR), and "
         f"({entry.id}) <=> {srcs}",
-    }.get(entry.derived, "its goals")
+    }.get(_check_of(entry)[1], "its goals")
 
 
 def _check_claim(entry: PrintedEquation, engine: Engine, entries: dict) -> Result:
@@ -524,10 +551,7 @@ def compare(
     rep = _ref_values(entry, "derived", entries, engine)
     pu = _value(entry)
     p = pu.xreplace(rep) if rep else pu
-    d = engine.counterpart(entry.derived or entry.id)
-    if entry.given:
-        d = d.xreplace(entry.given)
-        d = d.applyfunc(sp.expand) if isinstance(d, sp.MatrixBase) else sp.expand(d)
+    d = _derived(entry, engine)
     if not details:
         consistency = diagnose = False
     chk = _compare(entry, pu, p, d, rep, seed, terms=details)
@@ -546,7 +570,10 @@ def compare(
         def printed(eid):
             return _resolve(entries[eid], "printed", entries, engine)
 
-        fp = from_printed(entry.id, printed)
+        try:
+            fp = from_printed(entry, printed, entries)
+        except InputError as exc:
+            raise InputError(f"follows: {exc}") from None
         if fp is not None:
             cc = _compare(entry, pu, pp, fp, prep, seed + "printed")
             against = " + ".join(f"({s})" for s in entry.sources)
