@@ -150,7 +150,10 @@ def _less(t: Mapping, signals: Sequence[str], better: Sequence[str], than: str) 
 
 
 def _pendulum(t: Mapping) -> list[str]:
-    return ["beta"] if t["system"] == "rotary" else ["alpha", "beta"]
+    """The table's system's pendulum angles, as declared."""
+    from pendgen.core.registry import get_system
+
+    return list(get_system(t["system"]).pendulum)
 
 
 def _all_balance(t: Mapping, fall_limit: float) -> dict:

@@ -26,6 +26,7 @@ import numpy as np
 
 from pendgen.core.gains import load_gains
 from pendgen.core.params import load_params
+from pendgen.core.registry import get_system
 from pendgen.core.scenarios import load_scenario
 from pendgen.report.claims import CLAIMS
 from pendgen.report.claims_study import (
@@ -254,7 +255,7 @@ def rerun_point(point: Mapping) -> dict:
             params=point["params"][system], gains=point["gains"][system][c],
             duration=run["duration"],
         )  # fmt: skip
-        pend = ["beta"] if system == "rotary" else ["alpha", "beta"]
+        pend = list(get_system(system).pendulum)  # the declared pendulum angles
         ss = {q: (None if v is None or any(np.isnan(v)) else [float(v[0]), float(v[1])])
               for q, v in r.metrics["steady_state_range"].items()}  # fmt: skip
         rec = (not r.fell) and all(
