@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -175,7 +176,7 @@ def test_feasible_parameters_satisfy_66_and_spr(rotary_sector):
     conds = st.sliding_conditions(fp.k, fp.a, fp.b, sb.K2, g1)
     assert all(c.holds for c in conds), [c.id for c in conds if not c.holds]
     assert fp.b > fp.a > 0 and fp.k == pytest.approx(sb.K2 + g1)
-    assert st.spr_check(fp.k, fp.a, fp.b, sb.K2, g1).spr
+    assert st.spr_check(fp.k, fp.a, fp.b, sb.K2, g1, model="rotary").spr
     with pytest.raises(ValueError):
         st.feasible_sliding_parameters(1.0, 2.0)
 
@@ -203,6 +204,29 @@ def test_G1_is_the_same_for_every_design_model():
     ref = st.design("cartpole")[2].G1
     for name in ("rotary", "cartpole-y"):
         assert sp.simplify(st.design(name)[2].G1 - ref) == 0
+
+
+def test_a_project_system_gets_the_G1_of_its_own_design():
+    # The Furuta example's sliding model is its own derivation: its G1 is taken from its own
+    # design (not a built-in one by name), and is the rotary's as a rational function.
+    from pendgen.core.project import load_project, using
+    from pendgen.design.stability.spr import _G1_polys
+
+    furuta = Path(__file__).resolve().parents[1] / "examples" / "furuta"
+    builtin = _G1_polys("rotary")
+    with using(load_project(furuta)):
+        from pendgen.core.registry import get_system
+
+        (model,) = get_system("furuta").sliding_models
+        own = _G1_polys(model)
+        K2, g1 = 3.0 * 9.81, 9.81
+        fp = st.feasible_sliding_parameters(K2, g1)
+        r = st.spr_check(fp.k, fp.a, fp.b, K2, g1, model=model)
+    assert own is not builtin  # derived within the project, not the built-in cache entry
+    (N, D, R), (N0, D0, R0) = (tuple(f.as_expr() for f in polys) for polys in (own, builtin))
+    assert sp.cancel(N / D - N0 / D0) == 0  # the same rational function of s, k, a, b, K2, g1
+    assert sp.expand(R - R0) == 0  # and the same numerator (63) of Re G1(j w)
+    assert r.spr and r == st.spr_check(fp.k, fp.a, fp.b, K2, g1, model="rotary")
 
 
 def _sweep_spr(k, a, b, K2, g1):
@@ -236,7 +260,7 @@ def test_spr_decision_agrees_with_dense_sweep():
             k = (K2 + g1) * float(10 ** rng.uniform(-1.5, 1))
             b = (K2 + g1) * float(10 ** rng.uniform(-1.5, 0.5))
             a = b * float(10 ** rng.uniform(-2.5, 0.3))
-        exact_ = st.spr_check(k, a, b, K2, g1)
+        exact_ = st.spr_check(k, a, b, K2, g1, model="cartpole")
         sweep, re_min, hurwitz = _sweep_spr(k, a, b, K2, g1)
         assert exact_.routh.hurwitz == hurwitz
         if abs(re_min) < 1e-7:  # too close to call for a float sweep
@@ -252,7 +276,7 @@ def test_spr_decision_agrees_with_dense_sweep():
 def test_spr_fails_in_a_band_although_the_denominator_is_hurwitz():
     # D = s^3 + 0.5 s^2 + s + 0.1 is Hurwitz, but with K2 >> g1 and a small b the numerator
     # (63) x^3 - 100.75 x^2 + 94.95 x + 1 has two positive roots: Re G1 < 0 in a band.
-    r = st.spr_check(k=1.0, a=0.1, b=0.5, K2=100.0, g1=1.0)
+    r = st.spr_check(k=1.0, a=0.1, b=0.5, K2=100.0, g1=1.0, model="rotary")
     assert r.routh.hurwitz and not r.re_positive and not r.spr
     assert [float(c) for c in r.re_numerator] == pytest.approx([1, -100.75, 94.95, 1])
     assert len(r.bad_frequencies) == 2 and r.min_re < 0

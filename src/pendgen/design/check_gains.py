@@ -372,7 +372,7 @@ def _sliding(
     out = {}
     for name, (sb, g1) in sectors.items():
         conds = sliding_conditions(k, a, b, sb.K2, g1)
-        spr = spr_check(k, a, b, sb.K2, g1)
+        spr = spr_check(k, a, b, sb.K2, g1, model=name)
         conds.append(
             Condition("59.SPR", "G1(s) strictly positive real (exact)", spr.spr, spr.min_re, 0.0)
         )
@@ -403,8 +403,8 @@ def _feasible_all(sectors: Mapping[str, tuple[SectorBound, float]]) -> FeasibleC
         return None
     if all(
         all(c.holds for c in sliding_conditions(fp.k, fp.a, fp.b, sb.K2, g1) if c.required)
-        and spr_check(fp.k, fp.a, fp.b, sb.K2, g1).spr
-        for sb, g1 in sectors.values()
+        and spr_check(fp.k, fp.a, fp.b, sb.K2, g1, model=name).spr
+        for name, (sb, g1) in sectors.items()
     ):
         return FeasibleChoice(fp, K2max, g1max, list(sectors))
     return None

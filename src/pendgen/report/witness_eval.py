@@ -183,7 +183,7 @@ def gain_conditions(system: str, params: Mapping, gains: Mapping) -> tuple[float
                 if c.required and not c.holds:
                     worst = max(worst, _violation(c.lhs, c.rhs))
                     failed.append(f"{ctrl}/{name}: ({c.id}) {c.text} fails")
-            spr = spr_check(k, a, b, sb.K2, g1)
+            spr = spr_check(k, a, b, sb.K2, g1, model=name)
             if not spr.spr:
                 worst = max(worst, 1e-3)
                 failed.append(f"{ctrl}/{name}: G1 is not strictly positive real")

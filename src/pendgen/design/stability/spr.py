@@ -158,15 +158,15 @@ class SPRResult:
 
 
 @per_project
-def _G1_polys() -> tuple[sp.Poly, sp.Poly, sp.Poly]:
+def _G1_polys(model: str) -> tuple[sp.Poly, sp.Poly, sp.Poly]:
     """Numerator, denominator of ``G1`` in ``s`` and ``Re`` numerator in ``omega``, derived.
 
-    ``G1`` is the same rational function of ``(k, a, b, K2, g1)`` for every design model (the
-    zero dynamics' linear part does not depend on the plant); taken from the cart-pole
-    design, whose derivation is the cheapest, and checked equal for the rotary one by the
-    tests.
+    From the sliding design of ``model``, the one the numbers belong to: ``G1`` comes out the
+    same rational function of ``(k, a, b, K2, g1)`` for every design model the tests derive
+    (the zero dynamics' linear part does not depend on the plant), but the decision is that
+    of the design being checked, not of another one that happens to agree.
     """
-    _, _, sd = design("cartpole")
+    _, _, sd = design(model)
     num, den = sp.fraction(sp.cancel(sd.G1))
     Np, Dp = sp.Poly(num, laplace_s), sp.Poly(den, laplace_s)
     lc = Dp.LC()
@@ -177,8 +177,8 @@ def _G1_polys() -> tuple[sp.Poly, sp.Poly, sp.Poly]:
     )
 
 
-def spr_check(k: float, a: float, b: float, K2: float, g1: float) -> SPRResult:
-    """Decide exactly whether ``G1`` (59) is strictly positive real.
+def spr_check(k: float, a: float, b: float, K2: float, g1: float, *, model: str) -> SPRResult:
+    """Decide exactly whether ``G1`` (59) of the design ``model`` is strictly positive real.
 
     ``G1(s) = (s^2 (s+b) + K2 k (s+a)) / (s^2 (s+b) + g1 k (s+a))``.
 
@@ -192,12 +192,15 @@ def spr_check(k: float, a: float, b: float, K2: float, g1: float) -> SPRResult:
     Parameters
     ----------
     k, a, b, K2, g1 : float
+    model : str
+        The sliding model whose design ``G1`` is taken from (one of a system's
+        ``sliding_models``; the sector bound ``K2`` and ``g1`` are that model's).
 
     Returns
     -------
     SPRResult
     """
-    Np, Dp, Rp = _G1_polys()
+    Np, Dp, Rp = _G1_polys(model)
     vals = {k_sym: exact(k), a_sym: exact(a), b_sym: exact(b), K2_sym: exact(K2), g1_sym: exact(g1)}
     N = [exact(sp.sympify(c).subs(vals)) for c in Np.all_coeffs()]
     D = [exact(sp.sympify(c).subs(vals)) for c in Dp.all_coeffs()]
