@@ -25,7 +25,7 @@ import sympy as sp
 
 from pendgen.build.functions import polynomial_form
 from pendgen.build.translate import Translator
-from pendgen.core.bases import WHEELS
+from pendgen.core.bases import WHEELS, base_of
 from pendgen.core.loop import LoopLayout
 from pendgen.core.project import per_project
 from pendgen.core.registry import get_system, model_function
@@ -77,16 +77,24 @@ class PlantBase(Protocol):
         ...
 
 
+def _base_model(system: str) -> str:
+    """The model of ``system``'s base itself (its inverse map's), as the base declares it."""
+    (name,) = base_of(get_system(system)).models
+    return name
+
+
 @per_project
 def _wheel_jacobian(system: str) -> ca.Function:
     """``W(phi)`` with ``omega = W(phi) [x_dot, y_dot, phi_dot]`` (the derived (2))."""
     plant = get_model(get_system(system).plant_model)
-    rates = [sp.Symbol(f"{c}_dot", real=True) for c in ("x", "y", "phi")]
+    # the pose's rates, in the base model's coordinates (x, y and the yaw phi, last)
+    pose = get_model(_base_model(system)).coordinate_names
+    rates = [sp.Symbol(f"{c}_dot", real=True) for c in pose]
     speeds = sp.Matrix([sp.expand(to_plain(w, plant.q)) for w in plant.extra["wheel_speeds"]])
     W = speeds.jacobian(rates)
     phi = ca.SX.sym("phi")
     p = ca.SX.sym("p", len(plant.params))
-    table = {sp.Symbol("phi", real=True): phi}
+    table = {sp.Symbol(pose[-1], real=True): phi}
     table.update({s: p[i] for i, s in enumerate(plant.params)})
     tr = Translator(table)
     Wn = ca.SX(3, 3)
@@ -125,7 +133,8 @@ class OmniPlant:
         plant = get_model(get_system(system).plant_model)
         P = {str(s): p[i] for i, s in enumerate(plant.params)}
         Y = {str(s): y[i] for i, s in enumerate(plant.states)}
-        omni = get_model("omni")
+        base_model = _base_model(system)  # the base declares it (Base.models)
+        omni = get_model(base_model)
         # The robot with its pendulum as one rigid body at the upright: the plant's own
         # inertia along the base's coordinates (its mass matrix at q = 0), whatever the
         # derivation calls its masses, inertias and offsets.
@@ -137,7 +146,7 @@ class OmniPlant:
         P["ICzz"] = tr(upright[yaw, yaw])
         x_omni = ca.vertcat(*[Y[n] for n in omni.state_names])
         p_omni = ca.vertcat(*[P[n] for n in omni.param_names])
-        return _model_function(model_function("omni", "inverse"))(x_omni, w, p_omni)
+        return _model_function(model_function(base_model, "inverse"))(x_omni, w, p_omni)
 
     def saturate(self, system: str, u_cmd, P: dict):
         """The drive signals clipped to their limits."""
