@@ -15,6 +15,7 @@ into the checkout or the package), regenerated, and checked:
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -426,6 +427,85 @@ def test_load_project_names_the_file_table_and_key(tmp_path):
     )
     with pytest.raises(InputError, match=r"pendgen.toml: \[systems.furuta.actuators.tau\] kind"):
         load_project(d)
+
+
+def _copy(tmp_path: Path, system: str) -> Path:
+    """``pendgen new --from SYSTEM``: the package's declaration of the system, as text."""
+    d = tmp_path / system
+    assert _cli("new", str(d), "--from", system) == 0
+    return d
+
+
+def test_an_outer_loop_motion_follows_its_command_unless_declared(tmp_path):
+    from pendgen.core.registry import get_system
+
+    rotary, offset = _copy(tmp_path, "rotary"), _copy(tmp_path, "spherical-offset")
+    for d in (rotary, offset):  # the paper's loops declare it: drop it, the default stays
+        text = (d / "pendgen.toml").read_text()
+        assert ", motion = " in text
+        (d / "pendgen.toml").write_text(re.sub(r', motion = "\w+"', "", text))
+    with using(load_project(rotary)):
+        assert [pd.motion for pd in get_system("rotary").outer_loop] == ["translation"] * 2
+    with using(load_project(offset)):
+        (pd,) = get_system("spherical-offset").outer_loop
+        assert (pd.command, pd.motion, pd.inertia) == ("tau", "rotation", "ICzz")
+    declared = 'position_gain = "Kphi2", motion = "translation"'
+    _replace(offset / "pendgen.toml", 'position_gain = "Kphi2"', declared)
+    with using(load_project(offset)):  # declared: the declaration's, whatever the command
+        assert get_system("spherical-offset").outer_loop[0].inertia == "Mt"
+
+
+def test_an_outer_loop_motion_of_neither_kind_gets_one_line(tmp_path):
+    d = _copy(tmp_path, "spherical-offset")
+    _replace(d / "pendgen.toml", 'motion = "rotation"', 'motion = "spin"')
+    expected = (
+        r"pendgen.toml: \[systems.spherical-offset.outer_loop\[0\]\] motion = 'spin'; "
+        "expected one of translation, rotation"
+    )
+    with pytest.raises(InputError, match=expected):
+        load_project(d)
+    proc = subprocess.run(
+        [sys.executable, "-m", "pendgen", "regenerate", "--project", str(d)],
+        capture_output=True,
+        text=True,
+    )
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1 and "Traceback" not in proc.stderr
+    assert "outer_loop[0]] motion = 'spin'" in lines[0], lines[0]
+
+
+@pytest.mark.slow
+def test_the_checks_quote_the_declared_labels_only(tmp_path, session_cache, monkeypatch):
+    """A PD loop without ``printed``: its reasons and checks name no equation; the sliding
+    laws are quoted by the models' ``printed_law`` (the paper's labels are declared, never
+    chosen by the loop's inertia)."""
+    monkeypatch.setenv("PENDGEN_CACHE", str(session_cache))
+    from pendgen.core.params import load_params
+    from pendgen.design.gain_rule import PD_BANDWIDTH, rule_gains
+    from pendgen.design.stability.linear import pd_linear_check, sliding_linear_check
+
+    d = _copy(tmp_path, "spherical-offset")
+    _replace(d / "pendgen.toml", ', printed = "(105)"', "")
+    _replace(d / "pendgen.toml", '"cart-pole laws (98)-(104)"', '"axis laws (7)-(9)"')
+    with using(load_project(d)):
+        P = load_params("spherical-offset")
+        rule = rule_gains("spherical-offset", P)
+        why = f"critically damped at {PD_BANDWIDTH} rad/s on ICzz"
+        assert rule["pd"]["Kphi1"][1:] == ("N m s/rad", why)
+        assert rule["pd"]["Kphi2"][1:] == ("N m/rad", why)
+        pd = {k: v[0] for k, v in rule["pd"].items()}
+        (r,) = pd_linear_check("spherical-offset", P.values, pd)
+        assert r.what == (
+            "tau = -Kphi1 phi_dot - Kphi2 phi on ICzz phi'' = tau (rotation decoupled at upright)"
+        )
+        st = {k: rule["stsmc"][k][0] for k in "kab"}
+        *_, coupled = sliding_linear_check(
+            "spherical-offset", P.values, st["k"], st["a"], st["b"], 0.0, "stsmc", pd=pd
+        )
+    assert coupled.what == (
+        "coupled spherical-offset model linearized at upright, Fx and Fy from the per-axis "
+        "axis laws (7)-(9) with v = 0, tau from the PD loop"
+    )
 
 
 def test_a_project_system_shadows_a_built_in_inside_that_project_only(furuta):

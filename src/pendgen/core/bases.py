@@ -25,6 +25,7 @@ __all__ = [
     "base_of",
     "WHEELS",
     "COMMANDS",
+    "TORQUES",
     "VOLTAGES",
     "ROBOT_PARAMS",
 ]
@@ -64,6 +65,8 @@ class System(Protocol):
 WHEELS: tuple[str, ...] = ("theta1", "theta2", "theta3")
 #: What a controller asks of the omni robot: world-frame forces and the yaw torque.
 COMMANDS: tuple[str, ...] = ("Fx", "Fy", "tau")
+#: The commands that turn the robot (a torque) rather than move it (a force).
+TORQUES: tuple[str, ...] = ("tau",)
 #: The omni robot's motor voltages.
 VOLTAGES: tuple[str, ...] = ("u1", "u2", "u3")
 #: Parameters of the omni robot, shared by the systems on it (the ``[robot]`` table).

@@ -20,7 +20,7 @@ from types import MappingProxyType
 from typing import Any
 
 from pendgen.core.bases import BASES as _BASE_TABLE
-from pendgen.core.bases import ROBOT_PARAMS, base_of
+from pendgen.core.bases import ROBOT_PARAMS, TORQUES, base_of
 from pendgen.core.errors import InputError
 from pendgen.core.toml_checks import file_in as _file
 from pendgen.core.toml_checks import name_map as _name_map
@@ -38,6 +38,7 @@ __all__ = [
     "Actuator",
     "BASES",
     "ACTUATOR_KINDS",
+    "MOTIONS",
     "CONTROLLERS",
     "SCENARIOS",
     "SENSORS",
@@ -54,6 +55,8 @@ SENSORS: tuple[str, ...] = ("ideal", "encoders")
 #: inverse voltage map) or ``fixed`` (a fixed base, one actuator per actuated joint);
 #: :mod:`pendgen.core.bases` holds what each one is.
 BASES: tuple[str, ...] = tuple(_BASE_TABLE)
+#: What a PD axis of the outer loop does to the robot (``outer_loop`` entries' ``motion``).
+MOTIONS: tuple[str, ...] = ("translation", "rotation")
 #: Actuators of a fixed base: an ideal source of the input (saturated at ``<input>_max``) or
 #: a DC motor through a gear (``Kt, Ra, n`` and the voltage limit ``V_max``).
 ACTUATOR_KINDS: tuple[str, ...] = ("ideal", "dc-motor")
@@ -84,6 +87,9 @@ class Model:
         ``pendgen show`` renders it.
     printed_as : str
         The paper's equations of the model, where it prints them (``"(15)-(18)"``).
+    printed_law : str
+        The paper's words for the sliding law designed on the model, with its equations
+        (``"cart-pole laws (98)-(104)"``), where it prints them; quoted by the checks.
     world_frame : bool
         Its accelerations are ``A q' + B(q) u`` (a base such as the omni robot, (6)):
         ``<prefix>_forward`` and ``<prefix>_inverse`` are generated and ``pendgen show``
@@ -99,6 +105,7 @@ class Model:
     regular_form: bool = False
     showable: bool = False
     printed_as: str = ""
+    printed_law: str = ""
     world_frame: bool = False
     #: A project's model: the derivation's file (``derivation`` is then its module name).
     file: str | None = None
@@ -163,12 +170,24 @@ class PD:
         The robot coordinate it holds at zero.
     rate_gain, position_gain : str
         Names of its gains in ``gains.toml`` (``[<system>.pd]``).
+    motion : str
+        ``"translation"`` (a force moves the robot) or ``"rotation"`` (a torque turns it):
+        what the loop acts on, its gains' units and the words of its checks.
+    printed : str
+        The paper's equation of the loop, where it prints it (``"(42)"``); empty: none.
     """
 
     command: str
     coordinate: str
     rate_gain: str
     position_gain: str
+    motion: str = "translation"
+    printed: str = ""
+
+    @property
+    def rotation(self) -> bool:
+        """A torque loop that turns the robot (else a force loop that moves it)."""
+        return self.motion == "rotation"
 
     @property
     def inertia(self) -> str:
@@ -177,7 +196,7 @@ class PD:
         A torque loop turns the robot with the pendulum (its yaw inertia ``ICzz``); a force
         loop moves it (its mass ``Mt``).
         """
-        return "ICzz" if self.command == "tau" else "Mt"
+        return "ICzz" if self.rotation else "Mt"
 
 
 @dataclass(frozen=True)
@@ -197,8 +216,8 @@ class System:
     pendulum : tuple of str
         The pendulum angles: fall check, encoders, settling time.
     outer_loop : tuple of PD
-        The PD loop around the balance controller ((42) rotary, (105) spherical); the
-        balance controller commands the design model's inputs, the PD loop the others.
+        The PD loop around the balance controller; the balance controller commands the
+        design model's inputs, the PD loop the others.
     params : tuple of str
         The keys of its own table in ``params.toml`` (besides :data:`ROBOT_PARAMS`).
     design_limits : tuple of str
@@ -333,7 +352,7 @@ _SYSTEM_KEYS = (
 )  # fmt: skip
 _MODEL_KEYS = (
     "derivation", "module", "emit", "options", "prefix", "params_of", "numeric_solve",
-    "regular_form", "showable", "printed_as", "world_frame",
+    "regular_form", "showable", "printed_as", "printed_law", "world_frame",
 )  # fmt: skip
 #: The keys of ``[project]``.
 _PROJECT_KEYS = ("name", "doc", "printed")
@@ -373,6 +392,7 @@ def _model(root: Path, path: Path, name: str, tab: Mapping, derivations: dict) -
         prefix=_str(tab, "prefix", path, table, name.replace("-", "_")) if flags["emit"] else None,
         params_of=_str(tab, "params_of", path, table, None),
         printed_as=_str(tab, "printed_as", path, table, ""),
+        printed_law=_str(tab, "printed_law", path, table, ""),
         file=file,
         numeric_solve=flags["numeric_solve"],
         regular_form=flags["regular_form"],
@@ -518,10 +538,21 @@ def _omni_system(root: Path, path: Path, name: str, tab: Mapping, builtin: bool)
     table = f"systems.{name}"
     outer = []
     for i, pd in enumerate(tab.get("outer_loop", [])):
-        pd = _table(pd, path, f"{table}.outer_loop[{i}]")
+        where = f"{table}.outer_loop[{i}]"
+        pd = _table(pd, path, where)
         keys = ("command", "coordinate", "rate_gain", "position_gain")
-        _only(pd, keys, path, f"{table}.outer_loop[{i}]")
-        outer.append(PD(*(_str(pd, k, path, f"{table}.outer_loop[{i}]") for k in keys)))
+        _only(pd, (*keys, "motion", "printed"), path, where)
+        # default: what the base's command does (a torque turns the robot, a force moves it)
+        turns = pd.get("command") in TORQUES
+        motion = _str(pd, "motion", path, where, "rotation" if turns else "translation")
+        if motion not in MOTIONS:
+            raise InputError(
+                f"{_where(path, where, 'motion')} = {motion!r}; expected one of "
+                f"{', '.join(MOTIONS)}"
+            )
+        command, coordinate, rate_gain, position_gain = (_str(pd, k, path, where) for k in keys)
+        equation = _str(pd, "printed", path, where, "")
+        outer.append(PD(command, coordinate, rate_gain, position_gain, motion, equation))
     weights = tab.get("lqr_weights")
     if not (
         isinstance(weights, list) and len(weights) == 2 and all(type(w) is int for w in weights)

@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 import sympy as sp
 
+from pendgen.core.bases import TORQUES
 from pendgen.core.errors import InputError
 from pendgen.core.params import Parameters, load_params
 from pendgen.core.project import per_project
@@ -197,7 +198,7 @@ def _bryson(system: str, params, model) -> tuple[dict, dict, str]:
             "declared limits",
         )
     F_max, tau_max = _stall(params)
-    u_max = {u: tau_max if u == "tau" else F_max for u in model.input_names}
+    u_max = {u: tau_max if u in TORQUES else F_max for u in model.input_names}
     return dict(BRYSON), u_max, "wheel stall"
 
 
@@ -288,14 +289,12 @@ def rule_gains(
     out = {t: tab for t, tab in out.items() if t in keep and (t != "design" or tab)}
     out["pd"] = {}
     for pd in entry.outer_loop:
-        # A force loop acts on the robot with the pendulum, a torque loop on its yaw inertia.
+        # A force loop acts on the robot with the pendulum, a torque loop on its yaw inertia
+        # (the declaration's motion); the paper's equation of the loop, where it has one.
         inertia = pd.inertia
-        label, units = (
-            ("(105)", ("N m s/rad", "N m/rad"))
-            if inertia == "ICzz"
-            else ("(42)", ("N s/m", "N/m"))
-        )
-        J, why = P[inertia], f"{label} critically damped at {w} rad/s on {inertia}"
+        units = ("N m s/rad", "N m/rad") if pd.rotation else ("N s/m", "N/m")
+        label = f"{pd.printed} " if pd.printed else ""
+        J, why = P[inertia], f"{label}critically damped at {w} rad/s on {inertia}"
         out["pd"][pd.rate_gain] = (2 * J * w, units[0], why)
         out["pd"][pd.position_gain] = (J * w**2, units[1], why)
     return out

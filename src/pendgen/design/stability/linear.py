@@ -225,7 +225,12 @@ def sliding_linear_check(
         pred = sorted((z for r in out for z in r.predicted), key=lambda z: (z.real, z.imag))
         printed = get_model_entry(entry.design_model).printed_as
         sliding = " and ".join(design(n)[0].input_names[0] for n in entry.sliding_models)
-        closed = [a.command for a in entry.outer_loop if a.command in inputs]
+        # the paper's words for the laws and the PD loop, as the declaration gives them
+        laws = dict.fromkeys(get_model_entry(n).printed_law for n in entry.sliding_models)
+        law = " and ".join(x for x in laws if x) or "sliding laws"
+        closing = [a for a in entry.outer_loop if a.command in inputs]
+        closed = [a.command for a in closing]
+        eqs = " and ".join(dict.fromkeys(a.printed for a in closing if a.printed))
         out.append(
             LinearResult(
                 controller,
@@ -235,9 +240,13 @@ def sliding_linear_check(
                 stable,
                 pred,
                 f"coupled {entry.design_model} model{' ' + printed if printed else ''} linearized "
-                f"at upright, {sliding} from the per-axis cart-pole laws (98)-(104)"
+                f"at upright, {sliding} from the per-axis {law}"
                 + (" with v = 0" if c == 0 else f" with v = -{c:g} s")
-                + (f", {' and '.join(closed)} from the PD loop (105)" if closed and pd else ""),
+                + (
+                    f", {' and '.join(closed)} from the PD loop{' ' + eqs if eqs else ''}"
+                    if closed and pd
+                    else ""
+                ),
                 Kc.tolist(),
             )
         )
@@ -297,9 +306,10 @@ def pd_linear_check(
 ) -> list[LinearResult]:
     """Check the decoupled PD loops around the balance controller.
 
-    Translation (42) for the rotary system (``Mt s^2 + K1 s + K2`` per axis, the robot with
-    the pendulum as one mass) and rotation (105) for the spherical one (``ICzz s^2 + Kphi1 s +
-    Kphi2``).
+    Per axis of the declared outer loop, by its ``motion``: a translation (``Mt s^2 + K1 s +
+    K2``, the robot with the pendulum as one mass) or a rotation (``ICzz s^2 + K1 s + K2``,
+    the robot's yaw inertia); the text quotes the paper's equation where the declaration
+    gives one (``printed``).
 
     Parameters
     ----------
@@ -319,18 +329,19 @@ def pd_linear_check(
         K1, K2_ = float(pd[axis.rate_gain]), float(pd[axis.position_gain])
         q = axis.coordinate
         eig = _sorted(np.roots([float(params[axis.inertia]), K1, K2_]))
-        if axis.inertia == "ICzz":  # a torque loop on the yaw inertia
+        eq = f"{axis.printed} " if axis.printed else ""  # the paper's equation, if declared
+        law = f"{axis.command} = -{axis.rate_gain} {q}_dot - {axis.position_gain} {q}"
+        if axis.rotation:  # a torque loop on the yaw inertia
             label = f"rotation-{q}"
             what = (
-                f"(105) tau = -{axis.rate_gain} {q}_dot - {axis.position_gain} {q} on ICzz "
-                f"{q}'' = tau (rotation decoupled at upright)"
+                f"{eq}{law} on {axis.inertia} {q}'' = {axis.command} "
+                "(rotation decoupled at upright)"
             )
         else:  # a force loop on the robot with the pendulum as one mass
             label = f"translation-{q}"
             what = (
-                f"(42) {axis.command} = -{axis.rate_gain} {q}_dot - {axis.position_gain} {q} on "
-                f"Mt {q}'' = {axis.command}; decoupled from the pendulum in the design model "
-                "(robot centre fixed)"
+                f"{eq}{law} on {axis.inertia} {q}'' = {axis.command}; decoupled from the pendulum "
+                "in the design model (robot centre fixed)"
             )
         ok = bool(max(z.real for z in eig) < 0)
         out.append(LinearResult("pd", label, eig, eig, ok, [], what, [[K1, K2_]]))
