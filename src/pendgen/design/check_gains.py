@@ -458,7 +458,8 @@ def evaluate(
 
     Parameters
     ----------
-    system : {"rotary", "spherical"}
+    system : str
+        A declared system (a built-in one or the active project's).
     params_source, gains_source : path, mapping or None
         As for :func:`~pendgen.core.params.load_params` and
         :func:`~pendgen.core.gains.load_gains`.

@@ -152,7 +152,8 @@ def sliding_linear_check(
 
     Parameters
     ----------
-    system : {"rotary", "spherical"}
+    system : str
+        A declared system (a built-in one or the active project's).
     params : mapping
     k, a, b : float
     c : float
@@ -264,7 +265,8 @@ def lqr_linear_check(
 
     Parameters
     ----------
-    system : {"rotary", "spherical"}
+    system : str
+        A declared system (a built-in one or the active project's).
     params : mapping
         Parameter values.
     Q, R : sequence of float
@@ -313,7 +315,8 @@ def pd_linear_check(
 
     Parameters
     ----------
-    system : {"rotary", "spherical"}
+    system : str
+        A declared system (a built-in one or the active project's).
     params : mapping
         Parameter values (``Mt`` or ``ICzz`` among them).
     pd : mapping
@@ -355,7 +358,8 @@ def linear_check(
 
     Parameters
     ----------
-    system : {"rotary", "spherical"}
+    system : str
+        A declared system (a built-in one or the active project's).
     params : mapping
         Parameter values.
     gains : mapping

@@ -411,7 +411,8 @@ def sector_for(
 
     Parameters
     ----------
-    system : {"rotary", "spherical"}
+    system : str
+        A declared system (a built-in one or the active project's).
     params : mapping
         Parameter values (``Parameters.values``).
     design_gains : mapping
