@@ -106,8 +106,11 @@ def model(drive: str = "voltages") -> dict:
     """The omni robot as a Lagrangian model (see the module docstring for conventions)."""
     N, B, O, chassis, q = rigid_body_robot("chassis", Mt, ICzz)
     forcelist, inputs, speeds = wheel_forces(N, B, O, drive)
-    # each wheel's rim force along its drive direction (5), a quantity of its own for `verify`
-    rims = [F.dot(d) for (_, F), (_, d) in zip(forcelist, wheel_geometry(B), strict=True)]
+    # each wheel's rim force along its drive direction (5), a quantity of its own for `verify`;
+    # trig-simplified so that it reads as the paper's sin(phi + pi/6) rows
+    rims = [
+        sp.trigsimp(F.dot(d)) for (_, F), (_, d) in zip(forcelist, wheel_geometry(B), strict=True)
+    ]
     return {
         "name": "omni",
         "frame": N,

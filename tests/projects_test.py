@@ -459,6 +459,12 @@ def test_an_outer_loop_motion_follows_its_command_unless_declared(tmp_path):
     _replace(offset / "pendgen.toml", 'position_gain = "Kphi2"', declared)
     with using(load_project(offset)):  # declared: the declaration's, whatever the command
         assert get_system("spherical-offset").outer_loop[0].inertia == "Mt"
+    # built in Python, a PD loop has the loader's default too
+    from pendgen.core.declarations import PD
+
+    assert PD("tau", "phi", "K1", "K2").motion == "rotation"
+    assert PD("Fx", "x", "K1", "K2").motion == "translation"
+    assert PD("tau", "phi", "K1", "K2", motion="translation").inertia == "Mt"
 
 
 def test_an_outer_loop_motion_of_neither_kind_gets_one_line(tmp_path):

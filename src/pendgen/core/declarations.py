@@ -172,7 +172,8 @@ class PD:
         Names of its gains in ``gains.toml`` (``[<system>.pd]``).
     motion : str
         ``"translation"`` (a force moves the robot) or ``"rotation"`` (a torque turns it):
-        what the loop acts on, its gains' units and the words of its checks.
+        what the loop acts on, its gains' units and the words of its checks. Default (empty):
+        what its command does (a torque of :data:`~pendgen.core.bases.TORQUES` turns it).
     printed : str
         The paper's equation of the loop, where it prints it (``"(42)"``); empty: none.
     """
@@ -181,8 +182,14 @@ class PD:
     coordinate: str
     rate_gain: str
     position_gain: str
-    motion: str = "translation"
+    motion: str = ""
     printed: str = ""
+
+    def __post_init__(self) -> None:
+        """Default the motion to what the command does."""
+        if not self.motion:
+            turns = self.command in TORQUES
+            object.__setattr__(self, "motion", "rotation" if turns else "translation")
 
     @property
     def rotation(self) -> bool:
@@ -545,10 +552,9 @@ def _omni_system(root: Path, path: Path, name: str, tab: Mapping, builtin: bool)
         pd = _table(pd, path, where)
         keys = ("command", "coordinate", "rate_gain", "position_gain")
         _only(pd, (*keys, "motion", "printed"), path, where)
-        # default: what the base's command does (a torque turns the robot, a force moves it)
-        turns = pd.get("command") in TORQUES
-        motion = _str(pd, "motion", path, where, "rotation" if turns else "translation")
-        if motion not in MOTIONS:
+        # default (empty): what the command does, decided by PD itself
+        motion = _str(pd, "motion", path, where, "")
+        if motion and motion not in MOTIONS:
             raise InputError(
                 f"{_where(path, where, 'motion')} = {motion!r}; expected one of "
                 f"{', '.join(MOTIONS)}"
