@@ -17,7 +17,7 @@ import sympy as sp
 
 from pendgen.core.errors import InputError
 from pendgen.paper.entry import PrintedEquation
-from pendgen.paper.generic import counterpart
+from pendgen.paper.generic import counterpart, inverse
 from pendgen.symbolic.mechanics import LagrangianModel
 
 __all__ = [
@@ -29,12 +29,6 @@ __all__ = [
     "inverse",
     "from_printed",
 ]
-
-
-def inverse(A: sp.Matrix) -> sp.Matrix:
-    """Inverse through the adjugate, the determinant trig-simplified (it is often constant)."""
-    det = sp.trigsimp(sp.expand(A.det(method="berkowitz")))
-    return (A.adjugate() / det).applyfunc(lambda e: sp.trigsimp(sp.expand(e)))
 
 
 def solve_accelerations(residuals: list[sp.Expr], qdds: list[sp.Symbol]) -> sp.Matrix:

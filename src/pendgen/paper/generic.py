@@ -67,6 +67,7 @@ __all__ = [
     "names_of",
     "model_symbols",
     "sliding_of",
+    "inverse",
     "KINDS",
     "CLAIMS",
     "MODEL_FREE",
@@ -157,7 +158,7 @@ def _acceleration(model: str) -> sp.Matrix:
     return get_model(model).accelerations()
 
 
-def _inverse(A: sp.Matrix) -> sp.Matrix:
+def inverse(A: sp.Matrix) -> sp.Matrix:
     """Inverse through the adjugate, the determinant trig-simplified (it is often constant)."""
     det = sp.trigsimp(sp.expand(A.det(method="berkowitz")))
     return (A.adjugate() / det).applyfunc(lambda e: sp.trigsimp(sp.expand(e)))
@@ -169,7 +170,7 @@ def _inverse_dynamics(model: str) -> sp.Matrix:
     m = get_model(model)
     if m.input_matrix.rows != m.input_matrix.cols:
         raise KeyError(f"{model}: its input matrix is not square (no inverse dynamics)")
-    u = _inverse(m.input_matrix) * (m.mass_matrix * sp.Matrix(m.qdds) + m.bias)
+    u = inverse(m.input_matrix) * (m.mass_matrix * sp.Matrix(m.qdds) + m.bias)
     return u.applyfunc(lambda e: sp.trigsimp(sp.expand(e)))
 
 
