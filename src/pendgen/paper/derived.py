@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import types
 from collections.abc import Callable, Mapping
+from typing import NamedTuple
 
 import sympy as sp
 
@@ -24,6 +25,7 @@ __all__ = [
     "Engine",
     "ENGINE",
     "FOLLOWS",
+    "Recipe",
     "solve_accelerations",
     "solve_input",
     "inverse",
@@ -111,14 +113,29 @@ def _world_frame_input(entry: PrintedEquation, srcs: list, printed: Callable) ->
     return sp.expand(U[f["inputs"].index(f["pick"])])
 
 
-#: What an entry's ``follows = { how = ... }`` may name: the engine operation applied to its
-#: printed ``sources``, and the number of sources it takes (``None``: any, at least one).
-FOLLOWS: Mapping[str, tuple[Callable, int | None]] = {
-    "accelerations": (_accelerations, None),
-    "determinant": (_determinant, None),
-    "same": (_same, 1),
-    "input": (_input, None),
-    "world_frame_input": (_world_frame_input, 2),
+class Recipe(NamedTuple):
+    """One way an entry follows from its printed sources (``follows = { how = ... }``)."""
+
+    #: ``fn(entry, sources, printed) -> value``: the engine operation on the printed sources.
+    fn: Callable
+    #: How many sources it takes (``None``: any, at least one).
+    sources: int | None
+    #: Its arguments and the kind of each: ``symbol(s)`` (model symbols) or
+    #: ``expression(s)`` (expressions of them); every one is required.
+    args: Mapping[str, str]
+
+
+#: What an entry's ``follows = { how = ... }`` may name.
+FOLLOWS: Mapping[str, Recipe] = {
+    "accelerations": Recipe(_accelerations, None, {"pick": "symbol"}),
+    "determinant": Recipe(_determinant, None, {}),
+    "same": Recipe(_same, 1, {}),
+    "input": Recipe(_input, None, {"target": "expression", "input": "symbol"}),
+    "world_frame_input": Recipe(
+        _world_frame_input,
+        2,
+        {"rates": "symbols", "accelerations": "expressions", "inputs": "symbols", "pick": "symbol"},
+    ),
 }
 
 
@@ -134,8 +151,7 @@ def from_printed(entry: PrintedEquation, printed: Callable[[str], object], entri
     missing = [s for s in entry.sources if s not in entries]
     if missing:
         raise InputError(f"its sources {', '.join(missing)} are not in the printed file")
-    fn, _ = FOLLOWS[entry.follows["how"]]
-    val = fn(entry, [entries[s] for s in entry.sources], printed)
+    val = FOLLOWS[entry.follows["how"]].fn(entry, [entries[s] for s in entry.sources], printed)
     given = entry.follows.get("given")
     return val.xreplace(given) if given else val
 

@@ -370,6 +370,12 @@ def _expression(reader: _Reader, v, key: str = "") -> sp.Expr:
     return reader.symbol(v)
 
 
+def _known(derived_names, name: str) -> str:
+    """The derived names accepted, for the message about ``name`` (one line)."""
+    text = getattr(derived_names, "text", None)  # DerivedNames; else a plain collection
+    return text(name) if text else ", ".join(derived_names)
+
+
 def _refs(reader: _Reader, e: dict, derived_names) -> tuple[dict, dict]:
     """``refs``: symbol -> entry id, or ``{ derived = NAME }`` (no printed closed form)."""
     refs, free = {}, {}
@@ -384,7 +390,7 @@ def _refs(reader: _Reader, e: dict, derived_names) -> tuple[dict, dict]:
             if derived_names is not None and name not in derived_names:
                 raise reader.fail(
                     f"refs: {sym}: derived = {name!r} is not a derived quantity; use one of "
-                    f"{derived_names.text(name)}"
+                    f"{_known(derived_names, name)}"
                 )
             refs[key], free[key] = None, name
         elif isinstance(rid, str) and rid:
@@ -397,19 +403,6 @@ def _refs(reader: _Reader, e: dict, derived_names) -> tuple[dict, dict]:
     return refs, free
 
 
-#: The arguments each ``follows`` recipe takes: (required, optional); the kind of each.
-_FOLLOWS_ARGS = {
-    "accelerations": ({"pick": "symbol"}, {}),
-    "determinant": ({}, {}),
-    "same": ({}, {}),
-    "input": ({"target": "expression", "input": "symbol"}, {}),
-    "world_frame_input": (
-        {"rates": "symbols", "accelerations": "expressions", "inputs": "symbols", "pick": "symbol"},
-        {},
-    ),
-}
-
-
 def _follows(reader: _Reader, e: dict) -> dict:
     """``follows``: how the entry follows from its printed ``sources`` (read, not run)."""
     f = e.get("follows")
@@ -420,21 +413,19 @@ def _follows(reader: _Reader, e: dict) -> dict:
     if not isinstance(f, dict) or f.get("how") not in FOLLOWS:
         raise reader.fail(f"follows = {f!r}; its how is one of {', '.join(FOLLOWS)}")
     how = f["how"]
-    required, optional = _FOLLOWS_ARGS[how]
-    allowed = {"how", "given", *required, *optional}
-    bad, missing = set(f) - allowed, set(required) - set(f)
+    recipe = FOLLOWS[how]
+    allowed = {"how", "given", *recipe.args}
+    bad, missing = set(f) - allowed, set(recipe.args) - set(f)
     if bad or missing:
         what = f"unknown {', '.join(sorted(bad))}" if bad else ""
         what = what or f"missing {', '.join(sorted(missing))}"
         raise reader.fail(f"follows ({how}): {what}; it takes {', '.join(sorted(allowed))}")
-    n = FOLLOWS[how][1]
+    n = recipe.sources
     srcs = e.get("sources") or []
     if not srcs or (n is not None and len(srcs) != n):
         raise reader.fail(f"follows ({how}) needs {n or 'at least one'} sources, not {srcs!r}")
     out: dict = {"how": how}
-    for key, kind in {**required, **optional}.items():
-        if key not in f:
-            continue
+    for key, kind in recipe.args.items():
         v = f[key]
         if kind.endswith("s"):
             if not isinstance(v, list) or not v:
@@ -477,11 +468,9 @@ def _entry(name: str, e: dict, syms: list[dict], derived_names, symbols) -> Prin
         raise InputError(f"{name}: equation {eid}: kind = {e['kind']!r}; use one of {KINDS}")
     derived = e.get("derived", eid)
     if derived_names is not None and derived not in derived_names:
-        text = getattr(derived_names, "text", None)
-        known = text(str(derived)) if text else ", ".join(derived_names)
         raise InputError(
             f"{name}: equation {eid}: derived = {derived!r} is not a derived quantity; use one "
-            f"of {known}"
+            f"of {_known(derived_names, str(derived))}"
         )
     reader = _Reader(name, e, _table_for(name, eid, syms), symbols)
     try:

@@ -102,8 +102,7 @@ def _ref_values(entry, mode, entries, engine, _depth=0) -> dict:
         elif mode == "derived" or rid not in entries:
             rep[sym] = _pick(sym, _derived(_referenced(rid, entries), engine))
         else:
-            val = _resolve(entries[rid], "printed", entries, engine, _depth + 1)
-            rep[sym] = val[int(sym.name[-1]) - 1] if isinstance(val, sp.MatrixBase) else val
+            rep[sym] = _pick(sym, _resolve(entries[rid], "printed", entries, engine, _depth + 1))
     return rep
 
 
