@@ -24,6 +24,7 @@ from pendgen.core.errors import InputError
 from pendgen.core.project import load_project, using
 from pendgen.paper import generic
 from pendgen.paper import printed as P
+from pendgen.symbolic.sliding import sliding_of
 
 pytest.importorskip("antlr4")
 
@@ -170,7 +171,7 @@ def test_generic_names_are_the_models_own():
             else:
                 generic.counterpart(name)
         assert "furuta.inverse_dynamics" not in names  # one input, two coordinates
-        assert generic.sliding_of("furuta").rf is not None
+        assert sliding_of("furuta").rf is not None
 
 
 _ONE = """

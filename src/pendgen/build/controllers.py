@@ -52,11 +52,10 @@ from pendgen.core.errors import InputError
 from pendgen.core.project import per_project
 from pendgen.core.registry import check_names, function_name, get_system
 from pendgen.symbolic.models import get_model
-from pendgen.symbolic.regular_form import regular_form
 from pendgen.symbolic.sliding import a as a_sym
 from pendgen.symbolic.sliding import b as b_sym
 from pendgen.symbolic.sliding import k as k_sym
-from pendgen.symbolic.sliding import sliding_design
+from pendgen.symbolic.sliding import sliding_of
 from pendgen.symbolic.sliding import v as v_sym
 
 __all__ = [
@@ -91,11 +90,6 @@ def gain_names(system: str, controller: str) -> list[str]:
 
 # --------------------------------------------------------------------------------------
 # symbolic pieces
-
-
-@per_project
-def _sliding(model_name: str):
-    return sliding_design(regular_form(get_model(model_name)))
 
 
 def _resolve_refs(entry, z_rate, equations) -> sp.Expr:
@@ -239,7 +233,7 @@ def controller_function(system: str, controller: str) -> ca.Function:
                         "from its controllers or map the symbols)"
                     )
             else:
-                d = _sliding(model_name)
+                d = sliding_of(model_name)
                 law, s_expr = d.control, d.s
             sym = dict(table)
             sym.update({k_sym: G["k"], a_sym: G["a"], b_sym: G["b"]})

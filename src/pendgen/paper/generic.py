@@ -57,8 +57,7 @@ from pendgen.core.project import per_project
 from pendgen.core.registry import get_model_entry
 from pendgen.symbolic.mechanics import LagrangianModel, to_plain
 from pendgen.symbolic.models import get_model
-from pendgen.symbolic.regular_form import regular_form
-from pendgen.symbolic.sliding import SlidingDesign, sliding_design
+from pendgen.symbolic.sliding import sliding_of
 from pendgen.symbolic.world_frame import world_frame
 
 __all__ = [
@@ -66,7 +65,6 @@ __all__ = [
     "counterpart",
     "names_of",
     "model_symbols",
-    "sliding_of",
     "inverse",
     "KINDS",
     "CLAIMS",
@@ -172,12 +170,6 @@ def _inverse_dynamics(model: str) -> sp.Matrix:
         raise KeyError(f"{model}: its input matrix is not square (no inverse dynamics)")
     u = inverse(m.input_matrix) * (m.mass_matrix * sp.Matrix(m.qdds) + m.bias)
     return u.applyfunc(lambda e: sp.trigsimp(sp.expand(e)))
-
-
-@per_project
-def sliding_of(model: str) -> SlidingDesign:
-    """The sliding design on the regular form of ``model`` (of the active project)."""
-    return sliding_design(regular_form(get_model(model)))
 
 
 def _whole(model: str, kind: str, idx: list[str]):

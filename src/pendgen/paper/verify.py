@@ -42,7 +42,6 @@ from pendgen.paper import claim_checks as _claims
 from pendgen.paper.compare import coefficients, generators, is_zero, max_error, tidy
 from pendgen.paper.derived import ENGINE, Engine, from_printed
 from pendgen.paper.entry import PrintedEquation
-from pendgen.paper.generic import sliding_of
 from pendgen.paper.printed import builtin
 
 # the records and the renderers are re-exported: ``from pendgen.paper.verify import render,
@@ -58,7 +57,7 @@ from pendgen.paper.verdict import (
     Term,
     summary,
 )
-from pendgen.symbolic.sliding import SlidingDesign
+from pendgen.symbolic.sliding import SlidingDesign, sliding_of
 
 __all__ = [
     "Term",

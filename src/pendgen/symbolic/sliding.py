@@ -23,9 +23,11 @@ from functools import cached_property
 
 import sympy as sp
 
-from pendgen.symbolic.regular_form import RegularForm
+from pendgen.core.project import per_project
+from pendgen.symbolic.models import get_model
+from pendgen.symbolic.regular_form import RegularForm, regular_form
 
-__all__ = ["SlidingDesign", "sliding_design", "laplace_s", "omega"]
+__all__ = ["SlidingDesign", "sliding_design", "sliding_of", "laplace_s", "omega"]
 
 laplace_s = sp.Symbol("s")
 omega = sp.Symbol("omega", real=True)
@@ -140,3 +142,9 @@ def sliding_design(rf: RegularForm) -> SlidingDesign:
     qu = sp.Symbol(rf.unactuated, real=True)
     qud = sp.Symbol(f"{rf.unactuated}_dot", real=True)
     return SlidingDesign(rf=rf, qu=qu, qud=qud)
+
+
+@per_project
+def sliding_of(model_name: str) -> SlidingDesign:
+    """The sliding design on the regular form of model ``model_name``, derived once per project."""
+    return sliding_design(regular_form(get_model(model_name)))

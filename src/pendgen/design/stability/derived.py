@@ -14,8 +14,8 @@ import sympy as sp
 from pendgen.core.project import per_project
 from pendgen.symbolic.mechanics import LagrangianModel
 from pendgen.symbolic.models import get_model
-from pendgen.symbolic.regular_form import RegularForm, regular_form
-from pendgen.symbolic.sliding import SlidingDesign, sliding_design
+from pendgen.symbolic.regular_form import RegularForm
+from pendgen.symbolic.sliding import SlidingDesign, sliding_of
 
 __all__ = ["design", "substitute"]
 
@@ -34,9 +34,8 @@ def design(model_name: str) -> tuple[LagrangianModel, RegularForm, SlidingDesign
     tuple
         ``(LagrangianModel, RegularForm, SlidingDesign)``.
     """
-    model = get_model(model_name)
-    rf = regular_form(model)
-    return model, rf, sliding_design(rf)
+    sd = sliding_of(model_name)
+    return get_model(model_name), sd.rf, sd
 
 
 def substitute(expr: sp.Basic, values: Mapping[str, float]) -> sp.Basic:
