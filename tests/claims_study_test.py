@@ -232,6 +232,33 @@ def test_feasibility_bounds_follow_the_geometry():
     assert beta.required == pytest.approx((S["M"] + S["m"]) * S["g"] * math.tan(math.radians(30)))
 
 
+def test_feasibility_bounds_evaluate_as_their_sympy_expressions():
+    """The lambdified bounds and ``expr.subs`` on the derived expressions: one computation."""
+    from pendgen.report.feasibility import bound_expressions
+
+    e = bound_expressions()
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        scale = {k: float(rng.uniform(0.7, 1.4)) for k in ("l", "Rc", "m", "M", "Kt", "Ra")}
+        a0, b0 = rng.uniform(-0.8, 0.8, size=2)
+        for system, angles in (("rotary", {"beta": b0}), ("spherical", {"alpha": a0, "beta": b0})):
+            P = load_params(system)
+            P = load_params(system, {k: v * P[k] for k, v in scale.items() if k in P.values})
+            vals = {**P.values, **angles}
+
+            def at(expr, vals=vals):
+                return float(expr.subs({s: vals[str(s)] for s in expr.free_symbols}))
+
+            if system == "rotary":
+                b = yaw_torque_bound(P, b0)
+                assert b.required == pytest.approx(abs(at(e["tau"])), rel=1e-12)
+                assert b.available == pytest.approx(at(e["tau_max"]), rel=1e-12)
+            else:
+                b = planar_force_bound(P, a0, b0)
+                F = math.hypot(at(e["F"][0]), at(e["F"][1]))
+                assert b.required == pytest.approx(F, rel=1e-12)
+
+
 def test_fast_rule_equals_the_documented_rule_at_other_parameters():
     P = load_params("rotary", {"l": 0.35, "Rc": 0.05})
     slow = rule_gains("rotary", P)
@@ -327,8 +354,46 @@ def test_sobol_reports_bootstrap_intervals_and_doubles_to_a_target_width(tmp_pat
     assert c2["top_factor"] == "lean_rotary"
     assert c2["top_interval_width"] == 2 * c2["sobol"]["ST_conf"]["lean_rotary"] >= 0
     assert res.study["claims"]["1"]["sobol"]["ST"]["l_spherical"] == 0  # rotary: no influence
+    assert set(conv["rounds"][-1]["widths"]) == set(res.study["claims"])
+    assert conv["rounds"][0]["computed_points"] == 8 and conv["rounds"][1]["computed_points"] == 8
+    # every claim with a non-zero interval is wider than 1e-9, and gets its projection
+    wide = {k for k, w in conv["rounds"][-1]["widths"].items() if w > 0}
+    assert wide and set(conv["unreached"]) == wide
+    assert 0 <= c2["margin_tail_share"] <= 1
     with pytest.raises(Exception, match="sobol"):
         run_claims_study(out=tmp_path / "m", samples=1, target_width=0.1, quiet=True)
+
+
+def test_the_sobol_projection_recovers_the_sample_a_known_rate_needs():
+    from pendgen.report.claims_study import _projection
+
+    # widths that fall exactly as N^-0.5 (claim "1") and as N^-0.25 (claim "2"); "3" converged
+    rounds = [
+        {"base_samples": 64, "computed_points": 64 * 5, "seconds": 10.0,
+         "widths": {"1": 0.4, "2": 0.4, "3": 0.05}},
+        {"base_samples": 256, "computed_points": 192 * 5, "seconds": 40.0,
+         "widths": {"1": 0.2, "2": 0.4 / 2**0.5, "3": 0.02}},
+    ]  # fmt: skip
+    p = _projection(rounds, 0.1, k=3)
+    assert set(p) == {"1", "2"}
+    assert p["1"]["base_samples_needed"] == 1024 and p["1"]["points_needed"] == 1024 * 5
+    assert p["1"]["observed_rate"] == pytest.approx(0.5)
+    assert p["2"]["observed_rate"] == pytest.approx(0.25)
+    assert p["2"]["base_samples_needed"] == 2048  # 256 * 2.83^2 = 2048 exactly, a power of two
+    assert p["1"]["hours_here"] == pytest.approx(1024 * 5 * 40.0 / (256 * 5) / 3600)
+    assert _projection(rounds[:1], 0.1, k=3)["1"]["observed_rate"] is None
+
+
+def test_the_tail_share_tells_a_rare_event_margin_from_a_spread_one():
+    from pendgen.report.claims_study import _tail_share
+
+    rng = np.random.default_rng(1)
+    spread = rng.normal(size=100_000)
+    rare = np.full(100_000, -0.95) + 0.01 * rng.normal(size=100_000)
+    rare[:20] = 0.5  # 20 points of 100,000 where the claim holds
+    assert 0.005 < _tail_share(spread) < 0.03
+    assert _tail_share(rare) > 0.5
+    assert _tail_share(np.zeros(10)) == 0.0
 
 
 def test_the_decides_section_says_whether_each_claim_can_hold():

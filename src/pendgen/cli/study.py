@@ -126,6 +126,15 @@ def run(args: argparse.Namespace) -> int:
             f"base samples ({last['points']} points, {last['seconds']:.0f} s): target "
             f"{conv['target_width']} {'reached' if conv['reached'] else 'NOT reached'}\n"
         )
+        for cid, u in conv["unreached"].items():
+            r = u["observed_rate"]
+            rate = "" if r is None else f", observed rate N^-{r:.2f}"
+            hours = "" if u["hours_here"] is None else f", about {u['hours_here']:.1f} h here"
+            sys.stdout.write(
+                f"  claim {cid}: interval {u['width']:.3f}; at the N^-0.5 rate it needs "
+                f"{u['base_samples_needed']} base samples ({u['points_needed']} points{hours})"
+                f"{rate}\n"
+            )
     sys.stdout.write(f"study written to {args.out} in {res.wall_time:.1f} s\n")
     return 0
 

@@ -346,9 +346,12 @@ def _indices(factors, method: str, X: np.ndarray, Y: np.ndarray) -> dict[str, fl
             r = morris.analyze(problem, X, Y, num_levels=MORRIS_LEVELS)
         vals = r["mu_star"]
     else:
-        vals = _sobol(factors, Y)["ST"].values()
-    vals = [0.0 if not np.isfinite(v) else float(v) for v in vals]
-    return {f.name: v for f, v in zip(factors, vals, strict=True)}
+        return _sobol(factors, Y)["ST"]
+    return _finite(dict(zip([f.name for f in factors], vals, strict=True)))
+
+
+def _finite(indices: Mapping[str, float]) -> dict[str, float]:
+    return {k: float(v) if np.isfinite(v) else 0.0 for k, v in indices.items()}
 
 
 def _sobol(factors, Y: np.ndarray, seed: int = 0) -> dict[str, dict[str, float]]:
@@ -502,8 +505,9 @@ def run_claims_study(
         widths = {k: c["top_interval_width"] for k, c in study["claims"].items()
                   if "top_interval_width" in c}  # fmt: skip
         rounds.append({"base_samples": samples, "points": len(lines),
+                       "computed_points": min(res.computed * SAMPLES_PER_TASK, len(lines)),
                        "seconds": time.perf_counter() - t0,
-                       "widest": max(widths.values(), default=0.0)})  # fmt: skip
+                       "widest": max(widths.values(), default=0.0), "widths": widths})  # fmt: skip
         if target_width is None or rounds[-1]["widest"] < target_width or samples >= max_samples:
             break
         samples *= 2
@@ -513,6 +517,7 @@ def run_claims_study(
             "reached": rounds[-1]["widest"] < target_width,
             "rounds": rounds,
             "where": res.scheduler,
+            "unreached": _projection(rounds, target_width, len(fs)),
         }
     files = [write_json(out / "study.json", study)]
     text = "".join(json.dumps(json_safe(ln), allow_nan=False) + "\n" for ln in lines)
@@ -526,6 +531,52 @@ def run_claims_study(
         study=study, lines=lines, files=files, wall_time=time.perf_counter() - t0,
         computed=res.computed, reused=res.reused,
     )  # fmt: skip
+
+
+def _projection(rounds: Sequence[Mapping], target: float, k: int) -> dict[str, dict]:
+    """For each claim whose top-factor interval is still wider than ``target``: what it needs.
+
+    A bootstrap interval narrows as ``N ** -0.5`` with the base sample ``N`` (the central
+    limit rate), so the last round's width ``w`` projects to ``N * (w / target) ** 2``,
+    rounded up to a power of two (Sobol' base samples); its points are ``N (k + 2)``, and
+    ``hours_here`` is that many points at the rate this study computed its own (None when
+    every task was reused). ``observed_rate`` is the exponent the rounds themselves show,
+    ``ln(w_first / w_last) / ln(N_last / N_first)`` (None with one round): near 0.5 the
+    projection is the rounds' own trend; well away from it (a margin whose variance sits in a
+    few rare points) the projection is a lower bound at best.
+    """
+    last, first = rounds[-1], rounds[0]
+    computed = sum(r["computed_points"] for r in rounds)
+    spent = last["seconds"]
+    out = {}
+    for cid, w in last["widths"].items():
+        if w < target:
+            continue
+        need = 2 ** math.ceil(math.log2(last["base_samples"] * (w / target) ** 2))
+        rate = None
+        w0 = first["widths"].get(cid, 0.0)
+        if len(rounds) > 1 and w > 0 and w0 > 0:
+            rate = math.log(w0 / w) / math.log(last["base_samples"] / first["base_samples"])
+        out[cid] = {
+            "width": w,
+            "base_samples_needed": need,
+            "points_needed": need * (k + 2),
+            "hours_here": need * (k + 2) * spent / computed / 3600 if computed else None,
+            "observed_rate": rate,
+        }
+    return out
+
+
+def _tail_share(m: np.ndarray, top: float = 1e-3) -> float:
+    """Share of the variance of ``m`` in its largest ``top`` fraction of squared deviations.
+
+    About 0.012 for a normal sample at the default 0.1 %; near 1 when a few rare points (a
+    claim that holds, or a run that survives, in a small corner of the box) carry the
+    variance, and with it the Sobol' estimates and their intervals.
+    """
+    d = np.sort((m - m.mean()) ** 2)[::-1]
+    total = float(d.sum())
+    return float(d[: max(1, int(top * len(d)))].sum() / total) if total > 0 else 0.0
 
 
 def _run_samples(fs, method, samples, seed, duration, out, scheduler, resume, quiet):
@@ -559,7 +610,8 @@ def _analyze(fs, method, samples, U, lines) -> dict:
         k = str(cid)
         m = np.array([ln["margins"][k] for ln in lines], dtype=float)
         v = [ln["claims"][k] for ln in lines]
-        idx = _indices(fs, method, U, m)
+        sob = _sobol(fs, m) if method == "sobol" else None
+        idx = _indices(fs, method, U, m) if sob is None else _finite(sob["ST"])
         entry = {
             "statement": text,
             "hold_fraction": float(np.mean([x is True for x in v])),
@@ -573,12 +625,12 @@ def _analyze(fs, method, samples, U, lines) -> dict:
             "deciding_factors": _deciding(idx),
             "feasibility": None,
         }
-        if method == "sobol":
-            sob = _sobol(fs, m)
+        if sob is not None:
             top = max(sob["ST"], key=lambda n: sob["ST"][n])
             # SALib's *_conf is the half-width of the interval
             entry |= {"sobol": sob, "top_factor": top,
-                      "top_interval_width": 2 * sob["ST_conf"][top]}  # fmt: skip
+                      "top_interval_width": 2 * sob["ST_conf"][top],
+                      "margin_tail_share": _tail_share(m)}  # fmt: skip
         if k in feas_default:
             entry["feasibility"] = feas_default[k] | {
                 "feasible_fraction": float(np.mean([f[k] for f in feas_samples]))

@@ -102,8 +102,40 @@ def bound_expressions() -> dict:
     return {"tau": tau_req, "F": F_req, "tau_max": tau_max, "B_xy": B[:2, :], "V_max": V}
 
 
-def _subs(expr, values) -> float:
-    return float(expr.subs({s: values[str(s)] for s in expr.free_symbols}))
+class _Compiled:
+    """The bounds of one :func:`bound_expressions` result as NumPy functions, and their texts.
+
+    A study evaluates the bounds at every sample (100,000 points at a Sobol' base sample of
+    4096): ``expr.subs`` and ``sstr`` there took 6 ms a point, the lambdified functions a
+    few microseconds.
+    """
+
+    def __init__(self, e: dict) -> None:
+        self.source = e  # kept alive: the cache below is keyed by its id
+        self.tau = self._fn(e["tau"])
+        self.tau_max = self._fn(e["tau_max"])
+        self.F = [self._fn(f) for f in e["F"]]
+        self.B_xy = self._fn(e["B_xy"])
+        self.tau_text = f"|tau| = {sp.sstr(e['tau'])}"
+        self.F_text = f"(Fx, Fy) = ({sp.sstr(e['F'][0])}, {sp.sstr(e['F'][1])})"
+
+    @staticmethod
+    def _fn(expr):
+        syms = sorted(expr.free_symbols, key=str)
+        f = sp.lambdify(syms, expr, "numpy")
+        names = [str(x) for x in syms]
+        return lambda values: f(*(values[n] for n in names))
+
+
+_COMPILED: dict[int, _Compiled] = {}
+
+
+def _compiled() -> _Compiled:
+    e = bound_expressions()
+    c = _COMPILED.get(id(e))
+    if c is None or c.source is not e:
+        c = _COMPILED[id(e)] = _Compiled(e)
+    return c
 
 
 def yaw_torque_bound(params, beta0: float) -> FeasibilityBound:
@@ -111,19 +143,19 @@ def yaw_torque_bound(params, beta0: float) -> FeasibilityBound:
 
     ``params`` holds ``Lc, Rw, Kt, Ra, n, V_max``; ``beta0`` is the start angle [rad].
     """
-    e = bound_expressions()
+    c = _compiled()
     vals = dict(getattr(params, "values", params))
     vals["beta"] = beta0
     return FeasibilityBound(
-        required=abs(_subs(e["tau"], vals)),
-        available=_subs(e["tau_max"], vals),
+        required=abs(float(c.tau(vals))),
+        available=float(c.tau_max(vals)),
         unit="N m",
         definition=(
             f"yaw torque for beta'' = 0 at beta = {math.degrees(beta0):.0f} deg, all rates zero "
             "(reduced rotary model, robot centre fixed) vs the largest yaw torque of the three "
             "motors at V_max at rest"
         ),
-        expression=f"|tau| = {sp.sstr(e['tau'])}",
+        expression=c.tau_text,
     )
 
 
@@ -144,11 +176,11 @@ def _force_capacity(B: np.ndarray, direction: np.ndarray, vmax: float) -> float:
 
 def planar_force_bound(params, alpha0: float, beta0: float) -> FeasibilityBound:
     """Claim 8's bound for the spherical parameters ``params`` and the start angles [rad]."""
-    e = bound_expressions()
+    c = _compiled()
     vals = dict(getattr(params, "values", params))
     vals.update(alpha=alpha0, beta=beta0)
-    F = np.array([_subs(e["F"][0], vals), _subs(e["F"][1], vals)])
-    B = np.array(e["B_xy"].subs({s: vals[str(s)] for s in e["B_xy"].free_symbols}), dtype=float)
+    F = np.array([float(f(vals)) for f in c.F])
+    B = np.array(c.B_xy(vals), dtype=float)
     req = float(np.linalg.norm(F))
     avail = _force_capacity(B, F if req > 0 else np.array([1.0, 0.0]), float(vals["V_max"]))
     return FeasibilityBound(
@@ -160,5 +192,5 @@ def planar_force_bound(params, alpha0: float, beta0: float) -> FeasibilityBound:
             f"beta = {math.degrees(beta0):.0f} deg, all rates zero (spherical model) vs the "
             "largest force of the three motors at V_max at rest in that direction"
         ),
-        expression=f"(Fx, Fy) = ({sp.sstr(e['F'][0])}, {sp.sstr(e['F'][1])})",
+        expression=c.F_text,
     )
