@@ -364,14 +364,42 @@ def test_sobol_reports_bootstrap_intervals_and_doubles_to_a_target_width(tmp_pat
         run_claims_study(out=tmp_path / "m", samples=1, target_width=0.1, quiet=True)
 
 
+def test_the_command_says_which_claims_miss_the_target_width_and_what_they_need(
+    tmp_path, capsys
+):
+    import re
+
+    from pendgen.cli.app import main
+    from pendgen.report.claims_study import factors_path
+
+    # the box of two factors, cut from the shipped file's own tables
+    tables = re.split(r"(?m)^(?=\[)", factors_path().read_text())
+    keep = [t for t in tables if t.startswith(("[lean_rotary]", "[l_spherical]"))]
+    assert len(keep) == 2
+    box = tmp_path / "box.toml"
+    box.write_text("".join(keep))
+    out = tmp_path / "s"
+    args = ["study", "claims", "--method", "sobol", "--samples", "2", "--target-width", "1e-9",
+            "--max-samples", "4", "--duration", "6", "--scheduler", "sync", "--quiet",
+            "--factors", str(box), "--out", str(out)]  # fmt: skip
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    study = json.loads((out / "study.json").read_text())
+    unreached = study["convergence"]["unreached"]
+    assert "target 1e-09 NOT reached" in text and unreached
+    for cid, u in unreached.items():
+        assert f"claim {cid}: interval {u['width']:.3f}; at the N^-0.5 rate it needs" in text
+        assert f"{u['base_samples_needed']} base samples ({u['points_needed']} points" in text
+
+
 def test_the_sobol_projection_recovers_the_sample_a_known_rate_needs():
     from pendgen.report.claims_study import _projection
 
     # widths that fall exactly as N^-0.5 (claim "1") and as N^-0.25 (claim "2"); "3" converged
     rounds = [
-        {"base_samples": 64, "computed_points": 64 * 5, "seconds": 10.0,
+        {"base_samples": 64, "points": 64 * 5, "computed_points": 64 * 5, "seconds": 10.0,
          "widths": {"1": 0.4, "2": 0.4, "3": 0.05}},
-        {"base_samples": 256, "computed_points": 192 * 5, "seconds": 40.0,
+        {"base_samples": 256, "points": 256 * 5, "computed_points": 192 * 5, "seconds": 40.0,
          "widths": {"1": 0.2, "2": 0.4 / 2**0.5, "3": 0.02}},
     ]  # fmt: skip
     p = _projection(rounds, 0.1, k=3)
@@ -380,7 +408,8 @@ def test_the_sobol_projection_recovers_the_sample_a_known_rate_needs():
     assert p["1"]["observed_rate"] == pytest.approx(0.5)
     assert p["2"]["observed_rate"] == pytest.approx(0.25)
     assert p["2"]["base_samples_needed"] == 2048  # 256 * 2.83^2 = 2048 exactly, a power of two
-    assert p["1"]["hours_here"] == pytest.approx(1024 * 5 * 40.0 / (256 * 5) / 3600)
+    # the 256 x 5 points held are not computed again: (1024 - 256) x 5 more at 40 s / 256 x 5
+    assert p["1"]["hours_here"] == pytest.approx((1024 - 256) * 5 * 40.0 / (256 * 5) / 3600)
     assert _projection(rounds[:1], 0.1, k=3)["1"]["observed_rate"] is None
 
 

@@ -129,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
         for cid, u in conv["unreached"].items():
             r = u["observed_rate"]
             rate = "" if r is None else f", observed rate N^-{r:.2f}"
-            hours = "" if u["hours_here"] is None else f", about {u['hours_here']:.1f} h here"
+            hours = "" if u["hours_here"] is None else f", about {u['hours_here']:.1f} h more here"
             sys.stdout.write(
                 f"  claim {cid}: interval {u['width']:.3f}; at the N^-0.5 rate it needs "
                 f"{u['base_samples_needed']} base samples ({u['points_needed']} points{hours})"

@@ -539,11 +539,15 @@ def _projection(rounds: Sequence[Mapping], target: float, k: int) -> dict[str, d
     A bootstrap interval narrows as ``N ** -0.5`` with the base sample ``N`` (the central
     limit rate), so the last round's width ``w`` projects to ``N * (w / target) ** 2``,
     rounded up to a power of two (Sobol' base samples); its points are ``N (k + 2)``, and
-    ``hours_here`` is that many points at the rate this study computed its own (None when
-    every task was reused). ``observed_rate`` is the exponent the rounds themselves show,
-    ``ln(w_first / w_last) / ln(N_last / N_first)`` (None with one round): near 0.5 the
-    projection is the rounds' own trend; well away from it (a margin whose variance sits in a
-    few rare points) the projection is a lower bound at best.
+    ``hours_here`` is the time the points beyond those already held would take at the rate
+    this study computed its own (the store keeps them: ``--resume`` with a larger
+    ``--max-samples`` computes only those; None when every task was reused).
+    ``observed_rate`` is the exponent the rounds themselves show,
+    ``ln(w_first / w_last) / ln(N_last / N_first)`` (None with one round). Near 0.5 the
+    projection is the rounds' own trend. Well above it (a margin whose variance sits in rare
+    points, still being found as ``N`` grows) the early widths were inflated, and the
+    projection from the last width at ``N ** -0.5`` is the cautious one; well below it, the
+    projection is optimistic.
     """
     last, first = rounds[-1], rounds[0]
     computed = sum(r["computed_points"] for r in rounds)
@@ -561,7 +565,9 @@ def _projection(rounds: Sequence[Mapping], target: float, k: int) -> dict[str, d
             "width": w,
             "base_samples_needed": need,
             "points_needed": need * (k + 2),
-            "hours_here": need * (k + 2) * spent / computed / 3600 if computed else None,
+            "hours_here": (need * (k + 2) - last["points"]) * spent / computed / 3600
+            if computed
+            else None,
             "observed_rate": rate,
         }
     return out
