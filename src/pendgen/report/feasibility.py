@@ -105,9 +105,9 @@ def bound_expressions() -> dict:
 class _Compiled:
     """The bounds of one :func:`bound_expressions` result as NumPy functions, and their texts.
 
-    A study evaluates the bounds at every sample (100,000 points at a Sobol' base sample of
-    4096): ``expr.subs`` and ``sstr`` there took 6 ms a point, the lambdified functions a
-    few microseconds.
+    A study evaluates the bounds at every sample (102,400 points at a Sobol' base sample of
+    4096): with ``expr.subs`` and ``sstr`` a sample's check took 6.3 ms, with these 0.26 ms
+    (most of it reading the sample's parameters).
     """
 
     def __init__(self, e: dict) -> None:
