@@ -13,7 +13,7 @@ def pytest_configure(config):
         "markers", "slow: takes more than a few seconds (still part of `make test`)"
     )
     # A shell that starts a job in the background without job control (`cmd &` in a
-    # script, `nohup`) leaves SIGINT ignored, and every child inherits that: a plain
+    # script or a subshell) leaves SIGINT ignored, and every child inherits that: a plain
     # Python child then never sees the Ctrl-C the interrupt tests send. A handler of our
     # own is reset to the default at exec, so the children start as from a terminal.
     if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
