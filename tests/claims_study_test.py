@@ -336,7 +336,7 @@ def test_one_morris_trajectory_analyses_without_numpy_warnings():
     Y = np.random.default_rng(0).normal(size=X.shape[0])
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
-        idx = cs._indices(fs, "morris", X, Y)
+        idx = cs._morris(fs, X, Y)
     assert set(idx) == {f.name for f in fs} and max(idx.values()) > 0
 
 

@@ -332,26 +332,21 @@ def _sample(factors, method: str, samples: int, seed: int) -> np.ndarray:
     return sobol.sample(problem, samples, calc_second_order=False, seed=seed)
 
 
-def _indices(factors, method: str, X: np.ndarray, Y: np.ndarray) -> dict[str, float]:
-    problem = _problem(factors)
+def _morris(factors, X: np.ndarray, Y: np.ndarray) -> dict[str, float]:
+    """Morris ``mu*`` of ``Y`` per factor (a constant margin: all 0)."""
     if np.ptp(Y) == 0:
         return {f.name: 0.0 for f in factors}
-    if method == "morris":
-        from SALib.analyze import morris
+    from SALib.analyze import morris
 
-        with np.errstate(invalid="ignore", divide="ignore"), warnings.catch_warnings():
-            # one trajectory gives one elementary effect per factor: SALib's sigma (ddof=1)
-            # is then undefined and NumPy warns; only mu_star is used
-            warnings.filterwarnings("ignore", "Degrees of freedom", RuntimeWarning)
-            r = morris.analyze(problem, X, Y, num_levels=MORRIS_LEVELS)
-        vals = r["mu_star"]
-    else:
-        return _sobol(factors, Y)["ST"]
-    return _finite(dict(zip([f.name for f in factors], vals, strict=True)))
-
-
-def _finite(indices: Mapping[str, float]) -> dict[str, float]:
-    return {k: float(v) if np.isfinite(v) else 0.0 for k, v in indices.items()}
+    with np.errstate(invalid="ignore", divide="ignore"), warnings.catch_warnings():
+        # one trajectory gives one elementary effect per factor: SALib's sigma (ddof=1)
+        # is then undefined and NumPy warns; only mu_star is used
+        warnings.filterwarnings("ignore", "Degrees of freedom", RuntimeWarning)
+        r = morris.analyze(_problem(factors), X, Y, num_levels=MORRIS_LEVELS)
+    return {
+        f.name: float(v) if np.isfinite(v) else 0.0
+        for f, v in zip(factors, r["mu_star"], strict=True)
+    }
 
 
 def _sobol(factors, Y: np.ndarray, seed: int = 0) -> dict[str, dict[str, float]]:
@@ -617,7 +612,7 @@ def _analyze(fs, method, samples, U, lines) -> dict:
         m = np.array([ln["margins"][k] for ln in lines], dtype=float)
         v = [ln["claims"][k] for ln in lines]
         sob = _sobol(fs, m) if method == "sobol" else None
-        idx = _indices(fs, method, U, m) if sob is None else _finite(sob["ST"])
+        idx = _morris(fs, U, m) if sob is None else sob["ST"]
         entry = {
             "statement": text,
             "hold_fraction": float(np.mean([x is True for x in v])),
